@@ -1,0 +1,87 @@
+cmake_minimum_required(VERSION 3.25)
+project(shearrev VERSION 0.1.0 LANGUAGES C CXX)
+
+# shearrev: shear-reversal analysis and critical-load-model simulation for dense suspensions.
+# Every dependency comes from Debian 12 packages (see .ci/install-deps).
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(SHEARREV_WERROR "Treat compiler warnings as errors" OFF)
+option(SHEARREV_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(SHEARREV_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(SHEARREV_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(SHEARREV_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
+endif()
+
+add_library(shearrev_warnings INTERFACE)
+target_compile_options(shearrev_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+  # g++ 12 warns on every field a designated initializer leaves at its in-class default,
+  # which is exactly how our options structs are meant to be used.
+  -Wno-missing-field-initializers)
+if(SHEARREV_WERROR)
+  target_compile_options(shearrev_warnings INTERFACE -Werror)
+endif()
+
+if(SHEARREV_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(SHEARREV_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=fuzzer-no-link,address -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(fmt REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(tomlplusplus REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(HDF5 REQUIRED COMPONENTS C)
+find_package(GSL REQUIRED)
+find_package(Threads REQUIRED)
+# Debian 12's SuiteSparse 5.12 ships no CMake or pkg-config files for CHOLMOD.
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
+add_library(shearrev_cholmod INTERFACE)
+target_include_directories(shearrev_cholmod SYSTEM INTERFACE ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(shearrev_cholmod INTERFACE ${CHOLMOD_LIBRARY})
+
+# shearrev_module(NAME DEPS...): one static library per folder under lib/, from every .cpp in it
+# that is not a test or benchmark. Dependencies must follow ARCHITECTURE.md; the layering test in
+# tests/core enforces the same map on #include lines.
+function(shearrev_module name)
+  file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lib/${name}/*.cpp)
+  list(FILTER _src EXCLUDE REGEX "_(test|benchmark|fuzz)\\.cpp$")
+  add_library(shearrev_${name} STATIC ${_src})
+  target_include_directories(shearrev_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
+  target_link_libraries(shearrev_${name} PUBLIC ${ARGN} PRIVATE shearrev_warnings)
+  add_library(shearrev::${name} ALIAS shearrev_${name})
+endfunction()
+
+configure_file(lib/core/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/core/version.hpp @ONLY)
+
+shearrev_module(core fmt::fmt)
+target_include_directories(shearrev_core PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
+shearrev_module(signal shearrev::core Eigen3::Eigen)
+shearrev_module(io shearrev::core hdf5::hdf5)
+target_include_directories(shearrev_io PRIVATE ${HDF5_INCLUDE_DIRS})
+shearrev_module(calibration shearrev::core shearrev::signal tomlplusplus::tomlplusplus Eigen3::Eigen)
+shearrev_module(reversal shearrev::core shearrev::signal shearrev::calibration)
+shearrev_module(sim shearrev::core Eigen3::Eigen shearrev_cholmod Threads::Threads)
+
+add_subdirectory(apps/shearrev)
+
+if(SHEARREV_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(SHEARREV_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,129 @@
+#include "core/dataset.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <charconv>
+#include <cmath>
+
+namespace shearrev {
+namespace {
+bool iequals(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+}  // namespace
+
+void Properties::set(std::string key, std::string value) {
+  for (auto& [k, v] : entries_) {
+    if (k == key) {
+      v = std::move(value);
+      return;
+    }
+  }
+  entries_.emplace_back(std::move(key), std::move(value));
+}
+
+std::optional<std::string> Properties::get(std::string_view key) const {
+  for (const auto& [k, v] : entries_) {
+    if (k == key) return v;
+  }
+  return std::nullopt;
+}
+
+std::optional<double> Properties::get_number(std::string_view key) const {
+  auto value = get(key);
+  if (!value) return std::nullopt;
+  std::string text = *value;
+  std::replace(text.begin(), text.end(), ',', '.');
+  auto begin = text.find_first_not_of(" \t");
+  if (begin == std::string::npos) return std::nullopt;
+  auto end = text.find_last_not_of(" \t");
+  double out = 0.0;
+  auto [ptr, ec] = std::from_chars(text.data() + begin, text.data() + end + 1, out);
+  if (ec != std::errc() || ptr != text.data() + end + 1 || !std::isfinite(out)) return std::nullopt;
+  return out;
+}
+
+const Channel* Block::find_channel(std::string_view wanted) const {
+  for (const auto& c : channels) {
+    if (c.name == wanted) return &c;
+  }
+  for (const auto& c : channels) {
+    if (iequals(c.name, wanted)) return &c;
+  }
+  return nullptr;
+}
+
+Channel* Block::find_channel(std::string_view wanted) {
+  return const_cast<Channel*>(std::as_const(*this).find_channel(wanted));
+}
+
+std::string Block::channel_list() const {
+  std::string out;
+  for (const auto& c : channels) {
+    if (!out.empty()) out += ", ";
+    out += "'" + c.name + "'";
+  }
+  return out.empty() ? "(no channels)" : out;
+}
+
+bool ReadOptions::wants(std::string_view channel_name) const {
+  if (metadata_only) return false;
+  if (channels.empty()) return true;
+  return std::any_of(channels.begin(), channels.end(),
+                     [&](const std::string& c) { return c == channel_name || iequals(c, channel_name); });
+}
+
+Expected<std::vector<double>> sample_times(const Block& block, const Channel& channel,
+                                           std::string_view file) {
+  if (!channel.decoded) {
+    return make_error(ErrorCode::kInvalidArgument, "{}: block '{}': channel '{}' was not decoded",
+                      file, block.name, channel.name);
+  }
+  const std::size_t n = channel.samples.size();
+  if (channel.time_base) {
+    if (!(channel.time_base->dt_s > 0.0) || !std::isfinite(channel.time_base->dt_s)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "{}: block '{}': channel '{}' has sampling interval {} s; expected > 0", file,
+                        block.name, channel.name, channel.time_base->dt_s);
+    }
+    std::vector<double> t(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      t[k] = channel.time_base->t0_s + static_cast<double>(k) * channel.time_base->dt_s;
+    }
+    return t;
+  }
+  if (!channel.time_channel.empty()) {
+    const Channel* tc = block.find_channel(channel.time_channel);
+    if (tc == nullptr || !tc->decoded) {
+      return make_error(ErrorCode::kNotFound,
+                        "{}: block '{}': time channel '{}' of channel '{}' is missing", file,
+                        block.name, channel.time_channel, channel.name);
+    }
+    if (tc->samples.size() != n) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "{}: block '{}': time channel '{}' has {} samples but channel '{}' has {}",
+                        file, block.name, tc->name, tc->samples.size(), channel.name, n);
+    }
+    return tc->samples;
+  }
+  return make_error(ErrorCode::kNotFound,
+                    "{}: block '{}': channel '{}' has no time base (no sample rate and no time "
+                    "channel); give '# sample_rate_hz: N' or a time column",
+                    file, block.name, channel.name);
+}
+
+Expected<const Channel*> require_channel(const Block& block, std::string_view name,
+                                         std::string_view file) {
+  const Channel* c = block.find_channel(name);
+  if (c == nullptr) {
+    return make_error(ErrorCode::kNotFound,
+                      "{}: block '{}': no channel named '{}'; the channels are: {}", file,
+                      block.name, name, block.channel_list());
+  }
+  return c;
+}
+
+}  // namespace shearrev

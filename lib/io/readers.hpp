@@ -1,0 +1,88 @@
+#pragma once
+/// Every file format shearrev reads or writes, behind one interface. Nothing outside lib/io knows
+/// a file format: later stages see only the Dataset model of core/dataset.hpp.
+///
+/// Each reader validates every length and offset against the size of its input before
+/// allocating, and reports a truncated or corrupt file as an Error naming the file, the byte
+/// offset or line, and what was expected. `parse_*` take the bytes already in memory (for the
+/// fuzzers and for tests); `read_*` take a path.
+#include <filesystem>
+#include <string>
+#include <string_view>
+
+#include "core/dataset.hpp"
+#include "core/status.hpp"
+
+namespace shearrev::io {
+
+enum class Format { kDelimited, kLvm, kTdms, kHdf5 };
+
+/// "csv", "lvm", "tdms", "hdf5": the `format` string of a Dataset.
+[[nodiscard]] std::string_view format_name(Format format);
+
+/// Detects the format from the first bytes (TDMS "TDSm", HDF5 signature, LVM "LabVIEW
+/// Measurement"), else from the extension, else delimited text.
+[[nodiscard]] Expected<Format> detect_format(const std::filesystem::path& path);
+
+/// Reads any supported file.
+[[nodiscard]] Expected<Dataset> read_any(const std::filesystem::path& path,
+                                         const ReadOptions& options = {});
+
+// --- delimited text (delimited_reader.cpp) -------------------------------------------------
+/// CSV / semicolon / tab text with optional `# key: value` metadata lines, a header of channel
+/// names (`name [unit]`, or a separate units row), decimal comma, UTF-8 (with or without BOM),
+/// UTF-16LE with BOM, Windows-1252, CRLF or LF. One block named after the file stem. A channel
+/// called time/t (unit s) becomes the explicit time channel of the others; else
+/// `sample_rate_hz` (or `dt_s`) metadata gives a uniform time base.
+[[nodiscard]] Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
+                                                const ReadOptions& options = {});
+[[nodiscard]] Expected<Dataset> read_delimited(const std::filesystem::path& path,
+                                               const ReadOptions& options = {});
+
+// --- LabVIEW measurement files (lvm_reader.cpp) ---------------------------------------------
+[[nodiscard]] Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
+                                          const ReadOptions& options = {});
+[[nodiscard]] Expected<Dataset> read_lvm(const std::filesystem::path& path,
+                                         const ReadOptions& options = {});
+
+// --- NI TDMS (tdms_reader.cpp, tdms_writer.cpp) ---------------------------------------------
+[[nodiscard]] Expected<Dataset> parse_tdms(std::string_view bytes, std::string_view file_name,
+                                           const ReadOptions& options = {});
+[[nodiscard]] Expected<Dataset> read_tdms(const std::filesystem::path& path,
+                                          const ReadOptions& options = {});
+
+struct TdmsWriteOptions {
+  bool big_endian = false;       ///< set kTocBigEndian and write numbers big-endian
+  bool interleaved = false;      ///< interleaved raw data instead of contiguous
+  std::size_t segment_samples = 0;  ///< samples per channel per segment; 0 = one segment
+};
+/// Writes blocks as TDMS groups, channels as f64 channels with wf_start_time/wf_increment.
+Status write_tdms(const Dataset& dataset, const std::filesystem::path& path,
+                  const TdmsWriteOptions& options = {});
+
+// --- HDF5, our own layout (hdf5_io.cpp) -----------------------------------------------------
+/// Layout (documented in ARCHITECTURE.md and hdf5_io.cpp): root attribute `shearrev_layout` =
+/// "shearrev.dataset.v1"; one group per block under `/blocks/<index>_<name>` with attribute
+/// `name` and one string attribute per property (prefixed `prop:`); one 1-D float64 dataset per
+/// channel with attributes `unit`, and `t0_s`/`dt_s` or `time_channel`.
+[[nodiscard]] Expected<Dataset> read_hdf5(const std::filesystem::path& path,
+                                          const ReadOptions& options = {});
+Status write_hdf5(const Dataset& dataset, const std::filesystem::path& path);
+
+// --- writers for text (delimited_writer.cpp) -------------------------------------------------
+struct DelimitedWriteOptions {
+  char separator = ',';
+  bool write_time_column = true;  ///< add a `time [s]` column from the channels' time base
+  int significant_digits = 10;
+};
+/// Writes one block (the first; error if the dataset has several and `block_index` is not
+/// given) as delimited text with `# key: value` properties and `name [unit]` headers.
+Status write_delimited(const Dataset& dataset, const std::filesystem::path& path,
+                       const DelimitedWriteOptions& options = {}, std::size_t block_index = 0);
+/// Writes an LVM file (one segment per block, X_Columns One).
+Status write_lvm(const Dataset& dataset, const std::filesystem::path& path);
+
+/// Chooses the writer from the extension: .csv/.txt/.tsv delimited, .lvm, .tdms, .h5/.hdf5.
+Status write_any(const Dataset& dataset, const std::filesystem::path& path);
+
+}  // namespace shearrev::io

@@ -1,0 +1,37 @@
+# One GoogleTest executable per module folder: tests/<module>/*_test.cpp -> shearrev_<module>_tests.
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+set(SHEARREV_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
+    "The shared/ folder with real instrument files (shared/data/formats)")
+
+function(shearrev_test_suite module)
+  file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
+  if(NOT _tests)
+    return()
+  endif()
+  add_executable(shearrev_${module}_tests ${_tests})
+  target_include_directories(shearrev_${module}_tests PRIVATE ${PROJECT_SOURCE_DIR}
+                             ${CMAKE_CURRENT_SOURCE_DIR})
+  target_link_libraries(shearrev_${module}_tests PRIVATE ${ARGN} GTest::gtest GTest::gtest_main
+                        GTest::gmock shearrev_warnings)
+  target_compile_definitions(shearrev_${module}_tests PRIVATE
+    SHEARREV_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SHEARREV_SHARED_DIR="${SHEARREV_SHARED_DIR}"
+    SHEARREV_FIXTURES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
+    SHEARREV_BINARY="$<TARGET_FILE:shearrev>")
+  add_dependencies(shearrev_${module}_tests shearrev)
+  gtest_discover_tests(shearrev_${module}_tests DISCOVERY_TIMEOUT 60
+                       PROPERTIES LABELS ${module})
+endfunction()
+
+shearrev_test_suite(core shearrev::core)
+shearrev_test_suite(io shearrev::io nlohmann_json::nlohmann_json)
+shearrev_test_suite(calibration shearrev::calibration shearrev::io)
+shearrev_test_suite(reversal shearrev::reversal shearrev::io)
+shearrev_test_suite(sim shearrev::sim)
+shearrev_test_suite(apps shearrev::io nlohmann_json::nlohmann_json)
+
+if(SHEARREV_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,106 @@
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "core/atomic_file.hpp"
+#include "core/dataset.hpp"
+#include "core/sha256.hpp"
+#include "core/status.hpp"
+#include "test_paths.hpp"
+
+namespace shearrev {
+namespace {
+
+TEST(Sha256, MatchesTheFipsExampleVectors) {
+  EXPECT_EQ(sha256_hex(""), "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+  EXPECT_EQ(sha256_hex("abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(sha256_hex("abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq"),
+            "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+  EXPECT_EQ(sha256_hex(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(Expected, CarriesEitherAValueOrAnError) {
+  Expected<int> good = 3;
+  ASSERT_TRUE(good);
+  EXPECT_EQ(*good, 3);
+  Expected<int> bad = make_error(ErrorCode::kParse, "{}:{}: bad", "f.csv", 7);
+  ASSERT_FALSE(bad);
+  EXPECT_EQ(bad.error().message, "f.csv:7: bad");
+  EXPECT_EQ(bad.error().code, ErrorCode::kParse);
+}
+
+TEST(Properties, ParseNumbersWithADecimalComma) {
+  Properties p;
+  p.set("sample_rate_hz", "2000");
+  p.set("temperature_C", " 20,5 ");
+  p.set("name", "abc");
+  EXPECT_DOUBLE_EQ(*p.get_number("sample_rate_hz"), 2000.0);
+  EXPECT_DOUBLE_EQ(*p.get_number("temperature_C"), 20.5);
+  EXPECT_FALSE(p.get_number("name").has_value());
+  EXPECT_FALSE(p.get_number("missing").has_value());
+  p.set("name", "def");
+  EXPECT_EQ(*p.get("name"), "def");
+  EXPECT_EQ(p.size(), 3u);
+}
+
+TEST(Block, RequireChannelListsTheChannelsThatAreThere) {
+  Block b;
+  b.name = "run1";
+  b.channels.push_back(Channel{.name = "torque_V"});
+  b.channels.push_back(Channel{.name = "strain_V"});
+  auto found = require_channel(b, "STRAIN_V", "x.csv");
+  ASSERT_TRUE(found);
+  EXPECT_EQ((*found)->name, "strain_V");
+  auto missing = require_channel(b, "stress", "x.csv");
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message.find("'torque_V', 'strain_V'"), std::string::npos);
+  EXPECT_NE(missing.error().message.find("x.csv"), std::string::npos);
+}
+
+TEST(SampleTimes, ComeFromTheUniformTimeBaseOrTheTimeChannel) {
+  Block b;
+  Channel v{.name = "v", .samples = {1, 2, 3}, .count = 3, .decoded = true,
+            .time_base = TimeBase{.t0_s = 1.0, .dt_s = 0.5}};
+  b.channels.push_back(v);
+  auto t = sample_times(b, b.channels[0], "f");
+  ASSERT_TRUE(t);
+  EXPECT_EQ(*t, (std::vector<double>{1.0, 1.5, 2.0}));
+  Channel w{.name = "w", .samples = {1, 2}, .count = 2, .decoded = true, .time_channel = "time"};
+  b.channels.push_back(w);
+  EXPECT_FALSE(sample_times(b, b.channels[1], "f"));
+}
+
+TEST(AtomicFile, LeavesNoTemporaryBehindAndReplacesTheTarget) {
+  const auto dir = testing::scratch_dir("atomic");
+  const auto target = dir / "out.txt";
+  ASSERT_TRUE(write_file_atomic(target, "first"));
+  ASSERT_TRUE(write_file_atomic(target, "second"));
+  EXPECT_EQ(*read_file_bytes(target), "second");
+  int files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
+  EXPECT_EQ(files, 1);
+  Status failed = write_via_temporary(dir / "never.h5", [](const std::filesystem::path& tmp) -> Status {
+    std::ofstream(tmp) << "half";
+    return make_error(ErrorCode::kIo, "simulated failure");
+  });
+  EXPECT_FALSE(failed);
+  EXPECT_FALSE(std::filesystem::exists(dir / "never.h5"));
+  files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
+  EXPECT_EQ(files, 1);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(EnsureWritableDirectory, RejectsAPathUnderARegularFile) {
+  const auto dir = testing::scratch_dir("writable");
+  ASSERT_TRUE(write_file_atomic(dir / "file", "x"));
+  Status s = ensure_writable_directory(dir / "file" / "sub");
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("file"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace shearrev

@@ -1,0 +1,76 @@
+// Enforces the dependency map of ARCHITECTURE.md on the #include lines of lib/. If this test
+// fails, either the include is wrong or ARCHITECTURE.md and this table must change together.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <string>
+
+#include "test_paths.hpp"
+
+namespace {
+namespace fs = std::filesystem;
+
+// module -> modules it may include (itself always allowed).
+const std::map<std::string, std::set<std::string>> kAllowed = {
+    {"core", {}},
+    {"signal", {"core"}},
+    {"io", {"core"}},
+    {"calibration", {"core", "signal"}},
+    {"reversal", {"core", "signal", "calibration"}},
+    {"flow", {"core", "signal", "calibration", "reversal"}},
+    {"fit", {"core", "signal", "flow"}},
+    {"sim", {"core"}},
+    {"report", {"core"}},
+};
+
+// third-party header prefix -> the only modules that may include it.
+const std::map<std::string, std::set<std::string>> kThirdParty = {
+    {"hdf5.h", {"io"}}, {"H5", {"io"}}, {"ceres/", {"fit"}}, {"toml++/", {"calibration"}},
+    {"cholmod", {"sim"}}, {"CLI/", {}}, {"plplot", {"report"}},
+};
+
+TEST(Layering, EveryIncludeInLibFollowsTheArchitectureMap) {
+  const fs::path lib = shearrev::testing::source_dir() / "lib";
+  const std::regex include_re(R"(^\s*#\s*include\s*[<"]([^>"]+)[>"])");
+  int files = 0;
+  for (const auto& entry : fs::recursive_directory_iterator(lib)) {
+    if (!entry.is_regular_file()) continue;
+    const auto ext = entry.path().extension();
+    if (ext != ".hpp" && ext != ".cpp" && ext != ".in") continue;
+    const std::string module = fs::relative(entry.path(), lib).begin()->string();
+    ASSERT_TRUE(kAllowed.count(module)) << "module '" << module
+                                        << "' is not in ARCHITECTURE.md's map: " << entry.path();
+    ++files;
+    std::ifstream in(entry.path());
+    std::string line;
+    int line_no = 0;
+    while (std::getline(in, line)) {
+      ++line_no;
+      std::smatch m;
+      if (!std::regex_search(line, m, include_re)) continue;
+      const std::string target = m[1];
+      const auto slash = target.find('/');
+      if (slash != std::string::npos) {
+        const std::string dep = target.substr(0, slash);
+        if (kAllowed.count(dep) && dep != module) {
+          EXPECT_TRUE(kAllowed.at(module).count(dep))
+              << entry.path() << ":" << line_no << ": module '" << module << "' includes '"
+              << target << "' but may not depend on '" << dep << "'";
+        }
+      }
+      for (const auto& [prefix, owners] : kThirdParty) {
+        if (target.rfind(prefix, 0) == 0) {
+          EXPECT_TRUE(owners.count(module))
+              << entry.path() << ":" << line_no << ": '" << target
+              << "' may only be included by: " << ::testing::PrintToString(owners);
+        }
+      }
+    }
+  }
+  EXPECT_GT(files, 5);
+}
+}  // namespace
