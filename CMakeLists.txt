@@ -15,6 +15,11 @@ option(SHEARREV_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(SHEARREV_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(SHEARREV_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 
+find_program(SHEARREV_CCACHE ccache)
+if(SHEARREV_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${SHEARREV_CCACHE})
+endif()
+
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "" FORCE)
 endif()

@@ -1,0 +1,94 @@
+#include "signal/statistics.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+namespace shearrev::signal {
+
+double mean(std::span<const double> x) {
+  if (x.empty()) return std::numeric_limits<double>::quiet_NaN();
+  double s = 0.0;
+  for (double v : x) s += v;
+  return s / static_cast<double>(x.size());
+}
+
+LinearFit fit_line(std::span<const double> x, std::span<const double> y) {
+  LinearFit fit;
+  const std::size_t n = std::min(x.size(), y.size());
+  fit.n = n;
+  if (n < 2) return fit;
+  const double xm = mean(x.first(n));
+  const double ym = mean(y.first(n));
+  double sxx = 0.0, sxy = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dx = x[i] - xm;
+    sxx += dx * dx;
+    sxy += dx * (y[i] - ym);
+  }
+  if (!(sxx > 0.0)) return fit;
+  fit.slope = sxy / sxx;
+  fit.intercept = ym - fit.slope * xm;
+  double ssr = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double r = y[i] - (fit.intercept + fit.slope * x[i]);
+    ssr += r * r;
+  }
+  const double dof = n > 2 ? static_cast<double>(n - 2) : 1.0;
+  const double s2 = ssr / dof;
+  fit.residual_rms = std::sqrt(s2);
+  fit.slope_stderr = std::sqrt(s2 / sxx);
+  fit.intercept_stderr = std::sqrt(s2 * (1.0 / static_cast<double>(n) + xm * xm / sxx));
+  fit.valid = true;
+  return fit;
+}
+
+BlockAverage block_average(std::span<const double> x, std::size_t min_blocks) {
+  BlockAverage out;
+  out.n = x.size();
+  if (x.empty()) {
+    out.mean = std::numeric_limits<double>::quiet_NaN();
+    out.standard_error = std::numeric_limits<double>::quiet_NaN();
+    out.naive_stderr = out.standard_error;
+    return out;
+  }
+  out.mean = mean(x);
+  if (x.size() < 2) {
+    out.standard_error = std::numeric_limits<double>::infinity();
+    out.naive_stderr = out.standard_error;
+    return out;
+  }
+  // Level 0 uses the samples themselves; each level halves the series by pair averaging.
+  std::vector<double> level(x.begin(), x.end());
+  double best = 0.0;
+  std::size_t best_block = 1;
+  std::size_t block = 1;
+  bool first = true;
+  min_blocks = std::max<std::size_t>(min_blocks, 2);
+  while (level.size() >= min_blocks || first) {
+    const std::size_t m = level.size();
+    double var = 0.0;
+    for (double v : level) var += (v - out.mean) * (v - out.mean);
+    var /= static_cast<double>(m - 1);
+    const double se = std::sqrt(var / static_cast<double>(m));
+    if (first) {
+      out.naive_stderr = se;
+      first = false;
+    }
+    if (se > best) {
+      best = se;
+      best_block = block;
+    }
+    if (m < 2 * min_blocks) break;
+    const std::size_t half = m / 2;
+    for (std::size_t i = 0; i < half; ++i) level[i] = 0.5 * (level[2 * i] + level[2 * i + 1]);
+    level.resize(half);
+    block *= 2;
+  }
+  out.standard_error = best;
+  out.block_size = best_block;
+  return out;
+}
+
+}  // namespace shearrev::signal

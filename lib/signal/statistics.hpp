@@ -1,0 +1,39 @@
+#pragma once
+/// Small, allocation-free statistics on spans: means, straight-line fits and block-averaged
+/// standard errors for correlated samples.
+#include <cstddef>
+#include <span>
+
+namespace shearrev::signal {
+
+/// Arithmetic mean; NaN for an empty span.
+[[nodiscard]] double mean(std::span<const double> x);
+
+/// Ordinary least-squares straight line y = intercept + slope * x.
+struct LinearFit {
+  double slope = 0.0;
+  double intercept = 0.0;
+  double slope_stderr = 0.0;      ///< from the residual variance (n - 2 degrees of freedom)
+  double intercept_stderr = 0.0;
+  double residual_rms = 0.0;      ///< sqrt(sum r^2 / (n - 2)), same unit as y
+  std::size_t n = 0;
+  bool valid = false;             ///< false when n < 2 or all x are equal
+};
+/// Fits a line to (x, y). Numerically centred on the mean of x, so large time offsets are fine.
+[[nodiscard]] LinearFit fit_line(std::span<const double> x, std::span<const double> y);
+
+/// Mean and standard error of a correlated series by block averaging (Flyvbjerg & Petersen,
+/// J. Chem. Phys. 91, 461 (1989)): the series is repeatedly halved into pair averages; the
+/// standard error estimate rises with block size until blocks are longer than the correlation
+/// time, then plateaus. We return the largest estimate among block levels that still have at
+/// least `min_blocks` blocks, which is conservative (it never under-reports the plateau).
+struct BlockAverage {
+  double mean = 0.0;
+  double standard_error = 0.0;        ///< standard error of the mean, same unit as x
+  double naive_stderr = 0.0;   ///< sigma/sqrt(n), assuming independent samples
+  std::size_t n = 0;
+  std::size_t block_size = 1;  ///< samples per block at the chosen level
+};
+[[nodiscard]] BlockAverage block_average(std::span<const double> x, std::size_t min_blocks = 16);
+
+}  // namespace shearrev::signal
