@@ -26,6 +26,7 @@ function(shearrev_test_suite module)
 endfunction()
 
 shearrev_test_suite(core shearrev::core)
+shearrev_test_suite(signal shearrev::signal)
 shearrev_test_suite(io shearrev::io nlohmann_json::nlohmann_json)
 shearrev_test_suite(calibration shearrev::calibration shearrev::io)
 shearrev_test_suite(reversal shearrev::reversal shearrev::io)
