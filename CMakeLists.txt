@@ -49,6 +49,7 @@ find_package(tomlplusplus REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(GSL REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
 find_package(Threads REQUIRED)
 # Debian 12's SuiteSparse 5.12 ships no CMake or pkg-config files for CHOLMOD.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
@@ -78,6 +79,9 @@ shearrev_module(io shearrev::core hdf5::hdf5)
 target_include_directories(shearrev_io PRIVATE ${HDF5_INCLUDE_DIRS})
 shearrev_module(calibration shearrev::core shearrev::signal tomlplusplus::tomlplusplus Eigen3::Eigen)
 shearrev_module(reversal shearrev::core shearrev::signal shearrev::calibration)
+shearrev_module(flow shearrev::core shearrev::signal shearrev::calibration Eigen3::Eigen)
+# Ceres is seen only by lib/fit (its CHECKs abort, so inputs are validated before it runs).
+shearrev_module(fit shearrev::core shearrev::signal shearrev::flow Ceres::ceres Eigen3::Eigen)
 shearrev_module(sim shearrev::core Eigen3::Eigen shearrev_cholmod Threads::Threads)
 
 add_subdirectory(apps/shearrev)

@@ -30,6 +30,8 @@ shearrev_test_suite(signal shearrev::signal)
 shearrev_test_suite(io shearrev::io nlohmann_json::nlohmann_json)
 shearrev_test_suite(calibration shearrev::calibration shearrev::io)
 shearrev_test_suite(reversal shearrev::reversal shearrev::io)
+shearrev_test_suite(flow shearrev::flow)
+shearrev_test_suite(fit shearrev::fit)
 shearrev_test_suite(sim shearrev::sim)
 shearrev_test_suite(apps shearrev::io nlohmann_json::nlohmann_json)
 

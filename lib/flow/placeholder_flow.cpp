@@ -1,0 +1,2 @@
+// Module placeholder so the library target exists; replaced as the module grows.
+namespace shearrev {}
