@@ -6,6 +6,7 @@ foreach(_src ${_benches})
   string(REGEX REPLACE "_benchmark$" "" _name ${_name})
   add_executable(bench_${_name} ${_src})
   target_include_directories(bench_${_name} PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(bench_${_name} PRIVATE SHEARREV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(bench_${_name} PRIVATE shearrev::io shearrev::calibration
-                        shearrev::reversal shearrev::sim benchmark::benchmark shearrev_warnings)
+                        shearrev::reversal shearrev::flow shearrev::fit shearrev::sim benchmark::benchmark shearrev_warnings)
 endforeach()

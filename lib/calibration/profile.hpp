@@ -10,8 +10,11 @@
 ///   [channels.strain] column, gain_rad_per_V, offset_V (number | "auto")
 ///   direct form: [channels.stress] column (Pa)  and  [channels.strain] column (strain), no gains
 ///   [solvent] (optional) model = "constant" | "arrhenius" | "vft" | "cheng", and its parameters
+///   [channels.time] (optional) column: an explicit time channel [s]
+/// The full schema with every rule is documented in profile_toml.hpp.
 #include <optional>
 #include <string>
+#include <string_view>
 
 #include "core/status.hpp"
 
@@ -53,10 +56,14 @@ struct StrainChannel {
   Offset offset;
 };
 
-/// Direct form: the file already holds stress [Pa] and strain [-].
+/// Direct form: the file already holds stress [Pa] and strain [-]. The stress is used as is
+/// unless the profile gives `offset_Pa` (a number, or "auto" = mean of the baseline before
+/// motion, which also enables drift removal between the two baselines).
 struct DirectChannels {
   std::string stress_column;
   std::string strain_column;
+  bool stress_offset_given = false;  ///< the profile has [channels.stress] offset_Pa
+  Offset stress_offset{.automatic = false, .volts = 0.0};  ///< in Pa here (not V), when given
 };
 
 /// Solvent viscosity eta0(T) model parameters, as optionally given in a profile's [solvent].
@@ -70,15 +77,20 @@ struct SolventSpec {
   double B_K = 0.0;                   ///< vft: B [K]
   double T0_K = 0.0;                  ///< vft: T0 [K]
   double glycerol_mass_fraction = 0.0;  ///< cheng: glycerol mass fraction C_m in [0, 1]
+
+  /// Checks the model name and the parameters it uses (implemented in solvent.cpp).
+  [[nodiscard]] Status validate() const;
 };
 
 struct InstrumentProfile {
   std::string name;
   std::string valid_from;   ///< ISO date, yyyy-mm-dd
-  int version = 1;
+  int version = 1;          ///< >= 1; `shearrev calibrate` writes version + 1
+  std::string description;  ///< optional free text ([instrument] description)
   std::string source_path;  ///< the TOML file it was read from
   std::string derived_from; ///< for profiles written by `shearrev calibrate`: where it came from
   Geometry geometry;
+  bool has_geometry = true; ///< false for a direct-form profile without [geometry]
   bool direct = false;      ///< true: stress/strain columns, no gains
   TorqueChannel torque;     ///< when !direct
   StrainChannel strain;     ///< when !direct
@@ -86,7 +98,15 @@ struct InstrumentProfile {
   std::string time_column;  ///< optional explicit time channel name ("" = from the file)
   std::optional<SolventSpec> solvent;
 
+  /// Checks every rule of the schema (the same rules parse_profile applies, without line
+  /// numbers); the error names the key, the value and what was expected.
   [[nodiscard]] Status validate() const;
 };
+
+/// "cone_plate" / "parallel_plate".
+[[nodiscard]] const char* geometry_kind_name(GeometryKind kind);
+
+/// True when `text` is an ISO calendar date yyyy-mm-dd (month 1-12, day valid for the month).
+[[nodiscard]] bool is_iso_date(std::string_view text);
 
 }  // namespace shearrev::calibration

@@ -1,0 +1,503 @@
+#include "fit/eta0_fit.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "fit/ceres_support.hpp"
+
+namespace shearrev::fit {
+
+namespace {
+constexpr double kLn10 = 2.302585092994046;
+constexpr double kC2K = flow::kZeroCelsiusInKelvin;
+
+struct Observations {
+  std::vector<double> t_c, t_k, ln_eta, sqrt_w;
+  bool weighted = false;
+};
+
+struct VftResidual {
+  double t_k, ln_eta, sw;
+  template <typename T>
+  bool operator()(const T* ln_a, const T* b, const T* t0, T* r) const {
+    r[0] = sw * (ln_eta - (ln_a[0] + b[0] / (t_k - t0[0])));
+    return true;
+  }
+};
+struct WlfResidual {
+  double dt, ln_eta, sw;  // dt = T - T_ref [K]
+  template <typename T>
+  bool operator()(const T* ln_ref, const T* c1, const T* c2, T* r) const {
+    r[0] = sw * (ln_eta - (ln_ref[0] - kLn10 * c1[0] * dt / (c2[0] + dt)));
+    return true;
+  }
+};
+struct PriorResidual {  // (offset - value - mean) / sigma for T0 = offset - param (WLF) or param (VFT)
+  double sign, offset, mean, sigma;
+  template <typename T>
+  bool operator()(const T* p, T* r) const {
+    r[0] = (offset + sign * p[0] - mean) / sigma;
+    return true;
+  }
+};
+struct ChengResidual {
+  double t_c, ln_eta, sw;
+  template <typename T>
+  bool operator()(const T* c, T* r) const {
+    using std::log;
+    r[0] = sw * (ln_eta - log(cheng_viscosity_Pa_s(c[0], t_c)));
+    return true;
+  }
+};
+
+/// Linear least squares ln eta = c0 + c1 u (weights w); returns SSE.
+double line_fit(const std::vector<double>& u, const Observations& o, double& c0, double& c1) {
+  double sw = 0, su = 0, suu = 0, sy = 0, suy = 0;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    const double w = o.sqrt_w[i] * o.sqrt_w[i];
+    sw += w; su += w * u[i]; suu += w * u[i] * u[i]; sy += w * o.ln_eta[i]; suy += w * u[i] * o.ln_eta[i];
+  }
+  const double det = sw * suu - su * su;
+  if (!(det > 0.0)) return std::numeric_limits<double>::infinity();
+  c0 = (suu * sy - su * suy) / det;
+  c1 = (sw * suy - su * sy) / det;
+  double sse = 0.0;
+  for (std::size_t i = 0; i < u.size(); ++i) {
+    const double r = o.sqrt_w[i] * (o.ln_eta[i] - c0 - c1 * u[i]);
+    sse += r * r;
+  }
+  return sse;
+}
+
+/// Best VFT start (ln A, B) for T0 on a grid (or the fixed T0).
+void vft_start(const Observations& o, std::optional<double> fixed_t0, double& ln_a, double& b,
+               double& t0) {
+  const double t_min = *std::min_element(o.t_k.begin(), o.t_k.end());
+  double best = std::numeric_limits<double>::infinity();
+  const int n_grid = fixed_t0 ? 1 : 200;
+  for (int k = 0; k < n_grid; ++k) {
+    const double trial = fixed_t0 ? *fixed_t0 : (t_min - 5.0) * k / (n_grid - 1.0);
+    std::vector<double> u;
+    for (double t : o.t_k) u.push_back(1.0 / (t - trial));
+    double c0 = 0.0, c1 = 0.0;
+    const double sse = line_fit(u, o, c0, c1);
+    if (sse < best && c1 > 0.0) {
+      best = sse;
+      ln_a = c0;
+      b = c1;
+      t0 = trial;
+    }
+  }
+  if (!std::isfinite(best)) {  // no positive B anywhere (viscosity rising with T): plain start
+    ln_a = o.ln_eta.front();
+    b = 1.0;
+    t0 = fixed_t0 ? *fixed_t0 : 0.5 * t_min;
+  }
+}
+
+}  // namespace
+
+Status PlateauOptions::validate() const {
+  if (min_points < 1) {
+    return make_error(ErrorCode::kInvalidArgument, "plateau options: min_points = 0 must be >= 1");
+  }
+  return Status::ok();
+}
+
+Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
+                                             const PlateauOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  SHEARREV_ASSIGN_OR_RETURN(const double t, curve.resolved_temperature_C());
+  std::vector<double> ln_eta, ln_se;
+  for (const auto& p : curve.points) {
+    if (!p.usable()) continue;
+    ln_eta.push_back(std::log(p.viscosity_Pa_s));
+    ln_se.push_back(p.viscosity_stderr_Pa_s / p.viscosity_Pa_s);
+  }
+  PlateauViscosity out;
+  out.label = curve.label;
+  out.temperature_C = t;
+  out.n_points = ln_eta.size();
+  out.n_flagged = curve.points.size() - ln_eta.size();
+  if (ln_eta.size() < options.min_points || ln_eta.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "flow curve '{}': {} usable points of {} (need {}) for a plateau viscosity",
+                      curve.label, ln_eta.size(), curve.points.size(), std::max<std::size_t>(1, options.min_points));
+  }
+  const std::size_t n = ln_eta.size();
+  if (options.estimator == PlateauOptions::Estimator::kWeightedMean) {
+    double sw = 0.0, swy = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!(std::isfinite(ln_se[i]) && ln_se[i] > 0.0)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "flow curve '{}': point {} has no viscosity stderr (needed by the "
+                          "weighted-mean plateau; use the median)",
+                          curve.label, i);
+      }
+      const double w = 1.0 / (ln_se[i] * ln_se[i]);
+      sw += w;
+      swy += w * ln_eta[i];
+    }
+    const double m = swy / sw;
+    out.eta0_Pa_s = std::exp(m);
+    out.eta0_Pa_s_stderr = out.eta0_Pa_s / std::sqrt(sw);
+    return out;
+  }
+  std::vector<double> s = ln_eta;
+  std::sort(s.begin(), s.end());
+  const double med = n % 2 == 1 ? s[n / 2] : 0.5 * (s[n / 2 - 1] + s[n / 2]);
+  out.eta0_Pa_s = std::exp(med);
+  if (n == 1) {
+    out.eta0_Pa_s_stderr = std::isfinite(ln_se[0]) ? ln_se[0] * out.eta0_Pa_s : 0.0;
+  } else if (n == 2) {
+    out.eta0_Pa_s_stderr = 0.5 * (s[1] - s[0]) * out.eta0_Pa_s;
+  } else {
+    std::vector<double> dev;
+    for (double v : s) dev.push_back(std::abs(v - med));
+    std::sort(dev.begin(), dev.end());
+    const double mad = n % 2 == 1 ? dev[n / 2] : 0.5 * (dev[n / 2 - 1] + dev[n / 2]);
+    out.eta0_Pa_s_stderr = 1.2533 * 1.4826 * mad / std::sqrt(static_cast<double>(n)) * out.eta0_Pa_s;
+  }
+  return out;
+}
+
+std::string_view eta0_model_name(Eta0ModelKind model) {
+  switch (model) {
+    case Eta0ModelKind::kArrhenius: return "arrhenius";
+    case Eta0ModelKind::kVft: return "vft";
+    case Eta0ModelKind::kWlf: return "wlf";
+    case Eta0ModelKind::kCheng: return "cheng";
+  }
+  return "?";
+}
+
+Expected<Eta0ModelKind> parse_eta0_model(std::string_view name) {
+  std::string lower(name);
+  std::transform(lower.begin(), lower.end(), lower.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  for (auto m : {Eta0ModelKind::kArrhenius, Eta0ModelKind::kVft, Eta0ModelKind::kWlf,
+                 Eta0ModelKind::kCheng}) {
+    if (lower == eta0_model_name(m)) return m;
+  }
+  return make_error(ErrorCode::kInvalidArgument,
+                    "eta0 model '{}' unknown; expected arrhenius, vft, wlf or cheng", name);
+}
+
+Status Eta0FitOptions::validate() const {
+  if (reference_temperature_C && !(std::isfinite(*reference_temperature_C) && *reference_temperature_C > -kC2K)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "eta0 fit options: reference_temperature_C = {} must be above absolute zero",
+                      *reference_temperature_C);
+  }
+  if (fixed_T0_K && !(std::isfinite(*fixed_T0_K) && *fixed_T0_K >= 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "eta0 fit options: fixed_T0_K = {} must be >= 0",
+                      *fixed_T0_K);
+  }
+  if (T0_prior_K && !std::isfinite(*T0_prior_K)) {
+    return make_error(ErrorCode::kInvalidArgument, "eta0 fit options: T0_prior_K must be finite");
+  }
+  if (!(std::isfinite(T0_prior_sigma_K) && T0_prior_sigma_K > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "eta0 fit options: T0_prior_sigma_K = {} must be > 0", T0_prior_sigma_K);
+  }
+  if (max_iterations < 1) {
+    return make_error(ErrorCode::kInvalidArgument, "eta0 fit options: max_iterations = {} must be >= 1",
+                      max_iterations);
+  }
+  return Status::ok();
+}
+
+Expected<double> Eta0Fit::eta0_at(double temperature_C) const {
+  auto value = [&](const char* name) {
+    const FittedParameter* p = find_parameter(parameters, name);
+    return p ? p->value : 0.0;
+  };
+  const double t_k = temperature_C + kC2K;
+  if (!(std::isfinite(temperature_C) && t_k > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "eta0 model: temperature {} C is not valid",
+                      temperature_C);
+  }
+  switch (model) {
+    case Eta0ModelKind::kArrhenius:
+      return value("eta_ref_Pa_s") *
+             std::exp(value("Ea_over_R_K") * (1.0 / t_k - 1.0 / (reference_temperature_C + kC2K)));
+    case Eta0ModelKind::kVft: {
+      if (t_k <= value("T0_K")) {
+        return make_error(ErrorCode::kInvalidArgument, "VFT: T = {} K is at or below T0 = {} K", t_k,
+                          value("T0_K"));
+      }
+      return value("A_Pa_s") * std::exp(value("B_K") / (t_k - value("T0_K")));
+    }
+    case Eta0ModelKind::kWlf: {
+      const double dt = temperature_C - reference_temperature_C;
+      if (value("C2_K") + dt <= 0.0) {
+        return make_error(ErrorCode::kInvalidArgument, "WLF: T = {} C is below the pole", temperature_C);
+      }
+      return value("eta_ref_Pa_s") * std::exp(-kLn10 * value("C1") * dt / (value("C2_K") + dt));
+    }
+    case Eta0ModelKind::kCheng:
+      if (temperature_C < 0.0 || temperature_C > 100.0) {
+        return make_error(ErrorCode::kInvalidArgument, "Cheng: T = {} C outside 0-100 C", temperature_C);
+      }
+      return cheng_viscosity_Pa_s(value("glycerol_mass_fraction"), temperature_C);
+  }
+  return make_error(ErrorCode::kInvalidArgument, "eta0 model: unknown model");
+}
+
+std::string Eta0Fit::brief_report() const {
+  std::string out = fmt::format("eta0(T) {} fit to {} temperatures: rms ln residual {:.3g} ({})\n",
+                                eta0_model_name(model), n_temperatures, rms_ln_residual,
+                                solver.termination);
+  for (const auto& p : parameters) {
+    out += fmt::format("  {} = {:.6g}{}{} {}\n", p.name, p.value,
+                       p.fixed ? " (fixed)" : "",
+                       p.has_stderr ? fmt::format(" +- {:.3g}", p.stderr_value) : "", p.unit);
+  }
+  for (const auto& w : warnings) out += "  warning: " + w + "\n";
+  return out;
+}
+
+Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta0FitOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  Observations o;
+  bool all_se = true;
+  for (const auto& p : plateaus) {
+    if (!(std::isfinite(p.eta0_Pa_s) && p.eta0_Pa_s > 0.0)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "eta0 fit: state '{}' has eta0 = {} Pa s: non-positive viscosities cannot "
+                        "enter a fit in ln eta0",
+                        p.label, p.eta0_Pa_s);
+    }
+    if (!(std::isfinite(p.temperature_C) && p.temperature_C > -kC2K)) {
+      return make_error(ErrorCode::kInvalidArgument, "eta0 fit: state '{}' has temperature {} C",
+                        p.label, p.temperature_C);
+    }
+    o.t_c.push_back(p.temperature_C);
+    o.t_k.push_back(p.temperature_C + kC2K);
+    o.ln_eta.push_back(std::log(p.eta0_Pa_s));
+    all_se = all_se && std::isfinite(p.eta0_Pa_s_stderr) && p.eta0_Pa_s_stderr > 0.0;
+  }
+  const std::size_t n = o.t_c.size();
+  for (const auto& p : plateaus) {
+    o.sqrt_w.push_back(all_se ? p.eta0_Pa_s / p.eta0_Pa_s_stderr : 1.0);
+  }
+  o.weighted = all_se;
+  Eta0Fit fit;
+  fit.model = options.model;
+  fit.n_temperatures = n;
+  if (!all_se && n > 0) fit.warnings.push_back("not every plateau has a stderr: equal weights");
+  const bool three_param = options.model == Eta0ModelKind::kVft || options.model == Eta0ModelKind::kWlf;
+  const std::size_t n_free =
+      options.model == Eta0ModelKind::kCheng ? 1 : (three_param && !options.fixed_T0_K ? 3 : 2);
+  const std::size_t n_prior = three_param && options.T0_prior_K && !options.fixed_T0_K ? 1 : 0;
+  if (n < std::max<std::size_t>(2, n_free - n_prior)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "eta0 fit ({}): {} temperatures given, need at least {}{}",
+                      eta0_model_name(options.model), n, std::max<std::size_t>(2, n_free - n_prior),
+                      three_param ? " (or fix T0 / give a T0 prior)" : "");
+  }
+  {
+    double lo = o.t_c.front(), hi = o.t_c.front();
+    for (double t : o.t_c) { lo = std::min(lo, t); hi = std::max(hi, t); }
+    if (hi - lo < 1e-6) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "eta0 fit: all {} plateaus are at {} C; a temperature law needs different "
+                        "temperatures",
+                        n, lo);
+    }
+  }
+  double mean_t = 0.0;
+  for (double t : o.t_c) mean_t += t / static_cast<double>(n);
+  fit.reference_temperature_C = options.reference_temperature_C.value_or(mean_t);
+  const double tr_k = fit.reference_temperature_C + kC2K;
+  const double t_min_k = *std::min_element(o.t_k.begin(), o.t_k.end());
+
+  // Covariance scale: max(1, chi2/dof) with stderr-weights, chi2/dof without; dof = 0 -> 1.
+  auto scale_for = [&](double chi2, std::size_t n_params, bool& has_stderr) {
+    const std::size_t dof = n + n_prior > n_params ? n + n_prior - n_params : 0;
+    has_stderr = true;
+    if (dof == 0) {
+      if (!all_se) has_stderr = false;
+      fit.warnings.push_back("no spare degrees of freedom: stderr from the plateau errors only");
+      return 1.0;
+    }
+    const double red = chi2 / static_cast<double>(dof);
+    return all_se ? std::max(1.0, red) : red;
+  };
+  auto push = [&](std::string name, double value, double var, bool has, bool fixed, std::string unit) {
+    FittedParameter p{std::move(name), value, 0.0, has && !fixed, fixed, std::move(unit)};
+    if (p.has_stderr) p.stderr_value = std::sqrt(std::max(0.0, var));
+    fit.parameters.push_back(std::move(p));
+  };
+
+  std::vector<double> model_ln(n);
+  if (options.model == Eta0ModelKind::kArrhenius) {
+    std::vector<double> u;
+    for (double t : o.t_k) u.push_back(1.0 / t - 1.0 / tr_k);
+    double c0 = 0.0, c1 = 0.0;
+    const double chi2 = line_fit(u, o, c0, c1);
+    double sw = 0, su = 0, suu = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double w = o.sqrt_w[i] * o.sqrt_w[i];
+      sw += w; su += w * u[i]; suu += w * u[i] * u[i];
+    }
+    const double det = sw * suu - su * su;
+    bool has = false;
+    const double scale = scale_for(chi2, 2, has);
+    push("Ea_over_R_K", c1, sw / det * scale, has, false, "K");
+    push("eta_ref_Pa_s", std::exp(c0), std::exp(2.0 * c0) * suu / det * scale, has, false, "Pa s");
+    push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
+    fit.solver = SolverSummary{"linear least squares", true, 1, 0.0, 0.5 * chi2, "closed form"};
+    for (std::size_t i = 0; i < n; ++i) model_ln[i] = c0 + c1 * u[i];
+  } else {
+    ceres::Problem problem;
+    ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
+    std::vector<const double*> blocks;
+    std::vector<int> sizes;
+    double p0 = 0.0, p1 = 0.0, p2 = 0.0;  // VFT: lnA, B, T0; WLF: ln eta_ref, C1, C2; Cheng: C_m
+    if (options.model == Eta0ModelKind::kCheng) {
+      for (double t : o.t_c) {
+        if (t < 0.0 || t > 100.0) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "eta0 fit (cheng): temperature {} C outside Cheng's 0-100 C", t);
+        }
+      }
+      double best = std::numeric_limits<double>::infinity();
+      for (int k = 0; k <= 200; ++k) {
+        const double c = k / 200.0;
+        double sse = 0.0;
+        for (std::size_t i = 0; i < n; ++i) {
+          const double r = o.sqrt_w[i] * (o.ln_eta[i] - std::log(cheng_viscosity_Pa_s(c, o.t_c[i])));
+          sse += r * r;
+        }
+        if (sse < best) { best = sse; p0 = c; }
+      }
+      for (std::size_t i = 0; i < n; ++i) {
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ChengResidual, 1, 1>(
+                                     new ChengResidual{o.t_c[i], o.ln_eta[i], o.sqrt_w[i]}),
+                                 nullptr, &p0);
+      }
+      problem.SetParameterLowerBound(&p0, 0, 0.0);
+      problem.SetParameterUpperBound(&p0, 0, 1.0);
+      blocks = {&p0};
+      sizes = {1};
+    } else {
+      double ln_a = 0.0, b = 0.0, t0 = 0.0;
+      vft_start(o, options.fixed_T0_K, ln_a, b, t0);
+      if (options.T0_prior_K && !options.fixed_T0_K) {
+        t0 = std::clamp(*options.T0_prior_K, 0.0, t_min_k - 2.0);
+        std::vector<double> u;
+        for (double t : o.t_k) u.push_back(1.0 / (t - t0));
+        line_fit(u, o, ln_a, b);
+      }
+      if (options.fixed_T0_K && *options.fixed_T0_K >= t_min_k) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "eta0 fit: fixed T0 = {} K is not below the coldest state ({} K)",
+                          *options.fixed_T0_K, t_min_k);
+      }
+      if (options.model == Eta0ModelKind::kVft) {
+        p0 = ln_a; p1 = b; p2 = t0;
+        for (std::size_t i = 0; i < n; ++i) {
+          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<VftResidual, 1, 1, 1, 1>(
+                                       new VftResidual{o.t_k[i], o.ln_eta[i], o.sqrt_w[i]}),
+                                   nullptr, &p0, &p1, &p2);
+        }
+        if (!options.fixed_T0_K) {
+          problem.SetParameterLowerBound(&p2, 0, 0.0);
+          problem.SetParameterUpperBound(&p2, 0, t_min_k - 1.0);
+          if (options.T0_prior_K) {
+            problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
+                                         new PriorResidual{1.0, 0.0, *options.T0_prior_K,
+                                                           options.T0_prior_sigma_K}),
+                                     nullptr, &p2);
+          }
+        }
+      } else {  // WLF = VFT with C2 = T_ref - T0, C1 = B / (ln10 C2), ln eta_ref = ln A + B/C2
+        p2 = tr_k - t0;
+        p1 = b / (kLn10 * p2);
+        p0 = ln_a + b / p2;
+        for (std::size_t i = 0; i < n; ++i) {
+          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<WlfResidual, 1, 1, 1, 1>(
+                                       new WlfResidual{o.t_k[i] - tr_k, o.ln_eta[i], o.sqrt_w[i]}),
+                                   nullptr, &p0, &p1, &p2);
+        }
+        if (!options.fixed_T0_K) {
+          problem.SetParameterLowerBound(&p2, 0, tr_k - t_min_k + 1.0);
+          problem.SetParameterUpperBound(&p2, 0, tr_k);
+          if (options.T0_prior_K) {
+            problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
+                                         new PriorResidual{-1.0, tr_k, *options.T0_prior_K,
+                                                           options.T0_prior_sigma_K}),
+                                     nullptr, &p2);
+          }
+        }
+      }
+      if (options.fixed_T0_K) problem.SetParameterBlockConstant(&p2);
+      blocks = {&p0, &p1};
+      sizes = {1, 1};
+      if (!options.fixed_T0_K) {
+        blocks.push_back(&p2);
+        sizes.push_back(1);
+      }
+    }
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options, &problem, &summary);
+    fit.solver = detail::summarize(summary);
+    std::vector<double> cov;
+    const bool cov_ok = detail::covariance(problem, blocks, sizes, cov);
+    bool has = false;
+    const double scale = scale_for(2.0 * summary.final_cost, blocks.size(), has);
+    has = has && cov_ok;
+    if (!cov_ok) fit.warnings.push_back("covariance not available (rank-deficient Jacobian)");
+    const std::size_t k = blocks.size();
+    auto var = [&](std::size_t i, std::size_t j) { return cov_ok ? cov[i * k + j] * scale : 0.0; };
+    if (options.model == Eta0ModelKind::kCheng) {
+      push("glycerol_mass_fraction", p0, var(0, 0), has, false, "");
+      for (std::size_t i = 0; i < n; ++i) model_ln[i] = std::log(cheng_viscosity_Pa_s(p0, o.t_c[i]));
+    } else if (options.model == Eta0ModelKind::kVft) {
+      push("A_Pa_s", std::exp(p0), std::exp(2.0 * p0) * var(0, 0), has, false, "Pa s");
+      push("B_K", p1, var(1, 1), has, false, "K");
+      push("T0_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(), "K");
+      for (std::size_t i = 0; i < n; ++i) model_ln[i] = p0 + p1 / (o.t_k[i] - p2);
+    } else {
+      push("eta_ref_Pa_s", std::exp(p0), std::exp(2.0 * p0) * var(0, 0), has, false, "Pa s");
+      push("C1", p1, var(1, 1), has, false, "");
+      push("C2_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(), "K");
+      push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
+      for (std::size_t i = 0; i < n; ++i) {
+        const double dt = o.t_k[i] - tr_k;
+        model_ln[i] = p0 - kLn10 * p1 * dt / (p2 + dt);
+      }
+    }
+    if (three_param && !options.fixed_T0_K) {
+      const FittedParameter* t0p = fit.parameters.back().name == "T_ref_C"
+                                       ? &fit.parameters[fit.parameters.size() - 2]
+                                       : &fit.parameters.back();
+      if (!t0p->has_stderr || t0p->stderr_value > 0.2 * std::abs(t0p->value) || n < 4) {
+        fit.warnings.push_back(fmt::format(
+            "{}: T0/C2 poorly determined over {:.0f} K ({} temperatures); fix T0 or give a prior",
+            eta0_model_name(options.model),
+            *std::max_element(o.t_k.begin(), o.t_k.end()) - t_min_k, n));
+      }
+    }
+  }
+  double ss = 0.0;
+  fit.ln_residuals.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    fit.ln_residuals[i] = o.ln_eta[i] - model_ln[i];
+    ss += fit.ln_residuals[i] * fit.ln_residuals[i];
+  }
+  fit.rms_ln_residual = std::sqrt(ss / static_cast<double>(n));
+  for (const auto& p : fit.parameters) {
+    if (!std::isfinite(p.value) || !std::isfinite(p.stderr_value)) {
+      return make_error(ErrorCode::kNumerical, "eta0 fit ({}): parameter {} is not finite",
+                        eta0_model_name(options.model), p.name);
+    }
+  }
+  return fit;
+}
+
+}  // namespace shearrev::fit

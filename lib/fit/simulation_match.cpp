@@ -1,0 +1,283 @@
+#include "fit/simulation_match.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "fit/ceres_support.hpp"
+
+namespace shearrev::fit {
+
+namespace {
+inline double scalar(double v) { return v; }
+template <typename T, int N>
+double scalar(const ceres::Jet<T, N>& j) { return j.a; }
+
+/// Monotone cubic Hermite interpolation (Fritsch & Carlson, SIAM J. Numer. Anal. 17, 238 (1980)).
+struct Hermite {
+  std::vector<double> x, y, m;
+  void init(std::vector<double> xs, std::vector<double> ys) {
+    x = std::move(xs);
+    y = std::move(ys);
+    const std::size_t n = x.size();
+    std::vector<double> d(n - 1);
+    for (std::size_t i = 0; i + 1 < n; ++i) d[i] = (y[i + 1] - y[i]) / (x[i + 1] - x[i]);
+    m.assign(n, 0.0);
+    m[0] = d[0];
+    m[n - 1] = d[n - 2];
+    for (std::size_t i = 1; i + 1 < n; ++i) {
+      m[i] = d[i - 1] * d[i] <= 0.0 ? 0.0 : 0.5 * (d[i - 1] + d[i]);
+    }
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      if (d[i] == 0.0) {
+        m[i] = m[i + 1] = 0.0;
+        continue;
+      }
+      const double a = m[i] / d[i], b = m[i + 1] / d[i];
+      const double s = a * a + b * b;
+      if (s > 9.0) {
+        const double t = 3.0 / std::sqrt(s);
+        m[i] = t * a * d[i];
+        m[i + 1] = t * b * d[i];
+      }
+    }
+  }
+  [[nodiscard]] bool inside(double xq) const { return xq >= x.front() && xq <= x.back(); }
+  template <typename T>
+  T eval(const T& xq) const {
+    const double xs = std::clamp(scalar(xq), x.front(), x.back());
+    auto it = std::upper_bound(x.begin(), x.end(), xs);
+    std::size_t k = static_cast<std::size_t>(it - x.begin());
+    k = std::clamp<std::size_t>(k, 1, x.size() - 1) - 1;
+    const double h = x[k + 1] - x[k];
+    const T t = (xq - x[k]) / h;
+    const T t2 = t * t, t3 = t2 * t;
+    return (2.0 * t3 - 3.0 * t2 + 1.0) * y[k] + (t3 - 2.0 * t2 + t) * (h * m[k]) +
+           (-2.0 * t3 + 3.0 * t2) * y[k + 1] + (t3 - t2) * (h * m[k + 1]);
+  }
+  [[nodiscard]] double eval_linear(double xq) const {  // for the stderr, plain linear
+    auto it = std::upper_bound(x.begin(), x.end(), xq);
+    std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(it - x.begin()), 1, x.size() - 1) - 1;
+    const double t = (xq - x[k]) / (x[k + 1] - x[k]);
+    return (1.0 - t) * y[k] + t * y[k + 1];
+  }
+};
+
+struct MatchResidual {
+  const Hermite* sim;
+  double ln_sigma, ln_eta, sw;
+  template <typename T>
+  bool operator()(const T* ln_sigma0, const T* ln_c, T* r) const {
+    r[0] = sw * (T(ln_eta) - ln_c[0] - sim->eval(T(ln_sigma) - ln_sigma0[0]));
+    return true;
+  }
+};
+}  // namespace
+
+Status SimulatedFlowCurve::validate() const {
+  const std::size_t n = stress_reduced.size();
+  if (n < 3) {
+    return make_error(ErrorCode::kInvalidArgument, "simulated flow curve: {} rows (need >= 3)", n);
+  }
+  if (eta_r.size() != n || (!eta_r_stderr.empty() && eta_r_stderr.size() != n) ||
+      (!eta_hydro.empty() && eta_hydro.size() != n) || (!eta_contact.empty() && eta_contact.size() != n)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "simulated flow curve: column lengths differ (stress_reduced has {})", n);
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(std::isfinite(stress_reduced[i]) && stress_reduced[i] > 0.0) ||
+        !(std::isfinite(eta_r[i]) && eta_r[i] > 0.0) ||
+        (!eta_r_stderr.empty() && !(std::isfinite(eta_r_stderr[i]) && eta_r_stderr[i] >= 0.0))) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "simulated flow curve: row {}: stress_reduced {}, eta_r {} (need > 0) or a "
+                        "bad eta_r_stderr",
+                        i + 1, stress_reduced[i], eta_r[i]);
+    }
+    if (i > 0 && !(stress_reduced[i] > stress_reduced[i - 1])) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "simulated flow curve: row {}: stress_reduced not increasing", i + 1);
+    }
+  }
+  return Status::ok();
+}
+
+Status SimulationMatchOptions::validate() const {
+  if (!(std::isfinite(radius_m) && radius_m >= 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "simulation match: radius_m = {} must be >= 0", radius_m);
+  }
+  if (min_overlap_points < 2) {
+    return make_error(ErrorCode::kInvalidArgument, "simulation match: min_overlap_points must be >= 2");
+  }
+  if (max_iterations < 1) {
+    return make_error(ErrorCode::kInvalidArgument, "simulation match: max_iterations must be >= 1");
+  }
+  return Status::ok();
+}
+
+std::string SimulationMatch::brief_report() const {
+  std::string out = fmt::format(
+      "simulation match: sigma0 = {:.5g} +- {:.3g} Pa, c = {:.4g} +- {:.3g}, {} points used ({} "
+      "outside), rms ln residual {:.3g}, {}\n",
+      sigma0_Pa, sigma0_Pa_stderr, viscosity_factor, viscosity_factor_stderr, n_points_used,
+      n_points_outside, rms_ln_residual, solver.termination);
+  if (has_critical_load) {
+    out += fmt::format("  F_CL = sigma0 a^2 = {:.5g} +- {:.3g} N\n", critical_load_N, critical_load_N_stderr);
+  }
+  for (const auto& w : warnings) out += "  warning: " + w + "\n";
+  return out;
+}
+
+Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& experiment,
+                                           const SimulatedFlowCurve& simulation,
+                                           const SimulationMatchOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  SHEARREV_RETURN_IF_ERROR(simulation.validate());
+  Hermite sim, sim_se;
+  {
+    std::vector<double> xs, ys, ses;
+    for (std::size_t i = 0; i < simulation.stress_reduced.size(); ++i) {
+      xs.push_back(std::log(simulation.stress_reduced[i]));
+      ys.push_back(std::log(simulation.eta_r[i]));
+      ses.push_back(simulation.eta_r_stderr.empty() ? 0.0 : simulation.eta_r_stderr[i] / simulation.eta_r[i]);
+    }
+    sim.init(xs, ys);
+    sim_se.x = xs;
+    sim_se.y = ses;
+  }
+  const bool sim_has_se = !simulation.eta_r_stderr.empty();
+  std::vector<double> lx, ly, lse;
+  bool exp_has_se = true;
+  for (std::size_t i = 0; i < experiment.size(); ++i) {
+    if (!experiment.usable(i)) continue;
+    lx.push_back(std::log(experiment.stress_Pa[i]));
+    ly.push_back(std::log(experiment.relative_viscosity[i]));
+    const double s = experiment.relative_viscosity_stderr[i] / experiment.relative_viscosity[i];
+    lse.push_back(s);
+    exp_has_se = exp_has_se && std::isfinite(s) && s > 0.0;
+  }
+  const std::size_t n_free = options.fit_viscosity_factor ? 2 : 1;
+  const std::size_t need = std::max(options.min_overlap_points, n_free + 1);
+  if (lx.size() < need) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "simulation match: curve '{}' has {} usable points (need {})", experiment.label,
+                      lx.size(), need);
+  }
+  const bool weighted = exp_has_se && sim_has_se;
+  auto weight = [&](std::size_t i, double ln_s0) {
+    if (!weighted) return 1.0;
+    const double ss = sim_se.eval_linear(std::clamp(lx[i] - ln_s0, sim.x.front(), sim.x.back()));
+    return 1.0 / std::sqrt(lse[i] * lse[i] + ss * ss);
+  };
+  auto in_range = [&](double ln_s0) {
+    std::vector<std::size_t> in;
+    for (std::size_t i = 0; i < lx.size(); ++i) {
+      if (sim.inside(lx[i] - ln_s0)) in.push_back(i);
+    }
+    return in;
+  };
+  // Grid start over all sigma0 that give any overlap.
+  const double g_lo = *std::min_element(lx.begin(), lx.end()) - sim.x.back();
+  const double g_hi = *std::max_element(lx.begin(), lx.end()) - sim.x.front();
+  double best_cost = std::numeric_limits<double>::infinity(), ln_s0 = 0.0, ln_c = 0.0;
+  for (int k = 0; k <= 400; ++k) {
+    const double t = g_lo + (g_hi - g_lo) * k / 400.0;
+    const auto in = in_range(t);
+    if (in.size() < need) continue;
+    double sw = 0.0, swr = 0.0, swrr = 0.0;
+    for (std::size_t i : in) {
+      const double w = weight(i, t) * weight(i, t);
+      const double r = ly[i] - sim.eval(lx[i] - t);
+      sw += w; swr += w * r; swrr += w * r * r;
+    }
+    const double c = options.fit_viscosity_factor ? swr / sw : 0.0;
+    const double cost = (swrr - 2.0 * c * swr + c * c * sw) / static_cast<double>(in.size());
+    if (cost < best_cost) {
+      best_cost = cost;
+      ln_s0 = t;
+      ln_c = c;
+    }
+  }
+  if (!std::isfinite(best_cost)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "simulation match: curve '{}' and the simulated curve never overlap in {} "
+                      "points for any sigma0 (compare their eta_r ranges)",
+                      experiment.label, need);
+  }
+  SimulationMatch out;
+  ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
+  std::vector<std::size_t> used;
+  double var_s0 = 0.0, var_c = 0.0;
+  bool cov_ok = false;
+  for (int outer = 0; outer < 6; ++outer) {
+    used = in_range(ln_s0);
+    if (used.size() < need) {
+      return make_error(ErrorCode::kNumerical,
+                        "simulation match: the fit moved sigma0 to {:.4g} Pa where only {} points "
+                        "overlap the simulation",
+                        std::exp(ln_s0), used.size());
+    }
+    ceres::Problem problem;
+    for (std::size_t i : used) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<MatchResidual, 1, 1, 1>(
+                                   new MatchResidual{&sim, lx[i], ly[i], weight(i, ln_s0)}),
+                               nullptr, &ln_s0, &ln_c);
+    }
+    problem.SetParameterLowerBound(&ln_s0, 0, g_lo);
+    problem.SetParameterUpperBound(&ln_s0, 0, g_hi);
+    if (!options.fit_viscosity_factor) problem.SetParameterBlockConstant(&ln_c);
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options, &problem, &summary);
+    out.solver = detail::summarize(summary);
+    std::vector<const double*> blocks = {&ln_s0};
+    std::vector<int> sizes = {1};
+    if (options.fit_viscosity_factor) {
+      blocks.push_back(&ln_c);
+      sizes.push_back(1);
+    }
+    std::vector<double> cov;
+    cov_ok = detail::covariance(problem, blocks, sizes, cov);
+    const double red = 2.0 * summary.final_cost / static_cast<double>(used.size() - n_free);
+    const double scale = weighted ? std::max(1.0, red) : red;
+    if (cov_ok) {
+      var_s0 = cov[0] * scale;
+      var_c = options.fit_viscosity_factor ? cov[3] * scale : 0.0;
+    }
+    if (in_range(ln_s0) == used) break;
+  }
+  out.has_stderr = cov_ok;
+  out.sigma0_Pa = std::exp(ln_s0);
+  out.sigma0_Pa_stderr = cov_ok ? out.sigma0_Pa * std::sqrt(std::max(0.0, var_s0)) : 0.0;
+  out.viscosity_factor = std::exp(ln_c);
+  out.viscosity_factor_stderr = cov_ok ? out.viscosity_factor * std::sqrt(std::max(0.0, var_c)) : 0.0;
+  out.parameters.push_back(FittedParameter{"sigma0_Pa", out.sigma0_Pa, out.sigma0_Pa_stderr, cov_ok, false, "Pa"});
+  out.parameters.push_back(FittedParameter{"viscosity_factor", out.viscosity_factor,
+                                           out.viscosity_factor_stderr,
+                                           cov_ok && options.fit_viscosity_factor,
+                                           !options.fit_viscosity_factor, ""});
+  if (options.radius_m > 0.0) {
+    const double a2 = options.radius_m * options.radius_m;
+    out.has_critical_load = true;
+    out.critical_load_N = out.sigma0_Pa * a2;
+    out.critical_load_N_stderr = out.sigma0_Pa_stderr * a2;
+    out.parameters.push_back(FittedParameter{"critical_load_N", out.critical_load_N,
+                                             out.critical_load_N_stderr, cov_ok, false, "N"});
+  }
+  out.n_points_used = used.size();
+  out.n_points_outside = lx.size() - used.size();
+  double ss = 0.0;
+  for (std::size_t i : used) {
+    const double r = ly[i] - ln_c - sim.eval(lx[i] - ln_s0);
+    ss += r * r;
+  }
+  out.rms_ln_residual = std::sqrt(ss / static_cast<double>(used.size()));
+  if (!cov_ok) out.warnings.push_back("covariance not available: no stderr");
+  if (out.n_points_outside > 0) {
+    out.warnings.push_back(fmt::format("{} of {} points lie outside the simulated stress range",
+                                       out.n_points_outside, lx.size()));
+  }
+  if (!weighted) out.warnings.push_back("stderr missing (experiment or simulation): equal weights");
+  return out;
+}
+
+}  // namespace shearrev::fit

@@ -1,0 +1,791 @@
+#include "flow/master_curve.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <Eigen/Dense>
+#include <fmt/format.h>
+
+namespace shearrev::flow {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kLn10 = 2.302585092994046;
+
+/// A state in log coordinates: one LogCurve per y channel, all on the same x.
+struct StateData {
+  std::vector<LogCurve> channels;
+  [[nodiscard]] const std::vector<double>& x() const { return channels.front().log10_x; }
+};
+
+/// Piecewise-linear interpolation of y and of dy; false outside [x_front, x_back].
+bool interpolate(const LogCurve& c, double x, double& y, double& dy) {
+  const auto& xs = c.log10_x;
+  if (xs.size() < 2 || x < xs.front() || x > xs.back()) return false;
+  auto it = std::upper_bound(xs.begin(), xs.end(), x);
+  std::size_t hi = static_cast<std::size_t>(it - xs.begin());
+  if (hi == xs.size()) hi = xs.size() - 1;
+  const std::size_t lo = hi - 1;
+  const double t = (x - xs[lo]) / (xs[hi] - xs[lo]);
+  y = (1.0 - t) * c.log10_y[lo] + t * c.log10_y[hi];
+  dy = std::hypot((1.0 - t) * c.log10_y_stderr[lo], t * c.log10_y_stderr[hi]);
+  return true;
+}
+
+double median_spacing(const std::vector<double>& x) {
+  std::vector<double> d;
+  for (std::size_t i = 1; i < x.size(); ++i) d.push_back(x[i] - x[i - 1]);
+  if (d.empty()) return 1.0;
+  auto mid = d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2);
+  std::nth_element(d.begin(), mid, d.end());
+  return *mid;
+}
+
+struct PairEval {
+  double cost = kInf;     ///< mean weighted squared residual over the overlap
+  double db = 0.0;        ///< log10 b_hi - log10 b_lo at this da
+  std::size_t n = 0;
+};
+
+/// Matches `hi` shifted by da (log10 a_hi - log10 a_lo) onto `lo`, both directions.
+PairEval pair_cost(const StateData& lo, const StateData& hi, double da, bool vertical,
+                   std::size_t min_overlap) {
+  double sw = 0.0, swr = 0.0, swrr = 0.0;
+  std::size_t n = 0;
+  for (std::size_t c = 0; c < lo.channels.size(); ++c) {
+    const LogCurve& a = lo.channels[c];
+    const LogCurve& b = hi.channels[c];
+    double yi = 0.0, di = 0.0;
+    for (std::size_t p = 0; p < b.log10_x.size(); ++p) {
+      if (!interpolate(a, b.log10_x[p] + da, yi, di)) continue;
+      const double r = b.log10_y[p] - yi;
+      const double w = 1.0 / (b.log10_y_stderr[p] * b.log10_y_stderr[p] + di * di);
+      sw += w; swr += w * r; swrr += w * r * r; ++n;
+    }
+    for (std::size_t p = 0; p < a.log10_x.size(); ++p) {
+      if (!interpolate(b, a.log10_x[p] - da, yi, di)) continue;
+      const double r = yi - a.log10_y[p];
+      const double w = 1.0 / (a.log10_y_stderr[p] * a.log10_y_stderr[p] + di * di);
+      sw += w; swr += w * r; swrr += w * r * r; ++n;
+    }
+  }
+  PairEval e;
+  e.n = n;
+  if (n < min_overlap || sw <= 0.0) return e;
+  e.db = vertical ? swr / sw : 0.0;
+  // sum w (r - db)^2 = swrr - 2 db swr + db^2 sw
+  e.cost = std::max(0.0, swrr - 2.0 * e.db * swr + e.db * e.db * sw) / static_cast<double>(n);
+  return e;
+}
+
+/// Best relative shift of `hi` against `lo`: grid, then golden section.
+Expected<PairEval> match_pair(const StateData& lo, const StateData& hi, const std::string& lo_name,
+                              const std::string& hi_name, const MasterCurveOptions& o,
+                              double& da_out) {
+  if (!o.horizontal) {
+    da_out = 0.0;
+    PairEval e = pair_cost(lo, hi, 0.0, o.vertical, o.min_overlap_points);
+    if (!std::isfinite(e.cost)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "master curve: states '{}' and '{}' overlap in only {} points (need {}) "
+                        "and horizontal shifting is off",
+                        lo_name, hi_name, e.n, o.min_overlap_points);
+    }
+    return e;
+  }
+  if (!o.vertical) {
+    // Horizontal shifts can only superpose curves whose y ranges overlap.
+    auto count_inside = [](const LogCurve& from, const LogCurve& into) {
+      const auto [mn, mx] = std::minmax_element(into.log10_y.begin(), into.log10_y.end());
+      return static_cast<std::size_t>(std::count_if(from.log10_y.begin(), from.log10_y.end(),
+                                                    [&](double y) { return y >= *mn && y <= *mx; }));
+    };
+    const std::size_t inside = count_inside(hi.channels[0], lo.channels[0]) +
+                               count_inside(lo.channels[0], hi.channels[0]);
+    if (inside < o.min_overlap_points) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "master curve: states '{}' and '{}' share no y range ({} points of one lie "
+                        "within the other's, need {}): horizontal shifting cannot superpose them "
+                        "(allow a vertical shift?)",
+                        lo_name, hi_name, inside, o.min_overlap_points);
+    }
+  }
+  const double lo_bound = std::max(-o.max_abs_log10_shift, lo.x().front() - hi.x().back());
+  const double hi_bound = std::min(o.max_abs_log10_shift, lo.x().back() - hi.x().front());
+  if (!(hi_bound >= lo_bound)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "master curve: states '{}' and '{}' cannot overlap within +-{} decades",
+                      lo_name, hi_name, o.max_abs_log10_shift);
+  }
+  double h = 0.5 * std::min(median_spacing(lo.x()), median_spacing(hi.x()));
+  std::size_t n_grid = static_cast<std::size_t>(std::ceil((hi_bound - lo_bound) / h)) + 1;
+  n_grid = std::clamp<std::size_t>(n_grid, 2, 2000);
+  h = (hi_bound - lo_bound) / static_cast<double>(n_grid - 1);
+  double best_da = 0.0;
+  PairEval best;
+  for (std::size_t k = 0; k < n_grid; ++k) {
+    const double da = lo_bound + h * static_cast<double>(k);
+    PairEval e = pair_cost(lo, hi, da, o.vertical, o.min_overlap_points);
+    if (e.cost < best.cost) {
+      best = e;
+      best_da = da;
+    }
+  }
+  if (!std::isfinite(best.cost)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "master curve: states '{}' and '{}' never overlap in {} points within "
+                      "+-{} decades",
+                      lo_name, hi_name, o.min_overlap_points, o.max_abs_log10_shift);
+  }
+  // Golden-section refinement inside the best grid cell's neighbourhood.
+  double a = std::max(lo_bound, best_da - h), b = std::min(hi_bound, best_da + h);
+  const double g = 0.5 * (std::sqrt(5.0) - 1.0);
+  double c = b - g * (b - a), d = a + g * (b - a);
+  PairEval fc = pair_cost(lo, hi, c, o.vertical, o.min_overlap_points);
+  PairEval fd = pair_cost(lo, hi, d, o.vertical, o.min_overlap_points);
+  for (int it = 0; it < 40 && b - a > 1e-7; ++it) {
+    if (fc.cost < fd.cost) {
+      b = d; d = c; fd = fc; c = b - g * (b - a);
+      fc = pair_cost(lo, hi, c, o.vertical, o.min_overlap_points);
+    } else {
+      a = c; c = d; fc = fd; d = a + g * (b - a);
+      fd = pair_cost(lo, hi, d, o.vertical, o.min_overlap_points);
+    }
+  }
+  if (fc.cost < best.cost) { best = fc; best_da = c; }
+  if (fd.cost < best.cost) { best = fd; best_da = d; }
+  da_out = best_da;
+  return best;
+}
+
+/// Uniform cubic B-spline on [x0, x0 + n_int h]: basis values and x-derivatives at x for the
+/// four coefficients starting at `first`; extrapolates with the end polynomials.
+struct SplineBasis {
+  double x0 = 0.0, h = 1.0;
+  int n_int = 1;
+  [[nodiscard]] int n_coef() const { return n_int + 3; }
+  void eval(double x, int& first, double b[4], double db[4]) const {
+    const double u = (x - x0) / h;
+    int i = static_cast<int>(std::floor(u));
+    i = std::clamp(i, 0, n_int - 1);
+    const double t = u - i;
+    const double s = 1.0 - t;
+    b[0] = s * s * s / 6.0;
+    b[1] = (3.0 * t * t * t - 6.0 * t * t + 4.0) / 6.0;
+    b[2] = (-3.0 * t * t * t + 3.0 * t * t + 3.0 * t + 1.0) / 6.0;
+    b[3] = t * t * t / 6.0;
+    db[0] = -0.5 * s * s / h;
+    db[1] = (1.5 * t * t - 2.0 * t) / h;
+    db[2] = (-1.5 * t * t + t + 0.5) / h;
+    db[3] = 0.5 * t * t / h;
+    first = i;
+  }
+};
+
+/// The joint problem: shifts of the free states plus spline coefficients per channel.
+struct JointProblem {
+  const std::vector<StateData>* states = nullptr;
+  std::vector<int> a_index, b_index;  // parameter index per state, -1 = fixed at 0
+  int n_shift = 0;
+  SplineBasis basis;
+  std::vector<double> penalty_sqrt;   // per channel
+  std::size_t n_data = 0;
+
+  [[nodiscard]] int n_channels() const { return static_cast<int>(states->front().channels.size()); }
+  [[nodiscard]] int n_params() const { return n_shift + n_channels() * basis.n_coef(); }
+  [[nodiscard]] int n_penalty_rows() const { return n_channels() * std::max(0, basis.n_coef() - 2); }
+
+  /// Residuals (data first, then penalty rows) and Jacobian at theta.
+  void evaluate(const Eigen::VectorXd& theta, Eigen::VectorXd& r, Eigen::MatrixXd* jac) const {
+    const int np = n_params();
+    const int nc = basis.n_coef();
+    r.resize(static_cast<Eigen::Index>(n_data) + n_penalty_rows());
+    if (jac) jac->setZero(r.size(), np);
+    Eigen::Index row = 0;
+    for (std::size_t s = 0; s < states->size(); ++s) {
+      const double a = a_index[s] >= 0 ? theta[a_index[s]] : 0.0;
+      const double bv = b_index[s] >= 0 ? theta[b_index[s]] : 0.0;
+      const auto& st = (*states)[s];
+      for (int ch = 0; ch < n_channels(); ++ch) {
+        const LogCurve& c = st.channels[static_cast<std::size_t>(ch)];
+        const int coef0 = n_shift + ch * nc;
+        for (std::size_t p = 0; p < c.log10_x.size(); ++p, ++row) {
+          int first = 0;
+          double b[4], db[4];
+          basis.eval(c.log10_x[p] + a, first, b, db);
+          double model = 0.0, slope = 0.0;
+          for (int k = 0; k < 4; ++k) {
+            model += b[k] * theta[coef0 + first + k];
+            slope += db[k] * theta[coef0 + first + k];
+          }
+          const double inv = 1.0 / c.log10_y_stderr[p];
+          r[row] = (c.log10_y[p] - bv - model) * inv;
+          if (jac) {
+            if (a_index[s] >= 0) (*jac)(row, a_index[s]) = -slope * inv;
+            if (b_index[s] >= 0) (*jac)(row, b_index[s]) = -inv;
+            for (int k = 0; k < 4; ++k) (*jac)(row, coef0 + first + k) = -b[k] * inv;
+          }
+        }
+      }
+    }
+    for (int ch = 0; ch < n_channels(); ++ch) {
+      const int coef0 = n_shift + ch * nc;
+      const double w = penalty_sqrt[static_cast<std::size_t>(ch)];
+      for (int j = 1; j + 1 < nc; ++j, ++row) {
+        r[row] = w * (theta[coef0 + j - 1] - 2.0 * theta[coef0 + j] + theta[coef0 + j + 1]);
+        if (jac) {
+          (*jac)(row, coef0 + j - 1) = w;
+          (*jac)(row, coef0 + j) = -2.0 * w;
+          (*jac)(row, coef0 + j + 1) = w;
+        }
+      }
+    }
+  }
+};
+
+std::vector<LogCurve> shifted_channel(const std::vector<StateData>& states, std::size_t ch,
+                                      const std::vector<double>& a, const std::vector<double>& b) {
+  std::vector<LogCurve> out;
+  for (std::size_t s = 0; s < states.size(); ++s) {
+    LogCurve c = states[s].channels[ch];
+    for (double& x : c.log10_x) x += a[s];
+    for (double& y : c.log10_y) y -= b[s];
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+/// Weighted least squares y = c0 + c1 z; returns {c0, c1, var(c0)} (variance scaled by the
+/// reduced chi^2 when n > 2).
+struct Line { double c0 = 0.0, c1 = 0.0, var_c0 = 0.0; bool ok = false; };
+Line weighted_line(const std::vector<double>& z, const std::vector<double>& y,
+                   const std::vector<double>& w) {
+  Line l;
+  const std::size_t n = z.size();
+  if (n < 2) return l;
+  double sw = 0, sz = 0, szz = 0, sy = 0, szy = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    sw += w[i]; sz += w[i] * z[i]; szz += w[i] * z[i] * z[i]; sy += w[i] * y[i]; szy += w[i] * z[i] * y[i];
+  }
+  const double det = sw * szz - sz * sz;
+  if (!(det > 0.0)) return l;
+  l.c0 = (szz * sy - sz * szy) / det;
+  l.c1 = (sw * szy - sz * sy) / det;
+  l.var_c0 = szz / det;
+  if (n > 2) {
+    double chi2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = y[i] - l.c0 - l.c1 * z[i];
+      chi2 += w[i] * r * r;
+    }
+    l.var_c0 *= chi2 / static_cast<double>(n - 2);
+  }
+  l.ok = true;
+  return l;
+}
+
+double shift_weight(double stderr_value) {
+  const double s = std::max(stderr_value, 1e-4);  // the reference state has stderr 0
+  return 1.0 / (s * s);
+}
+
+}  // namespace
+
+Status MasterCurveOptions::validate() const {
+  auto bad = [](const char* field, double v, const char* rule) {
+    return make_error(ErrorCode::kInvalidArgument, "master curve options: {} = {} {}", field, v, rule);
+  };
+  if (!horizontal && !vertical) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "master curve options: neither horizontal nor vertical shifts requested");
+  }
+  if (reference_temperature_C && !std::isfinite(*reference_temperature_C)) {
+    return bad("reference_temperature_C", *reference_temperature_C, "must be finite");
+  }
+  if (!(std::isfinite(max_abs_log10_shift) && max_abs_log10_shift > 0.0)) {
+    return bad("max_abs_log10_shift", max_abs_log10_shift, "must be > 0");
+  }
+  if (min_overlap_points < 2) {
+    return bad("min_overlap_points", static_cast<double>(min_overlap_points), "must be >= 2");
+  }
+  if (!(std::isfinite(log10_uncertainty) && log10_uncertainty >= 0.0)) {
+    return bad("log10_uncertainty", log10_uncertainty, "must be >= 0");
+  }
+  if (!(std::isfinite(knots_per_decade) && knots_per_decade > 0.0)) {
+    return bad("knots_per_decade", knots_per_decade, "must be > 0");
+  }
+  if (!(std::isfinite(smoothing) && smoothing >= 0.0)) return bad("smoothing", smoothing, "must be >= 0");
+  if (max_iterations < 1) return bad("max_iterations", max_iterations, "must be >= 1");
+  return Status::ok();
+}
+
+WlfFit fit_wlf_shifts(std::span<const StateShift> shifts, double t_ref) {
+  WlfFit fit;
+  fit.T_ref_C = t_ref;
+  std::vector<double> dt, y, w;
+  double min_dt = kInf;
+  for (const auto& s : shifts) {
+    if (!std::isfinite(s.temperature_C) || std::abs(s.temperature_C - t_ref) < 1e-9) continue;
+    dt.push_back(s.temperature_C - t_ref);
+    y.push_back(s.log10_aT);
+    w.push_back(shift_weight(s.log10_aT_stderr));
+    min_dt = std::min(min_dt, dt.back());
+  }
+  if (dt.size() < 2) {
+    fit.note = "WLF needs at least 2 states besides the reference";
+    return fit;
+  }
+  // Parameters (C1, q) with C2 = max(0, -min_dt) + exp(q) so that C2 + T - T_ref > 0 for every
+  // state (the WLF pole stays below the coldest state). Start: C1 = 8.86, C2 = 101.6 K, the
+  // "universal" constants, refined by damped Gauss-Newton.
+  const double c2_floor = std::max(0.0, -min_dt);
+  Eigen::Vector2d p(8.86, std::log(std::max(1.0, 101.6 - c2_floor)));
+  auto residuals = [&](const Eigen::Vector2d& q, Eigen::VectorXd& r, Eigen::MatrixXd* j) {
+    const double c2 = c2_floor + std::exp(q[1]);
+    r.resize(static_cast<Eigen::Index>(dt.size()));
+    if (j) j->resize(r.size(), 2);
+    for (std::size_t i = 0; i < dt.size(); ++i) {
+      const double den = c2 + dt[i];
+      const double sw = std::sqrt(w[i]);
+      const auto k = static_cast<Eigen::Index>(i);
+      r[k] = sw * (y[i] + q[0] * dt[i] / den);
+      if (j) {
+        (*j)(k, 0) = sw * dt[i] / den;
+        (*j)(k, 1) = -sw * q[0] * dt[i] / (den * den) * std::exp(q[1]);
+      }
+    }
+  };
+  Eigen::VectorXd r;
+  Eigen::MatrixXd jac;
+  residuals(p, r, &jac);
+  double cost = r.squaredNorm();
+  double mu = 1e-3;
+  for (int it = 0; it < 200; ++it) {
+    const Eigen::Matrix2d h = jac.transpose() * jac;
+    const Eigen::Vector2d g = jac.transpose() * r;
+    bool accepted = false;
+    while (mu < 1e12) {
+      Eigen::Matrix2d a = h;
+      a.diagonal() *= (1.0 + mu);
+      a.diagonal().array() += 1e-15;
+      Eigen::Vector2d step = -a.ldlt().solve(g);
+      if (std::abs(step[1]) > 2.0) step *= 2.0 / std::abs(step[1]);
+      Eigen::Vector2d trial = p + step;
+      Eigen::VectorXd rt;
+      residuals(trial, rt, nullptr);
+      if (std::isfinite(rt.squaredNorm()) && rt.squaredNorm() < cost) {
+        const double old = cost;
+        p = trial;
+        cost = rt.squaredNorm();
+        residuals(p, r, &jac);
+        mu = std::max(1e-12, mu / 3.0);
+        accepted = old - cost > 1e-14 * (1.0 + old);
+        break;
+      }
+      mu *= 4.0;
+    }
+    if (!accepted) break;
+  }
+  const Eigen::Matrix2d h = jac.transpose() * jac;
+  Eigen::FullPivLU<Eigen::Matrix2d> lu(h);
+  if (!lu.isInvertible()) {
+    fit.note = "WLF constants not identified by these shifts (singular curvature)";
+    return fit;
+  }
+  Eigen::Matrix2d cov = lu.inverse();
+  const std::size_t dof = dt.size() > 2 ? dt.size() - 2 : 0;
+  if (dof > 0) cov *= cost / static_cast<double>(dof);
+  const double e = std::exp(p[1]);
+  fit.C1 = p[0];
+  fit.C2_K = c2_floor + e;
+  fit.C1_stderr = std::sqrt(std::max(0.0, cov(0, 0)));
+  fit.C2_K_stderr = e * std::sqrt(std::max(0.0, cov(1, 1)));
+  double ss = 0.0;
+  for (std::size_t i = 0; i < dt.size(); ++i) {
+    const double rr = y[i] + fit.C1 * dt[i] / (fit.C2_K + dt[i]);
+    ss += rr * rr;
+  }
+  fit.rms_residual = std::sqrt(ss / static_cast<double>(dt.size()));
+  fit.valid = std::isfinite(fit.C1) && std::isfinite(fit.C2_K) && std::isfinite(fit.C1_stderr) &&
+              std::isfinite(fit.C2_K_stderr);
+  if (!fit.valid) {
+    fit.note = "WLF fit produced non-finite values";
+    fit.C1 = fit.C2_K = fit.C1_stderr = fit.C2_K_stderr = 0.0;
+  } else if (dof == 0) {
+    fit.note = "no spare degrees of freedom: stderr from the shift stderr only";
+  } else if (fit.C2_K_stderr > fit.C2_K) {
+    fit.note = "C2 poorly determined (stderr > value): the shifts barely curve in T";
+  }
+  return fit;
+}
+
+ArrheniusShiftFit fit_arrhenius_shifts(std::span<const StateShift> shifts, double t_ref) {
+  ArrheniusShiftFit fit;
+  fit.T_ref_C = t_ref;
+  double szz = 0.0, szy = 0.0;
+  std::vector<double> z, y, w;
+  for (const auto& s : shifts) {
+    if (!std::isfinite(s.temperature_C) || std::abs(s.temperature_C - t_ref) < 1e-9) continue;
+    z.push_back((1.0 / (s.temperature_C + kZeroCelsiusInKelvin) -
+                 1.0 / (t_ref + kZeroCelsiusInKelvin)) / kLn10);
+    y.push_back(s.log10_aT);
+    w.push_back(shift_weight(s.log10_aT_stderr));
+    szz += w.back() * z.back() * z.back();
+    szy += w.back() * z.back() * y.back();
+  }
+  if (z.empty() || !(szz > 0.0)) {
+    fit.note = "Arrhenius needs at least 1 state besides the reference";
+    return fit;
+  }
+  fit.Ea_over_R_K = szy / szz;
+  double var = 1.0 / szz;
+  double ss = 0.0, chi2 = 0.0;
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    const double r = y[i] - fit.Ea_over_R_K * z[i];
+    ss += r * r;
+    chi2 += w[i] * r * r;
+  }
+  if (z.size() > 1) var *= chi2 / static_cast<double>(z.size() - 1);
+  fit.Ea_over_R_K_stderr = std::sqrt(var);
+  fit.rms_residual = std::sqrt(ss / static_cast<double>(z.size()));
+  fit.valid = true;
+  if (z.size() == 1) fit.note = "one state besides the reference: stderr from its shift stderr";
+  return fit;
+}
+
+std::string MasterCurveResult::brief_report() const {
+  std::string out = fmt::format("master curve: {} states, T_ref = {:g} C, {} after {} iterations, "
+                                "reduced chi2 = {:.3g}\n",
+                                shifts.size(), reference_temperature_C,
+                                converged ? "converged" : "NOT converged", iterations, reduced_chi2);
+  for (std::size_t ch = 0; ch < quality_after.size(); ++ch) {
+    auto s = [](const CollapseQuality& q) { return q.S ? fmt::format("{:.3g}", *q.S) : "undefined"; };
+    out += fmt::format("  channel {}: S before = {}, after = {}\n", ch + 1, s(quality_before[ch]),
+                       s(quality_after[ch]));
+  }
+  for (const auto& s : shifts) {
+    out += fmt::format("  {:>12} T = {:7.2f} C  log10 aT = {:+.4f} +- {:.4f}  log10 bT = {:+.4f} +- "
+                       "{:.4f}\n",
+                       s.label, s.temperature_C, s.log10_aT, s.log10_aT_stderr, s.log10_bT,
+                       s.log10_bT_stderr);
+  }
+  if (wlf.valid) {
+    out += fmt::format("  WLF: C1 = {:.4g} +- {:.2g}, C2 = {:.4g} +- {:.2g} K\n", wlf.C1, wlf.C1_stderr,
+                       wlf.C2_K, wlf.C2_K_stderr);
+  }
+  if (arrhenius.valid) {
+    out += fmt::format("  Arrhenius: Ea/R = {:.4g} +- {:.2g} K\n", arrhenius.Ea_over_R_K,
+                       arrhenius.Ea_over_R_K_stderr);
+  }
+  for (const auto& w : warnings) out += "  warning: " + w + "\n";
+  return out;
+}
+
+Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> states,
+                                               const MasterCurveOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  if (states.empty()) return make_error(ErrorCode::kInvalidArgument, "master curve: no states given");
+  const std::size_t n = states.size();
+  const bool two = !states.front().y2.empty();
+  MasterCurveResult result;
+  // --- data in log coordinates ---
+  std::vector<StateData> data(n);
+  for (std::size_t s = 0; s < n; ++s) {
+    const ShiftState& st = states[s];
+    if ((st.y2.empty() == two)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "master curve: state '{}' {} a second y channel but state '{}' {}", st.label,
+                        two ? "lacks" : "has", states.front().label, two ? "has one" : "does not");
+    }
+    if (two && st.y2.size() != st.x.size()) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "master curve: state '{}': {} x values but {} y2 values", st.label,
+                        st.x.size(), st.y2.size());
+    }
+    SHEARREV_ASSIGN_OR_RETURN(LogCurve c1, make_log_curve(st.label, st.x, st.y, st.y_relative_stderr));
+    if (c1.log10_x.size() < 2) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "master curve: state '{}' has {} distinct x values (need >= 2)", st.label,
+                        c1.log10_x.size());
+    }
+    data[s].channels.push_back(std::move(c1));
+    if (two) {
+      SHEARREV_ASSIGN_OR_RETURN(LogCurve c2,
+                                make_log_curve(st.label, st.x, st.y2, st.y2_relative_stderr));
+      data[s].channels.push_back(std::move(c2));
+    }
+  }
+  const std::size_t n_ch = data.front().channels.size();
+  double noise = options.log10_uncertainty;
+  for (std::size_t ch = 0; ch < n_ch; ++ch) {
+    std::vector<LogCurve> curves;
+    for (auto& d : data) curves.push_back(d.channels[ch]);
+    double est = options.log10_uncertainty;
+    if (est == 0.0) {
+      est = estimate_log10_noise(curves);
+      if (!(est > 1e-6)) {
+        est = 1e-3;
+        result.warnings.push_back(fmt::format(
+            "channel {}: noise not measurable from the data; using 1e-3 in log10", ch + 1));
+      }
+      noise = std::max(noise, est);
+    }
+    detail::fill_uncertainty(curves, options.log10_uncertainty, est);
+    for (std::size_t s = 0; s < n; ++s) data[s].channels[ch] = std::move(curves[s]);
+  }
+  result.log10_noise = noise;
+
+  // --- order, reference ---
+  const bool all_t = std::all_of(states.begin(), states.end(),
+                                 [](const ShiftState& s) { return std::isfinite(s.temperature_C); });
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  if (all_t) {
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return states[a].temperature_C < states[b].temperature_C;
+    });
+  }
+  std::size_t anchor = options.reference_state;
+  if (options.reference_temperature_C) {
+    if (!all_t) {
+      for (const auto& s : states) {
+        if (!std::isfinite(s.temperature_C)) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "master curve: state '{}' has no temperature but a reference "
+                            "temperature was asked for",
+                            s.label);
+        }
+      }
+    }
+    const double tr = *options.reference_temperature_C;
+    anchor = 0;
+    for (std::size_t s = 1; s < n; ++s) {
+      if (std::abs(states[s].temperature_C - tr) < std::abs(states[anchor].temperature_C - tr)) anchor = s;
+    }
+  } else if (anchor >= n) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "master curve options: reference_state = {} but there are {} states", anchor, n);
+  }
+  result.anchor_state = anchor;
+  result.reference_temperature_C =
+      options.reference_temperature_C ? *options.reference_temperature_C : states[anchor].temperature_C;
+
+  auto quality = [&](const std::vector<double>& a, const std::vector<double>& b,
+                     std::vector<CollapseQuality>& out) -> Status {
+    for (std::size_t ch = 0; ch < n_ch; ++ch) {
+      const auto curves = shifted_channel(data, ch, a, b);
+      SHEARREV_ASSIGN_OR_RETURN(CollapseQuality q, houdayer_hartmann_quality(curves));
+      out.push_back(std::move(q));
+    }
+    return Status::ok();
+  };
+  std::vector<double> a(n, 0.0), b(n, 0.0), sa(n, 0.0), sb(n, 0.0);
+  SHEARREV_RETURN_IF_ERROR(quality(a, b, result.quality_before));
+
+  auto fill_shifts = [&] {
+    result.shifts.clear();
+    for (std::size_t s = 0; s < n; ++s) {
+      result.shifts.push_back(StateShift{states[s].label, states[s].temperature_C, a[s], sa[s], b[s],
+                                         sb[s], data[s].x().size()});
+    }
+  };
+  if (n == 1) {
+    result.warnings.push_back("a single state: nothing to shift");
+    result.converged = true;
+    fill_shifts();
+    result.quality_after = result.quality_before;
+    return result;
+  }
+
+  // --- 1. pairwise start ---
+  std::vector<double> rel_a(n, 0.0), rel_b(n, 0.0);
+  for (std::size_t k = 1; k < n; ++k) {
+    const std::size_t lo = order[k - 1], hi = order[k];
+    double da = 0.0;
+    SHEARREV_ASSIGN_OR_RETURN(PairEval e, match_pair(data[lo], data[hi], states[lo].label,
+                                                     states[hi].label, options, da));
+    rel_a[k] = da;
+    rel_b[k] = e.db;
+  }
+  {
+    double ca = 0.0, cb = 0.0;
+    for (std::size_t k = 0; k < n; ++k) {
+      ca += rel_a[k];
+      cb += rel_b[k];
+      a[order[k]] = ca;
+      b[order[k]] = cb;
+    }
+    const double a0 = a[anchor], b0 = b[anchor];
+    for (std::size_t s = 0; s < n; ++s) {
+      a[s] -= a0;
+      b[s] -= b0;
+    }
+  }
+
+  // --- 2. joint refinement ---
+  JointProblem prob;
+  prob.states = &data;
+  prob.a_index.assign(n, -1);
+  prob.b_index.assign(n, -1);
+  for (std::size_t s = 0; s < n; ++s) {
+    if (s == anchor) continue;
+    if (options.horizontal) prob.a_index[s] = prob.n_shift++;
+    if (options.vertical) prob.b_index[s] = prob.n_shift++;
+  }
+  double xmin = kInf, xmax = -kInf;
+  std::size_t n_points_channel = 0;
+  for (std::size_t s = 0; s < n; ++s) {
+    xmin = std::min(xmin, data[s].x().front() + a[s]);
+    xmax = std::max(xmax, data[s].x().back() + a[s]);
+    n_points_channel += data[s].x().size();
+  }
+  prob.n_data = n_points_channel * n_ch;
+  const double margin = 0.25 + 0.05 * (xmax - xmin);
+  const double width = (xmax - xmin) + 2.0 * margin;
+  int n_int = static_cast<int>(std::ceil(width * options.knots_per_decade));
+  const int max_int = std::max(1, static_cast<int>(n_points_channel / 2) - 3);
+  n_int = std::clamp(n_int, 1, max_int);
+  prob.basis = SplineBasis{xmin - margin, width / n_int, n_int};
+  for (std::size_t ch = 0; ch < n_ch; ++ch) {
+    double sw = 0.0;
+    for (const auto& d : data) {
+      for (double dy : d.channels[ch].log10_y_stderr) sw += 1.0 / (dy * dy);
+    }
+    prob.penalty_sqrt.push_back(std::sqrt(options.smoothing * sw / prob.basis.n_coef()));
+  }
+  const int np = prob.n_params();
+  const auto dof = static_cast<long>(prob.n_data) - np;
+  if (dof <= 0) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "master curve: {} data points cannot determine {} shifts and {} spline "
+                      "coefficients",
+                      prob.n_data, prob.n_shift, np - prob.n_shift);
+  }
+  Eigen::VectorXd theta = Eigen::VectorXd::Zero(np);
+  for (std::size_t s = 0; s < n; ++s) {
+    if (prob.a_index[s] >= 0) theta[prob.a_index[s]] = a[s];
+    if (prob.b_index[s] >= 0) theta[prob.b_index[s]] = b[s];
+  }
+  Eigen::VectorXd r;
+  Eigen::MatrixXd jac;
+  {  // spline coefficients for the starting shifts: a linear least-squares problem
+    prob.evaluate(theta, r, &jac);
+    const auto nc = np - prob.n_shift;
+    const Eigen::MatrixXd jc = jac.rightCols(nc);
+    Eigen::MatrixXd h = jc.transpose() * jc;
+    h.diagonal().array() += 1e-12 * (1.0 + h.diagonal().maxCoeff());
+    theta.tail(nc) += -h.ldlt().solve(jc.transpose() * r);
+  }
+  prob.evaluate(theta, r, &jac);
+  double cost = r.squaredNorm();
+  double mu = 1e-4;
+  int it = 0;
+  for (; it < options.max_iterations; ++it) {
+    const Eigen::MatrixXd h = jac.transpose() * jac;
+    const Eigen::VectorXd g = jac.transpose() * r;
+    bool accepted = false;
+    double decrease = 0.0;
+    while (mu < 1e12) {
+      Eigen::MatrixXd aug = h;
+      aug.diagonal() += mu * h.diagonal() + Eigen::VectorXd::Constant(np, 1e-14 * (1.0 + h.diagonal().maxCoeff()));
+      Eigen::VectorXd step = -aug.ldlt().solve(g);
+      const double max_shift_step = prob.n_shift > 0 ? step.head(prob.n_shift).cwiseAbs().maxCoeff() : 0.0;
+      if (max_shift_step > 0.25) step *= 0.25 / max_shift_step;
+      const Eigen::VectorXd trial = theta + step;
+      Eigen::VectorXd rt;
+      prob.evaluate(trial, rt, nullptr);
+      const double ct = rt.squaredNorm();
+      if (std::isfinite(ct) && ct <= cost) {
+        decrease = cost - ct;
+        theta = trial;
+        cost = ct;
+        prob.evaluate(theta, r, &jac);
+        mu = std::max(1e-12, mu / 3.0);
+        accepted = true;
+        break;
+      }
+      mu *= 4.0;
+    }
+    if (!accepted || decrease <= 1e-12 * (1.0 + cost)) {
+      result.converged = true;
+      break;
+    }
+  }
+  result.iterations = it;
+  if (!result.converged) {
+    result.warnings.push_back(
+        fmt::format("joint shift fit did not converge in {} iterations", options.max_iterations));
+  }
+  const double data_chi2 = r.head(static_cast<Eigen::Index>(prob.n_data)).squaredNorm();
+  result.reduced_chi2 = data_chi2 / static_cast<double>(dof);
+  Eigen::MatrixXd h = jac.transpose() * jac;
+  Eigen::LDLT<Eigen::MatrixXd> ldlt(h);
+  Eigen::MatrixXd cov;
+  if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
+    cov = ldlt.solve(Eigen::MatrixXd::Identity(np, np)) * result.reduced_chi2;
+  }
+  for (std::size_t s = 0; s < n; ++s) {
+    for (int which = 0; which < 2; ++which) {
+      const int idx = which == 0 ? prob.a_index[s] : prob.b_index[s];
+      if (idx < 0) continue;
+      const double var = cov.size() > 0 ? cov(idx, idx) : kInf;
+      if (!(std::isfinite(var) && var >= 0.0 &&
+            var < options.max_abs_log10_shift * options.max_abs_log10_shift)) {
+        return make_error(ErrorCode::kNumerical,
+                          "master curve: the {} shift of state '{}' is not identified by the data "
+                          "(featureless curve or no overlap; variance {:g})",
+                          which == 0 ? "horizontal" : "vertical", states[s].label, var);
+      }
+      (which == 0 ? a : b)[s] = theta[idx];
+      (which == 0 ? sa : sb)[s] = std::sqrt(var);
+    }
+  }
+
+  // --- 3. a reference temperature between states ---
+  if (options.reference_temperature_C &&
+      std::abs(states[anchor].temperature_C - *options.reference_temperature_C) > 1e-6) {
+    const double tr = *options.reference_temperature_C;
+    std::vector<double> z, za, wa, zb, wb, tb;
+    for (std::size_t s = 0; s < n; ++s) {
+      z.push_back(1.0 / (states[s].temperature_C + kZeroCelsiusInKelvin) -
+                  1.0 / (tr + kZeroCelsiusInKelvin));
+      tb.push_back(states[s].temperature_C - tr);
+      wa.push_back(shift_weight(sa[s]));
+      wb.push_back(shift_weight(sb[s]));
+    }
+    const Line la = weighted_line(z, a, wa);
+    const Line lb = weighted_line(tb, b, wb);
+    if (options.horizontal && la.ok) {
+      for (std::size_t s = 0; s < n; ++s) {
+        a[s] -= la.c0;
+        sa[s] = std::sqrt(sa[s] * sa[s] + la.var_c0);
+      }
+    }
+    if (options.vertical && lb.ok) {
+      for (std::size_t s = 0; s < n; ++s) {
+        b[s] -= lb.c0;
+        sb[s] = std::sqrt(sb[s] * sb[s] + lb.var_c0);
+      }
+    }
+    result.warnings.push_back(fmt::format(
+        "T_ref = {:g} C is not a measured state: shifts re-referenced from state '{}' through an "
+        "Arrhenius line of log10 aT in 1/T (and a straight line of log10 bT in T)",
+        tr, states[anchor].label));
+  }
+  fill_shifts();
+  SHEARREV_RETURN_IF_ERROR(quality(a, b, result.quality_after));
+
+  // --- 4. laws ---
+  if (all_t && options.horizontal) {
+    result.wlf = fit_wlf_shifts(result.shifts, result.reference_temperature_C);
+    result.arrhenius = fit_arrhenius_shifts(result.shifts, result.reference_temperature_C);
+  } else {
+    result.wlf.note = result.arrhenius.note =
+        options.horizontal ? "states without temperatures: no shift laws" : "no horizontal shifts";
+  }
+  return result;
+}
+
+}  // namespace shearrev::flow

@@ -1,2 +1,0 @@
-// Module placeholder so the library target exists; replaced as the module grows.
-namespace shearrev {}

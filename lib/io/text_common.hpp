@@ -1,0 +1,120 @@
+#pragma once
+/// Internal helpers shared by the text readers and writers of lib/io (delimited text and LVM):
+/// encoding detection and transcoding to UTF-8, line and field splitting, strict number parsing.
+/// Not a public API: nothing outside lib/io includes this header.
+///
+/// Hand-written rather than taken from a library: none of the allowed Debian dependencies
+/// transcodes Windows-1252 / UTF-16 or parses text in one allocation-free pass, and the readers'
+/// speed requirement (10^7 rows in well under 2 s) rules out stream-based parsing.
+#include <cstddef>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace shearrev::io::detail {
+
+enum class TextEncoding { kUtf8, kUtf8Bom, kUtf16Le, kUtf16Be, kWindows1252 };
+
+/// "utf-8", "utf-8-bom", "utf-16le", "utf-16be", "windows-1252" (stored in Dataset.properties).
+[[nodiscard]] std::string_view encoding_name(TextEncoding encoding);
+
+/// True when `bytes` is well-formed UTF-8 (no overlongs, no surrogates, <= U+10FFFF).
+[[nodiscard]] bool is_valid_utf8(std::string_view bytes);
+
+/// Detects the encoding of `bytes` and returns the text as UTF-8 in `text`:
+/// UTF-8 with BOM (BOM dropped), UTF-16LE/BE with BOM (transcoded; unpaired surrogates become
+/// U+FFFD), valid UTF-8 (no copy: `text` views `bytes`), anything else is read as Windows-1252
+/// (transcoded; 0xB5 -> µ, 0xB0 -> °). When transcoding, `storage` holds the text; `text` stays
+/// valid while `bytes` and `storage` are alive and unchanged.
+TextEncoding decode_to_utf8(std::string_view bytes, std::string& storage, std::string_view& text);
+
+/// Appends Windows-1252 bytes as UTF-8 (the five undefined bytes map to the C1 code points,
+/// as Windows does).
+void append_cp1252_as_utf8(std::string_view bytes, std::string& out);
+
+/// Splits text into lines without copying. Lines end at LF or CRLF (the CR is dropped); a file
+/// with CR but no LF at all (classic Mac) is split at CR.
+class LineReader {
+ public:
+  explicit LineReader(std::string_view text);
+  /// The next line without its terminator; false at the end of the text.
+  bool next(std::string_view& line);
+  /// 1-based number of the line last returned by next() (0 before the first call).
+  [[nodiscard]] std::size_t line_number() const { return line_number_; }
+  /// The text not yet returned.
+  [[nodiscard]] std::string_view rest() const { return text_.substr(pos_); }
+  [[nodiscard]] bool at_end() const { return pos_ >= text_.size(); }
+
+ private:
+  std::string_view text_;
+  std::size_t pos_ = 0;
+  std::size_t line_number_ = 0;
+  char terminator_ = '\n';
+};
+
+/// Iterates the fields of one line split at `separator`. A field that starts with a double
+/// quote runs to its closing quote (separators inside are kept); the returned view is the text
+/// between the quotes with doubled quotes left as they are (use unquote() to unescape). Never
+/// allocates.
+class FieldSplitter {
+ public:
+  FieldSplitter(std::string_view line, char separator) : line_(line), separator_(separator) {}
+  /// The next field; false when the line has no more fields. An empty line has one empty field.
+  bool next(std::string_view& field);
+  /// The text from the start of the next field to the end of the line (for trailing comments).
+  [[nodiscard]] std::string_view rest() const {
+    return done_ ? std::string_view() : line_.substr(pos_);
+  }
+  /// True when the last field has been returned.
+  [[nodiscard]] bool done() const { return done_; }
+
+ private:
+  std::string_view line_;
+  std::size_t pos_ = 0;
+  char separator_;
+  bool done_ = false;
+};
+
+/// Splits a whole line into owned, trimmed and unquoted fields (for headers, not data rows).
+[[nodiscard]] std::vector<std::string> split_fields(std::string_view line, char separator);
+
+/// Removes spaces and tabs at both ends.
+[[nodiscard]] std::string_view trim(std::string_view text);
+
+/// True when the line holds nothing but spaces, tabs and `separator`s.
+[[nodiscard]] bool is_blank(std::string_view line, char separator);
+
+[[nodiscard]] bool iequals(std::string_view a, std::string_view b);
+
+/// A field as it may appear inside a one-line error message: control bytes replaced by '?',
+/// cut to 40 characters.
+[[nodiscard]] std::string printable(std::string_view field);
+
+enum class NumberStatus {
+  kOk,
+  kEmpty,        ///< nothing but spaces
+  kNotANumber,   ///< not a decimal number (text, two decimal separators, hex ...)
+  kNotFinite,    ///< "nan", "inf", "infinity"
+  kOverflow,     ///< a finite decimal number whose magnitude exceeds the double range (1e999)
+};
+
+/// Parses a whole field (surrounding spaces allowed) as a finite decimal double. Accepts a
+/// leading '+', and a decimal comma when `decimal_comma` is true (a '.' is accepted too).
+/// Values too small for a double become (signed) zero, as strtod does. Allocation-free.
+[[nodiscard]] NumberStatus parse_number(std::string_view field, bool decimal_comma, double& out);
+
+/// "expected a finite decimal number" style explanation of a failed parse, for error messages.
+[[nodiscard]] std::string_view describe(NumberStatus status);
+
+/// Appends `value` as text: the shortest representation that reads back exactly when
+/// `significant_digits` >= 17, else `significant_digits` significant digits ("%g" style).
+void append_number(std::string& out, double value, int significant_digits);
+
+/// File stem of a path-like name, used as block name ("data" when empty).
+[[nodiscard]] std::string file_stem(std::string_view file_name);
+
+/// Makes every name unique by appending " (2)", " (3)" ... to later duplicates; empty names
+/// become "column <k>" (1-based).
+void make_unique_names(std::vector<std::string>& names);
+
+}  // namespace shearrev::io::detail

@@ -1,0 +1,240 @@
+#include "signal/legs.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "signal/statistics.hpp"
+
+namespace shearrev::signal {
+
+Status LegOptions::validate() const {
+  if (!(hysteresis_fraction > 0.0 && hysteresis_fraction < 0.5)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "legs.hysteresis_fraction = {}; expected 0 < fraction < 0.5",
+                      hysteresis_fraction);
+  }
+  if (!(hysteresis_noise_multiple >= 0.0) || !std::isfinite(hysteresis_noise_multiple)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "legs.hysteresis_noise_multiple = {}; expected a finite value >= 0",
+                      hysteresis_noise_multiple);
+  }
+  if (!(fit_near_fraction >= 0.0 && fit_near_fraction < fit_far_fraction &&
+        fit_far_fraction <= 1.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "legs.fit_near_fraction = {}, legs.fit_far_fraction = {}; expected "
+                      "0 <= near < far <= 1",
+                      fit_near_fraction, fit_far_fraction);
+  }
+  if (!(min_leg_amplitude >= 0.0) || !std::isfinite(min_leg_amplitude)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "legs.min_leg_amplitude = {}; expected a finite value >= 0",
+                      min_leg_amplitude);
+  }
+  if (min_fit_samples < 3) {
+    return make_error(ErrorCode::kInvalidArgument, "legs.min_fit_samples = {}; expected >= 3",
+                      min_fit_samples);
+  }
+  return Status::ok();
+}
+
+double Leg::amplitude() const { return std::abs(end_value - start_value); }
+
+namespace {
+
+// A fitted line in point-slope form about its own centroid, x = x_mean + slope (t - t_mean),
+// which keeps intersections accurate even when t carries a large offset.
+struct Line {
+  double t_mean = 0.0;
+  double x_mean = 0.0;
+  double slope = 0.0;
+  double slope_stderr = 0.0;
+  [[nodiscard]] double at(double time) const { return x_mean + slope * (time - t_mean); }
+};
+
+Line fit_range(std::span<const double> t, std::span<const double> x, std::size_t begin,
+               std::size_t end) {
+  const auto ts = t.subspan(begin, end - begin);
+  const auto xs = x.subspan(begin, end - begin);
+  const LinearFit fit = fit_line(ts, xs);
+  Line line;
+  line.t_mean = mean(ts);
+  line.x_mean = mean(xs);
+  line.slope = fit.slope;
+  line.slope_stderr = fit.slope_stderr;
+  return line;
+}
+
+// Samples of the leg bounded by `limit` (exclusive, walking in `step` direction from `apex`) whose
+// distance from x[apex] lies in [near, far]: returns [first, last) in increasing index order.
+struct Range {
+  std::size_t begin = 0;
+  std::size_t end = 0;
+  [[nodiscard]] std::size_t size() const { return end > begin ? end - begin : 0; }
+};
+Range walk_from(std::span<const double> x, std::size_t apex, std::size_t limit, bool forward,
+                double near, double far) {
+  const double apex_value = x[apex];
+  std::size_t i = apex;
+  auto can_step = [&] { return forward ? i + 1 < limit : i > limit; };
+  auto step = [&] { forward ? ++i : --i; };
+  while (can_step() && std::abs(x[i] - apex_value) < near) step();
+  const std::size_t inner = i;
+  while (can_step() && std::abs(x[i] - apex_value) <= far) step();
+  const std::size_t outer = i;
+  return forward ? Range{inner, outer} : Range{outer + 1, inner + 1};
+}
+
+}  // namespace
+
+Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
+                                                std::span<const double> x,
+                                                const MotionWindow& motion,
+                                                const LegOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  const std::size_t n = x.size();
+  if (t.size() != n) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "leg segmentation: {} times for {} samples; expected equal lengths",
+                      t.size(), n);
+  }
+  const std::size_t begin = motion.start_index;
+  const std::size_t end = std::min(motion.end_index, n);
+  if (end <= begin || end - begin < 4 * options.min_fit_samples) {
+    return make_error(ErrorCode::kNotFound,
+                      "no reversal found: the motion window holds {} samples; expected a "
+                      "triangle wave with at least {}",
+                      end > begin ? end - begin : 0, 4 * options.min_fit_samples);
+  }
+
+  const auto [lo, hi] = std::minmax_element(x.begin() + static_cast<std::ptrdiff_t>(begin),
+                                            x.begin() + static_cast<std::ptrdiff_t>(end));
+  const double range = *hi - *lo;
+  TriangleSegmentation out;
+  out.hysteresis = std::max(options.hysteresis_fraction * range,
+                            options.hysteresis_noise_multiple * motion.noise_rms);
+  const double h = out.hysteresis;
+
+  // Apexes: a running extreme that the signal leaves by more than the hysteresis. One pass.
+  std::vector<std::size_t> apexes;
+  int direction = 0;
+  std::size_t extreme = begin;
+  for (std::size_t i = begin; i < end; ++i) {
+    const double v = x[i];
+    if (direction == 0) {
+      if (std::abs(v - x[begin]) > h) {
+        direction = v > x[begin] ? +1 : -1;
+        extreme = i;
+      }
+      continue;
+    }
+    const bool further = direction > 0 ? v > x[extreme] : v < x[extreme];
+    if (further) {
+      extreme = i;
+    } else if (std::abs(x[extreme] - v) > h) {
+      apexes.push_back(extreme);
+      direction = -direction;
+      extreme = i;
+    }
+  }
+  if (apexes.empty()) {
+    return make_error(ErrorCode::kNotFound,
+                      "no reversal found: between t = {:.6g} s and {:.6g} s the signal spans "
+                      "{:.4g} without turning back by more than the hysteresis {:.3g}; expected "
+                      "a triangle wave with at least one apex",
+                      t[begin], t[end - 1], range, h);
+  }
+
+  // Raw corner points of the legs: motion start, apexes, motion end.
+  std::vector<std::size_t> corners;
+  corners.reserve(apexes.size() + 2);
+  corners.push_back(begin);
+  corners.insert(corners.end(), apexes.begin(), apexes.end());
+  corners.push_back(end - 1);
+  const std::size_t n_legs = corners.size() - 1;
+  auto raw_amplitude = [&](std::size_t leg) {
+    return std::abs(x[corners[leg + 1]] - x[corners[leg]]);
+  };
+
+  // Reversal instants: intersect the lines fitted on both sides of each apex.
+  std::vector<double> left_value(apexes.size()), right_value(apexes.size());
+  for (std::size_t k = 0; k < apexes.size(); ++k) {
+    const std::size_t apex = apexes[k];
+    const double a_left = raw_amplitude(k);
+    const double a_right = raw_amplitude(k + 1);
+    const Range left = walk_from(x, apex, corners[k], false, options.fit_near_fraction * a_left,
+                                 options.fit_far_fraction * a_left);
+    const Range right = walk_from(x, apex, corners[k + 2] + 1, true,
+                                  options.fit_near_fraction * a_right,
+                                  options.fit_far_fraction * a_right);
+    if (left.size() < options.min_fit_samples || right.size() < options.min_fit_samples) {
+      return make_error(ErrorCode::kNotFound,
+                        "reversal {} near t = {:.6g} s: only {} and {} samples on the straight "
+                        "parts before and after the apex; expected at least {} on each side",
+                        k + 1, t[apex], left.size(), right.size(), options.min_fit_samples);
+    }
+    const Line l = fit_range(t, x, left.begin, left.end);
+    const Line r = fit_range(t, x, right.begin, right.end);
+    if (!(l.slope * r.slope < 0.0)) {
+      return make_error(ErrorCode::kNotFound,
+                        "reversal {} near t = {:.6g} s: the legs before and after the apex have "
+                        "slopes {:.4g} and {:.4g} per s; expected opposite signs",
+                        k + 1, t[apex], l.slope, r.slope);
+    }
+    // l.at(t) == r.at(t)  =>  t = (r.x - l.x + l.slope l.t - r.slope r.t) / (l.slope - r.slope)
+    double t_rev = (r.x_mean - l.x_mean + l.slope * l.t_mean - r.slope * r.t_mean) /
+                   (l.slope - r.slope);
+    // The lines can only meet between the two fitted ranges; clamp against pathological fits.
+    t_rev = std::clamp(t_rev, t[left.end - 1], t[right.begin]);
+    out.reversal_times_s.push_back(t_rev);
+    left_value[k] = l.at(t_rev);
+    right_value[k] = r.at(t_rev);
+  }
+
+  out.legs.resize(n_legs);
+  for (std::size_t k = 0; k < n_legs; ++k) {
+    Leg& leg = out.legs[k];
+    leg.starts_from_rest = k == 0;
+    leg.start_time_s = k == 0 ? motion.start_time_s : out.reversal_times_s[k - 1];
+    leg.end_time_s = k + 1 < n_legs ? out.reversal_times_s[k] : motion.end_time_s;
+    leg.begin_index =
+        k == 0 ? begin
+               : static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), leg.start_time_s) -
+                                          t.begin());
+    leg.end_index =
+        k + 1 < n_legs
+            ? static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), leg.end_time_s) -
+                                       t.begin())
+            : end;
+    // Steady part: away from both corners by fit_near_fraction of the raw amplitude.
+    const double margin = options.fit_near_fraction * raw_amplitude(k);
+    std::size_t a = leg.begin_index;
+    std::size_t b = leg.end_index;
+    const double x_start = x[corners[k]];
+    const double x_end = x[corners[k + 1]];
+    while (a < b && std::abs(x[a] - x_start) < margin) ++a;
+    while (b > a && std::abs(x[b - 1] - x_end) < margin) --b;
+    if (b - a < options.min_fit_samples) {
+      return make_error(ErrorCode::kNotFound,
+                        "leg {} (t = {:.6g} s to {:.6g} s) has {} samples on its straight part; "
+                        "expected at least {}",
+                        k, leg.start_time_s, leg.end_time_s, b - a, options.min_fit_samples);
+    }
+    const Line fit = fit_range(t, x, a, b);
+    leg.rate = fit.slope;
+    leg.rate_stderr = fit.slope_stderr;
+    leg.start_value = k == 0 ? fit.at(leg.start_time_s)
+                             : 0.5 * (left_value[k - 1] + right_value[k - 1]);
+    leg.end_value = k + 1 < n_legs ? 0.5 * (left_value[k] + right_value[k]) : fit.at(leg.end_time_s);
+    if (leg.amplitude() < options.min_leg_amplitude) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "leg {} (t = {:.6g} s to {:.6g} s) spans {:.4g}; expected legs of at "
+                        "least {:.4g}",
+                        k, leg.start_time_s, leg.end_time_s, leg.amplitude(),
+                        options.min_leg_amplitude);
+    }
+  }
+  return out;
+}
+
+}  // namespace shearrev::signal

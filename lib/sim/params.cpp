@@ -1,0 +1,87 @@
+#include "sim/params.hpp"
+
+#include <cmath>
+
+namespace shearrev::sim {
+
+std::string_view to_string(FrictionModel model) {
+  switch (model) {
+    case FrictionModel::kNone: return "none";
+    case FrictionModel::kCoulomb: return "coulomb";
+    case FrictionModel::kCriticalLoad: return "clm";
+  }
+  return "?";
+}
+
+std::string_view to_string(LinearSolver solver) {
+  switch (solver) {
+    case LinearSolver::kCholmodSupernodal: return "cholmod";
+    case LinearSolver::kEigenSimplicialLlt: return "eigen_llt";
+    case LinearSolver::kEigenSimplicialLdlt: return "eigen_ldlt";
+  }
+  return "?";
+}
+
+Expected<FrictionModel> parse_friction_model(std::string_view text) {
+  if (text == "none") return FrictionModel::kNone;
+  if (text == "coulomb") return FrictionModel::kCoulomb;
+  if (text == "clm") return FrictionModel::kCriticalLoad;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "friction: '{}' is not a friction model (expected \"clm\", \"coulomb\" or "
+                    "\"none\")",
+                    text);
+}
+
+Expected<LinearSolver> parse_linear_solver(std::string_view text) {
+  if (text == "cholmod") return LinearSolver::kCholmodSupernodal;
+  if (text == "eigen_llt") return LinearSolver::kEigenSimplicialLlt;
+  if (text == "eigen_ldlt") return LinearSolver::kEigenSimplicialLdlt;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "solver: '{}' is not a solver (expected \"cholmod\", \"eigen_llt\" or "
+                    "\"eigen_ldlt\")",
+                    text);
+}
+
+namespace {
+Status check_range(std::string_view name, double value, double lo, double hi, bool lo_open,
+                   bool hi_open) {
+  const bool ok = std::isfinite(value) && (lo_open ? value > lo : value >= lo) &&
+                  (hi_open ? value < hi : value <= hi);
+  if (ok) return Status::ok();
+  return make_error(ErrorCode::kInvalidArgument, "{} = {} is outside {}{}, {}{}", name, value,
+                    lo_open ? "(" : "[", lo, hi, hi_open ? ")" : "]");
+}
+}  // namespace
+
+Status SimulationParams::validate() const {
+  if (n_particles < 2 || n_particles > 1000000) {
+    return make_error(ErrorCode::kInvalidArgument, "n_particles = {} is outside [2, 1000000]",
+                      n_particles);
+  }
+  SHEARREV_RETURN_IF_ERROR(check_range("phi", volume_fraction, 0.0, 0.70, true, true));
+  SHEARREV_RETURN_IF_ERROR(check_range("size_ratio", size_ratio, 1.0, 10.0, false, false));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("large_volume_share", large_volume_share, 0.0, 1.0, false, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("mu", friction_coefficient, 0.0, 1e3, false, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("critical_load", critical_load, 0.0, 1e6, false, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("kn", normal_stiffness, 0.0, 1e9, true, false));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("kt_ratio", tangential_stiffness_ratio, 0.0, 10.0, true, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("repulsive_force", repulsive_force, 0.0, 1e6, true, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("debye_length", debye_length, 0.0, 1.0, true, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("lubrication_regularization", lubrication_regularization,
+                                       0.0, 0.1, true, false));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("lubrication_cutoff", lubrication_cutoff, 0.0, 1.0, true, true));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("drag_coefficient", drag_coefficient, 0.0, 1.0, true, false));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("max_displacement", max_displacement, 0.0, 0.1, true, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("dt_max", dt_max, 0.0, 10.0, true, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("dt_min", dt_min, 0.0, dt_max, true, true));
+  SHEARREV_RETURN_IF_ERROR(check_range("verlet_skin", verlet_skin, 0.0, 5.0, true, false));
+  SHEARREV_RETURN_IF_ERROR(check_range("overlap_warning", overlap_warning, 0.0, 1.0, true, true));
+  return Status::ok();
+}
+
+}  // namespace shearrev::sim

@@ -1,0 +1,72 @@
+#pragma once
+/// Parameters of the critical-load-model simulator (physics.md §6, formulation A: overdamped
+/// resistance form as in LF_DEM). Every quantity is in the reduced units of units.hpp.
+/// Defaults are LF_DEM's (physics.md §7.4) unless a comment says otherwise.
+#include <cstdint>
+#include <string>
+#include <string_view>
+
+#include "core/status.hpp"
+
+namespace shearrev::sim {
+
+/// Tangential contact law.
+enum class FrictionModel {
+  kNone,          ///< frictionless contacts (normal spring + dashpot only)
+  kCoulomb,       ///< |F_t| <= mu F_n
+  kCriticalLoad,  ///< CLM: friction only while F_n - F_CL > 0, |F_t| <= mu (F_n - F_CL)
+};
+/// Lubrication terms kept: squeeze only, or squeeze + shear + pump (LF_DEM's "tangential").
+enum class LubricationModel { kNormal, kTangential };
+/// How kn and kt are read: in F/a, or in 6 pi eta0 a |gammadot| (LF_DEM's "h" units: the
+/// stiffness follows the imposed rate so overlaps stay rate-independent).
+enum class StiffnessScaling { kFixed, kRate };
+/// Sparse Cholesky back end for the 6N x 6N resistance system.
+enum class LinearSolver { kCholmodSupernodal, kEigenSimplicialLlt, kEigenSimplicialLdlt };
+
+[[nodiscard]] std::string_view to_string(FrictionModel model);
+[[nodiscard]] std::string_view to_string(LinearSolver solver);
+[[nodiscard]] Expected<FrictionModel> parse_friction_model(std::string_view text);
+[[nodiscard]] Expected<LinearSolver> parse_linear_solver(std::string_view text);
+
+struct SimulationParams {
+  // --- system (physics.md §6.2) ---
+  int n_particles = 500;            ///< N, number of spheres, in [2, 1e6]
+  double volume_fraction = 0.51;    ///< phi, in (0, 0.70)
+  double size_ratio = 1.4;          ///< large radius / small radius, in [1, 10]
+  double large_volume_share = 0.5;  ///< share of phi carried by the large spheres, in [0, 1]
+  std::uint64_t seed = 1;           ///< RNG seed of the initial packing (recorded in provenance)
+
+  // --- contact model (physics.md §6.4) ---
+  FrictionModel friction = FrictionModel::kCriticalLoad;
+  double friction_coefficient = 1.0;  ///< mu, in [0, 1e3]
+  double critical_load = 1.0;         ///< F_CL in force units F (1 when F = F_CL), in [0, 1e6]
+  double normal_stiffness = 1.0e4;    ///< kn [F/a, or 6 pi eta0 a gammadot], in (0, 1e9]
+  double tangential_stiffness_ratio = 0.5;  ///< kt/kn, in (0, 10]
+  StiffnessScaling stiffness_scaling = StiffnessScaling::kRate;
+
+  // --- repulsion (physics.md §6.5) F_R = F_0 a_red exp(-h/lambda), a_red = a_i a_j/(a_i+a_j) ---
+  bool repulsion = false;        ///< add the electrostatic-like repulsion
+  double repulsive_force = 1.0;  ///< F_0 in force units F, in (0, 1e6]
+  double debye_length = 0.02;    ///< lambda [a], in (0, 1]; the force is cut at 20 lambda
+
+  // --- hydrodynamics (physics.md §6.3) ---
+  LubricationModel lubrication = LubricationModel::kTangential;
+  double lubrication_regularization = 1.0e-3;  ///< delta [reduced gap], in (0, 0.1]
+  double lubrication_cutoff = 0.5;             ///< lubrication acts for reduced gap < this, (0, 1)
+  double drag_coefficient = 1.0;               ///< scales the one-body drag (LF_DEM sd_coeff), (0, 1]
+
+  // --- integration (physics.md §6.3, §8.4) ---
+  double max_displacement = 2.0e-3;  ///< disp_max [a] per step, in (0, 0.1]
+  double dt_max = 1.0e-1;            ///< largest step [1/gammadot0 x |gammadot|, i.e. strain], > 0
+  double dt_min = 1.0e-9;            ///< a step below this [strain] is an Error (step collapse)
+  double verlet_skin = 0.4;          ///< neighbour-list skin [a], in (0, 5]
+  LinearSolver solver = LinearSolver::kCholmodSupernodal;
+  double overlap_warning = 0.05;     ///< warn when max overlap/abar exceeds this, in (0, 1)
+
+  [[nodiscard]] Status validate() const;
+  /// Radius of the large species [a].
+  [[nodiscard]] double large_radius() const { return size_ratio; }
+};
+
+}  // namespace shearrev::sim

@@ -1,0 +1,107 @@
+#pragma once
+/// Shear protocols on top of Simulation: steady shear, shear reversal (triangle strain), rate
+/// sweep (flow curve). Pure computation: no files, no printing; progress goes to a callback.
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/status.hpp"
+#include "sim/simulation.hpp"
+
+namespace shearrev::sim {
+
+enum class Protocol { kSteady, kReversal, kSweep };
+[[nodiscard]] std::string_view to_string(Protocol protocol);
+[[nodiscard]] Expected<Protocol> parse_protocol(std::string_view text);
+
+struct ProtocolParams {
+  Protocol protocol = Protocol::kSteady;
+  double shear_rate = 0.74;          ///< imposed rate [gammadot0] (steady, reversal), > 0
+  std::vector<double> shear_rates;   ///< sweep rates [gammadot0], each > 0 (sweep only)
+  double strain = 10.0;              ///< strain per steady run, or per reversal leg, > 0
+  int reversals = 4;                 ///< number of reversals (reversal protocol), >= 1
+  double equilibration_strain = 5.0;  ///< strain sheared before averaging/first leg, >= 0
+  double output_interval = 0.05;     ///< strain between regular outputs, > 0
+  double first_log_strain = 1.0e-4;  ///< first log-spaced output after a reversal [strain]
+  int log_outputs_per_decade = 10;   ///< log-spaced outputs per decade after a reversal, >= 1
+  int blocks = 10;                   ///< blocks for block-averaged standard errors, >= 2
+  double before_fraction = 0.1;      ///< "before" window = last fraction of the leg, (0, 1]
+  double after_min_strain = 0.01;    ///< "after" window lower bound [strain]
+  double after_max_strain = 0.2;     ///< "after" window upper bound [strain]
+
+  [[nodiscard]] Status validate() const;
+};
+
+/// One output row.
+struct RunSample {
+  StressSample stress;
+  int segment = 0;        ///< index of the constant-rate segment
+  int leg = -1;           ///< reversal leg (0 = before the first reversal), -1 otherwise
+  double segment_strain = 0.0;  ///< |strain| since the segment (leg) began
+  bool steady = false;    ///< counts towards steady averages
+};
+
+/// Block-averaged steady state at one rate.
+struct SteadyStateResult {
+  double shear_rate = 0.0;       ///< [gammadot0]
+  double stress_reduced = 0.0;   ///< sigma_xz a^2/F
+  double eta_r = 0.0;
+  double eta_r_stderr = 0.0;     ///< block-averaging standard error
+  double eta_hydro = 0.0, eta_contact = 0.0, eta_repulsion = 0.0;  ///< by force type
+  double eta_hydro_source = 0.0, eta_contact_source = 0.0, eta_repulsion_source = 0.0;
+  double n1 = 0.0, n2 = 0.0, particle_pressure = 0.0;
+  double contact_number = 0.0, frictional_contact_number = 0.0;
+  double max_overlap = 0.0, mean_overlap = 0.0;
+  int samples = 0;
+};
+
+/// Components measured directly around the reversals (averaged over all reversals).
+struct ReversalComponents {
+  double hydro_before = 0.0, contact_before = 0.0, repulsion_before = 0.0;
+  double hydro_after = 0.0, contact_after = 0.0, repulsion_after = 0.0;
+  double hydro_after_stderr = 0.0, contact_before_stderr = 0.0;  ///< over reversals
+};
+struct ReversalDirect {
+  ReversalComponents by_type;
+  ReversalComponents by_source;
+  int reversals = 0;
+};
+
+struct RunResult {
+  std::vector<RunSample> samples;
+  std::vector<SteadyStateResult> steady;
+  std::optional<ReversalDirect> reversal;
+  SimulationState final_state;
+  SimulationDiagnostics diagnostics;
+  std::vector<std::string> warnings;
+  double wall_seconds = 0.0;
+  double strain_travelled = 0.0;
+  [[nodiscard]] std::string brief_report() const;
+};
+
+struct Progress {
+  double fraction = 0.0;       ///< of the planned strain, [0, 1]
+  double strain_travelled = 0.0;
+  std::uint64_t steps = 0;
+  double eta_r = 0.0;          ///< last measured
+  double shear_rate = 0.0;
+};
+using ProgressCallback = std::function<void(const Progress&)>;
+
+/// Block average: mean and standard error of `values` over `blocks` contiguous blocks.
+struct BlockAverage {
+  double mean = 0.0;
+  double stderr_ = 0.0;
+};
+[[nodiscard]] BlockAverage block_average(const std::vector<double>& values, int blocks);
+
+/// Runs a protocol from `initial` (a restart) or from a fresh random packing.
+[[nodiscard]] Expected<RunResult> run_protocol(const SimulationParams& params,
+                                               const ProtocolParams& protocol,
+                                               std::optional<SimulationState> initial = {},
+                                               const ProgressCallback& progress = {});
+
+}  // namespace shearrev::sim

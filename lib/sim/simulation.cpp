@@ -1,0 +1,749 @@
+#include "sim/simulation.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "core/check.hpp"
+#include "sim/pair_forces.hpp"
+#include "sim/units.hpp"
+
+namespace shearrev::sim {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// Portable uniform double in [0, 1) from a 64-bit engine (std::uniform_real_distribution is
+/// implementation-defined; this keeps packings identical across standard libraries).
+double uniform01(std::mt19937_64& rng) { return static_cast<double>(rng() >> 11) * 0x1.0p-53; }
+
+Vec3 translational(std::span<const double> v, int i) {
+  return {v[6 * i], v[6 * i + 1], v[6 * i + 2]};
+}
+Vec3 rotational(std::span<const double> v, int i) {
+  return {v[6 * i + 3], v[6 * i + 4], v[6 * i + 5]};
+}
+void add_to(double* v, int i, const Vec3& f, const Vec3& t) {
+  v[6 * i] += f.x;
+  v[6 * i + 1] += f.y;
+  v[6 * i + 2] += f.z;
+  v[6 * i + 3] += t.x;
+  v[6 * i + 4] += t.y;
+  v[6 * i + 5] += t.z;
+}
+SymTensor virial(const Vec3& r, const Vec3& f, double inv_volume) {
+  SymTensor s;
+  s.xx = r.x * f.x * inv_volume;
+  s.yy = r.y * f.y * inv_volume;
+  s.zz = r.z * f.z * inv_volume;
+  s.xy = 0.5 * (r.x * f.y + r.y * f.x) * inv_volume;
+  s.xz = 0.5 * (r.x * f.z + r.z * f.x) * inv_volume;
+  s.yz = 0.5 * (r.y * f.z + r.z * f.y) * inv_volume;
+  return s;
+}
+/// E_inf r for simple shear u = gammadot z e_x.
+Vec3 strain_rate_times(double shear_rate, const Vec3& r) {
+  return {0.5 * shear_rate * r.z, 0.0, 0.5 * shear_rate * r.x};
+}
+/// 6-vector y = B x for a row-major 6x6 block, x given as 6 doubles.
+void block_times(const Block6& b, const double* x, double* y) {
+  for (int r = 0; r < 6; ++r) {
+    double s = 0.0;
+    for (int c = 0; c < 6; ++c) s += b[r * 6 + c] * x[c];
+    y[r] = s;
+  }
+}
+/// y = B^T x.
+void block_transpose_times(const Block6& b, const double* x, double* y) {
+  for (int c = 0; c < 6; ++c) {
+    double s = 0.0;
+    for (int r = 0; r < 6; ++r) s += b[r * 6 + c] * x[r];
+    y[c] = s;
+  }
+}
+/// Generalised pair force (-R w) for the 12-vector w = (w_i, w_j): returns on i and on j.
+void pair_resistive_force(const PairResistance& rb, const double* wi, const double* wj,
+                          double* fi, double* fj) {
+  double a[6], b[6];
+  block_times(rb.r11, wi, a);
+  block_times(rb.r12, wj, b);
+  for (int k = 0; k < 6; ++k) fi[k] = -(a[k] + b[k]);
+  block_transpose_times(rb.r12, wi, a);
+  block_times(rb.r22, wj, b);
+  for (int k = 0; k < 6; ++k) fj[k] = -(a[k] + b[k]);
+}
+
+LubricationLaw make_lubrication(const SimulationParams& p) {
+  return LubricationLaw{{.regularization = p.lubrication_regularization,
+                         .cutoff = p.lubrication_cutoff,
+                         .tangential = p.lubrication == LubricationModel::kTangential}};
+}
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------------
+// Packing
+// ------------------------------------------------------------------------------------------
+Expected<SimulationState> make_random_packing(const SimulationParams& params) {
+  SHEARREV_RETURN_IF_ERROR(params.validate());
+  const int n = params.n_particles;
+  const double big = params.size_ratio;
+  const double share = params.large_volume_share;
+  // Number of large spheres so that they carry `share` of the particle volume.
+  const double big3 = big * big * big;
+  const double large_number_fraction = (share / big3) / (share / big3 + (1.0 - share));
+  const int n_large = static_cast<int>(std::lround(n * large_number_fraction));
+  const int n_small = n - n_large;
+  const double particle_volume =
+      (4.0 / 3.0) * std::numbers::pi * (n_small + n_large * big3);
+  const double length = std::cbrt(particle_volume / params.volume_fraction);
+  SimulationState s;
+  s.box_size = {length, length, length};
+  s.radii.assign(static_cast<std::size_t>(n), 1.0);
+  for (int i = n_small; i < n; ++i) s.radii[i] = big;
+  std::mt19937_64 rng(params.seed);
+  s.positions.resize(static_cast<std::size_t>(n));
+  for (auto& p : s.positions) {
+    p.x = uniform01(rng) * length;
+    p.y = uniform01(rng) * length;
+    p.z = uniform01(rng) * length;
+  }
+  // Steepest descent on the soft harmonic energy sum overlap^2/2 (Jacobi sweeps, each pair
+  // pushed apart by 0.4 of its overlap shared by both), until the largest overlap < 1e-3 abar.
+  LeesEdwardsBox box(length, length, length);
+  CellList cells;
+  PairList pairs;
+  const NeighborCriterion contacts{.reach_per_abar = 0.0, .reach_fixed = 0.0};
+  std::vector<Vec3> move(static_cast<std::size_t>(n));
+  bool relaxed = false;
+  for (int sweep = 0; sweep < 5000; ++sweep) {
+    cells.build(s.positions, s.radii, box, contacts, pairs);
+    std::fill(move.begin(), move.end(), Vec3{});
+    double worst = 0.0;
+    for (std::size_t p = 0; p < pairs.size(); ++p) {
+      const int i = pairs.first[p];
+      const int j = pairs.second[p];
+      const PairGeometry g =
+          make_pair_geometry(box.separation(s.positions[i], s.positions[j]), s.radii[i],
+                             s.radii[j]);
+      if (g.gap >= 0.0) continue;
+      worst = std::max(worst, -g.reduced_gap);
+      const Vec3 d = (0.4 * 0.5 * (-g.gap)) * g.n;
+      move[i] = move[i] - d;
+      move[j] = move[j] + d;
+    }
+    if (worst < 1e-3) {
+      relaxed = true;
+      break;
+    }
+    for (int i = 0; i < n; ++i) s.positions[i] = box.wrap(s.positions[i] + move[i]);
+  }
+  if (!relaxed && params.volume_fraction < 0.6) {
+    return make_error(ErrorCode::kNumerical,
+                      "packing: overlaps did not relax at phi = {} with N = {} (5000 sweeps)",
+                      params.volume_fraction, n);
+  }
+  for (auto& p : s.positions) p = box.wrap(p);
+  return s;
+}
+
+// ------------------------------------------------------------------------------------------
+// Construction and state
+// ------------------------------------------------------------------------------------------
+Simulation::Simulation(const SimulationParams& params)
+    : params_(params), resistance_(params.solver) {}
+
+Expected<Simulation> Simulation::create(const SimulationParams& params, SimulationState state) {
+  SHEARREV_RETURN_IF_ERROR(params.validate());
+  const std::size_t n = state.positions.size();
+  if (n < 2 || state.radii.size() != n) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "simulation state: {} positions and {} radii (need equal counts >= 2)", n,
+                      state.radii.size());
+  }
+  if (!(state.box_size.x > 0 && state.box_size.y > 0 && state.box_size.z > 0)) {
+    return make_error(ErrorCode::kInvalidArgument, "simulation state: box size must be > 0");
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec3& p = state.positions[i];
+    if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z) ||
+        !(state.radii[i] > 0.0) || !std::isfinite(state.radii[i])) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "simulation state: particle {} has a non-finite position or a radius "
+                        "<= 0",
+                        i);
+    }
+  }
+  double a_max = 0.0;
+  for (double a : state.radii) a_max = std::max(a_max, a);
+  const double min_side = std::min({state.box_size.x, state.box_size.y, state.box_size.z});
+  Simulation sim(params);
+  sim.criterion_.reach_per_abar = params.lubrication_cutoff;
+  double extra = 0.0;
+  if (params.repulsion) {
+    const RepulsionLaw rep{{.amplitude = params.repulsive_force,
+                            .debye_length = params.debye_length}};
+    extra = std::max(0.0, rep.range() - params.lubrication_cutoff * 1.0);
+  }
+  sim.criterion_.reach_fixed = params.verlet_skin + extra;
+  if (2.0 * sim.criterion_.cutoff(a_max, a_max) > min_side) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "simulation box side {} is smaller than twice the interaction reach {} "
+                      "(too few particles or too large a skin)",
+                      min_side, sim.criterion_.cutoff(a_max, a_max));
+  }
+  sim.n_ = static_cast<int>(n);
+  sim.box_ = LeesEdwardsBox(state.box_size.x, state.box_size.y, state.box_size.z);
+  sim.time_ = state.time;
+  sim.steps_ = state.steps;
+  sim.pos_ = std::move(state.positions);
+  sim.radii_ = std::move(state.radii);
+  const bool restart = state.list_positions.size() == n && state.nonaffine_displacement.size() == n;
+  std::sort(state.contacts.begin(), state.contacts.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first < b.first : a.second < b.second;
+  });
+  if (restart) {
+    sim.rebuild_list(state.list_positions, state.list_strain, state.contacts);
+    sim.nonaffine_ = std::move(state.nonaffine_displacement);
+    sim.strain_travel_ = state.strain_travel;
+  } else {
+    sim.rebuild_list(sim.pos_, state.strain, state.contacts);
+  }
+  sim.box_.set_strain(state.strain);
+  sim.v0_.assign(6 * n, 0.0);
+  sim.v1_.assign(6 * n, 0.0);
+  sim.pos1_.resize(n);
+  return sim;
+}
+
+std::vector<ContactRecord> Simulation::contact_history() const {
+  std::vector<ContactRecord> out;
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const Vec3& xi = xi_t_[p];
+    const int i = pairs_.first[p];
+    const int j = pairs_.second[p];
+    const Vec3 r = box_.separation(pos_[i], pos_[j]);
+    if (norm(r) < radii_[i] + radii_[j] || xi.x != 0.0 || xi.y != 0.0 || xi.z != 0.0) {
+      out.push_back({pairs_.first[p], pairs_.second[p], xi});
+    }
+  }
+  return out;
+}
+
+void Simulation::rebuild_list(std::span<const Vec3> reference, double reference_strain,
+                              const std::vector<ContactRecord>& history) {
+  const auto t0 = Clock::now();
+  const double current_strain = box_.strain();
+  box_.set_strain(reference_strain);
+  cells_.build(reference, radii_, box_, criterion_, pairs_);
+  box_.set_strain(current_strain);
+  list_pos_.assign(reference.begin(), reference.end());
+  list_strain_ = reference_strain;
+  nonaffine_.assign(static_cast<std::size_t>(n_), Vec3{});
+  strain_travel_ = 0.0;
+  xi_t_.assign(pairs_.size(), Vec3{});
+  // Both lists are in lexicographic order: merge.
+  std::size_t h = 0;
+  for (std::size_t p = 0; p < pairs_.size() && h < history.size(); ++p) {
+    const auto key = std::pair(pairs_.first[p], pairs_.second[p]);
+    while (h < history.size() && std::pair(history[h].first, history[h].second) < key) ++h;
+    if (h < history.size() && std::pair(history[h].first, history[h].second) == key) {
+      xi_t_[p] = history[h].tangential_displacement;
+    }
+  }
+  resistance_.set_pattern(n_, pairs_.first, pairs_.second);
+  ++diag_.list_rebuilds;
+  diag_.seconds_neighbors += seconds_since(t0);
+}
+
+SimulationState Simulation::state() const {
+  SimulationState s;
+  s.positions = pos_;
+  s.radii = radii_;
+  s.box_size = {box_.lx(), box_.ly(), box_.lz()};
+  s.strain = box_.strain();
+  s.time = time_;
+  s.steps = steps_;
+  s.contacts = contact_history();
+  s.list_positions = list_pos_;
+  s.list_strain = list_strain_;
+  s.nonaffine_displacement = nonaffine_;
+  s.strain_travel = strain_travel_;
+  return s;
+}
+
+double Simulation::normal_stiffness(double shear_rate) const {
+  return params_.stiffness_scaling == StiffnessScaling::kRate
+             ? params_.normal_stiffness * std::abs(shear_rate)
+             : params_.normal_stiffness;
+}
+
+double Simulation::contact_relaxation_time(double shear_rate) const {
+  // Dashpot at contact XA = a g1(1)/delta = 0.25/delta (unit spheres) against kn * abar.
+  const double kn = normal_stiffness(shear_rate);
+  return kn > 0 ? (0.25 / params_.lubrication_regularization) / kn : 0.0;
+}
+
+// ------------------------------------------------------------------------------------------
+// Assembly and solve
+// ------------------------------------------------------------------------------------------
+template <class Friction, bool kRepulsion>
+void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
+                          double* parts) {
+  const LubricationLaw lub = make_lubrication(params_);
+  const NormalContactLaw spring{{.stiffness = kn}};
+  const double kt = kn * params_.tangential_stiffness_ratio;
+  const RepulsionLaw rep{{.amplitude = params_.repulsive_force,
+                          .debye_length = params_.debye_length}};
+  const std::size_t dim = 6 * static_cast<std::size_t>(n_);
+  double* part_e = parts;
+  double* part_c = parts != nullptr ? parts + dim : nullptr;
+  double* part_r = parts != nullptr ? parts + 2 * dim : nullptr;
+  const double cutoff = params_.lubrication_cutoff;
+  const double rep_range = kRepulsion ? rep.range() : 0.0;
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int i = pairs_.first[p];
+    const int j = pairs_.second[p];
+    const Vec3 r = box_.separation(x[i], x[j]);
+    const double ai = radii_[i];
+    const double aj = radii_[j];
+    const double abar = 0.5 * (ai + aj);
+    const double reach = std::max(abar * (2.0 + cutoff), ai + aj + rep_range);
+    if (dot(r, r) >= reach * reach) continue;
+    const PairGeometry g = make_pair_geometry(r, ai, aj);
+    if (g.reduced_gap < cutoff) {
+      const PairResistance rb = lub.evaluate(g);
+      resistance_.add_pair(p, rb);
+      // -R e_E with e_E = (0, 0, E r, 0): only the U_j columns are driven.
+      const Vec3 er = strain_rate_times(shear_rate, r);
+      const double wj[6] = {er.x, er.y, er.z, 0.0, 0.0, 0.0};
+      const double wi[6] = {0, 0, 0, 0, 0, 0};
+      double fi[6], fj[6];
+      pair_resistive_force(rb, wi, wj, fi, fj);
+      for (int k = 0; k < 6; ++k) {
+        rhs[6 * i + k] += fi[k];
+        rhs[6 * j + k] += fj[k];
+      }
+      if (part_e != nullptr) {
+        for (int k = 0; k < 6; ++k) {
+          part_e[6 * i + k] += fi[k];
+          part_e[6 * j + k] += fj[k];
+        }
+      }
+    }
+    if (g.gap < 0.0) {
+      const double fn = spring.evaluate(g);
+      Vec3 fi = (-fn) * g.n;
+      Vec3 ti{};
+      Vec3 tj{};
+      if constexpr (Friction::kHasTangential) {
+        const Vec3 ft = (kt * g.abar) * xi_t_[p];
+        fi = fi + ft;
+        ti = cross((g.ai) * g.n, ft);
+        tj = cross((g.aj) * g.n, ft);
+      }
+      const Vec3 fj = -1.0 * fi;
+      add_to(rhs, i, fi, ti);
+      add_to(rhs, j, fj, tj);
+      if (part_c != nullptr) {
+        add_to(part_c, i, fi, ti);
+        add_to(part_c, j, fj, tj);
+      }
+    }
+    if constexpr (kRepulsion) {
+      const double fr = rep.evaluate(g);
+      if (fr > 0.0) {
+        const Vec3 fi = (-fr) * g.n;
+        add_to(rhs, i, fi, {});
+        add_to(rhs, j, -1.0 * fi, {});
+        if (part_r != nullptr) {
+          add_to(part_r, i, fi, {});
+          add_to(part_r, j, -1.0 * fi, {});
+        }
+      }
+    }
+  }
+}
+
+void Simulation::dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs,
+                                   double* parts) {
+  const double kn = normal_stiffness(shear_rate);
+  const double mu = params_.friction_coefficient;
+  switch (params_.friction) {
+    case FrictionModel::kNone:
+      params_.repulsion ? assemble<NoFriction, true>(x, shear_rate, kn, rhs, parts)
+                        : assemble<NoFriction, false>(x, shear_rate, kn, rhs, parts);
+      break;
+    case FrictionModel::kCoulomb:
+      (void)mu;
+      params_.repulsion ? assemble<CoulombFriction, true>(x, shear_rate, kn, rhs, parts)
+                        : assemble<CoulombFriction, false>(x, shear_rate, kn, rhs, parts);
+      break;
+    case FrictionModel::kCriticalLoad:
+      params_.repulsion ? assemble<CriticalLoadFriction, true>(x, shear_rate, kn, rhs, parts)
+                        : assemble<CriticalLoadFriction, false>(x, shear_rate, kn, rhs, parts);
+      break;
+  }
+}
+
+Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
+                                    std::span<double> vel, std::vector<double>* rhs_parts) {
+  auto t0 = Clock::now();
+  box_.set_strain(strain);
+  resistance_.clear_values();
+  std::fill(vel.begin(), vel.end(), 0.0);
+  const double drag = params_.drag_coefficient;
+  for (int i = 0; i < n_; ++i) {
+    const double a = radii_[i];
+    for (int k = 0; k < 3; ++k) resistance_.add_diagonal_entry(i, k, drag * a);
+    for (int k = 3; k < 6; ++k) resistance_.add_diagonal_entry(i, k, drag * (4.0 / 3.0) * a * a * a);
+  }
+  double* parts = nullptr;
+  if (rhs_parts != nullptr) {
+    rhs_parts->assign(18 * static_cast<std::size_t>(n_), 0.0);
+    parts = rhs_parts->data();
+  }
+  dispatch_assemble(x, shear_rate, vel.data(), parts);
+  diag_.seconds_assembly += seconds_since(t0);
+  t0 = Clock::now();
+  Status st = resistance_.factorize();
+  diag_.seconds_factorize += seconds_since(t0);
+  ++diag_.factorizations;
+  if (!st) {
+    return st.error().with_context(
+        fmt::format("step {} (strain {:.6g}, time {:.6g})", steps_, strain, time_));
+  }
+  t0 = Clock::now();
+  SHEARREV_RETURN_IF_ERROR(resistance_.solve(vel));
+  diag_.seconds_solve += seconds_since(t0);
+  for (std::size_t k = 0; k < vel.size(); ++k) {
+    if (!std::isfinite(vel[k])) {
+      return make_error(ErrorCode::kNumerical,
+                        "step {} (strain {:.6g}): non-finite velocity of particle {}", steps_,
+                        strain, k / 6);
+    }
+  }
+  return Status::ok();
+}
+
+double Simulation::max_sliding_velocity(std::span<const Vec3> x, double shear_rate,
+                                        std::span<const double> vel) const {
+  double vmax = 0.0;
+  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int i = pairs_.first[p];
+    const int j = pairs_.second[p];
+    const Vec3 r = box_.separation(x[i], x[j]);
+    const double contact = radii_[i] + radii_[j];
+    if (dot(r, r) >= contact * contact) continue;
+    const Vec3 n = (1.0 / norm(r)) * r;
+    const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
+    const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
+                   radii_[j] * (rotational(vel, j) + omega_inf);
+    const Vec3 v = du - cross(w, n);
+    const Vec3 vt = v - dot(v, n) * n;
+    vmax = std::max(vmax, norm(vt));
+  }
+  return vmax;
+}
+
+template <class Friction>
+void Simulation::update_tangential(std::span<const Vec3> x, double shear_rate,
+                                   std::span<const double> vel, double dt, double /*kn*/) {
+  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int i = pairs_.first[p];
+    const int j = pairs_.second[p];
+    const Vec3 r = box_.separation(x[i], x[j]);
+    const double contact = radii_[i] + radii_[j];
+    if (dot(r, r) >= contact * contact) {
+      xi_t_[p] = {};
+      continue;
+    }
+    const Vec3 n = (1.0 / norm(r)) * r;
+    const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
+    const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
+                   radii_[j] * (rotational(vel, j) + omega_inf);
+    const Vec3 v = du - cross(w, n);
+    const Vec3 vt = v - dot(v, n) * n;
+    xi_t_[p] = xi_t_[p] + dt * vt;
+  }
+}
+
+template <class Friction>
+void Simulation::apply_friction(std::span<const Vec3> x, double kn) {
+  Friction law{};
+  if constexpr (std::is_same_v<Friction, CoulombFriction>) {
+    law.mu = params_.friction_coefficient;
+  } else if constexpr (std::is_same_v<Friction, CriticalLoadFriction>) {
+    law.mu = params_.friction_coefficient;
+    law.critical_load = params_.critical_load;
+  }
+  const double kt = kn * params_.tangential_stiffness_ratio;
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int i = pairs_.first[p];
+    const int j = pairs_.second[p];
+    const Vec3 r = box_.separation(x[i], x[j]);
+    const double contact = radii_[i] + radii_[j];
+    if (dot(r, r) >= contact * contact) {
+      xi_t_[p] = {};
+      continue;
+    }
+    const PairGeometry g = make_pair_geometry(r, radii_[i], radii_[j]);
+    const double fn = kn * g.abar * (-g.gap);
+    apply_friction_law(law, fn, kt * g.abar, g.n, xi_t_[p]);
+  }
+}
+
+// ------------------------------------------------------------------------------------------
+// Time step
+// ------------------------------------------------------------------------------------------
+Status Simulation::step(double shear_rate, double max_strain_step, StressSample* sample) {
+  if (!(shear_rate != 0.0) || !std::isfinite(shear_rate)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "step: shear rate must be finite and nonzero (got {})", shear_rate);
+  }
+  const double rate = std::abs(shear_rate);
+  // Verlet criterion: pair separations change by at most 2 max|non-affine displacement| plus
+  // the affine change |strain travelled| * reach.
+  double max_na = 0.0;
+  for (const Vec3& d : nonaffine_) max_na = std::max(max_na, dot(d, d));
+  double a_max = 0.0;
+  for (double a : radii_) a_max = std::max(a_max, a);
+  const double reach = criterion_.cutoff(a_max, a_max);
+  if (2.0 * std::sqrt(max_na) + strain_travel_ * reach > 0.9 * params_.verlet_skin) {
+    rebuild_list(pos_, box_.strain(), contact_history());
+  }
+  const double strain0 = box_.strain();
+  // Predictor.
+  SHEARREV_RETURN_IF_ERROR(
+      solve_velocities(pos_, strain0, shear_rate, v0_, sample != nullptr ? &rhs_parts_ : nullptr));
+  if (sample != nullptr) {
+    const auto t0 = Clock::now();
+    *sample = compute_stress(shear_rate, v0_, rhs_parts_);
+    diag_.seconds_forces += seconds_since(t0);
+  }
+  double vmax = 0.0;
+  for (int i = 0; i < n_; ++i) vmax = std::max(vmax, norm(translational(v0_, i)));
+  const double vslide = params_.friction == FrictionModel::kNone
+                            ? 0.0
+                            : max_sliding_velocity(pos_, shear_rate, v0_);
+  double dt = params_.max_displacement / std::max({vmax, vslide, rate});
+  dt = std::min(dt, params_.dt_max / rate);
+  if (dt * rate < params_.dt_min) {
+    return make_error(ErrorCode::kNumerical,
+                      "step {} (strain {:.6g}): time step collapsed to {:.3g} strain < dt_min = "
+                      "{:.3g} (max non-affine velocity {:.3g}, sliding velocity {:.3g}); the "
+                      "contacts are too stiff or the overlaps ran away",
+                      steps_, strain0, dt * rate, params_.dt_min, vmax, vslide);
+  }
+  dt = std::min(dt, max_strain_step / rate);
+  for (int i = 0; i < n_; ++i) {
+    const Vec3 u = translational(v0_, i) + Vec3{shear_rate * pos_[i].z, 0.0, 0.0};
+    pos1_[i] = pos_[i] + dt * u;
+  }
+  const double strain1 = strain0 + shear_rate * dt;
+  const double kn = normal_stiffness(shear_rate);
+  auto t0 = Clock::now();
+  box_.set_strain(strain0);
+  switch (params_.friction) {
+    case FrictionModel::kNone: break;
+    case FrictionModel::kCoulomb:
+      update_tangential<CoulombFriction>(pos_, shear_rate, v0_, dt, kn);
+      box_.set_strain(strain1);
+      apply_friction<CoulombFriction>(pos1_, kn);
+      break;
+    case FrictionModel::kCriticalLoad:
+      update_tangential<CriticalLoadFriction>(pos_, shear_rate, v0_, dt, kn);
+      box_.set_strain(strain1);
+      apply_friction<CriticalLoadFriction>(pos1_, kn);
+      break;
+  }
+  diag_.seconds_forces += seconds_since(t0);
+  // Corrector.
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos1_, strain1, shear_rate, v1_, nullptr));
+  for (int i = 0; i < n_; ++i) {
+    const Vec3 u0 = translational(v0_, i);
+    const Vec3 u1 = translational(v1_, i);
+    const Vec3 affine0{shear_rate * pos_[i].z, 0.0, 0.0};
+    const Vec3 affine1{shear_rate * pos1_[i].z, 0.0, 0.0};
+    const Vec3 na = (0.5 * dt) * (u0 + u1);
+    pos_[i] = pos_[i] + na + (0.5 * dt) * (affine0 + affine1);
+    nonaffine_[i] = nonaffine_[i] + na;
+  }
+  box_.set_strain(strain1);
+  for (auto& p : pos_) p = box_.wrap(p);
+  t0 = Clock::now();
+  switch (params_.friction) {
+    case FrictionModel::kNone: break;
+    case FrictionModel::kCoulomb: apply_friction<CoulombFriction>(pos_, kn); break;
+    case FrictionModel::kCriticalLoad: apply_friction<CriticalLoadFriction>(pos_, kn); break;
+  }
+  diag_.seconds_forces += seconds_since(t0);
+  strain_travel_ += rate * dt;
+  time_ += dt;
+  ++steps_;
+  ++diag_.steps;
+  const double dts = dt * rate;
+  diag_.min_dt = diag_.steps == 1 ? dts : std::min(diag_.min_dt, dts);
+  diag_.max_dt = std::max(diag_.max_dt, dts);
+  return Status::ok();
+}
+
+Expected<std::vector<double>> Simulation::velocities(double shear_rate) {
+  std::vector<double> v(6 * static_cast<std::size_t>(n_));
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, box_.strain(), shear_rate, v, nullptr));
+  return v;
+}
+
+Expected<StressSample> Simulation::measure(double shear_rate) {
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, box_.strain(), shear_rate, v0_, &rhs_parts_));
+  return compute_stress(shear_rate, v0_, rhs_parts_);
+}
+
+// ------------------------------------------------------------------------------------------
+// Stress
+// ------------------------------------------------------------------------------------------
+StressSample Simulation::compute_stress(double shear_rate, std::span<const double> vel,
+                                        const std::vector<double>& rhs_parts) {
+  const std::size_t dim = 6 * static_cast<std::size_t>(n_);
+  // By-source velocities: V_E and V_contact by back-substitution with the current factor;
+  // V_repulsion by linearity.
+  std::vector<double> v_e(rhs_parts.begin(), rhs_parts.begin() + static_cast<std::ptrdiff_t>(dim));
+  std::vector<double> v_c(rhs_parts.begin() + static_cast<std::ptrdiff_t>(dim),
+                          rhs_parts.begin() + static_cast<std::ptrdiff_t>(2 * dim));
+  Status st = resistance_.solve(v_e);
+  SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
+  st = resistance_.solve(v_c);
+  SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
+  std::vector<double> v_r(dim);
+  for (std::size_t k = 0; k < dim; ++k) v_r[k] = vel[k] - v_e[k] - v_c[k];
+
+  const LubricationLaw lub = make_lubrication(params_);
+  const double kn = normal_stiffness(shear_rate);
+  const double kt = kn * params_.tangential_stiffness_ratio;
+  const RepulsionLaw rep{{.amplitude = params_.repulsive_force,
+                          .debye_length = params_.debye_length}};
+  const double inv_v = 1.0 / box_.volume();
+  const double cutoff = params_.lubrication_cutoff;
+  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
+  StressSample s;
+  s.strain = box_.strain();
+  s.time = time_;
+  s.shear_rate = shear_rate;
+  int contacts = 0;
+  int frictional = 0;
+  double overlap_sum = 0.0;
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int i = pairs_.first[p];
+    const int j = pairs_.second[p];
+    const Vec3 r = box_.separation(pos_[i], pos_[j]);
+    const double abar = 0.5 * (radii_[i] + radii_[j]);
+    const double reach = std::max(abar * (2.0 + cutoff),
+                                  radii_[i] + radii_[j] + (params_.repulsion ? rep.range() : 0.0));
+    if (dot(r, r) >= reach * reach) continue;
+    const PairGeometry g = make_pair_geometry(r, radii_[i], radii_[j]);
+    const bool touching = g.gap < 0.0;
+    const Vec3 er = strain_rate_times(shear_rate, r);
+    if (g.reduced_gap < cutoff) {
+      const PairResistance rb = lub.evaluate(g);
+      auto force_from = [&](std::span<const double> v, bool add_affine, double* fi, double* fj) {
+        double wi[6], wj[6];
+        for (int k = 0; k < 6; ++k) {
+          wi[k] = v[6 * i + k];
+          wj[k] = v[6 * j + k];
+        }
+        if (add_affine) {
+          wj[0] += er.x;
+          wj[1] += er.y;
+          wj[2] += er.z;
+        }
+        pair_resistive_force(rb, wi, wj, fi, fj);
+        double diss = 0.0;
+        for (int k = 0; k < 6; ++k) diss -= fi[k] * wi[k] + fj[k] * wj[k];
+        return diss;
+      };
+      double fi[6], fj[6];
+      s.dissipation += force_from(vel, true, fi, fj);
+      const SymTensor total = virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+      (touching ? s.by_type.contact : s.by_type.hydrodynamic) += total;
+      force_from(v_e, true, fi, fj);
+      s.by_source.hydrodynamic += virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+      force_from(v_c, false, fi, fj);
+      s.by_source.contact += virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+      force_from(v_r, false, fi, fj);
+      s.by_source.repulsion += virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+    }
+    const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
+    if (touching) {
+      ++contacts;
+      const double overlap = -g.reduced_gap;
+      overlap_sum += overlap;
+      s.max_overlap = std::max(s.max_overlap, overlap);
+      const double fn = kn * g.abar * (-g.gap);
+      Vec3 fi = (-fn) * g.n;
+      if (params_.friction != FrictionModel::kNone) {
+        const Vec3 ft = (kt * g.abar) * xi_t_[p];
+        fi = fi + ft;
+        const bool is_frictional = params_.friction == FrictionModel::kCoulomb
+                                       ? params_.friction_coefficient > 0.0
+                                       : fn > params_.critical_load;
+        if (is_frictional) ++frictional;
+      }
+      const SymTensor c = virial(r, fi, inv_v);
+      s.by_type.contact += c;
+      s.by_source.contact += c;
+      const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
+                     radii_[j] * (rotational(vel, j) + omega_inf);
+      s.elastic_power += dot(fi, du - cross(w, g.n));
+    }
+    if (params_.repulsion) {
+      const double fr = rep.evaluate(g);
+      if (fr > 0.0) {
+        const Vec3 fi = (-fr) * g.n;
+        const SymTensor c = virial(r, fi, inv_v);
+        s.by_type.repulsion += c;
+        s.by_source.repulsion += c;
+        s.elastic_power += dot(fi, du);
+      }
+    }
+  }
+  const double drag = params_.drag_coefficient;
+  for (int i = 0; i < n_; ++i) {
+    const double a = radii_[i];
+    const Vec3 u = translational(vel, i);
+    const Vec3 w = rotational(vel, i);
+    s.dissipation += drag * (a * dot(u, u) + (4.0 / 3.0) * a * a * a * dot(w, w));
+  }
+  const SymTensor particles = s.by_type.total();
+  s.power_input = box_.volume() * shear_rate * particles.xz;
+  s.particle_pressure = -particles.trace() / 3.0;
+  // Solvent: 2 eta0 E_inf = gammadot/(6 pi) (e_x e_z + e_z e_x) in F/a^2.
+  const double solvent = shear_rate / kSixPi;
+  s.by_type.hydrodynamic.xz += solvent;
+  s.by_source.hydrodynamic.xz += solvent;
+  s.total = s.by_type.total();
+  const double to_eta = kSixPi / shear_rate;
+  s.eta_r = s.total.xz * to_eta;
+  s.eta_hydro = s.by_type.hydrodynamic.xz * to_eta;
+  s.eta_contact = s.by_type.contact.xz * to_eta;
+  s.eta_repulsion = s.by_type.repulsion.xz * to_eta;
+  s.eta_hydro_source = s.by_source.hydrodynamic.xz * to_eta;
+  s.eta_contact_source = s.by_source.contact.xz * to_eta;
+  s.eta_repulsion_source = s.by_source.repulsion.xz * to_eta;
+  s.stress_reduced = s.total.xz;
+  s.n1 = s.total.xx - s.total.zz;
+  s.n2 = s.total.zz - s.total.yy;
+  s.contact_number = 2.0 * contacts / n_;
+  s.frictional_contact_number = 2.0 * frictional / n_;
+  s.mean_overlap = contacts > 0 ? overlap_sum / contacts : 0.0;
+  diag_.max_overlap = std::max(diag_.max_overlap, s.max_overlap);
+  return s;
+}
+
+}  // namespace shearrev::sim

@@ -1,0 +1,418 @@
+#include "reversal/analysis.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "reversal/trace_builder.hpp"
+
+namespace shearrev::reversal {
+namespace {
+
+using testing::build_trace;
+using testing::model_window_mean;
+using testing::TraceSpec;
+
+ReversalOptions options_for(const TraceSpec& spec) {
+  ReversalOptions o;
+  o.eta0_Pa_s = spec.eta0;
+  return o;
+}
+
+bool has_warning(const ReversalResult& r, const std::string& text) {
+  for (const auto& w : r.warnings) {
+    if (w.find(text) != std::string::npos) return true;
+  }
+  return false;
+}
+
+// Noise budget of the default spec: stress noise 0.5 Pa at 2 kHz and rate 1/s with eta0 = 1 is
+// an eta_rev noise of 0.5 per sample; the hydrodynamic window (0.19 strain = 380 samples) gives
+// a standard error of 0.026 per reversal, 0.013 over 4 reversals, i.e. 0.13 % of eta_H = 10.
+
+TEST(AnalyzeReversals, RecoversEtaHWithinOnePercentWhenContactsRecoverAfterTheWindow) {
+  TraceSpec spec;  // gamma_d = 0.2: the window 0.01..0.2 sees the plateau only
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  ASSERT_EQ(result->reversals.size(), 4u);
+  EXPECT_EQ(result->summary.n_reversals, 4u);
+  // 1 % is ~8 standard errors (see the noise budget above).
+  EXPECT_NEAR(result->summary.eta_H, spec.eta_H, 0.01 * spec.eta_H);
+  // eta_inf: the model at gamma = 9..10 is eta_H + eta_C (1 - O(1e-5)); window of 2000 samples.
+  EXPECT_NEAR(result->summary.eta_inf, spec.eta_H + spec.eta_C, 0.005 * (spec.eta_H + spec.eta_C));
+  EXPECT_NEAR(result->summary.eta_C, spec.eta_C, 0.01 * spec.eta_C);
+  for (std::size_t k = 0; k < 4; ++k) {
+    const ReversalRecord& r = result->reversals[k];
+    EXPECT_EQ(r.index, k + 1);
+    // Sharp corners at 2 kHz: the intersection is good to a small fraction of a sample.
+    EXPECT_NEAR(r.time_s, built.reversal_times[k], 5e-5);
+    EXPECT_NEAR(std::abs(r.shear_rate_1_per_s), 1.0, 1e-4);
+    EXPECT_GT(r.eta_H_stderr, 0.0);
+    EXPECT_LT(r.eta_H_stderr, 0.1);
+    EXPECT_NEAR(r.eta_C_stderr, std::hypot(r.eta_H_stderr, r.eta_inf_stderr), 1e-12);
+    // No artefact: the window starts at its nominal 0.01.
+    EXPECT_NEAR(r.window_start_strain, 0.01, 1e-3);
+    // Steady stress before the reversal: sign of the leg before times (eta_H + eta_C) eta0 rate.
+    const double sign_before = (k % 2 == 0) ? 1.0 : -1.0;
+    EXPECT_NEAR(r.stress_before_Pa, sign_before * 30.0, 0.15);
+    // eta just before the reversal equals eta_inf after it (no offset).
+    EXPECT_NEAR(r.diagnostics.eta_before, r.eta_inf, 0.2);
+  }
+  // Summary standard error is the spread across reversals: comparable to a single reversal's
+  // error over sqrt(4), within the (large) scatter of a 4-value standard deviation.
+  EXPECT_GT(result->summary.eta_H_stderr, 0.0);
+  EXPECT_LT(result->summary.eta_H_stderr, 0.1);
+  EXPECT_FALSE(has_warning(*result, "hydrodynamic window starts"));
+  EXPECT_FALSE(result->brief_report().empty());
+}
+
+TEST(AnalyzeReversals, QuantifiesTheWindowBiasWhenContactRecoveryStartsInsideIt) {
+  // gamma_d = 0.1 < 0.2: the window averages eta_C (1 - exp(-(gamma - 0.1)/gamma_c)) over
+  // 0.1..0.2 as well. Analytically the bias is
+  //   eta_C / 0.19 * (0.1 - gamma_c (1 - exp(-0.1 / gamma_c))) = 0.03587 eta_C
+  // for gamma_c = 0.7, i.e. 0.717 here, 7.2 % of eta_H = 10: the read-off overestimates eta_H.
+  TraceSpec spec;
+  spec.gamma_d = 0.1;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  const double expected_bias = 0.03587 * spec.eta_C;
+  EXPECT_NEAR(model_window_mean(spec, 0.01, 0.2) - spec.eta_H, expected_bias, 1e-3);
+  // Noise: 0.013 summary error; the first sample of the window sits up to half a sample
+  // (2.5e-4 strain) off 0.01. Allow 0.04 (0.4 % of eta_H) around the analytic bias.
+  EXPECT_NEAR(result->summary.eta_H - spec.eta_H, expected_bias, 0.04);
+  EXPECT_GT(result->summary.eta_H - spec.eta_H, 0.05 * spec.eta_H);
+}
+
+TEST(AnalyzeReversals, FindsNoContactPartForANewtonianFluidWithinTwoStandardErrors) {
+  TraceSpec spec;
+  spec.eta_H = 5.0;
+  spec.eta_C = 0.0;
+  spec.stress_noise_Pa = 0.3;
+  spec.noise_correlation = 0.9;  // correlated noise: block averaging must see through it
+  spec.legs = 7;
+  spec.seed = 11;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  const ReversalSummary& s = result->summary;
+  EXPECT_EQ(s.n_reversals, 6u);
+  EXPECT_LT(std::abs(s.eta_C), 2.0 * s.eta_C_stderr) << s.eta_C << " +- " << s.eta_C_stderr;
+  EXPECT_NEAR(s.eta_H, spec.eta_H, 0.01 * spec.eta_H);
+  EXPECT_NEAR(s.eta_inf, spec.eta_H, 0.01 * spec.eta_H);
+  // With AR(1) coefficient 0.9 the correlation time is ~19 samples: a per-reversal error that
+  // ignored it would be sqrt(19) = 4.4x too small. The block-averaged error must be at least
+  // twice the naive one.
+  const ReversalRecord& r = result->reversals[0];
+  const double naive = 0.3 / std::sqrt(static_cast<double>(r.diagnostics.hydro_samples)) /
+                       (spec.eta0 * spec.rate);
+  EXPECT_GT(r.eta_H_stderr, 2.0 * naive);
+  // Recovery strains are meaningless without a contact part.
+  for (const auto& rev : result->reversals) {
+    if (!(rev.eta_C > 0.0)) {
+      EXPECT_TRUE(std::isnan(rev.diagnostics.recovery_50_strain));
+    }
+  }
+}
+
+TEST(AnalyzeReversals, CarriesTheRateSignSoBothDirectionsGiveAPositiveViscosity) {
+  TraceSpec spec;
+  spec.first_sign = -1.0;  // start-up leg runs backwards
+  spec.legs = 4;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  ASSERT_EQ(result->reversals.size(), 3u);
+  EXPECT_GT(result->reversals[0].shear_rate_1_per_s, 0.0);
+  EXPECT_LT(result->reversals[1].shear_rate_1_per_s, 0.0);
+  EXPECT_GT(result->reversals[2].shear_rate_1_per_s, 0.0);
+  for (const auto& r : result->reversals) {
+    EXPECT_NEAR(r.eta_H, spec.eta_H, 0.02 * spec.eta_H);
+    EXPECT_NEAR(r.eta_inf, 30.0, 0.01 * 30.0);
+  }
+  // Stress before reversal 1 is on the negative start-up leg.
+  EXPECT_LT(result->reversals[0].stress_before_Pa, 0.0);
+  EXPECT_TRUE(result->legs[0].starts_from_rest);
+  EXPECT_LT(result->legs[0].rate, 0.0);
+  // Curves for both signs, +1 first.
+  ASSERT_EQ(result->curves.size(), 2u);
+  EXPECT_EQ(result->curves[0].rate_sign, +1);
+  EXPECT_EQ(result->curves[1].rate_sign, -1);
+}
+
+TEST(AnalyzeReversals, DividesByTheRateOverrideWithEachLegsSign) {
+  TraceSpec spec;
+  spec.legs = 3;
+  const auto built = build_trace(spec);
+  ReversalOptions o = options_for(spec);
+  o.nominal_rate_1_per_s = 1.03;  // 3 % above the actual motor rate: still above the 95 % mask
+  auto result = analyze_reversals(built.trace, o);
+  ASSERT_TRUE(result) << result.error().message;
+  EXPECT_DOUBLE_EQ(result->reversals[0].shear_rate_1_per_s, -1.03);
+  EXPECT_DOUBLE_EQ(result->reversals[1].shear_rate_1_per_s, +1.03);
+  EXPECT_NEAR(result->reversals[0].fitted_rate_1_per_s, -1.0, 1e-4);
+  EXPECT_DOUBLE_EQ(result->summary.shear_rate_1_per_s, 1.03);
+  // eta scales as 1/rate: 10/1.03 = 9.709 (0.13 % noise).
+  EXPECT_NEAR(result->summary.eta_H, spec.eta_H / 1.03, 0.005 * spec.eta_H);
+  EXPECT_FALSE(has_warning(*result, "--rate"));  // 3 % < 5 % mismatch threshold
+
+  o.nominal_rate_1_per_s = 1.2;
+  o.rate_mask_fraction = 0.5;  // so the 20 % slower motor is not masked away entirely
+  auto mismatched = analyze_reversals(built.trace, o);
+  ASSERT_TRUE(mismatched) << mismatched.error().message;
+  EXPECT_TRUE(has_warning(*mismatched, "--rate 1.2 1/s differs by 16.7 %"));
+}
+
+TEST(AnalyzeReversals, RefusesARateOverrideThatMasksEverySample) {
+  TraceSpec spec;
+  spec.legs = 3;
+  const auto built = build_trace(spec);
+  ReversalOptions o = options_for(spec);
+  o.nominal_rate_1_per_s = 2.0;  // motor runs at half of it: below 95 % everywhere
+  auto result = analyze_reversals(built.trace, o);
+  ASSERT_FALSE(result);
+  EXPECT_NE(result.error().message.find("every sample of leg 0"),
+            std::string::npos)
+      << result.error().message;
+}
+
+TEST(AnalyzeReversals, MasksAFiveMillisecondMotorRampAtFivePerSecond) {
+  // ARES-G2 velocity step 5 ms at 5 /s (physics.md §2.4): the motor reaches full speed 2.5 ms
+  // after the velocity zero, at measured strain 5 * 2.5e-3 = 0.0125 from the intersection apex.
+  TraceSpec spec;
+  spec.rate = 5.0;
+  spec.ramp_s = 5e-3;
+  spec.dt_s = 1e-4;  // 10 kHz
+  spec.stress_noise_Pa = 1.0;
+  spec.legs = 5;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  for (const auto& r : result->reversals) {
+    // Rounded apex, symmetric ramp: the lines still meet at the nominal instant.
+    EXPECT_NEAR(r.time_s, built.reversal_times[r.index - 1], 2e-5);
+    // The window starts after the ramp (0.0125) and the local-rate window, well below 0.05.
+    EXPECT_GT(r.window_start_strain, 0.0125);
+    EXPECT_LT(r.window_start_strain, 0.02);
+    EXPECT_GT(r.diagnostics.masked_samples, 0u);
+  }
+  EXPECT_FALSE(has_warning(*result, "hydrodynamic window starts"));
+  // Noise: 1 Pa / (5 * 1) = 0.2 per sample, 380 samples per window, 4 reversals: 0.005.
+  EXPECT_NEAR(result->summary.eta_H, spec.eta_H, 0.01 * spec.eta_H);
+
+  // Without the rate mask the ramp's slow samples (stress eta_H v < eta_H rate) enter the window.
+  ReversalOptions unmasked = options_for(spec);
+  unmasked.rate_mask_fraction = 1e-3;
+  auto biased = analyze_reversals(built.trace, unmasked);
+  ASSERT_TRUE(biased) << biased.error().message;
+  EXPECT_LT(biased->summary.eta_H, result->summary.eta_H);
+}
+
+TEST(AnalyzeReversals, MasksFiveTransducerTimeConstantsAfterEachReversal) {
+  TraceSpec spec;
+  spec.rate = 2.0;
+  spec.tau_s = 2e-3;  // 5 tau = 10 ms = strain 0.02 at 2 /s
+  spec.stress_noise_Pa = 0.1;
+  spec.dt_s = 2e-4;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  for (const auto& r : result->reversals) {
+    // First sample at or after 10 ms: 0.02 + at most one sample (4e-4 strain).
+    EXPECT_NEAR(r.window_start_strain, 0.02, 5e-4);
+  }
+  // The lagged step of size eta_inf + eta_H = 40 leaves 40 e^-5 = 0.27 at 5 tau; averaged over
+  // the 90 ms window it biases eta_H by 40 * 2 ms * e^-5 / 90 ms = 0.006 (0.06 %). Allow 0.3 %.
+  const double masked_error = std::abs(result->summary.eta_H - spec.eta_H);
+  EXPECT_LT(masked_error, 0.003 * spec.eta_H);
+  EXPECT_FALSE(has_warning(*result, "hydrodynamic window starts"));
+
+  // Without the time-constant mask the window starts at 0.01 = 2.5 tau: bias
+  // 40 * 2 ms * e^-2.5 / 95 ms = 0.069, ten times more, with the same noise realisation.
+  ReversalOptions o = options_for(spec);
+  o.lag_mask_time_constants = 0.0;
+  auto unmasked = analyze_reversals(built.trace, o);
+  ASSERT_TRUE(unmasked) << unmasked.error().message;
+  EXPECT_GT(std::abs(unmasked->summary.eta_H - spec.eta_H), 3.0 * masked_error);
+}
+
+TEST(AnalyzeReversals, WarnsWhenMaskingPushesTheWindowStartAbove005) {
+  TraceSpec spec;
+  spec.rate = 2.0;
+  spec.tau_s = 6e-3;  // 5 tau = 30 ms = strain 0.06
+  spec.dt_s = 2e-4;
+  spec.legs = 3;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  for (const auto& r : result->reversals) EXPECT_NEAR(r.window_start_strain, 0.06, 5e-4);
+  EXPECT_TRUE(has_warning(*result, "hydrodynamic window starts at 0.06"));
+}
+
+TEST(AnalyzeReversals, RefusesMaskingThatCoversTheWholeHydrodynamicWindow) {
+  TraceSpec spec;
+  spec.rate = 5.0;
+  spec.tau_s = 1e-2;  // 5 tau = 50 ms = strain 0.25 > 0.2
+  spec.dt_s = 2e-4;
+  spec.legs = 3;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_FALSE(result);
+  EXPECT_NE(result.error().message.find("reaches strain 0.25"), std::string::npos)
+      << result.error().message;
+}
+
+TEST(AnalyzeReversals, ReportsNoReversalForASingleLeg) {
+  TraceSpec spec;
+  spec.legs = 1;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_FALSE(result);
+  EXPECT_NE(result.error().message.find("no reversal found"), std::string::npos)
+      << result.error().message;
+  EXPECT_EQ(result.error().message.find('\n'), std::string::npos);
+}
+
+TEST(AnalyzeReversals, RefusesLegsShorterThan02Strain) {
+  TraceSpec spec;
+  spec.amplitude = 0.15;
+  spec.rate = 0.5;
+  spec.legs = 3;
+  spec.strain_noise = 1e-6;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_FALSE(result);
+  EXPECT_NE(result.error().message.find("expected legs of at least 0.2"), std::string::npos)
+      << result.error().message;
+}
+
+TEST(AnalyzeReversals, AveragesTheCurveOverReversalsOnALogStrainGrid) {
+  TraceSpec spec;
+  spec.legs = 9;  // reversals: 4 into negative legs, 4 into positive legs
+  spec.dt_s = 1e-3;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  ASSERT_EQ(result->curves.size(), 2u);
+  for (const ReversalCurve& curve : result->curves) {
+    ASSERT_FALSE(curve.bins.empty());
+    // 50 bins per decade from 1e-3 up to the leg amplitude 10: centres sqrt(e_j e_j+1).
+    for (std::size_t j = 1; j < curve.bins.size(); ++j) {
+      const CurveBin& b = curve.bins[j];
+      EXPECT_NEAR(std::log10(b.strain_high / b.strain_low), 0.02, 1e-12);
+      EXPECT_NEAR(b.strain, std::sqrt(b.strain_low * b.strain_high), 1e-12 * b.strain);
+      EXPECT_GT(b.strain, curve.bins[j - 1].strain);
+    }
+    EXPECT_LE(curve.bins.back().strain_high, 10.0 * std::pow(10.0, 0.02) + 1e-9);
+    std::size_t total = 0;
+    double ratio_sum = 0.0;
+    int ratio_n = 0;
+    for (const CurveBin& b : curve.bins) {
+      total += b.count;
+      EXPECT_LE(b.n_reversals, 4u);
+      if (b.strain < 1e-2 || b.n_reversals < 4) continue;
+      // White eta noise of 0.5 per sample: the bin mean's error is 0.5 / sqrt(count). The curve
+      // follows the model within 5 of those plus the model's change across the bin (4.7 % of
+      // gamma wide) times its largest slope eta_C / gamma_c.
+      const double expected_se = 0.5 / std::sqrt(static_cast<double>(b.count));
+      const double g = 1.0 - std::exp(-std::max(0.0, b.strain - spec.gamma_d) / spec.gamma_c);
+      const double model = spec.eta_H + spec.eta_C * g;
+      const double slope_term = spec.eta_C / spec.gamma_c * 0.047 * b.strain;
+      EXPECT_NEAR(b.mean, model, 5.0 * expected_se + slope_term) << "strain " << b.strain;
+      if (b.strain < spec.gamma_d) {
+        ratio_sum += b.standard_error / expected_se;
+        ++ratio_n;
+      }
+    }
+    // The reported errors (spread of 4 reversal means, 3 degrees of freedom each) average to
+    // the true error: sqrt(chi2_3 / 3) has mean 0.92; over ~60 plateau bins, within 0.7..1.2.
+    ASSERT_GT(ratio_n, 20);
+    EXPECT_GT(ratio_sum / ratio_n, 0.7);
+    EXPECT_LT(ratio_sum / ratio_n, 1.2);
+    // Four reversals of ~10000 samples each, most of them on the grid.
+    EXPECT_GT(total, 4u * 9500u);
+  }
+}
+
+TEST(AnalyzeReversals, ReportsTheMinimumAndTheRecoveryStrains) {
+  TraceSpec spec;
+  spec.legs = 5;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  // Model: 50 % at gamma_d + gamma_c ln 2 = 0.685, 90 % at gamma_d + gamma_c ln 10 = 1.812.
+  // Bins are 4.7 % wide and noisy; allow 5 %.
+  for (const auto& r : result->reversals) {
+    const ReversalDiagnostics& d = r.diagnostics;
+    EXPECT_NEAR(d.recovery_50_strain, 0.2 + 0.7 * std::log(2.0), 0.05 * 0.685);
+    EXPECT_NEAR(d.recovery_90_strain, 0.2 + 0.7 * std::log(10.0), 0.05 * 1.812);
+    // The minimum is on the plateau, within bin noise (a bin of >= 5 samples: 0.5/sqrt(5)*3).
+    EXPECT_NEAR(d.eta_min, spec.eta_H, 0.7);
+    EXPECT_LT(d.eta_min_strain, 0.25);
+  }
+}
+
+TEST(AnalyzeReversals, WarnsAndFallsBackToTheReversalsOwnErrorWithOneReversal) {
+  TraceSpec spec;
+  spec.legs = 2;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  ASSERT_EQ(result->summary.n_reversals, 1u);
+  EXPECT_DOUBLE_EQ(result->summary.eta_H_stderr, result->reversals[0].eta_H_stderr);
+  EXPECT_TRUE(has_warning(*result, "only one reversal"));
+}
+
+TEST(AnalyzeReversals, EstimatesAStressOffsetFromTheAntisymmetryOfTheLegs) {
+  TraceSpec spec;
+  spec.stress_offset_Pa = 1.5;  // 5 % of the 30 Pa steady stress
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  // Each steady mean has error ~0.5/sqrt(2000) = 0.01 Pa.
+  EXPECT_NEAR(result->antisymmetry_offset_Pa, 1.5, 0.05);
+  EXPECT_TRUE(has_warning(*result, "not antisymmetric"));
+
+  spec.stress_offset_Pa = 0.0;
+  auto clean = analyze_reversals(build_trace(spec).trace, options_for(spec));
+  ASSERT_TRUE(clean) << clean.error().message;
+  EXPECT_NEAR(clean->antisymmetry_offset_Pa, 0.0, 0.05);
+  EXPECT_FALSE(has_warning(*clean, "not antisymmetric"));
+}
+
+TEST(AnalyzeReversals, RejectsTracesWithMismatchedLengthsOrNonFiniteSamples) {
+  TraceSpec spec;
+  spec.legs = 2;
+  auto built = build_trace(spec);
+  auto trace = built.trace;
+  trace.stress_Pa.pop_back();
+  auto r1 = analyze_reversals(trace, options_for(spec));
+  ASSERT_FALSE(r1);
+  EXPECT_NE(r1.error().message.find("expected equal lengths"), std::string::npos);
+  trace = built.trace;
+  trace.strain[1234] = std::nan("");
+  auto r2 = analyze_reversals(trace, options_for(spec));
+  ASSERT_FALSE(r2);
+  EXPECT_NE(r2.error().message.find("sample 1234"), std::string::npos) << r2.error().message;
+}
+
+TEST(ReversalOptions, ValidateNamesTheFieldTheValueAndTheRule) {
+  ReversalOptions o;  // eta0 missing
+  Status s = o.validate();
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("eta0_Pa_s = 0"), std::string::npos) << s.error().message;
+  o.eta0_Pa_s = 1.0;
+  EXPECT_TRUE(o.validate());
+  o.steady_fraction = 0.7;
+  s = o.validate();
+  ASSERT_FALSE(s);
+  EXPECT_NE(s.error().message.find("steady_fraction = 0.7"), std::string::npos);
+  o.steady_fraction = 0.1;
+  o.nominal_rate_1_per_s = -1.0;
+  EXPECT_FALSE(o.validate());
+}
+
+}  // namespace
+}  // namespace shearrev::reversal

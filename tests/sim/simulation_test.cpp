@@ -1,0 +1,306 @@
+// Simulator properties: sparse vs dense solve, momentum conservation, invariance under image
+// shifts and across the sheared boundary, power balance, determinism, restart continuity,
+// near-touching fuzz.
+#include "sim/simulation.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+
+#include "sim/resistance_system.hpp"
+
+namespace shearrev::sim {
+namespace {
+
+SimulationParams small_params(int n, double phi, FrictionModel friction) {
+  SimulationParams p;
+  p.n_particles = n;
+  p.volume_fraction = phi;
+  p.friction = friction;
+  p.seed = 11;
+  p.verlet_skin = 0.3;
+  return p;
+}
+
+Simulation make_sim(const SimulationParams& p) {
+  auto state = make_random_packing(p);
+  EXPECT_TRUE(state.has_value()) << state.error().message;
+  auto sim = Simulation::create(p, std::move(*state));
+  EXPECT_TRUE(sim.has_value()) << sim.error().message;
+  return std::move(*sim);
+}
+
+/// Shears for `steps` steps so that contacts and near contacts form.
+void shear(Simulation& sim, double rate, int steps) {
+  for (int k = 0; k < steps; ++k) {
+    const Status st = sim.step(rate, 1.0);
+    ASSERT_TRUE(st.is_ok()) << st.error().message;
+  }
+}
+
+TEST(ResistanceSystem, EverySparseBackendMatchesADenseSolve) {
+  // Random SPD system with the real block structure: drag diagonal plus lubrication blocks of
+  // random pairs at random small gaps.
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const int n = 30;
+  std::vector<std::int32_t> first, second;
+  for (int i = 0; i < n; ++i) {
+    for (int j = i + 1; j < n; ++j) {
+      if (u(rng) < 0.15) {
+        first.push_back(i);
+        second.push_back(j);
+      }
+    }
+  }
+  std::vector<PairResistance> blocks;
+  const LubricationLaw lub{};
+  for (std::size_t p = 0; p < first.size(); ++p) {
+    const Vec3 dir{u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5};
+    const double ai = first[p] % 2 ? 1.4 : 1.0;
+    const double aj = second[p] % 2 ? 1.4 : 1.0;
+    const double d = 0.5 * (ai + aj) * (2.0 + 0.4 * u(rng) * u(rng));
+    blocks.push_back(lub.evaluate(make_pair_geometry((d / norm(dir)) * dir, ai, aj)));
+  }
+  Eigen::VectorXd b(6 * n);
+  for (int k = 0; k < 6 * n; ++k) b(k) = u(rng) - 0.5;
+  Eigen::VectorXd reference;
+  for (LinearSolver solver : {LinearSolver::kCholmodSupernodal, LinearSolver::kEigenSimplicialLlt,
+                              LinearSolver::kEigenSimplicialLdlt}) {
+    ResistanceSystem sys(solver);
+    sys.set_pattern(n, first, second);
+    for (int i = 0; i < n; ++i) {
+      const double a = i % 2 ? 1.4 : 1.0;
+      for (int k = 0; k < 3; ++k) sys.add_diagonal_entry(i, k, a);
+      for (int k = 3; k < 6; ++k) sys.add_diagonal_entry(i, k, 4.0 / 3.0 * a * a * a);
+    }
+    for (std::size_t p = 0; p < blocks.size(); ++p) sys.add_pair(p, blocks[p]);
+    const std::vector<double> dense = sys.to_dense();
+    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+        m(dense.data(), 6 * n, 6 * n);
+    if (reference.size() == 0) reference = m.ldlt().solve(b);
+    ASSERT_TRUE(sys.factorize().is_ok());
+    std::vector<double> x(b.data(), b.data() + 6 * n);
+    ASSERT_TRUE(sys.solve(x).is_ok());
+    const Eigen::Map<const Eigen::VectorXd> xs(x.data(), 6 * n);
+    // Condition number here is ~1e3 (gaps >= 0); 1e-9 relative leaves ample room.
+    EXPECT_LT((xs - reference).norm(), 1e-9 * reference.norm()) << to_string(solver);
+    // A second factorisation reuses the analysis.
+    ASSERT_TRUE(sys.factorize().is_ok());
+    EXPECT_EQ(sys.analyses(), 1);
+  }
+}
+
+TEST(ResistanceSystem, ReportsANonPositiveDefiniteMatrixAsAnError) {
+  for (LinearSolver solver : {LinearSolver::kCholmodSupernodal, LinearSolver::kEigenSimplicialLlt,
+                              LinearSolver::kEigenSimplicialLdlt}) {
+    ResistanceSystem sys(solver);
+    const std::vector<std::int32_t> none;
+    sys.set_pattern(2, none, none);
+    for (int k = 0; k < 6; ++k) {
+      sys.add_diagonal_entry(0, k, 1.0);
+      sys.add_diagonal_entry(1, k, k == 4 ? -1.0 : 1.0);
+    }
+    const Status st = sys.factorize();
+    ASSERT_FALSE(st.is_ok()) << to_string(solver);
+    EXPECT_EQ(st.error().code, ErrorCode::kNumerical);
+    EXPECT_NE(st.error().message.find("not positive definite"), std::string::npos);
+  }
+}
+
+TEST(Packing, HasTheRequestedSpeciesVolumeFractionAndNoLargeOverlaps) {
+  SimulationParams p;
+  p.n_particles = 200;
+  p.volume_fraction = 0.45;
+  auto s = make_random_packing(p);
+  ASSERT_TRUE(s.has_value());
+  int large = 0;
+  double volume = 0.0;
+  for (double a : s->radii) {
+    large += a > 1.2;
+    volume += 4.0 / 3.0 * M_PI * a * a * a;
+  }
+  // physics.md §6.2: N = 200, phi = 0.45 -> 147 small + 53 large, L = 13.9626.
+  EXPECT_EQ(large, 53);
+  EXPECT_NEAR(s->box_size.x, 13.9626, 1e-4);
+  EXPECT_NEAR(volume / (s->box_size.x * s->box_size.y * s->box_size.z), 0.45, 1e-12);
+}
+
+TEST(Simulation, ConservesMomentumAcrossTheShearedBoundary) {
+  // Pair forces are antisymmetric and the pair blocks annihilate uniform translation, so the
+  // drag-weighted mean non-affine velocity sum a_i U'_i vanishes.
+  auto p = small_params(120, 0.50, FrictionModel::kCriticalLoad);
+  Simulation sim = make_sim(p);
+  shear(sim, 1.0, 150);
+  auto v = sim.velocities(1.0);
+  ASSERT_TRUE(v.has_value());
+  Vec3 sum{};
+  double scale = 0.0;
+  for (int i = 0; i < 120; ++i) {
+    const double a = sim.radii()[i];
+    sum = sum + a * Vec3{(*v)[6 * i], (*v)[6 * i + 1], (*v)[6 * i + 2]};
+    scale += a * std::abs((*v)[6 * i]);
+  }
+  EXPECT_LT(norm(sum), 1e-9 * scale);
+}
+
+TEST(Simulation, VelocitiesAreInvariantUnderAUniformTranslationAndImageMoves) {
+  auto p = small_params(120, 0.50, FrictionModel::kCriticalLoad);
+  Simulation sim = make_sim(p);
+  shear(sim, 1.0, 120);
+  auto v0 = sim.velocities(1.0);
+  ASSERT_TRUE(v0.has_value());
+  SimulationState moved = sim.state();
+  moved.list_positions.clear();  // rebuild the list from the moved positions
+  moved.nonaffine_displacement.clear();
+  const LeesEdwardsBox& box = sim.box();
+  // Translate everything (crossing the sheared boundary for many particles), and replace
+  // particle 0 by its upper LE image.
+  for (auto& x : moved.positions) x = box.wrap(x + Vec3{1.3, -2.1, 0.37 * box.lz()});
+  moved.positions[0] = moved.positions[0] + Vec3{box.shift(), 0.0, box.lz()};
+  auto sim2 = Simulation::create(p, moved);
+  ASSERT_TRUE(sim2.has_value());
+  auto v1 = sim2->velocities(1.0);
+  ASSERT_TRUE(v1.has_value());
+  double diff = 0.0;
+  double ref = 0.0;
+  for (std::size_t k = 0; k < v0->size(); ++k) {
+    diff = std::max(diff, std::abs((*v0)[k] - (*v1)[k]));
+    ref = std::max(ref, std::abs((*v0)[k]));
+  }
+  // Only round-off of the separations differs (~1e-15 a) amplified by the conditioning
+  // (1/delta = 1e3): 1e-8 relative.
+  EXPECT_LT(diff, 1e-8 * ref);
+}
+
+class PowerBalance : public ::testing::TestWithParam<FrictionModel> {};
+
+TEST_P(PowerBalance, WorkDoneByTheShearEqualsDissipationPlusStoredEnergyRate) {
+  auto p = small_params(100, 0.52, GetParam());
+  p.repulsion = GetParam() == FrictionModel::kCoulomb;
+  Simulation sim = make_sim(p);
+  for (int k = 0; k < 200; ++k) {
+    StressSample s;
+    ASSERT_TRUE(sim.step(0.5, 1.0, k % 20 == 19 ? &s : nullptr).is_ok());
+    if (k % 20 != 19) continue;
+    const double rhs = s.dissipation + s.elastic_power;
+    // Frictionless (central forces): an identity of the model, round-off only. With tangential
+    // springs the torque arm (a_i + a_j vs |r|) leaves a term of relative size ~ overlap
+    // (<= 5e-2) times the tangential share of the power; 2e-2 covers it.
+    const double tol = GetParam() == FrictionModel::kNone ? 1e-9 : 2e-2;
+    EXPECT_NEAR(s.power_input, rhs, tol * std::abs(s.power_input)) << "step " << k;
+    EXPECT_GT(s.dissipation, 0.0);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Friction, PowerBalance,
+                         ::testing::Values(FrictionModel::kNone, FrictionModel::kCriticalLoad,
+                                           FrictionModel::kCoulomb));
+
+TEST(Simulation, StressGroupingsAddUpToTheSameTotal) {
+  auto p = small_params(100, 0.52, FrictionModel::kCriticalLoad);
+  Simulation sim = make_sim(p);
+  shear(sim, 2.0, 150);
+  auto s = sim.measure(2.0);
+  ASSERT_TRUE(s.has_value());
+  const SymTensor a = s->by_type.total();
+  const SymTensor b = s->by_source.total();
+  EXPECT_NEAR(a.xz, b.xz, 1e-9 * std::abs(a.xz));
+  EXPECT_NEAR(a.xx, b.xx, 1e-9 * std::abs(a.xx));
+  EXPECT_NEAR(s->eta_hydro + s->eta_contact + s->eta_repulsion, s->eta_r, 1e-9 * s->eta_r);
+  EXPECT_NEAR(s->eta_hydro_source + s->eta_contact_source + s->eta_repulsion_source, s->eta_r,
+              1e-9 * s->eta_r);
+  EXPECT_GT(s->eta_r, 1.0);
+}
+
+TEST(Simulation, IsDeterministicForASeed) {
+  auto p = small_params(80, 0.50, FrictionModel::kCriticalLoad);
+  Simulation a = make_sim(p);
+  Simulation b = make_sim(p);
+  shear(a, 1.0, 60);
+  shear(b, 1.0, 60);
+  const auto sa = a.state();
+  const auto sb = b.state();
+  for (std::size_t i = 0; i < sa.positions.size(); ++i) {
+    ASSERT_EQ(sa.positions[i].x, sb.positions[i].x);
+    ASSERT_EQ(sa.positions[i].z, sb.positions[i].z);
+  }
+  p.seed = 12;
+  Simulation c = make_sim(p);
+  EXPECT_NE(c.state().positions[0].x, sa.positions[0].x);
+}
+
+TEST(Simulation, ContinuesExactlyFromACopiedState) {
+  auto p = small_params(80, 0.52, FrictionModel::kCriticalLoad);
+  Simulation a = make_sim(p);
+  shear(a, 1.0, 70);
+  auto b = Simulation::create(p, a.state());
+  ASSERT_TRUE(b.has_value());
+  const auto rebuilds_before = a.diagnostics().list_rebuilds;
+  shear(a, 1.0, 120);
+  shear(*b, 1.0, 120);
+  EXPECT_GT(a.diagnostics().list_rebuilds, rebuilds_before);  // a rebuild happened after restart
+  const auto sa = a.state();
+  const auto sb = b->state();
+  ASSERT_EQ(sa.contacts.size(), sb.contacts.size());
+  for (std::size_t i = 0; i < sa.positions.size(); ++i) {
+    ASSERT_EQ(sa.positions[i].x, sb.positions[i].x) << i;
+    ASSERT_EQ(sa.positions[i].y, sb.positions[i].y) << i;
+    ASSERT_EQ(sa.positions[i].z, sb.positions[i].z) << i;
+  }
+  EXPECT_EQ(sa.strain, sb.strain);
+  EXPECT_EQ(sa.time, sb.time);
+}
+
+TEST(Simulation, SurvivesRandomNearTouchingConfigurationsWithoutNaN) {
+  // Fuzz-style: pairs placed at gaps from -5e-2 (overlap) to 1e-9 a, random orientations.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  for (int trial = 0; trial < 8; ++trial) {
+    auto p = small_params(60, 0.40, trial % 2 ? FrictionModel::kCriticalLoad
+                                              : FrictionModel::kCoulomb);
+    p.repulsion = trial % 3 == 0;
+    p.seed = 100 + trial;
+    auto state = make_random_packing(p);
+    ASSERT_TRUE(state.has_value());
+    for (int k = 0; k + 1 < 60; k += 2) {
+      const double ai = state->radii[k];
+      const double aj = state->radii[k + 1];
+      const double gap = u(rng) < 0.3 ? -5e-2 * u(rng) : std::pow(10.0, -9.0 + 6.0 * u(rng));
+      Vec3 dir{u(rng) - 0.5, u(rng) - 0.5, u(rng) - 0.5};
+      dir = (1.0 / norm(dir)) * dir;
+      state->positions[k + 1] = state->positions[k] + (ai + aj + gap) * dir;
+    }
+    auto sim = Simulation::create(p, *state);
+    ASSERT_TRUE(sim.has_value());
+    for (int s = 0; s < 10; ++s) {
+      const Status st = sim->step(1.0, 1.0);
+      if (!st.is_ok()) {
+        // A clear numerical error is acceptable; a crash or NaN is not.
+        EXPECT_EQ(st.error().code, ErrorCode::kNumerical) << st.error().message;
+        break;
+      }
+    }
+    auto m = sim->measure(1.0);
+    if (!m.has_value()) continue;
+    EXPECT_TRUE(std::isfinite(m->eta_r));
+    EXPECT_TRUE(std::isfinite(m->n1));
+    for (const Vec3& x : sim->positions()) ASSERT_TRUE(std::isfinite(x.x + x.y + x.z));
+  }
+}
+
+TEST(Simulation, ReportsAStepCollapseAsANumericalError) {
+  auto p = small_params(60, 0.45, FrictionModel::kNone);
+  p.dt_min = 0.05;  // larger than any natural step (<= disp_max = 2e-3 strain)
+  p.dt_max = 0.08;
+  Simulation sim = make_sim(p);
+  const Status st = sim.step(1.0, 1.0);
+  ASSERT_FALSE(st.is_ok());
+  EXPECT_EQ(st.error().code, ErrorCode::kNumerical);
+  EXPECT_NE(st.error().message.find("collapsed"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace shearrev::sim
