@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.25)
-project(shearrev VERSION 0.1.0 LANGUAGES C CXX)
+file(STRINGS lib/core/version.hpp _version_line REGEX "kVersion = ")
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" SHEARREV_VERSION "${_version_line}")
+project(shearrev VERSION ${SHEARREV_VERSION} LANGUAGES C CXX)
 
 # shearrev: shear-reversal analysis and critical-load-model simulation for dense suspensions.
 # Every dependency comes from Debian 12 packages (see .ci/install-deps).
@@ -70,10 +72,7 @@ function(shearrev_module name)
   add_library(shearrev::${name} ALIAS shearrev_${name})
 endfunction()
 
-configure_file(lib/core/version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/generated/core/version.hpp @ONLY)
-
 shearrev_module(core fmt::fmt)
-target_include_directories(shearrev_core PUBLIC ${CMAKE_CURRENT_BINARY_DIR}/generated)
 shearrev_module(signal shearrev::core Eigen3::Eigen)
 shearrev_module(io shearrev::core hdf5::hdf5)
 target_include_directories(shearrev_io PRIVATE ${HDF5_INCLUDE_DIRS})

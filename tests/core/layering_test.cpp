@@ -40,7 +40,7 @@ TEST(Layering, EveryIncludeInLibFollowsTheArchitectureMap) {
   for (const auto& entry : fs::recursive_directory_iterator(lib)) {
     if (!entry.is_regular_file()) continue;
     const auto ext = entry.path().extension();
-    if (ext != ".hpp" && ext != ".cpp" && ext != ".in") continue;
+    if (ext != ".hpp" && ext != ".cpp") continue;
     const std::string module = fs::relative(entry.path(), lib).begin()->string();
     ASSERT_TRUE(kAllowed.count(module)) << "module '" << module
                                         << "' is not in ARCHITECTURE.md's map: " << entry.path();
