@@ -75,8 +75,16 @@ PairEval pair_cost(const StateData& lo, const StateData& hi, double da, bool ver
   e.n = n;
   if (n < min_overlap || sw <= 0.0) return e;
   e.db = vertical ? swr / sw : 0.0;
-  // sum w (r - db)^2 = swrr - 2 db swr + db^2 sw
-  e.cost = std::max(0.0, swrr - 2.0 * e.db * swr + e.db * e.db * sw) / static_cast<double>(n);
+  // sum w (r - db)^2 = swrr - 2 db swr + db^2 sw. Every point left outside the overlap costs
+  // kMissingPointCost (a 2-sigma miss): a plain mean over the overlap would let two flat
+  // plateaus "match" at a sliver of overlap as well as the true superposition does.
+  constexpr double kMissingPointCost = 4.0;
+  std::size_t n_max = 0;
+  for (std::size_t c = 0; c < lo.channels.size(); ++c) {
+    n_max += lo.channels[c].log10_x.size() + hi.channels[c].log10_x.size();
+  }
+  const double chi2 = std::max(0.0, swrr - 2.0 * e.db * swr + e.db * e.db * sw);
+  e.cost = (chi2 + kMissingPointCost * static_cast<double>(n_max - n)) / static_cast<double>(n_max);
   return e;
 }
 

@@ -12,7 +12,9 @@
 /// Method (written here because lib/flow may not use Ceres and the problem is small and dense):
 ///  1. Start: consecutive states (sorted by temperature when all have one) are matched
 ///     pairwise on their overlap: piecewise-linear interpolation in log-log, a grid over the
-///     horizontal shift that keeps >= min_overlap_points points in the overlap, a
+///     horizontal shift that keeps >= min_overlap_points points in the overlap (the pair cost is
+///     the weighted chi^2 of the overlap plus 4 per point outside it, so a sliver of overlap
+///     between two plateaus does not beat the true superposition), a
 ///     golden-section refinement, and the vertical shift in closed form (inverse-variance
 ///     weighted mean of the log residuals, as in Lennon, McKinley & Swan, mastercurves,
 ///     physics.md section 4.4a). A pair that cannot overlap is an Error naming both states.

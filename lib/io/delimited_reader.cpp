@@ -282,7 +282,16 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
     FieldSplitter splitter(line, separator);
     std::string_view field;
     std::size_t col = 0;
-    while (splitter.next(field)) {
+    while (true) {
+      if (col < ncols && decode[col] != 0) {
+        double value = 0.0;
+        if (splitter.next_plain_number(value)) {
+          samples[col].push_back(value);
+          ++col;
+          continue;
+        }
+      }
+      if (!splitter.next(field)) break;
       if (col >= ncols) {
         if (col == ncols && splitter.done() && detail::trim(field).empty()) break;  // trailing ','
         std::size_t fields = col + 1;
@@ -332,7 +341,11 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
     channel.decoded = decode[k] != 0;
     if (channel.decoded) {
       channel.samples = std::move(samples[k]);
-      channel.samples.shrink_to_fit();
+      // The reservation is a bound on the rows; give back only a large excess (blank or
+      // comment lines), since shrinking copies the whole vector.
+      if (channel.samples.capacity() > channel.samples.size() + channel.samples.size() / 4 + 64) {
+        channel.samples.shrink_to_fit();
+      }
     }
   }
   if (time_column) {

@@ -470,7 +470,9 @@ Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
       channel.decoded = column.decode;
       if (column.decode) {
         channel.samples = std::move(column.samples);
-        channel.samples.shrink_to_fit();
+        if (channel.samples.capacity() > channel.samples.size() + channel.samples.size() / 4 + 64) {
+          channel.samples.shrink_to_fit();
+        }
       }
     }
     for (std::size_t k = 0; k < nch; ++k) {

@@ -6,7 +6,10 @@
 /// Hand-written rather than taken from a library: none of the allowed Debian dependencies
 /// transcodes Windows-1252 / UTF-16 or parses text in one allocation-free pass, and the readers'
 /// speed requirement (10^7 rows in well under 2 s) rules out stream-based parsing.
+#include <charconv>
+#include <cmath>
 #include <cstddef>
+#include <system_error>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -64,6 +67,27 @@ class FieldSplitter {
   /// The text from the start of the next field to the end of the line (for trailing comments).
   [[nodiscard]] std::string_view rest() const {
     return done_ ? std::string_view() : line_.substr(pos_);
+  }
+  /// Fast path for data rows: when the next field is a plain finite number (no spaces, quotes,
+  /// '+' or decimal comma) followed directly by the separator or the end of the line, stores it
+  /// in `out`, moves past it and returns true. Otherwise returns false and changes nothing, and
+  /// the caller takes the field with next() and parse_number() (which explain any error).
+  bool next_plain_number(double& out) {
+    if (done_) return false;
+    const char* first = line_.data() + pos_;
+    const char* last = line_.data() + line_.size();
+    double value = 0.0;
+    const auto [ptr, ec] = std::from_chars(first, last, value);
+    if (ec != std::errc() || !std::isfinite(value)) return false;
+    if (ptr == last) {
+      done_ = true;
+    } else if (*ptr == separator_) {
+      pos_ = static_cast<std::size_t>(ptr - line_.data()) + 1;
+    } else {
+      return false;
+    }
+    out = value;
+    return true;
   }
   /// True when the last field has been returned.
   [[nodiscard]] bool done() const { return done_; }

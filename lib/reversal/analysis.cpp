@@ -17,8 +17,8 @@ namespace shearrev::reversal {
 
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// Bins with fewer samples are too noisy for the minimum / recovery diagnostics.
-constexpr std::size_t kMinDiagnosticBinCount = 5;
+// Samples per group of bins for the minimum / recovery diagnostics.
+constexpr std::size_t kMinDiagnosticGroupCount = 32;
 
 Status invalid(const char* field, double value, const char* rule) {
   return make_error(ErrorCode::kInvalidArgument, "reversal option {} = {}; expected {}", field,
@@ -119,21 +119,42 @@ Stats independent_stats(std::span<const double> v) {
   return s;
 }
 
-// Strain noise used to size the local-rate window: the robust noise of find_motion, floored by
-// the quantisation of a staircase-like signal (median non-zero step / sqrt(12)), because the
-// robust second-difference estimate is 0 when most steps are exactly zero. Strided subset.
-double effective_strain_noise(std::span<const double> x, std::size_t begin, std::size_t end,
-                              double robust_noise) {
-  std::vector<double> steps;
-  const std::size_t n = end > begin ? end - begin : 0;
-  const std::size_t stride = std::max<std::size_t>(1, n / 100000);
-  steps.reserve(n / stride + 1);
-  for (std::size_t i = begin + 1; i < end; i += stride) {
-    const double d = std::abs(x[i] - x[i - 1]);
-    if (d > 0.0) steps.push_back(d);
+double sum_k2(std::size_t k) {  // sum_{j=-k..k} j^2
+  const double d = static_cast<double>(k);
+  return d * (d + 1.0) * (2.0 * d + 1.0) / 3.0;
+}
+
+// The strain noise that the local-rate estimator sees, measured rather than modelled: the
+// standard deviation of the local slope over the straight middle half of `leg`, converted back
+// to an equivalent white strain noise sigma_x = sd(slope) dt sqrt(sum j^2). Measuring covers
+// every kind of noise alike (white, correlated, ADC staircases, where a robust second-difference
+// estimate reads 0). At most 4096 strided samples.
+double effective_strain_noise(std::span<const double> t, std::span<const double> x,
+                              const signal::Leg& leg, double dt, std::size_t half_width) {
+  const std::size_t len = leg.end_index - leg.begin_index;
+  const std::size_t from = leg.begin_index + len / 4;
+  const std::size_t to = leg.begin_index + 3 * len / 4;
+  if (to <= from + 2) return 0.0;
+  const std::size_t stride = std::max<std::size_t>(1, (to - from) / 4096);
+  LocalRate rate(t, x, half_width);
+  double sum = 0.0, sum2 = 0.0;
+  std::size_t n = 0;
+  for (std::size_t i = from; i < to; i += stride) {
+    const double r = rate.at(i);
+    if (!std::isfinite(r)) continue;
+    sum += r;
+    sum2 += r * r;
+    ++n;
   }
-  const double q = steps.empty() ? 0.0 : signal::median(steps);
-  return std::max(robust_noise, q / std::sqrt(12.0));
+  if (n < 3) return 0.0;
+  const double m = sum / static_cast<double>(n);
+  const double sd = std::sqrt(std::max(0.0, (sum2 - static_cast<double>(n) * m * m) /
+                                                static_cast<double>(n - 1)));
+  return sd * dt * std::sqrt(sum_k2(rate.half_width()));
+}
+
+std::size_t min_half_width(const ReversalOptions& o, double dt) {
+  return std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(0.5 * o.rate_window_s / dt)));
 }
 
 // Half-width (samples) of the local-rate fit: at least rate_window_s wide, wide enough that the
@@ -144,15 +165,11 @@ std::size_t rate_half_width(const ReversalOptions& o, double dt, double noise, d
   const auto from_time = [dt](double width) {
     return std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(0.5 * width / dt)));
   };
-  const std::size_t lo = from_time(o.rate_window_s);
+  const std::size_t lo = min_half_width(o, dt);
   const std::size_t hi = std::max(lo, from_time(o.max_rate_window_s));
   const double q = noise / (dt * o.rate_noise_target * std::abs(rate));
   const double needed = q * q;  // m (m+1) (2m+1) / 3 must reach this
   std::size_t m = lo;
-  const auto sum_k2 = [](std::size_t k) {
-    const double d = static_cast<double>(k);
-    return d * (d + 1.0) * (2.0 * d + 1.0) / 3.0;
-  };
   if (sum_k2(m) < needed) {
     m = std::max(m, static_cast<std::size_t>(std::cbrt(1.5 * needed)));
     while (m < hi && sum_k2(m) < needed) ++m;
@@ -277,40 +294,50 @@ LegPass analyse_leg(Context& c, const signal::Leg& leg, double nominal_rate, boo
   return out;
 }
 
-// Minimum and recovery strains from the per-bin means of one reversal.
+// Minimum and recovery strains from the binned eta_rev(gamma) of one reversal. Sparse bins
+// (small strains, low sample rates) are merged with their neighbours until each group holds
+// kMinDiagnosticGroupCount samples, so that the minimum is not just the deepest noise dip.
 void bin_diagnostics(const LogStrainGrid& grid, const BinSums& bins, double window_start,
                      double eta_H, double eta_C, ReversalDiagnostics& d) {
   d.eta_min = kNaN;
   d.eta_min_strain = kNaN;
   d.recovery_50_strain = kNaN;
   d.recovery_90_strain = kNaN;
-  std::size_t j_min = grid.size();
+  struct Group {
+    double strain, mean;
+  };
+  std::vector<Group> groups;
+  double sum = 0.0, low = 0.0;
+  std::size_t count = 0;
   for (std::size_t j = 0; j < grid.size(); ++j) {
-    if (bins.count[j] < kMinDiagnosticBinCount || grid.lower_edge(j) < window_start) continue;
-    const double m = bins.sum[j] / static_cast<double>(bins.count[j]);
-    if (j_min == grid.size() || m < d.eta_min) {
-      d.eta_min = m;
-      j_min = j;
+    if (bins.count[j] == 0 || grid.lower_edge(j) < window_start) continue;
+    if (count == 0) low = grid.lower_edge(j);
+    sum += bins.sum[j];
+    count += bins.count[j];
+    if (count >= kMinDiagnosticGroupCount) {
+      groups.push_back({std::sqrt(low * grid.upper_edge(j)), sum / static_cast<double>(count)});
+      sum = 0.0;
+      count = 0;
     }
   }
-  if (j_min == grid.size()) return;
-  d.eta_min_strain = grid.centre(j_min);
+  if (groups.empty()) return;
+  std::size_t g_min = 0;
+  for (std::size_t g = 1; g < groups.size(); ++g) {
+    if (groups[g].mean < groups[g_min].mean) g_min = g;
+  }
+  d.eta_min = groups[g_min].mean;
+  d.eta_min_strain = groups[g_min].strain;
   if (!(eta_C > 0.0)) return;
   const auto crossing = [&](double fraction) {
     const double level = eta_H + fraction * eta_C;
-    double prev_strain = kNaN, prev_mean = kNaN;
-    for (std::size_t j = j_min; j < grid.size(); ++j) {
-      if (bins.count[j] < kMinDiagnosticBinCount) continue;
-      const double m = bins.sum[j] / static_cast<double>(bins.count[j]);
-      const double g = grid.centre(j);
-      if (m >= level) {
-        if (std::isnan(prev_mean) || !(m > prev_mean)) return g;
-        // Linear interpolation in log strain between the last bin below and this one.
-        const double u = (level - prev_mean) / (m - prev_mean);
-        return std::exp(std::log(prev_strain) + u * (std::log(g) - std::log(prev_strain)));
-      }
-      prev_strain = g;
-      prev_mean = m;
+    for (std::size_t g = g_min; g < groups.size(); ++g) {
+      if (groups[g].mean < level) continue;
+      if (g == g_min) return groups[g].strain;
+      // Linear interpolation in log strain between the last group below and this one.
+      const Group& a = groups[g - 1];
+      const Group& b = groups[g];
+      const double u = (level - a.mean) / (b.mean - a.mean);
+      return std::exp(std::log(a.strain) + u * (std::log(b.strain) - std::log(a.strain)));
     }
     return kNaN;
   };
@@ -373,8 +400,9 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
   result.legs = std::move(segmentation->legs);
   result.hysteresis_strain = segmentation->hysteresis;
   const std::vector<signal::Leg>& legs = result.legs;
-  result.strain_noise_rms =
-      effective_strain_noise(strain, motion.start_index, motion.end_index, motion.noise_rms);
+  // Measured on the first leg after a reversal (a full leg; the start-up may be shorter).
+  result.strain_noise_rms = effective_strain_noise(
+      t, strain, legs[1], result.sample_interval_s, min_half_width(options, result.sample_interval_s));
 
   double max_leg_strain = 0.0;
   std::size_t longest_leg = 0;

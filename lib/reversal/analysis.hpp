@@ -79,7 +79,9 @@ struct ReversalOptions {
 };
 
 struct ReversalDiagnostics {
-  double eta_min = 0.0;          ///< minimum of the binned eta_rev(gamma) of this reversal [-]
+  /// Minimum of the binned eta_rev(gamma) of this reversal, over groups of neighbouring bins
+  /// holding at least 32 samples from the window start on [-].
+  double eta_min = 0.0;
   double eta_min_strain = 0.0;   ///< strain since the reversal where it occurs [-]
   /// Strains where eta_rev first reaches eta_H + 0.5 eta_C and eta_H + 0.9 eta_C after the
   /// minimum [-]; NaN when it never does (or eta_C <= 0).
@@ -145,7 +147,9 @@ struct ReversalResult {
   // Diagnostics of the whole trace.
   double eta0_Pa_s = 0.0;              ///< the eta0 used [Pa s]
   double sample_interval_s = 0.0;      ///< mean sampling interval [s]
-  double strain_noise_rms = 0.0;       ///< strain noise used to size the rate window [-]
+  /// Strain noise as the local-rate estimator sees it (measured from the scatter of the local
+  /// slope on the first full leg), used to size the rate window [-].
+  double strain_noise_rms = 0.0;
   double hysteresis_strain = 0.0;      ///< apex-detection hysteresis [-]
   std::size_t masked_samples = 0;      ///< masked samples over every leg after a reversal
   std::size_t analysed_samples = 0;    ///< samples of every leg after a reversal

@@ -92,6 +92,12 @@ class ProtocolModel {
   [[nodiscard]] double line_intersection_time(std::size_t j) const {
     return switch_times_[j] + asymptote_shift_;
   }
+  /// Strain where those asymptotes meet (the nominal apex): the origin of gamma in the read-off.
+  [[nodiscard]] double line_apex_strain(std::size_t j) const {
+    const double t = line_intersection_time(j);
+    return t * prefix_increment_[j] - prefix_increment_time_[j] -
+           asymptote_shift_ * prefix_increment_[j];
+  }
   [[nodiscard]] double stop_time() const { return switch_times_.back(); }
   /// A time after which the motor has certainly come to rest.
   [[nodiscard]] double settled_after_stop() const { return stop_time() + settle_ + 1e-9; }
@@ -232,8 +238,13 @@ Expected<double> readoff(const ProtocolModel& model, const SyntheticReversalOpti
   }
   const double t_fast_begin = fast(begin) ? begin : bisect(begin, middle, fast);
   const double t_fast_end = fast(end) ? end : bisect(middle, end, fast);
-  auto gamma_below = [&](double hi_strain) {
-    return [&model, hi_strain](double t) { return model.strain_since_reversal(t) < hi_strain; };
+  // The read-off measures gamma from the strain at the intersection of the straight-line fits
+  // (issue §4), not from the rounded apex of the measured strain.
+  const double origin = model.line_apex_strain(k + 1);
+  auto gamma_below = [&model, origin](double hi_strain) {
+    return [&model, origin, hi_strain](double t) {
+      return std::abs(model.strain(t) - origin) < hi_strain;
+    };
   };
   auto below_lo = gamma_below(lo);
   auto below_hi = gamma_below(hi);
@@ -475,9 +486,9 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
     SHEARREV_ASSIGN_OR_RETURN(const double eta_h,
                               readoff(model, o, k, truth.hydrodynamic_window_lo,
                                       truth.hydrodynamic_window_hi));
-    const double leg_end = k + 1 < reversals ? model.zero_times()[k + 1]
-                                             : model.settled_after_stop();
-    const double leg_strain = std::abs(model.strain(leg_end) - model.strain(model.zero_times()[k]));
+    // Between the line apexes (or the apex and the stop's line intersection with the final
+    // rest): exactly A.
+    const double leg_strain = std::abs(model.line_apex_strain(k + 2) - model.line_apex_strain(k + 1));
     SHEARREV_ASSIGN_OR_RETURN(
         const double eta_inf,
         readoff(model, o, k, (1.0 - truth.steady_window_fraction) * leg_strain, leg_strain));

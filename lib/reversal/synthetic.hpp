@@ -121,7 +121,10 @@ struct SyntheticReversalOptions {
 /// this very trace gives: the time average of eta_rev = sign * sigma / (|gammadot_set| eta0)
 /// over the samples with gamma in the window and |gammadot_actual| >= 95 % of nominal, with the
 /// motor lag included but without the transducer lag (the read-off masks 5 time constants) and
-/// without noise. eta_H_window differs from eta_H when gamma_d < 0.2 (contacts already rebuild
+/// without noise. Like the read-off, gamma is measured from the strain where the straight-line
+/// asymptotes of the two legs meet (the nominal apex), which lies rate * lag / 4 (linear ramp)
+/// beyond the rounded apex where the material's own gamma starts; the steady window is the last
+/// 10 % of the leg strain between those line apexes (exactly A). eta_H_window differs from eta_H when gamma_d < 0.2 (contacts already rebuild
 /// inside the hydrodynamic window) or when a first-order motor lag leaves the rate short of
 /// nominal in the window; compare estimates with the window values.
 struct SyntheticTruth {

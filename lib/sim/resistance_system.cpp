@@ -1,6 +1,7 @@
 #include "sim/resistance_system.hpp"
 
 #include <cholmod.h>
+#include <dlfcn.h>
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
@@ -14,9 +15,27 @@ namespace shearrev::sim {
 // state, 6N = 3000 unknowns; see the report in bench/sim_benchmark.cpp): CHOLMOD supernodal
 // factorise+solve is the fastest of the three back ends; its symbolic analysis (AMD) costs about
 // as much as one factorisation and is done once per neighbour-list rebuild, not per step.
+namespace {
+/// The factorisations here are small (fronts of a few hundred rows): OpenBLAS's threads cost
+/// more in synchronisation (measured: 2-3x the user time in sys time on this 2-core machine)
+/// than they gain, and make the run depend on the machine's load. When the process' BLAS is
+/// OpenBLAS, pin it to one thread (found at run time, so any BLAS still links).
+void pin_openblas_to_one_thread() {
+  using SetThreads = void (*)(int);
+  static const bool done = [] {
+    if (void* f = dlsym(RTLD_DEFAULT, "openblas_set_num_threads")) {
+      reinterpret_cast<SetThreads>(f)(1);
+    }
+    return true;
+  }();
+  (void)done;
+}
+}  // namespace
+
 struct ResistanceSystem::Backend {
   explicit Backend(LinearSolver s) : solver(s) {
     if (solver == LinearSolver::kCholmodSupernodal) {
+      pin_openblas_to_one_thread();
       cholmod_start(&common);
       common.print = 0;               // the library never prints
       common.error_handler = nullptr;

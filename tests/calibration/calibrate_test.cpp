@@ -1,3 +1,4 @@
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -29,7 +30,7 @@ InstrumentProfile cone_profile() {
 // A rest - triangle - rest run of a Newtonian fluid, written as the instrument would: strain
 // 0 -> 10 -> 0 ... at `rate`, stress = eta * rate (signed), then volts through the profile's
 // gains with offsets, a linear torque drift and white noise.
-struct Run {
+struct Protocol {
   double dt = 1e-3;
   double rest_before_s = 0.5;
   double rest_after_s = 0.5;
@@ -49,7 +50,7 @@ struct Truth {
   std::vector<double> stress_Pa, strain;
 };
 
-Block make_block(const Run& r, const InstrumentProfile& p, Truth* truth = nullptr) {
+Block make_block(const Protocol& r, const InstrumentProfile& p, Truth* truth = nullptr) {
   std::mt19937 rng(r.seed);
   std::normal_distribution<double> unit(0.0, 1.0);
   const double leg_s = 10.0 / r.rate;
@@ -102,7 +103,7 @@ TEST(RequiredChannels, ListsTheColumnsThatCalibrationReads) {
 
 TEST(CalibrateBlock, RecoversStressAndStrainWithAutoOffsetsWithinTheNoise) {
   const InstrumentProfile p = cone_profile();
-  Run r;
+  Protocol r;
   Truth truth;
   const Block b = make_block(r, p, &truth);
   auto c = calibrate_block(b, p, "run.csv", CalibrationOptions{.remove_drift = false});
@@ -136,7 +137,7 @@ TEST(CalibrateBlock, RecoversStressAndStrainWithAutoOffsetsWithinTheNoise) {
 
 TEST(CalibrateBlock, RemovesALinearTorqueDriftBetweenTheBaselines) {
   const InstrumentProfile p = cone_profile();
-  Run r;
+  Protocol r;
   r.drift_V_per_s = 2e-3;  // 31 mV over the 16 s run = 3.8 Pa, against a 1 Pa signal
   Truth truth;
   const Block b = make_block(r, p, &truth);
@@ -164,7 +165,7 @@ TEST(CalibrateBlock, UsesNumericOffsetsWhenThereIsNoBaseline) {
   InstrumentProfile p = cone_profile();
   p.torque.offset = Offset{.automatic = false, .volts = 0.137};
   p.strain.offset = Offset{.automatic = false, .volts = -0.42};
-  Run r;
+  Protocol r;
   r.rest_before_s = 0.0;
   r.rest_after_s = 0.0;
   Truth truth;
@@ -183,7 +184,7 @@ TEST(CalibrateBlock, UsesNumericOffsetsWhenThereIsNoBaseline) {
 
 TEST(CalibrateBlock, AutoOffsetWithoutABaselineBeforeMotionIsAnError) {
   const InstrumentProfile p = cone_profile();
-  Run r;
+  Protocol r;
   r.rest_before_s = 0.0;
   auto c = calibrate_block(make_block(r, p), p, "run.csv");
   ASSERT_FALSE(c);
@@ -195,7 +196,7 @@ TEST(CalibrateBlock, AutoOffsetWithoutABaselineBeforeMotionIsAnError) {
 TEST(CalibrateBlock, AMissingChannelListsTheChannelsThatAreThere) {
   InstrumentProfile p = cone_profile();
   p.torque.column = "Torque (V)";
-  auto c = calibrate_block(make_block(Run{}, cone_profile()), p, "run.csv");
+  auto c = calibrate_block(make_block(Protocol{}, cone_profile()), p, "run.csv");
   ASSERT_FALSE(c);
   EXPECT_THAT(c.error().message, HasSubstr("run.csv"));
   EXPECT_THAT(c.error().message, HasSubstr("'Torque (V)'"));
@@ -204,7 +205,7 @@ TEST(CalibrateBlock, AMissingChannelListsTheChannelsThatAreThere) {
 
 TEST(CalibrateBlock, ANanSampleIsAnErrorNamingTheChannelAndSample) {
   const InstrumentProfile p = cone_profile();
-  Block b = make_block(Run{}, p);
+  Block b = make_block(Protocol{}, p);
   b.channels[0].samples[1234] = std::numeric_limits<double>::quiet_NaN();
   auto c = calibrate_block(b, p, "run.csv");
   ASSERT_FALSE(c);
@@ -218,7 +219,7 @@ TEST(CalibrateBlock, ANanSampleIsAnErrorNamingTheChannelAndSample) {
 
 TEST(CalibrateBlock, RejectsTooFewSamplesUndecodedChannelsAndUnequalLengths) {
   const InstrumentProfile p = cone_profile();
-  Block b = make_block(Run{}, p);
+  Block b = make_block(Protocol{}, p);
   Block short_block = b;
   for (auto& ch : short_block.channels) ch.samples.resize(10);
   auto c = calibrate_block(short_block, p, "run.csv");
@@ -239,7 +240,7 @@ TEST(CalibrateBlock, RejectsTooFewSamplesUndecodedChannelsAndUnequalLengths) {
 
 TEST(CalibrateBlock, AStrainThatNeverMovesIsAnError) {
   const InstrumentProfile p = cone_profile();
-  Block b = make_block(Run{}, p);
+  Block b = make_block(Protocol{}, p);
   for (double& v : b.channels[1].samples) v = 0.3;
   auto c = calibrate_block(b, p, "run.csv");
   ASSERT_FALSE(c);
@@ -249,7 +250,7 @@ TEST(CalibrateBlock, AStrainThatNeverMovesIsAnError) {
 
 TEST(CalibrateBlock, EstimatesTheAdcQuantisationStep) {
   const InstrumentProfile p = cone_profile();
-  Run r;
+  Protocol r;
   r.quantum_V = 20.0 / 65536.0;   // 16-bit over +-10 V
   r.torque_noise_V = 3 * r.quantum_V;
   const Block b = make_block(r, p);
@@ -262,7 +263,7 @@ TEST(CalibrateBlock, EstimatesTheAdcQuantisationStep) {
 
 TEST(CalibrateBlock, WarnsWhenTheQuantisationStepIsCoarseAgainstTheStress) {
   const InstrumentProfile p = cone_profile();
-  Run r;
+  Protocol r;
   r.quantum_V = 0.0125;  // a coarse range: 122 Pa/V * 0.0125 V = 1.5 Pa steps, 1 Pa stress
   r.torque_noise_V = r.quantum_V;
   auto c = calibrate_block(make_block(r, p), p, "run.csv");
@@ -318,7 +319,7 @@ TEST(CalibrateBlock, UsesTheDirectFormAsIsAndAnExplicitTimeColumn) {
 TEST(CalibrateBlock, RejectsTimesThatDoNotIncrease) {
   InstrumentProfile p = cone_profile();
   p.time_column = "t";
-  Block b = make_block(Run{}, p);
+  Block b = make_block(Protocol{}, p);
   Channel t{.name = "t", .unit = "s"};
   for (std::size_t k = 0; k < b.channels[0].samples.size(); ++k) t.samples.push_back(1e-3 * static_cast<double>(k));
   t.samples[500] = t.samples[499];

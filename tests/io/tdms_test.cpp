@@ -330,7 +330,9 @@ TEST_P(TdmsRoundTrip, ReadsBackWhatTheWriterWrote) {
     EXPECT_EQ((masks[s] & kNewObjList) != 0, s == 0);
   }
   // Interleaving needs equal counts: the segments where both channels have 7 samples.
-  if (c.interleaved) EXPECT_NE(masks[0] & kInterleaved, 0u);
+  if (c.interleaved) {
+    EXPECT_NE(masks[0] & kInterleaved, 0u);
+  }
 
   auto result = read_tdms(path);
   ASSERT_TRUE(result) << result.error().message;
@@ -366,10 +368,11 @@ INSTANTIATE_TEST_SUITE_P(
                       RoundTripCase{false, true, 0}, RoundTripCase{true, true, 0},
                       RoundTripCase{false, false, 7}, RoundTripCase{true, false, 7},
                       RoundTripCase{false, true, 7}, RoundTripCase{true, true, 7}),
-    [](const ::testing::TestParamInfo<RoundTripCase>& info) {
-      return std::string(info.param.big_endian ? "BigEndian" : "LittleEndian") +
-             (info.param.interleaved ? "Interleaved" : "Contiguous") +
-             (info.param.segment_samples == 0 ? "OneSegment" : "SeveralSegments");
+    [](const ::testing::TestParamInfo<RoundTripCase>& param_info) {
+      const RoundTripCase& p = param_info.param;
+      return std::string(p.big_endian ? "BigEndian" : "LittleEndian") +
+             (p.interleaved ? "Interleaved" : "Contiguous") +
+             (p.segment_samples == 0 ? "OneSegment" : "SeveralSegments");
     });
 
 TEST(TdmsWriter, LaterSegmentsReuseThePreviousRawDataIndex) {
@@ -523,8 +526,8 @@ TEST_P(TdmsTypes, RendersPropertiesOfEveryTypeAsStrings) {
 }
 
 INSTANTIATE_TEST_SUITE_P(BothByteOrders, TdmsTypes, ::testing::Bool(),
-                         [](const ::testing::TestParamInfo<bool>& info) {
-                           return info.param ? "BigEndian" : "LittleEndian";
+                         [](const ::testing::TestParamInfo<bool>& param_info) {
+                           return param_info.param ? "BigEndian" : "LittleEndian";
                          });
 
 TEST(TdmsReader, KeepsStringChannelsAsUndecodedChannelsWithTheirCount) {

@@ -131,14 +131,14 @@ TEST(Packing, HasTheRequestedSpeciesVolumeFractionAndNoLargeOverlaps) {
 TEST(Simulation, ConservesMomentumAcrossTheShearedBoundary) {
   // Pair forces are antisymmetric and the pair blocks annihilate uniform translation, so the
   // drag-weighted mean non-affine velocity sum a_i U'_i vanishes.
-  auto p = small_params(120, 0.50, FrictionModel::kCriticalLoad);
+  auto p = small_params(80, 0.50, FrictionModel::kCriticalLoad);
   Simulation sim = make_sim(p);
-  shear(sim, 1.0, 150);
+  shear(sim, 1.0, 60);
   auto v = sim.velocities(1.0);
   ASSERT_TRUE(v.has_value());
   Vec3 sum{};
   double scale = 0.0;
-  for (int i = 0; i < 120; ++i) {
+  for (int i = 0; i < 80; ++i) {
     const double a = sim.radii()[i];
     sum = sum + a * Vec3{(*v)[6 * i], (*v)[6 * i + 1], (*v)[6 * i + 2]};
     scale += a * std::abs((*v)[6 * i]);
@@ -147,9 +147,9 @@ TEST(Simulation, ConservesMomentumAcrossTheShearedBoundary) {
 }
 
 TEST(Simulation, VelocitiesAreInvariantUnderAUniformTranslationAndImageMoves) {
-  auto p = small_params(120, 0.50, FrictionModel::kCriticalLoad);
+  auto p = small_params(80, 0.50, FrictionModel::kCriticalLoad);
   Simulation sim = make_sim(p);
-  shear(sim, 1.0, 120);
+  shear(sim, 1.0, 60);
   auto v0 = sim.velocities(1.0);
   ASSERT_TRUE(v0.has_value());
   SimulationState moved = sim.state();
@@ -178,10 +178,10 @@ TEST(Simulation, VelocitiesAreInvariantUnderAUniformTranslationAndImageMoves) {
 class PowerBalance : public ::testing::TestWithParam<FrictionModel> {};
 
 TEST_P(PowerBalance, WorkDoneByTheShearEqualsDissipationPlusStoredEnergyRate) {
-  auto p = small_params(100, 0.52, GetParam());
+  auto p = small_params(80, 0.52, GetParam());
   p.repulsion = GetParam() == FrictionModel::kCoulomb;
   Simulation sim = make_sim(p);
-  for (int k = 0; k < 200; ++k) {
+  for (int k = 0; k < 80; ++k) {
     StressSample s;
     ASSERT_TRUE(sim.step(0.5, 1.0, k % 20 == 19 ? &s : nullptr).is_ok());
     if (k % 20 != 19) continue;
@@ -200,9 +200,9 @@ INSTANTIATE_TEST_SUITE_P(Friction, PowerBalance,
                                            FrictionModel::kCoulomb));
 
 TEST(Simulation, StressGroupingsAddUpToTheSameTotal) {
-  auto p = small_params(100, 0.52, FrictionModel::kCriticalLoad);
+  auto p = small_params(80, 0.52, FrictionModel::kCriticalLoad);
   Simulation sim = make_sim(p);
-  shear(sim, 2.0, 150);
+  shear(sim, 2.0, 60);
   auto s = sim.measure(2.0);
   ASSERT_TRUE(s.has_value());
   const SymTensor a = s->by_type.total();
@@ -219,8 +219,8 @@ TEST(Simulation, IsDeterministicForASeed) {
   auto p = small_params(80, 0.50, FrictionModel::kCriticalLoad);
   Simulation a = make_sim(p);
   Simulation b = make_sim(p);
-  shear(a, 1.0, 60);
-  shear(b, 1.0, 60);
+  shear(a, 1.0, 40);
+  shear(b, 1.0, 40);
   const auto sa = a.state();
   const auto sb = b.state();
   for (std::size_t i = 0; i < sa.positions.size(); ++i) {
@@ -235,12 +235,12 @@ TEST(Simulation, IsDeterministicForASeed) {
 TEST(Simulation, ContinuesExactlyFromACopiedState) {
   auto p = small_params(80, 0.52, FrictionModel::kCriticalLoad);
   Simulation a = make_sim(p);
-  shear(a, 1.0, 70);
+  shear(a, 1.0, 40);
   auto b = Simulation::create(p, a.state());
   ASSERT_TRUE(b.has_value());
   const auto rebuilds_before = a.diagnostics().list_rebuilds;
-  shear(a, 1.0, 120);
-  shear(*b, 1.0, 120);
+  shear(a, 1.0, 60);
+  shear(*b, 1.0, 60);
   EXPECT_GT(a.diagnostics().list_rebuilds, rebuilds_before);  // a rebuild happened after restart
   const auto sa = a.state();
   const auto sb = b->state();

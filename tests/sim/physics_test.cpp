@@ -1,0 +1,117 @@
+// Physics-level checks of the CLM simulator, small enough for CI (N = 100, a few strain
+// units). SLOW: a few seconds each in an optimised build; they skip in unoptimised (Debug,
+// ASan) builds, where they would take minutes. CI should run `SlowPhysics*` in release only.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/protocol.hpp"
+
+namespace shearrev::sim {
+namespace {
+
+#ifdef NDEBUG
+constexpr bool kOptimised = true;
+#else
+constexpr bool kOptimised = false;
+#endif
+
+#define SKIP_UNLESS_OPTIMISED() \
+  if (!kOptimised) GTEST_SKIP() << "slow physics test: runs in optimised builds only"
+
+SimulationParams phi051(FrictionModel friction, int n = 100) {
+  SimulationParams p;
+  p.n_particles = n;
+  p.volume_fraction = 0.51;
+  p.friction = friction;
+  p.seed = 3;
+  return p;
+}
+
+SteadyStateResult steady(const SimulationParams& p, double rate, double strain, double eq) {
+  ProtocolParams q;
+  q.protocol = Protocol::kSteady;
+  q.shear_rate = rate;
+  q.strain = strain;
+  q.equilibration_strain = eq;
+  q.output_interval = 0.05;
+  q.blocks = 5;
+  auto r = run_protocol(p, q);
+  EXPECT_TRUE(r.has_value()) << (r ? "" : r.error().message);
+  return r ? r->steady.front() : SteadyStateResult{};
+}
+
+TEST(SlowPhysics, FrictionlessViscosityAtPhi051IsOnTheLowBranchAndCLMThickens) {
+  SKIP_UNLESS_OPTIMISED();
+  // physics.md §5/§7.7: the frictionless branch at phi = 0.51 is of order the WC low plateau
+  // (1 - 0.51/0.64)^-2 = 24 (bidisperse simulations: phi_J^0 ~ 0.64-0.66, so 15-30); the
+  // frictional (mu = 1) plateau of order (1 - 0.51/0.58)^-2 = 69. N = 100 over 3 strain units
+  // fluctuates by +-20 %, hence the wide bands. Measured (this build, seed 3): see the report.
+  const SteadyStateResult none = steady(phi051(FrictionModel::kNone), 0.1, 3.0, 1.0);
+  const SteadyStateResult clm = steady(phi051(FrictionModel::kCriticalLoad), 5.0, 3.0, 1.0);
+  RecordProperty("eta_frictionless", std::to_string(none.eta_r));
+  RecordProperty("eta_clm_high_rate", std::to_string(clm.eta_r));
+  EXPECT_GT(none.eta_r, 8.0);
+  EXPECT_LT(none.eta_r, 45.0);
+  EXPECT_GT(clm.eta_r, 1.5 * none.eta_r);  // thickening between the branches
+  EXPECT_GT(clm.frictional_contact_number, 0.5);
+  EXPECT_EQ(none.frictional_contact_number, 0.0);
+}
+
+TEST(SlowPhysics, StaysFiniteWithBoundedOverlapsAcrossPhiAndRates) {
+  SKIP_UNLESS_OPTIMISED();
+  for (double phi : {0.40, 0.56}) {
+    for (double rate : {1e-2, 1e2}) {
+      SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
+      p.volume_fraction = phi;
+      ProtocolParams q;
+      q.shear_rate = rate;
+      q.strain = 0.5;
+      q.equilibration_strain = 0.0;
+      q.output_interval = 0.1;
+      auto r = run_protocol(p, q);
+      ASSERT_TRUE(r.has_value()) << "phi " << phi << " rate " << rate << ": "
+                                 << r.error().message;
+      for (const auto& row : r->samples) {
+        ASSERT_TRUE(std::isfinite(row.stress.eta_r)) << phi << " " << rate;
+        // Rate-scaled kn = 1e4 keeps overlaps at a few per cent (physics.md §6.9).
+        EXPECT_LT(row.stress.max_overlap, 0.2) << phi << " " << rate;
+      }
+    }
+  }
+}
+
+TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsError) {
+  SKIP_UNLESS_OPTIMISED();
+  SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
+  const SteadyStateResult coarse = steady(p, 1.0, 2.0, 0.5);
+  p.max_displacement = 1e-3;
+  const SteadyStateResult fine = steady(p, 1.0, 2.0, 0.5);
+  const double err = std::hypot(coarse.eta_r_stderr, fine.eta_r_stderr);
+  // Same seed, same protocol: trajectories decorrelate (chaos), so the comparison is
+  // statistical: within 3 combined standard errors.
+  EXPECT_LT(std::abs(coarse.eta_r - fine.eta_r), 3.0 * err + 1e-9)
+      << coarse.eta_r << " vs " << fine.eta_r;
+}
+
+TEST(SlowPhysics, ReversalDropsTheContactStressAndKeepsTheHydrodynamicPart) {
+  SKIP_UNLESS_OPTIMISED();
+  SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
+  ProtocolParams q;
+  q.protocol = Protocol::kReversal;
+  q.shear_rate = 0.74;
+  q.strain = 1.0;
+  q.reversals = 1;
+  q.equilibration_strain = 0.5;
+  q.output_interval = 0.05;
+  auto r = run_protocol(p, q);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_TRUE(r->reversal.has_value());
+  const auto& d = r->reversal->by_type;
+  // physics.md §6.8: the contact part collapses at reversal.
+  EXPECT_LT(d.contact_after, 0.5 * d.contact_before);
+  EXPECT_GT(d.hydro_after, 0.0);
+}
+
+}  // namespace
+}  // namespace shearrev::sim
