@@ -37,7 +37,8 @@ Simulation& sheared(int n, double rate, LinearSolver solver = LinearSolver::kCho
   if (it != cache.end()) return *it->second;
   const SimulationParams p = bench_params(n, solver);
   auto state = make_random_packing(p);
-  auto sim = std::make_unique<Simulation>(std::move(*Simulation::create(p, std::move(*state))));
+  auto created = Simulation::create(p, std::move(state.value()));
+  auto sim = std::make_unique<Simulation>(std::move(created.value()));
   const double start = sim->box().strain();
   while (sim->box().strain() - start < 0.5) {
     if (!sim->step(rate, 1.0).is_ok()) break;

@@ -594,6 +594,12 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
   o.eta0_Pa_s = c.si.solvent_viscosity_pa_s;
   o.nominal_rate_1_per_s = c.protocol.shear_rate * c.si.rate_unit_per_s();
   o.lag_mask_time_constants = 0.0;
+  // The simulated trace is noise-free but sparse (regular outputs every output_interval of
+  // strain): the local-rate fit needs a window of a few regular sample spacings.
+  const double spacing_s =
+      c.protocol.output_interval / (c.protocol.shear_rate * c.si.rate_unit_per_s());
+  o.rate_window_s = 2.5 * spacing_s;
+  o.max_rate_window_s = 5.0 * spacing_s;
   // The simulation's outputs are exact (no noise): the steady window is the same last 10 %.
   o.steady_fraction = 0.1;
   return reversal::analyze_reversals(trace, o);

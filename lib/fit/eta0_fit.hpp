@@ -52,6 +52,9 @@ struct PlateauViscosity {
 /// sub-resolution low-rate points are excluded). Median: stderr = 1.2533 * 1.4826 MAD(ln eta)
 /// / sqrt(n) * eta0 (the asymptotic stderr of a normal median); with 2 points, the half range.
 /// Errors: fewer than min_points usable points, no temperature.
+/// Caveat: when the torque noise is comparable to the resolution used for flagging, points just
+/// above it are selected for positive noise and bias the plateau upwards; flag at >= 5x the
+/// torque noise (the ARES-G2 steady limit 0.1 uN m is 100x its 1 nN m resolution).
 [[nodiscard]] Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
                                                            const PlateauOptions& options = {});
 

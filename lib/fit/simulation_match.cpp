@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "fit/ceres_support.hpp"
+#include "flow/collapse.hpp"
 
 namespace shearrev::fit {
 
@@ -176,7 +177,28 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
     }
     return in;
   };
-  // Grid start over all sigma0 that give any overlap.
+  // Grid start over all sigma0 that give any overlap. Cost: chi^2 of the overlap plus 4 (a
+  // 2-sigma miss) per usable point outside it, so that a sliver of overlap on a flat plateau
+  // (matched perfectly by a free viscosity factor) does not beat the true match. Without
+  // stderr, the noise is estimated from the data to put both terms on one scale.
+  double grid_noise = 1.0;
+  if (!weighted) {
+    flow::LogCurve lc;
+    for (std::size_t i = 0; i < lx.size(); ++i) {
+      lc.log10_x.push_back(lx[i] / std::log(10.0));
+      lc.log10_y.push_back(ly[i] / std::log(10.0));
+    }
+    std::vector<std::size_t> order(lx.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return lx[a] < lx[b]; });
+    flow::LogCurve sorted;
+    for (std::size_t i : order) {
+      sorted.log10_x.push_back(lc.log10_x[i]);
+      sorted.log10_y.push_back(lc.log10_y[i]);
+    }
+    grid_noise = std::max(1e-3, flow::estimate_log10_noise(std::span<const flow::LogCurve>(&sorted, 1)) *
+                                    std::log(10.0));
+  }
   const double g_lo = *std::min_element(lx.begin(), lx.end()) - sim.x.back();
   const double g_hi = *std::max_element(lx.begin(), lx.end()) - sim.x.front();
   double best_cost = std::numeric_limits<double>::infinity(), ln_s0 = 0.0, ln_c = 0.0;
@@ -191,7 +213,8 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
       sw += w; swr += w * r; swrr += w * r * r;
     }
     const double c = options.fit_viscosity_factor ? swr / sw : 0.0;
-    const double cost = (swrr - 2.0 * c * swr + c * c * sw) / static_cast<double>(in.size());
+    const double chi2 = (swrr - 2.0 * c * swr + c * c * sw) / (grid_noise * grid_noise);
+    const double cost = chi2 + 4.0 * static_cast<double>(lx.size() - in.size());
     if (cost < best_cost) {
       best_cost = cost;
       ln_s0 = t;

@@ -9,7 +9,8 @@
 /// written here because lib/fit may not use GSL). Residuals: ln eta_exp - ln c - L(ln sigma/sigma0),
 /// weighted by 1/sqrt(se_exp^2 + se_sim^2) (ln units) when both are known. Only experimental
 /// points inside the simulated stress range enter; that set is re-determined after each solve
-/// until it no longer changes. Start: a grid over ln sigma0. Standard errors from
+/// until it no longer changes. Start: a grid over ln sigma0 whose cost adds 4 per point outside
+/// the overlap (so a sliver of overlap on a plateau cannot win). Standard errors from
 /// ceres::Covariance, scaled as in the Wyart-Cates fit.
 #include <cstddef>
 #include <string>

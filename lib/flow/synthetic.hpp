@@ -71,7 +71,7 @@ struct SyntheticNewtonianOptions {
   std::size_t n_points = 21;           ///< log-spaced rates, >= 1
   double relative_noise = 0.005;       ///< relative stress noise [-], >= 0
   /// Absolute torque noise [N m], >= 0: dominates at low rates (sub-resolution points).
-  double torque_noise_N_m = 5e-8;
+  double torque_noise_N_m = 1e-8;
   double stress_per_torque_Pa_per_N_m = 2.445e5;  ///< geometry factor [Pa per N m], > 0
   std::uint64_t seed = 1;
 

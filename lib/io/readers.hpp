@@ -61,10 +61,15 @@ Status write_tdms(const Dataset& dataset, const std::filesystem::path& path,
                   const TdmsWriteOptions& options = {});
 
 // --- HDF5, our own layout (hdf5_io.cpp) -----------------------------------------------------
-/// Layout (documented in ARCHITECTURE.md and hdf5_io.cpp): root attribute `shearrev_layout` =
-/// "shearrev.dataset.v1"; one group per block under `/blocks/<index>_<name>` with attribute
-/// `name` and one string attribute per property (prefixed `prop:`); one 1-D float64 dataset per
-/// channel with attributes `unit`, and `t0_s`/`dt_s` or `time_channel`.
+/// Layout "shearrev.dataset.v1" (full text at the top of hdf5_io.cpp and in ARCHITECTURE.md):
+/// root attributes `shearrev_layout` = "shearrev.dataset.v1", `format_of_origin` and
+/// `prop:<key>`; one group per block `/blocks/000`, `/blocks/001`, ... (zero-padded index) with
+/// attributes `name` and `prop:<key>`; in it one 1-D float64 dataset per channel `c000`, `c001`,
+/// ... with attributes `name`, `unit`, optional `t0_s` + `dt_s` [s], optional `time_channel`,
+/// and `prop:<key>`. All strings are UTF-8. read_hdf5 rejects any other layout with an error
+/// naming the file and the HDF5 object path; it accepts any integer or float dataset type
+/// (converted to double) and chunked/compressed storage. write_hdf5 writes contiguous,
+/// uncompressed float64, atomically; every channel must be decoded.
 [[nodiscard]] Expected<Dataset> read_hdf5(const std::filesystem::path& path,
                                           const ReadOptions& options = {});
 Status write_hdf5(const Dataset& dataset, const std::filesystem::path& path);

@@ -93,6 +93,7 @@ namespace {
 struct Stats {
   double mean = kNaN;
   double standard_error = kNaN;
+  double naive_stderr = kNaN;  // sd / sqrt(n), as if the samples were independent
   std::size_t n = 0;
 };
 Stats block_stats(std::span<const double> v, std::size_t min_blocks) {
@@ -102,6 +103,7 @@ Stats block_stats(std::span<const double> v, std::size_t min_blocks) {
   const signal::BlockAverage b = signal::block_average(v, min_blocks);
   s.mean = b.mean;
   s.standard_error = b.standard_error;
+  s.naive_stderr = b.naive_stderr;
   return s;
 }
 
@@ -291,6 +293,16 @@ LegPass analyse_leg(Context& c, const signal::Leg& leg, double nominal_rate, boo
     }
   }
   out.hydro = block_stats(c.hydro_eta, o.min_blocks);
+  // The hydrodynamic window is short (~100-400 samples), so block averaging there cannot reach
+  // blocks much longer than a few samples and under-reports strongly correlated noise. The
+  // steady window of the same leg is several times longer and carries the same instrument
+  // noise: its statistical inefficiency (block / naive variance ratio) is applied to the
+  // hydrodynamic window too, and the larger of the two estimates is reported.
+  if (after_reversal && out.steady.naive_stderr > 0.0 && std::isfinite(out.hydro.naive_stderr)) {
+    const double inefficiency = out.steady.standard_error / out.steady.naive_stderr;
+    out.hydro.standard_error =
+        std::max(out.hydro.standard_error, out.hydro.naive_stderr * inefficiency);
+  }
   return out;
 }
 

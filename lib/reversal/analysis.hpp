@@ -20,8 +20,11 @@
 ///    when masking reaches past the window's lower bound the window starts at the first valid
 ///    strain (window_start_strain; a warning above window_start_warn_strain). eta_inf = mean
 ///    over the last steady_fraction of the leg's strain. Standard errors by block averaging
-///    (signal::block_average), because the noise is correlated; eta_C's from both in quadrature
-///    (disjoint windows). Across reversals: the standard error of the per-reversal values.
+///    (signal::block_average), because the noise is correlated; for the short hydrodynamic
+///    window at least its naive error times the steady window's sqrt(statistical inefficiency)
+///    (same instrument noise, longer window). eta_C's from both in quadrature (disjoint
+///    windows). Across reversals: the standard error of the per-reversal values (std/sqrt(n),
+///    n >= 2; with one reversal its own errors, and a warning).
 ///  - O(n) in the number of samples, with no per-sample allocation.
 #include <cstddef>
 #include <optional>

@@ -35,7 +35,7 @@ std::vector<PlateauViscosity> arrhenius_plateaus(double ea_over_r, double eta_re
 }
 
 TEST(PlateauViscosity, IgnoresSubResolutionLowRatePoints) {
-  // eta0 = 0.02 Pa s, rates 1e-3..100 1/s, torque noise 5e-8 N m: the low-rate points are
+  // eta0 = 0.02 Pa s, rates 1e-3..100 1/s, torque noise 1e-8 N m: the low-rate points are
   // garbage (even negative); after flagging, the median of the rest is within 1 %.
   auto curve = flow::synthetic_newtonian_curve({.eta0_Pa_s = 0.02, .seed = 4});
   ASSERT_TRUE(curve.has_value());

@@ -174,6 +174,8 @@ const Channel& channel(const Dataset& d, std::string_view block, std::string_vie
 std::vector<double> dvec(std::initializer_list<double> v) { return v; }
 
 // --- the real files ---------------------------------------------------------------------------
+constexpr std::size_t kBigEndianValues = 3500;  // see BigEndianExampleHasTwoSegmentsOfPhaseSweep
+
 TEST(TdmsRealFiles, BigEndianExampleHasTwoSegmentsOfPhaseSweep) {
   const auto path = testing::shared_formats_dir() / "tdms" / "big_endian.tdms";
   SHEARREV_REQUIRE_SHARED_FILE(path);
@@ -189,9 +191,18 @@ TEST(TdmsRealFiles, BigEndianExampleHasTwoSegmentsOfPhaseSweep) {
   EXPECT_EQ(block.name, "Measured Data");
   const Channel* phase = block.find_channel("Phase sweep");
   ASSERT_NE(phase, nullptr);
-  ASSERT_EQ(phase->count, 1000u);
+  // shared/data/formats/README.md says 1000 values (500 per segment), but the second segment's
+  // raw data is 48000 bytes: six repetitions of its 8000-byte chunk (500 values of each of the
+  // two f64 channels), so TDMS (and npTDMS) gives 500 + 6 * 500 = 3500 values per channel.
+  ASSERT_EQ(phase->count, kBigEndianValues);
   ASSERT_TRUE(phase->decoded);
-  ASSERT_EQ(phase->samples.size(), 1000u);
+  ASSERT_EQ(phase->samples.size(), kBigEndianValues);
+  // The repeated chunks continue the sine sweep: no step between neighbours, across the
+  // segment and chunk boundaries (every 500 samples), is larger than the sweep's own steps
+  // (at most 0.0635 within the first chunk; 0.07 leaves room for the sweep's growth).
+  for (std::size_t i = 1; i < phase->samples.size(); ++i) {
+    ASSERT_LT(std::fabs(phase->samples[i] - phase->samples[i - 1]), 0.07) << "sample " << i;
+  }
   // The expected values are given to 7 decimals in shared/data/formats/README.md.
   const std::vector<double> first_ten{0,         0.0634176, 0.1265799, 0.1892325, 0.2511234,
                                       0.3120033, 0.3716271, 0.4297548, 0.4861524, 0.5405928};
@@ -203,7 +214,7 @@ TEST(TdmsRealFiles, BigEndianExampleHasTwoSegmentsOfPhaseSweep) {
   EXPECT_DOUBLE_EQ(phase->time_base->t0_s, 0.0);
   const Channel* amplitude = block.find_channel("Amplitude sweep");
   ASSERT_NE(amplitude, nullptr);
-  EXPECT_EQ(amplitude->count, 1000u);
+  EXPECT_EQ(amplitude->count, kBigEndianValues);
   EXPECT_EQ(phase->properties.get("tdms_data_type"), "f64");
   // An all-zero timestamp is the TDMS epoch.
   EXPECT_EQ(phase->properties.get("wf_start_time"), "1904-01-01T00:00:00.000000Z");
@@ -235,7 +246,7 @@ TEST(TdmsRealFiles, MetadataOnlyReadFillsCountsWithoutSamples) {
   auto result = read_tdms(path, ReadOptions{.metadata_only = true});
   ASSERT_TRUE(result) << result.error().message;
   for (const Channel& ch : result->blocks.at(0).channels) {
-    EXPECT_EQ(ch.count, 1000u);
+    EXPECT_EQ(ch.count, kBigEndianValues);
     EXPECT_FALSE(ch.decoded);
     EXPECT_TRUE(ch.samples.empty());
   }
@@ -249,10 +260,10 @@ TEST(TdmsRealFiles, OnlyRequestedChannelsAreDecoded) {
   const Channel& phase = channel(*result, "Measured Data", "Phase sweep");
   const Channel& amplitude = channel(*result, "Measured Data", "Amplitude sweep");
   EXPECT_TRUE(phase.decoded);
-  EXPECT_EQ(phase.samples.size(), 1000u);
+  EXPECT_EQ(phase.samples.size(), kBigEndianValues);
   EXPECT_FALSE(amplitude.decoded);
   EXPECT_TRUE(amplitude.samples.empty());
-  EXPECT_EQ(amplitude.count, 1000u);
+  EXPECT_EQ(amplitude.count, kBigEndianValues);
 }
 
 // --- writer round trips -----------------------------------------------------------------------
@@ -329,9 +340,12 @@ TEST_P(TdmsRoundTrip, ReadsBackWhatTheWriterWrote) {
     EXPECT_EQ((masks[s] & kBigEndian) != 0, c.big_endian);
     EXPECT_EQ((masks[s] & kNewObjList) != 0, s == 0);
   }
-  // Interleaving needs equal counts: the segments where both channels have 7 samples.
-  if (c.interleaved) {
+  // Interleaving needs equal counts: with several segments the first holds 7 samples of each
+  // data channel; in one segment the channels' 23 and 16 samples are written contiguously.
+  if (c.interleaved && c.segment_samples > 0) {
     EXPECT_NE(masks[0] & kInterleaved, 0u);
+  } else {
+    EXPECT_EQ(masks[0] & kInterleaved, 0u);
   }
 
   auto result = read_tdms(path);
@@ -899,7 +913,7 @@ TEST(TdmsErrors, AnAbsurdPropertyCountIsRejected) {
 }
 
 TEST(TdmsErrors, AHugeStringLengthIsRejected) {
-  const std::string meta = Bytes().u32(1).u32(0x7FFFFFFF).raw("/").data();
+  const std::string meta = Bytes().u32(1).u32(0x7FFFFFFF).raw("/").data() + std::string(16, '\0');
   const Error e = parse_error(segment(kMeta | kNewObjList, meta, ""));
   EXPECT_THAT(e.message, HasSubstr("mem.tdms: byte 32: object path claims 2147483647 bytes"));
 }

@@ -193,8 +193,10 @@ TEST(AnalyzeReversals, MasksAFiveMillisecondMotorRampAtFivePerSecond) {
   for (const auto& r : result->reversals) {
     // Rounded apex, symmetric ramp: the lines still meet at the nominal instant.
     EXPECT_NEAR(r.time_s, built.reversal_times[r.index - 1], 2e-5);
-    // The window starts after the ramp (0.0125) and the local-rate window, well below 0.05.
-    EXPECT_GT(r.window_start_strain, 0.0125);
+    // The window starts where the motor reaches 95 % of its rate: v = rate 2s/T = 0.95 rate at
+    // s = 0.475 T after the velocity zero, at measured strain rate T/4 + rate s^2/T = 0.0119
+    // (the apex itself lies rate T/4 short of the line intersection), well below 0.05.
+    EXPECT_GT(r.window_start_strain, 0.0118);
     EXPECT_LT(r.window_start_strain, 0.02);
     EXPECT_GT(r.diagnostics.masked_samples, 0u);
   }

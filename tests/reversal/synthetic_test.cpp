@@ -280,25 +280,38 @@ TEST(SynthesizeReversal, ReportsReversalTimesRatesAndTheMaterialTruth) {
   EXPECT_DOUBLE_EQ(t.motion_end_s, 28.5);
   // eta_inf = 20 + 30 (1 - exp(-9.8/0.7)).
   EXPECT_NEAR(t.eta_inf, 20.0 + 30.0 * (1.0 - std::exp(-14.0)), 1e-12);
-  // gamma_d = 0.2: no contact contribution in [0.01, 0.2], and the 5 ms ramp ends at strain
-  // 2 * 2.5e-3 / 2 = 2.5e-3 < 0.01: the window read-off is eta_H exactly (Simpson, 1e-9).
+  // gamma_d = 0.2: no contact contribution in [0.01, 0.2], and the 5 ms ramp ends at read-off
+  // strain 2 * 5e-3 / 2 = 5e-3 < 0.01: the window read-off is eta_H exactly (Simpson, 1e-9).
   EXPECT_NEAR(t.eta_H_window, 20.0, 1e-9);
-  EXPECT_NEAR(t.eta_inf_window, model_window_mean(o, 9.0, 10.0), 1e-6);
+  // The read-off measures gamma from the line apex, delta = rate * ramp / 4 = 2.5e-3 beyond the
+  // rounded apex, so its window [9, 10] is the material's [9 - delta, 10 - delta]. It also
+  // keeps the first 5 % of the next ramp (rate still >= 95 %): 0.05 * 5 ms of a 0.5 s window
+  // with eta_H lower by at most 5 %, a change below 20 * 0.05 * 5e-4 = 5e-4.
+  const double delta = 2.0 * 0.005 / 4.0;
+  EXPECT_NEAR(t.eta_inf_window, model_window_mean(o, 9.0 - delta, 10.0 - delta), 5e-4);
   EXPECT_NEAR(t.eta_C_window, t.eta_inf_window - t.eta_H_window, 1e-12);
   EXPECT_EQ(t.eta_H_window_per_reversal.size(), 5u);
 }
 
 TEST(SynthesizeReversal, WindowTruthIncludesEarlyContactRecoveryWhenTheDelayIsShort) {
-  SyntheticReversalOptions o{.legs = 3, .sample_rate_hz = 200.0, .recovery_delay_strain = 0.1};
-  const auto trace = synthesize_reversal(o, cone_profile());
-  ASSERT_TRUE(trace);
+  SyntheticReversalOptions o{.legs = 3, .sample_rate_hz = 200.0, .recovery_delay_strain = 0.1,
+                             .motor_response = MotorResponse::kStep};
+  const auto ideal = synthesize_reversal(o, cone_profile());
+  ASSERT_TRUE(ideal);
   // Analytic mean of g over [0.01, 0.2] with gamma_d = 0.1, gamma_c = 0.7:
   // (0.1 - 0.7 (1 - exp(-0.1/0.7))) / 0.19 = 0.0353, so eta_H_window = 20 + 30 * 0.0353.
   const double analytic = 20.0 + 30.0 * (0.1 - 0.7 * (1.0 - std::exp(-0.1 / 0.7))) / 0.19;
   EXPECT_NEAR(model_window_mean(o, 0.01, 0.2), analytic, 1e-12);
-  // The read-off integrates the trace on a grid (Simpson error far below 1e-6).
-  EXPECT_NEAR(trace->truth.eta_H_window, analytic, 1e-6);
-  EXPECT_GT(trace->truth.eta_H_window, 21.0);
+  // Step motor: the read-off integrates the trace on a grid (Simpson error far below 1e-6).
+  EXPECT_NEAR(ideal->truth.eta_H_window, analytic, 1e-6);
+  EXPECT_GT(ideal->truth.eta_H_window, 21.0);
+  // Linear 5 ms ramp: the read-off's gamma starts delta = rate * ramp / 4 beyond the rounded
+  // apex, so it sees the material over [0.01 - delta, 0.2 - delta] (the ramp is over by then).
+  o.motor_response = MotorResponse::kLinearRamp;
+  const auto ramped = synthesize_reversal(o, cone_profile());
+  ASSERT_TRUE(ramped);
+  const double delta = 2.0 * 0.005 / 4.0;
+  EXPECT_NEAR(ramped->truth.eta_H_window, model_window_mean(o, 0.01 - delta, 0.2 - delta), 1e-6);
 }
 
 TEST(SynthesizeReversal, FirstOrderMotorLagLowersTheHydrodynamicReadOff) {
