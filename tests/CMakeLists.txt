@@ -20,7 +20,9 @@ function(shearrev_test_suite module)
     SHEARREV_SHARED_DIR="${SHEARREV_SHARED_DIR}"
     SHEARREV_FIXTURES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fixtures"
     SHEARREV_BINARY="$<TARGET_FILE:shearrev>")
-  add_dependencies(shearrev_${module}_tests shearrev)
+  if(module STREQUAL "apps")
+    add_dependencies(shearrev_${module}_tests shearrev)
+  endif()
   gtest_discover_tests(shearrev_${module}_tests DISCOVERY_TIMEOUT 60
                        PROPERTIES LABELS ${module})
 endfunction()

@@ -908,22 +908,43 @@ Status Hdf5Writer::write(const Dataset& dataset, const fs::path& temporary) {
   return Status::ok();
 }
 
+/// Names and values in a message come from the file and may hold line breaks or other control
+/// characters; escape them (`\xNN`) so the message stays one printable line. Found by fuzz_hdf5.
+Error one_line(const Error& error) {
+  std::string text;
+  text.reserve(error.message.size());
+  for (const char c : error.message) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte < 0x20 || byte == 0x7f) {
+      text += fmt::format("\\x{:02x}", byte);
+    } else {
+      text += c;
+    }
+  }
+  return Error{error.code, std::move(text)};
+}
+
 }  // namespace
 
 Expected<Dataset> read_hdf5(const fs::path& path, const ReadOptions& options) {
   silence_hdf5();
   Hdf5Reader reader(path.string(), options);
-  return reader.read();
+  auto dataset = reader.read();
+  if (!dataset) return one_line(dataset.error());
+  return dataset;
 }
 
 Status write_hdf5(const Dataset& dataset, const fs::path& path) {
   silence_hdf5();
   const std::string file = path.string();
-  SHEARREV_RETURN_IF_ERROR(validate_for_writing(dataset, file));
-  return write_via_temporary(path, [&](const fs::path& temporary) -> Status {
+  const Status valid = validate_for_writing(dataset, file);
+  if (!valid) return one_line(valid.error());
+  const Status written = write_via_temporary(path, [&](const fs::path& temporary) -> Status {
     Hdf5Writer writer(file);
     return writer.write(dataset, temporary);
   });
+  if (!written) return one_line(written.error());
+  return Status::ok();
 }
 
 }  // namespace shearrev::io

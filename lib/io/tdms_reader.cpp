@@ -44,7 +44,13 @@
 // (every length and offset is checked against the file size here), the second allocates each
 // requested channel once and decodes into it. Nothing is allocated from a count before that
 // count has been checked against the bytes that must hold it.
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -98,6 +104,23 @@ std::optional<std::int64_t> parse_integer(std::string_view s) {
 }
 
 bool checked_add(std::uint64_t& acc, std::uint64_t v) { return !__builtin_add_overflow(acc, v, &acc); }
+
+/// Sizes `v` to `n` zeros. Large buffers are advised to use transparent huge pages first (as
+/// numpy does for arrays of 4 MB and more): the first touch of 160 MB of fresh memory then
+/// costs a few hundred page faults instead of forty thousand, which dominates reading a big
+/// file once the decode itself is a memcpy. The advice is only a hint; failure is harmless.
+void allocate_samples(std::vector<double>& v, std::size_t n) {
+  constexpr std::uintptr_t kHuge = std::uintptr_t{1} << 21;
+  v.reserve(n);
+  const std::size_t bytes = n * sizeof(double);
+  if (bytes >= (std::size_t{4} << 20)) {
+    const auto begin = reinterpret_cast<std::uintptr_t>(v.data());
+    const std::uintptr_t lo = (begin + kHuge - 1) & ~(kHuge - 1);
+    const std::uintptr_t hi = (begin + bytes) & ~(kHuge - 1);
+    if (hi > lo) (void)::madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+  }
+  v.resize(n);
+}
 
 /// Insertion-ordered properties with O(1) lookup; copied into core Properties at the end.
 class PropertyBag {
@@ -243,17 +266,47 @@ struct Piece {
   std::size_t stride = 0;  ///< bytes from one value to the next (not DAQmx)
 };
 
+/// Unsigned integer of the same size as T.
+template <typename T>
+using Bits = std::conditional_t<sizeof(T) == 1, std::uint8_t,
+             std::conditional_t<sizeof(T) == 2, std::uint16_t,
+             std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
+
+template <typename U>
+inline U byte_swap(U u) {
+  if constexpr (sizeof(U) == 2) return __builtin_bswap16(u);
+  if constexpr (sizeof(U) == 4) return __builtin_bswap32(u);
+  if constexpr (sizeof(U) == 8) return __builtin_bswap64(u);
+  return u;
+}
+
+/// The hot loop: n values of type T, `stride` bytes apart, to double. The swap is a template
+/// parameter so that the compiler can vectorise both variants.
+template <typename T, bool kSwap>
+void convert_loop(const unsigned char* src, std::size_t stride, std::uint64_t n, double* out) {
+  using U = Bits<T>;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    U u;
+    std::memcpy(&u, src + i * stride, sizeof u);
+    if constexpr (kSwap) u = byte_swap(u);
+    out[i] = static_cast<double>(std::bit_cast<T>(u));
+  }
+}
+
 template <typename T>
 void convert_values(const unsigned char* src, std::size_t stride, std::uint64_t n,
                     bool big_endian, double* out) {
+  const bool swap = big_endian != (std::endian::native == std::endian::big);
   if constexpr (std::is_same_v<T, double>) {
-    if (stride == sizeof(double) && big_endian == (std::endian::native == std::endian::big)) {
+    if (stride == sizeof(double) && !swap) {
       std::memcpy(out, src, n * sizeof(double));
       return;
     }
   }
-  for (std::uint64_t i = 0; i < n; ++i) {
-    out[i] = static_cast<double>(load<T>(src + i * stride, big_endian));
+  if (swap) {
+    convert_loop<T, true>(src, stride, n, out);
+  } else {
+    convert_loop<T, false>(src, stride, n, out);
   }
 }
 
@@ -840,7 +893,7 @@ class Parser {
       return corrupt(0, "the channels claim {} values in a file of {} bytes", total, bytes_.size());
     }
     for (Object& obj : objects_) {
-      if (obj.wanted) obj.samples.assign(static_cast<std::size_t>(obj.count), 0.0);
+      if (obj.wanted) allocate_samples(obj.samples, static_cast<std::size_t>(obj.count));
     }
     return Status::ok();
   }
@@ -1167,7 +1220,55 @@ Expected<Dataset> parse_tdms(std::string_view bytes, std::string_view file_name,
   return Parser(bytes, file_name, options).run();
 }
 
+namespace {
+/// A read-only private mapping of a whole file, unmapped on destruction.
+class MappedFile {
+ public:
+  MappedFile() = default;
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  ~MappedFile() {
+    if (data_ != nullptr) ::munmap(data_, size_);
+  }
+  /// false when the file cannot be mapped (the caller falls back to reading it).
+  bool map(const std::filesystem::path& path) {
+    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+    if (fd < 0) return false;
+    struct stat st {};
+    bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
+    if (ok) {
+      size_ = static_cast<std::size_t>(st.st_size);
+      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+      ok = p != MAP_FAILED;
+      if (ok) data_ = p;
+    }
+    ::close(fd);
+    return ok;
+  }
+  [[nodiscard]] std::string_view bytes() const {
+    return {static_cast<const char*>(data_), size_};
+  }
+
+ private:
+  void* data_ = nullptr;
+  std::size_t size_ = 0;
+};
+}  // namespace
+
 Expected<Dataset> read_tdms(const std::filesystem::path& path, const ReadOptions& options) {
+  // Large files are mapped rather than copied: a 160 MB file then costs no allocation and no
+  // copy before decoding. (A file truncated by another process while it is mapped would raise
+  // SIGBUS; like other mmap-based readers we accept that race.) Small, empty or unmappable
+  // files are read into memory, which also gives the usual not-found / directory messages.
+  constexpr std::uintmax_t kMapAtLeast = std::uintmax_t{1} << 20;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::is_regular_file(path, ec)
+                                  ? std::filesystem::file_size(path, ec)
+                                  : 0;
+  if (!ec && size >= kMapAtLeast) {
+    MappedFile mapped;
+    if (mapped.map(path)) return parse_tdms(mapped.bytes(), path.string(), options);
+  }
   SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
   return parse_tdms(bytes, path.string(), options);
 }

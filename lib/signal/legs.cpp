@@ -150,7 +150,16 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
   corners.reserve(apexes.size() + 2);
   corners.push_back(begin);
   corners.insert(corners.end(), apexes.begin(), apexes.end());
-  corners.push_back(end - 1);
+  // The last leg ends at its extreme in its own direction: that is where the motor stopped even
+  // when the motion window runs on into the final rest (or the recording ends mid-leg).
+  {
+    const double last_direction = x[apexes.back()] > x[end - 1] ? -1.0 : 1.0;
+    std::size_t stop = apexes.back();
+    for (std::size_t i = apexes.back(); i < end; ++i) {
+      if (last_direction * (x[i] - x[stop]) > 0.0) stop = i;
+    }
+    corners.push_back(stop);
+  }
   const std::size_t n_legs = corners.size() - 1;
   auto raw_amplitude = [&](std::size_t leg) {
     return std::abs(x[corners[leg + 1]] - x[corners[leg]]);
@@ -225,7 +234,19 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     leg.rate_stderr = fit.slope_stderr;
     leg.start_value = k == 0 ? fit.at(leg.start_time_s)
                              : 0.5 * (left_value[k - 1] + right_value[k - 1]);
-    leg.end_value = k + 1 < n_legs ? 0.5 * (left_value[k] + right_value[k]) : fit.at(leg.end_time_s);
+    if (k + 1 < n_legs) {
+      leg.end_value = 0.5 * (left_value[k] + right_value[k]);
+    } else {
+      // Where the fitted line reaches the leg's extreme, if that comes before the motion end.
+      const double stop_time = fit.t_mean + (x[corners[k + 1]] - fit.x_mean) / fit.slope;
+      if (std::isfinite(stop_time) && stop_time > leg.start_time_s && stop_time < leg.end_time_s) {
+        leg.end_time_s = stop_time;
+        leg.end_index = std::min(
+            end, static_cast<std::size_t>(
+                     std::lower_bound(t.begin(), t.end(), stop_time) - t.begin()) + 1);
+      }
+      leg.end_value = fit.at(leg.end_time_s);
+    }
     if (leg.amplitude() < options.min_leg_amplitude) {
       return make_error(ErrorCode::kInvalidArgument,
                         "leg {} (t = {:.6g} s to {:.6g} s) spans {:.4g}; expected legs of at "

@@ -387,6 +387,16 @@ TEST_F(Hdf5Test, RejectsAnAttributeTheLayoutDoesNotHave) {
                                  "shearrev.dataset.v1"));
 }
 
+TEST_F(Hdf5Test, KeepsTheErrorOnOneLineWhenANameHoldsALineBreak) {
+  // Found by fuzz_hdf5: names from the file go into the message and are escaped.
+  const std::string message = error_after([](hid_t file) {
+    const hid_t dset = H5Dopen2(file, "/blocks/000/c001", H5P_DEFAULT);
+    write_string_attribute(dset, "bad\nname", "x");
+    H5Dclose(dset);
+  });
+  EXPECT_THAT(message, HasSubstr("attribute 'bad\\x0aname' is not part of"));
+}
+
 TEST_F(Hdf5Test, RejectsAnUnexpectedObjectInABlock) {
   const std::string message = error_after([](hid_t file) {
     const hid_t group = H5Gcreate2(file, "/blocks/001/extra", H5P_DEFAULT, H5P_DEFAULT,

@@ -228,16 +228,18 @@ TEST_P(RecoveryAcrossRatesAndNoise, RecoversEtaHEtaInfAndEtaCWithinTheNoiseBudge
   EXPECT_NEAR(res.summary.shear_rate_1_per_s, rate, 5e-3 * rate);
   EXPECT_EQ(res.summary.n_reversals, truth.reversal_times_s.size());
   // Drift: removed when there was some.
-  if (o.torque_drift_V_per_s != 0.0) EXPECT_TRUE(res.drift_removed);
+  if (o.torque_drift_V_per_s != 0.0) {
+    EXPECT_TRUE(res.drift_removed);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(
     LinRates, RecoveryAcrossRatesAndNoise,
     ::testing::Combine(::testing::Values(0.5, 1.0, 2.0, 5.0), ::testing::Values(0u, 1u, 2u)),
-    [](const ::testing::TestParamInfo<std::tuple<double, std::size_t>>& info) {
-      const double rate = std::get<0>(info.param);
+    [](const ::testing::TestParamInfo<std::tuple<double, std::size_t>>& param_info) {
+      const double rate = std::get<0>(param_info.param);
       const std::string r = rate < 1.0 ? "0p5" : std::to_string(static_cast<int>(rate));
-      return "rate_" + r + "_" + kNoiseLevels[std::get<1>(info.param)].name;
+      return "rate_" + r + "_" + kNoiseLevels[std::get<1>(param_info.param)].name;
     });
 
 TEST(SyntheticRecovery, NewtonianFluidGivesZeroContactPart) {
