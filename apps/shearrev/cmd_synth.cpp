@@ -12,6 +12,8 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -37,9 +39,9 @@ struct SynthCliOptions {
   std::string out;
   std::string truth;
   std::string motor = "linear";
-  double noise_V = 0.0;                 ///< both channels, unless overridden below
-  double torque_noise_V = -1.0;         ///< < 0: same as noise_V
-  double strain_noise_V = -1.0;         ///< < 0: same as noise_V
+  double noise_V = 0.0;          ///< both channels, unless overridden below
+  double torque_noise_V = -1.0;  ///< < 0: same as noise_V
+  double strain_noise_V = -1.0;  ///< < 0: same as noise_V
   bool full_first_leg = false;
   bool no_transducer_lag = false;
   bool no_adc = false;
@@ -109,9 +111,10 @@ json truth_json(const reversal::SyntheticTruth& t, const std::string& data_file)
       {"eta_H", t.eta_H},
       {"eta_C", t.eta_C},
       {"eta_inf", t.eta_inf},
-      {"recovery", {{"model", "g = 1 - exp(-max(0, gamma - gamma_d) / gamma_c)"},
-                    {"gamma_d", t.options.recovery_delay_strain},
-                    {"gamma_c", t.options.recovery_strain}}},
+      {"recovery",
+       {{"model", "g = 1 - exp(-max(0, gamma - gamma_d) / gamma_c)"},
+        {"gamma_d", t.options.recovery_delay_strain},
+        {"gamma_c", t.options.recovery_strain}}},
       {"window_readoff",
        {{"hydrodynamic_window_strain", {t.hydrodynamic_window_lo, t.hydrodynamic_window_hi}},
         {"steady_fraction", t.steady_window_fraction},
@@ -153,6 +156,16 @@ int run_synth_reversal(SynthCliOptions cli) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
                                    "--out and --truth name the same file '{}'", out.string()));
   }
+  std::string ext = out.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char ch) { return static_cast<char>(std::tolower(ch)); });
+  if (ext != ".csv" && ext != ".tsv" && ext != ".txt" && ext != ".lvm" && ext != ".tdms" &&
+      ext != ".h5" && ext != ".hdf5") {
+    return report_error(make_error(ErrorCode::kInvalidArgument,
+                                   "{}: unknown output extension '{}'; expected .csv, .tsv, .txt, "
+                                   ".lvm, .tdms, .h5 or .hdf5",
+                                   out.string(), ext));
+  }
   auto profile = calibration::load_profile(cli.profile);
   if (!profile) return report_error(profile.error());
   auto trace = reversal::synthesize_reversal(o, *profile);
@@ -169,12 +182,19 @@ int run_synth_reversal(SynthCliOptions cli) {
   // The data goes to a hidden sibling with the same extension (write_any picks the format from
   // it), and is renamed into place only after the truth is written.
   const fs::path staged_with_ext =
-      out.parent_path() / fmt::format(".{}.synth{}{}", out.stem().string(), ::getpid(),
-                                      out.extension().string());
+      out.parent_path() /
+      fmt::format(".{}.synth{}{}", out.stem().string(), ::getpid(), out.extension().string());
   const Status data_written = io::write_any(trace->dataset, staged_with_ext);
   if (!data_written) {
     fs::remove(staged_with_ext, ec);
-    return report_error(data_written.error());
+    // Name the file the user asked for, not the staging file.
+    Error error = data_written.error();
+    const std::string staged_name = staged_with_ext.string();
+    for (auto at = error.message.find(staged_name); at != std::string::npos;
+         at = error.message.find(staged_name)) {
+      error.message.replace(at, staged_name.size(), out.string());
+    }
+    return report_error(error);
   }
   const std::string truth_text = truth_json(trace->truth, out.filename().string()).dump(2) + "\n";
   const Status truth_written = write_file_atomic(truth_path, truth_text);
@@ -185,16 +205,17 @@ int run_synth_reversal(SynthCliOptions cli) {
   fs::rename(staged_with_ext, out, ec);
   if (ec) {
     fs::remove(staged_with_ext, ec);
-    return report_error(make_error(ErrorCode::kIo, "{}: cannot write output: {}", out.string(),
-                                   ec.message()));
+    return report_error(
+        make_error(ErrorCode::kIo, "{}: cannot write output: {}", out.string(), ec.message()));
   }
   const auto& t = trace->truth;
   fmt::print("wrote {} ({} samples per channel, {} reversals) and {}\n", out.string(), t.samples,
              t.reversal_times_s.size(), truth_path.string());
-  fmt::print("truth: eta_H = {:.6g}, eta_inf = {:.6g}, eta_C = {:.6g} (window read-off: eta_H = "
-             "{:.6g}, eta_C = {:.6g}), eta0 = {:.6g} Pa s, rate = {:.6g} 1/s, seed {}\n",
-             t.eta_H, t.eta_inf, t.eta_C, t.eta_H_window, t.eta_C_window, t.eta0_Pa_s,
-             t.shear_rate_1_per_s, t.options.seed);
+  fmt::print(
+      "truth: eta_H = {:.6g}, eta_inf = {:.6g}, eta_C = {:.6g} (window read-off: eta_H = "
+      "{:.6g}, eta_C = {:.6g}), eta0 = {:.6g} Pa s, rate = {:.6g} 1/s, seed {}\n",
+      t.eta_H, t.eta_inf, t.eta_C, t.eta_H_window, t.eta_C_window, t.eta0_Pa_s,
+      t.shear_rate_1_per_s, t.options.seed);
   return 0;
 }
 
@@ -226,7 +247,8 @@ Command setup_synth(CLI::App& app) {
       ->capture_default_str();
   rev->add_flag("--full-first-leg", cli->full_first_leg,
                 "Strain between 0 and A (start-up leg A) instead of centred on 0 (start-up A/2)");
-  rev->add_option("--rest-before", o.rest_before_s, "Rest before motion [s]")->capture_default_str();
+  rev->add_option("--rest-before", o.rest_before_s, "Rest before motion [s]")
+      ->capture_default_str();
   rev->add_option("--rest-after", o.rest_after_s, "Rest after motion [s]")->capture_default_str();
   rev->add_option("--sample-rate", o.sample_rate_hz, "Sample rate [Hz]")->capture_default_str();
   // sample

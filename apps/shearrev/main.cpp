@@ -32,7 +32,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version exit 0; every usage error exits 1 like any other bad input.
+    return app.exit(e) == 0 ? 0 : 1;
   }
   try {
     for (auto& command : commands) {

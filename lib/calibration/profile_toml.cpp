@@ -50,10 +50,10 @@ class Reader {
   explicit Reader(std::string_view file) : file_(file) {}
 
   // "file:line:column" when toml++ knows where the node is, else "file".
-  [[nodiscard]] std::string where(const toml::node& node) const {
-    const auto& begin = node.source().begin;
-    if (begin.line == 0) return file_;
-    return fmt::format("{}:{}:{}", file_, begin.line, begin.column);
+  [[nodiscard]] std::string where(const toml::node& node) const { return where(node.source()); }
+  [[nodiscard]] std::string where(const toml::source_region& region) const {
+    if (region.begin.line == 0) return file_;
+    return fmt::format("{}:{}:{}", file_, region.begin.line, region.begin.column);
   }
 
   [[nodiscard]] Error missing(const toml::table& table, std::string_view path, std::string_view key,
@@ -83,8 +83,11 @@ class Reader {
       if (known) continue;
       std::string list;
       for (std::string_view a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
+      // The key's own position when toml++ recorded it, else its value's.
+      const bool key_known = key.source().begin.line != 0;
       return make_error(ErrorCode::kInvalidArgument, "{}: unknown key '{}'{}; expected one of: {}",
-                        where(node), join(path, key.str()), hint, list);
+                        key_known ? where(key.source()) : where(node), join(path, key.str()), hint,
+                        list);
     }
     return Status::ok();
   }

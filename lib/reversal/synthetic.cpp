@@ -1,13 +1,13 @@
 #include "reversal/synthetic.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numbers>
 #include <random>
 #include <utility>
-
-#include <fmt/format.h>
 
 namespace shearrev::reversal {
 namespace {
@@ -62,12 +62,22 @@ class ProtocolModel {
       prefix_increment_time_[j + 1] = prefix_increment_time_[j] + increments_[j] * switch_times_[j];
     }
     switch (response_) {
-      case MotorResponse::kStep: settle_ = 0.0; lead_ = 0.0; asymptote_shift_ = 0.0; break;
+      case MotorResponse::kStep:
+        settle_ = 0.0;
+        lead_ = 0.0;
+        asymptote_shift_ = 0.0;
+        break;
       case MotorResponse::kLinearRamp:
-        settle_ = 0.5 * tau_; lead_ = 0.5 * tau_; asymptote_shift_ = 0.0; break;
+        settle_ = 0.5 * tau_;
+        lead_ = 0.5 * tau_;
+        asymptote_shift_ = 0.0;
+        break;
       case MotorResponse::kFirstOrder:
         // exp(-40) ~ 4e-18: the response has settled to double precision.
-        settle_ = 40.0 * tau_; lead_ = 0.0; asymptote_shift_ = tau_; break;
+        settle_ = 40.0 * tau_;
+        lead_ = 0.0;
+        asymptote_shift_ = tau_;
+        break;
     }
     // The velocity crosses zero at a reversal when half the response has happened: at T_j for
     // a step and a centred ramp, at T_j + tau ln 2 for a first-order motor (the previous switch
@@ -160,16 +170,20 @@ class ProtocolModel {
   /// Response of the velocity to a unit step at s = 0, for s > -lead_ (not settled).
   [[nodiscard]] double unit_rate(double s) const {
     switch (response_) {
-      case MotorResponse::kStep: return s >= 0.0 ? 1.0 : 0.0;
-      case MotorResponse::kLinearRamp: return std::clamp(s / tau_ + 0.5, 0.0, 1.0);
-      case MotorResponse::kFirstOrder: return s > 0.0 ? -std::expm1(-s / tau_) : 0.0;
+      case MotorResponse::kStep:
+        return s >= 0.0 ? 1.0 : 0.0;
+      case MotorResponse::kLinearRamp:
+        return std::clamp(s / tau_ + 0.5, 0.0, 1.0);
+      case MotorResponse::kFirstOrder:
+        return s > 0.0 ? -std::expm1(-s / tau_) : 0.0;
     }
     return 0.0;
   }
   /// Integral of unit_rate from -infinity to s.
   [[nodiscard]] double unit_strain(double s) const {
     switch (response_) {
-      case MotorResponse::kStep: return s > 0.0 ? s : 0.0;
+      case MotorResponse::kStep:
+        return s > 0.0 ? s : 0.0;
       case MotorResponse::kLinearRamp: {
         if (s >= 0.5 * tau_) return s;
         const double u = s + 0.5 * tau_;
@@ -185,16 +199,16 @@ class ProtocolModel {
   MotorResponse response_ = MotorResponse::kStep;
   double v0_ = 0.0;
   double tau_ = 0.0;
-  double settle_ = 0.0;            ///< time after a switch by which its response has settled
-  double lead_ = 0.0;              ///< time before a switch at which its response begins
-  double asymptote_shift_ = 0.0;   ///< lag of the settled strain line behind the nominal one
+  double settle_ = 0.0;           ///< time after a switch by which its response has settled
+  double lead_ = 0.0;             ///< time before a switch at which its response begins
+  double asymptote_shift_ = 0.0;  ///< lag of the settled strain line behind the nominal one
   double stop_begin_ = 0.0;
   std::vector<double> switch_times_;
   std::vector<double> increments_;
   std::vector<double> prefix_increment_;
   std::vector<double> prefix_increment_time_;
-  std::vector<double> zero_times_;       ///< velocity zero crossings at the reversals
-  std::vector<double> origin_strains_;   ///< strain at the start of each leg's microstructure
+  std::vector<double> zero_times_;      ///< velocity zero crossings at the reversals
+  std::vector<double> origin_strains_;  ///< strain at the start of each leg's microstructure
 };
 
 /// Finds the boundary of a monotone predicate on [a, b] by bisection: pred(a) != pred(b).
@@ -248,7 +262,8 @@ Expected<double> readoff(const ProtocolModel& model, const SyntheticReversalOpti
   };
   auto below_lo = gamma_below(lo);
   auto below_hi = gamma_below(hi);
-  const double t_lo = below_lo(begin) ? (below_lo(end) ? end : bisect(begin, end, below_lo)) : begin;
+  const double t_lo =
+      below_lo(begin) ? (below_lo(end) ? end : bisect(begin, end, below_lo)) : begin;
   const double t_hi = below_hi(end) ? end : bisect(begin, end, below_hi);
   const double a = std::max(t_lo, t_fast_begin);
   const double b = std::min(t_hi, t_fast_end);
@@ -300,7 +315,8 @@ class NormalSource {
 /// Stationary AR(1) noise e_k = phi e_{k-1} + sqrt(1 - phi^2) rms w_k, started in equilibrium.
 class Ar1Noise {
  public:
-  Ar1Noise(double rms, double phi) : rms_(rms), phi_(phi), innovation_(std::sqrt(1.0 - phi * phi)) {}
+  Ar1Noise(double rms, double phi)
+      : rms_(rms), phi_(phi), innovation_(std::sqrt(1.0 - phi * phi)) {}
   double next(double w) {
     state_ = started_ ? phi_ * state_ + innovation_ * rms_ * w : rms_ * w;
     started_ = true;
@@ -352,9 +368,12 @@ Status check_profile(const calibration::InstrumentProfile& p) {
 
 std::string motor_response_name(MotorResponse response) {
   switch (response) {
-    case MotorResponse::kStep: return "step";
-    case MotorResponse::kLinearRamp: return "linear";
-    case MotorResponse::kFirstOrder: return "first_order";
+    case MotorResponse::kStep:
+      return "step";
+    case MotorResponse::kLinearRamp:
+      return "linear";
+    case MotorResponse::kFirstOrder:
+      return "first_order";
   }
   return "unknown";
 }
@@ -483,12 +502,12 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
   const std::size_t reversals = truth.reversal_times_s.size();
   double sum_h = 0.0, sum_inf = 0.0;
   for (std::size_t k = 0; k < reversals; ++k) {
-    SHEARREV_ASSIGN_OR_RETURN(const double eta_h,
-                              readoff(model, o, k, truth.hydrodynamic_window_lo,
-                                      truth.hydrodynamic_window_hi));
+    SHEARREV_ASSIGN_OR_RETURN(const double eta_h, readoff(model, o, k, truth.hydrodynamic_window_lo,
+                                                          truth.hydrodynamic_window_hi));
     // Between the line apexes (or the apex and the stop's line intersection with the final
     // rest): exactly A.
-    const double leg_strain = std::abs(model.line_apex_strain(k + 2) - model.line_apex_strain(k + 1));
+    const double leg_strain =
+        std::abs(model.line_apex_strain(k + 2) - model.line_apex_strain(k + 1));
     SHEARREV_ASSIGN_OR_RETURN(
         const double eta_inf,
         readoff(model, o, k, (1.0 - truth.steady_window_fraction) * leg_strain, leg_strain));
@@ -583,8 +602,8 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
     truth.stress_lsb_Pa = lsb / volts_per_Pa;
   }
   if (clipped > 0) {
-    truth.warnings.push_back(fmt::format(
-        "{} samples clipped at the ADC range of +-{} V", clipped, o.adc_range_V));
+    truth.warnings.push_back(
+        fmt::format("{} samples clipped at the ADC range of +-{} V", clipped, o.adc_range_V));
   }
 
   // --- dataset ----------------------------------------------------------------------------
@@ -614,8 +633,8 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
   p.set("synth_noise_ar1", number(o.noise_ar1));
   p.set("synth_mains_hum_V", number(o.mains_hum_V));
   p.set("synth_torque_drift_V_per_s", number(o.torque_drift_V_per_s));
-  p.set("synth_adc", o.quantise ? fmt::format("{} bit, +-{} V", o.adc_bits, o.adc_range_V)
-                                : std::string("off"));
+  p.set("synth_adc",
+        o.quantise ? fmt::format("{} bit, +-{} V", o.adc_bits, o.adc_range_V) : std::string("off"));
 
   auto make_channel = [&](const std::string& name, std::vector<double>&& samples) {
     Channel c;

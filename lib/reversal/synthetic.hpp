@@ -63,48 +63,48 @@ enum class MotorResponse {
 
 struct SyntheticReversalOptions {
   // --- protocol ---------------------------------------------------------------------------
-  double rest_before_s = 1.0;        ///< quiescent baseline before motion [s], >= 0
-  double rest_after_s = 1.0;         ///< quiescent baseline after motion [s], >= 0
-  double strain_amplitude = 10.0;    ///< peak-to-peak strain A of the triangle (one leg) [-], > 0
-  double shear_rate_1_per_s = 2.0;   ///< nominal rate magnitude |gammadot_set| [1/s], > 0
-  int legs = 6;                      ///< legs of motion, 1..10000; legs - 1 reversals
+  double rest_before_s = 1.0;       ///< quiescent baseline before motion [s], >= 0
+  double rest_after_s = 1.0;        ///< quiescent baseline after motion [s], >= 0
+  double strain_amplitude = 10.0;   ///< peak-to-peak strain A of the triangle (one leg) [-], > 0
+  double shear_rate_1_per_s = 2.0;  ///< nominal rate magnitude |gammadot_set| [1/s], > 0
+  int legs = 6;                     ///< legs of motion, 1..10000; legs - 1 reversals
   /// true: the strain oscillates between -A/2 and +A/2, so the start-up leg from rest covers
   /// A/2 (keeps the strain voltage inside the ADC range for profiles whose full scale is one
   /// leg); false: the strain runs between 0 and A and every leg, the first included, covers A.
   bool centred = true;
-  double sample_rate_hz = 5000.0;    ///< DAQ sample rate [Hz], > 0
+  double sample_rate_hz = 5000.0;  ///< DAQ sample rate [Hz], > 0
 
   // --- sample -----------------------------------------------------------------------------
-  double eta0_Pa_s = 0.98;           ///< solvent viscosity eta0 [Pa s], > 0
-  double eta_H = 20.0;               ///< hydrodynamic relative viscosity [-], > 0
-  double eta_C = 30.0;               ///< contact relative viscosity at full recovery [-], >= 0
+  double eta0_Pa_s = 0.98;             ///< solvent viscosity eta0 [Pa s], > 0
+  double eta_H = 20.0;                 ///< hydrodynamic relative viscosity [-], > 0
+  double eta_C = 30.0;                 ///< contact relative viscosity at full recovery [-], >= 0
   double recovery_delay_strain = 0.2;  ///< gamma_d: strain before contacts rebuild [-], >= 0
   double recovery_strain = 0.7;        ///< gamma_c: strain scale of contact recovery [-], > 0
-  double temperature_C = 20.0;       ///< written as the `temperature_C` property [degC]
+  double temperature_C = 20.0;         ///< written as the `temperature_C` property [degC]
 
   // --- instrument artefacts ---------------------------------------------------------------
   MotorResponse motor_response = MotorResponse::kLinearRamp;
   /// Ramp duration (kLinearRamp) or time constant (kFirstOrder) [s], >= 0; ARES-G2 velocity
   /// step 5 ms (physics.md §2.2). At most 5 % of the shortest leg's duration.
   double motor_lag_s = 0.005;
-  bool transducer_lag = true;        ///< apply the profile's torque time constant
-  double torque_offset_V = 0.0125;   ///< torque channel offset [V]
-  double strain_offset_V = -0.0371;  ///< strain channel offset [V]
-  double torque_drift_V_per_s = 0.0; ///< linear torque drift [V/s], zero at t = 0
-  double mains_hum_V = 0.0;          ///< hum amplitude on the torque channel [V], >= 0
-  double mains_frequency_hz = 50.0;  ///< hum frequency [Hz], > 0
-  double mains_phase_rad = 0.0;      ///< hum phase at t = 0 [rad]
-  double torque_noise_V = 0.0;       ///< torque noise rms [V], >= 0
-  double strain_noise_V = 0.0;       ///< strain noise rms [V], >= 0
+  bool transducer_lag = true;         ///< apply the profile's torque time constant
+  double torque_offset_V = 0.0125;    ///< torque channel offset [V]
+  double strain_offset_V = -0.0371;   ///< strain channel offset [V]
+  double torque_drift_V_per_s = 0.0;  ///< linear torque drift [V/s], zero at t = 0
+  double mains_hum_V = 0.0;           ///< hum amplitude on the torque channel [V], >= 0
+  double mains_frequency_hz = 50.0;   ///< hum frequency [Hz], > 0
+  double mains_phase_rad = 0.0;       ///< hum phase at t = 0 [rad]
+  double torque_noise_V = 0.0;        ///< torque noise rms [V], >= 0
+  double strain_noise_V = 0.0;        ///< strain noise rms [V], >= 0
   /// AR(1) coefficient of the noise between consecutive samples, 0 <= phi < 1 (0 = white). The
   /// stationary rms stays torque_noise_V / strain_noise_V; the correlation time is
   /// -1/(fs ln phi).
   double noise_ar1 = 0.0;
-  bool quantise = true;              ///< apply ADC quantisation and clipping
-  int adc_bits = 16;                 ///< ADC resolution [bits], 2..32
-  double adc_range_V = 10.0;         ///< ADC input range +-adc_range_V [V], > 0
+  bool quantise = true;       ///< apply ADC quantisation and clipping
+  int adc_bits = 16;          ///< ADC resolution [bits], 2..32
+  double adc_range_V = 10.0;  ///< ADC input range +-adc_range_V [V], > 0
 
-  std::uint64_t seed = 1;            ///< RNG seed, recorded in the truth and the properties
+  std::uint64_t seed = 1;  ///< RNG seed, recorded in the truth and the properties
 
   [[nodiscard]] Status validate() const;
 
@@ -124,37 +124,38 @@ struct SyntheticReversalOptions {
 /// without noise. Like the read-off, gamma is measured from the strain where the straight-line
 /// asymptotes of the two legs meet (the nominal apex), which lies rate * lag / 4 (linear ramp)
 /// beyond the rounded apex where the material's own gamma starts; the steady window is the last
-/// 10 % of the leg strain between those line apexes (exactly A). eta_H_window differs from eta_H when gamma_d < 0.2 (contacts already rebuild
-/// inside the hydrodynamic window) or when a first-order motor lag leaves the rate short of
-/// nominal in the window; compare estimates with the window values.
+/// 10 % of the leg strain between those line apexes (exactly A). eta_H_window differs from eta_H
+/// when gamma_d < 0.2 (contacts already rebuild inside the hydrodynamic window) or when a
+/// first-order motor lag leaves the rate short of nominal in the window; compare estimates with the
+/// window values.
 struct SyntheticTruth {
-  SyntheticReversalOptions options;   ///< every option used, including the seed
-  std::string profile_name;           ///< profile the voltages were made with
-  std::string profile_source;         ///< its file, when it came from one
+  SyntheticReversalOptions options;  ///< every option used, including the seed
+  std::string profile_name;          ///< profile the voltages were made with
+  std::string profile_source;        ///< its file, when it came from one
   double stress_per_torque_Pa_per_N_m = 0.0;
   double strain_per_angle_1_per_rad = 0.0;
   double torque_gain_N_m_per_V = 0.0;
   double strain_gain_rad_per_V = 0.0;
   double torque_time_constant_s = 0.0;  ///< transducer lag applied [s] (0 when off)
 
-  double eta0_Pa_s = 0.0;             ///< solvent viscosity [Pa s]
-  double shear_rate_1_per_s = 0.0;    ///< nominal rate magnitude [1/s]
-  double eta_H = 0.0;                 ///< material eta_H [-]
-  double eta_C = 0.0;                 ///< material eta_C [-]
-  double eta_inf = 0.0;               ///< eta_H + eta_C g(A): eta_rev at the end of a leg [-]
+  double eta0_Pa_s = 0.0;           ///< solvent viscosity [Pa s]
+  double shear_rate_1_per_s = 0.0;  ///< nominal rate magnitude [1/s]
+  double eta_H = 0.0;               ///< material eta_H [-]
+  double eta_C = 0.0;               ///< material eta_C [-]
+  double eta_inf = 0.0;             ///< eta_H + eta_C g(A): eta_rev at the end of a leg [-]
 
   double hydrodynamic_window_lo = 0.01;  ///< window used for eta_H_window [-]
   double hydrodynamic_window_hi = 0.2;
-  double steady_window_fraction = 0.1;   ///< eta_inf_window: last 10 % of each leg's strain
-  double eta_H_window = 0.0;          ///< ideal read-off of eta_H (mean over reversals) [-]
-  double eta_inf_window = 0.0;        ///< ideal read-off of eta_inf (mean over reversals) [-]
-  double eta_C_window = 0.0;          ///< eta_inf_window - eta_H_window [-]
+  double steady_window_fraction = 0.1;  ///< eta_inf_window: last 10 % of each leg's strain
+  double eta_H_window = 0.0;            ///< ideal read-off of eta_H (mean over reversals) [-]
+  double eta_inf_window = 0.0;          ///< ideal read-off of eta_inf (mean over reversals) [-]
+  double eta_C_window = 0.0;            ///< eta_inf_window - eta_H_window [-]
   std::vector<double> eta_H_window_per_reversal;    ///< [-], one per reversal
   std::vector<double> eta_inf_window_per_reversal;  ///< [-]
   std::vector<double> eta_C_window_per_reversal;    ///< [-]
 
-  double motion_start_s = 0.0;        ///< start of motion: rest line meets the first leg line [s]
-  double motion_end_s = 0.0;          ///< stop: last leg line meets the final rest line [s]
+  double motion_start_s = 0.0;  ///< start of motion: rest line meets the first leg line [s]
+  double motion_end_s = 0.0;    ///< stop: last leg line meets the final rest line [s]
   /// Reversal instants as the straight-line fits of the strain on both sides of each apex
   /// define them [s]: the nominal switch time, plus motor_lag_s for a first-order motor.
   std::vector<double> reversal_times_s;

@@ -75,10 +75,20 @@ Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const do
                       range, w.noise_rms);
   }
   const double threshold = options.detect_fraction * range + 5.0 * w.noise_rms;
-  // Resting values are estimated from the first and last 0.5 % of samples (at least 8).
-  const std::size_t edge = std::max<std::size_t>(8, n / 200);
-  const double rest0 = median(x.first(std::min(edge, n)));
-  const double rest1 = median(x.last(std::min(edge, n)));
+  // Resting values are estimated from the samples of the first and last `min_baseline_s`
+  // (at least 8, at most a quarter of the trace): a fixed time, not a fraction of the samples,
+  // so a long trace with a short rest still finds its baselines.
+  auto edge_samples = [&](bool from_end) {
+    std::size_t k = 0;
+    if (!from_end) {
+      while (k < n && t[k] - t.front() < options.min_baseline_s) ++k;
+    } else {
+      while (k < n && t.back() - t[n - 1 - k] < options.min_baseline_s) ++k;
+    }
+    return std::clamp<std::size_t>(k, 8, std::max<std::size_t>(8, n / 4));
+  };
+  const double rest0 = median(x.first(std::min(edge_samples(false), n)));
+  const double rest1 = median(x.last(std::min(edge_samples(true), n)));
 
   std::size_t first_moving = 0;
   while (first_moving < n && std::abs(x[first_moving] - rest0) <= threshold) ++first_moving;

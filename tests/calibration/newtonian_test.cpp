@@ -141,10 +141,12 @@ TEST(FitNewtonianStandard, ErrorBarsCoverTheTruthAtTheStatedRate) {
     sum_stderr += fit->gain_stderr;
     sum_sq_error += error * error;
   }
+  RecordProperty("covered_2_sigma", covered);
   EXPECT_GE(covered, static_cast<int>(0.90 * runs));
   // And they are not needlessly wide: the mean reported error within a factor 0.7-2 of the
   // actual scatter (the Birge factor with 2 dof inflates it by ~1.2 on average).
   const double ratio = (sum_stderr / runs) / std::sqrt(sum_sq_error / runs);
+  RecordProperty("stderr_over_scatter_x1000", static_cast<int>(1000 * ratio));
   EXPECT_GT(ratio, 0.7);
   EXPECT_LT(ratio, 2.0);
 }

@@ -69,17 +69,25 @@ TEST(StandardErrorCoverage, NinetyFivePercentIntervalsCoverTheTruthAtTheStatedRa
   // (the recovery test budgets for it separately).
   calibration::InstrumentProfile profile;
   profile.name = "coverage";
-  profile.torque = {.column = "torque_V", .gain_N_m_per_V = 5.0e-4,
-                    .offset = {.automatic = false, .volts = 0.0125}, .time_constant_s = 0.5e-3};
-  profile.strain = {.column = "strain_V", .gain_rad_per_V = 0.125,
+  profile.valid_from = "2015-01-01";
+  profile.torque = {.column = "torque_V",
+                    .gain_N_m_per_V = 5.0e-4,
+                    .offset = {.automatic = false, .volts = 0.0125},
+                    .time_constant_s = 0.5e-3};
+  profile.strain = {.column = "strain_V",
+                    .gain_rad_per_V = 0.125,
                     .offset = {.automatic = false, .volts = -0.0371}};
   const calibration::CalibrationOptions calibration_options{.remove_drift = false};
 
   // Correlated noise (AR(1), phi = 0.5) is the case block averaging exists for. 2 kHz and two
   // reversals keep one run at ~29 000 samples. 2 mV torque noise is 0.125 in eta per sample,
   // i.e. a window standard error ~ 0.016, 6x the ADC step (0.019/sqrt(12) per sample, dithered).
-  SyntheticReversalOptions o{.shear_rate_1_per_s = 2.0, .legs = 3, .sample_rate_hz = 2000.0,
-                             .torque_noise_V = 2e-3, .strain_noise_V = 0.3e-3, .noise_ar1 = 0.5};
+  SyntheticReversalOptions o{.shear_rate_1_per_s = 2.0,
+                             .legs = 3,
+                             .sample_rate_hz = 2000.0,
+                             .torque_noise_V = 2e-3,
+                             .strain_noise_V = 0.3e-3,
+                             .noise_ar1 = 0.5};
   const int seeds = seed_count();
   int n = 0, covered_h = 0, covered_c = 0;
   double sum_z_h = 0.0, sum_z2_h = 0.0;
@@ -87,8 +95,8 @@ TEST(StandardErrorCoverage, NinetyFivePercentIntervalsCoverTheTruthAtTheStatedRa
     o.seed = 90000 + static_cast<std::uint64_t>(s);
     auto trace = synthesize_reversal(o, profile);
     ASSERT_TRUE(trace) << trace.error().message;
-    auto calibrated = calibration::calibrate_block(trace->dataset.blocks[0], profile, "mc",
-                                                   calibration_options);
+    auto calibrated =
+        calibration::calibrate_block(trace->dataset.blocks[0], profile, "mc", calibration_options);
     ASSERT_TRUE(calibrated) << calibrated.error().message;
     auto result = analyze_reversals(*calibrated, ReversalOptions{.eta0_Pa_s = o.eta0_Pa_s});
     ASSERT_TRUE(result) << "seed " << o.seed << ": " << result.error().message;
@@ -112,10 +120,10 @@ TEST(StandardErrorCoverage, NinetyFivePercentIntervalsCoverTheTruthAtTheStatedRa
   RecordProperty("reversals", n);
   RecordProperty("covered_eta_H", covered_h);
   RecordProperty("covered_eta_C", covered_c);
-  std::printf("coverage over %d reversals (%d seeds): eta_H %d, eta_C %d; 99.9 %% acceptance "
-              "[%d, %d]; z(eta_H) mean %.3f rms %.3f\n",
-              n, seeds, covered_h, covered_c, bounds.lo, bounds.hi, sum_z_h / n,
-              std::sqrt(sum_z2_h / n));
+  std::printf(
+      "coverage over %d reversals (%d seeds): eta_H %d, eta_C %d; 99.9 %% acceptance "
+      "[%d, %d]; z(eta_H) mean %.3f rms %.3f\n",
+      n, seeds, covered_h, covered_c, bounds.lo, bounds.hi, sum_z_h / n, std::sqrt(sum_z2_h / n));
   EXPECT_GE(covered_h, bounds.lo);
   EXPECT_LE(covered_h, bounds.hi);
   EXPECT_GE(covered_c, bounds.lo);

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <numbers>
 #include <string>
 #include <vector>
@@ -28,10 +29,10 @@ calibration::InstrumentProfile bundled_profile() {
 
 struct NoiseLevel {
   const char* name;
-  double noise_V;     ///< torque noise rms [V]
+  double noise_V;         ///< torque noise rms [V]
   double strain_noise_V;  ///< strain noise rms [V]: the motor-angle output is cleaner
-  double ar1;         ///< AR(1) coefficient
-  double hum_V;       ///< 50 Hz hum amplitude on the torque channel [V]
+  double ar1;             ///< AR(1) coefficient
+  double hum_V;           ///< 50 Hz hum amplitude on the torque channel [V]
   double drift_V_per_s;
 };
 
@@ -58,9 +59,10 @@ struct RecoveryCase {
   auto trace = synthesize_reversal(o, profile);
   if (!trace) return ::testing::AssertionFailure() << "synth: " << trace.error().message;
   out.trace = std::move(*trace);
-  auto calibrated =
-      calibration::calibrate_block(out.trace.dataset.blocks.at(0), profile, "synthetic", calibration);
-  if (!calibrated) return ::testing::AssertionFailure() << "calibrate: " << calibrated.error().message;
+  auto calibrated = calibration::calibrate_block(out.trace.dataset.blocks.at(0), profile,
+                                                 "synthetic", calibration);
+  if (!calibrated)
+    return ::testing::AssertionFailure() << "calibrate: " << calibrated.error().message;
   out.calibrated = std::move(*calibrated);
   auto result = analyze_reversals(out.calibrated, ReversalOptions{.eta0_Pa_s = o.eta0_Pa_s});
   if (!result) return ::testing::AssertionFailure() << "analyse: " << result.error().message;
@@ -70,9 +72,9 @@ struct RecoveryCase {
 
 /// Error budget of one reversal's read-off, in relative-viscosity units.
 struct Budget {
-  double eta_per_volt = 0.0;   ///< one torque volt in eta units: 1 / (V per Pa * rate * eta0)
-  double sample_sigma = 0.0;   ///< per-sample noise (incl. quantisation) in eta units
-  double correlation = 1.0;    ///< AR(1) variance inflation of a mean, (1 + phi)/(1 - phi)
+  double eta_per_volt = 0.0;  ///< one torque volt in eta units: 1 / (V per Pa * rate * eta0)
+  double sample_sigma = 0.0;  ///< per-sample noise (incl. quantisation) in eta units
+  double correlation = 1.0;   ///< AR(1) variance inflation of a mean, (1 + phi)/(1 - phi)
 };
 
 Budget budget(const RecoveryCase& c) {
@@ -116,21 +118,31 @@ double hum_bound(const RecoveryCase& c, const Budget& b, double window_s) {
   return b.eta_per_volt * o.mains_hum_V / (std::numbers::pi * o.mains_frequency_hz * window_s);
 }
 
-double systematic_bound_hydro(const RecoveryCase& c, const Budget& b, double window_start) {
+/// Transducer-lag residual in the hydrodynamic window [eta units]: the analysis masks 5 time
+/// constants from the reversal instant, but the 5 ms motor ramp ends later (half a ramp after
+/// it), so at the window start the low-pass output still trails by slope * tau = 2 eta_H tau /
+/// ramp (the hydrodynamic ramp), plus eta_C e^{-(ramp/2)/tau} (the contact part's step at the
+/// velocity zero), both decaying as e^{-(t - t_e)/tau} after the ramp end t_e. The samples from
+/// the window start t_a on sum to e^{-max(0, t_a - t_e)/tau} dt / (1 - e^{-dt/tau}); divided by
+/// the window's duration that bounds the bias of the mean.
+double lag_bound_hydro(const RecoveryCase& c, double window_start) {
   const SyntheticReversalOptions& o = c.options;
-  const double v0 = o.shear_rate_1_per_s;
-  const double window_s = (0.2 - window_start) / v0;
   const double tau = c.trace.truth.torque_time_constant_s;
-  double lag = 0.0;
-  if (tau > 0.0) {
-    const double t_a = window_start / v0;    // from the reversal instant
-    const double t_e = 0.5 * o.motor_lag_s;  // end of the centred ramp
-    const double ramp = std::max(o.motor_lag_s, 1.0 / o.sample_rate_hz);
-    lag = (2.0 * o.eta_H * tau / ramp * tau * std::exp(-std::max(0.0, t_a - t_e) / tau) +
-           o.eta_C * tau * std::exp(-t_a / tau)) /
-          window_s;
-  }
-  return offset_bound(c, b) + hum_bound(c, b, window_s) + lag;
+  if (!(tau > 0.0)) return 0.0;
+  const double v0 = o.shear_rate_1_per_s;
+  const double dt = 1.0 / o.sample_rate_hz;
+  const double window_s = (0.2 - window_start) / v0;
+  const double t_a = window_start / v0;  // from the reversal instant
+  const double t_e = 0.5 * o.motor_lag_s;
+  const double ramp = std::max(o.motor_lag_s, dt);
+  const double at_ramp_end = 2.0 * o.eta_H * tau / ramp + o.eta_C * std::exp(-t_e / tau);
+  const double discrete_sum = dt / -std::expm1(-dt / tau);
+  return at_ramp_end * std::exp(-std::max(0.0, t_a - t_e) / tau) * discrete_sum / window_s;
+}
+
+double systematic_bound_hydro(const RecoveryCase& c, const Budget& b, double window_start) {
+  const double window_s = (0.2 - window_start) / c.options.shear_rate_1_per_s;
+  return offset_bound(c, b) + hum_bound(c, b, window_s) + lag_bound_hydro(c, window_start);
 }
 
 /// For the steady window: the offset and hum terms, plus the samples of the next motor ramp
@@ -205,9 +217,13 @@ TEST_P(RecoveryAcrossRatesAndNoise, RecoversEtaHEtaInfAndEtaCWithinTheNoiseBudge
     // 4. The reported standard error is of the right size when there is noise: block averaging
     //    over >= 16 blocks has ~18 % scatter per level and keeps the largest level, and short
     //    blocks under-estimate AR(1) errors by up to ~20 %; [0.5, 2.5] x expected holds all that.
+    //    Where the lag transient inside the window is not small against the noise (5 1/s), block
+    //    averaging rightly counts it as correlated scatter and the upper bound does not apply.
     if (o.torque_noise_V > 0.0) {
       EXPECT_GT(r.eta_H_stderr, 0.5 * se_h);
-      EXPECT_LT(r.eta_H_stderr, 2.5 * se_h);
+      if (lag_bound_hydro(c, r.window_start_strain) < 0.5 * se_h) {
+        EXPECT_LT(r.eta_H_stderr, 2.5 * se_h);
+      }
       EXPECT_GT(r.eta_inf_stderr, 0.5 * se_inf);
       EXPECT_LT(r.eta_inf_stderr, 2.5 * se_inf);
     }
@@ -215,16 +231,22 @@ TEST_P(RecoveryAcrossRatesAndNoise, RecoversEtaHEtaInfAndEtaCWithinTheNoiseBudge
     // (half of it after the reversal) widened by half the local-rate window and two samples, or
     // by the 5 tau transducer mask.
     EXPECT_GE(r.window_start_strain, 0.01);
-    const double mask_end_s = std::max(0.5 * o.motor_lag_s + 0.5 * r.diagnostics.rate_window_s +
-                                           2.0 / o.sample_rate_hz,
-                                       5.0 * truth.torque_time_constant_s + 1.0 / o.sample_rate_hz);
+    const double mask_end_s =
+        std::max(0.5 * o.motor_lag_s + 0.5 * r.diagnostics.rate_window_s + 2.0 / o.sample_rate_hz,
+                 5.0 * truth.torque_time_constant_s + 1.0 / o.sample_rate_hz);
     EXPECT_LE(r.window_start_strain, std::max(0.01, rate * mask_end_s) + 1e-9);
   }
-  // Across reversals: the mean of two per-reversal values.
+  // Across reversals: the mean of the per-reversal values, against the mean of their truths.
+  double truth_mean = 0.0, worst_sys = 0.0;
+  for (std::size_t k = 0; k < res.reversals.size(); ++k) {
+    const double start = res.reversals[k].window_start_strain;
+    truth_mean += *ideal_window_readoff(o, k, start, 0.2);
+    worst_sys = std::max(worst_sys, systematic_bound_hydro(c, b, start));
+  }
+  truth_mean /= static_cast<double>(res.reversals.size());
   const double se_h_mean = expected_stderr(b, res.reversals[0].diagnostics.hydro_samples) /
                            std::sqrt(static_cast<double>(res.reversals.size()));
-  EXPECT_NEAR(res.summary.eta_H, truth.eta_H_window,
-              5.0 * se_h_mean + systematic_bound_hydro(c, b, 0.02));
+  EXPECT_NEAR(res.summary.eta_H, truth_mean, 5.0 * se_h_mean + worst_sys);
   EXPECT_NEAR(res.summary.shear_rate_1_per_s, rate, 5e-3 * rate);
   EXPECT_EQ(res.summary.n_reversals, truth.reversal_times_s.size());
   // Drift: removed when there was some.
@@ -245,8 +267,12 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(SyntheticRecovery, NewtonianFluidGivesZeroContactPart) {
   // physics.md §7.6 test 1: eta_C = 0 through the full instrument model; eta_H = eta_inf.
   const auto profile = bundled_profile();
-  const SyntheticReversalOptions o{.shear_rate_1_per_s = 2.0, .legs = 3, .eta_H = 40.0,
-                                   .eta_C = 0.0, .torque_noise_V = 1e-3, .strain_noise_V = 1e-3,
+  const SyntheticReversalOptions o{.shear_rate_1_per_s = 2.0,
+                                   .legs = 3,
+                                   .eta_H = 40.0,
+                                   .eta_C = 0.0,
+                                   .torque_noise_V = 1e-3,
+                                   .strain_noise_V = 1e-3,
                                    .seed = 7};
   RecoveryCase c;
   ASSERT_TRUE(run_pipeline(o, profile, c));
@@ -262,9 +288,12 @@ TEST(SyntheticRecovery, ShortRecoveryDelayBiasesEtaHExactlyAsTheWindowTruthSays)
   // off is above the material eta_H by eta_C <g>_window, and the estimate follows the window
   // truth, not the parameter.
   const auto profile = bundled_profile();
-  const SyntheticReversalOptions o{.shear_rate_1_per_s = 1.0, .legs = 3,
-                                   .recovery_delay_strain = 0.1, .torque_noise_V = 1e-3,
-                                   .strain_noise_V = 1e-3, .seed = 11};
+  const SyntheticReversalOptions o{.shear_rate_1_per_s = 1.0,
+                                   .legs = 3,
+                                   .recovery_delay_strain = 0.1,
+                                   .torque_noise_V = 1e-3,
+                                   .strain_noise_V = 1e-3,
+                                   .seed = 11};
   RecoveryCase c;
   ASSERT_TRUE(run_pipeline(o, profile, c));
   const Budget b = budget(c);
@@ -272,11 +301,14 @@ TEST(SyntheticRecovery, ShortRecoveryDelayBiasesEtaHExactlyAsTheWindowTruthSays)
     const ReversalRecord& r = c.result.reversals[k];
     const auto truth = ideal_window_readoff(o, k, r.window_start_strain, 0.2);
     ASSERT_TRUE(truth);
-    // The bias is ~ 30 * 0.035 = 1.06, far above the noise: the material eta_H is rejected ...
+    // The bias is ~ 30 * 0.035 = 1.06: the estimate is far closer to the window truth than to
+    // the material eta_H. (Its standard error is ~0.25, not ~0.003: block averaging counts the
+    // rise of eta_rev across the window as correlated scatter.)
     EXPECT_GT(*truth - o.eta_H, 0.9);
-    EXPECT_GT(std::abs(r.eta_H - o.eta_H), 10.0 * r.eta_H_stderr);
+    EXPECT_LT(std::abs(r.eta_H - *truth), 0.1 * std::abs(r.eta_H - o.eta_H));
     // ... and the window truth is recovered.
-    EXPECT_NEAR(r.eta_H, *truth, 5.0 * r.eta_H_stderr + systematic_bound_hydro(c, b, r.window_start_strain));
+    EXPECT_NEAR(r.eta_H, *truth,
+                5.0 * r.eta_H_stderr + systematic_bound_hydro(c, b, r.window_start_strain));
   }
 }
 
@@ -285,8 +317,12 @@ TEST(SyntheticRecovery, EveryWriterRoundTripsToTheSameAnswer) {
   // read-off. CSV holds 10 significant digits, far below the 0.3 mV ADC step, so all three agree
   // to 1e-6 relative.
   const auto profile = bundled_profile();
-  const SyntheticReversalOptions o{.shear_rate_1_per_s = 5.0, .legs = 2, .sample_rate_hz = 2000.0,
-                                   .torque_noise_V = 1e-3, .strain_noise_V = 1e-3, .seed = 3};
+  const SyntheticReversalOptions o{.shear_rate_1_per_s = 5.0,
+                                   .legs = 2,
+                                   .sample_rate_hz = 2000.0,
+                                   .torque_noise_V = 1e-3,
+                                   .strain_noise_V = 1e-3,
+                                   .seed = 3};
   auto trace = synthesize_reversal(o, profile);
   ASSERT_TRUE(trace);
   const auto dir = shearrev::testing::scratch_dir("synth_formats");
@@ -309,6 +345,76 @@ TEST(SyntheticRecovery, EveryWriterRoundTripsToTheSameAnswer) {
   EXPECT_NEAR(eta_h[1], eta_h[0], 1e-6 * eta_h[0]);
   EXPECT_NEAR(eta_h[2], eta_h[0], 1e-6 * eta_h[0]);
   std::filesystem::remove_all(dir);
+}
+
+// The options of the bundled example, exactly as the command in data/README.md gives them.
+SyntheticReversalOptions bundled_example_options() {
+  return SyntheticReversalOptions{.shear_rate_1_per_s = 2.0,
+                                  .legs = 4,
+                                  .sample_rate_hz = 5000.0,
+                                  .eta0_Pa_s = 0.98,
+                                  .eta_H = 20.0,
+                                  .eta_C = 30.0,
+                                  .temperature_C = 20.0,
+                                  .torque_drift_V_per_s = 2e-5,
+                                  .mains_hum_V = 0.5e-3,
+                                  .torque_noise_V = 2e-3,
+                                  .strain_noise_V = 0.3e-3,
+                                  .noise_ar1 = 0.5,
+                                  .seed = 2015};
+}
+
+TEST(BundledExample, IsReproducedByTheCommandInTheDataReadme) {
+  const auto path =
+      shearrev::testing::source_dir() / "data" / "example" / "silica_reversal_2per_s.csv";
+  ASSERT_TRUE(std::filesystem::exists(path)) << path;
+  auto file = io::read_any(path);
+  ASSERT_TRUE(file) << file.error().message;
+  const auto profile = bundled_profile();
+  auto regenerated = synthesize_reversal(bundled_example_options(), profile);
+  ASSERT_TRUE(regenerated);
+  const Block& block = file->blocks.at(0);
+  EXPECT_EQ(block.properties.get_number("temperature_C"), 20.0);
+  EXPECT_EQ(block.properties.get_number("sample_rate_hz"), 5000.0);
+  for (const Channel& expected : regenerated->dataset.blocks[0].channels) {
+    const Channel* got = block.find_channel(expected.name);
+    ASSERT_NE(got, nullptr) << expected.name;
+    ASSERT_EQ(got->samples.size(), expected.samples.size()) << expected.name;
+    for (std::size_t k = 0; k < got->samples.size(); ++k) {
+      // The CSV keeps 10 significant digits: 5e-10 relative, and never more than a few 1e-12 V
+      // here (|V| < 5 V).
+      ASSERT_NEAR(got->samples[k], expected.samples[k],
+                  5e-10 * std::abs(expected.samples[k]) + 1e-15)
+          << expected.name << " sample " << k;
+    }
+  }
+}
+
+TEST(BundledExample, AnalysisRecoversItsTruth) {
+  const auto path =
+      shearrev::testing::source_dir() / "data" / "example" / "silica_reversal_2per_s.csv";
+  auto file = io::read_any(path);
+  ASSERT_TRUE(file) << file.error().message;
+  const auto profile = bundled_profile();
+  RecoveryCase c;
+  ASSERT_TRUE(run_pipeline(bundled_example_options(), profile, c));
+  auto calibrated = calibration::calibrate_block(file->blocks.at(0), profile, path.string());
+  ASSERT_TRUE(calibrated) << calibrated.error().message;
+  auto result = analyze_reversals(*calibrated, ReversalOptions{.eta0_Pa_s = 0.98});
+  ASSERT_TRUE(result) << result.error().message;
+  ASSERT_EQ(result->reversals.size(), 3u);
+  const Budget b = budget(c);
+  for (std::size_t k = 0; k < 3; ++k) {
+    const ReversalRecord& r = result->reversals[k];
+    const auto eta_h = ideal_window_readoff(c.options, k, r.window_start_strain, 0.2);
+    ASSERT_TRUE(eta_h);
+    // Same budget as the recovery tests: 5 reported standard errors plus the systematic terms.
+    EXPECT_NEAR(r.eta_H, *eta_h,
+                5.0 * r.eta_H_stderr + systematic_bound_hydro(c, b, r.window_start_strain));
+    EXPECT_NEAR(r.eta_inf, c.trace.truth.eta_inf_window_per_reversal[k],
+                5.0 * r.eta_inf_stderr + systematic_bound_steady(c, b, r));
+  }
+  EXPECT_TRUE(result->drift_removed);
 }
 
 }  // namespace

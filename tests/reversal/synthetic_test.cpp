@@ -98,8 +98,12 @@ TEST(SynthesizeReversal, WritesTheProfileColumnsInVoltsOnAUniformTimeBase) {
 }
 
 TEST(SynthesizeReversal, TheSameSeedGivesIdenticalSamplesAndAnotherSeedDoesNot) {
-  SyntheticReversalOptions o{.legs = 2, .sample_rate_hz = 500.0, .torque_noise_V = 1e-3,
-                             .strain_noise_V = 1e-3, .noise_ar1 = 0.5, .seed = 42};
+  SyntheticReversalOptions o{.legs = 2,
+                             .sample_rate_hz = 500.0,
+                             .torque_noise_V = 1e-3,
+                             .strain_noise_V = 1e-3,
+                             .noise_ar1 = 0.5,
+                             .seed = 42};
   const auto a = synthesize_reversal(o, cone_profile());
   const auto b = synthesize_reversal(o, cone_profile());
   o.seed = 43;
@@ -112,8 +116,8 @@ TEST(SynthesizeReversal, TheSameSeedGivesIdenticalSamplesAndAnotherSeedDoesNot) 
 }
 
 TEST(SynthesizeReversal, QuantisesEverySampleToTheSixteenBitStep) {
-  const SyntheticReversalOptions o{.legs = 2, .sample_rate_hz = 500.0, .torque_noise_V = 2e-3,
-                                   .strain_noise_V = 2e-3};
+  const SyntheticReversalOptions o{
+      .legs = 2, .sample_rate_hz = 500.0, .torque_noise_V = 2e-3, .strain_noise_V = 2e-3};
   const auto trace = synthesize_reversal(o, cone_profile());
   ASSERT_TRUE(trace);
   const double lsb = 20.0 / 65536.0;  // +-10 V over 2^16 codes
@@ -146,7 +150,8 @@ TEST(SynthesizeReversal, ClipsAtTheAdcRangeAndSaysSo) {
 // nominal rate changes by at most rate * dt.
 double largest_strain_step(const std::vector<double>& volts) {
   double worst = 0.0;
-  for (std::size_t k = 1; k < volts.size(); ++k) worst = std::max(worst, std::abs(volts[k] - volts[k - 1]));
+  for (std::size_t k = 1; k < volts.size(); ++k)
+    worst = std::max(worst, std::abs(volts[k] - volts[k - 1]));
   return worst;  // V; 1 V is strain 1 with this profile
 }
 
@@ -294,7 +299,9 @@ TEST(SynthesizeReversal, ReportsReversalTimesRatesAndTheMaterialTruth) {
 }
 
 TEST(SynthesizeReversal, WindowTruthIncludesEarlyContactRecoveryWhenTheDelayIsShort) {
-  SyntheticReversalOptions o{.legs = 3, .sample_rate_hz = 200.0, .recovery_delay_strain = 0.1,
+  SyntheticReversalOptions o{.legs = 3,
+                             .sample_rate_hz = 200.0,
+                             .recovery_delay_strain = 0.1,
                              .motor_response = MotorResponse::kStep};
   const auto ideal = synthesize_reversal(o, cone_profile());
   ASSERT_TRUE(ideal);
@@ -315,7 +322,9 @@ TEST(SynthesizeReversal, WindowTruthIncludesEarlyContactRecoveryWhenTheDelayIsSh
 }
 
 TEST(SynthesizeReversal, FirstOrderMotorLagLowersTheHydrodynamicReadOff) {
-  SyntheticReversalOptions o{.shear_rate_1_per_s = 5.0, .legs = 2, .sample_rate_hz = 200.0,
+  SyntheticReversalOptions o{.shear_rate_1_per_s = 5.0,
+                             .legs = 2,
+                             .sample_rate_hz = 200.0,
                              .motor_response = MotorResponse::kFirstOrder,
                              .motor_lag_s = 0.004};
   const auto readoff = ideal_window_readoff(o, 0, 0.01, 0.2);
