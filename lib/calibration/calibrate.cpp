@@ -107,6 +107,27 @@ double quantisation_step(std::span<const double> x) {
 
 Expected<CalibratedTrace> calibrate_block(const Block& block, const InstrumentProfile& profile,
                                           std::string_view file, const CalibrationOptions& options) {
+  CalibratedTrace trace;
+  SHEARREV_RETURN_IF_ERROR(calibrate_block_into(block, profile, file, options, trace));
+  return trace;
+}
+
+Status calibrate_block_into(const Block& block, const InstrumentProfile& profile,
+                            std::string_view file, const CalibrationOptions& options,
+                            CalibratedTrace& trace) {
+  {
+    // Start from a clean result but keep the sample vectors' capacity.
+    std::vector<double> time = std::move(trace.time_s);
+    std::vector<double> stress = std::move(trace.stress_Pa);
+    std::vector<double> strain = std::move(trace.strain);
+    trace = CalibratedTrace{};
+    trace.time_s = std::move(time);
+    trace.stress_Pa = std::move(stress);
+    trace.strain = std::move(strain);
+    trace.time_s.clear();
+    trace.stress_Pa.clear();
+    trace.strain.clear();
+  }
   SHEARREV_RETURN_IF_ERROR(options.validate());
   if (Status s = profile.validate(); !s) {
     return s.error().with_context(fmt::format("{}: profile '{}'", file, profile.source_path));
@@ -132,7 +153,6 @@ Expected<CalibratedTrace> calibrate_block(const Block& block, const InstrumentPr
                       file, block.name, n, strain_channel->name, kMinCalibrationSamples);
   }
 
-  CalibratedTrace trace;
   if (!profile.time_column.empty()) {
     SHEARREV_ASSIGN_OR_RETURN(const Channel* tc, decoded_channel(block, profile.time_column, file));
     if (tc->samples.size() != n) {
@@ -141,7 +161,19 @@ Expected<CalibratedTrace> calibrate_block(const Block& block, const InstrumentPr
                         file, block.name, tc->name, tc->samples.size(), strain_channel->name, n);
     }
     SHEARREV_RETURN_IF_ERROR(check_finite(block, *tc, file));
-    trace.time_s = tc->samples;
+    trace.time_s.assign(tc->samples.begin(), tc->samples.end());
+  } else if (strain_channel->time_base && strain_channel->time_base->dt_s > 0.0 &&
+             std::isfinite(strain_channel->time_base->dt_s)) {
+    // Uniform sampling, as core::sample_times computes it, filled without zero-filling first.
+    const TimeBase tb = *strain_channel->time_base;
+    trace.time_s.reserve(n);
+    for (std::size_t k = 0; k < n; ++k) trace.time_s.push_back(tb.t0_s + static_cast<double>(k) * tb.dt_s);
+    if (!std::isfinite(trace.time_s.back()) || !std::isfinite(tb.t0_s)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "{}: block '{}': channel '{}' has time base t0 = {} s, dt = {} s; expected "
+                        "finite times",
+                        file, block.name, strain_channel->name, tb.t0_s, tb.dt_s);
+    }
   } else {
     SHEARREV_ASSIGN_OR_RETURN(trace.time_s, sample_times(block, *strain_channel, file));
     for (std::size_t k = 0; k < n; ++k) {
@@ -226,28 +258,31 @@ Expected<CalibratedTrace> calibrate_block(const Block& block, const InstrumentPr
     strain_offset = profile.strain.offset.volts;
   }
   trace.strain_offset_V = strain_offset;
-  trace.strain.resize(n);
+  // One pass per output, without zero-filling first: on 10^7 samples the page faults of the
+  // new vectors are already the largest cost.
+  trace.strain.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {
-    trace.strain[k] = (raw_strain[k] - strain_offset) * trace.strain_per_volt;
+    trace.strain.push_back((raw_strain[k] - strain_offset) * trace.strain_per_volt);
   }
 
-  trace.stress_Pa.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    trace.stress_Pa[k] = (raw_stress[k] - stress_offset) * trace.stress_per_volt_Pa;
-  }
-
-  // Linear drift between the two baselines.
+  // Linear drift between the two baselines: the line through the baseline means (raw units) at
+  // their mean times, so both baselines average to zero after removal.
+  double drift_per_s = 0.0;  // raw unit per s
+  double drift_t0 = 0.0;
   if (options.remove_drift && stress_offset_applies && w.baseline_before && w.baseline_after) {
-    const std::span<const double> s = trace.stress_Pa;
-    const double s0 = signal::mean(s.first(trace.baseline_before_end));
-    const double t0 = signal::mean(t.first(trace.baseline_before_end));
-    const double s1 = signal::mean(s.subspan(trace.baseline_after_begin));
+    const double v0 = signal::mean(before) - stress_offset;
+    drift_t0 = signal::mean(t.first(trace.baseline_before_end));
+    const double v1 = signal::mean(raw_stress.subspan(trace.baseline_after_begin)) - stress_offset;
     const double t1 = signal::mean(t.subspan(trace.baseline_after_begin));
-    const double rate = (s1 - s0) / (t1 - t0);
-    for (std::size_t k = 0; k < n; ++k) trace.stress_Pa[k] -= s0 + rate * (t[k] - t0);
-    stress_offset += s0 / trace.stress_per_volt_Pa;  // the offset in effect at the baseline
+    drift_per_s = (v1 - v0) / (t1 - drift_t0);
+    stress_offset += v0;  // the offset in effect at the baseline before motion
     trace.drift_removed = true;
-    trace.drift_Pa_per_s = rate;
+    trace.drift_Pa_per_s = drift_per_s * trace.stress_per_volt_Pa;
+  }
+  trace.stress_Pa.reserve(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    trace.stress_Pa.push_back(
+        (raw_stress[k] - stress_offset - drift_per_s * (t[k] - drift_t0)) * trace.stress_per_volt_Pa);
   }
   trace.torque_offset_V = stress_offset;
 
@@ -272,7 +307,7 @@ Expected<CalibratedTrace> calibrate_block(const Block& block, const InstrumentPr
         file, block.name, trace.stress_resolution_Pa, stress_channel->name,
         typical > 0.0 ? 100.0 * trace.stress_resolution_Pa / typical : 100.0, typical));
   }
-  return trace;
+  return Status::ok();
 }
 
 }  // namespace shearrev::calibration

@@ -55,6 +55,13 @@ struct CalibrationOptions {
                                                         std::string_view file_name,
                                                         const CalibrationOptions& options = {});
 
+/// The same, into `out`, reusing the capacity of its sample vectors (for repeated calls on large
+/// files: on 10^7 samples, first-touching 240 MB of fresh output dominates the cost). On error
+/// `out` holds no valid result.
+Status calibrate_block_into(const Block& block, const InstrumentProfile& profile,
+                            std::string_view file_name, const CalibrationOptions& options,
+                            CalibratedTrace& out);
+
 /// Robust estimate of the quantisation step of a signal: the 10th percentile of the positive
 /// gaps between consecutive distinct values (ignoring gaps below 1e-9 of the largest |value|),
 /// from at most 65536 evenly strided samples. 0 when all values are equal. Same unit as x.
