@@ -16,11 +16,40 @@
 namespace shearrev::calibration {
 namespace {
 
+// A TOML basic string with escapes (also keeps error messages on one line).
+std::string toml_string(std::string_view s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"') {
+      out += "\\\"";
+    } else if (c == '\\') {
+      out += "\\\\";
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (u < 0x20 || u == 0x7f) {
+      out += fmt::format("\\u{:04X}", static_cast<unsigned>(u));
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
+}
+
 // The value of a node as the user wrote it (roughly), for error messages.
 std::string show(const toml::node& node) {
   switch (node.type()) {
     case toml::node_type::string:
-      return fmt::format("\"{}\" (a string)", node.as_string()->get());
+    {
+      std::string_view text = node.as_string()->get();
+      const bool cut = text.size() > 60;
+      std::size_t keep = 60;
+      while (cut && keep > 0 && (static_cast<unsigned char>(text[keep]) & 0xC0) == 0x80) --keep;
+      if (cut) text = text.substr(0, keep);  // whole UTF-8 characters only
+      return fmt::format("{}{} (a string)", toml_string(text), cut ? "..." : "");
+    }
     case toml::node_type::integer:
       return fmt::format("{} (an integer)", node.as_integer()->get());
     case toml::node_type::floating_point:
@@ -338,27 +367,6 @@ Expected<InstrumentProfile> parse_table(const Reader& r, const toml::table& root
 // Written by hand rather than through toml++'s printer: toml++ 3.3 prints doubles with 17
 // significant digits (0.0392 becomes 0.039199999999999999) and sorts keys, while a profile is
 // read by people; fmt's "{}" is the shortest text that round-trips exactly.
-
-std::string toml_string(std::string_view s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '"') {
-      out += "\\\"";
-    } else if (c == '\\') {
-      out += "\\\\";
-    } else if (c == '\n') {
-      out += "\\n";
-    } else if (c == '\t') {
-      out += "\\t";
-    } else if (u < 0x20 || u == 0x7f) {
-      out += fmt::format("\\u{:04X}", static_cast<unsigned>(u));
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
 
 std::string toml_number(double v) {
   std::string text = fmt::format("{}", v);

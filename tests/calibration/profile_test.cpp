@@ -160,6 +160,12 @@ TEST(ParseProfile, GainGivenAsAStringIsAWrongTypeWithItsLine) {
   EXPECT_THAT(msg, HasSubstr("expected a positive gain"));
 }
 
+TEST(ParseProfile, KeepsTheMessageOnOneLineForAMultiLineStringValue) {
+  const std::string msg =
+      error_of(edited("gain_N_m_per_V = 1.0e-3", "gain_N_m_per_V = \"\"\"1.0e-3\nV\"\"\""));
+  EXPECT_THAT(msg, HasSubstr("\"1.0e-3\\nV\" (a string)"));
+}
+
 TEST(ParseProfile, RejectsNegativeAndZeroGains) {
   EXPECT_THAT(error_of(edited("gain_N_m_per_V = 1.0e-3", "gain_N_m_per_V = -1.0e-3")),
               HasSubstr("channels.torque.gain_N_m_per_V = -0.001"));
