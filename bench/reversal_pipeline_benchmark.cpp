@@ -83,7 +83,6 @@ void BM_ReadCalibrateReadoff(benchmark::State& state, const std::string& ext) {
   const fs::path& path = big_file(ext);
   const auto channels = calibration::required_channels(profile());
   std::size_t samples = 0;
-  double eta_H = 0.0;
   for (auto _ : state) {
     auto data = io::read_any(path, ReadOptions{.channels = channels});
     if (!data) {
@@ -101,12 +100,10 @@ void BM_ReadCalibrateReadoff(benchmark::State& state, const std::string& ext) {
       return;
     }
     samples = trace->time_s.size();
-    eta_H = result->summary.eta_H;
-    benchmark::DoNotOptimize(eta_H);
+    benchmark::DoNotOptimize(result->summary.eta_H);
   }
   state.counters["samples_per_channel"] = static_cast<double>(samples);
   state.counters["MB"] = static_cast<double>(fs::file_size(path)) / 1e6;
-  state.counters["eta_H"] = eta_H;
 }
 BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, csv, std::string(".csv"))->Unit(benchmark::kMillisecond)->Iterations(2);
 BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, tdms, std::string(".tdms"))->Unit(benchmark::kMillisecond)->Iterations(3);
