@@ -61,9 +61,14 @@ const fs::path& big_file(const std::string& ext) {
     }
     return std::move(t).value();
   }();
-  const fs::path path = fs::temp_directory_path() / ("shearrev_bench_1e7" + ext);
+  const fs::path path = fs::temp_directory_path() / ("shearrev_bench_1e7_2ch" + ext);
   if (!fs::exists(path)) {
-    Status s = io::write_any(trace.dataset, path);
+    // The CSV holds exactly the two channels plus `# sample_rate_hz` (no time column), as a
+    // DAQ writes it; the binary formats carry the time base in their metadata.
+    io::DelimitedWriteOptions csv;
+    csv.write_time_column = false;
+    Status s = ext == ".csv" ? io::write_delimited(trace.dataset, path, csv)
+                             : io::write_any(trace.dataset, path);
     if (!s) {
       std::fprintf(stderr, "%s\n", s.error().message.c_str());
       std::abort();
