@@ -24,6 +24,7 @@
 #include <unordered_map>
 
 #include "core/atomic_file.hpp"
+#include "io/mapped_file.hpp"
 #include "io/readers.hpp"
 #include "io/text_common.hpp"
 
@@ -390,6 +391,8 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
 }
 
 Expected<Dataset> read_delimited(const std::filesystem::path& path, const ReadOptions& options) {
+  MappedFile mapped;
+  if (mapped.map_if_large(path)) return parse_delimited(mapped.bytes(), path.string(), options);
   SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
   return parse_delimited(bytes, path.string(), options);
 }

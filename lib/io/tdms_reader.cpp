@@ -63,6 +63,7 @@
 #include "core/atomic_file.hpp"
 #include "core/check.hpp"
 #include "io/readers.hpp"
+#include "io/mapped_file.hpp"
 #include "io/tdms_format.hpp"
 
 namespace shearrev::io {
@@ -1219,55 +1220,11 @@ Expected<Dataset> parse_tdms(std::string_view bytes, std::string_view file_name,
   return Parser(bytes, file_name, options).run();
 }
 
-namespace {
-/// A read-only private mapping of a whole file, unmapped on destruction.
-class MappedFile {
- public:
-  MappedFile() = default;
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-  ~MappedFile() {
-    if (data_ != nullptr) ::munmap(data_, size_);
-  }
-  /// false when the file cannot be mapped (the caller falls back to reading it).
-  bool map(const std::filesystem::path& path) {
-    const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (fd < 0) return false;
-    struct stat st {};
-    bool ok = ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0;
-    if (ok) {
-      size_ = static_cast<std::size_t>(st.st_size);
-      void* p = ::mmap(nullptr, size_, PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-      ok = p != MAP_FAILED;
-      if (ok) data_ = p;
-    }
-    ::close(fd);
-    return ok;
-  }
-  [[nodiscard]] std::string_view bytes() const {
-    return {static_cast<const char*>(data_), size_};
-  }
-
- private:
-  void* data_ = nullptr;
-  std::size_t size_ = 0;
-};
-}  // namespace
 
 Expected<Dataset> read_tdms(const std::filesystem::path& path, const ReadOptions& options) {
-  // Large files are mapped rather than copied: a 160 MB file then costs no allocation and no
-  // copy before decoding. (A file truncated by another process while it is mapped would raise
-  // SIGBUS; like other mmap-based readers we accept that race.) Small, empty or unmappable
-  // files are read into memory, which also gives the usual not-found / directory messages.
-  constexpr std::uintmax_t kMapAtLeast = std::uintmax_t{1} << 20;
-  std::error_code ec;
-  const std::uintmax_t size = std::filesystem::is_regular_file(path, ec)
-                                  ? std::filesystem::file_size(path, ec)
-                                  : 0;
-  if (!ec && size >= kMapAtLeast) {
-    MappedFile mapped;
-    if (mapped.map(path)) return parse_tdms(mapped.bytes(), path.string(), options);
-  }
+  // Large files are mapped rather than copied (see mapped_file.hpp).
+  MappedFile mapped;
+  if (mapped.map_if_large(path)) return parse_tdms(mapped.bytes(), path.string(), options);
   SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
   return parse_tdms(bytes, path.string(), options);
 }
