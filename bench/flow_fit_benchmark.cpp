@@ -60,12 +60,19 @@ void BM_MasterCurve20x17(benchmark::State& state) {
   }
   state.counters["rms_log10_aT_error"] = std::sqrt(err2 / static_cast<double>(n));
 }
-BENCHMARK(BM_MasterCurve20x17)->Arg(1)->Arg(5)->Arg(10)->Arg(20)->Arg(50)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_MasterCurve20x17)
+    ->Arg(1)
+    ->Arg(5)
+    ->Arg(10)
+    ->Arg(20)
+    ->Arg(50)
+    ->Unit(benchmark::kMillisecond);
 
 void BM_MasterCurve20x17Vertical(benchmark::State& state) {
   const auto states = states_20x17(0.01, 3);
   for (auto _ : state) {
-    auto result = flow::build_master_curve(states, {.vertical = true, .reference_temperature_C = 30.0});
+    auto result =
+        flow::build_master_curve(states, {.vertical = true, .reference_temperature_C = 30.0});
     benchmark::DoNotOptimize(result);
   }
 }
@@ -99,7 +106,13 @@ void BM_WyartCatesFit30(benchmark::State& state) {
   }
   state.counters["rms_ln_sigma_star_error"] = std::sqrt(err2 / static_cast<double>(n));
 }
-BENCHMARK(BM_WyartCatesFit30)->Arg(1)->Arg(2)->Arg(5)->Arg(10)->Arg(20)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_WyartCatesFit30)
+    ->Arg(1)
+    ->Arg(2)
+    ->Arg(5)
+    ->Arg(10)
+    ->Arg(20)
+    ->Unit(benchmark::kMillisecond);
 
 void BM_WyartCatesFit30OneStart(benchmark::State& state) {
   const std::vector<fit::WcCurve> curves = {wc_curve(0.52, 0.02, 1)};

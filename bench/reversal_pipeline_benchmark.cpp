@@ -22,7 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace shearrev;
 
-const fs::path kProfilePath = fs::path(SHEARREV_SOURCE_DIR) / "calibration" / "ares_g2_cone25mm_0.1rad.toml";
+const fs::path kProfilePath =
+    fs::path(SHEARREV_SOURCE_DIR) / "calibration" / "ares_g2_cone25mm_0.1rad.toml";
 
 const calibration::InstrumentProfile& profile() {
   static const calibration::InstrumentProfile p = [] {
@@ -99,7 +100,8 @@ void BM_ReadCalibrateReadoff(benchmark::State& state, const std::string& ext) {
       state.SkipWithError(trace.error().message.c_str());
       return;
     }
-    auto result = reversal::analyze_reversals(*trace, readoff_options(big_trace_options().eta0_Pa_s));
+    auto result =
+        reversal::analyze_reversals(*trace, readoff_options(big_trace_options().eta0_Pa_s));
     if (!result) {
       state.SkipWithError(result.error().message.c_str());
       return;
@@ -110,9 +112,15 @@ void BM_ReadCalibrateReadoff(benchmark::State& state, const std::string& ext) {
   state.counters["samples_per_channel"] = static_cast<double>(samples);
   state.counters["MB"] = static_cast<double>(fs::file_size(path)) / 1e6;
 }
-BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, csv, std::string(".csv"))->Unit(benchmark::kMillisecond)->Iterations(2);
-BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, tdms, std::string(".tdms"))->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, hdf5, std::string(".h5"))->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, csv, std::string(".csv"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
+BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, tdms, std::string(".tdms"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+BENCHMARK_CAPTURE(BM_ReadCalibrateReadoff, hdf5, std::string(".h5"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 // Reading alone, to separate parse cost from analysis cost.
 void BM_ReadOnly(benchmark::State& state, const std::string& ext) {
@@ -127,9 +135,15 @@ void BM_ReadOnly(benchmark::State& state, const std::string& ext) {
     benchmark::DoNotOptimize(data->blocks.front().channels.front().samples.data());
   }
 }
-BENCHMARK_CAPTURE(BM_ReadOnly, csv, std::string(".csv"))->Unit(benchmark::kMillisecond)->Iterations(2);
-BENCHMARK_CAPTURE(BM_ReadOnly, tdms, std::string(".tdms"))->Unit(benchmark::kMillisecond)->Iterations(3);
-BENCHMARK_CAPTURE(BM_ReadOnly, hdf5, std::string(".h5"))->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK_CAPTURE(BM_ReadOnly, csv, std::string(".csv"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
+BENCHMARK_CAPTURE(BM_ReadOnly, tdms, std::string(".tdms"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
+BENCHMARK_CAPTURE(BM_ReadOnly, hdf5, std::string(".h5"))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(3);
 
 // The read-off alone on an in-memory calibrated trace, at 10^5 .. 10^7 samples: its cost must be
 // O(n) (check the reported complexity).
@@ -157,7 +171,11 @@ void BM_ReadoffScaling(benchmark::State& state) {
   }
   state.SetComplexityN(static_cast<benchmark::IterationCount>(cal->time_s.size()));
 }
-BENCHMARK(BM_ReadoffScaling)->RangeMultiplier(10)->Range(100000, 10000000)->Unit(benchmark::kMillisecond)->Complexity(benchmark::oN);
+BENCHMARK(BM_ReadoffScaling)
+    ->RangeMultiplier(10)
+    ->Range(100000, 10000000)
+    ->Unit(benchmark::kMillisecond)
+    ->Complexity(benchmark::oN);
 
 // Run time against error: for each (sample rate, noise, hydrodynamic window upper bound) the
 // mean absolute relative error of eta_H and eta_C over 8 seeds against the generator's exact

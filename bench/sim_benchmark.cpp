@@ -58,11 +58,10 @@ void BM_Step(benchmark::State& st) {
   const SimulationDiagnostics& d = sim.diagnostics();
   const double strain = sim.box().strain() - strain0;
   const double steps = static_cast<double>(d.steps - d0.steps);
-  const double total = (d.seconds_neighbors - d0.seconds_neighbors) +
-                       (d.seconds_assembly - d0.seconds_assembly) +
-                       (d.seconds_factorize - d0.seconds_factorize) +
-                       (d.seconds_solve - d0.seconds_solve) +
-                       (d.seconds_forces - d0.seconds_forces);
+  const double total =
+      (d.seconds_neighbors - d0.seconds_neighbors) + (d.seconds_assembly - d0.seconds_assembly) +
+      (d.seconds_factorize - d0.seconds_factorize) + (d.seconds_solve - d0.seconds_solve) +
+      (d.seconds_forces - d0.seconds_forces);
   st.counters["steps_per_strain"] = steps / strain;
   st.counters["share_neighbors"] = (d.seconds_neighbors - d0.seconds_neighbors) / total;
   st.counters["share_assembly"] = (d.seconds_assembly - d0.seconds_assembly) / total;

@@ -3,11 +3,11 @@
 // on a machine without shared/, tests that need them skip, unless SHEARREV_REQUIRE_SHARED=1
 // (set by CI), in which case they fail.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <string>
-#include <unistd.h>
 
 namespace shearrev::testing {
 inline std::filesystem::path source_dir() { return SHEARREV_SOURCE_DIR; }
@@ -18,8 +18,8 @@ inline std::filesystem::path shared_formats_dir() {
 }
 /// A fresh empty directory under the build tree's temp area for one test.
 inline std::filesystem::path scratch_dir(const std::string& name) {
-  auto dir = std::filesystem::temp_directory_path() / ("shearrev_test_" + name + "_" +
-                                                       std::to_string(::getpid()));
+  auto dir = std::filesystem::temp_directory_path() /
+             ("shearrev_test_" + name + "_" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
@@ -27,13 +27,13 @@ inline std::filesystem::path scratch_dir(const std::string& name) {
 }  // namespace shearrev::testing
 
 /// Skips (or fails under CI) when shared/data/formats is not present.
-#define SHEARREV_REQUIRE_SHARED_FILE(path)                                              \
-  do {                                                                                  \
-    if (!std::filesystem::exists(path)) {                                               \
-      const char* req = std::getenv("SHEARREV_REQUIRE_SHARED");                        \
-      if (req != nullptr && std::string(req) == "1") {                                  \
-        FAIL() << "required shared file missing: " << (path);                           \
-      }                                                                                 \
-      GTEST_SKIP() << "shared file not present: " << (path);                            \
-    }                                                                                   \
+#define SHEARREV_REQUIRE_SHARED_FILE(path)                      \
+  do {                                                          \
+    if (!std::filesystem::exists(path)) {                       \
+      const char* req = std::getenv("SHEARREV_REQUIRE_SHARED"); \
+      if (req != nullptr && std::string(req) == "1") {          \
+        FAIL() << "required shared file missing: " << (path);   \
+      }                                                         \
+      GTEST_SKIP() << "shared file not present: " << (path);    \
+    }                                                           \
   } while (false)

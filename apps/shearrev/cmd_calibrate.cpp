@@ -71,8 +71,8 @@ int run_calibrate(const CalibrateOptions& options) {
   auto dataset = io::read_any(input, ReadOptions{.channels = channels});
   if (!dataset) return report_error(dataset.error());
   if (dataset->blocks.empty()) {
-    return report_error(make_error(ErrorCode::kNotFound, "{}: the file has no data blocks",
-                                   input.string()));
+    return report_error(
+        make_error(ErrorCode::kNotFound, "{}: the file has no data blocks", input.string()));
   }
   std::size_t index = 0;
   if (options.block) {
@@ -102,9 +102,9 @@ int run_calibrate(const CalibrateOptions& options) {
 
   auto hash = sha256_file(input);
   if (!hash) return report_error(hash.error());
-  const std::string derived_from = fmt::format(
-      "shearrev calibrate {} sha256 {} standard {} Pa s from profile {}", input.string(), *hash,
-      options.standard_viscosity_Pa_s, options.profile);
+  const std::string derived_from =
+      fmt::format("shearrev calibrate {} sha256 {} standard {} Pa s from profile {}",
+                  input.string(), *hash, options.standard_viscosity_Pa_s, options.profile);
   const calibration::InstrumentProfile updated = calibration::derive_profile(
       *profile, *fit, today_utc(), derived_from, options.keep_auto_offset);
   if (Status s = calibration::save_profile(updated, out); !s) return report_error(s.error());

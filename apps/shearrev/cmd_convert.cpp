@@ -69,9 +69,10 @@ int run_convert(const ConvertOptions& options) {
 
 Command setup_convert(CLI::App& app) {
   auto options = std::make_shared<ConvertOptions>();
-  CLI::App* sub = app.add_subcommand(
-      "convert", "Convert a data file to another format, chosen by the output extension "
-                 "(.csv, .tsv, .txt, .lvm, .tdms, .h5, .hdf5)");
+  CLI::App* sub =
+      app.add_subcommand("convert",
+                         "Convert a data file to another format, chosen by the output extension "
+                         "(.csv, .tsv, .txt, .lvm, .tdms, .h5, .hdf5)");
   sub->add_option("input", options->input, "The file to read (CSV, LVM, TDMS or shearrev HDF5)")
       ->required();
   sub->add_option("output", options->output, "The file to write (written atomically)")->required();

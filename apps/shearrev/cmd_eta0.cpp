@@ -69,8 +69,10 @@ int run_eta0(const Eta0CommandOptions& o) {
     if (!plateau) return report_error(plateau.error());
     plateaus.push_back(*plateau);
   }
-  fit::Eta0FitOptions fit_options{.model = *model, .reference_temperature_C = o.tref_C,
-                                  .fixed_T0_K = o.fixed_T0_K, .T0_prior_K = o.T0_prior_K,
+  fit::Eta0FitOptions fit_options{.model = *model,
+                                  .reference_temperature_C = o.tref_C,
+                                  .fixed_T0_K = o.fixed_T0_K,
+                                  .T0_prior_K = o.T0_prior_K,
                                   .T0_prior_sigma_K = o.T0_prior_sigma_K};
   auto fit = fit::fit_eta0(plateaus, fit_options);
   if (!fit) return report_error(fit.error());
@@ -95,18 +97,21 @@ int run_eta0(const Eta0CommandOptions& o) {
                   {"parameters", params},
                   {"rms_ln_residual", number(fit->rms_ln_residual)},
                   {"n_temperatures", fit->n_temperatures},
-                  {"solver", {{"termination", fit->solver.termination},
-                              {"iterations", fit->solver.iterations},
-                              {"final_cost", number(fit->solver.final_cost)}}},
+                  {"solver",
+                   {{"termination", fit->solver.termination},
+                    {"iterations", fit->solver.iterations},
+                    {"final_cost", number(fit->solver.final_cost)}}},
                   {"warnings", fit->warnings},
-                  {"options", {{"torque_resolution_N_m", o.torque_resolution_N_m},
-                               {"T0_fixed_K", o.fixed_T0_K ? json(*o.fixed_T0_K) : json(nullptr)},
-                               {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
-                               {"T0_prior_sigma_K", o.T0_prior_sigma_K}}}};
+                  {"options",
+                   {{"torque_resolution_N_m", o.torque_resolution_N_m},
+                    {"T0_fixed_K", o.fixed_T0_K ? json(*o.fixed_T0_K) : json(nullptr)},
+                    {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
+                    {"T0_prior_sigma_K", o.T0_prior_sigma_K}}}};
   fmt::print("{}", fit->brief_report());
   if (o.out.empty()) return 0;
   if (auto s = ensure_writable_directory(o.out); !s) return report_error(s.error());
-  if (auto s = write_file_atomic(fs::path(o.out) / "eta0.csv", csv); !s) return report_error(s.error());
+  if (auto s = write_file_atomic(fs::path(o.out) / "eta0.csv", csv); !s)
+    return report_error(s.error());
   if (auto s = write_file_atomic(fs::path(o.out) / "summary.json", summary.dump(2) + "\n"); !s) {
     return report_error(s.error());
   }
@@ -116,14 +121,19 @@ int run_eta0(const Eta0CommandOptions& o) {
 
 Command setup_eta0(CLI::App& app) {
   auto options = std::make_shared<Eta0CommandOptions>();
-  CLI::App* sub = app.add_subcommand("eta0", "Fit eta0(T) of a Newtonian solvent measured at several temperatures");
-  sub->add_option("inputs", options->inputs, "Flow-curve files (one or more states each)")->required();
+  CLI::App* sub = app.add_subcommand(
+      "eta0", "Fit eta0(T) of a Newtonian solvent measured at several temperatures");
+  sub->add_option("inputs", options->inputs, "Flow-curve files (one or more states each)")
+      ->required();
   sub->add_option("--model", options->model, "arrhenius | vft | wlf | cheng")->required();
-  sub->add_option("--tref", options->tref_C, "Reference temperature [degC] (Arrhenius, WLF; default: mean)");
+  sub->add_option("--tref", options->tref_C,
+                  "Reference temperature [degC] (Arrhenius, WLF; default: mean)");
   auto* t0 = sub->add_option("--T0", options->fixed_T0_K, "VFT/WLF: fix T0 [K]");
-  auto* prior = sub->add_option("--T0-prior", options->T0_prior_K, "VFT/WLF: Gaussian prior on T0 [K]");
+  auto* prior =
+      sub->add_option("--T0-prior", options->T0_prior_K, "VFT/WLF: Gaussian prior on T0 [K]");
   t0->excludes(prior);
-  sub->add_option("--T0-prior-sigma", options->T0_prior_sigma_K, "Prior standard deviation [K] (default 10)");
+  sub->add_option("--T0-prior-sigma", options->T0_prior_sigma_K,
+                  "Prior standard deviation [K] (default 10)");
   sub->add_option("--torque-resolution", options->torque_resolution_N_m,
                   "Points below this |torque| [N m] are flagged (default 1e-7)");
   sub->add_option("--stress-per-torque", options->stress_per_torque,

@@ -50,7 +50,8 @@ void keep_first_samples(const Dataset& decoded, FileSummary& summary) {
 
 Expected<FileSummary> summarize(const fs::path& path) {
   FileSummary summary;
-  SHEARREV_ASSIGN_OR_RETURN(summary.dataset, io::read_any(path, ReadOptions{.metadata_only = true}));
+  SHEARREV_ASSIGN_OR_RETURN(summary.dataset,
+                            io::read_any(path, ReadOptions{.metadata_only = true}));
   std::size_t total = 0;
   std::vector<std::string> names;
   summary.first.resize(summary.dataset.blocks.size());
@@ -71,7 +72,8 @@ Expected<FileSummary> summarize(const fs::path& path) {
     return summary;
   }
   for (const std::string& name : names) {
-    SHEARREV_ASSIGN_OR_RETURN(const Dataset decoded, io::read_any(path, ReadOptions{.channels = {name}}));
+    SHEARREV_ASSIGN_OR_RETURN(const Dataset decoded,
+                              io::read_any(path, ReadOptions{.channels = {name}}));
     keep_first_samples(decoded, summary);
   }
   return summary;
@@ -86,7 +88,8 @@ nlohmann::ordered_json to_json(const FileSummary& summary) {
     nlohmann::ordered_json block_json;
     block_json["name"] = block.name;
     block_json["properties"] = nlohmann::ordered_json::object();
-    for (const auto& [key, value] : block.properties.entries()) block_json["properties"][key] = value;
+    for (const auto& [key, value] : block.properties.entries())
+      block_json["properties"][key] = value;
     block_json["channels"] = nlohmann::ordered_json::array();
     for (std::size_t c = 0; c < block.channels.size(); ++c) {
       const Channel& channel = block.channels[c];
@@ -176,8 +179,9 @@ int run_info(const InfoOptions& options) {
 Command setup_info(CLI::App& app) {
   auto options = std::make_shared<InfoOptions>();
   CLI::App* sub = app.add_subcommand(
-      "info", "Describe a data file (CSV, LVM, TDMS or shearrev HDF5): blocks, channels, units, "
-              "sample counts, sampling intervals and the first samples");
+      "info",
+      "Describe a data file (CSV, LVM, TDMS or shearrev HDF5): blocks, channels, units, "
+      "sample counts, sampling intervals and the first samples");
   sub->add_option("file", options->file, "The data file")->required();
   sub->add_flag("--json", options->json,
                 "Print one JSON document: {format, blocks: [{name, properties, channels: [{name, "

@@ -91,11 +91,12 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
     inputs.push_back({{"path", path}, {"sha256", hash ? *hash : ""}});
   }
   if (states.empty()) {
-    return report_error(make_error(ErrorCode::kNotFound, "mastercurve: no state with a temperature in {} files",
+    return report_error(make_error(ErrorCode::kNotFound,
+                                   "mastercurve: no state with a temperature in {} files",
                                    o.inputs.size()));
   }
-  const flow::MasterCurveOptions options{.horizontal = !o.no_horizontal, .vertical = o.vertical,
-                                         .reference_temperature_C = o.tref_C};
+  const flow::MasterCurveOptions options{
+      .horizontal = !o.no_horizontal, .vertical = o.vertical, .reference_temperature_C = o.tref_C};
   auto result = flow::build_master_curve(states, options);
   if (!result) return report_error(result.error());
   for (const auto& w : result->warnings) report_warning(w);
@@ -104,7 +105,8 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
   for (const auto& s : result->shifts) {
     csv += fmt::format("{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n", s.temperature_C, s.log10_aT,
                        s.log10_aT_stderr, s.log10_bT, s.log10_bT_stderr);
-    shifts.push_back({{"label", s.label}, {"temperature_C", number(s.temperature_C)}, {"n_points", s.n_points}});
+    shifts.push_back(
+        {{"label", s.label}, {"temperature_C", number(s.temperature_C)}, {"n_points", s.n_points}});
   }
   json before = json::array(), after = json::array();
   for (const auto& q : result->quality_before) before.push_back(quality_json(q));
@@ -118,25 +120,39 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
       {"tref_C", o.tref_C},
       {"convention", "x_reduced = aT * x, y_reduced = y / bT, log10"},
       {"channels", {{"x", o.x}, {"y", o.y}, {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)}}},
-      {"wlf", w.valid ? json{{"C1", w.C1}, {"C1_stderr", w.C1_stderr}, {"C2_K", w.C2_K},
-                             {"C2_K_stderr", w.C2_K_stderr}, {"note", w.note}}
-                      : json{{"C1", nullptr}, {"C1_stderr", nullptr}, {"C2_K", nullptr},
-                             {"C2_K_stderr", nullptr}, {"note", w.note}}},
-      {"arrhenius", a.valid ? json{{"Ea_over_R_K", a.Ea_over_R_K}, {"Ea_over_R_K_stderr", a.Ea_over_R_K_stderr},
-                                   {"note", a.note}}
-                            : json{{"Ea_over_R_K", nullptr}, {"Ea_over_R_K_stderr", nullptr}, {"note", a.note}}},
+      {"wlf", w.valid ? json{{"C1", w.C1},
+                             {"C1_stderr", w.C1_stderr},
+                             {"C2_K", w.C2_K},
+                             {"C2_K_stderr", w.C2_K_stderr},
+                             {"note", w.note}}
+                      : json{{"C1", nullptr},
+                             {"C1_stderr", nullptr},
+                             {"C2_K", nullptr},
+                             {"C2_K_stderr", nullptr},
+                             {"note", w.note}}},
+      {"arrhenius",
+       a.valid ? json{{"Ea_over_R_K", a.Ea_over_R_K},
+                      {"Ea_over_R_K_stderr", a.Ea_over_R_K_stderr},
+                      {"note", a.note}}
+               : json{{"Ea_over_R_K", nullptr}, {"Ea_over_R_K_stderr", nullptr}, {"note", a.note}}},
       {"collapse", {{"metric", "Houdayer-Hartmann S"}, {"before", before}, {"after", after}}},
       {"states", shifts},
-      {"fit", {{"reduced_chi2", number(result->reduced_chi2)}, {"iterations", result->iterations},
-               {"converged", result->converged}, {"log10_noise", number(result->log10_noise)}}},
-      {"options", {{"vertical", o.vertical}, {"horizontal", !o.no_horizontal},
-                   {"max_abs_log10_shift", options.max_abs_log10_shift},
-                   {"min_overlap_points", options.min_overlap_points},
-                   {"knots_per_decade", options.knots_per_decade}}},
+      {"fit",
+       {{"reduced_chi2", number(result->reduced_chi2)},
+        {"iterations", result->iterations},
+        {"converged", result->converged},
+        {"log10_noise", number(result->log10_noise)}}},
+      {"options",
+       {{"vertical", o.vertical},
+        {"horizontal", !o.no_horizontal},
+        {"max_abs_log10_shift", options.max_abs_log10_shift},
+        {"min_overlap_points", options.min_overlap_points},
+        {"knots_per_decade", options.knots_per_decade}}},
       {"warnings", result->warnings}};
   fmt::print("{}", result->brief_report());
   if (auto s = ensure_writable_directory(o.out); !s) return report_error(s.error());
-  if (auto s = write_file_atomic(fs::path(o.out) / "shifts.csv", csv); !s) return report_error(s.error());
+  if (auto s = write_file_atomic(fs::path(o.out) / "shifts.csv", csv); !s)
+    return report_error(s.error());
   if (auto s = write_file_atomic(fs::path(o.out) / "summary.json", summary.dump(2) + "\n"); !s) {
     return report_error(s.error());
   }
@@ -146,7 +162,8 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
 
 Command setup_mastercurve(CLI::App& app) {
   auto options = std::make_shared<MasterCurveCommandOptions>();
-  CLI::App* sub = app.add_subcommand("mastercurve", "Shift states onto one master curve (log10 aT, bT)");
+  CLI::App* sub =
+      app.add_subcommand("mastercurve", "Shift states onto one master curve (log10 aT, bT)");
   sub->add_option("inputs", options->inputs, "Files; every block is a state")->required();
   sub->add_option("--x", options->x, "x channel name")->required();
   sub->add_option("--y", options->y, "y channel name")->required();

@@ -50,8 +50,10 @@ Expected<fit::Eta0Fit> load_solvent(const std::string& path) {
   SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
   const json j = json::parse(bytes, nullptr, false);
   if (j.is_discarded() || !j.contains("model") || !j.contains("parameters")) {
-    return make_error(ErrorCode::kParse, "{}: not a shearrev eta0 summary.json (needs 'model' and "
-                                         "'parameters')", path);
+    return make_error(ErrorCode::kParse,
+                      "{}: not a shearrev eta0 summary.json (needs 'model' and "
+                      "'parameters')",
+                      path);
   }
   SHEARREV_ASSIGN_OR_RETURN(const auto kind, fit::parse_eta0_model(j["model"].get<std::string>()));
   fit::Eta0Fit model;
@@ -60,7 +62,8 @@ Expected<fit::Eta0Fit> load_solvent(const std::string& path) {
     if (!p.contains("value") || !p["value"].is_number()) {
       return make_error(ErrorCode::kParse, "{}: parameter '{}' has no numeric value", path, name);
     }
-    model.parameters.push_back(fit::FittedParameter{name, p["value"].get<double>(), 0.0, false, false, ""});
+    model.parameters.push_back(
+        fit::FittedParameter{name, p["value"].get<double>(), 0.0, false, false, ""});
     if (name == "T_ref_C") model.reference_temperature_C = p["value"].get<double>();
   }
   return model;
@@ -84,11 +87,13 @@ Expected<fit::SimulatedFlowCurve> load_sim(const std::string& path) {
 
 int run_onset(const OnsetCommandOptions& o) {
   if (o.model != "wc") {
-    return report_error(make_error(ErrorCode::kInvalidArgument, "--model '{}' unknown; expected wc", o.model));
+    return report_error(
+        make_error(ErrorCode::kInvalidArgument, "--model '{}' unknown; expected wc", o.model));
   }
   if (!o.eta0_Pa_s && o.solvent.empty()) {
-    return report_error(make_error(ErrorCode::kInvalidArgument,
-                                   "onset: give the solvent viscosity: --eta0 PA_S or --solvent SUMMARY.json"));
+    return report_error(
+        make_error(ErrorCode::kInvalidArgument,
+                   "onset: give the solvent viscosity: --eta0 PA_S or --solvent SUMMARY.json"));
   }
   std::optional<fit::Eta0Fit> solvent;
   if (!o.solvent.empty()) {
@@ -107,7 +112,8 @@ int run_onset(const OnsetCommandOptions& o) {
   for (const auto& path : o.inputs) {
     auto data = io::read_any(path);
     if (!data) return report_error(data.error());
-    auto table = flow::flow_curves_from_dataset(*data, {.require_temperature = !o.eta0_Pa_s.has_value()});
+    auto table =
+        flow::flow_curves_from_dataset(*data, {.require_temperature = !o.eta0_Pa_s.has_value()});
     if (!table) return report_error(table.error());
     for (const auto& w : table->warnings) report_warning(w);
     for (auto& c : table->curves) curves.push_back(std::move(c));
@@ -115,7 +121,8 @@ int run_onset(const OnsetCommandOptions& o) {
     inputs.push_back({{"path", path}, {"sha256", hash ? *hash : ""}});
   }
   const auto states = flow::merge_same_temperature(curves, 0.5);
-  std::string csv = "temperature_C,sigma_star_Pa,sigma_star_Pa_stderr,onset_stress_Pa,onset_stress_Pa_stderr";
+  std::string csv =
+      "temperature_C,sigma_star_Pa,sigma_star_Pa_stderr,onset_stress_Pa,onset_stress_Pa_stderr";
   if (sim) csv += ",sigma0_Pa,sigma0_Pa_stderr,critical_load_N,critical_load_N_stderr";
   csv += "\n";
   json per_state = json::array();
@@ -141,29 +148,35 @@ int run_onset(const OnsetCommandOptions& o) {
     if (!onset) return report_error(onset.error());
     if (!onset->note.empty()) report_warning(c.label + ": " + onset->note);
     const auto* ss = fit::find_parameter(fit->parameters, "sigma_star_Pa");
-    csv += fmt::format("{},{},{},{},{}", cell(rel->temperature_C), cell(ss->value), cell(ss->stderr_value),
-                       onset->found ? cell(onset->onset_stress_Pa) : "",
+    csv += fmt::format("{},{},{},{},{}", cell(rel->temperature_C), cell(ss->value),
+                       cell(ss->stderr_value), onset->found ? cell(onset->onset_stress_Pa) : "",
                        onset->found ? cell(onset->onset_stress_Pa_stderr) : "");
     json params = json::object();
     for (const auto& p : fit->parameters) {
       params[p.name] = {{"value", number(p.value)},
                         {"stderr", p.has_stderr ? number(p.stderr_value) : json(nullptr)},
-                        {"unit", p.unit}, {"fixed", p.fixed}};
+                        {"unit", p.unit},
+                        {"fixed", p.fixed}};
     }
-    json state = {{"label", c.label}, {"temperature_C", number(rel->temperature_C)}, {"eta0_Pa_s", eta0},
-                  {"wyart_cates", {{"form", std::string(flow::friction_fraction_name(fit->params.form))},
-                                   {"parameters", params},
-                                   {"rms_ln_residual", number(fit->rms_ln_residual)},
-                                   {"termination", fit->solver.termination},
-                                   {"iterations", fit->solver.iterations},
-                                   {"final_cost", number(fit->solver.final_cost)},
-                                   {"starts_disagree", fit->starts_disagree},
-                                   {"warnings", fit->warnings}}},
-                  {"onset", {{"found", onset->found},
-                             {"onset_stress_Pa", onset->found ? number(onset->onset_stress_Pa) : json(nullptr)},
-                             {"onset_stress_Pa_stderr",
-                              onset->found ? number(onset->onset_stress_Pa_stderr) : json(nullptr)},
-                             {"note", onset->note}}}};
+    json state = {
+        {"label", c.label},
+        {"temperature_C", number(rel->temperature_C)},
+        {"eta0_Pa_s", eta0},
+        {"wyart_cates",
+         {{"form", std::string(flow::friction_fraction_name(fit->params.form))},
+          {"parameters", params},
+          {"rms_ln_residual", number(fit->rms_ln_residual)},
+          {"termination", fit->solver.termination},
+          {"iterations", fit->solver.iterations},
+          {"final_cost", number(fit->solver.final_cost)},
+          {"starts_disagree", fit->starts_disagree},
+          {"warnings", fit->warnings}}},
+        {"onset",
+         {{"found", onset->found},
+          {"onset_stress_Pa", onset->found ? number(onset->onset_stress_Pa) : json(nullptr)},
+          {"onset_stress_Pa_stderr",
+           onset->found ? number(onset->onset_stress_Pa_stderr) : json(nullptr)},
+          {"note", onset->note}}}};
     if (sim) {
       auto m = fit::match_simulation(*rel, *sim, {.radius_m = o.radius_m});
       if (!m) return report_error(m.error().with_context(c.label));
@@ -171,22 +184,32 @@ int run_onset(const OnsetCommandOptions& o) {
       csv += fmt::format(",{},{},{},{}", cell(m->sigma0_Pa), cell(m->sigma0_Pa_stderr),
                          m->has_critical_load ? cell(m->critical_load_N) : "",
                          m->has_critical_load ? cell(m->critical_load_N_stderr) : "");
-      state["simulation"] = {{"sigma0_Pa", number(m->sigma0_Pa)}, {"sigma0_Pa_stderr", number(m->sigma0_Pa_stderr)},
-                             {"critical_load_N", m->has_critical_load ? number(m->critical_load_N) : json(nullptr)},
-                             {"n_points_used", m->n_points_used}, {"warnings", m->warnings}};
+      state["simulation"] = {
+          {"sigma0_Pa", number(m->sigma0_Pa)},
+          {"sigma0_Pa_stderr", number(m->sigma0_Pa_stderr)},
+          {"critical_load_N", m->has_critical_load ? number(m->critical_load_N) : json(nullptr)},
+          {"n_points_used", m->n_points_used},
+          {"warnings", m->warnings}};
     }
     csv += "\n";
     fmt::print("{}: {}", c.label, fit->brief_report());
     per_state.push_back(std::move(state));
   }
-  json summary = {{"schema", "shearrev.onset.v1"}, {"tool_version", kVersion}, {"inputs", inputs},
+  json summary = {{"schema", "shearrev.onset.v1"},
+                  {"tool_version", kVersion},
+                  {"inputs", inputs},
                   {"states", per_state},
-                  {"options", {{"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
-                               {"solvent", o.solvent}, {"phi", o.phi ? json(*o.phi) : json(nullptr)},
-                               {"model", o.model}, {"sim", o.sim}, {"radius_m", o.radius_m},
-                               {"torque_resolution_N_m", o.torque_resolution_N_m}}}};
+                  {"options",
+                   {{"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
+                    {"solvent", o.solvent},
+                    {"phi", o.phi ? json(*o.phi) : json(nullptr)},
+                    {"model", o.model},
+                    {"sim", o.sim},
+                    {"radius_m", o.radius_m},
+                    {"torque_resolution_N_m", o.torque_resolution_N_m}}}};
   if (auto s = ensure_writable_directory(o.out); !s) return report_error(s.error());
-  if (auto s = write_file_atomic(fs::path(o.out) / "onset.csv", csv); !s) return report_error(s.error());
+  if (auto s = write_file_atomic(fs::path(o.out) / "onset.csv", csv); !s)
+    return report_error(s.error());
   if (auto s = write_file_atomic(fs::path(o.out) / "summary.json", summary.dump(2) + "\n"); !s) {
     return report_error(s.error());
   }
@@ -196,16 +219,22 @@ int run_onset(const OnsetCommandOptions& o) {
 
 Command setup_onset(CLI::App& app) {
   auto options = std::make_shared<OnsetCommandOptions>();
-  CLI::App* sub = app.add_subcommand("onset", "Onset-stress fits (Wyart-Cates, data, simulator) per temperature");
+  CLI::App* sub = app.add_subcommand(
+      "onset", "Onset-stress fits (Wyart-Cates, data, simulator) per temperature");
   sub->add_option("inputs", options->inputs, "Flow-curve files")->required();
   auto* eta0 = sub->add_option("--eta0", options->eta0_Pa_s, "Solvent viscosity [Pa s]");
-  auto* solvent = sub->add_option("--solvent", options->solvent, "eta0(T) model: a `shearrev eta0` summary.json");
+  auto* solvent = sub->add_option("--solvent", options->solvent,
+                                  "eta0(T) model: a `shearrev eta0` summary.json");
   eta0->excludes(solvent);
-  sub->add_option("--phi", options->phi, "Volume fraction (else phi/phi_0 and phi/phi_m are fitted)");
+  sub->add_option("--phi", options->phi,
+                  "Volume fraction (else phi/phi_0 and phi/phi_m are fitted)");
   sub->add_option("--model", options->model, "wc (Wyart-Cates)");
-  auto* simopt = sub->add_option("--sim", options->sim, "Simulated flow curve (stress_reduced,eta_r,eta_r_stderr)");
-  sub->add_option("--radius-m", options->radius_m, "Particle radius [m] for F_CL = sigma0 a^2")->needs(simopt);
-  sub->add_option("--torque-resolution", options->torque_resolution_N_m, "Flag |torque| below this [N m]");
+  auto* simopt = sub->add_option("--sim", options->sim,
+                                 "Simulated flow curve (stress_reduced,eta_r,eta_r_stderr)");
+  sub->add_option("--radius-m", options->radius_m, "Particle radius [m] for F_CL = sigma0 a^2")
+      ->needs(simopt);
+  sub->add_option("--torque-resolution", options->torque_resolution_N_m,
+                  "Flag |torque| below this [N m]");
   sub->add_option("--out", options->out, "Output directory (onset.csv, summary.json)")->required();
   return {sub, [options] { return run_onset(*options); }};
 }

@@ -7,9 +7,8 @@
 // DIR/<stem>/calibrated.h5, and DIR/rates.csv with one row per input (the seed's Fig. 2(a)
 // table). Everything is read, checked and computed before anything is written; each file is
 // written atomically (temporary + rename). With one input a short table goes to stdout.
-#include <unistd.h>
-
 #include <fmt/format.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -65,8 +64,10 @@ Status precheck_output_directory(const fs::path& dir) {
     probe = probe.parent_path();
   }
   if (!fs::is_directory(probe, ec)) {
-    return make_error(ErrorCode::kIo, "{}: cannot write output: '{}' exists and is not a "
-                      "directory", dir.string(), probe.string());
+    return make_error(ErrorCode::kIo,
+                      "{}: cannot write output: '{}' exists and is not a "
+                      "directory",
+                      dir.string(), probe.string());
   }
   if (::access(probe.c_str(), W_OK | X_OK) != 0) {
     return make_error(ErrorCode::kIo, "{}: cannot write output: directory '{}' is not writable",
@@ -223,8 +224,7 @@ Expected<const Block*> choose_block(const Dataset& dataset,
     auto found = require_channel(dataset.blocks.front(), name, file);
     if (!found) return found.error();
   }
-  return make_error(ErrorCode::kNotFound, "{}: no block holds all of the profile's channels",
-                    file);
+  return make_error(ErrorCode::kNotFound, "{}: no block holds all of the profile's channels", file);
 }
 
 Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResult& in) {
@@ -263,17 +263,15 @@ Expected<InputResult> analyse_input(const fs::path& path,
   in.stem = path.stem().string();
   const std::string file = path.string();
   const std::vector<std::string> channels = calibration::required_channels(profile);
-  SHEARREV_ASSIGN_OR_RETURN(Dataset dataset,
-                            io::read_any(path, ReadOptions{.channels = channels}));
+  SHEARREV_ASSIGN_OR_RETURN(Dataset dataset, io::read_any(path, ReadOptions{.channels = channels}));
   SHEARREV_ASSIGN_OR_RETURN(const Block* block, choose_block(dataset, channels, file));
   in.block_name = block->name;
   SHEARREV_ASSIGN_OR_RETURN(calibration::CalibratedTrace trace,
                             calibration::calibrate_block(*block, profile, file));
   Properties properties = dataset.properties;
   for (const auto& [key, value] : block->properties.entries()) properties.set(key, value);
-  SHEARREV_ASSIGN_OR_RETURN(in.eta0,
-                            calibration::resolve_eta0(cli.eta0_Pa_s, cli.temperature_C, properties,
-                                                      profile.solvent, file));
+  SHEARREV_ASSIGN_OR_RETURN(in.eta0, calibration::resolve_eta0(cli.eta0_Pa_s, cli.temperature_C,
+                                                               properties, profile.solvent, file));
   dataset = Dataset{};  // the raw samples are no longer needed
   options.eta0_Pa_s = in.eta0.eta0_Pa_s;
   auto result = reversal::analyze_reversals(trace, options);
@@ -301,16 +299,15 @@ std::string rates_csv(const std::vector<InputResult>& results) {
     out += fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", name,
                        in.eta0.temperature_C ? cell(*in.eta0.temperature_C) : std::string(),
                        cell(in.eta0.eta0_Pa_s), cell(s.shear_rate_1_per_s), s.n_reversals,
-                       cell(s.eta_inf), cell(s.eta_inf_stderr), cell(s.eta_H),
-                       cell(s.eta_H_stderr), cell(s.eta_C), cell(s.eta_C_stderr));
+                       cell(s.eta_inf), cell(s.eta_inf_stderr), cell(s.eta_H), cell(s.eta_H_stderr),
+                       cell(s.eta_C), cell(s.eta_C_stderr));
   }
   return out;
 }
 
 void print_table(const InputResult& in) {
   const auto& r = in.result;
-  fmt::print("{}: eta0 = {:.4g} Pa s ({})\n", in.path.string(), in.eta0.eta0_Pa_s,
-             in.eta0.source);
+  fmt::print("{}: eta0 = {:.4g} Pa s ({})\n", in.path.string(), in.eta0.eta0_Pa_s, in.eta0.source);
   fmt::print("{:>4} {:>10} {:>9} {:>18} {:>18} {:>18} {:>8}\n", "rev", "t [s]", "rate [1/s]",
              "eta_H", "eta_inf", "eta_C", "window");
   const auto pm = [](double v, double e) { return fmt::format("{:.4g} +- {:.2g}", v, e); };
@@ -396,10 +393,11 @@ int run_reversal(const ReversalCommandOptions& cli) {
   } else {
     for (const auto& in : results) {
       const auto& s = in.result.summary;
-      fmt::print("{}: rate {:.4g} 1/s, eta_H {:.4g} +- {:.2g}, eta_inf {:.4g} +- {:.2g}, eta_C "
-                 "{:.4g} +- {:.2g}\n",
-                 in.path.string(), s.shear_rate_1_per_s, s.eta_H, s.eta_H_stderr, s.eta_inf,
-                 s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
+      fmt::print(
+          "{}: rate {:.4g} 1/s, eta_H {:.4g} +- {:.2g}, eta_inf {:.4g} +- {:.2g}, eta_C "
+          "{:.4g} +- {:.2g}\n",
+          in.path.string(), s.shear_rate_1_per_s, s.eta_H, s.eta_H_stderr, s.eta_inf,
+          s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
     }
   }
   fmt::print("wrote {}\n", (out_dir / "rates.csv").string());

@@ -10,9 +10,9 @@
 //   initial.h5, restart.h5  configurations (positions, radii, box strain, contact history and
 //                    neighbour-list bookkeeping) from which `--restart` continues exactly
 // Every key is documented in data/sim/README.md with its default.
-#include <unistd.h>
-
 #include <fmt/format.h>
+#include <toml++/toml.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -23,7 +23,6 @@
 #include <optional>
 #include <sstream>
 #include <string>
-#include <toml++/toml.h>
 #include <vector>
 
 #include "apps/shearrev/command.hpp"
@@ -260,8 +259,7 @@ Expected<SimulationConfig> load_config(const std::string& path,
       p.stiffness_scaling = sim::StiffnessScaling::kFixed;
     } else {
       return r.wrap(make_error(ErrorCode::kInvalidArgument,
-                               "'{}' is not a scaling (expected \"rate\" or \"fixed\")",
-                               stiffness),
+                               "'{}' is not a scaling (expected \"rate\" or \"fixed\")", stiffness),
                     "stiffness_scaling");
     }
     if (lubrication == "tangential") {
@@ -269,10 +267,10 @@ Expected<SimulationConfig> load_config(const std::string& path,
     } else if (lubrication == "normal") {
       p.lubrication = sim::LubricationModel::kNormal;
     } else {
-      return r.wrap(make_error(ErrorCode::kInvalidArgument,
-                               "'{}' is not a model (expected \"tangential\" or \"normal\")",
-                               lubrication),
-                    "lubrication");
+      return r.wrap(
+          make_error(ErrorCode::kInvalidArgument,
+                     "'{}' is not a model (expected \"tangential\" or \"normal\")", lubrication),
+          "lubrication");
     }
   }
   if (Status s = p.validate(); !s) return Error{s.error().code, path + ": " + s.error().message};
@@ -284,12 +282,12 @@ Expected<SimulationConfig> load_config(const std::string& path,
   SHEARREV_RETURN_IF_ERROR(d.get("eta0_Pa_s", c.si.solvent_viscosity_pa_s));
   SHEARREV_RETURN_IF_ERROR(d.get("critical_load_N", c.si.force_n));
   SHEARREV_RETURN_IF_ERROR(d.check_unknown());
-  for (auto [name, v] : {std::pair{"radius_m", c.si.radius_m},
-                         std::pair{"eta0_Pa_s", c.si.solvent_viscosity_pa_s},
-                         std::pair{"critical_load_N", c.si.force_n}}) {
+  for (auto [name, v] :
+       {std::pair{"radius_m", c.si.radius_m}, std::pair{"eta0_Pa_s", c.si.solvent_viscosity_pa_s},
+        std::pair{"critical_load_N", c.si.force_n}}) {
     if (!(std::isfinite(v) && v > 0.0)) {
-      return make_error(ErrorCode::kInvalidArgument, "{}: virtual_daq.{} = {} must be > 0",
-                        path, name, v);
+      return make_error(ErrorCode::kInvalidArgument, "{}: virtual_daq.{} = {} must be > 0", path,
+                        name, v);
     }
   }
   const toml::table* restart_table = root["restart"].as_table();
@@ -297,23 +295,40 @@ Expected<SimulationConfig> load_config(const std::string& path,
   SHEARREV_RETURN_IF_ERROR(rs.get("input", c.restart));
   SHEARREV_RETURN_IF_ERROR(rs.check_unknown());
 
-  c.effective = {
-      {"n_particles", p.n_particles}, {"phi", p.volume_fraction}, {"size_ratio", p.size_ratio},
-      {"large_volume_share", p.large_volume_share}, {"seed", p.seed},
-      {"friction", sim::to_string(p.friction)}, {"mu", p.friction_coefficient},
-      {"critical_load", p.critical_load}, {"kn", p.normal_stiffness},
-      {"kt_ratio", p.tangential_stiffness_ratio}, {"stiffness_scaling", stiffness},
-      {"repulsion", p.repulsion}, {"repulsive_force", p.repulsive_force},
-      {"debye_length", p.debye_length}, {"lubrication", lubrication},
-      {"lubrication_regularization", p.lubrication_regularization},
-      {"lubrication_cutoff", p.lubrication_cutoff}, {"drag_coefficient", p.drag_coefficient},
-      {"max_displacement", p.max_displacement}, {"dt_max", p.dt_max}, {"dt_min", p.dt_min},
-      {"verlet_skin", p.verlet_skin}, {"solver", sim::to_string(p.solver)},
-      {"overlap_warning", p.overlap_warning}, {"protocol", sim::to_string(q.protocol)},
-      {"shear_rate", q.shear_rate}, {"shear_rates", q.shear_rates}, {"strain", q.strain},
-      {"reversals", q.reversals}, {"equilibration_strain", q.equilibration_strain},
-      {"output_interval", q.output_interval}, {"first_log_strain", q.first_log_strain},
-      {"log_outputs_per_decade", q.log_outputs_per_decade}, {"blocks", q.blocks}};
+  c.effective = {{"n_particles", p.n_particles},
+                 {"phi", p.volume_fraction},
+                 {"size_ratio", p.size_ratio},
+                 {"large_volume_share", p.large_volume_share},
+                 {"seed", p.seed},
+                 {"friction", sim::to_string(p.friction)},
+                 {"mu", p.friction_coefficient},
+                 {"critical_load", p.critical_load},
+                 {"kn", p.normal_stiffness},
+                 {"kt_ratio", p.tangential_stiffness_ratio},
+                 {"stiffness_scaling", stiffness},
+                 {"repulsion", p.repulsion},
+                 {"repulsive_force", p.repulsive_force},
+                 {"debye_length", p.debye_length},
+                 {"lubrication", lubrication},
+                 {"lubrication_regularization", p.lubrication_regularization},
+                 {"lubrication_cutoff", p.lubrication_cutoff},
+                 {"drag_coefficient", p.drag_coefficient},
+                 {"max_displacement", p.max_displacement},
+                 {"dt_max", p.dt_max},
+                 {"dt_min", p.dt_min},
+                 {"verlet_skin", p.verlet_skin},
+                 {"solver", sim::to_string(p.solver)},
+                 {"overlap_warning", p.overlap_warning},
+                 {"protocol", sim::to_string(q.protocol)},
+                 {"shear_rate", q.shear_rate},
+                 {"shear_rates", q.shear_rates},
+                 {"strain", q.strain},
+                 {"reversals", q.reversals},
+                 {"equilibration_strain", q.equilibration_strain},
+                 {"output_interval", q.output_interval},
+                 {"first_log_strain", q.first_log_strain},
+                 {"log_outputs_per_decade", q.log_outputs_per_decade},
+                 {"blocks", q.blocks}};
   return c;
 }
 
@@ -361,9 +376,12 @@ Dataset state_to_dataset(const sim::SimulationState& s) {
     particles.channels.push_back(make_channel("list_x", column(s.list_positions, 0), "a"));
     particles.channels.push_back(make_channel("list_y", column(s.list_positions, 1), "a"));
     particles.channels.push_back(make_channel("list_z", column(s.list_positions, 2), "a"));
-    particles.channels.push_back(make_channel("nonaffine_x", column(s.nonaffine_displacement, 0), "a"));
-    particles.channels.push_back(make_channel("nonaffine_y", column(s.nonaffine_displacement, 1), "a"));
-    particles.channels.push_back(make_channel("nonaffine_z", column(s.nonaffine_displacement, 2), "a"));
+    particles.channels.push_back(
+        make_channel("nonaffine_x", column(s.nonaffine_displacement, 0), "a"));
+    particles.channels.push_back(
+        make_channel("nonaffine_y", column(s.nonaffine_displacement, 1), "a"));
+    particles.channels.push_back(
+        make_channel("nonaffine_z", column(s.nonaffine_displacement, 2), "a"));
   }
   d.blocks.push_back(std::move(particles));
   Block contacts;
@@ -396,8 +414,7 @@ Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::s
   };
   if (d.properties.get("schema") != std::optional<std::string>(kStateSchema)) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "{}: not a simulation state (property schema != \"{}\")", file,
-                      kStateSchema);
+                      "{}: not a simulation state (property schema != \"{}\")", file, kStateSchema);
   }
   sim::SimulationState s;
   SHEARREV_ASSIGN_OR_RETURN(s.box_size.x, prop("box_lx"));
@@ -463,7 +480,8 @@ Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::s
       return make_error(ErrorCode::kCorrupt, "{}: contact {} has invalid particle indices", file,
                         k);
     }
-    s.contacts.push_back({static_cast<std::int32_t>(i), static_cast<std::int32_t>(j),
+    s.contacts.push_back({static_cast<std::int32_t>(i),
+                          static_cast<std::int32_t>(j),
                           {(*tx)[k], (*ty)[k], (*tz)[k]}});
   }
   return s;
@@ -527,9 +545,9 @@ std::string samples_csv(const sim::RunResult& r) {
         "{:.10g}\n",
         row.segment, row.leg, row.segment_strain, s.strain, s.time, s.shear_rate, s.eta_r,
         s.eta_hydro, s.eta_contact, s.eta_repulsion, s.eta_hydro_source, s.eta_contact_source,
-        s.eta_repulsion_source, s.stress_reduced, s.n1, s.n2, s.particle_pressure,
-        s.contact_number, s.frictional_contact_number, s.max_overlap, s.mean_overlap,
-        s.power_input, s.dissipation, s.elastic_power);
+        s.eta_repulsion_source, s.stress_reduced, s.n1, s.n2, s.particle_pressure, s.contact_number,
+        s.frictional_contact_number, s.max_overlap, s.mean_overlap, s.power_input, s.dissipation,
+        s.elastic_power);
   }
   return out;
 }
@@ -569,9 +587,12 @@ json steady_json(const sim::SteadyStateResult& s) {
 }
 
 json components_json(const sim::ReversalComponents& c) {
-  return {{"eta_hydro_before", c.hydro_before},       {"eta_contact_before", c.contact_before},
-          {"eta_repulsion_before", c.repulsion_before}, {"eta_hydro_after", c.hydro_after},
-          {"eta_contact_after", c.contact_after},     {"eta_repulsion_after", c.repulsion_after},
+  return {{"eta_hydro_before", c.hydro_before},
+          {"eta_contact_before", c.contact_before},
+          {"eta_repulsion_before", c.repulsion_before},
+          {"eta_hydro_after", c.hydro_after},
+          {"eta_contact_after", c.contact_after},
+          {"eta_repulsion_after", c.repulsion_after},
           {"eta_hydro_after_stderr", c.hydro_after_stderr},
           {"eta_contact_before_stderr", c.contact_before_stderr}};
 }
@@ -608,13 +629,14 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
 void draw_progress(const sim::Progress& p, std::chrono::steady_clock::time_point start) {
   const int width = 30;
   const int filled = static_cast<int>(p.fraction * width + 0.5);
-  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const double eta = p.fraction > 1e-6 ? elapsed * (1.0 - p.fraction) / p.fraction : 0.0;
   std::fprintf(stderr, "\r[%s%s] %5.1f%%  strain %.3g  steps %llu  eta_r %.4g  ETA %.0f s  ",
                std::string(static_cast<std::size_t>(filled), '#').c_str(),
                std::string(static_cast<std::size_t>(width - filled), '.').c_str(),
-               100.0 * p.fraction, p.strain_travelled,
-               static_cast<unsigned long long>(p.steps), p.eta_r, eta);
+               100.0 * p.fraction, p.strain_travelled, static_cast<unsigned long long>(p.steps),
+               p.eta_r, eta);
   std::fflush(stderr);
 }
 
@@ -663,28 +685,29 @@ int run_simulate(const SimulateCommandOptions& opt) {
     auto ro = readoff(daq, c);
     if (ro) {
       const auto& s = ro->summary;
-      rev["readoff"] = {{"eta_H", number(s.eta_H)},
-                        {"eta_H_stderr", number(s.eta_H_stderr)},
-                        {"eta_inf", number(s.eta_inf)},
-                        {"eta_inf_stderr", number(s.eta_inf_stderr)},
-                        {"eta_C", number(s.eta_C)},
-                        {"eta_C_stderr", number(s.eta_C_stderr)},
-                        {"n_reversals", s.n_reversals},
-                        {"warnings", ro->warnings}};
+      rev["readoff"] = {
+          {"eta_H", number(s.eta_H)},     {"eta_H_stderr", number(s.eta_H_stderr)},
+          {"eta_inf", number(s.eta_inf)}, {"eta_inf_stderr", number(s.eta_inf_stderr)},
+          {"eta_C", number(s.eta_C)},     {"eta_C_stderr", number(s.eta_C_stderr)},
+          {"n_reversals", s.n_reversals}, {"warnings", ro->warnings}};
       const auto& d = r.reversal->by_type;
       const auto& ds = r.reversal->by_source;
-      std::printf("reversal read-off (lib/reversal on virtual_daq.csv): eta_H = %.4g +- %.2g, "
-                  "eta_inf = %.4g +- %.2g, eta_C = %.4g +- %.2g\n",
-                  s.eta_H, s.eta_H_stderr, s.eta_inf, s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
-      std::printf("direct split by force type: hydro after = %.4g, contact before = %.4g "
-                  "(hydro before %.4g, contact after %.4g)\n",
-                  d.hydro_after, d.contact_before, d.hydro_before, d.contact_after);
-      std::printf("direct split by source:     hydro after = %.4g, contact before = %.4g "
-                  "(hydro before %.4g, contact after %.4g)\n",
-                  ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after);
-      std::printf("read-off vs direct (by type): eta_H/hydro_after = %.3f, "
-                  "eta_C/(contact_before - contact_after) = %.3f\n",
-                  s.eta_H / d.hydro_after, s.eta_C / (d.contact_before - d.contact_after));
+      std::printf(
+          "reversal read-off (lib/reversal on virtual_daq.csv): eta_H = %.4g +- %.2g, "
+          "eta_inf = %.4g +- %.2g, eta_C = %.4g +- %.2g\n",
+          s.eta_H, s.eta_H_stderr, s.eta_inf, s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
+      std::printf(
+          "direct split by force type: hydro after = %.4g, contact before = %.4g "
+          "(hydro before %.4g, contact after %.4g)\n",
+          d.hydro_after, d.contact_before, d.hydro_before, d.contact_after);
+      std::printf(
+          "direct split by source:     hydro after = %.4g, contact before = %.4g "
+          "(hydro before %.4g, contact after %.4g)\n",
+          ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after);
+      std::printf(
+          "read-off vs direct (by type): eta_H/hydro_after = %.3f, "
+          "eta_C/(contact_before - contact_after) = %.3f\n",
+          s.eta_H / d.hydro_after, s.eta_C / (d.contact_before - d.contact_after));
     } else {
       rev["readoff"] = nullptr;
       rev["readoff_error"] = ro.error().message;
@@ -724,8 +747,9 @@ int run_simulate(const SimulateCommandOptions& opt) {
                            {"restart", c.restart},
                            {"seed", c.params.seed},
                            {"options", c.effective},
-                           {"units", "lib/sim/units.hpp: length a, force F_CL, rate "
-                                     "F_CL/(6 pi eta0 a^2)"}};
+                           {"units",
+                            "lib/sim/units.hpp: length a, force F_CL, rate "
+                            "F_CL/(6 pi eta0 a^2)"}};
 
   if (Status s = write_file_atomic(out / "summary.json", summary.dump(2) + "\n"); !s) {
     return report_error(s.error());
@@ -746,11 +770,10 @@ int run_simulate(const SimulateCommandOptions& opt) {
   });
   if (!ws) return report_error(ws.error());
   const Dataset final_dataset = state_to_dataset(r.final_state);
-  for (const auto& [name, ds] : {std::pair{"initial.h5", &initial_dataset},
-                                 std::pair{"restart.h5", &final_dataset}}) {
-    Status hs = write_via_temporary(out / name, [&](const fs::path& tmp) {
-      return io::write_hdf5(*ds, tmp);
-    });
+  for (const auto& [name, ds] :
+       {std::pair{"initial.h5", &initial_dataset}, std::pair{"restart.h5", &final_dataset}}) {
+    Status hs = write_via_temporary(out / name,
+                                    [&](const fs::path& tmp) { return io::write_hdf5(*ds, tmp); });
     if (!hs) return report_error(hs.error());
   }
   std::printf("%s\n", r.brief_report().c_str());

@@ -54,7 +54,8 @@ Status CalibrationOptions::validate() const {
   SHEARREV_RETURN_IF_ERROR(motion.validate());
   if (!(drift_warning_fraction > 0.0)) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "calibration.drift_warning_fraction = {}; expected > 0", drift_warning_fraction);
+                      "calibration.drift_warning_fraction = {}; expected > 0",
+                      drift_warning_fraction);
   }
   if (!(resolution_warning_fraction > 0.0)) {
     return make_error(ErrorCode::kInvalidArgument,
@@ -106,7 +107,8 @@ double quantisation_step(std::span<const double> x) {
 }
 
 Expected<CalibratedTrace> calibrate_block(const Block& block, const InstrumentProfile& profile,
-                                          std::string_view file, const CalibrationOptions& options) {
+                                          std::string_view file,
+                                          const CalibrationOptions& options) {
   CalibratedTrace trace;
   SHEARREV_RETURN_IF_ERROR(calibrate_block_into(block, profile, file, options, trace));
   return trace;
@@ -137,8 +139,10 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
       direct ? profile.direct_channels.stress_column : profile.torque.column;
   const std::string& strain_name =
       direct ? profile.direct_channels.strain_column : profile.strain.column;
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* stress_channel, decoded_channel(block, stress_name, file));
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* strain_channel, decoded_channel(block, strain_name, file));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* stress_channel,
+                            decoded_channel(block, stress_name, file));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* strain_channel,
+                            decoded_channel(block, strain_name, file));
   const std::size_t n = strain_channel->samples.size();
   if (stress_channel->samples.size() != n) {
     return make_error(ErrorCode::kInvalidArgument,
@@ -167,7 +171,8 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
     // Uniform sampling, as core::sample_times computes it, filled without zero-filling first.
     const TimeBase tb = *strain_channel->time_base;
     trace.time_s.reserve(n);
-    for (std::size_t k = 0; k < n; ++k) trace.time_s.push_back(tb.t0_s + static_cast<double>(k) * tb.dt_s);
+    for (std::size_t k = 0; k < n; ++k)
+      trace.time_s.push_back(tb.t0_s + static_cast<double>(k) * tb.dt_s);
     if (!std::isfinite(trace.time_s.back()) || !std::isfinite(tb.t0_s)) {
       return make_error(ErrorCode::kInvalidArgument,
                         "{}: block '{}': channel '{}' has time base t0 = {} s, dt = {} s; expected "
@@ -281,15 +286,16 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
   }
   trace.stress_Pa.reserve(n);
   for (std::size_t k = 0; k < n; ++k) {
-    trace.stress_Pa.push_back(
-        (raw_stress[k] - stress_offset - drift_per_s * (t[k] - drift_t0)) * trace.stress_per_volt_Pa);
+    trace.stress_Pa.push_back((raw_stress[k] - stress_offset - drift_per_s * (t[k] - drift_t0)) *
+                              trace.stress_per_volt_Pa);
   }
   trace.torque_offset_V = stress_offset;
 
   const double typical =
       typical_magnitude(trace.stress_Pa, trace.motion_start_index, trace.motion_end_index);
   if (trace.drift_removed) {
-    const double drift_over_motion = std::abs(trace.drift_Pa_per_s) * (w.end_time_s - w.start_time_s);
+    const double drift_over_motion =
+        std::abs(trace.drift_Pa_per_s) * (w.end_time_s - w.start_time_s);
     if (drift_over_motion > options.drift_warning_fraction * typical) {
       trace.warnings.push_back(fmt::format(
           "{}: block '{}': the stress drift removed ({:.3g} Pa over the {:.3g} s of motion) is "

@@ -18,16 +18,19 @@ double Geometry::strain_per_angle() const {
 
 Status Geometry::validate() const {
   if (!(radius_m > 0.0) || !std::isfinite(radius_m)) {
-    return make_error(ErrorCode::kInvalidArgument, "geometry.radius_m = {}; expected a positive length in metres", radius_m);
+    return make_error(ErrorCode::kInvalidArgument,
+                      "geometry.radius_m = {}; expected a positive length in metres", radius_m);
   }
   if (kind == GeometryKind::kConePlate) {
     if (!(cone_angle_rad > 0.0 && cone_angle_rad < 0.3)) {
       return make_error(ErrorCode::kInvalidArgument,
-                        "geometry.cone_angle_rad = {}; expected 0 < angle < 0.3 rad", cone_angle_rad);
+                        "geometry.cone_angle_rad = {}; expected 0 < angle < 0.3 rad",
+                        cone_angle_rad);
     }
   } else if (!(gap_m > 0.0) || !std::isfinite(gap_m)) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "geometry.gap_m = {}; expected a positive gap in metres for parallel plates", gap_m);
+                      "geometry.gap_m = {}; expected a positive gap in metres for parallel plates",
+                      gap_m);
   }
   return Status::ok();
 }

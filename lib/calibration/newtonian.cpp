@@ -40,15 +40,16 @@ Status NewtonianFitOptions::validate() const {
 
 std::string NewtonianFit::brief_report() const {
   std::string out;
-  out += fmt::format("torque gain   {:.6e} +- {:.2e} N m/V ({:.3g} %)\n", gain_N_m_per_V, gain_stderr,
-                     100.0 * gain_stderr / gain_N_m_per_V);
+  out += fmt::format("torque gain   {:.6e} +- {:.2e} N m/V ({:.3g} %)\n", gain_N_m_per_V,
+                     gain_stderr, 100.0 * gain_stderr / gain_N_m_per_V);
   out += fmt::format("torque offset {:.6e} +- {:.2e} V", offset_V, offset_stderr);
   if (baseline_offset_V) out += fmt::format(" (rest baseline {:.6e} V)", *baseline_offset_V);
   out += "\n";
-  out += fmt::format("residual rms  {:.3e} V ({:.3g} % of the signal); leg means reduced chi2 "
-                     "{:.3g} with {} dof{}\n",
-                     residual_rms_V, 100.0 * relative_residual, reduced_chi2, degrees_of_freedom,
-                     covariance_scaled ? " (errors scaled by sqrt(chi2))" : "");
+  out += fmt::format(
+      "residual rms  {:.3e} V ({:.3g} % of the signal); leg means reduced chi2 "
+      "{:.3g} with {} dof{}\n",
+      residual_rms_V, 100.0 * relative_residual, reduced_chi2, degrees_of_freedom,
+      covariance_scaled ? " (errors scaled by sqrt(chi2))" : "");
   out += fmt::format("legs used     {} ({} positive, {} negative rate), {} samples", legs.size(),
                      legs_positive, legs_negative, samples_used);
   if (drift_removed) out += fmt::format("; drift {:.3e} V/s removed", drift_V_per_s);
@@ -90,7 +91,8 @@ Expected<NewtonianFit> fit_newtonian_standard(const Block& block, const Instrume
     const double t0 = signal::mean(t.first(trace.baseline_before_end));
     const double v0 = signal::mean(std::span<const double>(volts).first(trace.baseline_before_end));
     if (options.calibration.remove_drift && trace.has_baseline_after) {
-      const std::span<const double> after = std::span<const double>(volts).subspan(trace.baseline_after_begin);
+      const std::span<const double> after =
+          std::span<const double>(volts).subspan(trace.baseline_after_begin);
       const double t1 = signal::mean(t.subspan(trace.baseline_after_begin));
       fit.drift_V_per_s = (signal::mean(after) - v0) / (t1 - t0);
       for (std::size_t k = 0; k < n; ++k) volts[k] -= fit.drift_V_per_s * (t[k] - t0);
@@ -107,15 +109,17 @@ Expected<NewtonianFit> fit_newtonian_standard(const Block& block, const Instrume
         fmt::format("{}: block '{}': channel '{}'", file, block.name, profile.strain.column));
   }
 
-  const double skip_lag = std::max(options.min_skip_s,
-                                   options.skip_time_constants * profile.torque.time_constant_s);
+  const double skip_lag =
+      std::max(options.min_skip_s, options.skip_time_constants * profile.torque.time_constant_s);
   const double stress_per_torque = fit.stress_per_torque_Pa_per_N_m;
   for (const signal::Leg& leg : segmentation->legs) {
     const double duration = leg.end_time_s - leg.start_time_s;
-    const double from = leg.start_time_s + std::max(skip_lag, options.skip_after_reversal_fraction * duration);
+    const double from =
+        leg.start_time_s + std::max(skip_lag, options.skip_after_reversal_fraction * duration);
     const double to = leg.end_time_s - options.skip_before_reversal_fraction * duration;
     if (!(to > from)) continue;
-    const auto lo = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), from) - t.begin());
+    const auto lo =
+        static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), from) - t.begin());
     const auto hi = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), to) - t.begin());
     const std::size_t begin = std::max(lo, leg.begin_index);
     const std::size_t end = std::min(hi, leg.end_index);
@@ -130,8 +134,8 @@ Expected<NewtonianFit> fit_newtonian_standard(const Block& block, const Instrume
     used.mean_V = avg.mean;
     // A leg whose samples are all equal (heavily quantised, noiseless) still carries the
     // resolution of one sample: floor the error at a tiny fraction of |V| so weights stay finite.
-    used.mean_V_stderr = std::max({avg.standard_error, avg.naive_stderr,
-                                   1e-12 * std::max(1.0, std::abs(avg.mean))});
+    used.mean_V_stderr =
+        std::max({avg.standard_error, avg.naive_stderr, 1e-12 * std::max(1.0, std::abs(avg.mean))});
     fit.legs.push_back(used);
     (leg.rate > 0 ? fit.legs_positive : fit.legs_negative) += 1;
   }
@@ -174,7 +178,8 @@ Expected<NewtonianFit> fit_newtonian_standard(const Block& block, const Instrume
     chi2 += leg.residual_V * leg.residual_V / (leg.mean_V_stderr * leg.mean_V_stderr);
   }
   fit.degrees_of_freedom = fit.legs.size() - 2;
-  fit.reduced_chi2 = fit.degrees_of_freedom > 0 ? chi2 / static_cast<double>(fit.degrees_of_freedom) : 0.0;
+  fit.reduced_chi2 =
+      fit.degrees_of_freedom > 0 ? chi2 / static_cast<double>(fit.degrees_of_freedom) : 0.0;
   if (fit.degrees_of_freedom > 0 && fit.reduced_chi2 > 1.0) {
     var_slope *= fit.reduced_chi2;
     var_intercept *= fit.reduced_chi2;
@@ -206,12 +211,14 @@ Expected<NewtonianFit> fit_newtonian_standard(const Block& block, const Instrume
     fit.samples_used += leg.end_index - leg.begin_index;
   }
   fit.residual_rms_V = std::sqrt(ssr / static_cast<double>(fit.samples_used));
-  fit.relative_residual = fit.residual_rms_V / std::sqrt(signal2 / static_cast<double>(fit.samples_used));
+  fit.relative_residual =
+      fit.residual_rms_V / std::sqrt(signal2 / static_cast<double>(fit.samples_used));
 
   if (fit.baseline_offset_V) {
     const double diff = fit.offset_V - *fit.baseline_offset_V;
-    const double tolerance = 5.0 * fit.offset_stderr + 3.0 * fit.residual_rms_V /
-                                 std::sqrt(static_cast<double>(trace.baseline_before_end));
+    const double tolerance =
+        5.0 * fit.offset_stderr +
+        3.0 * fit.residual_rms_V / std::sqrt(static_cast<double>(trace.baseline_before_end));
     if (std::abs(diff) > tolerance) {
       fit.warnings.push_back(fmt::format(
           "{}: block '{}': the fitted torque offset {:.6g} V differs from the rest baseline "

@@ -51,32 +51,32 @@ struct NewtonianFitOptions {
 
 /// One leg's contribution to the fit.
 struct NewtonianLeg {
-  std::size_t begin_index = 0;     ///< steady samples [begin_index, end_index)
+  std::size_t begin_index = 0;  ///< steady samples [begin_index, end_index)
   std::size_t end_index = 0;
-  double rate_1_per_s = 0.0;       ///< signed strain rate of the leg (line fit) [1/s]
-  double true_torque_N_m = 0.0;    ///< eta_std * rate / stress_per_torque [N m]
-  double mean_V = 0.0;             ///< mean torque voltage over the steady samples [V]
-  double mean_V_stderr = 0.0;      ///< its block-averaged standard error [V]
-  double residual_V = 0.0;         ///< mean_V minus the fitted line [V]
+  double rate_1_per_s = 0.0;     ///< signed strain rate of the leg (line fit) [1/s]
+  double true_torque_N_m = 0.0;  ///< eta_std * rate / stress_per_torque [N m]
+  double mean_V = 0.0;           ///< mean torque voltage over the steady samples [V]
+  double mean_V_stderr = 0.0;    ///< its block-averaged standard error [V]
+  double residual_V = 0.0;       ///< mean_V minus the fitted line [V]
 };
 
 struct NewtonianFit {
-  double gain_N_m_per_V = 0.0;     ///< fitted torque gain [N m / V]
-  double gain_stderr = 0.0;        ///< its standard error [N m / V]
-  double offset_V = 0.0;           ///< fitted torque offset (voltage at zero torque) [V]
-  double offset_stderr = 0.0;      ///< [V]
+  double gain_N_m_per_V = 0.0;           ///< fitted torque gain [N m / V]
+  double gain_stderr = 0.0;              ///< its standard error [N m / V]
+  double offset_V = 0.0;                 ///< fitted torque offset (voltage at zero torque) [V]
+  double offset_stderr = 0.0;            ///< [V]
   double gain_offset_correlation = 0.0;  ///< correlation coefficient of the two estimates
   double residual_rms_V = 0.0;     ///< rms of the per-sample residuals over the steady parts [V]
   double relative_residual = 0.0;  ///< residual_rms_V / rms of the fitted signal M/gain [-]
   double reduced_chi2 = 0.0;       ///< of the leg means against their standard errors
   std::size_t degrees_of_freedom = 0;  ///< legs used - 2
-  bool covariance_scaled = false;  ///< errors scaled by sqrt(reduced_chi2) (Birge ratio)
+  bool covariance_scaled = false;      ///< errors scaled by sqrt(reduced_chi2) (Birge ratio)
   std::size_t samples_used = 0;
   std::vector<NewtonianLeg> legs;  ///< the legs used, in time order
   std::size_t legs_positive = 0;   ///< legs with a positive rate
   std::size_t legs_negative = 0;
-  bool drift_removed = false;      ///< linear voltage drift between the baselines removed
-  double drift_V_per_s = 0.0;      ///< [V / s]
+  bool drift_removed = false;               ///< linear voltage drift between the baselines removed
+  double drift_V_per_s = 0.0;               ///< [V / s]
   std::optional<double> baseline_offset_V;  ///< mean torque voltage at rest before motion [V]
   double standard_viscosity_Pa_s = 0.0;
   double stress_per_torque_Pa_per_N_m = 0.0;
@@ -99,8 +99,8 @@ struct NewtonianFit {
 /// The profile written by `shearrev calibrate`: `old` with the fitted gain, the fitted numeric
 /// offset (or "auto" when `keep_auto_offset`), version + 1, the given valid_from and
 /// derived_from, and no source_path.
-[[nodiscard]] InstrumentProfile derive_profile(const InstrumentProfile& old, const NewtonianFit& fit,
-                                               std::string valid_from, std::string derived_from,
-                                               bool keep_auto_offset);
+[[nodiscard]] InstrumentProfile derive_profile(const InstrumentProfile& old,
+                                               const NewtonianFit& fit, std::string valid_from,
+                                               std::string derived_from, bool keep_auto_offset);
 
 }  // namespace shearrev::calibration

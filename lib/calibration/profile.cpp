@@ -32,8 +32,9 @@ bool is_iso_date(std::string_view text) {
 namespace {
 Status check_offset(const Offset& offset, const char* key, const char* unit) {
   if (!offset.automatic && !std::isfinite(offset.volts)) {
-    return make_error(ErrorCode::kInvalidArgument, "{} = {}; expected a finite number [{}] or \"auto\"",
-                      key, offset.volts, unit);
+    return make_error(ErrorCode::kInvalidArgument,
+                      "{} = {}; expected a finite number [{}] or \"auto\"", key, offset.volts,
+                      unit);
   }
   return Status::ok();
 }

@@ -44,15 +44,15 @@ struct Offset {
 };
 
 struct TorqueChannel {
-  std::string column;              ///< channel name in the data file
-  double gain_N_m_per_V = 0.0;     ///< torque per volt [N m / V], > 0
+  std::string column;           ///< channel name in the data file
+  double gain_N_m_per_V = 0.0;  ///< torque per volt [N m / V], > 0
   Offset offset;
-  double time_constant_s = 0.0;    ///< transducer low-pass time constant [s], >= 0
+  double time_constant_s = 0.0;  ///< transducer low-pass time constant [s], >= 0
 };
 
 struct StrainChannel {
   std::string column;
-  double gain_rad_per_V = 0.0;     ///< motor angle per volt [rad / V], > 0
+  double gain_rad_per_V = 0.0;  ///< motor angle per volt [rad / V], > 0
   Offset offset;
 };
 
@@ -68,14 +68,14 @@ struct DirectChannels {
 
 /// Solvent viscosity eta0(T) model parameters, as optionally given in a profile's [solvent].
 struct SolventSpec {
-  std::string model;                  ///< "constant", "arrhenius", "vft", "cheng"
-  double eta0_Pa_s = 0.0;             ///< constant: eta0 [Pa s]
-  double eta_ref_Pa_s = 0.0;          ///< arrhenius: eta at T_ref [Pa s]
-  double T_ref_C = 20.0;              ///< arrhenius: reference temperature [degC]
-  double Ea_over_R_K = 0.0;           ///< arrhenius: activation temperature E_a/R [K]
-  double A_Pa_s = 0.0;                ///< vft: prefactor [Pa s]
-  double B_K = 0.0;                   ///< vft: B [K]
-  double T0_K = 0.0;                  ///< vft: T0 [K]
+  std::string model;                    ///< "constant", "arrhenius", "vft", "cheng"
+  double eta0_Pa_s = 0.0;               ///< constant: eta0 [Pa s]
+  double eta_ref_Pa_s = 0.0;            ///< arrhenius: eta at T_ref [Pa s]
+  double T_ref_C = 20.0;                ///< arrhenius: reference temperature [degC]
+  double Ea_over_R_K = 0.0;             ///< arrhenius: activation temperature E_a/R [K]
+  double A_Pa_s = 0.0;                  ///< vft: prefactor [Pa s]
+  double B_K = 0.0;                     ///< vft: B [K]
+  double T0_K = 0.0;                    ///< vft: T0 [K]
   double glycerol_mass_fraction = 0.0;  ///< cheng: glycerol mass fraction C_m in [0, 1]
 
   /// Checks the model name and the parameters it uses (implemented in solvent.cpp).
@@ -84,18 +84,18 @@ struct SolventSpec {
 
 struct InstrumentProfile {
   std::string name;
-  std::string valid_from;   ///< ISO date, yyyy-mm-dd
-  int version = 1;          ///< >= 1; `shearrev calibrate` writes version + 1
-  std::string description;  ///< optional free text ([instrument] description)
-  std::string source_path;  ///< the TOML file it was read from
-  std::string derived_from; ///< for profiles written by `shearrev calibrate`: where it came from
+  std::string valid_from;    ///< ISO date, yyyy-mm-dd
+  int version = 1;           ///< >= 1; `shearrev calibrate` writes version + 1
+  std::string description;   ///< optional free text ([instrument] description)
+  std::string source_path;   ///< the TOML file it was read from
+  std::string derived_from;  ///< for profiles written by `shearrev calibrate`: where it came from
   Geometry geometry;
-  bool has_geometry = true; ///< false for a direct-form profile without [geometry]
-  bool direct = false;      ///< true: stress/strain columns, no gains
-  TorqueChannel torque;     ///< when !direct
-  StrainChannel strain;     ///< when !direct
+  bool has_geometry = true;        ///< false for a direct-form profile without [geometry]
+  bool direct = false;             ///< true: stress/strain columns, no gains
+  TorqueChannel torque;            ///< when !direct
+  StrainChannel strain;            ///< when !direct
   DirectChannels direct_channels;  ///< when direct
-  std::string time_column;  ///< optional explicit time channel name ("" = from the file)
+  std::string time_column;         ///< optional explicit time channel name ("" = from the file)
   std::optional<SolventSpec> solvent;
 
   /// Checks every rule of the schema (the same rules parse_profile applies, without line

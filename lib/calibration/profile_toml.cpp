@@ -1,5 +1,7 @@
 #include "calibration/profile_toml.hpp"
 
+#include <toml++/toml.h>
+
 #include <cmath>
 #include <exception>
 #include <initializer_list>
@@ -7,8 +9,6 @@
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <toml++/toml.h>
 
 #include "calibration/solvent.hpp"
 #include "core/atomic_file.hpp"
@@ -41,8 +41,7 @@ std::string toml_string(std::string_view s) {
 // The value of a node as the user wrote it (roughly), for error messages.
 std::string show(const toml::node& node) {
   switch (node.type()) {
-    case toml::node_type::string:
-    {
+    case toml::node_type::string: {
       std::string_view text = node.as_string()->get();
       const bool cut = text.size() > 60;
       std::size_t keep = 60;
@@ -227,9 +226,8 @@ Status parse_geometry(const Reader& r, const toml::table& t, Geometry& g) {
     SHEARREV_RETURN_IF_ERROR(r.only_keys(t, kPath, {"kind", "radius_m", "cone_angle_rad"},
                                          " (gap_m is for parallel_plate)"));
     SHEARREV_ASSIGN_OR_RETURN(
-        g.cone_angle_rad,
-        r.number(t, kPath, "cone_angle_rad", "a cone angle 0 < alpha < 0.3 [rad]",
-                 [](double v) { return v > 0.0 && v < 0.3; }));
+        g.cone_angle_rad, r.number(t, kPath, "cone_angle_rad", "a cone angle 0 < alpha < 0.3 [rad]",
+                                   [](double v) { return v > 0.0 && v < 0.3; }));
   } else if (name == "parallel_plate") {
     g.kind = GeometryKind::kParallelPlate;
     SHEARREV_RETURN_IF_ERROR(r.only_keys(t, kPath, {"kind", "radius_m", "gap_m"},
@@ -263,8 +261,8 @@ Status parse_channels(const Reader& r, const toml::table& channels, InstrumentPr
   if (p.direct) {
     constexpr std::string_view kStress = "channels.stress";
     constexpr std::string_view kStrain = "channels.strain";
-    SHEARREV_RETURN_IF_ERROR(r.only_keys(*stress, kStress, {"column", "offset_Pa"},
-                                         " (the direct form has no gains)"));
+    SHEARREV_RETURN_IF_ERROR(
+        r.only_keys(*stress, kStress, {"column", "offset_Pa"}, " (the direct form has no gains)"));
     SHEARREV_RETURN_IF_ERROR(
         r.only_keys(*strain, kStrain, {"column"}, " (the direct form has no gains or offsets)"));
     SHEARREV_ASSIGN_OR_RETURN(p.direct_channels.stress_column,
@@ -279,9 +277,10 @@ Status parse_channels(const Reader& r, const toml::table& channels, InstrumentPr
   } else {
     constexpr std::string_view kTorque = "channels.torque";
     constexpr std::string_view kStrain = "channels.strain";
-    SHEARREV_RETURN_IF_ERROR(r.only_keys(
-        *torque, kTorque, {"column", "gain_N_m_per_V", "offset_V", "time_constant_s"}));
-    SHEARREV_RETURN_IF_ERROR(r.only_keys(*strain, kStrain, {"column", "gain_rad_per_V", "offset_V"}));
+    SHEARREV_RETURN_IF_ERROR(
+        r.only_keys(*torque, kTorque, {"column", "gain_N_m_per_V", "offset_V", "time_constant_s"}));
+    SHEARREV_RETURN_IF_ERROR(
+        r.only_keys(*strain, kStrain, {"column", "gain_rad_per_V", "offset_V"}));
     SHEARREV_ASSIGN_OR_RETURN(p.torque.column, r.string(*torque, kTorque, "column", true));
     SHEARREV_ASSIGN_OR_RETURN(
         p.torque.gain_N_m_per_V,
@@ -316,22 +315,27 @@ Status parse_solvent(const Reader& r, const toml::table& t, SolventSpec& s) {
     SHEARREV_RETURN_IF_ERROR(r.only_keys(t, kPath, {"model", "eta0_Pa_s"}));
     SHEARREV_ASSIGN_OR_RETURN(s.eta0_Pa_s, r.number(t, kPath, "eta0_Pa_s", kViscosity, positive));
   } else if (s.model == "arrhenius") {
-    SHEARREV_RETURN_IF_ERROR(r.only_keys(t, kPath, {"model", "eta_ref_Pa_s", "T_ref_C", "Ea_over_R_K"}));
-    SHEARREV_ASSIGN_OR_RETURN(s.eta_ref_Pa_s, r.number(t, kPath, "eta_ref_Pa_s", kViscosity, positive));
-    SHEARREV_ASSIGN_OR_RETURN(s.T_ref_C, r.number(t, kPath, "T_ref_C", "a temperature above -273.15 [degC]",
-                                                  [](double v) { return v > -273.15; }));
-    SHEARREV_ASSIGN_OR_RETURN(s.Ea_over_R_K,
-                              r.number(t, kPath, "Ea_over_R_K", "an activation temperature [K]", any));
+    SHEARREV_RETURN_IF_ERROR(
+        r.only_keys(t, kPath, {"model", "eta_ref_Pa_s", "T_ref_C", "Ea_over_R_K"}));
+    SHEARREV_ASSIGN_OR_RETURN(s.eta_ref_Pa_s,
+                              r.number(t, kPath, "eta_ref_Pa_s", kViscosity, positive));
+    SHEARREV_ASSIGN_OR_RETURN(s.T_ref_C,
+                              r.number(t, kPath, "T_ref_C", "a temperature above -273.15 [degC]",
+                                       [](double v) { return v > -273.15; }));
+    SHEARREV_ASSIGN_OR_RETURN(
+        s.Ea_over_R_K, r.number(t, kPath, "Ea_over_R_K", "an activation temperature [K]", any));
   } else if (s.model == "vft") {
     SHEARREV_RETURN_IF_ERROR(r.only_keys(t, kPath, {"model", "A_Pa_s", "B_K", "T0_K"}));
     SHEARREV_ASSIGN_OR_RETURN(s.A_Pa_s, r.number(t, kPath, "A_Pa_s", kViscosity, positive));
     SHEARREV_ASSIGN_OR_RETURN(s.B_K, r.number(t, kPath, "B_K", "a number [K]", any));
-    SHEARREV_ASSIGN_OR_RETURN(s.T0_K, r.number(t, kPath, "T0_K", "a temperature >= 0 [K]", non_negative));
+    SHEARREV_ASSIGN_OR_RETURN(s.T0_K,
+                              r.number(t, kPath, "T0_K", "a temperature >= 0 [K]", non_negative));
   } else if (s.model == "cheng") {
     SHEARREV_RETURN_IF_ERROR(r.only_keys(t, kPath, {"model", "glycerol_mass_fraction"}));
-    SHEARREV_ASSIGN_OR_RETURN(s.glycerol_mass_fraction,
-                              r.number(t, kPath, "glycerol_mass_fraction", "a mass fraction in [0, 1]",
-                                       [](double v) { return v >= 0.0 && v <= 1.0; }));
+    SHEARREV_ASSIGN_OR_RETURN(
+        s.glycerol_mass_fraction,
+        r.number(t, kPath, "glycerol_mass_fraction", "a mass fraction in [0, 1]",
+                 [](double v) { return v >= 0.0 && v <= 1.0; }));
   } else {
     return r.wrong(*model, kPath, "model", kModels);
   }
@@ -342,7 +346,8 @@ Expected<InstrumentProfile> parse_table(const Reader& r, const toml::table& root
                                         std::string_view file_name) {
   InstrumentProfile p;
   p.source_path = std::string(file_name);
-  SHEARREV_RETURN_IF_ERROR(r.only_keys(root, "", {"instrument", "geometry", "channels", "solvent"}));
+  SHEARREV_RETURN_IF_ERROR(
+      r.only_keys(root, "", {"instrument", "geometry", "channels", "solvent"}));
   SHEARREV_ASSIGN_OR_RETURN(const toml::table* instrument, r.table(root, "", "instrument", true));
   SHEARREV_RETURN_IF_ERROR(parse_instrument(r, *instrument, p));
   SHEARREV_ASSIGN_OR_RETURN(const toml::table* channels, r.table(root, "", "channels", true));

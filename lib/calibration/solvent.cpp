@@ -12,8 +12,12 @@ bool finite_positive(double v) { return std::isfinite(v) && v > 0.0; }
 
 // Cheng (2008), docs/physics.md section 4.2: viscosities of water and glycerol [mPa s] and the
 // mixing exponent alpha at T [degC].
-double cheng_water_mPa_s(double t) { return 1.790 * std::exp((-1230.0 - t) * t / (36100.0 + 360.0 * t)); }
-double cheng_glycerol_mPa_s(double t) { return 12100.0 * std::exp((-1233.0 + t) * t / (9900.0 + 70.0 * t)); }
+double cheng_water_mPa_s(double t) {
+  return 1.790 * std::exp((-1230.0 - t) * t / (36100.0 + 360.0 * t));
+}
+double cheng_glycerol_mPa_s(double t) {
+  return 12100.0 * std::exp((-1233.0 + t) * t / (9900.0 + 70.0 * t));
+}
 double cheng_mix_mPa_s(double c, double t) {
   const double a = 0.705 - 0.0017 * t;
   const double b = (4.9 + 0.036 * t) * std::pow(a, 2.5);
@@ -35,11 +39,12 @@ Status check_cheng_temperature(double temperature_C) {
 
 Status SolventSpec::validate() const {
   auto bad = [&](const char* key, double value, const char* rule) -> Status {
-    return make_error(ErrorCode::kInvalidArgument, "solvent.{} = {} (model \"{}\"); expected {}", key,
-                      value, model, rule);
+    return make_error(ErrorCode::kInvalidArgument, "solvent.{} = {} (model \"{}\"); expected {}",
+                      key, value, model, rule);
   };
   if (model == "constant") {
-    if (!finite_positive(eta0_Pa_s)) return bad("eta0_Pa_s", eta0_Pa_s, "a positive viscosity [Pa s]");
+    if (!finite_positive(eta0_Pa_s))
+      return bad("eta0_Pa_s", eta0_Pa_s, "a positive viscosity [Pa s]");
   } else if (model == "arrhenius") {
     if (!finite_positive(eta_ref_Pa_s)) {
       return bad("eta_ref_Pa_s", eta_ref_Pa_s, "a positive viscosity [Pa s]");
@@ -105,7 +110,8 @@ Expected<double> solvent_viscosity(const SolventSpec& spec, double temperature_C
   if (spec.model == "constant") return spec.eta0_Pa_s;
   if (!std::isfinite(temperature_C) || !(temperature_C > -kKelvinOffset)) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "temperature {} C; expected a temperature above absolute zero", temperature_C);
+                      "temperature {} C; expected a temperature above absolute zero",
+                      temperature_C);
   }
   const double t_K = temperature_C + kKelvinOffset;
   if (spec.model == "arrhenius") {
@@ -153,8 +159,8 @@ Expected<Eta0Choice> resolve_eta0(std::optional<double> eta0_option,
 
   if (eta0_option) {
     if (!finite_positive(*eta0_option)) {
-      return make_error(ErrorCode::kInvalidArgument, "--eta0 {}; expected a positive viscosity in Pa s",
-                        *eta0_option);
+      return make_error(ErrorCode::kInvalidArgument,
+                        "--eta0 {}; expected a positive viscosity in Pa s", *eta0_option);
     }
     choice.eta0_Pa_s = *eta0_option;
     choice.source = "--eta0";
@@ -168,8 +174,8 @@ Expected<Eta0Choice> resolve_eta0(std::optional<double> eta0_option,
   if (solvent && choice.temperature_C) {
     auto eta = solvent_viscosity(*solvent, *choice.temperature_C);
     if (!eta) {
-      return eta.error().with_context(fmt::format("{}: solvent viscosity at the temperature from {}",
-                                                  file_name, temperature_source));
+      return eta.error().with_context(fmt::format(
+          "{}: solvent viscosity at the temperature from {}", file_name, temperature_source));
     }
     choice.eta0_Pa_s = *eta;
     choice.source = fmt::format("{} at {:.1f} C from {}", solvent->model, *choice.temperature_C,
@@ -177,17 +183,19 @@ Expected<Eta0Choice> resolve_eta0(std::optional<double> eta0_option,
     return choice;
   }
   if (solvent) {
-    return make_error(ErrorCode::kNotFound,
-                      "{}: the profile's solvent model \"{}\" needs the sample temperature, and the "
-                      "file has no temperature_C metadata; pass --temperature C or --eta0 PA_S",
-                      file_name, solvent->model);
+    return make_error(
+        ErrorCode::kNotFound,
+        "{}: the profile's solvent model \"{}\" needs the sample temperature, and the "
+        "file has no temperature_C metadata; pass --temperature C or --eta0 PA_S",
+        file_name, solvent->model);
   }
   if (choice.temperature_C) {
-    return make_error(ErrorCode::kNotFound,
-                      "{}: the temperature is known ({} C from {}) but the profile has no [solvent] "
-                      "model to turn it into a viscosity; pass --eta0 PA_S or add [solvent] to "
-                      "the profile",
-                      file_name, *choice.temperature_C, temperature_source);
+    return make_error(
+        ErrorCode::kNotFound,
+        "{}: the temperature is known ({} C from {}) but the profile has no [solvent] "
+        "model to turn it into a viscosity; pass --eta0 PA_S or add [solvent] to "
+        "the profile",
+        file_name, *choice.temperature_C, temperature_source);
   }
   return make_error(ErrorCode::kNotFound,
                     "{}: no solvent viscosity: pass --eta0 PA_S, or add a [solvent] model to the "

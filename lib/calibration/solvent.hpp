@@ -34,8 +34,8 @@ namespace shearrev::calibration {
 
 /// The eta0 an analysis uses, and where it came from.
 struct Eta0Choice {
-  double eta0_Pa_s = 0.0;                ///< solvent viscosity [Pa s], > 0
-  std::optional<double> temperature_C;   ///< sample temperature [degC], when known
+  double eta0_Pa_s = 0.0;               ///< solvent viscosity [Pa s], > 0
+  std::optional<double> temperature_C;  ///< sample temperature [degC], when known
   std::string source;  ///< "--eta0", "cheng at 20.0 C from file metadata", "constant (profile)"...
 };
 

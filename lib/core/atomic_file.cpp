@@ -52,7 +52,8 @@ Status write_file_atomic(const fs::path& path, std::string_view content) {
     const bool flushed = std::fflush(f) == 0;
     const bool closed = std::fclose(f) == 0;
     if (!written || !flushed || !closed) {
-      return make_error(ErrorCode::kIo, "{}: write failed: {}", path.string(), std::strerror(errno));
+      return make_error(ErrorCode::kIo, "{}: write failed: {}", path.string(),
+                        std::strerror(errno));
     }
     return Status::ok();
   });

@@ -5,7 +5,7 @@
 namespace shearrev {
 void internal_check_failed(const char* condition, const char* file, int line,
                            const std::string& message) {
-  throw InternalError(
-      fmt::format("internal error at {}:{}: check '{}' failed: {}", file, line, condition, message));
+  throw InternalError(fmt::format("internal error at {}:{}: check '{}' failed: {}", file, line,
+                                  condition, message));
 }
 }  // namespace shearrev

@@ -13,7 +13,7 @@ class InternalError : public std::logic_error {
                                         const std::string& message);
 }  // namespace shearrev
 
-#define SHEARREV_CHECK(cond, msg)                                                 \
-  do {                                                                            \
+#define SHEARREV_CHECK(cond, msg)                                                     \
+  do {                                                                                \
     if (!(cond)) ::shearrev::internal_check_failed(#cond, __FILE__, __LINE__, (msg)); \
   } while (false)

@@ -72,8 +72,9 @@ std::string Block::channel_list() const {
 bool ReadOptions::wants(std::string_view channel_name) const {
   if (metadata_only) return false;
   if (channels.empty()) return true;
-  return std::any_of(channels.begin(), channels.end(),
-                     [&](const std::string& c) { return c == channel_name || iequals(c, channel_name); });
+  return std::any_of(channels.begin(), channels.end(), [&](const std::string& c) {
+    return c == channel_name || iequals(c, channel_name);
+  });
 }
 
 Expected<std::vector<double>> sample_times(const Block& block, const Channel& channel,
@@ -86,8 +87,8 @@ Expected<std::vector<double>> sample_times(const Block& block, const Channel& ch
   if (channel.time_base) {
     if (!(channel.time_base->dt_s > 0.0) || !std::isfinite(channel.time_base->dt_s)) {
       return make_error(ErrorCode::kInvalidArgument,
-                        "{}: block '{}': channel '{}' has sampling interval {} s; expected > 0", file,
-                        block.name, channel.name, channel.time_base->dt_s);
+                        "{}: block '{}': channel '{}' has sampling interval {} s; expected > 0",
+                        file, block.name, channel.name, channel.time_base->dt_s);
     }
     std::vector<double> t(n);
     for (std::size_t k = 0; k < n; ++k) {

@@ -44,14 +44,14 @@ struct TimeBase {
 };
 
 struct Channel {
-  std::string name;                    ///< as written in the file
-  std::string unit;                    ///< unit as written in the file ("" when none)
-  std::vector<double> samples;         ///< decoded samples; empty when not decoded
-  std::size_t count = 0;               ///< number of samples in the file (even if not decoded)
-  bool decoded = false;                ///< true when `samples` holds all `count` samples
-  std::optional<TimeBase> time_base;   ///< uniform sampling, when the file gives it
-  std::string time_channel;            ///< name of an explicit time channel in the same block
-  Properties properties;               ///< per-channel metadata (TDMS properties, LVM header ...)
+  std::string name;                   ///< as written in the file
+  std::string unit;                   ///< unit as written in the file ("" when none)
+  std::vector<double> samples;        ///< decoded samples; empty when not decoded
+  std::size_t count = 0;              ///< number of samples in the file (even if not decoded)
+  bool decoded = false;               ///< true when `samples` holds all `count` samples
+  std::optional<TimeBase> time_base;  ///< uniform sampling, when the file gives it
+  std::string time_channel;           ///< name of an explicit time channel in the same block
+  Properties properties;              ///< per-channel metadata (TDMS properties, LVM header ...)
 };
 
 struct Block {
@@ -67,8 +67,8 @@ struct Block {
 };
 
 struct Dataset {
-  std::string format;   ///< "csv", "lvm", "tdms", "hdf5", ...
-  std::string path;     ///< the file it came from
+  std::string format;     ///< "csv", "lvm", "tdms", "hdf5", ...
+  std::string path;       ///< the file it came from
   Properties properties;  ///< file-level metadata
   std::vector<Block> blocks;
 };

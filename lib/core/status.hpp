@@ -6,11 +6,11 @@
 /// naming *what* failed, *where* (file, line, byte offset, channel, sample) and what was
 /// expected. Apps print `Error::message` and map it to exit code 1. Our own bugs are caught by
 /// SHEARREV_CHECK (check.hpp), not by Error.
+#include <fmt/format.h>
+
 #include <string>
 #include <utility>
 #include <variant>
-
-#include <fmt/format.h>
 
 namespace shearrev {
 
@@ -48,8 +48,8 @@ template <typename... Args>
 template <typename T>
 class [[nodiscard]] Expected {
  public:
-  Expected(T value) : storage_(std::move(value)) {}          // NOLINT(google-explicit-constructor)
-  Expected(Error error) : storage_(std::move(error)) {}      // NOLINT(google-explicit-constructor)
+  Expected(T value) : storage_(std::move(value)) {}      // NOLINT(google-explicit-constructor)
+  Expected(Error error) : storage_(std::move(error)) {}  // NOLINT(google-explicit-constructor)
 
   [[nodiscard]] bool has_value() const { return storage_.index() == 0; }
   explicit operator bool() const { return has_value(); }
@@ -72,7 +72,8 @@ class [[nodiscard]] Expected {
 class [[nodiscard]] Status {
  public:
   Status() = default;
-  Status(Error error) : error_(std::move(error)), ok_(false) {}  // NOLINT(google-explicit-constructor)
+  Status(Error error)
+      : error_(std::move(error)), ok_(false) {}  // NOLINT(google-explicit-constructor)
   static Status ok() { return Status(); }
 
   [[nodiscard]] bool is_ok() const { return ok_; }
@@ -87,10 +88,10 @@ class [[nodiscard]] Status {
 }  // namespace shearrev
 
 /// Returns the error of an Expected/Status expression from the enclosing function.
-#define SHEARREV_RETURN_IF_ERROR(expr)                          \
-  do {                                                          \
-    auto&& shearrev_status_ = (expr);                           \
-    if (!shearrev_status_) return shearrev_status_.error();     \
+#define SHEARREV_RETURN_IF_ERROR(expr)                      \
+  do {                                                      \
+    auto&& shearrev_status_ = (expr);                       \
+    if (!shearrev_status_) return shearrev_status_.error(); \
   } while (false)
 
 #define SHEARREV_CONCAT_INNER_(a, b) a##b

@@ -1,10 +1,10 @@
 #include "fit/eta0_fit.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "fit/ceres_support.hpp"
 
@@ -35,7 +35,8 @@ struct WlfResidual {
     return true;
   }
 };
-struct PriorResidual {  // (offset - value - mean) / sigma for T0 = offset - param (WLF) or param (VFT)
+struct PriorResidual {  // (offset - value - mean) / sigma for T0 = offset - param (WLF) or param
+                        // (VFT)
   double sign, offset, mean, sigma;
   template <typename T>
   bool operator()(const T* p, T* r) const {
@@ -58,7 +59,11 @@ double line_fit(const std::vector<double>& u, const Observations& o, double& c0,
   double sw = 0, su = 0, suu = 0, sy = 0, suy = 0;
   for (std::size_t i = 0; i < u.size(); ++i) {
     const double w = o.sqrt_w[i] * o.sqrt_w[i];
-    sw += w; su += w * u[i]; suu += w * u[i] * u[i]; sy += w * o.ln_eta[i]; suy += w * u[i] * o.ln_eta[i];
+    sw += w;
+    su += w * u[i];
+    suu += w * u[i] * u[i];
+    sy += w * o.ln_eta[i];
+    suy += w * u[i] * o.ln_eta[i];
   }
   const double det = sw * suu - su * su;
   if (!(det > 0.0)) return std::numeric_limits<double>::infinity();
@@ -125,7 +130,8 @@ Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
   if (ln_eta.size() < options.min_points || ln_eta.empty()) {
     return make_error(ErrorCode::kInvalidArgument,
                       "flow curve '{}': {} usable points of {} (need {}) for a plateau viscosity",
-                      curve.label, ln_eta.size(), curve.points.size(), std::max<std::size_t>(1, options.min_points));
+                      curve.label, ln_eta.size(), curve.points.size(),
+                      std::max<std::size_t>(1, options.min_points));
   }
   const std::size_t n = ln_eta.size();
   if (options.estimator == PlateauOptions::Estimator::kWeightedMean) {
@@ -159,17 +165,22 @@ Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
     for (double v : s) dev.push_back(std::abs(v - med));
     std::sort(dev.begin(), dev.end());
     const double mad = n % 2 == 1 ? dev[n / 2] : 0.5 * (dev[n / 2 - 1] + dev[n / 2]);
-    out.eta0_Pa_s_stderr = 1.2533 * 1.4826 * mad / std::sqrt(static_cast<double>(n)) * out.eta0_Pa_s;
+    out.eta0_Pa_s_stderr =
+        1.2533 * 1.4826 * mad / std::sqrt(static_cast<double>(n)) * out.eta0_Pa_s;
   }
   return out;
 }
 
 std::string_view eta0_model_name(Eta0ModelKind model) {
   switch (model) {
-    case Eta0ModelKind::kArrhenius: return "arrhenius";
-    case Eta0ModelKind::kVft: return "vft";
-    case Eta0ModelKind::kWlf: return "wlf";
-    case Eta0ModelKind::kCheng: return "cheng";
+    case Eta0ModelKind::kArrhenius:
+      return "arrhenius";
+    case Eta0ModelKind::kVft:
+      return "vft";
+    case Eta0ModelKind::kWlf:
+      return "wlf";
+    case Eta0ModelKind::kCheng:
+      return "cheng";
   }
   return "?";
 }
@@ -187,7 +198,8 @@ Expected<Eta0ModelKind> parse_eta0_model(std::string_view name) {
 }
 
 Status Eta0FitOptions::validate() const {
-  if (reference_temperature_C && !(std::isfinite(*reference_temperature_C) && *reference_temperature_C > -kC2K)) {
+  if (reference_temperature_C &&
+      !(std::isfinite(*reference_temperature_C) && *reference_temperature_C > -kC2K)) {
     return make_error(ErrorCode::kInvalidArgument,
                       "eta0 fit options: reference_temperature_C = {} must be above absolute zero",
                       *reference_temperature_C);
@@ -204,8 +216,8 @@ Status Eta0FitOptions::validate() const {
                       "eta0 fit options: T0_prior_sigma_K = {} must be > 0", T0_prior_sigma_K);
   }
   if (max_iterations < 1) {
-    return make_error(ErrorCode::kInvalidArgument, "eta0 fit options: max_iterations = {} must be >= 1",
-                      max_iterations);
+    return make_error(ErrorCode::kInvalidArgument,
+                      "eta0 fit options: max_iterations = {} must be >= 1", max_iterations);
   }
   return Status::ok();
 }
@@ -226,21 +238,23 @@ Expected<double> Eta0Fit::eta0_at(double temperature_C) const {
              std::exp(value("Ea_over_R_K") * (1.0 / t_k - 1.0 / (reference_temperature_C + kC2K)));
     case Eta0ModelKind::kVft: {
       if (t_k <= value("T0_K")) {
-        return make_error(ErrorCode::kInvalidArgument, "VFT: T = {} K is at or below T0 = {} K", t_k,
-                          value("T0_K"));
+        return make_error(ErrorCode::kInvalidArgument, "VFT: T = {} K is at or below T0 = {} K",
+                          t_k, value("T0_K"));
       }
       return value("A_Pa_s") * std::exp(value("B_K") / (t_k - value("T0_K")));
     }
     case Eta0ModelKind::kWlf: {
       const double dt = temperature_C - reference_temperature_C;
       if (value("C2_K") + dt <= 0.0) {
-        return make_error(ErrorCode::kInvalidArgument, "WLF: T = {} C is below the pole", temperature_C);
+        return make_error(ErrorCode::kInvalidArgument, "WLF: T = {} C is below the pole",
+                          temperature_C);
       }
       return value("eta_ref_Pa_s") * std::exp(-kLn10 * value("C1") * dt / (value("C2_K") + dt));
     }
     case Eta0ModelKind::kCheng:
       if (temperature_C < 0.0 || temperature_C > 100.0) {
-        return make_error(ErrorCode::kInvalidArgument, "Cheng: T = {} C outside 0-100 C", temperature_C);
+        return make_error(ErrorCode::kInvalidArgument, "Cheng: T = {} C outside 0-100 C",
+                          temperature_C);
       }
       return cheng_viscosity_Pa_s(value("glycerol_mass_fraction"), temperature_C);
   }
@@ -248,19 +262,19 @@ Expected<double> Eta0Fit::eta0_at(double temperature_C) const {
 }
 
 std::string Eta0Fit::brief_report() const {
-  std::string out = fmt::format("eta0(T) {} fit to {} temperatures: rms ln residual {:.3g} ({})\n",
-                                eta0_model_name(model), n_temperatures, rms_ln_residual,
-                                solver.termination);
+  std::string out =
+      fmt::format("eta0(T) {} fit to {} temperatures: rms ln residual {:.3g} ({})\n",
+                  eta0_model_name(model), n_temperatures, rms_ln_residual, solver.termination);
   for (const auto& p : parameters) {
-    out += fmt::format("  {} = {:.6g}{}{} {}\n", p.name, p.value,
-                       p.fixed ? " (fixed)" : "",
+    out += fmt::format("  {} = {:.6g}{}{} {}\n", p.name, p.value, p.fixed ? " (fixed)" : "",
                        p.has_stderr ? fmt::format(" +- {:.3g}", p.stderr_value) : "", p.unit);
   }
   for (const auto& w : warnings) out += "  warning: " + w + "\n";
   return out;
 }
 
-Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta0FitOptions& options) {
+Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
+                           const Eta0FitOptions& options) {
   SHEARREV_RETURN_IF_ERROR(options.validate());
   Observations o;
   bool all_se = true;
@@ -289,7 +303,8 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
   fit.model = options.model;
   fit.n_temperatures = n;
   if (!all_se && n > 0) fit.warnings.push_back("not every plateau has a stderr: equal weights");
-  const bool three_param = options.model == Eta0ModelKind::kVft || options.model == Eta0ModelKind::kWlf;
+  const bool three_param =
+      options.model == Eta0ModelKind::kVft || options.model == Eta0ModelKind::kWlf;
   const std::size_t n_free =
       options.model == Eta0ModelKind::kCheng ? 1 : (three_param && !options.fixed_T0_K ? 3 : 2);
   const std::size_t n_prior = three_param && options.T0_prior_K && !options.fixed_T0_K ? 1 : 0;
@@ -301,7 +316,10 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
   }
   {
     double lo = o.t_c.front(), hi = o.t_c.front();
-    for (double t : o.t_c) { lo = std::min(lo, t); hi = std::max(hi, t); }
+    for (double t : o.t_c) {
+      lo = std::min(lo, t);
+      hi = std::max(hi, t);
+    }
     if (hi - lo < 1e-6) {
       return make_error(ErrorCode::kInvalidArgument,
                         "eta0 fit: all {} plateaus are at {} C; a temperature law needs different "
@@ -327,7 +345,8 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
     const double red = chi2 / static_cast<double>(dof);
     return all_se ? std::max(1.0, red) : red;
   };
-  auto push = [&](std::string name, double value, double var, bool has, bool fixed, std::string unit) {
+  auto push = [&](std::string name, double value, double var, bool has, bool fixed,
+                  std::string unit) {
     FittedParameter p{std::move(name), value, 0.0, has && !fixed, fixed, std::move(unit)};
     if (p.has_stderr) p.stderr_value = std::sqrt(std::max(0.0, var));
     fit.parameters.push_back(std::move(p));
@@ -342,7 +361,9 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
     double sw = 0, su = 0, suu = 0;
     for (std::size_t i = 0; i < n; ++i) {
       const double w = o.sqrt_w[i] * o.sqrt_w[i];
-      sw += w; su += w * u[i]; suu += w * u[i] * u[i];
+      sw += w;
+      su += w * u[i];
+      suu += w * u[i] * u[i];
     }
     const double det = sw * suu - su * su;
     bool has = false;
@@ -370,10 +391,14 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
         const double c = k / 200.0;
         double sse = 0.0;
         for (std::size_t i = 0; i < n; ++i) {
-          const double r = o.sqrt_w[i] * (o.ln_eta[i] - std::log(cheng_viscosity_Pa_s(c, o.t_c[i])));
+          const double r =
+              o.sqrt_w[i] * (o.ln_eta[i] - std::log(cheng_viscosity_Pa_s(c, o.t_c[i])));
           sse += r * r;
         }
-        if (sse < best) { best = sse; p0 = c; }
+        if (sse < best) {
+          best = sse;
+          p0 = c;
+        }
       }
       for (std::size_t i = 0; i < n; ++i) {
         problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ChengResidual, 1, 1>(
@@ -399,7 +424,9 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
                           *options.fixed_T0_K, t_min_k);
       }
       if (options.model == Eta0ModelKind::kVft) {
-        p0 = ln_a; p1 = b; p2 = t0;
+        p0 = ln_a;
+        p1 = b;
+        p2 = t0;
         for (std::size_t i = 0; i < n; ++i) {
           problem.AddResidualBlock(new ceres::AutoDiffCostFunction<VftResidual, 1, 1, 1, 1>(
                                        new VftResidual{o.t_k[i], o.ln_eta[i], o.sqrt_w[i]}),
@@ -409,10 +436,10 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
           problem.SetParameterLowerBound(&p2, 0, 0.0);
           problem.SetParameterUpperBound(&p2, 0, t_min_k - 1.0);
           if (options.T0_prior_K) {
-            problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
-                                         new PriorResidual{1.0, 0.0, *options.T0_prior_K,
-                                                           options.T0_prior_sigma_K}),
-                                     nullptr, &p2);
+            problem.AddResidualBlock(
+                new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
+                    new PriorResidual{1.0, 0.0, *options.T0_prior_K, options.T0_prior_sigma_K}),
+                nullptr, &p2);
           }
         }
       } else {  // WLF = VFT with C2 = T_ref - T0, C1 = B / (ln10 C2), ln eta_ref = ln A + B/C2
@@ -428,10 +455,10 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
           problem.SetParameterLowerBound(&p2, 0, tr_k - t_min_k + 1.0);
           problem.SetParameterUpperBound(&p2, 0, tr_k);
           if (options.T0_prior_K) {
-            problem.AddResidualBlock(new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
-                                         new PriorResidual{-1.0, tr_k, *options.T0_prior_K,
-                                                           options.T0_prior_sigma_K}),
-                                     nullptr, &p2);
+            problem.AddResidualBlock(
+                new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
+                    new PriorResidual{-1.0, tr_k, *options.T0_prior_K, options.T0_prior_sigma_K}),
+                nullptr, &p2);
           }
         }
       }
@@ -456,16 +483,19 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
     auto var = [&](std::size_t i, std::size_t j) { return cov_ok ? cov[i * k + j] * scale : 0.0; };
     if (options.model == Eta0ModelKind::kCheng) {
       push("glycerol_mass_fraction", p0, var(0, 0), has, false, "");
-      for (std::size_t i = 0; i < n; ++i) model_ln[i] = std::log(cheng_viscosity_Pa_s(p0, o.t_c[i]));
+      for (std::size_t i = 0; i < n; ++i)
+        model_ln[i] = std::log(cheng_viscosity_Pa_s(p0, o.t_c[i]));
     } else if (options.model == Eta0ModelKind::kVft) {
       push("A_Pa_s", std::exp(p0), std::exp(2.0 * p0) * var(0, 0), has, false, "Pa s");
       push("B_K", p1, var(1, 1), has, false, "K");
-      push("T0_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(), "K");
+      push("T0_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(),
+           "K");
       for (std::size_t i = 0; i < n; ++i) model_ln[i] = p0 + p1 / (o.t_k[i] - p2);
     } else {
       push("eta_ref_Pa_s", std::exp(p0), std::exp(2.0 * p0) * var(0, 0), has, false, "Pa s");
       push("C1", p1, var(1, 1), has, false, "");
-      push("C2_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(), "K");
+      push("C2_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(),
+           "K");
       push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
       for (std::size_t i = 0; i < n; ++i) {
         const double dt = o.t_k[i] - tr_k;
@@ -479,8 +509,8 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus, const Eta
       if (!t0p->has_stderr || t0p->stderr_value > 0.2 * std::abs(t0p->value) || n < 4) {
         fit.warnings.push_back(fmt::format(
             "{}: T0/C2 poorly determined over {:.0f} K ({} temperatures); fix T0 or give a prior",
-            eta0_model_name(options.model),
-            *std::max_element(o.t_k.begin(), o.t_k.end()) - t_min_k, n));
+            eta0_model_name(options.model), *std::max_element(o.t_k.begin(), o.t_k.end()) - t_min_k,
+            n));
       }
     }
   }

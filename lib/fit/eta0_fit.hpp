@@ -3,10 +3,11 @@
 /// viscosity per temperature, then a model fitted in ln eta0 (physics.md sections 4.2, 4.3).
 ///
 /// Models (T_K = T_C + 273.15):
-///   arrhenius  ln eta0 = ln eta_ref + (E_a/R)(1/T_K - 1/T_ref_K)          params Ea_over_R_K, eta_ref_Pa_s
-///   vft        ln eta0 = ln A + B/(T_K - T0_K)                           params A_Pa_s, B_K, T0_K
-///   wlf        ln eta0 = ln eta_ref - ln10 C1 (T - T_ref)/(C2 + T - T_ref)  params eta_ref_Pa_s, C1, C2_K
-///   cheng      glycerol-water, Cheng (2008), physics.md 4.2               param glycerol_mass_fraction
+///   arrhenius  ln eta0 = ln eta_ref + (E_a/R)(1/T_K - 1/T_ref_K)          params Ea_over_R_K,
+///   eta_ref_Pa_s vft        ln eta0 = ln A + B/(T_K - T0_K)                           params
+///   A_Pa_s, B_K, T0_K wlf        ln eta0 = ln eta_ref - ln10 C1 (T - T_ref)/(C2 + T - T_ref)
+///   params eta_ref_Pa_s, C1, C2_K cheng      glycerol-water, Cheng (2008), physics.md 4.2 param
+///   glycerol_mass_fraction
 /// Arrhenius is linear in (ln eta_ref, E_a/R) and solved in closed form; the others by Ceres
 /// with bounds. VFT (and WLF, which is VFT reparametrised) is badly conditioned over a narrow T
 /// window (section 8 item 11): T0 can be fixed, or held by a Gaussian prior, and a warning says
@@ -41,11 +42,11 @@ struct PlateauOptions {
 /// One plateau viscosity per state.
 struct PlateauViscosity {
   std::string label;
-  double temperature_C = 0.0;         ///< [degC]
-  double eta0_Pa_s = 0.0;             ///< [Pa s]
-  double eta0_Pa_s_stderr = 0.0;      ///< [Pa s]; 0 with a single point of unknown error
-  std::size_t n_points = 0;           ///< usable points used
-  std::size_t n_flagged = 0;          ///< points left out (flags)
+  double temperature_C = 0.0;     ///< [degC]
+  double eta0_Pa_s = 0.0;         ///< [Pa s]
+  double eta0_Pa_s_stderr = 0.0;  ///< [Pa s]; 0 with a single point of unknown error
+  std::size_t n_points = 0;       ///< usable points used
+  std::size_t n_flagged = 0;      ///< points left out (flags)
 };
 
 /// Plateau of the usable (unflagged) points of `curve` (call flow::flag_points first so the
@@ -67,22 +68,22 @@ struct Eta0FitOptions {
   Eta0ModelKind model = Eta0ModelKind::kArrhenius;
   /// T_ref [degC] of Arrhenius and WLF; unset = the mean of the measured temperatures.
   std::optional<double> reference_temperature_C;
-  std::optional<double> fixed_T0_K;        ///< VFT/WLF: hold T0 at this value [K], >= 0
-  std::optional<double> T0_prior_K;        ///< VFT/WLF: Gaussian prior mean on T0 [K]
-  double T0_prior_sigma_K = 10.0;          ///< its standard deviation [K], > 0
-  int max_iterations = 200;                ///< >= 1
+  std::optional<double> fixed_T0_K;  ///< VFT/WLF: hold T0 at this value [K], >= 0
+  std::optional<double> T0_prior_K;  ///< VFT/WLF: Gaussian prior mean on T0 [K]
+  double T0_prior_sigma_K = 10.0;    ///< its standard deviation [K], > 0
+  int max_iterations = 200;          ///< >= 1
   [[nodiscard]] Status validate() const;
 };
 
 struct Eta0Fit {
   Eta0ModelKind model = Eta0ModelKind::kArrhenius;
-  double reference_temperature_C = 0.0;    ///< T_ref used (Arrhenius, WLF) [degC]
-  std::vector<FittedParameter> parameters; ///< names as in the header comment
-  double rms_ln_residual = 0.0;            ///< sqrt(mean (ln eta0 - model)^2)
-  std::vector<double> ln_residuals;        ///< per plateau, in input order
+  double reference_temperature_C = 0.0;     ///< T_ref used (Arrhenius, WLF) [degC]
+  std::vector<FittedParameter> parameters;  ///< names as in the header comment
+  double rms_ln_residual = 0.0;             ///< sqrt(mean (ln eta0 - model)^2)
+  std::vector<double> ln_residuals;         ///< per plateau, in input order
   std::size_t n_temperatures = 0;
   SolverSummary solver;
-  std::vector<std::string> warnings;       ///< conditioning, missing stderr, ...
+  std::vector<std::string> warnings;  ///< conditioning, missing stderr, ...
 
   /// eta0 [Pa s] of the fitted model at `temperature_C`; Error outside the model's domain.
   [[nodiscard]] Expected<double> eta0_at(double temperature_C) const;

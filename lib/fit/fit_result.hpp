@@ -9,22 +9,22 @@
 namespace shearrev::fit {
 
 struct FittedParameter {
-  std::string name;        ///< "sigma_star_Pa", "Ea_over_R_K", ...
-  double value = 0.0;      ///< in `unit`
+  std::string name;           ///< "sigma_star_Pa", "Ea_over_R_K", ...
+  double value = 0.0;         ///< in `unit`
   double stderr_value = 0.0;  ///< standard error in `unit`; 0 when !has_stderr or fixed
-  bool has_stderr = false; ///< false when the covariance could not be computed
-  bool fixed = false;      ///< held at its value, not fitted
-  std::string unit;        ///< "Pa", "K", "Pa s", "" for dimensionless
+  bool has_stderr = false;    ///< false when the covariance could not be computed
+  bool fixed = false;         ///< held at its value, not fitted
+  std::string unit;           ///< "Pa", "K", "Pa s", "" for dimensionless
 };
 
 /// The part of ceres::Solver::Summary a user needs.
 struct SolverSummary {
-  std::string termination;    ///< "CONVERGENCE", "NO_CONVERGENCE", "linear least squares", ...
+  std::string termination;  ///< "CONVERGENCE", "NO_CONVERGENCE", "linear least squares", ...
   bool converged = false;
   int iterations = 0;
   double initial_cost = 0.0;  ///< 1/2 sum of squared (weighted) residuals
   double final_cost = 0.0;
-  std::string message;        ///< Ceres' own one-line message
+  std::string message;  ///< Ceres' own one-line message
 };
 
 /// The parameter called `name`, or nullptr.

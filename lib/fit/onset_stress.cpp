@@ -1,13 +1,13 @@
 #include "fit/onset_stress.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 #include <optional>
 #include <random>
 #include <vector>
-
-#include <fmt/format.h>
 
 #include "flow/collapse.hpp"
 
@@ -26,7 +26,10 @@ void local_lines(const std::vector<double>& x, const std::vector<double>& y, std
     double sx = 0, sy = 0, sxx = 0, sxy = 0;
     const double m = static_cast<double>(b - a + 1);
     for (std::size_t k = a; k <= b; ++k) {
-      sx += x[k]; sy += y[k]; sxx += x[k] * x[k]; sxy += x[k] * y[k];
+      sx += x[k];
+      sy += y[k];
+      sxx += x[k] * x[k];
+      sxy += x[k] * y[k];
     }
     const double det = m * sxx - sx * sx;
     slope[i] = det > 0.0 ? (m * sxy - sx * sy) / det : 0.0;
@@ -64,14 +67,16 @@ Expected<OnsetStress> onset_stress(const flow::RelativeViscosityCurve& curve,
   SHEARREV_RETURN_IF_ERROR(options.validate());
   std::vector<std::size_t> idx;
   for (std::size_t i = 0; i < curve.size(); ++i) {
-    if (curve.usable(i) && curve.stress_Pa[i] > 0.0 && curve.relative_viscosity[i] > 0.0) idx.push_back(i);
+    if (curve.usable(i) && curve.stress_Pa[i] > 0.0 && curve.relative_viscosity[i] > 0.0)
+      idx.push_back(i);
   }
   if (idx.size() < 2 * options.half_width + 1) {
     return make_error(ErrorCode::kInvalidArgument,
                       "onset stress: curve '{}' has {} usable points (need {})", curve.label,
                       idx.size(), 2 * options.half_width + 1);
   }
-  std::sort(idx.begin(), idx.end(), [&](std::size_t a, std::size_t b) { return curve.stress_Pa[a] < curve.stress_Pa[b]; });
+  std::sort(idx.begin(), idx.end(),
+            [&](std::size_t a, std::size_t b) { return curve.stress_Pa[a] < curve.stress_Pa[b]; });
   std::vector<double> x, y, se;
   bool all_se = true;
   for (std::size_t i : idx) {
@@ -87,20 +92,23 @@ Expected<OnsetStress> onset_stress(const flow::RelativeViscosityCurve& curve,
       lc.log10_x.push_back(x[k] / std::log(10.0));
       lc.log10_y.push_back(y[k] / std::log(10.0));
     }
-    const double noise = flow::estimate_log10_noise(std::span<const flow::LogCurve>(&lc, 1)) * std::log(10.0);
+    const double noise =
+        flow::estimate_log10_noise(std::span<const flow::LogCurve>(&lc, 1)) * std::log(10.0);
     std::fill(se.begin(), se.end(), noise);
   }
   std::vector<double> slope, smooth;
   local_lines(x, y, options.half_width, slope, smooth);
   OnsetStress out;
-  out.minimum_viscosity_stress_Pa =
-      std::exp(x[static_cast<std::size_t>(std::min_element(smooth.begin(), smooth.end()) - smooth.begin())]);
+  out.minimum_viscosity_stress_Pa = std::exp(
+      x[static_cast<std::size_t>(std::min_element(smooth.begin(), smooth.end()) - smooth.begin())]);
   std::size_t bracket = 0;
   const auto c = crossing(x, slope, options.slope_threshold, bracket);
   if (!c) {
     out.note = slope[0] > options.slope_threshold
-                   ? fmt::format("the slope exceeds {} already at the lowest stress: onset at or "
-                                 "below {:.4g} Pa", options.slope_threshold, std::exp(x.front()))
+                   ? fmt::format(
+                         "the slope exceeds {} already at the lowest stress: onset at or "
+                         "below {:.4g} Pa",
+                         options.slope_threshold, std::exp(x.front()))
                    : fmt::format("the slope never exceeds {} (no thickening in the data)",
                                  options.slope_threshold);
     return out;
@@ -126,8 +134,10 @@ Expected<OnsetStress> onset_stress(const flow::RelativeViscosityCurve& curve,
       boot_var /= static_cast<double>(found.size() - 1);
     }
     if (out.bootstrap_found_fraction < 0.5) {
-      out.note = fmt::format("onset poorly determined: only {:.0f} % of bootstrap replicas cross "
-                             "the threshold", 100.0 * out.bootstrap_found_fraction);
+      out.note = fmt::format(
+          "onset poorly determined: only {:.0f} % of bootstrap replicas cross "
+          "the threshold",
+          100.0 * out.bootstrap_found_fraction);
     }
   }
   out.ln_onset_stderr = std::sqrt(boot_var + disc * disc);

@@ -27,13 +27,13 @@ struct OnsetStressOptions {
 };
 
 struct OnsetStress {
-  bool found = false;                ///< false: no upward crossing inside the data (see note)
-  double onset_stress_Pa = 0.0;      ///< [Pa], 0 when !found
+  bool found = false;                   ///< false: no upward crossing inside the data (see note)
+  double onset_stress_Pa = 0.0;         ///< [Pa], 0 when !found
   double onset_stress_Pa_stderr = 0.0;  ///< [Pa]
-  double ln_onset_stderr = 0.0;      ///< stderr of ln sigma_onset [-]
+  double ln_onset_stderr = 0.0;         ///< stderr of ln sigma_onset [-]
   double minimum_viscosity_stress_Pa = 0.0;  ///< where the smoothed eta_r is lowest [Pa]
   double bootstrap_found_fraction = 0.0;     ///< replicas that found a crossing
-  std::string note;                  ///< why not found, or a warning
+  std::string note;                          ///< why not found, or a warning
 };
 
 /// Error when the curve has fewer than 2 half_width + 1 usable points.

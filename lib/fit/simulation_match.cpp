@@ -1,9 +1,9 @@
 #include "fit/simulation_match.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "fit/ceres_support.hpp"
 #include "flow/collapse.hpp"
@@ -13,7 +13,9 @@ namespace shearrev::fit {
 namespace {
 inline double scalar(double v) { return v; }
 template <typename T, int N>
-double scalar(const ceres::Jet<T, N>& j) { return j.a; }
+double scalar(const ceres::Jet<T, N>& j) {
+  return j.a;
+}
 
 /// Monotone cubic Hermite interpolation (Fritsch & Carlson, SIAM J. Numer. Anal. 17, 238 (1980)).
 struct Hermite {
@@ -59,7 +61,8 @@ struct Hermite {
   }
   [[nodiscard]] double eval_linear(double xq) const {  // for the stderr, plain linear
     auto it = std::upper_bound(x.begin(), x.end(), xq);
-    std::size_t k = std::clamp<std::size_t>(static_cast<std::size_t>(it - x.begin()), 1, x.size() - 1) - 1;
+    std::size_t k =
+        std::clamp<std::size_t>(static_cast<std::size_t>(it - x.begin()), 1, x.size() - 1) - 1;
     const double t = (xq - x[k]) / (x[k + 1] - x[k]);
     return (1.0 - t) * y[k] + t * y[k + 1];
   }
@@ -82,7 +85,8 @@ Status SimulatedFlowCurve::validate() const {
     return make_error(ErrorCode::kInvalidArgument, "simulated flow curve: {} rows (need >= 3)", n);
   }
   if (eta_r.size() != n || (!eta_r_stderr.empty() && eta_r_stderr.size() != n) ||
-      (!eta_hydro.empty() && eta_hydro.size() != n) || (!eta_contact.empty() && eta_contact.size() != n)) {
+      (!eta_hydro.empty() && eta_hydro.size() != n) ||
+      (!eta_contact.empty() && eta_contact.size() != n)) {
     return make_error(ErrorCode::kInvalidArgument,
                       "simulated flow curve: column lengths differ (stress_reduced has {})", n);
   }
@@ -105,10 +109,12 @@ Status SimulatedFlowCurve::validate() const {
 
 Status SimulationMatchOptions::validate() const {
   if (!(std::isfinite(radius_m) && radius_m >= 0.0)) {
-    return make_error(ErrorCode::kInvalidArgument, "simulation match: radius_m = {} must be >= 0", radius_m);
+    return make_error(ErrorCode::kInvalidArgument, "simulation match: radius_m = {} must be >= 0",
+                      radius_m);
   }
   if (min_overlap_points < 2) {
-    return make_error(ErrorCode::kInvalidArgument, "simulation match: min_overlap_points must be >= 2");
+    return make_error(ErrorCode::kInvalidArgument,
+                      "simulation match: min_overlap_points must be >= 2");
   }
   if (max_iterations < 1) {
     return make_error(ErrorCode::kInvalidArgument, "simulation match: max_iterations must be >= 1");
@@ -123,7 +129,8 @@ std::string SimulationMatch::brief_report() const {
       sigma0_Pa, sigma0_Pa_stderr, viscosity_factor, viscosity_factor_stderr, n_points_used,
       n_points_outside, rms_ln_residual, solver.termination);
   if (has_critical_load) {
-    out += fmt::format("  F_CL = sigma0 a^2 = {:.5g} +- {:.3g} N\n", critical_load_N, critical_load_N_stderr);
+    out += fmt::format("  F_CL = sigma0 a^2 = {:.5g} +- {:.3g} N\n", critical_load_N,
+                       critical_load_N_stderr);
   }
   for (const auto& w : warnings) out += "  warning: " + w + "\n";
   return out;
@@ -140,7 +147,8 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
     for (std::size_t i = 0; i < simulation.stress_reduced.size(); ++i) {
       xs.push_back(std::log(simulation.stress_reduced[i]));
       ys.push_back(std::log(simulation.eta_r[i]));
-      ses.push_back(simulation.eta_r_stderr.empty() ? 0.0 : simulation.eta_r_stderr[i] / simulation.eta_r[i]);
+      ses.push_back(
+          simulation.eta_r_stderr.empty() ? 0.0 : simulation.eta_r_stderr[i] / simulation.eta_r[i]);
     }
     sim.init(xs, ys);
     sim_se.x = xs;
@@ -161,8 +169,8 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
   const std::size_t need = std::max(options.min_overlap_points, n_free + 1);
   if (lx.size() < need) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "simulation match: curve '{}' has {} usable points (need {})", experiment.label,
-                      lx.size(), need);
+                      "simulation match: curve '{}' has {} usable points (need {})",
+                      experiment.label, lx.size(), need);
   }
   const bool weighted = exp_has_se && sim_has_se;
   auto weight = [&](std::size_t i, double ln_s0) {
@@ -190,14 +198,16 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
     }
     std::vector<std::size_t> order(lx.size());
     for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return lx[a] < lx[b]; });
+    std::sort(order.begin(), order.end(),
+              [&](std::size_t a, std::size_t b) { return lx[a] < lx[b]; });
     flow::LogCurve sorted;
     for (std::size_t i : order) {
       sorted.log10_x.push_back(lc.log10_x[i]);
       sorted.log10_y.push_back(lc.log10_y[i]);
     }
-    grid_noise = std::max(1e-3, flow::estimate_log10_noise(std::span<const flow::LogCurve>(&sorted, 1)) *
-                                    std::log(10.0));
+    grid_noise =
+        std::max(1e-3, flow::estimate_log10_noise(std::span<const flow::LogCurve>(&sorted, 1)) *
+                           std::log(10.0));
   }
   const double g_lo = *std::min_element(lx.begin(), lx.end()) - sim.x.back();
   const double g_hi = *std::max_element(lx.begin(), lx.end()) - sim.x.front();
@@ -210,7 +220,9 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
     for (std::size_t i : in) {
       const double w = weight(i, t) * weight(i, t);
       const double r = ly[i] - sim.eval(lx[i] - t);
-      sw += w; swr += w * r; swrr += w * r * r;
+      sw += w;
+      swr += w * r;
+      swrr += w * r * r;
     }
     const double c = options.fit_viscosity_factor ? swr / sw : 0.0;
     const double chi2 = (swrr - 2.0 * c * swr + c * c * sw) / (grid_noise * grid_noise);
@@ -272,12 +284,13 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
   out.sigma0_Pa = std::exp(ln_s0);
   out.sigma0_Pa_stderr = cov_ok ? out.sigma0_Pa * std::sqrt(std::max(0.0, var_s0)) : 0.0;
   out.viscosity_factor = std::exp(ln_c);
-  out.viscosity_factor_stderr = cov_ok ? out.viscosity_factor * std::sqrt(std::max(0.0, var_c)) : 0.0;
-  out.parameters.push_back(FittedParameter{"sigma0_Pa", out.sigma0_Pa, out.sigma0_Pa_stderr, cov_ok, false, "Pa"});
-  out.parameters.push_back(FittedParameter{"viscosity_factor", out.viscosity_factor,
-                                           out.viscosity_factor_stderr,
-                                           cov_ok && options.fit_viscosity_factor,
-                                           !options.fit_viscosity_factor, ""});
+  out.viscosity_factor_stderr =
+      cov_ok ? out.viscosity_factor * std::sqrt(std::max(0.0, var_c)) : 0.0;
+  out.parameters.push_back(
+      FittedParameter{"sigma0_Pa", out.sigma0_Pa, out.sigma0_Pa_stderr, cov_ok, false, "Pa"});
+  out.parameters.push_back(
+      FittedParameter{"viscosity_factor", out.viscosity_factor, out.viscosity_factor_stderr,
+                      cov_ok && options.fit_viscosity_factor, !options.fit_viscosity_factor, ""});
   if (options.radius_m > 0.0) {
     const double a2 = options.radius_m * options.radius_m;
     out.has_critical_load = true;

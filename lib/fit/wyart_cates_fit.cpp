@@ -1,9 +1,9 @@
 #include "fit/wyart_cates_fit.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <fmt/format.h>
 
 #include "fit/ceres_support.hpp"
 
@@ -26,7 +26,7 @@ struct WcResidual {
     const T gap_m = T(p.head_gap) + exp(gaps[0]);
     const T gap_0m = exp(gaps[1]);
     r[0] = p.sw * (T(p.ln_eta) - flow::detail::ln_relative_viscosity(ln_a[0], T(p.phi), gap_m,
-                                                                      gap_0m, one_minus_f));
+                                                                     gap_0m, one_minus_f));
     return true;
   }
 };
@@ -43,7 +43,7 @@ struct Setup {
   bool known_phi = true;
   double max_phi = 1.0;
   double ln_sigma_lo = 0.0, ln_sigma_hi = 0.0;
-  double gap_upper = 0.0;   // ln of the largest allowed gap
+  double gap_upper = 0.0;  // ln of the largest allowed gap
   bool all_weighted = true;
 };
 
@@ -54,9 +54,9 @@ struct Run {
 
 void build(ceres::Problem& problem, const Setup& s, const WyartCatesFitOptions& o, Params& p) {
   for (const auto& pt : s.points) {
-    problem.AddResidualBlock(new ceres::AutoDiffCostFunction<WcResidual, 1, 1, 2, 1, 1>(
-                                 new WcResidual{pt, o.form}),
-                             nullptr, &p.ln_sigma_star, p.gaps, &p.ln_a, &p.beta);
+    problem.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<WcResidual, 1, 1, 2, 1, 1>(new WcResidual{pt, o.form}),
+        nullptr, &p.ln_sigma_star, p.gaps, &p.ln_a, &p.beta);
   }
   const double three_decades = 3.0 * std::log(10.0);
   problem.SetParameterLowerBound(&p.ln_sigma_star, 0, s.ln_sigma_lo - three_decades);
@@ -89,9 +89,11 @@ double median_of(std::vector<double> v) {
 
 Status WyartCatesFitOptions::validate() const {
   auto bad = [](const char* f, double v, const char* rule) {
-    return make_error(ErrorCode::kInvalidArgument, "Wyart-Cates fit options: {} = {} {}", f, v, rule);
+    return make_error(ErrorCode::kInvalidArgument, "Wyart-Cates fit options: {} = {} {}", f, v,
+                      rule);
   };
-  if (!(std::isfinite(beta) && beta >= 0.1 && beta <= 10.0)) return bad("beta", beta, "must be in [0.1, 10]");
+  if (!(std::isfinite(beta) && beta >= 0.1 && beta <= 10.0))
+    return bad("beta", beta, "must be in [0.1, 10]");
   if (!(std::isfinite(amplitude) && amplitude >= 1e-3 && amplitude <= 1e3)) {
     return bad("amplitude", amplitude, "must be in [1e-3, 1e3]");
   }
@@ -110,7 +112,8 @@ Status WyartCatesFitOptions::validate() const {
 
 std::string WyartCatesFit::brief_report() const {
   std::string out = fmt::format(
-      "Wyart-Cates fit, f = {}: {} curves, {} points ({} flagged), rms ln residual {:.3g}; {} after "
+      "Wyart-Cates fit, f = {}: {} curves, {} points ({} flagged), rms ln residual {:.3g}; {} "
+      "after "
       "{} iterations, cost {:.4g}\n",
       flow::friction_fraction_name(params.form), n_curves, n_points, n_flagged, rms_ln_residual,
       solver.termination, solver.iterations, solver.final_cost);
@@ -118,7 +121,8 @@ std::string WyartCatesFit::brief_report() const {
     out += fmt::format("  {} = {:.6g}{}{} {}\n", p.name, p.value, p.fixed ? " (fixed)" : "",
                        p.has_stderr ? fmt::format(" +- {:.3g}", p.stderr_value) : "", p.unit);
   }
-  out += fmt::format("  {} starts{}\n", starts.size(), starts_disagree ? ", DISAGREEING" : " agree");
+  out +=
+      fmt::format("  {} starts{}\n", starts.size(), starts_disagree ? ", DISAGREEING" : " agree");
   for (const auto& w : warnings) out += "  warning: " + w + "\n";
   return out;
 }
@@ -148,9 +152,10 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
     }
   }
   if (!known && curves.size() > 1) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "Wyart-Cates fit: a joint fit of {} curves needs each curve's volume fraction",
-                      curves.size());
+    return make_error(
+        ErrorCode::kInvalidArgument,
+        "Wyart-Cates fit: a joint fit of {} curves needs each curve's volume fraction",
+        curves.size());
   }
   s.max_phi = 1.0;
   if (known) {
@@ -180,8 +185,8 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
       const double se = c.curve.relative_viscosity_stderr[i] / eta;
       const bool has_se = std::isfinite(se) && se > 0.0;
       s.all_weighted = s.all_weighted && has_se;
-      s.points.push_back(Point{std::log(sigma), std::log(eta), has_se ? 1.0 / se : 1.0, phi,
-                               s.max_phi - phi});
+      s.points.push_back(
+          Point{std::log(sigma), std::log(eta), has_se ? 1.0 / se : 1.0, phi, s.max_phi - phi});
       pts.emplace_back(std::log(sigma), std::log(eta));
       lo = std::min(lo, std::log(sigma));
       hi = std::max(hi, std::log(sigma));
@@ -194,8 +199,7 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   if (!s.all_weighted) {
     for (auto& p : s.points) p.sw = 1.0;
   }
-  const std::size_t n_free = 3 + (options.fit_amplitude ? 1 : 0) +
-                             (options.fit_beta ? 1 : 0);
+  const std::size_t n_free = 3 + (options.fit_amplitude ? 1 : 0) + (options.fit_beta ? 1 : 0);
   fit.n_points = s.points.size();
   if (s.points.size() < n_free + 1 || lead.empty()) {
     return make_error(ErrorCode::kInvalidArgument,
@@ -221,15 +225,18 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   const double gap_low = gap_from(median_of(low));
   const double head = s.max_phi - (known ? lead_phi : 1.0);
   Params start;
-  start.gaps[0] = std::clamp(std::log(std::max(gap_high - head, 1e-4)), std::log(1e-6), s.gap_upper);
-  start.gaps[1] = std::clamp(std::log(std::max(gap_low - gap_high, 1e-3)), std::log(1e-6), s.gap_upper);
+  start.gaps[0] =
+      std::clamp(std::log(std::max(gap_high - head, 1e-4)), std::log(1e-6), s.gap_upper);
+  start.gaps[1] =
+      std::clamp(std::log(std::max(gap_low - gap_high, 1e-3)), std::log(1e-6), s.gap_upper);
   start.ln_a = std::log(options.amplitude);
   start.beta = options.beta;
 
   ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
   std::vector<Run> runs;
   for (std::size_t k = 0; k < options.n_starts; ++k) {
-    const double t = options.n_starts == 1 ? 0.5 : static_cast<double>(k) / (options.n_starts - 1.0);
+    const double t =
+        options.n_starts == 1 ? 0.5 : static_cast<double>(k) / (options.n_starts - 1.0);
     Run run;
     run.params = start;
     run.params.ln_sigma_star = lo + t * (hi - lo);
@@ -259,8 +266,14 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   std::vector<int> sizes = {1, 2};
   const bool free_a = options.fit_amplitude;
   const bool free_b = options.fit_beta;
-  if (free_a) { blocks.push_back(&p.ln_a); sizes.push_back(1); }
-  if (free_b) { blocks.push_back(&p.beta); sizes.push_back(1); }
+  if (free_a) {
+    blocks.push_back(&p.ln_a);
+    sizes.push_back(1);
+  }
+  if (free_b) {
+    blocks.push_back(&p.beta);
+    sizes.push_back(1);
+  }
   std::vector<double> cov;
   const bool cov_ok = detail::covariance(problem, blocks, sizes, cov);
   const std::size_t k = static_cast<std::size_t>(3 + (free_a ? 1 : 0) + (free_b ? 1 : 0));
@@ -287,7 +300,8 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   if (known) {
     const double phi_m = s.max_phi + em;
     const double phi_0 = phi_m + e0;
-    push("phi_0", phi_0, em * em * v(1, 1) + e0 * e0 * v(2, 2) + 2.0 * em * e0 * v(1, 2), false, "");
+    push("phi_0", phi_0, em * em * v(1, 1) + e0 * e0 * v(2, 2) + 2.0 * em * e0 * v(1, 2), false,
+         "");
     push("phi_m", phi_m, em * em * v(1, 1), false, "");
     fit.params.phi_0 = phi_0;
     fit.params.phi_m = phi_m;
@@ -298,8 +312,8 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
     const double xm = 1.0 / (1.0 + em), x0 = 1.0 / d;
     const double dxm = -em * xm * xm;
     const double dx0m = -em / (d * d), dx00 = -e0 / (d * d);
-    push("phi_over_phi_0", x0, dx0m * dx0m * v(1, 1) + dx00 * dx00 * v(2, 2) + 2.0 * dx0m * dx00 * v(1, 2),
-         false, "");
+    push("phi_over_phi_0", x0,
+         dx0m * dx0m * v(1, 1) + dx00 * dx00 * v(2, 2) + 2.0 * dx0m * dx00 * v(1, 2), false, "");
     push("phi_over_phi_m", xm, dxm * dxm * v(1, 1), false, "");
     fit.phi_over_phi_0 = x0;
     fit.phi_over_phi_m = xm;
@@ -309,7 +323,8 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
     fit.params.phi_m = std::min(fit.params.phi_0 * 0.999, 1.0 / xm);
   }
   const std::size_t ia = 3;
-  push("amplitude", std::exp(p.ln_a), free_a ? std::exp(2.0 * p.ln_a) * v(ia, ia) : 0.0, !free_a, "");
+  push("amplitude", std::exp(p.ln_a), free_a ? std::exp(2.0 * p.ln_a) * v(ia, ia) : 0.0, !free_a,
+       "");
   if (options.form == flow::FrictionFraction::kStretched) {
     const std::size_t ib = free_a ? 4 : 3;
     push("beta", p.beta, free_b ? v(ib, ib) : 0.0, !free_b, "");
@@ -320,8 +335,8 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
     for (const auto& pt : s.points) {
       const double x = pt.ln_sigma - p.ln_sigma_star;
       const double omf = flow::detail::one_minus_friction_fraction(x, p.beta, options.form);
-      const double r = pt.ln_eta - flow::detail::ln_relative_viscosity(p.ln_a, pt.phi, pt.head_gap + em,
-                                                                       e0, omf);
+      const double r = pt.ln_eta - flow::detail::ln_relative_viscosity(p.ln_a, pt.phi,
+                                                                       pt.head_gap + em, e0, omf);
       ss += r * r;
     }
     fit.rms_ln_residual = std::sqrt(ss / static_cast<double>(s.points.size()));
@@ -348,9 +363,9 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   }
   for (int g = 0; g < 2; ++g) {
     if (p.gaps[g] <= std::log(1e-7) + 1e-9 || p.gaps[g] >= s.gap_upper - 1e-9) {
-      fit.warnings.push_back(fmt::format("{} at its bound: the data do not constrain it",
-                                         g == 0 ? (known ? "phi_m" : "phi/phi_m")
-                                                : (known ? "phi_0 - phi_m" : "phi/phi_0")));
+      fit.warnings.push_back(fmt::format(
+          "{} at its bound: the data do not constrain it",
+          g == 0 ? (known ? "phi_m" : "phi/phi_m") : (known ? "phi_0 - phi_m" : "phi/phi_0")));
     }
   }
   if (!fit.solver.converged) {
@@ -358,7 +373,8 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   }
   for (const auto& fp : fit.parameters) {
     if (!std::isfinite(fp.value) || !std::isfinite(fp.stderr_value)) {
-      return make_error(ErrorCode::kNumerical, "Wyart-Cates fit: parameter {} is not finite", fp.name);
+      return make_error(ErrorCode::kNumerical, "Wyart-Cates fit: parameter {} is not finite",
+                        fp.name);
     }
   }
   return fit;

@@ -32,18 +32,18 @@
 namespace shearrev::fit {
 
 struct WcCurve {
-  flow::RelativeViscosityCurve curve;      ///< its usable points enter the fit
-  std::optional<double> volume_fraction;   ///< phi in (0, 1); all curves or none
+  flow::RelativeViscosityCurve curve;     ///< its usable points enter the fit
+  std::optional<double> volume_fraction;  ///< phi in (0, 1); all curves or none
 };
 
 struct WyartCatesFitOptions {
   flow::FrictionFraction form = flow::FrictionFraction::kExponential;
-  double beta = 1.0;            ///< stretched exponent (start value when fitted), in [0.1, 10]
-  bool fit_beta = false;        ///< fit beta (kStretched only)
-  double amplitude = 1.0;       ///< A (start value when fitted), in [1e-3, 1e3]
-  bool fit_amplitude = false;   ///< fit A (WC: A = 1)
-  std::size_t n_starts = 5;     ///< sigma* starts, >= 1
-  int max_iterations = 200;     ///< per start, >= 1
+  double beta = 1.0;           ///< stretched exponent (start value when fitted), in [0.1, 10]
+  bool fit_beta = false;       ///< fit beta (kStretched only)
+  double amplitude = 1.0;      ///< A (start value when fitted), in [1e-3, 1e3]
+  bool fit_amplitude = false;  ///< fit A (WC: A = 1)
+  std::size_t n_starts = 5;    ///< sigma* starts, >= 1
+  int max_iterations = 200;    ///< per start, >= 1
   double disagreement_cost_tolerance = 0.05;  ///< relative cost gap that counts as "similar", >= 0
 
   [[nodiscard]] Status validate() const;
@@ -57,18 +57,18 @@ struct WcStart {
 };
 
 struct WyartCatesFit {
-  flow::WyartCatesParams params;       ///< best fit (phi_0/phi_m only meaningful with known phi)
+  flow::WyartCatesParams params;  ///< best fit (phi_0/phi_m only meaningful with known phi)
   bool volume_fractions_known = true;
-  double phi_over_phi_0 = 0.0;         ///< x_0 of the first curve [-]
-  double phi_over_phi_m = 0.0;         ///< x_m of the first curve [-]
+  double phi_over_phi_0 = 0.0;  ///< x_0 of the first curve [-]
+  double phi_over_phi_m = 0.0;  ///< x_m of the first curve [-]
   /// sigma_star_Pa, then phi_0 and phi_m (or phi_over_phi_0, phi_over_phi_m), amplitude, beta.
   std::vector<FittedParameter> parameters;
-  SolverSummary solver;                ///< of the best start
+  SolverSummary solver;  ///< of the best start
   std::vector<WcStart> starts;
   bool starts_disagree = false;
   double rms_ln_residual = 0.0;
-  std::size_t n_points = 0;            ///< usable points fitted
-  std::size_t n_flagged = 0;           ///< points left out (flags)
+  std::size_t n_points = 0;   ///< usable points fitted
+  std::size_t n_flagged = 0;  ///< points left out (flags)
   std::size_t n_curves = 0;
   std::vector<std::string> warnings;
 

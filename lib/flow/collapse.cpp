@@ -1,10 +1,10 @@
 #include "flow/collapse.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
-
-#include <fmt/format.h>
 
 namespace shearrev::flow {
 
@@ -113,7 +113,8 @@ double estimate_log10_noise(std::span<const LogCurve> curves) {
 Expected<LogCurve> make_log_curve(std::string label, std::span<const double> x,
                                   std::span<const double> y,
                                   std::span<const double> y_relative_stderr) {
-  if (x.size() != y.size() || (!y_relative_stderr.empty() && y_relative_stderr.size() != x.size())) {
+  if (x.size() != y.size() ||
+      (!y_relative_stderr.empty() && y_relative_stderr.size() != x.size())) {
     return make_error(ErrorCode::kInvalidArgument, "curve '{}': {} x, {} y, {} stderr values",
                       label, x.size(), y.size(), y_relative_stderr.size());
   }
@@ -127,7 +128,8 @@ Expected<LogCurve> make_log_curve(std::string label, std::span<const double> x,
                         label, i, x[i], y[i]);
     }
   }
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return x[a] < x[b]; });
   LogCurve c;
   c.label = std::move(label);
   for (std::size_t k = 0; k < order.size();) {
@@ -177,8 +179,8 @@ void fill_uncertainty(std::vector<LogCurve>& curves, double forced, double fallb
 }
 }  // namespace detail
 
-Expected<PhysicsCollapse> collapse_relative_viscosity(std::span<const RelativeViscosityCurve> curves,
-                                                      const PhysicsCollapseOptions& options) {
+Expected<PhysicsCollapse> collapse_relative_viscosity(
+    std::span<const RelativeViscosityCurve> curves, const PhysicsCollapseOptions& options) {
   SHEARREV_RETURN_IF_ERROR(options.validate());
   PhysicsCollapse out;
   for (const auto& c : curves) {

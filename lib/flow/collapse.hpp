@@ -35,7 +35,7 @@ struct CollapseQuality {
   std::size_t n_points_compared = 0;  ///< points that had bracketing points on another curve
   std::size_t n_curves_compared = 0;  ///< curves with at least one compared point
   std::vector<std::optional<double>> per_curve_S;  ///< the per-curve means (nullopt: no overlap)
-  std::string note;                   ///< why S is undefined, when it is
+  std::string note;                                ///< why S is undefined, when it is
 };
 
 /// S for `curves` (each validated: finite values, x strictly increasing, dy > 0; Error naming
@@ -63,9 +63,9 @@ struct PhysicsCollapseOptions {
 };
 
 struct PhysicsCollapse {
-  std::vector<LogCurve> curves;   ///< log10 eta_r against log10 sigma, usable points only
+  std::vector<LogCurve> curves;  ///< log10 eta_r against log10 sigma, usable points only
   CollapseQuality quality;
-  double log10_noise = 0.0;       ///< the noise used where points had no stderr
+  double log10_noise = 0.0;           ///< the noise used where points had no stderr
   std::vector<std::string> warnings;  ///< flagged points, curves left out (fewer than 2 points)
 };
 

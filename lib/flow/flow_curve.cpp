@@ -1,10 +1,10 @@
 #include "flow/flow_curve.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <utility>
-
-#include <fmt/format.h>
 
 namespace shearrev::flow {
 
@@ -142,8 +142,8 @@ Expected<FlaggedCurve> flag_points(const FlowCurve& curve, const FlagOptions& op
   }
   auto warn = [&](std::size_t count, const std::string& what) {
     if (count > 0) {
-      s.warnings.push_back(fmt::format("flow curve '{}': {} of {} points {}", curve.label, count,
-                                       s.n_points, what));
+      s.warnings.push_back(
+          fmt::format("flow curve '{}': {} of {} points {}", curve.label, count, s.n_points, what));
     }
   };
   warn(s.n_below_torque_resolution,

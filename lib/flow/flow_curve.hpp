@@ -36,20 +36,20 @@ enum FlowPointFlag : std::uint32_t {
 [[nodiscard]] std::string describe_flags(std::uint32_t flags);
 
 struct FlowPoint {
-  double stress_Pa = kNaN;               ///< shear stress sigma [Pa]
-  double shear_rate_1_per_s = kNaN;      ///< shear rate gammadot [1/s]
-  double viscosity_Pa_s = kNaN;          ///< viscosity eta = sigma / gammadot [Pa s]
-  double viscosity_stderr_Pa_s = kNaN;   ///< standard error of eta [Pa s]; NaN when unknown
-  double temperature_C = kNaN;           ///< point temperature [degC]; NaN when unknown
-  double torque_N_m = kNaN;              ///< measured torque [N m]; NaN when unknown
-  std::uint32_t flags = 0;               ///< FlowPointFlag bits; 0 = usable in fits
+  double stress_Pa = kNaN;              ///< shear stress sigma [Pa]
+  double shear_rate_1_per_s = kNaN;     ///< shear rate gammadot [1/s]
+  double viscosity_Pa_s = kNaN;         ///< viscosity eta = sigma / gammadot [Pa s]
+  double viscosity_stderr_Pa_s = kNaN;  ///< standard error of eta [Pa s]; NaN when unknown
+  double temperature_C = kNaN;          ///< point temperature [degC]; NaN when unknown
+  double torque_N_m = kNaN;             ///< measured torque [N m]; NaN when unknown
+  std::uint32_t flags = 0;              ///< FlowPointFlag bits; 0 = usable in fits
 
   [[nodiscard]] bool usable() const { return flags == 0; }
 };
 
 struct FlowCurve {
-  std::string label;                  ///< state name (file, block, "25 C" ...)
-  double temperature_C = kNaN;        ///< state temperature [degC]; NaN when unknown
+  std::string label;            ///< state name (file, block, "25 C" ...)
+  double temperature_C = kNaN;  ///< state temperature [degC]; NaN when unknown
   std::vector<FlowPoint> points;
 
   [[nodiscard]] std::size_t usable_count() const;
@@ -97,7 +97,7 @@ struct FlagSummary {
 };
 
 struct FlaggedCurve {
-  FlowCurve curve;       ///< a copy of the input with every point's flags recomputed
+  FlowCurve curve;  ///< a copy of the input with every point's flags recomputed
   FlagSummary summary;
 };
 
@@ -123,7 +123,7 @@ struct RelativeViscosityCurve {
   std::vector<double> stress_Pa;           ///< [Pa]
   std::vector<double> relative_viscosity;  ///< eta_r [-]
   std::vector<double> relative_viscosity_stderr;  ///< per-point stderr of eta_r [-]; NaN unknown
-  std::vector<std::uint32_t> flags;        ///< FlowPointFlag bits per point
+  std::vector<std::uint32_t> flags;               ///< FlowPointFlag bits per point
 
   [[nodiscard]] std::size_t size() const { return stress_Pa.size(); }
   [[nodiscard]] bool usable(std::size_t i) const { return flags[i] == 0; }

@@ -18,7 +18,7 @@
 namespace shearrev::flow {
 
 struct FlowChannelNames {
-  std::string stress;       ///< "" = find by name
+  std::string stress;  ///< "" = find by name
   std::string shear_rate;
   std::string viscosity;    ///< optional channel; "" = find, else sigma/gammadot
   std::string torque;       ///< optional

@@ -1,12 +1,12 @@
 #include "flow/master_curve.hpp"
 
+#include <fmt/format.h>
+
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <numeric>
-
-#include <Eigen/Dense>
-#include <fmt/format.h>
 
 namespace shearrev::flow {
 
@@ -44,8 +44,8 @@ double median_spacing(const std::vector<double>& x) {
 }
 
 struct PairEval {
-  double cost = kInf;     ///< mean weighted squared residual over the overlap
-  double db = 0.0;        ///< log10 b_hi - log10 b_lo at this da
+  double cost = kInf;  ///< mean weighted squared residual over the overlap
+  double db = 0.0;     ///< log10 b_hi - log10 b_lo at this da
   std::size_t n = 0;
 };
 
@@ -62,13 +62,19 @@ PairEval pair_cost(const StateData& lo, const StateData& hi, double da, bool ver
       if (!interpolate(a, b.log10_x[p] + da, yi, di)) continue;
       const double r = b.log10_y[p] - yi;
       const double w = 1.0 / (b.log10_y_stderr[p] * b.log10_y_stderr[p] + di * di);
-      sw += w; swr += w * r; swrr += w * r * r; ++n;
+      sw += w;
+      swr += w * r;
+      swrr += w * r * r;
+      ++n;
     }
     for (std::size_t p = 0; p < a.log10_x.size(); ++p) {
       if (!interpolate(b, a.log10_x[p] - da, yi, di)) continue;
       const double r = yi - a.log10_y[p];
       const double w = 1.0 / (a.log10_y_stderr[p] * a.log10_y_stderr[p] + di * di);
-      sw += w; swr += w * r; swrr += w * r * r; ++n;
+      sw += w;
+      swr += w * r;
+      swrr += w * r * r;
+      ++n;
     }
   }
   PairEval e;
@@ -107,11 +113,12 @@ Expected<PairEval> match_pair(const StateData& lo, const StateData& hi, const st
     // Horizontal shifts can only superpose curves whose y ranges overlap.
     auto count_inside = [](const LogCurve& from, const LogCurve& into) {
       const auto [mn, mx] = std::minmax_element(into.log10_y.begin(), into.log10_y.end());
-      return static_cast<std::size_t>(std::count_if(from.log10_y.begin(), from.log10_y.end(),
-                                                    [&](double y) { return y >= *mn && y <= *mx; }));
+      return static_cast<std::size_t>(
+          std::count_if(from.log10_y.begin(), from.log10_y.end(),
+                        [&](double y) { return y >= *mn && y <= *mx; }));
     };
-    const std::size_t inside = count_inside(hi.channels[0], lo.channels[0]) +
-                               count_inside(lo.channels[0], hi.channels[0]);
+    const std::size_t inside =
+        count_inside(hi.channels[0], lo.channels[0]) + count_inside(lo.channels[0], hi.channels[0]);
     if (inside < o.min_overlap_points) {
       return make_error(ErrorCode::kInvalidArgument,
                         "master curve: states '{}' and '{}' share no y range ({} points of one lie "
@@ -155,15 +162,27 @@ Expected<PairEval> match_pair(const StateData& lo, const StateData& hi, const st
   PairEval fd = pair_cost(lo, hi, d, o.vertical, o.min_overlap_points);
   for (int it = 0; it < 40 && b - a > 1e-7; ++it) {
     if (fc.cost < fd.cost) {
-      b = d; d = c; fd = fc; c = b - g * (b - a);
+      b = d;
+      d = c;
+      fd = fc;
+      c = b - g * (b - a);
       fc = pair_cost(lo, hi, c, o.vertical, o.min_overlap_points);
     } else {
-      a = c; c = d; fc = fd; d = a + g * (b - a);
+      a = c;
+      c = d;
+      fc = fd;
+      d = a + g * (b - a);
       fd = pair_cost(lo, hi, d, o.vertical, o.min_overlap_points);
     }
   }
-  if (fc.cost < best.cost) { best = fc; best_da = c; }
-  if (fd.cost < best.cost) { best = fd; best_da = d; }
+  if (fc.cost < best.cost) {
+    best = fc;
+    best_da = c;
+  }
+  if (fd.cost < best.cost) {
+    best = fd;
+    best_da = d;
+  }
   da_out = best_da;
   return best;
 }
@@ -198,12 +217,14 @@ struct JointProblem {
   std::vector<int> a_index, b_index;  // parameter index per state, -1 = fixed at 0
   int n_shift = 0;
   SplineBasis basis;
-  std::vector<double> penalty_sqrt;   // per channel
+  std::vector<double> penalty_sqrt;  // per channel
   std::size_t n_data = 0;
 
   [[nodiscard]] int n_channels() const { return static_cast<int>(states->front().channels.size()); }
   [[nodiscard]] int n_params() const { return n_shift + n_channels() * basis.n_coef(); }
-  [[nodiscard]] int n_penalty_rows() const { return n_channels() * std::max(0, basis.n_coef() - 2); }
+  [[nodiscard]] int n_penalty_rows() const {
+    return n_channels() * std::max(0, basis.n_coef() - 2);
+  }
 
   /// Residuals (data first, then penalty rows) and Jacobian at theta.
   void evaluate(const Eigen::VectorXd& theta, Eigen::VectorXd& r, Eigen::MatrixXd* jac) const {
@@ -267,7 +288,10 @@ std::vector<LogCurve> shifted_channel(const std::vector<StateData>& states, std:
 
 /// Weighted least squares y = c0 + c1 z; returns {c0, c1, var(c0)} (variance scaled by the
 /// reduced chi^2 when n > 2).
-struct Line { double c0 = 0.0, c1 = 0.0, var_c0 = 0.0; bool ok = false; };
+struct Line {
+  double c0 = 0.0, c1 = 0.0, var_c0 = 0.0;
+  bool ok = false;
+};
 Line weighted_line(const std::vector<double>& z, const std::vector<double>& y,
                    const std::vector<double>& w) {
   Line l;
@@ -275,7 +299,11 @@ Line weighted_line(const std::vector<double>& z, const std::vector<double>& y,
   if (n < 2) return l;
   double sw = 0, sz = 0, szz = 0, sy = 0, szy = 0;
   for (std::size_t i = 0; i < n; ++i) {
-    sw += w[i]; sz += w[i] * z[i]; szz += w[i] * z[i] * z[i]; sy += w[i] * y[i]; szy += w[i] * z[i] * y[i];
+    sw += w[i];
+    sz += w[i] * z[i];
+    szz += w[i] * z[i] * z[i];
+    sy += w[i] * y[i];
+    szy += w[i] * z[i] * y[i];
   }
   const double det = sw * szz - sz * sz;
   if (!(det > 0.0)) return l;
@@ -303,7 +331,8 @@ double shift_weight(double stderr_value) {
 
 Status MasterCurveOptions::validate() const {
   auto bad = [](const char* field, double v, const char* rule) {
-    return make_error(ErrorCode::kInvalidArgument, "master curve options: {} = {} {}", field, v, rule);
+    return make_error(ErrorCode::kInvalidArgument, "master curve options: {} = {} {}", field, v,
+                      rule);
   };
   if (!horizontal && !vertical) {
     return make_error(ErrorCode::kInvalidArgument,
@@ -324,7 +353,8 @@ Status MasterCurveOptions::validate() const {
   if (!(std::isfinite(knots_per_decade) && knots_per_decade > 0.0)) {
     return bad("knots_per_decade", knots_per_decade, "must be > 0");
   }
-  if (!(std::isfinite(smoothing) && smoothing >= 0.0)) return bad("smoothing", smoothing, "must be >= 0");
+  if (!(std::isfinite(smoothing) && smoothing >= 0.0))
+    return bad("smoothing", smoothing, "must be >= 0");
   if (max_iterations < 1) return bad("max_iterations", max_iterations, "must be >= 1");
   return Status::ok();
 }
@@ -436,8 +466,9 @@ ArrheniusShiftFit fit_arrhenius_shifts(std::span<const StateShift> shifts, doubl
   std::vector<double> z, y, w;
   for (const auto& s : shifts) {
     if (!std::isfinite(s.temperature_C) || std::abs(s.temperature_C - t_ref) < 1e-9) continue;
-    z.push_back((1.0 / (s.temperature_C + kZeroCelsiusInKelvin) -
-                 1.0 / (t_ref + kZeroCelsiusInKelvin)) / kLn10);
+    z.push_back(
+        (1.0 / (s.temperature_C + kZeroCelsiusInKelvin) - 1.0 / (t_ref + kZeroCelsiusInKelvin)) /
+        kLn10);
     y.push_back(s.log10_aT);
     w.push_back(shift_weight(s.log10_aT_stderr));
     szz += w.back() * z.back() * z.back();
@@ -464,24 +495,27 @@ ArrheniusShiftFit fit_arrhenius_shifts(std::span<const StateShift> shifts, doubl
 }
 
 std::string MasterCurveResult::brief_report() const {
-  std::string out = fmt::format("master curve: {} states, T_ref = {:g} C, {} after {} iterations, "
-                                "reduced chi2 = {:.3g}\n",
-                                shifts.size(), reference_temperature_C,
-                                converged ? "converged" : "NOT converged", iterations, reduced_chi2);
+  std::string out = fmt::format(
+      "master curve: {} states, T_ref = {:g} C, {} after {} iterations, "
+      "reduced chi2 = {:.3g}\n",
+      shifts.size(), reference_temperature_C, converged ? "converged" : "NOT converged", iterations,
+      reduced_chi2);
   for (std::size_t ch = 0; ch < quality_after.size(); ++ch) {
-    auto s = [](const CollapseQuality& q) { return q.S ? fmt::format("{:.3g}", *q.S) : "undefined"; };
+    auto s = [](const CollapseQuality& q) {
+      return q.S ? fmt::format("{:.3g}", *q.S) : "undefined";
+    };
     out += fmt::format("  channel {}: S before = {}, after = {}\n", ch + 1, s(quality_before[ch]),
                        s(quality_after[ch]));
   }
   for (const auto& s : shifts) {
-    out += fmt::format("  {:>12} T = {:7.2f} C  log10 aT = {:+.4f} +- {:.4f}  log10 bT = {:+.4f} +- "
-                       "{:.4f}\n",
-                       s.label, s.temperature_C, s.log10_aT, s.log10_aT_stderr, s.log10_bT,
-                       s.log10_bT_stderr);
+    out += fmt::format(
+        "  {:>12} T = {:7.2f} C  log10 aT = {:+.4f} +- {:.4f}  log10 bT = {:+.4f} +- "
+        "{:.4f}\n",
+        s.label, s.temperature_C, s.log10_aT, s.log10_aT_stderr, s.log10_bT, s.log10_bT_stderr);
   }
   if (wlf.valid) {
-    out += fmt::format("  WLF: C1 = {:.4g} +- {:.2g}, C2 = {:.4g} +- {:.2g} K\n", wlf.C1, wlf.C1_stderr,
-                       wlf.C2_K, wlf.C2_K_stderr);
+    out += fmt::format("  WLF: C1 = {:.4g} +- {:.2g}, C2 = {:.4g} +- {:.2g} K\n", wlf.C1,
+                       wlf.C1_stderr, wlf.C2_K, wlf.C2_K_stderr);
   }
   if (arrhenius.valid) {
     out += fmt::format("  Arrhenius: Ea/R = {:.4g} +- {:.2g} K\n", arrhenius.Ea_over_R_K,
@@ -494,7 +528,8 @@ std::string MasterCurveResult::brief_report() const {
 Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> states,
                                                const MasterCurveOptions& options) {
   SHEARREV_RETURN_IF_ERROR(options.validate());
-  if (states.empty()) return make_error(ErrorCode::kInvalidArgument, "master curve: no states given");
+  if (states.empty())
+    return make_error(ErrorCode::kInvalidArgument, "master curve: no states given");
   const std::size_t n = states.size();
   const bool two = !states.front().y2.empty();
   MasterCurveResult result;
@@ -504,15 +539,17 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     const ShiftState& st = states[s];
     if ((st.y2.empty() == two)) {
       return make_error(ErrorCode::kInvalidArgument,
-                        "master curve: state '{}' {} a second y channel but state '{}' {}", st.label,
-                        two ? "lacks" : "has", states.front().label, two ? "has one" : "does not");
+                        "master curve: state '{}' {} a second y channel but state '{}' {}",
+                        st.label, two ? "lacks" : "has", states.front().label,
+                        two ? "has one" : "does not");
     }
     if (two && st.y2.size() != st.x.size()) {
       return make_error(ErrorCode::kInvalidArgument,
                         "master curve: state '{}': {} x values but {} y2 values", st.label,
                         st.x.size(), st.y2.size());
     }
-    SHEARREV_ASSIGN_OR_RETURN(LogCurve c1, make_log_curve(st.label, st.x, st.y, st.y_relative_stderr));
+    SHEARREV_ASSIGN_OR_RETURN(LogCurve c1,
+                              make_log_curve(st.label, st.x, st.y, st.y_relative_stderr));
     if (c1.log10_x.size() < 2) {
       return make_error(ErrorCode::kInvalidArgument,
                         "master curve: state '{}' has {} distinct x values (need >= 2)", st.label,
@@ -546,8 +583,9 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
   result.log10_noise = noise;
 
   // --- order, reference ---
-  const bool all_t = std::all_of(states.begin(), states.end(),
-                                 [](const ShiftState& s) { return std::isfinite(s.temperature_C); });
+  const bool all_t = std::all_of(states.begin(), states.end(), [](const ShiftState& s) {
+    return std::isfinite(s.temperature_C);
+  });
   std::vector<std::size_t> order(n);
   std::iota(order.begin(), order.end(), std::size_t{0});
   if (all_t) {
@@ -570,15 +608,18 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     const double tr = *options.reference_temperature_C;
     anchor = 0;
     for (std::size_t s = 1; s < n; ++s) {
-      if (std::abs(states[s].temperature_C - tr) < std::abs(states[anchor].temperature_C - tr)) anchor = s;
+      if (std::abs(states[s].temperature_C - tr) < std::abs(states[anchor].temperature_C - tr))
+        anchor = s;
     }
   } else if (anchor >= n) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "master curve options: reference_state = {} but there are {} states", anchor, n);
+                      "master curve options: reference_state = {} but there are {} states", anchor,
+                      n);
   }
   result.anchor_state = anchor;
-  result.reference_temperature_C =
-      options.reference_temperature_C ? *options.reference_temperature_C : states[anchor].temperature_C;
+  result.reference_temperature_C = options.reference_temperature_C
+                                       ? *options.reference_temperature_C
+                                       : states[anchor].temperature_C;
 
   auto quality = [&](const std::vector<double>& a, const std::vector<double>& b,
                      std::vector<CollapseQuality>& out) -> Status {
@@ -595,8 +636,8 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
   auto fill_shifts = [&] {
     result.shifts.clear();
     for (std::size_t s = 0; s < n; ++s) {
-      result.shifts.push_back(StateShift{states[s].label, states[s].temperature_C, a[s], sa[s], b[s],
-                                         sb[s], data[s].x().size()});
+      result.shifts.push_back(StateShift{states[s].label, states[s].temperature_C, a[s], sa[s],
+                                         b[s], sb[s], data[s].x().size()});
     }
   };
   if (n == 1) {
@@ -697,9 +738,11 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     double decrease = 0.0;
     while (mu < 1e12) {
       Eigen::MatrixXd aug = h;
-      aug.diagonal() += mu * h.diagonal() + Eigen::VectorXd::Constant(np, 1e-14 * (1.0 + h.diagonal().maxCoeff()));
+      aug.diagonal() += mu * h.diagonal() +
+                        Eigen::VectorXd::Constant(np, 1e-14 * (1.0 + h.diagonal().maxCoeff()));
       Eigen::VectorXd step = -aug.ldlt().solve(g);
-      const double max_shift_step = prob.n_shift > 0 ? step.head(prob.n_shift).cwiseAbs().maxCoeff() : 0.0;
+      const double max_shift_step =
+          prob.n_shift > 0 ? step.head(prob.n_shift).cwiseAbs().maxCoeff() : 0.0;
       if (max_shift_step > 0.25) step *= 0.25 / max_shift_step;
       const Eigen::VectorXd trial = theta + step;
       Eigen::VectorXd rt;

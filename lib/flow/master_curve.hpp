@@ -58,29 +58,29 @@ struct ShiftState {
 };
 
 struct MasterCurveOptions {
-  bool horizontal = true;   ///< fit log10 a_T
-  bool vertical = false;    ///< fit log10 b_T
+  bool horizontal = true;  ///< fit log10 a_T
+  bool vertical = false;   ///< fit log10 b_T
   /// Reference temperature [degC]; every state needs a temperature. Unset: reference_state.
   std::optional<double> reference_temperature_C;
-  std::size_t reference_state = 0;       ///< index into the states when no temperature is given
-  double max_abs_log10_shift = 8.0;      ///< search range of each pairwise shift [decades], > 0
-  std::size_t min_overlap_points = 3;    ///< points that must overlap in a pair, >= 2
+  std::size_t reference_state = 0;     ///< index into the states when no temperature is given
+  double max_abs_log10_shift = 8.0;    ///< search range of each pairwise shift [decades], > 0
+  std::size_t min_overlap_points = 3;  ///< points that must overlap in a pair, >= 2
   /// Standard error of log10 y for every point, > 0; 0 = per-point stderr, else estimated from
   /// the data (estimate_log10_noise).
   double log10_uncertainty = 0.0;
-  double knots_per_decade = 4.0;         ///< B-spline knot density, > 0
-  double smoothing = 1e-3;               ///< second-difference penalty, relative, >= 0
-  int max_iterations = 100;              ///< Levenberg-Marquardt iterations, >= 1
+  double knots_per_decade = 4.0;  ///< B-spline knot density, > 0
+  double smoothing = 1e-3;        ///< second-difference penalty, relative, >= 0
+  int max_iterations = 100;       ///< Levenberg-Marquardt iterations, >= 1
 
   [[nodiscard]] Status validate() const;
 };
 
 struct StateShift {
   std::string label;
-  double temperature_C = kNaN;      ///< [degC]
-  double log10_aT = 0.0;            ///< horizontal shift, log10 of a_T (x_reduced = a_T x)
-  double log10_aT_stderr = 0.0;     ///< 0 for the reference state
-  double log10_bT = 0.0;            ///< vertical shift, log10 of b_T (y_reduced = y / b_T)
+  double temperature_C = kNaN;   ///< [degC]
+  double log10_aT = 0.0;         ///< horizontal shift, log10 of a_T (x_reduced = a_T x)
+  double log10_aT_stderr = 0.0;  ///< 0 for the reference state
+  double log10_bT = 0.0;         ///< vertical shift, log10 of b_T (y_reduced = y / b_T)
   double log10_bT_stderr = 0.0;
   std::size_t n_points = 0;
 };
@@ -88,11 +88,11 @@ struct StateShift {
 /// WLF fit of the shifts: log10 a_T = -C1 (T - T_ref) / (C2 + T - T_ref).
 struct WlfFit {
   bool valid = false;
-  double C1 = 0.0, C1_stderr = 0.0;       ///< [-]
-  double C2_K = 0.0, C2_K_stderr = 0.0;   ///< [K]
-  double T_ref_C = kNaN;                  ///< [degC]
-  double rms_residual = 0.0;              ///< in log10 a_T
-  std::string note;                       ///< why invalid, or conditioning remarks
+  double C1 = 0.0, C1_stderr = 0.0;      ///< [-]
+  double C2_K = 0.0, C2_K_stderr = 0.0;  ///< [K]
+  double T_ref_C = kNaN;                 ///< [degC]
+  double rms_residual = 0.0;             ///< in log10 a_T
+  std::string note;                      ///< why invalid, or conditioning remarks
 };
 /// Arrhenius fit of the shifts: log10 a_T = (E_a/R) / ln 10 (1/T_K - 1/T_ref_K).
 struct ArrheniusShiftFit {
@@ -104,15 +104,15 @@ struct ArrheniusShiftFit {
 };
 
 struct MasterCurveResult {
-  std::vector<StateShift> shifts;        ///< one per input state, in input order
-  double reference_temperature_C = kNaN; ///< [degC] (NaN when the states have none)
-  std::size_t anchor_state = 0;          ///< the state the fit was anchored at
+  std::vector<StateShift> shifts;               ///< one per input state, in input order
+  double reference_temperature_C = kNaN;        ///< [degC] (NaN when the states have none)
+  std::size_t anchor_state = 0;                 ///< the state the fit was anchored at
   std::vector<CollapseQuality> quality_before;  ///< per y channel, unshifted
   std::vector<CollapseQuality> quality_after;   ///< per y channel, shifted
   WlfFit wlf;
   ArrheniusShiftFit arrhenius;
-  double log10_noise = 0.0;      ///< the dy used where points had none
-  double reduced_chi2 = 0.0;     ///< of the joint fit
+  double log10_noise = 0.0;   ///< the dy used where points had none
+  double reduced_chi2 = 0.0;  ///< of the joint fit
   int iterations = 0;
   bool converged = false;
   std::vector<std::string> warnings;
@@ -124,12 +124,13 @@ struct MasterCurveResult {
 /// 2 points or non-positive values (named), inconsistent y2 channels, a missing temperature
 /// when a reference temperature is asked for, a pair without overlap, unidentified shifts.
 /// A single state gives shift 0 and undefined S (with a warning), not an Error.
-[[nodiscard]] Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> states,
-                                                             const MasterCurveOptions& options = {});
+[[nodiscard]] Expected<MasterCurveResult> build_master_curve(
+    std::span<const ShiftState> states, const MasterCurveOptions& options = {});
 
 /// Fits WLF and Arrhenius laws to shifts relative to `reference_temperature_C` (states with
 /// T = T_ref are skipped). Exposed for shifts from elsewhere.
-[[nodiscard]] WlfFit fit_wlf_shifts(std::span<const StateShift> shifts, double reference_temperature_C);
+[[nodiscard]] WlfFit fit_wlf_shifts(std::span<const StateShift> shifts,
+                                    double reference_temperature_C);
 [[nodiscard]] ArrheniusShiftFit fit_arrhenius_shifts(std::span<const StateShift> shifts,
                                                      double reference_temperature_C);
 

@@ -1,16 +1,17 @@
 #include "flow/synthetic.hpp"
 
+#include <fmt/format.h>
+
 #include <cmath>
 #include <random>
-
-#include <fmt/format.h>
 
 namespace shearrev::flow {
 
 namespace {
 Status require(bool ok, const char* what, double value, const char* rule) {
   if (ok) return Status::ok();
-  return make_error(ErrorCode::kInvalidArgument, "synthetic options: {} = {} {}", what, value, rule);
+  return make_error(ErrorCode::kInvalidArgument, "synthetic options: {} = {} {}", what, value,
+                    rule);
 }
 std::vector<double> log_spaced(double lo, double hi, std::size_t n) {
   std::vector<double> v(n);
@@ -32,8 +33,8 @@ Status SyntheticWcOptions::validate() const {
                                    "min_stress_Pa", min_stress_Pa, "must be > 0"));
   SHEARREV_RETURN_IF_ERROR(require(std::isfinite(max_stress_Pa) && max_stress_Pa > min_stress_Pa,
                                    "max_stress_Pa", max_stress_Pa, "must be > min_stress_Pa"));
-  SHEARREV_RETURN_IF_ERROR(require(n_points >= 2, "n_points", static_cast<double>(n_points),
-                                   "must be >= 2"));
+  SHEARREV_RETURN_IF_ERROR(
+      require(n_points >= 2, "n_points", static_cast<double>(n_points), "must be >= 2"));
   SHEARREV_RETURN_IF_ERROR(require(std::isfinite(relative_noise) && relative_noise >= 0.0,
                                    "relative_noise", relative_noise, "must be >= 0"));
   return require(std::isfinite(stress_per_torque_Pa_per_N_m) && stress_per_torque_Pa_per_N_m >= 0.0,
@@ -79,8 +80,7 @@ Status SyntheticSweepOptions::validate() const {
     SHEARREV_RETURN_IF_ERROR(
         require(std::isfinite(c) && c > 0.0, "eta0_error_factors[]", c, "must be > 0"));
   }
-  return require(std::isfinite(onset_exponent), "onset_exponent", onset_exponent,
-                 "must be finite");
+  return require(std::isfinite(onset_exponent), "onset_exponent", onset_exponent, "must be finite");
 }
 
 Expected<SyntheticSweep> synthetic_wc_sweep(const SyntheticSweepOptions& options) {
@@ -109,9 +109,9 @@ Status SyntheticNewtonianOptions::validate() const {
       require(std::isfinite(eta0_Pa_s) && eta0_Pa_s > 0.0, "eta0_Pa_s", eta0_Pa_s, "must be > 0"));
   SHEARREV_RETURN_IF_ERROR(require(std::isfinite(min_rate_1_per_s) && min_rate_1_per_s > 0.0,
                                    "min_rate_1_per_s", min_rate_1_per_s, "must be > 0"));
-  SHEARREV_RETURN_IF_ERROR(require(
-      std::isfinite(max_rate_1_per_s) && max_rate_1_per_s > min_rate_1_per_s, "max_rate_1_per_s",
-      max_rate_1_per_s, "must be > min_rate_1_per_s"));
+  SHEARREV_RETURN_IF_ERROR(
+      require(std::isfinite(max_rate_1_per_s) && max_rate_1_per_s > min_rate_1_per_s,
+              "max_rate_1_per_s", max_rate_1_per_s, "must be > min_rate_1_per_s"));
   SHEARREV_RETURN_IF_ERROR(
       require(n_points >= 1, "n_points", static_cast<double>(n_points), "must be >= 1"));
   SHEARREV_RETURN_IF_ERROR(require(std::isfinite(relative_noise) && relative_noise >= 0.0,

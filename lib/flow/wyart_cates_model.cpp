@@ -16,7 +16,8 @@ Status WyartCatesParams::validate() const {
     return make_error(ErrorCode::kInvalidArgument, "Wyart-Cates parameters: {} = {} {}", name, v,
                       rule);
   };
-  if (!(std::isfinite(amplitude) && amplitude > 0.0)) return bad("amplitude", amplitude, "must be > 0");
+  if (!(std::isfinite(amplitude) && amplitude > 0.0))
+    return bad("amplitude", amplitude, "must be > 0");
   if (!(std::isfinite(phi_m) && phi_m > 0.0 && phi_m < 1.0)) {
     return bad("phi_m", phi_m, "must be in (0, 1)");
   }

@@ -25,11 +25,11 @@ enum class FrictionFraction {
 [[nodiscard]] std::string_view friction_fraction_name(FrictionFraction form);
 
 struct WyartCatesParams {
-  double amplitude = 1.0;          ///< A [-], > 0 (1 in WC)
-  double phi_0 = 0.64;             ///< frictionless jamming fraction [-], in (phi_m, 1)
-  double phi_m = 0.58;             ///< frictional jamming fraction [-], in (0, phi_0)
-  double sigma_star_Pa = 10.0;     ///< onset stress scale sigma* [Pa], > 0
-  double beta = 1.0;               ///< stretching exponent (kStretched only) [-], > 0
+  double amplitude = 1.0;       ///< A [-], > 0 (1 in WC)
+  double phi_0 = 0.64;          ///< frictionless jamming fraction [-], in (phi_m, 1)
+  double phi_m = 0.58;          ///< frictional jamming fraction [-], in (0, phi_0)
+  double sigma_star_Pa = 10.0;  ///< onset stress scale sigma* [Pa], > 0
+  double beta = 1.0;            ///< stretching exponent (kStretched only) [-], > 0
   FrictionFraction form = FrictionFraction::kExponential;
 
   [[nodiscard]] Status validate() const;

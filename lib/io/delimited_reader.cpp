@@ -69,7 +69,8 @@ char detect_separator(std::string_view header, const std::vector<std::string_vie
   return '\t';
 }
 
-/// "stress [Pa]" -> ("stress", "Pa"); "stress (Pa)" -> ("stress", "Pa"); "stress" -> ("stress", "").
+/// "stress [Pa]" -> ("stress", "Pa"); "stress (Pa)" -> ("stress", "Pa"); "stress" -> ("stress",
+/// "").
 void split_name_unit(std::string_view text, std::string& name, std::string& unit) {
   text = detail::trim(text);
   name.assign(text);
@@ -270,13 +271,15 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   }
 
   // --- data rows -------------------------------------------------------------------------
-  const std::string_view separator_name = separator == '\t' ? "tab" : std::string_view(&separator, 1);
+  const std::string_view separator_name =
+      separator == '\t' ? "tab" : std::string_view(&separator, 1);
   std::size_t rows = 0;
   while (lines.next(line)) {
     if (line.empty()) continue;
     const char first = line.front();
     if (first == '#') continue;
-    if ((first == ' ' || first == '\t' || first == separator) && detail::is_blank(line, separator)) {
+    if ((first == ' ' || first == '\t' || first == separator) &&
+        detail::is_blank(line, separator)) {
       continue;
     }
     if (first == ' ' && detail::trim(line).front() == '#') continue;
@@ -328,8 +331,7 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
     return make_error(ErrorCode::kParse,
                       "{}:{}: header only: no data rows after the header (line {}); expected rows "
                       "of numbers",
-                      file_name, std::max(lines.line_number(), last_header_line + 1),
-                      header_line);
+                      file_name, std::max(lines.line_number(), last_header_line + 1), header_line);
   }
 
   // --- channels and time base ------------------------------------------------------------

@@ -102,8 +102,8 @@ Status write_delimited(const Dataset& dataset, const fs::path& path,
   const std::string file = path.string();
   if (options.separator != ',' && options.separator != ';' && options.separator != '\t') {
     return make_error(ErrorCode::kInvalidArgument,
-                      "{}: DelimitedWriteOptions.separator is '{}'; expected ',', ';' or tab",
-                      file, detail::printable(std::string_view(&options.separator, 1)));
+                      "{}: DelimitedWriteOptions.separator is '{}'; expected ',', ';' or tab", file,
+                      detail::printable(std::string_view(&options.separator, 1)));
   }
   if (options.significant_digits < 1) {
     return make_error(ErrorCode::kInvalidArgument,
@@ -148,10 +148,10 @@ Status write_delimited(const Dataset& dataset, const fs::path& path,
   }
   // Column order: the time column first (computed from the shared base, or the shared explicit
   // time channel renamed "time" when it is in seconds), then the channels in order.
-  const bool computed_time = options.write_time_column && base.has_value() &&
-                             block.find_channel("time") == nullptr;
-  const bool rename_time = options.write_time_column && time_channel != nullptr &&
-                           is_seconds(time_channel->unit);
+  const bool computed_time =
+      options.write_time_column && base.has_value() && block.find_channel("time") == nullptr;
+  const bool rename_time =
+      options.write_time_column && time_channel != nullptr && is_seconds(time_channel->unit);
   std::vector<const Channel*> order;
   if (rename_time) order.push_back(time_channel);
   for (const Channel& c : block.channels) {
@@ -209,13 +209,27 @@ Status write_delimited(const Dataset& dataset, const fs::path& path,
 
 namespace {
 bool is_reserved_lvm_tag(std::string_view key) {
-  static constexpr std::string_view kReserved[] = {
-      "LabVIEW Measurement", "Writer_Version", "Reader_Version", "Separator",
-      "Decimal_Separator",   "Multi_Headings", "X_Columns",      "Time_Pref",
-      "***End_of_Header***", "X_Value",        "Channels",       "Samples",
-      "Date",                "Time",           "Y_Unit_Label",   "X_Dimension",
-      "X0",                  "Delta_X",        "encoding",       "separator",
-      "decimal_comma_accepted"};
+  static constexpr std::string_view kReserved[] = {"LabVIEW Measurement",
+                                                   "Writer_Version",
+                                                   "Reader_Version",
+                                                   "Separator",
+                                                   "Decimal_Separator",
+                                                   "Multi_Headings",
+                                                   "X_Columns",
+                                                   "Time_Pref",
+                                                   "***End_of_Header***",
+                                                   "X_Value",
+                                                   "Channels",
+                                                   "Samples",
+                                                   "Date",
+                                                   "Time",
+                                                   "Y_Unit_Label",
+                                                   "X_Dimension",
+                                                   "X0",
+                                                   "Delta_X",
+                                                   "encoding",
+                                                   "separator",
+                                                   "decimal_comma_accepted"};
   return std::find(std::begin(kReserved), std::end(kReserved), key) != std::end(kReserved);
 }
 
@@ -235,8 +249,8 @@ void append_tag(std::string& out, std::string_view key, std::string_view value,
 struct SegmentPlan {
   const Block* block = nullptr;
   std::vector<const Channel*> y;
-  const Channel* x = nullptr;           // explicit X column (One mode)
-  std::optional<TimeBase> x_base;       // computed X column (One mode)
+  const Channel* x = nullptr;      // explicit X column (One mode)
+  std::optional<TimeBase> x_base;  // computed X column (One mode)
   std::size_t rows = 0;
 };
 }  // namespace
@@ -244,8 +258,10 @@ struct SegmentPlan {
 Status write_lvm(const Dataset& dataset, const fs::path& path) {
   const std::string file = path.string();
   if (dataset.blocks.empty()) {
-    return make_error(ErrorCode::kInvalidArgument, "{}: the dataset has no blocks; expected one "
-                      "or more", file);
+    return make_error(ErrorCode::kInvalidArgument,
+                      "{}: the dataset has no blocks; expected one "
+                      "or more",
+                      file);
   }
   // X_Columns No when every channel of every block has a uniform time base, else One.
   bool all_uniform = true;
@@ -298,8 +314,9 @@ Status write_lvm(const Dataset& dataset, const fs::path& path) {
   std::size_t values = 0;
   for (const auto& p : plans) values += p.rows * (p.y.size() + 1);
   out.reserve(1024 + values * 20);
-  out += "LabVIEW Measurement\t\nWriter_Version\t2\nReader_Version\t2\nSeparator\tTab\n"
-         "Decimal_Separator\t.\nMulti_Headings\tYes\n";
+  out +=
+      "LabVIEW Measurement\t\nWriter_Version\t2\nReader_Version\t2\nSeparator\tTab\n"
+      "Decimal_Separator\t.\nMulti_Headings\tYes\n";
   out += all_uniform ? "X_Columns\tNo\n" : "X_Columns\tOne\n";
   out += "Time_Pref\tRelative\n";
   for (const auto& [key, value] : dataset.properties.entries()) append_tag(out, key, value, true);

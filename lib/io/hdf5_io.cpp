@@ -137,18 +137,30 @@ Error hdf5_failure(const std::string& file, const std::string& object, std::stri
 
 std::string type_class_name(H5T_class_t type_class) {
   switch (type_class) {
-    case H5T_INTEGER: return "integer";
-    case H5T_FLOAT: return "floating-point";
-    case H5T_TIME: return "time";
-    case H5T_STRING: return "string";
-    case H5T_BITFIELD: return "bitfield";
-    case H5T_OPAQUE: return "opaque";
-    case H5T_COMPOUND: return "compound";
-    case H5T_REFERENCE: return "reference";
-    case H5T_ENUM: return "enum";
-    case H5T_VLEN: return "variable-length sequence";
-    case H5T_ARRAY: return "array";
-    default: return "unknown";
+    case H5T_INTEGER:
+      return "integer";
+    case H5T_FLOAT:
+      return "floating-point";
+    case H5T_TIME:
+      return "time";
+    case H5T_STRING:
+      return "string";
+    case H5T_BITFIELD:
+      return "bitfield";
+    case H5T_OPAQUE:
+      return "opaque";
+    case H5T_COMPOUND:
+      return "compound";
+    case H5T_REFERENCE:
+      return "reference";
+    case H5T_ENUM:
+      return "enum";
+    case H5T_VLEN:
+      return "variable-length sequence";
+    case H5T_ARRAY:
+      return "array";
+    default:
+      return "unknown";
   }
 }
 
@@ -259,7 +271,8 @@ Expected<std::vector<std::string>> Hdf5Reader::attribute_names(hid_t object_id,
 Expected<Handle> Hdf5Reader::open_attribute(hid_t object_id, const std::string& object,
                                             const char* name, std::string_view expected) {
   const htri_t exists = H5Aexists(object_id, name);
-  if (exists < 0) return hdf5_failure(file_, object, fmt::format("looking up attribute '{}'", name));
+  if (exists < 0)
+    return hdf5_failure(file_, object, fmt::format("looking up attribute '{}'", name));
   if (exists == 0) {
     return make_error(ErrorCode::kCorrupt, "{}: {}: attribute '{}' is missing; expected {}", file_,
                       object, name, expected);
@@ -292,8 +305,9 @@ Expected<std::string> Hdf5Reader::read_string(hid_t object_id, const std::string
   }
   const H5T_class_t type_class = H5Tget_class(type.get());
   if (type_class != H5T_STRING) {
-    return make_error(ErrorCode::kCorrupt, "{}: {}: attribute '{}' holds {} values; expected a string",
-                      file_, object, name, type_class_name(type_class));
+    return make_error(ErrorCode::kCorrupt,
+                      "{}: {}: attribute '{}' holds {} values; expected a string", file_, object,
+                      name, type_class_name(type_class));
   }
   SHEARREV_ASSIGN_OR_RETURN(const hssize_t n, element_count(space.get(), file_, object, name));
   if (n != 1) {
@@ -348,8 +362,9 @@ Expected<double> Hdf5Reader::read_number(hid_t object_id, const std::string& obj
   }
   const H5T_class_t type_class = H5Tget_class(type.get());
   if (type_class != H5T_INTEGER && type_class != H5T_FLOAT) {
-    return make_error(ErrorCode::kCorrupt, "{}: {}: attribute '{}' holds {} values; expected a number",
-                      file_, object, name, type_class_name(type_class));
+    return make_error(ErrorCode::kCorrupt,
+                      "{}: {}: attribute '{}' holds {} values; expected a number", file_, object,
+                      name, type_class_name(type_class));
   }
   SHEARREV_ASSIGN_OR_RETURN(const hssize_t n, element_count(space.get(), file_, object, name));
   if (n != 1) {
@@ -375,8 +390,8 @@ Expected<Handle> Hdf5Reader::open_child(hid_t parent, const std::string& object,
   if (!child.valid()) return hdf5_failure(file_, path, "opening the object");
   const H5I_type_t type = H5Iget_type(child.get());
   if (type != expected) {
-    const char* found = type == H5I_GROUP     ? "a group"
-                        : type == H5I_DATASET ? "a dataset"
+    const char* found = type == H5I_GROUP      ? "a group"
+                        : type == H5I_DATASET  ? "a dataset"
                         : type == H5I_DATATYPE ? "a named datatype"
                                                : "an unknown object";
     return make_error(ErrorCode::kCorrupt, "{}: {}: is {}; expected {}", file_, path, found,
@@ -412,8 +427,10 @@ Status Hdf5Reader::check_storage(hid_t dataset, const std::string& object, hid_t
   if (type_size == 0) return hdf5_failure(file_, object, "reading the element size");
   if (count == 0) return Status::ok();
   if (count > std::numeric_limits<std::size_t>::max() / 8 / type_size) {
-    return make_error(ErrorCode::kCorrupt, "{}: {}: dataset claims {} values; expected a size that "
-                      "fits in memory", file_, object, count);
+    return make_error(ErrorCode::kCorrupt,
+                      "{}: {}: dataset claims {} values; expected a size that "
+                      "fits in memory",
+                      file_, object, count);
   }
   const std::size_t needed = count * type_size;
   const Handle dcpl(H5Dget_create_plist(dataset), H5Pclose);
@@ -431,12 +448,13 @@ Status Hdf5Reader::check_storage(hid_t dataset, const std::string& object, hid_t
       const haddr_t offset = H5Dget_offset(dataset);
       if (stored != needed || offset == HADDR_UNDEF || offset > file_size_ ||
           needed > file_size_ - offset) {
-        return make_error(ErrorCode::kCorrupt,
-                          "{}: {}: dataset claims {} values ({} bytes) stored at byte offset {}, "
-                          "but the file has {} bytes; expected the data to fit the file",
-                          file_, object, count, needed,
-                          offset == HADDR_UNDEF ? std::string("(undefined)") : std::to_string(offset),
-                          file_size_);
+        return make_error(
+            ErrorCode::kCorrupt,
+            "{}: {}: dataset claims {} values ({} bytes) stored at byte offset {}, "
+            "but the file has {} bytes; expected the data to fit the file",
+            file_, object, count, needed,
+            offset == HADDR_UNDEF ? std::string("(undefined)") : std::to_string(offset),
+            file_size_);
       }
       return Status::ok();
     }
@@ -493,8 +511,9 @@ Expected<Hdf5Reader::ChannelEntry> Hdf5Reader::read_channel_metadata(Handle data
     SHEARREV_ASSIGN_OR_RETURN(const double t0, read_number(id, object, "t0_s"));
     SHEARREV_ASSIGN_OR_RETURN(const double dt, read_number(id, object, "dt_s"));
     if (!std::isfinite(t0)) {
-      return make_error(ErrorCode::kCorrupt, "{}: {}: attribute 't0_s' is {}; expected a finite time [s]",
-                        file_, object, t0);
+      return make_error(ErrorCode::kCorrupt,
+                        "{}: {}: attribute 't0_s' is {}; expected a finite time [s]", file_, object,
+                        t0);
     }
     if (!std::isfinite(dt) || !(dt > 0.0)) {
       return make_error(ErrorCode::kCorrupt,
@@ -520,8 +539,8 @@ Expected<Hdf5Reader::ChannelEntry> Hdf5Reader::read_channel_metadata(Handle data
       H5Sget_simple_extent_dims(space.get(), dims.data(), nullptr);
       shape = fmt::format("{} dimensions ({})", rank, fmt::join(dims, " x "));
     }
-    return make_error(ErrorCode::kCorrupt, "{}: {}: dataset has {}; expected a 1-D dataset",
-                      file_, object, shape);
+    return make_error(ErrorCode::kCorrupt, "{}: {}: dataset has {}; expected a 1-D dataset", file_,
+                      object, shape);
   }
   hsize_t length = 0;
   H5Sget_simple_extent_dims(space.get(), &length, nullptr);
@@ -600,14 +619,16 @@ Expected<Block> Hdf5Reader::read_block(hid_t group, const std::string& object) {
   for (std::size_t k = 0; k < ordered.size(); ++k) {
     const Link& link = *ordered[k].second;
     if (k > 0 && ordered[k].first == ordered[k - 1].first) {
-      return make_error(ErrorCode::kCorrupt, "{}: {}: '{}' and '{}' have the same index; expected "
-                        "one dataset per channel index", file_, object,
-                        ordered[k - 1].second->name, link.name);
+      return make_error(ErrorCode::kCorrupt,
+                        "{}: {}: '{}' and '{}' have the same index; expected "
+                        "one dataset per channel index",
+                        file_, object, ordered[k - 1].second->name, link.name);
     }
     SHEARREV_ASSIGN_OR_RETURN(Handle dataset,
                               open_child(group, object, link, H5I_DATASET, "a channel dataset"));
-    SHEARREV_ASSIGN_OR_RETURN(ChannelEntry entry,
-                              read_channel_metadata(std::move(dataset), child_path(object, link.name)));
+    SHEARREV_ASSIGN_OR_RETURN(
+        ChannelEntry entry,
+        read_channel_metadata(std::move(dataset), child_path(object, link.name)));
     entries.push_back(std::move(entry));
   }
 
@@ -656,8 +677,10 @@ Expected<Dataset> Hdf5Reader::read() {
     file_id_ = Handle(H5Fopen(file_.c_str(), H5F_ACC_RDONLY, fapl.get()), H5Fclose);
     // Read the reason before any other HDF5 call (closing fapl) clears the error stack.
     if (!file_id_.valid()) {
-      return make_error(ErrorCode::kCorrupt, "{}: cannot open as HDF5 ({}); expected an HDF5 "
-                        "file in the {} layout", file_, hdf5_reason(), kLayoutVersion);
+      return make_error(ErrorCode::kCorrupt,
+                        "{}: cannot open as HDF5 ({}); expected an HDF5 "
+                        "file in the {} layout",
+                        file_, hdf5_reason(), kLayoutVersion);
     }
   }
   if (H5Fget_filesize(file_id_.get(), &file_size_) < 0) {
@@ -674,7 +697,8 @@ Expected<Dataset> Hdf5Reader::read() {
                       "the {} layout (other HDF5 layouts are not read)",
                       file_, kLayoutAttribute, kLayoutVersion);
   }
-  SHEARREV_ASSIGN_OR_RETURN(const std::string layout, read_string(root.get(), "/", kLayoutAttribute));
+  SHEARREV_ASSIGN_OR_RETURN(const std::string layout,
+                            read_string(root.get(), "/", kLayoutAttribute));
   if (layout != kLayoutVersion) {
     return make_error(ErrorCode::kUnsupported, "{}: /: attribute '{}' is '{}'; expected '{}'",
                       file_, kLayoutAttribute, layout, kLayoutVersion);
@@ -682,10 +706,11 @@ Expected<Dataset> Hdf5Reader::read() {
   Dataset dataset;
   dataset.format = "hdf5";
   dataset.path = file_;
-  SHEARREV_ASSIGN_OR_RETURN(const std::string origin, read_string(root.get(), "/", kFormatAttribute));
+  SHEARREV_ASSIGN_OR_RETURN(const std::string origin,
+                            read_string(root.get(), "/", kFormatAttribute));
   (void)origin;  // informative only (see the layout above)
-  SHEARREV_RETURN_IF_ERROR(read_common_attributes(root.get(), "/", {kLayoutAttribute, kFormatAttribute},
-                                                  dataset.properties));
+  SHEARREV_RETURN_IF_ERROR(read_common_attributes(
+      root.get(), "/", {kLayoutAttribute, kFormatAttribute}, dataset.properties));
 
   const std::string blocks_object = "/blocks";
   const htri_t has_blocks = H5Lexists(root.get(), kBlocksGroup, H5P_DEFAULT);
@@ -698,8 +723,8 @@ Expected<Dataset> Hdf5Reader::read() {
   const auto blocks_link = std::find_if(root_links.begin(), root_links.end(),
                                         [](const Link& l) { return l.name == kBlocksGroup; });
   SHEARREV_CHECK(blocks_link != root_links.end(), "H5Lexists and H5Literate disagree on /blocks");
-  SHEARREV_ASSIGN_OR_RETURN(const Handle blocks,
-                            open_child(root.get(), "/", *blocks_link, H5I_GROUP, "a group of blocks"));
+  SHEARREV_ASSIGN_OR_RETURN(const Handle blocks, open_child(root.get(), "/", *blocks_link,
+                                                            H5I_GROUP, "a group of blocks"));
   SHEARREV_ASSIGN_OR_RETURN(const auto block_links, links_of(blocks.get(), blocks_object));
   std::vector<std::pair<std::size_t, const Link*>> ordered;
   for (const Link& link : block_links) {
@@ -717,13 +742,15 @@ Expected<Dataset> Hdf5Reader::read() {
   for (std::size_t k = 0; k < ordered.size(); ++k) {
     const Link& link = *ordered[k].second;
     if (k > 0 && ordered[k].first == ordered[k - 1].first) {
-      return make_error(ErrorCode::kCorrupt, "{}: {}: '{}' and '{}' have the same index; expected "
-                        "one group per block index", file_, blocks_object,
-                        ordered[k - 1].second->name, link.name);
+      return make_error(ErrorCode::kCorrupt,
+                        "{}: {}: '{}' and '{}' have the same index; expected "
+                        "one group per block index",
+                        file_, blocks_object, ordered[k - 1].second->name, link.name);
     }
-    SHEARREV_ASSIGN_OR_RETURN(const Handle group,
-                              open_child(blocks.get(), blocks_object, link, H5I_GROUP, "a block group"));
-    SHEARREV_ASSIGN_OR_RETURN(Block block, read_block(group.get(), child_path(blocks_object, link.name)));
+    SHEARREV_ASSIGN_OR_RETURN(const Handle group, open_child(blocks.get(), blocks_object, link,
+                                                             H5I_GROUP, "a block group"));
+    SHEARREV_ASSIGN_OR_RETURN(Block block,
+                              read_block(group.get(), child_path(blocks_object, link.name)));
     dataset.blocks.push_back(std::move(block));
   }
   return dataset;
@@ -798,8 +825,8 @@ Status Hdf5Writer::init_types() {
 
 Status Hdf5Writer::write_string(hid_t object_id, const std::string& object, const std::string& name,
                                 const std::string& value) {
-  const Handle attribute(H5Acreate2(object_id, name.c_str(), string_type_.get(), scalar_space_.get(),
-                                    attribute_cpl_.get(), H5P_DEFAULT),
+  const Handle attribute(H5Acreate2(object_id, name.c_str(), string_type_.get(),
+                                    scalar_space_.get(), attribute_cpl_.get(), H5P_DEFAULT),
                          H5Aclose);
   const char* text = value.c_str();
   if (!attribute.valid() || H5Awrite(attribute.get(), string_type_.get(), &text) < 0) {
@@ -864,7 +891,8 @@ Status Hdf5Writer::write_channel(hid_t block_group, const std::string& block_obj
     SHEARREV_RETURN_IF_ERROR(write_number(dataset.get(), object, "dt_s", channel.time_base->dt_s));
   }
   if (!channel.time_channel.empty()) {
-    SHEARREV_RETURN_IF_ERROR(write_string(dataset.get(), object, "time_channel", channel.time_channel));
+    SHEARREV_RETURN_IF_ERROR(
+        write_string(dataset.get(), object, "time_channel", channel.time_channel));
   }
   return write_properties(dataset.get(), object, channel.properties);
 }
@@ -883,18 +911,20 @@ Status Hdf5Writer::write(const Dataset& dataset, const fs::path& temporary) {
   {
     const Handle root(H5Gopen2(file.get(), "/", H5P_DEFAULT), H5Gclose);
     if (!root.valid()) return hdf5_failure(file_, "/", "opening the root group", ErrorCode::kIo);
-    SHEARREV_RETURN_IF_ERROR(write_string(root.get(), "/", kLayoutAttribute, std::string(kLayoutVersion)));
+    SHEARREV_RETURN_IF_ERROR(
+        write_string(root.get(), "/", kLayoutAttribute, std::string(kLayoutVersion)));
     SHEARREV_RETURN_IF_ERROR(write_string(root.get(), "/", kFormatAttribute, dataset.format));
     SHEARREV_RETURN_IF_ERROR(write_properties(root.get(), "/", dataset.properties));
     const Handle blocks(H5Gcreate2(root.get(), kBlocksGroup, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
                         H5Gclose);
-    if (!blocks.valid()) return hdf5_failure(file_, "/blocks", "creating the group", ErrorCode::kIo);
+    if (!blocks.valid())
+      return hdf5_failure(file_, "/blocks", "creating the group", ErrorCode::kIo);
     for (std::size_t b = 0; b < dataset.blocks.size(); ++b) {
       const Block& block = dataset.blocks[b];
       const std::string name = padded_index(b, dataset.blocks.size());
       const std::string object = "/blocks/" + name;
-      const Handle group(H5Gcreate2(blocks.get(), name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT),
-                         H5Gclose);
+      const Handle group(
+          H5Gcreate2(blocks.get(), name.c_str(), H5P_DEFAULT, gcpl.get(), H5P_DEFAULT), H5Gclose);
       if (!group.valid()) return hdf5_failure(file_, object, "creating the group", ErrorCode::kIo);
       SHEARREV_RETURN_IF_ERROR(write_string(group.get(), object, "name", block.name));
       SHEARREV_RETURN_IF_ERROR(write_properties(group.get(), object, block.properties));

@@ -66,8 +66,8 @@ void split_tag(std::string_view line, char separator, std::string_view& key,
   }
   key = detail::trim(line.substr(0, at));
   value = line.substr(at + 1);
-  while (!value.empty() && (value.back() == separator || value.back() == ' ' ||
-                            value.back() == '\t')) {
+  while (!value.empty() &&
+         (value.back() == separator || value.back() == ' ' || value.back() == '\t')) {
     value.remove_suffix(1);
   }
   value = detail::trim(value);
@@ -94,7 +94,7 @@ std::string x_unit_for(std::string_view dimension) {
 }
 
 struct ColumnState {
-  std::size_t count = 0;           // non-empty values so far (the column has no gaps)
+  std::size_t count = 0;  // non-empty values so far (the column has no gaps)
   bool decode = false;
   std::vector<double> samples;
 };
@@ -126,7 +126,8 @@ Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
   }
   constexpr std::string_view kMagic = "LabVIEW Measurement";
   if (detail::trim(line).substr(0, kMagic.size()) != kMagic) {
-    return make_error(ErrorCode::kParse, "{}:{}: '{}'; expected 'LabVIEW Measurement' on the first "
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: '{}'; expected 'LabVIEW Measurement' on the first "
                       "line of an LVM file",
                       file_name, lines.line_number(), detail::printable(detail::trim(line)));
   }
@@ -435,12 +436,13 @@ Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
     total_rows += rows;
     if (comments > 0) block.properties.set("comment_rows", std::to_string(comments));
     if (comments_truncated) {
-      block.properties.set("comments_truncated",
-                           fmt::format("only the first {} comments are kept", kMaxCommentProperties));
+      block.properties.set("comments_truncated", fmt::format("only the first {} comments are kept",
+                                                             kMaxCommentProperties));
     }
 
     // Channels.
-    auto per_channel = [&](std::string_view tag, std::size_t k) -> std::pair<std::string, std::size_t> {
+    auto per_channel = [&](std::string_view tag,
+                           std::size_t k) -> std::pair<std::string, std::size_t> {
       for (std::size_t t = 0; t < header.per_channel.size(); ++t) {
         if (header.per_channel[t].first != tag) continue;
         const auto& values = header.per_channel[t].second;
@@ -449,14 +451,15 @@ Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
       }
       return {std::string(), 0};
     };
-    auto header_number = [&](std::string_view tag, std::size_t k) -> Expected<std::optional<double>> {
+    auto header_number = [&](std::string_view tag,
+                             std::size_t k) -> Expected<std::optional<double>> {
       const auto [value, at_line] = per_channel(tag, k);
       if (value.empty()) return std::optional<double>();
       double number = 0.0;
       const NumberStatus status = detail::parse_number(value, decimal_comma, number);
       if (status != NumberStatus::kOk) {
-        return make_error(ErrorCode::kParse, "{}:{}: {} of channel {} ('{}'): '{}' is {}", file_name,
-                          at_line, tag, k + 1, names[nx + k], detail::printable(value),
+        return make_error(ErrorCode::kParse, "{}:{}: {} of channel {} ('{}'): '{}' is {}",
+                          file_name, at_line, tag, k + 1, names[nx + k], detail::printable(value),
                           detail::describe(status));
       }
       return std::optional<double>(number);

@@ -9,10 +9,14 @@ namespace fs = std::filesystem;
 
 std::string_view format_name(Format format) {
   switch (format) {
-    case Format::kDelimited: return "csv";
-    case Format::kLvm: return "lvm";
-    case Format::kTdms: return "tdms";
-    case Format::kHdf5: return "hdf5";
+    case Format::kDelimited:
+      return "csv";
+    case Format::kLvm:
+      return "lvm";
+    case Format::kTdms:
+      return "tdms";
+    case Format::kHdf5:
+      return "hdf5";
   }
   return "unknown";
 }
@@ -28,7 +32,8 @@ std::string lower_extension(const fs::path& path) {
 
 Expected<Format> detect_format(const fs::path& path) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) return make_error(ErrorCode::kNotFound, "{}: no such file", path.string());
+  if (!fs::exists(path, ec))
+    return make_error(ErrorCode::kNotFound, "{}: no such file", path.string());
   if (fs::is_directory(path, ec)) {
     return make_error(ErrorCode::kIo, "{}: is a directory, expected a data file", path.string());
   }
@@ -52,10 +57,14 @@ Expected<Format> detect_format(const fs::path& path) {
 Expected<Dataset> read_any(const fs::path& path, const ReadOptions& options) {
   SHEARREV_ASSIGN_OR_RETURN(const Format format, detect_format(path));
   switch (format) {
-    case Format::kDelimited: return read_delimited(path, options);
-    case Format::kLvm: return read_lvm(path, options);
-    case Format::kTdms: return read_tdms(path, options);
-    case Format::kHdf5: return read_hdf5(path, options);
+    case Format::kDelimited:
+      return read_delimited(path, options);
+    case Format::kLvm:
+      return read_lvm(path, options);
+    case Format::kTdms:
+      return read_tdms(path, options);
+    case Format::kHdf5:
+      return read_hdf5(path, options);
   }
   return make_error(ErrorCode::kUnsupported, "{}: unknown format", path.string());
 }

@@ -52,8 +52,8 @@ enum class Format { kDelimited, kLvm, kTdms, kHdf5 };
                                           const ReadOptions& options = {});
 
 struct TdmsWriteOptions {
-  bool big_endian = false;       ///< set kTocBigEndian and write numbers big-endian
-  bool interleaved = false;      ///< interleaved raw data instead of contiguous
+  bool big_endian = false;          ///< set kTocBigEndian and write numbers big-endian
+  bool interleaved = false;         ///< interleaved raw data instead of contiguous
   std::size_t segment_samples = 0;  ///< samples per channel per segment; 0 = one segment
 };
 /// Writes blocks as TDMS groups, channels as f64 channels with wf_start_time/wf_increment.

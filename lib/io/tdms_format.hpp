@@ -8,6 +8,8 @@
 /// 0x00001369 for the digital line scaler, real files carry 0x0000126A).
 ///
 /// Hand-written because Debian ships no TDMS library (NI's own libtdms is not packaged).
+#include <fmt/format.h>
+
 #include <bit>
 #include <cstddef>
 #include <cstdint>
@@ -15,8 +17,6 @@
 #include <optional>
 #include <string>
 #include <string_view>
-
-#include <fmt/format.h>
 
 namespace shearrev::io::tdms_detail {
 
@@ -74,41 +74,81 @@ enum TdsType : std::uint32_t {
 /// and for types whose size this code does not know (extended, fixed point, void, unknown).
 [[nodiscard]] constexpr std::size_t tds_type_size(std::uint32_t type) {
   switch (type) {
-    case kTdsI8: case kTdsU8: case kTdsBool: return 1;
-    case kTdsI16: case kTdsU16: return 2;
-    case kTdsI32: case kTdsU32: case kTdsF32: case kTdsF32Unit: return 4;
-    case kTdsI64: case kTdsU64: case kTdsF64: case kTdsF64Unit: case kTdsComplexF32: return 8;
-    case kTdsTimeStamp: case kTdsComplexF64: return 16;
-    default: return 0;
+    case kTdsI8:
+    case kTdsU8:
+    case kTdsBool:
+      return 1;
+    case kTdsI16:
+    case kTdsU16:
+      return 2;
+    case kTdsI32:
+    case kTdsU32:
+    case kTdsF32:
+    case kTdsF32Unit:
+      return 4;
+    case kTdsI64:
+    case kTdsU64:
+    case kTdsF64:
+    case kTdsF64Unit:
+    case kTdsComplexF32:
+      return 8;
+    case kTdsTimeStamp:
+    case kTdsComplexF64:
+      return 16;
+    default:
+      return 0;
   }
 }
 
 /// Short name of a type for properties and error messages ("f64", "i16", "string" ...).
 [[nodiscard]] inline std::string tds_type_name(std::uint32_t type) {
   switch (type) {
-    case kTdsVoid: return "void";
-    case kTdsI8: return "i8";
-    case kTdsI16: return "i16";
-    case kTdsI32: return "i32";
-    case kTdsI64: return "i64";
-    case kTdsU8: return "u8";
-    case kTdsU16: return "u16";
-    case kTdsU32: return "u32";
-    case kTdsU64: return "u64";
-    case kTdsF32: return "f32";
-    case kTdsF64: return "f64";
-    case kTdsExtended: return "extended float (f128)";
-    case kTdsF32Unit: return "f32 with unit";
-    case kTdsF64Unit: return "f64 with unit";
-    case kTdsExtendedUnit: return "extended float with unit";
-    case kTdsString: return "string";
-    case kTdsBool: return "bool";
-    case kTdsTimeStamp: return "timestamp";
-    case kTdsFixedPoint: return "fixed point";
-    case kTdsComplexF32: return "complex64";
-    case kTdsComplexF64: return "complex128";
-    case kTdsDaqmxRaw: return "daqmx";
-    default: return fmt::format("unknown type 0x{:08X}", type);
+    case kTdsVoid:
+      return "void";
+    case kTdsI8:
+      return "i8";
+    case kTdsI16:
+      return "i16";
+    case kTdsI32:
+      return "i32";
+    case kTdsI64:
+      return "i64";
+    case kTdsU8:
+      return "u8";
+    case kTdsU16:
+      return "u16";
+    case kTdsU32:
+      return "u32";
+    case kTdsU64:
+      return "u64";
+    case kTdsF32:
+      return "f32";
+    case kTdsF64:
+      return "f64";
+    case kTdsExtended:
+      return "extended float (f128)";
+    case kTdsF32Unit:
+      return "f32 with unit";
+    case kTdsF64Unit:
+      return "f64 with unit";
+    case kTdsExtendedUnit:
+      return "extended float with unit";
+    case kTdsString:
+      return "string";
+    case kTdsBool:
+      return "bool";
+    case kTdsTimeStamp:
+      return "timestamp";
+    case kTdsFixedPoint:
+      return "fixed point";
+    case kTdsComplexF32:
+      return "complex64";
+    case kTdsComplexF64:
+      return "complex128";
+    case kTdsDaqmxRaw:
+      return "daqmx";
+    default:
+      return fmt::format("unknown type 0x{:08X}", type);
   }
 }
 
@@ -116,29 +156,42 @@ enum TdsType : std::uint32_t {
 /// tdsDataType equivalent of a DAQmx scaler type code; nullopt when unknown.
 [[nodiscard]] constexpr std::optional<std::uint32_t> daqmx_scaler_type(std::uint32_t code) {
   switch (code) {
-    case 0: return kTdsU8;
-    case 1: return kTdsI8;
-    case 2: return kTdsU16;
-    case 3: return kTdsI16;
-    case 4: return kTdsU32;
-    case 5: return kTdsI32;
-    case 6: return kTdsU64;
-    case 7: return kTdsI64;
-    case 8: return kTdsF32;
-    case 9: return kTdsF64;
-    case 0xFFFFFFFF: return kTdsTimeStamp;
-    default: return std::nullopt;
+    case 0:
+      return kTdsU8;
+    case 1:
+      return kTdsI8;
+    case 2:
+      return kTdsU16;
+    case 3:
+      return kTdsI16;
+    case 4:
+      return kTdsU32;
+    case 5:
+      return kTdsI32;
+    case 6:
+      return kTdsU64;
+    case 7:
+      return kTdsI64;
+    case 8:
+      return kTdsF32;
+    case 9:
+      return kTdsF64;
+    case 0xFFFFFFFF:
+      return kTdsTimeStamp;
+    default:
+      return std::nullopt;
   }
 }
-inline constexpr std::size_t kDaqmxFormatScalerBytes = 20;  ///< 5 x u32
+inline constexpr std::size_t kDaqmxFormatScalerBytes = 20;   ///< 5 x u32
 inline constexpr std::size_t kDaqmxDigitalScalerBytes = 17;  ///< 4 x u32 + u8 sample format
 
 // --- byte order --------------------------------------------------------------------------------
 template <typename T>
 [[nodiscard]] inline T load(const unsigned char* p, bool big_endian) {
-  using U = std::conditional_t<sizeof(T) == 1, std::uint8_t,
-            std::conditional_t<sizeof(T) == 2, std::uint16_t,
-            std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
+  using U = std::conditional_t<
+      sizeof(T) == 1, std::uint8_t,
+      std::conditional_t<sizeof(T) == 2, std::uint16_t,
+                         std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
   static_assert(sizeof(T) == sizeof(U));
   U u;
   std::memcpy(&u, p, sizeof u);
@@ -157,9 +210,10 @@ template <typename T>
 
 template <typename T>
 inline void store(unsigned char* p, T value, bool big_endian) {
-  using U = std::conditional_t<sizeof(T) == 1, std::uint8_t,
-            std::conditional_t<sizeof(T) == 2, std::uint16_t,
-            std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
+  using U = std::conditional_t<
+      sizeof(T) == 1, std::uint8_t,
+      std::conditional_t<sizeof(T) == 2, std::uint16_t,
+                         std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
   U u = std::bit_cast<U>(value);
   const bool swap = big_endian != (std::endian::native == std::endian::big);
   if constexpr (sizeof(U) > 1) {
@@ -239,8 +293,7 @@ inline constexpr std::int64_t kDays1904To1970 = -days_from_civil(1904, 1, 1);  /
     days -= 1;
   }
   const detail::Civil c = detail::civil_from_days(days - detail::kDays1904To1970);
-  const auto micro =
-      static_cast<std::uint64_t>((detail::Uint128{t.fractions} * 1000000u) >> 64);
+  const auto micro = static_cast<std::uint64_t>((detail::Uint128{t.fractions} * 1000000u) >> 64);
   return fmt::format("{:04}-{:02}-{:02}T{:02}:{:02}:{:02}.{:06}Z", c.year, c.month, c.day,
                      second_of_day / 3600, (second_of_day / 60) % 60, second_of_day % 60, micro);
 }
@@ -259,8 +312,8 @@ inline constexpr std::int64_t kDays1904To1970 = -days_from_civil(1904, 1, 1);  /
   };
   unsigned y = 0, mo = 0, d = 0, h = 0, mi = 0, sec = 0;
   if (s.size() < 20 || !digits(0, 4, y) || s[4] != '-' || !digits(5, 2, mo) || s[7] != '-' ||
-      !digits(8, 2, d) || s[10] != 'T' || !digits(11, 2, h) || s[13] != ':' ||
-      !digits(14, 2, mi) || s[16] != ':' || !digits(17, 2, sec)) {
+      !digits(8, 2, d) || s[10] != 'T' || !digits(11, 2, h) || s[13] != ':' || !digits(14, 2, mi) ||
+      s[16] != ':' || !digits(17, 2, sec)) {
     return std::nullopt;
   }
   if (mo < 1 || mo > 12 || d < 1 || d > 31 || h > 23 || mi > 59 || sec > 60) return std::nullopt;

@@ -62,8 +62,8 @@
 
 #include "core/atomic_file.hpp"
 #include "core/check.hpp"
-#include "io/readers.hpp"
 #include "io/mapped_file.hpp"
+#include "io/readers.hpp"
 #include "io/tdms_format.hpp"
 
 namespace shearrev::io {
@@ -103,7 +103,9 @@ std::optional<std::int64_t> parse_integer(std::string_view s) {
   return std::nullopt;
 }
 
-bool checked_add(std::uint64_t& acc, std::uint64_t v) { return !__builtin_add_overflow(acc, v, &acc); }
+bool checked_add(std::uint64_t& acc, std::uint64_t v) {
+  return !__builtin_add_overflow(acc, v, &acc);
+}
 
 /// Sizes `v` to `n` zeros. Large buffers are advised to use transparent huge pages first (as
 /// numpy does for arrays of 4 MB and more): the first touch of 160 MB of fresh memory then
@@ -178,7 +180,7 @@ struct ScaleStep {
 };
 struct ScaleChain {
   std::optional<std::uint32_t> daqmx_scale_id;  ///< the DAQmx scaler the chain starts from
-  std::vector<ScaleStep> steps;                  ///< in the order they are applied
+  std::vector<ScaleStep> steps;                 ///< in the order they are applied
   bool applies = false;
 };
 
@@ -243,13 +245,13 @@ class Cursor {
 
 /// One segment's data layout, as both passes see it.
 struct SegmentData {
-  std::size_t lead_in = 0;     ///< byte offset of the lead-in (for messages)
-  std::size_t begin = 0;       ///< first byte of raw data
-  std::uint64_t size = 0;      ///< bytes of raw data
+  std::size_t lead_in = 0;  ///< byte offset of the lead-in (for messages)
+  std::size_t begin = 0;    ///< first byte of raw data
+  std::uint64_t size = 0;   ///< bytes of raw data
   bool big_endian = false;
   bool interleaved = false;
   bool daqmx = false;
-  bool incomplete = false;  ///< next-segment offset was 0xFFFFFFFFFFFFFFFF
+  bool incomplete = false;           ///< next-segment offset was 0xFFFFFFFFFFFFFFFF
   std::vector<std::size_t> entries;  ///< list_ positions of the objects with data, in order
   std::uint64_t chunk_bytes = 0;
   // DAQmx buffers: rows per chunk and row width, and where each starts within a chunk.
@@ -268,9 +270,10 @@ struct Piece {
 
 /// Unsigned integer of the same size as T.
 template <typename T>
-using Bits = std::conditional_t<sizeof(T) == 1, std::uint8_t,
-             std::conditional_t<sizeof(T) == 2, std::uint16_t,
-             std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
+using Bits = std::conditional_t<
+    sizeof(T) == 1, std::uint8_t,
+    std::conditional_t<sizeof(T) == 2, std::uint16_t,
+                       std::conditional_t<sizeof(T) == 4, std::uint32_t, std::uint64_t>>>;
 
 template <typename U>
 inline U byte_swap(U u) {
@@ -294,8 +297,8 @@ void convert_loop(const unsigned char* src, std::size_t stride, std::uint64_t n,
 }
 
 template <typename T>
-void convert_values(const unsigned char* src, std::size_t stride, std::uint64_t n,
-                    bool big_endian, double* out) {
+void convert_values(const unsigned char* src, std::size_t stride, std::uint64_t n, bool big_endian,
+                    double* out) {
   const bool swap = big_endian != (std::endian::native == std::endian::big);
   if constexpr (std::is_same_v<T, double>) {
     if (stride == sizeof(double) && !swap) {
@@ -336,8 +339,9 @@ class Parser {
  private:
   template <typename... Args>
   Error corrupt(std::size_t offset, fmt::format_string<Args...> format, Args&&... args) const {
-    return Error{ErrorCode::kCorrupt, fmt::format("{}: byte {}: {}", file_, offset,
-                                                  fmt::format(format, std::forward<Args>(args)...))};
+    return Error{ErrorCode::kCorrupt,
+                 fmt::format("{}: byte {}: {}", file_, offset,
+                             fmt::format(format, std::forward<Args>(args)...))};
   }
   template <typename... Args>
   Error unsupported(std::size_t offset, fmt::format_string<Args...> format, Args&&... args) const {
@@ -372,12 +376,13 @@ class Parser {
     while (offset < bytes_.size()) {
       const std::size_t left = bytes_.size() - offset;
       if (left < kLeadInSize) {
-        return corrupt(offset, "truncated lead-in: {} bytes left, expected a {}-byte lead-in",
-                       left, kLeadInSize);
+        return corrupt(offset, "truncated lead-in: {} bytes left, expected a {}-byte lead-in", left,
+                       kLeadInSize);
       }
       const std::string_view tag = bytes_.substr(offset, 4);
       if (tag != kSegmentTag) {
-        return corrupt(offset, "expected segment tag 'TDSm', found bytes {:02X} {:02X} {:02X} {:02X}",
+        return corrupt(offset,
+                       "expected segment tag 'TDSm', found bytes {:02X} {:02X} {:02X} {:02X}",
                        static_cast<unsigned char>(tag[0]), static_cast<unsigned char>(tag[1]),
                        static_cast<unsigned char>(tag[2]), static_cast<unsigned char>(tag[3]));
       }
@@ -439,7 +444,8 @@ class Parser {
       list_.clear();
     }
     const std::size_t count_at = c.pos();
-    SHEARREV_ASSIGN_OR_RETURN(const std::uint32_t n_objects, read<std::uint32_t>(c, "object count"));
+    SHEARREV_ASSIGN_OR_RETURN(const std::uint32_t n_objects,
+                              read<std::uint32_t>(c, "object count"));
     // Each object takes at least a path length, a raw data index and a property count.
     if (n_objects > c.remaining() / 12) {
       return corrupt(count_at, "object count {} cannot fit in the {} bytes of metadata left",
@@ -515,7 +521,8 @@ class Parser {
       SHEARREV_ASSIGN_OR_RETURN(const std::uint32_t dimension,
                                 read<std::uint32_t>(c, "DAQmx array dimension"));
       if (dimension != 1) {
-        return corrupt(dim_at, "DAQmx array dimension of {} is {}, expected 1", obj.path, dimension);
+        return corrupt(dim_at, "DAQmx array dimension of {} is {}, expected 1", obj.path,
+                       dimension);
       }
       SHEARREV_ASSIGN_OR_RETURN(index.count, read<std::uint64_t>(c, "DAQmx chunk size"));
       const std::size_t n_at = c.pos();
@@ -523,7 +530,8 @@ class Parser {
                                 read<std::uint32_t>(c, "DAQmx scaler count"));
       const std::size_t scaler_bytes = digital ? kDaqmxDigitalScalerBytes : kDaqmxFormatScalerBytes;
       if (n_scalers > c.remaining() / scaler_bytes) {
-        return corrupt(n_at, "DAQmx scaler count {} of {} cannot fit in the {} bytes of metadata left",
+        return corrupt(n_at,
+                       "DAQmx scaler count {} of {} cannot fit in the {} bytes of metadata left",
                        n_scalers, obj.path, c.remaining());
       }
       index.scalers.reserve(n_scalers);
@@ -575,7 +583,8 @@ class Parser {
     // Ordinary index: `header` is the index length; like npTDMS we do not rely on it.
     SHEARREV_ASSIGN_OR_RETURN(index.type, read<std::uint32_t>(c, "raw data type"));
     const std::size_t dim_at = c.pos();
-    SHEARREV_ASSIGN_OR_RETURN(const std::uint32_t dimension, read<std::uint32_t>(c, "array dimension"));
+    SHEARREV_ASSIGN_OR_RETURN(const std::uint32_t dimension,
+                              read<std::uint32_t>(c, "array dimension"));
     if (dimension != 1) {
       return corrupt(dim_at, "array dimension of {} is {}, expected 1", obj.path, dimension);
     }
@@ -609,15 +618,17 @@ class Parser {
     SHEARREV_ASSIGN_OR_RETURN(const std::uint32_t n, read<std::uint32_t>(c, "property count"));
     // Each property takes at least a name length, a type and one byte of value.
     if (n > c.remaining() / 9) {
-      return corrupt(count_at, "property count {} of {} cannot fit in the {} bytes of metadata left",
-                     n, obj.path, c.remaining());
+      return corrupt(count_at,
+                     "property count {} of {} cannot fit in the {} bytes of metadata left", n,
+                     obj.path, c.remaining());
     }
     for (std::uint32_t i = 0; i < n; ++i) {
       const std::size_t at = c.pos();
       SHEARREV_ASSIGN_OR_RETURN(const std::string_view name, read_string(c, "property name"));
       const std::size_t type_at = c.pos();
       SHEARREV_ASSIGN_OR_RETURN(const std::uint32_t type, read<std::uint32_t>(c, "property type"));
-      SHEARREV_ASSIGN_OR_RETURN(std::string value, read_property_value(c, type, obj, name, type_at));
+      SHEARREV_ASSIGN_OR_RETURN(std::string value,
+                                read_property_value(c, type, obj, name, type_at));
       if (!decode && !obj.properties.set(std::string(name), std::move(value))) {
         return unsupported(at, "{} has more than {} properties", obj.path, kMaxPropertiesPerObject);
       }
@@ -638,18 +649,32 @@ class Parser {
     }
     if (!c.has(size)) return truncated_metadata(c, size, "property value");
     switch (type) {
-      case kTdsI8: return fmt::format("{}", c.take<std::int8_t>());
-      case kTdsI16: return fmt::format("{}", c.take<std::int16_t>());
-      case kTdsI32: return fmt::format("{}", c.take<std::int32_t>());
-      case kTdsI64: return fmt::format("{}", c.take<std::int64_t>());
-      case kTdsU8: return fmt::format("{}", c.take<std::uint8_t>());
-      case kTdsU16: return fmt::format("{}", c.take<std::uint16_t>());
-      case kTdsU32: return fmt::format("{}", c.take<std::uint32_t>());
-      case kTdsU64: return fmt::format("{}", c.take<std::uint64_t>());
-      case kTdsF32: case kTdsF32Unit: return fmt::format("{}", c.take<float>());
-      case kTdsF64: case kTdsF64Unit: return fmt::format("{}", c.take<double>());
-      case kTdsBool: return std::string(c.take<std::uint8_t>() != 0 ? "true" : "false");
-      case kTdsTimeStamp: return timestamp_to_iso8601(c.take_timestamp());
+      case kTdsI8:
+        return fmt::format("{}", c.take<std::int8_t>());
+      case kTdsI16:
+        return fmt::format("{}", c.take<std::int16_t>());
+      case kTdsI32:
+        return fmt::format("{}", c.take<std::int32_t>());
+      case kTdsI64:
+        return fmt::format("{}", c.take<std::int64_t>());
+      case kTdsU8:
+        return fmt::format("{}", c.take<std::uint8_t>());
+      case kTdsU16:
+        return fmt::format("{}", c.take<std::uint16_t>());
+      case kTdsU32:
+        return fmt::format("{}", c.take<std::uint32_t>());
+      case kTdsU64:
+        return fmt::format("{}", c.take<std::uint64_t>());
+      case kTdsF32:
+      case kTdsF32Unit:
+        return fmt::format("{}", c.take<float>());
+      case kTdsF64:
+      case kTdsF64Unit:
+        return fmt::format("{}", c.take<double>());
+      case kTdsBool:
+        return std::string(c.take<std::uint8_t>() != 0 ? "true" : "false");
+      case kTdsTimeStamp:
+        return timestamp_to_iso8601(c.take_timestamp());
       case kTdsComplexF32: {
         const float re = c.take<float>();
         const float im = c.take<float>();
@@ -660,7 +685,8 @@ class Parser {
         const double im = c.take<double>();
         return fmt::format("{}{:+}i", re, im);
       }
-      default: break;
+      default:
+        break;
     }
     return unsupported(at, "property '{}' of {} has type {}, which shearrev cannot read", name,
                        obj.path, tds_type_name(type));
@@ -707,7 +733,8 @@ class Parser {
       for (std::size_t b = 0; b < seg.buffer_rows.size(); ++b) {
         seg.buffer_offsets.push_back(offset);
         std::uint64_t bytes = 0;
-        if (__builtin_mul_overflow(seg.buffer_rows[b], std::uint64_t{seg.buffer_widths[b]}, &bytes) ||
+        if (__builtin_mul_overflow(seg.buffer_rows[b], std::uint64_t{seg.buffer_widths[b]},
+                                   &bytes) ||
             !checked_add(offset, bytes)) {
           return corrupt(seg.lead_in, "DAQmx chunk size overflows a 64-bit size");
         }
@@ -788,8 +815,8 @@ class Parser {
     }
     for (std::size_t k = 0; k < seg.entries.size(); ++k) {
       const RawIndex& index = list_[seg.entries[k]].index;
-      counts[k] = static_cast<std::uint64_t>(detail::Uint128{index.count} * remainder /
-                                             seg.chunk_bytes);
+      counts[k] =
+          static_cast<std::uint64_t>(detail::Uint128{index.count} * remainder / seg.chunk_bytes);
     }
     return counts;
   }
@@ -914,8 +941,9 @@ class Parser {
           if (s.scale_id == *obj.scaling.daqmx_scale_id) scaler = &s;
         }
         if (scaler == nullptr) {
-          return corrupt(seg.lead_in, "{} has no DAQmx scaler with scale id {}, which its NI_Scale "
-                                      "properties refer to",
+          return corrupt(seg.lead_in,
+                         "{} has no DAQmx scaler with scale id {}, which its NI_Scale "
+                         "properties refer to",
                          obj.path, *obj.scaling.daqmx_scale_id);
         }
       }
@@ -926,32 +954,57 @@ class Parser {
     }
     const bool be = seg.big_endian;
     switch (type) {
-      case kTdsI8: convert_values<std::int8_t>(src, stride, p.n, be, out); break;
-      case kTdsI16: convert_values<std::int16_t>(src, stride, p.n, be, out); break;
-      case kTdsI32: convert_values<std::int32_t>(src, stride, p.n, be, out); break;
-      case kTdsI64: convert_values<std::int64_t>(src, stride, p.n, be, out); break;
-      case kTdsU8: case kTdsBool: convert_values<std::uint8_t>(src, stride, p.n, be, out); break;
-      case kTdsU16: convert_values<std::uint16_t>(src, stride, p.n, be, out); break;
-      case kTdsU32: convert_values<std::uint32_t>(src, stride, p.n, be, out); break;
-      case kTdsU64: convert_values<std::uint64_t>(src, stride, p.n, be, out); break;
-      case kTdsF32: case kTdsF32Unit: convert_values<float>(src, stride, p.n, be, out); break;
-      case kTdsF64: case kTdsF64Unit: convert_values<double>(src, stride, p.n, be, out); break;
+      case kTdsI8:
+        convert_values<std::int8_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsI16:
+        convert_values<std::int16_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsI32:
+        convert_values<std::int32_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsI64:
+        convert_values<std::int64_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsU8:
+      case kTdsBool:
+        convert_values<std::uint8_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsU16:
+        convert_values<std::uint16_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsU32:
+        convert_values<std::uint32_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsU64:
+        convert_values<std::uint64_t>(src, stride, p.n, be, out);
+        break;
+      case kTdsF32:
+      case kTdsF32Unit:
+        convert_values<float>(src, stride, p.n, be, out);
+        break;
+      case kTdsF64:
+      case kTdsF64Unit:
+        convert_values<double>(src, stride, p.n, be, out);
+        break;
       case kTdsTimeStamp:
         for (std::uint64_t i = 0; i < p.n; ++i) {
           const Timestamp t = load_timestamp(src + i * stride, be);
           if (!obj.origin) obj.origin = t;
           std::int64_t ds = 0;
-          const double whole = __builtin_sub_overflow(t.seconds, obj.origin->seconds, &ds)
-                                   ? static_cast<double>(t.seconds) -
-                                         static_cast<double>(obj.origin->seconds)
-                                   : static_cast<double>(ds);
-          out[i] = whole + (static_cast<double>(t.fractions) -
-                            static_cast<double>(obj.origin->fractions)) * 0x1p-64;
+          const double whole =
+              __builtin_sub_overflow(t.seconds, obj.origin->seconds, &ds)
+                  ? static_cast<double>(t.seconds) - static_cast<double>(obj.origin->seconds)
+                  : static_cast<double>(ds);
+          out[i] = whole +
+                   (static_cast<double>(t.fractions) - static_cast<double>(obj.origin->fractions)) *
+                       0x1p-64;
         }
         break;
       default:
-        return unsupported(seg.lead_in, "channel {} has raw data of type {}, which shearrev cannot "
-                                        "decode",
+        return unsupported(seg.lead_in,
+                           "channel {} has raw data of type {}, which shearrev cannot "
+                           "decode",
                            obj.path, tds_type_name(type));
     }
     if (type == kTdsBool) {
@@ -1063,7 +1116,8 @@ class Parser {
         std::int64_t index = 0;
         const char* begin = k.data() + 9;
         auto [ptr, ec] = std::from_chars(begin, k.data() + k.size(), index);
-        if (ec == std::errc() && std::string_view(ptr, k.data() + k.size() - ptr) == "]_Scale_Type") {
+        if (ec == std::errc() &&
+            std::string_view(ptr, k.data() + k.size() - ptr) == "]_Scale_Type") {
           n_scales = std::max(n_scales, index + 1);
         }
       }
@@ -1076,14 +1130,16 @@ class Parser {
     std::int64_t current = n_scales - 1;
     while (current != kRaw && current != -1) {
       if (current < 0 || current >= n_scales) {
-        return make_error(ErrorCode::kCorrupt, "{}: channel {}: NI_Scale input source {} is not a "
-                                               "scale index below {}",
+        return make_error(ErrorCode::kCorrupt,
+                          "{}: channel {}: NI_Scale input source {} is not a "
+                          "scale index below {}",
                           file_, obj.path, current, n_scales);
       }
       if (visited.size() >= kMaxScales ||
           std::find(visited.begin(), visited.end(), current) != visited.end()) {
         return make_error(ErrorCode::kCorrupt,
-                          "{}: channel {}: the NI_Scale input sources form a loop", file_, obj.path);
+                          "{}: channel {}: the NI_Scale input sources form a loop", file_,
+                          obj.path);
       }
       visited.push_back(current);
       const std::string prefix = fmt::format("NI_Scale[{}]_", current);
@@ -1219,7 +1275,6 @@ Expected<Dataset> parse_tdms(std::string_view bytes, std::string_view file_name,
                              const ReadOptions& options) {
   return Parser(bytes, file_name, options).run();
 }
-
 
 Expected<Dataset> read_tdms(const std::filesystem::path& path, const ReadOptions& options) {
   // Large files are mapped rather than copied (see mapped_file.hpp).

@@ -228,8 +228,7 @@ Status write_segments(std::FILE* f, const std::filesystem::path& target, const D
   }
   const std::size_t per_segment =
       options.segment_samples == 0 ? std::max<std::size_t>(longest, 1) : options.segment_samples;
-  const std::size_t n_segments =
-      longest == 0 ? 1 : (longest + per_segment - 1) / per_segment;
+  const std::size_t n_segments = longest == 0 ? 1 : (longest + per_segment - 1) / per_segment;
 
   SegmentWriter out(f, target);
   std::vector<std::size_t> previous(channels.size(), 0);
@@ -255,7 +254,8 @@ Status write_segments(std::FILE* f, const std::filesystem::path& target, const D
     std::uint32_t toc = kTocMetaData;
     if (s == 0) {
       toc |= kTocNewObjList;
-      meta.put<std::uint32_t>(static_cast<std::uint32_t>(1 + dataset.blocks.size() + channels.size()));
+      meta.put<std::uint32_t>(
+          static_cast<std::uint32_t>(1 + dataset.blocks.size() + channels.size()));
       meta.put_string("/");
       meta.put<std::uint32_t>(kIndexNoData);
       put_properties(meta, dataset.properties);
@@ -277,7 +277,8 @@ Status write_segments(std::FILE* f, const std::filesystem::path& target, const D
       }
     } else {
       std::uint32_t listed = 0;
-      for (std::size_t c = 0; c < channels.size(); ++c) listed += (counts[c] > 0 || previous[c] > 0);
+      for (std::size_t c = 0; c < channels.size(); ++c)
+        listed += (counts[c] > 0 || previous[c] > 0);
       meta.put<std::uint32_t>(listed);
       for (std::size_t c = 0; c < channels.size(); ++c) {
         if (counts[c] == 0 && previous[c] == 0) continue;
@@ -342,7 +343,8 @@ Status write_tdms(const Dataset& dataset, const std::filesystem::path& path,
     const bool flushed = std::fflush(raw) == 0;
     const bool closed = std::fclose(raw) == 0;
     if (!flushed || !closed) {
-      return make_error(ErrorCode::kIo, "{}: write failed: {}", path.string(), std::strerror(errno));
+      return make_error(ErrorCode::kIo, "{}: write failed: {}", path.string(),
+                        std::strerror(errno));
     }
     return Status::ok();
   });

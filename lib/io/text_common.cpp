@@ -15,11 +15,16 @@ namespace shearrev::io::detail {
 
 std::string_view encoding_name(TextEncoding encoding) {
   switch (encoding) {
-    case TextEncoding::kUtf8: return "utf-8";
-    case TextEncoding::kUtf8Bom: return "utf-8-bom";
-    case TextEncoding::kUtf16Le: return "utf-16le";
-    case TextEncoding::kUtf16Be: return "utf-16be";
-    case TextEncoding::kWindows1252: return "windows-1252";
+    case TextEncoding::kUtf8:
+      return "utf-8";
+    case TextEncoding::kUtf8Bom:
+      return "utf-8-bom";
+    case TextEncoding::kUtf16Le:
+      return "utf-16le";
+    case TextEncoding::kUtf16Be:
+      return "utf-16be";
+    case TextEncoding::kWindows1252:
+      return "windows-1252";
   }
   return "unknown";
 }
@@ -175,8 +180,8 @@ bool LineReader::next(std::string_view& line) {
   const char* begin = text_.data() + pos_;
   const std::size_t left = text_.size() - pos_;
   const void* hit = std::memchr(begin, terminator_, left);
-  std::size_t length = hit == nullptr ? left : static_cast<std::size_t>(
-                                                   static_cast<const char*>(hit) - begin);
+  std::size_t length =
+      hit == nullptr ? left : static_cast<std::size_t>(static_cast<const char*>(hit) - begin);
   pos_ += hit == nullptr ? length : length + 1;
   if (terminator_ == '\n' && length > 0 && begin[length - 1] == '\r') --length;
   line = std::string_view(begin, length);
@@ -365,9 +370,12 @@ NumberStatus parse_number(std::string_view field, bool decimal_comma, double& ou
 
 std::string_view describe(NumberStatus status) {
   switch (status) {
-    case NumberStatus::kOk: return "a number";
-    case NumberStatus::kEmpty: return "an empty field; expected a number";
-    case NumberStatus::kNotANumber: return "not a number; expected a decimal number";
+    case NumberStatus::kOk:
+      return "a number";
+    case NumberStatus::kEmpty:
+      return "an empty field; expected a number";
+    case NumberStatus::kNotANumber:
+      return "not a number; expected a decimal number";
     case NumberStatus::kNotFinite:
       return "not a finite number; expected a finite decimal number (samples must be finite)";
     case NumberStatus::kOverflow:

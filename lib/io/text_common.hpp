@@ -9,9 +9,9 @@
 #include <charconv>
 #include <cmath>
 #include <cstddef>
-#include <system_error>
 #include <string>
 #include <string_view>
+#include <system_error>
 #include <vector>
 
 namespace shearrev::io::detail {
@@ -116,10 +116,10 @@ class FieldSplitter {
 
 enum class NumberStatus {
   kOk,
-  kEmpty,        ///< nothing but spaces
-  kNotANumber,   ///< not a decimal number (text, two decimal separators, hex ...)
-  kNotFinite,    ///< "nan", "inf", "infinity"
-  kOverflow,     ///< a finite decimal number whose magnitude exceeds the double range (1e999)
+  kEmpty,       ///< nothing but spaces
+  kNotANumber,  ///< not a decimal number (text, two decimal separators, hex ...)
+  kNotFinite,   ///< "nan", "inf", "infinity"
+  kOverflow,    ///< a finite decimal number whose magnitude exceeds the double range (1e999)
 };
 
 /// Parses a whole field (surrounding spaces allowed) as a finite decimal double. Accepts a

@@ -1,11 +1,11 @@
 #include "reversal/analysis.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <span>
-
-#include <fmt/format.h>
 
 #include "core/check.hpp"
 #include "reversal/local_rate.hpp"
@@ -36,8 +36,7 @@ Status ReversalOptions::validate() const {
     return invalid("nominal_rate_1_per_s (--rate)", *nominal_rate_1_per_s,
                    "a finite rate magnitude > 0 1/s");
   }
-  if (!(hydro_window_min_strain >= 0.0) ||
-      !(hydro_window_max_strain > hydro_window_min_strain) ||
+  if (!(hydro_window_min_strain >= 0.0) || !(hydro_window_max_strain > hydro_window_min_strain) ||
       !std::isfinite(hydro_window_max_strain)) {
     return make_error(ErrorCode::kInvalidArgument,
                       "reversal option hydrodynamic window = [{}, {}]; expected 0 <= min < max",
@@ -116,8 +115,8 @@ Stats independent_stats(std::span<const double> v) {
   if (v.size() < 2) return s;
   double ss = 0.0;
   for (double x : v) ss += (x - s.mean) * (x - s.mean);
-  s.standard_error = std::sqrt(ss / static_cast<double>(v.size() - 1) /
-                               static_cast<double>(v.size()));
+  s.standard_error =
+      std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
   return s;
 }
 
@@ -150,13 +149,14 @@ double effective_strain_noise(std::span<const double> t, std::span<const double>
   }
   if (n < 3) return 0.0;
   const double m = sum / static_cast<double>(n);
-  const double sd = std::sqrt(std::max(0.0, (sum2 - static_cast<double>(n) * m * m) /
-                                                static_cast<double>(n - 1)));
+  const double sd = std::sqrt(
+      std::max(0.0, (sum2 - static_cast<double>(n) * m * m) / static_cast<double>(n - 1)));
   return sd * dt * std::sqrt(sum_k2(rate.half_width()));
 }
 
 std::size_t min_half_width(const ReversalOptions& o, double dt) {
-  return std::max<std::size_t>(2, static_cast<std::size_t>(std::llround(0.5 * o.rate_window_s / dt)));
+  return std::max<std::size_t>(2,
+                               static_cast<std::size_t>(std::llround(0.5 * o.rate_window_s / dt)));
 }
 
 // Half-width (samples) of the local-rate fit: at least rate_window_s wide, wide enough that the
@@ -195,8 +195,12 @@ struct CurveSums {
   std::vector<double> sum_means, sum_means2, pooled_sum, pooled_sum2;
   std::vector<std::size_t> n_reversals, count;
   explicit CurveSums(std::size_t bins)
-      : sum_means(bins), sum_means2(bins), pooled_sum(bins), pooled_sum2(bins),
-        n_reversals(bins), count(bins) {}
+      : sum_means(bins),
+        sum_means2(bins),
+        pooled_sum(bins),
+        pooled_sum2(bins),
+        n_reversals(bins),
+        count(bins) {}
   bool used = false;
 };
 
@@ -288,8 +292,8 @@ LegPass analyse_leg(Context& c, const signal::Leg& leg, double nominal_rate, boo
     out.steady_stress_mean_Pa = steady_stress_sum / static_cast<double>(c.steady_eta.size());
     const signal::LinearFit drift = signal::fit_line(c.steady_gamma, c.steady_eta);
     if (drift.valid && out.steady.mean != 0.0) {
-      out.steady_drift_fraction = drift.slope * o.steady_fraction * leg.amplitude() /
-                                  std::abs(out.steady.mean);
+      out.steady_drift_fraction =
+          drift.slope * o.steady_fraction * leg.amplitude() / std::abs(out.steady.mean);
     }
   }
   out.hydro = block_stats(c.hydro_eta, o.min_blocks);
@@ -378,8 +382,8 @@ Status check_trace(const calibration::CalibratedTrace& trace) {
     }
     if (i > 0 && !(trace.time_s[i] > trace.time_s[i - 1])) {
       return make_error(ErrorCode::kInvalidArgument,
-                        "calibrated trace: time at sample {} ({} s) does not increase from {} s",
-                        i, trace.time_s[i], trace.time_s[i - 1]);
+                        "calibrated trace: time at sample {} ({} s) does not increase from {} s", i,
+                        trace.time_s[i], trace.time_s[i - 1]);
     }
   }
   return Status::ok();
@@ -413,8 +417,9 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
   result.hysteresis_strain = segmentation->hysteresis;
   const std::vector<signal::Leg>& legs = result.legs;
   // Measured on the first leg after a reversal (a full leg; the start-up may be shorter).
-  result.strain_noise_rms = effective_strain_noise(
-      t, strain, legs[1], result.sample_interval_s, min_half_width(options, result.sample_interval_s));
+  result.strain_noise_rms =
+      effective_strain_noise(t, strain, legs[1], result.sample_interval_s,
+                             min_half_width(options, result.sample_interval_s));
 
   double max_leg_strain = 0.0;
   std::size_t longest_leg = 0;
@@ -431,10 +436,18 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
   steady_eta.reserve(longest_leg);
   steady_gamma.reserve(longest_leg);
   BinSums bins;
-  Context context{t,         stress,    strain,       options, result.sample_interval_s,
+  Context context{t,
+                  stress,
+                  strain,
+                  options,
+                  result.sample_interval_s,
                   result.strain_noise_rms,
                   options.lag_mask_time_constants * trace.torque_time_constant_s,
-                  grid,      hydro_eta, steady_eta,   steady_gamma, bins};
+                  grid,
+                  hydro_eta,
+                  steady_eta,
+                  steady_gamma,
+                  bins};
   CurveSums positive(grid.size()), negative(grid.size());
 
   auto nominal_rate_of = [&](const signal::Leg& leg) {
@@ -577,9 +590,8 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
     return independent_stats(values);
   };
   s.n_reversals = nr;
-  s.shear_rate_1_per_s = across([](const ReversalRecord& r) {
-                           return std::abs(r.shear_rate_1_per_s);
-                         }).mean;
+  s.shear_rate_1_per_s =
+      across([](const ReversalRecord& r) { return std::abs(r.shear_rate_1_per_s); }).mean;
   const Stats h = across([](const ReversalRecord& r) { return r.eta_H; });
   const Stats inf = across([](const ReversalRecord& r) { return r.eta_inf; });
   const Stats contact = across([](const ReversalRecord& r) { return r.eta_C; });
@@ -622,8 +634,8 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
   result.antisymmetry_offset_stderr_Pa = offset.standard_error;
   if (!half_sums.empty()) {
     steady_magnitude /= static_cast<double>(half_sums.size());
-    const bool significant = std::isnan(offset.standard_error) ||
-                             std::abs(offset.mean) > 3.0 * offset.standard_error;
+    const bool significant =
+        std::isnan(offset.standard_error) || std::abs(offset.mean) > 3.0 * offset.standard_error;
     if (significant && std::abs(offset.mean) > 0.02 * steady_magnitude) {
       result.warnings.push_back(fmt::format(
           "the steady stresses of + and - legs are not antisymmetric: offset {:.4g} Pa ({:.1f} % "
@@ -656,8 +668,8 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
       const double nrev = static_cast<double>(b.n_reversals);
       b.mean = curve->sum_means[j] / nrev;
       if (b.n_reversals >= 2) {
-        const double var = std::max(0.0, (curve->sum_means2[j] - nrev * b.mean * b.mean) /
-                                             (nrev - 1.0));
+        const double var =
+            std::max(0.0, (curve->sum_means2[j] - nrev * b.mean * b.mean) / (nrev - 1.0));
         b.standard_error = std::sqrt(var / nrev);
       } else if (b.count >= 2) {
         const double c = static_cast<double>(b.count);

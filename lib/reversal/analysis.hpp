@@ -85,7 +85,7 @@ struct ReversalDiagnostics {
   /// Minimum of the binned eta_rev(gamma) of this reversal, over groups of neighbouring bins
   /// holding at least 32 samples from the window start on [-].
   double eta_min = 0.0;
-  double eta_min_strain = 0.0;   ///< strain since the reversal where it occurs [-]
+  double eta_min_strain = 0.0;  ///< strain since the reversal where it occurs [-]
   /// Strains where eta_rev first reaches eta_H + 0.5 eta_C and eta_H + 0.9 eta_C after the
   /// minimum [-]; NaN when it never does (or eta_C <= 0).
   double recovery_50_strain = 0.0;
@@ -97,15 +97,15 @@ struct ReversalDiagnostics {
   std::size_t steady_samples = 0;  ///< samples averaged for eta_inf
   /// Relative change of eta_rev across the steady window, from a line fit of eta vs gamma [-].
   double steady_drift_fraction = 0.0;
-  double rate_window_s = 0.0;      ///< full width of the local-rate fit used on this leg [s]
+  double rate_window_s = 0.0;  ///< full width of the local-rate fit used on this leg [s]
 };
 
 struct ReversalRecord {
-  std::size_t index = 0;              ///< 1 for the first reversal
-  double time_s = 0.0;                ///< reversal instant (line intersection) [s]
-  double shear_rate_1_per_s = 0.0;    ///< signed nominal rate of the leg after the reversal [1/s]
-  double fitted_rate_1_per_s = 0.0;   ///< signed slope of that leg's strain fit [1/s]
-  double leg_strain = 0.0;            ///< strain spanned by the leg after the reversal [-]
+  std::size_t index = 0;             ///< 1 for the first reversal
+  double time_s = 0.0;               ///< reversal instant (line intersection) [s]
+  double shear_rate_1_per_s = 0.0;   ///< signed nominal rate of the leg after the reversal [1/s]
+  double fitted_rate_1_per_s = 0.0;  ///< signed slope of that leg's strain fit [1/s]
+  double leg_strain = 0.0;           ///< strain spanned by the leg after the reversal [-]
   double eta_H = 0.0, eta_H_stderr = 0.0;      ///< hydrodynamic relative viscosity [-]
   double eta_inf = 0.0, eta_inf_stderr = 0.0;  ///< steady relative viscosity [-]
   double eta_C = 0.0, eta_C_stderr = 0.0;      ///< contact part eta_inf - eta_H [-]
@@ -117,17 +117,17 @@ struct ReversalRecord {
 struct ReversalSummary {
   double shear_rate_1_per_s = 0.0;  ///< mean |nominal rate| over the reversals [1/s]
   std::size_t n_reversals = 0;
-  double eta_H = 0.0, eta_H_stderr = 0.0;      ///< mean over reversals, its standard error [-]
+  double eta_H = 0.0, eta_H_stderr = 0.0;  ///< mean over reversals, its standard error [-]
   double eta_inf = 0.0, eta_inf_stderr = 0.0;
   double eta_C = 0.0, eta_C_stderr = 0.0;
 };
 
 /// One bin of the eta_rev(gamma) curve of one rate sign, averaged over reversals.
 struct CurveBin {
-  double strain = 0.0;        ///< geometric bin centre [-]
-  double strain_low = 0.0;    ///< bin edges [-]
+  double strain = 0.0;      ///< geometric bin centre [-]
+  double strain_low = 0.0;  ///< bin edges [-]
   double strain_high = 0.0;
-  double mean = 0.0;          ///< mean over reversals of the per-reversal bin means [-]
+  double mean = 0.0;  ///< mean over reversals of the per-reversal bin means [-]
   /// Standard error: of the per-reversal bin means (>= 2 reversals), else sample std/sqrt(count).
   double standard_error = 0.0;
   std::size_t count = 0;        ///< samples in the bin, all reversals
@@ -135,8 +135,8 @@ struct CurveBin {
 };
 
 struct ReversalCurve {
-  int rate_sign = +1;           ///< sign of the rate after the reversal: +1 or -1
-  std::vector<CurveBin> bins;   ///< non-empty bins only, increasing strain
+  int rate_sign = +1;          ///< sign of the rate after the reversal: +1 or -1
+  std::vector<CurveBin> bins;  ///< non-empty bins only, increasing strain
 };
 
 struct ReversalResult {
@@ -148,21 +148,21 @@ struct ReversalResult {
   std::vector<std::string> warnings;
 
   // Diagnostics of the whole trace.
-  double eta0_Pa_s = 0.0;              ///< the eta0 used [Pa s]
-  double sample_interval_s = 0.0;      ///< mean sampling interval [s]
+  double eta0_Pa_s = 0.0;          ///< the eta0 used [Pa s]
+  double sample_interval_s = 0.0;  ///< mean sampling interval [s]
   /// Strain noise as the local-rate estimator sees it (measured from the scatter of the local
   /// slope on the first full leg), used to size the rate window [-].
   double strain_noise_rms = 0.0;
-  double hysteresis_strain = 0.0;      ///< apex-detection hysteresis [-]
-  std::size_t masked_samples = 0;      ///< masked samples over every leg after a reversal
-  std::size_t analysed_samples = 0;    ///< samples of every leg after a reversal
-  bool drift_removed = false;          ///< from calibration
-  double drift_Pa_per_s = 0.0;         ///< from calibration [Pa/s]
+  double hysteresis_strain = 0.0;    ///< apex-detection hysteresis [-]
+  std::size_t masked_samples = 0;    ///< masked samples over every leg after a reversal
+  std::size_t analysed_samples = 0;  ///< samples of every leg after a reversal
+  bool drift_removed = false;        ///< from calibration
+  double drift_Pa_per_s = 0.0;       ///< from calibration [Pa/s]
   /// Stress offset estimated from the +/- antisymmetry of consecutive steady legs: the mean of
   /// (sigma_k + sigma_{k+1}) / 2 (physics.md §2.3 item 3) [Pa]; NaN with fewer than two legs.
   double antisymmetry_offset_Pa = 0.0;
   double antisymmetry_offset_stderr_Pa = 0.0;  ///< NaN with fewer than two pairs [Pa]
-  double stress_resolution_Pa = 0.0;  ///< from calibration [Pa]
+  double stress_resolution_Pa = 0.0;           ///< from calibration [Pa]
 
   /// A few lines: rate, eta_H, eta_inf, eta_C with errors, n reversals, warnings count.
   [[nodiscard]] std::string brief_report() const;

@@ -95,8 +95,8 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
   const std::size_t n = x.size();
   if (t.size() != n) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "leg segmentation: {} times for {} samples; expected equal lengths",
-                      t.size(), n);
+                      "leg segmentation: {} times for {} samples; expected equal lengths", t.size(),
+                      n);
   }
   const std::size_t begin = motion.start_index;
   const std::size_t end = std::min(motion.end_index, n);
@@ -173,9 +173,9 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     const double a_right = raw_amplitude(k + 1);
     const Range left = walk_from(x, apex, corners[k], false, options.fit_near_fraction * a_left,
                                  options.fit_far_fraction * a_left);
-    const Range right = walk_from(x, apex, corners[k + 2] + 1, true,
-                                  options.fit_near_fraction * a_right,
-                                  options.fit_far_fraction * a_right);
+    const Range right =
+        walk_from(x, apex, corners[k + 2] + 1, true, options.fit_near_fraction * a_right,
+                  options.fit_far_fraction * a_right);
     if (left.size() < options.min_fit_samples || right.size() < options.min_fit_samples) {
       return make_error(ErrorCode::kNotFound,
                         "reversal {} near t = {:.6g} s: only {} and {} samples on the straight "
@@ -191,8 +191,8 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
                         k + 1, t[apex], l.slope, r.slope);
     }
     // l.at(t) == r.at(t)  =>  t = (r.x - l.x + l.slope l.t - r.slope r.t) / (l.slope - r.slope)
-    double t_rev = (r.x_mean - l.x_mean + l.slope * l.t_mean - r.slope * r.t_mean) /
-                   (l.slope - r.slope);
+    double t_rev =
+        (r.x_mean - l.x_mean + l.slope * l.t_mean - r.slope * r.t_mean) / (l.slope - r.slope);
     // The lines can only meet between the two fitted ranges; clamp against pathological fits.
     t_rev = std::clamp(t_rev, t[left.end - 1], t[right.begin]);
     out.reversal_times_s.push_back(t_rev);
@@ -206,15 +206,14 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     leg.starts_from_rest = k == 0;
     leg.start_time_s = k == 0 ? motion.start_time_s : out.reversal_times_s[k - 1];
     leg.end_time_s = k + 1 < n_legs ? out.reversal_times_s[k] : motion.end_time_s;
-    leg.begin_index =
-        k == 0 ? begin
-               : static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), leg.start_time_s) -
-                                          t.begin());
-    leg.end_index =
-        k + 1 < n_legs
-            ? static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), leg.end_time_s) -
-                                       t.begin())
-            : end;
+    leg.begin_index = k == 0
+                          ? begin
+                          : static_cast<std::size_t>(
+                                std::lower_bound(t.begin(), t.end(), leg.start_time_s) - t.begin());
+    leg.end_index = k + 1 < n_legs
+                        ? static_cast<std::size_t>(
+                              std::lower_bound(t.begin(), t.end(), leg.end_time_s) - t.begin())
+                        : end;
     // Steady part: away from both corners by fit_near_fraction of the raw amplitude.
     const double margin = options.fit_near_fraction * raw_amplitude(k);
     std::size_t a = leg.begin_index;
@@ -232,8 +231,8 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     const Line fit = fit_range(t, x, a, b);
     leg.rate = fit.slope;
     leg.rate_stderr = fit.slope_stderr;
-    leg.start_value = k == 0 ? fit.at(leg.start_time_s)
-                             : 0.5 * (left_value[k - 1] + right_value[k - 1]);
+    leg.start_value =
+        k == 0 ? fit.at(leg.start_time_s) : 0.5 * (left_value[k - 1] + right_value[k - 1]);
     if (k + 1 < n_legs) {
       leg.end_value = 0.5 * (left_value[k] + right_value[k]);
     } else {
@@ -242,8 +241,9 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
       if (std::isfinite(stop_time) && stop_time > leg.start_time_s && stop_time < leg.end_time_s) {
         leg.end_time_s = stop_time;
         leg.end_index = std::min(
-            end, static_cast<std::size_t>(
-                     std::lower_bound(t.begin(), t.end(), stop_time) - t.begin()) + 1);
+            end,
+            static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), stop_time) - t.begin()) +
+                1);
       }
       leg.end_value = fit.at(leg.end_time_s);
     }

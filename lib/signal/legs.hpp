@@ -45,18 +45,18 @@ struct Leg {
   /// Signed slope of the straight-line fit of x against t over the leg's steady part (the leg
   /// without fit_near_fraction of its amplitude at either end) [x unit / s].
   double rate = 0.0;
-  double rate_stderr = 0.0;     ///< standard error of `rate` from the fit residuals [x unit / s]
+  double rate_stderr = 0.0;       ///< standard error of `rate` from the fit residuals [x unit / s]
   bool starts_from_rest = false;  ///< the first leg: a start-up from rest, not a reversal
-  double start_value = 0.0;  ///< x at start_time_s from the fitted line(s) [x unit]
-  double end_value = 0.0;    ///< x at end_time_s from the fitted line(s) [x unit]
+  double start_value = 0.0;       ///< x at start_time_s from the fitted line(s) [x unit]
+  double end_value = 0.0;         ///< x at end_time_s from the fitted line(s) [x unit]
   /// |end_value - start_value| [x unit].
   [[nodiscard]] double amplitude() const;
 };
 
 struct TriangleSegmentation {
-  std::vector<Leg> legs;                ///< in time order; legs[0].starts_from_rest
-  std::vector<double> reversal_times_s; ///< reversal k opens legs[k + 1] [s]
-  double hysteresis = 0.0;              ///< the hysteresis used [x unit]
+  std::vector<Leg> legs;                 ///< in time order; legs[0].starts_from_rest
+  std::vector<double> reversal_times_s;  ///< reversal k opens legs[k + 1] [s]
+  double hysteresis = 0.0;               ///< the hysteresis used [x unit]
 };
 
 /// Splits the motion window of a triangle-wave signal into legs and finds every reversal.

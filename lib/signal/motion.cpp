@@ -115,9 +115,10 @@ Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const do
   w.start_time_s = std::clamp(w.start_time_s, t.front(), t[first_moving]);
   w.end_time_s = std::clamp(w.end_time_s, t[last_moving - 1], t.back());
 
-  w.start_index = static_cast<std::size_t>(
-      std::lower_bound(t.begin(), t.end(), w.start_time_s) - t.begin());
-  w.end_index = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), w.end_time_s) - t.begin());
+  w.start_index =
+      static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), w.start_time_s) - t.begin());
+  w.end_index =
+      static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), w.end_time_s) - t.begin());
 
   const double guard = options.baseline_guard_s;
   w.baseline_before_end = static_cast<std::size_t>(
@@ -129,10 +130,8 @@ Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const do
   w.baseline_after = n - w.baseline_after_begin >= options.min_baseline_samples &&
                      w.baseline_after_begin < n &&
                      t.back() - t[w.baseline_after_begin] >= options.min_baseline_s;
-  w.resting_value_before =
-      w.baseline_before ? mean(x.first(w.baseline_before_end)) : x.front();
-  w.resting_value_after =
-      w.baseline_after ? mean(x.subspan(w.baseline_after_begin)) : x.back();
+  w.resting_value_before = w.baseline_before ? mean(x.first(w.baseline_before_end)) : x.front();
+  w.resting_value_after = w.baseline_after ? mean(x.subspan(w.baseline_after_begin)) : x.back();
   return w;
 }
 

@@ -29,17 +29,18 @@ struct MotionWindow {
   double end_time_s = 0.0;       ///< stop instant: last leg's line meets the final resting line [s]
   bool baseline_before = false;  ///< a quiescent baseline before motion exists
   bool baseline_after = false;   ///< and one after motion stops
-  std::size_t baseline_before_end = 0;    ///< baseline before = [0, baseline_before_end)
-  std::size_t baseline_after_begin = 0;   ///< baseline after = [baseline_after_begin, n)
-  double resting_value_before = 0.0;      ///< mean signal over the baseline before
-  double resting_value_after = 0.0;       ///< mean signal over the baseline after
-  double noise_rms = 0.0;                 ///< sample-to-sample noise of the signal (robust)
+  std::size_t baseline_before_end = 0;   ///< baseline before = [0, baseline_before_end)
+  std::size_t baseline_after_begin = 0;  ///< baseline after = [baseline_after_begin, n)
+  double resting_value_before = 0.0;     ///< mean signal over the baseline before
+  double resting_value_after = 0.0;      ///< mean signal over the baseline after
+  double noise_rms = 0.0;                ///< sample-to-sample noise of the signal (robust)
 };
 
 /// Finds the motion window of a signal that rests, moves (any piecewise-linear path with total
 /// range R) and possibly rests again. Error (kNotFound) when the signal never moves by more than
 /// the noise. `t` must be increasing and the same length as `x`.
-[[nodiscard]] Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const double> x,
+[[nodiscard]] Expected<MotionWindow> find_motion(std::span<const double> t,
+                                                 std::span<const double> x,
                                                  const MotionOptions& options = {});
 
 /// Median of a copy of the samples (robust location); NaN when empty.

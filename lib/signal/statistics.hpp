@@ -13,11 +13,11 @@ namespace shearrev::signal {
 struct LinearFit {
   double slope = 0.0;
   double intercept = 0.0;
-  double slope_stderr = 0.0;      ///< from the residual variance (n - 2 degrees of freedom)
+  double slope_stderr = 0.0;  ///< from the residual variance (n - 2 degrees of freedom)
   double intercept_stderr = 0.0;
-  double residual_rms = 0.0;      ///< sqrt(sum r^2 / (n - 2)), same unit as y
+  double residual_rms = 0.0;  ///< sqrt(sum r^2 / (n - 2)), same unit as y
   std::size_t n = 0;
-  bool valid = false;             ///< false when n < 2 or all x are equal
+  bool valid = false;  ///< false when n < 2 or all x are equal
 };
 /// Fits a line to (x, y). Numerically centred on the mean of x, so large time offsets are fine.
 [[nodiscard]] LinearFit fit_line(std::span<const double> x, std::span<const double> y);
@@ -29,8 +29,8 @@ struct LinearFit {
 /// least `min_blocks` blocks, which is conservative (it never under-reports the plateau).
 struct BlockAverage {
   double mean = 0.0;
-  double standard_error = 0.0;        ///< standard error of the mean, same unit as x
-  double naive_stderr = 0.0;   ///< sigma/sqrt(n), assuming independent samples
+  double standard_error = 0.0;  ///< standard error of the mean, same unit as x
+  double naive_stderr = 0.0;    ///< sigma/sqrt(n), assuming independent samples
   std::size_t n = 0;
   std::size_t block_size = 1;  ///< samples per block at the chosen level
 };

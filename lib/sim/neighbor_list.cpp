@@ -23,8 +23,7 @@ void enumerate_pairs_brute_force(std::span<const Vec3> positions, std::span<cons
 }
 
 void CellList::build(std::span<const Vec3> positions, std::span<const double> radii,
-                     const LeesEdwardsBox& box, const NeighborCriterion& criterion,
-                     PairList& out) {
+                     const LeesEdwardsBox& box, const NeighborCriterion& criterion, PairList& out) {
   const auto n = static_cast<std::int32_t>(positions.size());
   double a_max = 0.0;
   for (double a : radii) a_max = std::max(a_max, a);

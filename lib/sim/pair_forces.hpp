@@ -18,13 +18,13 @@ namespace shearrev::sim {
 
 /// Geometry of one pair, computed once per pair per force evaluation.
 struct PairGeometry {
-  Vec3 r;             ///< x_j - x_i [a] (minimum image)
-  Vec3 n;             ///< unit vector i -> j
-  double distance;    ///< |r| [a]
-  double ai, aj;      ///< radii [a]
-  double abar;        ///< (a_i + a_j)/2 [a]
-  double gap;         ///< surface gap h = |r| - a_i - a_j [a]; < 0 means overlap (contact)
-  double reduced_gap; ///< xi = |r|/abar - 2 = h/abar
+  Vec3 r;              ///< x_j - x_i [a] (minimum image)
+  Vec3 n;              ///< unit vector i -> j
+  double distance;     ///< |r| [a]
+  double ai, aj;       ///< radii [a]
+  double abar;         ///< (a_i + a_j)/2 [a]
+  double gap;          ///< surface gap h = |r| - a_i - a_j [a]; < 0 means overlap (contact)
+  double reduced_gap;  ///< xi = |r|/abar - 2 = h/abar
 };
 
 inline PairGeometry make_pair_geometry(const Vec3& r, double ai, double aj) {
@@ -88,9 +88,9 @@ struct LubricationLaw {
 
   /// Scalar resistance functions of the pair, in units of 6 pi eta0 a^k.
   struct Scalars {
-    double xa = 0.0;                  ///< XA11 = -XA12 = XA22
-    double ya = 0.0;                  ///< YA11 = -YA12 = YA22
-    double yb11 = 0.0, yb21 = 0.0;    ///< YB12 = -YB11, YB22 = -YB21
+    double xa = 0.0;                ///< XA11 = -XA12 = XA22
+    double ya = 0.0;                ///< YA11 = -YA12 = YA22
+    double yb11 = 0.0, yb21 = 0.0;  ///< YB12 = -YB11, YB22 = -YB21
     double yc11 = 0.0, yc12 = 0.0, yc22 = 0.0;
   };
   [[nodiscard]] Scalars scalars(const PairGeometry& g) const {

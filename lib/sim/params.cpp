@@ -6,18 +6,24 @@ namespace shearrev::sim {
 
 std::string_view to_string(FrictionModel model) {
   switch (model) {
-    case FrictionModel::kNone: return "none";
-    case FrictionModel::kCoulomb: return "coulomb";
-    case FrictionModel::kCriticalLoad: return "clm";
+    case FrictionModel::kNone:
+      return "none";
+    case FrictionModel::kCoulomb:
+      return "coulomb";
+    case FrictionModel::kCriticalLoad:
+      return "clm";
   }
   return "?";
 }
 
 std::string_view to_string(LinearSolver solver) {
   switch (solver) {
-    case LinearSolver::kCholmodSupernodal: return "cholmod";
-    case LinearSolver::kEigenSimplicialLlt: return "eigen_llt";
-    case LinearSolver::kEigenSimplicialLdlt: return "eigen_ldlt";
+    case LinearSolver::kCholmodSupernodal:
+      return "cholmod";
+    case LinearSolver::kEigenSimplicialLlt:
+      return "eigen_llt";
+    case LinearSolver::kEigenSimplicialLdlt:
+      return "eigen_ldlt";
   }
   return "?";
 }
@@ -69,8 +75,8 @@ Status SimulationParams::validate() const {
       check_range("kt_ratio", tangential_stiffness_ratio, 0.0, 10.0, true, false));
   SHEARREV_RETURN_IF_ERROR(check_range("repulsive_force", repulsive_force, 0.0, 1e6, true, false));
   SHEARREV_RETURN_IF_ERROR(check_range("debye_length", debye_length, 0.0, 1.0, true, false));
-  SHEARREV_RETURN_IF_ERROR(check_range("lubrication_regularization", lubrication_regularization,
-                                       0.0, 0.1, true, false));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("lubrication_regularization", lubrication_regularization, 0.0, 0.1, true, false));
   SHEARREV_RETURN_IF_ERROR(
       check_range("lubrication_cutoff", lubrication_cutoff, 0.0, 1.0, true, true));
   SHEARREV_RETURN_IF_ERROR(

@@ -54,7 +54,7 @@ struct SimulationParams {
   LubricationModel lubrication = LubricationModel::kTangential;
   double lubrication_regularization = 1.0e-3;  ///< delta [reduced gap], in (0, 0.1]
   double lubrication_cutoff = 0.5;             ///< lubrication acts for reduced gap < this, (0, 1)
-  double drag_coefficient = 1.0;               ///< scales the one-body drag (LF_DEM sd_coeff), (0, 1]
+  double drag_coefficient = 1.0;  ///< scales the one-body drag (LF_DEM sd_coeff), (0, 1]
 
   // --- integration (physics.md §6.3, §8.4) ---
   double max_displacement = 2.0e-3;  ///< disp_max [a] per step, in (0, 0.1]
@@ -62,7 +62,7 @@ struct SimulationParams {
   double dt_min = 1.0e-9;            ///< a step below this [strain] is an Error (step collapse)
   double verlet_skin = 0.4;          ///< neighbour-list skin [a], in (0, 5]
   LinearSolver solver = LinearSolver::kCholmodSupernodal;
-  double overlap_warning = 0.05;     ///< warn when max overlap/abar exceeds this, in (0, 1)
+  double overlap_warning = 0.05;  ///< warn when max overlap/abar exceeds this, in (0, 1)
 
   [[nodiscard]] Status validate() const;
   /// Radius of the large species [a].

@@ -1,18 +1,21 @@
 #include "sim/protocol.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-
-#include <fmt/format.h>
 
 namespace shearrev::sim {
 
 std::string_view to_string(Protocol protocol) {
   switch (protocol) {
-    case Protocol::kSteady: return "steady";
-    case Protocol::kReversal: return "reversal";
-    case Protocol::kSweep: return "sweep";
+    case Protocol::kSteady:
+      return "steady";
+    case Protocol::kReversal:
+      return "reversal";
+    case Protocol::kSweep:
+      return "sweep";
   }
   return "?";
 }
@@ -124,12 +127,12 @@ struct Runner {
       row.steady = steady_after && travelled >= steady_from - 1e-12;
       result.samples.push_back(row);
       if (progress) {
-        progress(Progress{.fraction = std::min(1.0, (result.strain_travelled + travelled) /
-                                                        planned_strain),
-                          .strain_travelled = result.strain_travelled + travelled,
-                          .steps = sim.diagnostics().steps,
-                          .eta_r = s.eta_r,
-                          .shear_rate = rate});
+        progress(Progress{
+            .fraction = std::min(1.0, (result.strain_travelled + travelled) / planned_strain),
+            .strain_travelled = result.strain_travelled + travelled,
+            .steps = sim.diagnostics().steps,
+            .eta_r = s.eta_r,
+            .shear_rate = rate});
       }
     };
     constexpr double kTol = 1e-10;
@@ -167,8 +170,8 @@ std::vector<double> regular_outputs(double length, double interval) {
 std::vector<double> reversal_outputs(double length, const ProtocolParams& p) {
   std::vector<double> out = regular_outputs(length, p.output_interval);
   for (int k = 0;; ++k) {
-    const double g = p.first_log_strain * std::pow(10.0, static_cast<double>(k) /
-                                                            p.log_outputs_per_decade);
+    const double g =
+        p.first_log_strain * std::pow(10.0, static_cast<double>(k) / p.log_outputs_per_decade);
     if (g >= length) break;
     out.push_back(g);
   }
@@ -180,8 +183,8 @@ std::vector<double> reversal_outputs(double length, const ProtocolParams& p) {
   return unique;
 }
 
-SteadyStateResult summarise_steady(const std::vector<RunSample>& samples, int segment,
-                                   double rate, int blocks) {
+SteadyStateResult summarise_steady(const std::vector<RunSample>& samples, int segment, double rate,
+                                   int blocks) {
   SteadyStateResult r;
   r.shear_rate = rate;
   std::vector<double> eta;
@@ -269,23 +272,23 @@ ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int re
     return std::sqrt(var / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
   };
   d.by_type = {mean(hb), mean(cb), mean(rb), mean(ha), mean(ca), mean(ra), sem(ha), sem(cb)};
-  d.by_source = {mean(hbs), mean(cbs), mean(rbs), mean(has), mean(cas), mean(ras), sem(has),
-                 sem(cbs)};
+  d.by_source = {mean(hbs), mean(cbs), mean(rbs), mean(has),
+                 mean(cas), mean(ras), sem(has),  sem(cbs)};
   return d;
 }
 
 }  // namespace
 
 std::string RunResult::brief_report() const {
-  std::string out = fmt::format("{} steps over strain {:.4g} in {:.1f} s ({} list rebuilds)",
-                                diagnostics.steps, strain_travelled, wall_seconds,
-                                diagnostics.list_rebuilds);
+  std::string out =
+      fmt::format("{} steps over strain {:.4g} in {:.1f} s ({} list rebuilds)", diagnostics.steps,
+                  strain_travelled, wall_seconds, diagnostics.list_rebuilds);
   for (const auto& s : steady) {
-    out += fmt::format("; rate {:.4g}: eta_r = {:.4g} +- {:.2g} (hydro {:.3g}, contact {:.3g}, "
-                       "repulsion {:.3g}), Z = {:.3g}, Z_f = {:.3g}, max overlap {:.3g}",
-                       s.shear_rate, s.eta_r, s.eta_r_stderr, s.eta_hydro, s.eta_contact,
-                       s.eta_repulsion, s.contact_number, s.frictional_contact_number,
-                       s.max_overlap);
+    out += fmt::format(
+        "; rate {:.4g}: eta_r = {:.4g} +- {:.2g} (hydro {:.3g}, contact {:.3g}, "
+        "repulsion {:.3g}), Z = {:.3g}, Z_f = {:.3g}, max overlap {:.3g}",
+        s.shear_rate, s.eta_r, s.eta_r_stderr, s.eta_hydro, s.eta_contact, s.eta_repulsion,
+        s.contact_number, s.frictional_contact_number, s.max_overlap);
   }
   return out;
 }
@@ -305,9 +308,9 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
   SHEARREV_ASSIGN_OR_RETURN(Simulation sim, Simulation::create(params, std::move(state)));
   RunResult result;
   Runner runner{sim, protocol, progress, result};
-  const std::vector<double> rates =
-      protocol.protocol == Protocol::kSweep ? protocol.shear_rates
-                                            : std::vector<double>{protocol.shear_rate};
+  const std::vector<double> rates = protocol.protocol == Protocol::kSweep
+                                        ? protocol.shear_rates
+                                        : std::vector<double>{protocol.shear_rate};
   switch (protocol.protocol) {
     case Protocol::kSteady:
     case Protocol::kSweep: {
@@ -317,12 +320,12 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
         if (protocol.equilibration_strain > 0.0) {
           SHEARREV_RETURN_IF_ERROR(runner.run_segment(
               rate, protocol.equilibration_strain,
-              regular_outputs(protocol.equilibration_strain, protocol.output_interval), -1,
-              false, 0.0));
+              regular_outputs(protocol.equilibration_strain, protocol.output_interval), -1, false,
+              0.0));
         }
         SHEARREV_RETURN_IF_ERROR(runner.run_segment(
-            rate, protocol.strain, regular_outputs(protocol.strain, protocol.output_interval),
-            -1, true, 0.0));
+            rate, protocol.strain, regular_outputs(protocol.strain, protocol.output_interval), -1,
+            true, 0.0));
         result.steady.push_back(
             summarise_steady(result.samples, runner.segment - 1, rate, protocol.blocks));
       }

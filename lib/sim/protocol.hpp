@@ -19,18 +19,18 @@ enum class Protocol { kSteady, kReversal, kSweep };
 
 struct ProtocolParams {
   Protocol protocol = Protocol::kSteady;
-  double shear_rate = 0.74;          ///< imposed rate [gammadot0] (steady, reversal), > 0
-  std::vector<double> shear_rates;   ///< sweep rates [gammadot0], each > 0 (sweep only)
-  double strain = 10.0;              ///< strain per steady run, or per reversal leg, > 0
-  int reversals = 4;                 ///< number of reversals (reversal protocol), >= 1
+  double shear_rate = 0.74;           ///< imposed rate [gammadot0] (steady, reversal), > 0
+  std::vector<double> shear_rates;    ///< sweep rates [gammadot0], each > 0 (sweep only)
+  double strain = 10.0;               ///< strain per steady run, or per reversal leg, > 0
+  int reversals = 4;                  ///< number of reversals (reversal protocol), >= 1
   double equilibration_strain = 5.0;  ///< strain sheared before averaging/first leg, >= 0
-  double output_interval = 0.05;     ///< strain between regular outputs, > 0
-  double first_log_strain = 1.0e-4;  ///< first log-spaced output after a reversal [strain]
-  int log_outputs_per_decade = 10;   ///< log-spaced outputs per decade after a reversal, >= 1
-  int blocks = 10;                   ///< blocks for block-averaged standard errors, >= 2
-  double before_fraction = 0.1;      ///< "before" window = last fraction of the leg, (0, 1]
-  double after_min_strain = 0.01;    ///< "after" window lower bound [strain]
-  double after_max_strain = 0.2;     ///< "after" window upper bound [strain]
+  double output_interval = 0.05;      ///< strain between regular outputs, > 0
+  double first_log_strain = 1.0e-4;   ///< first log-spaced output after a reversal [strain]
+  int log_outputs_per_decade = 10;    ///< log-spaced outputs per decade after a reversal, >= 1
+  int blocks = 10;                    ///< blocks for block-averaged standard errors, >= 2
+  double before_fraction = 0.1;       ///< "before" window = last fraction of the leg, (0, 1]
+  double after_min_strain = 0.01;     ///< "after" window lower bound [strain]
+  double after_max_strain = 0.2;      ///< "after" window upper bound [strain]
 
   [[nodiscard]] Status validate() const;
 };
@@ -38,18 +38,18 @@ struct ProtocolParams {
 /// One output row.
 struct RunSample {
   StressSample stress;
-  int segment = 0;        ///< index of the constant-rate segment
-  int leg = -1;           ///< reversal leg (0 = before the first reversal), -1 otherwise
+  int segment = 0;              ///< index of the constant-rate segment
+  int leg = -1;                 ///< reversal leg (0 = before the first reversal), -1 otherwise
   double segment_strain = 0.0;  ///< |strain| since the segment (leg) began
-  bool steady = false;    ///< counts towards steady averages
+  bool steady = false;          ///< counts towards steady averages
 };
 
 /// Block-averaged steady state at one rate.
 struct SteadyStateResult {
-  double shear_rate = 0.0;       ///< [gammadot0]
-  double stress_reduced = 0.0;   ///< sigma_xz a^2/F
+  double shear_rate = 0.0;      ///< [gammadot0]
+  double stress_reduced = 0.0;  ///< sigma_xz a^2/F
   double eta_r = 0.0;
-  double eta_r_stderr = 0.0;     ///< block-averaging standard error
+  double eta_r_stderr = 0.0;  ///< block-averaging standard error
   double eta_hydro = 0.0, eta_contact = 0.0, eta_repulsion = 0.0;  ///< by force type
   double eta_hydro_source = 0.0, eta_contact_source = 0.0, eta_repulsion_source = 0.0;
   double n1 = 0.0, n2 = 0.0, particle_pressure = 0.0;
@@ -83,10 +83,10 @@ struct RunResult {
 };
 
 struct Progress {
-  double fraction = 0.0;       ///< of the planned strain, [0, 1]
+  double fraction = 0.0;  ///< of the planned strain, [0, 1]
   double strain_travelled = 0.0;
   std::uint64_t steps = 0;
-  double eta_r = 0.0;          ///< last measured
+  double eta_r = 0.0;  ///< last measured
   double shear_rate = 0.0;
 };
 using ProgressCallback = std::function<void(const Progress&)>;

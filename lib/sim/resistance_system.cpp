@@ -37,7 +37,7 @@ struct ResistanceSystem::Backend {
     if (solver == LinearSolver::kCholmodSupernodal) {
       pin_openblas_to_one_thread();
       cholmod_start(&common);
-      common.print = 0;               // the library never prints
+      common.print = 0;  // the library never prints
       common.error_handler = nullptr;
       common.supernodal = CHOLMOD_SUPERNODAL;
       common.nmethods = 1;
@@ -171,8 +171,7 @@ Status ResistanceSystem::factorize() {
       ++analyses_;
     }
     const int ok = cholmod_factorize(&a, be.factor, &be.common);
-    if (ok == 0 || be.common.status == CHOLMOD_NOT_POSDEF ||
-        be.factor->minor < be.factor->n) {
+    if (ok == 0 || be.common.status == CHOLMOD_NOT_POSDEF || be.factor->minor < be.factor->n) {
       return make_error(ErrorCode::kNumerical,
                         "resistance matrix is not positive definite (CHOLMOD stopped at column "
                         "{} of {}, particle {}): a pair resistance went negative or non-finite",
@@ -220,12 +219,12 @@ Status ResistanceSystem::solve(std::span<double> rhs) {
   if (solver_ == LinearSolver::kCholmodSupernodal) {
     if (be.b == nullptr || static_cast<int>(be.b->nrow) != dim) {
       if (be.b != nullptr) cholmod_free_dense(&be.b, &be.common);
-      be.b = cholmod_allocate_dense(static_cast<std::size_t>(dim), 1,
-                                    static_cast<std::size_t>(dim), CHOLMOD_REAL, &be.common);
+      be.b = cholmod_allocate_dense(static_cast<std::size_t>(dim), 1, static_cast<std::size_t>(dim),
+                                    CHOLMOD_REAL, &be.common);
     }
     std::copy(rhs.begin(), rhs.end(), static_cast<double*>(be.b->x));
-    const int ok = cholmod_solve2(CHOLMOD_A, be.factor, be.b, nullptr, &be.x, nullptr, &be.y,
-                                  &be.e, &be.common);
+    const int ok = cholmod_solve2(CHOLMOD_A, be.factor, be.b, nullptr, &be.x, nullptr, &be.y, &be.e,
+                                  &be.common);
     if (ok == 0) {
       return make_error(ErrorCode::kNumerical, "CHOLMOD solve failed (status {})",
                         be.common.status);

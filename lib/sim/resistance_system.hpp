@@ -20,8 +20,8 @@
 #include <vector>
 
 #include "core/status.hpp"
-#include "sim/params.hpp"
 #include "sim/pair_forces.hpp"
+#include "sim/params.hpp"
 
 namespace shearrev::sim {
 

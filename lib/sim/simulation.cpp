@@ -67,8 +67,8 @@ void block_transpose_times(const Block6& b, const double* x, double* y) {
   }
 }
 /// Generalised pair force (-R w) for the 12-vector w = (w_i, w_j): returns on i and on j.
-void pair_resistive_force(const PairResistance& rb, const double* wi, const double* wj,
-                          double* fi, double* fj) {
+void pair_resistive_force(const PairResistance& rb, const double* wi, const double* wj, double* fi,
+                          double* fj) {
   double a[6], b[6];
   block_times(rb.r11, wi, a);
   block_times(rb.r12, wj, b);
@@ -99,8 +99,7 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
   const double large_number_fraction = (share / big3) / (share / big3 + (1.0 - share));
   const int n_large = static_cast<int>(std::lround(n * large_number_fraction));
   const int n_small = n - n_large;
-  const double particle_volume =
-      (4.0 / 3.0) * std::numbers::pi * (n_small + n_large * big3);
+  const double particle_volume = (4.0 / 3.0) * std::numbers::pi * (n_small + n_large * big3);
   const double length = std::cbrt(particle_volume / params.volume_fraction);
   SimulationState s;
   s.box_size = {length, length, length};
@@ -128,9 +127,8 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const int i = pairs.first[p];
       const int j = pairs.second[p];
-      const PairGeometry g =
-          make_pair_geometry(box.separation(s.positions[i], s.positions[j]), s.radii[i],
-                             s.radii[j]);
+      const PairGeometry g = make_pair_geometry(box.separation(s.positions[i], s.positions[j]),
+                                                s.radii[i], s.radii[j]);
       if (g.gap >= 0.0) continue;
       worst = std::max(worst, -g.reduced_gap);
       const Vec3 d = (0.4 * 0.5 * (-g.gap)) * g.n;
@@ -186,8 +184,8 @@ Expected<Simulation> Simulation::create(const SimulationParams& params, Simulati
   sim.criterion_.reach_per_abar = params.lubrication_cutoff;
   double extra = 0.0;
   if (params.repulsion) {
-    const RepulsionLaw rep{{.amplitude = params.repulsive_force,
-                            .debye_length = params.debye_length}};
+    const RepulsionLaw rep{
+        {.amplitude = params.repulsive_force, .debye_length = params.debye_length}};
     extra = std::max(0.0, rep.range() - params.lubrication_cutoff * 1.0);
   }
   sim.criterion_.reach_fixed = params.verlet_skin + extra;
@@ -298,8 +296,8 @@ void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn,
   const LubricationLaw lub = make_lubrication(params_);
   const NormalContactLaw spring{{.stiffness = kn}};
   const double kt = kn * params_.tangential_stiffness_ratio;
-  const RepulsionLaw rep{{.amplitude = params_.repulsive_force,
-                          .debye_length = params_.debye_length}};
+  const RepulsionLaw rep{
+      {.amplitude = params_.repulsive_force, .debye_length = params_.debye_length}};
   const std::size_t dim = 6 * static_cast<std::size_t>(n_);
   double* part_e = parts;
   double* part_c = parts != nullptr ? parts + dim : nullptr;
@@ -401,7 +399,8 @@ Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, doub
   for (int i = 0; i < n_; ++i) {
     const double a = radii_[i];
     for (int k = 0; k < 3; ++k) resistance_.add_diagonal_entry(i, k, drag * a);
-    for (int k = 3; k < 6; ++k) resistance_.add_diagonal_entry(i, k, drag * (4.0 / 3.0) * a * a * a);
+    for (int k = 3; k < 6; ++k)
+      resistance_.add_diagonal_entry(i, k, drag * (4.0 / 3.0) * a * a * a);
   }
   double* parts = nullptr;
   if (rhs_parts != nullptr) {
@@ -443,8 +442,8 @@ double Simulation::max_sliding_velocity(std::span<const Vec3> x, double shear_ra
     if (dot(r, r) >= contact * contact) continue;
     const Vec3 n = (1.0 / norm(r)) * r;
     const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
-    const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
-                   radii_[j] * (rotational(vel, j) + omega_inf);
+    const Vec3 w =
+        radii_[i] * (rotational(vel, i) + omega_inf) + radii_[j] * (rotational(vel, j) + omega_inf);
     const Vec3 v = du - cross(w, n);
     const Vec3 vt = v - dot(v, n) * n;
     vmax = std::max(vmax, norm(vt));
@@ -467,8 +466,8 @@ void Simulation::update_tangential(std::span<const Vec3> x, double shear_rate,
     }
     const Vec3 n = (1.0 / norm(r)) * r;
     const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
-    const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
-                   radii_[j] * (rotational(vel, j) + omega_inf);
+    const Vec3 w =
+        radii_[i] * (rotational(vel, i) + omega_inf) + radii_[j] * (rotational(vel, j) + omega_inf);
     const Vec3 v = du - cross(w, n);
     const Vec3 vt = v - dot(v, n) * n;
     xi_t_[p] = xi_t_[p] + dt * vt;
@@ -530,9 +529,8 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   }
   double vmax = 0.0;
   for (int i = 0; i < n_; ++i) vmax = std::max(vmax, norm(translational(v0_, i)));
-  const double vslide = params_.friction == FrictionModel::kNone
-                            ? 0.0
-                            : max_sliding_velocity(pos_, shear_rate, v0_);
+  const double vslide =
+      params_.friction == FrictionModel::kNone ? 0.0 : max_sliding_velocity(pos_, shear_rate, v0_);
   double dt = params_.max_displacement / std::max({vmax, vslide, rate});
   dt = std::min(dt, params_.dt_max / rate);
   if (dt * rate < params_.dt_min) {
@@ -552,7 +550,8 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   auto t0 = Clock::now();
   box_.set_strain(strain0);
   switch (params_.friction) {
-    case FrictionModel::kNone: break;
+    case FrictionModel::kNone:
+      break;
     case FrictionModel::kCoulomb:
       update_tangential<CoulombFriction>(pos_, shear_rate, v0_, dt, kn);
       box_.set_strain(strain1);
@@ -580,9 +579,14 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   for (auto& p : pos_) p = box_.wrap(p);
   t0 = Clock::now();
   switch (params_.friction) {
-    case FrictionModel::kNone: break;
-    case FrictionModel::kCoulomb: apply_friction<CoulombFriction>(pos_, kn); break;
-    case FrictionModel::kCriticalLoad: apply_friction<CriticalLoadFriction>(pos_, kn); break;
+    case FrictionModel::kNone:
+      break;
+    case FrictionModel::kCoulomb:
+      apply_friction<CoulombFriction>(pos_, kn);
+      break;
+    case FrictionModel::kCriticalLoad:
+      apply_friction<CriticalLoadFriction>(pos_, kn);
+      break;
   }
   diag_.seconds_forces += seconds_since(t0);
   strain_travel_ += rate * dt;
@@ -627,8 +631,8 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
   const LubricationLaw lub = make_lubrication(params_);
   const double kn = normal_stiffness(shear_rate);
   const double kt = kn * params_.tangential_stiffness_ratio;
-  const RepulsionLaw rep{{.amplitude = params_.repulsive_force,
-                          .debye_length = params_.debye_length}};
+  const RepulsionLaw rep{
+      {.amplitude = params_.repulsive_force, .debye_length = params_.debye_length}};
   const double inv_v = 1.0 / box_.volume();
   const double cutoff = params_.lubrication_cutoff;
   const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};

@@ -35,19 +35,19 @@ namespace shearrev::sim {
 
 /// Tangential history of one touching pair.
 struct ContactRecord {
-  std::int32_t first = 0;         ///< particle index i (< second)
-  std::int32_t second = 0;        ///< particle index j
-  Vec3 tangential_displacement;   ///< xi_t [a], relative surface displacement of j w.r.t. i
+  std::int32_t first = 0;        ///< particle index i (< second)
+  std::int32_t second = 0;       ///< particle index j
+  Vec3 tangential_displacement;  ///< xi_t [a], relative surface displacement of j w.r.t. i
 };
 
 /// Everything needed to continue a run exactly (bit for bit).
 struct SimulationState {
-  std::vector<Vec3> positions;  ///< centres [a], wrapped into the primary box
-  std::vector<double> radii;    ///< [a]
-  Vec3 box_size;                ///< Lx, Ly, Lz [a]
-  double strain = 0.0;          ///< signed box strain (LE shift = strain Lz mod Lx)
-  double time = 0.0;            ///< [1/gammadot0]
-  std::uint64_t steps = 0;      ///< time steps taken
+  std::vector<Vec3> positions;          ///< centres [a], wrapped into the primary box
+  std::vector<double> radii;            ///< [a]
+  Vec3 box_size;                        ///< Lx, Ly, Lz [a]
+  double strain = 0.0;                  ///< signed box strain (LE shift = strain Lz mod Lx)
+  double time = 0.0;                    ///< [1/gammadot0]
+  std::uint64_t steps = 0;              ///< time steps taken
   std::vector<ContactRecord> contacts;  ///< sorted by (first, second)
   // Neighbour-list bookkeeping, so that a restart rebuilds the same list at the same step.
   std::vector<Vec3> list_positions;          ///< positions at the last list rebuild [a]
@@ -85,19 +85,19 @@ struct StressSplit {
 
 /// One measurement at an output time.
 struct StressSample {
-  double strain = 0.0;          ///< signed box strain
-  double time = 0.0;            ///< [1/gammadot0]
-  double shear_rate = 0.0;      ///< imposed gammadot [gammadot0], signed
-  StressSplit by_type;          ///< hydrodynamic includes the solvent term
-  StressSplit by_source;        ///< hydrodynamic includes the solvent term
+  double strain = 0.0;      ///< signed box strain
+  double time = 0.0;        ///< [1/gammadot0]
+  double shear_rate = 0.0;  ///< imposed gammadot [gammadot0], signed
+  StressSplit by_type;      ///< hydrodynamic includes the solvent term
+  StressSplit by_source;    ///< hydrodynamic includes the solvent term
   SymTensor total;
   // Viscosities eta_r = sigma_xz/(eta0 gammadot) (signs normalised by the rate):
   double eta_r = 0.0;
   double eta_hydro = 0.0, eta_contact = 0.0, eta_repulsion = 0.0;  ///< by force type
   double eta_hydro_source = 0.0, eta_contact_source = 0.0, eta_repulsion_source = 0.0;
-  double stress_reduced = 0.0;  ///< sigma_xz a^2/F (signed)
-  double n1 = 0.0;              ///< sigma_xx - sigma_zz [F/a^2]
-  double n2 = 0.0;              ///< sigma_zz - sigma_yy [F/a^2]
+  double stress_reduced = 0.0;     ///< sigma_xz a^2/F (signed)
+  double n1 = 0.0;                 ///< sigma_xx - sigma_zz [F/a^2]
+  double n2 = 0.0;                 ///< sigma_zz - sigma_yy [F/a^2]
   double particle_pressure = 0.0;  ///< -tr(sigma_particles)/3 [F/a^2]
   double contact_number = 0.0;     ///< touching pairs per particle x 2
   double frictional_contact_number = 0.0;
@@ -115,9 +115,9 @@ struct SimulationDiagnostics {
   std::uint64_t steps = 0;
   std::uint64_t list_rebuilds = 0;
   std::uint64_t factorizations = 0;
-  double max_overlap = 0.0;   ///< largest overlap/abar seen at any step end
-  double min_dt = 0.0;        ///< smallest step taken [strain]
-  double max_dt = 0.0;        ///< largest step taken [strain]
+  double max_overlap = 0.0;  ///< largest overlap/abar seen at any step end
+  double min_dt = 0.0;       ///< smallest step taken [strain]
+  double max_dt = 0.0;       ///< largest step taken [strain]
   // Accumulated wall seconds per phase of a step:
   double seconds_neighbors = 0.0, seconds_assembly = 0.0, seconds_factorize = 0.0,
          seconds_solve = 0.0, seconds_forces = 0.0;

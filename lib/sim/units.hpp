@@ -30,9 +30,9 @@ namespace shearrev::sim {
 
 /// SI values of the three scales, for converting simulation output to laboratory units.
 struct SiUnits {
-  double radius_m = 1.0e-6;          ///< a, radius of the small particle [m], > 0
+  double radius_m = 1.0e-6;             ///< a, radius of the small particle [m], > 0
   double solvent_viscosity_pa_s = 1.0;  ///< eta0 [Pa s], > 0
-  double force_n = 1.0e-11;          ///< F (F_CL or F_0) [N], > 0
+  double force_n = 1.0e-11;             ///< F (F_CL or F_0) [N], > 0
 
   /// gammadot0 = F / (6 pi eta0 a^2) [1/s].
   [[nodiscard]] double rate_unit_per_s() const {

@@ -17,7 +17,8 @@ namespace fs = std::filesystem;
 using testing::run_shearrev;
 
 const fs::path kDirectProfile = testing::source_dir() / "calibration" / "direct_stress_strain.toml";
-const fs::path kAresProfile = testing::source_dir() / "calibration" / "ares_g2_cone25mm_0.1rad.toml";
+const fs::path kAresProfile =
+    testing::source_dir() / "calibration" / "ares_g2_cone25mm_0.1rad.toml";
 
 void write_text(const fs::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
@@ -53,7 +54,8 @@ void expect_clean_failure(const testing::RunResult& r, const std::vector<std::st
   while (!err.empty() && err.back() == '\n') err.pop_back();
   EXPECT_FALSE(err.empty());
   EXPECT_EQ(err.find('\n'), std::string::npos) << "more than one line on stderr:\n" << err;
-  for (const auto& n : needles) EXPECT_NE(err.find(n), std::string::npos) << "missing '" << n << "' in: " << err;
+  for (const auto& n : needles)
+    EXPECT_NE(err.find(n), std::string::npos) << "missing '" << n << "' in: " << err;
   if (!out_dir.empty() && fs::exists(out_dir)) {
     for (const auto& e : fs::recursive_directory_iterator(out_dir)) {
       EXPECT_FALSE(e.is_regular_file()) << "partial output left behind: " << e.path();
@@ -63,7 +65,9 @@ void expect_clean_failure(const testing::RunResult& r, const std::vector<std::st
 
 class BadInput : public ::testing::Test {
  protected:
-  void SetUp() override { dir_ = testing::scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name()); }
+  void SetUp() override {
+    dir_ = testing::scratch_dir(::testing::UnitTest::GetInstance()->current_test_info()->name());
+  }
   void TearDown() override { fs::remove_all(dir_); }
   testing::RunResult reversal(const fs::path& input, const fs::path& profile) {
     return run_shearrev({"reversal", input.string(), "--profile", profile.string(), "--eta0", "1.0",
@@ -89,7 +93,8 @@ TEST_F(BadInput, AHeaderWithoutDataIsNamed) {
 
 TEST_F(BadInput, ANonNumericCellNamesItsLine) {
   write_text(dir_ / "text.csv", "time_s,stress_Pa,strain\n0,1,2\n0.001,abc,2\n");
-  expect_clean_failure(reversal(dir_ / "text.csv", kDirectProfile), {"text.csv", "3"}, dir_ / "out");
+  expect_clean_failure(reversal(dir_ / "text.csv", kDirectProfile), {"text.csv", "3"},
+                       dir_ / "out");
 }
 
 TEST_F(BadInput, NanAndInfinitySamplesAreRejected) {
@@ -101,8 +106,8 @@ TEST_F(BadInput, NanAndInfinitySamplesAreRejected) {
 
 TEST_F(BadInput, AChannelThatIsNotInTheFileListsTheOnesThatAre) {
   write_text(dir_ / "cols.csv", "time_s,force,strain\n0,1,2\n0.001,1,2\n");
-  expect_clean_failure(reversal(dir_ / "cols.csv", kDirectProfile), {"cols.csv", "stress_Pa", "force"},
-                       dir_ / "out");
+  expect_clean_failure(reversal(dir_ / "cols.csv", kDirectProfile),
+                       {"cols.csv", "stress_Pa", "force"}, dir_ / "out");
 }
 
 TEST_F(BadInput, NoReversalIsAClearError) {
@@ -113,7 +118,8 @@ TEST_F(BadInput, NoReversalIsAClearError) {
 
 TEST_F(BadInput, LegsShorterThanTheMinimumStrainAreRejected) {
   write_text(dir_ / "short.csv", direct_csv(4, 0.1, 1.0));
-  expect_clean_failure(reversal(dir_ / "short.csv", kDirectProfile), {"short.csv", "0.2"}, dir_ / "out");
+  expect_clean_failure(reversal(dir_ / "short.csv", kDirectProfile), {"short.csv", "0.2"},
+                       dir_ / "out");
 }
 
 TEST_F(BadInput, ProfileErrorsNameTheKey) {
@@ -135,11 +141,11 @@ TEST_F(BadInput, ProfileErrorsNameTheKey) {
     return out;
   };
   write_text(dir_ / "missing.toml", replace_line("gain_N_m_per_V", ""));
-  expect_clean_failure(reversal(dir_ / "ok.csv", dir_ / "missing.toml"), {"missing.toml", "gain_N_m_per_V"},
-                       dir_ / "out");
+  expect_clean_failure(reversal(dir_ / "ok.csv", dir_ / "missing.toml"),
+                       {"missing.toml", "gain_N_m_per_V"}, dir_ / "out");
   write_text(dir_ / "type.toml", replace_line("gain_N_m_per_V", "gain_N_m_per_V = \"big\""));
-  expect_clean_failure(reversal(dir_ / "ok.csv", dir_ / "type.toml"), {"type.toml", "gain_N_m_per_V"},
-                       dir_ / "out");
+  expect_clean_failure(reversal(dir_ / "ok.csv", dir_ / "type.toml"),
+                       {"type.toml", "gain_N_m_per_V"}, dir_ / "out");
   write_text(dir_ / "negative.toml", replace_line("gain_N_m_per_V", "gain_N_m_per_V = -1.0e-3"));
   expect_clean_failure(reversal(dir_ / "ok.csv", dir_ / "negative.toml"),
                        {"negative.toml", "gain_N_m_per_V"}, dir_ / "out");
@@ -148,27 +154,31 @@ TEST_F(BadInput, ProfileErrorsNameTheKey) {
 TEST_F(BadInput, AnUnwritableOutputDirectoryIsNamedAndNothingIsWritten) {
   write_text(dir_ / "ok.csv", direct_csv(3, 10.0, 5.0));
   write_text(dir_ / "blocker", "a file where a directory should be");
-  const auto r = run_shearrev({"reversal", (dir_ / "ok.csv").string(), "--profile", kDirectProfile.string(),
-                               "--eta0", "1.0", "--out", (dir_ / "blocker" / "out").string()});
+  const auto r =
+      run_shearrev({"reversal", (dir_ / "ok.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1.0", "--out", (dir_ / "blocker" / "out").string()});
   expect_clean_failure(r, {"blocker"});
 }
 
 TEST_F(BadInput, TruncatedTdmsSegmentsAndLeadInsPastTheEndNameTheByteOffset) {
   // A valid TDMS file from the generator, then damaged copies of it.
   const fs::path good = dir_ / "good.tdms";
-  auto made = run_shearrev({"synth", "reversal", "--profile", kAresProfile.string(), "--rate", "5", "--legs", "3",
-                            "--sample-rate", "1000", "--out", good.string(), "--truth",
-                            (dir_ / "truth.json").string()});
+  auto made = run_shearrev({"synth", "reversal", "--profile", kAresProfile.string(), "--rate", "5",
+                            "--legs", "3", "--sample-rate", "1000", "--out", good.string(),
+                            "--truth", (dir_ / "truth.json").string()});
   ASSERT_EQ(made.exit_code, 0) << made.stderr_text;
   std::ifstream in(good, std::ios::binary);
   std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   ASSERT_GT(bytes.size(), 1000u);
   write_text(dir_ / "truncated.tdms", bytes.substr(0, bytes.size() / 2));
-  expect_clean_failure(reversal(dir_ / "truncated.tdms", kAresProfile), {"truncated.tdms", "byte"}, dir_ / "out");
+  expect_clean_failure(reversal(dir_ / "truncated.tdms", kAresProfile), {"truncated.tdms", "byte"},
+                       dir_ / "out");
   std::string past = bytes;
-  for (int i = 0; i < 8; ++i) past[static_cast<std::size_t>(12 + i)] = static_cast<char>(i == 6 ? 0x7f : 0x00);
+  for (int i = 0; i < 8; ++i)
+    past[static_cast<std::size_t>(12 + i)] = static_cast<char>(i == 6 ? 0x7f : 0x00);
   write_text(dir_ / "pastend.tdms", past);
-  expect_clean_failure(reversal(dir_ / "pastend.tdms", kAresProfile), {"pastend.tdms", "byte"}, dir_ / "out");
+  expect_clean_failure(reversal(dir_ / "pastend.tdms", kAresProfile), {"pastend.tdms", "byte"},
+                       dir_ / "out");
 }
 
 TEST_F(BadInput, InputFilesAreNeverModified) {

@@ -18,14 +18,14 @@
 
 namespace {
 namespace fs = std::filesystem;
-using ::testing::HasSubstr;
 using shearrev::testing::run_shearrev;
+using ::testing::HasSubstr;
 
 // The bundled cone profile's constants: stress per torque 3/(2 pi R^3) at R = 12.5 mm, strain
 // gain 0.125 rad/V / 0.1 rad.
 constexpr double kStressPerTorque = 3.0 / (2.0 * M_PI * 0.0125 * 0.0125 * 0.0125);
 constexpr double kStrainPerVolt = 0.125 / 0.1;
-constexpr double kTrueGain = 4.9e-4;  // N m / V (the profile says 5.0e-4)
+constexpr double kTrueGain = 4.9e-4;     // N m / V (the profile says 5.0e-4)
 constexpr double kTrueOffset = -0.0071;  // V
 
 // A 5 Pa s standard at 2/s: rest 0.5 s, four legs of 5 s, rest 0.5 s, 1 kHz, white noise
@@ -36,7 +36,8 @@ shearrev::Dataset standard_run() {
   const double eta = 5.0, rate = 2.0, dt = 1e-3, rest = 0.5, leg = 10.0 / rate;
   const double lsb = 20.0 / 65536.0;
   const auto n = static_cast<std::size_t>((2 * rest + 4 * leg) / dt);
-  shearrev::Channel torque{.name = "torque_V", .unit = "V"}, strain{.name = "strain_V", .unit = "V"};
+  shearrev::Channel torque{.name = "torque_V", .unit = "V"},
+      strain{.name = "strain_V", .unit = "V"};
   double gamma = 0.0;
   for (std::size_t k = 0; k < n; ++k) {
     const double m = static_cast<double>(k) * dt - rest;
@@ -152,8 +153,8 @@ TEST_F(CalibrateCli, BadInputGivesOneLineAndExitCodeOneWithoutOutput) {
       {{"calibrate", data.string(), "--profile", bad_profile.string(), "--standard-viscosity", "5",
         "--out", out.string()},
        "channels.torque.gain_N_m_per_V"},
-      {{"calibrate", data.string(), "--profile", cone_profile().string(),
-        "--standard-viscosity=-5", "--out", out.string()},
+      {{"calibrate", data.string(), "--profile", cone_profile().string(), "--standard-viscosity=-5",
+        "--out", out.string()},
        "standard viscosity"},
       {{"calibrate", data.string(), "--profile", cone_profile().string(), "--standard-viscosity",
         "5", "--out", cone_profile().string()},

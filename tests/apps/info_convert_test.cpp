@@ -17,11 +17,11 @@
 
 namespace {
 namespace fs = std::filesystem;
-using ::testing::HasSubstr;
 using shearrev::Block;
 using shearrev::Channel;
 using shearrev::Dataset;
 using shearrev::testing::run_shearrev;
+using ::testing::HasSubstr;
 namespace io = shearrev::io;
 
 Channel make_channel(std::string name, std::string unit, std::vector<double> samples) {

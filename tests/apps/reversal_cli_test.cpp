@@ -23,8 +23,7 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::run_shearrev;
 
-const fs::path kDirectProfile =
-    testing::source_dir() / "calibration" / "direct_stress_strain.toml";
+const fs::path kDirectProfile = testing::source_dir() / "calibration" / "direct_stress_strain.toml";
 
 // eta_rev = eta_H + eta_C (1 - exp(-max(0, gamma - 0.2) / 0.7)), eta0 = 1 Pa s, white stress noise
 // 0.2 Pa, sharp triangle of `legs` legs of strain 10 at `rate`, 1 kHz, rest 0.5 s either side.
@@ -92,8 +91,8 @@ bool includes(const std::set<std::string>& have, const std::set<std::string>& wa
 class ReversalCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = testing::scratch_dir(
-        std::string("rev_cli_") + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = testing::scratch_dir(std::string("rev_cli_") +
+                                ::testing::UnitTest::GetInstance()->current_test_info()->name());
   }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
@@ -121,10 +120,10 @@ TEST_F(ReversalCli, WritesTheContractOutputsAndRecoversTheTruth) {
   ASSERT_EQ(s["reversals"].size(), 4u);
   for (std::size_t k = 0; k < 4; ++k) {
     const json& rev = s["reversals"][k];
-    EXPECT_TRUE(includes(keys_of(rev),
-                         {"index", "time_s", "shear_rate_1_per_s", "eta_H", "eta_H_stderr",
-                          "eta_inf", "eta_inf_stderr", "eta_C", "eta_C_stderr",
-                          "window_start_strain", "stress_before_Pa"}));
+    EXPECT_TRUE(includes(
+        keys_of(rev),
+        {"index", "time_s", "shear_rate_1_per_s", "eta_H", "eta_H_stderr", "eta_inf",
+         "eta_inf_stderr", "eta_C", "eta_C_stderr", "window_start_strain", "stress_before_Pa"}));
     EXPECT_EQ(rev["index"].get<int>(), static_cast<int>(k + 1));
     // Signed rate of the leg after the reversal: the first leg runs up, so the second down.
     EXPECT_NEAR(rev["shear_rate_1_per_s"].get<double>(), (k % 2 == 0) ? -2.0 : 2.0, 1e-3);
@@ -218,9 +217,9 @@ TEST_F(ReversalCli, WritesOneRatesRowPerInputAndNoTableForSeveralInputs) {
 
 TEST_F(ReversalCli, TheRateOptionOverridesTheFittedRate) {
   write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 3});
-  const auto r = run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile",
-                               kDirectProfile.string(), "--eta0", "1", "--rate", "2.05", "--out",
-                               (dir_ / "out").string()});
+  const auto r =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--rate", "2.05", "--out", (dir_ / "out").string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const json s = json::parse(read_text(dir_ / "out" / "run" / "summary.json"));
   EXPECT_DOUBLE_EQ(s["summary"]["shear_rate_1_per_s"].get<double>(), 2.05);
@@ -242,9 +241,9 @@ TEST_F(ReversalCli, FailsCleanlyWithoutEta0AndWritesNothing) {
 TEST_F(ReversalCli, AnOutputPathThatIsAFileIsAOneLineErrorAndNothingIsWritten) {
   write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 3});
   std::ofstream(dir_ / "taken") << "not a directory";
-  const auto r = run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile",
-                               kDirectProfile.string(), "--eta0", "1", "--out",
-                               (dir_ / "taken").string()});
+  const auto r =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--out", (dir_ / "taken").string()});
   EXPECT_EQ(r.exit_code, 1);
   ASSERT_EQ(r.stderr_lines().size(), 1u) << r.stderr_text;
   EXPECT_NE(r.stderr_text.find("taken"), std::string::npos);
@@ -256,10 +255,9 @@ TEST_F(ReversalCli, InputsWithTheSameNameAreRefusedBeforeAnythingIsWritten) {
   fs::create_directories(dir_ / "b");
   write_model_csv(dir_ / "a" / "run.csv", CsvSpec{.legs = 3});
   write_model_csv(dir_ / "b" / "run.csv", CsvSpec{.legs = 3});
-  const auto r = run_shearrev({"reversal", (dir_ / "a" / "run.csv").string(),
-                               (dir_ / "b" / "run.csv").string(), "--profile",
-                               kDirectProfile.string(), "--eta0", "1", "--out",
-                               (dir_ / "out").string()});
+  const auto r = run_shearrev(
+      {"reversal", (dir_ / "a" / "run.csv").string(), (dir_ / "b" / "run.csv").string(),
+       "--profile", kDirectProfile.string(), "--eta0", "1", "--out", (dir_ / "out").string()});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.stderr_text.find("share the name"), std::string::npos) << r.stderr_text;
   EXPECT_FALSE(fs::exists(dir_ / "out"));
@@ -269,9 +267,8 @@ TEST_F(ReversalCli, AFailingSecondInputLeavesNoOutputOfTheFirst) {
   write_model_csv(dir_ / "good.csv", CsvSpec{.legs = 3});
   write_model_csv(dir_ / "oneleg.csv", CsvSpec{.legs = 1});
   const auto r = run_shearrev({"reversal", (dir_ / "good.csv").string(),
-                               (dir_ / "oneleg.csv").string(), "--profile",
-                               kDirectProfile.string(), "--eta0", "1", "--out",
-                               (dir_ / "out").string()});
+                               (dir_ / "oneleg.csv").string(), "--profile", kDirectProfile.string(),
+                               "--eta0", "1", "--out", (dir_ / "out").string()});
   EXPECT_EQ(r.exit_code, 1);
   ASSERT_EQ(r.stderr_lines().size(), 1u) << r.stderr_text;
   EXPECT_NE(r.stderr_text.find("oneleg.csv"), std::string::npos);

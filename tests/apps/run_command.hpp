@@ -45,7 +45,7 @@ struct RunResult {
 };
 
 struct RunOptions {
-  std::string stdin_text;        ///< written to the program's stdin, then stdin is closed
+  std::string stdin_text;         ///< written to the program's stdin, then stdin is closed
   std::string working_directory;  ///< "" = the test's current directory
 };
 

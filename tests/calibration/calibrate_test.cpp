@@ -1,3 +1,5 @@
+#include "calibration/calibrate.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -7,7 +9,6 @@
 #include <random>
 #include <vector>
 
-#include "calibration/calibrate.hpp"
 #include "calibration/profile.hpp"
 #include "signal/statistics.hpp"
 
@@ -21,8 +22,10 @@ InstrumentProfile cone_profile() {
   p.name = "test";
   p.valid_from = "2020-01-01";
   p.source_path = "test.toml";
-  p.geometry = Geometry{.kind = GeometryKind::kConePlate, .radius_m = 0.0125, .cone_angle_rad = 0.1};
-  p.torque = TorqueChannel{.column = "torque_V", .gain_N_m_per_V = 5e-4, .offset = {}, .time_constant_s = 5e-4};
+  p.geometry =
+      Geometry{.kind = GeometryKind::kConePlate, .radius_m = 0.0125, .cone_angle_rad = 0.1};
+  p.torque = TorqueChannel{
+      .column = "torque_V", .gain_N_m_per_V = 5e-4, .offset = {}, .time_constant_s = 5e-4};
   p.strain = StrainChannel{.column = "strain_V", .gain_rad_per_V = 0.125, .offset = {}};
   return p;
 }
@@ -34,9 +37,9 @@ struct Protocol {
   double dt = 1e-3;
   double rest_before_s = 0.5;
   double rest_after_s = 0.5;
-  double rate = 2.0;       // 1/s
+  double rate = 2.0;  // 1/s
   int legs = 3;
-  double eta = 0.5;        // Pa s -> stress 1 Pa per 1/s
+  double eta = 0.5;  // Pa s -> stress 1 Pa per 1/s
   double torque_offset_V = 0.137;
   double strain_offset_V = -0.42;
   double drift_V_per_s = 0.0;
@@ -60,7 +63,9 @@ Block make_block(const Protocol& r, const InstrumentProfile& p, Truth* truth = n
   const double k_strain = p.strain.gain_rad_per_V * p.geometry.strain_per_angle();
   Channel torque{.name = "torque_V", .unit = "V"};
   Channel strain{.name = "strain_V", .unit = "V"};
-  auto quantise = [&](double v) { return r.quantum_V > 0 ? r.quantum_V * std::round(v / r.quantum_V) : v; };
+  auto quantise = [&](double v) {
+    return r.quantum_V > 0 ? r.quantum_V * std::round(v / r.quantum_V) : v;
+  };
   for (std::size_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * r.dt;
     const double s = t - r.rest_before_s;
@@ -79,7 +84,8 @@ Block make_block(const Protocol& r, const InstrumentProfile& p, Truth* truth = n
     }
     torque.samples.push_back(quantise(sigma / k_stress + r.torque_offset_V + r.drift_V_per_s * t +
                                       r.torque_noise_V * unit(rng)));
-    strain.samples.push_back(quantise(gamma / k_strain + r.strain_offset_V + r.strain_noise_V * unit(rng)));
+    strain.samples.push_back(
+        quantise(gamma / k_strain + r.strain_offset_V + r.strain_noise_V * unit(rng)));
   }
   for (Channel* c : {&torque, &strain}) {
     c->count = c->samples.size();
@@ -150,7 +156,8 @@ TEST(CalibrateBlock, RemovesALinearTorqueDriftBetweenTheBaselines) {
   EXPECT_NEAR(c->drift_Pa_per_s, r.drift_V_per_s * k_stress, 2e-6 * k_stress);
   double worst = 0.0;
   std::vector<double> err;
-  for (std::size_t k = 0; k < c->stress_Pa.size(); ++k) err.push_back(c->stress_Pa[k] - truth.stress_Pa[k]);
+  for (std::size_t k = 0; k < c->stress_Pa.size(); ++k)
+    err.push_back(c->stress_Pa[k] - truth.stress_Pa[k]);
   const auto avg = signal::block_average(err);
   worst = std::abs(avg.mean);
   // After drift removal the residual is zero-mean noise: mean within 5 standard errors.
@@ -251,7 +258,7 @@ TEST(CalibrateBlock, AStrainThatNeverMovesIsAnError) {
 TEST(CalibrateBlock, EstimatesTheAdcQuantisationStep) {
   const InstrumentProfile p = cone_profile();
   Protocol r;
-  r.quantum_V = 20.0 / 65536.0;   // 16-bit over +-10 V
+  r.quantum_V = 20.0 / 65536.0;  // 16-bit over +-10 V
   r.torque_noise_V = 3 * r.quantum_V;
   const Block b = make_block(r, p);
   auto c = calibrate_block(b, p, "run.csv");
@@ -283,7 +290,8 @@ TEST(CalibrateBlock, UsesTheDirectFormAsIsAndAnExplicitTimeColumn) {
   p.time_column = "time_s";
   Block b;
   b.name = "sim";
-  Channel t{.name = "time_s", .unit = "s"}, s{.name = "stress_Pa", .unit = "Pa"}, g{.name = "strain"};
+  Channel t{.name = "time_s", .unit = "s"}, s{.name = "stress_Pa", .unit = "Pa"},
+      g{.name = "strain"};
   for (int k = 0; k < 4000; ++k) {
     // Non-uniform but increasing times (steps between 1 and 3 ms).
     const double time = 0.5 + 0.002 * k + 0.0005 * std::sin(k);
@@ -321,7 +329,8 @@ TEST(CalibrateBlock, RejectsTimesThatDoNotIncrease) {
   p.time_column = "t";
   Block b = make_block(Protocol{}, p);
   Channel t{.name = "t", .unit = "s"};
-  for (std::size_t k = 0; k < b.channels[0].samples.size(); ++k) t.samples.push_back(1e-3 * static_cast<double>(k));
+  for (std::size_t k = 0; k < b.channels[0].samples.size(); ++k)
+    t.samples.push_back(1e-3 * static_cast<double>(k));
   t.samples[500] = t.samples[499];
   t.decoded = true;
   t.count = t.samples.size();

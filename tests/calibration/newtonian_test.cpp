@@ -1,3 +1,5 @@
+#include "calibration/newtonian.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -6,7 +8,6 @@
 #include <random>
 #include <vector>
 
-#include "calibration/newtonian.hpp"
 #include "calibration/profile.hpp"
 
 namespace shearrev::calibration {
@@ -20,8 +21,10 @@ InstrumentProfile cone_profile(double torque_gain = 5e-4) {
   p.valid_from = "2020-01-01";
   p.version = 4;
   p.source_path = "old.toml";
-  p.geometry = Geometry{.kind = GeometryKind::kConePlate, .radius_m = 0.0125, .cone_angle_rad = 0.1};
-  p.torque = TorqueChannel{.column = "torque_V", .gain_N_m_per_V = torque_gain, .offset = {}, .time_constant_s = 5e-4};
+  p.geometry =
+      Geometry{.kind = GeometryKind::kConePlate, .radius_m = 0.0125, .cone_angle_rad = 0.1};
+  p.torque = TorqueChannel{
+      .column = "torque_V", .gain_N_m_per_V = torque_gain, .offset = {}, .time_constant_s = 5e-4};
   p.strain = StrainChannel{.column = "strain_V", .gain_rad_per_V = 0.125, .offset = {}};
   return p;
 }
@@ -31,20 +34,20 @@ InstrumentProfile cone_profile(double torque_gain = 5e-4) {
 // of time constant tau, the torque voltage carries an offset, a linear drift, white noise, mains
 // hum and 16-bit +-10 V quantisation.
 struct Standard {
-  double eta = 5.0;            // Pa s
-  double rate = 2.0;           // 1/s
+  double eta = 5.0;   // Pa s
+  double rate = 2.0;  // 1/s
   int legs = 4;
-  double dt = 5e-4;            // s
-  double rest_s = 0.5;         // before and after
+  double dt = 5e-4;     // s
+  double rest_s = 0.5;  // before and after
   double ramp_s = 5e-3;
   double tau_s = 5e-4;
-  double true_gain = 4.8e-4;   // N m / V: the instrument, vs the profile's nominal 5e-4
+  double true_gain = 4.8e-4;  // N m / V: the instrument, vs the profile's nominal 5e-4
   double offset_V = 0.0123;
   double drift_V_per_s = 0.0;
   double noise_V = 3e-4;
-  double hum_V = 1e-4;         // 50 Hz
+  double hum_V = 1e-4;  // 50 Hz
   bool quantise = true;
-  double sign = 1.0;           // -1: an inverted torque channel
+  double sign = 1.0;  // -1: an inverted torque channel
   unsigned seed = 7;
 };
 
@@ -68,12 +71,14 @@ Block make_standard(const Standard& s, const InstrumentProfile& p) {
     const double t = static_cast<double>(k) * s.dt;
     const double m = t - s.rest_s;
     double command = 0.0;
-    if (m >= 0.0 && m < s.legs * leg_s) command = (static_cast<int>(m / leg_s) % 2 == 0 ? 1.0 : -1.0) * s.rate;
+    if (m >= 0.0 && m < s.legs * leg_s)
+      command = (static_cast<int>(m / leg_s) % 2 == 0 ? 1.0 : -1.0) * s.rate;
     v += std::clamp(command - v, -slew * s.dt, slew * s.dt);
     gamma += v * s.dt;
     sigma += (s.eta * v - sigma) * lag;
     const double volts = s.sign * sigma / spt / s.true_gain + s.offset_V + s.drift_V_per_s * t +
-                         s.noise_V * unit(rng) + s.hum_V * std::sin(2 * M_PI * 50.0 * t + hum_phase);
+                         s.noise_V * unit(rng) +
+                         s.hum_V * std::sin(2 * M_PI * 50.0 * t + hum_phase);
     torque.samples.push_back(adc(volts));
     strain.samples.push_back(adc(gamma / k_strain - 0.3 + 2e-5 * unit(rng)));
   }
@@ -112,7 +117,8 @@ TEST(FitNewtonianStandard, RecoversAKnownGainAndOffsetWithinTheirStandardErrors)
   // Per-sample residual = white noise (+) hum (+) quantisation: sqrt(3e-4^2 + 1e-4^2/2 +
   // lsb^2/12) = 3.2e-4 V; 10 % covers the sampling scatter of an rms over 28000 samples.
   const double lsb = 20.0 / 65536.0;
-  const double expected_rms = std::sqrt(s.noise_V * s.noise_V + s.hum_V * s.hum_V / 2 + lsb * lsb / 12);
+  const double expected_rms =
+      std::sqrt(s.noise_V * s.noise_V + s.hum_V * s.hum_V / 2 + lsb * lsb / 12);
   EXPECT_NEAR(fit->residual_rms_V, expected_rms, 0.1 * expected_rms);
   ASSERT_TRUE(fit->baseline_offset_V.has_value());
   EXPECT_TRUE(fit->warnings.empty()) << fit->warnings.front();

@@ -1,10 +1,11 @@
+#include "calibration/profile.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <string>
 
-#include "calibration/profile.hpp"
 #include "calibration/profile_toml.hpp"
 #include "test_paths.hpp"
 
@@ -153,7 +154,8 @@ TEST(ParseProfile, MissingTableNamesTheTable) {
 }
 
 TEST(ParseProfile, GainGivenAsAStringIsAWrongTypeWithItsLine) {
-  const std::string msg = error_of(edited("gain_N_m_per_V = 1.0e-3", "gain_N_m_per_V = \"1.0e-3\""));
+  const std::string msg =
+      error_of(edited("gain_N_m_per_V = 1.0e-3", "gain_N_m_per_V = \"1.0e-3\""));
   EXPECT_THAT(msg, HasSubstr("channels.torque.gain_N_m_per_V"));
   EXPECT_THAT(msg, HasSubstr("\"1.0e-3\" (a string)"));
   EXPECT_THAT(msg, HasSubstr("lab/rig.toml:14:"));  // line 14 of kValid
@@ -215,7 +217,8 @@ TEST(ParseProfile, RejectsBadDatesVersionsAndOffsets) {
 TEST(ParseProfile, RejectsBadSolventModelsAndParameters) {
   EXPECT_THAT(error_of(std::string(kValid) + "[solvent]\nmodel = \"honey\"\n"),
               HasSubstr("solvent.model = \"honey\""));
-  EXPECT_THAT(error_of(std::string(kValid) + "[solvent]\nmodel = \"cheng\"\nglycerol_mass_fraction = 1.2\n"),
+  EXPECT_THAT(error_of(std::string(kValid) +
+                       "[solvent]\nmodel = \"cheng\"\nglycerol_mass_fraction = 1.2\n"),
               HasSubstr("solvent.glycerol_mass_fraction"));
   EXPECT_THAT(error_of(std::string(kValid) + "[solvent]\nmodel = \"cheng\"\neta0_Pa_s = 1\n"),
               HasSubstr("unknown key 'solvent.eta0_Pa_s'"));

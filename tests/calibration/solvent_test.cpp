@@ -1,9 +1,9 @@
+#include "calibration/solvent.hpp"
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
-
-#include "calibration/solvent.hpp"
 
 namespace shearrev::calibration {
 namespace {
@@ -25,13 +25,11 @@ TEST(ChengViscosity, ReproducesTheReferenceTable) {
   struct Row {
     double t, water, glycerol, c50, c80, c90;
   };
-  const Row rows[] = {{0, 1.790, 12100, 14.58, 256.4, 1281},
-                      {10, 1.310, 3817, 9.03, 117.9, 499.7},
-                      {20, 1.005, 1413.8, 6.00, 60.86, 223.8},
-                      {25, 0.893, 905.7, 5.00, 45.35, 156.4},
-                      {30, 0.800, 597.9, 4.22, 34.51, 112.1},
-                      {40, 0.655, 282.4, 3.11, 21.12, 61.5},
-                      {50, 0.548, 146.5, 2.38, 13.77, 36.5}};
+  const Row rows[] = {
+      {0, 1.790, 12100, 14.58, 256.4, 1281},   {10, 1.310, 3817, 9.03, 117.9, 499.7},
+      {20, 1.005, 1413.8, 6.00, 60.86, 223.8}, {25, 0.893, 905.7, 5.00, 45.35, 156.4},
+      {30, 0.800, 597.9, 4.22, 34.51, 112.1},  {40, 0.655, 282.4, 3.11, 21.12, 61.5},
+      {50, 0.548, 146.5, 2.38, 13.77, 36.5}};
   for (const Row& r : rows) {
     SCOPED_TRACE(r.t);
     EXPECT_NEAR(cheng_mPa_s(0.0, r.t), r.water, kTableRelTol * r.water);
@@ -57,8 +55,8 @@ TEST(ChengMassFraction, InvertsTheFormula) {
   auto back = cheng_viscosity(*c, 20.0);
   ASSERT_TRUE(back);
   EXPECT_NEAR(*back, 0.98, 1e-9);
-  EXPECT_FALSE(cheng_mass_fraction(2.0, 20.0));     // above pure glycerol (1.414 Pa s)
-  EXPECT_FALSE(cheng_mass_fraction(1e-4, 20.0));    // below pure water
+  EXPECT_FALSE(cheng_mass_fraction(2.0, 20.0));   // above pure glycerol (1.414 Pa s)
+  EXPECT_FALSE(cheng_mass_fraction(1e-4, 20.0));  // below pure water
 }
 
 TEST(ChengViscosity, RejectsOutOfRangeInputs) {

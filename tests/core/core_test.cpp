@@ -61,7 +61,10 @@ TEST(Block, RequireChannelListsTheChannelsThatAreThere) {
 
 TEST(SampleTimes, ComeFromTheUniformTimeBaseOrTheTimeChannel) {
   Block b;
-  Channel v{.name = "v", .samples = {1, 2, 3}, .count = 3, .decoded = true,
+  Channel v{.name = "v",
+            .samples = {1, 2, 3},
+            .count = 3,
+            .decoded = true,
             .time_base = TimeBase{.t0_s = 1.0, .dt_s = 0.5}};
   b.channels.push_back(v);
   auto t = sample_times(b, b.channels[0], "f");
@@ -81,10 +84,11 @@ TEST(AtomicFile, LeavesNoTemporaryBehindAndReplacesTheTarget) {
   int files = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir)) ++files;
   EXPECT_EQ(files, 1);
-  Status failed = write_via_temporary(dir / "never.h5", [](const std::filesystem::path& tmp) -> Status {
-    std::ofstream(tmp) << "half";
-    return make_error(ErrorCode::kIo, "simulated failure");
-  });
+  Status failed =
+      write_via_temporary(dir / "never.h5", [](const std::filesystem::path& tmp) -> Status {
+        std::ofstream(tmp) << "half";
+        return make_error(ErrorCode::kIo, "simulated failure");
+      });
   EXPECT_FALSE(failed);
   EXPECT_FALSE(std::filesystem::exists(dir / "never.h5"));
   files = 0;

@@ -29,8 +29,8 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
 
 // third-party header prefix -> the only modules that may include it.
 const std::map<std::string, std::set<std::string>> kThirdParty = {
-    {"hdf5.h", {"io"}}, {"H5", {"io"}}, {"ceres/", {"fit"}}, {"toml++/", {"calibration"}},
-    {"cholmod", {"sim"}}, {"CLI/", {}}, {"plplot", {"report"}},
+    {"hdf5.h", {"io"}},   {"H5", {"io"}}, {"ceres/", {"fit"}},    {"toml++/", {"calibration"}},
+    {"cholmod", {"sim"}}, {"CLI/", {}},   {"plplot", {"report"}},
 };
 
 TEST(Layering, EveryIncludeInLibFollowsTheArchitectureMap) {
@@ -42,8 +42,8 @@ TEST(Layering, EveryIncludeInLibFollowsTheArchitectureMap) {
     const auto ext = entry.path().extension();
     if (ext != ".hpp" && ext != ".cpp") continue;
     const std::string module = fs::relative(entry.path(), lib).begin()->string();
-    ASSERT_TRUE(kAllowed.count(module)) << "module '" << module
-                                        << "' is not in ARCHITECTURE.md's map: " << entry.path();
+    ASSERT_TRUE(kAllowed.count(module))
+        << "module '" << module << "' is not in ARCHITECTURE.md's map: " << entry.path();
     ++files;
     std::ifstream in(entry.path());
     std::string line;

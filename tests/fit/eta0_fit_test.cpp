@@ -13,9 +13,12 @@ namespace {
 
 // Cheng table of physics.md 4.2 [D], mPa s, printed to 4 significant figures: 0.1 %.
 TEST(ChengViscosity, MatchesTheTableOfPhysicsSection42) {
-  struct Row { double t, c, mpas; };
-  for (const Row r : {Row{20, 0.0, 1.005}, Row{20, 1.0, 1413.8}, Row{25, 0.5, 5.00}, Row{0, 0.8, 256.4},
-                      Row{40, 0.9, 61.5}, Row{50, 0.8, 13.77}, Row{10, 0.9, 499.7}}) {
+  struct Row {
+    double t, c, mpas;
+  };
+  for (const Row r :
+       {Row{20, 0.0, 1.005}, Row{20, 1.0, 1413.8}, Row{25, 0.5, 5.00}, Row{0, 0.8, 256.4},
+        Row{40, 0.9, 61.5}, Row{50, 0.8, 13.77}, Row{10, 0.9, 499.7}}) {
     EXPECT_NEAR(cheng_viscosity_Pa_s(r.c, r.t) * 1e3 / r.mpas, 1.0, 1e-3) << r.t << " " << r.c;
   }
   // Lin's silica solvent: C_m = 0.983 gives 0.98 Pa s at 20 C (physics.md 4.2), to 1 %.
@@ -29,7 +32,8 @@ std::vector<PlateauViscosity> arrhenius_plateaus(double ea_over_r, double eta_re
   std::vector<PlateauViscosity> out;
   for (double t : {5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0}) {
     const double eta = eta_ref * std::exp(ea_over_r * (1.0 / (t + 273.15) - 1.0 / 293.15));
-    out.push_back({std::to_string(t), t, eta * std::exp(rel_noise * normal(rng)), eta * rel_noise, 10, 0});
+    out.push_back(
+        {std::to_string(t), t, eta * std::exp(rel_noise * normal(rng)), eta * rel_noise, 10, 0});
   }
   return out;
 }
@@ -99,7 +103,8 @@ TEST(FitEta0, FreeVftOverANarrowWindowWarnsAboutT0) {
   bool warned = false;
   for (const auto& w : fit->warnings) warned = warned || w.find("T0") != std::string::npos;
   EXPECT_TRUE(warned);
-  for (const auto& p : fit->parameters) EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value));
+  for (const auto& p : fit->parameters)
+    EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value));
 }
 
 TEST(FitEta0, WlfReproducesVftData) {
@@ -112,7 +117,8 @@ TEST(FitEta0, WlfReproducesVftData) {
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
   // WLF = VFT with C2 = T_ref - T0 = 143.15 K, C1 = B / (ln10 C2) = 2.4271.
   EXPECT_NEAR(find_parameter(fit->parameters, "C2_K")->value, 143.15, 0.5);
-  EXPECT_NEAR(find_parameter(fit->parameters, "C1")->value, 800.0 / (std::log(10.0) * 143.15), 0.01);
+  EXPECT_NEAR(find_parameter(fit->parameters, "C1")->value, 800.0 / (std::log(10.0) * 143.15),
+              0.01);
   EXPECT_LT(fit->rms_ln_residual, 1e-4);
 }
 

@@ -11,10 +11,14 @@
 namespace shearrev::fit {
 namespace {
 
-flow::RelativeViscosityCurve wc_curve(double phi, double noise, std::uint64_t seed, std::size_t n = 40) {
-  auto curve = flow::synthetic_wc_flow_curve({.volume_fraction = phi, .min_stress_Pa = 0.01,
-                                              .max_stress_Pa = 1e4, .n_points = n,
-                                              .relative_noise = noise, .seed = seed});
+flow::RelativeViscosityCurve wc_curve(double phi, double noise, std::uint64_t seed,
+                                      std::size_t n = 40) {
+  auto curve = flow::synthetic_wc_flow_curve({.volume_fraction = phi,
+                                              .min_stress_Pa = 0.01,
+                                              .max_stress_Pa = 1e4,
+                                              .n_points = n,
+                                              .relative_noise = noise,
+                                              .seed = seed});
   EXPECT_TRUE(curve.has_value());
   return *flow::relative_viscosity(*curve, 1.0);
 }

@@ -12,9 +12,14 @@ namespace {
 
 WcCurve synthetic_curve(double phi, double noise, std::uint64_t seed, std::size_t n = 30,
                         flow::WyartCatesParams model = {}, double lo = 0.1, double hi = 1000.0) {
-  auto curve = flow::synthetic_wc_flow_curve({.model = model, .volume_fraction = phi, .eta0_Pa_s = 1.0,
-                                              .min_stress_Pa = lo, .max_stress_Pa = hi,
-                                              .n_points = n, .relative_noise = noise, .seed = seed});
+  auto curve = flow::synthetic_wc_flow_curve({.model = model,
+                                              .volume_fraction = phi,
+                                              .eta0_Pa_s = 1.0,
+                                              .min_stress_Pa = lo,
+                                              .max_stress_Pa = hi,
+                                              .n_points = n,
+                                              .relative_noise = noise,
+                                              .seed = seed});
   EXPECT_TRUE(curve.has_value());
   auto rel = flow::relative_viscosity(*curve, 1.0);
   EXPECT_TRUE(rel.has_value());
@@ -33,7 +38,8 @@ TEST(FitWyartCates, RecoversOneCurveWithinTheReportedStderr) {
   auto fit = fit_wyart_cates(curves);
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
   // 4 stderr: 1 in 16000 for a correct stderr.
-  EXPECT_NEAR(param(*fit, "sigma_star_Pa").value, 10.0, 4.0 * param(*fit, "sigma_star_Pa").stderr_value);
+  EXPECT_NEAR(param(*fit, "sigma_star_Pa").value, 10.0,
+              4.0 * param(*fit, "sigma_star_Pa").stderr_value);
   EXPECT_NEAR(param(*fit, "phi_0").value, 0.64, 4.0 * param(*fit, "phi_0").stderr_value);
   EXPECT_NEAR(param(*fit, "phi_m").value, 0.58, 4.0 * param(*fit, "phi_m").stderr_value);
   EXPECT_TRUE(param(*fit, "amplitude").fixed);
@@ -46,12 +52,14 @@ TEST(FitWyartCates, RecoversOneCurveWithinTheReportedStderr) {
 }
 
 TEST(FitWyartCates, JointFitOfThreeVolumeFractionsSharesTheParameters) {
-  const std::vector<WcCurve> curves = {synthetic_curve(0.46, 0.02, 1), synthetic_curve(0.50, 0.02, 2),
+  const std::vector<WcCurve> curves = {synthetic_curve(0.46, 0.02, 1),
+                                       synthetic_curve(0.50, 0.02, 2),
                                        synthetic_curve(0.54, 0.02, 3)};
   auto fit = fit_wyart_cates(curves, {.fit_amplitude = true});
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
   EXPECT_EQ(fit->n_points, 90u);
-  EXPECT_NEAR(param(*fit, "sigma_star_Pa").value, 10.0, 4.0 * param(*fit, "sigma_star_Pa").stderr_value);
+  EXPECT_NEAR(param(*fit, "sigma_star_Pa").value, 10.0,
+              4.0 * param(*fit, "sigma_star_Pa").stderr_value);
   EXPECT_NEAR(param(*fit, "phi_m").value, 0.58, 4.0 * param(*fit, "phi_m").stderr_value);
   EXPECT_NEAR(param(*fit, "amplitude").value, 1.0, 4.0 * param(*fit, "amplitude").stderr_value);
   EXPECT_LT(param(*fit, "phi_m").stderr_value, 0.01);
@@ -64,18 +72,23 @@ TEST(FitWyartCates, WithoutVolumeFractionFitsTheRatios) {
   auto fit = fit_wyart_cates(curves);
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
   EXPECT_FALSE(fit->volume_fractions_known);
-  EXPECT_NEAR(param(*fit, "phi_over_phi_0").value, 0.52 / 0.64, 4.0 * param(*fit, "phi_over_phi_0").stderr_value);
-  EXPECT_NEAR(param(*fit, "phi_over_phi_m").value, 0.52 / 0.58, 4.0 * param(*fit, "phi_over_phi_m").stderr_value);
+  EXPECT_NEAR(param(*fit, "phi_over_phi_0").value, 0.52 / 0.64,
+              4.0 * param(*fit, "phi_over_phi_0").stderr_value);
+  EXPECT_NEAR(param(*fit, "phi_over_phi_m").value, 0.52 / 0.58,
+              4.0 * param(*fit, "phi_over_phi_m").stderr_value);
 }
 
 TEST(FitWyartCates, StretchedFormWithFreeBeta) {
-  const flow::WyartCatesParams truth{.sigma_star_Pa = 3.0, .beta = 0.8, .form = flow::FrictionFraction::kStretched};
+  const flow::WyartCatesParams truth{
+      .sigma_star_Pa = 3.0, .beta = 0.8, .form = flow::FrictionFraction::kStretched};
   const std::vector<WcCurve> curves = {synthetic_curve(0.50, 0.01, 5, 40, truth, 0.01, 1e4),
                                        synthetic_curve(0.54, 0.01, 6, 40, truth, 0.01, 1e4)};
-  auto fit = fit_wyart_cates(curves, {.form = flow::FrictionFraction::kStretched, .fit_beta = true});
+  auto fit =
+      fit_wyart_cates(curves, {.form = flow::FrictionFraction::kStretched, .fit_beta = true});
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
   EXPECT_NEAR(param(*fit, "beta").value, 0.8, 4.0 * param(*fit, "beta").stderr_value);
-  EXPECT_NEAR(param(*fit, "sigma_star_Pa").value, 3.0, 4.0 * param(*fit, "sigma_star_Pa").stderr_value);
+  EXPECT_NEAR(param(*fit, "sigma_star_Pa").value, 3.0,
+              4.0 * param(*fit, "sigma_star_Pa").stderr_value);
 }
 
 TEST(FitWyartCates, SigmaStarStderrCoversTheTruthAtTheNominalRate) {
@@ -84,7 +97,8 @@ TEST(FitWyartCates, SigmaStarStderrCoversTheTruthAtTheNominalRate) {
   int covered_sigma = 0, covered_phi_m = 0;
   const int n = 150;
   for (int seed = 1; seed <= n; ++seed) {
-    const std::vector<WcCurve> curves = {synthetic_curve(0.52, 0.03, static_cast<std::uint64_t>(seed))};
+    const std::vector<WcCurve> curves = {
+        synthetic_curve(0.52, 0.03, static_cast<std::uint64_t>(seed))};
     auto fit = fit_wyart_cates(curves, {.n_starts = 2});
     ASSERT_TRUE(fit.has_value()) << fit.error().message;
     const auto& s = param(*fit, "sigma_star_Pa");
@@ -109,7 +123,8 @@ TEST(FitWyartCates, FeaturelessDataGiveAFiniteResultWithWarnings) {
   auto fit = fit_wyart_cates(curves);
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
   EXPECT_FALSE(fit->warnings.empty());
-  for (const auto& p : fit->parameters) EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value));
+  for (const auto& p : fit->parameters)
+    EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value));
 }
 
 TEST(FitWyartCates, NearPhiMAndOverEightDecadesStaysFinite) {
@@ -118,7 +133,8 @@ TEST(FitWyartCates, NearPhiMAndOverEightDecadesStaysFinite) {
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
   EXPECT_GT(param(*fit, "phi_m").value, 0.575);
   EXPECT_NEAR(param(*fit, "phi_m").value, 0.58, 4.0 * param(*fit, "phi_m").stderr_value + 1e-6);
-  for (const auto& p : fit->parameters) EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value));
+  for (const auto& p : fit->parameters)
+    EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value));
 }
 
 TEST(FitWyartCates, AllPointsFlaggedIsAnError) {

@@ -16,7 +16,9 @@ namespace {
 constexpr double kLn10 = 2.302585092994046;
 
 // A master curve with structure (not a power law): log10 y = 1 + 0.5 tanh(1.2 (X - 1)) + 0.1 X.
-double master(double log10_x) { return 1.0 + 0.5 * std::tanh(1.2 * (log10_x - 1.0)) + 0.1 * log10_x; }
+double master(double log10_x) {
+  return 1.0 + 0.5 * std::tanh(1.2 * (log10_x - 1.0)) + 0.1 * log10_x;
+}
 
 double true_log10_aT(double t_c, double tref_c, double ea_over_r = 6000.0) {
   return ea_over_r / kLn10 * (1.0 / (t_c + 273.15) - 1.0 / (tref_c + 273.15));
@@ -113,7 +115,8 @@ TEST(BuildMasterCurve, AReferenceTemperatureBetweenStatesIsInterpolated) {
   ASSERT_TRUE(result.has_value()) << result.error().message;
   EXPECT_DOUBLE_EQ(result->reference_temperature_C, 25.0);
   for (const auto& s : result->shifts) {
-    EXPECT_NEAR(s.log10_aT, true_log10_aT(s.temperature_C, 25.0), 4.5 * s.log10_aT_stderr) << s.label;
+    EXPECT_NEAR(s.log10_aT, true_log10_aT(s.temperature_C, 25.0), 4.5 * s.log10_aT_stderr)
+        << s.label;
     EXPECT_GT(s.log10_aT_stderr, 0.0) << "no state is the reference itself";
   }
 }
@@ -124,8 +127,13 @@ TEST(BuildMasterCurve, VerticalShiftsUndoAnEta0ErrorAndHorizontalShiftsStayNearZ
   const std::vector<double> temps = {5, 15, 20, 30, 40};
   const std::vector<double> c = {1.3, 0.8, 1.0, 1.15, 0.7};
   SyntheticSweepOptions o;
-  o.curve = {.model = {.sigma_star_Pa = 10.0}, .volume_fraction = 0.52, .min_stress_Pa = 0.1,
-             .max_stress_Pa = 1000.0, .n_points = 25, .relative_noise = 0.01, .seed = 21};
+  o.curve = {.model = {.sigma_star_Pa = 10.0},
+             .volume_fraction = 0.52,
+             .min_stress_Pa = 0.1,
+             .max_stress_Pa = 1000.0,
+             .n_points = 25,
+             .relative_noise = 0.01,
+             .seed = 21};
   o.temperatures_C = temps;
   o.eta0 = [](double t) { return *calibration::cheng_viscosity(0.983, t); };
   o.eta0_error_factors = c;
@@ -197,7 +205,8 @@ TEST(BuildMasterCurve, ShiftStderrCoversTheTruthAtTheNominalRate) {
     for (const auto& s : result->shifts) {
       if (s.temperature_C == 30.0) continue;
       ++total;
-      if (std::abs(s.log10_aT - true_log10_aT(s.temperature_C, 30.0)) < s.log10_aT_stderr) ++covered;
+      if (std::abs(s.log10_aT - true_log10_aT(s.temperature_C, 30.0)) < s.log10_aT_stderr)
+        ++covered;
     }
   }
   const double fraction = static_cast<double>(covered) / total;
@@ -219,7 +228,8 @@ TEST(BuildMasterCurve, HandlesCurvesSpanningEightDecades) {
     }
     states.push_back(std::move(s));
   }
-  auto result = build_master_curve(states, {.reference_temperature_C = 20.0, .log10_uncertainty = 0.01});
+  auto result =
+      build_master_curve(states, {.reference_temperature_C = 20.0, .log10_uncertainty = 0.01});
   ASSERT_TRUE(result.has_value()) << result.error().message;
   for (const auto& s : result->shifts) {
     EXPECT_TRUE(std::isfinite(s.log10_aT) && std::isfinite(s.log10_aT_stderr));

@@ -12,7 +12,9 @@ namespace {
 // physics.md section 5 plateau table (phi_0 = 0.64, phi_m = 0.58, A = 1) [D], printed to 4
 // significant figures, so compared to 0.05 % (plus the distance of 1e-6/1e6 sigma* from the
 // true plateaus, < 1e-6 relative).
-struct PlateauRow { double phi, low, high; };
+struct PlateauRow {
+  double phi, low, high;
+};
 class WcPlateau : public ::testing::TestWithParam<PlateauRow> {};
 
 TEST_P(WcPlateau, MatchesTheTableOfPhysicsSection5) {
@@ -24,12 +26,13 @@ TEST_P(WcPlateau, MatchesTheTableOfPhysicsSection5) {
   EXPECT_NEAR(*low / row.low, 1.0, 5e-4);
   EXPECT_NEAR(*high / row.high, 1.0, 5e-4);
 }
-INSTANTIATE_TEST_SUITE_P(Table, WcPlateau,
-                         ::testing::Values(PlateauRow{0.43, 9.29, 14.95}, PlateauRow{0.46, 12.64, 23.36},
-                                           PlateauRow{0.49, 18.20, 41.53}, PlateauRow{0.50, 20.90, 52.56},
-                                           PlateauRow{0.51, 24.24, 68.65}, PlateauRow{0.52, 28.44, 93.44},
-                                           PlateauRow{0.54, 40.96, 210.3}, PlateauRow{0.55, 50.57, 373.8},
-                                           PlateauRow{0.56, 64.0, 841.0}));
+INSTANTIATE_TEST_SUITE_P(
+    Table, WcPlateau,
+    ::testing::Values(PlateauRow{0.43, 9.29, 14.95}, PlateauRow{0.46, 12.64, 23.36},
+                      PlateauRow{0.49, 18.20, 41.53}, PlateauRow{0.50, 20.90, 52.56},
+                      PlateauRow{0.51, 24.24, 68.65}, PlateauRow{0.52, 28.44, 93.44},
+                      PlateauRow{0.54, 40.96, 210.3}, PlateauRow{0.55, 50.57, 373.8},
+                      PlateauRow{0.56, 64.0, 841.0}));
 
 TEST(WcDstVolumeFraction, IsAbout0556WithTheExponentialForm) {
   // physics.md: phi_DST ~ 0.556 (given to 3 digits, so +-0.0006).
@@ -45,7 +48,8 @@ TEST(WcDstVolumeFraction, IsAbout0569WithExpMinusSigmaStarOverSigma) {
 }
 
 TEST(WcDstVolumeFraction, DoesNotExistForStretchedBetaOneHalf) {
-  EXPECT_FALSE(wc_dst_volume_fraction({.beta = 0.5, .form = FrictionFraction::kStretched}).has_value());
+  EXPECT_FALSE(
+      wc_dst_volume_fraction({.beta = 0.5, .form = FrictionFraction::kStretched}).has_value());
 }
 
 TEST(WcFlowCurve, IsSShapedAtPhi057) {

@@ -49,19 +49,35 @@ class FileBuilder {
   void build(hid_t file) {
     const hid_t root = H5Gopen2(file, "/", H5P_DEFAULT);
     switch (fdp_.ConsumeIntegralInRange(0, 7)) {
-      case 0: break;  // missing layout attribute
-      case 1: string_attribute(root, "shearrev_layout", "shearrev.dataset.v0"); break;
-      case 2: number_attribute(root, "shearrev_layout", 1.0); break;
-      case 3: fixed_string_attribute(root, "shearrev_layout", "shearrev.dataset.v1"); break;
-      case 4: string_array_attribute(root, "shearrev_layout"); break;
-      default: string_attribute(root, "shearrev_layout", "shearrev.dataset.v1"); break;
+      case 0:
+        break;  // missing layout attribute
+      case 1:
+        string_attribute(root, "shearrev_layout", "shearrev.dataset.v0");
+        break;
+      case 2:
+        number_attribute(root, "shearrev_layout", 1.0);
+        break;
+      case 3:
+        fixed_string_attribute(root, "shearrev_layout", "shearrev.dataset.v1");
+        break;
+      case 4:
+        string_array_attribute(root, "shearrev_layout");
+        break;
+      default:
+        string_attribute(root, "shearrev_layout", "shearrev.dataset.v1");
+        break;
     }
     if (fdp_.ConsumeProbability<float>() < 0.9f) fuzzed_attribute(root, "format_of_origin");
     extra_attributes(root);
     switch (fdp_.ConsumeIntegralInRange(0, 9)) {
-      case 0: break;  // no /blocks
-      case 1: dataset(root, "blocks"); break;
-      case 2: H5Lcreate_soft("/nowhere", root, "blocks", H5P_DEFAULT, H5P_DEFAULT); break;
+      case 0:
+        break;  // no /blocks
+      case 1:
+        dataset(root, "blocks");
+        break;
+      case 2:
+        H5Lcreate_soft("/nowhere", root, "blocks", H5P_DEFAULT, H5P_DEFAULT);
+        break;
       default: {
         const hid_t blocks = H5Gcreate2(root, "blocks", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
         const int n = fdp_.ConsumeIntegralInRange(0, 3);
@@ -79,10 +95,14 @@ class FileBuilder {
  private:
   std::string index_name(const char* prefix, int index) {
     switch (fdp_.ConsumeIntegralInRange(0, 9)) {
-      case 0: return fdp_.ConsumeRandomLengthString(6);
-      case 1: return std::string(prefix) + std::to_string(index);  // unpadded, still valid
-      case 2: return std::string(prefix) + "000";                  // maybe a duplicate index
-      case 3: return std::string(prefix) + "-1";
+      case 0:
+        return fdp_.ConsumeRandomLengthString(6);
+      case 1:
+        return std::string(prefix) + std::to_string(index);  // unpadded, still valid
+      case 2:
+        return std::string(prefix) + "000";  // maybe a duplicate index
+      case 3:
+        return std::string(prefix) + "-1";
       default: {
         char name[16];
         std::snprintf(name, sizeof name, "%s%03d", prefix, index);
@@ -141,12 +161,24 @@ class FileBuilder {
     hid_t type = -1;
     bool numeric = true;
     switch (fdp_.ConsumeIntegralInRange(0, 11)) {
-      case 0: type = H5Tcopy(H5T_IEEE_F32LE); break;
-      case 1: type = H5Tcopy(H5T_IEEE_F64BE); break;
-      case 2: type = H5Tcopy(H5T_STD_I8LE); break;
-      case 3: type = H5Tcopy(H5T_STD_U16BE); break;
-      case 4: type = H5Tcopy(H5T_STD_I32LE); break;
-      case 5: type = H5Tcopy(H5T_STD_U64LE); break;
+      case 0:
+        type = H5Tcopy(H5T_IEEE_F32LE);
+        break;
+      case 1:
+        type = H5Tcopy(H5T_IEEE_F64BE);
+        break;
+      case 2:
+        type = H5Tcopy(H5T_STD_I8LE);
+        break;
+      case 3:
+        type = H5Tcopy(H5T_STD_U16BE);
+        break;
+      case 4:
+        type = H5Tcopy(H5T_STD_I32LE);
+        break;
+      case 5:
+        type = H5Tcopy(H5T_STD_U64LE);
+        break;
       case 6:
         type = H5Tcopy(H5T_C_S1);
         H5Tset_size(type, 4);
@@ -166,9 +198,12 @@ class FileBuilder {
         }
         numeric = false;
         break;
-      default: type = H5Tcopy(H5T_IEEE_F64LE); break;
+      default:
+        type = H5Tcopy(H5T_IEEE_F64LE);
+        break;
     }
-    const int rank = fdp_.ConsumeProbability<float>() < 0.8f ? 1 : fdp_.ConsumeIntegralInRange(0, 3);
+    const int rank =
+        fdp_.ConsumeProbability<float>() < 0.8f ? 1 : fdp_.ConsumeIntegralInRange(0, 3);
     hsize_t dims[3] = {0, 0, 0};
     hsize_t points = 1;
     for (int d = 0; d < rank; ++d) {
@@ -222,17 +257,26 @@ class FileBuilder {
 
   void fuzzed_attribute(hid_t object, const char* name) {
     switch (fdp_.ConsumeIntegralInRange(0, 9)) {
-      case 0: number_attribute(object, name, fdp_.ConsumeFloatingPoint<double>()); break;
-      case 1: fixed_string_attribute(object, name, fdp_.ConsumeRandomLengthString(12)); break;
-      case 2: string_array_attribute(object, name); break;
+      case 0:
+        number_attribute(object, name, fdp_.ConsumeFloatingPoint<double>());
+        break;
+      case 1:
+        fixed_string_attribute(object, name, fdp_.ConsumeRandomLengthString(12));
+        break;
+      case 2:
+        string_array_attribute(object, name);
+        break;
       case 3: {
         const hid_t space = H5Screate(H5S_NULL);
-        const hid_t attr = H5Acreate2(object, name, H5T_NATIVE_INT, space, H5P_DEFAULT, H5P_DEFAULT);
+        const hid_t attr =
+            H5Acreate2(object, name, H5T_NATIVE_INT, space, H5P_DEFAULT, H5P_DEFAULT);
         if (attr >= 0) H5Aclose(attr);
         H5Sclose(space);
         break;
       }
-      default: string_attribute(object, name, fdp_.ConsumeRandomLengthString(12)); break;
+      default:
+        string_attribute(object, name, fdp_.ConsumeRandomLengthString(12));
+        break;
     }
   }
 
@@ -306,7 +350,8 @@ void check_result(const shearrev::Expected<shearrev::Dataset>& result, const std
       if (channel.decoded && channel.samples.size() != channel.count) {
         fail("decoded channel has the wrong sample count", channel.name);
       }
-      if (!channel.decoded && !channel.samples.empty()) fail("undecoded channel has samples", channel.name);
+      if (!channel.decoded && !channel.samples.empty())
+        fail("undecoded channel has samples", channel.name);
       if (!channel.time_channel.empty() && block.find_channel(channel.time_channel) == nullptr) {
         fail("dangling time channel", channel.time_channel);
       }

@@ -32,8 +32,9 @@ std::string parse_error(std::string_view text, std::string_view name = "bad.csv"
 // decoded samples are compared with EXPECT_DOUBLE_EQ (4 ulp) against the same literal.
 
 TEST(ParseDelimited, ReadsMetadataHeaderUnitsAndUniformTimeBase) {
-  const Dataset d = parse_ok("# sample_rate_hz: 2000\n# temperature_C: 20.0\n"
-                             "stress [Pa],rate [1/s]\n1.5,2\n2.5,3\n");
+  const Dataset d = parse_ok(
+      "# sample_rate_hz: 2000\n# temperature_C: 20.0\n"
+      "stress [Pa],rate [1/s]\n1.5,2\n2.5,3\n");
   EXPECT_EQ(d.format, "csv");
   ASSERT_EQ(d.blocks.size(), 1U);
   const Block& b = d.blocks[0];

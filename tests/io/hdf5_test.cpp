@@ -18,13 +18,13 @@
 
 namespace {
 namespace fs = std::filesystem;
-using ::testing::HasSubstr;
-using ::testing::StartsWith;
 using shearrev::Block;
 using shearrev::Channel;
 using shearrev::Dataset;
 using shearrev::ReadOptions;
 using shearrev::TimeBase;
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
 namespace io = shearrev::io;
 
 Channel make_channel(std::string name, std::string unit, std::vector<double> samples) {
@@ -102,8 +102,8 @@ void replace_first_channel(hid_t file, hid_t type, const std::vector<hsize_t>& d
                            const void* data) {
   ASSERT_GE(H5Ldelete(file, "/blocks/000/c000", H5P_DEFAULT), 0);
   const hid_t space = H5Screate_simple(static_cast<int>(dims.size()), dims.data(), nullptr);
-  const hid_t dset = H5Dcreate2(file, "/blocks/000/c000", type, space, H5P_DEFAULT, H5P_DEFAULT,
-                                H5P_DEFAULT);
+  const hid_t dset =
+      H5Dcreate2(file, "/blocks/000/c000", type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
   ASSERT_GE(dset, 0);
   ASSERT_GE(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), 0);
   write_string_attribute(dset, "name", "replaced");
@@ -247,8 +247,8 @@ TEST_F(Hdf5Test, AcceptsIntegerChunkedCompressedDatasetsAndFixedLengthStrings) {
     const hid_t dcpl = H5Pcreate(H5P_DATASET_CREATE);
     H5Pset_chunk(dcpl, 1, &chunk);
     H5Pset_deflate(dcpl, 6);
-    const hid_t dset = H5Dcreate2(file, "/blocks/000/c000", H5T_STD_I32BE, space, H5P_DEFAULT,
-                                  dcpl, H5P_DEFAULT);
+    const hid_t dset =
+        H5Dcreate2(file, "/blocks/000/c000", H5T_STD_I32BE, space, H5P_DEFAULT, dcpl, H5P_DEFAULT);
     ASSERT_GE(dset, 0);
     ASSERT_GE(H5Dwrite(dset, H5T_NATIVE_INT32, H5S_ALL, H5S_ALL, H5P_DEFAULT, values.data()), 0);
     // Fixed-length, space-padded strings, as some writers produce.
@@ -279,8 +279,8 @@ TEST_F(Hdf5Test, AcceptsIntegerChunkedCompressedDatasetsAndFixedLengthStrings) {
 }
 
 TEST_F(Hdf5Test, RejectsAFileWithoutTheLayoutAttribute) {
-  const std::string message = error_after(
-      [](hid_t file) { ASSERT_GE(H5Adelete(file, "shearrev_layout"), 0); });
+  const std::string message =
+      error_after([](hid_t file) { ASSERT_GE(H5Adelete(file, "shearrev_layout"), 0); });
   EXPECT_THAT(message, HasSubstr(": /: attribute 'shearrev_layout' is missing; expected"));
   EXPECT_THAT(message, HasSubstr("shearrev.dataset.v1"));
 }
@@ -318,8 +318,8 @@ TEST_F(Hdf5Test, RejectsAMissingUnitNamingTheFileAndTheObject) {
   const std::string message = error_after([](hid_t file) {
     ASSERT_GE(H5Adelete_by_name(file, "/blocks/000/c001", "unit", H5P_DEFAULT), 0);
   });
-  EXPECT_EQ(message, path_.string() +
-                         ": /blocks/000/c001: attribute 'unit' is missing; expected a string");
+  EXPECT_EQ(message,
+            path_.string() + ": /blocks/000/c001: attribute 'unit' is missing; expected a string");
 }
 
 TEST_F(Hdf5Test, RejectsANumericUnit) {
@@ -399,8 +399,8 @@ TEST_F(Hdf5Test, KeepsTheErrorOnOneLineWhenANameHoldsALineBreak) {
 
 TEST_F(Hdf5Test, RejectsAnUnexpectedObjectInABlock) {
   const std::string message = error_after([](hid_t file) {
-    const hid_t group = H5Gcreate2(file, "/blocks/001/extra", H5P_DEFAULT, H5P_DEFAULT,
-                                   H5P_DEFAULT);
+    const hid_t group =
+        H5Gcreate2(file, "/blocks/001/extra", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
     ASSERT_GE(group, 0);
     H5Gclose(group);
   });

@@ -154,8 +154,8 @@ std::string lvm_error(const std::string& text) {
 }
 
 TEST(ParseLvm, AHeaderlessSecondSegmentReusesTheChannelNames) {
-  const std::string text = std::string(kHeader) + std::string(kSegment) +
-                           "0\t1\t2\n1\t3\t4\n\n2\t5\t6\n";
+  const std::string text =
+      std::string(kHeader) + std::string(kSegment) + "0\t1\t2\n1\t3\t4\n\n2\t5\t6\n";
   auto d = parse_lvm(text, "mem.lvm");
   ASSERT_TRUE(d.has_value()) << d.error().message;
   ASSERT_EQ(d->blocks.size(), 2U);
@@ -185,7 +185,8 @@ TEST(ParseLvm, MetadataOnlyDecodesNothingButCountsSamples) {
 }
 
 TEST(ParseLvm, AGapInAColumnIsAnErrorNamingTheLineAndTheColumn) {
-  const std::string text = std::string(kHeader) + std::string(kSegment) + "0\t1\t2\n1\t\t4\n2\t5\t6\n";
+  const std::string text =
+      std::string(kHeader) + std::string(kSegment) + "0\t1\t2\n1\t\t4\n2\t5\t6\n";
   EXPECT_THAT(lvm_error(text), HasSubstr("bad.lvm:14: column 2 ('u'): a value after the column"));
 }
 
@@ -196,8 +197,7 @@ TEST(ParseLvm, ANonNumericCellNamesTheLineAndTheColumn) {
 
 TEST(ParseLvm, RejectsNanInfinityAndOverflow) {
   for (const char* value : {"NaN", "Inf", "-Inf", "1e999"}) {
-    const std::string text =
-        std::string(kHeader) + std::string(kSegment) + "0\t1\t" + value + "\n";
+    const std::string text = std::string(kHeader) + std::string(kSegment) + "0\t1\t" + value + "\n";
     const std::string message = lvm_error(text);
     EXPECT_THAT(message, HasSubstr("bad.lvm:12: column 3 ('i')")) << value;
     EXPECT_THAT(message, HasSubstr("finite")) << value;
@@ -205,8 +205,8 @@ TEST(ParseLvm, RejectsNanInfinityAndOverflow) {
 }
 
 TEST(ParseLvm, ExtraFieldsWithoutACommentHeadingAreAnError) {
-  const std::string text = std::string(kHeader) +
-                           "Channels\t1\n***End_of_Header***\nX_Value\tu\n0\t1\t2\n";
+  const std::string text =
+      std::string(kHeader) + "Channels\t1\n***End_of_Header***\nX_Value\tu\n0\t1\t2\n";
   EXPECT_THAT(lvm_error(text), HasSubstr("bad.lvm:10: row has more than 2 fields"));
 }
 
@@ -216,8 +216,9 @@ TEST(ParseLvm, ATruncatedFileHeaderIsAnError) {
 }
 
 TEST(ParseLvm, ATruncatedSegmentHeaderIsAnError) {
-  EXPECT_THAT(lvm_error(std::string(kHeader) + "Channels\t2\nSamples\t1\t1\n"),
-              HasSubstr("bad.lvm:8: truncated LVM segment header: the header that starts at line 7"));
+  EXPECT_THAT(
+      lvm_error(std::string(kHeader) + "Channels\t2\nSamples\t1\t1\n"),
+      HasSubstr("bad.lvm:8: truncated LVM segment header: the header that starts at line 7"));
 }
 
 TEST(ParseLvm, AFileWithoutDataRowsIsAnError) {
@@ -225,7 +226,8 @@ TEST(ParseLvm, AFileWithoutDataRowsIsAnError) {
 }
 
 TEST(ParseLvm, TextThatIsNoLvmIsAnError) {
-  EXPECT_THAT(lvm_error("a,b\n1,2\n"), HasSubstr("bad.lvm:1: 'a,b'; expected 'LabVIEW Measurement'"));
+  EXPECT_THAT(lvm_error("a,b\n1,2\n"),
+              HasSubstr("bad.lvm:1: 'a,b'; expected 'LabVIEW Measurement'"));
   EXPECT_THAT(lvm_error(""), HasSubstr("bad.lvm:1: empty file"));
 }
 

@@ -469,10 +469,13 @@ TEST_P(TdmsTypes, DecodesEveryNumericTypeBooleansAndTimestamps) {
   add("bool", 0x21, values<std::uint8_t>(be, {0, 1, 7}));
   // Timestamps: 1 s apart, then 2^-1 s later: relative seconds 0, 1, 1.5.
   add("time", 0x44,
-      Bytes(be).timestamp(3788907771, 0).timestamp(3788907772, 0)
-          .timestamp(3788907772, std::uint64_t{1} << 63).data());
-  const std::string file = segment(kMeta | kNewObjList | kRawData | (be ? kBigEndian : 0),
-                                   metadata(be, objs), raw);
+      Bytes(be)
+          .timestamp(3788907771, 0)
+          .timestamp(3788907772, 0)
+          .timestamp(3788907772, std::uint64_t{1} << 63)
+          .data());
+  const std::string file =
+      segment(kMeta | kNewObjList | kRawData | (be ? kBigEndian : 0), metadata(be, objs), raw);
   const Dataset d = parse_ok(file);
   auto check = [&](const std::string& name, std::vector<double> expected) {
     const Channel& ch = channel(d, "types", name);
@@ -546,11 +549,11 @@ INSTANTIATE_TEST_SUITE_P(BothByteOrders, TdmsTypes, ::testing::Bool(),
 
 TEST(TdmsReader, KeepsStringChannelsAsUndecodedChannelsWithTheirCount) {
   const std::string strings = Bytes().u32(3).u32(5).raw("abcde").data();  // "abc", "de"
-  const std::string file = segment(
-      kMeta | kNewObjList | kRawData,
-      metadata(false, {{"/'g'/'s'", string_index(false, 2, strings.size()), {}},
-                       {"/'g'/'x'", numeric_index(false, 10, 2), {}}}),
-      strings + values<double>(false, {1.0, 2.0}));
+  const std::string file =
+      segment(kMeta | kNewObjList | kRawData,
+              metadata(false, {{"/'g'/'s'", string_index(false, 2, strings.size()), {}},
+                               {"/'g'/'x'", numeric_index(false, 10, 2), {}}}),
+              strings + values<double>(false, {1.0, 2.0}));
   const Dataset d = parse_ok(file);
   const Channel& s = channel(d, "g", "s");
   EXPECT_EQ(s.count, 2u);
@@ -575,9 +578,9 @@ TEST(TdmsReader, RefusesComplexChannelsUnlessTheyAreLeftOut) {
 }
 
 TEST(TdmsReader, RefusesExtendedFloatDataWithAClearError) {
-  const std::string file = segment(
-      kMeta | kNewObjList | kRawData,
-      metadata(false, {{"/'g'/'e'", numeric_index(false, 11, 1), {}}}), std::string(16, '\0'));
+  const std::string file = segment(kMeta | kNewObjList | kRawData,
+                                   metadata(false, {{"/'g'/'e'", numeric_index(false, 11, 1), {}}}),
+                                   std::string(16, '\0'));
   const Error e = parse_error(file);
   EXPECT_EQ(e.code, ErrorCode::kUnsupported);
   EXPECT_THAT(e.message, HasSubstr("extended"));
@@ -590,11 +593,12 @@ TEST(TdmsReader, CarriesRawDataIndexesAndPropertiesAcrossSegments) {
   const std::string a = "/'g'/'a'", b = "/'g'/'b'", c = "/'g'/'c'";
   std::string file;
   // 1: a and b, two f64 each; a has unit V.
-  file += segment(kMeta | kNewObjList | kRawData,
-                  metadata(be, {{"/'g'", no_data(be), {prop_string(be, "kind", "first")}},
-                                {a, numeric_index(be, 10, 2), {prop_string(be, "unit_string", "V")}},
-                                {b, numeric_index(be, 10, 2), {}}}),
-                  values<double>(be, {1, 2, 10, 20}));
+  file +=
+      segment(kMeta | kNewObjList | kRawData,
+              metadata(be, {{"/'g'", no_data(be), {prop_string(be, "kind", "first")}},
+                            {a, numeric_index(be, 10, 2), {prop_string(be, "unit_string", "V")}},
+                            {b, numeric_index(be, 10, 2), {}}}),
+              values<double>(be, {1, 2, 10, 20}));
   // 2: metadata lists only b, "same as previous"; a keeps its index; a's unit changes; the
   // group's property changes; c is appended with one i16 value.
   file += segment(kMeta | kRawData,
@@ -624,11 +628,10 @@ TEST(TdmsReader, CarriesRawDataIndexesAndPropertiesAcrossSegments) {
 
 TEST(TdmsReader, ReadsChunksRepeatedWithinASegment) {
   // Raw data three times the chunk size: [a0 a1 b0] [a2 a3 b1] [a4 a5 b2].
-  const std::string file = segment(
-      kMeta | kNewObjList | kRawData,
-      metadata(false, {{"/'g'/'a'", numeric_index(false, 3, 2), {}},
-                       {"/'g'/'b'", numeric_index(false, 3, 1), {}}}),
-      values<std::int32_t>(false, {0, 1, 100, 2, 3, 101, 4, 5, 102}));
+  const std::string file = segment(kMeta | kNewObjList | kRawData,
+                                   metadata(false, {{"/'g'/'a'", numeric_index(false, 3, 2), {}},
+                                                    {"/'g'/'b'", numeric_index(false, 3, 1), {}}}),
+                                   values<std::int32_t>(false, {0, 1, 100, 2, 3, 101, 4, 5, 102}));
   const Dataset d = parse_ok(file);
   EXPECT_EQ(channel(d, "g", "a").samples, dvec({0, 1, 2, 3, 4, 5}));
   EXPECT_EQ(channel(d, "g", "b").samples, dvec({100, 101, 102}));
@@ -637,11 +640,11 @@ TEST(TdmsReader, ReadsChunksRepeatedWithinASegment) {
 TEST(TdmsReader, SharesAShortFinalChunkInProportionLikeNpTdms) {
   // Chunk: a 4 x i16, b 4 x i16 (16 bytes); data: one chunk and a half. The final half chunk
   // holds 2 values of each channel: [a4 a5 b4 b5].
-  const std::string file = segment(
-      kMeta | kNewObjList | kRawData,
-      metadata(false, {{"/'g'/'a'", numeric_index(false, 2, 4), {}},
-                       {"/'g'/'b'", numeric_index(false, 2, 4), {}}}),
-      values<std::int16_t>(false, {0, 1, 2, 3, 10, 11, 12, 13, 4, 5, 14, 15}));
+  const std::string file =
+      segment(kMeta | kNewObjList | kRawData,
+              metadata(false, {{"/'g'/'a'", numeric_index(false, 2, 4), {}},
+                               {"/'g'/'b'", numeric_index(false, 2, 4), {}}}),
+              values<std::int16_t>(false, {0, 1, 2, 3, 10, 11, 12, 13, 4, 5, 14, 15}));
   const Dataset d = parse_ok(file);
   EXPECT_EQ(channel(d, "g", "a").samples, dvec({0, 1, 2, 3, 4, 5}));
   EXPECT_EQ(channel(d, "g", "b").samples, dvec({10, 11, 12, 13, 14, 15}));
@@ -664,7 +667,8 @@ TEST(TdmsReader, ReadsASegmentLeftOpenByACrashToTheEndOfTheFile) {
 TEST(TdmsReader, ReadsInterleavedChannelsOfDifferentWidths) {
   for (bool be : {false, true}) {
     Bytes raw(be);
-    for (int i = 0; i < 3; ++i) raw.put<std::int16_t>(static_cast<std::int16_t>(i)).put<float>(0.5f * i);
+    for (int i = 0; i < 3; ++i)
+      raw.put<std::int16_t>(static_cast<std::int16_t>(i)).put<float>(0.5f * i);
     const std::string file =
         segment(kMeta | kNewObjList | kRawData | kInterleaved | (be ? kBigEndian : 0),
                 metadata(be, {{"/'g'/'a'", numeric_index(be, 2, 3), {}},
@@ -679,7 +683,8 @@ TEST(TdmsReader, ReadsInterleavedChannelsOfDifferentWidths) {
 TEST(TdmsReader, AppliesNiScaleToOrdinaryChannelsMarkedUnscaled) {
   auto file_with_status = [](std::string_view status) {
     return segment(kMeta | kNewObjList | kRawData,
-                   metadata(false, {{"/'g'/'x'", numeric_index(false, 2, 3),
+                   metadata(false, {{"/'g'/'x'",
+                                     numeric_index(false, 2, 3),
                                      {prop_string(false, "NI_Scaling_Status", status),
                                       prop_u32(false, "NI_Number_Of_Scales", 1),
                                       prop_string(false, "NI_Scale[0]_Scale_Type", "Linear"),
@@ -722,11 +727,12 @@ TEST(TdmsDaqmx, ScalesInt16RawDataLinearlyInBothByteOrders) {
     Bytes rows(be);
     const std::vector<std::int16_t> ai0{-3, 0, 7, 100}, ai1{1, -1, 2, -2};
     for (std::size_t i = 0; i < ai0.size(); ++i) rows.put(ai0[i]).put(ai1[i]);
-    const std::string file = daqmx_file(
-        be,
-        {{"/'Task'/'ai0'", daqmx_index(be, 4, {{3, 0, 0, 0}}, {4}), linear_scale_props(be, 0.5, 1.0)},
-         {"/'Task'/'ai1'", daqmx_index(be, 4, {{3, 0, 2, 0}}, {4}), linear_scale_props(be, -2.0, 0.0)}},
-        rows.data());
+    const std::string file = daqmx_file(be,
+                                        {{"/'Task'/'ai0'", daqmx_index(be, 4, {{3, 0, 0, 0}}, {4}),
+                                          linear_scale_props(be, 0.5, 1.0)},
+                                         {"/'Task'/'ai1'", daqmx_index(be, 4, {{3, 0, 2, 0}}, {4}),
+                                          linear_scale_props(be, -2.0, 0.0)}},
+                                        rows.data());
     const Dataset d = parse_ok(file);
     // 0.5 * raw + 1 and -2 * raw are exact in binary floating point.
     EXPECT_EQ(channel(d, "Task", "ai0").samples, dvec({-0.5, 1.0, 4.5, 51.0})) << be;
@@ -772,9 +778,8 @@ TEST(TdmsDaqmx, AppliesALinearThenAPolynomialScaleInOrder) {
                                  prop_u32(be, "NI_Scale[2]_Polynomial_Input_Source", 1)};
   Bytes rows(be);
   for (std::int16_t v : {1, 2, 3}) rows.put(v).put<std::int16_t>(0);
-  const std::string file =
-      daqmx_file(be, {{"/'Task'/'ai0'", daqmx_index(be, 3, {{3, 0, 0, 0}}, {4}), props}},
-                 rows.data());
+  const std::string file = daqmx_file(
+      be, {{"/'Task'/'ai0'", daqmx_index(be, 3, {{3, 0, 0, 0}}, {4}), props}}, rows.data());
   const Dataset d = parse_ok(file);
   // raw 1, 2, 3 -> 2x - 1 = 1, 3, 5 -> 0.5 + y^2 = 1.5, 9.5, 25.5 (exact).
   EXPECT_EQ(channel(d, "Task", "ai0").samples, dvec({1.5, 9.5, 25.5}));
@@ -804,7 +809,8 @@ TEST(TdmsDaqmx, ReadsDigitalLineScalersBitByBit) {
   std::vector<Obj> chans{
       {"/'Task'/'line0'", daqmx_index(be, 4, {{0, 0, 0, 0}}, {1}, /*digital=*/true), {}},
       {"/'Task'/'line1'", daqmx_index(be, 4, {{0, 0, 3, 0}}, {1}, /*digital=*/true), {}}};
-  const std::string file = daqmx_file(be, chans, values<std::uint8_t>(be, {0x00, 0x01, 0x08, 0x09}));
+  const std::string file =
+      daqmx_file(be, chans, values<std::uint8_t>(be, {0x00, 0x01, 0x08, 0x09}));
   const Dataset d = parse_ok(file);
   EXPECT_EQ(channel(d, "Task", "line0").samples, dvec({0, 1, 0, 1}));
   EXPECT_EQ(channel(d, "Task", "line1").samples, dvec({0, 0, 1, 1}));
@@ -859,9 +865,8 @@ TEST(TdmsErrors, ATruncatedSegmentNamesTheFileTheOffsetAndWhatWasExpected) {
 
 TEST(TdmsErrors, ALeadInRawDataOffsetPastTheEndIsAnError) {
   const std::string meta = metadata(false, {{"/'g'/'x'", numeric_index(false, 10, 1), {}}});
-  const std::string file =
-      segment(kMeta | kNewObjList | kRawData, meta, values<double>(false, {1}),
-              0xFFFFFFFFFFFFFFFFull, std::uint64_t{1} << 40);
+  const std::string file = segment(kMeta | kNewObjList | kRawData, meta, values<double>(false, {1}),
+                                   0xFFFFFFFFFFFFFFFFull, std::uint64_t{1} << 40);
   const Error e = parse_error(file);
   EXPECT_EQ(e.code, ErrorCode::kCorrupt);
   EXPECT_THAT(e.message, HasSubstr("mem.tdms: byte 0: lead-in raw data offset"));
@@ -882,7 +887,8 @@ TEST(TdmsErrors, ALaterTruncatedSegmentNamesItsOwnOffset) {
   const std::string first = small_valid_file();
   const std::string file = first + first.substr(0, first.size() - 1);
   const Error e = parse_error(file);
-  EXPECT_THAT(e.message, HasSubstr(fmt::format("mem.tdms: byte {}: truncated segment", first.size())));
+  EXPECT_THAT(e.message,
+              HasSubstr(fmt::format("mem.tdms: byte {}: truncated segment", first.size())));
 }
 
 TEST(TdmsErrors, ATruncatedLeadInIsAnError) {
@@ -929,9 +935,10 @@ TEST(TdmsErrors, AValueCountWhoseByteSizeOverflowsIsRejected) {
 
 TEST(TdmsErrors, AHugeValueCountReadsOnlyTheValuesThatAreThere) {
   // 10^12 values declared, 3 present: a final chunk cut short by the writer.
-  const std::string meta = metadata(false, {{"/'g'/'x'", numeric_index(false, 10, 1000000000000), {}}});
-  const Dataset d = parse_ok(segment(kMeta | kNewObjList | kRawData, meta,
-                                     values<double>(false, {1, 2, 3})));
+  const std::string meta =
+      metadata(false, {{"/'g'/'x'", numeric_index(false, 10, 1000000000000), {}}});
+  const Dataset d =
+      parse_ok(segment(kMeta | kNewObjList | kRawData, meta, values<double>(false, {1, 2, 3})));
   EXPECT_EQ(channel(d, "g", "x").samples, dvec({1, 2, 3}));
 }
 

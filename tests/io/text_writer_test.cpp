@@ -56,9 +56,8 @@ TEST(WriteDelimited, RoundTripsSamplesExactlyWithSeventeenDigits) {
   const auto dir = shearrev::testing::scratch_dir("write_delimited_exact");
   const auto path = dir / "out.csv";
   const Dataset original = uniform_dataset();
-  ASSERT_TRUE(write_delimited(original, path,
-                              DelimitedWriteOptions{.write_time_column = false,
-                                                    .significant_digits = 17}));
+  ASSERT_TRUE(write_delimited(
+      original, path, DelimitedWriteOptions{.write_time_column = false, .significant_digits = 17}));
   auto back = read_delimited(path);
   ASSERT_TRUE(back.has_value()) << back.error().message;
   const Block& b = back->blocks[0];

@@ -106,8 +106,8 @@ TEST(AnalyzeReversals, FindsNoContactPartForANewtonianFluidWithinTwoStandardErro
   // ignored it would be sqrt(19) = 4.4x too small. The block-averaged error must be at least
   // twice the naive one.
   const ReversalRecord& r = result->reversals[0];
-  const double naive = 0.3 / std::sqrt(static_cast<double>(r.diagnostics.hydro_samples)) /
-                       (spec.eta0 * spec.rate);
+  const double naive =
+      0.3 / std::sqrt(static_cast<double>(r.diagnostics.hydro_samples)) / (spec.eta0 * spec.rate);
   EXPECT_GT(r.eta_H_stderr, 2.0 * naive);
   // Recovery strains are meaningless without a contact part.
   for (const auto& rev : result->reversals) {
@@ -173,8 +173,7 @@ TEST(AnalyzeReversals, RefusesARateOverrideThatMasksEverySample) {
   o.nominal_rate_1_per_s = 2.0;  // motor runs at half of it: below 95 % everywhere
   auto result = analyze_reversals(built.trace, o);
   ASSERT_FALSE(result);
-  EXPECT_NE(result.error().message.find("every sample of leg 0"),
-            std::string::npos)
+  EXPECT_NE(result.error().message.find("every sample of leg 0"), std::string::npos)
       << result.error().message;
 }
 

@@ -1,10 +1,11 @@
+#include "signal/motion.hpp"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <random>
 #include <vector>
 
-#include "signal/motion.hpp"
 #include "signal/statistics.hpp"
 
 namespace shearrev::signal {
@@ -14,8 +15,8 @@ namespace {
 struct Trace {
   std::vector<double> t, x;
 };
-Trace rest_triangle_rest(double dt, double t_start, double rate, double amp, int legs, double rest_after,
-                         double noise, unsigned seed) {
+Trace rest_triangle_rest(double dt, double t_start, double rate, double amp, int legs,
+                         double rest_after, double noise, unsigned seed) {
   Trace tr;
   std::mt19937 rng(seed);
   std::normal_distribution<double> gauss(0.0, noise);

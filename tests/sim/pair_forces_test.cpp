@@ -35,8 +35,11 @@ TEST(LubricationLaw, ReproducesTheJeffreyOnishiTableForEqualSpheres) {
   const LubricationLaw lub{};
   const struct {
     double xi, xa11, ya11;
-  } table[] = {{0.5, 0.499, 0.1152}, {0.1, 2.4752, 0.3821}, {0.01, 22.727, 0.7516},
-               {0.001, 125.0, 1.0358}, {0.0, 250.0, 1.1513}};
+  } table[] = {{0.5, 0.499, 0.1152},
+               {0.1, 2.4752, 0.3821},
+               {0.01, 22.727, 0.7516},
+               {0.001, 125.0, 1.0358},
+               {0.0, 250.0, 1.1513}};
   for (const auto& row : table) {
     const auto s = lub.scalars(geometry_at_gap(1.0, 1.0, row.xi, {1, 0, 0}));
     EXPECT_NEAR(s.xa, row.xa11, 5e-4 * row.xa11) << "xi = " << row.xi;

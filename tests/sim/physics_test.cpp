@@ -70,8 +70,7 @@ TEST(SlowPhysics, StaysFiniteWithBoundedOverlapsAcrossPhiAndRates) {
       q.equilibration_strain = 0.0;
       q.output_interval = 0.1;
       auto r = run_protocol(p, q);
-      ASSERT_TRUE(r.has_value()) << "phi " << phi << " rate " << rate << ": "
-                                 << r.error().message;
+      ASSERT_TRUE(r.has_value()) << "phi " << phi << " rate " << rate << ": " << r.error().message;
       for (const auto& row : r->samples) {
         ASSERT_TRUE(std::isfinite(row.stress.eta_r)) << phi << " " << rate;
         // Rate-scaled kn = 1e4 keeps overlaps at a few per cent (physics.md §6.9).

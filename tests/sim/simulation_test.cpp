@@ -259,8 +259,8 @@ TEST(Simulation, SurvivesRandomNearTouchingConfigurationsWithoutNaN) {
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   for (int trial = 0; trial < 8; ++trial) {
-    auto p = small_params(60, 0.40, trial % 2 ? FrictionModel::kCriticalLoad
-                                              : FrictionModel::kCoulomb);
+    auto p =
+        small_params(60, 0.40, trial % 2 ? FrictionModel::kCriticalLoad : FrictionModel::kCoulomb);
     p.repulsion = trial % 3 == 0;
     p.seed = 100 + trial;
     auto state = make_random_packing(p);
