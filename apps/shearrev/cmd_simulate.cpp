@@ -335,15 +335,6 @@ Expected<SimulationConfig> load_config(const std::string& path,
 // --- simulation state <-> Dataset (HDF5 through lib/io) ------------------------------------
 constexpr const char* kStateSchema = "shearrev.sim_state.v1";
 
-Channel make_channel(std::string name, std::vector<double> samples, std::string unit = "") {
-  Channel ch;
-  ch.name = std::move(name);
-  ch.unit = std::move(unit);
-  ch.count = samples.size();
-  ch.samples = std::move(samples);
-  ch.decoded = true;
-  return ch;
-}
 
 Dataset state_to_dataset(const sim::SimulationState& s) {
   Dataset d;

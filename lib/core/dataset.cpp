@@ -127,4 +127,14 @@ Expected<const Channel*> require_channel(const Block& block, std::string_view na
   return c;
 }
 
+Channel make_channel(std::string name, std::vector<double> samples, std::string unit) {
+  Channel ch;
+  ch.name = std::move(name);
+  ch.unit = std::move(unit);
+  ch.count = samples.size();
+  ch.samples = std::move(samples);
+  ch.decoded = true;
+  return ch;
+}
+
 }  // namespace shearrev

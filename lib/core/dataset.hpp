@@ -54,6 +54,10 @@ struct Channel {
   Properties properties;              ///< per-channel metadata (TDMS properties, LVM header ...)
 };
 
+/// A decoded channel holding `samples` (count = samples.size()); `unit` as for Channel::unit.
+[[nodiscard]] Channel make_channel(std::string name, std::vector<double> samples,
+                                   std::string unit = "");
+
 struct Block {
   std::string name;
   Properties properties;

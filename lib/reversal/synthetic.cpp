@@ -636,18 +636,13 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
   p.set("synth_adc",
         o.quantise ? fmt::format("{} bit, +-{} V", o.adc_bits, o.adc_range_V) : std::string("off"));
 
-  auto make_channel = [&](const std::string& name, std::vector<double>&& samples) {
-    Channel c;
-    c.name = name;
-    c.unit = "V";
-    c.count = samples.size();
-    c.samples = std::move(samples);
-    c.decoded = true;
+  auto voltage_channel = [&](const std::string& name, std::vector<double>&& samples) {
+    Channel c = make_channel(name, std::move(samples), "V");
     c.time_base = TimeBase{0.0, dt};
     return c;
   };
-  block.channels.push_back(make_channel(profile.torque.column, std::move(torque)));
-  block.channels.push_back(make_channel(profile.strain.column, std::move(strain)));
+  block.channels.push_back(voltage_channel(profile.torque.column, std::move(torque)));
+  block.channels.push_back(voltage_channel(profile.strain.column, std::move(strain)));
   out.dataset.blocks.push_back(std::move(block));
   out.truth = std::move(truth);
   return out;

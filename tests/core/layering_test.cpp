@@ -24,7 +24,7 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"flow", {"core", "signal", "calibration", "reversal"}},
     {"fit", {"core", "signal", "flow"}},
     {"sim", {"core"}},
-    {"report", {"core"}},
+    {"report", {"core", "io"}},
 };
 
 // third-party header prefix -> the only modules that may include it.

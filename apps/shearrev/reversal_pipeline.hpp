@@ -1,0 +1,65 @@
+#pragma once
+/// The shear-reversal read-off of one raw DAQ file (physics.md §3), shared by `shearrev reversal`
+/// and `shearrev compare`: read the profile's channels, calibrate, resolve eta0, analyse, and
+/// hold every output in memory so a command writes nothing until all its inputs succeeded.
+///
+/// Per input the outputs are DIR/<stem>/summary.json (schema shearrev.reversal.v1),
+/// DIR/<stem>/eta_rev.csv (strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals) and
+/// DIR/<stem>/calibrated.h5; across inputs DIR/rates.csv (rates_csv below).
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calibration/profile.hpp"
+#include "calibration/solvent.hpp"
+#include "core/dataset.hpp"
+#include "core/status.hpp"
+#include "reversal/analysis.hpp"
+
+namespace shearrev::app {
+
+/// A number for JSON, or null when it is not finite (JSON has no NaN).
+nlohmann::json number(double v);
+/// A number for CSV ("" when not finite).
+std::string cell(double v);
+
+/// Checks, without creating anything, that `dir` could be created or written: the nearest
+/// existing ancestor must be a writable directory. The real creation happens after all work.
+Status precheck_output_directory(const std::filesystem::path& dir);
+
+/// How eta0 [Pa s] is chosen (calibration::resolve_eta0): given, or from a temperature [degC]
+/// through the profile's solvent model, else the file's temperature_C metadata.
+struct Eta0Inputs {
+  std::optional<double> eta0_Pa_s;
+  std::optional<double> temperature_C;
+};
+
+/// Everything computed for one input, held until all inputs succeeded.
+struct InputResult {
+  std::filesystem::path path;
+  std::string stem;
+  std::string sha256;
+  std::string block_name;
+  calibration::Eta0Choice eta0;
+  reversal::ReversalResult result;
+  nlohmann::json summary;  ///< DIR/<stem>/summary.json
+  std::string curve_csv;   ///< DIR/<stem>/eta_rev.csv
+  Dataset calibrated;      ///< DIR/<stem>/calibrated.h5
+};
+
+/// Reads, calibrates and analyses one file; errors name the file and place.
+[[nodiscard]] Expected<InputResult> analyse_input(const std::filesystem::path& path,
+                                                  const calibration::InstrumentProfile& profile,
+                                                  const Eta0Inputs& eta0,
+                                                  reversal::ReversalOptions options);
+
+/// Writes DIR/summary.json, DIR/eta_rev.csv and DIR/calibrated.h5 (each atomically).
+[[nodiscard]] Status write_input_result(const InputResult& in, const std::filesystem::path& dir);
+
+/// DIR/rates.csv: input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,
+/// eta_inf_stderr,eta_H,eta_H_stderr,eta_C,eta_C_stderr (one row per input; eta relative).
+[[nodiscard]] std::string rates_csv(const std::vector<InputResult>& results);
+
+}  // namespace shearrev::app
