@@ -1,10 +1,25 @@
 // shearrev eta0 FILE... --model arrhenius|vft|wlf|cheng [--tref C] [--T0 K | --T0-prior K]
-//                [--torque-resolution N_M] [--out DIR]
-// Solvent viscosity eta0(T) from Newtonian flow curves measured at several temperatures: one
-// plateau viscosity per temperature (median of the points above the torque resolution), then the
-// model fitted in ln eta0 (lib/fit/eta0_fit.hpp). Writes DIR/eta0.csv (temperature_C, eta0_Pa_s,
-// eta0_Pa_s_stderr, n_points) and DIR/summary.json (model, parameters {name: {value, stderr,
-// unit}}, rms_ln_residual, provenance). Everything is computed before anything is written.
+//                [--torque-resolution N_M] [--stress-per-torque PA_PER_N_M]
+//                [--stress NAME] [--rate NAME] [--viscosity NAME] [--torque NAME]
+//                [--temperature NAME] [--out DIR]
+//
+// Solvent viscosity eta0(T) from Newtonian flow curves measured at several temperatures
+// (issue 4 section 2; lib/fit/eta0_fit.hpp). Every block of every file is a state; states within
+// 0.5 K are merged. Points below the torque resolution, with a negative or zero stress or
+// viscosity, or not finite are flagged (warnings say how many) and left out; the plateau of each
+// state is the median of its usable points; the model is fitted in ln eta0.
+//
+// Outputs (only with --out; nothing is written when anything fails):
+//   DIR/eta0.csv      temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points
+//                     one row per state: [degC], plateau [Pa s], its stderr [Pa s], usable points
+//   DIR/summary.json  schema shearrev.eta0.v1: model, parameters {name: {value, stderr, unit,
+//                     fixed}} (Arrhenius: Ea_over_R_K [K], eta_ref_Pa_s [Pa s] at T_ref_C;
+//                     VFT: A [Pa s], B_K, T0_K; WLF: eta_ref_Pa_s, C1, C2_K, T_ref_C; Cheng:
+//                     glycerol_mass_fraction), T_ref_C, rms_ln_residual, states (label, T,
+//                     plateau, points used and flagged, ln residual), solver, warnings,
+//                     provenance (inputs with sha256, options, version).
+// The summary.json is what `shearrev onset --solvent` and `shearrev mastercurve --physics
+// --solvent` read.
 #include <fmt/format.h>
 
 #include <cmath>
@@ -16,12 +31,9 @@
 #include <vector>
 
 #include "apps/shearrev/command.hpp"
-#include "core/atomic_file.hpp"
-#include "core/sha256.hpp"
-#include "core/version.hpp"
+#include "apps/shearrev/flow_inputs.hpp"
 #include "fit/eta0_fit.hpp"
-#include "flow/flow_table.hpp"
-#include "io/readers.hpp"
+#include "flow/flow_curve.hpp"
 
 namespace shearrev::app {
 namespace {
@@ -34,88 +46,144 @@ struct Eta0CommandOptions {
   std::optional<double> tref_C;
   std::optional<double> fixed_T0_K;
   std::optional<double> T0_prior_K;
-  double T0_prior_sigma_K = 10.0;
-  double torque_resolution_N_m = 1e-7;
-  double stress_per_torque = 0.0;
+  double T0_prior_sigma_K = 10.0;       ///< [K], > 0
+  double torque_resolution_N_m = 1e-7;  ///< [N m], >= 0
+  double stress_per_torque = 0.0;       ///< [Pa per N m], >= 0; 0 = unknown
+  flow::FlowChannelNames channels;
   std::string out;
 };
 
-json number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+/// The parameter name of the JSON contract (VFT's prefactor is "A" there).
+std::string contract_name(fit::Eta0ModelKind model, const std::string& name) {
+  return (model == fit::Eta0ModelKind::kVft && name == "A_Pa_s") ? "A" : name;
+}
 
 int run_eta0(const Eta0CommandOptions& o) {
   auto model = fit::parse_eta0_model(o.model);
-  if (!model) return report_error(model.error());
-  std::vector<flow::FlowCurve> curves;
-  json inputs = json::array();
-  for (const auto& path : o.inputs) {
-    auto data = io::read_any(path);
-    if (!data) return report_error(data.error());
-    auto table = flow::flow_curves_from_dataset(*data);
-    if (!table) return report_error(table.error());
-    for (const auto& w : table->warnings) report_warning(w);
-    for (auto& c : table->curves) curves.push_back(std::move(c));
-    auto hash = sha256_file(path);
-    inputs.push_back({{"path", path}, {"sha256", hash ? *hash : ""}});
-  }
-  const auto merged = flow::merge_same_temperature(curves, 0.5);
-  std::vector<fit::PlateauViscosity> plateaus;
+  if (!model) return report_error(model.error().with_context("--model"));
   const flow::FlagOptions flag_options{.torque_resolution_N_m = o.torque_resolution_N_m,
                                        .stress_per_torque_Pa_per_N_m = o.stress_per_torque};
-  for (const auto& c : merged) {
+  if (auto s = flag_options.validate(); !s) return report_error(s.error());
+  const fit::Eta0FitOptions fit_options{.model = *model,
+                                        .reference_temperature_C = o.tref_C,
+                                        .fixed_T0_K = o.fixed_T0_K,
+                                        .T0_prior_K = o.T0_prior_K,
+                                        .T0_prior_sigma_K = o.T0_prior_sigma_K};
+  if (auto s = fit_options.validate(); !s) return report_error(s.error());
+  if (!o.out.empty()) {
+    if (auto s = check_output_directory(o.out); !s) return report_error(s.error());
+  }
+
+  auto inputs = read_flow_inputs(o.inputs, o.channels);
+  if (!inputs) return report_error(inputs.error());
+  if (!inputs->rates.empty()) {
+    return report_error(make_error(
+        ErrorCode::kInvalidArgument,
+        "{}: a reversal rates.csv holds suspension results; eta0 fits Newtonian solvent flow "
+        "curves",
+        inputs->rates.front().path));
+  }
+  std::vector<std::string> warnings = inputs->warnings;
+  const auto states = flow::merge_same_temperature(inputs->curves, 0.5);
+  std::vector<fit::PlateauViscosity> plateaus;
+  json flag_summary = json::array();
+  for (const auto& c : states) {
     auto flagged = flow::flag_points(c, flag_options);
     if (!flagged) return report_error(flagged.error());
-    for (const auto& w : flagged->summary.warnings) report_warning(w);
+    for (const auto& w : flagged->summary.warnings) warnings.push_back(w);
     auto plateau = fit::plateau_viscosity(flagged->curve);
-    if (!plateau) return report_error(plateau.error());
+    if (!plateau) {
+      return report_error(plateau.error().with_context(
+          fmt::format("every point flagged ({} below torque resolution {:g} N m, {} with "
+                      "stress <= 0, {} with viscosity <= 0, {} not finite)",
+                      flagged->summary.n_below_torque_resolution, o.torque_resolution_N_m,
+                      flagged->summary.n_non_positive_stress,
+                      flagged->summary.n_non_positive_viscosity, flagged->summary.n_not_finite)));
+    }
     plateaus.push_back(*plateau);
+    const auto& s = flagged->summary;
+    flag_summary.push_back({{"n_points", s.n_points},
+                            {"n_usable", s.n_usable},
+                            {"n_below_torque_resolution", s.n_below_torque_resolution},
+                            {"n_non_positive_stress", s.n_non_positive_stress},
+                            {"n_non_positive_viscosity", s.n_non_positive_viscosity},
+                            {"n_not_finite", s.n_not_finite}});
   }
-  fit::Eta0FitOptions fit_options{.model = *model,
-                                  .reference_temperature_C = o.tref_C,
-                                  .fixed_T0_K = o.fixed_T0_K,
-                                  .T0_prior_K = o.T0_prior_K,
-                                  .T0_prior_sigma_K = o.T0_prior_sigma_K};
   auto fit = fit::fit_eta0(plateaus, fit_options);
   if (!fit) return report_error(fit.error());
-  for (const auto& w : fit->warnings) report_warning(w);
+  for (const auto& w : fit->warnings) warnings.push_back(w);
 
   std::string csv = "temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points\n";
-  for (const auto& p : plateaus) {
-    csv += fmt::format("{:.10g},{:.10g},{:.10g},{}\n", p.temperature_C, p.eta0_Pa_s,
-                       p.eta0_Pa_s_stderr, p.n_points);
+  json state_json = json::array();
+  for (std::size_t i = 0; i < plateaus.size(); ++i) {
+    const auto& p = plateaus[i];
+    csv += fmt::format("{},{},{},{}\n", csv_number(p.temperature_C), csv_number(p.eta0_Pa_s),
+                       csv_number(p.eta0_Pa_s_stderr), p.n_points);
+    state_json.push_back(
+        {{"label", p.label},
+         {"temperature_C", json_number(p.temperature_C)},
+         {"eta0_Pa_s", json_number(p.eta0_Pa_s)},
+         {"eta0_Pa_s_stderr", json_number(p.eta0_Pa_s_stderr)},
+         {"n_points", p.n_points},
+         {"n_flagged", p.n_flagged},
+         {"flags", flag_summary[i]},
+         {"ln_residual",
+          i < fit->ln_residuals.size() ? json_number(fit->ln_residuals[i]) : json(nullptr)}});
   }
   json params = json::object();
   for (const auto& p : fit->parameters) {
-    params[p.name] = {{"value", number(p.value)},
-                      {"stderr", p.has_stderr ? number(p.stderr_value) : json(nullptr)},
-                      {"unit", p.unit},
-                      {"fixed", p.fixed}};
+    if (!std::isfinite(p.value) || (p.has_stderr && !std::isfinite(p.stderr_value))) {
+      warnings.push_back(fmt::format("parameter {} is not finite; written as null", p.name));
+    }
+    params[contract_name(fit->model, p.name)] = {
+        {"value", json_number(p.value)},
+        {"stderr", p.has_stderr ? json_number(p.stderr_value) : json(nullptr)},
+        {"unit", p.unit},
+        {"fixed", p.fixed}};
   }
+  const bool has_tref =
+      fit->model == fit::Eta0ModelKind::kArrhenius || fit->model == fit::Eta0ModelKind::kWlf;
+  const json options = {
+      {"model", std::string(fit::eta0_model_name(fit->model))},
+      {"tref_C", o.tref_C ? json(*o.tref_C) : json(nullptr)},
+      {"torque_resolution_N_m", o.torque_resolution_N_m},
+      {"stress_per_torque_Pa_per_N_m", o.stress_per_torque},
+      {"T0_fixed_K", o.fixed_T0_K ? json(*o.fixed_T0_K) : json(nullptr)},
+      {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
+      {"T0_prior_sigma_K", o.T0_prior_sigma_K},
+      {"merge_tolerance_K", 0.5},
+      {"plateau", "median of the usable points"}};
   json summary = {{"schema", "shearrev.eta0.v1"},
-                  {"tool_version", kVersion},
-                  {"inputs", inputs},
                   {"model", std::string(fit::eta0_model_name(fit->model))},
                   {"parameters", params},
-                  {"rms_ln_residual", number(fit->rms_ln_residual)},
+                  {"T_ref_C", has_tref ? json_number(fit->reference_temperature_C) : json(nullptr)},
+                  {"rms_ln_residual", json_number(fit->rms_ln_residual)},
                   {"n_temperatures", fit->n_temperatures},
+                  {"states", state_json},
                   {"solver",
                    {{"termination", fit->solver.termination},
+                    {"converged", fit->solver.converged},
                     {"iterations", fit->solver.iterations},
-                    {"final_cost", number(fit->solver.final_cost)}}},
-                  {"warnings", fit->warnings},
-                  {"options",
-                   {{"torque_resolution_N_m", o.torque_resolution_N_m},
-                    {"T0_fixed_K", o.fixed_T0_K ? json(*o.fixed_T0_K) : json(nullptr)},
-                    {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
-                    {"T0_prior_sigma_K", o.T0_prior_sigma_K}}}};
+                    {"final_cost", json_number(fit->solver.final_cost)}}},
+                  {"warnings", warnings},
+                  {"provenance", provenance_json(inputs->provenance, options)}};
+  for (const auto& w : warnings) report_warning(w);
   fmt::print("{}", fit->brief_report());
   if (o.out.empty()) return 0;
-  if (auto s = ensure_writable_directory(o.out); !s) return report_error(s.error());
-  if (auto s = write_file_atomic(fs::path(o.out) / "eta0.csv", csv); !s)
-    return report_error(s.error());
-  if (auto s = write_file_atomic(fs::path(o.out) / "summary.json", summary.dump(2) + "\n"); !s) {
+  if (auto s = write_outputs(o.out, {{"eta0.csv", csv}, {"summary.json", summary.dump(2) + "\n"}});
+      !s) {
     return report_error(s.error());
   }
+  fmt::print("wrote {}\n", (fs::path(o.out) / "summary.json").string());
   return 0;
+}
+
+void add_channel_options(CLI::App* sub, flow::FlowChannelNames& names) {
+  sub->add_option("--stress", names.stress, "Stress channel (default: found by name)");
+  sub->add_option("--rate", names.shear_rate, "Shear-rate channel (default: found by name)");
+  sub->add_option("--viscosity", names.viscosity, "Viscosity channel (default: found, else s/r)");
+  sub->add_option("--torque", names.torque, "Torque channel (default: found by name)");
+  sub->add_option("--temperature", names.temperature, "Temperature channel (default: found)");
 }
 }  // namespace
 
@@ -138,6 +206,7 @@ Command setup_eta0(CLI::App& app) {
                   "Points below this |torque| [N m] are flagged (default 1e-7)");
   sub->add_option("--stress-per-torque", options->stress_per_torque,
                   "Geometry factor [Pa per N m] to check points without a torque column");
+  add_channel_options(sub, options->channels);
   sub->add_option("--out", options->out, "Output directory (eta0.csv, summary.json)");
   return {sub, [options] { return run_eta0(*options); }};
 }

@@ -45,7 +45,9 @@ struct TimeBase {
 
 struct Channel {
   std::string name;                   ///< as written in the file
-  std::string unit;                   ///< unit as written in the file ("" when none)
+  /// SI when the reader converted it (core/units.hpp; then properties["original_unit"] holds the
+  /// unit as written), else as written in the file ("" when none).
+  std::string unit;
   std::vector<double> samples;        ///< decoded samples; empty when not decoded
   std::size_t count = 0;              ///< number of samples in the file (even if not decoded)
   bool decoded = false;               ///< true when `samples` holds all `count` samples

@@ -7,6 +7,9 @@
 #include <cmath>
 #include <regex>
 
+#include "core/check.hpp"
+#include "core/units.hpp"
+
 namespace shearrev::flow {
 
 namespace {
@@ -15,34 +18,26 @@ std::string lower(std::string s) {
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return s;
 }
-/// Unit text normalised: lower case, no spaces, dots, middle dots or brackets; micro as "u".
-std::string norm_unit(const std::string& unit) {
-  std::string u;
-  for (std::size_t i = 0; i < unit.size(); ++i) {
-    const unsigned char c = static_cast<unsigned char>(unit[i]);
-    if (c == 0xC2 && i + 1 < unit.size() &&
-        (static_cast<unsigned char>(unit[i + 1]) == 0xB5 ||
-         static_cast<unsigned char>(unit[i + 1]) == 0xB7 ||
-         static_cast<unsigned char>(unit[i + 1]) == 0xB0)) {
-      const unsigned char d = static_cast<unsigned char>(unit[i + 1]);
-      if (d == 0xB5) u += 'u';  // micro sign
-      if (d == 0xB0) u += "deg";
-      ++i;
-      continue;
-    }
-    if (c == 0xCE && i + 1 < unit.size() && static_cast<unsigned char>(unit[i + 1]) == 0xBC) {
-      u += 'u';  // Greek mu
-      ++i;
-      continue;
-    }
-    if (c == ' ' || c == '.' || c == '*' || c == '[' || c == ']' || c == '(' || c == ')') continue;
-    u += static_cast<char>(std::tolower(c));
-  }
-  return u;
+/// Degrees Celsius of a temperature sample written in `unit` (degC, C, K, or none = degC);
+/// Error for any other unit.
+Expected<double> celsius_offset(const std::string& unit) {
+  if (unit.empty()) return 0.0;
+  SHEARREV_ASSIGN_OR_RETURN(const UnitConversion conversion, parse_unit(unit));
+  if (conversion.quantity == Quantity::kTemperatureCelsius) return conversion.offset;
+  if (conversion.quantity == Quantity::kTemperatureKelvin) return -kZeroCelsiusInKelvin;
+  return make_error(ErrorCode::kUnsupported, "unit '{}' measures {}; expected degC or K", unit,
+                    quantity_name(conversion.quantity));
 }
 
+/// The channel named exactly (case-insensitive) like one of `words`, in the order of `words`;
+/// else the first whose name contains one of them and none of `avoid`.
 const Channel* find_by_words(const Block& b, std::initializer_list<const char*> words,
                              std::initializer_list<const char*> avoid = {}) {
+  for (const char* w : words) {
+    for (const auto& c : b.channels) {
+      if (lower(c.name) == w) return &c;
+    }
+  }
   for (const char* w : words) {
     for (const auto& c : b.channels) {
       const std::string n = lower(c.name);
@@ -55,64 +50,93 @@ const Channel* find_by_words(const Block& b, std::initializer_list<const char*> 
   return nullptr;
 }
 
+/// A number followed by "C" or "°C" in a block name: "Frequency sweep (-40.0 °C)" -> -40,
+/// "Viscosity Curve-75C" -> 75 (a '-' glued to a letter or digit is a separator, not a sign),
+/// "LO80C" -> 80, "25,5 C" -> 25.5.
 std::optional<double> temperature_in_name(const std::string& name) {
-  static const std::regex re(R"((-?[0-9]+(?:[.,][0-9]+)?)\s*(?:°|deg)?\s*C\b)");
-  std::smatch m;
-  if (!std::regex_search(name, m, re)) return std::nullopt;
-  std::string v = m[1];
-  std::replace(v.begin(), v.end(), ',', '.');
-  return std::stod(v);
+  static const std::regex re(R"((-?)([0-9]+(?:[.,][0-9]+)?)\s*(?:°|deg)?\s*C\b)");
+  for (auto it = std::sregex_iterator(name.begin(), name.end(), re); it != std::sregex_iterator();
+       ++it) {
+    const std::smatch& m = *it;
+    const auto at = static_cast<std::size_t>(m.position(0));
+    // Digits glued to more digits before them were consumed by an earlier match attempt; a
+    // match must start at a word start.
+    if (m[1].length() == 0 && at > 0 && std::isdigit(static_cast<unsigned char>(name[at - 1]))) {
+      continue;
+    }
+    std::string v = m[2];
+    std::replace(v.begin(), v.end(), ',', '.');
+    double t = std::stod(v);
+    const bool sign_is_separator =
+        m[1].length() > 0 && at > 0 && std::isalnum(static_cast<unsigned char>(name[at - 1]));
+    if (m[1].length() > 0 && !sign_is_separator) t = -t;
+    return t;
+  }
+  return std::nullopt;
+}
+}  // namespace
+
+namespace {
+/// Mean of the finite samples of a temperature channel [degC]; nullopt when there are none or
+/// the unit is not a temperature unit.
+std::optional<double> channel_mean_C(const Channel& temp) {
+  const Expected<double> offset = celsius_offset(temp.unit);
+  if (!offset) return std::nullopt;
+  double sum = 0.0;
+  std::size_t m = 0;
+  for (double v : temp.samples) {
+    if (std::isfinite(v)) {
+      sum += v + *offset;
+      ++m;
+    }
+  }
+  if (m == 0) return std::nullopt;
+  return sum / static_cast<double>(m);
 }
 }  // namespace
 
 std::optional<double> block_temperature_C(const Dataset& dataset, const Block& b,
                                           std::vector<std::string>& warnings) {
-  const Channel* temp = find_by_words(b, {"temperature", "temp"});
-  if (temp && !temp->samples.empty()) {
-    const double offset = norm_unit(temp->unit) == "k" ? -kZeroCelsiusInKelvin : 0.0;
-    double sum = 0.0;
-    std::size_t m = 0;
-    for (double v : temp->samples) {
-      if (std::isfinite(v)) {
-        sum += v + offset;
-        ++m;
-      }
-    }
-    if (m > 0) return sum / static_cast<double>(m);
+  if (const Channel* temp = find_by_words(b, {"temperature", "temp"}, {"1/"})) {
+    if (auto t = channel_mean_C(*temp)) return t;
   }
   if (auto t = b.properties.get_number("temperature_C")) return t;
   if (auto t = b.properties.get_number("temperature")) return t;
+  if (auto t = dataset.properties.get_number("temperature_C")) return t;
   if (auto t = temperature_in_name(b.name)) {
-    warnings.push_back(fmt::format("{}: block '{}': temperature {} C taken from the block name",
-                                   dataset.path, b.name, *t));
+    warnings.push_back(fmt::format(
+        "{}: block '{}': no temperature channel or metadata; temperature {} C taken from the "
+        "block name",
+        dataset.path, b.name, *t));
     return t;
   }
-  return dataset.properties.get_number("temperature_C");
+  return std::nullopt;
 }
 
+namespace {
+Quantity quantity_of_kind(const std::string& kind) {
+  if (kind == "stress") return Quantity::kStress;
+  if (kind == "rate") return Quantity::kShearRate;
+  if (kind == "viscosity") return Quantity::kViscosity;
+  if (kind == "torque") return Quantity::kTorque;
+  return Quantity::kNone;
+}
+}  // namespace
+
 Expected<double> si_factor(const std::string& kind, const std::string& unit) {
-  const std::string u = norm_unit(unit);
-  if (kind == "stress") {
-    if (u.empty() || u == "pa") return 1.0;
-    if (u == "kpa") return 1e3;
-    if (u == "mpa") return 1e-3;  // rheometer exports never mean megapascal here
-  } else if (kind == "rate") {
-    if (u.empty() || u == "1/s" || u == "s-1" || u == "s^-1" || u == "/s" || u == "1/sec")
-      return 1.0;
-  } else if (kind == "viscosity") {
-    if (u.empty() || u == "pas" || u == "pa-s" || u == "pa·s") return 1.0;
-    if (u == "mpas" || u == "mpa-s" || u == "cp") return 1e-3;
-    if (u == "p") return 0.1;
-  } else if (kind == "torque") {
-    if (u.empty() || u == "nm" || u == "n-m") return 1.0;
-    if (u == "mnm" || u == "mn-m") return 1e-3;
-    if (u == "unm" || u == "un-m") return 1e-6;
-    if (u == "gcm" || u == "g-cm") return 9.80665e-5;
+  const Quantity wanted = quantity_of_kind(kind);
+  SHEARREV_CHECK(wanted != Quantity::kNone, "si_factor: unknown channel kind");
+  const Expected<UnitConversion> conversion = parse_unit(unit);
+  if (!conversion) {
+    return make_error(ErrorCode::kUnsupported, "{} of a {} channel", conversion.error().message,
+                      kind);
   }
-  return make_error(ErrorCode::kUnsupported,
-                    "unit '{}' of a {} channel is not known (expected SI or a "
-                    "common rheometer unit)",
-                    unit, kind);
+  if (conversion->quantity == Quantity::kNone) return 1.0;  // no unit: taken as SI
+  if (conversion->quantity != wanted) {
+    return make_error(ErrorCode::kUnsupported, "unit '{}' measures {}; expected a {} unit", unit,
+                      quantity_name(conversion->quantity), quantity_name(wanted));
+  }
+  return conversion->factor;
 }
 
 Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
@@ -148,7 +172,7 @@ Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
                               pick(b, names.viscosity, {"viscosity"}, {"complex"}));
     SHEARREV_ASSIGN_OR_RETURN(const Channel* torque, pick(b, names.torque, {"torque"}, {}));
     SHEARREV_ASSIGN_OR_RETURN(const Channel* temp,
-                              pick(b, names.temperature, {"temperature", "temp"}, {}));
+                              pick(b, names.temperature, {"temperature", "temp"}, {"1/"}));
     auto factor = [&](const char* kind, const Channel* c) -> Expected<double> {
       auto f = si_factor(kind, c->unit);
       if (!f)
@@ -183,10 +207,15 @@ Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
     }
     std::optional<double> t;
     if (temp && temp->samples.size() == n && n > 0) {
-      const double offset = norm_unit(temp->unit) == "k" ? -kZeroCelsiusInKelvin : 0.0;
+      const Expected<double> offset = celsius_offset(temp->unit);
+      if (!offset) {
+        return offset.error().with_context(fmt::format("{}: block '{}': temperature channel '{}'",
+                                                       dataset.path, b.name, temp->name));
+      }
       for (std::size_t i = 0; i < n; ++i) {
-        if (std::isfinite(temp->samples[i]))
-          curve.points[i].temperature_C = temp->samples[i] + offset;
+        if (std::isfinite(temp->samples[i])) {
+          curve.points[i].temperature_C = temp->samples[i] + *offset;
+        }
       }
     }
     {
@@ -202,8 +231,10 @@ Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
                 : block_temperature_C(dataset, b, table.warnings);
     }
     if (!t && names.require_temperature) {
-      table.warnings.push_back(
-          fmt::format("{}: block '{}' has no temperature; skipped", dataset.path, b.name));
+      table.warnings.push_back(fmt::format(
+          "{}: block '{}' has no temperature (no temperature channel, no 'temperature_C' "
+          "metadata, no number followed by C in its name); skipped",
+          dataset.path, b.name));
       continue;
     }
     curve.temperature_C = t ? *t : kNaN;

@@ -3,10 +3,16 @@
 /// found by name (case-insensitive: "shear stress"/"stress", "shear rate"/"rate", "viscosity",
 /// "torque", "temperature") or named explicitly, units converted to SI.
 ///
-/// A state's temperature: the mean of its temperature channel, else the block property
-/// `temperature_C` (or `temperature`), else a number followed by "C" or "°C" in the block name
-/// (with a warning), else the dataset property `temperature_C`; blocks without one are skipped
-/// with a warning naming them (an Error only when none remain and a temperature is required).
+/// Channels are found by exact (case-insensitive) name first, then by a name containing the
+/// word. Units are interpreted with core/units.hpp: channels the readers already converted to
+/// SI get factor 1, channels still in a raw unit ("mPa·s", "g.cm") are converted here.
+///
+/// A state's temperature (issue 4 section 1): the mean of its temperature channel (degC or K),
+/// else the metadata (block property `temperature_C` or `temperature`, then the dataset property
+/// `temperature_C`), else a number followed by "C" or "°C" in the block name, with a warning
+/// ("Curve-75C" is 75: a '-' glued to a word is a separator; "(-40.0 °C)" is -40); blocks
+/// without one are skipped with a warning naming them (an Error only when none remain and a
+/// temperature is required).
 #include <optional>
 #include <string>
 #include <vector>
@@ -37,12 +43,13 @@ struct FlowTable {
                                                            const FlowChannelNames& names = {});
 
 /// The temperature [degC] of `block` by the rules above (temperature channel mean, block
-/// property, number + C in the block name with a warning, dataset property); nullopt when none.
+/// property, dataset property, number + C in the block name with a warning); nullopt when none.
 [[nodiscard]] std::optional<double> block_temperature_C(const Dataset& dataset, const Block& block,
                                                         std::vector<std::string>& warnings);
 
-/// Factor to SI for a unit of `kind` ("stress" Pa, "rate" 1/s, "viscosity" Pa s, "torque" N m);
-/// Error for an unknown unit. Temperatures are handled separately (degC kept, K converted).
+/// Factor to SI for a unit of `kind` ("stress" Pa, "rate" 1/s, "viscosity" Pa s, "torque" N m)
+/// from core/units.hpp ("" and SI spellings give 1); Error for an unknown unit or a unit of
+/// another quantity. Temperatures are handled separately (degC kept, K converted).
 [[nodiscard]] Expected<double> si_factor(const std::string& kind, const std::string& unit);
 
 }  // namespace shearrev::flow

@@ -5,6 +5,8 @@
 //   a header row of channel names, `name [unit]` or `name (unit)`,
 //   optionally a units row (every non-empty cell non-numeric; `[s]`, `(s)` or `s`),
 //   data rows. Blank lines and `#` lines between data rows are skipped.
+// Units are converted to SI on reading (core/units.hpp): a channel whose unit parses gets the SI
+// unit and keeps the unit as written in `original_unit`; other units stay as written.
 // A header row whose every cell is a number means there is no header: the columns are named
 // "column 1", "column 2", ... and that row is data.
 //
@@ -24,6 +26,7 @@
 #include <unordered_map>
 
 #include "core/atomic_file.hpp"
+#include "core/units.hpp"
 #include "io/mapped_file.hpp"
 #include "io/readers.hpp"
 #include "io/text_common.hpp"
@@ -350,6 +353,9 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
         channel.samples.shrink_to_fit();
       }
     }
+    // Units to SI on reading (the time column is converted below, with its own rules); units
+    // that do not parse (raw DAQ volts, odd status units) stay as written.
+    if (!time_column || k != *time_column) convert_channel_to_si(channel);
   }
   if (time_column) {
     Channel& time = block.channels[*time_column];

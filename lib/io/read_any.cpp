@@ -1,8 +1,10 @@
 #include <algorithm>
 #include <cctype>
 #include <fstream>
+#include <optional>
 
 #include "io/readers.hpp"
+#include "io/text_common.hpp"
 
 namespace shearrev::io {
 namespace fs = std::filesystem;
@@ -17,6 +19,12 @@ std::string_view format_name(Format format) {
       return "tdms";
     case Format::kHdf5:
       return "hdf5";
+    case Format::kTrios:
+      return "trios";
+    case Format::kRheoCompass:
+      return "rheocompass";
+    case Format::kRepTate:
+      return "reptate";
   }
   return "unknown";
 }
@@ -27,6 +35,57 @@ std::string lower_extension(const fs::path& path) {
   std::transform(ext.begin(), ext.end(), ext.begin(),
                  [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext;
+}
+
+bool starts_with_nocase(std::string_view text, std::string_view prefix) {
+  return text.size() >= prefix.size() && detail::iequals(text.substr(0, prefix.size()), prefix);
+}
+
+/// `key=value;key=value` (at least one '=', every non-empty ';' piece a key=value pair with a
+/// key that is a plain identifier).
+bool is_parameter_line(std::string_view line) {
+  line = detail::trim(line);
+  if (line.empty() || line.find('=') == std::string_view::npos) return false;
+  std::size_t pairs = 0;
+  std::size_t start = 0;
+  while (start <= line.size()) {
+    std::size_t end = line.find(';', start);
+    if (end == std::string_view::npos) end = line.size();
+    const std::string_view piece = detail::trim(line.substr(start, end - start));
+    start = end + 1;
+    if (piece.empty()) continue;
+    const std::size_t eq = piece.find('=');
+    if (eq == std::string_view::npos || eq == 0) return false;
+    for (const char c : detail::trim(piece.substr(0, eq))) {
+      if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_')) return false;
+    }
+    ++pairs;
+  }
+  return pairs > 0;
+}
+
+/// Instrument exports recognised from their (decoded) first lines; nullopt = none of them.
+std::optional<Format> sniff_text_format(std::string_view head_bytes) {
+  std::string storage;
+  std::string_view text;
+  detail::decode_to_utf8(head_bytes, storage, text);
+  detail::LineReader lines(text);
+  std::string_view line;
+  bool first = true;
+  bool test = false;
+  bool interval = false;
+  while (lines.next(line)) {
+    const std::string_view t = detail::trim(line);
+    if (first && !detail::is_blank(line, '\t')) {
+      first = false;
+      if (t.size() >= 2 && t.front() == '[' && t.back() == ']') return Format::kTrios;
+      if (is_parameter_line(t)) return Format::kRepTate;
+    }
+    test = test || starts_with_nocase(t, "Test:");
+    interval = interval || starts_with_nocase(t, "Interval data:");
+    if (test && interval) return Format::kRheoCompass;
+  }
+  return std::nullopt;
 }
 }  // namespace
 
@@ -39,15 +98,21 @@ Expected<Format> detect_format(const fs::path& path) {
   }
   std::ifstream in(path, std::ios::binary);
   if (!in) return make_error(ErrorCode::kIo, "{}: cannot open for reading", path.string());
-  char head[64] = {};
-  in.read(head, sizeof head);
-  const std::string_view bytes(head, static_cast<std::size_t>(in.gcount()));
+  std::string head(16384, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+  const std::string_view bytes(head);
   if (bytes.size() >= 4 && bytes.substr(0, 4) == "TDSm") return Format::kTdms;
   if (bytes.size() >= 8 && bytes.substr(0, 8) == std::string_view("\x89HDF\r\n\x1a\n", 8)) {
     return Format::kHdf5;
   }
-  if (bytes.find("LabVIEW Measurement") != std::string_view::npos) return Format::kLvm;
+  if (bytes.substr(0, 64).find("LabVIEW Measurement") != std::string_view::npos) {
+    return Format::kLvm;
+  }
   const std::string ext = lower_extension(path);
+  if (ext != ".lvm" && ext != ".tdms" && ext != ".h5" && ext != ".hdf5") {
+    if (const auto sniffed = sniff_text_format(bytes)) return *sniffed;
+  }
   if (ext == ".lvm") return Format::kLvm;
   if (ext == ".tdms") return Format::kTdms;
   if (ext == ".h5" || ext == ".hdf5") return Format::kHdf5;
@@ -65,6 +130,12 @@ Expected<Dataset> read_any(const fs::path& path, const ReadOptions& options) {
       return read_tdms(path, options);
     case Format::kHdf5:
       return read_hdf5(path, options);
+    case Format::kTrios:
+      return read_trios(path, options);
+    case Format::kRheoCompass:
+      return read_rheocompass(path, options);
+    case Format::kRepTate:
+      return read_reptate(path, options);
   }
   return make_error(ErrorCode::kUnsupported, "{}: unknown format", path.string());
 }

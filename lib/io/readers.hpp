@@ -15,13 +15,17 @@
 
 namespace shearrev::io {
 
-enum class Format { kDelimited, kLvm, kTdms, kHdf5 };
+enum class Format { kDelimited, kLvm, kTdms, kHdf5, kTrios, kRheoCompass, kRepTate };
 
-/// "csv", "lvm", "tdms", "hdf5": the `format` string of a Dataset.
+/// "csv", "lvm", "tdms", "hdf5", "trios", "rheocompass", "reptate": the `format` string of a
+/// Dataset.
 [[nodiscard]] std::string_view format_name(Format format);
 
-/// Detects the format from the first bytes (TDMS "TDSm", HDF5 signature, LVM "LabVIEW
-/// Measurement"), else from the extension, else delimited text.
+/// Detects the format from the content first (TDMS "TDSm", HDF5 signature, LVM "LabVIEW
+/// Measurement"; in the first 16 KiB decoded to UTF-8: TRIOS when the first non-blank line is a
+/// `[Section]` header, RheoCompass when lines start with "Test:" and "Interval data:", RepTate
+/// when the first line is `key=value;key=value...`), else from the extension, else delimited
+/// text.
 [[nodiscard]] Expected<Format> detect_format(const std::filesystem::path& path);
 
 /// Reads any supported file.
@@ -38,6 +42,44 @@ enum class Format { kDelimited, kLvm, kTdms, kHdf5 };
                                                 const ReadOptions& options = {});
 [[nodiscard]] Expected<Dataset> read_delimited(const std::filesystem::path& path,
                                                const ReadOptions& options = {});
+
+// --- instrument exports (trios_reader.cpp, rheocompass_reader.cpp, reptate_reader.cpp) -----
+// Common rules (vendor_table.hpp): one Block per step / test / file; a column is numeric when
+// its first non-empty value is a number (empty cells are NaN, a later non-number is an Error
+// naming file, line and column); other columns are text columns, listed in the block property
+// `text_columns` with their distinct values in `text:<name>`. Every numeric channel whose unit
+// parses (core/units.hpp) is converted to SI on reading: `unit` is the SI unit and
+// `properties["original_unit"]` the unit as written; units that do not parse stay as written.
+// ReadOptions as for every reader (channels subset, metadata_only).
+
+/// TA TRIOS "Export to LIMS" text: `[Section]` headers (file-level sections -> dataset
+/// properties `<Section>/<key>`), one Block per `[Step]` named by its `Step name` (the step's
+/// other key/value lines -> block properties), a `Variables` row and a `Units` row, tab-separated
+/// data rows whose first cell is a label. A step with fewer rows than its `Number of points`
+/// is an Error (truncated file).
+[[nodiscard]] Expected<Dataset> parse_trios(std::string_view bytes, std::string_view file_name,
+                                            const ReadOptions& options = {});
+[[nodiscard]] Expected<Dataset> read_trios(const std::filesystem::path& path,
+                                           const ReadOptions& options = {});
+
+/// Anton Paar RheoCompass text export (Windows-1252, UTF-8 or UTF-16LE with BOM): one Block per
+/// `Test:` (a test without a name becomes "test <k>" with the block property `name_generated`),
+/// `Result:` / `Interval and data points:` lines -> block properties, an `Interval data:` row of
+/// column names, optional sub-header rows (-> channel property `subheader`), a bracketed units
+/// row and data rows. Fewer rows than announced is an Error (truncated file).
+[[nodiscard]] Expected<Dataset> parse_rheocompass(std::string_view bytes,
+                                                  std::string_view file_name,
+                                                  const ReadOptions& options = {});
+[[nodiscard]] Expected<Dataset> read_rheocompass(const std::filesystem::path& path,
+                                                 const ReadOptions& options = {});
+
+/// RepTate-style text: a first line of `key=value;key=value;...` parameters (-> block
+/// properties; `T=` or `temp=` also gives `temperature_C`), a line of column names, an optional
+/// units row, whitespace-separated numeric columns. One Block named after the file stem.
+[[nodiscard]] Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_name,
+                                              const ReadOptions& options = {});
+[[nodiscard]] Expected<Dataset> read_reptate(const std::filesystem::path& path,
+                                             const ReadOptions& options = {});
 
 // --- LabVIEW measurement files (lvm_reader.cpp) ---------------------------------------------
 [[nodiscard]] Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,

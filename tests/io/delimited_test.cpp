@@ -64,7 +64,8 @@ TEST(ParseDelimited, DetectsSemicolonWithDecimalComma) {
 TEST(ParseDelimited, DetectsTabWithDecimalComma) {
   const Dataset d = parse_ok("x [mm]\ty [N]\n1,5\t-2\n");
   EXPECT_EQ(d.properties.get("separator"), "tab");
-  EXPECT_THAT(d.blocks[0].channels[0].samples, ::testing::ElementsAre(1.5));
+  EXPECT_THAT(d.blocks[0].channels[0].samples,
+              ::testing::ElementsAre(::testing::DoubleEq(1.5e-3)));  // mm -> m
   EXPECT_EQ(d.blocks[0].channels[1].unit, "N");
 }
 
@@ -79,7 +80,8 @@ TEST(ParseDelimited, ReadsAUnitsRowBelowTheHeader) {
 TEST(ParseDelimited, AcceptsUnitsInParentheses) {
   const Dataset d = parse_ok("torque (mN m),angle\n1,2\n");
   EXPECT_EQ(d.blocks[0].channels[0].name, "torque");
-  EXPECT_EQ(d.blocks[0].channels[0].unit, "mN m");
+  EXPECT_EQ(d.blocks[0].channels[0].unit, "N m");  // converted to SI on reading
+  EXPECT_EQ(d.blocks[0].channels[0].properties.get("original_unit"), "mN m");
   EXPECT_EQ(d.blocks[0].channels[1].unit, "");
 }
 
@@ -162,11 +164,15 @@ TEST(ReadDelimited, ReadsUtf16LeWithBom) {
   EXPECT_EQ(d->properties.get("encoding"), "utf-16le");
   const Block& b = d->blocks[0];
   ASSERT_EQ(b.channels.size(), 3U);
-  EXPECT_EQ(b.channels[1].unit, "mPa\u00b7s");
-  EXPECT_EQ(b.channels[2].unit, "\u00b5N\u00b7m");
+  EXPECT_EQ(b.channels[1].unit, "Pa s");  // units converted to SI on reading
+  EXPECT_EQ(b.channels[1].properties.get("original_unit"), "mPa\u00b7s");
+  EXPECT_EQ(b.channels[2].unit, "N m");
+  EXPECT_EQ(b.channels[2].properties.get("original_unit"), "\u00b5N\u00b7m");
   EXPECT_EQ(b.channels[1].time_channel, "time");
   EXPECT_THAT(b.channels[0].samples, ::testing::ElementsAre(0.0, 0.5, 1.0));
-  EXPECT_THAT(b.channels[1].samples, ::testing::ElementsAre(1.5, 2.5, 3.5));
+  EXPECT_THAT(b.channels[1].samples,
+              ::testing::ElementsAre(::testing::DoubleEq(1.5e-3), ::testing::DoubleEq(2.5e-3),
+                                     ::testing::DoubleEq(3.5e-3)));
 }
 
 TEST(ReadDelimited, TranscodesWindows1252ToUtf8) {
@@ -176,19 +182,24 @@ TEST(ReadDelimited, TranscodesWindows1252ToUtf8) {
   const Block& b = d->blocks[0];
   EXPECT_EQ(b.properties.get("operator"), "M\u00fcller");
   EXPECT_EQ(b.properties.get_number("temperature_C"), 20.0);
-  EXPECT_EQ(b.channels[0].unit, "\u00b0C");
-  EXPECT_EQ(b.channels[1].unit, "\u00b5N\u00b7m");
-  EXPECT_EQ(b.channels[2].unit, "mPa\u00b7s");
-  EXPECT_THAT(b.channels[2].samples, ::testing::ElementsAre(100.0, 90.5));
+  EXPECT_EQ(b.channels[0].unit, "degC");  // units converted to SI on reading
+  EXPECT_EQ(b.channels[0].properties.get("original_unit"), "\u00b0C");
+  EXPECT_EQ(b.channels[1].properties.get("original_unit"), "\u00b5N\u00b7m");
+  EXPECT_EQ(b.channels[2].properties.get("original_unit"), "mPa\u00b7s");
+  EXPECT_THAT(b.channels[2].samples,
+              ::testing::ElementsAre(::testing::DoubleEq(0.1), ::testing::DoubleEq(0.0905)));
 }
 
 TEST(ReadDelimited, ReadsDecimalCommaWithUnitsRow) {
   auto d = read_delimited(fixture("decimal_comma_units_row.csv"));
   ASSERT_TRUE(d.has_value()) << d.error().message;
   const Block& b = d->blocks[0];
-  EXPECT_EQ(b.channels[1].unit, "mm");
+  EXPECT_EQ(b.channels[1].unit, "m");  // mm converted to SI on reading
+  EXPECT_EQ(b.channels[1].properties.get("original_unit"), "mm");
   EXPECT_EQ(b.channels[1].time_channel, "time");
-  EXPECT_THAT(b.channels[1].samples, ::testing::ElementsAre(1.25, 2.5, 3.75));
+  EXPECT_THAT(b.channels[1].samples,
+              ::testing::ElementsAre(::testing::DoubleEq(1.25e-3), ::testing::DoubleEq(2.5e-3),
+                                     ::testing::DoubleEq(3.75e-3)));
 }
 
 TEST(ReadDelimited, ReadsTabSeparatedWithMillisecondTime) {

@@ -1,0 +1,191 @@
+#include "apps/shearrev/flow_inputs.hpp"
+#include "apps/shearrev/reversal_pipeline.hpp"
+
+#include <fmt/format.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <system_error>
+
+#include "core/atomic_file.hpp"
+#include "core/sha256.hpp"
+#include "core/version.hpp"
+#include "io/readers.hpp"
+
+namespace shearrev::app {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+json json_number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
+
+std::string csv_number(double v) {
+  return std::isfinite(v) ? fmt::format("{:.10g}", v) : std::string();
+}
+
+std::string csv_text(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string quoted = "\"";
+  for (char c : s) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return quoted + "\"";
+}
+
+Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
+                                      const flow::FlowChannelNames& names) {
+  FlowInputs out;
+  for (const auto& given : paths) {
+    fs::path path = given;
+    std::error_code ec;
+    if (fs::is_directory(path, ec)) {
+      path /= "rates.csv";
+      if (!fs::exists(path, ec)) {
+        return make_error(ErrorCode::kNotFound,
+                          "{}: a directory without rates.csv; expected a file, or the output "
+                          "directory of `shearrev reversal`",
+                          given);
+      }
+    }
+    SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
+    const std::string hash = sha256_hex(bytes);
+    if (flow::looks_like_reversal_rates(bytes)) {
+      SHEARREV_ASSIGN_OR_RETURN(flow::ReversalRatesTable table,
+                                flow::parse_reversal_rates(bytes, path.string()));
+      if (table.rows.empty()) {
+        return make_error(ErrorCode::kNotFound,
+                          "{}: no rows after the header; expected one row per analysed input",
+                          path.string());
+      }
+      out.provenance.push_back({{"path", path.string()},
+                                {"sha256", hash},
+                                {"kind", "reversal rates"},
+                                {"n_rows", table.rows.size()}});
+      out.rates.push_back(std::move(table));
+      continue;
+    }
+    SHEARREV_ASSIGN_OR_RETURN(const Dataset data, io::read_any(path));
+    SHEARREV_ASSIGN_OR_RETURN(flow::FlowTable table, flow::flow_curves_from_dataset(data, names));
+    for (auto& w : table.warnings) out.warnings.push_back(std::move(w));
+    out.provenance.push_back({{"path", path.string()},
+                              {"sha256", hash},
+                              {"kind", "flow curves"},
+                              {"format", data.format},
+                              {"n_states", table.curves.size()}});
+    for (auto& c : table.curves) {
+      // Labels name the file too, so every later message about a state names its file.
+      if (c.label != path.string()) c.label = fmt::format("{}: {}", path.string(), c.label);
+      out.curves.push_back(std::move(c));
+    }
+  }
+  return out;
+}
+
+json provenance_json(const json& inputs, const json& options) {
+  return {{"tool", "shearrev"}, {"tool_version", kVersion}, {"inputs", inputs},
+          {"options", options}};
+}
+
+Status check_output_directory(const fs::path& dir) {
+  if (dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "--out is empty; expected a directory");
+  }
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {
+    return make_error(ErrorCode::kIo, "{}: cannot write output: it exists and is not a directory",
+                      dir.string());
+  }
+  return precheck_output_directory(dir);  // the nearest existing ancestor must be writable
+}
+
+Status write_outputs(const fs::path& dir,
+                     const std::vector<std::pair<std::string, std::string>>& files) {
+  SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));
+  for (const auto& [name, content] : files) {
+    SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / name, content));
+  }
+  return Status::ok();
+}
+
+Expected<fit::Eta0Fit> load_solvent_model(const fs::path& path) {
+  SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
+  const json j = json::parse(bytes, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    return make_error(ErrorCode::kParse, "{}: not JSON; expected the summary.json of `shearrev "
+                      "eta0`", path.string());
+  }
+  if (!j.contains("model") || !j["model"].is_string()) {
+    return make_error(ErrorCode::kParse,
+                      "{}: key 'model' missing or not a string; expected the summary.json of "
+                      "`shearrev eta0`",
+                      path.string());
+  }
+  if (!j.contains("parameters") || !j["parameters"].is_object()) {
+    return make_error(ErrorCode::kParse,
+                      "{}: key 'parameters' missing or not an object; expected the summary.json "
+                      "of `shearrev eta0`",
+                      path.string());
+  }
+  auto kind = fit::parse_eta0_model(j["model"].get<std::string>());
+  if (!kind) return kind.error().with_context(path.string() + ": key 'model'");
+  fit::Eta0Fit model;
+  model.model = *kind;
+  for (const auto& [name, p] : j["parameters"].items()) {
+    if (!p.is_object() || !p.contains("value") || !p["value"].is_number()) {
+      return make_error(ErrorCode::kParse, "{}: parameters.{}: no numeric 'value'", path.string(),
+                        name);
+    }
+    fit::FittedParameter fp;
+    fp.name = (model.model == fit::Eta0ModelKind::kVft && name == "A") ? "A_Pa_s" : name;
+    fp.value = p["value"].get<double>();
+    if (p.contains("stderr") && p["stderr"].is_number()) {
+      fp.stderr_value = p["stderr"].get<double>();
+      fp.has_stderr = true;
+    }
+    if (p.contains("unit") && p["unit"].is_string()) fp.unit = p["unit"].get<std::string>();
+    if (name == "T_ref_C") model.reference_temperature_C = fp.value;
+    model.parameters.push_back(std::move(fp));
+  }
+  if (j.contains("T_ref_C") && j["T_ref_C"].is_number()) {
+    model.reference_temperature_C = j["T_ref_C"].get<double>();
+  }
+  auto need = [&](const char* name) -> Status {
+    if (fit::find_parameter(model.parameters, name) == nullptr) {
+      return make_error(ErrorCode::kParse, "{}: parameters.{} missing for model {}",
+                        path.string(), name, fit::eta0_model_name(model.model));
+    }
+    return Status::ok();
+  };
+  switch (model.model) {
+    case fit::Eta0ModelKind::kArrhenius:
+      SHEARREV_RETURN_IF_ERROR(need("eta_ref_Pa_s"));
+      SHEARREV_RETURN_IF_ERROR(need("Ea_over_R_K"));
+      SHEARREV_RETURN_IF_ERROR(need("T_ref_C"));
+      break;
+    case fit::Eta0ModelKind::kVft:
+      SHEARREV_RETURN_IF_ERROR(need("A_Pa_s"));
+      SHEARREV_RETURN_IF_ERROR(need("B_K"));
+      SHEARREV_RETURN_IF_ERROR(need("T0_K"));
+      break;
+    case fit::Eta0ModelKind::kWlf:
+      SHEARREV_RETURN_IF_ERROR(need("eta_ref_Pa_s"));
+      SHEARREV_RETURN_IF_ERROR(need("C1"));
+      SHEARREV_RETURN_IF_ERROR(need("C2_K"));
+      SHEARREV_RETURN_IF_ERROR(need("T_ref_C"));
+      break;
+    case fit::Eta0ModelKind::kCheng:
+      SHEARREV_RETURN_IF_ERROR(need("glycerol_mass_fraction"));
+      break;
+  }
+  return model;
+}
+
+json parameters_json(const std::vector<fit::FittedParameter>& params) {
+  json out = json::object();
+  for (const auto& p : params) {
+    out[p.name] = {{"value", json_number(p.value)},
+                   {"stderr", p.has_stderr ? json_number(p.stderr_value) : json(nullptr)},
+                   {"unit", p.unit},
+                   {"fixed", p.fixed}};
+  }
+  return out;
+}
+
+}  // namespace shearrev::app

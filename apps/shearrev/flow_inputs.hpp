@@ -1,0 +1,66 @@
+#pragma once
+/// What the flow-curve commands (`eta0`, `mastercurve`, `onset`) share: reading FILE... into
+/// flow curves (any format lib/io reads, plus the rates.csv of `shearrev reversal` or a reversal
+/// output directory holding one), provenance JSON, the solvent model of an `eta0` summary.json,
+/// and writing a set of outputs only after everything has been computed.
+///
+/// Output contract shared by the three commands: the output directory is checked before any
+/// work (its nearest existing ancestor must be a writable directory), every output is computed
+/// in memory first, then each file is written atomically; on any error nothing is written.
+/// No output contains NaN: CSV cells are empty and JSON values null where a number is not
+/// finite, with a warning.
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/status.hpp"
+#include "fit/eta0_fit.hpp"
+#include "flow/flow_curve.hpp"
+#include "flow/flow_table.hpp"
+#include "flow/rates_source.hpp"
+
+namespace shearrev::app {
+
+/// A number for JSON, or null when it is not finite.
+[[nodiscard]] nlohmann::json json_number(double v);
+/// A number for CSV with 10 significant digits, or "" when it is not finite.
+[[nodiscard]] std::string csv_number(double v);
+/// A CSV field, quoted when it holds a comma, quote or newline.
+[[nodiscard]] std::string csv_text(const std::string& s);
+
+/// Everything read from the command's inputs.
+struct FlowInputs {
+  std::vector<flow::FlowCurve> curves;             ///< every state of every flow-curve file
+  std::vector<flow::ReversalRatesTable> rates;     ///< every reversal rates.csv
+  nlohmann::json provenance = nlohmann::json::array();  ///< [{path, sha256, kind, n_states}]
+  std::vector<std::string> warnings;
+};
+
+/// Reads every input: a directory means DIR/rates.csv; a file whose first line is a rates.csv
+/// header is a reversal result; anything else goes through io::read_any and
+/// flow::flow_curves_from_dataset with `names`. Errors name the file and the place.
+[[nodiscard]] Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
+                                                    const flow::FlowChannelNames& names);
+
+/// The shared provenance block: tool_version, inputs (with sha256), the effective options.
+[[nodiscard]] nlohmann::json provenance_json(const nlohmann::json& inputs,
+                                             const nlohmann::json& options);
+
+/// Fails (without creating anything) when `dir` could not be created or written.
+[[nodiscard]] Status check_output_directory(const std::filesystem::path& dir);
+
+/// Creates `dir` and writes each (file name, content) atomically, in order.
+[[nodiscard]] Status write_outputs(
+    const std::filesystem::path& dir,
+    const std::vector<std::pair<std::string, std::string>>& files);
+
+/// The eta0(T) model of a `shearrev eta0` summary.json (schema shearrev.eta0.v1): model,
+/// parameters (VFT's "A" is the library's "A_Pa_s") and T_ref_C. Errors name the file and key.
+[[nodiscard]] Expected<fit::Eta0Fit> load_solvent_model(const std::filesystem::path& path);
+
+/// Parameters as JSON {name: {value, stderr, unit, fixed}} (stderr null when unknown).
+[[nodiscard]] nlohmann::json parameters_json(const std::vector<fit::FittedParameter>& params);
+
+}  // namespace shearrev::app

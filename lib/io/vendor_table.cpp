@@ -1,0 +1,135 @@
+#include "io/vendor_table.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "core/units.hpp"
+#include "io/text_common.hpp"
+
+namespace shearrev::io::detail {
+
+VendorTable::VendorTable(std::string_view file_name, std::vector<std::string> names,
+                         std::vector<std::string> units, std::size_t header_line)
+    : file_(file_name),
+      names_(std::move(names)),
+      units_(std::move(units)),
+      header_line_(header_line) {
+  units_.resize(names_.size());
+  make_unique_names(names_);
+  kinds_.assign(names_.size(), Kind::kUndecided);
+  // A column whose unit is a known physical unit is numeric by declaration, so a bad first
+  // value is reported instead of turning the column into text.
+  for (std::size_t k = 0; k < names_.size(); ++k) {
+    const auto conversion = parse_unit(units_[k]);
+    if (conversion && conversion->quantity != Quantity::kNone) kinds_[k] = Kind::kNumber;
+  }
+  values_.resize(names_.size());
+  text_.resize(names_.size());
+}
+
+Status VendorTable::add_row(const std::vector<std::string_view>& fields, std::size_t line,
+                            bool decimal_comma) {
+  const std::size_t n = names_.size();
+  if (fields.size() < n) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: row has {} fields but the header (line {}) has {} columns; "
+                      "expected {} fields",
+                      file_, line, fields.size(), header_line_, n, n);
+  }
+  for (std::size_t k = n; k < fields.size(); ++k) {
+    if (!trim(fields[k]).empty()) {
+      return make_error(ErrorCode::kParse,
+                        "{}:{}: row has {} fields but the header (line {}) has {} columns; "
+                        "expected {} fields",
+                        file_, line, fields.size(), header_line_, n, n);
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    const std::string_view field = trim(fields[k]);
+    if (kinds_[k] == Kind::kText) {
+      auto& seen = text_[k];
+      if (!field.empty() && seen.size() < kMaxTextValues &&
+          std::find(seen.begin(), seen.end(), field) == seen.end()) {
+        seen.emplace_back(field);
+      }
+      continue;
+    }
+    double value = std::numeric_limits<double>::quiet_NaN();
+    if (!field.empty()) {
+      const NumberStatus status = parse_number(field, decimal_comma, value);
+      if (status != NumberStatus::kOk) {
+        if (kinds_[k] == Kind::kNumber || status != NumberStatus::kNotANumber) {
+          return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}", file_, line,
+                            k + 1, printable(names_[k]), printable(field), describe(status));
+        }
+        // The first non-empty value is text: a text column (earlier cells were all empty).
+        kinds_[k] = Kind::kText;
+        values_[k].clear();
+        values_[k].shrink_to_fit();
+        text_[k].emplace_back(field);
+        continue;
+      }
+      kinds_[k] = Kind::kNumber;
+    }
+    values_[k].push_back(value);
+  }
+  ++rows_;
+  return Status::ok();
+}
+
+void VendorTable::finish(Block& block, const ReadOptions& options) {
+  std::string text_columns;
+  for (std::size_t k = 0; k < names_.size(); ++k) {
+    if (kinds_[k] == Kind::kText) {
+      if (!text_columns.empty()) text_columns += ", ";
+      text_columns += names_[k];
+      std::string joined;
+      for (const auto& v : text_[k]) {
+        if (!joined.empty()) joined += "; ";
+        joined += v;
+      }
+      block.properties.set("text:" + names_[k], joined);
+      continue;
+    }
+    Channel channel;
+    channel.name = names_[k];
+    channel.unit = units_[k];
+    channel.count = rows_;
+    if (!options.metadata_only && options.wants(names_[k])) {
+      channel.samples = std::move(values_[k]);
+      channel.decoded = true;
+    }
+    convert_channel_to_si(channel);
+    block.channels.push_back(std::move(channel));
+  }
+  if (!text_columns.empty()) block.properties.set("text_columns", text_columns);
+}
+
+Status set_property(Properties& properties, std::string key, std::string value,
+                    std::string_view file_name, std::size_t line) {
+  if (properties.size() >= kMaxVendorProperties && !properties.contains(key)) {
+    return make_error(ErrorCode::kUnsupported,
+                      "{}:{}: more than {} key/value lines in one section; expected at most {}",
+                      file_name, line, kMaxVendorProperties, kMaxVendorProperties);
+  }
+  properties.set(std::move(key), std::move(value));
+  return Status::ok();
+}
+
+std::vector<std::string_view> split_views(std::string_view line, char separator) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t at = line.find(separator, start);
+    if (at == std::string_view::npos) {
+      out.push_back(line.substr(start));
+      break;
+    }
+    out.push_back(line.substr(start, at - start));
+    start = at + 1;
+  }
+  return out;
+}
+
+}  // namespace shearrev::io::detail
