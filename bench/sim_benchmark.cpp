@@ -4,8 +4,10 @@
 //  BM_Step/N          one Heun step (2 assemblies + 2 factorisations) of a sheared CLM system,
 //                     phi = 0.51, gammadot as given, counters: steps per unit strain and CPU
 //                     seconds per unit strain, and the per-phase share of a step.
-//  BM_Factorize/S     one numeric factorisation + solve of the N = 500 resistance matrix with
-//                     back end S (0 CHOLMOD supernodal, 1 Eigen LLT, 2 Eigen LDLT).
+//  BM_Factorize/S/N   one numeric factorisation + solve of the resistance matrix of a sheared
+//                     N-particle state with back end S (0 CHOLMOD supernodal, 1 Eigen LLT,
+//                     2 Eigen LDLT, 3 CHOLMOD simplicial).
+// Tables (breakdown per phase, scaling, error curve; process CPU seconds): bench_sim_study.
 #include <benchmark/benchmark.h>
 
 #include <map>
@@ -61,14 +63,14 @@ void BM_Step(benchmark::State& st) {
   const double total =
       (d.seconds_neighbors - d0.seconds_neighbors) + (d.seconds_assembly - d0.seconds_assembly) +
       (d.seconds_factorize - d0.seconds_factorize) + (d.seconds_solve - d0.seconds_solve) +
-      (d.seconds_forces - d0.seconds_forces);
+      (d.seconds_forces - d0.seconds_forces) + (d.seconds_stress - d0.seconds_stress);
   st.counters["steps_per_strain"] = steps / strain;
   st.counters["share_neighbors"] = (d.seconds_neighbors - d0.seconds_neighbors) / total;
   st.counters["share_assembly"] = (d.seconds_assembly - d0.seconds_assembly) / total;
   st.counters["share_factorize"] = (d.seconds_factorize - d0.seconds_factorize) / total;
   st.counters["share_solve"] = (d.seconds_solve - d0.seconds_solve) / total;
   st.counters["share_forces"] = (d.seconds_forces - d0.seconds_forces) / total;
-  st.counters["s_per_strain"] = total / strain;
+  st.counters["cpu_s_per_strain"] = total / strain;  // process CPU seconds (simulation.cpp)
   st.counters["nnz"] = static_cast<double>(sim.resistance().nonzeros());
 }
 BENCHMARK(BM_Step)
@@ -80,7 +82,7 @@ BENCHMARK(BM_Step)
 
 void BM_Factorize(benchmark::State& st) {
   const auto solver = static_cast<LinearSolver>(st.range(0));
-  Simulation& sim = sheared(500, 0.74, solver);
+  Simulation& sim = sheared(static_cast<int>(st.range(1)), 0.74, solver);
   // Refactorise the current matrix: cost of one numeric factorisation + one solve.
   auto& system = const_cast<ResistanceSystem&>(sim.resistance());
   std::vector<double> b(static_cast<std::size_t>(system.dimension()), 1.0);
@@ -92,7 +94,10 @@ void BM_Factorize(benchmark::State& st) {
   }
   st.SetLabel(std::string(to_string(solver)));
 }
-BENCHMARK(BM_Factorize)->DenseRange(0, 2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Factorize)
+    ->ArgsProduct({{0, 1, 2, 3}, {250, 500}})
+    ->Unit(benchmark::kMillisecond)
+    ->MeasureProcessCPUTime();
 
 }  // namespace
 }  // namespace shearrev::sim

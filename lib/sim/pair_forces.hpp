@@ -61,6 +61,10 @@ struct PairResistance {
 /// B_aa by (2/3) a_a^2, B_ab by (a_a + a_b)^2/6; C_aa by (4/3) a_a^3, C_ab by (a_a + a_b)^3/6.
 /// With these, A and B annihilate uniform translation exactly and rigid rotation of a touching
 /// pair exactly (tested), so the pair force depends only on the relative motion.
+/// Checked against LF_DEM's LubricationCoefficients (ryseto/LF_DEM): its cross terms use
+/// ro = a_i + a_j (cYB[1] = ro^2/6 (-4/(1+l)^2) g2_YB = -B_11, cYC[1] = ro^3/6 g4_YC), i.e. the
+/// (a_i + a_j)^k/6 kept here; physics.md's "abar^2/6" would make a large-large pair 4x (YB) or
+/// 8x (YC) too weak relative to LF_DEM. Test: LargeLargeAndMixedPrefactorsFollowLfDemsRoScaling.
 struct LubricationLaw {
   struct Params {
     double regularization = 1.0e-3;  ///< delta

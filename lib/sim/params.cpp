@@ -24,8 +24,54 @@ std::string_view to_string(LinearSolver solver) {
       return "eigen_llt";
     case LinearSolver::kEigenSimplicialLdlt:
       return "eigen_ldlt";
+    case LinearSolver::kCholmodSimplicial:
+      return "cholmod_simplicial";
   }
   return "?";
+}
+
+std::string_view to_string(FillOrdering ordering) {
+  switch (ordering) {
+    case FillOrdering::kAmd:
+      return "amd";
+    case FillOrdering::kMetis:
+      return "metis";
+    case FillOrdering::kNesdis:
+      return "nesdis";
+  }
+  return "?";
+}
+
+Expected<FillOrdering> parse_ordering(std::string_view text) {
+  if (text == "amd") return FillOrdering::kAmd;
+  if (text == "metis") return FillOrdering::kMetis;
+  if (text == "nesdis") return FillOrdering::kNesdis;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "ordering: '{}' is not an ordering (expected \"amd\", \"metis\" or "
+                    "\"nesdis\")",
+                    text);
+}
+
+std::string_view to_string(CorrectorSolve corrector) {
+  switch (corrector) {
+    case CorrectorSolve::kFactorize:
+      return "factorize";
+    case CorrectorSolve::kPcg:
+      return "pcg";
+    case CorrectorSolve::kPcgReuse:
+      return "pcg_reuse";
+  }
+  return "?";
+}
+
+Expected<CorrectorSolve> parse_corrector(std::string_view text) {
+  if (text == "factorize") return CorrectorSolve::kFactorize;
+  if (text == "pcg") return CorrectorSolve::kPcg;
+  if (text == "pcg_reuse") return CorrectorSolve::kPcgReuse;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "corrector: '{}' is not a corrector solve (expected \"factorize\", "
+                    "\"pcg\" or \"pcg_reuse\")",
+                    text);
 }
 
 Expected<FrictionModel> parse_friction_model(std::string_view text) {
@@ -42,9 +88,10 @@ Expected<LinearSolver> parse_linear_solver(std::string_view text) {
   if (text == "cholmod") return LinearSolver::kCholmodSupernodal;
   if (text == "eigen_llt") return LinearSolver::kEigenSimplicialLlt;
   if (text == "eigen_ldlt") return LinearSolver::kEigenSimplicialLdlt;
+  if (text == "cholmod_simplicial") return LinearSolver::kCholmodSimplicial;
   return make_error(ErrorCode::kInvalidArgument,
-                    "solver: '{}' is not a solver (expected \"cholmod\", \"eigen_llt\" or "
-                    "\"eigen_ldlt\")",
+                    "solver: '{}' is not a solver (expected \"cholmod\", "
+                    "\"cholmod_simplicial\", \"eigen_llt\" or \"eigen_ldlt\")",
                     text);
 }
 
@@ -86,6 +133,18 @@ Status SimulationParams::validate() const {
   SHEARREV_RETURN_IF_ERROR(check_range("dt_max", dt_max, 0.0, 10.0, true, false));
   SHEARREV_RETURN_IF_ERROR(check_range("dt_min", dt_min, 0.0, dt_max, true, true));
   SHEARREV_RETURN_IF_ERROR(check_range("verlet_skin", verlet_skin, 0.0, 5.0, true, false));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("corrector_tolerance", corrector_tolerance, 0.0, 0.1, true, false));
+  if (corrector_max_iterations < 1 || corrector_max_iterations > 1000) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "corrector_max_iterations = {} is outside [1, 1000]",
+                      corrector_max_iterations);
+  }
+  if (refactor_iterations < 1 || refactor_iterations > corrector_max_iterations) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "refactor_iterations = {} is outside [1, corrector_max_iterations = {}]",
+                      refactor_iterations, corrector_max_iterations);
+  }
   SHEARREV_RETURN_IF_ERROR(check_range("overlap_warning", overlap_warning, 0.0, 1.0, true, true));
   return Status::ok();
 }

@@ -21,13 +21,35 @@ enum class LubricationModel { kNormal, kTangential };
 /// How kn and kt are read: in F/a, or in 6 pi eta0 a |gammadot| (LF_DEM's "h" units: the
 /// stiffness follows the imposed rate so overlaps stay rate-independent).
 enum class StiffnessScaling { kFixed, kRate };
-/// Sparse Cholesky back end for the 6N x 6N resistance system.
-enum class LinearSolver { kCholmodSupernodal, kEigenSimplicialLlt, kEigenSimplicialLdlt };
+/// Sparse Cholesky back end for the 6N x 6N resistance system (the enumerator values are the
+/// bench_sim BM_Factorize arguments; append only).
+enum class LinearSolver {
+  kCholmodSupernodal,
+  kEigenSimplicialLlt,
+  kEigenSimplicialLdlt,
+  kCholmodSimplicial,
+};
+/// Fill-reducing ordering of the CHOLMOD back ends (Eigen's back ends always use AMD).
+/// METIS/NESDIS are nested dissection (Debian's CHOLMOD is built with METIS).
+enum class FillOrdering { kAmd, kMetis, kNesdis };
+/// How the Heun corrector solves its system: a fresh factorisation, or conjugate gradients on
+/// the corrector matrix preconditioned by the predictor's factor (same pattern, nearby values),
+/// falling back to a factorisation when CG does not converge in `corrector_max_iterations`.
+/// kPcgReuse goes further: the predictor too solves by PCG with the factor of an EARLIER step
+/// while the last PCG needed at most `refactor_iterations` iterations (steps that measure the
+/// stress always refactorise, as the by-source split back-substitutes with the factor). A run
+/// restarted from a SimulationState then refactorises at once, so it is not bit-identical to the
+/// uninterrupted run (it agrees to the PCG tolerance); kFactorize and kPcg restart exactly.
+enum class CorrectorSolve { kFactorize, kPcg, kPcgReuse };
 
 [[nodiscard]] std::string_view to_string(FrictionModel model);
 [[nodiscard]] std::string_view to_string(LinearSolver solver);
 [[nodiscard]] Expected<FrictionModel> parse_friction_model(std::string_view text);
 [[nodiscard]] Expected<LinearSolver> parse_linear_solver(std::string_view text);
+[[nodiscard]] std::string_view to_string(FillOrdering ordering);
+[[nodiscard]] Expected<FillOrdering> parse_ordering(std::string_view text);
+[[nodiscard]] std::string_view to_string(CorrectorSolve corrector);
+[[nodiscard]] Expected<CorrectorSolve> parse_corrector(std::string_view text);
 
 struct SimulationParams {
   // --- system (physics.md §6.2) ---
@@ -62,6 +84,11 @@ struct SimulationParams {
   double dt_min = 1.0e-9;            ///< a step below this [strain] is an Error (step collapse)
   double verlet_skin = 0.4;          ///< neighbour-list skin [a], in (0, 5]
   LinearSolver solver = LinearSolver::kCholmodSupernodal;
+  FillOrdering ordering = FillOrdering::kAmd;  ///< CHOLMOD fill-reducing ordering
+  CorrectorSolve corrector = CorrectorSolve::kPcgReuse;  ///< see CorrectorSolve; measured in resistance_system.cpp
+  double corrector_tolerance = 1.0e-6;  ///< PCG: relative residual |b - R x|/|b|, in (0, 0.1]
+  int corrector_max_iterations = 30;    ///< PCG: iterations before refactorising, in [1, 1000]
+  int refactor_iterations = 8;  ///< kPcgReuse: refactorise after a PCG of more iterations, >= 1
   double overlap_warning = 0.05;  ///< warn when max overlap/abar exceeds this, in (0, 1)
 
   [[nodiscard]] Status validate() const;

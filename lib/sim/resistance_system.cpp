@@ -6,16 +6,47 @@
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <cmath>
+#include <ctime>
 
 #include "core/check.hpp"
 
 namespace shearrev::sim {
 
-// Measured on this machine (bench_sim BM_FactorizeAndSolve, N = 500, phi = 0.51, sheared CLM
-// state, 6N = 3000 unknowns; see the report in bench/sim_benchmark.cpp): CHOLMOD supernodal
-// factorise+solve is the fastest of the three back ends; its symbolic analysis (AMD) costs about
-// as much as one factorisation and is done once per neighbour-list rebuild, not per step.
+// Why CHOLMOD supernodal (AMD) is the default back end, and why the default step strategy is
+// CorrectorSolve::kPcgReuse. Measured with bench_sim_study (process CPU seconds, RelWithDebInfo
+// -O2, OpenBLAS pinned to one thread, 2-core machine with load average ~11 from other builds,
+// so figures carry ~+-30 % noise; phi = 0.51, CLM, mu = 1, kn = 1e4 rate-scaled, disp_max 2e-3,
+// Verlet skin 0.4, after 0.3-0.5 strain of pre-shear):
+//
+//   N = 250, gammadot = 0.1, two factorisations per step (factorize corrector), ms per step:
+//     CHOLMOD supernodal AMD 43 (factor 41.5) | METIS 59 (57) | NESDIS 47 (45)
+//     CHOLMOD simplicial 117 (115)            | Eigen SimplicialLDLT > 500 (not finished)
+//   The supernodal factorisation runs BLAS-3 on the fronts; L has 6x the nonzeros of R
+//   (350k vs 56k) and costs 126 Mflop with AMD, 117 with METIS, 120 with NESDIS: the nested-
+//   dissection orderings save < 7 % of the flops and lose it in ordering time, so AMD stays.
+//   Eigen's simplicial factorisations are column by column and 3-10x slower.
+//   Skin: 0.4 -> 0.2 -> 0.03 cuts the factor flops 126 -> 91 -> 87 Mflop but rebuilds (and
+//   re-analyses) more often; 0.4 kept (the lubrication range itself makes the fill).
+//
+//   Step strategies, N = 250, gammadot = 0.1, ms per step: factorize 43, pcg (corrector by PCG
+//   with the predictor's factor, 3.2-3.5 iterations) 28, pcg_reuse (factor kept across steps,
+//   refactorised when PCG needs > 8 iterations or a stress sample is due: 0.06 factorisations
+//   per step, 6.2 iterations per solve) 5.6.
+//   N = 500: factorize 116 ms/step = 532 CPU-s per unit strain (gammadot = 0.1); pcg_reuse
+//   23.6 ms/step = 109 CPU-s/strain at 0.1, 20.1 ms = 73 CPU-s/strain at 0.74, 19.4 ms =
+//   76 CPU-s/strain at 5 (LF_DEM reference: ~400 CPU-s/strain at 0.1). With pcg_reuse the
+//   triangular solves of the PCG iterations are 70 % of a step, the factorisation 17-25 %.
+//   The symbolic analysis costs < 0.15 ms per step amortised (one per neighbour-list rebuild).
 namespace {
+double cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+bool is_cholmod(LinearSolver s) {
+  return s == LinearSolver::kCholmodSupernodal || s == LinearSolver::kCholmodSimplicial;
+}
 /// The factorisations here are small (fronts of a few hundred rows): OpenBLAS's threads cost
 /// more in synchronisation (measured: 2-3x the user time in sys time on this 2-core machine)
 /// than they gain, and make the run depend on the machine's load. When the process' BLAS is
@@ -33,15 +64,28 @@ void pin_openblas_to_one_thread() {
 }  // namespace
 
 struct ResistanceSystem::Backend {
-  explicit Backend(LinearSolver s) : solver(s) {
-    if (solver == LinearSolver::kCholmodSupernodal) {
+  Backend(LinearSolver s, FillOrdering ordering) : solver(s) {
+    if (is_cholmod(solver)) {
       pin_openblas_to_one_thread();
       cholmod_start(&common);
       common.print = 0;  // the library never prints
       common.error_handler = nullptr;
-      common.supernodal = CHOLMOD_SUPERNODAL;
+      common.supernodal =
+          solver == LinearSolver::kCholmodSupernodal ? CHOLMOD_SUPERNODAL : CHOLMOD_SIMPLICIAL;
+      // Simplicial CHOLMOD: keep LL^T (not LDL^T), so a non-SPD matrix fails the same way.
+      common.final_ll = 1;
       common.nmethods = 1;
-      common.method[0].ordering = CHOLMOD_AMD;
+      switch (ordering) {
+        case FillOrdering::kAmd:
+          common.method[0].ordering = CHOLMOD_AMD;
+          break;
+        case FillOrdering::kMetis:
+          common.method[0].ordering = CHOLMOD_METIS;
+          break;
+        case FillOrdering::kNesdis:
+          common.method[0].ordering = CHOLMOD_NESDIS;
+          break;
+      }
       common.postorder = 1;
       started = true;
     }
@@ -78,8 +122,8 @@ struct ResistanceSystem::Backend {
   Eigen::VectorXd tmp;
 };
 
-ResistanceSystem::ResistanceSystem(LinearSolver solver)
-    : solver_(solver), backend_(std::make_unique<Backend>(solver)) {}
+ResistanceSystem::ResistanceSystem(LinearSolver solver, FillOrdering ordering)
+    : solver_(solver), ordering_(ordering), backend_(std::make_unique<Backend>(solver, ordering)) {}
 ResistanceSystem::~ResistanceSystem() = default;
 ResistanceSystem::ResistanceSystem(ResistanceSystem&&) noexcept = default;
 ResistanceSystem& ResistanceSystem::operator=(ResistanceSystem&&) noexcept = default;
@@ -119,6 +163,7 @@ void ResistanceSystem::set_pattern(int n_particles, std::span<const std::int32_t
   }
   values_.assign(row_index_.size(), 0.0);
   analysed_ = false;
+  factor_valid_ = false;
 }
 
 void ResistanceSystem::clear_values() { std::fill(values_.begin(), values_.end(), 0.0); }
@@ -143,8 +188,9 @@ void ResistanceSystem::add_pair(std::size_t pair_index, const PairResistance& bl
 }
 
 Status ResistanceSystem::factorize() {
+  factor_valid_ = false;
   const int dim = dimension();
-  if (solver_ == LinearSolver::kCholmodSupernodal) {
+  if (is_cholmod(solver_)) {
     cholmod_sparse a{};
     a.nrow = static_cast<std::size_t>(dim);
     a.ncol = static_cast<std::size_t>(dim);
@@ -160,8 +206,12 @@ Status ResistanceSystem::factorize() {
     a.packed = 1;
     auto& be = *backend_;
     if (!analysed_) {
+      const double t0 = cpu_seconds();
       be.release_factor();
       be.factor = cholmod_analyze(&a, &be.common);
+      analysis_seconds_ += cpu_seconds() - t0;
+      factor_nnz_ = be.common.lnz;
+      factor_flops_ = be.common.fl;
       if (be.factor == nullptr) {
         return make_error(ErrorCode::kNumerical,
                           "resistance matrix: CHOLMOD symbolic analysis failed (status {})",
@@ -177,6 +227,7 @@ Status ResistanceSystem::factorize() {
                         "{} of {}, particle {}): a pair resistance went negative or non-finite",
                         be.factor->minor, dim, be.factor->minor / 6);
     }
+    factor_valid_ = true;
     return Status::ok();
   }
   Eigen::Map<const Backend::SpMat> a(dim, dim, static_cast<int>(values_.size()), col_ptr_.data(),
@@ -185,7 +236,9 @@ Status ResistanceSystem::factorize() {
   Eigen::ComputationInfo info = Eigen::Success;
   if (solver_ == LinearSolver::kEigenSimplicialLlt) {
     if (!analysed_) {
+      const double t0 = cpu_seconds();
       be.llt.analyzePattern(a);
+      analysis_seconds_ += cpu_seconds() - t0;
       analysed_ = true;
       ++analyses_;
     }
@@ -193,7 +246,9 @@ Status ResistanceSystem::factorize() {
     info = be.llt.info();
   } else {
     if (!analysed_) {
+      const double t0 = cpu_seconds();
       be.ldlt.analyzePattern(a);
+      analysis_seconds_ += cpu_seconds() - t0;
       analysed_ = true;
       ++analyses_;
     }
@@ -209,6 +264,7 @@ Status ResistanceSystem::factorize() {
                       "unknowns failed)",
                       dim);
   }
+  factor_valid_ = true;
   return Status::ok();
 }
 
@@ -216,7 +272,7 @@ Status ResistanceSystem::solve(std::span<double> rhs) {
   const int dim = dimension();
   SHEARREV_CHECK(static_cast<int>(rhs.size()) == dim, "rhs size");
   auto& be = *backend_;
-  if (solver_ == LinearSolver::kCholmodSupernodal) {
+  if (is_cholmod(solver_)) {
     if (be.b == nullptr || static_cast<int>(be.b->nrow) != dim) {
       if (be.b != nullptr) cholmod_free_dense(&be.b, &be.common);
       be.b = cholmod_allocate_dense(static_cast<std::size_t>(dim), 1, static_cast<std::size_t>(dim),
@@ -241,6 +297,75 @@ Status ResistanceSystem::solve(std::span<double> rhs) {
   }
   v = be.tmp;
   return Status::ok();
+}
+
+// Hand-written PCG rather than Eigen::ConjugateGradient: the preconditioner is the Cholesky
+// factor of a DIFFERENT (the predictor's) matrix held by whichever back end is active, and the
+// operator is our own upper-triangle CSC product; the textbook iteration is shorter than the
+// adapter classes Eigen would need.
+Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_pcg(std::span<const double> b,
+                                                                  std::span<double> x,
+                                                                  double tolerance,
+                                                                  int max_iterations) {
+  SHEARREV_CHECK(factor_valid_, "solve_pcg needs a factor of the current pattern");
+  const std::size_t dim = static_cast<std::size_t>(dimension());
+  SHEARREV_CHECK(b.size() == dim && x.size() == dim, "pcg vector sizes");
+  cg_r_.resize(dim);
+  cg_z_.resize(dim);
+  cg_p_.resize(dim);
+  cg_q_.resize(dim);
+  auto dotp = [dim](const std::vector<double>& u, const std::vector<double>& v) {
+    double s = 0.0;
+    for (std::size_t k = 0; k < dim; ++k) s += u[k] * v[k];
+    return s;
+  };
+  double bb = 0.0;
+  for (double v : b) bb += v * v;
+  PcgReport rep;
+  if (bb == 0.0) {
+    std::fill(x.begin(), x.end(), 0.0);
+    rep.converged = true;
+    return rep;
+  }
+  const double bnorm = std::sqrt(bb);
+  if (std::all_of(x.begin(), x.end(), [](double v) { return v == 0.0; })) {
+    std::copy(b.begin(), b.end(), cg_r_.begin());  // r = b - R 0: skip the product
+  } else {
+    multiply(x, cg_q_);
+    for (std::size_t k = 0; k < dim; ++k) cg_r_[k] = b[k] - cg_q_[k];
+  }
+  rep.relative_residual = std::sqrt(dotp(cg_r_, cg_r_)) / bnorm;
+  if (rep.relative_residual <= tolerance) {
+    rep.converged = true;
+    return rep;
+  }
+  cg_z_ = cg_r_;
+  SHEARREV_RETURN_IF_ERROR(solve(cg_z_));
+  cg_p_ = cg_z_;
+  double rz = dotp(cg_r_, cg_z_);
+  for (int it = 1; it <= max_iterations; ++it) {
+    multiply(cg_p_, cg_q_);
+    const double pq = dotp(cg_p_, cg_q_);
+    if (!(pq > 0.0) || !std::isfinite(pq)) break;  // not SPD or breakdown: refactorise
+    const double alpha = rz / pq;
+    for (std::size_t k = 0; k < dim; ++k) {
+      x[k] += alpha * cg_p_[k];
+      cg_r_[k] -= alpha * cg_q_[k];
+    }
+    rep.iterations = it;
+    rep.relative_residual = std::sqrt(dotp(cg_r_, cg_r_)) / bnorm;
+    if (rep.relative_residual <= tolerance) {
+      rep.converged = true;
+      return rep;
+    }
+    cg_z_ = cg_r_;
+    SHEARREV_RETURN_IF_ERROR(solve(cg_z_));
+    const double rz_new = dotp(cg_r_, cg_z_);
+    const double beta = rz_new / rz;
+    rz = rz_new;
+    for (std::size_t k = 0; k < dim; ++k) cg_p_[k] = cg_z_[k] + beta * cg_p_[k];
+  }
+  return rep;
 }
 
 void ResistanceSystem::multiply(std::span<const double> x, std::span<double> y) const {

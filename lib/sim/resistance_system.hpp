@@ -10,10 +10,11 @@
 /// pattern, cholmod_factorize per solve) or Eigen's SimplicialLLT / SimplicialLDLT
 /// (analyzePattern once per pattern, factorize per solve).
 ///
-/// Why CHOLMOD supernodal is the default (bench_sim, this machine, OpenBLAS, one thread,
-/// N = 500, phi = 0.51, sheared CLM configuration; see resistance_system.cpp for the figures):
-/// the supernodal factorisation runs dense BLAS-3 kernels on the 6x6-block fronts, which the
-/// simplicial (column-by-column) Eigen factorisations cannot.
+/// Why CHOLMOD supernodal with AMD is the default (figures in resistance_system.cpp): the
+/// supernodal factorisation runs dense BLAS-3 kernels on the 6x6-block fronts, 2.7x faster than
+/// CHOLMOD simplicial and > 10x faster than Eigen's simplicial factorisations at N = 250; METIS
+/// and NESDIS orderings save < 7 % of the flops and cost more to compute.
+/// solve_pcg lets the Heun steps reuse one factor over many solves (CorrectorSolve).
 #include <cstdint>
 #include <memory>
 #include <span>
@@ -27,7 +28,7 @@ namespace shearrev::sim {
 
 class ResistanceSystem {
  public:
-  explicit ResistanceSystem(LinearSolver solver);
+  explicit ResistanceSystem(LinearSolver solver, FillOrdering ordering = FillOrdering::kAmd);
   ~ResistanceSystem();
   ResistanceSystem(const ResistanceSystem&) = delete;
   ResistanceSystem& operator=(const ResistanceSystem&) = delete;
@@ -56,6 +57,21 @@ class ResistanceSystem {
   /// Solves R x = b in place (b has 6N entries) with the current factor.
   Status solve(std::span<double> rhs_to_solution);
 
+  /// Outcome of solve_pcg.
+  struct PcgReport {
+    int iterations = 0;               ///< CG iterations (each one solve + one product)
+    double relative_residual = 0.0;   ///< |b - R x| / |b| at exit
+    bool converged = false;           ///< relative_residual <= tolerance
+  };
+  /// Solves R x = b for the CURRENT values by conjugate gradients preconditioned with the
+  /// factor of the last factorize() (the values may have changed since, the pattern not).
+  /// x holds the initial guess on entry (zero is fine) and the iterate on exit. Not converging
+  /// is not an error: the caller refactorises.
+  Expected<PcgReport> solve_pcg(std::span<const double> b, std::span<double> x, double tolerance,
+                                int max_iterations);
+  /// True after a successful factorize() with the current pattern.
+  [[nodiscard]] bool has_factor() const { return factor_valid_; }
+
   /// y = R x (for tests and diagnostics), x and y of 6N entries.
   void multiply(std::span<const double> x, std::span<double> y) const;
   /// Dense copy of the full symmetric matrix (tests only; 6N x 6N, row-major).
@@ -64,6 +80,12 @@ class ResistanceSystem {
   [[nodiscard]] int dimension() const { return 6 * n_; }
   [[nodiscard]] std::size_t nonzeros() const { return values_.size(); }
   [[nodiscard]] int analyses() const { return analyses_; }
+  /// Nonzeros of the Cholesky factor L and flops of one numeric factorisation, as predicted by
+  /// the last symbolic analysis (CHOLMOD back ends; 0 for Eigen).
+  [[nodiscard]] double factor_nonzeros() const { return factor_nnz_; }
+  [[nodiscard]] double factor_flops() const { return factor_flops_; }
+  /// Process CPU seconds spent in symbolic analyses (ordering + symbolic factorisation).
+  [[nodiscard]] double analysis_seconds() const { return analysis_seconds_; }
   [[nodiscard]] LinearSolver solver() const { return solver_; }
 
  private:
@@ -84,7 +106,13 @@ class ResistanceSystem {
   std::vector<std::int32_t> pair_first_;
   std::vector<std::int32_t> pair_second_;
   bool analysed_ = false;
+  bool factor_valid_ = false;
   int analyses_ = 0;
+  double factor_nnz_ = 0.0;
+  double factor_flops_ = 0.0;
+  double analysis_seconds_ = 0.0;
+  FillOrdering ordering_ = FillOrdering::kAmd;
+  std::vector<double> cg_r_, cg_z_, cg_p_, cg_q_;  ///< PCG work vectors (6N each)
 
   struct Backend;
   std::unique_ptr<Backend> backend_;

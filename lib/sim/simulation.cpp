@@ -1,7 +1,7 @@
 #include "sim/simulation.hpp"
 
 #include <algorithm>
-#include <chrono>
+#include <ctime>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -13,10 +13,17 @@
 namespace shearrev::sim {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+/// Phase timers read the PROCESS CPU clock (not wall time): the figures stay meaningful on a
+/// loaded machine, and include any worker threads.
+struct Clock {
+  using time_point = double;
+  static double now() {
+    timespec ts{};
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+  }
+};
+double seconds_since(double t0) { return Clock::now() - t0; }
 
 /// Portable uniform double in [0, 1) from a 64-bit engine (std::uniform_real_distribution is
 /// implementation-defined; this keeps packings identical across standard libraries).
@@ -154,7 +161,7 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
 // Construction and state
 // ------------------------------------------------------------------------------------------
 Simulation::Simulation(const SimulationParams& params)
-    : params_(params), resistance_(params.solver) {}
+    : params_(params), resistance_(params.solver, params.ordering) {}
 
 Expected<Simulation> Simulation::create(const SimulationParams& params, SimulationState state) {
   SHEARREV_RETURN_IF_ERROR(params.validate());
@@ -216,6 +223,16 @@ Expected<Simulation> Simulation::create(const SimulationParams& params, Simulati
   sim.v0_.assign(6 * n, 0.0);
   sim.v1_.assign(6 * n, 0.0);
   sim.pos1_.resize(n);
+  if (params.corrector == CorrectorSolve::kPcgReuse && state.factor_positions.size() == n) {
+    // Rebuild the held preconditioner exactly (the matrix depends on geometry only).
+    std::vector<double> scratch(6 * n);
+    const SimulationDiagnostics before = sim.diag_;
+    SHEARREV_RETURN_IF_ERROR(sim.solve_velocities(state.factor_positions, state.factor_strain,
+                                                  1.0, scratch, nullptr));
+    sim.box_.set_strain(state.strain);
+    sim.last_pcg_iterations_ = state.last_pcg_iterations;
+    sim.diag_ = before;  // the rebuilt preconditioner is not a step's work
+  }
   return sim;
 }
 
@@ -272,6 +289,11 @@ SimulationState Simulation::state() const {
   s.list_strain = list_strain_;
   s.nonaffine_displacement = nonaffine_;
   s.strain_travel = strain_travel_;
+  if (params_.corrector == CorrectorSolve::kPcgReuse && resistance_.has_factor()) {
+    s.factor_positions = factor_pos_;
+    s.factor_strain = factor_strain_;
+    s.last_pcg_iterations = last_pcg_iterations_;
+  }
   return s;
 }
 
@@ -390,7 +412,8 @@ void Simulation::dispatch_assemble(std::span<const Vec3> x, double shear_rate, d
 }
 
 Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
-                                    std::span<double> vel, std::vector<double>* rhs_parts) {
+                                    std::span<double> vel, std::vector<double>* rhs_parts,
+                                    bool reuse_factor) {
   auto t0 = Clock::now();
   box_.set_strain(strain);
   resistance_.clear_values();
@@ -409,8 +432,29 @@ Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, doub
   }
   dispatch_assemble(x, shear_rate, vel.data(), parts);
   diag_.seconds_assembly += seconds_since(t0);
+  if (reuse_factor && resistance_.has_factor()) {
+    // PCG on the new matrix, preconditioned by the previous factor (same pattern).
+    t0 = Clock::now();
+    rhs_copy_.assign(vel.begin(), vel.end());
+    std::fill(vel.begin(), vel.end(), 0.0);
+    auto rep = resistance_.solve_pcg(rhs_copy_, vel, params_.corrector_tolerance,
+                                     params_.corrector_max_iterations);
+    diag_.seconds_solve += seconds_since(t0);
+    SHEARREV_RETURN_IF_ERROR(rep);
+    ++diag_.pcg_solves;
+    diag_.pcg_iterations += static_cast<std::uint64_t>(rep->iterations);
+    last_pcg_iterations_ = rep->iterations;
+    if (rep->converged) return check_finite(vel, strain);
+    ++diag_.pcg_fallbacks;
+    std::copy(rhs_copy_.begin(), rhs_copy_.end(), vel.begin());
+  }
   t0 = Clock::now();
   Status st = resistance_.factorize();
+  last_pcg_iterations_ = 0;
+  if (params_.corrector == CorrectorSolve::kPcgReuse) {
+    factor_pos_.assign(x.begin(), x.end());
+    factor_strain_ = strain;
+  }
   diag_.seconds_factorize += seconds_since(t0);
   ++diag_.factorizations;
   if (!st) {
@@ -420,6 +464,10 @@ Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, doub
   t0 = Clock::now();
   SHEARREV_RETURN_IF_ERROR(resistance_.solve(vel));
   diag_.seconds_solve += seconds_since(t0);
+  return check_finite(vel, strain);
+}
+
+Status Simulation::check_finite(std::span<const double> vel, double strain) const {
   for (std::size_t k = 0; k < vel.size(); ++k) {
     if (!std::isfinite(vel[k])) {
       return make_error(ErrorCode::kNumerical,
@@ -519,13 +567,18 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
     rebuild_list(pos_, box_.strain(), contact_history());
   }
   const double strain0 = box_.strain();
-  // Predictor.
-  SHEARREV_RETURN_IF_ERROR(
-      solve_velocities(pos_, strain0, shear_rate, v0_, sample != nullptr ? &rhs_parts_ : nullptr));
+  // Predictor (kPcgReuse: PCG with an earlier step's factor while it stays a good
+  // preconditioner; a stress sample needs a fresh factor for its back-substitutions).
+  const bool reuse_predictor = params_.corrector == CorrectorSolve::kPcgReuse &&
+                               sample == nullptr &&
+                               last_pcg_iterations_ <= params_.refactor_iterations;
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, strain0, shear_rate, v0_,
+                                            sample != nullptr ? &rhs_parts_ : nullptr,
+                                            reuse_predictor));
   if (sample != nullptr) {
     const auto t0 = Clock::now();
     *sample = compute_stress(shear_rate, v0_, rhs_parts_);
-    diag_.seconds_forces += seconds_since(t0);
+    diag_.seconds_stress += seconds_since(t0);
   }
   double vmax = 0.0;
   for (int i = 0; i < n_; ++i) vmax = std::max(vmax, norm(translational(v0_, i)));
@@ -565,7 +618,8 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   }
   diag_.seconds_forces += seconds_since(t0);
   // Corrector.
-  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos1_, strain1, shear_rate, v1_, nullptr));
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos1_, strain1, shear_rate, v1_, nullptr,
+                                            params_.corrector != CorrectorSolve::kFactorize));
   for (int i = 0; i < n_; ++i) {
     const Vec3 u0 = translational(v0_, i);
     const Vec3 u1 = translational(v1_, i);

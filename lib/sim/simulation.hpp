@@ -54,6 +54,12 @@ struct SimulationState {
   double list_strain = 0.0;                  ///< box strain at the last list rebuild
   std::vector<Vec3> nonaffine_displacement;  ///< per particle since the last rebuild [a]
   double strain_travel = 0.0;                ///< |strain| travelled since the last rebuild
+  // Factor bookkeeping (CorrectorSolve::kPcgReuse), so that a restart rebuilds the same
+  // preconditioner: R depends on the geometry only, so the positions and box strain at which
+  // the held factor was computed reproduce it bit for bit. Empty: refactorise at once.
+  std::vector<Vec3> factor_positions;  ///< positions the held factor was assembled at [a]
+  double factor_strain = 0.0;          ///< box strain of that assembly
+  int last_pcg_iterations = 0;         ///< iterations of the last PCG solve (0: fresh factor)
 
   [[nodiscard]] std::size_t size() const { return positions.size(); }
 };
@@ -115,12 +121,16 @@ struct SimulationDiagnostics {
   std::uint64_t steps = 0;
   std::uint64_t list_rebuilds = 0;
   std::uint64_t factorizations = 0;
+  std::uint64_t pcg_solves = 0;      ///< corrector solves done by PCG (CorrectorSolve::kPcg)
+  std::uint64_t pcg_iterations = 0;  ///< their total CG iterations
+  std::uint64_t pcg_fallbacks = 0;   ///< PCG solves that did not converge and refactorised
   double max_overlap = 0.0;  ///< largest overlap/abar seen at any step end
   double min_dt = 0.0;       ///< smallest step taken [strain]
   double max_dt = 0.0;       ///< largest step taken [strain]
-  // Accumulated wall seconds per phase of a step:
+  // Accumulated process CPU seconds per phase of a step (forces = tangential spring update
+  // and friction caps; stress = the output-time stress evaluation):
   double seconds_neighbors = 0.0, seconds_assembly = 0.0, seconds_factorize = 0.0,
-         seconds_solve = 0.0, seconds_forces = 0.0;
+         seconds_solve = 0.0, seconds_forces = 0.0, seconds_stress = 0.0;
 };
 
 class Simulation {
@@ -166,7 +176,9 @@ class Simulation {
   /// and solves for V' (into vel). When parts != nullptr, also stores the RHS split (E, contact,
   /// repulsion) for by-source stresses.
   Status solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
-                          std::span<double> vel, std::vector<double>* rhs_parts);
+                          std::span<double> vel, std::vector<double>* rhs_parts,
+                          bool reuse_factor = false);
+  [[nodiscard]] Status check_finite(std::span<const double> vel, double strain) const;
   template <class Friction, bool kRepulsion>
   void assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
                 double* rhs_parts);
@@ -199,7 +211,10 @@ class Simulation {
   std::vector<Vec3> xi_t_;  ///< tangential displacement per listed pair [a]
   ResistanceSystem resistance_;
   // Step buffers (sized once).
-  std::vector<double> v0_, v1_, rhs_parts_;
+  std::vector<double> v0_, v1_, rhs_parts_, rhs_copy_;
+  int last_pcg_iterations_ = 0;  ///< of the last PCG solve; 0 after a fresh factorisation
+  std::vector<Vec3> factor_pos_;  ///< positions of the held factor's assembly (kPcgReuse)
+  double factor_strain_ = 0.0;
   std::vector<Vec3> pos1_;
   SimulationDiagnostics diag_;
 };

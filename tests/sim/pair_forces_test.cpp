@@ -188,3 +188,34 @@ TEST(NormalContactLaw, IsKnTimesAbarTimesTheOverlap) {
 
 }  // namespace
 }  // namespace shearrev::sim
+
+namespace shearrev::sim {
+namespace {
+
+TEST(LubricationLaw, LargeLargeAndMixedPrefactorsFollowLfDemsRoScaling) {
+  // LF_DEM (LubricationCoefficients.cpp) normalises the cross terms with ro = a_i + a_j:
+  // XA12 = -(ro/2)(2/(1+l)) g1, YB12 = (ro^2/6)(-4/(1+l)^2) g2_YB, YC12 = (ro^3/6) g4_YC.
+  // At equal reduced gap a pair of two large spheres (a = 1.4) is the small pair scaled by
+  // a^k: XA, YA by a, YB by a^2, YC by a^3 (NOT by abar^2/6 as physics.md's table reads).
+  const LubricationLaw lub{};
+  const double a = 1.4;
+  const auto small = lub.scalars(geometry_at_gap(1.0, 1.0, 0.01, {1, 0, 0}));
+  const auto large = lub.scalars(geometry_at_gap(a, a, 0.01, {1, 0, 0}));
+  EXPECT_NEAR(large.xa, a * small.xa, 1e-12 * large.xa);
+  EXPECT_NEAR(large.ya, a * small.ya, 1e-12 * large.ya);
+  EXPECT_NEAR(large.yb11, a * a * small.yb11, 1e-12 * std::abs(large.yb11));
+  EXPECT_NEAR(large.yc11, a * a * a * small.yc11, 1e-12 * large.yc11);
+  EXPECT_NEAR(large.yc12, a * a * a * small.yc12, 1e-12 * large.yc12);
+  // Mixed pair (1, 1.4), LF_DEM's formulas written out with l = 1.4, ro = 2.4.
+  const auto mixed = lub.scalars(geometry_at_gap(1.0, a, 0.01, {0, 0, 1}));
+  double squeeze = 0, shear = 0;
+  lub.gap_factors(0.01, squeeze, shear);
+  const double l = a, ro = 1.0 + a;
+  EXPECT_NEAR(mixed.xa, (ro / 2) * (2 / (1 + l)) * LubricationLaw::g1_xa(l) * squeeze, 1e-12);
+  EXPECT_NEAR(mixed.yc12, ro * ro * ro / 6 * LubricationLaw::g4_yc(l) * shear, 1e-12);
+  EXPECT_NEAR(-mixed.yb11, (ro * ro / 6) * (-4 / ((1 + l) * (1 + l))) *
+                               LubricationLaw::g2_yb(l) * shear, 1e-12);
+}
+
+}  // namespace
+}  // namespace shearrev::sim

@@ -1,6 +1,8 @@
-// Physics-level checks of the CLM simulator, small enough for CI (N = 100, a few strain
-// units). SLOW: a few seconds each in an optimised build; they skip in unoptimised (Debug,
-// ASan) builds, where they would take minutes. CI should run `SlowPhysics*` in release only.
+// Physics-level checks of the CLM simulator (N = 60-100, a few strain units). SLOW: measured
+// once (2026-12-14, RelWithDebInfo, default corrector pcg_reuse, 2-core machine at load ~12,
+// WALL seconds): flow curve 217 s, stability sweep 38 s, step halving 162 s, reversal 41 s; all
+// passed. They skip in unoptimised (Debug, ASan) builds. Run them with `ctest --preset slow`
+// (or -R Slow), not in the CI command.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -46,7 +48,8 @@ TEST(SlowPhysics, FrictionlessViscosityAtPhi051IsOnTheLowBranchAndCLMThickens) {
   // physics.md §5/§7.7: the frictionless branch at phi = 0.51 is of order the WC low plateau
   // (1 - 0.51/0.64)^-2 = 24 (bidisperse simulations: phi_J^0 ~ 0.64-0.66, so 15-30); the
   // frictional (mu = 1) plateau of order (1 - 0.51/0.58)^-2 = 69. N = 100 over 3 strain units
-  // fluctuates by +-20 %, hence the wide bands. Measured (this build, seed 3): see the report.
+  // fluctuates by +-20 %, hence the wide bands. Measured once (seed 3, N = 100, pcg_reuse):
+  // frictionless eta_r(0.1) = 18.9, CLM eta_r(5) = 112.3 (5.9x: thickening).
   const SteadyStateResult none = steady(phi051(FrictionModel::kNone), 0.1, 3.0, 1.0);
   const SteadyStateResult clm = steady(phi051(FrictionModel::kCriticalLoad), 5.0, 3.0, 1.0);
   RecordProperty("eta_frictionless", std::to_string(none.eta_r));
@@ -87,8 +90,16 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsError) {
   p.max_displacement = 1e-3;
   const SteadyStateResult fine = steady(p, 1.0, 2.0, 0.5);
   const double err = std::hypot(coarse.eta_r_stderr, fine.eta_r_stderr);
+  RecordProperty("eta_coarse", std::to_string(coarse.eta_r));
+  RecordProperty("eta_coarse_stderr", std::to_string(coarse.eta_r_stderr));
+  RecordProperty("eta_fine", std::to_string(fine.eta_r));
+  RecordProperty("eta_fine_stderr", std::to_string(fine.eta_r_stderr));
   // Same seed, same protocol: trajectories decorrelate (chaos), so the comparison is
-  // statistical: within 3 combined standard errors.
+  // statistical: within 3 combined standard errors. Measured once (N = 60, gammadot = 1, 2
+  // strain after 0.5): disp_max 2e-3 -> 146.4 +- 21.4, 1e-3 -> 119.1 +- 14.3, difference 1.07
+  // combined standard errors. bench_sim_study error at N = 100, gammadot = 0.74, 2 strain after
+  // 0.5: 4e-3 -> 85.0 +- 16.8, 2e-3 -> 70.8 +- 13.7, 1e-3 -> 74.6 +- 13.3 (halving 2e-3 changes
+  // eta_r by 0.2 of its standard error).
   EXPECT_LT(std::abs(coarse.eta_r - fine.eta_r), 3.0 * err + 1e-9)
       << coarse.eta_r << " vs " << fine.eta_r;
 }
@@ -107,7 +118,11 @@ TEST(SlowPhysics, ReversalDropsTheContactStressAndKeepsTheHydrodynamicPart) {
   ASSERT_TRUE(r.has_value()) << r.error().message;
   ASSERT_TRUE(r->reversal.has_value());
   const auto& d = r->reversal->by_type;
-  // physics.md §6.8: the contact part collapses at reversal.
+  RecordProperty("contact_before", std::to_string(d.contact_before));
+  RecordProperty("contact_after", std::to_string(d.contact_after));
+  RecordProperty("hydro_after", std::to_string(d.hydro_after));
+  // physics.md §6.8: the contact part collapses at reversal. Measured once (N = 60, 1 strain
+  // legs): contact 102.7 before -> 21.2 after, hydrodynamic after 9.0.
   EXPECT_LT(d.contact_after, 0.5 * d.contact_before);
   EXPECT_GT(d.hydro_after, 0.0);
 }

@@ -304,3 +304,99 @@ TEST(Simulation, ReportsAStepCollapseAsANumericalError) {
 
 }  // namespace
 }  // namespace shearrev::sim
+
+namespace shearrev::sim {
+namespace {
+
+TEST(ResistanceSystem, PcgWithTheFactorOfANearbyMatrixConvergesToTheDirectSolution) {
+  // The corrector's situation: factor the matrix of one configuration, move every gap a little
+  // (as one step does), and solve the new matrix by PCG with the old factor.
+  const int n = 20;
+  std::vector<std::int32_t> first, second;
+  for (int i = 0; i + 1 < n; ++i) {
+    first.push_back(i);
+    second.push_back(i + 1);
+  }
+  const LubricationLaw lub{};
+  auto fill = [&](ResistanceSystem& sys, double gap_shift) {
+    sys.clear_values();
+    for (int i = 0; i < n; ++i) {
+      for (int k = 0; k < 3; ++k) sys.add_diagonal_entry(i, k, 1.0);
+      for (int k = 3; k < 6; ++k) sys.add_diagonal_entry(i, k, 4.0 / 3.0);
+    }
+    for (std::size_t p = 0; p < first.size(); ++p) {
+      const double gap = 1e-3 * static_cast<double>(p % 7) + gap_shift;
+      const Vec3 r{std::cos(0.3 * p) * (2.0 + gap), std::sin(0.3 * p) * (2.0 + gap), 0.1};
+      sys.add_pair(p, lub.evaluate(make_pair_geometry((2.0 + gap) / norm(r) * r, 1.0, 1.0)));
+    }
+  };
+  for (LinearSolver solver : {LinearSolver::kCholmodSupernodal, LinearSolver::kEigenSimplicialLlt}) {
+    ResistanceSystem sys(solver);
+    sys.set_pattern(n, first, second);
+    fill(sys, 0.0);
+    ASSERT_TRUE(sys.factorize().is_ok());
+    fill(sys, 2e-3);  // gaps up to 3x larger for the nearest pairs: a poor-ish preconditioner
+    std::vector<double> b(6 * n);
+    for (std::size_t k = 0; k < b.size(); ++k) b[k] = std::sin(0.7 * static_cast<double>(k));
+    std::vector<double> x(b.size(), 0.0);
+    auto rep = sys.solve_pcg(b, x, 1e-10, 100);
+    ASSERT_TRUE(rep.has_value());
+    EXPECT_TRUE(rep->converged);
+    EXPECT_GT(rep->iterations, 1);  // the old factor is not the new matrix
+    std::vector<double> direct = b;
+    ASSERT_TRUE(sys.factorize().is_ok());
+    ASSERT_TRUE(sys.solve(direct).is_ok());
+    double err = 0.0, ref = 0.0;
+    for (std::size_t k = 0; k < b.size(); ++k) {
+      err = std::max(err, std::abs(x[k] - direct[k]));
+      ref = std::max(ref, std::abs(direct[k]));
+    }
+    // Residual 1e-10 relative; the condition number of this chain (squeeze 1/delta = 1e3 vs
+    // drag 1) bounds the solution error by ~1e-7 relative.
+    EXPECT_LT(err, 1e-6 * ref) << to_string(solver);
+  }
+}
+
+TEST(Simulation, EveryCorrectorStrategyFollowsTheSameTrajectoryOverAFewSteps) {
+  // kPcg/kPcgReuse solve to a 1e-6 relative residual instead of exactly: over 30 steps the
+  // trajectories agree to far better than a step's displacement (2e-3 a).
+  auto p = small_params(60, 0.52, FrictionModel::kCriticalLoad);
+  p.corrector = CorrectorSolve::kFactorize;
+  Simulation ref = make_sim(p);
+  shear(ref, 1.0, 30);
+  for (CorrectorSolve c : {CorrectorSolve::kPcg, CorrectorSolve::kPcgReuse}) {
+    p.corrector = c;
+    Simulation sim = make_sim(p);
+    shear(sim, 1.0, 30);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < ref.positions().size(); ++i) {
+      const Vec3 d = ref.box().separation(ref.positions()[i], sim.positions()[i]);
+      worst = std::max(worst, norm(d));
+    }
+    EXPECT_LT(worst, 1e-5) << to_string(c);
+    EXPECT_GT(sim.diagnostics().pcg_solves, 0u);
+    if (c == CorrectorSolve::kPcgReuse) {
+      EXPECT_LT(sim.diagnostics().factorizations, ref.diagnostics().factorizations / 2);
+    }
+  }
+}
+
+TEST(Simulation, ContinuesExactlyFromACopiedStateWithEveryCorrectorStrategy) {
+  for (CorrectorSolve c : {CorrectorSolve::kFactorize, CorrectorSolve::kPcg}) {
+    auto p = small_params(60, 0.52, FrictionModel::kCriticalLoad);
+    p.corrector = c;
+    Simulation a = make_sim(p);
+    shear(a, 1.0, 25);
+    auto b = Simulation::create(p, a.state());
+    ASSERT_TRUE(b.has_value());
+    shear(a, 1.0, 25);
+    shear(*b, 1.0, 25);
+    for (std::size_t i = 0; i < a.positions().size(); ++i) {
+      ASSERT_EQ(a.positions()[i].x, b->positions()[i].x) << to_string(c) << " " << i;
+      ASSERT_EQ(a.positions()[i].z, b->positions()[i].z) << to_string(c) << " " << i;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace shearrev::sim

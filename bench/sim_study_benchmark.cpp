@@ -1,0 +1,261 @@
+// Simulator studies that print tables rather than Google Benchmark rows (issue 3 §5): one-step
+// breakdown, scaling with N, and the run-time-against-error curve. All times are PROCESS CPU
+// seconds (getrusage-equivalent clock_gettime(CLOCK_PROCESS_CPUTIME_ID)), never wall time:
+// the machine is shared.
+//
+//   bench_sim_study breakdown [key=value ...]   one configuration, phases per step
+//   bench_sim_study scaling   [key=value ...]   N = 250, 500, 1000, 2000 (n_list=...)
+//   bench_sim_study error     [key=value ...]   steady eta_r vs disp_max and N
+//
+// keys: n, phi, rate, eq (pre-shear strain), strain (measured strain), disp, solver
+// (cholmod|cholmod_simplicial|eigen_llt|eigen_ldlt), ordering (amd|metis|nesdis), corrector
+// (factorize|pcg), skin, seed, friction (clm|coulomb|none), n_list (comma separated), disp_list.
+#include <benchmark/benchmark.h>
+#include <fmt/format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "sim/protocol.hpp"
+#include "sim/simulation.hpp"
+
+namespace shearrev::sim {
+namespace {
+
+double cpu_now() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+using Options = std::map<std::string, std::string>;
+
+double num(const Options& o, const std::string& k, double def) {
+  auto it = o.find(k);
+  return it == o.end() ? def : std::stod(it->second);
+}
+std::string str(const Options& o, const std::string& k, const std::string& def) {
+  auto it = o.find(k);
+  return it == o.end() ? def : it->second;
+}
+std::vector<double> list(const Options& o, const std::string& k, std::vector<double> def) {
+  auto it = o.find(k);
+  if (it == o.end()) return def;
+  std::vector<double> out;
+  std::size_t pos = 0;
+  const std::string& s = it->second;
+  while (pos < s.size()) {
+    const std::size_t c = s.find(',', pos);
+    out.push_back(std::stod(s.substr(pos, c == std::string::npos ? std::string::npos : c - pos)));
+    if (c == std::string::npos) break;
+    pos = c + 1;
+  }
+  return out;
+}
+
+SimulationParams make_params(const Options& o) {
+  SimulationParams p;
+  p.n_particles = static_cast<int>(num(o, "n", 500));
+  p.volume_fraction = num(o, "phi", 0.51);
+  p.friction = parse_friction_model(str(o, "friction", "clm")).value();
+  p.friction_coefficient = 1.0;
+  p.normal_stiffness = num(o, "kn", 1e4);
+  p.max_displacement = num(o, "disp", 2e-3);
+  p.verlet_skin = num(o, "skin", p.verlet_skin);
+  p.seed = static_cast<std::uint64_t>(num(o, "seed", 1));
+  p.solver = parse_linear_solver(str(o, "solver", std::string(to_string(p.solver)))).value();
+  p.ordering = parse_ordering(str(o, "ordering", std::string(to_string(p.ordering)))).value();
+  p.corrector = parse_corrector(str(o, "corrector", std::string(to_string(p.corrector)))).value();
+  return p;
+}
+
+std::uint64_t d_pcg(const Simulation& sim, const SimulationDiagnostics& d0, int which) {
+  const auto& d = sim.diagnostics();
+  if (which == 0) return d.pcg_solves - d0.pcg_solves;
+  if (which == 1) return d.pcg_iterations - d0.pcg_iterations;
+  return d.pcg_fallbacks - d0.pcg_fallbacks;
+}
+
+struct Breakdown {
+  double steps = 0, strain = 0, cpu = 0;
+  SimulationDiagnostics d;
+  std::size_t nnz = 0, pairs = 0;
+  double lnz = 0, flops = 0, analysis = 0;
+};
+
+/// Pre-shears `eq` strain (not timed, always with the fast kPcgReuse strategy), restarts with
+/// the params under test, then times `strain` of steady shear with an output (stress sample)
+/// every 0.05 strain as a production run would.
+Breakdown run_breakdown(const SimulationParams& p, double rate, double eq, double strain) {
+  auto state = make_random_packing(p);
+  if (!state) throw std::runtime_error(state.error().message);
+  SimulationParams fast = p;
+  fast.corrector = CorrectorSolve::kPcgReuse;
+  auto created = Simulation::create(fast, std::move(state.value()));
+  if (!created) throw std::runtime_error(created.error().message);
+  Simulation sim = std::move(created.value());
+  auto shear = [&](double amount, bool sample) {
+    const double start = sim.box().strain();
+    double next_out = 0.05;
+    StressSample s;
+    while (sim.box().strain() - start < amount - 1e-12) {
+      const double done = sim.box().strain() - start;
+      const bool out = sample && done >= next_out - 1e-12;
+      if (out) next_out += 0.05;
+      Status st = sim.step(rate, amount - done, out ? &s : nullptr);
+      if (!st) throw std::runtime_error(st.error().message);
+    }
+  };
+  shear(eq, false);
+  {
+    auto timed = Simulation::create(p, sim.state());
+    if (!timed) throw std::runtime_error(timed.error().message);
+    sim = std::move(timed.value());
+  }
+  Breakdown b;
+  const SimulationDiagnostics d0 = sim.diagnostics();
+  const double a0 = sim.resistance().analysis_seconds();
+  const double c0 = cpu_now();
+  shear(strain, true);
+  b.analysis = sim.resistance().analysis_seconds() - a0;
+  b.lnz = sim.resistance().factor_nonzeros();
+  b.flops = sim.resistance().factor_flops();
+  b.d.pcg_solves = d_pcg(sim, d0, 0);
+  b.d.pcg_iterations = d_pcg(sim, d0, 1);
+  b.d.pcg_fallbacks = d_pcg(sim, d0, 2);
+  b.cpu = cpu_now() - c0;
+  const SimulationDiagnostics& d = sim.diagnostics();
+  b.steps = static_cast<double>(d.steps - d0.steps);
+  b.strain = strain;
+  b.d.seconds_neighbors = d.seconds_neighbors - d0.seconds_neighbors;
+  b.d.seconds_assembly = d.seconds_assembly - d0.seconds_assembly;
+  b.d.seconds_factorize = d.seconds_factorize - d0.seconds_factorize;
+  b.d.seconds_solve = d.seconds_solve - d0.seconds_solve;
+  b.d.seconds_forces = d.seconds_forces - d0.seconds_forces;
+  b.d.seconds_stress = d.seconds_stress - d0.seconds_stress;
+  b.d.list_rebuilds = d.list_rebuilds - d0.list_rebuilds;
+  b.d.factorizations = d.factorizations - d0.factorizations;
+  b.d.max_overlap = d.max_overlap;
+  b.nnz = sim.resistance().nonzeros();
+  b.pairs = sim.pairs().size();
+  return b;
+}
+
+void print_breakdown_header() {
+  fmt::print(
+      "{:>5} {:>6} {:>7} {:>8} {:>8} {:>9} {:>9} | ms/step: {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} "
+      "{:>6} | {:>7} {:>8} {:>5} {:>7} {:>8} {:>8} {:>6} {:>5}\n",
+      "N", "rate", "disp", "steps", "st/str", "cpu_s", "cpu_s/str", "total", "neigh", "assem",
+      "factor", "solve", "forces", "stress", "rebuild", "nnz", "facts", "analys", "L_nnz", "Mflop",
+      "pcg_it", "fallb");
+}
+void print_breakdown(const SimulationParams& p, double rate, const Breakdown& b) {
+  const double ms = 1e3 / b.steps;
+  const auto& d = b.d;
+  fmt::print(
+      "{:>5} {:>6.3g} {:>7.2g} {:>8.0f} {:>8.0f} {:>9.2f} {:>9.1f} |          {:>6.2f} {:>6.2f} "
+      "{:>6.2f} {:>6.2f} {:>6.2f} {:>6.2f} {:>6.2f} | {:>7} {:>8} {:>5.2f} {:>7.2f} {:>8.0f} "
+      "{:>8.1f} {:>6.2f} {:>5}\n",
+      p.n_particles, rate, p.max_displacement, b.steps, b.steps / b.strain, b.cpu,
+      b.cpu / b.strain, b.cpu * ms, d.seconds_neighbors * ms, d.seconds_assembly * ms,
+      d.seconds_factorize * ms, d.seconds_solve * ms, d.seconds_forces * ms,
+      d.seconds_stress * ms, d.list_rebuilds, b.nnz,
+      static_cast<double>(d.factorizations) / b.steps, b.analysis * ms, b.lnz, b.flops * 1e-6,
+      d.pcg_solves > 0 ? static_cast<double>(d.pcg_iterations) / d.pcg_solves : 0.0,
+      d.pcg_fallbacks);
+  std::fflush(stdout);
+}
+
+int breakdown(const Options& o) {
+  const SimulationParams p = make_params(o);
+  fmt::print("# breakdown: phi {} CLM mu 1 kn {} (rate-scaled), solver {}, ordering {}, corrector "
+             "{}, skin {}; pre-shear {} strain untimed, then {} strain timed (process CPU s)\n",
+             p.volume_fraction, p.normal_stiffness, to_string(p.solver), to_string(p.ordering),
+             to_string(p.corrector), p.verlet_skin, num(o, "eq", 0.5), num(o, "strain", 0.1));
+  print_breakdown_header();
+  for (double rate : list(o, "rate", {0.1})) {
+    for (double n : list(o, "n", {500})) {
+      SimulationParams q = p;
+      q.n_particles = static_cast<int>(n);
+      print_breakdown(q, rate, run_breakdown(q, rate, num(o, "eq", 0.5), num(o, "strain", 0.1)));
+    }
+  }
+  return 0;
+}
+
+int error_curve(const Options& o) {
+  // Steady eta_r (block average, 5 blocks over `strain` after `eq`) for each (N, disp_max).
+  const SimulationParams base = make_params(o);
+  const double rate = num(o, "rate", 0.74);
+  fmt::print("# error curve: phi {} {} rate {} eq {} strain {} seeds {}\n", base.volume_fraction,
+             to_string(base.friction), rate, num(o, "eq", 1.0), num(o, "strain", 2.0),
+             num(o, "seeds", 1));
+  fmt::print("{:>5} {:>8} {:>5} {:>9} {:>9} {:>9} {:>9}\n", "N", "disp", "seed", "eta_r",
+             "stderr", "cpu_s", "cpu_s/str");
+  for (double n : list(o, "n", {60})) {
+    for (double disp : list(o, "disp", {4e-3, 2e-3, 1e-3})) {
+      for (int seed = 1; seed <= static_cast<int>(num(o, "seeds", 1)); ++seed) {
+        SimulationParams p = base;
+        p.n_particles = static_cast<int>(n);
+        p.max_displacement = disp;
+        p.seed = static_cast<std::uint64_t>(seed);
+        ProtocolParams q;
+        q.protocol = Protocol::kSteady;
+        q.shear_rate = rate;
+        q.strain = num(o, "strain", 2.0);
+        q.equilibration_strain = num(o, "eq", 1.0);
+        q.output_interval = 0.05;
+        q.blocks = static_cast<int>(num(o, "blocks", 5));
+        const double c0 = cpu_now();
+        auto r = run_protocol(p, q);
+        const double cpu = cpu_now() - c0;
+        if (!r) {
+          fmt::print("{:>5} {:>8.2g} {:>5} failed: {}\n", p.n_particles, disp, seed,
+                     r.error().message);
+          continue;
+        }
+        const auto& s = r->steady.front();
+        fmt::print("{:>5} {:>8.2g} {:>5} {:>9.3f} {:>9.3f} {:>9.1f} {:>9.1f}\n", p.n_particles,
+                   disp, seed, s.eta_r, s.eta_r_stderr, cpu,
+                   cpu / (q.strain + q.equilibration_strain));
+        std::fflush(stdout);
+      }
+    }
+  }
+  return 0;
+}
+
+}  // namespace
+}  // namespace shearrev::sim
+
+int main(int argc, char** argv) {
+  using namespace shearrev::sim;
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: %s breakdown|error [key=value ...]\n", argv[0]);
+    return 2;
+  }
+  Options o;
+  for (int k = 2; k < argc; ++k) {
+    const std::string a = argv[k];
+    const auto eq = a.find('=');
+    if (eq == std::string::npos) {
+      std::fprintf(stderr, "bad argument '%s' (expected key=value)\n", argv[k]);
+      return 2;
+    }
+    o[a.substr(0, eq)] = a.substr(eq + 1);
+  }
+  const std::string mode = argv[1];
+  try {
+    if (mode == "breakdown" || mode == "scaling") return breakdown(o);
+    if (mode == "error") return error_curve(o);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
+  std::fprintf(stderr, "unknown mode '%s'\n", argv[1]);
+  return 2;
+}
