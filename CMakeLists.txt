@@ -53,6 +53,11 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 find_package(GSL REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+# PLplot (libplplot-dev + plplot-driver-cairo): figures of lib/report, SVG and PNG via cairo.
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
+# OpenMPI (libopenmpi-dev): only `shearrev sweep` uses it, to spread runs over ranks.
+find_package(MPI REQUIRED COMPONENTS C)
 # Debian 12's SuiteSparse 5.12 ships no CMake or pkg-config files for CHOLMOD.
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
@@ -66,6 +71,9 @@ target_link_libraries(shearrev_cholmod INTERFACE ${CHOLMOD_LIBRARY})
 function(shearrev_module name)
   file(GLOB _src CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/lib/${name}/*.cpp)
   list(FILTER _src EXCLUDE REGEX "_(test|benchmark|fuzz)\\.cpp$")
+  if(NOT _src)
+    message(FATAL_ERROR "lib/${name} has no sources")
+  endif()
   add_library(shearrev_${name} STATIC ${_src})
   target_include_directories(shearrev_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
   target_link_libraries(shearrev_${name} PUBLIC ${ARGN} PRIVATE shearrev_warnings)
@@ -82,6 +90,8 @@ shearrev_module(flow shearrev::core shearrev::signal shearrev::calibration Eigen
 # Ceres is seen only by lib/fit (its CHECKs abort, so inputs are validated before it runs).
 shearrev_module(fit shearrev::core shearrev::signal shearrev::flow Ceres::ceres Eigen3::Eigen)
 shearrev_module(sim shearrev::core Eigen3::Eigen shearrev_cholmod Threads::Threads)
+# lib/report draws and assembles; it computes nothing (PLplot is seen only here).
+shearrev_module(report shearrev::core shearrev::io PkgConfig::PLPLOT nlohmann_json::nlohmann_json fmt::fmt)
 
 add_subdirectory(apps/shearrev)
 

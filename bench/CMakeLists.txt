@@ -8,5 +8,5 @@ foreach(_src ${_benches})
   target_include_directories(bench_${_name} PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_definitions(bench_${_name} PRIVATE SHEARREV_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(bench_${_name} PRIVATE shearrev::io shearrev::calibration
-                        shearrev::reversal shearrev::flow shearrev::fit shearrev::sim benchmark::benchmark shearrev_warnings)
+                        shearrev::reversal shearrev::flow shearrev::fit shearrev::sim shearrev::report benchmark::benchmark shearrev_warnings)
 endforeach()

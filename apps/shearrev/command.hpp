@@ -24,6 +24,9 @@ Command setup_simulate(CLI::App& app);
 Command setup_eta0(CLI::App& app);
 Command setup_mastercurve(CLI::App& app);
 Command setup_onset(CLI::App& app);
+Command setup_report(CLI::App& app);
+Command setup_compare(CLI::App& app);
+Command setup_sweep(CLI::App& app);
 
 /// Prints `shearrev: error: <message>` on stderr (one line) and returns exit code 1.
 int report_error(const Error& error);

@@ -29,7 +29,8 @@ int main(int argc, char** argv) {
   std::vector<Command> commands = {
       setup_info(app),     setup_convert(app),     setup_calibrate(app),
       setup_reversal(app), setup_synth(app),       setup_simulate(app),
-      setup_eta0(app),     setup_mastercurve(app), setup_onset(app)};
+      setup_eta0(app),     setup_mastercurve(app), setup_onset(app),
+      setup_report(app),   setup_compare(app),     setup_sweep(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

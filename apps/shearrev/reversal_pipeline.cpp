@@ -207,6 +207,11 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
   block.channels.push_back(channel("strain", "1", std::move(trace.strain)));
   block.channels[1].time_channel = "time_s";
   block.channels[2].time_channel = "time_s";
+  // 1 where the read-off masked the sample (ReversalResult::sample_masked), for the report's
+  // calibrated-trace figure.
+  const std::vector<std::uint8_t>& flags = in.result.sample_masked;
+  block.channels.push_back(channel("masked", "1", std::vector<double>(flags.begin(), flags.end())));
+  block.channels.back().time_channel = "time_s";
   d.blocks.push_back(std::move(block));
   return d;
 }

@@ -5,7 +5,8 @@
 ///
 /// Per input the outputs are DIR/<stem>/summary.json (schema shearrev.reversal.v1),
 /// DIR/<stem>/eta_rev.csv (strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals) and
-/// DIR/<stem>/calibrated.h5; across inputs DIR/rates.csv (rates_csv below).
+/// DIR/<stem>/calibrated.h5 (channels time_s, stress_Pa, strain, and masked: 1 where the read-off
+/// masked the sample, else 0); across inputs DIR/rates.csv (rates_csv below).
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>

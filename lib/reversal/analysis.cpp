@@ -229,6 +229,7 @@ struct Context {
   std::vector<double>& steady_eta;
   std::vector<double>& steady_gamma;
   BinSums& bins;
+  std::vector<std::uint8_t>& sample_masked;  // one flag per trace sample, set by analyse_leg
   bool rate_window_capped = false;
 };
 
@@ -262,6 +263,7 @@ LegPass analyse_leg(Context& c, const signal::Leg& leg, double nominal_rate, boo
     // `!(x >= y)` also masks a NaN local rate (a window of one sample).
     if (reversal_sample || since < c.lag_time_s || !(sign * local_rate.at(i) >= threshold)) {
       ++out.masked;
+      c.sample_masked[i] = 1;
       continue;
     }
     const double gamma = std::abs(c.strain[i] - leg.start_value);
@@ -436,6 +438,7 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
   steady_eta.reserve(longest_leg);
   steady_gamma.reserve(longest_leg);
   BinSums bins;
+  result.sample_masked.assign(n, 0);
   Context context{t,
                   stress,
                   strain,
@@ -447,7 +450,8 @@ Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& t
                   hydro_eta,
                   steady_eta,
                   steady_gamma,
-                  bins};
+                  bins,
+                  result.sample_masked};
   CurveSums positive(grid.size()), negative(grid.size());
 
   auto nominal_rate_of = [&](const signal::Leg& leg) {

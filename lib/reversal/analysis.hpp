@@ -27,6 +27,7 @@
 ///    n >= 2; with one reversal its own errors, and a warning).
 ///  - O(n) in the number of samples, with no per-sample allocation.
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -156,6 +157,10 @@ struct ReversalResult {
   double hysteresis_strain = 0.0;    ///< apex-detection hysteresis [-]
   std::size_t masked_samples = 0;    ///< masked samples over every leg after a reversal
   std::size_t analysed_samples = 0;  ///< samples of every leg after a reversal
+  /// One flag per sample of the trace: 1 where the read-off masked the sample (motor
+  /// transition, transducer lag, the reversal sample itself) on any leg, the start-up included;
+  /// 0 elsewhere (also before and after the motion, where no leg is analysed).
+  std::vector<std::uint8_t> sample_masked;
   bool drift_removed = false;        ///< from calibration
   double drift_Pa_per_s = 0.0;       ///< from calibration [Pa/s]
   /// Stress offset estimated from the +/- antisymmetry of consecutive steady legs: the mean of

@@ -1,0 +1,559 @@
+// shearrev compare EXP_DIR SIM_DIR --out DIR [--radius-m A] [--critical-load-N F]
+//                  [--match-tolerance FACTOR]
+//
+// The same shear-reversal read-off on an experiment and a simulation, side by side.
+//   EXP_DIR  a `shearrev reversal` output: EXP_DIR/rates.csv and, per row, EXP_DIR/<stem>/
+//            summary.json (schema shearrev.reversal.v1) and eta_rev.csv.
+//   SIM_DIR  one `shearrev simulate` output (summary.json + virtual_daq.csv), or a
+//            `shearrev sweep` output (sweep.json; every ok/skipped run under runs/).
+// Each simulated run's virtual_daq.csv is read by io::read_any, calibrated with the semantics of
+// calibration/direct_stress_strain.toml (time_s, stress_Pa, strain taken as they are) and
+// analysed by app::analyse_input (reversal_pipeline) with the experiment's ReversalOptions
+// (summary.json provenance.options: windows, fractions, grid, leg detection). Only the
+// time-based local-rate windows differ: the simulation's outputs are noise-free and regular
+// (every output_interval of strain), so as in `simulate` the window is 2.5 (max 5) output
+// spacings and no transducer-lag mask is applied.
+//
+// Stress scale: sigma = sigma0 sigma_reduced with sigma0 = F_CL / a^2 when --critical-load-N is
+// given (a = --radius-m, else the simulation's virtual_daq radius_m), else fitted by
+// lib/fit/simulation_match (the experiment's eta_inf against its stress eta_inf eta0 gammadot,
+// onto the simulated eta_inf against stress_reduced; needs >= 3 simulated rates).
+// Matching: each experimental rate is paired with the simulated run nearest in reduced stress
+// (ln distance), if within a factor --match-tolerance (default 1.5); others are reported as
+// unmatched in the warnings.
+//
+// Writes, only after everything succeeded, each atomically:
+//   DIR/comparison.json  schema shearrev.comparison.v1 (see the brief in the README section)
+//   DIR/comparison.csv   one row per matched rate
+//   DIR/eta_rev_experiment.csv, DIR/eta_rev_simulation.csv  strain,rate_sign,eta_rev,
+//            eta_rev_stderr (relative viscosity) for every matched rate, one after another,
+//            with a fifth column shear_rate_1_per_s naming the (experimental) rate of the row.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "apps/shearrev/command.hpp"
+#include "apps/shearrev/reversal_pipeline.hpp"
+#include "calibration/profile_toml.hpp"
+#include "core/atomic_file.hpp"
+#include "core/version.hpp"
+#include "fit/simulation_match.hpp"
+#include "flow/flow_curve.hpp"
+#include "reversal/analysis.hpp"
+
+namespace shearrev::app {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+struct CompareCommandOptions {
+  std::string exp_dir;
+  std::string sim_dir;
+  std::string out;
+  std::optional<double> radius_m;         ///< particle radius a [m]
+  std::optional<double> critical_load_N;  ///< F_CL [N]
+  double match_tolerance = 1.5;           ///< max ratio of reduced stresses for a match, > 1
+};
+
+/// calibration/direct_stress_strain.toml, embedded so the command does not depend on where the
+/// repository is: the virtual DAQ trace already holds SI stress and strain.
+constexpr const char* kDirectProfile = R"(
+[instrument]
+name = "direct stress and strain"
+valid_from = 2015-01-01
+version = 1
+
+[channels.stress]
+column = "stress_Pa"
+
+[channels.strain]
+column = "strain"
+
+[channels.time]
+column = "time_s"
+)";
+
+struct Side {
+  std::string path;
+  double rate_1_per_s = 0.0;
+  double stress_Pa = 0.0;       ///< experiment: eta_inf eta0 rate; simulation: mapped
+  double stress_reduced = 0.0;  ///< simulation: eta_inf rate_reduced / (6 pi); experiment: mapped
+  double eta_H = 0, eta_H_stderr = 0, eta_inf = 0, eta_inf_stderr = 0, eta_C = 0,
+         eta_C_stderr = 0;
+  std::string curve;  ///< strain,rate_sign,eta_rev,eta_rev_stderr rows (no header)
+};
+
+Expected<json> read_json_file(const fs::path& p, const std::string& what) {
+  std::error_code ec;
+  if (!fs::exists(p, ec)) {
+    return make_error(ErrorCode::kNotFound, "{}: {} missing", p.string(), what);
+  }
+  SHEARREV_ASSIGN_OR_RETURN(const std::string text, read_file_bytes(p));
+  json j = json::parse(text, nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    return make_error(ErrorCode::kParse, "{}: not a JSON object", p.string());
+  }
+  return j;
+}
+
+Status require_schema(const json& j, const fs::path& p, const char* schema) {
+  const std::string got = j.value("schema", std::string());
+  if (got != schema) {
+    return make_error(ErrorCode::kInvalidArgument, "{}: schema '{}' (expected '{}')", p.string(),
+                      got.empty() ? std::string("none") : got, schema);
+  }
+  return Status::ok();
+}
+
+double num(const json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>()
+                                               : std::numeric_limits<double>::quiet_NaN();
+}
+
+/// The first four columns of an eta_rev.csv body (header dropped).
+std::string four_columns(const std::string& csv) {
+  std::istringstream in(csv);
+  std::string line, out;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::size_t end = 0;
+    int commas = 0;
+    while (end < line.size() && !(line[end] == ',' && ++commas == 4)) ++end;
+    out += line.substr(0, end) + "\n";
+  }
+  return out;
+}
+
+/// The input stems listed in rates.csv (first column, possibly quoted).
+Expected<std::vector<std::string>> rates_stems(const fs::path& rates) {
+  SHEARREV_ASSIGN_OR_RETURN(const std::string text, read_file_bytes(rates));
+  std::istringstream in(text);
+  std::string line;
+  std::getline(in, line);
+  if (line.rfind("input,", 0) != 0) {
+    return make_error(ErrorCode::kParse, "{}:1: expected the header 'input,...' of rates.csv",
+                      rates.string());
+  }
+  std::vector<std::string> stems;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    std::string name;
+    if (line.front() == '"') {
+      std::size_t i = 1;
+      for (; i < line.size(); ++i) {
+        if (line[i] == '"' && i + 1 < line.size() && line[i + 1] == '"') {
+          name += '"';
+          ++i;
+        } else if (line[i] == '"') {
+          break;
+        } else {
+          name += line[i];
+        }
+      }
+    } else {
+      name = line.substr(0, line.find(','));
+    }
+    stems.push_back(fs::path(name).stem().string());
+  }
+  if (stems.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "{}: no input rows", rates.string());
+  }
+  return stems;
+}
+
+reversal::ReversalOptions options_from_json(const json& o) {
+  reversal::ReversalOptions r;
+  if (o.contains("hydro_window_strain") && o["hydro_window_strain"].is_array() &&
+      o["hydro_window_strain"].size() == 2) {
+    r.hydro_window_min_strain = o["hydro_window_strain"][0].get<double>();
+    r.hydro_window_max_strain = o["hydro_window_strain"][1].get<double>();
+  }
+  auto set = [&o](const char* key, double& v) {
+    if (o.contains(key) && o[key].is_number()) v = o[key].get<double>();
+  };
+  set("steady_fraction", r.steady_fraction);
+  set("rate_mask_fraction", r.rate_mask_fraction);
+  set("window_start_warn_strain", r.window_start_warn_strain);
+  set("min_leg_strain", r.min_leg_strain);
+  set("grid_min_strain", r.grid_min_strain);
+  set("rate_noise_target", r.rate_noise_target);
+  if (o.contains("grid_points_per_decade") && o["grid_points_per_decade"].is_number()) {
+    r.grid_points_per_decade = o["grid_points_per_decade"].get<decltype(r.grid_points_per_decade)>();
+  }
+  if (o.contains("min_blocks") && o["min_blocks"].is_number()) {
+    r.min_blocks = o["min_blocks"].get<decltype(r.min_blocks)>();
+  }
+  if (o.contains("legs") && o["legs"].is_object()) {
+    const json& l = o["legs"];
+    auto setl = [&l](const char* key, double& v) {
+      if (l.contains(key) && l[key].is_number()) v = l[key].get<double>();
+    };
+    setl("hysteresis_fraction", r.legs.hysteresis_fraction);
+    setl("hysteresis_noise_multiple", r.legs.hysteresis_noise_multiple);
+    setl("fit_near_fraction", r.legs.fit_near_fraction);
+    setl("fit_far_fraction", r.legs.fit_far_fraction);
+  }
+  return r;
+}
+
+struct Experiment {
+  std::vector<Side> points;
+  std::vector<std::string> inputs;
+  reversal::ReversalOptions options;
+  json options_json;
+  double eta0_Pa_s = 0.0;
+};
+
+Expected<Experiment> load_experiment(const fs::path& dir) {
+  const fs::path rates = dir / "rates.csv";
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    return make_error(ErrorCode::kNotFound, "{}: not a directory", dir.string());
+  }
+  if (!fs::exists(rates, ec)) {
+    return make_error(ErrorCode::kNotFound,
+                      "{}: not a `shearrev reversal` result: rates.csv missing", dir.string());
+  }
+  SHEARREV_ASSIGN_OR_RETURN(const auto stems, rates_stems(rates));
+  Experiment e;
+  for (const auto& stem : stems) {
+    const fs::path summary_path = dir / stem / "summary.json";
+    SHEARREV_ASSIGN_OR_RETURN(const json s,
+                              read_json_file(summary_path, "reversal summary (listed in rates.csv)"));
+    SHEARREV_RETURN_IF_ERROR(require_schema(s, summary_path, "shearrev.reversal.v1"));
+    const fs::path curve_path = dir / stem / "eta_rev.csv";
+    if (!fs::exists(curve_path, ec)) {
+      return make_error(ErrorCode::kNotFound, "{}: eta_rev.csv missing", curve_path.string());
+    }
+    SHEARREV_ASSIGN_OR_RETURN(const std::string curve, read_file_bytes(curve_path));
+    if (!s.contains("summary") || !s["summary"].is_object()) {
+      return make_error(ErrorCode::kParse, "{}: no \"summary\" object", summary_path.string());
+    }
+    const json& sm = s["summary"];
+    Side p;
+    p.path = (dir / stem).string();
+    p.rate_1_per_s = num(sm, "shear_rate_1_per_s");
+    p.eta_H = num(sm, "eta_H");
+    p.eta_H_stderr = num(sm, "eta_H_stderr");
+    p.eta_inf = num(sm, "eta_inf");
+    p.eta_inf_stderr = num(sm, "eta_inf_stderr");
+    p.eta_C = num(sm, "eta_C");
+    p.eta_C_stderr = num(sm, "eta_C_stderr");
+    const double eta0 = num(s, "eta0_Pa_s");
+    p.stress_Pa = p.eta_inf * eta0 * p.rate_1_per_s;
+    if (!(std::isfinite(p.stress_Pa) && p.stress_Pa > 0.0)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "{}: no usable read-off (eta_inf, eta0_Pa_s and shear_rate_1_per_s must "
+                        "be > 0)",
+                        summary_path.string());
+    }
+    p.curve = four_columns(curve);
+    if (e.points.empty()) {
+      e.eta0_Pa_s = eta0;
+      if (s.contains("provenance") && s["provenance"].contains("options")) {
+        e.options_json = s["provenance"]["options"];
+        e.options = options_from_json(e.options_json);
+      }
+      if (s.contains("inputs") && s["inputs"].is_array()) {
+        for (const auto& in : s["inputs"]) e.inputs.push_back(in.value("path", std::string()));
+      }
+    } else if (s.contains("inputs") && s["inputs"].is_array()) {
+      for (const auto& in : s["inputs"]) e.inputs.push_back(in.value("path", std::string()));
+    }
+    e.points.push_back(std::move(p));
+  }
+  return e;
+}
+
+struct Simulation {
+  std::vector<Side> points;
+  std::vector<std::string> runs;
+  double radius_m = 0.0;
+};
+
+Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOptions& exp_options,
+                           const calibration::InstrumentProfile& profile, double& radius_m) {
+  const fs::path daq = run_dir / "virtual_daq.csv";
+  std::error_code ec;
+  if (!fs::exists(daq, ec)) {
+    return make_error(ErrorCode::kNotFound,
+                      "{}: virtual_daq.csv missing (not a `shearrev simulate` output)",
+                      run_dir.string());
+  }
+  const fs::path summary_path = run_dir / "summary.json";
+  SHEARREV_ASSIGN_OR_RETURN(const json s, read_json_file(summary_path, "simulation summary"));
+  SHEARREV_RETURN_IF_ERROR(require_schema(s, summary_path, "shearrev.simulation.v1"));
+  if (!s.contains("virtual_daq") || !s.contains("provenance") ||
+      !s["provenance"].contains("options")) {
+    return make_error(ErrorCode::kParse, "{}: no virtual_daq or provenance.options",
+                      summary_path.string());
+  }
+  const json& vd = s["virtual_daq"];
+  const json& opt = s["provenance"]["options"];
+  const double eta0 = num(vd, "eta0_Pa_s");
+  const double rate_unit = num(vd, "rate_unit_per_s");
+  const double rate_reduced = num(opt, "shear_rate");
+  const double output_interval = num(opt, "output_interval");
+  radius_m = num(vd, "radius_m");
+  reversal::ReversalOptions o = exp_options;
+  o.nominal_rate_1_per_s = rate_reduced * rate_unit;
+  o.lag_mask_time_constants = 0.0;
+  const double spacing_s = output_interval / (rate_reduced * rate_unit);
+  o.rate_window_s = 2.5 * spacing_s;
+  o.max_rate_window_s = 5.0 * spacing_s;
+  SHEARREV_ASSIGN_OR_RETURN(InputResult in,
+                            analyse_input(daq, profile, Eta0Inputs{eta0, std::nullopt}, o));
+  const auto& sm = in.result.summary;
+  Side p;
+  p.path = run_dir.string();
+  p.rate_1_per_s = rate_reduced * rate_unit;
+  p.eta_H = sm.eta_H;
+  p.eta_H_stderr = sm.eta_H_stderr;
+  p.eta_inf = sm.eta_inf;
+  p.eta_inf_stderr = sm.eta_inf_stderr;
+  p.eta_C = sm.eta_C;
+  p.eta_C_stderr = sm.eta_C_stderr;
+  p.stress_reduced = sm.eta_inf * rate_reduced / (6.0 * std::numbers::pi);
+  p.curve = four_columns(in.curve_csv);
+  if (!(std::isfinite(p.stress_reduced) && p.stress_reduced > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "{}: the read-off gave no usable eta_inf",
+                      daq.string());
+  }
+  return p;
+}
+
+Expected<Simulation> load_simulation(const fs::path& dir,
+                                     const reversal::ReversalOptions& exp_options) {
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) {
+    return make_error(ErrorCode::kNotFound, "{}: not a directory", dir.string());
+  }
+  std::vector<fs::path> run_dirs;
+  if (fs::exists(dir / "sweep.json", ec)) {
+    SHEARREV_ASSIGN_OR_RETURN(const json sw, read_json_file(dir / "sweep.json", "sweep.json"));
+    SHEARREV_RETURN_IF_ERROR(require_schema(sw, dir / "sweep.json", "shearrev.sweep.v1"));
+    for (const auto& r : sw.value("runs", json::array())) {
+      const std::string status = r.value("status", std::string());
+      if (status == "ok" || status == "skipped") run_dirs.push_back(dir / r.value("dir", ""));
+    }
+    if (run_dirs.empty()) {
+      return make_error(ErrorCode::kInvalidArgument, "{}: the sweep has no finished run",
+                        (dir / "sweep.json").string());
+    }
+  } else {
+    run_dirs.push_back(dir);
+  }
+  SHEARREV_ASSIGN_OR_RETURN(const calibration::InstrumentProfile profile,
+                            calibration::parse_profile(kDirectProfile, "direct_stress_strain.toml"));
+  Simulation sim;
+  for (const auto& rd : run_dirs) {
+    double radius = 0.0;
+    SHEARREV_ASSIGN_OR_RETURN(Side p, analyse_run(rd, exp_options, profile, radius));
+    sim.radius_m = radius;
+    sim.runs.push_back(rd.string());
+    sim.points.push_back(std::move(p));
+  }
+  return sim;
+}
+
+json side_json(const Side& s) {
+  return {{"eta_H", number(s.eta_H)},     {"eta_H_stderr", number(s.eta_H_stderr)},
+          {"eta_inf", number(s.eta_inf)}, {"eta_inf_stderr", number(s.eta_inf_stderr)},
+          {"eta_C", number(s.eta_C)},     {"eta_C_stderr", number(s.eta_C_stderr)}};
+}
+
+int run_compare(const CompareCommandOptions& o) {
+  if (!(o.match_tolerance > 1.0) || (o.radius_m && !(*o.radius_m > 0.0)) ||
+      (o.critical_load_N && !(*o.critical_load_N > 0.0))) {
+    return report_error(make_error(ErrorCode::kInvalidArgument,
+                                   "--match-tolerance must be > 1, --radius-m and "
+                                   "--critical-load-N > 0"));
+  }
+  const fs::path out(o.out);
+  if (Status s = precheck_output_directory(out); !s) return report_error(s.error());
+  auto experiment = load_experiment(o.exp_dir);
+  if (!experiment) return report_error(experiment.error());
+  auto simulation = load_simulation(o.sim_dir, experiment->options);
+  if (!simulation) return report_error(simulation.error());
+  Experiment& e = *experiment;
+  Simulation& sim = *simulation;
+  std::sort(sim.points.begin(), sim.points.end(),
+            [](const Side& a, const Side& b) { return a.stress_reduced < b.stress_reduced; });
+  const double radius = o.radius_m ? *o.radius_m : sim.radius_m;
+  json scale;
+  std::vector<std::string> warnings;
+  double sigma0 = 0.0;
+  if (o.critical_load_N) {
+    sigma0 = *o.critical_load_N / (radius * radius);
+    scale = {{"sigma0_Pa", sigma0},          {"sigma0_Pa_stderr", 0.0},
+             {"critical_load_N", *o.critical_load_N}, {"radius_m", radius},
+             {"source", "given"}};
+  } else {
+    flow::RelativeViscosityCurve curve;
+    curve.label = "experiment";
+    curve.eta0_Pa_s = e.eta0_Pa_s;
+    for (const auto& p : e.points) {
+      curve.stress_Pa.push_back(p.stress_Pa);
+      curve.relative_viscosity.push_back(p.eta_inf);
+      curve.relative_viscosity_stderr.push_back(p.eta_inf_stderr);
+      curve.flags.push_back(0);
+    }
+    fit::SimulatedFlowCurve sc;
+    for (const auto& p : sim.points) {
+      if (!sc.stress_reduced.empty() && !(p.stress_reduced > sc.stress_reduced.back())) continue;
+      sc.stress_reduced.push_back(p.stress_reduced);
+      sc.eta_r.push_back(p.eta_inf);
+      sc.eta_r_stderr.push_back(std::isfinite(p.eta_inf_stderr) ? p.eta_inf_stderr : 0.0);
+    }
+    auto m = fit::match_simulation(curve, sc, {.radius_m = radius});
+    if (!m) {
+      return report_error(make_error(
+          m.error().code, "{}: cannot fit the stress scale ({}); give --critical-load-N",
+          o.sim_dir, m.error().message));
+    }
+    sigma0 = m->sigma0_Pa;
+    scale = {{"sigma0_Pa", sigma0},
+             {"sigma0_Pa_stderr", m->sigma0_Pa_stderr},
+             {"critical_load_N", number(m->has_critical_load ? m->critical_load_N : std::numeric_limits<double>::quiet_NaN())},
+             {"radius_m", radius},
+             {"source", "fitted"}};
+    for (const auto& w : m->warnings) warnings.push_back("sigma0 fit: " + w);
+  }
+
+  json rates = json::array();
+  std::string csv =
+      "shear_rate_1_per_s,stress_Pa,stress_reduced,exp_eta_H,exp_eta_H_stderr,exp_eta_inf,"
+      "exp_eta_inf_stderr,exp_eta_C,exp_eta_C_stderr,sim_eta_H,sim_eta_H_stderr,sim_eta_inf,"
+      "sim_eta_inf_stderr,sim_eta_C,sim_eta_C_stderr,diff_eta_H,diff_eta_H_stderr,diff_eta_inf,"
+      "diff_eta_inf_stderr,diff_eta_C,diff_eta_C_stderr\n";
+  std::string exp_curves = "strain,rate_sign,eta_rev,eta_rev_stderr,shear_rate_1_per_s\n";
+  std::string sim_curves = exp_curves;
+  std::vector<bool> used(sim.points.size(), false);
+  for (const auto& p : e.points) {
+    const double reduced = p.stress_Pa / sigma0;
+    std::size_t best = 0;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (std::size_t k = 0; k < sim.points.size(); ++k) {
+      const double d = std::abs(std::log(reduced / sim.points[k].stress_reduced));
+      if (d < best_d) {
+        best_d = d;
+        best = k;
+      }
+    }
+    if (!(best_d <= std::log(o.match_tolerance))) {
+      warnings.push_back(fmt::format(
+          "experiment {} (stress {:.4g} Pa, reduced {:.4g}): no simulated run within a factor "
+          "{} in reduced stress; not compared",
+          p.path, p.stress_Pa, reduced, o.match_tolerance));
+      continue;
+    }
+    used[best] = true;
+    const Side& s = sim.points[best];
+    auto diff = [](double a, double b) { return a - b; };
+    auto quad = [](double a, double b) { return std::sqrt(a * a + b * b); };
+    const json d = {{"eta_H", number(diff(s.eta_H, p.eta_H))},
+                    {"eta_H_stderr", number(quad(s.eta_H_stderr, p.eta_H_stderr))},
+                    {"eta_inf", number(diff(s.eta_inf, p.eta_inf))},
+                    {"eta_inf_stderr", number(quad(s.eta_inf_stderr, p.eta_inf_stderr))},
+                    {"eta_C", number(diff(s.eta_C, p.eta_C))},
+                    {"eta_C_stderr", number(quad(s.eta_C_stderr, p.eta_C_stderr))}};
+    rates.push_back({{"shear_rate_1_per_s", p.rate_1_per_s},
+                     {"stress_Pa", p.stress_Pa},
+                     {"stress_reduced", reduced},
+                     {"experiment", side_json(p)},
+                     {"simulation", side_json(s)},
+                     {"simulation_run", s.path},
+                     {"simulation_stress_reduced", s.stress_reduced},
+                     {"difference", d}});
+    csv += fmt::format(
+        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", cell(p.rate_1_per_s),
+        cell(p.stress_Pa), cell(reduced), cell(p.eta_H), cell(p.eta_H_stderr), cell(p.eta_inf),
+        cell(p.eta_inf_stderr), cell(p.eta_C), cell(p.eta_C_stderr), cell(s.eta_H),
+        cell(s.eta_H_stderr), cell(s.eta_inf), cell(s.eta_inf_stderr), cell(s.eta_C),
+        cell(s.eta_C_stderr), cell(s.eta_H - p.eta_H), cell(quad(s.eta_H_stderr, p.eta_H_stderr)),
+        cell(s.eta_inf - p.eta_inf), cell(quad(s.eta_inf_stderr, p.eta_inf_stderr)),
+        cell(s.eta_C - p.eta_C), cell(quad(s.eta_C_stderr, p.eta_C_stderr)));
+    const std::string rate = "," + cell(p.rate_1_per_s) + "\n";
+    auto tag = [&rate](const std::string& body) {
+      std::string outs;
+      std::istringstream in(body);
+      for (std::string l; std::getline(in, l);) outs += l + rate;
+      return outs;
+    };
+    exp_curves += tag(p.curve);
+    sim_curves += tag(s.curve);
+  }
+  for (std::size_t k = 0; k < sim.points.size(); ++k) {
+    if (!used[k]) {
+      warnings.push_back(fmt::format("simulated run {} (reduced stress {:.4g}) matched no "
+                                     "experimental rate",
+                                     sim.points[k].path, sim.points[k].stress_reduced));
+    }
+  }
+  if (rates.empty()) {
+    return report_error(make_error(
+        ErrorCode::kInvalidArgument,
+        "no experimental rate lies within a factor {} of a simulated one in reduced stress "
+        "(sigma0 = {:.4g} Pa); nothing to compare",
+        o.match_tolerance, sigma0));
+  }
+  json comparison = {
+      {"schema", "shearrev.comparison.v1"},
+      {"tool_version", kVersion},
+      {"experiment", {{"path", o.exp_dir}, {"inputs", e.inputs}}},
+      {"simulation", {{"path", o.sim_dir}, {"runs", sim.runs}}},
+      {"stress_scale", scale},
+      {"rates", rates},
+      {"warnings", warnings},
+      {"provenance",
+       {{"version", kVersion},
+        {"command", "shearrev compare"},
+        {"match", {{"by", "reduced stress, nearest in ln"}, {"tolerance_factor", o.match_tolerance}}},
+        {"reversal_options", e.options_json},
+        {"simulation_profile", "calibration/direct_stress_strain.toml (embedded)"}}}};
+  if (Status s = ensure_writable_directory(out); !s) return report_error(s.error());
+  for (const auto& [name, text] :
+       {std::pair<const char*, std::string>{"comparison.json", comparison.dump(2) + "\n"},
+        {"comparison.csv", csv},
+        {"eta_rev_experiment.csv", exp_curves},
+        {"eta_rev_simulation.csv", sim_curves}}) {
+    if (Status s = write_file_atomic(out / name, text); !s) return report_error(s.error());
+  }
+  for (const auto& w : warnings) report_warning(w);
+  fmt::print("compare: {} rates matched, sigma0 = {:.4g} Pa ({}) -> {}\n", rates.size(), sigma0,
+             scale["source"].get<std::string>(), (out / "comparison.json").string());
+  return 0;
+}
+
+}  // namespace
+
+Command setup_compare(CLI::App& app) {
+  auto options = std::make_shared<CompareCommandOptions>();
+  CLI::App* sub = app.add_subcommand(
+      "compare", "Compare an experiment's reversal read-off with a simulation's (same read-off)");
+  sub->add_option("exp_dir", options->exp_dir, "A `shearrev reversal` output directory")
+      ->required();
+  sub->add_option("sim_dir", options->sim_dir, "A `shearrev simulate` or `shearrev sweep` output")
+      ->required();
+  sub->add_option("--out", options->out, "Output directory")->required();
+  sub->add_option("--radius-m", options->radius_m,
+                  "Particle radius a [m] (default: the simulation's virtual_daq radius_m)");
+  sub->add_option("--critical-load-N", options->critical_load_N,
+                  "F_CL [N]: sigma0 = F_CL/a^2 instead of fitting sigma0");
+  sub->add_option("--match-tolerance", options->match_tolerance,
+                  "Pair rates whose reduced stresses differ by at most this factor (default 1.5)");
+  return {sub, [options] { return run_compare(*options); }};
+}
+
+}  // namespace shearrev::app

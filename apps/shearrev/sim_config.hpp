@@ -1,0 +1,48 @@
+#pragma once
+/// The TOML options file of `shearrev simulate` (and of every run of `shearrev sweep`): tables
+/// [simulation], [virtual_daq] and [restart], every key documented in data/sim/README.md with
+/// its default. Parsing names the file, line, column and key in every error and rejects keys
+/// nobody reads.
+#include <nlohmann/json.hpp>
+#include <string>
+#include <toml++/toml.h>
+#include <vector>
+
+#include "core/status.hpp"
+#include "sim/protocol.hpp"
+#include "sim/simulation.hpp"
+#include "sim/units.hpp"
+
+namespace shearrev::app {
+
+/// Everything a config file sets.
+struct SimulationConfig {
+  sim::SimulationParams params;
+  sim::ProtocolParams protocol;
+  /// SI scales of the virtual DAQ trace: a [m], eta0 [Pa s], F_CL [N].
+  sim::SiUnits si{.radius_m = 0.7e-6, .solvent_viscosity_pa_s = 1.78, .force_n = 0.5e-12};
+  std::string restart;     ///< restart.h5 to continue from ("" = fresh random packing)
+  nlohmann::json effective;  ///< every [simulation] key with its effective value (provenance)
+};
+
+/// Applies `--set key=value` (key `section.name`, or `name` meaning `simulation.name`; value in
+/// TOML syntax, e.g. phi=0.55, friction="none", shear_rates=[0.1,1]).
+[[nodiscard]] Status apply_override(toml::table& root, const std::string& text);
+
+/// Reads and checks `path`, after applying `overrides` (each `key=value`, see apply_override).
+[[nodiscard]] Expected<SimulationConfig> load_config(const std::string& path,
+                                                     const std::vector<std::string>& overrides);
+
+/// The same from an already parsed document; `path` names the file in errors.
+[[nodiscard]] Expected<SimulationConfig> config_from_table(const toml::table& root,
+                                                           const std::string& path);
+
+/// The canonical resolved configuration (every [simulation] key with its effective value, the
+/// [virtual_daq] scales and the restart input) as JSON with sorted keys: equal configurations
+/// give equal text, whatever the file's layout, comments or key order.
+[[nodiscard]] nlohmann::json canonical_config(const SimulationConfig& config);
+
+/// sha256 (hex) of canonical_config(config).dump().
+[[nodiscard]] std::string options_sha256(const SimulationConfig& config);
+
+}  // namespace shearrev::app

@@ -1,0 +1,391 @@
+// Report sections of the flow results: `shearrev mastercurve`, `shearrev eta0` and
+// `shearrev onset` directories. Only their files are read: master_curve.csv (mastercurve),
+// fit_curve.csv and model_curve.csv (onset) when present; a figure whose optional file is
+// absent is skipped with a note.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "report/report.hpp"
+#include "report/section_util.hpp"
+#include "report/table.hpp"
+
+namespace shearrev::report::detail {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+bool file_exists(const fs::path& p) {
+  std::error_code ec;
+  return fs::is_regular_file(p, ec);
+}
+
+// Groups the rows of `table` by the text of `group_column` (in order of first appearance).
+std::vector<std::pair<std::string, std::vector<std::size_t>>> group_rows(
+    const Table& table, const std::string& group_column) {
+  std::vector<std::pair<std::string, std::vector<std::size_t>>> groups;
+  const auto k = table.column_index(group_column);
+  for (std::size_t r = 0; r < table.rows.size(); ++r) {
+    const std::string key = k ? table.rows[r][*k] : std::string();
+    auto it = std::find_if(groups.begin(), groups.end(),
+                           [&](const auto& g) { return g.first == key; });
+    if (it == groups.end()) {
+      groups.push_back({key, {r}});
+    } else {
+      it->second.push_back(r);
+    }
+  }
+  return groups;
+}
+
+std::vector<double> pick(const std::vector<double>& v, const std::vector<std::size_t>& rows) {
+  std::vector<double> out;
+  out.reserve(rows.size());
+  for (std::size_t r : rows) out.push_back(v[r]);
+  return out;
+}
+
+std::string first_present(const Table& t, const std::vector<std::string>& names) {
+  for (const auto& n : names) {
+    if (t.has_column(n)) return n;
+  }
+  return "";
+}
+
+void common(Section& sec, const json& summary) {
+  sec.warnings = strings(summary, "warnings");
+  sec.inputs = input_list(summary, "inputs");
+  if (sec.inputs.empty()) sec.inputs = input_list(obj(summary, "provenance"), "inputs");
+  sec.provenance = obj(summary, "provenance");
+  if (sec.provenance.empty()) {
+    sec.provenance = json::object();
+    for (const char* key : {"tool_version", "options", "tref_C", "convention", "channels"}) {
+      if (summary.contains(key)) sec.provenance[key] = summary[key];
+    }
+  }
+}
+
+}  // namespace
+
+Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, "shifts.csv", "shearrev mastercurve"));
+  Section sec;
+  sec.dir = dir;
+  sec.kind = "shearrev.mastercurve.v1";
+  sec.title = "Master curve: " + dir.filename().string();
+  SHEARREV_ASSIGN_OR_RETURN(Table shifts, read_table(dir / "shifts.csv"));
+  SHEARREV_ASSIGN_OR_RETURN(
+      auto c, columns(shifts, {"temperature_C", "log10_aT", "log10_aT_stderr", "log10_bT",
+                               "log10_bT_stderr"}));
+
+  // d) eta_r(sigma) per temperature, raw and shifted, from master_curve.csv.
+  if (file_exists(dir / "master_curve.csv")) {
+    SHEARREV_ASSIGN_OR_RETURN(Table mc, read_table(dir / "master_curve.csv"));
+    const std::string x = first_present(mc, {"x", "stress_Pa", "shear_rate_1_per_s"});
+    const std::string y = first_present(mc, {"y", "eta_r", "viscosity_Pa_s"});
+    const std::string xr = first_present(mc, {"x_reduced", "stress_reduced_Pa"});
+    const std::string yr = first_present(mc, {"y_reduced", "eta_r_reduced"});
+    if (x.empty() || y.empty() || xr.empty() || yr.empty()) {
+      sec.notes.push_back(fmt::format(
+          "{}: columns not recognised (expected x, y, x_reduced, y_reduced): master-curve figure "
+          "skipped",
+          (dir / "master_curve.csv").string()));
+    } else {
+      SHEARREV_ASSIGN_OR_RETURN(auto m, columns(mc, {x, y, xr, yr}));
+      const std::string group = first_present(mc, {"temperature_C", "state", "label"});
+      FigureEntry raw, shifted;
+      raw.name = "flow_curves";
+      raw.spec.title = "flow curves per temperature";
+      raw.spec.x = {.label = x + " (as measured)", .log = true};
+      shifted.name = "master_curve";
+      shifted.spec.title = "shifted master curve";
+      shifted.spec.x = {.label = xr + " (shifted)", .log = true};
+      Panel rp, sp;
+      rp.y = {.label = y, .log = true};
+      sp.y = {.label = yr, .log = true};
+      rp.legend_position = LegendPosition::kOutside;
+      sp.legend_position = LegendPosition::kOutside;
+      int color = 0;
+      for (const auto& [key, rows] : group_rows(mc, group)) {
+        const std::string name = group.empty() ? std::string("data") : (group == "temperature_C" ? key + " °C" : key);
+        rp.series.push_back(Series{.name = name, .x = pick(m[0], rows), .y = pick(m[1], rows),
+                                   .style = SeriesStyle::kLinePoints, .color = color});
+        sp.series.push_back(Series{.name = name, .x = pick(m[2], rows), .y = pick(m[3], rows),
+                                   .style = SeriesStyle::kPoints, .color = color});
+        ++color;
+      }
+      raw.spec.panels.push_back(std::move(rp));
+      shifted.spec.panels.push_back(std::move(sp));
+      raw.caption = "The flow curves of every temperature state as measured (master_curve.csv).";
+      shifted.caption = fmt::format(
+          "The same points shifted onto the reference temperature {} °C (master_curve.csv).",
+          format_number(num(summary, "tref_C")));
+      sec.figures.push_back(std::move(raw));
+      sec.figures.push_back(std::move(shifted));
+    }
+  } else {
+    sec.notes.push_back("no master_curve.csv: the per-temperature and master-curve figures are "
+                        "skipped");
+  }
+
+  // e) shift factors against T with the WLF / Arrhenius fits.
+  FigureEntry f;
+  f.name = "shift_factors";
+  f.spec.title = "shift factors against temperature";
+  f.spec.x = {.label = "temperature T (°C)"};
+  Panel p;
+  p.y = {.label = "log10 shift factor (–)"};
+  p.series.push_back(series_with_errors("log10 a_{T}", c[0], c[1], c[2], SeriesStyle::kPoints,
+                                        ErrorStyle::kBars, 0));
+  bool vertical = false;
+  for (double v : c[3]) vertical = vertical || (std::isfinite(v) && v != 0.0);
+  if (vertical) {
+    p.series.push_back(series_with_errors("log10 b_{T}", c[0], c[3], c[4], SeriesStyle::kPoints,
+                                          ErrorStyle::kBars, 1));
+  }
+  // The fitted laws, drawn from the parameters summary.json records (the published forms of
+  // lib/flow/master_curve.hpp; mastercurve writes no curve table): WLF log10 a_T = -C1 (T -
+  // T_ref) / (C2 + T - T_ref), Arrhenius log10 a_T = (E_a/R) / ln 10 (1/T_K - 1/T_ref_K).
+  {
+    const json& w = obj(summary, "wlf");
+    const json& a = obj(summary, "arrhenius");
+    const double tref = std::isfinite(num(w, "T_ref_C")) ? num(w, "T_ref_C") : num(summary, "tref_C");
+    double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
+    for (double t : c[0]) {
+      if (std::isfinite(t)) {
+        t_min = std::min(t_min, t);
+        t_max = std::max(t_max, t);
+      }
+    }
+    const double c1 = num(w, "C1"), c2 = num(w, "C2_K"), ea = num(a, "Ea_over_R_K");
+    if (std::isfinite(tref) && t_max > t_min) {
+      Series wlf{.name = "WLF fit", .style = SeriesStyle::kLine, .color = 2, .dashed = true};
+      Series arr{.name = "Arrhenius fit", .style = SeriesStyle::kLine, .color = 3, .dashed = true};
+      constexpr int kPoints = 60;
+      for (int k = 0; k <= kPoints; ++k) {
+        const double t = t_min + (t_max - t_min) * k / kPoints;
+        if (std::isfinite(c1) && std::isfinite(c2) && c2 + t - tref != 0.0) {
+          wlf.x.push_back(t);
+          wlf.y.push_back(-c1 * (t - tref) / (c2 + t - tref));
+        }
+        if (std::isfinite(ea)) {
+          arr.x.push_back(t);
+          arr.y.push_back(ea / std::log(10.0) * (1.0 / (t + 273.15) - 1.0 / (tref + 273.15)));
+        }
+      }
+      if (!wlf.x.empty()) p.series.push_back(std::move(wlf));
+      if (!arr.x.empty()) p.series.push_back(std::move(arr));
+    }
+  }
+  p.markers.push_back(Marker{.at = num(summary, "tref_C"), .label = "T_{ref}"});
+  f.spec.panels.push_back(std::move(p));
+  f.caption = "log10 a_{T} (and b_{T}) of every state (shifts.csv) with ± standard errors, and the "
+              "WLF and Arrhenius laws with the parameters of summary.json.";
+  sec.figures.push_back(std::move(f));
+
+  TableView t{.caption = "shifts.csv (± standard error)",
+              .header = {"T (°C)", "log10 a_{T}", "log10 b_{T}"}};
+  for (std::size_t i = 0; i < c[0].size(); ++i) {
+    t.rows.push_back({format_number(c[0][i]), format_uncertain(c[1][i], c[2][i]),
+                      format_uncertain(c[3][i], c[4][i])});
+  }
+  sec.tables.push_back(std::move(t));
+  const json& w = obj(summary, "wlf");
+  const json& a = obj(summary, "arrhenius");
+  TableView fits{.caption = "Fits of the shift factors", .header = {"model", "parameters", "note"}};
+  fits.rows.push_back({"WLF",
+                       "C1 = " + format_uncertain(num(w, "C1"), num(w, "C1_stderr")) +
+                           ", C2 = " + format_uncertain(num(w, "C2_K"), num(w, "C2_K_stderr")) +
+                           " K",
+                       str(w, "note")});
+  fits.rows.push_back({"Arrhenius",
+                       "E_{a}/R = " +
+                           format_uncertain(num(a, "Ea_over_R_K"), num(a, "Ea_over_R_K_stderr")) +
+                           " K",
+                       str(a, "note")});
+  sec.tables.push_back(std::move(fits));
+  common(sec, summary);
+  return sec;
+}
+
+Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, "eta0.csv", "shearrev eta0"));
+  Section sec;
+  sec.dir = dir;
+  sec.kind = "shearrev.eta0.v1";
+  sec.title = "Solvent viscosity η_{0}(T): " + dir.filename().string();
+  SHEARREV_ASSIGN_OR_RETURN(Table t, read_table(dir / "eta0.csv"));
+  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(t, {"temperature_C", "eta0_Pa_s", "eta0_Pa_s_stderr"}));
+  FigureEntry f;
+  f.name = "eta0";
+  f.spec.title = "solvent viscosity against temperature, model " + str(summary, "model");
+  f.spec.x = {.label = "temperature T (°C)"};
+  Panel p;
+  p.y = {.label = "η_{0} (Pa s)", .log = true};
+  p.series.push_back(series_with_errors("plateaus", c[0], c[1], c[2], SeriesStyle::kPoints,
+                                        ErrorStyle::kBars, 0));
+  if (file_exists(dir / "fit_curve.csv")) {
+    SHEARREV_ASSIGN_OR_RETURN(Table fc, read_table(dir / "fit_curve.csv"));
+    const std::string y = first_present(fc, {"eta0_Pa_s", "eta0_fit_Pa_s", "eta0_model_Pa_s"});
+    if (fc.has_column("temperature_C") && !y.empty()) {
+      SHEARREV_ASSIGN_OR_RETURN(auto m, columns(fc, {"temperature_C", y}));
+      p.series.push_back(Series{.name = str(summary, "model") + " fit", .x = m[0], .y = m[1],
+                                .style = SeriesStyle::kLine, .color = 1, .dashed = true});
+    }
+  }
+  f.spec.panels.push_back(std::move(p));
+  f.caption = "The plateau viscosity of every temperature state (eta0.csv) with ± standard "
+              "errors, and the fitted model where fit_curve.csv gives it.";
+  sec.figures.push_back(std::move(f));
+  TableView params{.caption = "Model " + str(summary, "model") + " (± standard error)",
+                   .header = {"parameter", "value", "unit", "fixed"}};
+  const json& ps = obj(summary, "parameters");
+  for (auto it = ps.begin(); it != ps.end(); ++it) {
+    params.rows.push_back({it.key(), format_uncertain(num(*it, "value"), num(*it, "stderr")),
+                           str(*it, "unit"),
+                           it->contains("fixed") && (*it)["fixed"].is_boolean() &&
+                                   (*it)["fixed"].get<bool>()
+                               ? "yes"
+                               : "no"});
+  }
+  params.rows.push_back({"rms ln residual", format_number(num(summary, "rms_ln_residual")), "", ""});
+  sec.tables.push_back(std::move(params));
+  TableView rows{.caption = "eta0.csv", .header = {"T (°C)", "η_{0} (Pa s)", "points"}};
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<double> n_points, t.numbers("n_points"));
+  for (std::size_t i = 0; i < c[0].size(); ++i) {
+    rows.rows.push_back({format_number(c[0][i]), format_uncertain(c[1][i], c[2][i]),
+                         format_number(n_points[i])});
+  }
+  sec.tables.push_back(std::move(rows));
+  common(sec, summary);
+  return sec;
+}
+
+Expected<Section> load_onset(const fs::path& dir, const json& summary) {
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, "onset.csv", "shearrev onset"));
+  Section sec;
+  sec.dir = dir;
+  sec.kind = "shearrev.onset.v1";
+  sec.title = "Onset stress and Wyart–Cates fit: " + dir.filename().string();
+  SHEARREV_ASSIGN_OR_RETURN(Table t, read_table(dir / "onset.csv"));
+  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(t, {"temperature_C", "sigma_star_Pa",
+                                                "sigma_star_Pa_stderr", "onset_stress_Pa",
+                                                "onset_stress_Pa_stderr"}));
+  // f) the WC fit over the data with sigma* marked, and the residuals (fit_curve.csv).
+  if (file_exists(dir / "fit_curve.csv")) {
+    SHEARREV_ASSIGN_OR_RETURN(Table fc, read_table(dir / "fit_curve.csv"));
+    const std::string x = first_present(fc, {"stress_Pa", "sigma_Pa"});
+    const std::string y = first_present(fc, {"eta_r", "eta_r_data"});
+    const std::string yfit = first_present(fc, {"eta_r_fit", "eta_r_model"});
+    const std::string res = first_present(fc, {"residual", "ln_residual", "residual_ln"});
+    if (x.empty() || y.empty() || yfit.empty()) {
+      sec.notes.push_back(fmt::format("{}: columns not recognised (expected stress_Pa, eta_r, "
+                                      "eta_r_fit): the Wyart–Cates figure is skipped",
+                                      (dir / "fit_curve.csv").string()));
+    } else {
+      SHEARREV_ASSIGN_OR_RETURN(auto m, columns(fc, {x, y, yfit}));
+      std::vector<double> r;
+      if (!res.empty()) {
+        SHEARREV_ASSIGN_OR_RETURN(r, fc.numbers(res));
+      }
+      const std::string group = first_present(fc, {"temperature_C", "state", "label"});
+      std::vector<double> err(m[0].size(), std::numeric_limits<double>::quiet_NaN());
+      if (fc.has_column("eta_r_stderr")) {
+        SHEARREV_ASSIGN_OR_RETURN(err, fc.numbers("eta_r_stderr"));
+      }
+      // The smooth model line of model_curve.csv (temperature_C,stress_Pa,eta_r_model), per state.
+      std::map<std::string, std::vector<std::size_t>> model_rows;
+      std::vector<double> model_x, model_y;
+      if (file_exists(dir / "model_curve.csv")) {
+        SHEARREV_ASSIGN_OR_RETURN(Table mc, read_table(dir / "model_curve.csv"));
+        SHEARREV_ASSIGN_OR_RETURN(auto mcols, columns(mc, {"stress_Pa", "eta_r_model"}));
+        model_x = std::move(mcols[0]);
+        model_y = std::move(mcols[1]);
+        for (auto& [key, rows] : group_rows(mc, group)) model_rows[key] = rows;
+      }
+      FigureEntry f;
+      f.name = "wyart_cates";
+      f.spec.title = "Wyart–Cates fit over the data";
+      f.spec.x = {.label = "stress σ (Pa)", .log = true};
+      f.spec.height_px = 700;
+      Panel p, rp;
+      p.y = {.label = "relative viscosity η_{r} (–)", .log = true};
+      p.legend_position = LegendPosition::kOutside;
+      rp.y = {.label = res.empty() ? std::string("residual") : res};
+      rp.height_weight = 0.4;
+      rp.legend = false;
+      int color = 0;
+      for (const auto& [key, rows] : group_rows(fc, group)) {
+        const std::string name = group.empty() ? std::string("data") : key;
+        const std::string label = group == "temperature_C" ? name + " °C" : name;
+        p.series.push_back(series_with_errors(label + " data", pick(m[0], rows), pick(m[1], rows),
+                                              pick(err, rows), SeriesStyle::kPoints,
+                                              ErrorStyle::kBars, color));
+        auto model = model_rows.find(key);
+        if (model != model_rows.end()) {
+          p.series.push_back(Series{.name = label + " Wyart–Cates fit",
+                                    .x = pick(model_x, model->second),
+                                    .y = pick(model_y, model->second), .style = SeriesStyle::kLine,
+                                    .color = color, .dashed = true});
+        } else {
+          p.series.push_back(Series{.name = label + " Wyart–Cates fit", .x = pick(m[0], rows),
+                                    .y = pick(m[2], rows), .style = SeriesStyle::kLine,
+                                    .color = color, .dashed = true});
+        }
+        if (!r.empty()) {
+          rp.series.push_back(Series{.name = name, .x = pick(m[0], rows), .y = pick(r, rows),
+                                     .style = SeriesStyle::kPoints, .color = color});
+        }
+        ++color;
+      }
+      for (std::size_t i = 0; i < c[0].size(); ++i) {
+        p.markers.push_back(Marker{.at = c[1][i], .label = "σ* " + format_number(c[0][i]) + " °C"});
+      }
+      rp.markers.push_back(Marker{.at = 0.0, .horizontal = true});
+      f.spec.panels.push_back(std::move(p));
+      if (!rp.series.empty()) f.spec.panels.push_back(std::move(rp));
+      f.caption = "η_{r}(σ) with ± standard errors and the Wyart–Cates fit (fit_curve.csv, "
+                  "model_curve.csv), the fitted onset stress σ* marked per state (onset.csv), and "
+                  "the residuals ln η_{r} − ln η_{r,model} below.";
+      sec.figures.push_back(std::move(f));
+    }
+  } else {
+    sec.notes.push_back("no fit_curve.csv: the Wyart–Cates figure is skipped");
+  }
+  TableView rows{.caption = "onset.csv (± standard error)",
+                 .header = {"T (°C)", "σ* fit (Pa)", "onset stress from data (Pa)"}};
+  for (std::size_t i = 0; i < c[0].size(); ++i) {
+    rows.rows.push_back({format_number(c[0][i]), format_uncertain(c[1][i], c[2][i]),
+                         format_uncertain(c[3][i], c[4][i])});
+  }
+  sec.tables.push_back(std::move(rows));
+  if (summary.contains("states") && summary["states"].is_array()) {
+    TableView p{.caption = "Wyart–Cates parameters per state",
+                .header = {"state", "parameter", "value"}};
+    for (const auto& s : summary["states"]) {
+      const json& wc = obj(s, "wyart_cates");
+      const json& ps = obj(wc, "parameters");
+      for (auto it = ps.begin(); it != ps.end(); ++it) {
+        p.rows.push_back({str(s, "label"), it.key(),
+                          it->is_object() ? format_uncertain(num(*it, "value"), num(*it, "stderr"))
+                          : it->is_number() ? format_number(it->get<double>())
+                                            : it->dump()});
+      }
+      for (const auto& w : strings(wc, "warnings")) sec.warnings.push_back(str(s, "label") + ": " + w);
+    }
+    sec.tables.push_back(std::move(p));
+  }
+  std::vector<std::string> state_warnings = std::move(sec.warnings);
+  common(sec, summary);
+  sec.warnings.insert(sec.warnings.end(), state_warnings.begin(), state_warnings.end());
+  return sec;
+}
+
+}  // namespace shearrev::report::detail

@@ -1,0 +1,68 @@
+#pragma once
+/// Internals shared by the section loaders of lib/report (sections.cpp, flow_sections.cpp):
+/// JSON and table access that never throws, and the figure building blocks every loader uses.
+/// Not part of the public API.
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/status.hpp"
+#include "report/report.hpp"
+#include "report/table.hpp"
+
+namespace shearrev::report::detail {
+
+/// Reads and parses a JSON file; errors name the file (and the byte of a syntax error).
+[[nodiscard]] Expected<nlohmann::json> read_json(const std::filesystem::path& path);
+
+/// j[key] as a number; NaN when absent, null or not a number.
+[[nodiscard]] double num(const nlohmann::json& j, std::string_view key);
+/// j[key] as text; "" when absent or not a string.
+[[nodiscard]] std::string str(const nlohmann::json& j, std::string_view key);
+/// j[key] when it is an object, else an empty object.
+[[nodiscard]] const nlohmann::json& obj(const nlohmann::json& j, std::string_view key);
+/// j[key] as a list of strings (non-strings dumped as JSON); empty when absent.
+[[nodiscard]] std::vector<std::string> strings(const nlohmann::json& j, std::string_view key);
+/// j[key] = [{"path", "sha256"}, ...] as (path, hash) pairs.
+[[nodiscard]] std::vector<std::pair<std::string, std::string>> input_list(
+    const nlohmann::json& j, std::string_view key);
+
+/// A required file of a result directory; the error names the directory, the kind of result
+/// and the missing file.
+[[nodiscard]] Status require_file(const std::filesystem::path& dir, const std::string& file,
+                                  const std::string& kind);
+
+/// The columns of `table` as numbers, all at once; the first error.
+[[nodiscard]] Expected<std::vector<std::vector<double>>> columns(
+    const Table& table, const std::vector<std::string>& names);
+
+/// value ± err as y, y - err, y + err vectors (for error bars and bands).
+struct WithErrors {
+  std::vector<double> y, low, high;
+};
+[[nodiscard]] WithErrors with_errors(const std::vector<double>& y, const std::vector<double>& err);
+
+/// A series with error bars or a band.
+[[nodiscard]] Series series_with_errors(std::string name, std::vector<double> x,
+                                        const std::vector<double>& y,
+                                        const std::vector<double>& err, SeriesStyle style,
+                                        ErrorStyle errors, int color = -1);
+
+/// The per-sign curves of an eta_rev.csv-style table (strain,rate_sign,eta_rev,eta_rev_stderr)
+/// as banded series, named `prefix` plus the sign.
+[[nodiscard]] Expected<std::vector<Series>> eta_rev_series(const Table& table,
+                                                           const std::string& prefix,
+                                                           int first_color, bool dashed);
+
+/// The section kinds dispatched by load_results.
+[[nodiscard]] Expected<Section> load_mastercurve(const std::filesystem::path& dir,
+                                                 const nlohmann::json& summary);
+[[nodiscard]] Expected<Section> load_eta0(const std::filesystem::path& dir,
+                                          const nlohmann::json& summary);
+[[nodiscard]] Expected<Section> load_onset(const std::filesystem::path& dir,
+                                           const nlohmann::json& summary);
+
+}  // namespace shearrev::report::detail

@@ -1,0 +1,842 @@
+// Loading result directories into report sections: reversal (top directory and per input),
+// comparison and simulation. The flow results (mastercurve, eta0, onset) are in
+// flow_sections.cpp. Everything here only reads files and arranges their numbers.
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <set>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "core/atomic_file.hpp"
+#include "core/dataset.hpp"
+#include "io/readers.hpp"
+#include "report/report.hpp"
+#include "report/section_util.hpp"
+#include "report/table.hpp"
+
+namespace shearrev::report {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace detail {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+Expected<json> read_json(const fs::path& path) {
+  SHEARREV_ASSIGN_OR_RETURN(std::string bytes, read_file_bytes(path));
+  try {
+    return json::parse(bytes);
+  } catch (const json::parse_error& e) {
+    return make_error(ErrorCode::kParse, "{}: byte {}: not valid JSON; expected a shearrev result",
+                      path.string(), e.byte);
+  }
+}
+
+double num(const json& j, std::string_view key) {
+  if (!j.is_object()) return kNaN;
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_number()) return kNaN;
+  return it->get<double>();
+}
+
+std::string str(const json& j, std::string_view key) {
+  if (!j.is_object()) return "";
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_string()) return "";
+  return it->get<std::string>();
+}
+
+const json& obj(const json& j, std::string_view key) {
+  static const json empty = json::object();
+  if (!j.is_object()) return empty;
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_object()) return empty;
+  return *it;
+}
+
+std::vector<std::string> strings(const json& j, std::string_view key) {
+  std::vector<std::string> out;
+  if (!j.is_object()) return out;
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_array()) return out;
+  for (const auto& v : *it) out.push_back(v.is_string() ? v.get<std::string>() : v.dump());
+  return out;
+}
+
+std::vector<std::pair<std::string, std::string>> input_list(const json& j, std::string_view key) {
+  std::vector<std::pair<std::string, std::string>> out;
+  if (!j.is_object()) return out;
+  const auto it = j.find(key);
+  if (it == j.end() || !it->is_array()) return out;
+  for (const auto& v : *it) {
+    if (v.is_string()) {
+      out.emplace_back(v.get<std::string>(), "");
+    } else if (v.is_object()) {
+      out.emplace_back(str(v, "path"), str(v, "sha256"));
+    }
+  }
+  return out;
+}
+
+Status require_file(const fs::path& dir, const std::string& file, const std::string& kind) {
+  std::error_code ec;
+  if (!fs::is_regular_file(dir / file, ec)) {
+    return make_error(ErrorCode::kNotFound,
+                      "{}: not a complete {} result: {} is missing; expected the files the "
+                      "command writes",
+                      dir.string(), kind, file);
+  }
+  return Status::ok();
+}
+
+Expected<std::vector<std::vector<double>>> columns(const Table& table,
+                                                   const std::vector<std::string>& names) {
+  std::vector<std::vector<double>> out;
+  for (const auto& name : names) {
+    SHEARREV_ASSIGN_OR_RETURN(std::vector<double> c, table.numbers(name));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+WithErrors with_errors(const std::vector<double>& y, const std::vector<double>& err) {
+  WithErrors w{y, y, y};
+  for (std::size_t i = 0; i < y.size(); ++i) {
+    const double e = i < err.size() ? err[i] : kNaN;
+    w.low[i] = y[i] - e;
+    w.high[i] = y[i] + e;
+  }
+  return w;
+}
+
+Series series_with_errors(std::string name, std::vector<double> x, const std::vector<double>& y,
+                          const std::vector<double>& err, SeriesStyle style, ErrorStyle errors,
+                          int color) {
+  WithErrors w = with_errors(y, err);
+  Series s;
+  s.name = std::move(name);
+  s.x = std::move(x);
+  s.y = std::move(w.y);
+  s.y_low = std::move(w.low);
+  s.y_high = std::move(w.high);
+  s.style = style;
+  s.errors = errors;
+  s.color = color;
+  return s;
+}
+
+Expected<std::vector<Series>> eta_rev_series(const Table& table, const std::string& prefix,
+                                             int first_color, bool dashed) {
+  SHEARREV_ASSIGN_OR_RETURN(auto cols,
+                            columns(table, {"strain", "rate_sign", "eta_rev", "eta_rev_stderr"}));
+  std::vector<Series> out;
+  int color = first_color;
+  for (const double sign : {1.0, -1.0}) {
+    std::vector<double> x, y, e;
+    for (std::size_t i = 0; i < cols[0].size(); ++i) {
+      if (cols[1][i] != sign) continue;
+      x.push_back(cols[0][i]);
+      y.push_back(cols[2][i]);
+      e.push_back(cols[3][i]);
+    }
+    if (x.empty()) continue;
+    Series s = series_with_errors(
+        prefix + (sign > 0 ? ", to positive rate" : ", to negative rate"), std::move(x), y, e,
+        SeriesStyle::kLine, ErrorStyle::kBand, color++);
+    s.dashed = dashed;
+    out.push_back(std::move(s));
+  }
+  if (out.empty()) {
+    return make_error(ErrorCode::kParse, "{}: no row with rate_sign +1 or -1; expected a curve",
+                      table.path);
+  }
+  return out;
+}
+
+}  // namespace detail
+
+namespace {
+using namespace detail;
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+const std::vector<std::string>& known_schemas() {
+  static const std::vector<std::string> schemas = {
+      "shearrev.reversal.v1", "shearrev.mastercurve.v1", "shearrev.eta0.v1",
+      "shearrev.onset.v1",    "shearrev.simulation.v1",  "shearrev.comparison.v1"};
+  return schemas;
+}
+
+Status check_schema(const fs::path& file, const json& j) {
+  if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string()) {
+    return make_error(ErrorCode::kUnsupported,
+                      "{}: no \"schema\" key; expected a shearrev result (one of {})",
+                      file.string(), fmt::join(known_schemas(), ", "));
+  }
+  const std::string schema = j["schema"].get<std::string>();
+  for (const auto& k : known_schemas()) {
+    if (schema == k) return Status::ok();
+  }
+  // Same result kind, other version: say so plainly.
+  const std::size_t dot = schema.rfind(".v");
+  const std::string base = dot == std::string::npos ? schema : schema.substr(0, dot);
+  for (const auto& k : known_schemas()) {
+    if (k.substr(0, k.rfind(".v")) == base) {
+      return make_error(ErrorCode::kUnsupported,
+                        "{}: schema '{}' is a version this shearrev does not read; expected '{}' "
+                        "(re-run the command that wrote it with this version)",
+                        file.string(), schema, k);
+    }
+  }
+  return make_error(ErrorCode::kUnsupported, "{}: schema '{}' is unknown; expected one of {}",
+                    file.string(), schema, fmt::join(known_schemas(), ", "));
+}
+
+std::string rate_text(double rate) { return fmt::format("{:.4g} 1/s", std::abs(rate)); }
+
+// --- reversal, one input ---------------------------------------------------------------------
+
+FigureEntry eta_rev_figure(const std::string& stem, const json& summary,
+                           std::vector<Series> curves) {
+  const json& s = obj(summary, "summary");
+  const json& options = obj(obj(summary, "provenance"), "options");
+  double hydro_min = 0.01, hydro_max = 0.2;
+  if (options.contains("hydro_window_strain") && options["hydro_window_strain"].is_array() &&
+      options["hydro_window_strain"].size() == 2 && options["hydro_window_strain"][0].is_number() &&
+      options["hydro_window_strain"][1].is_number()) {
+    hydro_min = options["hydro_window_strain"][0].get<double>();
+    hydro_max = options["hydro_window_strain"][1].get<double>();
+  }
+  const double steady_fraction = std::isfinite(num(options, "steady_fraction"))
+                                     ? num(options, "steady_fraction")
+                                     : 0.1;
+  // The windows as the read-off used them: the latest window start and the shortest leg over
+  // the reversals (so the shaded windows are inside every reversal's windows).
+  double window_start = hydro_min;
+  double leg_strain = std::numeric_limits<double>::infinity();
+  if (summary.contains("reversals") && summary["reversals"].is_array()) {
+    for (const auto& r : summary["reversals"]) {
+      const double w = num(r, "window_start_strain");
+      if (std::isfinite(w)) window_start = std::max(window_start, w);
+      const double l = num(r, "leg_strain");
+      if (std::isfinite(l)) leg_strain = std::min(leg_strain, l);
+    }
+  }
+  FigureEntry f;
+  f.name = "eta_rev";
+  f.spec.title = fmt::format("η_{{rev}}(γ) after reversal: {}, γ̇ = {}", stem,
+                             rate_text(num(s, "shear_rate_1_per_s")));
+  f.spec.x = {.label = "strain since reversal γ (–)", .log = true};
+  Panel p;
+  p.y = {.label = "relative viscosity η_{rev} (–)"};
+  p.series = std::move(curves);
+  p.legend_position = LegendPosition::kBottomRight;
+  p.spans.push_back(Span{.x_min = window_start, .x_max = hydro_max, .label = "η_{H} window", .color = 0});
+  if (std::isfinite(leg_strain)) {
+    p.spans.push_back(Span{.x_min = (1.0 - steady_fraction) * leg_strain,
+                           .x_max = leg_strain,
+                           .label = "η_{∞} window",
+                           .color = 2});
+  }
+  const double eta_H = num(s, "eta_H"), eta_inf = num(s, "eta_inf");
+  p.markers.push_back(Marker{.at = eta_H,
+                             .label = "η_{H} = " + format_uncertain(eta_H, num(s, "eta_H_stderr")),
+                             .horizontal = true});
+  p.markers.push_back(
+      Marker{.at = eta_inf,
+             .label = "η_{∞} = " + format_uncertain(eta_inf, num(s, "eta_inf_stderr")),
+             .horizontal = true});
+  if (std::isfinite(leg_strain) && leg_strain > hydro_max) {
+    p.brackets.push_back(
+        Bracket{.x = std::sqrt(hydro_max * (1.0 - steady_fraction) * leg_strain),
+                .y_low = eta_H,
+                .y_high = eta_inf,
+                .label = "η_{C} = " + format_uncertain(num(s, "eta_C"), num(s, "eta_C_stderr"))});
+  }
+  f.spec.panels.push_back(std::move(p));
+  f.spec.caption = fmt::format("{} reversal(s); band: ± standard error of the binned mean",
+                               format_number(num(s, "n_reversals")));
+  f.caption = fmt::format(
+      "η_{{rev}}(γ) of {} (eta_rev.csv) on log strain with the η_{{H}} window [{:.3g}, {:.3g}] and the "
+      "η_{{∞}} window (last {:.0f} % of the leg) shaded, η_{{H}} and η_{{∞}} marked and η_{{C}} = η_{{∞}} − η_{{H}} "
+      "bracketed; bands are ± one standard error.",
+      stem, window_start, hydro_max, 100.0 * steady_fraction);
+  return f;
+}
+
+// The calibrated sigma(t), gamma(t) around the first reversal, masked samples highlighted.
+Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem, const json& summary,
+                                   std::vector<std::string>& notes) {
+  SHEARREV_ASSIGN_OR_RETURN(Dataset d, io::read_any(h5));
+  if (d.blocks.empty()) {
+    return make_error(ErrorCode::kNotFound, "{}: no data block; expected the calibrated trace",
+                      h5.string());
+  }
+  const Block& b = d.blocks.front();
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* stress, require_channel(b, "stress_Pa", h5.string()));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* strain, require_channel(b, "strain", h5.string()));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<double> t, sample_times(b, *stress, h5.string()));
+  const Channel* masked = b.find_channel("masked");
+  if (masked == nullptr) {
+    notes.push_back(h5.string() +
+                    " has no 'masked' channel (written by an older shearrev): the trace figure "
+                    "shows no masked samples");
+  }
+  if (t.size() != strain->samples.size() || t.size() != stress->samples.size() ||
+      (masked != nullptr && masked->samples.size() != t.size())) {
+    return make_error(ErrorCode::kCorrupt, "{}: channels of different lengths; expected one trace",
+                      h5.string());
+  }
+  if (!summary.contains("reversals") || !summary["reversals"].is_array() ||
+      summary["reversals"].empty()) {
+    return make_error(ErrorCode::kNotFound, "{}: no reversal listed; expected at least one",
+                      (h5.parent_path() / "summary.json").string());
+  }
+  const json& first = summary["reversals"][0];
+  const double t_rev = num(first, "time_s");
+  const std::size_t n = t.size();
+  const std::size_t rev = static_cast<std::size_t>(
+      std::lower_bound(t.begin(), t.end(), t_rev) - t.begin());
+  if (!std::isfinite(t_rev) || rev >= n) {
+    return make_error(ErrorCode::kNotFound,
+                      "{}: reversal time {} s is outside the trace ({} .. {} s)", h5.string(),
+                      t_rev, t.front(), t.back());
+  }
+  const double dt = n > 1 ? (t.back() - t.front()) / static_cast<double>(n - 1) : 1.0;
+  // Extent of the masking around the reversal: the run of masked samples through the reversal
+  // sample (gaps of up to kGap unmasked samples bridged), not isolated masked samples further on.
+  constexpr std::size_t kGap = 3;
+  double masked_extent = 0.0;
+  if (masked != nullptr) {
+    for (std::size_t i = rev, gap = 0; i < n && gap <= kGap; ++i) {
+      if (masked->samples[i] != 0.0) {
+        masked_extent = std::max(masked_extent, t[i] - t_rev);
+        gap = 0;
+      } else {
+        ++gap;
+      }
+    }
+    for (std::size_t i = rev, gap = 0; i-- > 0 && gap <= kGap;) {
+      if (masked->samples[i] != 0.0) {
+        masked_extent = std::max(masked_extent, t_rev - t[i]);
+        gap = 0;
+      } else {
+        ++gap;
+      }
+    }
+  }
+  const double after = std::max(8.0 * masked_extent, 60.0 * dt);
+  const double before = 0.5 * after;
+  FigureEntry f;
+  f.name = "trace";
+  Series s_line{.name = "calibrated stress", .style = SeriesStyle::kLine, .color = 0};
+  Series g_line{.name = "calibrated strain", .style = SeriesStyle::kLine, .color = 0};
+  Series s_mask{.name = "masked samples", .style = SeriesStyle::kPoints, .color = 3};
+  Series g_mask{.name = "masked samples", .style = SeriesStyle::kPoints, .color = 3};
+  std::size_t shown = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (t[i] < t_rev - before || t[i] > t_rev + after) continue;
+    ++shown;
+  }
+  const std::size_t stride = std::max<std::size_t>(1, shown / 4000 + 1);
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (t[i] < t_rev - before || t[i] > t_rev + after) continue;
+    const double x = t[i] - t_rev;
+    const bool is_masked = masked != nullptr && masked->samples[i] != 0.0;
+    if (is_masked) {
+      s_mask.x.push_back(x);
+      s_mask.y.push_back(stress->samples[i]);
+      g_mask.x.push_back(x);
+      g_mask.y.push_back(strain->samples[i]);
+    }
+    if (k++ % stride == 0 || is_masked) {
+      s_line.x.push_back(x);
+      s_line.y.push_back(stress->samples[i]);
+      g_line.x.push_back(x);
+      g_line.y.push_back(strain->samples[i]);
+    }
+  }
+  f.spec.title = fmt::format("calibrated trace around reversal 1 of {} (t_{{rev}} = {:.6g} s)", stem,
+                             t_rev);
+  f.spec.x = {.label = "time since reversal t − t_{rev} (s)"};
+  Panel sp;
+  sp.y = {.label = "stress σ (Pa)"};
+  sp.legend_position = LegendPosition::kTopRight;
+  sp.series.push_back(std::move(s_line));
+  if (!s_mask.x.empty()) sp.series.push_back(std::move(s_mask));
+  sp.markers.push_back(Marker{.at = 0.0, .label = "reversal"});
+  Panel gp;
+  gp.y = {.label = "strain γ (–)"};
+  gp.series.push_back(std::move(g_line));
+  if (!g_mask.x.empty()) gp.series.push_back(std::move(g_mask));
+  gp.markers.push_back(Marker{.at = 0.0});
+  gp.legend = false;
+  f.spec.panels.push_back(std::move(sp));
+  f.spec.panels.push_back(std::move(gp));
+  f.spec.caption = stride > 1 ? fmt::format("every {}th sample drawn (all masked ones)", stride)
+                              : std::string("every sample drawn");
+  f.caption = fmt::format(
+      "Calibrated stress and strain (calibrated.h5) from {:.3g} s before to {:.3g} s after the "
+      "first reversal; red: samples the read-off masked (motor transition, transducer lag, the "
+      "reversal sample).",
+      before, after);
+  return f;
+}
+
+Expected<Section> load_reversal_input(const fs::path& dir, const json& summary) {
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, "eta_rev.csv", "shearrev reversal"));
+  Section sec;
+  sec.dir = dir;
+  sec.kind = "shearrev.reversal.v1";
+  const std::string stem = dir.filename().string();
+  sec.title = "Reversal read-off: " + stem;
+  SHEARREV_ASSIGN_OR_RETURN(Table curve, read_table(dir / "eta_rev.csv"));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> curves, eta_rev_series(curve, "η_{rev}", 0, false));
+  sec.figures.push_back(eta_rev_figure(stem, summary, std::move(curves)));
+  std::error_code ec;
+  if (fs::is_regular_file(dir / "calibrated.h5", ec)) {
+    SHEARREV_ASSIGN_OR_RETURN(FigureEntry trace,
+                              trace_figure(dir / "calibrated.h5", stem, summary, sec.notes));
+    sec.figures.push_back(std::move(trace));
+  } else {
+    sec.notes.push_back("no calibrated.h5: the calibrated-trace figure is skipped");
+  }
+  const json& s = obj(summary, "summary");
+  TableView t{.caption = "Result (mean over reversals ± standard error; η relative to η_{0})",
+              .header = {"quantity", "value"}};
+  t.rows = {{"shear rate |γ̇| (1/s)", format_number(num(s, "shear_rate_1_per_s"))},
+            {"reversals", format_number(num(s, "n_reversals"))},
+            {"η_{H} (–)", format_uncertain(num(s, "eta_H"), num(s, "eta_H_stderr"))},
+            {"η_{∞} (–)", format_uncertain(num(s, "eta_inf"), num(s, "eta_inf_stderr"))},
+            {"η_{C} (–)", format_uncertain(num(s, "eta_C"), num(s, "eta_C_stderr"))},
+            {"η_{0} (Pa s)", format_number(num(summary, "eta0_Pa_s")) + " (" +
+                              str(summary, "eta0_source") + ")"},
+            {"temperature (°C)", format_number(num(summary, "temperature_C"))}};
+  sec.tables.push_back(std::move(t));
+  TableView per{.caption = "Per reversal",
+                .header = {"#", "t (s)", "γ̇ (1/s)", "η_{H}", "η_{∞}", "η_{C}", "window start γ",
+                           "leg strain", "masked samples"}};
+  if (summary.contains("reversals") && summary["reversals"].is_array()) {
+    for (const auto& r : summary["reversals"]) {
+      per.rows.push_back({format_number(num(r, "index")), fmt::format("{:.6g}", num(r, "time_s")),
+                          format_number(num(r, "shear_rate_1_per_s")),
+                          format_uncertain(num(r, "eta_H"), num(r, "eta_H_stderr")),
+                          format_uncertain(num(r, "eta_inf"), num(r, "eta_inf_stderr")),
+                          format_uncertain(num(r, "eta_C"), num(r, "eta_C_stderr")),
+                          format_number(num(r, "window_start_strain")),
+                          format_number(num(r, "leg_strain")),
+                          format_number(num(obj(r, "diagnostics"), "masked_samples"))});
+    }
+  }
+  sec.tables.push_back(std::move(per));
+  sec.warnings = strings(summary, "warnings");
+  sec.inputs = input_list(summary, "inputs");
+  sec.provenance = obj(summary, "provenance");
+  sec.provenance["calibration"] = obj(summary, "calibration");
+  sec.provenance["eta0_source"] = str(summary, "eta0_source");
+  return sec;
+}
+
+// --- reversal, top directory (rates.csv) -----------------------------------------------------
+
+Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
+  SHEARREV_ASSIGN_OR_RETURN(Table rates, read_table(dir / "rates.csv"));
+  SHEARREV_ASSIGN_OR_RETURN(
+      auto c, columns(rates, {"shear_rate_1_per_s", "eta_inf", "eta_inf_stderr", "eta_H",
+                              "eta_H_stderr", "eta_C", "eta_C_stderr", "n_reversals",
+                              "temperature_C", "eta0_Pa_s"}));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<std::string> input, rates.text("input"));
+  if (rates.rows.empty()) {
+    return make_error(ErrorCode::kNotFound, "{}: no row; expected one row per input",
+                      (dir / "rates.csv").string());
+  }
+  std::vector<Section> out;
+  Section top;
+  top.dir = dir;
+  top.kind = "reversal rates";
+  top.title = "Reversal components against rate: " + dir.filename().string();
+  FigureEntry f;
+  f.name = "components";
+  f.spec.title = "η_{∞}, η_{H} and η_{C} against shear rate";
+  f.spec.x = {.label = "shear rate |γ̇| (1/s)", .log = true};
+  Panel p;
+  p.legend_position = LegendPosition::kOutside;
+  p.y = {.label = "relative viscosity (–)"};
+  p.series.push_back(series_with_errors("η_{∞} (steady)", c[0], c[1], c[2], SeriesStyle::kLinePoints,
+                                        ErrorStyle::kBars, 0));
+  p.series.push_back(series_with_errors("η_{H} (hydrodynamic)", c[0], c[3], c[4],
+                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 1));
+  p.series.push_back(series_with_errors("η_{C} (contact)", c[0], c[5], c[6],
+                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 2));
+  f.spec.panels.push_back(std::move(p));
+  f.spec.caption = "error bars: ± standard error over reversals";
+  f.caption = "η_{∞}, η_{H} and η_{C} of every input (rates.csv) against its shear rate, with ± one "
+              "standard error.";
+  top.figures.push_back(std::move(f));
+  TableView t{.caption = "rates.csv (η relative to η_{0}; ± standard error over reversals)",
+              .header = {"input", "T (°C)", "η_{0} (Pa s)", "|γ̇| (1/s)", "reversals", "η_{∞}", "η_{H}",
+                         "η_{C}"}};
+  for (std::size_t i = 0; i < rates.rows.size(); ++i) {
+    t.rows.push_back({input[i], format_number(c[8][i]), format_number(c[9][i]),
+                      format_number(c[0][i]), format_number(c[7][i]),
+                      format_uncertain(c[1][i], c[2][i]), format_uncertain(c[3][i], c[4][i]),
+                      format_uncertain(c[5][i], c[6][i])});
+  }
+  top.tables.push_back(std::move(t));
+
+  // The per-input directories DIR/<stem>/ beside rates.csv, and an overlay of their curves.
+  FigureEntry overlay;
+  overlay.name = "eta_rev_all";
+  overlay.spec.title = "η_{rev}(γ) at every rate";
+  overlay.spec.x = {.label = "strain since reversal γ (–)", .log = true};
+  Panel op;
+  op.legend_position = LegendPosition::kOutside;
+  op.y = {.label = "relative viscosity η_{rev} (–)"};
+  for (std::size_t i = 0; i < input.size(); ++i) {
+    const fs::path sub = dir / fs::path(input[i]).stem();
+    std::error_code ec;
+    if (!fs::is_regular_file(sub / "summary.json", ec)) {
+      top.notes.push_back(fmt::format("{}: no {} beside rates.csv; its own section is skipped",
+                                      input[i], (sub / "summary.json").string()));
+      continue;
+    }
+    SHEARREV_ASSIGN_OR_RETURN(json summary, read_json(sub / "summary.json"));
+    SHEARREV_RETURN_IF_ERROR(check_schema(sub / "summary.json", summary));
+    if (str(summary, "schema") != "shearrev.reversal.v1") {
+      return make_error(ErrorCode::kUnsupported,
+                        "{}: schema '{}' beside rates.csv; expected shearrev.reversal.v1",
+                        (sub / "summary.json").string(), str(summary, "schema"));
+    }
+    SHEARREV_ASSIGN_OR_RETURN(Section s, load_reversal_input(sub, summary));
+    SHEARREV_ASSIGN_OR_RETURN(Table curve, read_table(sub / "eta_rev.csv"));
+    SHEARREV_ASSIGN_OR_RETURN(
+        std::vector<Series> curves,
+        eta_rev_series(curve, fmt::format("γ̇ = {}", rate_text(c[0][i])), static_cast<int>(i), false));
+    for (std::size_t k = 0; k < curves.size(); ++k) {
+      curves[k].color = static_cast<int>(i);
+      curves[k].dashed = k > 0;
+      op.series.push_back(std::move(curves[k]));
+    }
+    top.inputs.insert(top.inputs.end(), s.inputs.begin(), s.inputs.end());
+    out.push_back(std::move(s));
+  }
+  if (out.size() >= 2) {
+    overlay.spec.panels.push_back(std::move(op));
+    overlay.spec.caption = "dashed: reversals to negative rate; bands: ± standard error";
+    overlay.caption = "η_{rev}(γ) of every input (their eta_rev.csv) on one log-strain axis.";
+    top.figures.push_back(std::move(overlay));
+  }
+  top.provenance = {{"table", (dir / "rates.csv").string()},
+                    {"note", "each input's profile, options and version are in its own section"}};
+  out.insert(out.begin(), std::move(top));
+  return out;
+}
+
+// --- comparison --------------------------------------------------------------------------------
+
+Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
+  for (const char* file : {"comparison.csv", "eta_rev_experiment.csv", "eta_rev_simulation.csv"}) {
+    SHEARREV_RETURN_IF_ERROR(require_file(dir, file, "shearrev compare"));
+  }
+  Section sec;
+  sec.dir = dir;
+  sec.kind = "shearrev.comparison.v1";
+  sec.title = "Simulation against experiment: " + dir.filename().string();
+  SHEARREV_ASSIGN_OR_RETURN(Table exp_curve, read_table(dir / "eta_rev_experiment.csv"));
+  SHEARREV_ASSIGN_OR_RETURN(Table sim_curve, read_table(dir / "eta_rev_simulation.csv"));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> e, eta_rev_series(exp_curve, "experiment", 0, false));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> s, eta_rev_series(sim_curve, "simulation", 3, true));
+  FigureEntry g;
+  g.name = "eta_rev_sim_vs_exp";
+  g.spec.title = "simulated and measured η_{rev}(γ)";
+  g.spec.x = {.label = "strain since reversal γ (–)", .log = true};
+  Panel gp;
+  gp.legend_position = LegendPosition::kBottomRight;
+  gp.y = {.label = "relative viscosity η_{rev} (–)"};
+  for (auto& x : e) gp.series.push_back(std::move(x));
+  for (auto& x : s) gp.series.push_back(std::move(x));
+  g.spec.panels.push_back(std::move(gp));
+  g.spec.caption = "solid: experiment; dashed: simulation; bands: ± standard error";
+  g.caption = "η_{rev}(γ) of the experiment (eta_rev_experiment.csv) and of the simulation's "
+              "virtual DAQ file read off the same way (eta_rev_simulation.csv).";
+  sec.figures.push_back(std::move(g));
+
+  SHEARREV_ASSIGN_OR_RETURN(Table rows, read_table(dir / "comparison.csv"));
+  const std::vector<std::string> names = {
+      "shear_rate_1_per_s", "stress_Pa",        "stress_reduced",   "exp_eta_H",
+      "exp_eta_H_stderr",   "exp_eta_inf",      "exp_eta_inf_stderr", "exp_eta_C",
+      "exp_eta_C_stderr",   "sim_eta_H",        "sim_eta_H_stderr", "sim_eta_inf",
+      "sim_eta_inf_stderr", "sim_eta_C",        "sim_eta_C_stderr", "diff_eta_H",
+      "diff_eta_H_stderr",  "diff_eta_inf",     "diff_eta_inf_stderr", "diff_eta_C",
+      "diff_eta_C_stderr"};
+  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(rows, names));
+  FigureEntry h;
+  h.name = "components_sim_vs_exp";
+  h.spec.title = "η_{H}, η_{∞}, η_{C}: experiment and simulation against rate";
+  h.spec.x = {.label = "shear rate |γ̇| (1/s)", .log = true};
+  Panel hp;
+  hp.legend_position = LegendPosition::kOutside;
+  hp.y = {.label = "relative viscosity (–)"};
+  const char* labels[] = {"η_{H}", "η_{∞}", "η_{C}"};
+  for (int q = 0; q < 3; ++q) {
+    const std::size_t ei = 3 + 2 * static_cast<std::size_t>(q), si = 9 + 2 * static_cast<std::size_t>(q);
+    hp.series.push_back(series_with_errors(std::string(labels[q]) + " experiment", c[0], c[ei],
+                                           c[ei + 1], SeriesStyle::kLinePoints, ErrorStyle::kBars,
+                                           q));
+    Series sim = series_with_errors(std::string(labels[q]) + " simulation", c[0], c[si], c[si + 1],
+                                    SeriesStyle::kLinePoints, ErrorStyle::kBars, q);
+    sim.dashed = true;
+    hp.series.push_back(std::move(sim));
+  }
+  h.spec.panels.push_back(std::move(hp));
+  h.spec.caption = "solid: experiment; dashed: simulation; error bars: ± standard error";
+  h.caption = "The read-off components of both sides per rate (comparison.csv).";
+  sec.figures.push_back(std::move(h));
+
+  TableView t{.caption = "comparison.csv (difference = simulation − experiment; ± standard error)",
+              .header = {"|γ̇| (1/s)", "σ (Pa)", "σ reduced", "η_{H} exp", "η_{H} sim", "Δη_{H}",
+                         "η_{∞} exp", "η_{∞} sim", "Δη_{∞}", "η_{C} exp", "η_{C} sim", "Δη_{C}"}};
+  for (std::size_t i = 0; i < rows.rows.size(); ++i) {
+    t.rows.push_back({format_number(c[0][i]), format_number(c[1][i]), format_number(c[2][i]),
+                      format_uncertain(c[3][i], c[4][i]), format_uncertain(c[9][i], c[10][i]),
+                      format_uncertain(c[15][i], c[16][i]), format_uncertain(c[5][i], c[6][i]),
+                      format_uncertain(c[11][i], c[12][i]), format_uncertain(c[17][i], c[18][i]),
+                      format_uncertain(c[7][i], c[8][i]), format_uncertain(c[13][i], c[14][i]),
+                      format_uncertain(c[19][i], c[20][i])});
+  }
+  sec.tables.push_back(std::move(t));
+  const json& scale = obj(cmp, "stress_scale");
+  TableView st{.caption = "Stress scale mapping the experiment onto the simulation",
+               .header = {"quantity", "value"}};
+  st.rows = {{"σ0 (Pa)", format_uncertain(num(scale, "sigma0_Pa"), num(scale, "sigma0_Pa_stderr"))},
+             {"critical load F_{CL} (N)", format_number(num(scale, "critical_load_N"))},
+             {"particle radius a (m)", format_number(num(scale, "radius_m"))},
+             {"source", str(scale, "source")}};
+  sec.tables.push_back(std::move(st));
+  sec.warnings = strings(cmp, "warnings");
+  const json& experiment = obj(cmp, "experiment");
+  const json& simulation = obj(cmp, "simulation");
+  sec.inputs.emplace_back("experiment: " + str(experiment, "path"), str(experiment, "sha256"));
+  sec.inputs.emplace_back("simulation: " + str(simulation, "path"), str(simulation, "sha256"));
+  sec.provenance = obj(cmp, "provenance");
+  sec.provenance["tool_version"] = str(cmp, "tool_version");
+  return sec;
+}
+
+// --- simulation ----------------------------------------------------------------------------------
+
+// The imposed reduced shear rate of a simulation, as its effective options record it.
+double simulation_rate(const json& summary) {
+  const json& options = obj(obj(summary, "provenance"), "options");
+  for (const json* o : {&obj(options, "protocol"), &options}) {
+    const double v = num(*o, "shear_rate");
+    if (std::isfinite(v)) return v;
+  }
+  return kNaN;
+}
+
+Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
+  Section sec;
+  sec.dir = dir;
+  sec.kind = "shearrev.simulation.v1";
+  sec.title = "Simulation: " + dir.filename().string();
+  const json& rev = obj(summary, "reversal");
+  const json& readoff = obj(rev, "readoff");
+  const json& direct = obj(rev, "direct");
+  if (!rev.empty()) {
+    TableView t{.caption = "Reversal: read-off (lib/reversal on virtual_daq.csv) and direct split",
+                .header = {"quantity", "read-off", "direct (by force type)"}};
+    t.rows = {
+        {"η_{H} / hydrodynamic after reversal",
+         format_uncertain(num(readoff, "eta_H"), num(readoff, "eta_H_stderr")),
+         format_uncertain(num(direct, "eta_hydro_after"), num(direct, "eta_hydro_after_stderr"))},
+        {"η_{C} / contact before reversal",
+         format_uncertain(num(readoff, "eta_C"), num(readoff, "eta_C_stderr")),
+         format_uncertain(num(direct, "eta_contact_before"),
+                          num(direct, "eta_contact_before_stderr"))},
+        {"η_{∞}", format_uncertain(num(readoff, "eta_inf"), num(readoff, "eta_inf_stderr")), "–"},
+        {"hydrodynamic before reversal", "–", format_number(num(direct, "eta_hydro_before"))},
+        {"contact after reversal", "–", format_number(num(direct, "eta_contact_after"))},
+        {"repulsion before / after", "–",
+         format_number(num(direct, "eta_repulsion_before")) + " / " +
+             format_number(num(direct, "eta_repulsion_after"))}};
+    sec.tables.push_back(std::move(t));
+    if (readoff.empty()) {
+      sec.notes.push_back("the read-off failed: " + str(rev, "readoff_error"));
+    }
+  }
+  if (summary.contains("steady") && summary["steady"].is_array() && !summary["steady"].empty()) {
+    TableView t{.caption = "Steady states (reduced units)",
+                .header = {"shear rate", "stress", "η_{r}", "η_{hydro}", "η_{contact}", "η_{repulsion}"}};
+    std::vector<double> rate, eta, err;
+    for (const auto& s : summary["steady"]) {
+      t.rows.push_back({format_number(num(s, "shear_rate")), format_number(num(s, "stress_reduced")),
+                        format_uncertain(num(s, "eta_r"), num(s, "eta_r_stderr")),
+                        format_number(num(s, "eta_hydro")), format_number(num(s, "eta_contact")),
+                        format_number(num(s, "eta_repulsion"))});
+      rate.push_back(num(s, "stress_reduced"));
+      eta.push_back(num(s, "eta_r"));
+      err.push_back(num(s, "eta_r_stderr"));
+    }
+    sec.tables.push_back(std::move(t));
+    if (rate.size() >= 2) {
+      FigureEntry f;
+      f.name = "flow_curve";
+      f.spec.title = "simulated flow curve";
+      f.spec.x = {.label = "reduced stress σ/σ0 (–)", .log = true};
+      Panel p;
+      p.y = {.label = "relative viscosity η_{r} (–)", .log = true};
+      p.series.push_back(series_with_errors("η_{r}", rate, eta, err, SeriesStyle::kLinePoints,
+                                            ErrorStyle::kBars, 0));
+      p.legend = false;
+      f.spec.panels.push_back(std::move(p));
+      f.caption = "Steady relative viscosity against reduced stress (summary.json steady[]).";
+      sec.figures.push_back(std::move(f));
+    }
+  }
+  const json& run = obj(summary, "run");
+  TableView r{.caption = "Run", .header = {"quantity", "value"}};
+  r.rows = {{"particles", format_number(num(run, "n_particles"))},
+            {"strain travelled", format_number(num(run, "strain"))},
+            {"steps", format_number(num(run, "steps"))},
+            {"wall time (s)", format_number(num(run, "wall_s"))},
+            {"imposed reduced shear rate", format_number(simulation_rate(summary))}};
+  sec.tables.push_back(std::move(r));
+  sec.warnings = strings(summary, "warnings");
+  const json& prov = obj(summary, "provenance");
+  sec.inputs.emplace_back(str(prov, "config"), str(prov, "config_sha256"));
+  sec.provenance = prov;
+  sec.provenance["virtual_daq"] = obj(summary, "virtual_daq");
+  return sec;
+}
+
+// Fig. 3(c) of the seed across simulation directories: read-off against direct components.
+std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, json>>& sims) {
+  std::vector<double> rate, rH, rHe, rC, rCe, dH, dHe, dC, dCe;
+  for (const auto& [dir, summary] : sims) {
+    const json& rev = obj(summary, "reversal");
+    if (rev.empty()) continue;
+    const json& ro = obj(rev, "readoff");
+    const json& d = obj(rev, "direct");
+    rate.push_back(simulation_rate(summary));
+    rH.push_back(num(ro, "eta_H"));
+    rHe.push_back(num(ro, "eta_H_stderr"));
+    rC.push_back(num(ro, "eta_C"));
+    rCe.push_back(num(ro, "eta_C_stderr"));
+    dH.push_back(num(d, "eta_hydro_after"));
+    dHe.push_back(num(d, "eta_hydro_after_stderr"));
+    dC.push_back(num(d, "eta_contact_before"));
+    dCe.push_back(num(d, "eta_contact_before_stderr"));
+  }
+  if (rate.empty()) return std::nullopt;
+  Section sec;
+  sec.kind = "simulation read-off vs direct";
+  sec.title = fmt::format("Simulated read-off against direct components ({} run(s))", rate.size());
+  FigureEntry f;
+  f.name = "readoff_vs_direct";
+  f.spec.title = "read-off and direct simulated components against rate";
+  f.spec.x = {.label = "reduced shear rate γ̇/γ̇_{0} (–)", .log = true};
+  Panel p;
+  p.legend_position = LegendPosition::kOutside;
+  p.y = {.label = "relative viscosity (–)"};
+  p.series.push_back(series_with_errors("η_{H} read-off", rate, rH, rHe, SeriesStyle::kPoints,
+                                        ErrorStyle::kBars, 0));
+  Series dh = series_with_errors("hydrodynamic after reversal (direct)", rate, dH, dHe,
+                                 SeriesStyle::kLinePoints, ErrorStyle::kBars, 0);
+  dh.dashed = true;
+  p.series.push_back(std::move(dh));
+  p.series.push_back(series_with_errors("η_{C} read-off", rate, rC, rCe, SeriesStyle::kPoints,
+                                        ErrorStyle::kBars, 3));
+  Series dc = series_with_errors("contact before reversal (direct)", rate, dC, dCe,
+                                 SeriesStyle::kLinePoints, ErrorStyle::kBars, 3);
+  dc.dashed = true;
+  p.series.push_back(std::move(dc));
+  f.spec.panels.push_back(std::move(p));
+  f.spec.caption = "points: read-off of the virtual DAQ file; dashed: direct split by force type";
+  f.caption = "The seed's Fig. 3(c): η_{H} and η_{C} read off each simulation's virtual DAQ trace "
+              "against the hydrodynamic and contact stresses the simulator splits directly.";
+  sec.figures.push_back(std::move(f));
+  TableView t{.caption = "Per run", .header = {"run", "rate", "η_{H} read-off", "hydro after",
+                                               "η_{C} read-off", "contact before"}};
+  std::size_t k = 0;
+  for (const auto& [dir, summary] : sims) {
+    if (obj(summary, "reversal").empty()) continue;
+    t.rows.push_back({dir.string(), format_number(rate[k]), format_uncertain(rH[k], rHe[k]),
+                      format_uncertain(dH[k], dHe[k]), format_uncertain(rC[k], rCe[k]),
+                      format_uncertain(dC[k], dCe[k])});
+    ++k;
+  }
+  sec.tables.push_back(std::move(t));
+  sec.provenance = {{"note", "each run's provenance is in its own section"}};
+  return sec;
+}
+
+}  // namespace
+
+Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
+  if (dirs.empty()) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "no result directory given; expected at least one");
+  }
+  std::vector<Section> out;
+  std::vector<std::pair<fs::path, json>> sims;
+  for (const fs::path& dir : dirs) {
+    std::error_code ec;
+    if (!fs::is_directory(dir, ec)) {
+      return make_error(ErrorCode::kNotFound, "{}: not a directory; expected a result directory",
+                        dir.string());
+    }
+    std::optional<fs::path> json_file;
+    for (const char* name : {"comparison.json", "summary.json"}) {
+      if (fs::is_regular_file(dir / name, ec)) {
+        json_file = dir / name;
+        break;
+      }
+    }
+    if (!json_file) {
+      if (fs::is_regular_file(dir / "rates.csv", ec)) {
+        SHEARREV_ASSIGN_OR_RETURN(std::vector<Section> secs, load_reversal_top(dir));
+        for (auto& s : secs) out.push_back(std::move(s));
+        continue;
+      }
+      return make_error(ErrorCode::kNotFound,
+                        "{}: not a shearrev result directory: no summary.json, comparison.json or "
+                        "rates.csv in it",
+                        dir.string());
+    }
+    SHEARREV_ASSIGN_OR_RETURN(json j, read_json(*json_file));
+    SHEARREV_RETURN_IF_ERROR(check_schema(*json_file, j));
+    const std::string schema = str(j, "schema");
+    if (json_file->filename() == "comparison.json" && schema != "shearrev.comparison.v1") {
+      return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected shearrev.comparison.v1",
+                        json_file->string(), schema);
+    }
+    Expected<Section> sec = make_error(ErrorCode::kUnsupported, "unreachable");
+    if (schema == "shearrev.reversal.v1") {
+      sec = load_reversal_input(dir, j);
+    } else if (schema == "shearrev.comparison.v1") {
+      sec = load_comparison(dir, j);
+    } else if (schema == "shearrev.simulation.v1") {
+      sec = load_simulation(dir, j);
+      sims.emplace_back(dir, j);
+    } else if (schema == "shearrev.mastercurve.v1") {
+      sec = load_mastercurve(dir, j);
+    } else if (schema == "shearrev.eta0.v1") {
+      sec = load_eta0(dir, j);
+    } else if (schema == "shearrev.onset.v1") {
+      sec = load_onset(dir, j);
+    }
+    if (!sec) return sec.error();
+    out.push_back(std::move(*sec));
+  }
+  if (auto group = simulation_group(sims)) out.push_back(std::move(*group));
+  return out;
+}
+
+}  // namespace shearrev::report

@@ -1,0 +1,149 @@
+#include "report/table.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <limits>
+
+#include "core/atomic_file.hpp"
+
+namespace shearrev::report {
+
+namespace {
+
+// Splits one CSV record starting at `pos`; advances `pos` past its line end. `line` counts
+// physical lines (a quoted field may span several).
+Expected<std::vector<std::string>> split_record(std::string_view bytes, std::size_t& pos,
+                                                std::size_t& line, const std::string& path) {
+  std::vector<std::string> cells;
+  std::string cell;
+  bool quoted = false;
+  bool was_quoted = false;
+  const std::size_t start_line = line;
+  while (pos < bytes.size()) {
+    const char c = bytes[pos++];
+    if (quoted) {
+      if (c == '"') {
+        if (pos < bytes.size() && bytes[pos] == '"') {
+          cell += '"';
+          ++pos;
+        } else {
+          quoted = false;
+        }
+      } else {
+        if (c == '\n') ++line;
+        cell += c;
+      }
+      continue;
+    }
+    if (c == '"' && cell.empty() && !was_quoted) {
+      quoted = true;
+      was_quoted = true;
+    } else if (c == ',') {
+      cells.push_back(std::move(cell));
+      cell.clear();
+      was_quoted = false;
+    } else if (c == '\n') {
+      ++line;
+      break;
+    } else if (c != '\r') {
+      cell += c;
+    }
+  }
+  if (quoted) {
+    return make_error(ErrorCode::kParse, "{}:{}: a quoted cell is never closed; expected '\"'",
+                      path, start_line);
+  }
+  cells.push_back(std::move(cell));
+  return cells;
+}
+
+}  // namespace
+
+std::optional<std::size_t> Table::column_index(std::string_view name) const {
+  for (std::size_t k = 0; k < columns.size(); ++k) {
+    if (columns[k] == name) return k;
+  }
+  return std::nullopt;
+}
+
+Expected<std::vector<std::string>> Table::text(std::string_view name) const {
+  const auto k = column_index(name);
+  if (!k) {
+    std::string list;
+    for (const auto& c : columns) list += (list.empty() ? "" : ", ") + c;
+    return make_error(ErrorCode::kNotFound, "{}: no column '{}'; the table has: {}", path, name,
+                      list);
+  }
+  std::vector<std::string> out;
+  out.reserve(rows.size());
+  for (const auto& row : rows) out.push_back(row[*k]);
+  return out;
+}
+
+Expected<std::vector<double>> Table::numbers(std::string_view name) const {
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<std::string> cells, text(name));
+  std::vector<double> out;
+  out.reserve(cells.size());
+  for (std::size_t r = 0; r < cells.size(); ++r) {
+    const std::string& s = cells[r];
+    if (s.empty() || s == "nan" || s == "NaN") {
+      out.push_back(std::numeric_limits<double>::quiet_NaN());
+      continue;
+    }
+    double v = 0.0;
+    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (ec != std::errc() || end != s.data() + s.size()) {
+      return make_error(ErrorCode::kParse, "{}:{}: column '{}' holds '{}'; expected a number",
+                        path, row_lines[r], name, s);
+    }
+    out.push_back(v);
+  }
+  return out;
+}
+
+Expected<Table> parse_table(std::string_view bytes, const std::string& path) {
+  Table table;
+  table.path = path;
+  std::size_t pos = 0, line = 1;
+  if (bytes.substr(0, 3) == "\xEF\xBB\xBF") pos = 3;
+  // Comment and blank lines before the header.
+  while (pos < bytes.size() && (bytes[pos] == '#' || bytes[pos] == '\n' || bytes[pos] == '\r')) {
+    const std::size_t end = bytes.find('\n', pos);
+    pos = end == std::string_view::npos ? bytes.size() : end + 1;
+    ++line;
+  }
+  if (pos >= bytes.size()) {
+    return make_error(ErrorCode::kParse, "{}: empty table; expected a header line", path);
+  }
+  const std::size_t header_line = line;
+  SHEARREV_ASSIGN_OR_RETURN(table.columns, split_record(bytes, pos, line, path));
+  for (std::size_t k = 0; k < table.columns.size(); ++k) {
+    if (table.columns[k].empty()) {
+      return make_error(ErrorCode::kParse, "{}:{}: header column {} is empty; expected a name",
+                        path, header_line, k + 1);
+    }
+  }
+  while (pos < bytes.size()) {
+    const std::size_t row_line = line;
+    if (bytes[pos] == '\n' || (bytes[pos] == '\r' && pos + 1 < bytes.size() && bytes[pos + 1] == '\n')) {
+      pos = bytes.find('\n', pos) + 1;
+      ++line;
+      continue;
+    }
+    SHEARREV_ASSIGN_OR_RETURN(std::vector<std::string> cells, split_record(bytes, pos, line, path));
+    if (cells.size() != table.columns.size()) {
+      return make_error(ErrorCode::kParse, "{}:{}: {} cells; expected {} as in the header", path,
+                        row_line, cells.size(), table.columns.size());
+    }
+    table.rows.push_back(std::move(cells));
+    table.row_lines.push_back(row_line);
+  }
+  return table;
+}
+
+Expected<Table> read_table(const std::filesystem::path& path) {
+  SHEARREV_ASSIGN_OR_RETURN(std::string bytes, read_file_bytes(path));
+  return parse_table(bytes, path.string());
+}
+
+}  // namespace shearrev::report

@@ -1,0 +1,247 @@
+#include "report/report.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "core/atomic_file.hpp"
+#include "report/table.hpp"
+#include "test_paths.hpp"
+
+namespace shearrev::report {
+namespace {
+namespace fs = std::filesystem;
+
+// Fixtures (tests/fixtures/report): reversal/ is the output of
+//   shearrev reversal data/example/silica_reversal_2per_s.csv
+//     --profile calibration/ares_g2_cone25mm_0.1rad.toml --eta0 0.98 --out reversal
+// without calibrated.h5 (2.4 MB); comparison/ is hand-written after the comparison contract.
+fs::path fixture(const std::string& name) { return testing::fixtures_dir() / "report" / name; }
+
+void write_text(const fs::path& path, const std::string& text) {
+  fs::create_directories(path.parent_path());
+  std::ofstream(path) << text;
+}
+
+TEST(FormatUncertain, RoundsTheValueToTwoSignificantDigitsOfTheError) {
+  EXPECT_EQ(format_uncertain(19.99886413, 0.008632889886), "19.9989 ± 0.0086");
+  EXPECT_EQ(format_uncertain(50.0, 1.234), "50.0 ± 1.2");
+  EXPECT_EQ(format_uncertain(1234.4, 56.0), "1234 ± 56");
+  EXPECT_EQ(format_uncertain(2.5, NAN), "2.5");
+  EXPECT_EQ(format_uncertain(NAN, 0.1), "–");
+}
+
+TEST(Base64, EncodesTheRfc4648TestVectors) {
+  EXPECT_EQ(base64(""), "");
+  EXPECT_EQ(base64("f"), "Zg==");
+  EXPECT_EQ(base64("fo"), "Zm8=");
+  EXPECT_EQ(base64("foo"), "Zm9v");
+  EXPECT_EQ(base64("foob"), "Zm9vYg==");
+  EXPECT_EQ(base64("fooba"), "Zm9vYmE=");
+  EXPECT_EQ(base64("foobar"), "Zm9vYmFy");
+}
+
+TEST(HtmlEscape, EscapesMarkupCharacters) {
+  EXPECT_EQ(html_escape("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&#39;");
+}
+
+TEST(ParseTable, ReadsQuotedCellsAndNamesTheLineOfABadNumber) {
+  auto t = parse_table("# comment\na,b\n\"x,1\",2\ny,z\n", "t.csv");
+  ASSERT_TRUE(t) << t.error().message;
+  EXPECT_EQ(t->rows.size(), 2u);
+  EXPECT_EQ(t->rows[0][0], "x,1");
+  auto b = t->numbers("b");
+  ASSERT_FALSE(b);
+  EXPECT_NE(b.error().message.find("t.csv:4"), std::string::npos) << b.error().message;
+  auto missing = t->numbers("c");
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message.find("a, b"), std::string::npos);
+}
+
+TEST(ParseTable, RejectsARowWithTheWrongNumberOfCells) {
+  auto t = parse_table("a,b\n1,2,3\n", "t.csv");
+  ASSERT_FALSE(t);
+  EXPECT_NE(t.error().message.find("t.csv:2"), std::string::npos) << t.error().message;
+}
+
+TEST(LoadResults, ShowsATopReversalDirectoryAndItsInputDirectory) {
+  auto sections = load_results({fixture("reversal")});
+  ASSERT_TRUE(sections) << sections.error().message;
+  ASSERT_EQ(sections->size(), 2u);
+  EXPECT_EQ((*sections)[0].kind, "reversal rates");
+  EXPECT_EQ((*sections)[1].kind, "shearrev.reversal.v1");
+  // The per-input section has the eta_rev figure (no calibrated.h5 in the fixture: a note).
+  ASSERT_EQ((*sections)[1].figures.size(), 1u);
+  EXPECT_FALSE((*sections)[1].notes.empty());
+  ASSERT_EQ((*sections)[1].inputs.size(), 1u);
+  EXPECT_EQ((*sections)[1].inputs[0].second.size(), 64u);  // a SHA-256 in hex
+}
+
+TEST(LoadResults, EtaRevFigureMarksTheWindowsAndComponentsFromTheSummary) {
+  auto sections = load_results({fixture("reversal") / "silica_reversal_2per_s"});
+  ASSERT_TRUE(sections) << sections.error().message;
+  const FigureSpec& spec = (*sections)[0].figures[0].spec;
+  ASSERT_EQ(spec.panels.size(), 1u);
+  const Panel& p = spec.panels[0];
+  ASSERT_EQ(p.spans.size(), 2u);
+  // hydro_window_strain = [0.01, 0.2] in the options; the latest window start is 0.0113.
+  EXPECT_NEAR(p.spans[0].x_min, 0.01130, 1e-4);
+  EXPECT_EQ(p.spans[0].x_max, 0.2);
+  ASSERT_EQ(p.markers.size(), 2u);
+  // eta_H and eta_inf of summary.json (full precision there; quoted here to 10 digits).
+  EXPECT_NEAR(p.markers[0].at, 19.99886413, 1e-8);
+  EXPECT_NEAR(p.markers[1].at, 50.00098593, 1e-8);
+  ASSERT_EQ(p.brackets.size(), 1u);
+  EXPECT_EQ(p.series.size(), 2u);  // both rate signs
+}
+
+TEST(LoadResults, ShowsAComparisonDirectory) {
+  auto sections = load_results({fixture("comparison")});
+  ASSERT_TRUE(sections) << sections.error().message;
+  ASSERT_EQ(sections->size(), 1u);
+  EXPECT_EQ((*sections)[0].figures.size(), 2u);
+  EXPECT_EQ((*sections)[0].warnings.size(), 1u);
+}
+
+TEST(LoadResults, GroupsSimulationsIntoAReadOffAgainstDirectFigure) {
+  auto sections =
+      load_results({fixture("simulation_rate_0.5"), fixture("simulation_rate_2")});
+  ASSERT_TRUE(sections) << sections.error().message;
+  ASSERT_EQ(sections->size(), 3u);
+  const Section& group = sections->back();
+  EXPECT_EQ(group.kind, "simulation read-off vs direct");
+  ASSERT_EQ(group.figures.size(), 1u);
+  const Panel& p = group.figures[0].spec.panels.at(0);
+  ASSERT_EQ(p.series.size(), 4u);
+  // x = the imposed reduced rate of each run's options; y = read-off eta_H (19.2 * 1.02).
+  EXPECT_EQ(p.series[0].x, (std::vector<double>{0.5, 2.0}));
+  EXPECT_DOUBLE_EQ(p.series[0].y[0], 19.2 * 1.02);
+  EXPECT_DOUBLE_EQ(p.series[1].y[1], 18.7);  // direct hydrodynamic after reversal
+}
+
+TEST(LoadResults, NamesTheMissingFileOfAnIncompleteComparison) {
+  const fs::path dir = testing::scratch_dir("report_incomplete");
+  fs::copy_file(fixture("comparison") / "comparison.json", dir / "comparison.json");
+  fs::copy_file(fixture("comparison") / "comparison.csv", dir / "comparison.csv");
+  auto sections = load_results({dir});
+  ASSERT_FALSE(sections);
+  EXPECT_NE(sections.error().message.find("eta_rev_experiment.csv is missing"), std::string::npos)
+      << sections.error().message;
+}
+
+TEST(LoadResults, RejectsADirectoryThatIsNotAResultNamingWhatIsMissing) {
+  const fs::path dir = testing::scratch_dir("report_not_result");
+  auto sections = load_results({dir});
+  ASSERT_FALSE(sections);
+  EXPECT_NE(sections.error().message.find("no summary.json, comparison.json or rates.csv"),
+            std::string::npos)
+      << sections.error().message;
+}
+
+TEST(LoadResults, RejectsAnOlderSchemaVersionNamingIt) {
+  const fs::path dir = testing::scratch_dir("report_old_schema");
+  write_text(dir / "summary.json", R"({"schema": "shearrev.reversal.v0"})");
+  auto sections = load_results({dir});
+  ASSERT_FALSE(sections);
+  EXPECT_NE(sections.error().message.find("'shearrev.reversal.v0'"), std::string::npos)
+      << sections.error().message;
+  EXPECT_NE(sections.error().message.find("shearrev.reversal.v1"), std::string::npos);
+}
+
+TEST(LoadResults, RejectsAnUnknownSchemaAndASummaryWithoutOne) {
+  const fs::path dir = testing::scratch_dir("report_unknown_schema");
+  write_text(dir / "summary.json", R"({"schema": "somebody.else.v3"})");
+  auto unknown = load_results({dir});
+  ASSERT_FALSE(unknown);
+  EXPECT_NE(unknown.error().message.find("unknown"), std::string::npos);
+  write_text(dir / "summary.json", R"({"x": 1})");
+  auto none = load_results({dir});
+  ASSERT_FALSE(none);
+  EXPECT_NE(none.error().message.find("no \"schema\" key"), std::string::npos);
+}
+
+TEST(LoadResults, ReportsInvalidJsonWithItsByteOffset) {
+  const fs::path dir = testing::scratch_dir("report_bad_json");
+  write_text(dir / "summary.json", "{\"schema\": ");
+  auto sections = load_results({dir});
+  ASSERT_FALSE(sections);
+  EXPECT_NE(sections.error().message.find("byte"), std::string::npos) << sections.error().message;
+}
+
+TEST(WriteReport, WritesOneHtmlWithInlineFiguresAndTheFigureFilesBeside) {
+  const fs::path dir = testing::scratch_dir("report_write");
+  auto summary = write_report({fixture("reversal"), fixture("comparison")}, dir / "report.html");
+  ASSERT_TRUE(summary) << summary.error().message;
+  EXPECT_EQ(summary->sections, 3u);
+  EXPECT_EQ(summary->figures, 4u);
+  auto html = read_file_bytes(dir / "report.html");
+  ASSERT_TRUE(html);
+  EXPECT_NE(html->find("data:image/svg+xml;base64,"), std::string::npos);
+  // Self-contained: no external script, stylesheet or image.
+  EXPECT_EQ(html->find("src=\"http"), std::string::npos);
+  EXPECT_EQ(html->find("<link"), std::string::npos);
+  std::size_t svgs = 0, pngs = 0, csvs = 0;
+  for (const auto& e : fs::directory_iterator(dir / "report_files")) {
+    svgs += e.path().extension() == ".svg";
+    pngs += e.path().extension() == ".png";
+    csvs += e.path().extension() == ".csv";
+  }
+  EXPECT_EQ(svgs, 4u);
+  EXPECT_EQ(pngs, 4u);
+  EXPECT_EQ(csvs, 4u);
+  // Nothing temporary is left.
+  std::size_t entries = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++entries;
+  EXPECT_EQ(entries, 2u);
+}
+
+TEST(WriteReport, FigureCsvHoldsTheNumbersOfRatesCsv) {
+  const fs::path dir = testing::scratch_dir("report_csv");
+  auto summary = write_report({fixture("reversal")}, dir / "r.html");
+  ASSERT_TRUE(summary) << summary.error().message;
+  auto rates = read_table(fixture("reversal") / "rates.csv");
+  ASSERT_TRUE(rates);
+  fs::path csv;
+  for (const auto& e : fs::directory_iterator(dir / "r_files")) {
+    if (e.path().filename().string().find("components.csv") != std::string::npos) csv = e.path();
+  }
+  ASSERT_FALSE(csv.empty());
+  auto fig = read_table(csv);
+  ASSERT_TRUE(fig) << fig.error().message;
+  auto series = fig->text("series");
+  auto y = fig->numbers("y");
+  auto x = fig->numbers("x");
+  auto eta_inf = rates->numbers("eta_inf");
+  auto rate = rates->numbers("shear_rate_1_per_s");
+  ASSERT_TRUE(series && y && x && eta_inf && rate);
+  bool found = false;
+  for (std::size_t i = 0; i < series->size(); ++i) {
+    if ((*series)[i] != "η_∞ (steady)") continue;
+    found = true;
+    // Both are printed with 10 significant digits from the same double.
+    EXPECT_DOUBLE_EQ((*y)[i], (*eta_inf)[0]);
+    EXPECT_DOUBLE_EQ((*x)[i], (*rate)[0]);
+  }
+  EXPECT_TRUE(found);
+}
+
+TEST(WriteReport, WritesNothingWhenOneDirectoryIsBad) {
+  const fs::path dir = testing::scratch_dir("report_atomic");
+  const fs::path bad = testing::scratch_dir("report_atomic_bad");
+  auto summary = write_report({fixture("comparison"), bad}, dir / "report.html");
+  ASSERT_FALSE(summary);
+  EXPECT_TRUE(fs::is_empty(dir));
+}
+
+TEST(WriteReport, RejectsAnOutputThatIsNotHtml) {
+  const fs::path dir = testing::scratch_dir("report_name");
+  auto summary = write_report({fixture("comparison")}, dir / "report.txt");
+  ASSERT_FALSE(summary);
+  EXPECT_TRUE(fs::is_empty(dir));
+}
+
+}  // namespace
+}  // namespace shearrev::report
