@@ -299,7 +299,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
                                  const ProgressCallback& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   timespec c0{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c0);
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
   SHEARREV_RETURN_IF_ERROR(params.validate());
   SHEARREV_RETURN_IF_ERROR(protocol.validate());
   SimulationState state;
@@ -395,7 +395,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
   result.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   timespec c1{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &c1);
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
   result.cpu_seconds = static_cast<double>(c1.tv_sec - c0.tv_sec) +
                        1e-9 * static_cast<double>(c1.tv_nsec - c0.tv_nsec);
   return result;

@@ -78,7 +78,7 @@ struct RunResult {
   SimulationDiagnostics diagnostics;
   std::vector<std::string> warnings;
   double wall_seconds = 0.0;
-  double cpu_seconds = 0.0;  ///< process CPU seconds of the run (meaningful on a loaded machine)
+  double cpu_seconds = 0.0;  ///< CPU seconds of the run's thread (meaningful on a loaded machine)
   double strain_travelled = 0.0;
   [[nodiscard]] std::string brief_report() const;
 };

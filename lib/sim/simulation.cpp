@@ -13,13 +13,14 @@
 namespace shearrev::sim {
 namespace {
 
-/// Phase timers read the PROCESS CPU clock (not wall time): the figures stay meaningful on a
-/// loaded machine, and include any worker threads.
+/// Phase timers read the CPU clock of the calling thread (not wall time): the figures stay
+/// meaningful on a loaded machine, and a sweep running several simulations in parallel threads
+/// gets each run's own CPU time (a run is single-threaded: OpenBLAS is pinned to one thread).
 struct Clock {
   using time_point = double;
   static double now() {
     timespec ts{};
-    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
     return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
   }
 };
