@@ -160,10 +160,9 @@ void print_breakdown(const SimulationParams& p, double rate, const Breakdown& b)
       "{:>5} {:>6.3g} {:>7.2g} {:>8.0f} {:>8.0f} {:>9.2f} {:>9.1f} |          {:>6.2f} {:>6.2f} "
       "{:>6.2f} {:>6.2f} {:>6.2f} {:>6.2f} {:>6.2f} | {:>7} {:>8} {:>5.2f} {:>7.2f} {:>8.0f} "
       "{:>8.1f} {:>6.2f} {:>5}\n",
-      p.n_particles, rate, p.max_displacement, b.steps, b.steps / b.strain, b.cpu,
-      b.cpu / b.strain, b.cpu * ms, d.seconds_neighbors * ms, d.seconds_assembly * ms,
-      d.seconds_factorize * ms, d.seconds_solve * ms, d.seconds_forces * ms,
-      d.seconds_stress * ms, d.list_rebuilds, b.nnz,
+      p.n_particles, rate, p.max_displacement, b.steps, b.steps / b.strain, b.cpu, b.cpu / b.strain,
+      b.cpu * ms, d.seconds_neighbors * ms, d.seconds_assembly * ms, d.seconds_factorize * ms,
+      d.seconds_solve * ms, d.seconds_forces * ms, d.seconds_stress * ms, d.list_rebuilds, b.nnz,
       static_cast<double>(d.factorizations) / b.steps, b.analysis * ms, b.lnz, b.flops * 1e-6,
       d.pcg_solves > 0 ? static_cast<double>(d.pcg_iterations) / d.pcg_solves : 0.0,
       d.pcg_fallbacks);
@@ -172,10 +171,11 @@ void print_breakdown(const SimulationParams& p, double rate, const Breakdown& b)
 
 int breakdown(const Options& o) {
   const SimulationParams p = make_params(o);
-  fmt::print("# breakdown: phi {} CLM mu 1 kn {} (rate-scaled), solver {}, ordering {}, corrector "
-             "{}, skin {}; pre-shear {} strain untimed, then {} strain timed (process CPU s)\n",
-             p.volume_fraction, p.normal_stiffness, to_string(p.solver), to_string(p.ordering),
-             to_string(p.corrector), p.verlet_skin, num(o, "eq", 0.5), num(o, "strain", 0.1));
+  fmt::print(
+      "# breakdown: phi {} CLM mu 1 kn {} (rate-scaled), solver {}, ordering {}, corrector "
+      "{}, skin {}; pre-shear {} strain untimed, then {} strain timed (process CPU s)\n",
+      p.volume_fraction, p.normal_stiffness, to_string(p.solver), to_string(p.ordering),
+      to_string(p.corrector), p.verlet_skin, num(o, "eq", 0.5), num(o, "strain", 0.1));
   print_breakdown_header();
   for (double rate : list(o, "rate", {0.1})) {
     for (double n : list(o, "n", {500})) {
@@ -194,8 +194,8 @@ int error_curve(const Options& o) {
   fmt::print("# error curve: phi {} {} rate {} eq {} strain {} seeds {}\n", base.volume_fraction,
              to_string(base.friction), rate, num(o, "eq", 1.0), num(o, "strain", 2.0),
              num(o, "seeds", 1));
-  fmt::print("{:>5} {:>8} {:>5} {:>9} {:>9} {:>9} {:>9}\n", "N", "disp", "seed", "eta_r",
-             "stderr", "cpu_s", "cpu_s/str");
+  fmt::print("{:>5} {:>8} {:>5} {:>9} {:>9} {:>9} {:>9}\n", "N", "disp", "seed", "eta_r", "stderr",
+             "cpu_s", "cpu_s/str");
   for (double n : list(o, "n", {60})) {
     for (double disp : list(o, "disp", {4e-3, 2e-3, 1e-3})) {
       for (int seed = 1; seed <= static_cast<int>(num(o, "seeds", 1)); ++seed) {

@@ -89,8 +89,7 @@ struct Side {
   double rate_1_per_s = 0.0;
   double stress_Pa = 0.0;       ///< experiment: eta_inf eta0 rate; simulation: mapped
   double stress_reduced = 0.0;  ///< simulation: eta_inf rate_reduced / (6 pi); experiment: mapped
-  double eta_H = 0, eta_H_stderr = 0, eta_inf = 0, eta_inf_stderr = 0, eta_C = 0,
-         eta_C_stderr = 0;
+  double eta_H = 0, eta_H_stderr = 0, eta_inf = 0, eta_inf_stderr = 0, eta_C = 0, eta_C_stderr = 0;
   std::string curve;  ///< strain,rate_sign,eta_rev,eta_rev_stderr rows (no header)
 };
 
@@ -189,7 +188,8 @@ reversal::ReversalOptions options_from_json(const json& o) {
   set("grid_min_strain", r.grid_min_strain);
   set("rate_noise_target", r.rate_noise_target);
   if (o.contains("grid_points_per_decade") && o["grid_points_per_decade"].is_number()) {
-    r.grid_points_per_decade = o["grid_points_per_decade"].get<decltype(r.grid_points_per_decade)>();
+    r.grid_points_per_decade =
+        o["grid_points_per_decade"].get<decltype(r.grid_points_per_decade)>();
   }
   if (o.contains("min_blocks") && o["min_blocks"].is_number()) {
     r.min_blocks = o["min_blocks"].get<decltype(r.min_blocks)>();
@@ -229,8 +229,8 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
   Experiment e;
   for (const auto& stem : stems) {
     const fs::path summary_path = dir / stem / "summary.json";
-    SHEARREV_ASSIGN_OR_RETURN(const json s,
-                              read_json_file(summary_path, "reversal summary (listed in rates.csv)"));
+    SHEARREV_ASSIGN_OR_RETURN(
+        const json s, read_json_file(summary_path, "reversal summary (listed in rates.csv)"));
     SHEARREV_RETURN_IF_ERROR(require_schema(s, summary_path, "shearrev.reversal.v1"));
     const fs::path curve_path = dir / stem / "eta_rev.csv";
     if (!fs::exists(curve_path, ec)) {
@@ -354,8 +354,9 @@ Expected<Simulation> load_simulation(const fs::path& dir,
   } else {
     run_dirs.push_back(dir);
   }
-  SHEARREV_ASSIGN_OR_RETURN(const calibration::InstrumentProfile profile,
-                            calibration::parse_profile(kDirectProfile, "direct_stress_strain.toml"));
+  SHEARREV_ASSIGN_OR_RETURN(
+      const calibration::InstrumentProfile profile,
+      calibration::parse_profile(kDirectProfile, "direct_stress_strain.toml"));
   Simulation sim;
   for (const auto& rd : run_dirs) {
     double radius = 0.0;
@@ -396,8 +397,10 @@ int run_compare(const CompareCommandOptions& o) {
   double sigma0 = 0.0;
   if (o.critical_load_N) {
     sigma0 = *o.critical_load_N / (radius * radius);
-    scale = {{"sigma0_Pa", sigma0},          {"sigma0_Pa_stderr", 0.0},
-             {"critical_load_N", *o.critical_load_N}, {"radius_m", radius},
+    scale = {{"sigma0_Pa", sigma0},
+             {"sigma0_Pa_stderr", 0.0},
+             {"critical_load_N", *o.critical_load_N},
+             {"radius_m", radius},
              {"source", "given"}};
   } else {
     flow::RelativeViscosityCurve curve;
@@ -418,14 +421,16 @@ int run_compare(const CompareCommandOptions& o) {
     }
     auto m = fit::match_simulation(curve, sc, {.radius_m = radius});
     if (!m) {
-      return report_error(make_error(
-          m.error().code, "{}: cannot fit the stress scale ({}); give --critical-load-N",
-          o.sim_dir, m.error().message));
+      return report_error(make_error(m.error().code,
+                                     "{}: cannot fit the stress scale ({}); give --critical-load-N",
+                                     o.sim_dir, m.error().message));
     }
     sigma0 = m->sigma0_Pa;
     scale = {{"sigma0_Pa", sigma0},
              {"sigma0_Pa_stderr", m->sigma0_Pa_stderr},
-             {"critical_load_N", number(m->has_critical_load ? m->critical_load_N : std::numeric_limits<double>::quiet_NaN())},
+             {"critical_load_N",
+              number(m->has_critical_load ? m->critical_load_N
+                                          : std::numeric_limits<double>::quiet_NaN())},
              {"radius_m", radius},
              {"source", "fitted"}};
     for (const auto& w : m->warnings) warnings.push_back("sigma0 fit: " + w);
@@ -476,14 +481,14 @@ int run_compare(const CompareCommandOptions& o) {
                      {"simulation_run", s.path},
                      {"simulation_stress_reduced", s.stress_reduced},
                      {"difference", d}});
-    csv += fmt::format(
-        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n", cell(p.rate_1_per_s),
-        cell(p.stress_Pa), cell(reduced), cell(p.eta_H), cell(p.eta_H_stderr), cell(p.eta_inf),
-        cell(p.eta_inf_stderr), cell(p.eta_C), cell(p.eta_C_stderr), cell(s.eta_H),
-        cell(s.eta_H_stderr), cell(s.eta_inf), cell(s.eta_inf_stderr), cell(s.eta_C),
-        cell(s.eta_C_stderr), cell(s.eta_H - p.eta_H), cell(quad(s.eta_H_stderr, p.eta_H_stderr)),
-        cell(s.eta_inf - p.eta_inf), cell(quad(s.eta_inf_stderr, p.eta_inf_stderr)),
-        cell(s.eta_C - p.eta_C), cell(quad(s.eta_C_stderr, p.eta_C_stderr)));
+    csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                       cell(p.rate_1_per_s), cell(p.stress_Pa), cell(reduced), cell(p.eta_H),
+                       cell(p.eta_H_stderr), cell(p.eta_inf), cell(p.eta_inf_stderr), cell(p.eta_C),
+                       cell(p.eta_C_stderr), cell(s.eta_H), cell(s.eta_H_stderr), cell(s.eta_inf),
+                       cell(s.eta_inf_stderr), cell(s.eta_C), cell(s.eta_C_stderr),
+                       cell(s.eta_H - p.eta_H), cell(quad(s.eta_H_stderr, p.eta_H_stderr)),
+                       cell(s.eta_inf - p.eta_inf), cell(quad(s.eta_inf_stderr, p.eta_inf_stderr)),
+                       cell(s.eta_C - p.eta_C), cell(quad(s.eta_C_stderr, p.eta_C_stderr)));
     const std::string rate = "," + cell(p.rate_1_per_s) + "\n";
     auto tag = [&rate](const std::string& body) {
       std::string outs;
@@ -496,9 +501,10 @@ int run_compare(const CompareCommandOptions& o) {
   }
   for (std::size_t k = 0; k < sim.points.size(); ++k) {
     if (!used[k]) {
-      warnings.push_back(fmt::format("simulated run {} (reduced stress {:.4g}) matched no "
-                                     "experimental rate",
-                                     sim.points[k].path, sim.points[k].stress_reduced));
+      warnings.push_back(
+          fmt::format("simulated run {} (reduced stress {:.4g}) matched no "
+                      "experimental rate",
+                      sim.points[k].path, sim.points[k].stress_reduced));
     }
   }
   if (rates.empty()) {
@@ -519,7 +525,8 @@ int run_compare(const CompareCommandOptions& o) {
       {"provenance",
        {{"version", kVersion},
         {"command", "shearrev compare"},
-        {"match", {{"by", "reduced stress, nearest in ln"}, {"tolerance_factor", o.match_tolerance}}},
+        {"match",
+         {{"by", "reduced stress, nearest in ln"}, {"tolerance_factor", o.match_tolerance}}},
         {"reversal_options", e.options_json},
         {"simulation_profile", "calibration/direct_stress_strain.toml (embedded)"}}}};
   if (Status s = ensure_writable_directory(out); !s) return report_error(s.error());

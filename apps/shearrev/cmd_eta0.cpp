@@ -143,16 +143,15 @@ int run_eta0(const Eta0CommandOptions& o) {
   }
   const bool has_tref =
       fit->model == fit::Eta0ModelKind::kArrhenius || fit->model == fit::Eta0ModelKind::kWlf;
-  const json options = {
-      {"model", std::string(fit::eta0_model_name(fit->model))},
-      {"tref_C", o.tref_C ? json(*o.tref_C) : json(nullptr)},
-      {"torque_resolution_N_m", o.torque_resolution_N_m},
-      {"stress_per_torque_Pa_per_N_m", o.stress_per_torque},
-      {"T0_fixed_K", o.fixed_T0_K ? json(*o.fixed_T0_K) : json(nullptr)},
-      {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
-      {"T0_prior_sigma_K", o.T0_prior_sigma_K},
-      {"merge_tolerance_K", 0.5},
-      {"plateau", "median of the usable points"}};
+  const json options = {{"model", std::string(fit::eta0_model_name(fit->model))},
+                        {"tref_C", o.tref_C ? json(*o.tref_C) : json(nullptr)},
+                        {"torque_resolution_N_m", o.torque_resolution_N_m},
+                        {"stress_per_torque_Pa_per_N_m", o.stress_per_torque},
+                        {"T0_fixed_K", o.fixed_T0_K ? json(*o.fixed_T0_K) : json(nullptr)},
+                        {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
+                        {"T0_prior_sigma_K", o.T0_prior_sigma_K},
+                        {"merge_tolerance_K", 0.5},
+                        {"plateau", "median of the usable points"}};
   json summary = {{"schema", "shearrev.eta0.v1"},
                   {"model", std::string(fit::eta0_model_name(fit->model))},
                   {"parameters", params},

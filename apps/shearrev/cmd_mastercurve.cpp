@@ -116,8 +116,8 @@ Expected<FreeStates> read_free_states(const MasterCurveCommandOptions& o) {
         cs.push_back(*c);
       }
       if (missing) {
-        out.warnings.push_back(fmt::format("{}: block '{}' lacks a chosen channel; skipped", path,
-                                           b.name));
+        out.warnings.push_back(
+            fmt::format("{}: block '{}' lacks a chosen channel; skipped", path, b.name));
         continue;
       }
       const auto t = flow::block_temperature_C(data, b, out.warnings);
@@ -209,10 +209,10 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
                                    "--y2 apply to free shifting only"));
   }
   if (o.physics && !o.eta0_Pa_s && o.solvent.empty()) {
-    return report_error(make_error(
-        ErrorCode::kInvalidArgument,
-        "mastercurve --physics: give the solvent viscosity: --eta0 PA_S or --solvent "
-        "SUMMARY.json"));
+    return report_error(
+        make_error(ErrorCode::kInvalidArgument,
+                   "mastercurve --physics: give the solvent viscosity: --eta0 PA_S or --solvent "
+                   "SUMMARY.json"));
   }
   if (o.eta0_Pa_s && !(std::isfinite(*o.eta0_Pa_s) && *o.eta0_Pa_s > 0.0)) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
@@ -225,9 +225,8 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
                                    "mastercurve: --no-horizontal without --vertical fits no "
                                    "shift at all"));
   }
-  flow::MasterCurveOptions options{.horizontal = !o.no_horizontal,
-                                   .vertical = o.vertical,
-                                   .reference_temperature_C = o.tref_C};
+  flow::MasterCurveOptions options{
+      .horizontal = !o.no_horizontal, .vertical = o.vertical, .reference_temperature_C = o.tref_C};
   if (fit_shifts) {
     if (auto s = options.validate(); !s) return report_error(s.error());
   }
@@ -334,9 +333,8 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
     shifts = result->shifts;
   } else {
     for (const auto& s : states) {
-      shifts.push_back(flow::StateShift{.label = s.label,
-                                        .temperature_C = s.temperature_C,
-                                        .n_points = s.x.size()});
+      shifts.push_back(flow::StateShift{
+          .label = s.label, .temperature_C = s.temperature_C, .n_points = s.x.size()});
     }
   }
   std::string shifts_csv = "temperature_C,log10_aT,log10_aT_stderr,log10_bT,log10_bT_stderr\n";
@@ -344,8 +342,8 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
   for (const auto& s : shifts) {
     if (!std::isfinite(s.log10_aT) || !std::isfinite(s.log10_aT_stderr) ||
         !std::isfinite(s.log10_bT) || !std::isfinite(s.log10_bT_stderr)) {
-      warnings.push_back(fmt::format("{}: a shift or its stderr is not finite; left empty",
-                                     s.label));
+      warnings.push_back(
+          fmt::format("{}: a shift or its stderr is not finite; left empty", s.label));
     }
     shifts_csv += fmt::format("{},{},{},{},{}\n", csv_number(s.temperature_C),
                               csv_number(s.log10_aT), csv_number(s.log10_aT_stderr),
@@ -368,10 +366,10 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
       const double b = std::pow(10.0, shifts[k].log10_bT);
       for (std::size_t i = 0; i < s.x.size(); ++i) {
         const bool has2 = i < s.y2.size();
-        curve_csv += fmt::format(
-            "{},{},{},{},{},{},{}\n", csv_number(s.temperature_C), csv_number(s.x[i]),
-            csv_number(s.y[i]), has2 ? csv_number(s.y2[i]) : "", csv_number(a * s.x[i]),
-            csv_number(s.y[i] / b), has2 ? csv_number(s.y2[i] / b) : "");
+        curve_csv +=
+            fmt::format("{},{},{},{},{},{},{}\n", csv_number(s.temperature_C), csv_number(s.x[i]),
+                        csv_number(s.y[i]), has2 ? csv_number(s.y2[i]) : "", csv_number(a * s.x[i]),
+                        csv_number(s.y[i] / b), has2 ? csv_number(s.y2[i] / b) : "");
       }
     }
   } else {
@@ -383,12 +381,11 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
       const double b = std::pow(10.0, shifts[k].log10_bT);
       for (std::size_t i = 0; i < r.size(); ++i) {
         const bool used = r.usable(i);
-        curve_csv += fmt::format(
-            "{},{},{},{},{},{},{}\n", csv_number(states[k].temperature_C),
-            csv_number(r.stress_Pa[i]), csv_number(r.relative_viscosity[i]),
-            csv_number(r.relative_viscosity_stderr[i]),
-            used ? csv_number(a * r.stress_Pa[i]) : "",
-            used ? csv_number(r.relative_viscosity[i] / b) : "", r.flags[i]);
+        curve_csv += fmt::format("{},{},{},{},{},{},{}\n", csv_number(states[k].temperature_C),
+                                 csv_number(r.stress_Pa[i]), csv_number(r.relative_viscosity[i]),
+                                 csv_number(r.relative_viscosity_stderr[i]),
+                                 used ? csv_number(a * r.stress_Pa[i]) : "",
+                                 used ? csv_number(r.relative_viscosity[i] / b) : "", r.flags[i]);
       }
     }
   }
@@ -422,32 +419,30 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
                   "(log10 bT vs T) through all states, subtracted from every shift",
                   o.tref_C, anchor.label, anchor.temperature_C);
   }
-  const json options_json = {
-      {"mode", o.physics ? "physics" : "free"},
-      {"x", o.x},
-      {"y", o.y},
-      {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)},
-      {"vertical", o.vertical},
-      {"horizontal", !o.no_horizontal},
-      {"drop_nonpositive", o.drop_nonpositive},
-      {"tref_C", o.tref_C},
-      {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
-      {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
-      {"torque_resolution_N_m", o.torque_resolution_N_m},
-      {"max_abs_log10_shift", options.max_abs_log10_shift},
-      {"min_overlap_points", options.min_overlap_points},
-      {"knots_per_decade", options.knots_per_decade},
-      {"smoothing", options.smoothing},
-      {"merge_tolerance_K", 0.5}};
+  const json options_json = {{"mode", o.physics ? "physics" : "free"},
+                             {"x", o.x},
+                             {"y", o.y},
+                             {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)},
+                             {"vertical", o.vertical},
+                             {"horizontal", !o.no_horizontal},
+                             {"drop_nonpositive", o.drop_nonpositive},
+                             {"tref_C", o.tref_C},
+                             {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
+                             {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
+                             {"torque_resolution_N_m", o.torque_resolution_N_m},
+                             {"max_abs_log10_shift", options.max_abs_log10_shift},
+                             {"min_overlap_points", options.min_overlap_points},
+                             {"knots_per_decade", options.knots_per_decade},
+                             {"smoothing", options.smoothing},
+                             {"merge_tolerance_K", 0.5}};
   json summary = {
       {"schema", "shearrev.mastercurve.v1"},
       {"mode", o.physics ? "physics" : "free"},
       {"tref_C", o.tref_C},
       {"convention", "x_reduced = aT * x, y_reduced = y / bT; log10; aT = bT = 1 at T_ref"},
-      {"channels", o.physics ? json{{"x", "stress [Pa]"}, {"y", "eta_r = eta / eta0(T) [-]"}}
-                             : json{{"x", o.x},
-                                    {"y", o.y},
-                                    {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)}}},
+      {"channels",
+       o.physics ? json{{"x", "stress [Pa]"}, {"y", "eta_r = eta / eta0(T) [-]"}}
+                 : json{{"x", o.x}, {"y", o.y}, {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)}}},
       {"wlf",
        {{"C1", valid_or_null(wlf.valid, wlf.C1)},
         {"C1_stderr", valid_or_null(wlf.valid, wlf.C1_stderr)},
@@ -467,12 +462,11 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
        {{"anchor_state", result ? json(result->anchor_state) : json(nullptr)},
         {"method", reference_method}}},
       {"states", state_json},
-      {"fit",
-       result ? json{{"reduced_chi2", json_number(result->reduced_chi2)},
-                     {"iterations", result->iterations},
-                     {"converged", result->converged},
-                     {"log10_noise", json_number(result->log10_noise)}}
-              : json(nullptr)},
+      {"fit", result ? json{{"reduced_chi2", json_number(result->reduced_chi2)},
+                            {"iterations", result->iterations},
+                            {"converged", result->converged},
+                            {"log10_noise", json_number(result->log10_noise)}}
+                     : json(nullptr)},
       {"warnings", warnings},
       {"provenance", provenance_json(inputs, options_json)}};
   for (const auto& w : warnings) report_warning(w);

@@ -122,8 +122,7 @@ double wc_model(double stress_Pa, const fit::WyartCatesFit& f, std::optional<dou
   const double friction = f.params.form == flow::FrictionFraction::kExponential
                               ? -std::expm1(-ratio)
                               : std::exp(-std::pow(1.0 / ratio, f.params.beta));
-  const double jam_over_phi =
-      friction / f.phi_over_phi_m + (1.0 - friction) / f.phi_over_phi_0;
+  const double jam_over_phi = friction / f.phi_over_phi_m + (1.0 - friction) / f.phi_over_phi_0;
   const double gap = 1.0 - 1.0 / jam_over_phi;
   if (!(gap > 0.0)) return flow::kNaN;
   return f.params.amplitude / (gap * gap);
@@ -143,9 +142,8 @@ int run_onset(const OnsetCommandOptions& o) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
                                    "--model '{}' unknown; expected wc (Wyart-Cates)", o.model));
   }
-  fit::WyartCatesFitOptions wc_options{.beta = o.beta,
-                                       .fit_beta = o.fit_beta,
-                                       .fit_amplitude = o.fit_amplitude};
+  fit::WyartCatesFitOptions wc_options{
+      .beta = o.beta, .fit_beta = o.fit_beta, .fit_amplitude = o.fit_amplitude};
   if (o.form == "exponential") {
     wc_options.form = flow::FrictionFraction::kExponential;
   } else if (o.form == "stretched") {
@@ -175,8 +173,7 @@ int run_onset(const OnsetCommandOptions& o) {
   }
   auto component = flow::parse_reversal_component(o.component);
   if (!component) return report_error(component.error().with_context("--component"));
-  const fit::OnsetStressOptions onset_options{.slope_threshold = o.slope_threshold,
-                                              .seed = o.seed};
+  const fit::OnsetStressOptions onset_options{.slope_threshold = o.slope_threshold, .seed = o.seed};
   if (auto s = onset_options.validate(); !s) return report_error(s.error());
   const flow::FlagOptions flag_options{.torque_resolution_N_m = o.torque_resolution_N_m};
   if (auto s = flag_options.validate(); !s) return report_error(s.error());
@@ -246,9 +243,10 @@ int run_onset(const OnsetCommandOptions& o) {
     for (auto& c : *curves) {
       const std::size_t flagged = c.size() - c.usable_count();
       if (flagged > 0) {
-        warnings.push_back(fmt::format("{}: {} of {} rows with a non-positive or non-finite "
-                                       "value flagged",
-                                       c.label, flagged, c.size()));
+        warnings.push_back(
+            fmt::format("{}: {} of {} rows with a non-positive or non-finite "
+                        "value flagged",
+                        c.label, flagged, c.size()));
       }
       states.push_back({std::move(c), fmt::format("eta0 per row of {}", table.path)});
     }
@@ -258,8 +256,7 @@ int run_onset(const OnsetCommandOptions& o) {
       "temperature_C,sigma_star_Pa,sigma_star_Pa_stderr,onset_stress_Pa,onset_stress_Pa_stderr";
   if (sim) onset_csv += ",sigma0_Pa,sigma0_Pa_stderr,critical_load_N,critical_load_N_stderr";
   onset_csv += "\n";
-  std::string fit_csv =
-      "temperature_C,stress_Pa,eta_r,eta_r_stderr,eta_r_model,residual,flags\n";
+  std::string fit_csv = "temperature_C,stress_Pa,eta_r,eta_r_stderr,eta_r_model,residual,flags\n";
   std::string model_csv = "temperature_C,stress_Pa,eta_r_model\n";
   json per_state = json::array();
   std::string report;
@@ -290,8 +287,7 @@ int run_onset(const OnsetCommandOptions& o) {
     }
     const fit::FittedParameter* ss = fit::find_parameter(wcfit->parameters, "sigma_star_Pa");
     SHEARREV_CHECK(ss != nullptr, "Wyart-Cates fit without sigma_star_Pa");
-    onset_csv += fmt::format("{},{},{},{},{}", csv_number(rel.temperature_C),
-                             csv_number(ss->value),
+    onset_csv += fmt::format("{},{},{},{},{}", csv_number(rel.temperature_C), csv_number(ss->value),
                              ss->has_stderr ? csv_number(ss->stderr_value) : "",
                              onset->found ? csv_number(onset->onset_stress_Pa) : "",
                              onset->found ? csv_number(onset->onset_stress_Pa_stderr) : "");
@@ -301,8 +297,8 @@ int run_onset(const OnsetCommandOptions& o) {
       const double sigma = rel.stress_Pa[i];
       const double model = wc_model(sigma, *wcfit, o.phi);
       const bool used = rel.usable(i);
-      const double residual = used ? std::log(rel.relative_viscosity[i]) - std::log(model)
-                                   : flow::kNaN;
+      const double residual =
+          used ? std::log(rel.relative_viscosity[i]) - std::log(model) : flow::kNaN;
       fit_csv += fmt::format("{},{},{},{},{},{},{}\n", csv_number(rel.temperature_C),
                              csv_number(sigma), csv_number(rel.relative_viscosity[i]),
                              csv_number(rel.relative_viscosity_stderr[i]), csv_number(model),
@@ -344,8 +340,8 @@ int run_onset(const OnsetCommandOptions& o) {
           {"starts_disagree", wcfit->starts_disagree},
           {"warnings", wcfit->warnings}}},
         {"onset",
-         {{"method", fmt::format("first upward crossing of d ln eta_r / d ln sigma = {}",
-                                 o.slope_threshold)},
+         {{"method",
+           fmt::format("first upward crossing of d ln eta_r / d ln sigma = {}", o.slope_threshold)},
           {"found", onset->found},
           {"onset_stress_Pa", onset->found ? json_number(onset->onset_stress_Pa) : json(nullptr)},
           {"onset_stress_Pa_stderr",
@@ -381,8 +377,8 @@ int run_onset(const OnsetCommandOptions& o) {
     onset_csv += "\n";
     report += fmt::format("{}: {}", rel.label, wcfit->brief_report());
     if (onset->found) {
-      report += fmt::format("  onset from the data: {:.4g} +- {:.2g} Pa\n",
-                            onset->onset_stress_Pa, onset->onset_stress_Pa_stderr);
+      report += fmt::format("  onset from the data: {:.4g} +- {:.2g} Pa\n", onset->onset_stress_Pa,
+                            onset->onset_stress_Pa_stderr);
     }
     per_state.push_back(std::move(state));
   }

@@ -34,9 +34,8 @@ int run_report(const ReportCommandOptions& o) {
   auto written = report::write_report(dirs, o.out, options);
   if (!written) return report_error(written.error());
   for (const auto& note : written->notes) fmt::print("note: {}\n", note);
-  fmt::print("wrote {} ({} section(s), {} figure(s); figure files in {})\n",
-             written->html.string(), written->sections, written->figures,
-             written->files_dir.string());
+  fmt::print("wrote {} ({} section(s), {} figure(s); figure files in {})\n", written->html.string(),
+             written->sections, written->figures, written->files_dir.string());
   return 0;
 }
 

@@ -37,7 +37,6 @@ struct SimulateCommandOptions {
   bool no_progress = false;
 };
 
-
 void draw_progress(const sim::Progress& p, std::chrono::steady_clock::time_point start) {
   const int width = 30;
   const int filled = static_cast<int>(p.fraction * width + 0.5);

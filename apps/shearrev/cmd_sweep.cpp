@@ -99,7 +99,7 @@ using nlohmann::json;
 struct SweepCommandOptions {
   std::string config;
   std::string out;
-  int jobs = 0;                      ///< parallel runs per process (0 = all cores; 1 under MPI)
+  int jobs = 0;  ///< parallel runs per process (0 = all cores; 1 under MPI)
   bool no_progress = false;
   double heartbeat_timeout_s = 60.0;  ///< MPI: a rank silent this long [s] is taken as dead
 };
@@ -133,15 +133,9 @@ struct RunRecord {
 };
 
 json record_json(const PlannedRun& p, const RunRecord& r) {
-  json j = {{"name", p.name},
-            {"dir", "runs/" + p.name},
-            {"values", p.values},
-            {"status", r.status},
-            {"error", r.error},
-            {"options_sha256", p.hash},
-            {"wall_s", r.wall_s},
-            {"cpu_s", r.cpu_s},
-            {"rank", r.rank}};
+  json j = {{"name", p.name},     {"dir", "runs/" + p.name}, {"values", p.values},
+            {"status", r.status}, {"error", r.error},        {"options_sha256", p.hash},
+            {"wall_s", r.wall_s}, {"cpu_s", r.cpu_s},        {"rank", r.rank}};
   j["seed"] = p.config ? json(p.config->params.seed) : json(nullptr);
   return j;
 }
@@ -169,9 +163,9 @@ Expected<std::string> label_of(const toml::node& node, const std::string& where)
   if (const auto* b = node.as_boolean()) return std::string(b->get() ? "true" : "false");
   if (const auto* s = node.as_string()) {
     const std::string& v = s->get();
-    const bool safe = !v.empty() && v.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklm"
-                                                        "nopqrstuvwxyz0123456789._+-") ==
-                                        std::string::npos;
+    const bool safe = !v.empty() && v.find_first_not_of(
+                                        "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklm"
+                                        "nopqrstuvwxyz0123456789._+-") == std::string::npos;
     if (!safe || v == "." || v == "..") {
       return make_error(ErrorCode::kInvalidArgument,
                         "{}: string \"{}\" cannot name a run directory (use letters, digits and "
@@ -487,15 +481,15 @@ std::string csv_cell(const json& v) {
   return std::string();
 }
 
-constexpr const char* kTableColumns[] = {"shear_rate_reduced", "stress_reduced", "eta_r",
-                                         "eta_r_stderr",       "eta_hydro",      "eta_contact",
-                                         "eta_repulsion",      "contact_number",
-                                         "frictional_contact_number"};
+constexpr const char* kTableColumns[] = {
+    "shear_rate_reduced", "stress_reduced", "eta_r",
+    "eta_r_stderr",       "eta_hydro",      "eta_contact",
+    "eta_repulsion",      "contact_number", "frictional_contact_number"};
 // summary.json "steady" fields behind each column.
-constexpr const char* kSteadyFields[] = {"shear_rate",    "stress_reduced", "eta_r",
-                                         "eta_r_stderr",  "eta_hydro",      "eta_contact",
-                                         "eta_repulsion", "contact_number",
-                                         "frictional_contact_number"};
+constexpr const char* kSteadyFields[] = {
+    "shear_rate",    "stress_reduced", "eta_r",
+    "eta_r_stderr",  "eta_hydro",      "eta_contact",
+    "eta_repulsion", "contact_number", "frictional_contact_number"};
 
 struct TableRow {
   std::size_t run = 0;
@@ -526,8 +520,8 @@ Status write_tables(const Plan& plan, const std::vector<RunRecord>& records, con
     for (const auto& s : summary["steady"]) {
       TableRow row;
       row.run = run.index;
-      row.group_rank = static_cast<std::size_t>(
-          std::find(groups.begin(), groups.end(), run.group) - groups.begin());
+      row.group_rank = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), run.group) -
+                                                groups.begin());
       for (std::size_t a = 0; a < plan.axes.size(); ++a) {
         row.keys.push_back(plan.axes[a].labels[run.choice[a]]);
       }
@@ -660,9 +654,7 @@ class Heartbeat {
       lock.lock();
     }
   }
-  void beat() {
-    (void)write_file_atomic(file_, fmt::format("{}\n", ::getpid()));
-  }
+  void beat() { (void)write_file_atomic(file_, fmt::format("{}\n", ::getpid())); }
   fs::path file_;
   std::mutex mutex_;
   bool stop_ = false;
@@ -716,7 +708,8 @@ int run_sweep(const SweepCommandOptions& opt) {
   std::optional<Heartbeat> heartbeat;
   const fs::path report_dir = out / ".sweep" / mpi.token;
   if (mpi.active) {
-    if (Status s = ensure_writable_directory(report_dir); !s) return finish(report_error(s.error()));
+    if (Status s = ensure_writable_directory(report_dir); !s)
+      return finish(report_error(s.error()));
     heartbeat.emplace(report_dir / fmt::format("rank-{}.alive", mpi.rank));
   }
   run_local(plan, mine, jobs, tty, ctx, local);

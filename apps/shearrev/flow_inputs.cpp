@@ -1,5 +1,4 @@
 #include "apps/shearrev/flow_inputs.hpp"
-#include "apps/shearrev/reversal_pipeline.hpp"
 
 #include <fmt/format.h>
 #include <unistd.h>
@@ -7,6 +6,7 @@
 #include <cmath>
 #include <system_error>
 
+#include "apps/shearrev/reversal_pipeline.hpp"
 #include "core/atomic_file.hpp"
 #include "core/sha256.hpp"
 #include "core/version.hpp"
@@ -79,8 +79,8 @@ Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
 }
 
 json provenance_json(const json& inputs, const json& options) {
-  return {{"tool", "shearrev"}, {"tool_version", kVersion}, {"inputs", inputs},
-          {"options", options}};
+  return {
+      {"tool", "shearrev"}, {"tool_version", kVersion}, {"inputs", inputs}, {"options", options}};
 }
 
 Status check_output_directory(const fs::path& dir) {
@@ -108,8 +108,10 @@ Expected<fit::Eta0Fit> load_solvent_model(const fs::path& path) {
   SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
   const json j = json::parse(bytes, nullptr, false);
   if (j.is_discarded() || !j.is_object()) {
-    return make_error(ErrorCode::kParse, "{}: not JSON; expected the summary.json of `shearrev "
-                      "eta0`", path.string());
+    return make_error(ErrorCode::kParse,
+                      "{}: not JSON; expected the summary.json of `shearrev "
+                      "eta0`",
+                      path.string());
   }
   if (!j.contains("model") || !j["model"].is_string()) {
     return make_error(ErrorCode::kParse,
@@ -148,8 +150,8 @@ Expected<fit::Eta0Fit> load_solvent_model(const fs::path& path) {
   }
   auto need = [&](const char* name) -> Status {
     if (fit::find_parameter(model.parameters, name) == nullptr) {
-      return make_error(ErrorCode::kParse, "{}: parameters.{} missing for model {}",
-                        path.string(), name, fit::eta0_model_name(model.model));
+      return make_error(ErrorCode::kParse, "{}: parameters.{} missing for model {}", path.string(),
+                        name, fit::eta0_model_name(model.model));
     }
     return Status::ok();
   };

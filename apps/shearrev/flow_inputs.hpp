@@ -32,8 +32,8 @@ namespace shearrev::app {
 
 /// Everything read from the command's inputs.
 struct FlowInputs {
-  std::vector<flow::FlowCurve> curves;             ///< every state of every flow-curve file
-  std::vector<flow::ReversalRatesTable> rates;     ///< every reversal rates.csv
+  std::vector<flow::FlowCurve> curves;                  ///< every state of every flow-curve file
+  std::vector<flow::ReversalRatesTable> rates;          ///< every reversal rates.csv
   nlohmann::json provenance = nlohmann::json::array();  ///< [{path, sha256, kind, n_states}]
   std::vector<std::string> warnings;
 };
@@ -52,9 +52,8 @@ struct FlowInputs {
 [[nodiscard]] Status check_output_directory(const std::filesystem::path& dir);
 
 /// Creates `dir` and writes each (file name, content) atomically, in order.
-[[nodiscard]] Status write_outputs(
-    const std::filesystem::path& dir,
-    const std::vector<std::pair<std::string, std::string>>& files);
+[[nodiscard]] Status write_outputs(const std::filesystem::path& dir,
+                                   const std::vector<std::pair<std::string, std::string>>& files);
 
 /// The eta0(T) model of a `shearrev eta0` summary.json (schema shearrev.eta0.v1): model,
 /// parameters (VFT's "A" is the library's "A_Pa_s") and T_ref_C. Errors name the file and key.

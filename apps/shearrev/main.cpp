@@ -27,10 +27,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", std::string("shearrev ") + shearrev::kVersion);
   app.require_subcommand(1);
   std::vector<Command> commands = {
-      setup_info(app),     setup_convert(app),     setup_calibrate(app),
-      setup_reversal(app), setup_synth(app),       setup_simulate(app),
-      setup_eta0(app),     setup_mastercurve(app), setup_onset(app),
-      setup_report(app),   setup_compare(app),     setup_sweep(app)};
+      setup_info(app),  setup_convert(app),  setup_calibrate(app), setup_reversal(app),
+      setup_synth(app), setup_simulate(app), setup_eta0(app),      setup_mastercurve(app),
+      setup_onset(app), setup_report(app),   setup_compare(app),   setup_sweep(app)};
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -312,7 +312,6 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   return c;
 }
 
-
 json canonical_config(const SimulationConfig& c) {
   json j;
   j["simulation"] = c.effective;

@@ -3,9 +3,10 @@
 /// [simulation], [virtual_daq] and [restart], every key documented in data/sim/README.md with
 /// its default. Parsing names the file, line, column and key in every error and rejects keys
 /// nobody reads.
+#include <toml++/toml.h>
+
 #include <nlohmann/json.hpp>
 #include <string>
-#include <toml++/toml.h>
 #include <vector>
 
 #include "core/status.hpp"
@@ -21,7 +22,7 @@ struct SimulationConfig {
   sim::ProtocolParams protocol;
   /// SI scales of the virtual DAQ trace: a [m], eta0 [Pa s], F_CL [N].
   sim::SiUnits si{.radius_m = 0.7e-6, .solvent_viscosity_pa_s = 1.78, .force_n = 0.5e-12};
-  std::string restart;     ///< restart.h5 to continue from ("" = fresh random packing)
+  std::string restart;       ///< restart.h5 to continue from ("" = fresh random packing)
   nlohmann::json effective;  ///< every [simulation] key with its effective value (provenance)
 };
 

@@ -165,7 +165,8 @@ Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::s
     if (fx->size() != n || fy->size() != n || fz->size() != n) {
       return make_error(ErrorCode::kCorrupt, "{}: factor-position channels differ in length", file);
     }
-    for (std::size_t i = 0; i < n; ++i) s.factor_positions.push_back({(*fx)[i], (*fy)[i], (*fz)[i]});
+    for (std::size_t i = 0; i < n; ++i)
+      s.factor_positions.push_back({(*fx)[i], (*fy)[i], (*fz)[i]});
     SHEARREV_ASSIGN_OR_RETURN(s.factor_strain, prop("factor_strain"));
     SHEARREV_ASSIGN_OR_RETURN(const double pcg, prop("last_pcg_iterations"));
     s.last_pcg_iterations = static_cast<int>(pcg);
@@ -376,18 +377,18 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
           "reversal read-off (lib/reversal on virtual_daq.csv): eta_H = {:.4g} +- {:.2g}, "
           "eta_inf = {:.4g} +- {:.2g}, eta_C = {:.4g} +- {:.2g}",
           s.eta_H, s.eta_H_stderr, s.eta_inf, s.eta_inf_stderr, s.eta_C, s.eta_C_stderr));
-      output.report_lines.push_back(fmt::format(
-          "direct split by force type: hydro after = {:.4g}, contact before = {:.4g} "
-          "(hydro before {:.4g}, contact after {:.4g})",
-          d.hydro_after, d.contact_before, d.hydro_before, d.contact_after));
-      output.report_lines.push_back(fmt::format(
-          "direct split by source:     hydro after = {:.4g}, contact before = {:.4g} "
-          "(hydro before {:.4g}, contact after {:.4g})",
-          ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after));
-      output.report_lines.push_back(fmt::format(
-          "read-off vs direct (by type): eta_H/hydro_after = {:.3f}, "
-          "eta_C/(contact_before - contact_after) = {:.3f}",
-          s.eta_H / d.hydro_after, s.eta_C / (d.contact_before - d.contact_after)));
+      output.report_lines.push_back(
+          fmt::format("direct split by force type: hydro after = {:.4g}, contact before = {:.4g} "
+                      "(hydro before {:.4g}, contact after {:.4g})",
+                      d.hydro_after, d.contact_before, d.hydro_before, d.contact_after));
+      output.report_lines.push_back(
+          fmt::format("direct split by source:     hydro after = {:.4g}, contact before = {:.4g} "
+                      "(hydro before {:.4g}, contact after {:.4g})",
+                      ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after));
+      output.report_lines.push_back(
+          fmt::format("read-off vs direct (by type): eta_H/hydro_after = {:.3f}, "
+                      "eta_C/(contact_before - contact_after) = {:.3f}",
+                      s.eta_H / d.hydro_after, s.eta_C / (d.contact_before - d.contact_after)));
     } else {
       rev["readoff"] = nullptr;
       rev["readoff_error"] = ro.error().message;

@@ -32,8 +32,8 @@ struct SimRunProvenance {
 
 struct SimRunOutput {
   sim::RunResult result;
-  nlohmann::json summary;               ///< as written to summary.json
-  std::vector<std::string> warnings;    ///< the simulator's, plus a failed read-off
+  nlohmann::json summary;                 ///< as written to summary.json
+  std::vector<std::string> warnings;      ///< the simulator's, plus a failed read-off
   std::vector<std::string> report_lines;  ///< read-off vs direct split (reversal runs)
 };
 

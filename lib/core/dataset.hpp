@@ -44,7 +44,7 @@ struct TimeBase {
 };
 
 struct Channel {
-  std::string name;                   ///< as written in the file
+  std::string name;  ///< as written in the file
   /// SI when the reader converted it (core/units.hpp; then properties["original_unit"] holds the
   /// unit as written), else as written in the file ("" when none).
   std::string unit;

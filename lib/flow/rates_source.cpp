@@ -37,7 +37,8 @@ struct Record {
 /// doubled; a quoted field may hold commas and newlines). Blank lines are skipped.
 Expected<std::vector<Record>> split_records(std::string_view bytes, std::string_view file) {
   if (bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xEF &&
-      static_cast<unsigned char>(bytes[1]) == 0xBB && static_cast<unsigned char>(bytes[2]) == 0xBF) {
+      static_cast<unsigned char>(bytes[1]) == 0xBB &&
+      static_cast<unsigned char>(bytes[2]) == 0xBF) {
     bytes.remove_prefix(3);
   }
   std::vector<Record> records;
@@ -89,8 +90,8 @@ Expected<std::vector<Record>> split_records(std::string_view bytes, std::string_
     }
   }
   if (in_quotes) {
-    return make_error(ErrorCode::kParse, "{}:{}: a quoted field is not closed; expected '\"'",
-                      file, current.line);
+    return make_error(ErrorCode::kParse, "{}:{}: a quoted field is not closed; expected '\"'", file,
+                      current.line);
   }
   if (!field.empty() || !current.fields.empty()) end_record();
   return records;
@@ -115,9 +116,9 @@ Expected<double> parse_cell(const std::string& cell, std::string_view file, std:
 }
 
 constexpr std::array<const char*, 11> kColumns = {
-    "input",          "temperature_C", "eta0_Pa_s", "shear_rate_1_per_s",
-    "n_reversals",    "eta_inf",       "eta_inf_stderr", "eta_H",
-    "eta_H_stderr",   "eta_C",         "eta_C_stderr"};
+    "input",        "temperature_C", "eta0_Pa_s",      "shear_rate_1_per_s",
+    "n_reversals",  "eta_inf",       "eta_inf_stderr", "eta_H",
+    "eta_H_stderr", "eta_C",         "eta_C_stderr"};
 
 /// Row indices grouped by temperature (within tolerance of the group's first row), groups in
 /// order of first appearance; rows without a temperature form the last group.
@@ -234,9 +235,8 @@ Expected<ReversalRatesTable> parse_reversal_rates(std::string_view bytes,
                                                   std::string_view file_name) {
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<Record> records, split_records(bytes, file_name));
   if (records.empty()) {
-    return make_error(ErrorCode::kParse,
-                      "{}: empty; expected a rates.csv header line ({}, ...)", file_name,
-                      kColumns[0]);
+    return make_error(ErrorCode::kParse, "{}: empty; expected a rates.csv header line ({}, ...)",
+                      file_name, kColumns[0]);
   }
   const Record& header = records.front();
   std::array<std::size_t, kColumns.size()> index{};
@@ -296,8 +296,10 @@ Expected<std::vector<FlowCurve>> reversal_flow_curves(const ReversalRatesTable& 
                                                       ReversalComponent component,
                                                       double tolerance_K) {
   if (table.rows.empty()) {
-    return make_error(ErrorCode::kNotFound, "{}: no rows after the header; expected one row per "
-                      "analysed input", table.path);
+    return make_error(ErrorCode::kNotFound,
+                      "{}: no rows after the header; expected one row per "
+                      "analysed input",
+                      table.path);
   }
   std::vector<FlowCurve> curves;
   for (const auto& group : temperature_groups(table, tolerance_K)) {
@@ -322,8 +324,10 @@ Expected<std::vector<FlowCurve>> reversal_flow_curves(const ReversalRatesTable& 
 Expected<std::vector<RelativeViscosityCurve>> reversal_relative_curves(
     const ReversalRatesTable& table, ReversalComponent component, double tolerance_K) {
   if (table.rows.empty()) {
-    return make_error(ErrorCode::kNotFound, "{}: no rows after the header; expected one row per "
-                      "analysed input", table.path);
+    return make_error(ErrorCode::kNotFound,
+                      "{}: no rows after the header; expected one row per "
+                      "analysed input",
+                      table.path);
   }
   std::vector<RelativeViscosityCurve> curves;
   for (const auto& group : temperature_groups(table, tolerance_K)) {

@@ -30,9 +30,9 @@
 namespace shearrev::flow {
 
 enum class ReversalComponent {
-  kSteady,         ///< eta_inf: the steady relative viscosity before the reversal
-  kHydrodynamic,   ///< eta_H: right after the reversal (contacts broken)
-  kContact,        ///< eta_C = eta_inf - eta_H
+  kSteady,        ///< eta_inf: the steady relative viscosity before the reversal
+  kHydrodynamic,  ///< eta_H: right after the reversal (contacts broken)
+  kContact,       ///< eta_C = eta_inf - eta_H
 };
 /// "inf", "H", "C".
 [[nodiscard]] std::string_view reversal_component_name(ReversalComponent component);
@@ -77,8 +77,9 @@ struct ReversalRatesTable {
 /// [1/s], viscosity = eta_component * eta0 [Pa s] (stderr likewise), torque unknown. Flags are
 /// left to flag_points (a row with a non-finite or non-positive value is flagged there).
 /// Labels: "<file> 25 C eta_inf". Error when the table has no rows.
-[[nodiscard]] Expected<std::vector<FlowCurve>> reversal_flow_curves(
-    const ReversalRatesTable& table, ReversalComponent component, double tolerance_K = 0.5);
+[[nodiscard]] Expected<std::vector<FlowCurve>> reversal_flow_curves(const ReversalRatesTable& table,
+                                                                    ReversalComponent component,
+                                                                    double tolerance_K = 0.5);
 
 /// The same states directly as relative-viscosity curves eta_r = eta_component against the
 /// steady stress, with each row's own eta0 (a state whose rows used different eta0 is fine:

@@ -117,14 +117,16 @@ void set_palette() {
   plscol0a(0, 255, 255, 255, 1.0);
   plscol0a(kAxisColor, 0, 0, 0, 1.0);
   for (int k = 0; k < kSeriesColors; ++k) {
-    plscol0a(2 + k, kTab10[static_cast<std::size_t>(k)][0],
-             kTab10[static_cast<std::size_t>(k)][1], kTab10[static_cast<std::size_t>(k)][2], 1.0);
+    plscol0a(2 + k, kTab10[static_cast<std::size_t>(k)][0], kTab10[static_cast<std::size_t>(k)][1],
+             kTab10[static_cast<std::size_t>(k)][2], 1.0);
   }
   plscol0a(kMarkerColor, 80, 80, 80, 1.0);
   plscol0a(kSpanColor, 200, 200, 200, 1.0);
 }
 
-int palette_index(int color) { return 2 + ((color % kSeriesColors) + kSeriesColors) % kSeriesColors; }
+int palette_index(int color) {
+  return 2 + ((color % kSeriesColors) + kSeriesColors) % kSeriesColors;
+}
 
 void fill_translucent(int palette, double alpha, std::vector<double>& x, std::vector<double>& y) {
   PLINT r = 0, g = 0, b = 0;
@@ -302,7 +304,8 @@ void draw_legend(const Panel& panel, const std::vector<int>& colors) {
   plscol0a(kScratchColor, 255, 255, 255, 0.85);
   PLINT position = PL_POSITION_TOP | PL_POSITION_RIGHT | PL_POSITION_INSIDE;
   switch (panel.legend_position) {
-    case LegendPosition::kTopRight: break;
+    case LegendPosition::kTopRight:
+      break;
     case LegendPosition::kBottomRight:
       position = PL_POSITION_BOTTOM | PL_POSITION_RIGHT | PL_POSITION_INSIDE;
       break;
@@ -314,9 +317,8 @@ void draw_legend(const Panel& panel, const std::vector<int>& colors) {
       break;
   }
   pllegend(&width, &height, PL_LEGEND_BACKGROUND | PL_LEGEND_BOUNDING_BOX, position, 0.01, 0.01,
-           0.06,
-           kScratchColor, kAxisColor, 1, 0, 0, static_cast<PLINT>(opts.size()), opts.data(), 0.8,
-           0.7, 1.8, 0.0, text_colors.data(), text_ptrs.data(), box_colors.data(),
+           0.06, kScratchColor, kAxisColor, 1, 0, 0, static_cast<PLINT>(opts.size()), opts.data(),
+           0.8, 0.7, 1.8, 0.0, text_colors.data(), text_ptrs.data(), box_colors.data(),
            box_patterns.data(), box_scales.data(), box_widths.data(), line_colors.data(),
            line_styles.data(), line_widths.data(), symbol_colors.data(), symbol_scales.data(),
            symbol_numbers.data(), symbol_ptrs.data());
@@ -639,8 +641,8 @@ Expected<FigureFiles> write_figure(const FigureSpec& spec, const fs::path& dir,
   }
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
-    return make_error(ErrorCode::kIo, "{}: cannot write figure '{}': not a directory",
-                      dir.string(), stem);
+    return make_error(ErrorCode::kIo, "{}: cannot write figure '{}': not a directory", dir.string(),
+                      stem);
   }
   SHEARREV_RETURN_IF_ERROR(check_plplot_devices());
   static std::atomic<unsigned> counter{0};

@@ -55,9 +55,9 @@ struct Series {
   std::vector<double> y_low, y_high;
   SeriesStyle style = SeriesStyle::kLine;
   ErrorStyle errors = ErrorStyle::kNone;
-  int color = -1;             ///< palette index 0..9; -1 = next colour in order
-  bool dashed = false;        ///< dashed line (fits, models)
-  bool in_legend = true;      ///< false: not listed in the legend
+  int color = -1;         ///< palette index 0..9; -1 = next colour in order
+  bool dashed = false;    ///< dashed line (fits, models)
+  bool in_legend = true;  ///< false: not listed in the legend
 };
 
 /// A vertical line at x (kind "vline" in the CSV) or, with `horizontal`, a horizontal line at y

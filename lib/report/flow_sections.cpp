@@ -34,8 +34,8 @@ std::vector<std::pair<std::string, std::vector<std::size_t>>> group_rows(
   const auto k = table.column_index(group_column);
   for (std::size_t r = 0; r < table.rows.size(); ++r) {
     const std::string key = k ? table.rows[r][*k] : std::string();
-    auto it = std::find_if(groups.begin(), groups.end(),
-                           [&](const auto& g) { return g.first == key; });
+    auto it =
+        std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return g.first == key; });
     if (it == groups.end()) {
       groups.push_back({key, {r}});
     } else {
@@ -81,9 +81,8 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
   sec.kind = "shearrev.mastercurve.v1";
   sec.title = "Master curve: " + dir.filename().string();
   SHEARREV_ASSIGN_OR_RETURN(Table shifts, read_table(dir / "shifts.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(
-      auto c, columns(shifts, {"temperature_C", "log10_aT", "log10_aT_stderr", "log10_bT",
-                               "log10_bT_stderr"}));
+  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(shifts, {"temperature_C", "log10_aT", "log10_aT_stderr",
+                                                     "log10_bT", "log10_bT_stderr"}));
 
   // d) eta_r(sigma) per temperature, raw and shifted, from master_curve.csv.
   if (file_exists(dir / "master_curve.csv")) {
@@ -114,11 +113,18 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
       sp.legend_position = LegendPosition::kOutside;
       int color = 0;
       for (const auto& [key, rows] : group_rows(mc, group)) {
-        const std::string name = group.empty() ? std::string("data") : (group == "temperature_C" ? key + " °C" : key);
-        rp.series.push_back(Series{.name = name, .x = pick(m[0], rows), .y = pick(m[1], rows),
-                                   .style = SeriesStyle::kLinePoints, .color = color});
-        sp.series.push_back(Series{.name = name, .x = pick(m[2], rows), .y = pick(m[3], rows),
-                                   .style = SeriesStyle::kPoints, .color = color});
+        const std::string name =
+            group.empty() ? std::string("data") : (group == "temperature_C" ? key + " °C" : key);
+        rp.series.push_back(Series{.name = name,
+                                   .x = pick(m[0], rows),
+                                   .y = pick(m[1], rows),
+                                   .style = SeriesStyle::kLinePoints,
+                                   .color = color});
+        sp.series.push_back(Series{.name = name,
+                                   .x = pick(m[2], rows),
+                                   .y = pick(m[3], rows),
+                                   .style = SeriesStyle::kPoints,
+                                   .color = color});
         ++color;
       }
       raw.spec.panels.push_back(std::move(rp));
@@ -131,8 +137,9 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
       sec.figures.push_back(std::move(shifted));
     }
   } else {
-    sec.notes.push_back("no master_curve.csv: the per-temperature and master-curve figures are "
-                        "skipped");
+    sec.notes.push_back(
+        "no master_curve.csv: the per-temperature and master-curve figures are "
+        "skipped");
   }
 
   // e) shift factors against T with the WLF / Arrhenius fits.
@@ -156,7 +163,8 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
   {
     const json& w = obj(summary, "wlf");
     const json& a = obj(summary, "arrhenius");
-    const double tref = std::isfinite(num(w, "T_ref_C")) ? num(w, "T_ref_C") : num(summary, "tref_C");
+    const double tref =
+        std::isfinite(num(w, "T_ref_C")) ? num(w, "T_ref_C") : num(summary, "tref_C");
     double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
     for (double t : c[0]) {
       if (std::isfinite(t)) {
@@ -186,8 +194,9 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
   }
   p.markers.push_back(Marker{.at = num(summary, "tref_C"), .label = "T_{ref}"});
   f.spec.panels.push_back(std::move(p));
-  f.caption = "log10 a_{T} (and b_{T}) of every state (shifts.csv) with ± standard errors, and the "
-              "WLF and Arrhenius laws with the parameters of summary.json.";
+  f.caption =
+      "log10 a_{T} (and b_{T}) of every state (shifts.csv) with ± standard errors, and the "
+      "WLF and Arrhenius laws with the parameters of summary.json.";
   sec.figures.push_back(std::move(f));
 
   TableView t{.caption = "shifts.csv (± standard error)",
@@ -201,15 +210,13 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
   const json& a = obj(summary, "arrhenius");
   TableView fits{.caption = "Fits of the shift factors", .header = {"model", "parameters", "note"}};
   fits.rows.push_back({"WLF",
-                       "C1 = " + format_uncertain(num(w, "C1"), num(w, "C1_stderr")) +
-                           ", C2 = " + format_uncertain(num(w, "C2_K"), num(w, "C2_K_stderr")) +
-                           " K",
+                       "C1 = " + format_uncertain(num(w, "C1"), num(w, "C1_stderr")) + ", C2 = " +
+                           format_uncertain(num(w, "C2_K"), num(w, "C2_K_stderr")) + " K",
                        str(w, "note")});
-  fits.rows.push_back({"Arrhenius",
-                       "E_{a}/R = " +
-                           format_uncertain(num(a, "Ea_over_R_K"), num(a, "Ea_over_R_K_stderr")) +
-                           " K",
-                       str(a, "note")});
+  fits.rows.push_back(
+      {"Arrhenius",
+       "E_{a}/R = " + format_uncertain(num(a, "Ea_over_R_K"), num(a, "Ea_over_R_K_stderr")) + " K",
+       str(a, "note")});
   sec.tables.push_back(std::move(fits));
   common(sec, summary);
   return sec;
@@ -229,39 +236,44 @@ Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
   f.spec.x = {.label = "temperature T (°C)"};
   Panel p;
   p.y = {.label = "η_{0} (Pa s)", .log = true};
-  p.series.push_back(series_with_errors("plateaus", c[0], c[1], c[2], SeriesStyle::kPoints,
-                                        ErrorStyle::kBars, 0));
+  p.series.push_back(
+      series_with_errors("plateaus", c[0], c[1], c[2], SeriesStyle::kPoints, ErrorStyle::kBars, 0));
   if (file_exists(dir / "fit_curve.csv")) {
     SHEARREV_ASSIGN_OR_RETURN(Table fc, read_table(dir / "fit_curve.csv"));
     const std::string y = first_present(fc, {"eta0_Pa_s", "eta0_fit_Pa_s", "eta0_model_Pa_s"});
     if (fc.has_column("temperature_C") && !y.empty()) {
       SHEARREV_ASSIGN_OR_RETURN(auto m, columns(fc, {"temperature_C", y}));
-      p.series.push_back(Series{.name = str(summary, "model") + " fit", .x = m[0], .y = m[1],
-                                .style = SeriesStyle::kLine, .color = 1, .dashed = true});
+      p.series.push_back(Series{.name = str(summary, "model") + " fit",
+                                .x = m[0],
+                                .y = m[1],
+                                .style = SeriesStyle::kLine,
+                                .color = 1,
+                                .dashed = true});
     }
   }
   f.spec.panels.push_back(std::move(p));
-  f.caption = "The plateau viscosity of every temperature state (eta0.csv) with ± standard "
-              "errors, and the fitted model where fit_curve.csv gives it.";
+  f.caption =
+      "The plateau viscosity of every temperature state (eta0.csv) with ± standard "
+      "errors, and the fitted model where fit_curve.csv gives it.";
   sec.figures.push_back(std::move(f));
   TableView params{.caption = "Model " + str(summary, "model") + " (± standard error)",
                    .header = {"parameter", "value", "unit", "fixed"}};
   const json& ps = obj(summary, "parameters");
   for (auto it = ps.begin(); it != ps.end(); ++it) {
-    params.rows.push_back({it.key(), format_uncertain(num(*it, "value"), num(*it, "stderr")),
-                           str(*it, "unit"),
-                           it->contains("fixed") && (*it)["fixed"].is_boolean() &&
-                                   (*it)["fixed"].get<bool>()
-                               ? "yes"
-                               : "no"});
+    params.rows.push_back(
+        {it.key(), format_uncertain(num(*it, "value"), num(*it, "stderr")), str(*it, "unit"),
+         it->contains("fixed") && (*it)["fixed"].is_boolean() && (*it)["fixed"].get<bool>()
+             ? "yes"
+             : "no"});
   }
-  params.rows.push_back({"rms ln residual", format_number(num(summary, "rms_ln_residual")), "", ""});
+  params.rows.push_back(
+      {"rms ln residual", format_number(num(summary, "rms_ln_residual")), "", ""});
   sec.tables.push_back(std::move(params));
   TableView rows{.caption = "eta0.csv", .header = {"T (°C)", "η_{0} (Pa s)", "points"}};
   SHEARREV_ASSIGN_OR_RETURN(std::vector<double> n_points, t.numbers("n_points"));
   for (std::size_t i = 0; i < c[0].size(); ++i) {
-    rows.rows.push_back({format_number(c[0][i]), format_uncertain(c[1][i], c[2][i]),
-                         format_number(n_points[i])});
+    rows.rows.push_back(
+        {format_number(c[0][i]), format_uncertain(c[1][i], c[2][i]), format_number(n_points[i])});
   }
   sec.tables.push_back(std::move(rows));
   common(sec, summary);
@@ -275,9 +287,9 @@ Expected<Section> load_onset(const fs::path& dir, const json& summary) {
   sec.kind = "shearrev.onset.v1";
   sec.title = "Onset stress and Wyart–Cates fit: " + dir.filename().string();
   SHEARREV_ASSIGN_OR_RETURN(Table t, read_table(dir / "onset.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(t, {"temperature_C", "sigma_star_Pa",
-                                                "sigma_star_Pa_stderr", "onset_stress_Pa",
-                                                "onset_stress_Pa_stderr"}));
+  SHEARREV_ASSIGN_OR_RETURN(auto c,
+                            columns(t, {"temperature_C", "sigma_star_Pa", "sigma_star_Pa_stderr",
+                                        "onset_stress_Pa", "onset_stress_Pa_stderr"}));
   // f) the WC fit over the data with sigma* marked, and the residuals (fit_curve.csv).
   if (file_exists(dir / "fit_curve.csv")) {
     SHEARREV_ASSIGN_OR_RETURN(Table fc, read_table(dir / "fit_curve.csv"));
@@ -286,9 +298,10 @@ Expected<Section> load_onset(const fs::path& dir, const json& summary) {
     const std::string yfit = first_present(fc, {"eta_r_fit", "eta_r_model"});
     const std::string res = first_present(fc, {"residual", "ln_residual", "residual_ln"});
     if (x.empty() || y.empty() || yfit.empty()) {
-      sec.notes.push_back(fmt::format("{}: columns not recognised (expected stress_Pa, eta_r, "
-                                      "eta_r_fit): the Wyart–Cates figure is skipped",
-                                      (dir / "fit_curve.csv").string()));
+      sec.notes.push_back(
+          fmt::format("{}: columns not recognised (expected stress_Pa, eta_r, "
+                      "eta_r_fit): the Wyart–Cates figure is skipped",
+                      (dir / "fit_curve.csv").string()));
     } else {
       SHEARREV_ASSIGN_OR_RETURN(auto m, columns(fc, {x, y, yfit}));
       std::vector<double> r;
@@ -332,16 +345,24 @@ Expected<Section> load_onset(const fs::path& dir, const json& summary) {
         if (model != model_rows.end()) {
           p.series.push_back(Series{.name = label + " Wyart–Cates fit",
                                     .x = pick(model_x, model->second),
-                                    .y = pick(model_y, model->second), .style = SeriesStyle::kLine,
-                                    .color = color, .dashed = true});
+                                    .y = pick(model_y, model->second),
+                                    .style = SeriesStyle::kLine,
+                                    .color = color,
+                                    .dashed = true});
         } else {
-          p.series.push_back(Series{.name = label + " Wyart–Cates fit", .x = pick(m[0], rows),
-                                    .y = pick(m[2], rows), .style = SeriesStyle::kLine,
-                                    .color = color, .dashed = true});
+          p.series.push_back(Series{.name = label + " Wyart–Cates fit",
+                                    .x = pick(m[0], rows),
+                                    .y = pick(m[2], rows),
+                                    .style = SeriesStyle::kLine,
+                                    .color = color,
+                                    .dashed = true});
         }
         if (!r.empty()) {
-          rp.series.push_back(Series{.name = name, .x = pick(m[0], rows), .y = pick(r, rows),
-                                     .style = SeriesStyle::kPoints, .color = color});
+          rp.series.push_back(Series{.name = name,
+                                     .x = pick(m[0], rows),
+                                     .y = pick(r, rows),
+                                     .style = SeriesStyle::kPoints,
+                                     .color = color});
         }
         ++color;
       }
@@ -351,9 +372,10 @@ Expected<Section> load_onset(const fs::path& dir, const json& summary) {
       rp.markers.push_back(Marker{.at = 0.0, .horizontal = true});
       f.spec.panels.push_back(std::move(p));
       if (!rp.series.empty()) f.spec.panels.push_back(std::move(rp));
-      f.caption = "η_{r}(σ) with ± standard errors and the Wyart–Cates fit (fit_curve.csv, "
-                  "model_curve.csv), the fitted onset stress σ* marked per state (onset.csv), and "
-                  "the residuals ln η_{r} − ln η_{r,model} below.";
+      f.caption =
+          "η_{r}(σ) with ± standard errors and the Wyart–Cates fit (fit_curve.csv, "
+          "model_curve.csv), the fitted onset stress σ* marked per state (onset.csv), and "
+          "the residuals ln η_{r} − ln η_{r,model} below.";
       sec.figures.push_back(std::move(f));
     }
   } else {
@@ -378,7 +400,8 @@ Expected<Section> load_onset(const fs::path& dir, const json& summary) {
                           : it->is_number() ? format_number(it->get<double>())
                                             : it->dump()});
       }
-      for (const auto& w : strings(wc, "warnings")) sec.warnings.push_back(str(s, "label") + ": " + w);
+      for (const auto& w : strings(wc, "warnings"))
+        sec.warnings.push_back(str(s, "label") + ": " + w);
     }
     sec.tables.push_back(std::move(p));
   }

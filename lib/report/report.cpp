@@ -42,7 +42,8 @@ std::string base64(std::string_view bytes) {
   out.reserve((bytes.size() + 2) / 3 * 4);
   std::size_t i = 0;
   for (; i + 2 < bytes.size(); i += 3) {
-    const auto a = static_cast<unsigned char>(bytes[i]), b = static_cast<unsigned char>(bytes[i + 1]),
+    const auto a = static_cast<unsigned char>(bytes[i]),
+               b = static_cast<unsigned char>(bytes[i + 1]),
                c = static_cast<unsigned char>(bytes[i + 2]);
     out += kAlphabet[a >> 2];
     out += kAlphabet[((a & 3) << 4) | (b >> 4)];
@@ -66,12 +67,23 @@ std::string html_escape(std::string_view text) {
   out.reserve(text.size());
   for (char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&#39;"; break;
-      default: out += c;
+      case '&':
+        out += "&amp;";
+        break;
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      case '\'':
+        out += "&#39;";
+        break;
+      default:
+        out += c;
     }
   }
   return out;
@@ -197,20 +209,20 @@ std::string slug(std::string_view text) {
 
 Expected<std::string> render_html(const std::vector<Section>& sections,
                                   const std::vector<FigureFiles>& figure_files,
-                                  const std::string& files_dir_name,
-                                  const ReportOptions& options) {
+                                  const std::string& files_dir_name, const ReportOptions& options) {
   std::string out = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";
   out += "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n";
   out += "<title>" + html_escape(options.title) + "</title>\n<style>" + kStyle + "</style>\n";
   out += "</head>\n<body>\n<h1>" + html_escape(options.title) + "</h1>\n";
-  out += fmt::format("<p>Written by shearrev {} from {} result section(s). Every figure's SVG, "
-                     "PNG and the CSV of its data are also in <span class=\"files\">{}/</span>.</p>\n",
-                     kVersion, sections.size(), html_escape(files_dir_name));
+  out += fmt::format(
+      "<p>Written by shearrev {} from {} result section(s). Every figure's SVG, "
+      "PNG and the CSV of its data are also in <span class=\"files\">{}/</span>.</p>\n",
+      kVersion, sections.size(), html_escape(files_dir_name));
   out += "<div id=\"figure-check\" data-status=\"pending\">figures not checked yet</div>\n";
   out += "<nav><ol>";
   for (std::size_t s = 0; s < sections.size(); ++s) {
-    out += fmt::format("<li><a href=\"#section-{}\">{}</a></li>", s + 1,
-                       html_text(sections[s].title));
+    out +=
+        fmt::format("<li><a href=\"#section-{}\">{}</a></li>", s + 1, html_text(sections[s].title));
   }
   out += "</ol></nav>\n";
   std::size_t f = 0;
@@ -239,8 +251,8 @@ Expected<std::string> render_html(const std::vector<Section>& sections,
           "src=\"data:image/svg+xml;base64,{2}\">\n<figcaption>{3} <span class=\"files\">"
           "<a href=\"{4}/{0}.svg\">SVG</a> · <a href=\"{4}/{0}.png\">PNG</a> · "
           "<a href=\"{4}/{0}.csv\">data (CSV)</a></span></figcaption></figure>\n",
-          html_escape(stem), html_escape(plain_text(fig.spec.title)), base64(svg), html_text(fig.caption),
-          html_escape(files_dir_name));
+          html_escape(stem), html_escape(plain_text(fig.spec.title)), base64(svg),
+          html_text(fig.caption), html_escape(files_dir_name));
     }
     out += "<h3>Warnings</h3>\n" + list_html(sec.warnings, "warnings", "none");
     if (!sec.notes.empty()) out += "<h3>Notes</h3>\n" + list_html(sec.notes, "notes", "");
@@ -305,7 +317,8 @@ Expected<ReportSummary> write_report(const std::vector<fs::path>& dirs, const fs
     for (const auto& n : s.notes) summary.notes.push_back(s.title + ": " + n);
     for (const FigureEntry& f : s.figures) {
       std::string stem = slug(s.title) + "-" + slug(f.name);
-      for (int k = 2; stems.count(stem) != 0; ++k) stem = slug(s.title) + "-" + slug(f.name) + std::to_string(k);
+      for (int k = 2; stems.count(stem) != 0; ++k)
+        stem = slug(s.title) + "-" + slug(f.name) + std::to_string(k);
       stems.insert(stem);
       auto files = write_figure(f.spec, temp_dir, stem);
       if (!files) return fail(files.error().with_context(s.title));
@@ -317,7 +330,9 @@ Expected<ReportSummary> write_report(const std::vector<fs::path>& dirs, const fs
 
   // Everything is rendered: move the figures into place, then write the HTML.
   fs::remove_all(files_dir, ec);
-  if (ec) return fail(make_error(ErrorCode::kIo, "{}: cannot replace: {}", files_dir.string(), ec.message()));
+  if (ec)
+    return fail(
+        make_error(ErrorCode::kIo, "{}: cannot replace: {}", files_dir.string(), ec.message()));
   fs::rename(temp_dir, files_dir, ec);
   if (ec) {
     return fail(make_error(ErrorCode::kIo, "{}: cannot move the figures into place: {}",

@@ -145,9 +145,9 @@ Expected<std::vector<Series>> eta_rev_series(const Table& table, const std::stri
       e.push_back(cols[3][i]);
     }
     if (x.empty()) continue;
-    Series s = series_with_errors(
-        prefix + (sign > 0 ? ", to positive rate" : ", to negative rate"), std::move(x), y, e,
-        SeriesStyle::kLine, ErrorStyle::kBand, color++);
+    Series s =
+        series_with_errors(prefix + (sign > 0 ? ", to positive rate" : ", to negative rate"),
+                           std::move(x), y, e, SeriesStyle::kLine, ErrorStyle::kBand, color++);
     s.dashed = dashed;
     out.push_back(std::move(s));
   }
@@ -212,9 +212,8 @@ FigureEntry eta_rev_figure(const std::string& stem, const json& summary,
     hydro_min = options["hydro_window_strain"][0].get<double>();
     hydro_max = options["hydro_window_strain"][1].get<double>();
   }
-  const double steady_fraction = std::isfinite(num(options, "steady_fraction"))
-                                     ? num(options, "steady_fraction")
-                                     : 0.1;
+  const double steady_fraction =
+      std::isfinite(num(options, "steady_fraction")) ? num(options, "steady_fraction") : 0.1;
   // The windows as the read-off used them: the latest window start and the shortest leg over
   // the reversals (so the shaded windows are inside every reversal's windows).
   double window_start = hydro_min;
@@ -236,7 +235,8 @@ FigureEntry eta_rev_figure(const std::string& stem, const json& summary,
   p.y = {.label = "relative viscosity η_{rev} (–)"};
   p.series = std::move(curves);
   p.legend_position = LegendPosition::kBottomRight;
-  p.spans.push_back(Span{.x_min = window_start, .x_max = hydro_max, .label = "η_{H} window", .color = 0});
+  p.spans.push_back(
+      Span{.x_min = window_start, .x_max = hydro_max, .label = "η_{H} window", .color = 0});
   if (std::isfinite(leg_strain)) {
     p.spans.push_back(Span{.x_min = (1.0 - steady_fraction) * leg_strain,
                            .x_max = leg_strain,
@@ -262,8 +262,10 @@ FigureEntry eta_rev_figure(const std::string& stem, const json& summary,
   f.spec.caption = fmt::format("{} reversal(s); band: ± standard error of the binned mean",
                                format_number(num(s, "n_reversals")));
   f.caption = fmt::format(
-      "η_{{rev}}(γ) of {} (eta_rev.csv) on log strain with the η_{{H}} window [{:.3g}, {:.3g}] and the "
-      "η_{{∞}} window (last {:.0f} % of the leg) shaded, η_{{H}} and η_{{∞}} marked and η_{{C}} = η_{{∞}} − η_{{H}} "
+      "η_{{rev}}(γ) of {} (eta_rev.csv) on log strain with the η_{{H}} window [{:.3g}, {:.3g}] and "
+      "the "
+      "η_{{∞}} window (last {:.0f} % of the leg) shaded, η_{{H}} and η_{{∞}} marked and η_{{C}} = "
+      "η_{{∞}} − η_{{H}} "
       "bracketed; bands are ± one standard error.",
       stem, window_start, hydro_max, 100.0 * steady_fraction);
   return f;
@@ -300,8 +302,8 @@ Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem, 
   const json& first = summary["reversals"][0];
   const double t_rev = num(first, "time_s");
   const std::size_t n = t.size();
-  const std::size_t rev = static_cast<std::size_t>(
-      std::lower_bound(t.begin(), t.end(), t_rev) - t.begin());
+  const std::size_t rev =
+      static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t_rev) - t.begin());
   if (!std::isfinite(t_rev) || rev >= n) {
     return make_error(ErrorCode::kNotFound,
                       "{}: reversal time {} s is outside the trace ({} .. {} s)", h5.string(),
@@ -362,8 +364,8 @@ Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem, 
       g_line.y.push_back(strain->samples[i]);
     }
   }
-  f.spec.title = fmt::format("calibrated trace around reversal 1 of {} (t_{{rev}} = {:.6g} s)", stem,
-                             t_rev);
+  f.spec.title =
+      fmt::format("calibrated trace around reversal 1 of {} (t_{{rev}} = {:.6g} s)", stem, t_rev);
   f.spec.x = {.label = "time since reversal t − t_{rev} (s)"};
   Panel sp;
   sp.y = {.label = "stress σ (Pa)"};
@@ -415,8 +417,8 @@ Expected<Section> load_reversal_input(const fs::path& dir, const json& summary) 
             {"η_{H} (–)", format_uncertain(num(s, "eta_H"), num(s, "eta_H_stderr"))},
             {"η_{∞} (–)", format_uncertain(num(s, "eta_inf"), num(s, "eta_inf_stderr"))},
             {"η_{C} (–)", format_uncertain(num(s, "eta_C"), num(s, "eta_C_stderr"))},
-            {"η_{0} (Pa s)", format_number(num(summary, "eta0_Pa_s")) + " (" +
-                              str(summary, "eta0_source") + ")"},
+            {"η_{0} (Pa s)",
+             format_number(num(summary, "eta0_Pa_s")) + " (" + str(summary, "eta0_source") + ")"},
             {"temperature (°C)", format_number(num(summary, "temperature_C"))}};
   sec.tables.push_back(std::move(t));
   TableView per{.caption = "Per reversal",
@@ -448,9 +450,9 @@ Expected<Section> load_reversal_input(const fs::path& dir, const json& summary) 
 Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
   SHEARREV_ASSIGN_OR_RETURN(Table rates, read_table(dir / "rates.csv"));
   SHEARREV_ASSIGN_OR_RETURN(
-      auto c, columns(rates, {"shear_rate_1_per_s", "eta_inf", "eta_inf_stderr", "eta_H",
-                              "eta_H_stderr", "eta_C", "eta_C_stderr", "n_reversals",
-                              "temperature_C", "eta0_Pa_s"}));
+      auto c,
+      columns(rates, {"shear_rate_1_per_s", "eta_inf", "eta_inf_stderr", "eta_H", "eta_H_stderr",
+                      "eta_C", "eta_C_stderr", "n_reversals", "temperature_C", "eta0_Pa_s"}));
   SHEARREV_ASSIGN_OR_RETURN(std::vector<std::string> input, rates.text("input"));
   if (rates.rows.empty()) {
     return make_error(ErrorCode::kNotFound, "{}: no row; expected one row per input",
@@ -468,20 +470,21 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
   Panel p;
   p.legend_position = LegendPosition::kOutside;
   p.y = {.label = "relative viscosity (–)"};
-  p.series.push_back(series_with_errors("η_{∞} (steady)", c[0], c[1], c[2], SeriesStyle::kLinePoints,
-                                        ErrorStyle::kBars, 0));
+  p.series.push_back(series_with_errors("η_{∞} (steady)", c[0], c[1], c[2],
+                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 0));
   p.series.push_back(series_with_errors("η_{H} (hydrodynamic)", c[0], c[3], c[4],
                                         SeriesStyle::kLinePoints, ErrorStyle::kBars, 1));
   p.series.push_back(series_with_errors("η_{C} (contact)", c[0], c[5], c[6],
                                         SeriesStyle::kLinePoints, ErrorStyle::kBars, 2));
   f.spec.panels.push_back(std::move(p));
   f.spec.caption = "error bars: ± standard error over reversals";
-  f.caption = "η_{∞}, η_{H} and η_{C} of every input (rates.csv) against its shear rate, with ± one "
-              "standard error.";
+  f.caption =
+      "η_{∞}, η_{H} and η_{C} of every input (rates.csv) against its shear rate, with ± one "
+      "standard error.";
   top.figures.push_back(std::move(f));
   TableView t{.caption = "rates.csv (η relative to η_{0}; ± standard error over reversals)",
-              .header = {"input", "T (°C)", "η_{0} (Pa s)", "|γ̇| (1/s)", "reversals", "η_{∞}", "η_{H}",
-                         "η_{C}"}};
+              .header = {"input", "T (°C)", "η_{0} (Pa s)", "|γ̇| (1/s)", "reversals", "η_{∞}",
+                         "η_{H}", "η_{C}"}};
   for (std::size_t i = 0; i < rates.rows.size(); ++i) {
     t.rows.push_back({input[i], format_number(c[8][i]), format_number(c[9][i]),
                       format_number(c[0][i]), format_number(c[7][i]),
@@ -515,9 +518,9 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
     }
     SHEARREV_ASSIGN_OR_RETURN(Section s, load_reversal_input(sub, summary));
     SHEARREV_ASSIGN_OR_RETURN(Table curve, read_table(sub / "eta_rev.csv"));
-    SHEARREV_ASSIGN_OR_RETURN(
-        std::vector<Series> curves,
-        eta_rev_series(curve, fmt::format("γ̇ = {}", rate_text(c[0][i])), static_cast<int>(i), false));
+    SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> curves,
+                              eta_rev_series(curve, fmt::format("γ̇ = {}", rate_text(c[0][i])),
+                                             static_cast<int>(i), false));
     for (std::size_t k = 0; k < curves.size(); ++k) {
       curves[k].color = static_cast<int>(i);
       curves[k].dashed = k > 0;
@@ -550,8 +553,10 @@ Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
   sec.title = "Simulation against experiment: " + dir.filename().string();
   SHEARREV_ASSIGN_OR_RETURN(Table exp_curve, read_table(dir / "eta_rev_experiment.csv"));
   SHEARREV_ASSIGN_OR_RETURN(Table sim_curve, read_table(dir / "eta_rev_simulation.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> e, eta_rev_series(exp_curve, "experiment", 0, false));
-  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> s, eta_rev_series(sim_curve, "simulation", 3, true));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> e,
+                            eta_rev_series(exp_curve, "experiment", 0, false));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> s,
+                            eta_rev_series(sim_curve, "simulation", 3, true));
   FigureEntry g;
   g.name = "eta_rev_sim_vs_exp";
   g.spec.title = "simulated and measured η_{rev}(γ)";
@@ -563,17 +568,18 @@ Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
   for (auto& x : s) gp.series.push_back(std::move(x));
   g.spec.panels.push_back(std::move(gp));
   g.spec.caption = "solid: experiment; dashed: simulation; bands: ± standard error";
-  g.caption = "η_{rev}(γ) of the experiment (eta_rev_experiment.csv) and of the simulation's "
-              "virtual DAQ file read off the same way (eta_rev_simulation.csv).";
+  g.caption =
+      "η_{rev}(γ) of the experiment (eta_rev_experiment.csv) and of the simulation's "
+      "virtual DAQ file read off the same way (eta_rev_simulation.csv).";
   sec.figures.push_back(std::move(g));
 
   SHEARREV_ASSIGN_OR_RETURN(Table rows, read_table(dir / "comparison.csv"));
   const std::vector<std::string> names = {
-      "shear_rate_1_per_s", "stress_Pa",        "stress_reduced",   "exp_eta_H",
-      "exp_eta_H_stderr",   "exp_eta_inf",      "exp_eta_inf_stderr", "exp_eta_C",
-      "exp_eta_C_stderr",   "sim_eta_H",        "sim_eta_H_stderr", "sim_eta_inf",
-      "sim_eta_inf_stderr", "sim_eta_C",        "sim_eta_C_stderr", "diff_eta_H",
-      "diff_eta_H_stderr",  "diff_eta_inf",     "diff_eta_inf_stderr", "diff_eta_C",
+      "shear_rate_1_per_s", "stress_Pa",    "stress_reduced",      "exp_eta_H",
+      "exp_eta_H_stderr",   "exp_eta_inf",  "exp_eta_inf_stderr",  "exp_eta_C",
+      "exp_eta_C_stderr",   "sim_eta_H",    "sim_eta_H_stderr",    "sim_eta_inf",
+      "sim_eta_inf_stderr", "sim_eta_C",    "sim_eta_C_stderr",    "diff_eta_H",
+      "diff_eta_H_stderr",  "diff_eta_inf", "diff_eta_inf_stderr", "diff_eta_C",
       "diff_eta_C_stderr"};
   SHEARREV_ASSIGN_OR_RETURN(auto c, columns(rows, names));
   FigureEntry h;
@@ -585,7 +591,8 @@ Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
   hp.y = {.label = "relative viscosity (–)"};
   const char* labels[] = {"η_{H}", "η_{∞}", "η_{C}"};
   for (int q = 0; q < 3; ++q) {
-    const std::size_t ei = 3 + 2 * static_cast<std::size_t>(q), si = 9 + 2 * static_cast<std::size_t>(q);
+    const std::size_t ei = 3 + 2 * static_cast<std::size_t>(q),
+                      si = 9 + 2 * static_cast<std::size_t>(q);
     hp.series.push_back(series_with_errors(std::string(labels[q]) + " experiment", c[0], c[ei],
                                            c[ei + 1], SeriesStyle::kLinePoints, ErrorStyle::kBars,
                                            q));
@@ -672,11 +679,13 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
     }
   }
   if (summary.contains("steady") && summary["steady"].is_array() && !summary["steady"].empty()) {
-    TableView t{.caption = "Steady states (reduced units)",
-                .header = {"shear rate", "stress", "η_{r}", "η_{hydro}", "η_{contact}", "η_{repulsion}"}};
+    TableView t{
+        .caption = "Steady states (reduced units)",
+        .header = {"shear rate", "stress", "η_{r}", "η_{hydro}", "η_{contact}", "η_{repulsion}"}};
     std::vector<double> rate, eta, err;
     for (const auto& s : summary["steady"]) {
-      t.rows.push_back({format_number(num(s, "shear_rate")), format_number(num(s, "stress_reduced")),
+      t.rows.push_back({format_number(num(s, "shear_rate")),
+                        format_number(num(s, "stress_reduced")),
                         format_uncertain(num(s, "eta_r"), num(s, "eta_r_stderr")),
                         format_number(num(s, "eta_hydro")), format_number(num(s, "eta_contact")),
                         format_number(num(s, "eta_repulsion"))});
@@ -759,11 +768,13 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
   p.series.push_back(std::move(dc));
   f.spec.panels.push_back(std::move(p));
   f.spec.caption = "points: read-off of the virtual DAQ file; dashed: direct split by force type";
-  f.caption = "The seed's Fig. 3(c): η_{H} and η_{C} read off each simulation's virtual DAQ trace "
-              "against the hydrodynamic and contact stresses the simulator splits directly.";
+  f.caption =
+      "The seed's Fig. 3(c): η_{H} and η_{C} read off each simulation's virtual DAQ trace "
+      "against the hydrodynamic and contact stresses the simulator splits directly.";
   sec.figures.push_back(std::move(f));
-  TableView t{.caption = "Per run", .header = {"run", "rate", "η_{H} read-off", "hydro after",
-                                               "η_{C} read-off", "contact before"}};
+  TableView t{.caption = "Per run",
+              .header = {"run", "rate", "η_{H} read-off", "hydro after", "η_{C} read-off",
+                         "contact before"}};
   std::size_t k = 0;
   for (const auto& [dir, summary] : sims) {
     if (obj(summary, "reversal").empty()) continue;

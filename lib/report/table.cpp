@@ -93,8 +93,8 @@ Expected<std::vector<double>> Table::numbers(std::string_view name) const {
     double v = 0.0;
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
     if (ec != std::errc() || end != s.data() + s.size()) {
-      return make_error(ErrorCode::kParse, "{}:{}: column '{}' holds '{}'; expected a number",
-                        path, row_lines[r], name, s);
+      return make_error(ErrorCode::kParse, "{}:{}: column '{}' holds '{}'; expected a number", path,
+                        row_lines[r], name, s);
     }
     out.push_back(v);
   }
@@ -125,7 +125,8 @@ Expected<Table> parse_table(std::string_view bytes, const std::string& path) {
   }
   while (pos < bytes.size()) {
     const std::size_t row_line = line;
-    if (bytes[pos] == '\n' || (bytes[pos] == '\r' && pos + 1 < bytes.size() && bytes[pos + 1] == '\n')) {
+    if (bytes[pos] == '\n' ||
+        (bytes[pos] == '\r' && pos + 1 < bytes.size() && bytes[pos + 1] == '\n')) {
       pos = bytes.find('\n', pos) + 1;
       ++line;
       continue;

@@ -17,8 +17,8 @@
 namespace shearrev::report {
 
 struct Table {
-  std::string path;                           ///< the file it came from (for errors)
-  std::vector<std::string> columns;           ///< header names, in order
+  std::string path;                            ///< the file it came from (for errors)
+  std::vector<std::string> columns;            ///< header names, in order
   std::vector<std::vector<std::string>> rows;  ///< cells as text; every row has columns.size()
   std::vector<std::size_t> row_lines;          ///< 1-based line number of each row
 

@@ -161,8 +161,8 @@ struct ReversalResult {
   /// transition, transducer lag, the reversal sample itself) on any leg, the start-up included;
   /// 0 elsewhere (also before and after the motion, where no leg is analysed).
   std::vector<std::uint8_t> sample_masked;
-  bool drift_removed = false;        ///< from calibration
-  double drift_Pa_per_s = 0.0;       ///< from calibration [Pa/s]
+  bool drift_removed = false;   ///< from calibration
+  double drift_Pa_per_s = 0.0;  ///< from calibration [Pa/s]
   /// Stress offset estimated from the +/- antisymmetry of consecutive steady legs: the mean of
   /// (sigma_k + sigma_{k+1}) / 2 (physics.md §2.3 item 3) [Pa]; NaN with fewer than two legs.
   double antisymmetry_offset_Pa = 0.0;

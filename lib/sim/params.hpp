@@ -85,10 +85,11 @@ struct SimulationParams {
   double verlet_skin = 0.4;          ///< neighbour-list skin [a], in (0, 5]
   LinearSolver solver = LinearSolver::kCholmodSupernodal;
   FillOrdering ordering = FillOrdering::kAmd;  ///< CHOLMOD fill-reducing ordering
-  CorrectorSolve corrector = CorrectorSolve::kPcgReuse;  ///< see CorrectorSolve; measured in resistance_system.cpp
+  CorrectorSolve corrector =
+      CorrectorSolve::kPcgReuse;        ///< see CorrectorSolve; measured in resistance_system.cpp
   double corrector_tolerance = 1.0e-6;  ///< PCG: relative residual |b - R x|/|b|, in (0, 0.1]
   int corrector_max_iterations = 30;    ///< PCG: iterations before refactorising, in [1, 1000]
-  int refactor_iterations = 8;  ///< kPcgReuse: refactorise after a PCG of more iterations, >= 1
+  int refactor_iterations = 8;    ///< kPcgReuse: refactorise after a PCG of more iterations, >= 1
   double overlap_warning = 0.05;  ///< warn when max overlap/abar exceeds this, in (0, 1)
 
   [[nodiscard]] Status validate() const;

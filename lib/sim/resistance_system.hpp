@@ -59,9 +59,9 @@ class ResistanceSystem {
 
   /// Outcome of solve_pcg.
   struct PcgReport {
-    int iterations = 0;               ///< CG iterations (each one solve + one product)
-    double relative_residual = 0.0;   ///< |b - R x| / |b| at exit
-    bool converged = false;           ///< relative_residual <= tolerance
+    int iterations = 0;              ///< CG iterations (each one solve + one product)
+    double relative_residual = 0.0;  ///< |b - R x| / |b| at exit
+    bool converged = false;          ///< relative_residual <= tolerance
   };
   /// Solves R x = b for the CURRENT values by conjugate gradients preconditioned with the
   /// factor of the last factorize() (the values may have changed since, the pattern not).

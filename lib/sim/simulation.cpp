@@ -1,8 +1,8 @@
 #include "sim/simulation.hpp"
 
 #include <algorithm>
-#include <ctime>
 #include <cmath>
+#include <ctime>
 #include <numbers>
 #include <random>
 
@@ -228,8 +228,8 @@ Expected<Simulation> Simulation::create(const SimulationParams& params, Simulati
     // Rebuild the held preconditioner exactly (the matrix depends on geometry only).
     std::vector<double> scratch(6 * n);
     const SimulationDiagnostics before = sim.diag_;
-    SHEARREV_RETURN_IF_ERROR(sim.solve_velocities(state.factor_positions, state.factor_strain,
-                                                  1.0, scratch, nullptr));
+    SHEARREV_RETURN_IF_ERROR(
+        sim.solve_velocities(state.factor_positions, state.factor_strain, 1.0, scratch, nullptr));
     sim.box_.set_strain(state.strain);
     sim.last_pcg_iterations_ = state.last_pcg_iterations;
     sim.diag_ = before;  // the rebuilt preconditioner is not a step's work
@@ -573,9 +573,8 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   const bool reuse_predictor = params_.corrector == CorrectorSolve::kPcgReuse &&
                                sample == nullptr &&
                                last_pcg_iterations_ <= params_.refactor_iterations;
-  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, strain0, shear_rate, v0_,
-                                            sample != nullptr ? &rhs_parts_ : nullptr,
-                                            reuse_predictor));
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(
+      pos_, strain0, shear_rate, v0_, sample != nullptr ? &rhs_parts_ : nullptr, reuse_predictor));
   if (sample != nullptr) {
     const auto t0 = Clock::now();
     *sample = compute_stress(shear_rate, v0_, rhs_parts_);

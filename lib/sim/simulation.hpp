@@ -124,9 +124,9 @@ struct SimulationDiagnostics {
   std::uint64_t pcg_solves = 0;      ///< corrector solves done by PCG (CorrectorSolve::kPcg)
   std::uint64_t pcg_iterations = 0;  ///< their total CG iterations
   std::uint64_t pcg_fallbacks = 0;   ///< PCG solves that did not converge and refactorised
-  double max_overlap = 0.0;  ///< largest overlap/abar seen at any step end
-  double min_dt = 0.0;       ///< smallest step taken [strain]
-  double max_dt = 0.0;       ///< largest step taken [strain]
+  double max_overlap = 0.0;          ///< largest overlap/abar seen at any step end
+  double min_dt = 0.0;               ///< smallest step taken [strain]
+  double max_dt = 0.0;               ///< largest step taken [strain]
   // Accumulated process CPU seconds per phase of a step (forces = tangential spring update
   // and friction caps; stress = the output-time stress evaluation):
   double seconds_neighbors = 0.0, seconds_assembly = 0.0, seconds_factorize = 0.0,
@@ -212,7 +212,7 @@ class Simulation {
   ResistanceSystem resistance_;
   // Step buffers (sized once).
   std::vector<double> v0_, v1_, rhs_parts_, rhs_copy_;
-  int last_pcg_iterations_ = 0;  ///< of the last PCG solve; 0 after a fresh factorisation
+  int last_pcg_iterations_ = 0;   ///< of the last PCG solve; 0 after a fresh factorisation
   std::vector<Vec3> factor_pos_;  ///< positions of the held factor's assembly (kPcgReuse)
   double factor_strain_ = 0.0;
   std::vector<Vec3> pos1_;

@@ -34,13 +34,12 @@ class Compare : public ::testing::Test {
   /// Built once for the suite: EXP (reversal result) and SIM (simulate output).
   static void SetUpTestSuite() {
     dir_ = new fs::path(testing::scratch_dir("compare"));
-    const fs::path profile =
-        testing::source_dir() / "calibration" / "ares_g2_cone25mm_0.1rad.toml";
+    const fs::path profile = testing::source_dir() / "calibration" / "ares_g2_cone25mm_0.1rad.toml";
     // eta0 0.05 Pa s at 1/s: stress ~0.45 Pa, the simulation's ~0.44 F_CL/a^2 at sigma0 ~1 Pa.
     auto r = run_shearrev({"synth", "reversal", "--profile", profile.string(), "--out",
-                           (*dir_ / "exp.csv").string(), "--truth",
-                           (*dir_ / "truth.json").string(), "--rate", "1", "--legs", "3",
-                           "--eta0", "0.05", "--eta-h", "8", "--eta-c", "1"});
+                           (*dir_ / "exp.csv").string(), "--truth", (*dir_ / "truth.json").string(),
+                           "--rate", "1", "--legs", "3", "--eta0", "0.05", "--eta-h", "8",
+                           "--eta-c", "1"});
     ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
     r = run_shearrev({"reversal", (*dir_ / "exp.csv").string(), "--profile", profile.string(),
                       "--eta0", "0.05", "--out", (*dir_ / "exp").string()});
@@ -92,8 +91,8 @@ TEST_F(Compare, ReadsOffBothSidesAlikeAndWritesTheContract) {
   EXPECT_NEAR(rate["experiment"]["eta_H"].get<double>(), 8.0, 0.4);
   EXPECT_GT(rate["simulation"]["eta_inf"].get<double>(), 1.0);
   // Differences are simulation - experiment, stderrs added in quadrature.
-  const double d = rate["simulation"]["eta_inf"].get<double>() -
-                   rate["experiment"]["eta_inf"].get<double>();
+  const double d =
+      rate["simulation"]["eta_inf"].get<double>() - rate["experiment"]["eta_inf"].get<double>();
   EXPECT_DOUBLE_EQ(rate["difference"]["eta_inf"].get<double>(), d);
   EXPECT_DOUBLE_EQ(rate["stress_reduced"].get<double>(),
                    rate["stress_Pa"].get<double>() / s["sigma0_Pa"].get<double>());

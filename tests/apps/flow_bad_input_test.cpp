@@ -48,9 +48,8 @@ std::string newtonian_csv(double t_C, double eta0 = 0.1, const std::string& visc
   for (int i = 0; i < 10; ++i) {
     const double rate = 0.1 * std::pow(10.0, 3.0 * i / 9.0);
     const double stress = eta0 * rate;
-    s += std::to_string(rate) + "," + std::to_string(stress) + "," +
-         std::to_string(eta0 * scale) + "," + std::to_string(stress / 2.445e5 * 1e3) + "," +
-         std::to_string(t_C) + "\n";
+    s += std::to_string(rate) + "," + std::to_string(stress) + "," + std::to_string(eta0 * scale) +
+         "," + std::to_string(stress / 2.445e5 * 1e3) + "," + std::to_string(t_C) + "\n";
   }
   return s;
 }
@@ -72,9 +71,8 @@ class FlowBadInput : public ::testing::Test {
 TEST_F(FlowBadInput, AnUnknownUnitNamesTheFileTheChannelAndTheUnit) {
   const auto a = file("a.csv", newtonian_csv(20.0, 0.1, "furlong"));
   const auto b = file("b.csv", newtonian_csv(40.0));
-  expect_clean_failure(
-      run_shearrev({"eta0", a, b, "--model", "arrhenius", "--out", out_.string()}),
-      {"a.csv", "viscosity", "furlong"}, out_);
+  expect_clean_failure(run_shearrev({"eta0", a, b, "--model", "arrhenius", "--out", out_.string()}),
+                       {"a.csv", "viscosity", "furlong"}, out_);
 }
 
 TEST_F(FlowBadInput, AColumnNotInTheFileListsTheColumnsThatAre) {
@@ -91,14 +89,12 @@ TEST_F(FlowBadInput, AColumnNotInTheFileListsTheColumnsThatAre) {
 TEST_F(FlowBadInput, AFileWithNoUsableStateIsNamed) {
   // No temperature anywhere (no column, no metadata, nothing in the name).
   const auto none = file("plain.csv", "shear rate [1/s],shear stress [Pa]\n1,0.1\n2,0.2\n");
-  expect_clean_failure(
-      run_shearrev({"eta0", none, "--model", "arrhenius", "--out", out_.string()}),
-      {"plain.csv", "temperature"}, out_);
+  expect_clean_failure(run_shearrev({"eta0", none, "--model", "arrhenius", "--out", out_.string()}),
+                       {"plain.csv", "temperature"}, out_);
   // No stress or rate channel at all.
   const auto cols = file("cols.csv", "time [s],force [N]\n0,1\n1,2\n");
-  expect_clean_failure(
-      run_shearrev({"onset", cols, "--eta0", "1", "--out", out_.string()}),
-      {"cols.csv", "stress"}, out_);
+  expect_clean_failure(run_shearrev({"onset", cols, "--eta0", "1", "--out", out_.string()}),
+                       {"cols.csv", "stress"}, out_);
 }
 
 TEST_F(FlowBadInput, NonPositiveValuesHandedToALogFitAreAnErrorNamingTheSample) {
@@ -106,10 +102,10 @@ TEST_F(FlowBadInput, NonPositiveValuesHandedToALogFitAreAnErrorNamingTheSample) 
   std::string bad = newtonian_csv(40.0);
   bad.replace(bad.rfind(",0.1"), 4, ",-0.1");  // last row: viscosity -0.1 Pa s
   const auto b = file("b.csv", bad);
-  expect_clean_failure(run_shearrev({"mastercurve", a, b, "--x", "shear rate", "--y", "viscosity",
-                                     "--vertical", "--no-horizontal", "--tref", "20", "--out",
-                                     out_.string()}),
-                       {"b.csv", "viscosity", "sample 9", "-0.1"}, out_);
+  expect_clean_failure(
+      run_shearrev({"mastercurve", a, b, "--x", "shear rate", "--y", "viscosity", "--vertical",
+                    "--no-horizontal", "--tref", "20", "--out", out_.string()}),
+      {"b.csv", "viscosity", "sample 9", "-0.1"}, out_);
 }
 
 TEST_F(FlowBadInput, AllPointsFlaggedIsAnErrorNamingTheCurve) {
@@ -124,12 +120,12 @@ TEST_F(FlowBadInput, AllPointsFlaggedIsAnErrorNamingTheCurve) {
       "input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,eta_inf_stderr,eta_H,"
       "eta_H_stderr,eta_C,eta_C_stderr\n";
   for (int i = 1; i <= 8; ++i) {
-    rates += "r" + std::to_string(i) + ".csv,25,1," + std::to_string(i) + ",4,10,0.1,11,0.1,-1,0.1\n";
+    rates +=
+        "r" + std::to_string(i) + ".csv,25,1," + std::to_string(i) + ",4,10,0.1,11,0.1,-1,0.1\n";
   }
   const auto r = file("rates.csv", rates);
-  expect_clean_failure(
-      run_shearrev({"onset", r, "--component", "C", "--out", out_.string()}),
-      {"rates.csv", "all 8 points flagged"}, out_);
+  expect_clean_failure(run_shearrev({"onset", r, "--component", "C", "--out", out_.string()}),
+                       {"rates.csv", "all 8 points flagged"}, out_);
 }
 
 TEST_F(FlowBadInput, AVolumeFractionOutsideTheModelsDomainIsRefusedBeforeFitting) {
@@ -170,9 +166,8 @@ TEST_F(FlowBadInput, BadModelsAndSolventFilesAreNamed) {
   expect_clean_failure(run_shearrev({"eta0", a, b, "--model", "andrade", "--out", out_.string()}),
                        {"--model", "andrade"}, out_);
   const auto solvent = file("solvent.json", R"({"model": "arrhenius", "parameters": {}})");
-  expect_clean_failure(
-      run_shearrev({"onset", a, "--solvent", solvent, "--out", out_.string()}),
-      {"solvent.json", "eta_ref_Pa_s"}, out_);
+  expect_clean_failure(run_shearrev({"onset", a, "--solvent", solvent, "--out", out_.string()}),
+                       {"solvent.json", "eta_ref_Pa_s"}, out_);
   expect_clean_failure(run_shearrev({"onset", a, "--out", out_.string()}),
                        {"a.csv", "--eta0", "--solvent"}, out_);
 }

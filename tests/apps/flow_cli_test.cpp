@@ -241,13 +241,14 @@ TEST_F(FlowCli, Eta0RecoversArrheniusParametersAndFlagsSubResolutionPoints) {
   EXPECT_NE(r.stderr_text.find("below torque resolution"), std::string::npos) << r.stderr_text;
 
   const Table csv = read_csv(out / "eta0.csv");
-  EXPECT_EQ(csv.header,
-            (std::vector<std::string>{"temperature_C", "eta0_Pa_s", "eta0_Pa_s_stderr", "n_points"}));
+  EXPECT_EQ(csv.header, (std::vector<std::string>{"temperature_C", "eta0_Pa_s", "eta0_Pa_s_stderr",
+                                                  "n_points"}));
   ASSERT_EQ(csv.rows.size(), 6u);
   for (std::size_t i = 0; i < csv.rows.size(); ++i) {
     const double t = csv.number(i, "temperature_C");
     // Each plateau within 4 of its own stderr of the truth, from fewer than all 21 points.
-    EXPECT_LT(std::abs(csv.number(i, "eta0_Pa_s") - truth(t)), 4.0 * csv.number(i, "eta0_Pa_s_stderr"))
+    EXPECT_LT(std::abs(csv.number(i, "eta0_Pa_s") - truth(t)),
+              4.0 * csv.number(i, "eta0_Pa_s_stderr"))
         << "T = " << t;
     EXPECT_LT(csv.number(i, "n_points"), 21.0);
     EXPECT_GE(csv.number(i, "n_points"), 8.0);
@@ -308,13 +309,13 @@ TEST_F(FlowCli, OnsetThroughTheEta0ModelRecoversSigmaStarPerTemperature) {
   }
   const fs::path out = dir_ / "onset";
   append(args, {"--solvent", (dir_ / "solvent" / "summary.json").string(), "--phi",
-                              std::string("0.5"), "--out", out.string()});
+                std::string("0.5"), "--out", out.string()});
   const auto r = run_shearrev(args);
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const Table csv = read_csv(out / "onset.csv");
-  EXPECT_EQ(csv.header, (std::vector<std::string>{"temperature_C", "sigma_star_Pa",
-                                                  "sigma_star_Pa_stderr", "onset_stress_Pa",
-                                                  "onset_stress_Pa_stderr"}));
+  EXPECT_EQ(csv.header,
+            (std::vector<std::string>{"temperature_C", "sigma_star_Pa", "sigma_star_Pa_stderr",
+                                      "onset_stress_Pa", "onset_stress_Pa_stderr"}));
   ASSERT_EQ(csv.rows.size(), 3u);
   for (std::size_t i = 0; i < 3; ++i) {
     const double se = csv.number(i, "sigma_star_Pa_stderr");
@@ -342,9 +343,9 @@ TEST_F(FlowCli, OnsetThroughTheEta0ModelRecoversSigmaStarPerTemperature) {
   }
   // The figure data: every point with its model value; ln residuals of the 2 % noise.
   const Table fit = read_csv(out / "fit_curve.csv");
-  EXPECT_EQ(fit.header, (std::vector<std::string>{"temperature_C", "stress_Pa", "eta_r",
-                                                  "eta_r_stderr", "eta_r_model", "residual",
-                                                  "flags"}));
+  EXPECT_EQ(fit.header,
+            (std::vector<std::string>{"temperature_C", "stress_Pa", "eta_r", "eta_r_stderr",
+                                      "eta_r_model", "residual", "flags"}));
   ASSERT_EQ(fit.rows.size(), 90u);
   double ss = 0.0;
   for (std::size_t i = 0; i < fit.rows.size(); ++i) ss += std::pow(fit.number(i, "residual"), 2);
@@ -367,14 +368,14 @@ TEST_F(FlowCli, OnsetWithoutPhiFitsTheRatiosAndMatchesASimulatedCurve) {
   }
   write_text(dir_ / "sim.csv", sim);
   const fs::path out = dir_ / "onset";
-  const auto r = run_shearrev({"onset", data.string(), "--eta0", "0.5", "--sim",
-                               (dir_ / "sim.csv").string(), "--radius-m", "1e-6", "--out",
-                               out.string()});
+  const auto r =
+      run_shearrev({"onset", data.string(), "--eta0", "0.5", "--sim", (dir_ / "sim.csv").string(),
+                    "--radius-m", "1e-6", "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const Table csv = read_csv(out / "onset.csv");
   ASSERT_EQ(csv.rows.size(), 1u);
-  for (const char* c : {"sigma0_Pa", "sigma0_Pa_stderr", "critical_load_N",
-                        "critical_load_N_stderr"}) {
+  for (const char* c :
+       {"sigma0_Pa", "sigma0_Pa_stderr", "critical_load_N", "critical_load_N_stderr"}) {
     EXPECT_NE(std::find(csv.header.begin(), csv.header.end(), c), csv.header.end()) << c;
   }
   EXPECT_LT(std::abs(csv.number(0, "sigma0_Pa") - sigma0), 4.0 * csv.number(0, "sigma0_Pa_stderr"));
@@ -403,9 +404,10 @@ std::string wc_rates_csv(const WyartCates& wc, double eta0, double temperature_C
     const double sigma = 0.2 * std::pow(10.0, 3.5 * i / 15.0);
     const double eta_inf = wc(sigma) * std::exp(0.02 * z(rng));
     const double rate = sigma / (eta_inf * eta0);
-    std::snprintf(line, sizeof line, "\"/lab/run %d, T=%g.csv\",%g,%g,%.10g,4,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g\n",
-                  i, temperature_C, temperature_C, eta0, rate, eta_inf, 0.02 * eta_inf, 0.4 * eta_inf,
-                  0.01 * eta_inf, 0.6 * eta_inf, 0.015 * eta_inf);
+    std::snprintf(line, sizeof line,
+                  "\"/lab/run %d, T=%g.csv\",%g,%g,%.10g,4,%.10g,%.10g,%.10g,%.10g,%.10g,%.10g\n",
+                  i, temperature_C, temperature_C, eta0, rate, eta_inf, 0.02 * eta_inf,
+                  0.4 * eta_inf, 0.01 * eta_inf, 0.6 * eta_inf, 0.015 * eta_inf);
     s += line;
   }
   return s;
@@ -475,7 +477,8 @@ std::vector<std::string> tts_files(const fs::path& dir, const std::vector<double
   std::normal_distribution<double> z(0.0, 1.0);
   std::vector<std::string> paths;
   for (double t : temps) {
-    std::string s = "Angular frequency [rad/s],Storage modulus [Pa],Loss modulus [Pa],Temperature [C]\n";
+    std::string s =
+        "Angular frequency [rad/s],Storage modulus [Pa],Loss modulus [Pa],Temperature [C]\n";
     const double a = std::pow(10.0, wlf_log10_aT(t));
     char line[256];
     for (int i = 0; i < 17; ++i) {
@@ -496,17 +499,14 @@ TEST_F(FlowCli, MastercurveRecoversWlfShiftsOfGPrimeAndGDoublePrime) {
   auto args = tts_files(dir_, {0, 10, 20, 30, 40, 50, 60});
   const fs::path out = dir_ / "mc";
   args.insert(args.begin(), "mastercurve");
-  append(args, {std::string("--x"), std::string("Angular frequency"),
-                              std::string("--y"), std::string("Storage modulus"),
-                              std::string("--y2"), std::string("Loss modulus"),
-                              std::string("--tref"), std::string("30"), std::string("--out"),
-                              out.string()});
+  append(args, {std::string("--x"), std::string("Angular frequency"), std::string("--y"),
+                std::string("Storage modulus"), std::string("--y2"), std::string("Loss modulus"),
+                std::string("--tref"), std::string("30"), std::string("--out"), out.string()});
   const auto r = run_shearrev(args);
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const Table shifts = read_csv(out / "shifts.csv");
-  EXPECT_EQ(shifts.header,
-            (std::vector<std::string>{"temperature_C", "log10_aT", "log10_aT_stderr", "log10_bT",
-                                      "log10_bT_stderr"}));
+  EXPECT_EQ(shifts.header, (std::vector<std::string>{"temperature_C", "log10_aT", "log10_aT_stderr",
+                                                     "log10_bT", "log10_bT_stderr"}));
   ASSERT_EQ(shifts.rows.size(), 7u);
   for (std::size_t i = 0; i < shifts.rows.size(); ++i) {
     const double t = shifts.number(i, "temperature_C");
@@ -545,7 +545,8 @@ TEST_F(FlowCli, MastercurveRecoversWlfShiftsOfGPrimeAndGDoublePrime) {
   ASSERT_EQ(mc.rows.size(), 7u * 17u);
   // Reduced data lie on the master curve: G'(x_reduced) within the 1 % noise (5 sd).
   for (std::size_t i = 0; i < mc.rows.size(); ++i) {
-    EXPECT_NEAR(std::log(mc.number(i, "y_reduced") / storage(mc.number(i, "x_reduced"))), 0.0, 0.08);
+    EXPECT_NEAR(std::log(mc.number(i, "y_reduced") / storage(mc.number(i, "x_reduced"))), 0.0,
+                0.08);
   }
   expect_no_nan(out);
 }
@@ -554,11 +555,9 @@ TEST_F(FlowCli, MastercurveWithAReferenceBetweenStatesShiftsRelativeToIt) {
   auto args = tts_files(dir_, {0, 10, 20, 30, 40, 50, 60});
   const fs::path out = dir_ / "mc";
   args.insert(args.begin(), "mastercurve");
-  append(args, {std::string("--x"), std::string("Angular frequency"),
-                              std::string("--y"), std::string("Storage modulus"),
-                              std::string("--y2"), std::string("Loss modulus"),
-                              std::string("--tref"), std::string("35"), std::string("--out"),
-                              out.string()});
+  append(args, {std::string("--x"), std::string("Angular frequency"), std::string("--y"),
+                std::string("Storage modulus"), std::string("--y2"), std::string("Loss modulus"),
+                std::string("--tref"), std::string("35"), std::string("--out"), out.string()});
   const auto r = run_shearrev(args);
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const Table shifts = read_csv(out / "shifts.csv");
@@ -591,10 +590,9 @@ TEST_F(FlowCli, PhysicsMastercurveMeasuresTheEta0ErrorAsAVerticalShift) {
     args.push_back(p.string());
   }
   const fs::path out = dir_ / "phys";
-  append(args, {std::string("--physics"), std::string("--eta0"),
-                              std::to_string(eta0(25.0)), std::string("--vertical"),
-                              std::string("--no-horizontal"), std::string("--tref"),
-                              std::string("25"), std::string("--out"), out.string()});
+  append(args, {std::string("--physics"), std::string("--eta0"), std::to_string(eta0(25.0)),
+                std::string("--vertical"), std::string("--no-horizontal"), std::string("--tref"),
+                std::string("25"), std::string("--out"), out.string()});
   const auto r = run_shearrev(args);
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const Table shifts = read_csv(out / "shifts.csv");
@@ -614,9 +612,9 @@ TEST_F(FlowCli, PhysicsMastercurveMeasuresTheEta0ErrorAsAVerticalShift) {
   EXPECT_GT(s["collapse"]["physics"]["S"].get<double>(), 10.0);
   EXPECT_LT(s["collapse"]["after"][0]["S"].get<double>(), 3.0);
   const Table mc = read_csv(out / "master_curve.csv");
-  EXPECT_EQ(mc.header, (std::vector<std::string>{"temperature_C", "stress_Pa", "eta_r",
-                                                 "eta_r_stderr", "stress_reduced_Pa",
-                                                 "eta_r_reduced", "flags"}));
+  EXPECT_EQ(mc.header,
+            (std::vector<std::string>{"temperature_C", "stress_Pa", "eta_r", "eta_r_stderr",
+                                      "stress_reduced_Pa", "eta_r_reduced", "flags"}));
   EXPECT_EQ(mc.rows.size(), 90u);
   expect_no_nan(out);
 }
@@ -639,9 +637,9 @@ TEST_F(FlowCli, PhysicsMastercurveWithTheRightSolventModelCollapsesWithoutShifts
     args.push_back(p.string());
   }
   const fs::path out = dir_ / "phys";
-  append(args, {std::string("--physics"), std::string("--solvent"), (dir_ / "solvent.json").string(),
-        std::string("--no-horizontal"), std::string("--tref"), std::string("25"),
-        std::string("--out"), out.string()});
+  append(args, {std::string("--physics"), std::string("--solvent"),
+                (dir_ / "solvent.json").string(), std::string("--no-horizontal"),
+                std::string("--tref"), std::string("25"), std::string("--out"), out.string()});
   const auto r = run_shearrev(args);
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const json s = read_json(out / "summary.json");
@@ -693,8 +691,8 @@ TEST_F(FlowCli, RealTriosTtsFileGivesAMasterCurveOfGPrimeAndGDoublePrime) {
 }
 
 TEST_F(FlowCli, RealRheoCompassOilGivesAnEta0FitWithFlaggedLowRatePoints) {
-  const fs::path file = testing::shared_formats_dir() / "antonpaar" /
-                        "rheocompass_12T_viscosity_curves_cp1252.txt";
+  const fs::path file =
+      testing::shared_formats_dir() / "antonpaar" / "rheocompass_12T_viscosity_curves_cp1252.txt";
   SHEARREV_REQUIRE_SHARED_FILE(file);
   const fs::path out = dir_ / "oil";
   const auto r =
@@ -715,7 +713,7 @@ TEST_F(FlowCli, RealRheoCompassOilGivesAnEta0FitWithFlaggedLowRatePoints) {
     EXPECT_GT(csv.number(i, "eta0_Pa_s"), 1e-3);  // an oil of ~10-100 mPa s
     EXPECT_LT(csv.number(i, "eta0_Pa_s"), 1.0);
   }
-  EXPECT_LT(used, 11.0 * 25.0 - 50.0);  // flagged points (79 here) are not fitted
+  EXPECT_LT(used, 11.0 * 25.0 - 50.0);         // flagged points (79 here) are not fitted
   EXPECT_EQ(csv.number(0, "n_points"), 16.0);  // 80 C: 9 below 0.1 uN m (3 of them negative)
   const json s = read_json(out / "summary.json");
   const double ea = s["parameters"]["Ea_over_R_K"]["value"].get<double>();

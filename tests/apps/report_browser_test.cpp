@@ -50,15 +50,15 @@ std::string find_chromium() {
   return "";
 }
 
-#define SHEARREV_REQUIRE_BROWSER(path)                                    \
-  do {                                                                    \
-    if ((path).empty()) {                                                 \
-      const char* req = std::getenv("SHEARREV_REQUIRE_BROWSER");          \
-      if (req != nullptr && std::string(req) == "1") {                    \
-        FAIL() << "chromium is required (SHEARREV_REQUIRE_BROWSER=1)";    \
-      }                                                                   \
-      GTEST_SKIP() << "chromium not installed";                           \
-    }                                                                     \
+#define SHEARREV_REQUIRE_BROWSER(path)                                 \
+  do {                                                                 \
+    if ((path).empty()) {                                              \
+      const char* req = std::getenv("SHEARREV_REQUIRE_BROWSER");       \
+      if (req != nullptr && std::string(req) == "1") {                 \
+        FAIL() << "chromium is required (SHEARREV_REQUIRE_BROWSER=1)"; \
+      }                                                                \
+      GTEST_SKIP() << "chromium not installed";                        \
+    }                                                                  \
   } while (false)
 
 /// A CSV line split on commas outside double quotes (our figure CSVs quote names with commas).
@@ -113,14 +113,15 @@ fs::path make_two_rate_reversal(const fs::path& dir) {
     const fs::path file = dir / (std::string("silica_rate_") + rate + ".csv");
     auto r = run_shearrev({"synth", "reversal", "--profile", profile, "--out", file.string(),
                            "--truth", (dir / (std::string("truth_") + rate + ".json")).string(),
-                           "--rate", rate, "--legs", "3", "--sample-rate", "2000",
-                           "--noise-V", "0.002", "--seed", rate});
+                           "--rate", rate, "--legs", "3", "--sample-rate", "2000", "--noise-V",
+                           "0.002", "--seed", rate});
     if (r.exit_code != 0) throw std::runtime_error("synth failed: " + r.stderr_text);
     inputs.push_back(file.string());
   }
   std::vector<std::string> args = {"reversal"};
   args.insert(args.end(), inputs.begin(), inputs.end());
-  args.insert(args.end(), {"--profile", profile, "--eta0", "0.98", "--out", (dir / "rev").string()});
+  args.insert(args.end(),
+              {"--profile", profile, "--eta0", "0.98", "--out", (dir / "rev").string()});
   auto r = run_shearrev(args);
   if (r.exit_code != 0) throw std::runtime_error("reversal failed: " + r.stderr_text);
   return dir / "rev";
@@ -132,9 +133,9 @@ TEST(ReportInBrowser, LoadsWithoutConsoleErrorsAndEveryFigureDecodes) {
   const fs::path scratch = scratch_dir("report_browser");
   const fs::path rev = make_two_rate_reversal(scratch);
   const fs::path html = scratch / "report.html";
-  auto r = run_shearrev({"report", rev.string(),
-                         (fixtures_dir() / "report" / "comparison").string(), "--out",
-                         html.string(), "--title", "shearrev browser test"});
+  auto r =
+      run_shearrev({"report", rev.string(), (fixtures_dir() / "report" / "comparison").string(),
+                    "--out", html.string(), "--title", "shearrev browser test"});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
 
   // The number of figures in the report, from the HTML itself.
@@ -164,8 +165,7 @@ TEST(ReportInBrowser, LoadsWithoutConsoleErrorsAndEveryFigureDecodes) {
   ASSERT_TRUE(std::regex_search(b.stdout_text, m, check)) << b.stdout_text.substr(0, 2000);
   const std::string div = m.str();
   EXPECT_NE(div.find("data-status=\"ok\""), std::string::npos) << div;
-  EXPECT_NE(div.find("data-figures=\"" + std::to_string(figures) + "\""), std::string::npos)
-      << div;
+  EXPECT_NE(div.find("data-figures=\"" + std::to_string(figures) + "\""), std::string::npos) << div;
   const std::string shot = slurp(screenshot);
   ASSERT_GT(shot.size(), 8u) << "no screenshot at " << screenshot;
   EXPECT_EQ(shot.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));

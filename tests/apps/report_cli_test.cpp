@@ -37,10 +37,10 @@ void write_text(const fs::path& path, const std::string& text) {
 const fs::path& example_reversal() {
   static const fs::path dir = [] {
     fs::path d = scratch_dir("report_cli_example");
-    auto r = run_shearrev({"reversal", (source_dir() / "data/example/silica_reversal_2per_s.csv").string(),
-                           "--profile",
-                           (source_dir() / "calibration/ares_g2_cone25mm_0.1rad.toml").string(),
-                           "--eta0", "0.98", "--out", (d / "rev").string()});
+    auto r = run_shearrev(
+        {"reversal", (source_dir() / "data/example/silica_reversal_2per_s.csv").string(),
+         "--profile", (source_dir() / "calibration/ares_g2_cone25mm_0.1rad.toml").string(),
+         "--eta0", "0.98", "--out", (d / "rev").string()});
     if (r.exit_code != 0) throw std::runtime_error("shearrev reversal failed: " + r.stderr_text);
     return d / "rev";
   }();
@@ -84,8 +84,8 @@ TEST(ReversalOutput, CalibratedH5HoldsTheMaskedSamplesAsAChannel) {
 
 TEST(ReportCli, WritesAReportOfReversalAndComparisonDirectories) {
   const fs::path out = scratch_dir("report_cli_ok") / "report.html";
-  auto r = run_shearrev({"report", example_reversal().string(), report_fixture("comparison").string(),
-                         "--out", out.string()});
+  auto r = run_shearrev({"report", example_reversal().string(),
+                         report_fixture("comparison").string(), "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   EXPECT_TRUE(r.stderr_text.empty()) << r.stderr_text;
   const std::string html = slurp(out);

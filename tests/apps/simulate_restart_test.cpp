@@ -1,8 +1,8 @@
 // Restart continuity through the HDF5 files (issue 3 §3): a steady run of 0.1 strain, and the
 // same run split into 0.05 strain + `--restart restart.h5` for another 0.05, must end in the same
-// configuration to round-off. The restart file carries positions, radii, box strain, contact history, the
-// neighbour-list bookkeeping and the corrector's reused-factor positions; dropping any of them
-// changes the trajectory at the 1e-6 level (the PCG tolerance) within a few steps.
+// configuration to round-off. The restart file carries positions, radii, box strain, contact
+// history, the neighbour-list bookkeeping and the corrector's reused-factor positions; dropping any
+// of them changes the trajectory at the 1e-6 level (the PCG tolerance) within a few steps.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -24,9 +24,10 @@ using testing::run_shearrev;
 class SimulateRestart : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("shearrev_restart_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + std::to_string(reinterpret_cast<std::uintptr_t>(this)));
+    dir_ =
+        fs::temp_directory_path() /
+        ("shearrev_restart_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+         "_" + std::to_string(reinterpret_cast<std::uintptr_t>(this)));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     // 60 spheres at phi = 0.45 with CLM friction: contacts form and slide within 0.05 strain, so
@@ -69,9 +70,9 @@ TEST_F(SimulateRestart, ASplitRunContinuedFromRestartH5EndsWhereTheUnsplitRunEnd
   auto first = run_shearrev(
       {"simulate", config, "--set", "strain=0.05", "--out", (dir_ / "first").string()});
   ASSERT_EQ(first.exit_code, 0) << first.stderr_text;
-  auto second = run_shearrev({"simulate", config, "--set", "strain=0.05", "--restart",
-                              (dir_ / "first" / "restart.h5").string(), "--out",
-                              (dir_ / "second").string()});
+  auto second =
+      run_shearrev({"simulate", config, "--set", "strain=0.05", "--restart",
+                    (dir_ / "first" / "restart.h5").string(), "--out", (dir_ / "second").string()});
   ASSERT_EQ(second.exit_code, 0) << second.stderr_text;
 
   auto a = io::read_any(dir_ / "whole" / "restart.h5");

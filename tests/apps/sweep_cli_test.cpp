@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -61,8 +60,8 @@ TEST(Sweep, RunsTheFullGridIntoOneDirectoryPerRunAndGathersOneTable) {
                                           "seed=2,shear_rate=0.3", "seed=2,shear_rate=3"};
   for (const auto& n : names) {
     const fs::path run_dir = out / "runs" / n;
-    for (const char* f : {"summary.json", "virtual_daq.csv", "samples.csv", "restart.h5",
-                          "run.json"}) {
+    for (const char* f :
+         {"summary.json", "virtual_daq.csv", "samples.csv", "restart.h5", "run.json"}) {
       EXPECT_TRUE(fs::exists(run_dir / f)) << run_dir / f;
     }
     const json rj = read_json(run_dir / "run.json");
@@ -151,7 +150,8 @@ TEST(Sweep, UnknownKeyIsAOneLineErrorAndWritesNothing) {
   // The error names the line of the key: the fixture's lines before [sweep], then 3.
   const std::string prefix = slurp(kTiny).substr(0, slurp(kTiny).find("[sweep]"));
   const auto line = std::count(prefix.begin(), prefix.end(), '\n') + 3;
-  EXPECT_NE(r.stderr_text.find(":" + std::to_string(line) + ":"), std::string::npos) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find(":" + std::to_string(line) + ":"), std::string::npos)
+      << r.stderr_text;
   EXPECT_FALSE(fs::exists(out));
   // An unknown key outside [sweep] is named too.
   std::ofstream(dir / "bad2.toml") << "[simulation]\nn_particle = 20\n[sweep]\nseed = [1]\n";

@@ -42,15 +42,15 @@ std::string find_mpirun() {
   return {};
 }
 
-#define SHEARREV_REQUIRE_MPIRUN(mpirun)                                \
-  do {                                                                 \
-    if ((mpirun).empty()) {                                            \
-      const char* req = std::getenv("SHEARREV_REQUIRE_MPI");           \
-      if (req != nullptr && std::string(req) == "1") {                 \
-        FAIL() << "mpirun not found but SHEARREV_REQUIRE_MPI=1";       \
-      }                                                                \
-      GTEST_SKIP() << "mpirun not installed";                          \
-    }                                                                  \
+#define SHEARREV_REQUIRE_MPIRUN(mpirun)                          \
+  do {                                                           \
+    if ((mpirun).empty()) {                                      \
+      const char* req = std::getenv("SHEARREV_REQUIRE_MPI");     \
+      if (req != nullptr && std::string(req) == "1") {           \
+        FAIL() << "mpirun not found but SHEARREV_REQUIRE_MPI=1"; \
+      }                                                          \
+      GTEST_SKIP() << "mpirun not installed";                    \
+    }                                                            \
   } while (false)
 
 /// mpirun -n 2 shearrev ARGS, allowed to run as root (CI), OpenMPI's exit-time leaks not
@@ -59,8 +59,8 @@ testing::RunResult mpirun_shearrev(const std::string& mpirun, const std::vector<
                                    const std::vector<std::string>& extra = {}) {
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
   ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
-  std::vector<std::string> argv = {mpirun, "--oversubscribe", "-n", "2",
-                                   "-x", "ASAN_OPTIONS=detect_leaks=0"};
+  std::vector<std::string> argv = {
+      mpirun, "--oversubscribe", "-n", "2", "-x", "ASAN_OPTIONS=detect_leaks=0"};
   argv.insert(argv.end(), extra.begin(), extra.end());
   argv.push_back(testing::shearrev_binary().string());
   argv.insert(argv.end(), args.begin(), args.end());

@@ -109,9 +109,9 @@ TEST(ReversalCurves, FlagNegativeAndMissingValuesInsteadOfDroppingThem) {
   ASSERT_EQ(rel->size(), 1u);
   const auto& c = rel->front();
   ASSERT_EQ(c.size(), 3u);
-  EXPECT_EQ(c.flags[0], 0u);                                  // c, rate 1
-  EXPECT_NE(c.flags[1] & kFlagNotFinite, 0u);                 // b: empty eta_C
-  EXPECT_NE(c.flags[2] & kFlagNonPositiveViscosity, 0u);      // a: eta_C < 0
+  EXPECT_EQ(c.flags[0], 0u);                              // c, rate 1
+  EXPECT_NE(c.flags[1] & kFlagNotFinite, 0u);             // b: empty eta_C
+  EXPECT_NE(c.flags[2] & kFlagNonPositiveViscosity, 0u);  // a: eta_C < 0
   EXPECT_EQ(c.usable_count(), 1u);
 }
 

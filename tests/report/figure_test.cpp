@@ -60,9 +60,8 @@ TEST(FigureCsv, HoldsExactlyTheShownNumbersWithKinds) {
   const std::string csv = figure_csv(small_figure());
   auto table = parse_table(csv, "fig.csv");
   ASSERT_TRUE(table) << table.error().message;
-  EXPECT_EQ(table->columns,
-            (std::vector<std::string>{"panel", "kind", "series", "x", "x_high", "y", "y_low",
-                                      "y_high"}));
+  EXPECT_EQ(table->columns, (std::vector<std::string>{"panel", "kind", "series", "x", "x_high", "y",
+                                                      "y_low", "y_high"}));
   // 1 span + 2 markers + 4 curve points + 3 points.
   ASSERT_EQ(table->rows.size(), 10u);
   EXPECT_EQ(table->rows[0][1], "xspan");

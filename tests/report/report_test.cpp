@@ -107,8 +107,7 @@ TEST(LoadResults, ShowsAComparisonDirectory) {
 }
 
 TEST(LoadResults, GroupsSimulationsIntoAReadOffAgainstDirectFigure) {
-  auto sections =
-      load_results({fixture("simulation_rate_0.5"), fixture("simulation_rate_2")});
+  auto sections = load_results({fixture("simulation_rate_0.5"), fixture("simulation_rate_2")});
   ASSERT_TRUE(sections) << sections.error().message;
   ASSERT_EQ(sections->size(), 3u);
   const Section& group = sections->back();

@@ -213,8 +213,8 @@ TEST(LubricationLaw, LargeLargeAndMixedPrefactorsFollowLfDemsRoScaling) {
   const double l = a, ro = 1.0 + a;
   EXPECT_NEAR(mixed.xa, (ro / 2) * (2 / (1 + l)) * LubricationLaw::g1_xa(l) * squeeze, 1e-12);
   EXPECT_NEAR(mixed.yc12, ro * ro * ro / 6 * LubricationLaw::g4_yc(l) * shear, 1e-12);
-  EXPECT_NEAR(-mixed.yb11, (ro * ro / 6) * (-4 / ((1 + l) * (1 + l))) *
-                               LubricationLaw::g2_yb(l) * shear, 1e-12);
+  EXPECT_NEAR(-mixed.yb11,
+              (ro * ro / 6) * (-4 / ((1 + l) * (1 + l))) * LubricationLaw::g2_yb(l) * shear, 1e-12);
 }
 
 }  // namespace

@@ -330,7 +330,8 @@ TEST(ResistanceSystem, PcgWithTheFactorOfANearbyMatrixConvergesToTheDirectSoluti
       sys.add_pair(p, lub.evaluate(make_pair_geometry((2.0 + gap) / norm(r) * r, 1.0, 1.0)));
     }
   };
-  for (LinearSolver solver : {LinearSolver::kCholmodSupernodal, LinearSolver::kEigenSimplicialLlt}) {
+  for (LinearSolver solver :
+       {LinearSolver::kCholmodSupernodal, LinearSolver::kEigenSimplicialLlt}) {
     ResistanceSystem sys(solver);
     sys.set_pattern(n, first, second);
     fill(sys, 0.0);
