@@ -322,6 +322,21 @@ Line weighted_line(const std::vector<double>& z, const std::vector<double>& y,
   return l;
 }
 
+/// The weights l of weighted_line's intercept as a linear function of y: c0 = l^T y.
+Eigen::VectorXd intercept_weights(const std::vector<double>& z, const std::vector<double>& w) {
+  double sw = 0, sz = 0, szz = 0;
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    sw += w[i];
+    sz += w[i] * z[i];
+    szz += w[i] * z[i] * z[i];
+  }
+  const double det = sw * szz - sz * sz;
+  Eigen::VectorXd l(static_cast<Eigen::Index>(z.size()));
+  for (std::size_t i = 0; i < z.size(); ++i)
+    l[static_cast<Eigen::Index>(i)] = w[i] * (szz - sz * z[i]) / det;
+  return l;
+}
+
 double shift_weight(double stderr_value) {
   const double s = std::max(stderr_value, 1e-4);  // the reference state has stderr 0
   return 1.0 / (s * s);
@@ -359,41 +374,113 @@ Status MasterCurveOptions::validate() const {
   return Status::ok();
 }
 
-WlfFit fit_wlf_shifts(std::span<const StateShift> shifts, double t_ref) {
-  WlfFit fit;
-  fit.T_ref_C = t_ref;
-  std::vector<double> dt, y, w;
-  double min_dt = kInf;
+double WlfFit::log10_aT(double temperature_C) const {
+  const double dt = temperature_C - T_ref_C;
+  if (!valid || !(C2_K + dt > 0.0)) return kNaN;
+  return -C1 * dt / (C2_K + dt);
+}
+
+double ArrheniusShiftFit::log10_aT(double temperature_C) const {
+  if (!valid) return kNaN;
+  return Ea_over_R_K / kLn10 *
+         (1.0 / (temperature_C + kZeroCelsiusInKelvin) - 1.0 / (T_ref_C + kZeroCelsiusInKelvin));
+}
+
+namespace {
+
+/// Shifts handed to a shift-factor law: log10 a_T of states at temperatures t_C, measured
+/// relative to a state at t_anchor_C (whose own shift is exactly 0 and not listed), with their
+/// full covariance. The laws are fitted by generalised least squares (chi^2 = r^T C^-1 r, r the
+/// residuals): the shifts of one master curve are correlated - every one carries the anchor
+/// state's noise, and neighbours share spline coefficients - so weighting them as independent
+/// gives parameter standard errors several times too small (measured: WLF C1 off by ~7 of such
+/// a stderr on 7 synthetic states).
+struct LawData {
+  std::vector<double> t_C;   ///< [degC]
+  std::vector<double> y;     ///< log10 a_T relative to the anchor
+  Eigen::MatrixXd cov;       ///< covariance of y
+  double t_anchor_C = kNaN;  ///< [degC]
+  double t_ref_C = kNaN;     ///< [degC], where the law's log10 a_T = 0
+  bool full_covariance = false;
+};
+
+/// Shifts as the caller gives them: relative to T_ref, states at T_ref left out, independent.
+LawData diagonal_law_data(std::span<const StateShift> shifts, double t_ref) {
+  LawData d;
+  d.t_anchor_C = d.t_ref_C = t_ref;
+  std::vector<double> var;
   for (const auto& s : shifts) {
     if (!std::isfinite(s.temperature_C) || std::abs(s.temperature_C - t_ref) < 1e-9) continue;
-    dt.push_back(s.temperature_C - t_ref);
-    y.push_back(s.log10_aT);
-    w.push_back(shift_weight(s.log10_aT_stderr));
-    min_dt = std::min(min_dt, dt.back());
+    d.t_C.push_back(s.temperature_C);
+    d.y.push_back(s.log10_aT);
+    const double e = std::max(s.log10_aT_stderr, 1e-4);  // a state at T_ref has stderr 0
+    var.push_back(e * e);
   }
-  if (dt.size() < 2) {
+  d.cov = Eigen::VectorXd::Map(var.data(), static_cast<Eigen::Index>(var.size())).asDiagonal();
+  return d;
+}
+
+/// The whitening factor L of cov = L L^T (a small ridge when cov is singular to rounding).
+bool whitening(const Eigen::MatrixXd& cov, Eigen::LLT<Eigen::MatrixXd>& llt, std::string& note) {
+  llt.compute(cov);
+  if (llt.info() == Eigen::Success) return true;
+  Eigen::MatrixXd ridged = cov;
+  ridged.diagonal().array() += 1e-8;  // stderr floor 1e-4 decades, as for independent shifts
+  llt.compute(ridged);
+  if (llt.info() == Eigen::Success) {
+    note = "shift covariance singular: a 1e-4 decade floor added";
+    return true;
+  }
+  return false;
+}
+
+/// Covariance scale of a GLS fit: max(1, chi^2/dof) - never below what the shift errors imply,
+/// inflated when the law does not describe the shifts (as fit_eta0 does).
+double covariance_scale(double chi2, std::size_t n, std::size_t n_params) {
+  if (n <= n_params) return 1.0;
+  return std::max(1.0, chi2 / static_cast<double>(n - n_params));
+}
+
+WlfFit fit_wlf(const LawData& d) {
+  WlfFit fit;
+  fit.T_ref_C = d.t_ref_C;
+  const std::size_t n = d.t_C.size();
+  if (n < 2) {
     fit.note = "WLF needs at least 2 states besides the reference";
     return fit;
   }
-  // Parameters (C1, q) with C2 = max(0, -min_dt) + exp(q) so that C2 + T - T_ref > 0 for every
-  // state (the WLF pole stays below the coldest state). Start: C1 = 8.86, C2 = 101.6 K, the
-  // "universal" constants, refined by damped Gauss-Newton.
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  std::string whiten_note;
+  if (!whitening(d.cov, llt, whiten_note)) {
+    fit.note = "WLF: the shift covariance is not positive definite";
+    return fit;
+  }
+  // Parameters (C1, q) with C2 = c2_floor + exp(q) so that C2 + T - T_ref > 0 for every state
+  // and the anchor (the WLF pole stays below the coldest state). Model of a shift relative to
+  // the anchor: W(T) - W(T_anchor), W(T) = -C1 (T - T_ref) / (C2 + T - T_ref). Start: the
+  // "universal" C1 = 8.86, C2 = 101.6 K, refined by Levenberg-Marquardt.
+  const double da = d.t_anchor_C - d.t_ref_C;
+  double min_dt = da;
+  for (double t : d.t_C) min_dt = std::min(min_dt, t - d.t_ref_C);
   const double c2_floor = std::max(0.0, -min_dt);
   Eigen::Vector2d p(8.86, std::log(std::max(1.0, 101.6 - c2_floor)));
+  const auto ni = static_cast<Eigen::Index>(n);
   auto residuals = [&](const Eigen::Vector2d& q, Eigen::VectorXd& r, Eigen::MatrixXd* j) {
     const double c2 = c2_floor + std::exp(q[1]);
-    r.resize(static_cast<Eigen::Index>(dt.size()));
-    if (j) j->resize(r.size(), 2);
-    for (std::size_t i = 0; i < dt.size(); ++i) {
-      const double den = c2 + dt[i];
-      const double sw = std::sqrt(w[i]);
-      const auto k = static_cast<Eigen::Index>(i);
-      r[k] = sw * (y[i] + q[0] * dt[i] / den);
-      if (j) {
-        (*j)(k, 0) = sw * dt[i] / den;
-        (*j)(k, 1) = -sw * q[0] * dt[i] / (den * den) * std::exp(q[1]);
-      }
+    Eigen::VectorXd raw(ni);
+    Eigen::MatrixXd jraw(ni, 2);
+    const double wa = da / (c2 + da);
+    for (Eigen::Index k = 0; k < ni; ++k) {
+      const double dt = d.t_C[static_cast<std::size_t>(k)] - d.t_ref_C;
+      const double w = dt / (c2 + dt);
+      // r = y - f, f = -C1 (w - wa); dr/dC1 = w - wa, dr/dq = -C1 (dt/den^2 - da/dena^2) e^q
+      raw[k] = d.y[static_cast<std::size_t>(k)] + q[0] * (w - wa);
+      jraw(k, 0) = w - wa;
+      jraw(k, 1) =
+          -q[0] * (dt / ((c2 + dt) * (c2 + dt)) - da / ((c2 + da) * (c2 + da))) * std::exp(q[1]);
     }
+    r = llt.matrixL().solve(raw);
+    if (j) *j = llt.matrixL().solve(jraw);
   };
   Eigen::VectorXd r;
   Eigen::MatrixXd jac;
@@ -432,66 +519,81 @@ WlfFit fit_wlf_shifts(std::span<const StateShift> shifts, double t_ref) {
     fit.note = "WLF constants not identified by these shifts (singular curvature)";
     return fit;
   }
-  Eigen::Matrix2d cov = lu.inverse();
-  const std::size_t dof = dt.size() > 2 ? dt.size() - 2 : 0;
-  if (dof > 0) cov *= cost / static_cast<double>(dof);
+  const Eigen::Matrix2d cov = lu.inverse() * covariance_scale(cost, n, 2);
   const double e = std::exp(p[1]);
   fit.C1 = p[0];
   fit.C2_K = c2_floor + e;
   fit.C1_stderr = std::sqrt(std::max(0.0, cov(0, 0)));
   fit.C2_K_stderr = e * std::sqrt(std::max(0.0, cov(1, 1)));
   double ss = 0.0;
-  for (std::size_t i = 0; i < dt.size(); ++i) {
-    const double rr = y[i] + fit.C1 * dt[i] / (fit.C2_K + dt[i]);
+  const double wa = da / (fit.C2_K + da);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double dt = d.t_C[i] - d.t_ref_C;
+    const double rr = d.y[i] + fit.C1 * (dt / (fit.C2_K + dt) - wa);
     ss += rr * rr;
   }
-  fit.rms_residual = std::sqrt(ss / static_cast<double>(dt.size()));
+  fit.rms_residual = std::sqrt(ss / static_cast<double>(n));
   fit.valid = std::isfinite(fit.C1) && std::isfinite(fit.C2_K) && std::isfinite(fit.C1_stderr) &&
               std::isfinite(fit.C2_K_stderr);
   if (!fit.valid) {
     fit.note = "WLF fit produced non-finite values";
     fit.C1 = fit.C2_K = fit.C1_stderr = fit.C2_K_stderr = 0.0;
-  } else if (dof == 0) {
+  } else if (n == 2) {
     fit.note = "no spare degrees of freedom: stderr from the shift stderr only";
   } else if (fit.C2_K_stderr > fit.C2_K) {
     fit.note = "C2 poorly determined (stderr > value): the shifts barely curve in T";
   }
+  if (fit.valid && !whiten_note.empty()) fit.note += (fit.note.empty() ? "" : "; ") + whiten_note;
   return fit;
 }
 
-ArrheniusShiftFit fit_arrhenius_shifts(std::span<const StateShift> shifts, double t_ref) {
+ArrheniusShiftFit fit_arrhenius(const LawData& d) {
   ArrheniusShiftFit fit;
-  fit.T_ref_C = t_ref;
-  double szz = 0.0, szy = 0.0;
-  std::vector<double> z, y, w;
-  for (const auto& s : shifts) {
-    if (!std::isfinite(s.temperature_C) || std::abs(s.temperature_C - t_ref) < 1e-9) continue;
-    z.push_back(
-        (1.0 / (s.temperature_C + kZeroCelsiusInKelvin) - 1.0 / (t_ref + kZeroCelsiusInKelvin)) /
-        kLn10);
-    y.push_back(s.log10_aT);
-    w.push_back(shift_weight(s.log10_aT_stderr));
-    szz += w.back() * z.back() * z.back();
-    szy += w.back() * z.back() * y.back();
-  }
-  if (z.empty() || !(szz > 0.0)) {
+  fit.T_ref_C = d.t_ref_C;
+  const std::size_t n = d.t_C.size();
+  if (n == 0) {
     fit.note = "Arrhenius needs at least 1 state besides the reference";
     return fit;
   }
-  fit.Ea_over_R_K = szy / szz;
-  double var = 1.0 / szz;
-  double ss = 0.0, chi2 = 0.0;
-  for (std::size_t i = 0; i < z.size(); ++i) {
-    const double r = y[i] - fit.Ea_over_R_K * z[i];
-    ss += r * r;
-    chi2 += w[i] * r * r;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  std::string whiten_note;
+  if (!whitening(d.cov, llt, whiten_note)) {
+    fit.note = "Arrhenius: the shift covariance is not positive definite";
+    return fit;
   }
-  if (z.size() > 1) var *= chi2 / static_cast<double>(z.size() - 1);
-  fit.Ea_over_R_K_stderr = std::sqrt(var);
-  fit.rms_residual = std::sqrt(ss / static_cast<double>(z.size()));
-  fit.valid = true;
-  if (z.size() == 1) fit.note = "one state besides the reference: stderr from its shift stderr";
+  // Linear in E_a/R: y = (E_a/R) g, g = (1/T - 1/T_anchor)/ln 10; GLS in closed form.
+  const auto ni = static_cast<Eigen::Index>(n);
+  Eigen::VectorXd g(ni), y(ni);
+  const double inv_anchor = 1.0 / (d.t_anchor_C + kZeroCelsiusInKelvin);
+  for (Eigen::Index k = 0; k < ni; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    g[k] = (1.0 / (d.t_C[i] + kZeroCelsiusInKelvin) - inv_anchor) / kLn10;
+    y[k] = d.y[i];
+  }
+  const Eigen::VectorXd gw = llt.matrixL().solve(g), yw = llt.matrixL().solve(y);
+  const double gg = gw.squaredNorm();
+  if (!(gg > 0.0)) {
+    fit.note = "Arrhenius needs a state at another temperature than the anchor";
+    return fit;
+  }
+  fit.Ea_over_R_K = gw.dot(yw) / gg;
+  const double chi2 = (yw - fit.Ea_over_R_K * gw).squaredNorm();
+  fit.Ea_over_R_K_stderr = std::sqrt(covariance_scale(chi2, n, 1) / gg);
+  fit.rms_residual = std::sqrt((y - fit.Ea_over_R_K * g).squaredNorm() / static_cast<double>(n));
+  fit.valid = std::isfinite(fit.Ea_over_R_K) && std::isfinite(fit.Ea_over_R_K_stderr);
+  if (n == 1) fit.note = "one state besides the reference: stderr from its shift stderr";
+  if (!whiten_note.empty()) fit.note += (fit.note.empty() ? "" : "; ") + whiten_note;
   return fit;
+}
+
+}  // namespace
+
+WlfFit fit_wlf_shifts(std::span<const StateShift> shifts, double t_ref) {
+  return fit_wlf(diagonal_law_data(shifts, t_ref));
+}
+
+ArrheniusShiftFit fit_arrhenius_shifts(std::span<const StateShift> shifts, double t_ref) {
+  return fit_arrhenius(diagonal_law_data(shifts, t_ref));
 }
 
 std::string MasterCurveResult::brief_report() const {
@@ -794,6 +896,34 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     }
   }
 
+  // Full covariance of the horizontal shifts relative to the anchor (its row and column 0).
+  const auto ns = static_cast<Eigen::Index>(n);
+  Eigen::MatrixXd cov_a = Eigen::MatrixXd::Zero(ns, ns);
+  if (options.horizontal) {
+    for (std::size_t s = 0; s < n; ++s) {
+      for (std::size_t t = 0; t < n; ++t) {
+        if (prob.a_index[s] >= 0 && prob.a_index[t] >= 0)
+          cov_a(static_cast<Eigen::Index>(s), static_cast<Eigen::Index>(t)) =
+              cov(prob.a_index[s], prob.a_index[t]);
+      }
+    }
+  }
+  // The laws are fitted to these anchor-relative shifts (full rank), before any re-referencing.
+  LawData law;
+  if (all_t && options.horizontal) {
+    std::vector<Eigen::Index> keep;
+    for (std::size_t s = 0; s < n; ++s) {
+      if (s == anchor) continue;
+      keep.push_back(static_cast<Eigen::Index>(s));
+      law.t_C.push_back(states[s].temperature_C);
+      law.y.push_back(a[s]);
+    }
+    law.cov = cov_a(keep, keep);
+    law.t_anchor_C = states[anchor].temperature_C;
+    law.t_ref_C = result.reference_temperature_C;
+    law.full_covariance = true;
+  }
+
   // --- 3. a reference temperature between states ---
   if (options.reference_temperature_C &&
       std::abs(states[anchor].temperature_C - *options.reference_temperature_C) > 1e-6) {
@@ -809,9 +939,17 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     const Line la = weighted_line(z, a, wa);
     const Line lb = weighted_line(tb, b, wb);
     if (options.horizontal && la.ok) {
+      // a' = a - c0 1 with c0 = l^T a the line's intercept: cov' = M cov M^T, M = I - 1 l^T,
+      // plus the part of var(c0) that is the line's misfit (beyond what cov implies) on all.
+      Eigen::VectorXd l = intercept_weights(z, wa);
+      const Eigen::MatrixXd m =
+          Eigen::MatrixXd::Identity(ns, ns) - Eigen::VectorXd::Ones(ns) * l.transpose();
+      const double misfit = std::max(0.0, la.var_c0 - l.dot(cov_a * l));
+      cov_a = m * cov_a * m.transpose() + misfit * Eigen::MatrixXd::Ones(ns, ns);
       for (std::size_t s = 0; s < n; ++s) {
         a[s] -= la.c0;
-        sa[s] = std::sqrt(sa[s] * sa[s] + la.var_c0);
+        sa[s] = std::sqrt(
+            std::max(0.0, cov_a(static_cast<Eigen::Index>(s), static_cast<Eigen::Index>(s))));
       }
     }
     if (options.vertical && lb.ok) {
@@ -826,12 +964,15 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
         tr, states[anchor].label));
   }
   fill_shifts();
+  if (options.horizontal) {
+    result.log10_aT_covariance.assign(cov_a.data(), cov_a.data() + cov_a.size());
+  }
   SHEARREV_RETURN_IF_ERROR(quality(a, b, result.quality_after));
 
   // --- 4. laws ---
   if (all_t && options.horizontal) {
-    result.wlf = fit_wlf_shifts(result.shifts, result.reference_temperature_C);
-    result.arrhenius = fit_arrhenius_shifts(result.shifts, result.reference_temperature_C);
+    result.wlf = fit_wlf(law);
+    result.arrhenius = fit_arrhenius(law);
   } else {
     result.wlf.note = result.arrhenius.note =
         options.horizontal ? "states without temperatures: no shift laws" : "no horizontal shifts";

@@ -27,12 +27,13 @@
 ///  3. Reference: a reference temperature between measured states is allowed. The fit is
 ///     anchored at the nearest state; then log10 a_T = c + m (1/T - 1/T_ref) (Arrhenius in 1/T,
 ///     weighted least squares over all states) gives the anchor's offset c at T_ref, which is
-///     subtracted from every shift (stderr combined in quadrature with that of c); log10 b_T
-///     likewise with a straight line in T.
-///  4. Laws fitted to the final shifts (relative to T_ref): WLF log10 a_T = -C1 (T - T_ref) /
-///     (C2 + T - T_ref) and Arrhenius log10 a_T = (E_a/R)/ln10 (1/T - 1/T_ref), weighted by
-///     1/stderr^2, standard errors scaled by the reduced chi^2 when there are spare degrees of
-///     freedom.
+///     subtracted from every shift; the full shift covariance is carried through that linear
+///     map (plus the line's misfit variance); log10 b_T likewise with a straight line in T.
+///  4. Laws fitted to the shifts: WLF log10 a_T = -C1 (T - T_ref) / (C2 + T - T_ref) and
+///     Arrhenius log10 a_T = (E_a/R)/ln10 (1/T - 1/T_ref), by generalised least squares with the
+///     joint fit's full covariance of the anchor-relative shifts (model: law(T) - law(T_anchor)),
+///     since the shifts are correlated (shared anchor noise, shared spline); standard errors
+///     scaled by max(1, reduced chi^2). A Monte Carlo test checks their coverage.
 ///  5. Collapse metric: the Houdayer-Hartmann S (collapse.hpp) before and after shifting.
 #include <cstddef>
 #include <optional>
@@ -93,6 +94,10 @@ struct WlfFit {
   double T_ref_C = kNaN;                 ///< [degC]
   double rms_residual = 0.0;             ///< in log10 a_T
   std::string note;                      ///< why invalid, or conditioning remarks
+
+  /// log10 a_T of the law at `temperature_C` [degC]; NaN when invalid or at/below the pole
+  /// (C2 + T - T_ref <= 0).
+  [[nodiscard]] double log10_aT(double temperature_C) const;
 };
 /// Arrhenius fit of the shifts: log10 a_T = (E_a/R) / ln 10 (1/T_K - 1/T_ref_K).
 struct ArrheniusShiftFit {
@@ -101,6 +106,9 @@ struct ArrheniusShiftFit {
   double T_ref_C = kNaN;
   double rms_residual = 0.0;
   std::string note;
+
+  /// log10 a_T of the law at `temperature_C` [degC]; NaN when invalid.
+  [[nodiscard]] double log10_aT(double temperature_C) const;
 };
 
 struct MasterCurveResult {
@@ -109,6 +117,10 @@ struct MasterCurveResult {
   std::size_t anchor_state = 0;                 ///< the state the fit was anchored at
   std::vector<CollapseQuality> quality_before;  ///< per y channel, unshifted
   std::vector<CollapseQuality> quality_after;   ///< per y channel, shifted
+  /// Covariance of the final log10 a_T [decades^2], n x n column-major in input order (empty
+  /// without horizontal shifts). Shifts share the reference state's noise and the master-curve
+  /// spline, so they are correlated; the laws below are fitted with this covariance.
+  std::vector<double> log10_aT_covariance;
   WlfFit wlf;
   ArrheniusShiftFit arrhenius;
   double log10_noise = 0.0;   ///< the dy used where points had none
@@ -128,7 +140,8 @@ struct MasterCurveResult {
     std::span<const ShiftState> states, const MasterCurveOptions& options = {});
 
 /// Fits WLF and Arrhenius laws to shifts relative to `reference_temperature_C` (states with
-/// T = T_ref are skipped). Exposed for shifts from elsewhere.
+/// T = T_ref are skipped), treating them as independent with their stderr (floored at 1e-4).
+/// Exposed for shifts from elsewhere; build_master_curve uses the full covariance instead.
 [[nodiscard]] WlfFit fit_wlf_shifts(std::span<const StateShift> shifts,
                                     double reference_temperature_C);
 [[nodiscard]] ArrheniusShiftFit fit_arrhenius_shifts(std::span<const StateShift> shifts,

@@ -524,12 +524,16 @@ TEST_F(FlowCli, MastercurveRecoversWlfShiftsOfGPrimeAndGDoublePrime) {
   EXPECT_DOUBLE_EQ(s["tref_C"].get<double>(), 30.0);
   const json& w = s["wlf"];
   ASSERT_TRUE(w["C1"].is_number()) << w;
-  // The WLF law is fitted to shifts that share the reference state's noise; its stderr treats
-  // them as independent and comes out 2-3x too small here (C1 off by ~7 of its stderr in this
-  // seed), so the test allows 4 % on top of 4 stderr.
-  EXPECT_LT(std::abs(w["C1"].get<double>() - 8.0), 0.04 * 8.0 + 4.0 * w["C1_stderr"].get<double>());
-  EXPECT_LT(std::abs(w["C2_K"].get<double>() - 120.0),
-            0.04 * 120.0 + 4.0 * w["C2_K_stderr"].get<double>());
+  // The WLF law is fitted by generalised least squares with the shifts' full covariance (they
+  // share the reference state's noise and the spline), so its stderr is honest: over 100 seeds
+  // of this very scenario
+  // (BuildMasterCurve.WlfStderrIsHonestForGPrimeAndGDoublePrimeFittedTogether) C1 is covered 68 %
+  // of the time, rms z 1.06. This seed's C1 sits 3.4 stderr high (8.145 +- 0.043; before the full
+  // covariance it was ~7 of a 2x too small stderr); bound 4 stderr.
+  EXPECT_LT(std::abs(w["C1"].get<double>() - 8.0), 4.0 * w["C1_stderr"].get<double>());
+  EXPECT_LT(std::abs(w["C2_K"].get<double>() - 120.0), 4.0 * w["C2_K_stderr"].get<double>());
+  std::cout << "WLF C1 " << w["C1"] << " +- " << w["C1_stderr"] << ", C2 " << w["C2_K"] << " +- "
+            << w["C2_K_stderr"] << " K (truth 8, 120 K)\n";
   EXPECT_TRUE(s["arrhenius"]["Ea_over_R_K"].is_number());
   EXPECT_TRUE(s["arrhenius"]["Ea_over_R_K_stderr"].is_number());
   // Collapse: S within a few of 1 after shifting, far above before.

@@ -24,9 +24,16 @@ double true_log10_aT(double t_c, double tref_c, double ea_over_r = 6000.0) {
   return ea_over_r / kLn10 * (1.0 / (t_c + 273.15) - 1.0 / (tref_c + 273.15));
 }
 
-/// States at `temps`, 17 log-spaced x over 3 decades, noise sd `noise` in log10 y.
+/// WLF truth: log10 a_T = -C1 (T - T_ref) / (C2 + T - T_ref), C1 = 8, C2 = 120 K.
+double wlf_log10_aT(double t_c, double tref_c) {
+  return -8.0 * (t_c - tref_c) / (120.0 + t_c - tref_c);
+}
+
+/// States at `temps`, 17 log-spaced x over 3 decades, noise sd `noise` in log10 y, shifted by
+/// `law` (Arrhenius E_a/R = 6000 K unless given).
 std::vector<ShiftState> tts_states(const std::vector<double>& temps, double tref, double noise,
-                                   std::uint64_t seed, double decades = 3.0) {
+                                   std::uint64_t seed, double decades = 3.0,
+                                   double (*law)(double, double) = nullptr) {
   std::mt19937_64 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);
   std::vector<ShiftState> states;
@@ -34,7 +41,7 @@ std::vector<ShiftState> tts_states(const std::vector<double>& temps, double tref
     ShiftState s;
     s.label = std::to_string(t);
     s.temperature_C = t;
-    const double la = true_log10_aT(t, tref);
+    const double la = law ? law(t, tref) : true_log10_aT(t, tref);
     for (int k = 0; k < 17; ++k) {
       const double lx = -1.0 + decades * k / 16.0;
       s.x.push_back(std::pow(10.0, lx));
@@ -212,6 +219,150 @@ TEST(BuildMasterCurve, ShiftStderrCoversTheTruthAtTheNominalRate) {
   const double fraction = static_cast<double>(covered) / total;
   EXPECT_GT(fraction, 0.683 - 0.14);
   EXPECT_LT(fraction, 0.683 + 0.14);
+}
+
+/// Fraction of |estimate - truth| < stderr over Monte Carlo seeds, for the laws' constants.
+struct LawCoverage {
+  int n = 0, c1 = 0, c2 = 0, ea = 0, c1_independent = 0;
+};
+
+TEST(BuildMasterCurve, WlfConstantsStderrCoversTheTruthAtTheNominalRate) {
+  // 200 seeds of 7 states shifted by WLF (C1 = 8, C2 = 120 K) at T_ref = 30 C, 2 % noise.
+  // Correct stderr: 68.3 % coverage; 200 independent seeds give a binomial sd of 3.3 %, so the
+  // bounds at 0.683 +- 0.10 are 3 sd. The same shifts fitted as independent (fit_wlf_shifts,
+  // the old way) cover C1 far less often: the shifts share the anchor's noise and the spline.
+  LawCoverage cov;
+  for (std::uint64_t seed = 1; seed <= 200; ++seed) {
+    const auto states =
+        tts_states({0, 10, 20, 30, 40, 50, 60}, 30.0, 0.02, seed, 3.0, &wlf_log10_aT);
+    auto result = build_master_curve(states, {.reference_temperature_C = 30.0});
+    ASSERT_TRUE(result.has_value()) << result.error().message;
+    ASSERT_TRUE(result->wlf.valid) << result->wlf.note;
+    ++cov.n;
+    if (std::abs(result->wlf.C1 - 8.0) < result->wlf.C1_stderr) ++cov.c1;
+    if (std::abs(result->wlf.C2_K - 120.0) < result->wlf.C2_K_stderr) ++cov.c2;
+    const WlfFit independent = fit_wlf_shifts(result->shifts, 30.0);
+    if (std::abs(independent.C1 - 8.0) < independent.C1_stderr) ++cov.c1_independent;
+  }
+  const double f1 = static_cast<double>(cov.c1) / cov.n, f2 = static_cast<double>(cov.c2) / cov.n;
+  const double fi = static_cast<double>(cov.c1_independent) / cov.n;
+  EXPECT_GT(f1, 0.683 - 0.10);
+  EXPECT_LT(f1, 0.683 + 0.10);
+  EXPECT_GT(f2, 0.683 - 0.10);
+  EXPECT_LT(f2, 0.683 + 0.10);
+  EXPECT_LT(fi, f1) << "independent weighting should not cover better than the full covariance";
+  RecordProperty("C1_coverage", std::to_string(f1));
+  RecordProperty("C2_coverage", std::to_string(f2));
+  RecordProperty("C1_coverage_independent", std::to_string(fi));
+}
+
+TEST(BuildMasterCurve, ArrheniusStderrCoversTheTruthAlsoWithAReferenceBetweenStates) {
+  // Arrhenius shifts (E_a/R = 6000 K), reference at a measured state (30 C) and between states
+  // (35 C, re-referenced through the Arrhenius line with the covariance carried along):
+  // E_a/R and every re-referenced shift must cover the truth at 68.3 % (3 sd bounds as above;
+  // the shifts of one seed are correlated, so their bound uses the 200 seeds, not 1400 values).
+  for (double tref : {30.0, 35.0}) {
+    int n = 0, ea = 0, shifts = 0, shifts_covered = 0;
+    for (std::uint64_t seed = 1; seed <= 200; ++seed) {
+      const auto states = tts_states({0, 10, 20, 30, 40, 50, 60}, tref, 0.02, seed);
+      auto result = build_master_curve(states, {.reference_temperature_C = tref});
+      ASSERT_TRUE(result.has_value()) << result.error().message;
+      ASSERT_TRUE(result->arrhenius.valid) << result->arrhenius.note;
+      ++n;
+      if (std::abs(result->arrhenius.Ea_over_R_K - 6000.0) < result->arrhenius.Ea_over_R_K_stderr)
+        ++ea;
+      for (const auto& s : result->shifts) {
+        if (s.log10_aT_stderr == 0.0) continue;  // the reference state itself
+        ++shifts;
+        if (std::abs(s.log10_aT - true_log10_aT(s.temperature_C, tref)) < s.log10_aT_stderr)
+          ++shifts_covered;
+      }
+      ASSERT_EQ(result->log10_aT_covariance.size(), 49u);
+    }
+    const double fe = static_cast<double>(ea) / n;
+    const double fs = static_cast<double>(shifts_covered) / shifts;
+    EXPECT_GT(fe, 0.683 - 0.10) << "T_ref " << tref;
+    EXPECT_LT(fe, 0.683 + 0.10) << "T_ref " << tref;
+    EXPECT_GT(fs, 0.683 - 0.10) << "T_ref " << tref;
+    EXPECT_LT(fs, 0.683 + 0.10) << "T_ref " << tref;
+    RecordProperty("Ea_coverage_tref_" + std::to_string(static_cast<int>(tref)),
+                   std::to_string(fe));
+    RecordProperty("shift_coverage_tref_" + std::to_string(static_cast<int>(tref)),
+                   std::to_string(fs));
+  }
+}
+
+/// A 7-mode Maxwell spectrum (relaxation times 1e-3..1e3 s): G' and G'' [Pa] at omega [rad/s].
+double maxwell_storage(double w) {
+  double g = 0.0;
+  for (int k = 0; k < 7; ++k) {
+    const double tau = std::pow(10.0, k - 3.0), x = w * tau;
+    g += 1e5 * std::pow(tau, -0.3) * x * x / (1.0 + x * x);
+  }
+  return g;
+}
+double maxwell_loss(double w) {
+  double g = 0.0;
+  for (int k = 0; k < 7; ++k) {
+    const double tau = std::pow(10.0, k - 3.0), x = w * tau;
+    g += 1e5 * std::pow(tau, -0.3) * x / (1.0 + x * x);
+  }
+  return g;
+}
+
+TEST(BuildMasterCurve, WlfStderrIsHonestForGPrimeAndGDoublePrimeFittedTogether) {
+  // The scenario of FlowCli.MastercurveRecoversWlfShiftsOfGPrimeAndGDoublePrime (7 states,
+  // 0.1-100 rad/s, 17 points, 1 % noise on each modulus, WLF C1 = 8, C2 = 120 K at 30 C) over
+  // 100 seeds: coverage of C1 at 68.3 % +- 0.14 (3 binomial sd) and the rms of
+  // (C1 - 8)/stderr within 1 +- 0.21 (3 sd of an rms of 100 standard normals).
+  int n = 0, covered = 0;
+  double zz = 0.0;
+  for (std::uint64_t seed = 1; seed <= 100; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    std::vector<ShiftState> states;
+    for (double t : {0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0}) {
+      ShiftState s;
+      s.label = std::to_string(t);
+      s.temperature_C = t;
+      const double a = std::pow(10.0, wlf_log10_aT(t, 30.0));
+      for (int i = 0; i < 17; ++i) {
+        const double w = 0.1 * std::pow(10.0, 3.0 * i / 16.0);
+        s.x.push_back(w);
+        s.y.push_back(maxwell_storage(a * w) * std::exp(0.01 * normal(rng)));
+        s.y2.push_back(maxwell_loss(a * w) * std::exp(0.01 * normal(rng)));
+      }
+      states.push_back(std::move(s));
+    }
+    auto result = build_master_curve(states, {.reference_temperature_C = 30.0});
+    ASSERT_TRUE(result.has_value()) << result.error().message;
+    ASSERT_TRUE(result->wlf.valid) << result->wlf.note;
+    const double z = (result->wlf.C1 - 8.0) / result->wlf.C1_stderr;
+    ++n;
+    if (std::abs(z) < 1.0) ++covered;
+    zz += z * z;
+  }
+  const double fraction = static_cast<double>(covered) / n, rms = std::sqrt(zz / n);
+  EXPECT_GT(fraction, 0.683 - 0.14);
+  EXPECT_LT(fraction, 0.683 + 0.14);
+  EXPECT_GT(rms, 1.0 - 0.21);
+  EXPECT_LT(rms, 1.0 + 0.21);
+  RecordProperty("C1_coverage", std::to_string(fraction));
+  RecordProperty("C1_rms_z", std::to_string(rms));
+}
+
+TEST(BuildMasterCurve, WlfFitsShiftsReferencedBetweenStates) {
+  // T_ref = 35 C lies between states; the law is fitted to the anchor-relative shifts with the
+  // model W(T) - W(T_anchor), so it recovers the WLF truth at 35 C: C1' = C1 C2/(C2 + 5) and
+  // C2' = C2 + 5 K for the truth C1 = 8, C2 = 120 K at 30 C. 1 % noise; 4 stderr.
+  const auto states = tts_states({0, 10, 20, 30, 40, 50, 60}, 30.0, 0.01, 5, 3.0, &wlf_log10_aT);
+  auto result = build_master_curve(states, {.reference_temperature_C = 35.0});
+  ASSERT_TRUE(result.has_value()) << result.error().message;
+  ASSERT_TRUE(result->wlf.valid) << result->wlf.note;
+  EXPECT_NEAR(result->wlf.C1, 8.0 * 120.0 / 125.0, 4.0 * result->wlf.C1_stderr);
+  EXPECT_NEAR(result->wlf.C2_K, 125.0, 4.0 * result->wlf.C2_K_stderr);
+  EXPECT_DOUBLE_EQ(result->wlf.T_ref_C, 35.0);
+  EXPECT_NEAR(result->wlf.log10_aT(35.0), 0.0, 1e-12);
 }
 
 TEST(BuildMasterCurve, HandlesCurvesSpanningEightDecades) {
