@@ -1,4 +1,5 @@
 // shearrev eta0 FILE... --model arrhenius|vft|wlf|cheng [--tref C] [--T0 K | --T0-prior K]
+//                [--plateau offset|median|mean]
 //                [--torque-resolution N_M] [--stress-per-torque PA_PER_N_M]
 //                [--stress NAME] [--rate NAME] [--viscosity NAME] [--torque NAME]
 //                [--temperature NAME] [--out DIR]
@@ -7,11 +8,18 @@
 // (issue 4 section 2; lib/fit/eta0_fit.hpp). Every block of every file is a state; states within
 // 0.5 K are merged. Points below the torque resolution, with a negative or zero stress or
 // viscosity, or not finite are flagged (warnings say how many) and left out; the plateau of each
-// state is the median of its usable points; the model is fitted in ln eta0.
+// state is, by default (--plateau offset), eta0 of a weighted linear fit stress = eta0 rate +
+// offset of its usable points, robust to a constant torque offset (the median where fewer than
+// 3 points remain, with a warning; --plateau median|mean for the others); the model is fitted in
+// ln eta0. summary.json states[].offset_Pa / torque_offset_N_m report the offsets found, and
+// `covariance` {names, matrix} the free parameters' covariance (used by onset / mastercurve
+// --solvent to propagate the eta0(T) stderr).
 //
 // Outputs (only with --out; nothing is written when anything fails):
 //   DIR/eta0.csv      temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points
 //                     one row per state: [degC], plateau [Pa s], its stderr [Pa s], usable points
+//   DIR/model_curve.csv temperature_C,eta0_model_Pa_s: the fitted model on 101 evenly spaced
+//                     temperatures over the measured range (rows where it is undefined left out)
 //   DIR/summary.json  schema shearrev.eta0.v1: model, parameters {name: {value, stderr, unit,
 //                     fixed}} (Arrhenius: Ea_over_R_K [K], eta_ref_Pa_s [Pa s] at T_ref_C;
 //                     VFT: A [Pa s], B_K, T0_K; WLF: eta_ref_Pa_s, C1, C2_K, T_ref_C; Cheng:
@@ -22,6 +30,7 @@
 // --solvent` read.
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <memory>
@@ -49,18 +58,60 @@ struct Eta0CommandOptions {
   double T0_prior_sigma_K = 10.0;       ///< [K], > 0
   double torque_resolution_N_m = 1e-7;  ///< [N m], >= 0
   double stress_per_torque = 0.0;       ///< [Pa per N m], >= 0; 0 = unknown
+  /// median | mean | offset. Default offset: on the RheoCompass oil file three of eleven
+  /// medians are 13-16 % high from a ~0.09 uN m torque offset (the Arrhenius rms ln residual
+  /// falls from 0.057 to 0.037 with the offset fit); on offset-free data both are unbiased.
+  std::string plateau = "offset";
   flow::FlowChannelNames channels;
   std::string out;
 };
+
+std::string plateau_method(fit::PlateauOptions::Estimator e) {
+  switch (e) {
+    case fit::PlateauOptions::Estimator::kMedian:
+      return "median of the usable points";
+    case fit::PlateauOptions::Estimator::kWeightedMean:
+      return "inverse-variance weighted mean of ln eta of the usable points";
+    case fit::PlateauOptions::Estimator::kLinearWithOffset:
+      return "weighted linear fit stress = eta0 rate + offset over the usable points (robust "
+             "to a constant torque offset); the median where it cannot be made";
+  }
+  return "?";
+}
 
 /// The parameter name of the JSON contract (VFT's prefactor is "A" there).
 std::string contract_name(fit::Eta0ModelKind model, const std::string& name) {
   return (model == fit::Eta0ModelKind::kVft && name == "A_Pa_s") ? "A" : name;
 }
 
+/// The fitted eta0(T) on 101 evenly spaced temperatures over the measured range, for the
+/// report's figure line; a temperature where the model is undefined (VFT at or below T0, WLF
+/// below its pole) gets no row.
+std::string model_curve_csv(const fit::Eta0Fit& fit,
+                            const std::vector<fit::PlateauViscosity>& plateaus) {
+  std::string csv = "temperature_C,eta0_model_Pa_s\n";
+  if (plateaus.empty()) return csv;
+  double lo = plateaus.front().temperature_C, hi = lo;
+  for (const auto& p : plateaus) {
+    lo = std::min(lo, p.temperature_C);
+    hi = std::max(hi, p.temperature_C);
+  }
+  constexpr int kRows = 101;
+  for (int k = 0; k < kRows; ++k) {
+    const double t = lo + (hi - lo) * k / (kRows - 1.0);
+    const auto eta0 = fit.eta0_at(t);
+    if (!eta0 || !std::isfinite(*eta0)) continue;
+    csv += fmt::format("{},{}\n", csv_number(t), csv_number(*eta0));
+  }
+  return csv;
+}
+
 int run_eta0(const Eta0CommandOptions& o) {
   auto model = fit::parse_eta0_model(o.model);
   if (!model) return report_error(model.error().with_context("--model"));
+  auto estimator = fit::parse_plateau_estimator(o.plateau);
+  if (!estimator) return report_error(estimator.error().with_context("--plateau"));
+  const fit::PlateauOptions plateau_options{.estimator = *estimator};
   const flow::FlagOptions flag_options{.torque_resolution_N_m = o.torque_resolution_N_m,
                                        .stress_per_torque_Pa_per_N_m = o.stress_per_torque};
   if (auto s = flag_options.validate(); !s) return report_error(s.error());
@@ -91,7 +142,8 @@ int run_eta0(const Eta0CommandOptions& o) {
     auto flagged = flow::flag_points(c, flag_options);
     if (!flagged) return report_error(flagged.error());
     for (const auto& w : flagged->summary.warnings) warnings.push_back(w);
-    auto plateau = fit::plateau_viscosity(flagged->curve);
+    auto plateau = fit::plateau_viscosity(flagged->curve, plateau_options);
+    if (!plateau && flagged->summary.n_usable > 0) return report_error(plateau.error());
     if (!plateau) {
       return report_error(plateau.error().with_context(
           fmt::format("every point flagged ({} below torque resolution {:g} N m, {} with "
@@ -100,6 +152,7 @@ int run_eta0(const Eta0CommandOptions& o) {
                       flagged->summary.n_non_positive_stress,
                       flagged->summary.n_non_positive_viscosity, flagged->summary.n_not_finite)));
     }
+    for (const auto& w : plateau->warnings) warnings.push_back(w);
     plateaus.push_back(*plateau);
     const auto& s = flagged->summary;
     flag_summary.push_back({{"n_points", s.n_points},
@@ -127,6 +180,10 @@ int run_eta0(const Eta0CommandOptions& o) {
          {"n_points", p.n_points},
          {"n_flagged", p.n_flagged},
          {"flags", flag_summary[i]},
+         {"plateau", std::string(fit::plateau_estimator_name(p.estimator))},
+         {"offset_Pa", p.has_offset ? json_number(p.offset_Pa) : json(nullptr)},
+         {"offset_Pa_stderr", p.has_offset ? json_number(p.offset_Pa_stderr) : json(nullptr)},
+         {"torque_offset_N_m", p.has_offset ? json_number(p.torque_offset_N_m) : json(nullptr)},
          {"ln_residual",
           i < fit->ln_residuals.size() ? json_number(fit->ln_residuals[i]) : json(nullptr)}});
   }
@@ -151,12 +208,29 @@ int run_eta0(const Eta0CommandOptions& o) {
                         {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
                         {"T0_prior_sigma_K", o.T0_prior_sigma_K},
                         {"merge_tolerance_K", 0.5},
-                        {"plateau", "median of the usable points"}};
+                        {"plateau", o.plateau},
+                        {"plateau_method", plateau_method(*estimator)}};
+  // The covariance of the free parameters (contract names), for the delta-method eta0(T)
+  // stderr that `onset --solvent` and `mastercurve --physics --solvent` propagate.
+  json covariance = nullptr;
+  if (!fit->covariance_names.empty()) {
+    const std::size_t k = fit->covariance_names.size();
+    json names = json::array(), matrix = json::array();
+    for (const auto& name : fit->covariance_names) names.push_back(contract_name(fit->model, name));
+    for (std::size_t i = 0; i < k; ++i) {
+      json row = json::array();
+      for (std::size_t j = 0; j < k; ++j) row.push_back(json_number(fit->covariance[i * k + j]));
+      matrix.push_back(row);
+    }
+    covariance = {{"names", names}, {"matrix", matrix}};
+  }
   json summary = {{"schema", "shearrev.eta0.v1"},
                   {"model", std::string(fit::eta0_model_name(fit->model))},
                   {"parameters", params},
                   {"T_ref_C", has_tref ? json_number(fit->reference_temperature_C) : json(nullptr)},
                   {"rms_ln_residual", json_number(fit->rms_ln_residual)},
+                  {"covariance", covariance},
+                  {"plateau", o.plateau},
                   {"n_temperatures", fit->n_temperatures},
                   {"states", state_json},
                   {"solver",
@@ -169,7 +243,9 @@ int run_eta0(const Eta0CommandOptions& o) {
   for (const auto& w : warnings) report_warning(w);
   fmt::print("{}", fit->brief_report());
   if (o.out.empty()) return 0;
-  if (auto s = write_outputs(o.out, {{"eta0.csv", csv}, {"summary.json", summary.dump(2) + "\n"}});
+  if (auto s = write_outputs(o.out, {{"eta0.csv", csv},
+                                     {"model_curve.csv", model_curve_csv(*fit, plateaus)},
+                                     {"summary.json", summary.dump(2) + "\n"}});
       !s) {
     return report_error(s.error());
   }
@@ -203,6 +279,9 @@ Command setup_eta0(CLI::App& app) {
                   "Prior standard deviation [K] (default 10)");
   sub->add_option("--torque-resolution", options->torque_resolution_N_m,
                   "Points below this |torque| [N m] are flagged (default 1e-7)");
+  sub->add_option("--plateau", options->plateau,
+                  "Plateau per state: median | mean | offset (stress = eta0 rate + offset)")
+      ->capture_default_str();
   sub->add_option("--stress-per-torque", options->stress_per_torque,
                   "Geometry factor [Pa per N m] to check points without a torque column");
   add_channel_options(sub, options->channels);

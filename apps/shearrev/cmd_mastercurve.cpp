@@ -35,6 +35,9 @@
 //                                    stress_reduced_Pa,eta_r_reduced,flags
 //                                    (flags: FlowPointFlag bits, 0 = used; reduced columns
 //                                    empty for flagged points)
+//   DIR/shift_law_curve.csv temperature_C,log10_aT_wlf,log10_aT_arrhenius: the fitted laws on
+//                         101 evenly spaced temperatures over the measured range (empty cell
+//                         where a law is undefined or was not fitted)
 //   DIR/summary.json      schema shearrev.mastercurve.v1: tref_C, convention, mode, channels,
 //                         wlf {C1, C1_stderr, C2_K, C2_K_stderr, T_ref_C, rms_residual, note},
 //                         arrhenius {Ea_over_R_K, Ea_over_R_K_stderr, ...}, collapse {metric,
@@ -42,9 +45,11 @@
 //                         fit, warnings, provenance (inputs with sha256, options, version).
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -71,9 +76,10 @@ struct MasterCurveCommandOptions {
   bool no_horizontal = false;
   bool drop_nonpositive = false;
   bool physics = false;
-  std::optional<double> eta0_Pa_s;      ///< [Pa s], > 0
-  std::string solvent;                  ///< eta0 summary.json
-  double torque_resolution_N_m = 1e-7;  ///< [N m], >= 0
+  std::optional<double> eta0_Pa_s;         ///< [Pa s], > 0
+  std::optional<double> eta0_stderr_Pa_s;  ///< [Pa s], >= 0; with --eta0 only
+  std::string solvent;                     ///< eta0 summary.json
+  double torque_resolution_N_m = 1e-7;     ///< [N m], >= 0
   flow::FlowChannelNames channels;
   double tref_C = 0.0;  ///< [degC]
   std::string out;
@@ -195,6 +201,28 @@ Expected<FreeStates> read_free_states(const MasterCurveCommandOptions& o) {
   return out;
 }
 
+/// The fitted WLF and Arrhenius laws of log10 aT on 101 evenly spaced temperatures over the
+/// measured range, for the report's figure lines; an empty cell where a law is undefined
+/// (not fitted, or at/below the WLF pole). No rows when the states have no temperature range.
+std::string shift_law_csv(const std::vector<flow::ShiftState>& states, const flow::WlfFit& wlf,
+                          const flow::ArrheniusShiftFit& arrhenius) {
+  std::string csv = "temperature_C,log10_aT_wlf,log10_aT_arrhenius\n";
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (const auto& s : states) {
+    if (!std::isfinite(s.temperature_C)) continue;
+    lo = std::min(lo, s.temperature_C);
+    hi = std::max(hi, s.temperature_C);
+  }
+  if (!(lo <= hi)) return csv;
+  constexpr int kRows = 101;
+  for (int k = 0; k < kRows; ++k) {
+    const double t = lo + (hi - lo) * k / (kRows - 1.0);
+    csv += fmt::format("{},{},{}\n", csv_number(t), csv_number(wlf.log10_aT(t)),
+                       csv_number(arrhenius.log10_aT(t)));
+  }
+  return csv;
+}
+
 /// The model eta0 [Pa s] at temperature T [degC].
 using Eta0At = std::function<Expected<double>(double)>;
 
@@ -219,6 +247,11 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
                                    "--eta0 {}; expected a solvent viscosity > 0 Pa s",
                                    *o.eta0_Pa_s));
   }
+  if (o.eta0_stderr_Pa_s && !(std::isfinite(*o.eta0_stderr_Pa_s) && *o.eta0_stderr_Pa_s >= 0.0)) {
+    return report_error(make_error(ErrorCode::kInvalidArgument,
+                                   "--eta0-stderr {}; expected a standard error >= 0 Pa s",
+                                   *o.eta0_stderr_Pa_s));
+  }
   const bool fit_shifts = o.vertical || !o.no_horizontal;
   if (!o.physics && !fit_shifts) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
@@ -237,6 +270,7 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
   std::vector<std::string> warnings;
   std::vector<flow::ShiftState> states;
   std::vector<flow::RelativeViscosityCurve> relative;  // physics mode, one per state
+  std::vector<std::string> eta0_methods;               // physics mode: eta0 stderr source
   json inputs;
   if (!o.physics) {
     auto free = read_free_states(o);
@@ -275,8 +309,11 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
       if (!t) return report_error(t.error());
       auto eta0 = eta0_at(*t);
       if (!eta0) return report_error(eta0.error().with_context(c.label));
-      auto rel = flow::relative_viscosity(flagged->curve, *eta0);
+      const Eta0Uncertainty uncertainty = eta0_uncertainty(
+          solvent ? &*solvent : nullptr, o.eta0_Pa_s, o.eta0_stderr_Pa_s, *t, warnings);
+      auto rel = flow::relative_viscosity(flagged->curve, *eta0, uncertainty.relative_stderr);
       if (!rel) return report_error(rel.error());
+      eta0_methods.push_back(uncertainty.method);
       flow::ShiftState s;
       s.label = rel->label;
       s.temperature_C = *t;
@@ -348,7 +385,18 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
     shifts_csv += fmt::format("{},{},{},{},{}\n", csv_number(s.temperature_C),
                               csv_number(s.log10_aT), csv_number(s.log10_aT_stderr),
                               csv_number(s.log10_bT), csv_number(s.log10_bT_stderr));
+    json eta0_part = nullptr;
+    const std::size_t k_state = state_json.size();
+    if (k_state < relative.size()) {
+      eta0_part = {{"eta0_Pa_s", json_number(relative[k_state].eta0_Pa_s)},
+                   {"relative_stderr", json_number(relative[k_state].eta0_relative_stderr)},
+                   {"method", eta0_methods[k_state]},
+                   {"propagated_into",
+                    "master_curve.csv eta_r_stderr, in quadrature with the point's own stderr "
+                    "(the eta0 part alone where that is unknown); not into the shift fit"}};
+    }
     state_json.push_back({{"label", s.label},
+                          {"eta0_uncertainty", eta0_part},
                           {"temperature_C", json_number(s.temperature_C)},
                           {"log10_aT", json_number(s.log10_aT)},
                           {"log10_aT_stderr", json_number(s.log10_aT_stderr)},
@@ -383,7 +431,7 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
         const bool used = r.usable(i);
         curve_csv += fmt::format("{},{},{},{},{},{},{}\n", csv_number(states[k].temperature_C),
                                  csv_number(r.stress_Pa[i]), csv_number(r.relative_viscosity[i]),
-                                 csv_number(r.relative_viscosity_stderr[i]),
+                                 csv_number(r.stderr_with_eta0(i)),
                                  used ? csv_number(a * r.stress_Pa[i]) : "",
                                  used ? csv_number(r.relative_viscosity[i] / b) : "", r.flags[i]);
       }
@@ -419,22 +467,24 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
                   "(log10 bT vs T) through all states, subtracted from every shift",
                   o.tref_C, anchor.label, anchor.temperature_C);
   }
-  const json options_json = {{"mode", o.physics ? "physics" : "free"},
-                             {"x", o.x},
-                             {"y", o.y},
-                             {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)},
-                             {"vertical", o.vertical},
-                             {"horizontal", !o.no_horizontal},
-                             {"drop_nonpositive", o.drop_nonpositive},
-                             {"tref_C", o.tref_C},
-                             {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
-                             {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
-                             {"torque_resolution_N_m", o.torque_resolution_N_m},
-                             {"max_abs_log10_shift", options.max_abs_log10_shift},
-                             {"min_overlap_points", options.min_overlap_points},
-                             {"knots_per_decade", options.knots_per_decade},
-                             {"smoothing", options.smoothing},
-                             {"merge_tolerance_K", 0.5}};
+  const json options_json = {
+      {"mode", o.physics ? "physics" : "free"},
+      {"x", o.x},
+      {"y", o.y},
+      {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)},
+      {"vertical", o.vertical},
+      {"horizontal", !o.no_horizontal},
+      {"drop_nonpositive", o.drop_nonpositive},
+      {"tref_C", o.tref_C},
+      {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
+      {"eta0_stderr_Pa_s", o.eta0_stderr_Pa_s ? json(*o.eta0_stderr_Pa_s) : json(nullptr)},
+      {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
+      {"torque_resolution_N_m", o.torque_resolution_N_m},
+      {"max_abs_log10_shift", options.max_abs_log10_shift},
+      {"min_overlap_points", options.min_overlap_points},
+      {"knots_per_decade", options.knots_per_decade},
+      {"smoothing", options.smoothing},
+      {"merge_tolerance_K", 0.5}};
   json summary = {
       {"schema", "shearrev.mastercurve.v1"},
       {"mode", o.physics ? "physics" : "free"},
@@ -478,6 +528,7 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
   }
   if (auto s = write_outputs(o.out, {{"shifts.csv", shifts_csv},
                                      {"master_curve.csv", curve_csv},
+                                     {"shift_law_curve.csv", shift_law_csv(states, wlf, arr)},
                                      {"summary.json", summary.dump(2) + "\n"}});
       !s) {
     return report_error(s.error());
@@ -505,6 +556,9 @@ Command setup_mastercurve(CLI::App& app) {
   auto* solvent = sub->add_option("--solvent", options->solvent,
                                   "--physics: eta0(T) model, a `shearrev eta0` summary.json");
   eta0->excludes(solvent);
+  sub->add_option("--eta0-stderr", options->eta0_stderr_Pa_s,
+                  "--physics: standard error of --eta0 [Pa s], propagated into eta_r_stderr")
+      ->needs(eta0);
   sub->add_option("--torque-resolution", options->torque_resolution_N_m,
                   "--physics: flag |torque| below this [N m] (default 1e-7)");
   sub->add_option("--stress", options->channels.stress, "--physics: stress channel");

@@ -24,7 +24,9 @@
 //                       critical_load_N_stderr]   one row per state; empty cell = not found /
 //                       not finite (onset not inside the data, no --radius-m, no temperature)
 //   DIR/fit_curve.csv   temperature_C,stress_Pa,eta_r,eta_r_stderr,eta_r_model,residual,flags
-//                       every point of every state: data, the fitted WC model at its stress,
+//                       every point of every state: data (eta_r_stderr with the eta0(T) stderr
+//                       in quadrature: --solvent by the delta method from the model's
+//                       covariance, --eta0 with --eta0-stderr), the fitted WC model at its stress,
 //                       residual = ln eta_r - ln eta_r_model (empty for flagged points), flags =
 //                       FlowPointFlag bits (0 = fitted)
 //   DIR/model_curve.csv temperature_C,stress_Pa,eta_r_model: the fitted WC curve on 100
@@ -66,7 +68,8 @@ using nlohmann::json;
 
 struct OnsetCommandOptions {
   std::vector<std::string> inputs;
-  std::optional<double> eta0_Pa_s;  ///< [Pa s], > 0
+  std::optional<double> eta0_Pa_s;         ///< [Pa s], > 0
+  std::optional<double> eta0_stderr_Pa_s;  ///< [Pa s], >= 0; with --eta0 only
   std::string solvent;
   std::optional<double> phi;  ///< volume fraction [-], in (0, 1)
   std::string model = "wc";
@@ -89,6 +92,7 @@ struct OnsetCommandOptions {
 struct OnsetState {
   flow::RelativeViscosityCurve curve;
   std::string eta0_source;
+  std::string eta0_uncertainty_method = "none";  ///< how curve.eta0_relative_stderr was found
 };
 
 Expected<fit::SimulatedFlowCurve> load_sim(const std::string& path) {
@@ -167,6 +171,11 @@ int run_onset(const OnsetCommandOptions& o) {
                                    "--eta0 {}; expected a solvent viscosity > 0 Pa s",
                                    *o.eta0_Pa_s));
   }
+  if (o.eta0_stderr_Pa_s && !(std::isfinite(*o.eta0_stderr_Pa_s) && *o.eta0_stderr_Pa_s >= 0.0)) {
+    return report_error(make_error(ErrorCode::kInvalidArgument,
+                                   "--eta0-stderr {}; expected a standard error >= 0 Pa s",
+                                   *o.eta0_stderr_Pa_s));
+  }
   if (o.radius_m && !(std::isfinite(*o.radius_m) && *o.radius_m > 0.0)) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
                                    "--radius-m {}; expected a particle radius > 0 m", *o.radius_m));
@@ -224,8 +233,12 @@ int run_onset(const OnsetCommandOptions& o) {
     for (const auto& w : flagged->summary.warnings) warnings.push_back(w);
     double eta0 = o.eta0_Pa_s.value_or(0.0);
     std::string source = fmt::format("--eta0 {} Pa s", eta0);
+    const auto resolved_t = flagged->curve.resolved_temperature_C();
+    const Eta0Uncertainty uncertainty =
+        eta0_uncertainty(solvent ? &*solvent : nullptr, o.eta0_Pa_s, o.eta0_stderr_Pa_s,
+                         resolved_t ? *resolved_t : flow::kNaN, warnings);
     if (solvent) {
-      auto t = flagged->curve.resolved_temperature_C();
+      const auto& t = resolved_t;
       if (!t) return report_error(t.error());
       auto e = solvent->eta0_at(*t);
       if (!e) return report_error(e.error().with_context(o.solvent));
@@ -233,9 +246,9 @@ int run_onset(const OnsetCommandOptions& o) {
       source = fmt::format("{} model of {} at {} C", fit::eta0_model_name(solvent->model),
                            o.solvent, *t);
     }
-    auto rel = flow::relative_viscosity(flagged->curve, eta0);
+    auto rel = flow::relative_viscosity(flagged->curve, eta0, uncertainty.relative_stderr);
     if (!rel) return report_error(rel.error());
-    states.push_back({std::move(*rel), source});
+    states.push_back({std::move(*rel), source, uncertainty.method});
   }
   for (const auto& table : inputs->rates) {
     auto curves = flow::reversal_relative_curves(table, *component, 0.5);
@@ -299,10 +312,10 @@ int run_onset(const OnsetCommandOptions& o) {
       const bool used = rel.usable(i);
       const double residual =
           used ? std::log(rel.relative_viscosity[i]) - std::log(model) : flow::kNaN;
-      fit_csv += fmt::format("{},{},{},{},{},{},{}\n", csv_number(rel.temperature_C),
-                             csv_number(sigma), csv_number(rel.relative_viscosity[i]),
-                             csv_number(rel.relative_viscosity_stderr[i]), csv_number(model),
-                             csv_number(residual), rel.flags[i]);
+      fit_csv +=
+          fmt::format("{},{},{},{},{},{},{}\n", csv_number(rel.temperature_C), csv_number(sigma),
+                      csv_number(rel.relative_viscosity[i]), csv_number(rel.stderr_with_eta0(i)),
+                      csv_number(model), csv_number(residual), rel.flags[i]);
       if (used) {
         lo = std::min(lo, sigma);
         hi = std::max(hi, sigma);
@@ -326,6 +339,14 @@ int run_onset(const OnsetCommandOptions& o) {
         {"temperature_C", json_number(rel.temperature_C)},
         {"eta0_Pa_s", json_number(rel.eta0_Pa_s)},
         {"eta0_source", st.eta0_source},
+        {"eta0_relative_stderr", json_number(rel.eta0_relative_stderr)},
+        {"eta0_uncertainty",
+         {{"method", st.eta0_uncertainty_method},
+          {"relative_stderr", json_number(rel.eta0_relative_stderr)},
+          {"propagated_into",
+           "fit_curve.csv eta_r_stderr, in quadrature with the point's own stderr (the eta0 "
+           "part alone where that is unknown); not into the fit weights nor the Wyart-Cates "
+           "parameter stderrs (a common factor of a state)"}}},
         {"n_points", rel.size()},
         {"n_usable", rel.usable_count()},
         {"wyart_cates",
@@ -386,24 +407,26 @@ int run_onset(const OnsetCommandOptions& o) {
     return report_error(
         make_error(ErrorCode::kNotFound, "onset: no state to fit in {} inputs", o.inputs.size()));
   }
-  const json options = {{"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
-                        {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
-                        {"phi", o.phi ? json(*o.phi) : json(nullptr)},
-                        {"model", o.model},
-                        {"form", o.form},
-                        {"beta", o.beta},
-                        {"fit_beta", o.fit_beta},
-                        {"fit_amplitude", o.fit_amplitude},
-                        {"n_starts", wc_options.n_starts},
-                        {"component", std::string(flow::reversal_component_name(*component))},
-                        {"sim", sim_provenance},
-                        {"radius_m", o.radius_m ? json(*o.radius_m) : json(nullptr)},
-                        {"fit_viscosity_factor", o.fit_viscosity_factor},
-                        {"torque_resolution_N_m", o.torque_resolution_N_m},
-                        {"slope_threshold", o.slope_threshold},
-                        {"bootstrap_replicas", onset_options.n_bootstrap},
-                        {"seed", o.seed},
-                        {"merge_tolerance_K", 0.5}};
+  const json options = {
+      {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
+      {"eta0_stderr_Pa_s", o.eta0_stderr_Pa_s ? json(*o.eta0_stderr_Pa_s) : json(nullptr)},
+      {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
+      {"phi", o.phi ? json(*o.phi) : json(nullptr)},
+      {"model", o.model},
+      {"form", o.form},
+      {"beta", o.beta},
+      {"fit_beta", o.fit_beta},
+      {"fit_amplitude", o.fit_amplitude},
+      {"n_starts", wc_options.n_starts},
+      {"component", std::string(flow::reversal_component_name(*component))},
+      {"sim", sim_provenance},
+      {"radius_m", o.radius_m ? json(*o.radius_m) : json(nullptr)},
+      {"fit_viscosity_factor", o.fit_viscosity_factor},
+      {"torque_resolution_N_m", o.torque_resolution_N_m},
+      {"slope_threshold", o.slope_threshold},
+      {"bootstrap_replicas", onset_options.n_bootstrap},
+      {"seed", o.seed},
+      {"merge_tolerance_K", 0.5}};
   json summary = {{"schema", "shearrev.onset.v1"},
                   {"states", per_state},
                   {"warnings", warnings},
@@ -433,6 +456,9 @@ Command setup_onset(CLI::App& app) {
   auto* solvent = sub->add_option("--solvent", options->solvent,
                                   "eta0(T) model: a `shearrev eta0` summary.json");
   eta0->excludes(solvent);
+  sub->add_option("--eta0-stderr", options->eta0_stderr_Pa_s,
+                  "Standard error of --eta0 [Pa s], propagated into eta_r_stderr")
+      ->needs(eta0);
   sub->add_option("--phi", options->phi,
                   "Volume fraction (else phi/phi_0 and phi/phi_m are fitted)");
   sub->add_option("--model", options->model, "wc (Wyart-Cates)");

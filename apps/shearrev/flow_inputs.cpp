@@ -148,6 +148,49 @@ Expected<fit::Eta0Fit> load_solvent_model(const fs::path& path) {
   if (j.contains("T_ref_C") && j["T_ref_C"].is_number()) {
     model.reference_temperature_C = j["T_ref_C"].get<double>();
   }
+  // Optional covariance {names: [...], matrix: [[...]]} of the free parameters (contract names).
+  if (j.contains("covariance") && !j["covariance"].is_null()) {
+    const json& c = j["covariance"];
+    if (!c.is_object() || !c.contains("names") || !c["names"].is_array() || !c.contains("matrix") ||
+        !c["matrix"].is_array()) {
+      return make_error(ErrorCode::kParse,
+                        "{}: key 'covariance' must be {{names: [...], matrix: [[...]]}}",
+                        path.string());
+    }
+    const std::size_t k = c["names"].size();
+    for (std::size_t i = 0; i < k; ++i) {
+      if (!c["names"][i].is_string()) {
+        return make_error(ErrorCode::kParse, "{}: covariance.names[{}] is not a string",
+                          path.string(), i);
+      }
+      std::string name = c["names"][i].get<std::string>();
+      if (model.model == fit::Eta0ModelKind::kVft && name == "A") name = "A_Pa_s";
+      if (fit::find_parameter(model.parameters, name) == nullptr) {
+        return make_error(ErrorCode::kParse,
+                          "{}: covariance.names[{}] = '{}' is not one of the parameters",
+                          path.string(), i, name);
+      }
+      model.covariance_names.push_back(std::move(name));
+    }
+    if (c["matrix"].size() != k) {
+      return make_error(ErrorCode::kParse, "{}: covariance.matrix has {} rows; expected {}",
+                        path.string(), c["matrix"].size(), k);
+    }
+    for (std::size_t i = 0; i < k; ++i) {
+      const json& row = c["matrix"][i];
+      if (!row.is_array() || row.size() != k) {
+        return make_error(ErrorCode::kParse, "{}: covariance.matrix[{}] is not a row of {} numbers",
+                          path.string(), i, k);
+      }
+      for (std::size_t jj = 0; jj < k; ++jj) {
+        if (!row[jj].is_number()) {
+          return make_error(ErrorCode::kParse, "{}: covariance.matrix[{}][{}] is not a number",
+                            path.string(), i, jj);
+        }
+        model.covariance.push_back(row[jj].get<double>());
+      }
+    }
+  }
   auto need = [&](const char* name) -> Status {
     if (fit::find_parameter(model.parameters, name) == nullptr) {
       return make_error(ErrorCode::kParse, "{}: parameters.{} missing for model {}", path.string(),
@@ -177,6 +220,26 @@ Expected<fit::Eta0Fit> load_solvent_model(const fs::path& path) {
       break;
   }
   return model;
+}
+
+Eta0Uncertainty eta0_uncertainty(const fit::Eta0Fit* solvent, std::optional<double> eta0_Pa_s,
+                                 std::optional<double> eta0_stderr_Pa_s, double temperature_C,
+                                 std::vector<std::string>& warnings) {
+  if (solvent != nullptr) {
+    auto rel = solvent->eta0_relative_stderr_at(temperature_C);
+    if (!rel) {
+      warnings.push_back(rel.error().message + "; eta_r_stderr without the eta0 part");
+      return {0.0, "none"};
+    }
+    return {*rel, solvent->covariance_names.empty()
+                      ? "delta method from the solvent model's parameter stderrs (no covariance "
+                        "in the file: correlations ignored)"
+                      : "delta method from the solvent model's parameter covariance"};
+  }
+  if (eta0_Pa_s && eta0_stderr_Pa_s) {
+    return {*eta0_stderr_Pa_s / *eta0_Pa_s, "--eta0-stderr / --eta0"};
+  }
+  return {0.0, "none"};
 }
 
 json parameters_json(const std::vector<fit::FittedParameter>& params) {

@@ -11,6 +11,7 @@
 /// finite, with a warning.
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -56,8 +57,23 @@ struct FlowInputs {
                                    const std::vector<std::pair<std::string, std::string>>& files);
 
 /// The eta0(T) model of a `shearrev eta0` summary.json (schema shearrev.eta0.v1): model,
-/// parameters (VFT's "A" is the library's "A_Pa_s") and T_ref_C. Errors name the file and key.
+/// parameters (VFT's "A" is the library's "A_Pa_s"), T_ref_C and, when present, the covariance
+/// {names, matrix} of the free parameters. Errors name the file and key.
 [[nodiscard]] Expected<fit::Eta0Fit> load_solvent_model(const std::filesystem::path& path);
+
+/// Where the eta0 uncertainty of eta_r = eta / eta0 comes from, for summary.json.
+struct Eta0Uncertainty {
+  double relative_stderr = 0.0;  ///< delta eta0 / eta0 [-], >= 0
+  std::string method;            ///< how it was obtained ("none" when not known)
+};
+/// The relative eta0 stderr at `temperature_C`: from the solvent model (delta method with its
+/// covariance, else its stderrs without correlations) or from --eta0-stderr / --eta0; method
+/// "none" (0) when neither gives one (a warning is added then).
+[[nodiscard]] Eta0Uncertainty eta0_uncertainty(const fit::Eta0Fit* solvent,
+                                               std::optional<double> eta0_Pa_s,
+                                               std::optional<double> eta0_stderr_Pa_s,
+                                               double temperature_C,
+                                               std::vector<std::string>& warnings);
 
 /// Parameters as JSON {name: {value, stderr, unit, fixed}} (stderr null when unknown).
 [[nodiscard]] nlohmann::json parameters_json(const std::vector<fit::FittedParameter>& params);

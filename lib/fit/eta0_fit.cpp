@@ -103,7 +103,109 @@ void vft_start(const Observations& o, std::optional<double> fixed_t0, double& ln
   }
 }
 
+/// The sigma = eta0 gammadot + offset fit of plateau_viscosity (header comment); false with
+/// the reason in `why` when it cannot be made. Hand-written: a 2x2 weighted normal-equation
+/// solve, smaller than any library call.
+bool linear_with_offset(const flow::FlowCurve& curve, PlateauViscosity& out, std::string& why) {
+  std::vector<double> rate, stress, se, torque_ratio;
+  bool all_se = true;
+  for (const auto& p : curve.points) {
+    if (!p.usable()) continue;
+    rate.push_back(p.shear_rate_1_per_s);
+    stress.push_back(p.stress_Pa);
+    const double s = p.viscosity_stderr_Pa_s * p.shear_rate_1_per_s;
+    all_se = all_se && std::isfinite(s) && s > 0.0;
+    se.push_back(s);
+    if (std::isfinite(p.torque_N_m) && p.torque_N_m != 0.0) {
+      torque_ratio.push_back(p.stress_Pa / p.torque_N_m);
+    }
+  }
+  const std::size_t n = rate.size();
+  if (n < 3) {
+    why = fmt::format("{} usable points (the offset fit needs >= 3)", n);
+    return false;
+  }
+  double eta0 = 0.0, offset = 0.0, v_eta = 0.0, v_off = 0.0;
+  std::vector<double> scale = stress;  // relative weights: se(sigma_i) proportional to sigma_i
+  const int passes = all_se ? 1 : 3;
+  for (int pass = 0; pass < passes; ++pass) {
+    double sw = 0, sx = 0, sxx = 0, sy = 0, sxy = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double e = all_se ? se[i] : scale[i];
+      const double w = 1.0 / (e * e);
+      sw += w;
+      sx += w * rate[i];
+      sxx += w * rate[i] * rate[i];
+      sy += w * stress[i];
+      sxy += w * rate[i] * stress[i];
+    }
+    const double det = sw * sxx - sx * sx;
+    if (!(det > 1e-12 * sw * sxx)) {
+      why = "the usable points do not span two distinct shear rates";
+      return false;
+    }
+    eta0 = (sw * sxy - sx * sy) / det;
+    offset = (sxx * sy - sx * sxy) / det;
+    double chi2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double e = all_se ? se[i] : scale[i];
+      const double r = (stress[i] - eta0 * rate[i] - offset) / e;
+      chi2 += r * r;
+    }
+    const double red = chi2 / static_cast<double>(n - 2);
+    const double c = all_se ? std::max(1.0, red) : red;
+    v_eta = sw / det * c;
+    v_off = sxx / det * c;
+    // Next pass: relative errors of the model stress (not of the noisy measured one). A
+    // two-part noise model (relative + absolute) fitted to the squared residuals was tried and
+    // gave stderrs 1.7x too small (weights fitted to the same residuals); relative weights are
+    // conservative instead (plateau Monte Carlo test).
+    for (std::size_t i = 0; i < n; ++i) {
+      const double m = eta0 * rate[i] + offset;
+      scale[i] = m > 0.0 ? m : stress[i];
+    }
+  }
+  if (!(std::isfinite(eta0) && eta0 > 0.0)) {
+    why = fmt::format("the offset fit gives eta0 = {:.4g} Pa s (not > 0)", eta0);
+    return false;
+  }
+  out.eta0_Pa_s = eta0;
+  out.eta0_Pa_s_stderr = std::sqrt(std::max(0.0, v_eta));
+  out.has_offset = true;
+  out.offset_Pa = offset;
+  out.offset_Pa_stderr = std::sqrt(std::max(0.0, v_off));
+  if (!torque_ratio.empty()) {
+    std::sort(torque_ratio.begin(), torque_ratio.end());
+    const std::size_t m = torque_ratio.size();
+    const double factor =
+        m % 2 == 1 ? torque_ratio[m / 2] : 0.5 * (torque_ratio[m / 2 - 1] + torque_ratio[m / 2]);
+    if (std::isfinite(factor) && factor > 0.0) out.torque_offset_N_m = offset / factor;
+  }
+  return true;
+}
+
 }  // namespace
+
+std::string_view plateau_estimator_name(PlateauOptions::Estimator estimator) {
+  switch (estimator) {
+    case PlateauOptions::Estimator::kMedian:
+      return "median";
+    case PlateauOptions::Estimator::kWeightedMean:
+      return "mean";
+    case PlateauOptions::Estimator::kLinearWithOffset:
+      return "offset";
+  }
+  return "?";
+}
+
+Expected<PlateauOptions::Estimator> parse_plateau_estimator(std::string_view name) {
+  for (auto e : {PlateauOptions::Estimator::kMedian, PlateauOptions::Estimator::kWeightedMean,
+                 PlateauOptions::Estimator::kLinearWithOffset}) {
+    if (name == plateau_estimator_name(e)) return e;
+  }
+  return make_error(ErrorCode::kInvalidArgument,
+                    "plateau estimator '{}' unknown; expected median, mean or offset", name);
+}
 
 Status PlateauOptions::validate() const {
   if (min_points < 1) {
@@ -134,7 +236,16 @@ Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
                       std::max<std::size_t>(1, options.min_points));
   }
   const std::size_t n = ln_eta.size();
-  if (options.estimator == PlateauOptions::Estimator::kWeightedMean) {
+  out.estimator = options.estimator;
+  if (options.estimator == PlateauOptions::Estimator::kLinearWithOffset) {
+    std::string why;
+    if (linear_with_offset(curve, out, why)) return out;
+    out.estimator = PlateauOptions::Estimator::kMedian;
+    out.warnings.push_back(
+        fmt::format("flow curve '{}': {}; the median plateau is used instead of the offset fit",
+                    curve.label, why));
+  }
+  if (out.estimator == PlateauOptions::Estimator::kWeightedMean) {
     double sw = 0.0, swy = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
       if (!(std::isfinite(ln_se[i]) && ln_se[i] > 0.0)) {
@@ -261,6 +372,77 @@ Expected<double> Eta0Fit::eta0_at(double temperature_C) const {
   return make_error(ErrorCode::kInvalidArgument, "eta0 model: unknown model");
 }
 
+Expected<double> Eta0Fit::eta0_relative_stderr_at(double temperature_C) const {
+  SHEARREV_ASSIGN_OR_RETURN(const double eta0, eta0_at(temperature_C));
+  auto value = [&](const std::string& name) {
+    const FittedParameter* p = find_parameter(parameters, name);
+    return p ? p->value : 0.0;
+  };
+  const double t_k = temperature_C + kC2K;
+  // d ln eta0 / d p for a free parameter `name` (models as in the header comment).
+  auto gradient = [&](const std::string& name) -> double {
+    switch (model) {
+      case Eta0ModelKind::kArrhenius:
+        if (name == "Ea_over_R_K") return 1.0 / t_k - 1.0 / (reference_temperature_C + kC2K);
+        if (name == "eta_ref_Pa_s") return 1.0 / value(name);
+        return 0.0;
+      case Eta0ModelKind::kVft: {
+        const double d = t_k - value("T0_K");
+        if (name == "A_Pa_s") return 1.0 / value(name);
+        if (name == "B_K") return 1.0 / d;
+        if (name == "T0_K") return value("B_K") / (d * d);
+        return 0.0;
+      }
+      case Eta0ModelKind::kWlf: {
+        const double dt = temperature_C - reference_temperature_C;
+        const double d = value("C2_K") + dt;
+        if (name == "eta_ref_Pa_s") return 1.0 / value(name);
+        if (name == "C1") return -kLn10 * dt / d;
+        if (name == "C2_K") return kLn10 * value("C1") * dt / (d * d);
+        return 0.0;
+      }
+      case Eta0ModelKind::kCheng: {
+        if (name != "glycerol_mass_fraction") return 0.0;
+        const double c = value(name), h = 1e-6;
+        return (std::log(cheng_viscosity_Pa_s(std::min(1.0, c + h), temperature_C)) -
+                std::log(cheng_viscosity_Pa_s(std::max(0.0, c - h), temperature_C))) /
+               (std::min(1.0, c + h) - std::max(0.0, c - h));
+      }
+    }
+    return 0.0;
+  };
+  double var = 0.0;
+  const std::size_t k = covariance_names.size();
+  if (k > 0 && covariance.size() == k * k) {
+    for (std::size_t i = 0; i < k; ++i) {
+      for (std::size_t j = 0; j < k; ++j) {
+        var +=
+            gradient(covariance_names[i]) * covariance[i * k + j] * gradient(covariance_names[j]);
+      }
+    }
+  } else {
+    bool any = false;
+    for (const auto& p : parameters) {
+      if (p.fixed || !p.has_stderr) continue;
+      any = true;
+      const double g = gradient(p.name);
+      var += g * g * p.stderr_value * p.stderr_value;
+    }
+    if (!any) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "eta0 model ({}): no parameter has a standard error; the eta0 "
+                        "uncertainty at {} C cannot be propagated",
+                        eta0_model_name(model), temperature_C);
+    }
+  }
+  if (!(std::isfinite(var) && var >= 0.0 && eta0 > 0.0)) {
+    return make_error(ErrorCode::kNumerical,
+                      "eta0 model ({}): the propagated variance at {} C is {} (not a variance)",
+                      eta0_model_name(model), temperature_C, var);
+  }
+  return std::sqrt(var);
+}
+
 std::string Eta0Fit::brief_report() const {
   std::string out =
       fmt::format("eta0(T) {} fit to {} temperatures: rms ln residual {:.3g} ({})\n",
@@ -371,6 +553,12 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
     push("Ea_over_R_K", c1, sw / det * scale, has, false, "K");
     push("eta_ref_Pa_s", std::exp(c0), std::exp(2.0 * c0) * suu / det * scale, has, false, "Pa s");
     push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
+    if (has) {  // (Ea/R, eta_ref) from (c1, c0): eta_ref = exp(c0)
+      const double er = std::exp(c0);
+      fit.covariance_names = {"Ea_over_R_K", "eta_ref_Pa_s"};
+      fit.covariance = {sw / det * scale, -su / det * scale * er, -su / det * scale * er,
+                        suu / det * scale * er * er};
+    }
     fit.solver = SolverSummary{"linear least squares", true, 1, 0.0, 0.5 * chi2, "closed form"};
     for (std::size_t i = 0; i < n; ++i) model_ln[i] = c0 + c1 * u[i];
   } else {
@@ -481,8 +669,22 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
     if (!cov_ok) fit.warnings.push_back("covariance not available (rank-deficient Jacobian)");
     const std::size_t k = blocks.size();
     auto var = [&](std::size_t i, std::size_t j) { return cov_ok ? cov[i * k + j] * scale : 0.0; };
+    // Covariance in the reported parameters: the first block is ln(prefactor) for VFT and WLF,
+    // so its row and column are multiplied by the prefactor (Jacobian diag(exp(p0), 1, 1)).
+    auto keep_covariance = [&](std::vector<std::string> names, double first_factor) {
+      if (!has) return;
+      fit.covariance_names = std::move(names);
+      fit.covariance.assign(k * k, 0.0);
+      for (std::size_t i = 0; i < k; ++i) {
+        for (std::size_t j = 0; j < k; ++j) {
+          fit.covariance[i * k + j] =
+              var(i, j) * (i == 0 ? first_factor : 1.0) * (j == 0 ? first_factor : 1.0);
+        }
+      }
+    };
     if (options.model == Eta0ModelKind::kCheng) {
       push("glycerol_mass_fraction", p0, var(0, 0), has, false, "");
+      keep_covariance({"glycerol_mass_fraction"}, 1.0);
       for (std::size_t i = 0; i < n; ++i)
         model_ln[i] = std::log(cheng_viscosity_Pa_s(p0, o.t_c[i]));
     } else if (options.model == Eta0ModelKind::kVft) {
@@ -490,6 +692,9 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
       push("B_K", p1, var(1, 1), has, false, "K");
       push("T0_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(),
            "K");
+      keep_covariance(k == 3 ? std::vector<std::string>{"A_Pa_s", "B_K", "T0_K"}
+                             : std::vector<std::string>{"A_Pa_s", "B_K"},
+                      std::exp(p0));
       for (std::size_t i = 0; i < n; ++i) model_ln[i] = p0 + p1 / (o.t_k[i] - p2);
     } else {
       push("eta_ref_Pa_s", std::exp(p0), std::exp(2.0 * p0) * var(0, 0), has, false, "Pa s");
@@ -497,6 +702,9 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
       push("C2_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(),
            "K");
       push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
+      keep_covariance(k == 3 ? std::vector<std::string>{"eta_ref_Pa_s", "C1", "C2_K"}
+                             : std::vector<std::string>{"eta_ref_Pa_s", "C1"},
+                      std::exp(p0));
       for (std::size_t i = 0; i < n; ++i) {
         const double dt = o.t_k[i] - tr_k;
         model_ln[i] = p0 - kLn10 * p1 * dt / (p2 + dt);

@@ -17,6 +17,7 @@
 /// Standard errors: the covariance, scaled by max(1, reduced chi^2) (never below what the point
 /// errors alone imply); unscaled when there are no spare degrees of freedom.
 #include <cstddef>
+#include <limits>
 #include <optional>
 #include <span>
 #include <string>
@@ -33,11 +34,18 @@ struct PlateauOptions {
   enum class Estimator {
     kMedian,        ///< exp(median ln eta) of the usable points (robust, the default)
     kWeightedMean,  ///< inverse-variance weighted mean of ln eta (needs point stderr)
+    /// sigma = eta0 gammadot + sigma_offset by weighted linear least squares: robust to a
+    /// constant stress (torque) offset, which biases eta = sigma/gammadot at low rates.
+    kLinearWithOffset,
   };
   Estimator estimator = Estimator::kMedian;
   std::size_t min_points = 1;  ///< usable points needed, >= 1
   [[nodiscard]] Status validate() const;
 };
+
+/// "median" | "mean" | "offset" (the names of `shearrev eta0 --plateau`).
+[[nodiscard]] std::string_view plateau_estimator_name(PlateauOptions::Estimator estimator);
+[[nodiscard]] Expected<PlateauOptions::Estimator> parse_plateau_estimator(std::string_view name);
 
 /// One plateau viscosity per state.
 struct PlateauViscosity {
@@ -47,11 +55,27 @@ struct PlateauViscosity {
   double eta0_Pa_s_stderr = 0.0;  ///< [Pa s]; 0 with a single point of unknown error
   std::size_t n_points = 0;       ///< usable points used
   std::size_t n_flagged = 0;      ///< points left out (flags)
+  /// The estimator actually used (kLinearWithOffset falls back to kMedian, with a warning).
+  PlateauOptions::Estimator estimator = PlateauOptions::Estimator::kMedian;
+  bool has_offset = false;        ///< true when the offset was fitted (kLinearWithOffset)
+  double offset_Pa = 0.0;         ///< fitted constant stress offset sigma_offset [Pa]
+  double offset_Pa_stderr = 0.0;  ///< its standard error [Pa]
+  /// The offset as a torque [N m] (offset / median(stress/torque) of the usable points); NaN
+  /// when no point has a torque.
+  double torque_offset_N_m = std::numeric_limits<double>::quiet_NaN();
+  std::vector<std::string> warnings;  ///< fallbacks
 };
 
 /// Plateau of the usable (unflagged) points of `curve` (call flow::flag_points first so the
 /// sub-resolution low-rate points are excluded). Median: stderr = 1.2533 * 1.4826 MAD(ln eta)
 /// / sqrt(n) * eta0 (the asymptotic stderr of a normal median); with 2 points, the half range.
+/// Linear with offset: sigma_i = eta0 gammadot_i + sigma_offset, weights 1/se(sigma_i)^2 with
+/// se(sigma_i) = viscosity stderr * gammadot when every point has one, else proportional to
+/// the model stress (relative errors, iterated twice from the measured stresses); stderr from
+/// the covariance (X^T W X)^-1 scaled by the reduced chi^2 of the residuals (by max(1, .) with
+/// point errors). Needs >= 3 points and two distinct rates, and eta0 > 0, else the median is
+/// used with a warning. With both relative and absolute (torque) noise the stderr is
+/// conservative, ~1.8x the scatter on an oil-like curve (tests/fit Monte Carlo).
 /// Errors: fewer than min_points usable points, no temperature.
 /// Caveat: when the torque noise is comparable to the resolution used for flagging, points just
 /// above it are selected for positive noise and bias the plateau upwards; flag at >= 5x the
@@ -84,9 +108,18 @@ struct Eta0Fit {
   std::size_t n_temperatures = 0;
   SolverSummary solver;
   std::vector<std::string> warnings;  ///< conditioning, missing stderr, ...
+  /// Covariance of the free parameters named in `covariance_names` (library names, units as in
+  /// `parameters`), row-major n x n, scaled like the stderrs; empty when not available.
+  std::vector<std::string> covariance_names;
+  std::vector<double> covariance;
 
   /// eta0 [Pa s] of the fitted model at `temperature_C`; Error outside the model's domain.
   [[nodiscard]] Expected<double> eta0_at(double temperature_C) const;
+  /// Standard error of ln eta0 (= delta eta0 / eta0) at `temperature_C` by the delta method,
+  /// g^T C g with g = d ln eta0 / d p (analytic; central difference for Cheng) and C the
+  /// covariance; without a covariance, the diagonal from the parameters' stderrs (correlations
+  /// ignored). Error outside the model's domain or when no free parameter has a stderr.
+  [[nodiscard]] Expected<double> eta0_relative_stderr_at(double temperature_C) const;
   [[nodiscard]] std::string brief_report() const;
 };
 

@@ -190,6 +190,15 @@ std::size_t RelativeViscosityCurve::usable_count() const {
   return static_cast<std::size_t>(std::count(flags.begin(), flags.end(), 0u));
 }
 
+double RelativeViscosityCurve::stderr_with_eta0(std::size_t i) const {
+  const double eta = relative_viscosity[i];
+  const double point = relative_viscosity_stderr[i] / eta;
+  const bool has_point = std::isfinite(point) && point >= 0.0;
+  if (!has_point && !(eta0_relative_stderr > 0.0)) return kNaN;
+  const double p2 = has_point ? point * point : 0.0;
+  return std::abs(eta) * std::sqrt(p2 + eta0_relative_stderr * eta0_relative_stderr);
+}
+
 Expected<RelativeViscosityCurve> relative_viscosity(const FlowCurve& curve, double eta0_Pa_s,
                                                     double eta0_relative_stderr) {
   if (!(std::isfinite(eta0_Pa_s) && eta0_Pa_s > 0.0)) {

@@ -128,6 +128,10 @@ struct RelativeViscosityCurve {
   [[nodiscard]] std::size_t size() const { return stress_Pa.size(); }
   [[nodiscard]] bool usable(std::size_t i) const { return flags[i] == 0; }
   [[nodiscard]] std::size_t usable_count() const;
+  /// The stderr of eta_r at point i with the eta0 uncertainty in quadrature,
+  /// eta_r sqrt((se_i / eta_r)^2 + eta0_relative_stderr^2) [-]; the eta0 part alone when the
+  /// point's own error is unknown; NaN when both are unknown (eta0_relative_stderr = 0).
+  [[nodiscard]] double stderr_with_eta0(std::size_t i) const;
 };
 
 /// eta_r = eta / eta0_Pa_s for every point. Error when eta0 is not finite and > 0.

@@ -72,6 +72,8 @@ struct SyntheticNewtonianOptions {
   double relative_noise = 0.005;    ///< relative stress noise [-], >= 0
   /// Absolute torque noise [N m], >= 0: dominates at low rates (sub-resolution points).
   double torque_noise_N_m = 1e-8;
+  /// Constant torque offset [N m] added to every point (an unzeroed transducer), finite.
+  double torque_offset_N_m = 0.0;
   double stress_per_torque_Pa_per_N_m = 2.445e5;  ///< geometry factor [Pa per N m], > 0
   std::uint64_t seed = 1;
 

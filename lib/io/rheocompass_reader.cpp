@@ -227,7 +227,8 @@ Expected<Dataset> parse_rheocompass(std::string_view bytes, std::string_view fil
                              "the export gives this test no name; named by its position");
       }
       block.properties.set("test_index", std::to_string(t + 1));
-      table.rows->finish(block, options);
+      static constexpr std::string_view kTimeColumns[] = {"Time", "Interval Time"};
+      table.rows->finish(block, options, kTimeColumns);
       std::vector<std::string> column_names = table.names;
       detail::make_unique_names(column_names);
       for (Channel& c : block.channels) {

@@ -185,7 +185,10 @@ Expected<Dataset> parse_trios(std::string_view bytes, std::string_view file_name
     PendingStep& step = steps[k];
     step.block.name = names[k];
     step.block.properties.set("step_index", std::to_string(k + 1));
-    step.table->finish(step.block, options);
+    // The step's own clock first (points of a step are timed from its start), then the
+    // file's; TRIOS also writes "Run time" (since the instrument's run began).
+    static constexpr std::string_view kTimeColumns[] = {"Step time", "Time", "Run time"};
+    step.table->finish(step.block, options, kTimeColumns);
     dataset.blocks.push_back(std::move(step.block));
   }
   return dataset;

@@ -1,6 +1,7 @@
 #include "io/vendor_table.hpp"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <limits>
 
@@ -78,7 +79,34 @@ Status VendorTable::add_row(const std::vector<std::string_view>& fields, std::si
   return Status::ok();
 }
 
-void VendorTable::finish(Block& block, const ReadOptions& options) {
+namespace {
+bool equals_ignoring_case(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
+           return std::tolower(static_cast<unsigned char>(x)) ==
+                  std::tolower(static_cast<unsigned char>(y));
+         });
+}
+}  // namespace
+
+void VendorTable::finish(Block& block, const ReadOptions& options,
+                         std::span<const std::string_view> time_candidates) {
+  // The time column: the first candidate that is numeric and in seconds once converted.
+  std::size_t time_column = names_.size();
+  for (std::string_view candidate : time_candidates) {
+    for (std::size_t k = 0; k < names_.size() && time_column == names_.size(); ++k) {
+      if (kinds_[k] == Kind::kText || !equals_ignoring_case(names_[k], candidate)) continue;
+      Channel probe;
+      probe.unit = units_[k];
+      convert_channel_to_si(probe);
+      if (probe.unit == "s") time_column = k;
+    }
+    if (time_column != names_.size()) break;
+  }
+  bool any_wanted = false;
+  for (std::size_t k = 0; k < names_.size(); ++k) {
+    any_wanted =
+        any_wanted || (kinds_[k] != Kind::kText && k != time_column && options.wants(names_[k]));
+  }
   std::string text_columns;
   for (std::size_t k = 0; k < names_.size(); ++k) {
     if (kinds_[k] == Kind::kText) {
@@ -96,14 +124,18 @@ void VendorTable::finish(Block& block, const ReadOptions& options) {
     channel.name = names_[k];
     channel.unit = units_[k];
     channel.count = rows_;
-    if (!options.metadata_only && options.wants(names_[k])) {
+    const bool wanted = options.wants(names_[k]) || (k == time_column && any_wanted);
+    if (!options.metadata_only && wanted) {
       channel.samples = std::move(values_[k]);
       channel.decoded = true;
     }
+    if (time_column != names_.size() && k != time_column)
+      channel.time_channel = names_[time_column];
     convert_channel_to_si(channel);
     block.channels.push_back(std::move(channel));
   }
   if (!text_columns.empty()) block.properties.set("text_columns", text_columns);
+  if (time_column != names_.size()) block.properties.set("time_channel", names_[time_column]);
 }
 
 Status set_property(Properties& properties, std::string key, std::string value,

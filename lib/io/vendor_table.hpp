@@ -12,6 +12,7 @@
 /// Units: every numeric channel whose unit parses (core/units.hpp) is converted to SI, the
 /// unit as written kept in `original_unit`; other units are left as written.
 #include <cstddef>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -42,7 +43,12 @@ class VendorTable {
   /// Moves the numeric columns into `block.channels` (converted to SI), honouring `options`
   /// (channels subset, metadata_only: the others keep name, unit and count), and the text
   /// columns into `block.properties`.
-  void finish(Block& block, const ReadOptions& options);
+  ///
+  /// Time channel: the first of `time_candidates` (case-insensitive) that is a numeric column in
+  /// seconds after conversion becomes every other channel's `time_channel` and the block's
+  /// `time_channel` property; it is decoded whenever another channel is.
+  void finish(Block& block, const ReadOptions& options,
+              std::span<const std::string_view> time_candidates = {});
 
  private:
   enum class Kind { kUndecided, kNumber, kText };

@@ -460,9 +460,12 @@ int on_exit(PLCHAR_VECTOR message) {
   throw PlplotFatal{message != nullptr ? message : "(no message)"};
 }
 
-// Renders with one device into `file` (inside our own temporary directory). Caller holds the
-// lock.
-Status render_one(const FigureSpec& spec, const char* device, const fs::path& file) {
+// Renders with one device into a fresh stream. `setup` selects the device and its output (a
+// file inside our own temporary directory, or a memory buffer) before plinit; `what` names the
+// output in errors. Caller holds the lock.
+template <typename Setup>
+Status render_stream(const FigureSpec& spec, const char* device, const std::string& what,
+                     Setup&& setup) {
   captured_messages().clear();
   PLINT previous = 0;
   plgstrm(&previous);
@@ -470,27 +473,34 @@ Status render_one(const FigureSpec& spec, const char* device, const fs::path& fi
   plmkstrm(&stream);
   if (stream < 0) {
     plsstrm(previous);
-    return make_error(ErrorCode::kIo, "{}: PLplot has no free plot stream", file.string());
+    return make_error(ErrorCode::kIo, "{}: PLplot has no free plot stream", what);
   }
   try {
     plsdev(device);
-    plsfnam(file.c_str());
+    setup();
     plscolbg(255, 255, 255);
-    plspage(0.0, 0.0, spec.width_px, spec.height_px, 0, 0);
     plinit();
     draw(spec);
     plend1();
   } catch (const PlplotFatal& fatal) {
     // The stream is left as PLplot left it; a new stream is used for the next figure.
     plsstrm(previous);
-    return make_error(ErrorCode::kIo, "{}: PLplot ({}) failed: {}", file.string(), device,
-                      fatal.message);
+    return make_error(ErrorCode::kIo, "{}: PLplot ({}) failed: {}", what, device, fatal.message);
   }
   plsstrm(previous);
   if (!captured_messages().empty()) {
-    return make_error(ErrorCode::kIo, "{}: PLplot ({}) reported: {}", file.string(), device,
+    return make_error(ErrorCode::kIo, "{}: PLplot ({}) reported: {}", what, device,
                       captured_messages());
   }
+  return Status::ok();
+}
+
+// Renders with a file device ("svgcairo", "pngcairo") into `file`. Caller holds the lock.
+Status render_one(const FigureSpec& spec, const char* device, const fs::path& file) {
+  SHEARREV_RETURN_IF_ERROR(render_stream(spec, device, file.string(), [&] {
+    plsfnam(file.c_str());
+    plspage(0.0, 0.0, spec.width_px, spec.height_px, 0, 0);
+  }));
   std::error_code ec;
   if (!fs::exists(file, ec) || fs::file_size(file, ec) == 0) {
     return make_error(ErrorCode::kIo, "{}: PLplot ({}) wrote no output", file.string(), device);
@@ -611,25 +621,30 @@ std::string figure_csv(const FigureSpec& spec) {
 
 Status check_plplot_devices() {
   std::lock_guard lock(plplot_mutex());
-  // plgDevs fills caller-provided arrays of at most *p_ndev entries.
-  int count = 256;
-  std::vector<PLCHAR_VECTOR> menu(static_cast<std::size_t>(count), nullptr);
-  std::vector<PLCHAR_VECTOR> names(static_cast<std::size_t>(count), nullptr);
-  PLCHAR_VECTOR* menu_ptr = menu.data();
-  PLCHAR_VECTOR* names_ptr = names.data();
-  plgDevs(&menu_ptr, &names_ptr, &count);
-  for (const char* wanted : {"svgcairo", "pngcairo"}) {
-    bool found = false;
-    for (int k = 0; k < count; ++k) {
-      found = found || (names[static_cast<std::size_t>(k)] != nullptr &&
-                        std::string(names[static_cast<std::size_t>(k)]) == wanted);
+  // The device list of a process does not change: looked up once (every figure asks).
+  static const Status found = [] {
+    // plgDevs fills caller-provided arrays of at most *p_ndev entries.
+    int count = 256;
+    std::vector<PLCHAR_VECTOR> menu(static_cast<std::size_t>(count), nullptr);
+    std::vector<PLCHAR_VECTOR> names(static_cast<std::size_t>(count), nullptr);
+    PLCHAR_VECTOR* menu_ptr = menu.data();
+    PLCHAR_VECTOR* names_ptr = names.data();
+    plgDevs(&menu_ptr, &names_ptr, &count);
+    for (const char* wanted : {"svgcairo", "pngcairo"}) {
+      bool present = false;
+      for (int k = 0; k < count; ++k) {
+        present = present || (names[static_cast<std::size_t>(k)] != nullptr &&
+                              std::string(names[static_cast<std::size_t>(k)]) == wanted);
+      }
+      if (!present) {
+        return Status(make_error(ErrorCode::kUnsupported,
+                                 "PLplot has no '{}' device (install Debian's plplot-driver-cairo)",
+                                 wanted));
+      }
     }
-    if (!found) {
-      return make_error(ErrorCode::kUnsupported,
-                        "PLplot has no '{}' device (install Debian's plplot-driver-cairo)", wanted);
-    }
-  }
-  return Status::ok();
+    return Status::ok();
+  }();
+  return found;
 }
 
 Expected<FigureFiles> write_figure(const FigureSpec& spec, const fs::path& dir,

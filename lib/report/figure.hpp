@@ -6,7 +6,9 @@
 /// write_figure(spec, dir, stem) writes three files: stem.svg and stem.png (drawn by PLplot
 /// through its cairo driver, devices "svgcairo" and "pngcairo") and stem.csv with exactly the
 /// numbers the figure shows, as one tidy table (see figure_csv). The figure module draws what
-/// it is given and computes nothing.
+/// it is given and computes nothing. Measured (perf): about half of a report's CPU time is
+/// PNG encoding inside pngcairo (libpng at its defaults); a report of 10 result directories
+/// still takes ~0.5 s (bench_report), well inside its 2 s target, so no faster path is kept.
 ///
 /// PLplot is not thread-safe and keeps global state: every render holds one process-wide lock
 /// and uses its own plstream. PLplot's own error paths (a missing device, a file it cannot
@@ -139,8 +141,8 @@ struct FigureFiles {
                                                  const std::filesystem::path& dir,
                                                  const std::string& stem);
 
-/// True when PLplot offers both "svgcairo" and "pngcairo" (else write_figure fails, naming the
-/// missing device).
+/// True when PLplot offers both "svgcairo" and "pngcairo"; else write_figure fails, naming the
+/// missing device. Looked up once per process.
 [[nodiscard]] Status check_plplot_devices();
 
 }  // namespace shearrev::report

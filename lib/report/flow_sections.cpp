@@ -1,7 +1,8 @@
 // Report sections of the flow results: `shearrev mastercurve`, `shearrev eta0` and
-// `shearrev onset` directories. Only their files are read: master_curve.csv (mastercurve),
-// fit_curve.csv and model_curve.csv (onset) when present; a figure whose optional file is
-// absent is skipped with a note.
+// `shearrev onset` directories. Only their files are read, nothing is computed: master_curve.csv
+// and shift_law_curve.csv (mastercurve), model_curve.csv (eta0), fit_curve.csv and
+// model_curve.csv (onset) when present; a figure or line whose optional file is absent is
+// left out with a note naming the file.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -157,46 +158,42 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
     p.series.push_back(series_with_errors("log10 b_{T}", c[0], c[3], c[4], SeriesStyle::kPoints,
                                           ErrorStyle::kBars, 1));
   }
-  // The fitted laws, drawn from the parameters summary.json records (the published forms of
-  // lib/flow/master_curve.hpp; mastercurve writes no curve table): WLF log10 a_T = -C1 (T -
-  // T_ref) / (C2 + T - T_ref), Arrhenius log10 a_T = (E_a/R) / ln 10 (1/T_K - 1/T_ref_K).
-  {
-    const json& w = obj(summary, "wlf");
-    const json& a = obj(summary, "arrhenius");
-    const double tref =
-        std::isfinite(num(w, "T_ref_C")) ? num(w, "T_ref_C") : num(summary, "tref_C");
-    double t_min = std::numeric_limits<double>::infinity(), t_max = -t_min;
-    for (double t : c[0]) {
-      if (std::isfinite(t)) {
-        t_min = std::min(t_min, t);
-        t_max = std::max(t_max, t);
+  // The fitted laws exactly as `shearrev mastercurve` tabulated them in shift_law_curve.csv
+  // (temperature_C,log10_aT_wlf,log10_aT_arrhenius; an empty cell where a law is undefined or
+  // not fitted, drawn as a gap). Nothing is evaluated here.
+  if (file_exists(dir / "shift_law_curve.csv")) {
+    SHEARREV_ASSIGN_OR_RETURN(Table laws, read_table(dir / "shift_law_curve.csv"));
+    SHEARREV_ASSIGN_OR_RETURN(
+        auto l, columns(laws, {"temperature_C", "log10_aT_wlf", "log10_aT_arrhenius"}));
+    const std::pair<const char*, int> names[] = {{"WLF fit", 2}, {"Arrhenius fit", 3}};
+    for (std::size_t k = 0; k < 2; ++k) {
+      const bool any =
+          std::any_of(l[k + 1].begin(), l[k + 1].end(), [](double v) { return std::isfinite(v); });
+      if (!any) {
+        sec.notes.push_back(fmt::format(
+            "{}: the {} column is empty (the law is not valid for these shifts): its line is not "
+            "drawn",
+            (dir / "shift_law_curve.csv").string(),
+            k == 0 ? "log10_aT_wlf" : "log10_aT_arrhenius"));
+        continue;
       }
+      p.series.push_back(Series{.name = names[k].first,
+                                .x = l[0],
+                                .y = l[k + 1],
+                                .style = SeriesStyle::kLine,
+                                .color = names[k].second,
+                                .dashed = true});
     }
-    const double c1 = num(w, "C1"), c2 = num(w, "C2_K"), ea = num(a, "Ea_over_R_K");
-    if (std::isfinite(tref) && t_max > t_min) {
-      Series wlf{.name = "WLF fit", .style = SeriesStyle::kLine, .color = 2, .dashed = true};
-      Series arr{.name = "Arrhenius fit", .style = SeriesStyle::kLine, .color = 3, .dashed = true};
-      constexpr int kPoints = 60;
-      for (int k = 0; k <= kPoints; ++k) {
-        const double t = t_min + (t_max - t_min) * k / kPoints;
-        if (std::isfinite(c1) && std::isfinite(c2) && c2 + t - tref != 0.0) {
-          wlf.x.push_back(t);
-          wlf.y.push_back(-c1 * (t - tref) / (c2 + t - tref));
-        }
-        if (std::isfinite(ea)) {
-          arr.x.push_back(t);
-          arr.y.push_back(ea / std::log(10.0) * (1.0 / (t + 273.15) - 1.0 / (tref + 273.15)));
-        }
-      }
-      if (!wlf.x.empty()) p.series.push_back(std::move(wlf));
-      if (!arr.x.empty()) p.series.push_back(std::move(arr));
-    }
+  } else {
+    sec.notes.push_back(
+        "no shift_law_curve.csv (written by `shearrev mastercurve`): the WLF and Arrhenius "
+        "lines are not drawn");
   }
   p.markers.push_back(Marker{.at = num(summary, "tref_C"), .label = "T_{ref}"});
   f.spec.panels.push_back(std::move(p));
   f.caption =
       "log10 a_{T} (and b_{T}) of every state (shifts.csv) with ± standard errors, and the "
-      "WLF and Arrhenius laws with the parameters of summary.json.";
+      "fitted WLF and Arrhenius laws as tabulated in shift_law_curve.csv.";
   sec.figures.push_back(std::move(f));
 
   TableView t{.caption = "shifts.csv (± standard error)",
@@ -238,23 +235,25 @@ Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
   p.y = {.label = "η_{0} (Pa s)", .log = true};
   p.series.push_back(
       series_with_errors("plateaus", c[0], c[1], c[2], SeriesStyle::kPoints, ErrorStyle::kBars, 0));
-  if (file_exists(dir / "fit_curve.csv")) {
-    SHEARREV_ASSIGN_OR_RETURN(Table fc, read_table(dir / "fit_curve.csv"));
-    const std::string y = first_present(fc, {"eta0_Pa_s", "eta0_fit_Pa_s", "eta0_model_Pa_s"});
-    if (fc.has_column("temperature_C") && !y.empty()) {
-      SHEARREV_ASSIGN_OR_RETURN(auto m, columns(fc, {"temperature_C", y}));
-      p.series.push_back(Series{.name = str(summary, "model") + " fit",
-                                .x = m[0],
-                                .y = m[1],
-                                .style = SeriesStyle::kLine,
-                                .color = 1,
-                                .dashed = true});
-    }
+  // The fitted model exactly as `shearrev eta0` tabulated it (model_curve.csv:
+  // temperature_C,eta0_model_Pa_s over the measured range); nothing is evaluated here.
+  if (file_exists(dir / "model_curve.csv")) {
+    SHEARREV_ASSIGN_OR_RETURN(Table mc, read_table(dir / "model_curve.csv"));
+    SHEARREV_ASSIGN_OR_RETURN(auto m, columns(mc, {"temperature_C", "eta0_model_Pa_s"}));
+    p.series.push_back(Series{.name = str(summary, "model") + " fit",
+                              .x = m[0],
+                              .y = m[1],
+                              .style = SeriesStyle::kLine,
+                              .color = 1,
+                              .dashed = true});
+  } else {
+    sec.notes.push_back(
+        "no model_curve.csv (written by `shearrev eta0`): the fitted model line is not drawn");
   }
   f.spec.panels.push_back(std::move(p));
   f.caption =
       "The plateau viscosity of every temperature state (eta0.csv) with ± standard "
-      "errors, and the fitted model where fit_curve.csv gives it.";
+      "errors, and the fitted model as tabulated in model_curve.csv.";
   sec.figures.push_back(std::move(f));
   TableView params{.caption = "Model " + str(summary, "model") + " (± standard error)",
                    .header = {"parameter", "value", "unit", "fixed"}};

@@ -289,6 +289,12 @@ Expected<ReportSummary> write_report(const std::vector<fs::path>& dirs, const fs
   }
   const fs::path parent = out.has_parent_path() ? out.parent_path() : fs::path(".");
   std::error_code ec;
+  if (!fs::exists(parent, ec)) {
+    return make_error(ErrorCode::kNotFound,
+                      "{}: cannot write the report: directory '{}' does not exist; create it "
+                      "first",
+                      out.string(), parent.string());
+  }
   if (!fs::is_directory(parent, ec)) {
     return make_error(ErrorCode::kIo, "{}: cannot write the report: '{}' is not a directory",
                       out.string(), parent.string());

@@ -7,9 +7,12 @@
 ///     directories DIR/<stem>/ beside it (shown too);
 ///   - a per-input reversal directory: summary.json of schema shearrev.reversal.v1, eta_rev.csv
 ///     and (optional) calibrated.h5 with its `masked` channel;
-///   - shearrev.mastercurve.v1 (shifts.csv, optional master_curve.csv), shearrev.eta0.v1
-///     (eta0.csv, optional fit_curve.csv), shearrev.onset.v1 (onset.csv, optional
-///     fit_curve.csv), shearrev.simulation.v1 (summary.json, optional samples.csv);
+///   - shearrev.mastercurve.v1 (shifts.csv; optional master_curve.csv and shift_law_curve.csv,
+///     the tabulated WLF/Arrhenius laws), shearrev.eta0.v1 (eta0.csv; optional model_curve.csv,
+///     the tabulated eta0(T) model), shearrev.onset.v1 (onset.csv; optional fit_curve.csv and
+///     model_curve.csv), shearrev.simulation.v1 (summary.json, optional samples.csv). Fitted
+///     lines are drawn only from these tables, never evaluated here; an absent optional table
+///     leaves its figure or line out with a note naming the file;
 ///   - a comparison directory: comparison.json of schema shearrev.comparison.v1 with
 ///     comparison.csv, eta_rev_experiment.csv and eta_rev_simulation.csv.
 /// Anything else is an Error naming the directory and the missing file; a summary.json whose

@@ -197,5 +197,24 @@ TEST_F(FlowBadInput, CurvesThatCannotOverlapAreAClearErrorNotANaN) {
                        {"lo.csv", "hi.csv"}, out_);
 }
 
+TEST_F(FlowBadInput, BadPlateauEta0StderrAndCovarianceOptionsAreOneLineErrors) {
+  const auto a = file("a.csv", newtonian_csv(20.0));
+  const auto b = file("b.csv", newtonian_csv(40.0));
+  expect_clean_failure(run_shearrev({"eta0", a, b, "--model", "arrhenius", "--plateau", "mode",
+                                     "--out", out_.string()}),
+                       {"--plateau", "'mode'", "median, mean or offset"}, out_);
+  expect_clean_failure(
+      run_shearrev({"onset", a, "--eta0", "0.1", "--eta0-stderr", "-1", "--out", out_.string()}),
+      {"--eta0-stderr", "-1"}, out_);
+  // A solvent model whose covariance names a parameter it does not have.
+  const auto solvent =
+      file("solvent.json", R"({"model": "arrhenius", "parameters": {)"
+                           R"("Ea_over_R_K": {"value": 3000}, "eta_ref_Pa_s": {"value": 0.1},)"
+                           R"("T_ref_C": {"value": 30}}, "covariance": {"names": ["B_K"],)"
+                           R"("matrix": [[1]]}})");
+  expect_clean_failure(run_shearrev({"onset", a, "--solvent", solvent, "--out", out_.string()}),
+                       {"solvent.json", "covariance.names[0]", "B_K"}, out_);
+}
+
 }  // namespace
 }  // namespace shearrev

@@ -264,6 +264,17 @@ TEST_F(FlowCli, Eta0RecoversArrheniusParametersAndFlagsSubResolutionPoints) {
   ASSERT_EQ(s["provenance"]["inputs"].size(), 6u);
   EXPECT_EQ(s["provenance"]["inputs"][0]["sha256"].get<std::string>().size(), 64u);
   EXPECT_EQ(s["provenance"]["tool_version"].get<std::string>().empty(), false);
+  // The figure line: 101 rows over 10..60 C, each the fitted law (the truth within 2 %: the fit
+  // recovers eta_ref and Ea/R to well under 1 % with 0.5 % point noise).
+  const Table line = read_csv(out / "model_curve.csv");
+  EXPECT_EQ(line.header, (std::vector<std::string>{"temperature_C", "eta0_model_Pa_s"}));
+  ASSERT_EQ(line.rows.size(), 101u);
+  EXPECT_DOUBLE_EQ(line.number(0, "temperature_C"), 10.0);
+  EXPECT_DOUBLE_EQ(line.number(100, "temperature_C"), 60.0);
+  for (std::size_t i = 0; i < line.rows.size(); ++i) {
+    const double t = line.number(i, "temperature_C");
+    EXPECT_NEAR(line.number(i, "eta0_model_Pa_s") / truth(t), 1.0, 0.02) << "T = " << t;
+  }
   expect_no_nan(out);
 }
 
@@ -543,6 +554,20 @@ TEST_F(FlowCli, MastercurveRecoversWlfShiftsOfGPrimeAndGDoublePrime) {
     EXPECT_GT(s["collapse"]["before"][k]["S"].get<double>(), 100.0);
   }
   EXPECT_EQ(s["provenance"]["inputs"].size(), 7u);
+  // The figure lines: both laws on 101 rows over 0..60 C, 0 at T_ref; WLF near the truth (the
+  // same 4 % allowance as C1 and C2 above, in decades of the largest shift, 0.2).
+  const Table laws = read_csv(out / "shift_law_curve.csv");
+  EXPECT_EQ(laws.header,
+            (std::vector<std::string>{"temperature_C", "log10_aT_wlf", "log10_aT_arrhenius"}));
+  ASSERT_EQ(laws.rows.size(), 101u);
+  EXPECT_DOUBLE_EQ(laws.number(0, "temperature_C"), 0.0);
+  EXPECT_DOUBLE_EQ(laws.number(100, "temperature_C"), 60.0);
+  for (std::size_t i = 0; i < laws.rows.size(); ++i) {
+    const double t = laws.number(i, "temperature_C");
+    EXPECT_NEAR(laws.number(i, "log10_aT_wlf"), wlf_log10_aT(t), 0.2) << "T = " << t;
+    EXPECT_TRUE(std::isfinite(laws.number(i, "log10_aT_arrhenius"))) << "T = " << t;
+  }
+  EXPECT_NEAR(laws.number(50, "log10_aT_wlf"), 0.0, 1e-12);  // row 50 is 30 C = T_ref
   const Table mc = read_csv(out / "master_curve.csv");
   EXPECT_EQ(mc.header, (std::vector<std::string>{"temperature_C", "x", "y", "y2", "x_reduced",
                                                  "y_reduced", "y2_reduced"}));
@@ -725,6 +750,185 @@ TEST_F(FlowCli, RealRheoCompassOilGivesAnEta0FitWithFlaggedLowRatePoints) {
   std::cout << "RheoCompass oil: Ea/R " << ea << " +- " << s["parameters"]["Ea_over_R_K"]["stderr"]
             << " K, eta_ref " << s["parameters"]["eta_ref_Pa_s"]["value"] << " Pa s at "
             << s["T_ref_C"] << " C, rms ln residual " << s["rms_ln_residual"] << "\n";
+  expect_no_nan(out);
+}
+
+// --- eta0 plateau robust to a torque offset; the eta0(T) stderr propagated into eta_r --------
+
+TEST_F(FlowCli, Eta0OffsetPlateauRemovesATorqueOffsetBiasThatTheMedianKeeps) {
+  // Solvent files with a constant +0.09 uN m torque offset (as on the RheoCompass oil file): the
+  // median of eta = eta0 + offset/rate over the usable points is high by ~4-5 % here; the
+  // default offset plateau is not, and reports the offset in summary.json.
+  const Arrhenius truth;
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> z(0.0, 1.0);
+  std::vector<std::string> files;
+  for (double t : {10.0, 30.0, 50.0}) {
+    std::vector<Point> pts;
+    for (int i = 0; i < 21; ++i) {
+      const double rate = 1e-3 * std::pow(10.0, 5.0 * i / 20.0);
+      const double torque =
+          truth(t) * rate * (1.0 + 0.005 * z(rng)) / kStressPerTorque + 2e-9 * z(rng) + 9e-8;
+      pts.push_back({rate, torque * kStressPerTorque, torque * kStressPerTorque / rate, torque});
+    }
+    const fs::path p = dir_ / ("offset_" + std::to_string(static_cast<int>(t)) + "C.csv");
+    write_flow_file(p, t, pts);
+    files.push_back(p.string());
+  }
+  std::map<std::string, Table> plateaus;
+  for (const char* method : {"median", "offset"}) {
+    std::vector<std::string> args = {"eta0"};
+    args.insert(args.end(), files.begin(), files.end());
+    const fs::path out = dir_ / method;
+    append(args, {"--model", "arrhenius", "--plateau", method, "--out", out.string()});
+    const auto r = run_shearrev(args);
+    ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+    plateaus[method] = read_csv(out / "eta0.csv");
+    const json s = read_json(out / "summary.json");
+    EXPECT_EQ(s["plateau"], method);
+    for (const auto& st : s["states"]) {
+      if (std::string(method) == "offset") {
+        // ~15 % of it (a few nN m of noise on 90 nN m, ~4 stderr).
+        ASSERT_TRUE(st["torque_offset_N_m"].is_number()) << st;
+        EXPECT_NEAR(st["torque_offset_N_m"].get<double>(), 9e-8, 1.5e-8) << st;
+        EXPECT_TRUE(st["offset_Pa_stderr"].is_number());
+      } else {
+        EXPECT_TRUE(st["offset_Pa"].is_null());
+      }
+    }
+    expect_no_nan(out);
+  }
+  for (std::size_t i = 0; i < 3; ++i) {
+    const double t = plateaus["offset"].number(i, "temperature_C");
+    // Offset fit: within 4 of its stderr; the median: > 2.5 % high (measured 3.8-5 %).
+    EXPECT_LT(std::abs(plateaus["offset"].number(i, "eta0_Pa_s") - truth(t)),
+              4.0 * plateaus["offset"].number(i, "eta0_Pa_s_stderr"))
+        << "T = " << t;
+    EXPECT_GT(plateaus["median"].number(i, "eta0_Pa_s") / truth(t), 1.025) << "T = " << t;
+  }
+}
+
+TEST_F(FlowCli, OnsetPropagatesTheSolventCovarianceIntoEtaRStderr) {
+  // A solvent model with a known covariance: at T the relative eta0 stderr is, by hand,
+  // sqrt((se_ref/eta_ref)^2 + u^2 se_E^2 + 2 u cov(E, eta_ref)/eta_ref), u = 1/T - 1/T_ref.
+  // The data file has no point stderr, so eta_r_stderr = eta_r times that (to the CSV's 10
+  // significant digits).
+  const Arrhenius eta0;
+  const double se_e = 80.0, se_ref = 0.003, cov = -0.4 * se_e * se_ref;
+  const json solvent = {
+      {"schema", "shearrev.eta0.v1"},
+      {"model", "arrhenius"},
+      {"parameters",
+       {{"Ea_over_R_K", {{"value", eta0.Ea_over_R_K}, {"stderr", se_e}, {"unit", "K"}}},
+        {"eta_ref_Pa_s", {{"value", eta0.eta_ref_Pa_s}, {"stderr", se_ref}, {"unit", "Pa s"}}},
+        {"T_ref_C", {{"value", eta0.T_ref_C}, {"unit", "C"}}}}},
+      {"covariance",
+       {{"names", {"Ea_over_R_K", "eta_ref_Pa_s"}},
+        {"matrix", {{se_e * se_e, cov}, {cov, se_ref * se_ref}}}}}};
+  write_text(dir_ / "solvent.json", solvent.dump());
+  const WyartCates wc;
+  std::mt19937_64 rng(29);
+  const double t = 15.0;
+  const fs::path file = dir_ / "susp_15C.csv";
+  write_flow_file(file, t, wc_points(wc, eta0(t), rng));
+  const double u = 1.0 / (t + kC2K) - 1.0 / (eta0.T_ref_C + kC2K);
+  const double r = se_ref / eta0.eta_ref_Pa_s;
+  const double hand = std::sqrt(r * r + u * u * se_e * se_e + 2.0 * u * cov / eta0.eta_ref_Pa_s);
+
+  const fs::path out = dir_ / "onset";
+  auto res = run_shearrev({"onset", file.string(), "--solvent", (dir_ / "solvent.json").string(),
+                           "--phi", "0.5", "--out", out.string()});
+  ASSERT_EQ(res.exit_code, 0) << res.stderr_text;
+  const Table fc = read_csv(out / "fit_curve.csv");
+  ASSERT_EQ(fc.rows.size(), 30u);
+  for (std::size_t i = 0; i < fc.rows.size(); ++i) {
+    EXPECT_NEAR(fc.number(i, "eta_r_stderr") / fc.number(i, "eta_r"), hand, 1e-8 * hand) << i;
+  }
+  const json s = read_json(out / "summary.json");
+  EXPECT_NEAR(s["states"][0]["eta0_relative_stderr"].get<double>(), hand, 1e-12);
+  EXPECT_NE(s["states"][0]["eta0_uncertainty"]["method"].get<std::string>().find("covariance"),
+            std::string::npos);
+
+  // --eta0 with --eta0-stderr: the relative stderr is their ratio.
+  const fs::path out2 = dir_ / "onset2";
+  res = run_shearrev({"onset", file.string(), "--eta0", "0.2", "--eta0-stderr", "0.01", "--phi",
+                      "0.5", "--out", out2.string()});
+  ASSERT_EQ(res.exit_code, 0) << res.stderr_text;
+  const Table fc2 = read_csv(out2 / "fit_curve.csv");
+  for (std::size_t i = 0; i < fc2.rows.size(); ++i) {
+    EXPECT_NEAR(fc2.number(i, "eta_r_stderr") / fc2.number(i, "eta_r"), 0.05, 1e-9) << i;
+  }
+  EXPECT_EQ(read_json(out2 / "summary.json")["states"][0]["eta0_uncertainty"]["method"],
+            "--eta0-stderr / --eta0");
+  expect_no_nan(out);
+  expect_no_nan(out2);
+}
+
+TEST_F(FlowCli, Eta0SummaryCarriesTheCovarianceThatMastercurveSolventPropagates) {
+  const Arrhenius truth;
+  auto args = solvent_files({10, 25, 40}, truth, 31);
+  args.insert(args.begin(), "eta0");
+  const fs::path out = dir_ / "eta0";
+  append(args, {"--model", "arrhenius", "--tref", "25", "--out", out.string()});
+  ASSERT_EQ(run_shearrev(args).exit_code, 0);
+  const json s = read_json(out / "summary.json");
+  ASSERT_TRUE(s["covariance"].is_object()) << s;
+  EXPECT_EQ(s["covariance"]["names"], (json{"Ea_over_R_K", "eta_ref_Pa_s"}));
+  const json& m = s["covariance"]["matrix"];
+  ASSERT_EQ(m.size(), 2u);
+  const double se_e = s["parameters"]["Ea_over_R_K"]["stderr"].get<double>();
+  const double se_ref = s["parameters"]["eta_ref_Pa_s"]["stderr"].get<double>();
+  EXPECT_NEAR(m[0][0].get<double>(), se_e * se_e, 1e-9 * se_e * se_e);
+  EXPECT_NEAR(m[1][1].get<double>(), se_ref * se_ref, 1e-9 * se_ref * se_ref);
+  EXPECT_DOUBLE_EQ(m[0][1].get<double>(), m[1][0].get<double>());
+
+  // Physics master curve through that model: at T_ref = 25 C the relative eta0 stderr is the
+  // prefactor's alone, se_ref / eta_ref (u = 0); eta_r_stderr = eta_r times it there.
+  const WyartCates wc;
+  std::mt19937_64 rng(37);
+  std::vector<std::string> mc = {"mastercurve"};
+  for (double t : {10.0, 25.0, 40.0}) {
+    const fs::path p = dir_ / ("susp_" + std::to_string(static_cast<int>(t)) + "C.csv");
+    write_flow_file(p, t, wc_points(wc, truth(t), rng));
+    mc.push_back(p.string());
+  }
+  const fs::path mc_out = dir_ / "phys";
+  append(mc, {"--physics", "--solvent", (out / "summary.json").string(), "--no-horizontal",
+              "--tref", "25", "--out", mc_out.string()});
+  const auto r = run_shearrev(mc);
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  const double eta_ref = s["parameters"]["eta_ref_Pa_s"]["value"].get<double>();
+  const Table curve = read_csv(mc_out / "master_curve.csv");
+  std::size_t at_ref = 0;
+  for (std::size_t i = 0; i < curve.rows.size(); ++i) {
+    ASSERT_TRUE(std::isfinite(curve.number(i, "eta_r_stderr"))) << i;
+    if (curve.number(i, "temperature_C") != 25.0) continue;
+    ++at_ref;
+    EXPECT_NEAR(curve.number(i, "eta_r_stderr") / curve.number(i, "eta_r"), se_ref / eta_ref,
+                1e-8 * se_ref / eta_ref);
+  }
+  EXPECT_EQ(at_ref, 30u);
+  const json ms = read_json(mc_out / "summary.json");
+  EXPECT_NE(ms["states"][1]["eta0_uncertainty"]["method"].get<std::string>().find("covariance"),
+            std::string::npos);
+  expect_no_nan(mc_out);
+}
+
+TEST_F(FlowCli, OnsetWithPhiAboveThePhiMOfTheDataStaysFiniteAndSaysSo) {
+  // The data jam at ~11 Pa (phi = 0.60 > phi_m = 0.58) and stop at 8 Pa; `--phi 0.6` forces a
+  // fit with phi_m > phi. A clear result: exit 0, no NaN in any output, a warning naming phi_m.
+  WyartCates wc;
+  wc.phi = 0.60;
+  std::mt19937_64 rng(41);
+  const fs::path file = dir_ / "jam_20C.csv";
+  write_flow_file(file, 20.0, wc_points(wc, 1.0, rng, 0.1, 8.0, 30));
+  const fs::path out = dir_ / "jam";
+  const auto r =
+      run_shearrev({"onset", file.string(), "--eta0", "1", "--phi", "0.6", "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find("phi_m"), std::string::npos) << r.stderr_text;
+  const json s = read_json(out / "summary.json");
+  EXPECT_GT(s["states"][0]["wyart_cates"]["parameters"]["phi_m"]["value"].get<double>(), 0.6);
   expect_no_nan(out);
 }
 

@@ -44,6 +44,15 @@ TEST(InfoVendor, ShowsOneBlockPerTriosStepWithSiUnits) {
   ASSERT_NE(torque, nullptr);
   EXPECT_EQ(torque->at("unit"), "N m");
   EXPECT_EQ(torque->at("count"), 17);
+  // The step's time column, in seconds, is every channel's time channel.
+  EXPECT_EQ(step.at("properties").at("time_channel"), "Step time");
+  const auto* time = find_channel(step, "Step time");
+  ASSERT_NE(time, nullptr);
+  EXPECT_EQ(time->at("unit"), "s");
+  // The table view names it for each channel.
+  const auto r = run_shearrev({"info", file.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  EXPECT_THAT(r.stdout_text, HasSubstr("by 'Step time'"));
 }
 
 TEST(InfoVendor, ShowsOneBlockPerRheoCompassTestInBothEncodings) {
@@ -62,6 +71,8 @@ TEST(InfoVendor, ShowsOneBlockPerRheoCompassTestInBothEncodings) {
   ASSERT_NE(eta, nullptr);
   EXPECT_EQ(eta->at("unit"), "Pa s");
   EXPECT_EQ(eta->at("count"), 25);
+  EXPECT_EQ(one.at("blocks")[0].at("properties").at("time_channel"), "Time");
+  EXPECT_EQ(all.at("blocks")[0].at("properties").at("time_channel"), "Time");
 }
 
 TEST(InfoVendor, ReadsARepTateFile) {

@@ -133,6 +133,33 @@ TEST(ReportCli, NamesTheMissingFileOfAnIncompleteResult) {
   expect_one_error_line_and_no_report(r, out, "eta_rev.csv is missing");
 }
 
+TEST(ReportCli, SaysTheOutputDirectoryDoesNotExistAndWritesNothing) {
+  const fs::path scratch = scratch_dir("report_cli_no_out_dir");
+  const fs::path out = scratch / "missing" / "x.html";
+  auto r = run_shearrev({"report", report_fixture("comparison").string(), "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 1) << r.stderr_text;
+  const auto lines = r.stderr_lines();
+  ASSERT_EQ(lines.size(), 1u) << r.stderr_text;
+  EXPECT_NE(lines[0].find("directory '" + (scratch / "missing").string() + "' does not exist"),
+            std::string::npos)
+      << lines[0];
+  EXPECT_EQ(lines[0].find("is not a directory"), std::string::npos) << lines[0];
+  EXPECT_FALSE(fs::exists(scratch / "missing"));  // not created either
+  EXPECT_TRUE(fs::is_empty(scratch));
+}
+
+TEST(ReportCli, SaysTheOutputParentIsNotADirectoryWhenItIsAFile) {
+  const fs::path scratch = scratch_dir("report_cli_out_parent_file");
+  write_text(scratch / "file", "not a directory");
+  const fs::path out = scratch / "file" / "x.html";
+  auto r = run_shearrev({"report", report_fixture("comparison").string(), "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 1) << r.stderr_text;
+  const auto lines = r.stderr_lines();
+  ASSERT_EQ(lines.size(), 1u) << r.stderr_text;
+  EXPECT_NE(lines[0].find("is not a directory"), std::string::npos) << lines[0];
+  EXPECT_EQ(slurp(scratch / "file"), "not a directory");
+}
+
 TEST(ReportCli, LeavesAnExistingReportUntouchedOnError) {
   const fs::path scratch = scratch_dir("report_cli_keep");
   const fs::path out = scratch / "report.html";

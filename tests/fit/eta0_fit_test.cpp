@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "flow/synthetic.hpp"
@@ -25,6 +26,15 @@ TEST(ChengViscosity, MatchesTheTableOfPhysicsSection42) {
   EXPECT_NEAR(cheng_viscosity_Pa_s(0.983, 20.0), 0.98, 0.01);
 }
 
+PlateauViscosity make_plateau(std::string label, double t, double eta, double se,
+                              std::size_t n = 5) {
+  return {.label = std::move(label),
+          .temperature_C = t,
+          .eta0_Pa_s = eta,
+          .eta0_Pa_s_stderr = se,
+          .n_points = n};
+}
+
 std::vector<PlateauViscosity> arrhenius_plateaus(double ea_over_r, double eta_ref, double rel_noise,
                                                  std::uint64_t seed) {
   std::mt19937_64 rng(seed);
@@ -32,8 +42,8 @@ std::vector<PlateauViscosity> arrhenius_plateaus(double ea_over_r, double eta_re
   std::vector<PlateauViscosity> out;
   for (double t : {5.0, 10.0, 15.0, 20.0, 25.0, 30.0, 35.0, 40.0}) {
     const double eta = eta_ref * std::exp(ea_over_r * (1.0 / (t + 273.15) - 1.0 / 293.15));
-    out.push_back(
-        {std::to_string(t), t, eta * std::exp(rel_noise * normal(rng)), eta * rel_noise, 10, 0});
+    out.push_back(make_plateau(std::to_string(t), t, eta * std::exp(rel_noise * normal(rng)),
+                               eta * rel_noise));
   }
   return out;
 }
@@ -84,7 +94,7 @@ TEST(FitEta0, VftWithFixedT0RecoversTheOthers) {
   std::vector<PlateauViscosity> plateaus;
   for (double t : {0.0, 10.0, 20.0, 30.0, 40.0, 50.0}) {
     const double eta = 1e-3 * std::exp(800.0 / (t + 273.15 - 150.0));
-    plateaus.push_back({"", t, eta, eta * 0.005, 5, 0});
+    plateaus.push_back(make_plateau("", t, eta, eta * 0.005));
   }
   auto fit = fit_eta0(plateaus, {.model = Eta0ModelKind::kVft, .fixed_T0_K = 150.0});
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
@@ -111,7 +121,7 @@ TEST(FitEta0, WlfReproducesVftData) {
   std::vector<PlateauViscosity> plateaus;
   for (double t : {0.0, 10.0, 20.0, 30.0, 40.0, 50.0}) {
     const double eta = 1e-3 * std::exp(800.0 / (t + 273.15 - 150.0));
-    plateaus.push_back({"", t, eta, eta * 0.005, 5, 0});
+    plateaus.push_back(make_plateau("", t, eta, eta * 0.005));
   }
   auto fit = fit_eta0(plateaus, {.model = Eta0ModelKind::kWlf, .reference_temperature_C = 20.0});
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
@@ -128,7 +138,7 @@ TEST(FitEta0, ChengRecoversTheGlycerolMassFraction) {
   std::normal_distribution<double> normal(0.0, 0.01);
   for (double t : {5.0, 20.0, 35.0, 50.0}) {
     const double eta = cheng_viscosity_Pa_s(0.983, t) * std::exp(normal(rng));
-    plateaus.push_back({"", t, eta, 0.01 * eta, 5, 0});
+    plateaus.push_back(make_plateau("", t, eta, 0.01 * eta));
   }
   auto fit = fit_eta0(plateaus, {.model = Eta0ModelKind::kCheng});
   ASSERT_TRUE(fit.has_value()) << fit.error().message;
@@ -143,10 +153,186 @@ TEST(FitEta0, RejectsNonPositiveViscositiesAndASingleTemperature) {
   auto bad = fit_eta0(plateaus);
   ASSERT_FALSE(bad.has_value());
   EXPECT_NE(bad.error().message.find("non-positive"), std::string::npos);
-  std::vector<PlateauViscosity> one = {{"a", 20.0, 1.0, 0.01, 3, 0}};
+  std::vector<PlateauViscosity> one = {make_plateau("a", 20.0, 1.0, 0.01)};
   EXPECT_FALSE(fit_eta0(one).has_value());
   EXPECT_FALSE(parse_eta0_model("linear").has_value());
   EXPECT_EQ(*parse_eta0_model("VFT"), Eta0ModelKind::kVft);
+}
+
+// --- plateau robust to a torque offset ----------------------------------------------------
+
+/// An oil like the RheoCompass file's 75 C test: eta0 = 10.4 mPa s, 25 rates 0.01..100 1/s,
+/// 30514 Pa per N m (its stress/torque ratio), 0.5 % stress noise, 5 nN m torque noise and a
+/// constant torque offset (the file's offset is ~0.09 uN m).
+Expected<flow::FlaggedCurve> oil_curve(double torque_offset_N_m, std::uint64_t seed) {
+  auto curve = flow::synthetic_newtonian_curve({.eta0_Pa_s = 0.0104,
+                                                .min_rate_1_per_s = 0.01,
+                                                .max_rate_1_per_s = 100.0,
+                                                .n_points = 25,
+                                                .relative_noise = 0.005,
+                                                .torque_noise_N_m = 5e-9,
+                                                .torque_offset_N_m = torque_offset_N_m,
+                                                .stress_per_torque_Pa_per_N_m = 30514.0,
+                                                .seed = seed});
+  if (!curve) return curve.error();
+  return flow::flag_points(*curve);
+}
+
+TEST(PlateauViscosity, OffsetFitRecoversEta0WhereATorqueOffsetBiasesTheMedian) {
+  const double offset_torque = 9e-8;
+  auto flagged = oil_curve(offset_torque, 21);
+  ASSERT_TRUE(flagged.has_value()) << flagged.error().message;
+  auto median = plateau_viscosity(flagged->curve);
+  auto offset = plateau_viscosity(flagged->curve,
+                                  {.estimator = PlateauOptions::Estimator::kLinearWithOffset});
+  ASSERT_TRUE(median.has_value() && offset.has_value());
+  // The median of eta = eta0 + offset/rate over the usable rates is ~15 % high (as on the real
+  // file; its MAD stderr, ~6 %, hides that: eta drifts with the rate); the point noise is 0.5 %.
+  EXPECT_GT(median->eta0_Pa_s / 0.0104, 1.10);
+  EXPECT_LT(std::abs(offset->eta0_Pa_s / 0.0104 - 1.0), 0.03);
+  // The offset fit: eta0 and the offset within 4 of their stderr (the Monte Carlo test below
+  // checks those stderrs).
+  EXPECT_EQ(offset->estimator, PlateauOptions::Estimator::kLinearWithOffset);
+  ASSERT_TRUE(offset->has_offset);
+  EXPECT_GT(offset->eta0_Pa_s_stderr, 0.0);
+  EXPECT_LT(std::abs(offset->eta0_Pa_s - 0.0104), 4.0 * offset->eta0_Pa_s_stderr);
+  EXPECT_LT(std::abs(offset->offset_Pa - offset_torque * 30514.0), 4.0 * offset->offset_Pa_stderr);
+  EXPECT_NEAR(offset->torque_offset_N_m / offset_torque, 1.0, 0.2);  // 4 stderr here is ~15 %
+  EXPECT_EQ(offset->n_points, median->n_points);
+  EXPECT_TRUE(offset->warnings.empty());
+}
+
+TEST(PlateauViscosity, OffsetFitStderrIsConservativeOverSeeds) {
+  // 400 noisy curves with the offset: the pulls (eta0 - truth)/stderr. The relative weights
+  // treat the absolute torque noise of the lowest usable points as relative, so the reduced
+  // chi^2 they scale by is set by those points and the stderr is conservative: the pulls' sd is
+  // ~0.55 (measured; sampling sd ~0.02) and their mean ~0.35 (points just above the torque
+  // resolution are selected for positive noise, header caveat). The test pins "conservative,
+  // not wildly so" and "bias well under one reported stderr".
+  double sum = 0.0, sum2 = 0.0;
+  const int n = 400;
+  for (int k = 0; k < n; ++k) {
+    auto flagged = oil_curve(9e-8, 1000 + static_cast<std::uint64_t>(k));
+    ASSERT_TRUE(flagged.has_value());
+    auto p = plateau_viscosity(flagged->curve,
+                               {.estimator = PlateauOptions::Estimator::kLinearWithOffset});
+    ASSERT_TRUE(p.has_value() && p->has_offset);
+    const double pull = (p->eta0_Pa_s - 0.0104) / p->eta0_Pa_s_stderr;
+    sum += pull;
+    sum2 += pull * pull;
+  }
+  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  EXPECT_LT(std::abs(mean), 0.5);
+  EXPECT_GT(sd, 0.4);
+  EXPECT_LT(sd, 1.05);
+}
+
+TEST(PlateauViscosity, OffsetFitIsUnbiasedWithoutAnOffset) {
+  auto flagged = oil_curve(0.0, 22);
+  ASSERT_TRUE(flagged.has_value());
+  auto offset = plateau_viscosity(flagged->curve,
+                                  {.estimator = PlateauOptions::Estimator::kLinearWithOffset});
+  ASSERT_TRUE(offset.has_value() && offset->has_offset);
+  EXPECT_LT(std::abs(offset->eta0_Pa_s - 0.0104), 4.0 * offset->eta0_Pa_s_stderr);
+  EXPECT_LT(std::abs(offset->offset_Pa), 4.0 * offset->offset_Pa_stderr);
+}
+
+TEST(PlateauViscosity, OffsetFitFallsBackToTheMedianWithTwoPoints) {
+  flow::FlowCurve curve{.label = "two", .temperature_C = 20.0};
+  for (double rate : {1.0, 10.0}) {
+    curve.points.push_back({.stress_Pa = 0.01 * rate + 1e-3,
+                            .shear_rate_1_per_s = rate,
+                            .viscosity_Pa_s = 0.01 + 1e-3 / rate});
+  }
+  auto p = plateau_viscosity(curve, {.estimator = PlateauOptions::Estimator::kLinearWithOffset});
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  EXPECT_EQ(p->estimator, PlateauOptions::Estimator::kMedian);
+  EXPECT_FALSE(p->has_offset);
+  ASSERT_EQ(p->warnings.size(), 1u);
+  EXPECT_NE(p->warnings[0].find("needs >= 3"), std::string::npos) << p->warnings[0];
+  EXPECT_NEAR(p->eta0_Pa_s, std::sqrt(0.011 * 0.0101), 1e-12);  // median of 2 in ln eta
+}
+
+TEST(PlateauViscosity, EstimatorNamesRoundTrip) {
+  for (auto e : {PlateauOptions::Estimator::kMedian, PlateauOptions::Estimator::kWeightedMean,
+                 PlateauOptions::Estimator::kLinearWithOffset}) {
+    EXPECT_EQ(*parse_plateau_estimator(plateau_estimator_name(e)), e);
+  }
+  EXPECT_FALSE(parse_plateau_estimator("mode").has_value());
+}
+
+// --- eta0(T) uncertainty by the delta method ----------------------------------------------
+
+TEST(Eta0RelativeStderr, EqualsTheHandComputedArrheniusDeltaMethod) {
+  // ln eta0 = ln eta_ref + E (1/T - 1/T_ref): var = (se_ref/eta_ref)^2 + u^2 se_E^2
+  // + 2 u cov(E, eta_ref)/eta_ref, u = 1/T - 1/T_ref.
+  Eta0Fit fit;
+  fit.model = Eta0ModelKind::kArrhenius;
+  fit.reference_temperature_C = 35.0;
+  fit.parameters = {{"Ea_over_R_K", 3000.0, 100.0, true, false, "K"},
+                    {"eta_ref_Pa_s", 0.1, 0.002, true, false, "Pa s"},
+                    {"T_ref_C", 35.0, 0.0, false, true, "C"}};
+  fit.covariance_names = {"Ea_over_R_K", "eta_ref_Pa_s"};
+  const double cov = 0.3 * 100.0 * 0.002;  // correlation 0.3
+  fit.covariance = {100.0 * 100.0, cov, cov, 0.002 * 0.002};
+  // At T_ref only the prefactor's error remains: 0.002 / 0.1.
+  EXPECT_NEAR(*fit.eta0_relative_stderr_at(35.0), 0.02, 1e-15);
+  const double u = 1.0 / 283.15 - 1.0 / 308.15;
+  const double hand = std::sqrt(0.02 * 0.02 + u * u * 1e4 + 2.0 * u * cov / 0.1);
+  EXPECT_NEAR(*fit.eta0_relative_stderr_at(10.0), hand, 1e-15);
+  // Without a covariance the diagonal from the stderrs is used (correlation dropped).
+  fit.covariance_names.clear();
+  fit.covariance.clear();
+  EXPECT_NEAR(*fit.eta0_relative_stderr_at(10.0), std::sqrt(0.02 * 0.02 + u * u * 1e4), 1e-15);
+}
+
+TEST(Eta0RelativeStderr, FittedCovarianceMatchesTheStderrsAndAFiniteDifferenceGradient) {
+  std::vector<PlateauViscosity> plateaus;
+  std::mt19937_64 rng(8);
+  std::normal_distribution<double> normal(0.0, 0.01);
+  for (double t : {0.0, 10.0, 20.0, 30.0, 40.0, 50.0, 60.0}) {
+    const double eta = 2e-4 * std::exp(900.0 / (t + 273.15 - 160.0)) * std::exp(normal(rng));
+    plateaus.push_back(make_plateau("", t, eta, 0.01 * eta));
+  }
+  for (auto model : {Eta0ModelKind::kArrhenius, Eta0ModelKind::kVft, Eta0ModelKind::kWlf}) {
+    auto fit = fit_eta0(plateaus, {.model = model, .T0_prior_K = 160.0});
+    ASSERT_TRUE(fit.has_value()) << fit.error().message;
+    const std::size_t k = fit->covariance_names.size();
+    ASSERT_EQ(fit->covariance.size(), k * k);
+    ASSERT_GE(k, 2u);
+    // Diagonal = stderr^2 (the same scaled covariance), to rounding.
+    for (std::size_t i = 0; i < k; ++i) {
+      const auto* p = find_parameter(fit->parameters, fit->covariance_names[i]);
+      ASSERT_NE(p, nullptr) << fit->covariance_names[i];
+      EXPECT_NEAR(fit->covariance[i * k + i], p->stderr_value * p->stderr_value,
+                  1e-9 * p->stderr_value * p->stderr_value);
+    }
+    // The analytic gradient against central differences of ln eta0_at (relative step 1e-6,
+    // truncation error ~1e-12 relative; allow 1e-5 of the result).
+    for (double t : {5.0, 33.0, 58.0}) {
+      double var = 0.0;
+      std::vector<double> g(k);
+      for (std::size_t i = 0; i < k; ++i) {
+        Eta0Fit up = *fit, down = *fit;
+        auto bump = [&](Eta0Fit& f, double sign) {
+          for (auto& p : f.parameters) {
+            if (p.name == fit->covariance_names[i]) p.value *= 1.0 + sign * 1e-6;
+          }
+        };
+        bump(up, 1.0);
+        bump(down, -1.0);
+        const double h = 2e-6 * find_parameter(fit->parameters, fit->covariance_names[i])->value;
+        g[i] = (std::log(*up.eta0_at(t)) - std::log(*down.eta0_at(t))) / h;
+      }
+      for (std::size_t i = 0; i < k; ++i) {
+        for (std::size_t j = 0; j < k; ++j) var += g[i] * fit->covariance[i * k + j] * g[j];
+      }
+      auto rel = fit->eta0_relative_stderr_at(t);
+      ASSERT_TRUE(rel.has_value()) << rel.error().message;
+      EXPECT_NEAR(*rel, std::sqrt(var), 1e-5 * std::sqrt(var)) << eta0_model_name(model) << t;
+      EXPECT_GT(*rel, 0.0);
+    }
+  }
 }
 
 }  // namespace

@@ -137,6 +137,24 @@ TEST(FitWyartCates, NearPhiMAndOverEightDecadesStaysFinite) {
     EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value));
 }
 
+TEST(FitWyartCates, DataThatOnlyFitWithPhiMBelowPhiGiveAFiniteFitThatSaysSo) {
+  // phi = 0.60 above the true phi_m = 0.58: the suspension jams where phi_J(sigma) = 0.60, at
+  // sigma = sigma* ln 3 ~ 11 Pa; the data stop at 8 Pa. The fit keeps phi_m > phi by its
+  // parametrisation (never a NaN, never a Ceres abort): it must end finite, phi_m above phi,
+  // and warn that phi_m is held at its bound or that the fit is poor.
+  const std::vector<WcCurve> curves = {synthetic_curve(0.60, 0.02, 12, 30, {}, 0.1, 8.0)};
+  auto fit = fit_wyart_cates(curves);
+  ASSERT_TRUE(fit.has_value()) << fit.error().message;
+  for (const auto& p : fit->parameters) {
+    EXPECT_TRUE(std::isfinite(p.value) && std::isfinite(p.stderr_value)) << p.name;
+  }
+  EXPECT_GT(param(*fit, "phi_m").value, 0.60);
+  EXPECT_TRUE(std::isfinite(fit->rms_ln_residual));
+  std::string all;
+  for (const auto& w : fit->warnings) all += w + "\n";
+  EXPECT_NE(all.find("phi_m"), std::string::npos) << all;
+}
+
 TEST(FitWyartCates, AllPointsFlaggedIsAnError) {
   auto c = synthetic_curve(0.5, 0.02, 1);
   for (auto& f : c.curve.flags) f = flow::kFlagBelowTorqueResolution;

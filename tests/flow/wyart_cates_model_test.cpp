@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "flow/synthetic.hpp"
 
@@ -85,6 +86,31 @@ TEST(WcRelativeViscosity, IsAnErrorAtOrAbovePhiM) {
   ASSERT_FALSE(eta.has_value());
   EXPECT_NE(eta.error().message.find("diverges"), std::string::npos);
   EXPECT_FALSE(synthetic_wc_flow_curve({.volume_fraction = 0.60}).has_value());
+}
+
+TEST(WcRelativeViscosity, AtOrAbovePhiJIsAClearErrorAndTheSlopeIsInfiniteNeverNaN) {
+  const WyartCatesParams p;  // phi_0 0.64, phi_m 0.58, sigma* 10 Pa, exponential f
+  // Exactly at phi_J(sigma): sigma where f = (0.64 - 0.60)/0.06 = 2/3, i.e. sigma* ln 3.
+  const double jam = 10.0 * std::log(3.0);
+  EXPECT_NEAR(jamming_fraction(jam, p), 0.60, 1e-12);
+  for (double sigma : {jam * (1.0 + 1e-9), 2.0 * jam, 1e6}) {
+    auto eta = wc_relative_viscosity(sigma, 0.60, p);
+    ASSERT_FALSE(eta.has_value()) << sigma;
+    EXPECT_NE(eta.error().message.find("diverges"), std::string::npos);
+    EXPECT_EQ(wc_thickening_slope(sigma, 0.60, p), std::numeric_limits<double>::infinity());
+  }
+  // Below the jam it is finite and large.
+  auto below = wc_relative_viscosity(0.9 * jam, 0.60, p);
+  ASSERT_TRUE(below.has_value());
+  EXPECT_TRUE(std::isfinite(*below) && *below > 100.0);
+  EXPECT_TRUE(std::isfinite(wc_thickening_slope(0.9 * jam, 0.60, p)));
+  // phi >= phi_0: jammed at every stress, even the smallest.
+  EXPECT_FALSE(wc_relative_viscosity(1e-6, 0.65, p).has_value());
+  EXPECT_EQ(wc_thickening_slope(1e-6, 0.65, p), std::numeric_limits<double>::infinity());
+  // The DST threshold exists and lies below phi_m (never NaN).
+  auto dst = wc_dst_volume_fraction(p);
+  ASSERT_TRUE(dst.has_value());
+  EXPECT_LT(*dst, p.phi_m);
 }
 
 }  // namespace

@@ -238,6 +238,44 @@ TEST(ReadRheoCompass, Utf16ExportEqualsTheEightyDegreeBlockPointByPoint) {
   }
 }
 
+TEST(ReadTrios, SetsTheStepTimeAsEveryChannelsTimeChannel) {
+  SHEARREV_REQUIRE_SHARED_FILE(trios_file());
+  auto d = read_trios(trios_file());
+  ASSERT_TRUE(d.has_value()) << d.error().message;
+  for (const Block& b : d->blocks) {
+    EXPECT_EQ(b.properties.get("time_channel"), "Step time") << b.name;
+    const Channel& g = channel(b, "Storage modulus");
+    EXPECT_EQ(g.time_channel, "Step time");
+    EXPECT_TRUE(channel(b, "Step time").time_channel.empty());
+    EXPECT_EQ(channel(b, "Step time").unit, "s");
+  }
+  // Step 1, points 1 and 2 of the file: step time 20.0053482055664 s and 34.4511489868164 s.
+  auto t = sample_times(d->blocks[0], channel(d->blocks[0], "Storage modulus"), "trios");
+  ASSERT_TRUE(t.has_value()) << t.error().message;
+  ASSERT_EQ(t->size(), 17U);
+  EXPECT_DOUBLE_EQ((*t)[0], 20.0053482055664);
+  EXPECT_DOUBLE_EQ((*t)[1], 34.4511489868164);
+}
+
+TEST(ReadRheoCompass, SetsTheTimeColumnAsTimeChannelAndDecodesItWithARequestedChannel) {
+  SHEARREV_REQUIRE_SHARED_FILE(rheocompass_file());
+  SHEARREV_REQUIRE_SHARED_FILE(rheocompass_utf16_file());
+  for (const auto& path : {rheocompass_file(), rheocompass_utf16_file()}) {
+    auto d = read_any(path, {.channels = {"Viscosity"}});
+    ASSERT_TRUE(d.has_value()) << d.error().message;
+    const Block& b = d->blocks[0];
+    EXPECT_EQ(b.properties.get("time_channel"), "Time");
+    EXPECT_EQ(channel(b, "Viscosity").time_channel, "Time");
+    // The time channel a requested channel refers to is decoded too (ReadOptions contract).
+    EXPECT_TRUE(channel(b, "Time").decoded);
+    auto t = sample_times(b, channel(b, "Viscosity"), path.string());
+    ASSERT_TRUE(t.has_value()) << t.error().message;
+    ASSERT_EQ(t->size(), 25U);
+    EXPECT_DOUBLE_EQ(t->front(), 10.0);  // points every 10 s in the 80 C test
+    EXPECT_DOUBLE_EQ(t->back(), 250.0);
+  }
+}
+
 TEST(ReadAny, DetectsBothRheoCompassExportsFromTheirContent) {
   SHEARREV_REQUIRE_SHARED_FILE(rheocompass_file());
   SHEARREV_REQUIRE_SHARED_FILE(rheocompass_utf16_file());

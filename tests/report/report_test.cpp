@@ -2,10 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "core/atomic_file.hpp"
 #include "report/table.hpp"
@@ -19,6 +22,8 @@ namespace fs = std::filesystem;
 //   shearrev reversal data/example/silica_reversal_2per_s.csv
 //     --profile calibration/ares_g2_cone25mm_0.1rad.toml --eta0 0.98 --out reversal
 // without calibrated.h5 (2.4 MB); comparison/ is hand-written after the comparison contract.
+// eta0/, mastercurve/ and onset/ are the outputs of `shearrev eta0`, `shearrev mastercurve` and
+// `shearrev onset` on the small synthetic inputs of make_flow_fixtures.py (see there).
 fs::path fixture(const std::string& name) { return testing::fixtures_dir() / "report" / name; }
 
 void write_text(const fs::path& path, const std::string& text) {
@@ -119,6 +124,123 @@ TEST(LoadResults, GroupsSimulationsIntoAReadOffAgainstDirectFigure) {
   EXPECT_EQ(p.series[0].x, (std::vector<double>{0.5, 2.0}));
   EXPECT_DOUBLE_EQ(p.series[0].y[0], 19.2 * 1.02);
   EXPECT_DOUBLE_EQ(p.series[1].y[1], 18.7);  // direct hydrodynamic after reversal
+}
+
+// The series named `name` of a figure panel; fails the test when there is none.
+const Series* find_series(const Panel& p, const std::string& name) {
+  for (const Series& s : p.series) {
+    if (s.name == name) return &s;
+  }
+  ADD_FAILURE() << "no series '" << name << "'";
+  return nullptr;
+}
+
+const FigureEntry* find_figure(const Section& sec, const std::string& name) {
+  for (const FigureEntry& f : sec.figures) {
+    if (f.name == name) return &f;
+  }
+  ADD_FAILURE() << "no figure '" << name << "' in " << sec.title;
+  return nullptr;
+}
+
+/// A copy of fixture `name` in a scratch directory, without the files in `drop`.
+fs::path fixture_copy(const std::string& name, const std::vector<std::string>& drop) {
+  const fs::path dir = testing::scratch_dir("report_copy_" + name) / name;
+  fs::create_directories(dir);
+  for (const auto& e : fs::directory_iterator(fixture(name))) {
+    if (std::find(drop.begin(), drop.end(), e.path().filename().string()) == drop.end()) {
+      fs::copy_file(e.path(), dir / e.path().filename());
+    }
+  }
+  return dir;
+}
+
+TEST(LoadResults, DrawsTheShiftLawsExactlyAsShiftLawCurveCsvTabulatesThem) {
+  auto sections = load_results({fixture("mastercurve")});
+  ASSERT_TRUE(sections) << sections.error().message;
+  ASSERT_EQ(sections->size(), 1u);
+  const FigureEntry* f = find_figure((*sections)[0], "shift_factors");
+  ASSERT_NE(f, nullptr);
+  auto laws = read_table(fixture("mastercurve") / "shift_law_curve.csv");
+  ASSERT_TRUE(laws) << laws.error().message;
+  const Panel& p = f->spec.panels.at(0);
+  for (const auto& [series, column] :
+       {std::pair<std::string, std::string>{"WLF fit", "log10_aT_wlf"},
+        {"Arrhenius fit", "log10_aT_arrhenius"}}) {
+    const Series* s = find_series(p, series);
+    ASSERT_NE(s, nullptr);
+    // The very doubles of the file: nothing is re-evaluated from summary.json parameters.
+    EXPECT_EQ(s->x, *laws->numbers("temperature_C")) << series;
+    EXPECT_EQ(s->y, *laws->numbers(column)) << series;
+  }
+  EXPECT_TRUE((*sections)[0].notes.empty());
+}
+
+TEST(LoadResults, LeavesOutTheShiftLawsWithANoteWhenShiftLawCurveCsvIsAbsent) {
+  const fs::path dir = fixture_copy("mastercurve", {"shift_law_curve.csv"});
+  auto sections = load_results({dir});
+  ASSERT_TRUE(sections) << sections.error().message;
+  const Section& sec = (*sections)[0];
+  const FigureEntry* f = find_figure(sec, "shift_factors");
+  ASSERT_NE(f, nullptr);
+  for (const Series& s : f->spec.panels.at(0).series) {
+    EXPECT_EQ(s.name.find("fit"), std::string::npos) << s.name << " drawn without its table";
+  }
+  ASSERT_EQ(sec.notes.size(), 1u);
+  EXPECT_NE(sec.notes[0].find("no shift_law_curve.csv"), std::string::npos) << sec.notes[0];
+}
+
+TEST(LoadResults, KeepsEmptyShiftLawCellsAsGapsAndNotesALawWithNoValue) {
+  const fs::path dir = fixture_copy("mastercurve", {"shift_law_curve.csv"});
+  // WLF undefined at the middle temperature; Arrhenius not fitted at all.
+  write_text(dir / "shift_law_curve.csv",
+             "temperature_C,log10_aT_wlf,log10_aT_arrhenius\n10,1.5,\n40,,\n70,-2,\n");
+  auto sections = load_results({dir});
+  ASSERT_TRUE(sections) << sections.error().message;
+  const Section& sec = (*sections)[0];
+  const FigureEntry* f = find_figure(sec, "shift_factors");
+  ASSERT_NE(f, nullptr);
+  const Series* wlf = find_series(f->spec.panels.at(0), "WLF fit");
+  ASSERT_NE(wlf, nullptr);
+  ASSERT_EQ(wlf->y.size(), 3u);
+  EXPECT_TRUE(std::isnan(wlf->y[1]));
+  for (const Series& s : f->spec.panels.at(0).series) EXPECT_NE(s.name, "Arrhenius fit");
+  ASSERT_EQ(sec.notes.size(), 1u);
+  EXPECT_NE(sec.notes[0].find("log10_aT_arrhenius column is empty"), std::string::npos)
+      << sec.notes[0];
+}
+
+TEST(LoadResults, DrawsTheEta0ModelFromModelCurveCsvOrNotesItsAbsence) {
+  auto sections = load_results({fixture("eta0")});
+  ASSERT_TRUE(sections) << sections.error().message;
+  const FigureEntry* f = find_figure((*sections)[0], "eta0");
+  ASSERT_NE(f, nullptr);
+  auto model = read_table(fixture("eta0") / "model_curve.csv");
+  ASSERT_TRUE(model) << model.error().message;
+  const Series* s = find_series(f->spec.panels.at(0), "arrhenius fit");
+  ASSERT_NE(s, nullptr);
+  EXPECT_EQ(s->x, *model->numbers("temperature_C"));
+  EXPECT_EQ(s->y, *model->numbers("eta0_model_Pa_s"));
+  EXPECT_TRUE((*sections)[0].notes.empty());
+
+  const fs::path dir = fixture_copy("eta0", {"model_curve.csv"});
+  auto without = load_results({dir});
+  ASSERT_TRUE(without) << without.error().message;
+  const Section& sec = (*without)[0];
+  ASSERT_EQ(sec.figures.at(0).spec.panels.at(0).series.size(), 1u);  // the plateaus only
+  ASSERT_EQ(sec.notes.size(), 1u);
+  EXPECT_NE(sec.notes[0].find("no model_curve.csv"), std::string::npos) << sec.notes[0];
+}
+
+TEST(LoadResults, NamesTheMissingColumnOfAShiftLawCurveCsv) {
+  const fs::path dir = fixture_copy("mastercurve", {"shift_law_curve.csv"});
+  write_text(dir / "shift_law_curve.csv", "temperature_C,log10_aT_wlf\n10,1.5\n");
+  auto sections = load_results({dir});
+  ASSERT_FALSE(sections);
+  EXPECT_NE(sections.error().message.find("log10_aT_arrhenius"), std::string::npos)
+      << sections.error().message;
+  EXPECT_NE(sections.error().message.find("shift_law_curve.csv"), std::string::npos)
+      << sections.error().message;
 }
 
 TEST(LoadResults, NamesTheMissingFileOfAnIncompleteComparison) {
