@@ -153,9 +153,35 @@ bool linear_with_offset(const flow::FlowCurve& curve, PlateauViscosity& out, std
       chi2 += r * r;
     }
     const double red = chi2 / static_cast<double>(n - 2);
-    const double c = all_se ? std::max(1.0, red) : red;
-    v_eta = sw / det * c;
-    v_off = sxx / det * c;
+    if (all_se) {  // the points' own errors, never below what they imply
+      v_eta = sw / det * std::max(1.0, red);
+      v_off = sxx / det * std::max(1.0, red);
+    } else {
+      // Point errors unknown: the weights (relative errors) are a guess - the real noise mixes
+      // relative and absolute torque noise - so the covariance is the heteroscedasticity-
+      // consistent sandwich (X^T W X)^-1 X^T W diag(r^2/(1-h)^2) W X (X^T W X)^-1 (HC3,
+      // MacKinnon & White 1985), honest whatever the weights; the chi^2-scaled (X^T W X)^-1 was
+      // measured 1.8x too large here (pull sd 0.55 in the plateau Monte Carlo test).
+      // Bread B = (X^T W X)^-1 with rows x_i = (rate_i, 1).
+      const double b00 = sw / det, b11 = sxx / det, b01 = -sx / det;  // (eta0, offset) order
+      double m00 = 0, m01 = 0, m11 = 0;
+      for (std::size_t i = 0; i < n; ++i) {
+        const double e = scale[i];
+        const double w = 1.0 / (e * e);
+        const double x0 = rate[i], x1 = 1.0;
+        const double h = w * (x0 * (b00 * x0 + b01 * x1) + x1 * (b01 * x0 + b11 * x1));
+        const double r = stress[i] - eta0 * rate[i] - offset;
+        const double u = w * r / std::max(1.0 - h, 1e-3);
+        m00 += u * u * x0 * x0;
+        m01 += u * u * x0 * x1;
+        m11 += u * u * x1 * x1;
+      }
+      // B M B for the symmetric 2x2 case.
+      const double c00 = b00 * m00 + b01 * m01, c01 = b00 * m01 + b01 * m11;
+      const double c10 = b01 * m00 + b11 * m01, c11 = b01 * m01 + b11 * m11;
+      v_eta = c00 * b00 + c01 * b01;
+      v_off = c10 * b01 + c11 * b11;
+    }
     // Next pass: relative errors of the model stress (not of the noisy measured one). A
     // two-part noise model (relative + absolute) fitted to the squared residuals was tried and
     // gave stderrs 1.7x too small (weights fitted to the same residuals); relative weights are

@@ -71,11 +71,12 @@ struct PlateauViscosity {
 /// / sqrt(n) * eta0 (the asymptotic stderr of a normal median); with 2 points, the half range.
 /// Linear with offset: sigma_i = eta0 gammadot_i + sigma_offset, weights 1/se(sigma_i)^2 with
 /// se(sigma_i) = viscosity stderr * gammadot when every point has one, else proportional to
-/// the model stress (relative errors, iterated twice from the measured stresses); stderr from
-/// the covariance (X^T W X)^-1 scaled by the reduced chi^2 of the residuals (by max(1, .) with
-/// point errors). Needs >= 3 points and two distinct rates, and eta0 > 0, else the median is
-/// used with a warning. With both relative and absolute (torque) noise the stderr is
-/// conservative, ~1.8x the scatter on an oil-like curve (tests/fit Monte Carlo).
+/// the model stress (relative errors, iterated twice from the measured stresses). Stderr: with
+/// point errors, (X^T W X)^-1 scaled by max(1, reduced chi^2); without, the HC3 sandwich
+/// covariance (honest whatever the weights; the real noise mixes relative and absolute torque
+/// noise): on an oil-like curve its mean is 1.07x the actual scatter, with a bias of -0.2 %
+/// (tests/fit Monte Carlo). Needs >= 3 points and two distinct rates, and eta0 > 0, else the
+/// median is used with a warning.
 /// Errors: fewer than min_points usable points, no temperature.
 /// Caveat: when the torque noise is comparable to the resolution used for flagging, points just
 /// above it are selected for positive noise and bias the plateau upwards; flag at >= 5x the

@@ -202,29 +202,43 @@ TEST(PlateauViscosity, OffsetFitRecoversEta0WhereATorqueOffsetBiasesTheMedian) {
   EXPECT_TRUE(offset->warnings.empty());
 }
 
-TEST(PlateauViscosity, OffsetFitStderrIsConservativeOverSeeds) {
-  // 400 noisy curves with the offset: the pulls (eta0 - truth)/stderr. The relative weights
-  // treat the absolute torque noise of the lowest usable points as relative, so the reduced
-  // chi^2 they scale by is set by those points and the stderr is conservative: the pulls' sd is
-  // ~0.55 (measured; sampling sd ~0.02) and their mean ~0.35 (points just above the torque
-  // resolution are selected for positive noise, header caveat). The test pins "conservative,
-  // not wildly so" and "bias well under one reported stderr".
-  double sum = 0.0, sum2 = 0.0;
+TEST(PlateauViscosity, OffsetFitStderrMatchesItsScatterOverSeeds) {
+  // 400 noisy curves with the offset (0.5 % relative + 5 nN m absolute torque noise, errors not
+  // given): the stderr is the HC3 sandwich, so it must match the actual scatter of eta0 - the
+  // chi^2-scaled one it replaced was 1.8x too large (pull sd 0.55). Measured: scatter 3.47e-5,
+  // mean stderr 3.73e-5 Pa s (ratio 1.07), pull sd 0.94; bounds 1 +- 0.2 (the sample sd of 400
+  // pulls has sd ~0.04, the HC3 stderr's own noise widens the tails). The estimator's bias is
+  // -2.4e-5 Pa s = -0.23 % (0.7 of a stderr; the relative weights come from the fitted model and
+  // the lowest points are selected by the torque resolution): bounded at 0.5 %, 30x smaller than
+  // the median's 15 % bias that the offset fit removes.
+  double sum2 = 0.0, err = 0.0, err2 = 0.0, se = 0.0;
   const int n = 400;
+  const double truth = 0.0104;
   for (int k = 0; k < n; ++k) {
     auto flagged = oil_curve(9e-8, 1000 + static_cast<std::uint64_t>(k));
     ASSERT_TRUE(flagged.has_value());
     auto p = plateau_viscosity(flagged->curve,
                                {.estimator = PlateauOptions::Estimator::kLinearWithOffset});
     ASSERT_TRUE(p.has_value() && p->has_offset);
-    const double pull = (p->eta0_Pa_s - 0.0104) / p->eta0_Pa_s_stderr;
-    sum += pull;
+    const double d = p->eta0_Pa_s - truth;
+    err += d;
+    err2 += d * d;
+    se += p->eta0_Pa_s_stderr;
+    const double pull = d / p->eta0_Pa_s_stderr;
     sum2 += pull * pull;
   }
-  const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
-  EXPECT_LT(std::abs(mean), 0.5);
-  EXPECT_GT(sd, 0.4);
-  EXPECT_LT(sd, 1.05);
+  const double bias = err / n, scatter = std::sqrt(err2 / n - bias * bias);
+  const double mean_se = se / n;
+  const double pull_rms = std::sqrt(sum2 / n);
+  EXPECT_LT(std::abs(bias) / truth, 0.005);
+  EXPECT_GT(mean_se / scatter, 0.8);
+  EXPECT_LT(mean_se / scatter, 1.25);
+  // The rms pull includes the bias (0.7 stderr): sqrt(0.94^2 + 0.6^2) ~ 1.1 measured.
+  EXPECT_GT(pull_rms, 0.8);
+  EXPECT_LT(pull_rms, 1.4);
+  RecordProperty("bias_relative", std::to_string(bias / truth));
+  RecordProperty("stderr_over_scatter", std::to_string(mean_se / scatter));
+  RecordProperty("pull_rms", std::to_string(pull_rms));
 }
 
 TEST(PlateauViscosity, OffsetFitIsUnbiasedWithoutAnOffset) {
