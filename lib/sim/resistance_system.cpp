@@ -38,6 +38,11 @@ namespace shearrev::sim {
 //   76 CPU-s/strain at 5 (LF_DEM reference: ~400 CPU-s/strain at 0.1). With pcg_reuse the
 //   triangular solves of the PCG iterations are 70 % of a step, the factorisation 17-25 %.
 //   The symbolic analysis costs < 0.15 ms per step amortised (one per neighbour-list rebuild).
+//   Re-measured in steady state at load ~3 (pcg_reuse, N = 500, 5 strain untimed, then 0.5
+//   timed): gammadot 0.1: 3506 steps/strain (LF_DEM: ~3500), 21.9 ms/step, 76.7 CPU-s/strain
+//   (LF_DEM/5.2); gammadot 5: 3646 steps, 18.7 ms, 68.3 CPU-s/strain. Skin 0.25 instead of 0.4:
+//   56.2 and 57.4 CPU-s/strain (fewer structural zeros in L; more rebuilds, 28 vs 17 per 0.5
+//   strain). The 109 above was measured under load ~11 (shared caches), so ~+-30 % it is.
 namespace {
 double cpu_seconds() {
   timespec ts{};
