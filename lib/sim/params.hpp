@@ -82,7 +82,7 @@ struct SimulationParams {
   double max_displacement = 2.0e-3;  ///< disp_max [a] per step, in (0, 0.1]
   double dt_max = 1.0e-1;            ///< largest step [1/gammadot0 x |gammadot|, i.e. strain], > 0
   double dt_min = 1.0e-9;            ///< a step below this [strain] is an Error (step collapse)
-  double verlet_skin = 0.4;          ///< neighbour-list skin [a], in (0, 5]
+  double verlet_skin = 0.25;  ///< neighbour-list skin [a], in (0, 5] (why: resistance_system.cpp)
   LinearSolver solver = LinearSolver::kCholmodSupernodal;
   FillOrdering ordering = FillOrdering::kAmd;  ///< CHOLMOD fill-reducing ordering
   CorrectorSolve corrector =

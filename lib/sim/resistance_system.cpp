@@ -27,7 +27,9 @@ namespace shearrev::sim {
 //   dissection orderings save < 7 % of the flops and lose it in ordering time, so AMD stays.
 //   Eigen's simplicial factorisations are column by column and 3-10x slower.
 //   Skin: 0.4 -> 0.2 -> 0.03 cuts the factor flops 126 -> 91 -> 87 Mflop but rebuilds (and
-//   re-analyses) more often; 0.4 kept (the lubrication range itself makes the fill).
+//   re-analyses) more often; measured in steady state at N = 500 (below), 0.25 is 25 % faster
+//   per unit strain than 0.4 with pcg_reuse (the triangular solves shrink with L), so 0.25 is
+//   the default since session 3.
 //
 //   Step strategies, N = 250, gammadot = 0.1, ms per step: factorize 43, pcg (corrector by PCG
 //   with the predictor's factor, 3.2-3.5 iterations) 28, pcg_reuse (factor kept across steps,
