@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "apps/run_command.hpp"
+#include "maxwell_spectrum.hpp"
 #include "test_paths.hpp"
 
 namespace shearrev {
@@ -458,23 +459,9 @@ TEST_F(FlowCli, OnsetReadsAReversalResultDirectoryAndFitsTheChosenComponent) {
 
 // --- mastercurve ----------------------------------------------------------------------------
 
-/// A 7-mode Maxwell spectrum: G'(w), G''(w) with tau_k = 10^(k-3) s, g_k = 1e5 tau_k^-0.3 Pa.
-double storage(double w) {
-  double g = 0.0;
-  for (int k = 0; k < 7; ++k) {
-    const double tau = std::pow(10.0, k - 3.0), x = w * tau;
-    g += 1e5 * std::pow(tau, -0.3) * x * x / (1.0 + x * x);
-  }
-  return g;
-}
-double loss(double w) {
-  double g = 0.0;
-  for (int k = 0; k < 7; ++k) {
-    const double tau = std::pow(10.0, k - 3.0), x = w * tau;
-    g += 1e5 * std::pow(tau, -0.3) * x / (1.0 + x * x);
-  }
-  return g;
-}
+using test_data::maxwell_loss;
+using test_data::maxwell_storage;
+
 /// WLF log10 aT relative to 30 degC.
 double wlf_log10_aT(double t_C) {
   const double C1 = 8.0, C2 = 120.0;
@@ -495,8 +482,8 @@ std::vector<std::string> tts_files(const fs::path& dir, const std::vector<double
     for (int i = 0; i < 17; ++i) {
       const double w = 0.1 * std::pow(10.0, 3.0 * i / 16.0);
       std::snprintf(line, sizeof line, "%.8g,%.8g,%.8g,%.2f\n", w,
-                    storage(a * w) * std::exp(0.01 * z(rng)), loss(a * w) * std::exp(0.01 * z(rng)),
-                    t);
+                    maxwell_storage(a * w) * std::exp(0.01 * z(rng)),
+                    maxwell_loss(a * w) * std::exp(0.01 * z(rng)), t);
       s += line;
     }
     const fs::path p = dir / ("sweep_" + std::to_string(static_cast<int>(t)) + "C.csv");
@@ -574,8 +561,8 @@ TEST_F(FlowCli, MastercurveRecoversWlfShiftsOfGPrimeAndGDoublePrime) {
   ASSERT_EQ(mc.rows.size(), 7u * 17u);
   // Reduced data lie on the master curve: G'(x_reduced) within the 1 % noise (5 sd).
   for (std::size_t i = 0; i < mc.rows.size(); ++i) {
-    EXPECT_NEAR(std::log(mc.number(i, "y_reduced") / storage(mc.number(i, "x_reduced"))), 0.0,
-                0.08);
+    EXPECT_NEAR(std::log(mc.number(i, "y_reduced") / maxwell_storage(mc.number(i, "x_reduced"))),
+                0.0, 0.08);
   }
   expect_no_nan(out);
 }

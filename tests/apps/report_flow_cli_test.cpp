@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "apps/run_command.hpp"
+#include "maxwell_spectrum.hpp"
 #include "test_paths.hpp"
 
 namespace shearrev {
@@ -193,14 +194,7 @@ double wyart_cates(double sigma) {  // phi 0.50, phi_0 0.64, phi_m 0.58, sigma* 
   const double g = 1.0 - 0.5 / (f * 0.58 + (1.0 - f) * 0.64);
   return 1.0 / (g * g);
 }
-double maxwell(double w, bool loss) {  // 7 modes, tau_k = 10^(k-3) s
-  double g = 0.0;
-  for (int k = 0; k < 7; ++k) {
-    const double tau = std::pow(10.0, k - 3.0), x = w * tau;
-    g += 1e5 * std::pow(tau, -0.3) * (loss ? x : x * x) / (1.0 + x * x);
-  }
-  return g;
-}
+using test_data::maxwell_modulus;
 
 std::string flow_line(double rate, double stress, double t_C) {
   char line[256];
@@ -243,8 +237,8 @@ class ReportFlowCli : public ::testing::Test {
         const double w = 0.1 * std::pow(10.0, 3.0 * i / 8.0);
         char line[256];
         std::snprintf(line, sizeof line, "%.8g,%.8g,%.8g,%.2f\n", w,
-                      maxwell(a * w, false) * std::exp(0.01 * z(rng)),
-                      maxwell(a * w, true) * std::exp(0.01 * z(rng)), t);
+                      maxwell_modulus(a * w, false) * std::exp(0.01 * z(rng)),
+                      maxwell_modulus(a * w, true) * std::exp(0.01 * z(rng)), t);
         s += line;
       }
       const fs::path p = d / ("sweep_" + std::to_string(static_cast<int>(t)) + "C.csv");

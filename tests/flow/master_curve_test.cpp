@@ -9,6 +9,7 @@
 #include "calibration/solvent.hpp"
 #include "flow/collapse.hpp"
 #include "flow/synthetic.hpp"
+#include "maxwell_spectrum.hpp"
 
 namespace shearrev::flow {
 namespace {
@@ -292,23 +293,8 @@ TEST(BuildMasterCurve, ArrheniusStderrCoversTheTruthAlsoWithAReferenceBetweenSta
   }
 }
 
-/// A 7-mode Maxwell spectrum (relaxation times 1e-3..1e3 s): G' and G'' [Pa] at omega [rad/s].
-double maxwell_storage(double w) {
-  double g = 0.0;
-  for (int k = 0; k < 7; ++k) {
-    const double tau = std::pow(10.0, k - 3.0), x = w * tau;
-    g += 1e5 * std::pow(tau, -0.3) * x * x / (1.0 + x * x);
-  }
-  return g;
-}
-double maxwell_loss(double w) {
-  double g = 0.0;
-  for (int k = 0; k < 7; ++k) {
-    const double tau = std::pow(10.0, k - 3.0), x = w * tau;
-    g += 1e5 * std::pow(tau, -0.3) * x / (1.0 + x * x);
-  }
-  return g;
-}
+using test_data::maxwell_loss;
+using test_data::maxwell_storage;
 
 TEST(BuildMasterCurve, WlfStderrIsHonestForGPrimeAndGDoublePrimeFittedTogether) {
   // The scenario of FlowCli.MastercurveRecoversWlfShiftsOfGPrimeAndGDoublePrime (7 states,
