@@ -18,6 +18,7 @@
 
 namespace {
 namespace fs = std::filesystem;
+using shearrev::testing::read_text_file;
 using shearrev::testing::run_shearrev;
 using ::testing::HasSubstr;
 
@@ -63,13 +64,6 @@ shearrev::Dataset standard_run() {
   return d;
 }
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 double toml_number(const std::string& text, const std::string& key) {
   std::smatch m;
   const std::regex re(key + R"( = ([-+0-9.eE]+))");
@@ -99,7 +93,7 @@ TEST_F(CalibrateCli, FitsTheGainFromAnHdf5StandardAndWritesANewProfile) {
   EXPECT_THAT(r.stdout_text, HasSubstr("+-"));
   EXPECT_THAT(r.stdout_text, HasSubstr("residual rms"));
   ASSERT_TRUE(fs::exists(out));
-  const std::string text = slurp(out);
+  const std::string text = read_text_file(out);
   // Four legs of ~3700 steady samples with 3e-4 V noise against a 0.084 V signal: the gain's
   // standard error is ~1e-4 relative; 1e-3 (10 standard errors) is a safe bound that still
   // catches any systematic error in the pipeline.
@@ -115,7 +109,7 @@ TEST_F(CalibrateCli, FitsTheGainFromAnHdf5StandardAndWritesANewProfile) {
   r = run_shearrev({"calibrate", data.string(), "--profile", out.string(), "--standard-viscosity",
                     "5", "--out", again.string(), "--keep-auto-offset"});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  const std::string text2 = slurp(again);
+  const std::string text2 = read_text_file(again);
   EXPECT_THAT(text2, HasSubstr("offset_V = \"auto\""));
   EXPECT_EQ(toml_number(text2, "version"), 3.0);
 }
@@ -127,7 +121,7 @@ TEST_F(CalibrateCli, ReadsACsvStandardToo) {
   auto r = run_shearrev({"calibrate", data.string(), "--profile", cone_profile().string(),
                          "--standard-viscosity", "5.0", "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  EXPECT_NEAR(toml_number(slurp(out), "gain_N_m_per_V"), kTrueGain, 1e-3 * kTrueGain);
+  EXPECT_NEAR(toml_number(read_text_file(out), "gain_N_m_per_V"), kTrueGain, 1e-3 * kTrueGain);
 }
 
 TEST_F(CalibrateCli, BadInputGivesOneLineAndExitCodeOneWithoutOutput) {
@@ -136,7 +130,7 @@ TEST_F(CalibrateCli, BadInputGivesOneLineAndExitCodeOneWithoutOutput) {
   const fs::path out = dir_ / "new.toml";
   const fs::path bad_profile = dir_ / "bad.toml";
   {
-    std::string text = slurp(cone_profile());
+    std::string text = read_text_file(cone_profile());
     const std::string gain = "gain_N_m_per_V = 5.0e-4";
     ASSERT_NE(text.find(gain), std::string::npos);
     text.replace(text.find(gain), gain.size(), "gain_N_m_per_V = -5.0e-4");

@@ -24,14 +24,8 @@ namespace shearrev {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using shearrev::testing::read_text_file;
 using testing::run_shearrev;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 class Compare : public ::testing::Test {
  protected:
@@ -63,7 +57,7 @@ TEST_F(Compare, ReadsOffBothSidesAlikeAndWritesTheContract) {
   auto r = run_shearrev({"compare", (*dir_ / "exp").string(), (*dir_ / "sim").string(), "--out",
                          out.string(), "--critical-load-N", "0.5e-12"});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  std::istringstream csv(slurp(out / "comparison.csv"));
+  std::istringstream csv(read_text_file(out / "comparison.csv"));
   std::string header, row;
   std::getline(csv, header);
   EXPECT_EQ(header,
@@ -72,7 +66,7 @@ TEST_F(Compare, ReadsOffBothSidesAlikeAndWritesTheContract) {
             "sim_eta_inf,sim_eta_inf_stderr,sim_eta_C,sim_eta_C_stderr,diff_eta_H,"
             "diff_eta_H_stderr,diff_eta_inf,diff_eta_inf_stderr,diff_eta_C,diff_eta_C_stderr");
   ASSERT_TRUE(std::getline(csv, row));
-  const json c = json::parse(slurp(out / "comparison.json"));
+  const json c = json::parse(read_text_file(out / "comparison.json"));
   EXPECT_EQ(c["schema"], "shearrev.comparison.v1");
   for (const char* k : {"tool_version", "experiment", "simulation", "stress_scale", "rates",
                         "warnings", "provenance"}) {
@@ -101,7 +95,7 @@ TEST_F(Compare, ReadsOffBothSidesAlikeAndWritesTheContract) {
   EXPECT_DOUBLE_EQ(rate["stress_reduced"].get<double>(),
                    rate["stress_Pa"].get<double>() / s["sigma0_Pa"].get<double>());
   for (const char* f : {"eta_rev_experiment.csv", "eta_rev_simulation.csv"}) {
-    const std::string text = slurp(out / f);
+    const std::string text = read_text_file(out / f);
     EXPECT_EQ(text.substr(0, text.find('\n')),
               "strain,rate_sign,eta_rev,eta_rev_stderr,shear_rate_1_per_s")
         << f;
@@ -121,7 +115,7 @@ TEST_F(Compare, BadInputIsOneLineExitOneAndNothingWritten) {
   // An older schema version is named.
   fs::copy(*dir_ / "exp", *dir_ / "exp_old", fs::copy_options::recursive);
   const fs::path summary = *dir_ / "exp_old" / "exp" / "summary.json";
-  json j = json::parse(slurp(summary));
+  json j = json::parse(read_text_file(summary));
   j["schema"] = "shearrev.reversal.v0";
   std::ofstream(summary) << j.dump();
   r = run_shearrev({"compare", (*dir_ / "exp_old").string(), (*dir_ / "sim").string(), "--out",
@@ -283,7 +277,7 @@ TEST_F(CompareFittedSigma0, RecoversTheTrueSigma0AndCriticalLoadAndPairsTheCompo
   auto r = run_shearrev(
       {"compare", (*dir_ / "exp").string(), (*dir_ / "sim").string(), "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  const json c = json::parse(slurp(out / "comparison.json"));
+  const json c = json::parse(read_text_file(out / "comparison.json"));
   const json& s = c["stress_scale"];
   EXPECT_EQ(s["source"], "fitted");
   const double sigma0 = s["sigma0_Pa"].get<double>(), se = s["sigma0_Pa_stderr"].get<double>();
@@ -329,7 +323,7 @@ TEST_F(CompareFittedSigma0, RecoversTheTrueSigma0AndCriticalLoadAndPairsTheCompo
   ASSERT_EQ(warnings.size(), 2u);
   EXPECT_NE(warnings[0].find("shear_rate=0.1 "), std::string::npos) << warnings[0];
   EXPECT_NE(warnings[1].find("shear_rate=1.6 "), std::string::npos) << warnings[1];
-  std::istringstream csv(slurp(out / "comparison.csv"));
+  std::istringstream csv(read_text_file(out / "comparison.csv"));
   EXPECT_EQ(std::count(std::istreambuf_iterator<char>(csv), std::istreambuf_iterator<char>(), '\n'),
             4);
 }

@@ -31,20 +31,17 @@ namespace shearrev {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using shearrev::testing::read_text_file;
 using testing::run_shearrev;
 
 constexpr double kC2K = 273.15;
 constexpr double kStressPerTorque = 2.445e5;  // 25 mm cone [Pa per N m]
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 void write_text(const fs::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;
 }
-json read_json(const fs::path& path) { return json::parse(read_text(path)); }
+json read_json(const fs::path& path) { return json::parse(read_text_file(path)); }
 void append(std::vector<std::string>& args, std::initializer_list<std::string> more) {
   args.insert(args.end(), more.begin(), more.end());
 }
@@ -75,7 +72,7 @@ std::vector<std::string> split(const std::string& line) {
 }
 Table read_csv(const fs::path& path) {
   Table t;
-  std::istringstream in(read_text(path));
+  std::istringstream in(read_text_file(path));
   std::string line;
   if (std::getline(in, line)) t.header = split(line);
   while (std::getline(in, line)) {
@@ -98,7 +95,7 @@ void expect_no_nan(const fs::path& dir) {
       expect_finite_json(read_json(e.path()), e.path().string());
       continue;
     }
-    std::istringstream in(read_text(e.path()));
+    std::istringstream in(read_text_file(e.path()));
     for (std::string line; std::getline(in, line);) {
       for (std::string cell : split(line)) {
         for (char& c : cell) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));

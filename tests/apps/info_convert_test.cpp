@@ -20,6 +20,7 @@ namespace fs = std::filesystem;
 using shearrev::Block;
 using shearrev::Channel;
 using shearrev::Dataset;
+using shearrev::testing::read_text_file;
 using shearrev::testing::run_shearrev;
 using ::testing::HasSubstr;
 namespace io = shearrev::io;
@@ -60,13 +61,6 @@ Dataset two_block_dataset() {
   b.channels = {time, torque};
   d.blocks = {a, b};
   return d;
-}
-
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 /// Checks the documented `info --json` shape and returns the parsed document.
@@ -297,7 +291,7 @@ TEST_F(InfoConvertTest, ConvertRefusesToOverwriteItsInput) {
     ASSERT_EQ(lines.size(), 1U) << r.stderr_text;
     EXPECT_THAT(lines[0], HasSubstr("refusing to convert a file onto itself"));
   }
-  EXPECT_EQ(read_text(csv), kCsv) << "the input is untouched";
+  EXPECT_EQ(read_text_file(csv), kCsv) << "the input is untouched";
 }
 
 TEST_F(InfoConvertTest, ConvertIntoAMissingDirectoryFailsAndLeavesNoFile) {
@@ -320,7 +314,7 @@ TEST_F(InfoConvertTest, ConvertBelowARegularFileFailsAndLeavesNoFile) {
   const auto r = run_shearrev({"convert", csv.string(), out.string()});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.stderr_text, HasSubstr(out.string()));
-  EXPECT_EQ(read_text(csv), kCsv);
+  EXPECT_EQ(read_text_file(csv), kCsv);
   int entries = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir_)) ++entries;
   EXPECT_EQ(entries, 1) << "no temporary file is left behind";

@@ -28,13 +28,7 @@
 namespace shearrev::testing {
 namespace {
 namespace fs = std::filesystem;
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using shearrev::testing::read_text_file;
 
 /// chromium's path, or "" when it is not installed.
 std::string find_chromium() {
@@ -86,7 +80,7 @@ std::vector<std::string> split_csv(const std::string& line) {
 /// A CSV file as header -> column of cells.
 std::map<std::string, std::vector<std::string>> read_csv(const fs::path& p) {
   std::map<std::string, std::vector<std::string>> out;
-  std::stringstream in(slurp(p));
+  std::stringstream in(read_text_file(p));
   std::string line;
   std::vector<std::string> header;
   while (std::getline(in, line)) {
@@ -139,7 +133,7 @@ TEST(ReportInBrowser, LoadsWithoutConsoleErrorsAndEveryFigureDecodes) {
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
 
   // The number of figures in the report, from the HTML itself.
-  const std::string page = slurp(html);
+  const std::string page = read_text_file(html);
   std::size_t figures = 0;
   for (std::size_t pos = 0; (pos = page.find("<img class=\"figure\"", pos)) != std::string::npos;
        ++pos) {
@@ -166,7 +160,7 @@ TEST(ReportInBrowser, LoadsWithoutConsoleErrorsAndEveryFigureDecodes) {
   const std::string div = m.str();
   EXPECT_NE(div.find("data-status=\"ok\""), std::string::npos) << div;
   EXPECT_NE(div.find("data-figures=\"" + std::to_string(figures) + "\""), std::string::npos) << div;
-  const std::string shot = slurp(screenshot);
+  const std::string shot = read_text_file(screenshot);
   ASSERT_GT(shot.size(), 8u) << "no screenshot at " << screenshot;
   EXPECT_EQ(shot.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
 
@@ -188,7 +182,7 @@ TEST(ReportInBrowser, LoadsWithoutConsoleErrorsAndEveryFigureDecodes) {
     EXPECT_GT(points, 0u) << e.path();
     fs::path svg = e.path();
     svg.replace_extension(".svg");
-    const std::string text = slurp(svg);
+    const std::string text = read_text_file(svg);
     std::size_t paths = 0;
     for (std::size_t pos = 0; (pos = text.find("<path", pos)) != std::string::npos; ++pos) ++paths;
     EXPECT_GT(paths, 20u) << svg;

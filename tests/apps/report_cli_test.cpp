@@ -18,15 +18,9 @@
 namespace shearrev::testing {
 namespace {
 namespace fs = std::filesystem;
+using shearrev::testing::read_text_file;
 
 fs::path report_fixture(const std::string& name) { return fixtures_dir() / "report" / name; }
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 void write_text(const fs::path& path, const std::string& text) {
   fs::create_directories(path.parent_path());
@@ -75,7 +69,7 @@ TEST(ReversalOutput, CalibratedH5HoldsTheMaskedSamplesAsAChannel) {
     EXPECT_TRUE(v == 0.0 || v == 1.0);
     count += v != 0.0;
   }
-  const auto summary = nlohmann::json::parse(slurp(dir / "summary.json"));
+  const auto summary = nlohmann::json::parse(read_text_file(dir / "summary.json"));
   // The summary counts the legs after reversals; the channel also flags the start-up leg.
   const auto after_reversals = summary["diagnostics"]["masked_samples"].get<std::size_t>();
   EXPECT_GT(after_reversals, 0u);
@@ -88,7 +82,7 @@ TEST(ReportCli, WritesAReportOfReversalAndComparisonDirectories) {
                          report_fixture("comparison").string(), "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   EXPECT_TRUE(r.stderr_text.empty()) << r.stderr_text;
-  const std::string html = slurp(out);
+  const std::string html = read_text_file(out);
   EXPECT_NE(html.find("Reversal read-off: silica_reversal_2per_s"), std::string::npos);
   EXPECT_NE(html.find("Simulation against experiment"), std::string::npos);
   EXPECT_NE(html.find("faeb821b258cb73750e564042a535233689b9029cd47bccd1b46f30d357e59f9"),
@@ -98,7 +92,7 @@ TEST(ReportCli, WritesAReportOfReversalAndComparisonDirectories) {
   bool masked_points = false;
   for (const auto& e : fs::directory_iterator(out.parent_path() / "report_files")) {
     if (e.path().filename().string().find("-trace.csv") == std::string::npos) continue;
-    masked_points = slurp(e.path()).find(",points,masked samples,") != std::string::npos;
+    masked_points = read_text_file(e.path()).find(",points,masked samples,") != std::string::npos;
   }
   EXPECT_TRUE(masked_points);
 }
@@ -157,7 +151,7 @@ TEST(ReportCli, SaysTheOutputParentIsNotADirectoryWhenItIsAFile) {
   const auto lines = r.stderr_lines();
   ASSERT_EQ(lines.size(), 1u) << r.stderr_text;
   EXPECT_NE(lines[0].find("is not a directory"), std::string::npos) << lines[0];
-  EXPECT_EQ(slurp(scratch / "file"), "not a directory");
+  EXPECT_EQ(read_text_file(scratch / "file"), "not a directory");
 }
 
 TEST(ReportCli, LeavesAnExistingReportUntouchedOnError) {
@@ -167,7 +161,7 @@ TEST(ReportCli, LeavesAnExistingReportUntouchedOnError) {
   fs::create_directories(scratch / "empty");
   auto r = run_shearrev({"report", (scratch / "empty").string(), "--out", out.string()});
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_EQ(slurp(out), "previous report");
+  EXPECT_EQ(read_text_file(out), "previous report");
 }
 
 }  // namespace

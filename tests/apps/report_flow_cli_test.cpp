@@ -29,15 +29,12 @@
 namespace shearrev {
 namespace {
 namespace fs = std::filesystem;
+using shearrev::testing::read_text_file;
 using testing::run_shearrev;
 
 constexpr double kC2K = 273.15;
 constexpr double kStressPerTorque = 2.445e5;  // 25 mm cone [Pa per N m]
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 void write_text(const fs::path& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
 }
@@ -96,7 +93,7 @@ std::vector<std::string> split_csv_line(const std::string& line) {
 
 Csv read_csv(const fs::path& path) {
   Csv t;
-  std::istringstream in(read_text(path));
+  std::istringstream in(read_text_file(path));
   std::string line;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
@@ -335,7 +332,7 @@ fs::path* ReportFlowCli::dir_ = nullptr;
 testing::RunResult* ReportFlowCli::report_ = nullptr;
 
 TEST_F(ReportFlowCli, ShowsEveryResultWithItsFiguresAndNoMissingFile) {
-  const std::string html = read_text(*dir_ / "out" / "report.html");
+  const std::string html = read_text_file(*dir_ / "out" / "report.html");
   for (const char* kind : {"shearrev.eta0.v1", "shearrev.mastercurve.v1", "shearrev.onset.v1",
                            "reversal rates", "shearrev.reversal.v1"}) {
     EXPECT_NE(html.find(std::string("data-kind=\"") + kind + "\""), std::string::npos) << kind;

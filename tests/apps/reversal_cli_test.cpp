@@ -21,6 +21,7 @@ namespace shearrev {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using shearrev::testing::read_text_file;
 using testing::run_shearrev;
 
 const fs::path kDirectProfile = testing::source_dir() / "calibration" / "direct_stress_strain.toml";
@@ -64,10 +65,6 @@ void write_model_csv(const fs::path& path, const CsvSpec& s) {
   }
 }
 
-std::string read_text(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
 std::vector<std::string> lines_of(const std::string& text) {
   std::vector<std::string> lines;
   std::istringstream in(text);
@@ -108,7 +105,7 @@ TEST_F(ReversalCli, WritesTheContractOutputsAndRecoversTheTruth) {
   EXPECT_NE(r.stdout_text.find("eta_H"), std::string::npos) << r.stdout_text;
   EXPECT_NE(r.stdout_text.find("all"), std::string::npos) << r.stdout_text;
 
-  const json s = json::parse(read_text(out / "run" / "summary.json"));
+  const json s = json::parse(read_text_file(out / "run" / "summary.json"));
   EXPECT_TRUE(includes(keys_of(s), {"schema", "inputs", "eta0_Pa_s", "temperature_C", "reversals",
                                     "summary", "warnings", "provenance"}));
   EXPECT_EQ(s["schema"], "shearrev.reversal.v1");
@@ -144,7 +141,7 @@ TEST_F(ReversalCli, WritesTheContractOutputsAndRecoversTheTruth) {
   EXPECT_EQ(s["provenance"]["profile"], kDirectProfile.string());
 
   // eta_rev.csv: exact header, both rate signs, bins on the 50-per-decade grid.
-  const auto curve = lines_of(read_text(out / "run" / "eta_rev.csv"));
+  const auto curve = lines_of(read_text_file(out / "run" / "eta_rev.csv"));
   ASSERT_GT(curve.size(), 100u);
   EXPECT_EQ(curve[0], "strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals");
   bool positive = false, negative = false;
@@ -156,7 +153,7 @@ TEST_F(ReversalCli, WritesTheContractOutputsAndRecoversTheTruth) {
   EXPECT_TRUE(negative);
 
   // rates.csv: the seed's Fig. 2(a) table, one row.
-  const auto rates = lines_of(read_text(out / "rates.csv"));
+  const auto rates = lines_of(read_text_file(out / "rates.csv"));
   ASSERT_EQ(rates.size(), 2u);
   EXPECT_EQ(rates[0],
             "input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,eta_inf_stderr,"
@@ -191,8 +188,8 @@ TEST_F(ReversalCli, TheCalibratedOutputIsItselfAValidInput) {
       run_shearrev({"reversal", (dir_ / "a" / "first" / "calibrated.h5").string(), "--profile",
                     kDirectProfile.string(), "--eta0", "1", "--out", (dir_ / "b").string()});
   ASSERT_EQ(again.exit_code, 0) << again.stderr_text;
-  const json s1 = json::parse(read_text(dir_ / "a" / "first" / "summary.json"));
-  const json s2 = json::parse(read_text(dir_ / "b" / "calibrated" / "summary.json"));
+  const json s1 = json::parse(read_text_file(dir_ / "a" / "first" / "summary.json"));
+  const json s2 = json::parse(read_text_file(dir_ / "b" / "calibrated" / "summary.json"));
   // Same samples (the direct profile leaves stress as is and zeroes an already-zero strain).
   EXPECT_NEAR(s1["summary"]["eta_H"].get<double>(), s2["summary"]["eta_H"].get<double>(), 1e-6);
 }
@@ -204,14 +201,14 @@ TEST_F(ReversalCli, WritesOneRatesRowPerInputAndNoTableForSeveralInputs) {
                                (dir_ / "fast.csv").string(), "--profile", kDirectProfile.string(),
                                "--eta0", "1", "--out", (dir_ / "out").string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  const auto rates = lines_of(read_text(dir_ / "out" / "rates.csv"));
+  const auto rates = lines_of(read_text_file(dir_ / "out" / "rates.csv"));
   ASSERT_EQ(rates.size(), 3u);
   EXPECT_NE(rates[1].find("slow.csv"), std::string::npos);
   EXPECT_NE(rates[2].find("fast.csv"), std::string::npos);
   EXPECT_TRUE(fs::exists(dir_ / "out" / "slow" / "summary.json"));
   EXPECT_TRUE(fs::exists(dir_ / "out" / "fast" / "calibrated.h5"));
   EXPECT_EQ(r.stdout_text.find("eta_inf  "), std::string::npos);  // no per-reversal table
-  const json fast = json::parse(read_text(dir_ / "out" / "fast" / "summary.json"));
+  const json fast = json::parse(read_text_file(dir_ / "out" / "fast" / "summary.json"));
   EXPECT_NEAR(fast["summary"]["eta_C"].get<double>(), 25.0, 0.3);
 }
 
@@ -221,7 +218,7 @@ TEST_F(ReversalCli, TheRateOptionOverridesTheFittedRate) {
       run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
                     "--eta0", "1", "--rate", "2.05", "--out", (dir_ / "out").string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  const json s = json::parse(read_text(dir_ / "out" / "run" / "summary.json"));
+  const json s = json::parse(read_text_file(dir_ / "out" / "run" / "summary.json"));
   EXPECT_DOUBLE_EQ(s["summary"]["shear_rate_1_per_s"].get<double>(), 2.05);
   EXPECT_DOUBLE_EQ(s["reversals"][0]["shear_rate_1_per_s"].get<double>(), -2.05);
   EXPECT_NEAR(s["summary"]["eta_H"].get<double>(), 10.0 * 2.0 / 2.05, 0.1);
@@ -247,7 +244,7 @@ TEST_F(ReversalCli, AnOutputPathThatIsAFileIsAOneLineErrorAndNothingIsWritten) {
   EXPECT_EQ(r.exit_code, 1);
   ASSERT_EQ(r.stderr_lines().size(), 1u) << r.stderr_text;
   EXPECT_NE(r.stderr_text.find("taken"), std::string::npos);
-  EXPECT_EQ(read_text(dir_ / "taken"), "not a directory");
+  EXPECT_EQ(read_text_file(dir_ / "taken"), "not a directory");
 }
 
 TEST_F(ReversalCli, InputsWithTheSameNameAreRefusedBeforeAnythingIsWritten) {

@@ -16,6 +16,9 @@
 #include <cerrno>
 #include <csignal>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -25,6 +28,12 @@
 extern char** environ;
 
 namespace shearrev::testing {
+
+/// The whole content of a file (binary), "" when it cannot be read.
+inline std::string read_text_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
 
 struct RunResult {
   int exit_code = -1;       ///< the exit status; 128 + signal number when killed by a signal

@@ -20,23 +20,17 @@ namespace shearrev {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using shearrev::testing::read_text_file;
 using testing::run_shearrev;
 
 const fs::path kTiny = testing::fixtures_dir() / "sweep" / "tiny.toml";
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-json read_json(const fs::path& p) { return json::parse(slurp(p)); }
+json read_json(const fs::path& p) { return json::parse(read_text_file(p)); }
 
 /// The fixture with its [sweep] table replaced by `sweep_table`.
 fs::path write_config(const fs::path& dir, const std::string& sweep_table,
                       const std::string& name = "sweep.toml") {
-  std::string text = slurp(kTiny);
+  std::string text = read_text_file(kTiny);
   text = text.substr(0, text.find("[sweep]"));
   const fs::path p = dir / name;
   std::ofstream(p) << text << sweep_table;
@@ -74,7 +68,7 @@ TEST(Sweep, RunsTheFullGridIntoOneDirectoryPerRunAndGathersOneTable) {
   for (const auto& e : fs::directory_iterator(out / "runs")) {
     EXPECT_NE(e.path().filename().string().front(), '.') << e.path();
   }
-  const auto table = lines_of(slurp(out / "flowcurve.csv"));
+  const auto table = lines_of(read_text_file(out / "flowcurve.csv"));
   ASSERT_EQ(table.size(), 5U);
   EXPECT_EQ(table[0],
             "seed,shear_rate,shear_rate_reduced,stress_reduced,eta_r,eta_r_stderr,eta_hydro,"
@@ -114,7 +108,7 @@ TEST(Sweep, RestartSkipsFinishedRunsAndRerunsChangedOrMissingOnes) {
   const fs::path first = write_config(dir, "[sweep]\nseed = [1, 2]\n");
   auto r = run_shearrev({"sweep", first.string(), "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  const std::string kept = slurp(out / "runs" / "seed=1" / "run.json");
+  const std::string kept = read_text_file(out / "runs" / "seed=1" / "run.json");
   const auto kept_time = fs::last_write_time(out / "runs" / "seed=1" / "summary.json");
   // seed=2 is replaced by seed=3; seed=1 stays as it was.
   const fs::path second = write_config(dir, "[sweep]\nseed = [1, 3]\n", "second.toml");
@@ -123,11 +117,11 @@ TEST(Sweep, RestartSkipsFinishedRunsAndRerunsChangedOrMissingOnes) {
   json sweep = read_json(out / "sweep.json");
   EXPECT_EQ(sweep["runs"][0]["status"], "skipped");
   EXPECT_EQ(sweep["runs"][1]["status"], "ok");
-  EXPECT_EQ(slurp(out / "runs" / "seed=1" / "run.json"), kept);
+  EXPECT_EQ(read_text_file(out / "runs" / "seed=1" / "run.json"), kept);
   EXPECT_EQ(fs::last_write_time(out / "runs" / "seed=1" / "summary.json"), kept_time);
-  EXPECT_EQ(lines_of(slurp(out / "flowcurve.csv")).size(), 3U);
+  EXPECT_EQ(lines_of(read_text_file(out / "flowcurve.csv")).size(), 3U);
   // A changed option changes the hash: the run of the same name is redone.
-  std::string text = slurp(second);
+  std::string text = read_text_file(second);
   text.replace(text.find("\nstrain = 0.2"), 13, "\nstrain = 0.15");
   std::ofstream(dir / "third.toml") << text;
   fs::remove_all(out / "runs" / "seed=3");
@@ -136,7 +130,7 @@ TEST(Sweep, RestartSkipsFinishedRunsAndRerunsChangedOrMissingOnes) {
   sweep = read_json(out / "sweep.json");
   EXPECT_EQ(sweep["runs"][0]["status"], "ok");  // hash differs from the recorded one
   EXPECT_EQ(sweep["runs"][1]["status"], "ok");  // missing
-  EXPECT_NE(slurp(out / "runs" / "seed=1" / "run.json"), kept);
+  EXPECT_NE(read_text_file(out / "runs" / "seed=1" / "run.json"), kept);
 }
 
 TEST(Sweep, UnknownKeyIsAOneLineErrorAndWritesNothing) {
@@ -148,7 +142,7 @@ TEST(Sweep, UnknownKeyIsAOneLineErrorAndWritesNothing) {
   ASSERT_EQ(r.stderr_lines().size(), 1U) << r.stderr_text;
   EXPECT_NE(r.stderr_text.find("sweep.phii"), std::string::npos) << r.stderr_text;
   // The error names the line of the key: the fixture's lines before [sweep], then 3.
-  const std::string prefix = slurp(kTiny).substr(0, slurp(kTiny).find("[sweep]"));
+  const std::string prefix = read_text_file(kTiny).substr(0, read_text_file(kTiny).find("[sweep]"));
   const auto line = std::count(prefix.begin(), prefix.end(), '\n') + 3;
   EXPECT_NE(r.stderr_text.find(":" + std::to_string(line) + ":"), std::string::npos)
       << r.stderr_text;
@@ -183,7 +177,7 @@ TEST(Sweep, AFailedRunIsReportedWhileTheOthersFinish) {
   EXPECT_EQ(sweep["counts"]["failed"], 1);
   EXPECT_FALSE(fs::exists(out / "runs" / "phi=0.95"));
   EXPECT_TRUE(fs::exists(out / "runs" / "phi=0.45" / "run.json"));
-  EXPECT_EQ(lines_of(slurp(out / "flowcurve.csv")).size(), 2U);  // header + the good run
+  EXPECT_EQ(lines_of(read_text_file(out / "flowcurve.csv")).size(), 2U);  // header + the good run
 }
 
 }  // namespace

@@ -20,16 +20,10 @@ namespace shearrev {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using shearrev::testing::read_text_file;
 using testing::run_shearrev;
 
 const fs::path kTiny = testing::fixtures_dir() / "sweep" / "tiny.toml";
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 /// mpirun's path from PATH, or "" when it is not installed.
 std::string find_mpirun() {
@@ -75,10 +69,10 @@ TEST(SweepMpi, TwoRanksGatherTheSerialTableByteForByte) {
   ASSERT_EQ(serial.exit_code, 0) << serial.stderr_text;
   auto mpi = mpirun_shearrev(mpirun, {"sweep", kTiny.string(), "--out", (dir / "mpi").string()});
   ASSERT_EQ(mpi.exit_code, 0) << mpi.stderr_text << mpi.stdout_text;
-  const std::string a = slurp(dir / "serial" / "flowcurve.csv");
+  const std::string a = read_text_file(dir / "serial" / "flowcurve.csv");
   ASSERT_GT(a.size(), 100U);
-  EXPECT_EQ(slurp(dir / "mpi" / "flowcurve.csv"), a);
-  const json sweep = json::parse(slurp(dir / "mpi" / "sweep.json"));
+  EXPECT_EQ(read_text_file(dir / "mpi" / "flowcurve.csv"), a);
+  const json sweep = json::parse(read_text_file(dir / "mpi" / "sweep.json"));
   EXPECT_EQ(sweep["ranks"], 2);
   EXPECT_EQ(sweep["counts"]["ok"], 4);
   // Runs are dealt round-robin: run i on rank i mod 2.
@@ -100,7 +94,7 @@ TEST(SweepMpi, ARankThatDiesLeavesTheOtherToFinishAndTheRestartPicksItsRunsUp) {
       {"--mca", "orte_abort_on_non_zero_status", "0", "--mca", "orte_allowed_exit_without_sync",
        "1", "-x", "SHEARREV_SWEEP_TEST_DIE_RANK=1"});
   EXPECT_NE(r.stderr_text.find("rank 1 stopped reporting"), std::string::npos) << r.stderr_text;
-  json sweep = json::parse(slurp(out / "sweep.json"));
+  json sweep = json::parse(read_text_file(out / "sweep.json"));
   ASSERT_EQ(sweep["runs"].size(), 4U);
   EXPECT_EQ(sweep["runs"][0]["status"], "ok");  // rank 0's runs finished
   EXPECT_EQ(sweep["runs"][2]["status"], "ok");
@@ -110,7 +104,7 @@ TEST(SweepMpi, ARankThatDiesLeavesTheOtherToFinishAndTheRestartPicksItsRunsUp) {
   // The rerun (serial here) runs exactly the missing ones and completes the table.
   r = run_shearrev({"sweep", kTiny.string(), "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-  sweep = json::parse(slurp(out / "sweep.json"));
+  sweep = json::parse(read_text_file(out / "sweep.json"));
   EXPECT_EQ(sweep["counts"]["skipped"], 2);
   EXPECT_EQ(sweep["counts"]["ok"], 2);
   EXPECT_EQ(sweep["runs"][1]["status"], "ok");
