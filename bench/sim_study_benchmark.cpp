@@ -6,13 +6,21 @@
 //   bench_sim_study breakdown [key=value ...]   one configuration, phases per step
 //   bench_sim_study scaling   [key=value ...]   N = 250, 500, 1000, 2000 (n_list=...)
 //   bench_sim_study error     [key=value ...]   steady eta_r vs disp_max and N
+//   bench_sim_study iterative [key=value ...]   Eigen CG with incomplete-Cholesky / diagonal
+//                                               preconditioners on the real resistance matrix
+//   bench_sim_study paired    [key=value ...]   time-step bias of eta_r vs disp_max against a
+//                                               converged reference, by paired windows
 //
 // keys: n, phi, rate, eq (pre-shear strain), strain (measured strain), disp, solver
 // (cholmod|cholmod_simplicial|eigen_llt|eigen_ldlt), ordering (amd|metis|nesdis), corrector
-// (factorize|pcg), skin, seed, friction (clm|coulomb|none), n_list (comma separated), disp_list.
+// (factorize|pcg), skin, seed, friction (clm|coulomb|none), n_list (comma separated), disp_list;
+// paired: ref (reference disp_max), windows, window (strain), interval (output strain).
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
+#include <Eigen/IterativeLinearSolvers>
+#include <Eigen/SparseCore>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -229,13 +237,197 @@ int error_curve(const Options& o) {
   return 0;
 }
 
+/// Mean eta_r over `strain` of shear continuing `sim`, sampled every `interval`.
+double window_mean_eta(Simulation& sim, double rate, double strain, double interval) {
+  const double start = sim.box().strain();
+  double sum = 0.0;
+  int count = 0;
+  double next_out = 0.0;
+  while (true) {
+    const double done = std::abs(sim.box().strain() - start);
+    if (done >= strain - 1e-12) break;
+    const bool out = done >= next_out - 1e-12;
+    if (out) next_out += interval;
+    StressSample s;
+    Status st = sim.step(rate, std::min(next_out, strain) - done, out ? &s : nullptr);
+    if (!st) throw std::runtime_error(st.error().message);
+    if (out) {
+      sum += s.eta_r;
+      ++count;
+    }
+  }
+  return sum / count;
+}
+
+struct MeanError {
+  double mean = 0.0, stderr_ = 0.0;
+};
+MeanError mean_error(const std::vector<double>& v) {
+  MeanError m;
+  for (double x : v) m.mean += x;
+  m.mean /= static_cast<double>(v.size());
+  double ss = 0.0;
+  for (double x : v) ss += (x - m.mean) * (x - m.mean);
+  m.stderr_ = std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
+  return m;
+}
+
+int iterative(const Options& o) {
+  // Could an O(N) preconditioner make a step linear in N? After `eq` strain of pre-shear the
+  // resistance matrix of the current state is solved to the corrector tolerance by Eigen's CG
+  // with (a) its incomplete Cholesky (IncompleteCholesky<double>, default fill) and (b) the
+  // diagonal, against the direct CHOLMOD factorisation + solve; process CPU seconds.
+  const SimulationParams base = make_params(o);
+  const double rate = num(o, "rate", 0.74);
+  const double tol = num(o, "tol", 1e-6);
+  const int max_it = static_cast<int>(num(o, "max_it", 5000));
+  fmt::print("# iterative solvers on the resistance matrix: phi {} {} rate {} eq {} tol {}\n",
+             base.volume_fraction, to_string(base.friction), rate, num(o, "eq", 0.3), tol);
+  fmt::print("{:>5} {:>8} {:>9} | {:>10} | {:>8} {:>10} {:>10} | {:>8} {:>10}\n", "N", "nnz(R)",
+             "nnz(L)", "direct_ms", "ic_iter", "ic_setup_ms", "ic_solve_ms", "jac_iter", "jac_ms");
+  for (double n : list(o, "n", {250, 500, 1000, 2000})) {
+    SimulationParams p = base;
+    p.n_particles = static_cast<int>(n);
+    auto packing = make_random_packing(p);
+    if (!packing) throw std::runtime_error(packing.error().message);
+    auto created = Simulation::create(p, std::move(packing.value()));
+    if (!created) throw std::runtime_error(created.error().message);
+    Simulation sim = std::move(created.value());
+    window_mean_eta(sim, rate, num(o, "eq", 0.3), 1e9);
+    {
+      SimulationParams direct = p;
+      direct.corrector = CorrectorSolve::kFactorize;
+      auto fresh = Simulation::create(direct, sim.state());
+      if (!fresh) throw std::runtime_error(fresh.error().message);
+      sim = std::move(fresh.value());
+    }
+    const double c0 = cpu_now();
+    auto v = sim.velocities(rate);  // assembly + CHOLMOD factorisation + solve
+    const double direct_s = cpu_now() - c0;
+    if (!v) throw std::runtime_error(v.error().message);
+    const ResistanceSystem& rs = sim.resistance();
+    const auto csc = rs.upper_csc();
+    const int dim = rs.dimension();
+    Eigen::SparseMatrix<double> upper(dim, dim);
+    {
+      std::vector<Eigen::Triplet<double>> t;
+      t.reserve(csc.values.size());
+      for (int c = 0; c < dim; ++c) {
+        for (int k = csc.col_ptr[c]; k < csc.col_ptr[c + 1]; ++k) {
+          t.emplace_back(csc.row_index[k], c, csc.values[k]);
+        }
+      }
+      upper.setFromTriplets(t.begin(), t.end());
+    }
+    const Eigen::SparseMatrix<double> full = upper.selfadjointView<Eigen::Upper>();
+    Eigen::VectorXd x_true = Eigen::Map<const Eigen::VectorXd>(v->data(), dim);
+    const Eigen::VectorXd b = full * x_true;
+    const double t_ic0 = cpu_now();
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
+                             Eigen::IncompleteCholesky<double>>
+        ic;
+    ic.setTolerance(tol);
+    ic.setMaxIterations(max_it);
+    ic.compute(full);
+    const double t_ic1 = cpu_now();
+    const Eigen::VectorXd x_ic = ic.solve(b);
+    const double t_ic2 = cpu_now();
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> jac;
+    jac.setTolerance(tol);
+    jac.setMaxIterations(max_it);
+    jac.compute(full);
+    const double t_j0 = cpu_now();
+    const Eigen::VectorXd x_j = jac.solve(b);
+    const double t_j1 = cpu_now();
+    fmt::print("{:>5} {:>8} {:>9.0f} | {:>10.2f} | {:>8} {:>10.2f} {:>10.2f} | {:>8} {:>10.2f}\n",
+               p.n_particles, full.nonZeros(), rs.factor_nonzeros(), 1e3 * direct_s,
+               ic.info() == Eigen::Success ? static_cast<long>(ic.iterations()) : -1L,
+               1e3 * (t_ic1 - t_ic0), 1e3 * (t_ic2 - t_ic1),
+               jac.info() == Eigen::Success ? static_cast<long>(jac.iterations()) : -1L,
+               1e3 * (t_j1 - t_j0));
+    std::fflush(stdout);
+  }
+  return 0;
+}
+
+int paired_curve(const Options& o) {
+  // The run-time-against-error curve of the step limit with a converged reference and without
+  // the chaos noise: one steady trajectory at the reference disp_max (`ref`) is cut into
+  // `windows` consecutive windows of `window` strain (its block averages: steady eta_r and its
+  // standard error); from the state at the start of every window each tested disp_max shears
+  // the same window. The mean paired difference is that disp_max's bias against the reference,
+  // with a standard error from the spread of the differences; CPU seconds per unit strain are
+  // measured on the same windows.
+  const SimulationParams base = make_params(o);
+  const double rate = num(o, "rate", 0.74);
+  const double ref = num(o, "ref", 2.5e-4);
+  const double window = num(o, "window", 0.4);
+  const double interval = num(o, "interval", 0.02);
+  const int windows = static_cast<int>(num(o, "windows", 8));
+  const std::vector<double> disps = list(o, "disp_list", {4e-3, 2e-3, 1e-3, 5e-4});
+  fmt::print(
+      "# paired step-limit bias: phi {} {} rate {} eq {} ref disp {}, {} windows of {} strain, "
+      "output every {}\n",
+      base.volume_fraction, to_string(base.friction), rate, num(o, "eq", 1.0), ref, windows, window,
+      interval);
+  for (double n : list(o, "n", {100})) {
+    SimulationParams p = base;
+    p.n_particles = static_cast<int>(n);
+    p.max_displacement = ref;
+    auto packing = make_random_packing(p);
+    if (!packing) throw std::runtime_error(packing.error().message);
+    auto created = Simulation::create(p, std::move(packing.value()));
+    if (!created) throw std::runtime_error(created.error().message);
+    Simulation reference = std::move(created.value());
+    window_mean_eta(reference, rate, num(o, "eq", 1.0), 1e9);
+    std::vector<double> blocks;
+    std::vector<std::vector<double>> diffs(disps.size());
+    std::vector<double> cpu(disps.size(), 0.0);
+    double ref_cpu = 0.0;
+    for (int k = 0; k < windows; ++k) {
+      const SimulationState start = reference.state();
+      std::vector<double> tested(disps.size());
+      for (std::size_t d = 0; d < disps.size(); ++d) {
+        SimulationParams q = p;
+        q.max_displacement = disps[d];
+        auto sim = Simulation::create(q, start);
+        if (!sim) throw std::runtime_error(sim.error().message);
+        const double c0 = cpu_now();
+        tested[d] = window_mean_eta(sim.value(), rate, window, interval);
+        cpu[d] += cpu_now() - c0;
+      }
+      const double c0 = cpu_now();
+      const double eta_ref = window_mean_eta(reference, rate, window, interval);
+      ref_cpu += cpu_now() - c0;
+      blocks.push_back(eta_ref);
+      for (std::size_t d = 0; d < disps.size(); ++d) diffs[d].push_back(tested[d] - eta_ref);
+    }
+    const MeanError steady = mean_error(blocks);
+    const double strain = windows * window;
+    fmt::print(
+        "N {}: reference disp {:.3g}: steady eta_r {:.3f} +- {:.3f} (block stderr), {:.1f} "
+        "CPU-s/strain\n",
+        p.n_particles, ref, steady.mean, steady.stderr_, ref_cpu / strain);
+    fmt::print("{:>5} {:>8} {:>10} {:>9} {:>10} {:>9} {:>10}\n", "N", "disp", "bias", "stderr",
+               "rel_bias", "cpu_s/str", "bias/err");
+    for (std::size_t d = 0; d < disps.size(); ++d) {
+      const MeanError b = mean_error(diffs[d]);
+      fmt::print("{:>5} {:>8.2g} {:>10.3f} {:>9.3f} {:>9.2f}% {:>9.1f} {:>10.2f}\n", p.n_particles,
+                 disps[d], b.mean, b.stderr_, 100.0 * b.mean / steady.mean, cpu[d] / strain,
+                 b.mean / steady.stderr_);
+    }
+    std::fflush(stdout);
+  }
+  return 0;
+}
 }  // namespace
 }  // namespace shearrev::sim
 
 int main(int argc, char** argv) {
   using namespace shearrev::sim;
   if (argc < 2) {
-    std::fprintf(stderr, "usage: %s breakdown|error [key=value ...]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s breakdown|scaling|error|paired|iterative [key=value ...]\n",
+                 argv[0]);
     return 2;
   }
   Options o;
@@ -252,6 +444,8 @@ int main(int argc, char** argv) {
   try {
     if (mode == "breakdown" || mode == "scaling") return breakdown(o);
     if (mode == "error") return error_curve(o);
+    if (mode == "paired") return paired_curve(o);
+    if (mode == "iterative") return iterative(o);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "error: %s\n", e.what());
     return 1;

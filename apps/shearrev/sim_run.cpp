@@ -242,18 +242,18 @@ std::string samples_csv(const sim::RunResult& r) {
       "segment,leg,segment_strain,strain,time,shear_rate,eta_r,eta_hydro,eta_contact,"
       "eta_repulsion,eta_hydro_source,eta_contact_source,eta_repulsion_source,stress_reduced,"
       "n1,n2,particle_pressure,contact_number,frictional_contact_number,max_overlap,"
-      "mean_overlap,power_input,dissipation,elastic_power\n";
+      "mean_overlap,power_input,dissipation,elastic_power,eta_contact_dashpot\n";
   for (const auto& row : r.samples) {
     const auto& s = row.stress;
     out += fmt::format(
         "{},{},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},"
         "{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.6g},{:.6g},{:.6g},{:.6g},{:.10g},{:.10g},"
-        "{:.10g}\n",
+        "{:.10g},{:.10g}\n",
         row.segment, row.leg, row.segment_strain, s.strain, s.time, s.shear_rate, s.eta_r,
         s.eta_hydro, s.eta_contact, s.eta_repulsion, s.eta_hydro_source, s.eta_contact_source,
         s.eta_repulsion_source, s.stress_reduced, s.n1, s.n2, s.particle_pressure, s.contact_number,
         s.frictional_contact_number, s.max_overlap, s.mean_overlap, s.power_input, s.dissipation,
-        s.elastic_power);
+        s.elastic_power, s.eta_contact_dashpot);
   }
   return out;
 }
@@ -360,7 +360,10 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   if (r.reversal.has_value()) {
     json rev;
     json direct = components_json(r.reversal->by_type);
+    direct["eta_contact_dashpot_before"] = r.reversal->by_type.contact_dashpot_before;
+    direct["eta_contact_dashpot_after"] = r.reversal->by_type.contact_dashpot_after;
     direct["by_source"] = components_json(r.reversal->by_source);
+    direct["by_type_all_lubrication"] = components_json(r.reversal->by_type_all_lubrication);
     direct["reversals"] = r.reversal->reversals;
     rev["direct"] = direct;
     auto ro = readoff(daq, c);
@@ -389,6 +392,11 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
           fmt::format("read-off vs direct (by type): eta_H/hydro_after = {:.3f}, "
                       "eta_C/(contact_before - contact_after) = {:.3f}",
                       s.eta_H / d.hydro_after, s.eta_C / (d.contact_before - d.contact_after)));
+      const auto& dl = r.reversal->by_type_all_lubrication;
+      output.report_lines.push_back(fmt::format(
+          "read-off vs direct (by type, all lubrication incl. touching pairs as hydrodynamic): "
+          "eta_H/hydro_after = {:.3f}, eta_C/(contact_before - contact_after) = {:.3f}",
+          s.eta_H / dl.hydro_after, s.eta_C / (dl.contact_before - dl.contact_after)));
     } else {
       rev["readoff"] = nullptr;
       rev["readoff_error"] = ro.error().message;

@@ -38,6 +38,8 @@ std::string_view to_string(FillOrdering ordering) {
       return "metis";
     case FillOrdering::kNesdis:
       return "nesdis";
+    case FillOrdering::kAuto:
+      return "auto";
   }
   return "?";
 }
@@ -46,9 +48,10 @@ Expected<FillOrdering> parse_ordering(std::string_view text) {
   if (text == "amd") return FillOrdering::kAmd;
   if (text == "metis") return FillOrdering::kMetis;
   if (text == "nesdis") return FillOrdering::kNesdis;
+  if (text == "auto") return FillOrdering::kAuto;
   return make_error(ErrorCode::kInvalidArgument,
-                    "ordering: '{}' is not an ordering (expected \"amd\", \"metis\" or "
-                    "\"nesdis\")",
+                    "ordering: '{}' is not an ordering (expected \"auto\", \"amd\", \"metis\" "
+                    "or \"nesdis\")",
                     text);
 }
 
@@ -60,6 +63,8 @@ std::string_view to_string(CorrectorSolve corrector) {
       return "pcg";
     case CorrectorSolve::kPcgReuse:
       return "pcg_reuse";
+    case CorrectorSolve::kCgJacobi:
+      return "cg_jacobi";
   }
   return "?";
 }
@@ -68,9 +73,10 @@ Expected<CorrectorSolve> parse_corrector(std::string_view text) {
   if (text == "factorize") return CorrectorSolve::kFactorize;
   if (text == "pcg") return CorrectorSolve::kPcg;
   if (text == "pcg_reuse") return CorrectorSolve::kPcgReuse;
+  if (text == "cg_jacobi") return CorrectorSolve::kCgJacobi;
   return make_error(ErrorCode::kInvalidArgument,
                     "corrector: '{}' is not a corrector solve (expected \"factorize\", "
-                    "\"pcg\" or \"pcg_reuse\")",
+                    "\"pcg\", \"pcg_reuse\" or \"cg_jacobi\")",
                     text);
 }
 
@@ -139,6 +145,10 @@ Status SimulationParams::validate() const {
     return make_error(ErrorCode::kInvalidArgument,
                       "corrector_max_iterations = {} is outside [1, 1000]",
                       corrector_max_iterations);
+  }
+  if (jacobi_max_iterations < 1 || jacobi_max_iterations > 100000) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "jacobi_max_iterations = {} is outside [1, 100000]", jacobi_max_iterations);
   }
   if (refactor_iterations < 1 || refactor_iterations > corrector_max_iterations) {
     return make_error(ErrorCode::kInvalidArgument,

@@ -30,8 +30,15 @@ enum class LinearSolver {
   kCholmodSimplicial,
 };
 /// Fill-reducing ordering of the CHOLMOD back ends (Eigen's back ends always use AMD).
-/// METIS/NESDIS are nested dissection (Debian's CHOLMOD is built with METIS).
-enum class FillOrdering { kAmd, kMetis, kNesdis };
+/// METIS/NESDIS are nested dissection (Debian's CHOLMOD is built with METIS). kAuto: AMD below
+/// kMetisFromParticles particles, METIS from there on (why: resistance_system.cpp).
+enum class FillOrdering { kAmd, kMetis, kNesdis, kAuto };
+inline constexpr int kMetisFromParticles = 500;
+/// The ordering a run of n particles uses (resolves kAuto).
+[[nodiscard]] constexpr FillOrdering effective_ordering(FillOrdering ordering, int n) {
+  if (ordering != FillOrdering::kAuto) return ordering;
+  return n >= kMetisFromParticles ? FillOrdering::kMetis : FillOrdering::kAmd;
+}
 /// How the Heun corrector solves its system: a fresh factorisation, or conjugate gradients on
 /// the corrector matrix preconditioned by the predictor's factor (same pattern, nearby values),
 /// falling back to a factorisation when CG does not converge in `corrector_max_iterations`.
@@ -40,7 +47,14 @@ enum class FillOrdering { kAmd, kMetis, kNesdis };
 /// stress always refactorise, as the by-source split back-substitutes with the factor). A run
 /// restarted from a SimulationState then refactorises at once, so it is not bit-identical to the
 /// uninterrupted run (it agrees to the PCG tolerance); kFactorize and kPcg restart exactly.
-enum class CorrectorSolve { kFactorize, kPcg, kPcgReuse };
+/// kCgJacobi needs no factor at all between outputs: both Heun solves run conjugate gradients
+/// preconditioned with the inverses of the 6x6 diagonal blocks (O(N) per iteration, an
+/// iteration count that barely grows with N), warm-started from the previous solve; steps that
+/// measure the stress factorise (the by-source split back-substitutes), and a CG that does not
+/// converge in `jacobi_max_iterations` falls back to a factorisation. Its cost per step is
+/// linear in N; below a few thousand particles kPcgReuse is faster (bench_sim_study scaling).
+/// Restarts agree to the CG tolerance, not bit for bit (the warm start is not saved).
+enum class CorrectorSolve { kFactorize, kPcg, kPcgReuse, kCgJacobi };
 
 [[nodiscard]] std::string_view to_string(FrictionModel model);
 [[nodiscard]] std::string_view to_string(LinearSolver solver);
@@ -84,13 +98,14 @@ struct SimulationParams {
   double dt_min = 1.0e-9;            ///< a step below this [strain] is an Error (step collapse)
   double verlet_skin = 0.25;  ///< neighbour-list skin [a], in (0, 5] (why: resistance_system.cpp)
   LinearSolver solver = LinearSolver::kCholmodSupernodal;
-  FillOrdering ordering = FillOrdering::kAmd;  ///< CHOLMOD fill-reducing ordering
+  FillOrdering ordering = FillOrdering::kAuto;  ///< CHOLMOD fill-reducing ordering
   CorrectorSolve corrector =
       CorrectorSolve::kPcgReuse;        ///< see CorrectorSolve; measured in resistance_system.cpp
   double corrector_tolerance = 1.0e-6;  ///< PCG: relative residual |b - R x|/|b|, in (0, 0.1]
   int corrector_max_iterations = 30;    ///< PCG: iterations before refactorising, in [1, 1000]
-  int refactor_iterations = 8;    ///< kPcgReuse: refactorise after a PCG of more iterations, >= 1
-  double overlap_warning = 0.05;  ///< warn when max overlap/abar exceeds this, in (0, 1)
+  int refactor_iterations = 8;  ///< kPcgReuse: refactorise after a PCG of more iterations, >= 1
+  int jacobi_max_iterations = 2000;  ///< kCgJacobi: CG iterations before factorising, [1, 1e5]
+  double overlap_warning = 0.05;     ///< warn when max overlap/abar exceeds this, in (0, 1)
 
   [[nodiscard]] Status validate() const;
   /// Radius of the large species [a].

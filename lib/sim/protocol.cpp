@@ -233,9 +233,9 @@ ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int re
                                    const ProtocolParams& p) {
   ReversalDirect d;
   d.reversals = reversals;
-  std::vector<double> hb, cb, rb, ha, ca, ra, hbs, cbs, rbs, has, cas, ras;
+  std::vector<double> hb, cb, rb, ha, ca, ra, hbs, cbs, rbs, has, cas, ras, db, da;
   for (int k = 1; k <= reversals; ++k) {
-    double s[12] = {};
+    double s[14] = {};
     int nb = 0;
     int na = 0;
     for (const auto& row : samples) {
@@ -244,6 +244,7 @@ ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int re
         s[0] += st.eta_hydro, s[1] += st.eta_contact, s[2] += st.eta_repulsion;
         s[3] += st.eta_hydro_source, s[4] += st.eta_contact_source;
         s[5] += st.eta_repulsion_source;
+        s[12] += st.eta_contact_dashpot;
         ++nb;
       }
       if (row.leg == k && row.segment_strain >= p.after_min_strain - 1e-12 &&
@@ -251,6 +252,7 @@ ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int re
         s[6] += st.eta_hydro, s[7] += st.eta_contact, s[8] += st.eta_repulsion;
         s[9] += st.eta_hydro_source, s[10] += st.eta_contact_source;
         s[11] += st.eta_repulsion_source;
+        s[13] += st.eta_contact_dashpot;
         ++na;
       }
     }
@@ -259,6 +261,7 @@ ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int re
     hbs.push_back(s[3] / nb), cbs.push_back(s[4] / nb), rbs.push_back(s[5] / nb);
     ha.push_back(s[6] / na), ca.push_back(s[7] / na), ra.push_back(s[8] / na);
     has.push_back(s[9] / na), cas.push_back(s[10] / na), ras.push_back(s[11] / na);
+    db.push_back(s[12] / nb), da.push_back(s[13] / na);
   }
   auto mean = [](const std::vector<double>& v) {
     double s = 0.0;
@@ -272,9 +275,16 @@ ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int re
     for (double x : v) var += (x - m) * (x - m);
     return std::sqrt(var / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
   };
-  d.by_type = {mean(hb), mean(cb), mean(rb), mean(ha), mean(ca), mean(ra), sem(ha), sem(cb)};
+  d.by_type = {mean(hb), mean(cb), mean(rb), mean(ha), mean(ca),
+               mean(ra), sem(ha),  sem(cb),  mean(db), mean(da)};
   d.by_source = {mean(hbs), mean(cbs), mean(rbs), mean(has),
                  mean(cas), mean(ras), sem(has),  sem(cbs)};
+  std::vector<double> hbl = hb, cbl = cb, hal = ha, cal = ca;
+  for (std::size_t k = 0; k < hb.size(); ++k) {
+    hbl[k] += db[k], cbl[k] -= db[k], hal[k] += da[k], cal[k] -= da[k];
+  }
+  d.by_type_all_lubrication = {mean(hbl), mean(cbl), mean(rb), mean(hal),
+                               mean(cal), mean(ra),  sem(hal), sem(cbl)};
   return d;
 }
 

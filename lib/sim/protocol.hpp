@@ -63,10 +63,17 @@ struct ReversalComponents {
   double hydro_before = 0.0, contact_before = 0.0, repulsion_before = 0.0;
   double hydro_after = 0.0, contact_after = 0.0, repulsion_after = 0.0;
   double hydro_after_stderr = 0.0, contact_before_stderr = 0.0;  ///< over reversals
+  /// By type only: the dashpot (lubrication at h = 0) part of contact_before / contact_after
+  /// (StressSample::eta_contact_dashpot); 0 in the by-source grouping.
+  double contact_dashpot_before = 0.0, contact_dashpot_after = 0.0;
 };
 struct ReversalDirect {
   ReversalComponents by_type;
   ReversalComponents by_source;
+  /// By type with the dashpots of touching pairs (their lubrication at h = 0) counted as
+  /// hydrodynamic and only the springs (and friction) as contact — how the seed's DEM code and
+  /// LF_DEM account the lubrication of touching pairs.
+  ReversalComponents by_type_all_lubrication;
   int reversals = 0;
 };
 

@@ -3,6 +3,7 @@
 #include <cholmod.h>
 #include <dlfcn.h>
 
+#include <Eigen/Cholesky>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -24,7 +25,17 @@ namespace shearrev::sim {
 //     CHOLMOD simplicial 117 (115)            | Eigen SimplicialLDLT > 500 (not finished)
 //   The supernodal factorisation runs BLAS-3 on the fronts; L has 6x the nonzeros of R
 //   (350k vs 56k) and costs 126 Mflop with AMD, 117 with METIS, 120 with NESDIS: the nested-
-//   dissection orderings save < 7 % of the flops and lose it in ordering time, so AMD stays.
+//   dissection orderings save < 7 % of the flops and lose it in ordering time at this N.
+//   At larger N they win (session 4, pcg_reuse, gammadot 0.74, steady shear after 0.3 strain,
+//   0.05 timed, load ~3; ms/step AMD vs METIS, L nonzeros, factor Mflop):
+//     N =  250:   5.6 vs   6.1   L 0.30M vs 0.31M    99 vs   96 Mflop
+//     N =  500:  19.3 vs  14.3   L 0.98M vs 0.92M   592 vs  456
+//     N = 1000:  57.7 vs  55.1   L 3.10M vs 2.60M  3427 vs 2057
+//     N = 2000: 243   vs 166     L 9.79M vs 7.23M 19317 vs 8956
+//   so the default ordering "auto" takes AMD below 500 particles and METIS from 500 on
+//   (kMetisFromParticles). Cost per step then grows as N^1.6 (L's fill as N^1.5): a direct
+//   factor of a 3-D contact network cannot be linear in N (nested dissection's fill is at best
+//   N^(4/3)); bench_sim_study iterative measures the O(N)-per-iteration alternatives.
 //   Eigen's simplicial factorisations are column by column and 3-10x slower.
 //   Skin: 0.4 -> 0.2 -> 0.03 cuts the factor flops 126 -> 91 -> 87 Mflop but rebuilds (and
 //   re-analyses) more often; measured in steady state at N = 500 (below), 0.25 is 25 % faster
@@ -91,6 +102,9 @@ struct ResistanceSystem::Backend {
           break;
         case FillOrdering::kNesdis:
           common.method[0].ordering = CHOLMOD_NESDIS;
+          break;
+        case FillOrdering::kAuto:  // resolved by the caller (effective_ordering); AMD if not
+          common.method[0].ordering = CHOLMOD_AMD;
           break;
       }
       common.postorder = 1;
@@ -310,11 +324,10 @@ Status ResistanceSystem::solve(std::span<double> rhs) {
 // factor of a DIFFERENT (the predictor's) matrix held by whichever back end is active, and the
 // operator is our own upper-triangle CSC product; the textbook iteration is shorter than the
 // adapter classes Eigen would need.
-Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_pcg(std::span<const double> b,
-                                                                  std::span<double> x,
-                                                                  double tolerance,
-                                                                  int max_iterations) {
-  SHEARREV_CHECK(factor_valid_, "solve_pcg needs a factor of the current pattern");
+template <class Preconditioner>
+Expected<ResistanceSystem::PcgReport> ResistanceSystem::conjugate_gradients(
+    std::span<const double> b, std::span<double> x, double tolerance, int max_iterations,
+    Preconditioner&& precondition) {
   const std::size_t dim = static_cast<std::size_t>(dimension());
   SHEARREV_CHECK(b.size() == dim && x.size() == dim, "pcg vector sizes");
   cg_r_.resize(dim);
@@ -347,7 +360,7 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_pcg(std::span<cons
     return rep;
   }
   cg_z_ = cg_r_;
-  SHEARREV_RETURN_IF_ERROR(solve(cg_z_));
+  SHEARREV_RETURN_IF_ERROR(precondition(cg_z_));
   cg_p_ = cg_z_;
   double rz = dotp(cg_r_, cg_z_);
   for (int it = 1; it <= max_iterations; ++it) {
@@ -366,13 +379,60 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_pcg(std::span<cons
       return rep;
     }
     cg_z_ = cg_r_;
-    SHEARREV_RETURN_IF_ERROR(solve(cg_z_));
+    SHEARREV_RETURN_IF_ERROR(precondition(cg_z_));
     const double rz_new = dotp(cg_r_, cg_z_);
     const double beta = rz_new / rz;
     rz = rz_new;
     for (std::size_t k = 0; k < dim; ++k) cg_p_[k] = cg_z_[k] + beta * cg_p_[k];
   }
   return rep;
+}
+
+Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_pcg(std::span<const double> b,
+                                                                  std::span<double> x,
+                                                                  double tolerance,
+                                                                  int max_iterations) {
+  SHEARREV_CHECK(factor_valid_, "solve_pcg needs a factor of the current pattern");
+  return conjugate_gradients(b, x, tolerance, max_iterations,
+                             [this](std::vector<double>& z) { return solve(z); });
+}
+
+Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_cg_block_jacobi(
+    std::span<const double> b, std::span<double> x, double tolerance, int max_iterations) {
+  // Block-Jacobi preconditioner: the inverse of each particle's 6x6 diagonal block (drag plus
+  // the sum of its pair self-blocks), by Eigen's LLT. Cheap (N small factorisations) and O(N)
+  // to apply; it captures each particle's own stiffness, not the stiff couplings of touching
+  // pairs, which is why CG needs ~100-200 iterations (measured, bench_sim_study iterative).
+  block_inverse_.resize(36 * static_cast<std::size_t>(n_));
+  for (int p = 0; p < n_; ++p) {
+    Eigen::Matrix<double, 6, 6> m;
+    for (int c = 0; c < 6; ++c) {
+      for (int r = 0; r <= c; ++r) m(r, c) = m(c, r) = values_[diag_offset(p, r, c)];
+    }
+    Eigen::LLT<Eigen::Matrix<double, 6, 6>> llt(m);
+    if (llt.info() != Eigen::Success) {
+      return make_error(ErrorCode::kNumerical,
+                        "resistance matrix: the diagonal block of particle {} is not positive "
+                        "definite",
+                        p);
+    }
+    const Eigen::Matrix<double, 6, 6> inv = llt.solve(Eigen::Matrix<double, 6, 6>::Identity());
+    std::copy(inv.data(), inv.data() + 36, block_inverse_.begin() + 36 * p);
+  }
+  return conjugate_gradients(b, x, tolerance, max_iterations, [this](std::vector<double>& z) {
+    double r[6];
+    for (int p = 0; p < n_; ++p) {
+      double* zp = z.data() + 6 * static_cast<std::size_t>(p);
+      std::copy(zp, zp + 6, r);
+      const double* inv = block_inverse_.data() + 36 * static_cast<std::size_t>(p);
+      for (int i = 0; i < 6; ++i) {
+        double v = 0.0;
+        for (int k = 0; k < 6; ++k) v += inv[k * 6 + i] * r[k];  // column-major, symmetric
+        zp[i] = v;
+      }
+    }
+    return Status::ok();
+  });
 }
 
 void ResistanceSystem::multiply(std::span<const double> x, std::span<double> y) const {

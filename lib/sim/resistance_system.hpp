@@ -69,11 +69,24 @@ class ResistanceSystem {
   /// is not an error: the caller refactorises.
   Expected<PcgReport> solve_pcg(std::span<const double> b, std::span<double> x, double tolerance,
                                 int max_iterations);
+  /// Solves R x = b for the current values by conjugate gradients preconditioned with the
+  /// inverses of the 6x6 diagonal blocks (no factor needed; O(N) per iteration). x holds the
+  /// initial guess on entry. Error (kNumerical) when a diagonal block is not positive definite.
+  Expected<PcgReport> solve_cg_block_jacobi(std::span<const double> b, std::span<double> x,
+                                            double tolerance, int max_iterations);
   /// True after a successful factorize() with the current pattern.
   [[nodiscard]] bool has_factor() const { return factor_valid_; }
 
   /// y = R x (for tests and diagnostics), x and y of 6N entries.
   void multiply(std::span<const double> x, std::span<double> y) const;
+  /// Read-only view of the stored upper triangle in compressed sparse columns (diagnostics and
+  /// benchmarks of other solvers; valid until the pattern or values change).
+  struct UpperCsc {
+    std::span<const int> col_ptr;    ///< 6N + 1 column starts
+    std::span<const int> row_index;  ///< row of each stored entry (rows <= column)
+    std::span<const double> values;
+  };
+  [[nodiscard]] UpperCsc upper_csc() const { return {col_ptr_, row_index_, values_}; }
   /// Dense copy of the full symmetric matrix (tests only; 6N x 6N, row-major).
   [[nodiscard]] std::vector<double> to_dense() const;
 
@@ -113,6 +126,12 @@ class ResistanceSystem {
   double analysis_seconds_ = 0.0;
   FillOrdering ordering_ = FillOrdering::kAmd;
   std::vector<double> cg_r_, cg_z_, cg_p_, cg_q_;  ///< PCG work vectors (6N each)
+  std::vector<double> block_inverse_;              ///< kCgJacobi: 36 per particle
+
+  template <class Preconditioner>
+  Expected<PcgReport> conjugate_gradients(std::span<const double> b, std::span<double> x,
+                                          double tolerance, int max_iterations,
+                                          Preconditioner&& precondition);
 
   struct Backend;
   std::unique_ptr<Backend> backend_;

@@ -162,7 +162,8 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
 // Construction and state
 // ------------------------------------------------------------------------------------------
 Simulation::Simulation(const SimulationParams& params)
-    : params_(params), resistance_(params.solver, params.ordering) {}
+    : params_(params),
+      resistance_(params.solver, effective_ordering(params.ordering, params.n_particles)) {}
 
 Expected<Simulation> Simulation::create(const SimulationParams& params, SimulationState state) {
   SHEARREV_RETURN_IF_ERROR(params.validate());
@@ -414,7 +415,7 @@ void Simulation::dispatch_assemble(std::span<const Vec3> x, double shear_rate, d
 
 Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                                     std::span<double> vel, std::vector<double>* rhs_parts,
-                                    bool reuse_factor) {
+                                    bool reuse_factor, std::span<const double> guess) {
   auto t0 = Clock::now();
   box_.set_strain(strain);
   resistance_.clear_values();
@@ -433,7 +434,28 @@ Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, doub
   }
   dispatch_assemble(x, shear_rate, vel.data(), parts);
   diag_.seconds_assembly += seconds_since(t0);
-  if (reuse_factor && resistance_.has_factor()) {
+  if (params_.corrector == CorrectorSolve::kCgJacobi && rhs_parts == nullptr) {
+    // Block-Jacobi CG, warm-started from the previous solve (no factor).
+    t0 = Clock::now();
+    rhs_copy_.assign(vel.begin(), vel.end());
+    if (guess.size() == vel.size()) {
+      std::copy(guess.begin(), guess.end(), vel.begin());
+    } else {
+      std::fill(vel.begin(), vel.end(), 0.0);
+    }
+    auto rep = resistance_.solve_cg_block_jacobi(rhs_copy_, vel, params_.corrector_tolerance,
+                                                 params_.jacobi_max_iterations);
+    diag_.seconds_solve += seconds_since(t0);
+    if (!rep) {
+      return rep.error().with_context(
+          fmt::format("step {} (strain {:.6g}, time {:.6g})", steps_, strain, time_));
+    }
+    ++diag_.pcg_solves;
+    diag_.pcg_iterations += static_cast<std::uint64_t>(rep->iterations);
+    if (rep->converged) return check_finite(vel, strain);
+    ++diag_.pcg_fallbacks;
+    std::copy(rhs_copy_.begin(), rhs_copy_.end(), vel.begin());
+  } else if (reuse_factor && resistance_.has_factor()) {
     // PCG on the new matrix, preconditioned by the previous factor (same pattern).
     t0 = Clock::now();
     rhs_copy_.assign(vel.begin(), vel.end());
@@ -573,8 +595,9 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   const bool reuse_predictor = params_.corrector == CorrectorSolve::kPcgReuse &&
                                sample == nullptr &&
                                last_pcg_iterations_ <= params_.refactor_iterations;
-  SHEARREV_RETURN_IF_ERROR(solve_velocities(
-      pos_, strain0, shear_rate, v0_, sample != nullptr ? &rhs_parts_ : nullptr, reuse_predictor));
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, strain0, shear_rate, v0_,
+                                            sample != nullptr ? &rhs_parts_ : nullptr,
+                                            reuse_predictor, v1_));
   if (sample != nullptr) {
     const auto t0 = Clock::now();
     *sample = compute_stress(shear_rate, v0_, rhs_parts_);
@@ -619,7 +642,7 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   diag_.seconds_forces += seconds_since(t0);
   // Corrector.
   SHEARREV_RETURN_IF_ERROR(solve_velocities(pos1_, strain1, shear_rate, v1_, nullptr,
-                                            params_.corrector != CorrectorSolve::kFactorize));
+                                            params_.corrector != CorrectorSolve::kFactorize, v0_));
   for (int i = 0; i < n_; ++i) {
     const Vec3 u0 = translational(v0_, i);
     const Vec3 u1 = translational(v1_, i);
@@ -697,6 +720,7 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
   int contacts = 0;
   int frictional = 0;
   double overlap_sum = 0.0;
+  double dashpot_xz = 0.0;
   for (std::size_t p = 0; p < pairs_.size(); ++p) {
     const int i = pairs_.first[p];
     const int j = pairs_.second[p];
@@ -730,6 +754,7 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
       s.dissipation += force_from(vel, true, fi, fj);
       const SymTensor total = virial(r, {fi[0], fi[1], fi[2]}, inv_v);
       (touching ? s.by_type.contact : s.by_type.hydrodynamic) += total;
+      if (touching) dashpot_xz += total.xz;
       force_from(v_e, true, fi, fj);
       s.by_source.hydrodynamic += virial(r, {fi[0], fi[1], fi[2]}, inv_v);
       force_from(v_c, false, fi, fj);
@@ -791,6 +816,7 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
   s.eta_hydro = s.by_type.hydrodynamic.xz * to_eta;
   s.eta_contact = s.by_type.contact.xz * to_eta;
   s.eta_repulsion = s.by_type.repulsion.xz * to_eta;
+  s.eta_contact_dashpot = dashpot_xz * to_eta;
   s.eta_hydro_source = s.by_source.hydrodynamic.xz * to_eta;
   s.eta_contact_source = s.by_source.contact.xz * to_eta;
   s.eta_repulsion_source = s.by_source.repulsion.xz * to_eta;

@@ -14,8 +14,13 @@
 /// with the predictor velocities and never corrected (physics.md §8.5).
 ///
 /// Stress (at output times only, `measure`): every pair force F_i on i contributes the virial
-/// (1/V) r (x) F_i (r = x_j - x_i), which at leading order equals the Jeffrey–Onishi stresslet
-/// sum of the pair; the one-body drag has no stresslet (physics.md §6.3); the solvent adds
+/// (1/V) r (x) F_i (r = x_j - x_i). For the lubrication blocks this IS physics.md's explicit
+/// stresslet sum R_SU (U - U_inf) + R_SE : E_inf (Jeffrey's XG, YG, YH, XM, YM with LF_DEM's
+/// prefactors) up to the lever arm |r|/(a_i + a_j) = 1 + h/(a_i + a_j) (squared for the E_inf
+/// part): tests/sim/stresslet_test.cpp builds the explicit stresslets from the physics.md table
+/// and finds agreement to round-off for every family and size pair. The virial is kept because
+/// it is the power conjugate of the forces integrated (the per-step power balance then holds to
+/// round-off). The one-body drag has no stresslet (physics.md §6.3); the solvent adds
 /// 2 eta0 E_inf. Two groupings (physics.md §6.7): by force type (hydrodynamic = lubrication of
 /// non-touching pairs + solvent; contact = springs + dashpots of touching pairs; repulsion) and
 /// by source (the resistive response to contact and repulsive forces, found by solving with
@@ -101,6 +106,11 @@ struct StressSample {
   double eta_r = 0.0;
   double eta_hydro = 0.0, eta_contact = 0.0, eta_repulsion = 0.0;  ///< by force type
   double eta_hydro_source = 0.0, eta_contact_source = 0.0, eta_repulsion_source = 0.0;
+  /// The part of eta_contact (by type) carried by the dashpots of touching pairs, i.e. their
+  /// lubrication resistance at h = 0 (the rest is the springs). Counting it as hydrodynamic
+  /// instead (LF_DEM keeps the lubrication of touching pairs in its lubrication stress) gives
+  /// the grouping eta_hydro + eta_contact_dashpot vs eta_contact - eta_contact_dashpot.
+  double eta_contact_dashpot = 0.0;
   double stress_reduced = 0.0;     ///< sigma_xz a^2/F (signed)
   double n1 = 0.0;                 ///< sigma_xx - sigma_zz [F/a^2]
   double n2 = 0.0;                 ///< sigma_zz - sigma_yy [F/a^2]
@@ -175,9 +185,10 @@ class Simulation {
   /// Assembles R and the right-hand side at positions `x` and box strain `strain`, factorises,
   /// and solves for V' (into vel). When parts != nullptr, also stores the RHS split (E, contact,
   /// repulsion) for by-source stresses.
+  /// `guess`: kCgJacobi's warm start (empty or wrong size: zero).
   Status solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                           std::span<double> vel, std::vector<double>* rhs_parts,
-                          bool reuse_factor = false);
+                          bool reuse_factor = false, std::span<const double> guess = {});
   [[nodiscard]] Status check_finite(std::span<const double> vel, double strain) const;
   template <class Friction, bool kRepulsion>
   void assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,

@@ -6,8 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numeric>
+#include <vector>
 
 #include "sim/protocol.hpp"
+#include "sim/simulation.hpp"
 
 namespace shearrev::sim {
 namespace {
@@ -83,7 +86,7 @@ TEST(SlowPhysics, StaysFiniteWithBoundedOverlapsAcrossPhiAndRates) {
   }
 }
 
-TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsError) {
+TEST(SlowPhysics, HalvingTheStepLimitKeepsIndependentSteadyRunsWithinThreeCombinedErrors) {
   SKIP_UNLESS_OPTIMISED();
   SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
   const SteadyStateResult coarse = steady(p, 1.0, 2.0, 0.5);
@@ -102,6 +105,91 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsError) {
   // eta_r by 0.2 of its standard error).
   EXPECT_LT(std::abs(coarse.eta_r - fine.eta_r), 3.0 * err + 1e-9)
       << coarse.eta_r << " vs " << fine.eta_r;
+}
+
+/// Mean eta_r over `strain` of shear continuing `sim`, sampled every `interval` (the stress at
+/// the start of the step that begins at each output strain).
+double window_mean_eta(Simulation& sim, double rate, double strain, double interval) {
+  const double start = sim.box().strain();
+  double sum = 0.0;
+  int count = 0;
+  double next_out = 0.0;
+  while (true) {
+    const double done = std::abs(sim.box().strain() - start);
+    if (done >= strain - 1e-12) break;
+    const bool out = done >= next_out - 1e-12;
+    if (out) next_out += interval;
+    StressSample s;
+    const Status st = sim.step(rate, std::min(next_out, strain) - done, out ? &s : nullptr);
+    EXPECT_TRUE(st.is_ok()) << st.error().message;
+    if (!st.is_ok()) return std::nan("");
+    if (out) {
+      sum += s.eta_r;
+      ++count;
+    }
+  }
+  return sum / count;
+}
+
+double mean_of(const std::vector<double>& v) {
+  return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
+}
+double stderr_of(const std::vector<double>& v) {
+  const double m = mean_of(v);
+  double ss = 0.0;
+  for (double x : v) ss += (x - m) * (x - m);
+  return std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
+}
+
+TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandardError) {
+  SKIP_UNLESS_OPTIMISED();
+  // Paired (correlated) comparison, so the time-step bias is measured, not the chaos: one
+  // steady trajectory at disp_max 2e-3 is cut into K consecutive windows (its block averages
+  // give steady eta_r and its standard error); from the state at the start of every window a
+  // second run with disp_max 1e-3 shears the same window. The mean of the K paired differences
+  // estimates how much halving the step limit changes eta_r, with its own standard error.
+  // Required: the change plus two of its standard errors (a one-sided 97.7 % bound) is below
+  // the standard error of steady eta_r — the "less than its standard error", with the
+  // statistics of the estimate accounted for.
+  SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
+  auto packing = make_random_packing(p);
+  ASSERT_TRUE(packing.has_value());
+  auto created = Simulation::create(p, std::move(packing.value()));
+  ASSERT_TRUE(created.has_value()) << created.error().message;
+  Simulation coarse = std::move(created.value());
+  constexpr double kRate = 1.0;
+  constexpr double kWindow = 0.4;
+  constexpr double kInterval = 0.02;
+  constexpr int kWindows = 8;
+  window_mean_eta(coarse, kRate, 0.5, 1.0);  // pre-shear to steady state
+  SimulationParams fine_params = p;
+  fine_params.max_displacement = 0.5 * p.max_displacement;
+  std::vector<double> blocks;
+  std::vector<double> differences;
+  for (int k = 0; k < kWindows; ++k) {
+    auto fine = Simulation::create(fine_params, coarse.state());
+    ASSERT_TRUE(fine.has_value()) << fine.error().message;
+    const double eta_fine = window_mean_eta(fine.value(), kRate, kWindow, kInterval);
+    const double eta_coarse = window_mean_eta(coarse, kRate, kWindow, kInterval);
+    blocks.push_back(eta_coarse);
+    differences.push_back(eta_fine - eta_coarse);
+  }
+  const double eta = mean_of(blocks);
+  const double eta_stderr = stderr_of(blocks);
+  const double change = mean_of(differences);
+  const double change_stderr = stderr_of(differences);
+  RecordProperty("eta_r", std::to_string(eta));
+  RecordProperty("eta_r_stderr", std::to_string(eta_stderr));
+  RecordProperty("change", std::to_string(change));
+  RecordProperty("change_stderr", std::to_string(change_stderr));
+  // Measured once (N = 60, gammadot = 1, 8 windows of 0.4 strain after 0.5):
+  // eta_r = 124.76 +- 13.85 (block stderr); halving changes it by +0.026 +- 0.0074 (0.02 %, i.e.
+  // 0.002 of its standard error). The windows are long enough for the structure to evolve,
+  // short enough that the paired runs stay correlated; the independent-run test above is the
+  // complementary check over the long-time statistics.
+  EXPECT_LT(std::abs(change) + 2.0 * change_stderr, eta_stderr)
+      << "eta_r " << eta << " +- " << eta_stderr << ", change " << change << " +- "
+      << change_stderr;
 }
 
 TEST(SlowPhysics, ReversalDropsTheContactStressAndKeepsTheHydrodynamicPart) {

@@ -9,7 +9,9 @@
 #include <cmath>
 #include <random>
 
+#include "sim/protocol.hpp"
 #include "sim/resistance_system.hpp"
+#include "sim/units.hpp"
 
 namespace shearrev::sim {
 namespace {
@@ -215,6 +217,59 @@ TEST(Simulation, StressGroupingsAddUpToTheSameTotal) {
   EXPECT_GT(s->eta_r, 1.0);
 }
 
+TEST(Simulation, ContactDashpotPartIsTheContactStressLessTheSpringsCountedPairByPair) {
+  // Frictionless, so a touching pair's contact stress is its normal spring plus its dashpot
+  // (the lubrication block at h = 0). The springs are recounted here over all pairs (O(N^2)).
+  auto p = small_params(80, 0.54, FrictionModel::kNone);
+  Simulation sim = make_sim(p);
+  constexpr double kRate = 2.0;
+  shear(sim, kRate, 60);
+  auto s = sim.measure(kRate);
+  ASSERT_TRUE(s.has_value());
+  const double kn = sim.normal_stiffness(kRate);
+  const auto x = sim.positions();
+  const auto a = sim.radii();
+  double springs_xz = 0.0;
+  int touching = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    for (std::size_t j = i + 1; j < x.size(); ++j) {
+      const PairGeometry g = make_pair_geometry(sim.box().separation(x[i], x[j]), a[i], a[j]);
+      if (g.gap >= 0.0) continue;
+      ++touching;
+      const Vec3 f = (-kn * g.abar * (-g.gap)) * g.n;  // on i, pushing it away from j
+      springs_xz += 0.5 * (g.r.x * f.z + g.r.z * f.x) / sim.box().volume();
+    }
+  }
+  ASSERT_GT(touching, 0);
+  const double springs = springs_xz * kSixPi / kRate;
+  EXPECT_NEAR(s->eta_contact - s->eta_contact_dashpot, springs, 1e-9 * std::abs(s->eta_contact));
+  EXPECT_NE(s->eta_contact_dashpot, 0.0);
+}
+
+TEST(Protocol, AllLubricationGroupingMovesTheContactDashpotsIntoTheHydrodynamicPart) {
+  SimulationParams p = small_params(40, 0.52, FrictionModel::kCriticalLoad);
+  ProtocolParams q;
+  q.protocol = Protocol::kReversal;
+  q.shear_rate = 1.0;
+  q.strain = 0.3;
+  q.reversals = 1;
+  q.equilibration_strain = 0.1;
+  q.output_interval = 0.02;
+  auto r = run_protocol(p, q);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  ASSERT_TRUE(r->reversal.has_value());
+  const ReversalComponents& t = r->reversal->by_type;
+  const ReversalComponents& l = r->reversal->by_type_all_lubrication;
+  EXPECT_NEAR(l.hydro_after, t.hydro_after + t.contact_dashpot_after, 1e-9 * t.contact_before);
+  EXPECT_NEAR(l.contact_after, t.contact_after - t.contact_dashpot_after, 1e-9 * t.contact_before);
+  EXPECT_NEAR(l.hydro_before, t.hydro_before + t.contact_dashpot_before, 1e-9 * t.contact_before);
+  EXPECT_NEAR(l.contact_before, t.contact_before - t.contact_dashpot_before,
+              1e-9 * t.contact_before);
+  EXPECT_NEAR(l.hydro_before + l.contact_before, t.hydro_before + t.contact_before,
+              1e-9 * t.contact_before);
+  EXPECT_GT(t.contact_dashpot_before, 0.0);  // touching pairs before the reversal
+}
+
 TEST(Simulation, IsDeterministicForASeed) {
   auto p = small_params(80, 0.50, FrictionModel::kCriticalLoad);
   Simulation a = make_sim(p);
@@ -358,6 +413,93 @@ TEST(ResistanceSystem, PcgWithTheFactorOfANearbyMatrixConvergesToTheDirectSoluti
   }
 }
 
+TEST(ResistanceSystem, BlockJacobiCgSolvesASimulatedMatrixToTheDirectSolution) {
+  // The matrix of a sheared dense state (touching pairs: squeeze 1/delta = 1e3 against a drag
+  // of 1), solved from zero and from a nearby warm start.
+  auto p = small_params(80, 0.54, FrictionModel::kCriticalLoad);
+  p.corrector = CorrectorSolve::kFactorize;
+  Simulation sim = make_sim(p);
+  shear(sim, 1.0, 40);
+  auto v = sim.velocities(1.0);  // assembles and factorises the current matrix
+  ASSERT_TRUE(v.has_value());
+  // A copy of the simulation's matrix through the public interface: diagonal blocks and each
+  // listed pair's off-diagonal block, read from its dense form.
+  const ResistanceSystem& rs = sim.resistance();
+  const int dim = rs.dimension();
+  const int n = dim / 6;
+  const std::vector<double> dense = rs.to_dense();
+  auto block = [&](int bi, int bj) {
+    Block6 out{};
+    for (int r = 0; r < 6; ++r) {
+      for (int c = 0; c < 6; ++c) out[r * 6 + c] = dense[(6 * bi + r) * dim + 6 * bj + c];
+    }
+    return out;
+  };
+  const auto& pairs = sim.pairs();
+  ResistanceSystem copy(LinearSolver::kCholmodSupernodal);
+  copy.set_pattern(n, pairs.first, pairs.second);
+  copy.clear_values();
+  for (int i = 0; i < n; ++i) copy.add_diagonal(i, block(i, i));
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    PairResistance pr;
+    pr.r12 = block(pairs.first[k], pairs.second[k]);
+    copy.add_pair(k, pr);
+  }
+  ASSERT_EQ(copy.to_dense(), dense);
+  std::vector<double> b(static_cast<std::size_t>(dim));
+  rs.multiply(*v, b);
+  for (double perturbation : {-1.0, 0.01}) {
+    std::vector<double> x(static_cast<std::size_t>(dim), 0.0);
+    if (perturbation > 0.0) {
+      for (int k = 0; k < dim; ++k) x[k] = (*v)[k] * (1.0 + perturbation * std::sin(1.3 * k));
+    }
+    auto rep = copy.solve_cg_block_jacobi(b, x, 1e-10, 5000);
+    ASSERT_TRUE(rep.has_value()) << rep.error().message;
+    EXPECT_TRUE(rep->converged) << rep->relative_residual;
+    double err = 0.0, ref = 0.0;
+    for (int k = 0; k < dim; ++k) {
+      err = std::max(err, std::abs(x[k] - (*v)[k]));
+      ref = std::max(ref, std::abs((*v)[k]));
+    }
+    EXPECT_LT(err, 1e-5 * ref) << "warm start " << perturbation << ", " << rep->iterations
+                               << " iterations";
+    RecordProperty(perturbation > 0.0 ? "iterations_warm" : "iterations_cold", rep->iterations);
+  }
+}
+
+TEST(SimulationParams, AutoOrderingIsAmdBelowFiveHundredParticlesAndMetisFromThere) {
+  EXPECT_EQ(effective_ordering(FillOrdering::kAuto, 499), FillOrdering::kAmd);
+  EXPECT_EQ(effective_ordering(FillOrdering::kAuto, 500), FillOrdering::kMetis);
+  EXPECT_EQ(effective_ordering(FillOrdering::kNesdis, 100), FillOrdering::kNesdis);
+  EXPECT_EQ(parse_ordering("auto").value(), FillOrdering::kAuto);
+  EXPECT_EQ(to_string(FillOrdering::kAuto), "auto");
+  EXPECT_EQ(parse_corrector("cg_jacobi").value(), CorrectorSolve::kCgJacobi);
+  EXPECT_FALSE(parse_corrector("jacobi").has_value());
+  SimulationParams p;
+  p.jacobi_max_iterations = 0;
+  EXPECT_FALSE(p.validate().is_ok());
+}
+
+TEST(Simulation, CgJacobiConvergesWithoutFactorisingAcrossPhiAndRates) {
+  // The stability corners of issue 3 (phi 0.40-0.56, rates 1e-2 - 1e2), briefly: block-Jacobi
+  // CG must converge at every solve (a fallback would factorise) and keep the state finite.
+  for (double phi : {0.40, 0.56}) {
+    for (double rate : {1e-2, 1e2}) {
+      auto p = small_params(60, phi, FrictionModel::kCriticalLoad);
+      p.corrector = CorrectorSolve::kCgJacobi;
+      Simulation sim = make_sim(p);
+      shear(sim, rate, 120);
+      EXPECT_EQ(sim.diagnostics().pcg_fallbacks, 0u) << phi << " " << rate;
+      EXPECT_EQ(sim.diagnostics().factorizations, 0u) << phi << " " << rate;
+      const double per_solve = static_cast<double>(sim.diagnostics().pcg_iterations) /
+                               static_cast<double>(sim.diagnostics().pcg_solves);
+      RecordProperty("iterations_phi" + std::to_string(phi) + "_rate" + std::to_string(rate),
+                     std::to_string(per_solve));
+      for (const Vec3& x : sim.positions()) ASSERT_TRUE(std::isfinite(x.x + x.y + x.z));
+    }
+  }
+}
+
 TEST(Simulation, EveryCorrectorStrategyFollowsTheSameTrajectoryOverAFewSteps) {
   // kPcg/kPcgReuse solve to a 1e-6 relative residual instead of exactly: over 30 steps the
   // trajectories agree to far better than a step's displacement (2e-3 a).
@@ -365,7 +507,8 @@ TEST(Simulation, EveryCorrectorStrategyFollowsTheSameTrajectoryOverAFewSteps) {
   p.corrector = CorrectorSolve::kFactorize;
   Simulation ref = make_sim(p);
   shear(ref, 1.0, 30);
-  for (CorrectorSolve c : {CorrectorSolve::kPcg, CorrectorSolve::kPcgReuse}) {
+  for (CorrectorSolve c :
+       {CorrectorSolve::kPcg, CorrectorSolve::kPcgReuse, CorrectorSolve::kCgJacobi}) {
     p.corrector = c;
     Simulation sim = make_sim(p);
     shear(sim, 1.0, 30);
@@ -378,6 +521,10 @@ TEST(Simulation, EveryCorrectorStrategyFollowsTheSameTrajectoryOverAFewSteps) {
     EXPECT_GT(sim.diagnostics().pcg_solves, 0u);
     if (c == CorrectorSolve::kPcgReuse) {
       EXPECT_LT(sim.diagnostics().factorizations, ref.diagnostics().factorizations / 2);
+    }
+    if (c == CorrectorSolve::kCgJacobi) {
+      EXPECT_EQ(sim.diagnostics().factorizations, 0u);  // no stress sample, no fallback
+      EXPECT_EQ(sim.diagnostics().pcg_fallbacks, 0u);
     }
   }
 }
