@@ -727,7 +727,8 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
 
 // Fig. 3(c) of the seed across simulation directories: read-off against direct components.
 std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, json>>& sims) {
-  std::vector<double> rate, rH, rHe, rC, rCe, dH, dHe, dC, dCe;
+  std::vector<double> rate, rH, rHe, rC, rCe, dH, dHe, dC, dCe, lH, lHe, lC, lCe;
+  bool all_lubrication = true;  // every run has the all-lubrication grouping (newer summaries)
   for (const auto& [dir, summary] : sims) {
     const json& rev = obj(summary, "reversal");
     if (rev.empty()) continue;
@@ -742,6 +743,12 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
     dHe.push_back(num(d, "eta_hydro_after_stderr"));
     dC.push_back(num(d, "eta_contact_before"));
     dCe.push_back(num(d, "eta_contact_before_stderr"));
+    const json& l = obj(d, "by_type_all_lubrication");
+    all_lubrication = all_lubrication && !l.empty();
+    lH.push_back(num(l, "eta_hydro_after"));
+    lHe.push_back(num(l, "eta_hydro_after_stderr"));
+    lC.push_back(num(l, "eta_contact_before"));
+    lCe.push_back(num(l, "eta_contact_before_stderr"));
   }
   if (rate.empty()) return std::nullopt;
   Section sec;
@@ -766,8 +773,17 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
                                  SeriesStyle::kLinePoints, ErrorStyle::kBars, 3);
   dc.dashed = true;
   p.series.push_back(std::move(dc));
+  if (all_lubrication) {
+    p.series.push_back(series_with_errors("hydro after, all lubrication", rate, lH, lHe,
+                                          SeriesStyle::kLinePoints, ErrorStyle::kBars, 1));
+    p.series.push_back(series_with_errors("contact springs before", rate, lC, lCe,
+                                          SeriesStyle::kLinePoints, ErrorStyle::kBars, 4));
+  }
   f.spec.panels.push_back(std::move(p));
-  f.spec.caption = "points: read-off of the virtual DAQ file; dashed: direct split by force type";
+  f.spec.caption = all_lubrication ? "points: read-off; dashed: direct by force type; solid: "
+                                     "touching-pair lubrication as hydrodynamic"
+                                   : "points: read-off of the virtual DAQ file; dashed: direct "
+                                     "split by force type";
   f.caption =
       "The seed's Fig. 3(c): η_{H} and η_{C} read off each simulation's virtual DAQ trace "
       "against the hydrodynamic and contact stresses the simulator splits directly.";

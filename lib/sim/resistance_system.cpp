@@ -36,6 +36,16 @@ namespace shearrev::sim {
 //   (kMetisFromParticles). Cost per step then grows as N^1.6 (L's fill as N^1.5): a direct
 //   factor of a 3-D contact network cannot be linear in N (nested dissection's fill is at best
 //   N^(4/3)); bench_sim_study iterative measures the O(N)-per-iteration alternatives.
+//   On the real matrix (N = 250 / 500 / 1000 / 2000, from zero, to 1e-6): Eigen's CG with
+//   IncompleteCholesky needs 59 / 67 / 67 / 75 iterations but its setup costs 26-190 ms;
+//   diagonal (Jacobi) CG 161 / 173 / 180 / 196 iterations, 12 / 25 / 55 / 110 ms. The
+//   iteration count barely grows with N, so a block-Jacobi CG warm-started from the previous
+//   solve (CorrectorSolve::kCgJacobi, 41-44 iterations per solve) is linear in N per step:
+//   bench_sim_study scaling corrector=cg_jacobi (same conditions as the table above):
+//   11.0 / 20.3 / 46.0 / 119.8 ms/step against pcg_reuse's 5.6-6.1 / 14.3 / 55.1 / 166
+//   (METIS); per CG iteration and particle 0.48 / 0.47 / 0.51 / 0.63 us (the growth is the
+//   matrix leaving the cache). pcg_reuse stays the default: faster below ~1000 particles,
+//   where production runs are (N = 500), and exact to restart.
 //   Eigen's simplicial factorisations are column by column and 3-10x slower.
 //   Skin: 0.4 -> 0.2 -> 0.03 cuts the factor flops 126 -> 91 -> 87 Mflop but rebuilds (and
 //   re-analyses) more often; measured in steady state at N = 500 (below), 0.25 is 25 % faster
