@@ -441,6 +441,8 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
                            {"restart", c.restart},
                            {"seed", c.params.seed},
                            {"options", c.effective},
+                           {"ordering_used", sim::to_string(sim::effective_ordering(
+                                                 c.params.ordering, c.params.n_particles))},
                            {"units",
                             "lib/sim/units.hpp: length a, force F_CL, rate "
                             "F_CL/(6 pi eta0 a^2)"}};

@@ -131,7 +131,7 @@ struct SimulationDiagnostics {
   std::uint64_t steps = 0;
   std::uint64_t list_rebuilds = 0;
   std::uint64_t factorizations = 0;
-  std::uint64_t pcg_solves = 0;      ///< corrector solves done by PCG (CorrectorSolve::kPcg)
+  std::uint64_t pcg_solves = 0;      ///< solves done by (P)CG (kPcg, kPcgReuse, kCgJacobi)
   std::uint64_t pcg_iterations = 0;  ///< their total CG iterations
   std::uint64_t pcg_fallbacks = 0;   ///< PCG solves that did not converge and refactorised
   double max_overlap = 0.0;          ///< largest overlap/abar seen at any step end
