@@ -4,7 +4,7 @@
 // the machine is shared.
 //
 //   bench_sim_study breakdown [key=value ...]   one configuration, phases per step
-//   bench_sim_study scaling   [key=value ...]   N = 250, 500, 1000, 2000 (n_list=...)
+//   bench_sim_study scaling   [key=value ...]   N = 250, 500, 1000, 2000 (n=...), fitted exponent
 //   bench_sim_study error     [key=value ...]   steady eta_r vs disp_max and N
 //   bench_sim_study iterative [key=value ...]   Eigen CG with incomplete-Cholesky / diagonal
 //                                               preconditioners on the real resistance matrix
@@ -12,9 +12,10 @@
 //                                               converged reference, by paired windows
 //
 // keys: n, phi, rate, eq (pre-shear strain), strain (measured strain), disp, solver
-// (cholmod|cholmod_simplicial|eigen_llt|eigen_ldlt), ordering (amd|metis|nesdis), corrector
-// (factorize|pcg), skin, seed, friction (clm|coulomb|none), n_list (comma separated), disp_list;
-// paired: ref (reference disp_max), windows, window (strain), interval (output strain).
+// (cholmod|cholmod_simplicial|eigen_llt|eigen_ldlt), ordering (auto|amd|metis|nesdis), corrector
+// (factorize|pcg|pcg_reuse|cg_jacobi), skin, seed, friction (clm|coulomb|none), n and rate
+// (comma-separated lists), disp_list; paired: ref (reference disp_max), windows, window (strain),
+// interval (output strain).
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
@@ -177,6 +178,11 @@ void print_breakdown(const SimulationParams& p, double rate, const Breakdown& b)
   std::fflush(stdout);
 }
 
+/// True when the timed runs keep a Cholesky factor between outputs (its fill is reported).
+bool is_cholmod_factor_used(const SimulationParams& p) {
+  return p.corrector != CorrectorSolve::kCgJacobi;
+}
+
 int breakdown(const Options& o) {
   const SimulationParams p = make_params(o);
   fmt::print(
@@ -186,10 +192,33 @@ int breakdown(const Options& o) {
       to_string(p.corrector), p.verlet_skin, num(o, "eq", 0.5), num(o, "strain", 0.1));
   print_breakdown_header();
   for (double rate : list(o, "rate", {0.1})) {
+    std::vector<double> log_n, log_ms, log_lnz;
     for (double n : list(o, "n", {500})) {
       SimulationParams q = p;
       q.n_particles = static_cast<int>(n);
-      print_breakdown(q, rate, run_breakdown(q, rate, num(o, "eq", 0.5), num(o, "strain", 0.1)));
+      const Breakdown b = run_breakdown(q, rate, num(o, "eq", 0.5), num(o, "strain", 0.1));
+      print_breakdown(q, rate, b);
+      log_n.push_back(std::log(n));
+      log_ms.push_back(std::log(b.cpu / b.steps));
+      log_lnz.push_back(std::log(std::max(b.lnz, 1.0)));
+    }
+    if (log_n.size() >= 2) {
+      // Least-squares slope of log(cost) against log(N): the scaling exponent.
+      auto slope = [&](const std::vector<double>& y) {
+        double mx = 0, my = 0;
+        for (std::size_t k = 0; k < y.size(); ++k) mx += log_n[k], my += y[k];
+        mx /= static_cast<double>(y.size());
+        my /= static_cast<double>(y.size());
+        double sxy = 0, sxx = 0;
+        for (std::size_t k = 0; k < y.size(); ++k) {
+          sxy += (log_n[k] - mx) * (y[k] - my);
+          sxx += (log_n[k] - mx) * (log_n[k] - mx);
+        }
+        return sxy / sxx;
+      };
+      fmt::print("# rate {}: CPU per step grows as N^{:.2f}", rate, slope(log_ms));
+      if (is_cholmod_factor_used(p)) fmt::print(", nnz(L) as N^{:.2f}", slope(log_lnz));
+      fmt::print("\n");
     }
   }
   return 0;
@@ -442,6 +471,7 @@ int main(int argc, char** argv) {
   }
   const std::string mode = argv[1];
   try {
+    if (mode == "scaling" && o.count("n") == 0) o["n"] = "250,500,1000,2000";
     if (mode == "breakdown" || mode == "scaling") return breakdown(o);
     if (mode == "error") return error_curve(o);
     if (mode == "paired") return paired_curve(o);
