@@ -90,6 +90,13 @@ shearrev_module(flow shearrev::core shearrev::signal shearrev::calibration Eigen
 # Ceres is seen only by lib/fit (its CHECKs abort, so inputs are validated before it runs).
 shearrev_module(fit shearrev::core shearrev::signal shearrev::flow Ceres::ceres Eigen3::Eigen)
 shearrev_module(sim shearrev::core Eigen3::Eigen shearrev_cholmod Threads::Threads)
+# OpenMP (GCC's libgomp, part of the compiler): the loops of the cg_jacobi solve when a run asks
+# for threads > 1. Optional: without it (e.g. clang without libomp) those loops run serially.
+find_package(OpenMP COMPONENTS CXX)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(shearrev_sim PRIVATE OpenMP::OpenMP_CXX)
+  target_compile_definitions(shearrev_sim PRIVATE SHEARREV_HAVE_OPENMP=1)
+endif()
 # lib/report draws and assembles; it computes nothing (PLplot is seen only here).
 shearrev_module(report shearrev::core shearrev::io PkgConfig::PLPLOT nlohmann_json::nlohmann_json fmt::fmt)
 

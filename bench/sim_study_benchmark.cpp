@@ -14,14 +14,15 @@
 // keys: n, phi, rate, eq (pre-shear strain), strain (measured strain), disp, solver
 // (cholmod|cholmod_simplicial|eigen_llt|eigen_ldlt), ordering (auto|amd|metis|nesdis), corrector
 // (factorize|pcg|pcg_reuse|cg_jacobi), skin, seed, friction (clm|coulomb|none), n and rate
-// (comma-separated lists), disp_list; paired: ref (reference disp_max), windows, window (strain),
-// interval (output strain).
+// (comma-separated lists), disp_list, threads; paired: ref (reference disp_max), windows, window
+// (strain), interval (output strain).
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCore>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -79,6 +80,7 @@ SimulationParams make_params(const Options& o) {
   p.solver = parse_linear_solver(str(o, "solver", std::string(to_string(p.solver)))).value();
   p.ordering = parse_ordering(str(o, "ordering", std::string(to_string(p.ordering)))).value();
   p.corrector = parse_corrector(str(o, "corrector", std::string(to_string(p.corrector)))).value();
+  p.threads = static_cast<int>(num(o, "threads", 1));
   return p;
 }
 
@@ -90,7 +92,7 @@ std::uint64_t d_pcg(const Simulation& sim, const SimulationDiagnostics& d0, int 
 }
 
 struct Breakdown {
-  double steps = 0, strain = 0, cpu = 0;
+  double steps = 0, strain = 0, cpu = 0, wall = 0;
   SimulationDiagnostics d;
   std::size_t nnz = 0, pairs = 0;
   double lnz = 0, flops = 0, analysis = 0;
@@ -129,7 +131,9 @@ Breakdown run_breakdown(const SimulationParams& p, double rate, double eq, doubl
   const SimulationDiagnostics d0 = sim.diagnostics();
   const double a0 = sim.resistance().analysis_seconds();
   const double c0 = cpu_now();
+  const auto w0 = std::chrono::steady_clock::now();
   shear(strain, true);
+  b.wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
   b.analysis = sim.resistance().analysis_seconds() - a0;
   b.lnz = sim.resistance().factor_nonzeros();
   b.flops = sim.resistance().factor_flops();
@@ -157,10 +161,10 @@ Breakdown run_breakdown(const SimulationParams& p, double rate, double eq, doubl
 void print_breakdown_header() {
   fmt::print(
       "{:>5} {:>6} {:>7} {:>8} {:>8} {:>9} {:>9} | ms/step: {:>6} {:>6} {:>6} {:>6} {:>6} {:>6} "
-      "{:>6} | {:>7} {:>8} {:>5} {:>7} {:>8} {:>8} {:>6} {:>5}\n",
+      "{:>6} | {:>7} {:>8} {:>5} {:>7} {:>8} {:>8} {:>6} {:>5} {:>8}\n",
       "N", "rate", "disp", "steps", "st/str", "cpu_s", "cpu_s/str", "total", "neigh", "assem",
       "factor", "solve", "forces", "stress", "rebuild", "nnz", "facts", "analys", "L_nnz", "Mflop",
-      "pcg_it", "fallb");
+      "pcg_it", "fallb", "wall_ms");
 }
 void print_breakdown(const SimulationParams& p, double rate, const Breakdown& b) {
   const double ms = 1e3 / b.steps;
@@ -168,13 +172,13 @@ void print_breakdown(const SimulationParams& p, double rate, const Breakdown& b)
   fmt::print(
       "{:>5} {:>6.3g} {:>7.2g} {:>8.0f} {:>8.0f} {:>9.2f} {:>9.1f} |          {:>6.2f} {:>6.2f} "
       "{:>6.2f} {:>6.2f} {:>6.2f} {:>6.2f} {:>6.2f} | {:>7} {:>8} {:>5.2f} {:>7.2f} {:>8.0f} "
-      "{:>8.1f} {:>6.2f} {:>5}\n",
+      "{:>8.1f} {:>6.2f} {:>5} {:>8.2f}\n",
       p.n_particles, rate, p.max_displacement, b.steps, b.steps / b.strain, b.cpu, b.cpu / b.strain,
       b.cpu * ms, d.seconds_neighbors * ms, d.seconds_assembly * ms, d.seconds_factorize * ms,
       d.seconds_solve * ms, d.seconds_forces * ms, d.seconds_stress * ms, d.list_rebuilds, b.nnz,
       static_cast<double>(d.factorizations) / b.steps, b.analysis * ms, b.lnz, b.flops * 1e-6,
       d.pcg_solves > 0 ? static_cast<double>(d.pcg_iterations) / d.pcg_solves : 0.0,
-      d.pcg_fallbacks);
+      d.pcg_fallbacks, b.wall * ms);
   std::fflush(stdout);
 }
 

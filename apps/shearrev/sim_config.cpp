@@ -201,6 +201,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   SHEARREV_RETURN_IF_ERROR(r.get("corrector_max_iterations", p.corrector_max_iterations));
   SHEARREV_RETURN_IF_ERROR(r.get("refactor_iterations", p.refactor_iterations));
   SHEARREV_RETURN_IF_ERROR(r.get("jacobi_max_iterations", p.jacobi_max_iterations));
+  SHEARREV_RETURN_IF_ERROR(r.get("threads", p.threads));
   SHEARREV_RETURN_IF_ERROR(r.get("overlap_warning", p.overlap_warning));
   SHEARREV_RETURN_IF_ERROR(r.get("protocol", protocol));
   SHEARREV_RETURN_IF_ERROR(r.get("shear_rate", q.shear_rate));
@@ -300,6 +301,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
                  {"corrector_max_iterations", p.corrector_max_iterations},
                  {"refactor_iterations", p.refactor_iterations},
                  {"jacobi_max_iterations", p.jacobi_max_iterations},
+                 {"threads", p.threads},
                  {"overlap_warning", p.overlap_warning},
                  {"protocol", sim::to_string(q.protocol)},
                  {"shear_rate", q.shear_rate},

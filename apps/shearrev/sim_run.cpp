@@ -404,7 +404,7 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
     }
     summary["reversal"] = rev;
   }
-  const int threads = 1;
+  const int threads = c.params.threads;
   summary["run"] = {{"wall_s", r.wall_seconds},
                     {"cpu_s", r.cpu_seconds},
                     {"steps", r.diagnostics.steps},

@@ -146,6 +146,9 @@ Status SimulationParams::validate() const {
                       "corrector_max_iterations = {} is outside [1, 1000]",
                       corrector_max_iterations);
   }
+  if (threads < 1 || threads > 256) {
+    return make_error(ErrorCode::kInvalidArgument, "threads = {} is outside [1, 256]", threads);
+  }
   if (jacobi_max_iterations < 1 || jacobi_max_iterations > 100000) {
     return make_error(ErrorCode::kInvalidArgument,
                       "jacobi_max_iterations = {} is outside [1, 100000]", jacobi_max_iterations);

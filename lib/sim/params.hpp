@@ -105,7 +105,12 @@ struct SimulationParams {
   int corrector_max_iterations = 30;    ///< PCG: iterations before refactorising, in [1, 1000]
   int refactor_iterations = 8;  ///< kPcgReuse: refactorise after a PCG of more iterations, >= 1
   int jacobi_max_iterations = 2000;  ///< kCgJacobi: CG iterations before factorising, [1, 1e5]
-  double overlap_warning = 0.05;     ///< warn when max overlap/abar exceeds this, in (0, 1)
+  /// Threads for the CG loops (symmetric product, block-Jacobi, dot products; all of kCgJacobi's
+  /// solve, the products of kPcg/kPcgReuse — their triangular solves stay serial), by OpenMP
+  /// when the build has it (else serial), in [1, 256]. Results then depend on the thread count
+  /// at round-off level (reduction order), not on the machine's load.
+  int threads = 1;
+  double overlap_warning = 0.05;  ///< warn when max overlap/abar exceeds this, in (0, 1)
 
   [[nodiscard]] Status validate() const;
   /// Radius of the large species [a].

@@ -11,6 +11,9 @@
 #include <ctime>
 
 #include "core/check.hpp"
+#ifdef SHEARREV_HAVE_OPENMP
+#include <omp.h>
+#endif
 
 namespace shearrev::sim {
 
@@ -45,7 +48,10 @@ namespace shearrev::sim {
 //   11.0 / 20.3 / 46.0 / 119.8 ms/step against pcg_reuse's 5.6-6.1 / 14.3 / 55.1 / 166
 //   (METIS); per CG iteration and particle 0.48 / 0.47 / 0.51 / 0.63 us (the growth is the
 //   matrix leaving the cache). pcg_reuse stays the default: faster below ~1000 particles,
-//   where production runs are (N = 500), and exact to restart.
+//   where production runs are (N = 500), and exact to restart. With `threads = 2` (OpenMP) the
+//   CG loops of cg_jacobi run 1.11x faster in wall time at N = 1000 (42.7 -> 38.6 ms/step) and
+//   1.38x at N = 2000 (119.6 -> 86.9): the product is memory-bound and each CG iteration has
+//   five fork/joins; the assembly stays serial.
 //   Eigen's simplicial factorisations are column by column and 3-10x slower.
 //   Skin: 0.4 -> 0.2 -> 0.03 cuts the factor flops 126 -> 91 -> 87 Mflop but rebuilds (and
 //   re-analyses) more often; measured in steady state at N = 500 (below), 0.25 is 25 % faster
@@ -344,9 +350,14 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::conjugate_gradients(
   cg_z_.resize(dim);
   cg_p_.resize(dim);
   cg_q_.resize(dim);
-  auto dotp = [dim](const std::vector<double>& u, const std::vector<double>& v) {
+  const int threads = threads_;
+  auto dotp = [dim, threads](const std::vector<double>& u, const std::vector<double>& v) {
     double s = 0.0;
+#ifdef SHEARREV_HAVE_OPENMP
+#pragma omp parallel for schedule(static) reduction(+ : s) num_threads(threads) if (threads > 1)
+#endif
     for (std::size_t k = 0; k < dim; ++k) s += u[k] * v[k];
+    (void)threads;
     return s;
   };
   double bb = 0.0;
@@ -378,6 +389,9 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::conjugate_gradients(
     const double pq = dotp(cg_p_, cg_q_);
     if (!(pq > 0.0) || !std::isfinite(pq)) break;  // not SPD or breakdown: refactorise
     const double alpha = rz / pq;
+#ifdef SHEARREV_HAVE_OPENMP
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+#endif
     for (std::size_t k = 0; k < dim; ++k) {
       x[k] += alpha * cg_p_[k];
       cg_r_[k] -= alpha * cg_q_[k];
@@ -393,6 +407,9 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::conjugate_gradients(
     const double rz_new = dotp(cg_r_, cg_z_);
     const double beta = rz_new / rz;
     rz = rz_new;
+#ifdef SHEARREV_HAVE_OPENMP
+#pragma omp parallel for schedule(static) num_threads(threads) if (threads > 1)
+#endif
     for (std::size_t k = 0; k < dim; ++k) cg_p_[k] = cg_z_[k] + beta * cg_p_[k];
   }
   return rep;
@@ -430,8 +447,11 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_cg_block_jacobi(
     std::copy(inv.data(), inv.data() + 36, block_inverse_.begin() + 36 * p);
   }
   return conjugate_gradients(b, x, tolerance, max_iterations, [this](std::vector<double>& z) {
-    double r[6];
+#ifdef SHEARREV_HAVE_OPENMP
+#pragma omp parallel for schedule(static) num_threads(threads_) if (threads_ > 1)
+#endif
     for (int p = 0; p < n_; ++p) {
+      double r[6];
       double* zp = z.data() + 6 * static_cast<std::size_t>(p);
       std::copy(zp, zp + 6, r);
       const double* inv = block_inverse_.data() + 36 * static_cast<std::size_t>(p);
@@ -446,15 +466,44 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::solve_cg_block_jacobi(
 }
 
 void ResistanceSystem::multiply(std::span<const double> x, std::span<double> y) const {
-  std::fill(y.begin(), y.end(), 0.0);
   const int dim = dimension();
-  for (int c = 0; c < dim; ++c) {
-    for (int k = col_ptr_[c]; k < col_ptr_[c + 1]; ++k) {
-      const int r = row_index_[k];
-      y[r] += values_[k] * x[c];
-      if (r != c) y[c] += values_[k] * x[r];
+  // Upper-triangle storage: column c adds R_rc x_c to y_r (a scatter) and R_rc x_r to y_c.
+  auto columns = [&](int c0, int c1, double* out) {
+    for (int c = c0; c < c1; ++c) {
+      for (int k = col_ptr_[c]; k < col_ptr_[c + 1]; ++k) {
+        const int r = row_index_[k];
+        out[r] += values_[k] * x[c];
+        if (r != c) out[c] += values_[k] * x[r];
+      }
     }
+  };
+#ifdef SHEARREV_HAVE_OPENMP
+  if (threads_ > 1) {
+    // Each thread takes a contiguous block of columns and scatters into its own buffer (rows
+    // below its block are written by other columns too); the buffers are summed row-wise.
+    const int t = threads_;
+    const std::size_t d = static_cast<std::size_t>(dim);
+    thread_y_.assign(d * static_cast<std::size_t>(t), 0.0);
+#pragma omp parallel num_threads(t)
+    {
+      const int id = omp_get_thread_num();
+      const int nt = omp_get_num_threads();
+      const int c0 = static_cast<int>(static_cast<long long>(dim) * id / nt);
+      const int c1 = static_cast<int>(static_cast<long long>(dim) * (id + 1) / nt);
+      columns(c0, c1, thread_y_.data() + d * static_cast<std::size_t>(id));
+#pragma omp barrier
+#pragma omp for schedule(static)
+      for (int r = 0; r < dim; ++r) {
+        double s = 0.0;
+        for (int k = 0; k < nt; ++k) s += thread_y_[d * static_cast<std::size_t>(k) + r];
+        y[r] = s;
+      }
+    }
+    return;
   }
+#endif
+  std::fill(y.begin(), y.end(), 0.0);
+  columns(0, dim, y.data());
 }
 
 std::vector<double> ResistanceSystem::to_dense() const {

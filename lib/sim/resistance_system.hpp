@@ -74,6 +74,8 @@ class ResistanceSystem {
   /// initial guess on entry. Error (kNumerical) when a diagonal block is not positive definite.
   Expected<PcgReport> solve_cg_block_jacobi(std::span<const double> b, std::span<double> x,
                                             double tolerance, int max_iterations);
+  /// Threads for solve_cg_block_jacobi's loops and multiply() (>= 1; OpenMP builds only).
+  void set_threads(int threads) { threads_ = threads < 1 ? 1 : threads; }
   /// True after a successful factorize() with the current pattern.
   [[nodiscard]] bool has_factor() const { return factor_valid_; }
 
@@ -127,6 +129,8 @@ class ResistanceSystem {
   FillOrdering ordering_ = FillOrdering::kAmd;
   std::vector<double> cg_r_, cg_z_, cg_p_, cg_q_;  ///< PCG work vectors (6N each)
   std::vector<double> block_inverse_;              ///< kCgJacobi: 36 per particle
+  int threads_ = 1;
+  mutable std::vector<double> thread_y_;  ///< multiply(): per-thread partial products
 
   template <class Preconditioner>
   Expected<PcgReport> conjugate_gradients(std::span<const double> b, std::span<double> x,

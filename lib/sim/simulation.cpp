@@ -163,7 +163,9 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
 // ------------------------------------------------------------------------------------------
 Simulation::Simulation(const SimulationParams& params)
     : params_(params),
-      resistance_(params.solver, effective_ordering(params.ordering, params.n_particles)) {}
+      resistance_(params.solver, effective_ordering(params.ordering, params.n_particles)) {
+  resistance_.set_threads(params.threads);
+}
 
 Expected<Simulation> Simulation::create(const SimulationParams& params, SimulationState state) {
   SHEARREV_RETURN_IF_ERROR(params.validate());

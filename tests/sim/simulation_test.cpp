@@ -413,17 +413,9 @@ TEST(ResistanceSystem, PcgWithTheFactorOfANearbyMatrixConvergesToTheDirectSoluti
   }
 }
 
-TEST(ResistanceSystem, BlockJacobiCgSolvesASimulatedMatrixToTheDirectSolution) {
-  // The matrix of a sheared dense state (touching pairs: squeeze 1/delta = 1e3 against a drag
-  // of 1), solved from zero and from a nearby warm start.
-  auto p = small_params(80, 0.54, FrictionModel::kCriticalLoad);
-  p.corrector = CorrectorSolve::kFactorize;
-  Simulation sim = make_sim(p);
-  shear(sim, 1.0, 40);
-  auto v = sim.velocities(1.0);  // assembles and factorises the current matrix
-  ASSERT_TRUE(v.has_value());
-  // A copy of the simulation's matrix through the public interface: diagonal blocks and each
-  // listed pair's off-diagonal block, read from its dense form.
+/// A copy of a simulation's current resistance matrix through the public interface: diagonal
+/// blocks and each listed pair's off-diagonal block, read from its dense form.
+ResistanceSystem copy_of_matrix(const Simulation& sim) {
   const ResistanceSystem& rs = sim.resistance();
   const int dim = rs.dimension();
   const int n = dim / 6;
@@ -445,7 +437,22 @@ TEST(ResistanceSystem, BlockJacobiCgSolvesASimulatedMatrixToTheDirectSolution) {
     pr.r12 = block(pairs.first[k], pairs.second[k]);
     copy.add_pair(k, pr);
   }
-  ASSERT_EQ(copy.to_dense(), dense);
+  return copy;
+}
+
+TEST(ResistanceSystem, BlockJacobiCgSolvesASimulatedMatrixToTheDirectSolution) {
+  // The matrix of a sheared dense state (touching pairs: squeeze 1/delta = 1e3 against a drag
+  // of 1), solved from zero and from a nearby warm start.
+  auto p = small_params(80, 0.54, FrictionModel::kCriticalLoad);
+  p.corrector = CorrectorSolve::kFactorize;
+  Simulation sim = make_sim(p);
+  shear(sim, 1.0, 40);
+  auto v = sim.velocities(1.0);  // assembles and factorises the current matrix
+  ASSERT_TRUE(v.has_value());
+  const ResistanceSystem& rs = sim.resistance();
+  const int dim = rs.dimension();
+  ResistanceSystem copy = copy_of_matrix(sim);
+  ASSERT_EQ(copy.to_dense(), rs.to_dense());
   std::vector<double> b(static_cast<std::size_t>(dim));
   rs.multiply(*v, b);
   for (double perturbation : {-1.0, 0.01}) {
@@ -498,6 +505,40 @@ TEST(Simulation, CgJacobiConvergesWithoutFactorisingAcrossPhiAndRates) {
       for (const Vec3& x : sim.positions()) ASSERT_TRUE(std::isfinite(x.x + x.y + x.z));
     }
   }
+}
+
+TEST(Simulation, CgJacobiWithTwoThreadsFollowsTheSerialTrajectory) {
+  // Threads change only the order of the sums (products, dot products): over 30 steps the
+  // positions agree far below the CG tolerance's effect (1e-6 relative residual) on a step.
+  auto p = small_params(60, 0.52, FrictionModel::kCriticalLoad);
+  p.corrector = CorrectorSolve::kCgJacobi;
+  Simulation serial = make_sim(p);
+  shear(serial, 1.0, 30);
+  p.threads = 2;
+  Simulation threaded = make_sim(p);
+  shear(threaded, 1.0, 30);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < serial.positions().size(); ++i) {
+    const Vec3 d = serial.box().separation(serial.positions()[i], threaded.positions()[i]);
+    worst = std::max(worst, norm(d));
+  }
+  EXPECT_LT(worst, 1e-9);
+  // The product itself: equal to round-off.
+  auto v = threaded.velocities(1.0);
+  ASSERT_TRUE(v.has_value());
+  const int dim = threaded.resistance().dimension();
+  std::vector<double> y1(static_cast<std::size_t>(dim)), y2(static_cast<std::size_t>(dim));
+  ResistanceSystem copy = copy_of_matrix(threaded);
+  copy.set_threads(1);
+  copy.multiply(*v, y1);
+  copy.set_threads(2);
+  copy.multiply(*v, y2);
+  double diff = 0.0, scale = 0.0;
+  for (int k = 0; k < dim; ++k) {
+    diff = std::max(diff, std::abs(y1[k] - y2[k]));
+    scale = std::max(scale, std::abs(y1[k]));
+  }
+  EXPECT_LT(diff, 1e-13 * scale);
 }
 
 TEST(Simulation, EveryCorrectorStrategyFollowsTheSameTrajectoryOverAFewSteps) {
