@@ -270,39 +270,21 @@ int error_curve(const Options& o) {
   return 0;
 }
 
-/// Mean eta_r over `strain` of shear continuing `sim`, sampled every `interval`.
 double window_mean_eta(Simulation& sim, double rate, double strain, double interval) {
-  const double start = sim.box().strain();
-  double sum = 0.0;
-  int count = 0;
-  double next_out = 0.0;
-  while (true) {
-    const double done = std::abs(sim.box().strain() - start);
-    if (done >= strain - 1e-12) break;
-    const bool out = done >= next_out - 1e-12;
-    if (out) next_out += interval;
-    StressSample s;
-    Status st = sim.step(rate, std::min(next_out, strain) - done, out ? &s : nullptr);
-    if (!st) throw std::runtime_error(st.error().message);
-    if (out) {
-      sum += s.eta_r;
-      ++count;
-    }
-  }
-  return sum / count;
+  auto eta = mean_viscosity_over(sim, rate, strain, interval);
+  if (!eta) throw std::runtime_error(eta.error().message);
+  return *eta;
 }
 
-struct MeanError {
-  double mean = 0.0, stderr_ = 0.0;
-};
-MeanError mean_error(const std::vector<double>& v) {
-  MeanError m;
-  for (double x : v) m.mean += x;
-  m.mean /= static_cast<double>(v.size());
-  double ss = 0.0;
-  for (double x : v) ss += (x - m.mean) * (x - m.mean);
-  m.stderr_ = std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
-  return m;
+/// A random packing of `p` sheared for `eq` strain at `rate` (no stress samples).
+Simulation make_sheared(const SimulationParams& p, double rate, double eq) {
+  auto packing = make_random_packing(p);
+  if (!packing) throw std::runtime_error(packing.error().message);
+  auto created = Simulation::create(p, std::move(packing.value()));
+  if (!created) throw std::runtime_error(created.error().message);
+  Simulation sim = std::move(created.value());
+  window_mean_eta(sim, rate, eq, 1e9);
+  return sim;
 }
 
 int iterative(const Options& o) {
@@ -321,12 +303,7 @@ int iterative(const Options& o) {
   for (double n : list(o, "n", {250, 500, 1000, 2000})) {
     SimulationParams p = base;
     p.n_particles = static_cast<int>(n);
-    auto packing = make_random_packing(p);
-    if (!packing) throw std::runtime_error(packing.error().message);
-    auto created = Simulation::create(p, std::move(packing.value()));
-    if (!created) throw std::runtime_error(created.error().message);
-    Simulation sim = std::move(created.value());
-    window_mean_eta(sim, rate, num(o, "eq", 0.3), 1e9);
+    Simulation sim = make_sheared(p, rate, num(o, "eq", 0.3));
     {
       SimulationParams direct = p;
       direct.corrector = CorrectorSolve::kFactorize;
@@ -407,12 +384,7 @@ int paired_curve(const Options& o) {
     SimulationParams p = base;
     p.n_particles = static_cast<int>(n);
     p.max_displacement = ref;
-    auto packing = make_random_packing(p);
-    if (!packing) throw std::runtime_error(packing.error().message);
-    auto created = Simulation::create(p, std::move(packing.value()));
-    if (!created) throw std::runtime_error(created.error().message);
-    Simulation reference = std::move(created.value());
-    window_mean_eta(reference, rate, num(o, "eq", 1.0), 1e9);
+    Simulation reference = make_sheared(p, rate, num(o, "eq", 1.0));
     std::vector<double> blocks;
     std::vector<std::vector<double>> diffs(disps.size());
     std::vector<double> cpu(disps.size(), 0.0);
@@ -435,7 +407,7 @@ int paired_curve(const Options& o) {
       blocks.push_back(eta_ref);
       for (std::size_t d = 0; d < disps.size(); ++d) diffs[d].push_back(tested[d] - eta_ref);
     }
-    const MeanError steady = mean_error(blocks);
+    const BlockAverage steady = block_average(blocks, windows);
     const double strain = windows * window;
     fmt::print(
         "N {}: reference disp {:.3g}: steady eta_r {:.3f} +- {:.3f} (block stderr), {:.1f} "
@@ -444,7 +416,7 @@ int paired_curve(const Options& o) {
     fmt::print("{:>5} {:>8} {:>10} {:>9} {:>10} {:>9} {:>10}\n", "N", "disp", "bias", "stderr",
                "rel_bias", "cpu_s/str", "bias/err");
     for (std::size_t d = 0; d < disps.size(); ++d) {
-      const MeanError b = mean_error(diffs[d]);
+      const BlockAverage b = block_average(diffs[d], windows);
       fmt::print("{:>5} {:>8.2g} {:>10.3f} {:>9.3f} {:>9.2f}% {:>9.1f} {:>10.2f}\n", p.n_particles,
                  disps[d], b.mean, b.stderr_, 100.0 * b.mean / steady.mean, cpu[d] / strain,
                  b.mean / steady.stderr_);

@@ -304,6 +304,33 @@ std::string RunResult::brief_report() const {
   return out;
 }
 
+Expected<double> mean_viscosity_over(Simulation& sim, double shear_rate, double strain,
+                                     double interval) {
+  if (!(strain > 0.0) || !(interval > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "mean_viscosity_over: strain ({}) and interval ({}) must be > 0", strain,
+                      interval);
+  }
+  const double start = sim.box().strain();
+  double sum = 0.0;
+  int count = 0;
+  double next_out = 0.0;
+  while (true) {
+    const double done = std::abs(sim.box().strain() - start);
+    if (done >= strain - 1e-12) break;
+    const bool out = done >= next_out - 1e-12;
+    if (out) next_out += interval;
+    StressSample s;
+    SHEARREV_RETURN_IF_ERROR(
+        sim.step(shear_rate, std::min(next_out, strain) - done, out ? &s : nullptr));
+    if (out) {
+      sum += s.eta_r;
+      ++count;
+    }
+  }
+  return sum / count;
+}
+
 Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolParams& protocol,
                                  std::optional<SimulationState> initial,
                                  const ProgressCallback& progress) {

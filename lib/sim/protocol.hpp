@@ -106,6 +106,13 @@ struct BlockAverage {
 };
 [[nodiscard]] BlockAverage block_average(const std::vector<double>& values, int blocks);
 
+/// Continues `sim` at `shear_rate` for `strain` (> 0) of strain and returns the mean eta_r of
+/// the stress sampled every `interval` (the first sample at the start; each one the stress at
+/// the start of the step that begins at that output strain). For paired comparisons of runs
+/// started from one state (bench_sim_study paired, the step-halving test).
+[[nodiscard]] Expected<double> mean_viscosity_over(Simulation& sim, double shear_rate,
+                                                   double strain, double interval);
+
 /// Runs a protocol from `initial` (a restart) or from a fresh random packing.
 [[nodiscard]] Expected<RunResult> run_protocol(const SimulationParams& params,
                                                const ProtocolParams& protocol,

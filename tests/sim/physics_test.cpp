@@ -6,7 +6,6 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <numeric>
 #include <vector>
 
 #include "sim/protocol.hpp"
@@ -107,38 +106,10 @@ TEST(SlowPhysics, HalvingTheStepLimitKeepsIndependentSteadyRunsWithinThreeCombin
       << coarse.eta_r << " vs " << fine.eta_r;
 }
 
-/// Mean eta_r over `strain` of shear continuing `sim`, sampled every `interval` (the stress at
-/// the start of the step that begins at each output strain).
 double window_mean_eta(Simulation& sim, double rate, double strain, double interval) {
-  const double start = sim.box().strain();
-  double sum = 0.0;
-  int count = 0;
-  double next_out = 0.0;
-  while (true) {
-    const double done = std::abs(sim.box().strain() - start);
-    if (done >= strain - 1e-12) break;
-    const bool out = done >= next_out - 1e-12;
-    if (out) next_out += interval;
-    StressSample s;
-    const Status st = sim.step(rate, std::min(next_out, strain) - done, out ? &s : nullptr);
-    EXPECT_TRUE(st.is_ok()) << st.error().message;
-    if (!st.is_ok()) return std::nan("");
-    if (out) {
-      sum += s.eta_r;
-      ++count;
-    }
-  }
-  return sum / count;
-}
-
-double mean_of(const std::vector<double>& v) {
-  return std::accumulate(v.begin(), v.end(), 0.0) / static_cast<double>(v.size());
-}
-double stderr_of(const std::vector<double>& v) {
-  const double m = mean_of(v);
-  double ss = 0.0;
-  for (double x : v) ss += (x - m) * (x - m);
-  return std::sqrt(ss / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
+  auto eta = mean_viscosity_over(sim, rate, strain, interval);
+  EXPECT_TRUE(eta.has_value()) << eta.error().message;
+  return eta ? *eta : std::nan("");
 }
 
 TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandardError) {
@@ -174,10 +145,13 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandard
     blocks.push_back(eta_coarse);
     differences.push_back(eta_fine - eta_coarse);
   }
-  const double eta = mean_of(blocks);
-  const double eta_stderr = stderr_of(blocks);
-  const double change = mean_of(differences);
-  const double change_stderr = stderr_of(differences);
+  // One block per window: the mean and the standard error of the mean over the windows.
+  const BlockAverage steady_eta = block_average(blocks, kWindows);
+  const BlockAverage paired = block_average(differences, kWindows);
+  const double eta = steady_eta.mean;
+  const double eta_stderr = steady_eta.stderr_;
+  const double change = paired.mean;
+  const double change_stderr = paired.stderr_;
   RecordProperty("eta_r", std::to_string(eta));
   RecordProperty("eta_r_stderr", std::to_string(eta_stderr));
   RecordProperty("change", std::to_string(change));
