@@ -291,15 +291,17 @@ int iterative(const Options& o) {
   // Could an O(N) preconditioner make a step linear in N? After `eq` strain of pre-shear the
   // resistance matrix of the current state is solved to the corrector tolerance by Eigen's CG
   // with (a) its incomplete Cholesky (IncompleteCholesky<double>, default fill) and (b) the
-  // diagonal, against the direct CHOLMOD factorisation + solve; process CPU seconds.
+  // diagonal, against the direct path of a fresh run (direct_ms: assembly, symbolic analysis,
+  // CHOLMOD factorisation and solve); process CPU seconds; *_err: max |x - x_direct| / max |x|.
   const SimulationParams base = make_params(o);
   const double rate = num(o, "rate", 0.74);
   const double tol = num(o, "tol", 1e-6);
   const int max_it = static_cast<int>(num(o, "max_it", 5000));
   fmt::print("# iterative solvers on the resistance matrix: phi {} {} rate {} eq {} tol {}\n",
              base.volume_fraction, to_string(base.friction), rate, num(o, "eq", 0.3), tol);
-  fmt::print("{:>5} {:>8} {:>9} | {:>10} | {:>8} {:>10} {:>10} | {:>8} {:>10}\n", "N", "nnz(R)",
-             "nnz(L)", "direct_ms", "ic_iter", "ic_setup_ms", "ic_solve_ms", "jac_iter", "jac_ms");
+  fmt::print("{:>5} {:>8} {:>9} | {:>10} | {:>8} {:>10} {:>10} {:>8} | {:>8} {:>10} {:>8}\n", "N",
+             "nnz(R)", "nnz(L)", "direct_ms", "ic_iter", "ic_setup_ms", "ic_solve_ms", "ic_err",
+             "jac_iter", "jac_ms", "jac_err");
   for (double n : list(o, "n", {250, 500, 1000, 2000})) {
     SimulationParams p = base;
     p.n_particles = static_cast<int>(n);
@@ -332,29 +334,34 @@ int iterative(const Options& o) {
     const Eigen::SparseMatrix<double> full = upper.selfadjointView<Eigen::Upper>();
     Eigen::VectorXd x_true = Eigen::Map<const Eigen::VectorXd>(v->data(), dim);
     const Eigen::VectorXd b = full * x_true;
-    const double t_ic0 = cpu_now();
+    // One CG run: iterations (-1: not converged), setup and solve ms, max relative error.
+    struct CgRun {
+      long iterations;
+      double setup_ms, solve_ms, error;
+    };
+    auto run_cg = [&](auto& cg) {
+      cg.setTolerance(tol);
+      cg.setMaxIterations(max_it);
+      const double t0 = cpu_now();
+      cg.compute(full);
+      const double t1 = cpu_now();
+      const Eigen::VectorXd x = cg.solve(b);
+      const double t2 = cpu_now();
+      return CgRun{cg.info() == Eigen::Success ? static_cast<long>(cg.iterations()) : -1L,
+                   1e3 * (t1 - t0), 1e3 * (t2 - t1),
+                   (x - x_true).cwiseAbs().maxCoeff() / x_true.cwiseAbs().maxCoeff()};
+    };
     Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper,
                              Eigen::IncompleteCholesky<double>>
-        ic;
-    ic.setTolerance(tol);
-    ic.setMaxIterations(max_it);
-    ic.compute(full);
-    const double t_ic1 = cpu_now();
-    const Eigen::VectorXd x_ic = ic.solve(b);
-    const double t_ic2 = cpu_now();
-    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> jac;
-    jac.setTolerance(tol);
-    jac.setMaxIterations(max_it);
-    jac.compute(full);
-    const double t_j0 = cpu_now();
-    const Eigen::VectorXd x_j = jac.solve(b);
-    const double t_j1 = cpu_now();
-    fmt::print("{:>5} {:>8} {:>9.0f} | {:>10.2f} | {:>8} {:>10.2f} {:>10.2f} | {:>8} {:>10.2f}\n",
-               p.n_particles, full.nonZeros(), rs.factor_nonzeros(), 1e3 * direct_s,
-               ic.info() == Eigen::Success ? static_cast<long>(ic.iterations()) : -1L,
-               1e3 * (t_ic1 - t_ic0), 1e3 * (t_ic2 - t_ic1),
-               jac.info() == Eigen::Success ? static_cast<long>(jac.iterations()) : -1L,
-               1e3 * (t_j1 - t_j0));
+        ic_cg;
+    Eigen::ConjugateGradient<Eigen::SparseMatrix<double>, Eigen::Lower | Eigen::Upper> jacobi_cg;
+    const CgRun ic = run_cg(ic_cg);
+    const CgRun jac = run_cg(jacobi_cg);
+    fmt::print(
+        "{:>5} {:>8} {:>9.0f} | {:>10.2f} | {:>8} {:>10.2f} {:>10.2f} {:>8.1e} | {:>8} {:>10.2f} "
+        "{:>8.1e}\n",
+        p.n_particles, full.nonZeros(), rs.factor_nonzeros(), 1e3 * direct_s, ic.iterations,
+        ic.setup_ms, ic.solve_ms, ic.error, jac.iterations, jac.solve_ms, jac.error);
     std::fflush(stdout);
   }
   return 0;

@@ -461,8 +461,9 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   const Dataset final_dataset = state_to_dataset(r.final_state);
   for (const auto& [name, ds] :
        {std::pair{"initial.h5", &initial_dataset}, std::pair{"restart.h5", &final_dataset}}) {
+    const Dataset* data = ds;  // clang 14 cannot capture a structured binding
     SHEARREV_RETURN_IF_ERROR(write_via_temporary(
-        out / name, [&](const fs::path& tmp) { return io::write_hdf5(*ds, tmp); }));
+        out / name, [&](const fs::path& tmp) { return io::write_hdf5(*data, tmp); }));
   }
   output.summary = std::move(summary);
   output.result = std::move(r);

@@ -112,10 +112,12 @@ Expected<PairEval> match_pair(const StateData& lo, const StateData& hi, const st
   if (!o.vertical) {
     // Horizontal shifts can only superpose curves whose y ranges overlap.
     auto count_inside = [](const LogCurve& from, const LogCurve& into) {
-      const auto [mn, mx] = std::minmax_element(into.log10_y.begin(), into.log10_y.end());
-      return static_cast<std::size_t>(
-          std::count_if(from.log10_y.begin(), from.log10_y.end(),
-                        [&](double y) { return y >= *mn && y <= *mx; }));
+      // Plain variables, not a structured binding: clang 14 (the fuzz build) cannot capture one.
+      const auto range = std::minmax_element(into.log10_y.begin(), into.log10_y.end());
+      const double mn = *range.first;
+      const double mx = *range.second;
+      return static_cast<std::size_t>(std::count_if(from.log10_y.begin(), from.log10_y.end(),
+                                                    [&](double y) { return y >= mn && y <= mx; }));
     };
     const std::size_t inside =
         count_inside(hi.channels[0], lo.channels[0]) + count_inside(lo.channels[0], hi.channels[0]);

@@ -350,14 +350,13 @@ Expected<ResistanceSystem::PcgReport> ResistanceSystem::conjugate_gradients(
   cg_z_.resize(dim);
   cg_p_.resize(dim);
   cg_q_.resize(dim);
-  const int threads = threads_;
-  auto dotp = [dim, threads](const std::vector<double>& u, const std::vector<double>& v) {
+  [[maybe_unused]] const int threads = threads_;  // read by the OpenMP pragmas only
+  auto dotp = [=](const std::vector<double>& u, const std::vector<double>& v) {
     double s = 0.0;
 #ifdef SHEARREV_HAVE_OPENMP
 #pragma omp parallel for schedule(static) reduction(+ : s) num_threads(threads) if (threads > 1)
 #endif
     for (std::size_t k = 0; k < dim; ++k) s += u[k] * v[k];
-    (void)threads;
     return s;
   };
   double bb = 0.0;

@@ -10,10 +10,11 @@
 /// pattern, cholmod_factorize per solve) or Eigen's SimplicialLLT / SimplicialLDLT
 /// (analyzePattern once per pattern, factorize per solve).
 ///
-/// Why CHOLMOD supernodal with AMD is the default (figures in resistance_system.cpp): the
-/// supernodal factorisation runs dense BLAS-3 kernels on the 6x6-block fronts, 2.7x faster than
-/// CHOLMOD simplicial and > 10x faster than Eigen's simplicial factorisations at N = 250; METIS
-/// and NESDIS orderings save < 7 % of the flops and cost more to compute.
+/// Why CHOLMOD supernodal is the default (figures in resistance_system.cpp): the supernodal
+/// factorisation runs dense BLAS-3 kernels on the 6x6-block fronts, 2.7x faster than CHOLMOD
+/// simplicial and > 10x faster than Eigen's simplicial factorisations at N = 250. Ordering
+/// (FillOrdering::kAuto): AMD below 500 particles, where METIS/NESDIS save < 7 % of the flops
+/// and cost more to compute; METIS from 500, where it cuts the flops by 40-54 % at N = 1000-2000.
 /// solve_pcg lets the Heun steps reuse one factor over many solves (CorrectorSolve).
 #include <cstdint>
 #include <memory>

@@ -427,8 +427,9 @@ TEST_F(ReportFlowCli, WyartCatesFigureHoldsFitCurveModelCurveAndOnsetCsv) {
                   label + " eta_r stderr");
     const FigureRows residual = figure_rows(fig, "points", key, "1");
     expect_same(residual.y, pick(fit.numbers("residual"), rows), label + " residual");
+    const std::string state = key;  // clang 14 cannot capture a structured binding
     const auto m = std::find_if(model_states.begin(), model_states.end(),
-                                [&](const auto& g) { return g.first == key; });
+                                [&](const auto& g) { return g.first == state; });
     ASSERT_NE(m, model_states.end()) << key;
     const FigureRows line = figure_rows(fig, "line", label + " Wyart–Cates fit");
     expect_same(line.x, pick(model.numbers("stress_Pa"), m->second), label + " model stress");
