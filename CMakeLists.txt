@@ -85,7 +85,7 @@ shearrev_module(signal shearrev::core Eigen3::Eigen)
 shearrev_module(io shearrev::core hdf5::hdf5)
 target_include_directories(shearrev_io PRIVATE ${HDF5_INCLUDE_DIRS})
 shearrev_module(calibration shearrev::core shearrev::signal tomlplusplus::tomlplusplus Eigen3::Eigen)
-shearrev_module(reversal shearrev::core shearrev::signal shearrev::calibration)
+shearrev_module(reversal shearrev::core shearrev::signal shearrev::calibration Eigen3::Eigen)
 shearrev_module(flow shearrev::core shearrev::signal shearrev::calibration Eigen3::Eigen)
 # Ceres is seen only by lib/fit (its CHECKs abort, so inputs are validated before it runs).
 shearrev_module(fit shearrev::core shearrev::signal shearrev::flow Ceres::ceres Eigen3::Eigen)

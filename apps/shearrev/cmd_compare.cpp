@@ -76,6 +76,7 @@ version = 1
 
 [channels.stress]
 column = "stress_Pa"
+time_constant_s = 0.0
 
 [channels.strain]
 column = "strain"
@@ -183,6 +184,19 @@ reversal::ReversalOptions options_from_json(const json& o) {
   };
   set("steady_fraction", r.steady_fraction);
   set("rate_mask_fraction", r.rate_mask_fraction);
+  set("measured_rate_mask_fraction", r.measured_rate_mask_fraction);
+  set("max_rate_relative_error", r.max_rate_relative_error);
+  set("corrected_lag_mask_time_constants", r.corrected_lag_mask_time_constants);
+  set("rate_group_tolerance", r.rate_group_tolerance);
+  set("short_leg_fraction", r.short_leg_fraction);
+  if (o.contains("rate_normalisation") && o["rate_normalisation"].is_string()) {
+    if (auto n = reversal::parse_rate_normalisation(o["rate_normalisation"].get<std::string>())) {
+      r.rate_normalisation = *n;
+    }
+  }
+  if (o.contains("lag_correction") && o["lag_correction"].is_boolean()) {
+    r.lag_correction = o["lag_correction"].get<bool>();
+  }
   set("window_start_warn_strain", r.window_start_warn_strain);
   set("min_leg_strain", r.min_leg_strain);
   set("grid_min_strain", r.grid_min_strain);
@@ -225,7 +239,9 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
     return make_error(ErrorCode::kNotFound,
                       "{}: not a `shearrev reversal` result: rates.csv missing", dir.string());
   }
-  SHEARREV_ASSIGN_OR_RETURN(const auto stems, rates_stems(rates));
+  SHEARREV_ASSIGN_OR_RETURN(auto stems, rates_stems(rates));
+  // A file with reversals at several rates has one rates.csv row per rate.
+  stems.erase(std::unique(stems.begin(), stems.end()), stems.end());
   Experiment e;
   for (const auto& stem : stems) {
     const fs::path summary_path = dir / stem / "summary.json";
@@ -240,38 +256,44 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
     if (!s.contains("summary") || !s["summary"].is_object()) {
       return make_error(ErrorCode::kParse, "{}: no \"summary\" object", summary_path.string());
     }
-    const json& sm = s["summary"];
-    Side p;
-    p.path = (dir / stem).string();
-    p.rate_1_per_s = num(sm, "shear_rate_1_per_s");
-    p.eta_H = num(sm, "eta_H");
-    p.eta_H_stderr = num(sm, "eta_H_stderr");
-    p.eta_inf = num(sm, "eta_inf");
-    p.eta_inf_stderr = num(sm, "eta_inf_stderr");
-    p.eta_C = num(sm, "eta_C");
-    p.eta_C_stderr = num(sm, "eta_C_stderr");
-    const double eta0 = num(s, "eta0_Pa_s");
-    p.stress_Pa = p.eta_inf * eta0 * p.rate_1_per_s;
-    if (!(std::isfinite(p.stress_Pa) && p.stress_Pa > 0.0)) {
-      return make_error(ErrorCode::kInvalidArgument,
-                        "{}: no usable read-off (eta_inf, eta0_Pa_s and shear_rate_1_per_s must "
-                        "be > 0)",
-                        summary_path.string());
+    const json& summary = s["summary"];
+    // One point per rate: summary.by_rate when present (it is since reversal files carry it),
+    // else the summary itself.
+    const json per_rate =
+        summary.contains("by_rate") && summary["by_rate"].is_array() && !summary["by_rate"].empty()
+            ? summary["by_rate"]
+            : json::array({summary});
+    for (const json& sm : per_rate) {
+      Side p;
+      p.path = (dir / stem).string();
+      p.rate_1_per_s = num(sm, "shear_rate_1_per_s");
+      p.eta_H = num(sm, "eta_H");
+      p.eta_H_stderr = num(sm, "eta_H_stderr");
+      p.eta_inf = num(sm, "eta_inf");
+      p.eta_inf_stderr = num(sm, "eta_inf_stderr");
+      p.eta_C = num(sm, "eta_C");
+      p.eta_C_stderr = num(sm, "eta_C_stderr");
+      const double eta0 = num(s, "eta0_Pa_s");
+      p.stress_Pa = p.eta_inf * eta0 * p.rate_1_per_s;
+      if (!(std::isfinite(p.stress_Pa) && p.stress_Pa > 0.0)) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "{}: no usable read-off (eta_inf, eta0_Pa_s and shear_rate_1_per_s must "
+                          "be > 0)",
+                          summary_path.string());
+      }
+      p.curve = four_columns(curve);
+      if (e.points.empty()) {
+        e.eta0_Pa_s = eta0;
+        if (s.contains("provenance") && s["provenance"].contains("options")) {
+          e.options_json = s["provenance"]["options"];
+          e.options = options_from_json(e.options_json);
+        }
+      }
+      e.points.push_back(std::move(p));
     }
-    p.curve = four_columns(curve);
-    if (e.points.empty()) {
-      e.eta0_Pa_s = eta0;
-      if (s.contains("provenance") && s["provenance"].contains("options")) {
-        e.options_json = s["provenance"]["options"];
-        e.options = options_from_json(e.options_json);
-      }
-      if (s.contains("inputs") && s["inputs"].is_array()) {
-        for (const auto& in : s["inputs"]) e.inputs.push_back(in.value("path", std::string()));
-      }
-    } else if (s.contains("inputs") && s["inputs"].is_array()) {
+    if (s.contains("inputs") && s["inputs"].is_array()) {
       for (const auto& in : s["inputs"]) e.inputs.push_back(in.value("path", std::string()));
     }
-    e.points.push_back(std::move(p));
   }
   return e;
 }
@@ -309,6 +331,8 @@ Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOpti
   reversal::ReversalOptions o = exp_options;
   o.nominal_rate_1_per_s = rate_reduced * rate_unit;
   o.lag_mask_time_constants = 0.0;
+  // No instrument offset in a simulation (see sim_run.cpp).
+  o.remove_stress_offset = false;
   const double spacing_s = output_interval / (rate_reduced * rate_unit);
   o.rate_window_s = 2.5 * spacing_s;
   o.max_rate_window_s = 5.0 * spacing_s;

@@ -45,6 +45,8 @@ struct ReversalCommandOptions {
   std::string out;
   std::vector<double> hydro_window;  // {min, max} when given
   std::optional<double> steady_fraction;
+  std::string rate_normalisation = "measured";
+  bool no_lag_correction = false;
 };
 
 void print_table(const InputResult& in) {
@@ -52,17 +54,20 @@ void print_table(const InputResult& in) {
   fmt::print("{}: eta0 = {:.4g} Pa s ({})\n", in.path.string(), in.eta0.eta0_Pa_s, in.eta0.source);
   fmt::print("{:>4} {:>10} {:>9} {:>18} {:>18} {:>18} {:>8}\n", "rev", "t [s]", "rate [1/s]",
              "eta_H", "eta_inf", "eta_C", "window");
-  const auto pm = [](double v, double e) { return fmt::format("{:.4g} +- {:.2g}", v, e); };
+  const auto pm = [](double v, double e) {
+    return std::isfinite(e) ? fmt::format("{:.4g} +- {:.2g}", v, e) : fmt::format("{:.4g}", v);
+  };
   for (const auto& rec : r.reversals) {
-    fmt::print("{:>4} {:>10.4f} {:>9.4g} {:>18} {:>18} {:>18} {:>8.3g}\n", rec.index, rec.time_s,
+    fmt::print("{:>4} {:>10.4f} {:>9.4g} {:>18} {:>18} {:>18} {:>8.3g}{}\n", rec.index, rec.time_s,
                rec.shear_rate_1_per_s, pm(rec.eta_H, rec.eta_H_stderr),
                pm(rec.eta_inf, rec.eta_inf_stderr), pm(rec.eta_C, rec.eta_C_stderr),
-               rec.window_start_strain);
+               rec.window_start_strain, rec.used ? "" : "  (not used)");
   }
-  const auto& s = r.summary;
-  fmt::print("{:>4} {:>10} {:>9.4g} {:>18} {:>18} {:>18}\n", "all", "", s.shear_rate_1_per_s,
-             pm(s.eta_H, s.eta_H_stderr), pm(s.eta_inf, s.eta_inf_stderr),
-             pm(s.eta_C, s.eta_C_stderr));
+  for (const auto& s : r.by_rate) {
+    fmt::print("{:>4} {:>10} {:>9.4g} {:>18} {:>18} {:>18}\n", "all", "", s.shear_rate_1_per_s,
+               pm(s.eta_H, s.eta_H_stderr), pm(s.eta_inf, s.eta_inf_stderr),
+               pm(s.eta_C, s.eta_C_stderr));
+  }
 }
 
 int run_reversal(const ReversalCommandOptions& cli) {
@@ -73,6 +78,12 @@ int run_reversal(const ReversalCommandOptions& cli) {
     options.hydro_window_max_strain = cli.hydro_window[1];
   }
   if (cli.steady_fraction) options.steady_fraction = *cli.steady_fraction;
+  auto normalisation = reversal::parse_rate_normalisation(cli.rate_normalisation);
+  if (!normalisation) {
+    return report_error(normalisation.error().with_context("--rate-normalisation"));
+  }
+  options.rate_normalisation = *normalisation;
+  options.lag_correction = !cli.no_lag_correction;
   // Everything but eta0 can be checked before any file is read.
   {
     reversal::ReversalOptions probe = options;
@@ -124,12 +135,13 @@ int run_reversal(const ReversalCommandOptions& cli) {
     print_table(results.front());
   } else {
     for (const auto& in : results) {
-      const auto& s = in.result.summary;
-      fmt::print(
-          "{}: rate {:.4g} 1/s, eta_H {:.4g} +- {:.2g}, eta_inf {:.4g} +- {:.2g}, eta_C "
-          "{:.4g} +- {:.2g}\n",
-          in.path.string(), s.shear_rate_1_per_s, s.eta_H, s.eta_H_stderr, s.eta_inf,
-          s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
+      for (const auto& s : in.result.by_rate) {
+        fmt::print(
+            "{}: rate {:.4g} 1/s, eta_H {:.4g} +- {:.2g}, eta_inf {:.4g} +- {:.2g}, eta_C "
+            "{:.4g} +- {:.2g}\n",
+            in.path.string(), s.shear_rate_1_per_s, s.eta_H, s.eta_H_stderr, s.eta_inf,
+            s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
+      }
     }
   }
   fmt::print("wrote {}\n", (out_dir / "rates.csv").string());
@@ -157,6 +169,13 @@ Command setup_reversal(CLI::App& app) {
       ->expected(2);
   sub->add_option("--steady-fraction", options->steady_fraction,
                   "eta_inf over the last FRACTION of each leg's strain (default 0.1)");
+  sub->add_option("--rate-normalisation", options->rate_normalisation,
+                  "eta_rev = stress / (rate eta0) with the 'measured' local rate from the strain "
+                  "channel (default; right while the motor is still reaching its rate) or the "
+                  "'nominal' leg rate (physics.md §3)");
+  sub->add_flag("--no-lag-correction", options->no_lag_correction,
+                "Do not undo the transducer's first-order lag (profile time_constant_s); mask 5 "
+                "time constants after each reversal instead");
   return {sub, [options] { return run_reversal(*options); }};
 }
 

@@ -121,6 +121,15 @@ json truth_json(const reversal::SyntheticTruth& t, const std::string& data_file)
         {"eta_H", number_or_null(t.eta_H_window)},
         {"eta_inf", number_or_null(t.eta_inf_window)},
         {"eta_C", number_or_null(t.eta_C_window)}}},
+      {"material_window",
+       {{"description",
+         "the material law averaged uniformly over strain since the velocity zero: the truth "
+         "for the default (measured-rate, lag-corrected) read-off"},
+        {"hydrodynamic_window_strain", {t.hydrodynamic_window_lo, t.hydrodynamic_window_hi}},
+        {"steady_fraction", t.steady_window_fraction},
+        {"eta_H", t.eta_H_material},
+        {"eta_inf", t.eta_inf_material},
+        {"eta_C", t.eta_C_material}}},
       {"reversals", reversals},
       {"motion_start_s", t.motion_start_s},
       {"motion_end_s", t.motion_end_s},
@@ -212,10 +221,11 @@ int run_synth_reversal(SynthCliOptions cli) {
   fmt::print("wrote {} ({} samples per channel, {} reversals) and {}\n", out.string(), t.samples,
              t.reversal_times_s.size(), truth_path.string());
   fmt::print(
-      "truth: eta_H = {:.6g}, eta_inf = {:.6g}, eta_C = {:.6g} (window read-off: eta_H = "
-      "{:.6g}, eta_C = {:.6g}), eta0 = {:.6g} Pa s, rate = {:.6g} 1/s, seed {}\n",
-      t.eta_H, t.eta_inf, t.eta_C, t.eta_H_window, t.eta_C_window, t.eta0_Pa_s,
-      t.shear_rate_1_per_s, t.options.seed);
+      "truth: eta_H = {:.6g}, eta_inf = {:.6g}, eta_C = {:.6g} (material window: eta_H = "
+      "{:.6g}, eta_C = {:.6g}; nominal-rate window read-off: eta_H = {:.6g}, eta_C = {:.6g}), "
+      "eta0 = {:.6g} Pa s, rate = {:.6g} 1/s, seed {}\n",
+      t.eta_H, t.eta_inf, t.eta_C, t.eta_H_material, t.eta_C_material, t.eta_H_window,
+      t.eta_C_window, t.eta0_Pa_s, t.shear_rate_1_per_s, t.options.seed);
   return 0;
 }
 

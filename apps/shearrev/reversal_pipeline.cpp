@@ -59,8 +59,16 @@ json options_json(const reversal::ReversalOptions& o) {
       o.nominal_rate_1_per_s ? json(*o.nominal_rate_1_per_s) : json(nullptr);
   j["hydro_window_strain"] = {o.hydro_window_min_strain, o.hydro_window_max_strain};
   j["steady_fraction"] = o.steady_fraction;
+  j["rate_normalisation"] = reversal::rate_normalisation_name(o.rate_normalisation);
   j["rate_mask_fraction"] = o.rate_mask_fraction;
+  j["measured_rate_mask_fraction"] = o.measured_rate_mask_fraction;
+  j["max_rate_relative_error"] = o.max_rate_relative_error;
+  j["lag_correction"] = o.lag_correction;
+  j["corrected_lag_mask_time_constants"] = o.corrected_lag_mask_time_constants;
   j["lag_mask_time_constants"] = o.lag_mask_time_constants;
+  j["remove_stress_offset"] = o.remove_stress_offset;
+  j["rate_group_tolerance"] = o.rate_group_tolerance;
+  j["short_leg_fraction"] = o.short_leg_fraction;
   j["window_start_warn_strain"] = o.window_start_warn_strain;
   j["min_leg_strain"] = o.min_leg_strain;
   j["grid_min_strain"] = o.grid_min_strain;
@@ -69,11 +77,33 @@ json options_json(const reversal::ReversalOptions& o) {
   j["rate_window_s"] = o.rate_window_s;
   j["rate_noise_target"] = o.rate_noise_target;
   j["max_rate_window_s"] = o.max_rate_window_s;
+  j["rate_mismatch_warn_fraction"] = o.rate_mismatch_warn_fraction;
+  j["steady_drift_warn_fraction"] = o.steady_drift_warn_fraction;
+  j["resolution_warn_fraction"] = o.resolution_warn_fraction;
   j["legs"] = {{"hysteresis_fraction", o.legs.hysteresis_fraction},
                {"hysteresis_noise_multiple", o.legs.hysteresis_noise_multiple},
                {"fit_near_fraction", o.legs.fit_near_fraction},
-               {"fit_far_fraction", o.legs.fit_far_fraction}};
+               {"fit_far_fraction", o.legs.fit_far_fraction},
+               {"min_fit_samples", o.legs.min_fit_samples}};
   return j;
+}
+
+/// The keys of one summary (the file's, or one rate's in summary.by_rate).
+json summary_fields(const reversal::ReversalSummary& s) {
+  return {{"shear_rate_1_per_s", number(s.shear_rate_1_per_s)},
+          {"n_reversals", s.n_reversals},
+          {"eta_H", number(s.eta_H)},
+          {"eta_H_stderr", number(s.eta_H_stderr)},
+          {"eta_H_stderr_statistical", number(s.eta_H_stderr_statistical)},
+          {"eta_H_stderr_systematic", number(s.eta_H_stderr_systematic)},
+          {"eta_inf", number(s.eta_inf)},
+          {"eta_inf_stderr", number(s.eta_inf_stderr)},
+          {"eta_inf_stderr_statistical", number(s.eta_inf_stderr_statistical)},
+          {"eta_inf_stderr_systematic", number(s.eta_inf_stderr_systematic)},
+          {"eta_C", number(s.eta_C)},
+          {"eta_C_stderr", number(s.eta_C_stderr)},
+          {"eta_C_stderr_statistical", number(s.eta_C_stderr_statistical)},
+          {"eta_C_stderr_systematic", number(s.eta_C_stderr_systematic)}};
 }
 
 json summary_json(const InputResult& in, const calibration::InstrumentProfile& profile,
@@ -90,16 +120,25 @@ json summary_json(const InputResult& in, const calibration::InstrumentProfile& p
     const auto& d = rec.diagnostics;
     reversals.push_back({
         {"index", rec.index},
+        {"used", rec.used},
+        {"rate_group", rec.rate_group},
         {"time_s", number(rec.time_s)},
         {"shear_rate_1_per_s", number(rec.shear_rate_1_per_s)},
         {"eta_H", number(rec.eta_H)},
         {"eta_H_stderr", number(rec.eta_H_stderr)},
+        {"eta_H_stderr_statistical", number(rec.eta_H_stderr_statistical)},
+        {"eta_H_stderr_systematic", number(rec.eta_H_stderr_systematic)},
         {"eta_inf", number(rec.eta_inf)},
         {"eta_inf_stderr", number(rec.eta_inf_stderr)},
+        {"eta_inf_stderr_statistical", number(rec.eta_inf_stderr_statistical)},
+        {"eta_inf_stderr_systematic", number(rec.eta_inf_stderr_systematic)},
         {"eta_C", number(rec.eta_C)},
         {"eta_C_stderr", number(rec.eta_C_stderr)},
+        {"eta_C_stderr_statistical", number(rec.eta_C_stderr_statistical)},
+        {"eta_C_stderr_systematic", number(rec.eta_C_stderr_systematic)},
         {"window_start_strain", number(rec.window_start_strain)},
         {"stress_before_Pa", number(rec.stress_before_Pa)},
+        {"stress_offset_Pa", number(rec.stress_offset_Pa)},
         {"fitted_rate_1_per_s", number(rec.fitted_rate_1_per_s)},
         {"leg_strain", number(rec.leg_strain)},
         {"diagnostics",
@@ -113,19 +152,22 @@ json summary_json(const InputResult& in, const calibration::InstrumentProfile& p
           {"hydro_samples", d.hydro_samples},
           {"steady_samples", d.steady_samples},
           {"steady_drift_fraction", number(d.steady_drift_fraction)},
-          {"rate_window_s", number(d.rate_window_s)}}},
+          {"rate_window_s", number(d.rate_window_s)},
+          {"lag_fit_window_s", number(d.lag_fit_window_s)},
+          {"origin_time_s", number(d.origin_time_s)},
+          {"origin_strain", number(d.origin_strain)},
+          {"hydro_rate_fraction", number(d.hydro_rate_fraction)},
+          {"lag_correction", number(d.lag_correction)},
+          {"steady_slope", number(d.steady_slope)},
+          {"steady_slope_stderr", number(d.steady_slope_stderr)}}},
     });
   }
   j["reversals"] = reversals;
-  const auto& s = r.summary;
-  j["summary"] = {{"shear_rate_1_per_s", number(s.shear_rate_1_per_s)},
-                  {"n_reversals", s.n_reversals},
-                  {"eta_H", number(s.eta_H)},
-                  {"eta_H_stderr", number(s.eta_H_stderr)},
-                  {"eta_inf", number(s.eta_inf)},
-                  {"eta_inf_stderr", number(s.eta_inf_stderr)},
-                  {"eta_C", number(s.eta_C)},
-                  {"eta_C_stderr", number(s.eta_C_stderr)}};
+  json summary = summary_fields(r.summary);
+  json by_rate = json::array();
+  for (const auto& g : r.by_rate) by_rate.push_back(summary_fields(g));
+  summary["by_rate"] = by_rate;
+  j["summary"] = summary;
   j["warnings"] = r.warnings;
   j["drift_removed"] = r.drift_removed;
   j["diagnostics"] = {{"masked_samples", r.masked_samples},
@@ -135,7 +177,11 @@ json summary_json(const InputResult& in, const calibration::InstrumentProfile& p
                       {"strain_noise_rms", number(r.strain_noise_rms)},
                       {"hysteresis_strain", number(r.hysteresis_strain)},
                       {"antisymmetry_offset_Pa", number(r.antisymmetry_offset_Pa)},
-                      {"antisymmetry_offset_stderr_Pa", number(r.antisymmetry_offset_stderr_Pa)}};
+                      {"antisymmetry_offset_stderr_Pa", number(r.antisymmetry_offset_stderr_Pa)},
+                      {"offset_model", r.offset_model},
+                      {"lag_model_residual", number(r.lag_model_residual)},
+                      {"lag_model_residual_stderr", number(r.lag_model_residual_stderr)},
+                      {"offset_slope_Pa_per_s", number(r.offset_slope_Pa_per_s)}};
   j["calibration"] = {{"block", in.block_name},
                       {"direct", profile.direct},
                       {"drift_removed", trace.drift_removed},
@@ -144,19 +190,25 @@ json summary_json(const InputResult& in, const calibration::InstrumentProfile& p
                       {"strain_offset_V", number(trace.strain_offset_V)},
                       {"stress_resolution_Pa", number(trace.stress_resolution_Pa)},
                       {"torque_time_constant_s", number(trace.torque_time_constant_s)},
+                      {"torque_time_constant_given", trace.torque_time_constant_known},
                       {"stress_per_volt_Pa", number(trace.stress_per_volt_Pa)},
                       {"strain_per_volt", number(trace.strain_per_volt)},
                       {"has_baseline_before", trace.has_baseline_before},
                       {"has_baseline_after", trace.has_baseline_after}};
-  j["provenance"] = {{"version", kVersion},
-                     {"command", "shearrev reversal"},
-                     {"profile", profile.source_path},
-                     {"profile_info",
-                      {{"name", profile.name},
-                       {"valid_from", profile.valid_from},
-                       {"version", profile.version},
-                       {"derived_from", profile.derived_from}}},
-                     {"options", options_json(o)}};
+  j["provenance"] = {
+      {"version", kVersion},
+      {"command", "shearrev reversal"},
+      {"profile", profile.source_path},
+      {"profile_info",
+       {{"name", profile.name},
+        {"valid_from", profile.valid_from},
+        {"version", profile.version},
+        {"derived_from", profile.derived_from}}},
+      {"rate_normalisation", reversal::rate_normalisation_name(r.rate_normalisation)},
+      {"transducer_time_constant_s", number(r.torque_time_constant_s)},
+      {"lag_correction_applied", r.lag_corrected},
+      {"stress_offset_model", r.offset_model},
+      {"options", options_json(o)}};
   return j;
 }
 
@@ -252,18 +304,20 @@ std::string rates_csv(const std::vector<InputResult>& results) {
       "input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,eta_inf_stderr,eta_H,"
       "eta_H_stderr,eta_C,eta_C_stderr\n";
   for (const auto& in : results) {
-    const auto& s = in.result.summary;
     std::string name = in.path.string();
     if (name.find_first_of(",\"\n") != std::string::npos) {
       std::string quoted = "\"";
       for (char c : name) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
       name = quoted + "\"";
     }
-    out += fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", name,
-                       in.eta0.temperature_C ? cell(*in.eta0.temperature_C) : std::string(),
-                       cell(in.eta0.eta0_Pa_s), cell(s.shear_rate_1_per_s), s.n_reversals,
-                       cell(s.eta_inf), cell(s.eta_inf_stderr), cell(s.eta_H), cell(s.eta_H_stderr),
-                       cell(s.eta_C), cell(s.eta_C_stderr));
+    // One row per rate present in the file (one row for the usual single-rate file).
+    for (const auto& s : in.result.by_rate) {
+      out += fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", name,
+                         in.eta0.temperature_C ? cell(*in.eta0.temperature_C) : std::string(),
+                         cell(in.eta0.eta0_Pa_s), cell(s.shear_rate_1_per_s), s.n_reversals,
+                         cell(s.eta_inf), cell(s.eta_inf_stderr), cell(s.eta_H),
+                         cell(s.eta_H_stderr), cell(s.eta_C), cell(s.eta_C_stderr));
+    }
   }
   return out;
 }

@@ -3,7 +3,11 @@
 /// and `shearrev compare`: read the profile's channels, calibrate, resolve eta0, analyse, and
 /// hold every output in memory so a command writes nothing until all its inputs succeeded.
 ///
-/// Per input the outputs are DIR/<stem>/summary.json (schema shearrev.reversal.v1),
+/// Per input the outputs are DIR/<stem>/summary.json (schema shearrev.reversal.v1: per-reversal
+/// records with "used", the stress offset applied and the statistical / systematic parts of
+/// every standard error; "summary" with the same parts and "by_rate", one summary per rate
+/// present, the summary's own values null when several rates are present; "provenance" with
+/// the rate normalisation, the transducer time constant and whether the lag was corrected),
 /// DIR/<stem>/eta_rev.csv (strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals) and
 /// DIR/<stem>/calibrated.h5 (channels time_s, stress_Pa, strain, and masked: 1 where the read-off
 /// masked the sample, else 0); across inputs DIR/rates.csv (rates_csv below).
@@ -60,7 +64,8 @@ struct InputResult {
 [[nodiscard]] Status write_input_result(const InputResult& in, const std::filesystem::path& dir);
 
 /// DIR/rates.csv: input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,
-/// eta_inf_stderr,eta_H,eta_H_stderr,eta_C,eta_C_stderr (one row per input; eta relative).
+/// eta_inf_stderr,eta_H,eta_H_stderr,eta_C,eta_C_stderr (one row per input and rate; eta
+/// relative; a standard error is an empty cell when it cannot be given, e.g. one reversal).
 [[nodiscard]] std::string rates_csv(const std::vector<InputResult>& results);
 
 }  // namespace shearrev::app

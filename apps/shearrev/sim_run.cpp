@@ -321,6 +321,9 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
   o.eta0_Pa_s = c.si.solvent_viscosity_pa_s;
   o.nominal_rate_1_per_s = c.protocol.shear_rate * c.si.rate_unit_per_s();
   o.lag_mask_time_constants = 0.0;
+  // A simulation has no instrument offset: a per-cycle offset estimated from its fluctuating
+  // steady legs would only add their noise to eta_H.
+  o.remove_stress_offset = false;
   // The simulated trace is noise-free but sparse (regular outputs every output_interval of
   // strain): the local-rate fit needs a window of a few regular sample spacings.
   const double spacing_s =

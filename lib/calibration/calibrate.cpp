@@ -237,6 +237,9 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
     trace.stress_per_volt_Pa = 1.0;
     trace.strain_per_volt = 1.0;
     stress_offset_applies = profile.direct_channels.stress_offset_given;
+    trace.torque_time_constant_s = profile.direct_channels.time_constant_s;
+    trace.torque_time_constant_known = profile.direct_channels.time_constant_given ||
+                                       profile.direct_channels.time_constant_s > 0.0;
     if (stress_offset_applies) {
       const Offset& o = profile.direct_channels.stress_offset;
       if (o.automatic && !w.baseline_before) return no_baseline("channels.stress.offset_Pa");
@@ -246,6 +249,8 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
     trace.stress_per_volt_Pa = profile.torque.gain_N_m_per_V * profile.geometry.stress_per_torque();
     trace.strain_per_volt = profile.strain.gain_rad_per_V * profile.geometry.strain_per_angle();
     trace.torque_time_constant_s = profile.torque.time_constant_s;
+    trace.torque_time_constant_known =
+        profile.torque.time_constant_given || profile.torque.time_constant_s > 0.0;
     const Offset& o = profile.torque.offset;
     if (o.automatic && !w.baseline_before) return no_baseline("channels.torque.offset_V");
     stress_offset = o.automatic ? signal::mean(before) : o.volts;

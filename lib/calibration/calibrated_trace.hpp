@@ -24,12 +24,15 @@ struct CalibratedTrace {
   double strain_offset_V = 0.0;          ///< offset used [V] (or strain offset, direct)
   bool drift_removed = false;            ///< linear torque drift between baselines removed
   double drift_Pa_per_s = 0.0;           ///< removed drift rate [Pa/s]
-  double torque_time_constant_s = 0.0;   ///< from the profile; the read-off masks 5 of them
-  double stress_resolution_Pa = 0.0;     ///< smallest non-zero step seen in the stress samples
-                                         ///< (the ADC quantisation step, robust estimate) [Pa]
-  double stress_per_volt_Pa = 0.0;       ///< gain * stress_per_torque [Pa / V] (1 in direct form)
-  double strain_per_volt = 0.0;          ///< gain * strain_per_angle [1 / V] (1 in direct form)
-  std::vector<std::string> warnings;     ///< one line each, naming the file
+  double torque_time_constant_s = 0.0;   ///< from the profile; the read-off corrects the lag
+  /// false when the profile did not state time_constant_s at all (then the read-off warns that
+  /// no lag correction or mask is applied); true when it was given, 0 included.
+  bool torque_time_constant_known = true;
+  double stress_resolution_Pa = 0.0;  ///< smallest non-zero step seen in the stress samples
+                                      ///< (the ADC quantisation step, robust estimate) [Pa]
+  double stress_per_volt_Pa = 0.0;    ///< gain * stress_per_torque [Pa / V] (1 in direct form)
+  double strain_per_volt = 0.0;       ///< gain * strain_per_angle [1 / V] (1 in direct form)
+  std::vector<std::string> warnings;  ///< one line each, naming the file
 };
 
 }  // namespace shearrev::calibration

@@ -73,6 +73,12 @@ Status InstrumentProfile::validate() const {
       SHEARREV_RETURN_IF_ERROR(
           check_offset(direct_channels.stress_offset, "channels.stress.offset_Pa", "Pa"));
     }
+    if (!(direct_channels.time_constant_s >= 0.0) ||
+        !std::isfinite(direct_channels.time_constant_s)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "channels.stress.time_constant_s = {}; expected a number >= 0 [s]",
+                        direct_channels.time_constant_s);
+    }
   } else {
     SHEARREV_RETURN_IF_ERROR(geometry.validate());
     SHEARREV_RETURN_IF_ERROR(check_column(torque.column, "channels.torque.column"));

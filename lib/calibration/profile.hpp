@@ -48,6 +48,9 @@ struct TorqueChannel {
   double gain_N_m_per_V = 0.0;  ///< torque per volt [N m / V], > 0
   Offset offset;
   double time_constant_s = 0.0;  ///< transducer low-pass time constant [s], >= 0
+  /// The profile states time_constant_s (0 included); without it the read-off warns that the
+  /// transducer lag is neither corrected nor masked.
+  bool time_constant_given = false;
 };
 
 struct StrainChannel {
@@ -64,6 +67,10 @@ struct DirectChannels {
   std::string strain_column;
   bool stress_offset_given = false;  ///< the profile has [channels.stress] offset_Pa
   Offset stress_offset{.automatic = false, .volts = 0.0};  ///< in Pa here (not V), when given
+  /// First-order lag of the recorded stress [s], >= 0 ([channels.stress] time_constant_s;
+  /// time_constant_given as for the torque channel).
+  double time_constant_s = 0.0;
+  bool time_constant_given = false;
 };
 
 /// Solvent viscosity eta0(T) model parameters, as optionally given in a profile's [solvent].

@@ -261,8 +261,9 @@ Status parse_channels(const Reader& r, const toml::table& channels, InstrumentPr
   if (p.direct) {
     constexpr std::string_view kStress = "channels.stress";
     constexpr std::string_view kStrain = "channels.strain";
-    SHEARREV_RETURN_IF_ERROR(
-        r.only_keys(*stress, kStress, {"column", "offset_Pa"}, " (the direct form has no gains)"));
+    SHEARREV_RETURN_IF_ERROR(r.only_keys(*stress, kStress,
+                                         {"column", "offset_Pa", "time_constant_s"},
+                                         " (the direct form has no gains)"));
     SHEARREV_RETURN_IF_ERROR(
         r.only_keys(*strain, kStrain, {"column"}, " (the direct form has no gains or offsets)"));
     SHEARREV_ASSIGN_OR_RETURN(p.direct_channels.stress_column,
@@ -270,6 +271,10 @@ Status parse_channels(const Reader& r, const toml::table& channels, InstrumentPr
     SHEARREV_ASSIGN_OR_RETURN(p.direct_channels.strain_column,
                               r.string(*strain, kStrain, "column", true));
     p.direct_channels.stress_offset_given = stress->get("offset_Pa") != nullptr;
+    p.direct_channels.time_constant_given = stress->get("time_constant_s") != nullptr;
+    SHEARREV_ASSIGN_OR_RETURN(p.direct_channels.time_constant_s,
+                              r.number(*stress, kStress, "time_constant_s",
+                                       "a time constant >= 0 [s]", non_negative, 0.0));
     if (p.direct_channels.stress_offset_given) {
       SHEARREV_ASSIGN_OR_RETURN(p.direct_channels.stress_offset,
                                 r.offset(*stress, kStress, "offset_Pa", "Pa"));
@@ -286,6 +291,7 @@ Status parse_channels(const Reader& r, const toml::table& channels, InstrumentPr
         p.torque.gain_N_m_per_V,
         r.number(*torque, kTorque, "gain_N_m_per_V", "a positive gain [N m per V]", positive));
     SHEARREV_ASSIGN_OR_RETURN(p.torque.offset, r.offset(*torque, kTorque, "offset_V", "V"));
+    p.torque.time_constant_given = torque->get("time_constant_s") != nullptr;
     SHEARREV_ASSIGN_OR_RETURN(p.torque.time_constant_s,
                               r.number(*torque, kTorque, "time_constant_s",
                                        "a time constant >= 0 [s]", non_negative, 0.0));
@@ -436,6 +442,9 @@ Expected<std::string> format_profile(const InstrumentProfile& p) {
     if (p.direct_channels.stress_offset_given) {
       line("offset_Pa", toml_offset(p.direct_channels.stress_offset));
     }
+    if (p.direct_channels.time_constant_given) {
+      line("time_constant_s", toml_number(p.direct_channels.time_constant_s));
+    }
     out += "\n[channels.strain]\n";
     line("column", toml_string(p.direct_channels.strain_column));
   } else {
@@ -443,7 +452,9 @@ Expected<std::string> format_profile(const InstrumentProfile& p) {
     line("column", toml_string(p.torque.column));
     line("gain_N_m_per_V", toml_number(p.torque.gain_N_m_per_V));
     line("offset_V", toml_offset(p.torque.offset));
-    line("time_constant_s", toml_number(p.torque.time_constant_s));
+    if (p.torque.time_constant_given) {
+      line("time_constant_s", toml_number(p.torque.time_constant_s));
+    }
     out += "\n[channels.strain]\n";
     line("column", toml_string(p.strain.column));
     line("gain_rad_per_V", toml_number(p.strain.gain_rad_per_V));

@@ -11,10 +11,13 @@
 ///                 Required in the voltage form, optional in the direct form.
 ///   Voltage form:
 ///   [channels.torque] column (string), gain_N_m_per_V (> 0), offset_V (number [V] or "auto",
-///                 default "auto"), time_constant_s (>= 0, default 0)
+///                 default "auto"), time_constant_s (>= 0 [s], the transducer's first-order
+///                 lag, corrected by the read-off; when absent it counts as 0 and the read-off
+///                 warns that no lag correction or mask is applied)
 ///   [channels.strain] column, gain_rad_per_V (> 0), offset_V (number or "auto", default "auto")
 ///   Direct form (files that already hold stress [Pa] and strain [-]):
-///   [channels.stress] column, offset_Pa (optional: number [Pa] or "auto"; default none)
+///   [channels.stress] column, offset_Pa (optional: number [Pa] or "auto"; default none),
+///                 time_constant_s (optional, as for the torque channel)
 ///   [channels.strain] column (no gain, no offset)
 ///   [channels.time] column (optional explicit time channel [s])
 ///   [solvent]     model = "constant" (eta0_Pa_s) | "arrhenius" (eta_ref_Pa_s, T_ref_C,

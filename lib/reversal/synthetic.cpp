@@ -517,6 +517,11 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
     sum_h += eta_h;
     sum_inf += eta_inf;
   }
+  truth.eta_H_material =
+      model_window_mean(o, truth.hydrodynamic_window_lo, truth.hydrodynamic_window_hi);
+  truth.eta_inf_material = model_window_mean(
+      o, (1.0 - truth.steady_window_fraction) * o.strain_amplitude, o.strain_amplitude);
+  truth.eta_C_material = truth.eta_inf_material - truth.eta_H_material;
   if (reversals > 0) {
     truth.eta_H_window = sum_h / static_cast<double>(reversals);
     truth.eta_inf_window = sum_inf / static_cast<double>(reversals);

@@ -116,7 +116,7 @@ struct SyntheticReversalOptions {
 
 /// The exactly known answer for a synthetic trace.
 ///
-/// Two kinds of value. The *parameters* (eta_H, eta_C, eta_inf) describe the material law.
+/// Three kinds of value. The *parameters* (eta_H, eta_C, eta_inf) describe the material law.
 /// The *window* values are what an ideal, noise-free read-off (physics.md §3.3, issue §4) of
 /// this very trace gives: the time average of eta_rev = sign * sigma / (|gammadot_set| eta0)
 /// over the samples with gamma in the window and |gammadot_actual| >= 95 % of nominal, with the
@@ -126,8 +126,9 @@ struct SyntheticReversalOptions {
 /// beyond the rounded apex where the material's own gamma starts; the steady window is the last
 /// 10 % of the leg strain between those line apexes (exactly A). eta_H_window differs from eta_H
 /// when gamma_d < 0.2 (contacts already rebuild inside the hydrodynamic window) or when a
-/// first-order motor lag leaves the rate short of nominal in the window; compare estimates with the
-/// window values.
+/// first-order motor lag leaves the rate short of nominal in the window; compare nominal-mode
+/// estimates (--rate-normalisation nominal --no-lag-correction) with the window values. The
+/// *material* values are the law's own strain averages, the truth for the default read-off.
 struct SyntheticTruth {
   SyntheticReversalOptions options;  ///< every option used, including the seed
   std::string profile_name;          ///< profile the voltages were made with
@@ -153,6 +154,13 @@ struct SyntheticTruth {
   std::vector<double> eta_H_window_per_reversal;    ///< [-], one per reversal
   std::vector<double> eta_inf_window_per_reversal;  ///< [-]
   std::vector<double> eta_C_window_per_reversal;    ///< [-]
+  /// What the measured-rate read-off (the default) estimates: the noise-free material law
+  /// eta_H + eta_C g(gamma) averaged uniformly over strain in the material's own strain (from
+  /// the velocity zero), over the hydrodynamic window [lo, hi] and over the last
+  /// steady_window_fraction of the leg strain A [-]. Independent of the instrument model.
+  double eta_H_material = 0.0;
+  double eta_inf_material = 0.0;
+  double eta_C_material = 0.0;  ///< eta_inf_material - eta_H_material
 
   double motion_start_s = 0.0;  ///< start of motion: rest line meets the first leg line [s]
   double motion_end_s = 0.0;    ///< stop: last leg line meets the final rest line [s]

@@ -101,10 +101,24 @@ Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const do
   // Fit the first leg between the detection point and half its way to the first extremum,
   // then intersect with the resting level: that is the nominal start instant.
   auto leg_extent = [&](std::size_t from, int direction) {
-    // Walk until the signal has moved 40 % of the range from the rest value, or turns.
+    // Walk until the signal has moved 40 % of the range from the rest value, or turns back
+    // (a first or last leg shorter than that: a run stopped part-way) by more than a noise-proof
+    // margin; then stop at the turning point.
     std::size_t k = from;
     const double rest = direction > 0 ? rest0 : rest1;
-    while (k < n && k > 0 && std::abs(x[k] - rest) < 0.4 * range) k += direction > 0 ? 1 : -1;
+    const double turn_margin = 0.02 * range + 5.0 * w.noise_rms;
+    double farthest = 0.0;
+    std::size_t farthest_k = from;
+    while (k < n && k > 0 && std::abs(x[k] - rest) < 0.4 * range) {
+      const double d = std::abs(x[k] - rest);
+      if (d > farthest) {
+        farthest = d;
+        farthest_k = k;
+      } else if (d < farthest - turn_margin) {
+        return farthest_k;
+      }
+      k += direction > 0 ? 1 : -1;
+    }
     return k;
   };
   const std::size_t fit_end = std::min(n, leg_extent(first_moving, +1));

@@ -91,4 +91,73 @@ BlockAverage block_average(std::span<const double> x, std::size_t min_blocks) {
   return out;
 }
 
+BlockAverage weighted_block_average(std::span<const double> x, std::span<const double> w,
+                                    std::size_t min_blocks) {
+  BlockAverage out;
+  const std::size_t n = std::min(x.size(), w.size());
+  out.n = n;
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  double total = 0.0, weighted = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    total += w[i];
+    weighted += w[i] * x[i];
+  }
+  if (n == 0 || !(total > 0.0)) {
+    out.mean = kNaN;
+    out.standard_error = kNaN;
+    out.naive_stderr = kNaN;
+    return out;
+  }
+  out.mean = weighted / total;
+  if (n < 2) {
+    out.standard_error = std::numeric_limits<double>::infinity();
+    out.naive_stderr = out.standard_error;
+    return out;
+  }
+  std::vector<double> weight(w.begin(), w.begin() + static_cast<std::ptrdiff_t>(n));
+  std::vector<double> value(x.begin(), x.begin() + static_cast<std::ptrdiff_t>(n));
+  double best = 0.0;
+  std::size_t best_block = 1, block = 1;
+  bool first = true;
+  min_blocks = std::max<std::size_t>(min_blocks, 2);
+  while (value.size() >= min_blocks || first) {
+    const std::size_t m = value.size();
+    double sum = 0.0;
+    for (std::size_t b = 0; b < m; ++b) {
+      const double d = value[b] - out.mean;
+      sum += weight[b] * weight[b] * d * d;
+    }
+    const double se =
+        std::sqrt(static_cast<double>(m) / static_cast<double>(m - 1) * sum / (total * total));
+    if (first) {
+      out.naive_stderr = se;
+      first = false;
+    }
+    if (se > best) {
+      best = se;
+      best_block = block;
+    }
+    if (m < 2 * min_blocks) break;
+    // Pair-merge; an odd last block is dropped, as in block_average (its weight leaves the
+    // level's total, which is recomputed).
+    const std::size_t half = m / 2;
+    total = 0.0;
+    for (std::size_t b = 0; b < half; ++b) {
+      const double wa = weight[2 * b], wb = weight[2 * b + 1];
+      const double ws = wa + wb;
+      value[b] = ws > 0.0 ? (wa * value[2 * b] + wb * value[2 * b + 1]) / ws
+                          : 0.5 * (value[2 * b] + value[2 * b + 1]);
+      weight[b] = ws;
+      total += ws;
+    }
+    value.resize(half);
+    weight.resize(half);
+    block *= 2;
+    if (!(total > 0.0)) break;
+  }
+  out.standard_error = best;
+  out.block_size = best_block;
+  return out;
+}
+
 }  // namespace shearrev::signal

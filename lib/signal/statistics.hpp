@@ -36,4 +36,16 @@ struct BlockAverage {
 };
 [[nodiscard]] BlockAverage block_average(std::span<const double> x, std::size_t min_blocks = 16);
 
+/// Block averaging of a weighted series (the strain-weighted window means of the reversal
+/// read-off): the same pair-merging levels as block_average, where a block's weight is the sum of
+/// its samples' weights w_i >= 0 and its value the weighted mean. At a level with B blocks of
+/// weights W_b and means m_b around the weighted mean m, the standard error of m is
+///     SE^2 = B / (B - 1) * sum_b W_b^2 (m_b - m)^2 / (sum_b W_b)^2,
+/// which is the usual sd/sqrt(B) for equal weights. Returns the largest estimate among levels with
+/// at least `min_blocks` blocks (as block_average); NaN mean for no samples or zero total weight,
+/// infinite error for one sample.
+[[nodiscard]] BlockAverage weighted_block_average(std::span<const double> x,
+                                                  std::span<const double> w,
+                                                  std::size_t min_blocks = 16);
+
 }  // namespace shearrev::signal

@@ -36,30 +36,40 @@ struct CsvSpec {
   double noise_Pa = 0.2;
   std::string metadata;  // extra "# key: value" lines
   unsigned seed = 1;
+  double second_rate = 0.0;  // when > 0: the rate of legs rate_change_leg and later [1/s]
+  int rate_change_leg = 0;
 };
 void write_model_csv(const fs::path& path, const CsvSpec& s) {
   std::ofstream out(path);
   out << s.metadata << "time_s,stress_Pa,strain\n";
   std::mt19937 rng(s.seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
-  const double dt = 1e-3, t0 = 0.5, amp = 10.0, leg_t = amp / s.rate, t_end = t0 + s.legs * leg_t;
+  const auto rate_of = [&s](int k) {
+    return s.second_rate > 0.0 && k >= s.rate_change_leg ? s.second_rate : s.rate;
+  };
+  const double dt = 1e-3, t0 = 0.5, amp = 10.0;
+  std::vector<double> start(static_cast<std::size_t>(s.legs) + 1, t0);
+  for (int k = 0; k < s.legs; ++k) start[k + 1] = start[k] + amp / rate_of(k);
+  const double t_end = start.back();
   const auto n = static_cast<std::size_t>((t_end + 0.5) / dt);
   char line[128];
   for (std::size_t i = 0; i < n; ++i) {
     const double t = static_cast<double>(i) * dt;
-    double x = 0.0, v = 0.0, gamma = 0.0, dir = 0.0;
+    double x = 0.0, v = 0.0, gamma = 0.0, dir = 0.0, rate = s.rate;
     if (t > t0 && t < t_end) {
-      const int k = std::min(static_cast<int>((t - t0) / leg_t), s.legs - 1);
-      const double w = t - t0 - k * leg_t;
+      int k = 0;
+      while (k + 1 < s.legs && t >= start[k + 1]) ++k;
+      rate = rate_of(k);
+      const double w = t - start[k];
       dir = (k % 2 == 0) ? 1.0 : -1.0;
-      x = ((k % 2 == 0) ? 0.0 : amp) + dir * s.rate * w;
-      v = dir * s.rate;
-      gamma = s.rate * w;
+      x = ((k % 2 == 0) ? 0.0 : amp) + dir * rate * w;
+      v = dir * rate;
+      gamma = rate * w;
     } else if (t >= t_end) {
       x = (s.legs % 2 == 1) ? amp : 0.0;
     }
     const double g = 1.0 - std::exp(-std::max(0.0, gamma - 0.2) / 0.7);
-    const double stress = s.eta_H * v + dir * s.eta_C * s.rate * g + s.noise_Pa * gauss(rng);
+    const double stress = s.eta_H * v + dir * s.eta_C * rate * g + s.noise_Pa * gauss(rng);
     std::snprintf(line, sizeof line, "%.6f,%.6f,%.8f\n", t, stress, x + 1e-6 * gauss(rng));
     out << line;
   }
@@ -214,15 +224,128 @@ TEST_F(ReversalCli, WritesOneRatesRowPerInputAndNoTableForSeveralInputs) {
 
 TEST_F(ReversalCli, TheRateOptionOverridesTheFittedRate) {
   write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 3});
-  const auto r =
-      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
-                    "--eta0", "1", "--rate", "2.05", "--out", (dir_ / "out").string()});
+  // Nominal normalisation divides by the given rate ...
+  const auto r = run_shearrev(
+      {"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(), "--eta0", "1",
+       "--rate", "2.05", "--rate-normalisation", "nominal", "--out", (dir_ / "out").string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const json s = json::parse(read_text_file(dir_ / "out" / "run" / "summary.json"));
   EXPECT_DOUBLE_EQ(s["summary"]["shear_rate_1_per_s"].get<double>(), 2.05);
   EXPECT_DOUBLE_EQ(s["reversals"][0]["shear_rate_1_per_s"].get<double>(), -2.05);
   EXPECT_NEAR(s["summary"]["eta_H"].get<double>(), 10.0 * 2.0 / 2.05, 0.1);
   EXPECT_DOUBLE_EQ(s["provenance"]["options"]["nominal_rate_1_per_s"].get<double>(), 2.05);
+  EXPECT_EQ(s["provenance"]["rate_normalisation"], "nominal");
+  // ... the default, measured normalisation by the motor's own rate (2 /s here).
+  const auto m =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--rate", "2.05", "--out", (dir_ / "measured").string()});
+  ASSERT_EQ(m.exit_code, 0) << m.stderr_text;
+  const json ms = json::parse(read_text_file(dir_ / "measured" / "run" / "summary.json"));
+  EXPECT_NEAR(ms["summary"]["eta_H"].get<double>(), 10.0, 0.05);
+  EXPECT_EQ(ms["provenance"]["rate_normalisation"], "measured");
+}
+
+TEST_F(ReversalCli, SaysWhatItCorrectedAndGivesBothPartsOfEveryError) {
+  write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 4});
+  const auto r =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--out", (dir_ / "out").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  const json s = json::parse(read_text_file(dir_ / "out" / "run" / "summary.json"));
+  // The bundled direct profile states time_constant_s = 0: nothing to correct, no warning.
+  EXPECT_EQ(s["provenance"]["transducer_time_constant_s"].get<double>(), 0.0);
+  EXPECT_FALSE(s["provenance"]["lag_correction_applied"].get<bool>());
+  EXPECT_EQ(s["provenance"]["stress_offset_model"], "constant");
+  EXPECT_EQ(r.stderr_text.find("time_constant_s"), std::string::npos) << r.stderr_text;
+  for (const char* part : {"eta_H", "eta_inf", "eta_C"}) {
+    const std::string name = part;
+    const json& sum = s["summary"];
+    const double total = sum[name + "_stderr"].get<double>();
+    const double stat = sum[name + "_stderr_statistical"].get<double>();
+    const double sys = sum[name + "_stderr_systematic"].get<double>();
+    EXPECT_NEAR(total, std::hypot(stat, sys), 1e-12 * total) << name;
+    for (const json& rev : s["reversals"]) {
+      EXPECT_TRUE(rev.contains(name + "_stderr_statistical"));
+      EXPECT_TRUE(rev.contains(name + "_stderr_systematic"));
+    }
+  }
+  for (const json& rev : s["reversals"]) {
+    EXPECT_TRUE(rev["used"].get<bool>());
+    EXPECT_TRUE(rev["stress_offset_Pa"].is_number());
+  }
+  ASSERT_EQ(s["summary"]["by_rate"].size(), 1u);
+  EXPECT_EQ(s["summary"]["by_rate"][0]["eta_H"], s["summary"]["eta_H"]);
+  // --no-lag-correction is recorded.
+  const auto off =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--no-lag-correction", "--out", (dir_ / "off").string()});
+  ASSERT_EQ(off.exit_code, 0) << off.stderr_text;
+  const json so = json::parse(read_text_file(dir_ / "off" / "run" / "summary.json"));
+  EXPECT_FALSE(so["provenance"]["options"]["lag_correction"].get<bool>());
+}
+
+TEST_F(ReversalCli, WarnsWhenTheProfileGivesNoTransducerTimeConstant) {
+  write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 3});
+  std::ofstream(dir_ / "profile.toml") << "[instrument]\nname = \"no lag given\"\n"
+                                          "valid_from = 2015-01-01\n\n[channels.stress]\n"
+                                          "column = \"stress_Pa\"\n\n[channels.strain]\n"
+                                          "column = \"strain\"\n\n[channels.time]\n"
+                                          "column = \"time_s\"\n";
+  const auto r = run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile",
+                               (dir_ / "profile.toml").string(), "--eta0", "1", "--out",
+                               (dir_ / "out").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find("no time_constant_s"), std::string::npos) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find("no transducer-lag correction or mask"), std::string::npos);
+}
+
+TEST_F(ReversalCli, AnUnknownRateNormalisationIsAOneLineError) {
+  write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 3});
+  const auto r = run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile",
+                               kDirectProfile.string(), "--eta0", "1", "--rate-normalisation",
+                               "local", "--out", (dir_ / "out").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  ASSERT_EQ(r.stderr_lines().size(), 1u) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find("'local'"), std::string::npos) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find("'measured'"), std::string::npos) << r.stderr_text;
+  EXPECT_FALSE(fs::exists(dir_ / "out"));
+}
+
+TEST_F(ReversalCli, OneReversalGivesNullSummaryErrorsAndEmptyCells) {
+  write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 2});
+  const auto r =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--out", (dir_ / "out").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  const json s = json::parse(read_text_file(dir_ / "out" / "run" / "summary.json"));
+  for (const char* key : {"eta_H_stderr", "eta_inf_stderr", "eta_C_stderr"}) {
+    EXPECT_TRUE(s["summary"][key].is_null()) << key;
+  }
+  EXPECT_TRUE(s["reversals"][0]["eta_H_stderr"].is_number());
+  const auto rows = lines_of(read_text_file(dir_ / "out" / "rates.csv"));
+  ASSERT_EQ(rows.size(), 2u);
+  // ...,eta_inf,eta_inf_stderr,eta_H,eta_H_stderr,eta_C,eta_C_stderr: the errors are empty.
+  EXPECT_NE(rows[1].find(",,"), std::string::npos) << rows[1];
+  EXPECT_EQ(rows[1].back(), ',') << rows[1];
+}
+
+TEST_F(ReversalCli, TwoRatesInOneFileGiveOneSummaryAndOneRatesRowEach) {
+  write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 7, .second_rate = 4.0, .rate_change_leg = 4});
+  const auto r =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--out", (dir_ / "out").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  const json s = json::parse(read_text_file(dir_ / "out" / "run" / "summary.json"));
+  ASSERT_EQ(s["summary"]["by_rate"].size(), 2u);
+  EXPECT_NEAR(s["summary"]["by_rate"][0]["shear_rate_1_per_s"].get<double>(), 2.0, 0.01);
+  EXPECT_NEAR(s["summary"]["by_rate"][1]["shear_rate_1_per_s"].get<double>(), 4.0, 0.02);
+  EXPECT_TRUE(s["summary"]["eta_H"].is_null());
+  for (const json& g : s["summary"]["by_rate"]) {
+    EXPECT_NEAR(g["eta_H"].get<double>(), 10.0, 0.1);
+    EXPECT_EQ(g["n_reversals"].get<int>(), 3);
+  }
+  const auto rows = lines_of(read_text_file(dir_ / "out" / "rates.csv"));
+  EXPECT_EQ(rows.size(), 3u);
 }
 
 TEST_F(ReversalCli, FailsCleanlyWithoutEta0AndWritesNothing) {

@@ -2,8 +2,10 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
+#include <vector>
 
 #include "reversal/trace_builder.hpp"
 
@@ -17,6 +19,15 @@ using testing::TraceSpec;
 ReversalOptions options_for(const TraceSpec& spec) {
   ReversalOptions o;
   o.eta0_Pa_s = spec.eta0;
+  return o;
+}
+
+// The read-off of physics.md §3 as it was before the instrument dynamics were undone: divide by
+// the nominal rate, mask 5 transducer time constants.
+ReversalOptions nominal_options_for(const TraceSpec& spec) {
+  ReversalOptions o = options_for(spec);
+  o.rate_normalisation = RateNormalisation::kNominal;
+  o.lag_correction = false;
   return o;
 }
 
@@ -51,7 +62,13 @@ TEST(AnalyzeReversals, RecoversEtaHWithinOnePercentWhenContactsRecoverAfterTheWi
     EXPECT_NEAR(std::abs(r.shear_rate_1_per_s), 1.0, 1e-4);
     EXPECT_GT(r.eta_H_stderr, 0.0);
     EXPECT_LT(r.eta_H_stderr, 0.1);
-    EXPECT_NEAR(r.eta_C_stderr, std::hypot(r.eta_H_stderr, r.eta_inf_stderr), 1e-12);
+    // Totals are statistical (+) systematic; eta_C's statistical part is the two disjoint
+    // windows' errors in quadrature (the offset model's error cancels in eta_C).
+    EXPECT_NEAR(r.eta_C_stderr, std::hypot(r.eta_C_stderr_statistical, r.eta_C_stderr_systematic),
+                1e-12);
+    EXPECT_NEAR(r.eta_H_stderr, std::hypot(r.eta_H_stderr_statistical, r.eta_H_stderr_systematic),
+                1e-12);
+    EXPECT_TRUE(r.used);
     // No artefact: the window starts at its nominal 0.01.
     EXPECT_NEAR(r.window_start_strain, 0.01, 1e-3);
     // Steady stress before the reversal: sign of the leg before times (eta_H + eta_C) eta0 rate.
@@ -146,7 +163,7 @@ TEST(AnalyzeReversals, DividesByTheRateOverrideWithEachLegsSign) {
   TraceSpec spec;
   spec.legs = 3;
   const auto built = build_trace(spec);
-  ReversalOptions o = options_for(spec);
+  ReversalOptions o = nominal_options_for(spec);
   o.nominal_rate_1_per_s = 1.03;  // 3 % above the actual motor rate: still above the 95 % mask
   auto result = analyze_reversals(built.trace, o);
   ASSERT_TRUE(result) << result.error().message;
@@ -165,11 +182,26 @@ TEST(AnalyzeReversals, DividesByTheRateOverrideWithEachLegsSign) {
   EXPECT_TRUE(has_warning(*mismatched, "--rate 1.2 1/s differs by 16.7 %"));
 }
 
-TEST(AnalyzeReversals, RefusesARateOverrideThatMasksEverySample) {
+TEST(AnalyzeReversals, MeasuredNormalisationDividesByTheMotorsRateWhateverTheRateOverride) {
   TraceSpec spec;
   spec.legs = 3;
   const auto built = build_trace(spec);
   ReversalOptions o = options_for(spec);
+  o.nominal_rate_1_per_s = 1.03;  // the motor runs at 1: eta_rev divides by what it measured
+  auto result = analyze_reversals(built.trace, o);
+  ASSERT_TRUE(result) << result.error().message;
+  EXPECT_DOUBLE_EQ(result->summary.shear_rate_1_per_s, 1.03);
+  // Noise 0.13 % of eta_H (see the budget at the top); 0.5 % is far from the 3 % of the
+  // nominal form.
+  EXPECT_NEAR(result->summary.eta_H, spec.eta_H, 0.005 * spec.eta_H);
+  EXPECT_NEAR(result->reversals[0].diagnostics.hydro_rate_fraction, 1.0 / 1.03, 1e-3);
+}
+
+TEST(AnalyzeReversals, RefusesARateOverrideThatMasksEverySample) {
+  TraceSpec spec;
+  spec.legs = 3;
+  const auto built = build_trace(spec);
+  ReversalOptions o = nominal_options_for(spec);
   o.nominal_rate_1_per_s = 2.0;  // motor runs at half of it: below 95 % everywhere
   auto result = analyze_reversals(built.trace, o);
   ASSERT_FALSE(result);
@@ -187,7 +219,7 @@ TEST(AnalyzeReversals, MasksAFiveMillisecondMotorRampAtFivePerSecond) {
   spec.stress_noise_Pa = 1.0;
   spec.legs = 5;
   const auto built = build_trace(spec);
-  auto result = analyze_reversals(built.trace, options_for(spec));
+  auto result = analyze_reversals(built.trace, nominal_options_for(spec));
   ASSERT_TRUE(result) << result.error().message;
   for (const auto& r : result->reversals) {
     // Rounded apex, symmetric ramp: the lines still meet at the nominal instant.
@@ -204,11 +236,73 @@ TEST(AnalyzeReversals, MasksAFiveMillisecondMotorRampAtFivePerSecond) {
   EXPECT_NEAR(result->summary.eta_H, spec.eta_H, 0.01 * spec.eta_H);
 
   // Without the rate mask the ramp's slow samples (stress eta_H v < eta_H rate) enter the window.
-  ReversalOptions unmasked = options_for(spec);
+  ReversalOptions unmasked = nominal_options_for(spec);
   unmasked.rate_mask_fraction = 1e-3;
+  unmasked.measured_rate_mask_fraction = 1e-3;
   auto biased = analyze_reversals(built.trace, unmasked);
   ASSERT_TRUE(biased) << biased.error().message;
   EXPECT_LT(biased->summary.eta_H, result->summary.eta_H);
+}
+
+TEST(AnalyzeReversals, MeasuredRateStartsTheWindowAt001ThroughAFiveMillisecondMotorRamp) {
+  // The same 5 ms ramp at 5 /s: gamma now counts from the rounded apex, where the flow
+  // reverses (the ramp ends rate T / 4 = 0.00625 after it), and any slow sample is divided by
+  // its own rate, so the window keeps its nominal start 0.01 (the nominal form starts at 0.0119,
+  // see the test above).
+  TraceSpec spec;
+  spec.rate = 5.0;
+  spec.ramp_s = 5e-3;
+  spec.dt_s = 1e-4;
+  spec.stress_noise_Pa = 1.0;
+  spec.legs = 5;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  for (const auto& r : result->reversals) {
+    EXPECT_NEAR(r.window_start_strain, 0.01, 2e-4);  // one sample is 5e-4 strain at most
+    // The apex lies rate T / 4 = 6.25e-3 short of the line intersection (the corner).
+    const double corner = (r.index % 2 == 1) ? spec.amplitude : 0.0;
+    EXPECT_NEAR(std::abs(r.diagnostics.origin_strain - corner), 5.0 * 5e-3 / 4.0, 2e-4);
+  }
+  EXPECT_FALSE(has_warning(*result, "hydrodynamic window starts"));
+  // Noise 0.005 (see the nominal test); the model is flat in the window, so the read-off is
+  // eta_H itself: 4 standard errors.
+  EXPECT_NEAR(result->summary.eta_H, spec.eta_H, 0.02);
+  EXPECT_NEAR(result->summary.eta_C, spec.eta_C, 0.03);
+}
+
+TEST(AnalyzeReversals, UndoesAFirstOrderTransducerLagAndMasksOneTimeConstant) {
+  // tau = 2 ms at 2 /s: the lag is deconvolved (sigma + tau dsigma/dt), one tau (4e-3 strain)
+  // is masked, so the window starts at 0.01; the corrected read-off must be unbiased to well
+  // below the 5-tau mask's residual of 0.06 %.
+  TraceSpec spec;
+  spec.rate = 2.0;
+  spec.tau_s = 2e-3;
+  spec.stress_noise_Pa = 0.1;
+  spec.dt_s = 2e-4;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  EXPECT_TRUE(result->lag_corrected);
+  for (const auto& r : result->reversals) {
+    EXPECT_NEAR(r.window_start_strain, 0.01, 4e-4);
+    EXPECT_GT(r.diagnostics.lag_fit_window_s, 0.0);
+  }
+  // Noise: 0.1 Pa / (2 * 1) = 0.05 per sample over 475 samples, 4 reversals: 0.0012; 0.1 % of
+  // eta_H is 8 of those.
+  EXPECT_NEAR(result->summary.eta_H, spec.eta_H, 0.001 * spec.eta_H);
+  // The standard error is no smaller than the noise alone (the correction adds a little).
+  EXPECT_GT(result->reversals[0].eta_H_stderr_statistical,
+            0.05 / std::sqrt(static_cast<double>(result->reversals[0].diagnostics.hydro_samples)));
+  // Without the correction and with no mask, the lagged step biases eta_H by several times more.
+  ReversalOptions raw = options_for(spec);
+  raw.lag_correction = false;
+  raw.lag_mask_time_constants = 0.0;
+  auto uncorrected = analyze_reversals(built.trace, raw);
+  ASSERT_TRUE(uncorrected) << uncorrected.error().message;
+  EXPECT_FALSE(uncorrected->lag_corrected);
+  EXPECT_GT(std::abs(uncorrected->summary.eta_H - spec.eta_H),
+            5.0 * std::abs(result->summary.eta_H - spec.eta_H));
 }
 
 TEST(AnalyzeReversals, MasksFiveTransducerTimeConstantsAfterEachReversal) {
@@ -218,7 +312,7 @@ TEST(AnalyzeReversals, MasksFiveTransducerTimeConstantsAfterEachReversal) {
   spec.stress_noise_Pa = 0.1;
   spec.dt_s = 2e-4;
   const auto built = build_trace(spec);
-  auto result = analyze_reversals(built.trace, options_for(spec));
+  auto result = analyze_reversals(built.trace, nominal_options_for(spec));
   ASSERT_TRUE(result) << result.error().message;
   for (const auto& r : result->reversals) {
     // First sample at or after 10 ms: 0.02 + at most one sample (4e-4 strain).
@@ -232,7 +326,7 @@ TEST(AnalyzeReversals, MasksFiveTransducerTimeConstantsAfterEachReversal) {
 
   // Without the time-constant mask the window starts at 0.01 = 2.5 tau: bias
   // 40 * 2 ms * e^-2.5 / 95 ms = 0.069, ten times more, with the same noise realisation.
-  ReversalOptions o = options_for(spec);
+  ReversalOptions o = nominal_options_for(spec);
   o.lag_mask_time_constants = 0.0;
   auto unmasked = analyze_reversals(built.trace, o);
   ASSERT_TRUE(unmasked) << unmasked.error().message;
@@ -246,7 +340,7 @@ TEST(AnalyzeReversals, WarnsWhenMaskingPushesTheWindowStartAbove005) {
   spec.dt_s = 2e-4;
   spec.legs = 3;
   const auto built = build_trace(spec);
-  auto result = analyze_reversals(built.trace, options_for(spec));
+  auto result = analyze_reversals(built.trace, nominal_options_for(spec));
   ASSERT_TRUE(result) << result.error().message;
   for (const auto& r : result->reversals) EXPECT_NEAR(r.window_start_strain, 0.06, 5e-4);
   EXPECT_TRUE(has_warning(*result, "hydrodynamic window starts at 0.06"));
@@ -259,7 +353,7 @@ TEST(AnalyzeReversals, RefusesMaskingThatCoversTheWholeHydrodynamicWindow) {
   spec.dt_s = 2e-4;
   spec.legs = 3;
   const auto built = build_trace(spec);
-  auto result = analyze_reversals(built.trace, options_for(spec));
+  auto result = analyze_reversals(built.trace, nominal_options_for(spec));
   ASSERT_FALSE(result);
   EXPECT_NE(result.error().message.find("reaches strain 0.25"), std::string::npos)
       << result.error().message;
@@ -355,14 +449,19 @@ TEST(AnalyzeReversals, ReportsTheMinimumAndTheRecoveryStrains) {
   }
 }
 
-TEST(AnalyzeReversals, WarnsAndFallsBackToTheReversalsOwnErrorWithOneReversal) {
+TEST(AnalyzeReversals, GivesNoSummaryErrorButKeepsTheReversalsOwnWithOneReversal) {
   TraceSpec spec;
   spec.legs = 2;
   const auto built = build_trace(spec);
   auto result = analyze_reversals(built.trace, options_for(spec));
   ASSERT_TRUE(result) << result.error().message;
   ASSERT_EQ(result->summary.n_reversals, 1u);
-  EXPECT_DOUBLE_EQ(result->summary.eta_H_stderr, result->reversals[0].eta_H_stderr);
+  // Not 0: not a number (null in JSON, empty in CSV).
+  EXPECT_TRUE(std::isnan(result->summary.eta_H_stderr));
+  EXPECT_TRUE(std::isnan(result->summary.eta_inf_stderr));
+  EXPECT_TRUE(std::isnan(result->summary.eta_C_stderr));
+  EXPECT_DOUBLE_EQ(result->summary.eta_H, result->reversals[0].eta_H);
+  EXPECT_GT(result->reversals[0].eta_H_stderr, 0.0);
   EXPECT_TRUE(has_warning(*result, "only one reversal"));
 }
 
@@ -375,12 +474,167 @@ TEST(AnalyzeReversals, EstimatesAStressOffsetFromTheAntisymmetryOfTheLegs) {
   // Each steady mean has error ~0.5/sqrt(2000) = 0.01 Pa.
   EXPECT_NEAR(result->antisymmetry_offset_Pa, 1.5, 0.05);
   EXPECT_TRUE(has_warning(*result, "not antisymmetric"));
+  EXPECT_TRUE(has_warning(*result, "subtracted per cycle"));
+  EXPECT_EQ(result->offset_model, "constant");
+  // Subtracted from every window: each reversal is offset-free (1.5 Pa is 1.5 on eta_H at
+  // eta0 = 1 Pa s and 1 /s), whatever the sign of its leg; noise 0.026 per reversal.
+  for (const auto& r : result->reversals) {
+    EXPECT_NEAR(r.stress_offset_Pa, 1.5, 0.05);
+    EXPECT_NEAR(r.eta_H, spec.eta_H, 0.1);
+    EXPECT_NEAR(r.eta_inf, spec.eta_H + spec.eta_C, 0.05);
+  }
+  ReversalOptions kept = options_for(spec);
+  kept.remove_stress_offset = false;
+  auto unsubtracted = analyze_reversals(built.trace, kept);
+  ASSERT_TRUE(unsubtracted) << unsubtracted.error().message;
+  EXPECT_EQ(unsubtracted->offset_model, "none");
+  EXPECT_NEAR(unsubtracted->reversals[0].eta_H - spec.eta_H, -1.5, 0.1);  // a - leg
+  EXPECT_NEAR(unsubtracted->reversals[1].eta_H - spec.eta_H, +1.5, 0.1);
 
   spec.stress_offset_Pa = 0.0;
   auto clean = analyze_reversals(build_trace(spec).trace, options_for(spec));
   ASSERT_TRUE(clean) << clean.error().message;
   EXPECT_NEAR(clean->antisymmetry_offset_Pa, 0.0, 0.05);
   EXPECT_FALSE(has_warning(*clean, "not antisymmetric"));
+}
+
+TEST(AnalyzeReversals, LeavesAShortLastLegOutOfTheSummaryButListsIt) {
+  TraceSpec spec;
+  spec.legs = 5;
+  spec.last_leg_fraction = 0.4;  // the run was stopped 4 strain into the last leg
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  ASSERT_EQ(result->reversals.size(), 4u);
+  EXPECT_TRUE(result->reversals[2].used);
+  EXPECT_FALSE(result->reversals[3].used);
+  EXPECT_NEAR(result->reversals[3].leg_strain, 4.0, 0.05);
+  EXPECT_EQ(result->summary.n_reversals, 3u);
+  EXPECT_TRUE(has_warning(*result, "\"used\": false"));
+  // The summary is the mean of the three used reversals.
+  double mean = 0.0;
+  for (std::size_t k = 0; k < 3; ++k) mean += result->reversals[k].eta_H / 3.0;
+  EXPECT_NEAR(result->summary.eta_H, mean, 1e-12);
+}
+
+TEST(AnalyzeReversals, RefusesLegsWhoseSteadyWindowOverlapsTheHydrodynamicWindow) {
+  TraceSpec spec;
+  spec.amplitude = 0.21;  // >= 0.2, but its last 10 % starts at 0.189 < 0.2
+  spec.rate = 0.5;
+  spec.legs = 3;
+  spec.strain_noise = 1e-6;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_FALSE(result);
+  const std::string& m = result.error().message;
+  EXPECT_NE(m.find("spans 0.2"), std::string::npos) << m;
+  EXPECT_NE(m.find("overlaps the hydrodynamic window"), std::string::npos) << m;
+  EXPECT_NE(m.find("expected legs of at least 0.2222"), std::string::npos) << m;
+  EXPECT_EQ(m.find('\n'), std::string::npos);
+}
+
+TEST(AnalyzeReversals, GivesOneSummaryPerRateAndNoneAcrossRates) {
+  TraceSpec spec;
+  spec.legs = 7;
+  spec.second_rate = 2.0;
+  spec.rate_change_leg = 4;  // reversals 1-3 into legs at 1 /s, 4-6 into legs at 2 /s
+  spec.dt_s = 2.5e-4;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  ASSERT_EQ(result->by_rate.size(), 2u);
+  EXPECT_NEAR(result->by_rate[0].shear_rate_1_per_s, 1.0, 1e-3);
+  EXPECT_NEAR(result->by_rate[1].shear_rate_1_per_s, 2.0, 2e-3);
+  EXPECT_EQ(result->by_rate[0].n_reversals, 3u);
+  EXPECT_EQ(result->by_rate[1].n_reversals, 3u);
+  // The model is rate-independent in eta: both rates give eta_H and eta_C back.
+  for (const ReversalSummary& g : result->by_rate) {
+    EXPECT_NEAR(g.eta_H, spec.eta_H, 0.01 * spec.eta_H);
+    EXPECT_NEAR(g.eta_C, spec.eta_C, 0.01 * spec.eta_C);
+    EXPECT_TRUE(std::isfinite(g.eta_H_stderr));
+  }
+  EXPECT_TRUE(std::isnan(result->summary.eta_H));
+  EXPECT_TRUE(std::isnan(result->summary.shear_rate_1_per_s));
+  EXPECT_EQ(result->summary.n_reversals, 6u);
+  EXPECT_TRUE(has_warning(*result, "one summary per rate"));
+  EXPECT_EQ(result->reversals[0].rate_group, 0u);
+  EXPECT_EQ(result->reversals[5].rate_group, 1u);
+}
+
+TEST(AnalyzeReversals, AnOddNumberOfReversalsAgreesWithItsFirstEvenSubsetDespiteAnOffset) {
+  // A constant stress offset of 1.5 Pa: without its removal the + and - legs' offsets cancel
+  // only over an even number of reversals (physics.md §2.3 step 3); with it both agree.
+  TraceSpec spec;
+  spec.stress_offset_Pa = 1.5;
+  spec.legs = 6;  // 5 reversals
+  const auto odd = analyze_reversals(build_trace(spec).trace, options_for(spec));
+  spec.legs = 5;  // the same samples up to the 4th reversal's leg
+  const auto even = analyze_reversals(build_trace(spec).trace, options_for(spec));
+  ASSERT_TRUE(odd) << odd.error().message;
+  ASSERT_TRUE(even) << even.error().message;
+  ASSERT_EQ(odd->summary.n_reversals, 5u);
+  ASSERT_EQ(even->summary.n_reversals, 4u);
+  const auto agree = [](double a, double sa, double b, double sb) {
+    return std::abs(a - b) < 2.0 * std::hypot(sa, sb);
+  };
+  const ReversalSummary& o = odd->summary;
+  const ReversalSummary& e = even->summary;
+  EXPECT_TRUE(agree(o.eta_H, o.eta_H_stderr, e.eta_H, e.eta_H_stderr))
+      << o.eta_H << " +- " << o.eta_H_stderr << " vs " << e.eta_H << " +- " << e.eta_H_stderr;
+  EXPECT_TRUE(agree(o.eta_inf, o.eta_inf_stderr, e.eta_inf, e.eta_inf_stderr));
+  EXPECT_TRUE(agree(o.eta_C, o.eta_C_stderr, e.eta_C, e.eta_C_stderr));
+  // Without the subtraction the odd file's eta_H is off by offset / (5 rate eta0) = 0.3.
+  ReversalOptions kept = options_for(spec);
+  kept.remove_stress_offset = false;
+  spec.legs = 6;
+  const auto odd_kept = analyze_reversals(build_trace(spec).trace, kept);
+  ASSERT_TRUE(odd_kept) << odd_kept.error().message;
+  EXPECT_NEAR(odd_kept->summary.eta_H - o.eta_H, -0.3, 0.05);
+}
+
+TEST(AnalyzeReversals, WeighsLogSpacedSamplesByStrainNotByCount) {
+  // Noise-free, coarse uniform samples (0.01 strain apart) plus 40 log-spaced samples per decade
+  // from 1e-4 to 0.3 strain after each reversal, as the simulator writes them, with a curve that
+  // rises inside the window (gamma_d = 0.1). A mean over samples would be dominated by the dense
+  // early ones (on the plateau); the mean over strain is the window mean of the model.
+  TraceSpec spec;
+  spec.legs = 4;
+  spec.gamma_d = 0.1;
+  spec.stress_noise_Pa = 0.0;
+  spec.strain_noise = 0.0;
+  const double t_end = spec.rest_before_s + spec.legs * spec.amplitude / spec.rate;
+  std::vector<double> times;
+  for (double t = 0.0; t < t_end + spec.rest_after_s; t += 0.01) times.push_back(t);
+  for (int k = 1; k < spec.legs; ++k) {
+    const double t_rev = spec.rest_before_s + k * spec.amplitude / spec.rate;
+    times.push_back(t_rev);
+    for (int j = 0; j <= 140; ++j) times.push_back(t_rev + 1e-4 * std::pow(10.0, j / 40.0));
+  }
+  std::sort(times.begin(), times.end());
+  times.erase(std::unique(times.begin(), times.end(),
+                          [](double a, double b) { return std::abs(a - b) < 1e-9; }),
+              times.end());
+  spec.times = times;
+  const auto built = build_trace(spec);
+  auto result = analyze_reversals(built.trace, options_for(spec));
+  ASSERT_TRUE(result) << result.error().message;
+  const double truth = model_window_mean(spec, 0.01, 0.2);
+  // Trapezoid in strain over ~50 samples of a smooth curve: 0.05 %.
+  EXPECT_NEAR(result->summary.eta_H, truth, 5e-4 * truth);
+  // The plain sample mean of the same window is far off (the check above can fail).
+  double sum = 0.0;
+  int count = 0;
+  const auto& tr = built.trace;
+  const double t_rev = built.reversal_times[0];
+  for (std::size_t i = 0; i < tr.time_s.size(); ++i) {
+    const double gamma = std::abs(tr.strain[i] - spec.amplitude);
+    if (tr.time_s[i] > t_rev && tr.time_s[i] < built.reversal_times[1] && gamma >= 0.01 &&
+        gamma <= 0.2) {
+      sum += -tr.stress_Pa[i] / (spec.eta0 * spec.rate);
+      ++count;
+    }
+  }
+  EXPECT_GT(std::abs(sum / count - truth), 10.0 * 5e-4 * truth);
 }
 
 TEST(AnalyzeReversals, RejectsTracesWithMismatchedLengthsOrNonFiniteSamples) {

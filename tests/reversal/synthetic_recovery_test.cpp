@@ -95,6 +95,27 @@ double expected_stderr(const Budget& b, std::size_t n) {
   return b.sample_sigma * std::sqrt(b.correlation / static_cast<double>(n));
 }
 
+/// The default (measured-rate) read-off divides each window's stress integral by its strain
+/// span, whose two ends are centred quadratics over the rate window's 2m + 1 samples: a
+/// relative error sqrt(2) sigma_x f(m) / span, with sigma_x the strain noise (white noise and
+/// the ADC step, from the generator's settings) and f(m) the Savitzky-Golay quadratic's noise
+/// factor at the centre. The noise model of this test, not the analysis' own estimate.
+double expected_span_stderr(const RecoveryCase& c, const Budget& b, const ReversalRecord& r,
+                            double eta, double span) {
+  const SyntheticTruth& t = c.trace.truth;
+  const double lsb_strain =
+      c.options.quantise ? t.torque_lsb_V * t.strain_per_angle_1_per_rad * t.strain_gain_rad_per_V
+                         : 0.0;
+  const double sigma_x =
+      std::sqrt(t.strain_noise * t.strain_noise + lsb_strain * lsb_strain / 12.0);
+  const double m = std::round(0.5 * r.diagnostics.rate_window_s * c.options.sample_rate_hz);
+  const double f = std::sqrt(3.0 * (3.0 * m * m + 3.0 * m - 1.0) /
+                             ((2.0 * m - 1.0) * (2.0 * m + 1.0) * (2.0 * m + 3.0)));
+  // AR(1) noise (the same coefficient on both channels) averages down by its variance
+  // inflation less: the white-noise factor times sqrt((1 + phi) / (1 - phi)).
+  return std::abs(eta) * std::sqrt(2.0) * sigma_x * f * std::sqrt(b.correlation) / span;
+}
+
 /// Deterministic errors not in a window's standard error, eta units:
 ///  - the offset (and drift line) from the quiescent baselines: two means of rest_s * fs samples
 ///    each, so an offset error of 5 sigma/sqrt(n_baseline) (AR-inflated), or without noise half
@@ -199,7 +220,9 @@ TEST_P(RecoveryAcrossRatesAndNoise, RecoversEtaHEtaInfAndEtaCWithinTheNoiseBudge
 
     const double sys_h = systematic_bound_hydro(c, b, r.window_start_strain);
     const double sys_inf = systematic_bound_steady(c, b, r);
-    const double se_h = expected_stderr(b, r.diagnostics.hydro_samples);
+    const double se_h =
+        std::hypot(expected_stderr(b, r.diagnostics.hydro_samples),
+                   expected_span_stderr(c, b, r, r.eta_H, 0.2 - r.window_start_strain));
     const double se_inf = expected_stderr(b, r.diagnostics.steady_samples);
 
     // 1. Against the REPORTED standard errors: 5 sigma (a false failure ~ 6e-7 per check) plus
@@ -244,8 +267,11 @@ TEST_P(RecoveryAcrossRatesAndNoise, RecoversEtaHEtaInfAndEtaCWithinTheNoiseBudge
     worst_sys = std::max(worst_sys, systematic_bound_hydro(c, b, start));
   }
   truth_mean /= static_cast<double>(res.reversals.size());
-  const double se_h_mean = expected_stderr(b, res.reversals[0].diagnostics.hydro_samples) /
-                           std::sqrt(static_cast<double>(res.reversals.size()));
+  const ReversalRecord& first = res.reversals[0];
+  const double se_h_mean =
+      std::hypot(expected_stderr(b, first.diagnostics.hydro_samples),
+                 expected_span_stderr(c, b, first, first.eta_H, 0.2 - first.window_start_strain)) /
+      std::sqrt(static_cast<double>(res.reversals.size()));
   EXPECT_NEAR(res.summary.eta_H, truth_mean, 5.0 * se_h_mean + worst_sys);
   EXPECT_NEAR(res.summary.shear_rate_1_per_s, rate, 5e-3 * rate);
   EXPECT_EQ(res.summary.n_reversals, truth.reversal_times_s.size());

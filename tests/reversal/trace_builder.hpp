@@ -5,7 +5,10 @@
 // stress sigma(t) = eta0 (eta_H v(t) + s(t) eta_C |rate| g(gamma(t))), with v the actual strain
 // rate, s its sign and gamma the strain since v last changed sign. Optional artefacts: a linear
 // motor velocity ramp centred on each reversal, a first-order transducer lag, AR(1) stress noise,
-// white strain noise, a constant stress offset.
+// white strain noise, a constant stress offset; a second rate from some leg on, a shortened last
+// leg (a stopped run) and arbitrary sample times (e.g. log-spaced after each reversal, as the
+// simulator writes them).
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -34,6 +37,10 @@ struct TraceSpec {
   double strain_noise = 1e-5;
   double stress_offset_Pa = 0.0;
   unsigned seed = 1;
+  double second_rate = 0.0;  // when > 0: the rate of legs rate_change_leg and later [1/s]
+  int rate_change_leg = 0;
+  double last_leg_fraction = 1.0;  // the last leg covers this fraction of the amplitude
+  std::vector<double> times;       // sample times [s]; empty: uniform dt_s from 0
 };
 
 struct BuiltTrace {
@@ -43,63 +50,90 @@ struct BuiltTrace {
 
 inline BuiltTrace build_trace(const TraceSpec& s) {
   BuiltTrace out;
-  const double leg_time = s.amplitude / s.rate;
+  const auto leg_rate = [&s](int k) {
+    return s.second_rate > 0.0 && k >= s.rate_change_leg ? s.second_rate : s.rate;
+  };
+  const auto leg_amplitude = [&s](int k) {
+    return k == s.legs - 1 ? s.last_leg_fraction * s.amplitude : s.amplitude;
+  };
   const double t0 = s.rest_before_s;
-  const double t_end = t0 + s.legs * leg_time;
-  for (int k = 1; k < s.legs; ++k) out.reversal_times.push_back(t0 + k * leg_time);
+  std::vector<double> leg_start(static_cast<std::size_t>(s.legs) + 1, t0);
+  for (int k = 0; k < s.legs; ++k) {
+    leg_start[k + 1] = leg_start[k] + leg_amplitude(k) / leg_rate(k);
+  }
+  const double t_end = leg_start.back();
+  for (int k = 1; k < s.legs; ++k) out.reversal_times.push_back(leg_start[k]);
   std::mt19937_64 rng(s.seed);
   std::normal_distribution<double> gauss(0.0, 1.0);
-  const auto n = static_cast<std::size_t>((t_end + s.rest_after_s) / s.dt_s);
+  std::vector<double> times = s.times;
+  if (times.empty()) {
+    const auto n = static_cast<std::size_t>((t_end + s.rest_after_s) / s.dt_s);
+    times.resize(n);
+    for (std::size_t i = 0; i < n; ++i) times[i] = static_cast<double>(i) * s.dt_s;
+  }
+  const std::size_t n = times.size();
   auto& tr = out.trace;
   tr.time_s.resize(n);
   tr.stress_Pa.resize(n);
   tr.strain.resize(n);
   tr.torque_time_constant_s = s.tau_s;
   const double T = s.ramp_s;
-  const double lag = s.tau_s > 0.0 ? 1.0 - std::exp(-s.dt_s / s.tau_s) : 1.0;
   double filtered = 0.0, noise = 0.0;
   const double rho = s.noise_correlation;
+  // Corner values of the sharp triangle at each leg start.
+  std::vector<double> corner(static_cast<std::size_t>(s.legs) + 1, 0.0);
+  for (int k = 0; k < s.legs; ++k) {
+    corner[k + 1] = corner[k] + ((k % 2 == 0) ? 1.0 : -1.0) * leg_amplitude(k);
+  }
   for (std::size_t i = 0; i < n; ++i) {
-    const double t = static_cast<double>(i) * s.dt_s;
-    double x = 0.0, v = 0.0, gamma = 0.0, direction = 0.0;
+    const double t = times[i];
+    double x = 0.0, v = 0.0, gamma = 0.0, direction = 0.0, rate = s.rate;
     if (t > t0 && t < t_end) {
-      const double u = t - t0;
-      const int k = std::min(static_cast<int>(u / leg_time), s.legs - 1);
-      const double w = u - k * leg_time;
+      const int k =
+          std::min(static_cast<int>(std::upper_bound(leg_start.begin(), leg_start.end(), t) -
+                                    leg_start.begin()) -
+                       1,
+                   s.legs - 1);
+      rate = leg_rate(k);
+      const double w = t - leg_start[k];
       direction = (k % 2 == 0) ? 1.0 : -1.0;
-      const double base = (k % 2 == 0) ? 0.0 : s.amplitude;  // sharp-corner value at leg start
-      x = base + direction * s.rate * w;
-      v = direction * s.rate;
+      x = corner[k] + direction * rate * w;
+      v = direction * rate;
       // Strain since the motor velocity last changed sign, i.e. from the rounded apex, which
-      // lies rate*T/4 short of the sharp corner `base`.
-      gamma = (k == 0) ? s.rate * w : s.rate * w - s.rate * T / 4.0;
+      // lies rate*T/4 short of the sharp corner.
+      gamma = (k == 0) ? rate * w : rate * w - rate * T / 4.0;
       // Within T/2 of a reversal the velocity ramps linearly through zero and the path is the
-      // parabola apex - before (rate T/4 + rate d^2 / T).
+      // parabola apex - before (rate T/4 + rate d^2 / T) (ramps need equal rates on both sides).
       for (std::size_t r = 0; r < out.reversal_times.size(); ++r) {
         const double d = t - out.reversal_times[r];
         if (T > 0.0 && std::abs(d) < 0.5 * T) {
           const double before = (r % 2 == 0) ? 1.0 : -1.0;  // direction of the leg before
-          const double corner = (r % 2 == 0) ? s.amplitude : 0.0;
-          x = corner - before * (s.rate * T / 4.0 + s.rate * d * d / T);
-          v = -before * s.rate * 2.0 * d / T;
+          x = corner[r + 1] - before * (rate * T / 4.0 + rate * d * d / T);
+          v = -before * rate * 2.0 * d / T;
           direction = d < 0.0 ? before : -before;
           // Before the velocity zero the structure is that of the steady leg before.
-          gamma = d < 0.0 ? s.amplitude : s.rate * d * d / T;
+          gamma = d < 0.0 ? s.amplitude : rate * d * d / T;
         }
       }
     } else if (t >= t_end) {
-      x = (s.legs % 2 == 1) ? s.amplitude : 0.0;
+      x = corner.back();
     }
     const double g = 1.0 - std::exp(-std::max(0.0, gamma - s.gamma_d) / s.gamma_c);
-    const double sigma = s.eta0 * (s.eta_H * v + direction * s.eta_C * s.rate * g);
+    const double sigma = s.eta0 * (s.eta_H * v + direction * s.eta_C * rate * g);
+    const double step = i > 0 ? t - times[i - 1] : 0.0;
+    const double lag = s.tau_s > 0.0 ? 1.0 - std::exp(-step / s.tau_s) : 1.0;
     filtered += lag * (sigma - filtered);
     noise = rho * noise + std::sqrt(1.0 - rho * rho) * s.stress_noise_Pa * gauss(rng);
     tr.time_s[i] = t;
     tr.stress_Pa[i] = s.first_sign * filtered + noise + s.stress_offset_Pa;
     tr.strain[i] = s.first_sign * x + s.strain_noise * gauss(rng);
   }
-  tr.motion_start_index = static_cast<std::size_t>(t0 / s.dt_s);
-  tr.motion_end_index = static_cast<std::size_t>(t_end / s.dt_s);
+  const auto index_of = [&](double time) {
+    return static_cast<std::size_t>(std::lower_bound(times.begin(), times.end(), time) -
+                                    times.begin());
+  };
+  tr.motion_start_index = index_of(t0);
+  tr.motion_end_index = index_of(t_end);
   tr.has_baseline_before = s.rest_before_s > 0.0;
   tr.has_baseline_after = s.rest_after_s > 0.0;
   return out;
