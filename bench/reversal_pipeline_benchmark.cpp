@@ -6,6 +6,7 @@
 // The 10^7-sample files are generated once per process in $TMPDIR (about 0.6 GB in total).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -226,6 +227,77 @@ void BM_ErrorVsSettings(benchmark::State& state) {
 BENCHMARK(BM_ErrorVsSettings)
     ->ArgNames({"rate_hz", "noise_mV", "window_hi_x100"})
     ->ArgsProduct({{1000, 5000, 20000}, {1, 5, 20}, {10, 20}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+
+// Run time against error with instrument lags (issue 11): first-order motor 4 ms and transducer
+// 2 ms, 2 kHz, 1 mV torque / 0.2 mV strain noise, contact recovery from gamma_d = 0.1 (inside
+// the window), at 2 and 5 1/s; the default read-off (measured rate, lag corrected) against the
+// nominal-rate read-off with the 5-tau mask. Error against the material's window mean (the
+// truth both estimate); counters: mean and worst relative error of eta_H and eta_C over 8 seeds,
+// and the mean |error| / reported standard error.
+void BM_LagErrorCorrectedVsUncorrected(benchmark::State& state) {
+  const double rate = static_cast<double>(state.range(0));
+  const bool corrected = state.range(1) != 0;
+  calibration::InstrumentProfile lagging = profile();
+  lagging.torque.time_constant_s = 2e-3;
+  lagging.torque.time_constant_given = true;
+  double err_H = 0.0, err_C = 0.0, worst_H = 0.0, worst_C = 0.0, z_H = 0.0;
+  int runs = 0;
+  for (auto _ : state) {
+    err_H = err_C = worst_H = worst_C = z_H = 0.0;
+    runs = 0;
+    for (unsigned seed = 1; seed <= 8; ++seed) {
+      const reversal::SyntheticReversalOptions o{
+          .shear_rate_1_per_s = rate,
+          .legs = 6,
+          .sample_rate_hz = 2000.0,
+          .recovery_delay_strain = 0.1,
+          .motor_response = reversal::MotorResponse::kFirstOrder,
+          .motor_lag_s = 4e-3,
+          .torque_noise_V = 1e-3,
+          .strain_noise_V = 0.2e-3,
+          .seed = seed};
+      auto trace = reversal::synthesize_reversal(o, lagging);
+      if (!trace) {
+        state.SkipWithError(trace.error().message.c_str());
+        return;
+      }
+      auto cal = calibration::calibrate_block(trace->dataset.blocks.front(), lagging, "memory");
+      if (!cal) {
+        state.SkipWithError(cal.error().message.c_str());
+        return;
+      }
+      auto ro = readoff_options(o.eta0_Pa_s);
+      if (!corrected) {
+        ro.rate_normalisation = reversal::RateNormalisation::kNominal;
+        ro.lag_correction = false;
+      }
+      auto result = reversal::analyze_reversals(*cal, ro);
+      if (!result) {
+        state.SkipWithError(result.error().message.c_str());
+        return;
+      }
+      const double eh = std::abs(result->summary.eta_H / trace->truth.eta_H_material - 1.0);
+      const double ec = std::abs(result->summary.eta_C / trace->truth.eta_C_material - 1.0);
+      err_H += eh;
+      err_C += ec;
+      worst_H = std::max(worst_H, eh);
+      worst_C = std::max(worst_C, ec);
+      z_H += std::abs(result->summary.eta_H - trace->truth.eta_H_material) /
+             result->summary.eta_H_stderr;
+      ++runs;
+    }
+  }
+  state.counters["rel_err_eta_H"] = err_H / runs;
+  state.counters["worst_eta_H"] = worst_H;
+  state.counters["rel_err_eta_C"] = err_C / runs;
+  state.counters["worst_eta_C"] = worst_C;
+  state.counters["abs_z_eta_H"] = z_H / runs;
+}
+BENCHMARK(BM_LagErrorCorrectedVsUncorrected)
+    ->ArgNames({"rate", "corrected"})
+    ->ArgsProduct({{2, 5}, {0, 1}})
     ->Unit(benchmark::kMillisecond)
     ->Iterations(1);
 
