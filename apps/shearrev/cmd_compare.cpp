@@ -50,6 +50,7 @@
 #include "core/version.hpp"
 #include "fit/simulation_match.hpp"
 #include "flow/flow_curve.hpp"
+#include "results/reversal_run.hpp"
 #include "reversal/analysis.hpp"
 
 namespace shearrev::app {
@@ -172,55 +173,6 @@ Expected<std::vector<std::string>> rates_stems(const fs::path& rates) {
   return stems;
 }
 
-reversal::ReversalOptions options_from_json(const json& o) {
-  reversal::ReversalOptions r;
-  if (o.contains("hydro_window_strain") && o["hydro_window_strain"].is_array() &&
-      o["hydro_window_strain"].size() == 2) {
-    r.hydro_window_min_strain = o["hydro_window_strain"][0].get<double>();
-    r.hydro_window_max_strain = o["hydro_window_strain"][1].get<double>();
-  }
-  auto set = [&o](const char* key, double& v) {
-    if (o.contains(key) && o[key].is_number()) v = o[key].get<double>();
-  };
-  set("steady_fraction", r.steady_fraction);
-  set("rate_mask_fraction", r.rate_mask_fraction);
-  set("measured_rate_mask_fraction", r.measured_rate_mask_fraction);
-  set("max_rate_relative_error", r.max_rate_relative_error);
-  set("corrected_lag_mask_time_constants", r.corrected_lag_mask_time_constants);
-  set("rate_group_tolerance", r.rate_group_tolerance);
-  set("short_leg_fraction", r.short_leg_fraction);
-  if (o.contains("rate_normalisation") && o["rate_normalisation"].is_string()) {
-    if (auto n = reversal::parse_rate_normalisation(o["rate_normalisation"].get<std::string>())) {
-      r.rate_normalisation = *n;
-    }
-  }
-  if (o.contains("lag_correction") && o["lag_correction"].is_boolean()) {
-    r.lag_correction = o["lag_correction"].get<bool>();
-  }
-  set("window_start_warn_strain", r.window_start_warn_strain);
-  set("min_leg_strain", r.min_leg_strain);
-  set("grid_min_strain", r.grid_min_strain);
-  set("rate_noise_target", r.rate_noise_target);
-  if (o.contains("grid_points_per_decade") && o["grid_points_per_decade"].is_number()) {
-    r.grid_points_per_decade =
-        o["grid_points_per_decade"].get<decltype(r.grid_points_per_decade)>();
-  }
-  if (o.contains("min_blocks") && o["min_blocks"].is_number()) {
-    r.min_blocks = o["min_blocks"].get<decltype(r.min_blocks)>();
-  }
-  if (o.contains("legs") && o["legs"].is_object()) {
-    const json& l = o["legs"];
-    auto setl = [&l](const char* key, double& v) {
-      if (l.contains(key) && l[key].is_number()) v = l[key].get<double>();
-    };
-    setl("hysteresis_fraction", r.legs.hysteresis_fraction);
-    setl("hysteresis_noise_multiple", r.legs.hysteresis_noise_multiple);
-    setl("fit_near_fraction", r.legs.fit_near_fraction);
-    setl("fit_far_fraction", r.legs.fit_far_fraction);
-  }
-  return r;
-}
-
 struct Experiment {
   std::vector<Side> points;
   std::vector<std::string> inputs;
@@ -286,7 +238,7 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
         e.eta0_Pa_s = eta0;
         if (s.contains("provenance") && s["provenance"].contains("options")) {
           e.options_json = s["provenance"]["options"];
-          e.options = options_from_json(e.options_json);
+          SHEARREV_ASSIGN_OR_RETURN(e.options, results::reversal_options_from_json(e.options_json));
         }
       }
       e.points.push_back(std::move(p));
@@ -338,7 +290,7 @@ Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOpti
   o.max_rate_window_s = 5.0 * spacing_s;
   SHEARREV_ASSIGN_OR_RETURN(InputResult in,
                             analyse_input(daq, profile, Eta0Inputs{eta0, std::nullopt}, o));
-  const auto& sm = in.result.summary;
+  const auto& sm = in.run.result.summary;
   Side p;
   p.path = run_dir.string();
   p.rate_1_per_s = rate_reduced * rate_unit;

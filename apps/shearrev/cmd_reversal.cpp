@@ -50,8 +50,9 @@ struct ReversalCommandOptions {
 };
 
 void print_table(const InputResult& in) {
-  const auto& r = in.result;
-  fmt::print("{}: eta0 = {:.4g} Pa s ({})\n", in.path.string(), in.eta0.eta0_Pa_s, in.eta0.source);
+  const auto& r = in.run.result;
+  fmt::print("{}: eta0 = {:.4g} Pa s ({})\n", in.path.string(), in.run.eta0.eta0_Pa_s,
+             in.run.eta0.source);
   fmt::print("{:>4} {:>10} {:>9} {:>18} {:>18} {:>18} {:>8}\n", "rev", "t [s]", "rate [1/s]",
              "eta_H", "eta_inf", "eta_C", "window");
   const auto pm = [](double v, double e) {
@@ -129,13 +130,13 @@ int run_reversal(const ReversalCommandOptions& cli) {
   }
 
   for (const auto& in : results) {
-    for (const auto& w : in.result.warnings) report_warning(w);
+    for (const auto& w : in.run.result.warnings) report_warning(w);
   }
   if (results.size() == 1) {
     print_table(results.front());
   } else {
     for (const auto& in : results) {
-      for (const auto& s : in.result.by_rate) {
+      for (const auto& s : in.run.result.by_rate) {
         fmt::print(
             "{}: rate {:.4g} 1/s, eta_H {:.4g} +- {:.2g}, eta_inf {:.4g} +- {:.2g}, eta_C "
             "{:.4g} +- {:.2g}\n",

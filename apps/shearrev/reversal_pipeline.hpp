@@ -3,11 +3,8 @@
 /// and `shearrev compare`: read the profile's channels, calibrate, resolve eta0, analyse, and
 /// hold every output in memory so a command writes nothing until all its inputs succeeded.
 ///
-/// Per input the outputs are DIR/<stem>/summary.json (schema shearrev.reversal.v1: per-reversal
-/// records with "used", the stress offset applied and the statistical / systematic parts of
-/// every standard error; "summary" with the same parts and "by_rate", one summary per rate
-/// present, the summary's own values null when several rates are present; "provenance" with
-/// the rate normalisation, the transducer time constant and whether the lag was corrected),
+/// Per input the outputs are DIR/<stem>/summary.json (schema shearrev.reversal.v1; its keys are
+/// listed, written and read back in lib/results/reversal_run.hpp),
 /// DIR/<stem>/eta_rev.csv (strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals) and
 /// DIR/<stem>/calibrated.h5 (channels time_s, stress_Pa, strain, and masked: 1 where the read-off
 /// masked the sample, else 0); across inputs DIR/rates.csv (rates_csv below).
@@ -21,13 +18,13 @@
 #include "calibration/solvent.hpp"
 #include "core/dataset.hpp"
 #include "core/status.hpp"
+#include "results/reversal_run.hpp"
 #include "reversal/analysis.hpp"
 
 namespace shearrev::app {
 
-/// A number for JSON, or null when it is not finite (JSON has no NaN).
+/// results::json_number / results::csv_cell, under the names the app files use.
 nlohmann::json number(double v);
-/// A number for CSV ("" when not finite).
 std::string cell(double v);
 
 /// Checks, without creating anything, that `dir` could be created or written: the nearest
@@ -45,13 +42,10 @@ struct Eta0Inputs {
 struct InputResult {
   std::filesystem::path path;
   std::string stem;
-  std::string sha256;
-  std::string block_name;
-  calibration::Eta0Choice eta0;
-  reversal::ReversalResult result;
-  nlohmann::json summary;  ///< DIR/<stem>/summary.json
-  std::string curve_csv;   ///< DIR/<stem>/eta_rev.csv
-  Dataset calibrated;      ///< DIR/<stem>/calibrated.h5
+  results::ReversalRun run;  ///< the read-off and everything its files record
+  nlohmann::json summary;    ///< DIR/<stem>/summary.json
+  std::string curve_csv;     ///< DIR/<stem>/eta_rev.csv
+  Dataset calibrated;        ///< DIR/<stem>/calibrated.h5
 };
 
 /// Reads, calibrates and analyses one file; errors name the file and place.

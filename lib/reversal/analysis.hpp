@@ -156,6 +156,45 @@ struct ReversalOptions {
   signal::LegOptions legs;
 
   [[nodiscard]] Status validate() const;
+
+  /// Calls v(name, field) for every option, in declaration order (the provenance key names;
+  /// nested leg options as "legs.<name>"). The one list that writes provenance and reads it
+  /// back, so an option cannot be left out of either. `Self` is ReversalOptions, const or not.
+  template <typename Self, typename Visitor>
+  static void visit(Self& o, Visitor&& v) {
+    v("eta0_Pa_s", o.eta0_Pa_s);
+    v("nominal_rate_1_per_s", o.nominal_rate_1_per_s);
+    v("hydro_window_min_strain", o.hydro_window_min_strain);
+    v("hydro_window_max_strain", o.hydro_window_max_strain);
+    v("steady_fraction", o.steady_fraction);
+    v("rate_normalisation", o.rate_normalisation);
+    v("rate_mask_fraction", o.rate_mask_fraction);
+    v("measured_rate_mask_fraction", o.measured_rate_mask_fraction);
+    v("max_rate_relative_error", o.max_rate_relative_error);
+    v("lag_correction", o.lag_correction);
+    v("corrected_lag_mask_time_constants", o.corrected_lag_mask_time_constants);
+    v("lag_mask_time_constants", o.lag_mask_time_constants);
+    v("remove_stress_offset", o.remove_stress_offset);
+    v("rate_group_tolerance", o.rate_group_tolerance);
+    v("short_leg_fraction", o.short_leg_fraction);
+    v("window_start_warn_strain", o.window_start_warn_strain);
+    v("min_leg_strain", o.min_leg_strain);
+    v("grid_min_strain", o.grid_min_strain);
+    v("grid_points_per_decade", o.grid_points_per_decade);
+    v("min_blocks", o.min_blocks);
+    v("rate_window_s", o.rate_window_s);
+    v("rate_noise_target", o.rate_noise_target);
+    v("max_rate_window_s", o.max_rate_window_s);
+    v("rate_mismatch_warn_fraction", o.rate_mismatch_warn_fraction);
+    v("steady_drift_warn_fraction", o.steady_drift_warn_fraction);
+    v("resolution_warn_fraction", o.resolution_warn_fraction);
+    v("legs.hysteresis_fraction", o.legs.hysteresis_fraction);
+    v("legs.hysteresis_noise_multiple", o.legs.hysteresis_noise_multiple);
+    v("legs.fit_near_fraction", o.legs.fit_near_fraction);
+    v("legs.fit_far_fraction", o.legs.fit_far_fraction);
+    v("legs.min_leg_amplitude", o.legs.min_leg_amplitude);
+    v("legs.min_fit_samples", o.legs.min_fit_samples);
+  }
 };
 
 struct ReversalDiagnostics {

@@ -1,0 +1,104 @@
+#pragma once
+/// The result files of `shearrev reversal` (a contract: keys and columns keep their names):
+///   DIR/<stem>/summary.json  schema shearrev.reversal.v1: inputs (path, sha256), eta0_Pa_s,
+///       temperature_C, eta0_source, reversals[] (index, used, rate_group, time_s,
+///       shear_rate_1_per_s, eta_H / eta_inf / eta_C with _stderr, _stderr_statistical and
+///       _stderr_systematic, window_start_strain, stress_before_Pa, stress_offset_Pa,
+///       fitted_rate_1_per_s, leg_strain, diagnostics{...}), summary (the same value keys, and
+///       by_rate: one summary per rate present; its own values null when several rates are
+///       present), warnings, drift_removed, diagnostics, calibration, provenance (version,
+///       command, profile, profile_info, rate_normalisation, transducer_time_constant_s,
+///       lag_correction_applied, stress_offset_model, options: every ReversalOptions field).
+///   DIR/<stem>/eta_rev.csv   strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals
+///   DIR/rates.csv            input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,
+///       eta_inf,eta_inf_stderr,eta_H,eta_H_stderr,eta_C,eta_C_stderr (one row per input and
+///       rate; an error that cannot be given is an empty cell)
+///   DIR/<stem>/calibrated.h5 (written by the caller through io: time_s, stress_Pa, strain,
+///       masked)
+/// Every number goes through results/format.hpp (null / empty when not finite).
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calibration/calibrated_trace.hpp"
+#include "calibration/profile.hpp"
+#include "calibration/solvent.hpp"
+#include "core/status.hpp"
+#include "reversal/analysis.hpp"
+
+namespace shearrev::results {
+
+inline constexpr const char* kReversalSchema = "shearrev.reversal.v1";
+
+/// What calibration did, as summary.json reports it (the trace's scalars, not its samples).
+struct CalibrationRecord {
+  std::string block;  ///< data block analysed
+  bool direct = false;
+  bool drift_removed = false;
+  double drift_Pa_per_s = 0.0;          ///< [Pa/s]
+  double torque_offset_V = 0.0;         ///< [V] (or [Pa], direct form)
+  double strain_offset_V = 0.0;         ///< [V] (or strain, direct form)
+  double stress_resolution_Pa = 0.0;    ///< [Pa]
+  double torque_time_constant_s = 0.0;  ///< [s]
+  bool torque_time_constant_given = true;
+  double stress_per_volt_Pa = 0.0;  ///< [Pa/V]
+  double strain_per_volt = 0.0;     ///< [1/V]
+  bool has_baseline_before = false;
+  bool has_baseline_after = false;
+
+  [[nodiscard]] static CalibrationRecord of(const calibration::CalibratedTrace& trace,
+                                            std::string block, bool direct);
+};
+
+/// The instrument profile, as provenance reports it.
+struct ProfileRecord {
+  std::string path;  ///< the profile file (empty for an embedded profile)
+  std::string name;
+  std::string valid_from;
+  int version = 1;
+  std::string derived_from;
+
+  [[nodiscard]] static ProfileRecord of(const calibration::InstrumentProfile& profile);
+};
+
+/// One analysed input: everything summary.json and eta_rev.csv hold.
+struct ReversalRun {
+  std::string input_path;
+  std::string input_sha256;
+  calibration::Eta0Choice eta0;
+  ProfileRecord profile;
+  CalibrationRecord calibration;
+  reversal::ReversalOptions options;
+  reversal::ReversalResult result;
+};
+
+/// summary.json of one input.
+[[nodiscard]] nlohmann::json reversal_summary_json(const ReversalRun& run);
+/// eta_rev.csv of one input.
+[[nodiscard]] std::string reversal_curve_csv(const reversal::ReversalResult& result);
+/// rates.csv of several inputs: one row per input and rate group.
+[[nodiscard]] std::string rates_csv(const std::vector<const ReversalRun*>& runs);
+
+/// provenance.options: every ReversalOptions field (ReversalOptions::visit), the leg options
+/// nested under "legs", and "hydro_window_strain" = [min, max] as earlier files wrote it.
+[[nodiscard]] nlohmann::json reversal_options_json(const reversal::ReversalOptions& options);
+/// The inverse: options read back from provenance.options (fields missing from an older file
+/// keep their defaults). Error naming the key when a value has the wrong type or name.
+[[nodiscard]] Expected<reversal::ReversalOptions> reversal_options_from_json(
+    const nlohmann::json& options);
+
+/// The per-rate read-off of a summary.json, read back (typed; for compare and report).
+struct ReversalSummaryFile {
+  std::string path;
+  double eta0_Pa_s = 0.0;
+  std::optional<double> temperature_C;
+  std::vector<std::string> inputs;
+  /// summary.by_rate, or the summary itself for a file from before by_rate existed.
+  std::vector<reversal::ReversalSummary> by_rate;
+  std::optional<nlohmann::json> options_json;  ///< provenance.options as written
+};
+/// Reads DIR/<stem>/summary.json; errors name the file and the key.
+[[nodiscard]] Expected<ReversalSummaryFile> read_reversal_summary(const std::string& path);
+
+}  // namespace shearrev::results

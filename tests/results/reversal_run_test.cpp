@@ -1,0 +1,147 @@
+// The reversal result files written and read back (lib/results/reversal_run.hpp): every
+// ReversalOptions field survives provenance, and summary.json / rates.csv read back to the
+// values that were written.
+#include "results/reversal_run.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "flow/rates_source.hpp"
+#include "reversal/trace_builder.hpp"
+#include "test_paths.hpp"
+
+namespace shearrev::results {
+namespace {
+
+// Moves every field away from its default (what the field list reaches, the round trip must
+// carry back).
+struct Perturb {
+  int k = 0;
+  void operator()(std::string_view, double& v) { v = v + 0.125 * (++k); }
+  void operator()(std::string_view, std::optional<double>& v) { v = 1.5 + (++k); }
+  void operator()(std::string_view, bool& v) { v = !v; }
+  void operator()(std::string_view, int& v) { v = v + (++k); }
+  void operator()(std::string_view, std::size_t& v) { v = v + static_cast<std::size_t>(++k); }
+  void operator()(std::string_view, reversal::RateNormalisation& v) {
+    v = v == reversal::RateNormalisation::kMeasured ? reversal::RateNormalisation::kNominal
+                                                    : reversal::RateNormalisation::kMeasured;
+  }
+};
+
+TEST(ReversalOptionsProvenance, HoldsEveryFieldAndReadsItBack) {
+  reversal::ReversalOptions o;
+  reversal::ReversalOptions::visit(o, Perturb{});
+  const nlohmann::json j = reversal_options_json(o);
+  int visited = 0;
+  reversal::ReversalOptions::visit(o, [&](std::string_view name, const auto&) {
+    ++visited;
+    const auto dot = name.find('.');
+    const bool present =
+        dot == std::string_view::npos
+            ? j.contains(std::string(name))
+            : j[std::string(name.substr(0, dot))].contains(std::string(name.substr(dot + 1)));
+    EXPECT_TRUE(present) << name;
+  });
+  EXPECT_GE(visited, 32);
+  auto back = reversal_options_from_json(j);
+  ASSERT_TRUE(back) << back.error().message;
+  // Every perturbed field came back: the re-written provenance is identical.
+  EXPECT_EQ(reversal_options_json(*back), j);
+  EXPECT_NE(j, reversal_options_json(reversal::ReversalOptions{}));
+}
+
+TEST(ReversalOptionsProvenance, ReadsAFileFromBeforeTheWindowBoundsHadTheirOwnKeys) {
+  const nlohmann::json old = {{"hydro_window_strain", {0.02, 0.3}}, {"steady_fraction", 0.2}};
+  auto o = reversal_options_from_json(old);
+  ASSERT_TRUE(o) << o.error().message;
+  EXPECT_DOUBLE_EQ(o->hydro_window_min_strain, 0.02);
+  EXPECT_DOUBLE_EQ(o->hydro_window_max_strain, 0.3);
+  EXPECT_DOUBLE_EQ(o->steady_fraction, 0.2);
+  EXPECT_EQ(o->rate_normalisation, reversal::RateNormalisation::kMeasured);  // default kept
+}
+
+TEST(ReversalOptionsProvenance, NamesTheKeyOfAValueOfTheWrongType) {
+  auto o = reversal_options_from_json({{"lag_correction", "yes"}});
+  ASSERT_FALSE(o);
+  EXPECT_NE(o.error().message.find("provenance.options.lag_correction"), std::string::npos)
+      << o.error().message;
+  auto n = reversal_options_from_json({{"rate_normalisation", "local"}});
+  ASSERT_FALSE(n);
+  EXPECT_NE(n.error().message.find("'local'"), std::string::npos) << n.error().message;
+}
+
+ReversalRun analysed_run() {
+  reversal::testing::TraceSpec spec;
+  spec.legs = 4;
+  const auto built = reversal::testing::build_trace(spec);
+  ReversalRun run;
+  run.input_path = "run, one.csv";  // a comma: quoted in rates.csv
+  run.input_sha256 = "abc";
+  run.eta0 = {.eta0_Pa_s = spec.eta0, .temperature_C = 21.5, .source = "--eta0"};
+  run.options.eta0_Pa_s = spec.eta0;
+  auto result = reversal::analyze_reversals(built.trace, run.options);
+  EXPECT_TRUE(result) << result.error().message;
+  if (result) run.result = std::move(*result);
+  run.calibration = CalibrationRecord::of(built.trace, "block", true);
+  return run;
+}
+
+TEST(ReversalSummaryFile, ReadsBackTheValuesThatWereWritten) {
+  const ReversalRun run = analysed_run();
+  const auto dir = shearrev::testing::scratch_dir("results_summary");
+  const auto path = (dir / "summary.json").string();
+  std::ofstream(path) << reversal_summary_json(run).dump(2);
+  auto f = read_reversal_summary(path);
+  ASSERT_TRUE(f) << f.error().message;
+  EXPECT_DOUBLE_EQ(f->eta0_Pa_s, run.eta0.eta0_Pa_s);
+  ASSERT_TRUE(f->temperature_C);
+  EXPECT_DOUBLE_EQ(*f->temperature_C, 21.5);
+  ASSERT_EQ(f->by_rate.size(), run.result.by_rate.size());
+  const reversal::ReversalSummary& a = run.result.by_rate[0];
+  const reversal::ReversalSummary& b = f->by_rate[0];
+  EXPECT_EQ(a.n_reversals, b.n_reversals);
+  EXPECT_DOUBLE_EQ(a.shear_rate_1_per_s, b.shear_rate_1_per_s);
+  EXPECT_DOUBLE_EQ(a.eta_H, b.eta_H);
+  EXPECT_DOUBLE_EQ(a.eta_H_stderr, b.eta_H_stderr);
+  EXPECT_DOUBLE_EQ(a.eta_H_stderr_systematic, b.eta_H_stderr_systematic);
+  EXPECT_DOUBLE_EQ(a.eta_inf, b.eta_inf);
+  EXPECT_DOUBLE_EQ(a.eta_C_stderr_statistical, b.eta_C_stderr_statistical);
+  ASSERT_TRUE(f->options_json);
+  auto options = reversal_options_from_json(*f->options_json);
+  ASSERT_TRUE(options) << options.error().message;
+  EXPECT_EQ(reversal_options_json(*options), reversal_options_json(run.options));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(ReversalSummaryFile, RefusesAnotherSchemaNamingTheFile) {
+  const auto dir = shearrev::testing::scratch_dir("results_schema");
+  const auto path = (dir / "summary.json").string();
+  std::ofstream(path) << R"({"schema": "shearrev.simulation.v1"})";
+  auto f = read_reversal_summary(path);
+  ASSERT_FALSE(f);
+  EXPECT_NE(f.error().message.find(path), std::string::npos);
+  EXPECT_NE(f.error().message.find("shearrev.reversal.v1"), std::string::npos);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(RatesCsv, ReadsBackThroughTheFlowReaderWithQuotedNamesAndEmptyErrors) {
+  ReversalRun run = analysed_run();
+  ReversalRun single = analysed_run();
+  single.input_path = "single.csv";
+  single.result.by_rate[0].eta_H_stderr = std::nan("");  // as with one reversal
+  const std::string csv = rates_csv({&run, &single});
+  auto table = flow::parse_reversal_rates(csv, "rates.csv");
+  ASSERT_TRUE(table) << table.error().message;
+  ASSERT_EQ(table->rows.size(), 2u);
+  EXPECT_EQ(table->rows[0].input, "run, one.csv");
+  EXPECT_DOUBLE_EQ(table->rows[0].temperature_C, 21.5);
+  EXPECT_NEAR(table->rows[0].eta_H, run.result.by_rate[0].eta_H, 1e-8 * run.result.summary.eta_H);
+  EXPECT_TRUE(std::isnan(table->rows[1].eta_H_stderr));
+}
+
+}  // namespace
+}  // namespace shearrev::results
