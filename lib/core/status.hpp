@@ -94,6 +94,9 @@ class [[nodiscard]] Status {
     if (!shearrev_status_) return shearrev_status_.error(); \
   } while (false)
 
+// The arguments below are a token to paste, a declaration (`auto x`) and a variable name:
+// parenthesising them, as bugprone-macro-parentheses asks, would not compile.
+// NOLINTBEGIN(bugprone-macro-parentheses)
 #define SHEARREV_CONCAT_INNER_(a, b) a##b
 #define SHEARREV_CONCAT_(a, b) SHEARREV_CONCAT_INNER_(a, b)
 /// `SHEARREV_ASSIGN_OR_RETURN(auto x, f());` unwraps an Expected or returns its error.
@@ -103,3 +106,4 @@ class [[nodiscard]] Status {
   auto tmp = (expr);                                    \
   if (!tmp) return tmp.error();                         \
   lhs = std::move(tmp).value()
+// NOLINTEND(bugprone-macro-parentheses)

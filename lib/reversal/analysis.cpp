@@ -612,7 +612,7 @@ class ReadOff {
                   std::max(max_leg_strain_, 10.0 * options_.grid_min_strain),
                   options_.grid_points_per_decade);
     if (!trace_.torque_time_constant_known) {
-      result_.warnings.push_back(
+      result_.warnings.emplace_back(
           "the profile gives no time_constant_s for the stress channel: no transducer-lag "
           "correction or mask is applied (state time_constant_s = 0 for a lag-free stress)");
     }
@@ -1036,7 +1036,7 @@ class ReadOff {
           result_.strain_noise_rms, options_.rate_noise_target, options_.max_rate_window_s));
     }
     if (used_count_ == 1) {
-      result_.warnings.push_back(
+      result_.warnings.emplace_back(
           "only one reversal: the summary standard errors need a spread across reversals and are "
           "not given (null); the reversal's own within-window errors are in its record");
     }
