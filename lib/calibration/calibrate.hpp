@@ -1,8 +1,9 @@
 #pragma once
 /// Volts -> torque/angle -> shear stress [Pa] and strain [-], for one block of a data file.
 ///
-/// Voltage form (physics.md section 2.3): sigma = (V_torque - O_t) g_t * 3/(2 pi R^3) (cone) or
-/// 2/(pi R^3) (plate, at the rim); gamma = (V_strain - O_s) g_s / alpha (cone) or R/h (plate).
+/// Voltage form (docs/physics.md section 2.3): sigma = (V_torque - O_t) g_t * 3/(2 pi R^3)
+/// (cone) or 2/(pi R^3) (plate, at the rim); gamma = (V_strain - O_s) g_s / alpha (cone) or R/h
+/// (plate).
 /// Offsets: a number from the profile, or "auto" = the mean of the quiescent baseline before
 /// motion (error when there is none). The strain is always zeroed at its resting value before
 /// motion when that baseline exists.

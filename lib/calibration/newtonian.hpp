@@ -1,6 +1,6 @@
 #pragma once
 /// Torque-gain calibration from a Newtonian standard run with the triangle protocol
-/// (physics.md section 2.3, step 2).
+/// (docs/physics.md section 2.3, step 2).
 ///
 /// On the steady part of every leg (away from the reversals, where the motor and the transducer
 /// have settled) the true stress is eta_std * gammadot_leg, with gammadot_leg the slope of a
@@ -39,7 +39,7 @@ struct NewtonianFitOptions {
   double skip_after_reversal_fraction = 0.2;
   double skip_before_reversal_fraction = 0.05;
   /// At least this long is left out after a reversal [s], >= 0: the ARES-G2 velocity step is
-  /// 5 ms (physics.md 2.2).
+  /// 5 ms (docs/physics.md 2.2).
   double min_skip_s = 0.02;
   /// And at least this many transducer time constants, >= 0.
   double skip_time_constants = 10.0;
