@@ -1,6 +1,6 @@
 // shearrev reversal INPUT... --profile P.toml [--eta0 PA_S | --temperature C] [--rate 1/s]
 //                   --out DIR
-// The shear-reversal read-off of every input (physics.md §3): calibrate the raw voltages with the
+// The shear-reversal read-off of every input (docs/physics.md §3): calibrate the raw voltages with the
 // profile, find the reversals, and decompose eta_rev(gamma) into eta_H, eta_inf and eta_C.
 //
 // Writes, per input, DIR/<stem>/summary.json, DIR/<stem>/eta_rev.csv and
@@ -173,7 +173,7 @@ Command setup_reversal(CLI::App& app) {
   sub->add_option("--rate-normalisation", options->rate_normalisation,
                   "eta_rev = stress / (rate eta0) with the 'measured' local rate from the strain "
                   "channel (default; right while the motor is still reaching its rate) or the "
-                  "'nominal' leg rate (physics.md §3)");
+                  "'nominal' leg rate (docs/physics.md §3)");
   sub->add_flag("--no-lag-correction", options->no_lag_correction,
                 "Do not undo the transducer's first-order lag (profile time_constant_s); mask 5 "
                 "time constants after each reversal instead");

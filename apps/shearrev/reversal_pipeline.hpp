@@ -1,5 +1,5 @@
 #pragma once
-/// The shear-reversal read-off of one raw DAQ file (physics.md §3), shared by `shearrev reversal`
+/// The shear-reversal read-off of one raw DAQ file (docs/physics.md §3), shared by `shearrev reversal`
 /// and `shearrev compare`: read the profile's channels, calibrate, resolve eta0, analyse, and
 /// hold every output in memory so a command writes nothing until all its inputs succeeded.
 ///

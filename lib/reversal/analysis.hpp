@@ -2,16 +2,16 @@
 /// The shear-reversal read-off of Lin et al., PRL 115, 228304 (2015): from a calibrated stress
 /// and strain trace of a triangle-strain protocol, the relative viscosity after each reversal,
 /// eta_rev(gamma), its hydrodynamic part eta_H (the plateau right after the reversal), the
-/// steady value eta_inf and the contact part eta_C = eta_inf - eta_H (physics.md §3).
+/// steady value eta_inf and the contact part eta_C = eta_inf - eta_H (docs/physics.md §3).
 ///
-/// Contract (physics.md §3.2-3.3, §2.3-2.5, §8 items 6-8):
+/// Contract (docs/physics.md §3.2-3.3, §2.3-2.5, §8 items 6-8):
 ///  - The strain is split into legs (signal/legs.hpp); every reversal instant t_rev is where the
 ///    straight-line fits of strain vs time on both sides of the apex meet. The first leg (from
 ///    rest) is a start-up, not a reversal.
 ///  - The nominal rate of a leg is the slope of its straight-line fit, or --rate's magnitude with
 ///    the leg's sign.
 ///  - Rate normalisation (`rate_normalisation`):
-///     * measured (default, physics.md §2.5): eta_rev(t) = sigma(t) / (gammadot_local(t) eta0)
+///     * measured (default, docs/physics.md §2.5): eta_rev(t) = sigma(t) / (gammadot_local(t) eta0)
 ///       with gammadot_local the measured rate (a centred straight-line fit of the strain over a
 ///       window sized from the strain noise, reversal/local_rate.hpp). Hydrodynamic stress is
 ///       proportional to the instantaneous rate (Stokes flow), so this stays right while the
@@ -23,9 +23,9 @@
 ///       local fits reach across the apex, and - once the motor has first reached
 ///       rate_mask_fraction of nominal - every later sample below that (the deceleration into
 ///       the next reversal is not steady flow).
-///     * nominal (physics.md §3.2): eta_rev = sign(rate) sigma / (|rate| eta0) with gamma from
+///     * nominal (docs/physics.md §3.2): eta_rev = sign(rate) sigma / (|rate| eta0) with gamma from
 ///       the line-intersection apex; samples below rate_mask_fraction of nominal are masked.
-///  - Transducer lag (`lag_correction`, physics.md §2.5): with the profile's first-order time
+///  - Transducer lag (`lag_correction`, docs/physics.md §2.5): with the profile's first-order time
 ///    constant tau, sigma = sigma_meas + tau d sigma_meas / dt, the derivative from a centred
 ///    line fit of the stress whose width is the narrowest that keeps the correction's noise at
 ///    most the stress noise itself (tau / (dt sqrt(sum j^2)) <= 1). The first
@@ -42,27 +42,27 @@
 ///    masking reaches past the window's lower bound the window starts at the first valid strain
 ///    (window_start_strain; a warning above window_start_warn_strain). eta_inf = the mean over
 ///    the last steady_fraction of each leg's strain. eta_C = eta_inf - eta_H.
-///  - Stress offset (physics.md §2.3 step 3, `remove_stress_offset`): the half-sums of the
+///  - Stress offset (docs/physics.md §2.3 step 3, `remove_stress_offset`): the half-sums of the
 ///    steady stresses of consecutive + and - legs are fitted with a constant (or, with at least
 ///    four of them and a slope significant at 3 standard errors, a line in time); the model's
 ///    value is subtracted from the stress of every window of every cycle (reported per
 ///    reversal as stress_offset_Pa). eta_C does not depend on it.
 ///  - Standard errors are the total statistical (+) systematic, each also reported alone.
-///    Statistical, per reversal: block averaging (signal::weighted_block_average) of the
-///    uncorrected stress (the lag correction's derivative noise telescopes in the mean), about
-///    a quadratic in gamma over the hydrodynamic window (so a curve that rises inside it is not
-///    counted as noise), at least the window's naive error times the steady window's statistical
-///    inefficiency; plus the offset model's error. Across reversals: the larger of the spread of
-///    the per-reversal values (std / sqrt(n)) and the pooled per-reversal errors (so 3-6
-///    reversals do not under-report by chance); null with one reversal. In measured mode the
-///    strain span of each window carries the strain noise of its two ends (measured as the
-///    scatter of the smoothed strain on the leg's straight part). Systematic, from the data:
-///    eta_H: the residual of the lag model (the relative error of tau that the stop at the end
-///    of the run shows, where the stress follows the motor's decaying rate) times the
-///    correction the window received; eta_inf: half the change across the steady window (its
-///    line fit), the difference between the window mean and eta_rev at the end of the leg;
-///    eta_C: both in quadrature. Each counts only beyond two of its own standard errors,
-///    sqrt(max(0, d^2 - 4 se^2)), so noise alone does not inflate a right model's error.
+///    Statistical, per reversal: the steady window measures the instrument noise (block
+///    averaging, signal::weighted_block_average, of its uncorrected stress, where the signal is
+///    flat); a shorter window's error is that per-sample noise through its own weights times the
+///    steady window's statistical inefficiency (its own scatter is no measure of noise while the
+///    motor ramps and contacts recover), plus the two small terms of the lag correction's ends
+///    and, measured mode, of the strain span's ends; plus the offset model's error. Across
+///    reversals: the larger of the spread of the per-reversal values (std / sqrt(n)) and the pooled
+///    per-reversal errors (so 3-6 reversals do not under-report by chance); null with one reversal.
+///    (The strain span's end noise is measured as the scatter of the smoothed strain on the leg's
+///    straight part.) Systematic, from the data: eta_H: the residual of the lag model (the relative
+///    error of tau that the stop at the end of the run shows, where the stress follows the motor's
+///    decaying rate) times the correction the window received; eta_inf: half the change across the
+///    steady window (its line fit), the difference between the window mean and eta_rev at the end
+///    of the leg; eta_C: both in quadrature. Each counts only beyond two of its own standard
+///    errors, sqrt(max(0, d^2 - 4 se^2)), so noise alone does not inflate a right model's error.
 ///  - Rates: reversals are grouped by nominal rate (within rate_group_tolerance); each group
 ///    gets its own summary (ReversalResult::by_rate); `summary` is that group's when there is
 ///    one, else not a number. A last leg shorter than short_leg_fraction of the longest other
@@ -119,7 +119,7 @@ struct ReversalOptions {
   double corrected_lag_mask_time_constants = 1.0;
   /// ... and when it is not corrected; >= 0.
   double lag_mask_time_constants = 5.0;
-  /// Subtract the +/- antisymmetry stress offset per cycle (physics.md §2.3 step 3). Off for
+  /// Subtract the +/- antisymmetry stress offset per cycle (docs/physics.md §2.3 step 3). Off for
   /// simulated traces, which have no instrument offset.
   bool remove_stress_offset = true;
   /// Reversals whose nominal rates differ by less than this fraction form one rate group with
@@ -148,7 +148,7 @@ struct ReversalOptions {
   /// Warn when --rate differs from a fitted leg rate by more than this fraction; > 0.
   double rate_mismatch_warn_fraction = 0.05;
   /// Warn when eta_rev changes by more than this fraction across a steady window (not yet
-  /// steady, slip, edge fracture: physics.md §8 item 9); > 0.
+  /// steady, slip, edge fracture: docs/physics.md §8 item 9); > 0.
   double steady_drift_warn_fraction = 0.02;
   /// Warn when the stress quantisation step exceeds this fraction of the hydrodynamic stress; > 0.
   double resolution_warn_fraction = 0.05;
@@ -314,7 +314,7 @@ struct ReversalResult {
   bool drift_removed = false;   ///< from calibration
   double drift_Pa_per_s = 0.0;  ///< from calibration [Pa/s]
   /// Stress offset estimated from the +/- antisymmetry of consecutive steady legs: the mean of
-  /// (sigma_k + sigma_{k+1}) / 2 (physics.md §2.3 item 3) [Pa]; NaN with fewer than two legs.
+  /// (sigma_k + sigma_{k+1}) / 2 (docs/physics.md §2.3 item 3) [Pa]; NaN with fewer than two legs.
   double antisymmetry_offset_Pa = 0.0;
   double antisymmetry_offset_stderr_Pa = 0.0;  ///< standard error of that mean [Pa]
   /// The offset model subtracted per cycle: "constant", "linear" (a significant drift), or

@@ -1,5 +1,5 @@
 #pragma once
-/// The stress offset model of the reversal read-off (physics.md §2.3 step 3; detail): fitted to
+/// The stress offset model of the reversal read-off (docs/physics.md §2.3 step 3; detail): fitted to
 /// the half-sums of the steady stresses of consecutive + and - legs, subtracted per cycle.
 #include <cmath>
 #include <cstddef>

@@ -8,7 +8,7 @@
 
 namespace shearrev::reversal::detail {
 
-/// The lag model's residual from the data (physics.md §2.5, "what remains"), read where the
+/// The lag model's residual from the data (docs/physics.md §2.5, "what remains"), read where the
 /// answer is known: the stop at the end of the run. While the motor decelerates and after it
 /// has stopped, the stress follows the motor (sigma = a gammadot: hydrodynamic and overdamped
 /// contact forces alike) and a first-order transducer with time constant tau' records sigma_m

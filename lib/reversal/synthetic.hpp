@@ -2,15 +2,15 @@
 /// Synthetic raw ARES-style voltage traces of a shear-reversal test with exactly known truth.
 ///
 /// The generator plays the triangle-strain protocol of Lin et al., PRL 115, 228304 (2015)
-/// (physics.md §3.1) on a model suspension whose relative viscosity after a reversal is the
-/// two-component law of physics.md §7.6:
+/// (docs/physics.md §3.1) on a model suspension whose relative viscosity after a reversal is the
+/// two-component law of docs/physics.md §7.6:
 ///
 ///     eta_rev(gamma) = eta_H + eta_C * g(gamma),
 ///     g(gamma) = 1 - exp(-max(0, gamma - gamma_d) / gamma_c)        (gamma_d 0.2, gamma_c 0.7),
 ///
 /// where gamma is the strain travelled since the motor velocity last changed sign (the apex of
 /// the measured strain), or since the start of motion for the start-up leg. It then passes the
-/// trace through a model of the instrument (physics.md §2.3–2.4) and returns the two DAQ voltage
+/// trace through a model of the instrument (docs/physics.md §2.3–2.4) and returns the two DAQ voltage
 /// channels, named after the profile's columns, as a core Dataset.
 ///
 /// Stress model (SI, t in s):
@@ -85,7 +85,7 @@ struct SyntheticReversalOptions {
   // --- instrument artefacts ---------------------------------------------------------------
   MotorResponse motor_response = MotorResponse::kLinearRamp;
   /// Ramp duration (kLinearRamp) or time constant (kFirstOrder) [s], >= 0; ARES-G2 velocity
-  /// step 5 ms (physics.md §2.2). At most 5 % of the shortest leg's duration.
+  /// step 5 ms (docs/physics.md §2.2). At most 5 % of the shortest leg's duration.
   double motor_lag_s = 0.005;
   bool transducer_lag = true;         ///< apply the profile's torque time constant
   double torque_offset_V = 0.0125;    ///< torque channel offset [V]
@@ -117,7 +117,7 @@ struct SyntheticReversalOptions {
 /// The exactly known answer for a synthetic trace.
 ///
 /// Three kinds of value. The *parameters* (eta_H, eta_C, eta_inf) describe the material law.
-/// The *window* values are what an ideal, noise-free read-off (physics.md §3.3, issue §4) of
+/// The *window* values are what an ideal, noise-free read-off (docs/physics.md §3.3, issue §4) of
 /// this very trace gives: the time average of eta_rev = sign * sigma / (|gammadot_set| eta0)
 /// over the samples with gamma in the window and |gammadot_actual| >= 95 % of nominal, with the
 /// motor lag included but without the transducer lag (the read-off masks 5 time constants) and

@@ -6,7 +6,7 @@
 /// step (5 ms on an ARES-G2) and blurred by noise, so the sample of the extreme strain is a poor
 /// estimate of when the motor reversed. The two legs are straight away from the apex; their
 /// fitted lines meet at the nominal reversal instant with a precision far below one sample
-/// (physics.md §3.2). Works in any linear unit of the signal (V, rad, strain).
+/// (docs/physics.md §3.2). Works in any linear unit of the signal (V, rad, strain).
 #include <cstddef>
 #include <span>
 #include <vector>

@@ -1,5 +1,5 @@
 // End-to-end tests of `shearrev reversal`: a direct-form CSV (time, stress, strain) with the
-// exact two-component response of physics.md §7.6 goes in; summary.json (its contract keys),
+// exact two-component response of docs/physics.md §7.6 goes in; summary.json (its contract keys),
 // eta_rev.csv, calibrated.h5 and rates.csv come out, atomically, with the truth recovered.
 #include <gtest/gtest.h>
 

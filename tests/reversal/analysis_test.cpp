@@ -22,7 +22,7 @@ ReversalOptions options_for(const TraceSpec& spec) {
   return o;
 }
 
-// The read-off of physics.md §3 as it was before the instrument dynamics were undone: divide by
+// The read-off of docs/physics.md §3 as it was before the instrument dynamics were undone: divide by
 // the nominal rate, mask 5 transducer time constants.
 ReversalOptions nominal_options_for(const TraceSpec& spec) {
   ReversalOptions o = options_for(spec);
@@ -210,7 +210,7 @@ TEST(AnalyzeReversals, RefusesARateOverrideThatMasksEverySample) {
 }
 
 TEST(AnalyzeReversals, MasksAFiveMillisecondMotorRampAtFivePerSecond) {
-  // ARES-G2 velocity step 5 ms at 5 /s (physics.md §2.4): the motor reaches full speed 2.5 ms
+  // ARES-G2 velocity step 5 ms at 5 /s (docs/physics.md §2.4): the motor reaches full speed 2.5 ms
   // after the velocity zero, at measured strain 5 * 2.5e-3 = 0.0125 from the intersection apex.
   TraceSpec spec;
   spec.rate = 5.0;
@@ -563,7 +563,7 @@ TEST(AnalyzeReversals, GivesOneSummaryPerRateAndNoneAcrossRates) {
 
 TEST(AnalyzeReversals, AnOddNumberOfReversalsAgreesWithItsFirstEvenSubsetDespiteAnOffset) {
   // A constant stress offset of 1.5 Pa: without its removal the + and - legs' offsets cancel
-  // only over an even number of reversals (physics.md §2.3 step 3); with it both agree.
+  // only over an even number of reversals (docs/physics.md §2.3 step 3); with it both agree.
   TraceSpec spec;
   spec.stress_offset_Pa = 1.5;
   spec.legs = 6;  // 5 reversals

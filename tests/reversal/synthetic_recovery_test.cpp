@@ -186,7 +186,7 @@ TEST_P(RecoveryAcrossRatesAndNoise, RecoversEtaHEtaInfAndEtaCWithinTheNoiseBudge
   const double rate = std::get<0>(GetParam());
   const NoiseLevel& level = kNoiseLevels[std::get<1>(GetParam())];
   const auto profile = bundled_profile();
-  // Silica-like (physics.md §7.1): eta0 0.98 Pa s, eta_H 20, eta_C 30; 3 legs = 2 reversals.
+  // Silica-like (docs/physics.md §7.1): eta0 0.98 Pa s, eta_H 20, eta_C 30; 3 legs = 2 reversals.
   SyntheticReversalOptions o{.shear_rate_1_per_s = rate,
                              .legs = 3,
                              .sample_rate_hz = 5000.0,
@@ -235,7 +235,7 @@ TEST_P(RecoveryAcrossRatesAndNoise, RecoversEtaHEtaInfAndEtaCWithinTheNoiseBudge
     EXPECT_NEAR(r.eta_H, *eta_h_truth, 5.0 * se_h + sys_h);
     EXPECT_NEAR(r.eta_inf, eta_inf_truth, 5.0 * se_inf + sys_inf);
     EXPECT_NEAR(r.eta_C, eta_c_truth, 5.0 * std::hypot(se_h, se_inf) + sys_h + sys_inf);
-    // 3. physics.md §7.6: eta_H within 1 %.
+    // 3. docs/physics.md §7.6: eta_H within 1 %.
     EXPECT_NEAR(r.eta_H, *eta_h_truth, 0.01 * *eta_h_truth);
     // 4. The reported standard error is of the right size when there is noise: block averaging
     //    over >= 16 blocks has ~18 % scatter per level and keeps the largest level, and short
@@ -291,7 +291,7 @@ INSTANTIATE_TEST_SUITE_P(
     });
 
 TEST(SyntheticRecovery, NewtonianFluidGivesZeroContactPart) {
-  // physics.md §7.6 test 1: eta_C = 0 through the full instrument model; eta_H = eta_inf.
+  // docs/physics.md §7.6 test 1: eta_C = 0 through the full instrument model; eta_H = eta_inf.
   const auto profile = bundled_profile();
   const SyntheticReversalOptions o{.shear_rate_1_per_s = 2.0,
                                    .legs = 3,
@@ -310,7 +310,7 @@ TEST(SyntheticRecovery, NewtonianFluidGivesZeroContactPart) {
 }
 
 TEST(SyntheticRecovery, ShortRecoveryDelayBiasesEtaHExactlyAsTheWindowTruthSays) {
-  // physics.md §7.6 test 2 with gamma_d = 0.1: contacts rebuild inside the window, eta_H read
+  // docs/physics.md §7.6 test 2 with gamma_d = 0.1: contacts rebuild inside the window, eta_H read
   // off is above the material eta_H by eta_C <g>_window, and the estimate follows the window
   // truth, not the parameter.
   const auto profile = bundled_profile();

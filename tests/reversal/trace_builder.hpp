@@ -1,6 +1,6 @@
 #pragma once
 // In-memory calibrated traces of a triangle-strain reversal test with an exactly known
-// two-component response (physics.md §7.6):
+// two-component response (docs/physics.md §7.6):
 //   eta_rev(gamma) = eta_H + eta_C (1 - exp(-max(0, gamma - gamma_d) / gamma_c)),
 // stress sigma(t) = eta0 (eta_H v(t) + s(t) eta_C |rate| g(gamma(t))), with v the actual strain
 // rate, s its sign and gamma the strain since v last changed sign. Optional artefacts: a linear
