@@ -321,14 +321,22 @@ Expected<ReversalSummaryFile> read_reversal_summary(const std::string& path) {
   }
   std::stringstream text;
   text << in.rdbuf();
-  const json s = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+  return parse_reversal_summary(text.str(), path);
+}
+
+Expected<ReversalSummaryFile> parse_reversal_summary(std::string_view text,
+                                                     const std::string& path) {
+  const json s = json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (s.is_discarded() || !s.is_object()) {
     return make_error(ErrorCode::kParse, "{}: not a JSON object; expected a reversal summary",
                       path);
   }
-  if (s.value("schema", std::string()) != kReversalSchema) {
-    return make_error(ErrorCode::kParse, "{}: schema '{}'; expected '{}'", path,
-                      s.value("schema", std::string()), kReversalSchema);
+  const auto schema = s.find("schema");
+  const std::string schema_text =
+      schema != s.end() && schema->is_string() ? schema->get<std::string>() : std::string();
+  if (schema_text != kReversalSchema) {
+    return make_error(ErrorCode::kParse, "{}: schema '{}'; expected '{}'", path, schema_text,
+                      kReversalSchema);
   }
   const auto number_at = [&](const json& obj, const char* key, std::string_view where,
                              bool required) -> Expected<double> {
@@ -353,7 +361,9 @@ Expected<ReversalSummaryFile> read_reversal_summary(const std::string& path) {
   if (std::isfinite(temperature)) f.temperature_C = temperature;
   if (const auto ins = s.find("inputs"); ins != s.end() && ins->is_array()) {
     for (const json& i : *ins) {
-      if (i.is_object()) f.inputs.push_back(i.value("path", std::string()));
+      const auto p = i.is_object() ? i.find("path") : i.end();
+      if (i.is_object() && p != i.end() && p->is_string())
+        f.inputs.push_back(p->get<std::string>());
     }
   }
   const auto summary = s.find("summary");
@@ -366,7 +376,10 @@ Expected<ReversalSummaryFile> read_reversal_summary(const std::string& path) {
     SHEARREV_ASSIGN_OR_RETURN(r.shear_rate_1_per_s,
                               number_at(g, "shear_rate_1_per_s", where, false));
     SHEARREV_ASSIGN_OR_RETURN(const double n, number_at(g, "n_reversals", where, false));
-    r.n_reversals = std::isfinite(n) && n > 0.0 ? static_cast<std::size_t>(n) : 0;
+    // A count: anything else (negative, fractional, absurdly large) reads as 0.
+    r.n_reversals = std::isfinite(n) && n > 0.0 && n < 1e15 && n == std::floor(n)
+                        ? static_cast<std::size_t>(n)
+                        : 0;
     struct Field {
       const char* key;
       double* value;

@@ -19,6 +19,7 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "calibration/calibrated_trace.hpp"
@@ -100,5 +101,8 @@ struct ReversalSummaryFile {
 };
 /// Reads DIR/<stem>/summary.json; errors name the file and the key.
 [[nodiscard]] Expected<ReversalSummaryFile> read_reversal_summary(const std::string& path);
+/// The same from the file's bytes (`path` names it in errors). Never throws, whatever the bytes.
+[[nodiscard]] Expected<ReversalSummaryFile> parse_reversal_summary(std::string_view text,
+                                                                   const std::string& path);
 
 }  // namespace shearrev::results
