@@ -1,7 +1,7 @@
 // shearrev reversal INPUT... --profile P.toml [--eta0 PA_S | --temperature C] [--rate 1/s]
 //                   --out DIR
-// The shear-reversal read-off of every input (docs/physics.md §3): calibrate the raw voltages with the
-// profile, find the reversals, and decompose eta_rev(gamma) into eta_H, eta_inf and eta_C.
+// The shear-reversal read-off of every input (docs/physics.md §3): calibrate the raw voltages with
+// the profile, find the reversals, and decompose eta_rev(gamma) into eta_H, eta_inf and eta_C.
 //
 // Writes, per input, DIR/<stem>/summary.json, DIR/<stem>/eta_rev.csv and
 // DIR/<stem>/calibrated.h5, and DIR/rates.csv with one row per input (the seed's Fig. 2(a)
@@ -47,6 +47,7 @@ struct ReversalCommandOptions {
   std::optional<double> steady_fraction;
   std::string rate_normalisation = "measured";
   bool no_lag_correction = false;
+  std::string calibrated = "compact";
 };
 
 void print_table(const InputResult& in) {
@@ -85,6 +86,8 @@ int run_reversal(const ReversalCommandOptions& cli) {
   }
   options.rate_normalisation = *normalisation;
   options.lag_correction = !cli.no_lag_correction;
+  auto calibrated = parse_calibrated_output(cli.calibrated);
+  if (!calibrated) return report_error(calibrated.error());
   // Everything but eta0 can be checked before any file is read.
   {
     reversal::ReversalOptions probe = options;
@@ -115,7 +118,8 @@ int run_reversal(const ReversalCommandOptions& cli) {
   std::vector<InputResult> results;
   results.reserve(cli.inputs.size());
   for (const auto& input : cli.inputs) {
-    auto in = analyse_input(input, *profile, Eta0Inputs{cli.eta0_Pa_s, cli.temperature_C}, options);
+    auto in = analyse_input(input, *profile, Eta0Inputs{cli.eta0_Pa_s, cli.temperature_C}, options,
+                            *calibrated);
     if (!in) return report_error(in.error());
     results.push_back(std::move(*in));
   }
@@ -174,6 +178,10 @@ Command setup_reversal(CLI::App& app) {
                   "eta_rev = stress / (rate eta0) with the 'measured' local rate from the strain "
                   "channel (default; right while the motor is still reaching its rate) or the "
                   "'nominal' leg rate (docs/physics.md §3)");
+  sub->add_option("--calibrated", options->calibrated,
+                  "What DIR/<stem>/calibrated.h5 holds: 'compact' (default: uniform time base, "
+                  "float32 stress and strain where lossless against the ADC step, uint8 mask), "
+                  "'full' (float64 with a time channel) or 'none' (not written)");
   sub->add_flag("--no-lag-correction", options->no_lag_correction,
                 "Do not undo the transducer's first-order lag (profile time_constant_s); mask 5 "
                 "time constants after each reversal instead");

@@ -5,8 +5,10 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -52,13 +54,16 @@ Status precheck_output_directory(const fs::path& dir) {
 
 namespace {
 
-/// The first block holding every channel the profile reads; else the error for the first block.
+/// The first block holding every channel the profile reads (its time column may be missing
+/// where the channels carry a time base; calibration decides); else the error for the first.
 Expected<const Block*> choose_block(const Dataset& dataset,
                                     const std::vector<std::string>& channels,
-                                    const std::string& file) {
+                                    const std::string& time_column, const std::string& file) {
   for (const Block& block : dataset.blocks) {
     bool all = true;
-    for (const auto& name : channels) all = all && block.find_channel(name) != nullptr;
+    for (const auto& name : channels) {
+      all = all && (block.find_channel(name) != nullptr || name == time_column);
+    }
     if (all) return &block;
   }
   if (dataset.blocks.empty()) {
@@ -71,7 +76,17 @@ Expected<const Block*> choose_block(const Dataset& dataset,
   return make_error(ErrorCode::kNotFound, "{}: no block holds all of the profile's channels", file);
 }
 
-Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResult& in) {
+// The calibrated trace as compact as its information allows (CalibratedOutput::kCompact):
+//  - the time as a uniform time base (t0_s, dt_s on every channel) when every sample time lies
+//    within 1e-3 dt of t0 + i dt (a DAQ clock; times printed with limited precision included),
+//    else a float64 time channel;
+//  - stress and strain as float32 when float32's spacing at their largest magnitude,
+//    2^-24 max|x|, is below 1 % of their resolution (the smallest step seen: the ADC's), so the
+//    rounding is lost in the quantisation; else float64 (a simulation's exact samples);
+//  - masked as uint8.
+// kFull writes every channel as float64 with an explicit time channel (the earlier layout).
+Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResult& in,
+                           CalibratedOutput mode, io::Hdf5WriteOptions& h5) {
   Dataset d;
   d.format = "hdf5";
   d.path = in.path.string();
@@ -80,35 +95,76 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
   block.properties.set("source", in.path.string());
   block.properties.set("source_sha256", in.run.input_sha256);
   block.properties.set("eta0_Pa_s", fmt::format("{:.10g}", in.run.eta0.eta0_Pa_s));
-  auto channel = [](std::string name, std::string unit, std::vector<double>&& samples) {
-    return make_channel(std::move(name), std::move(samples), std::move(unit));
+  const std::vector<double>& t = trace.time_s;
+  const std::size_t n = t.size();
+  std::optional<TimeBase> uniform;
+  if (mode == CalibratedOutput::kCompact && n > 1) {
+    const double dt = (t.back() - t.front()) / static_cast<double>(n - 1);
+    bool regular = dt > 0.0;
+    for (std::size_t i = 0; regular && i < n; ++i) {
+      regular = std::abs(t[i] - (t.front() + static_cast<double>(i) * dt)) <= 1e-3 * dt;
+    }
+    if (regular) uniform = TimeBase{t.front(), dt};
+  }
+  const auto compact_enough = [&](const std::vector<double>& x, double resolution) {
+    if (mode != CalibratedOutput::kCompact || !(resolution > 0.0)) return false;
+    double largest = 0.0;
+    for (double v : x) largest = std::max(largest, std::abs(v));
+    return std::ldexp(largest, -24) <= 0.01 * resolution;
   };
-  block.channels.push_back(channel("time_s", "s", std::move(trace.time_s)));
+  h5 = io::Hdf5WriteOptions{};
+  if (compact_enough(trace.stress_Pa, trace.stress_resolution_Pa)) {
+    h5.float32_channels.push_back("stress_Pa");
+  }
+  if (compact_enough(trace.strain, trace.strain_resolution))
+    h5.float32_channels.push_back("strain");
+  if (mode == CalibratedOutput::kCompact) h5.uint8_channels.push_back("masked");
+  auto channel = [&](std::string name, std::string unit, std::vector<double>&& samples) {
+    Channel c = make_channel(std::move(name), std::move(samples), std::move(unit));
+    if (uniform) {
+      c.time_base = *uniform;
+    } else {
+      c.time_channel = "time_s";
+    }
+    return c;
+  };
+  if (!uniform) {
+    block.channels.push_back(make_channel("time_s", std::move(trace.time_s), "s"));
+  }
   block.channels.push_back(channel("stress_Pa", "Pa", std::move(trace.stress_Pa)));
   block.channels.push_back(channel("strain", "1", std::move(trace.strain)));
-  block.channels[1].time_channel = "time_s";
-  block.channels[2].time_channel = "time_s";
   // 1 where the read-off masked the sample (ReversalResult::sample_masked), for the report's
   // calibrated-trace figure.
   const std::vector<std::uint8_t>& flags = in.run.result.sample_masked;
   block.channels.push_back(channel("masked", "1", std::vector<double>(flags.begin(), flags.end())));
-  block.channels.back().time_channel = "time_s";
   d.blocks.push_back(std::move(block));
   return d;
 }
 
 }  // namespace
 
+Expected<CalibratedOutput> parse_calibrated_output(const std::string& name) {
+  if (name == "compact") return CalibratedOutput::kCompact;
+  if (name == "full") return CalibratedOutput::kFull;
+  if (name == "none") return CalibratedOutput::kNone;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "--calibrated '{}'; expected 'compact' (float32 where lossless, uint8 mask), "
+                    "'full' (float64 with a time channel) or 'none'",
+                    name);
+}
+
 Expected<InputResult> analyse_input(const fs::path& path,
                                     const calibration::InstrumentProfile& profile,
-                                    const Eta0Inputs& cli, reversal::ReversalOptions options) {
+                                    const Eta0Inputs& cli, reversal::ReversalOptions options,
+                                    CalibratedOutput calibrated) {
   InputResult in;
   in.path = path;
   in.stem = path.stem().string();
   const std::string file = path.string();
   const std::vector<std::string> channels = calibration::required_channels(profile);
   SHEARREV_ASSIGN_OR_RETURN(Dataset dataset, io::read_any(path, ReadOptions{.channels = channels}));
-  SHEARREV_ASSIGN_OR_RETURN(const Block* block, choose_block(dataset, channels, file));
+  SHEARREV_ASSIGN_OR_RETURN(const Block* block,
+                            choose_block(dataset, channels, profile.time_column, file));
   const std::string block_name = block->name;
   SHEARREV_ASSIGN_OR_RETURN(calibration::CalibratedTrace trace,
                             calibration::calibrate_block(*block, profile, file));
@@ -129,7 +185,9 @@ Expected<InputResult> analyse_input(const fs::path& path,
   run.options = options;
   in.summary = results::reversal_summary_json(run);
   in.curve_csv = results::reversal_curve_csv(run.result);
-  in.calibrated = calibrated_dataset(std::move(trace), in);
+  if (calibrated != CalibratedOutput::kNone) {
+    in.calibrated = calibrated_dataset(std::move(trace), in, calibrated, in.calibrated_h5);
+  }
   return in;
 }
 
@@ -144,7 +202,8 @@ Status write_input_result(const InputResult& in, const fs::path& dir) {
   SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / "summary.json", in.summary.dump(2) + "\n"));
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / "eta_rev.csv", in.curve_csv));
-  return io::write_hdf5(in.calibrated, dir / "calibrated.h5");
+  if (in.calibrated.blocks.empty()) return Status::ok();  // CalibratedOutput::kNone
+  return io::write_hdf5(in.calibrated, dir / "calibrated.h5", in.calibrated_h5);
 }
 
 }  // namespace shearrev::app

@@ -1,7 +1,7 @@
 #pragma once
-/// The shear-reversal read-off of one raw DAQ file (docs/physics.md §3), shared by `shearrev reversal`
-/// and `shearrev compare`: read the profile's channels, calibrate, resolve eta0, analyse, and
-/// hold every output in memory so a command writes nothing until all its inputs succeeded.
+/// The shear-reversal read-off of one raw DAQ file (docs/physics.md §3), shared by `shearrev
+/// reversal` and `shearrev compare`: read the profile's channels, calibrate, resolve eta0, analyse,
+/// and hold every output in memory so a command writes nothing until all its inputs succeeded.
 ///
 /// Per input the outputs are DIR/<stem>/summary.json (schema shearrev.reversal.v1; its keys are
 /// listed, written and read back in lib/results/reversal_run.hpp),
@@ -18,6 +18,7 @@
 #include "calibration/solvent.hpp"
 #include "core/dataset.hpp"
 #include "core/status.hpp"
+#include "io/readers.hpp"
 #include "results/reversal_run.hpp"
 #include "reversal/analysis.hpp"
 
@@ -39,20 +40,28 @@ struct Eta0Inputs {
 };
 
 /// Everything computed for one input, held until all inputs succeeded.
+/// What calibrated.h5 holds: compact (the default: a uniform time base instead of a time
+/// channel, float32 stress and strain where that loses nothing against their ADC resolution, a
+/// uint8 mask), full (float64 and an explicit time channel, as before) or nothing.
+enum class CalibratedOutput { kCompact, kFull, kNone };
+/// "compact" / "full" / "none"; an error naming the value and the choices otherwise.
+[[nodiscard]] Expected<CalibratedOutput> parse_calibrated_output(const std::string& name);
+
 struct InputResult {
   std::filesystem::path path;
   std::string stem;
-  results::ReversalRun run;  ///< the read-off and everything its files record
-  nlohmann::json summary;    ///< DIR/<stem>/summary.json
-  std::string curve_csv;     ///< DIR/<stem>/eta_rev.csv
-  Dataset calibrated;        ///< DIR/<stem>/calibrated.h5
+  results::ReversalRun run;            ///< the read-off and everything its files record
+  nlohmann::json summary;              ///< DIR/<stem>/summary.json
+  std::string curve_csv;               ///< DIR/<stem>/eta_rev.csv
+  Dataset calibrated;                  ///< DIR/<stem>/calibrated.h5 (no block: not written)
+  io::Hdf5WriteOptions calibrated_h5;  ///< how it is stored
 };
 
 /// Reads, calibrates and analyses one file; errors name the file and place.
-[[nodiscard]] Expected<InputResult> analyse_input(const std::filesystem::path& path,
-                                                  const calibration::InstrumentProfile& profile,
-                                                  const Eta0Inputs& eta0,
-                                                  reversal::ReversalOptions options);
+[[nodiscard]] Expected<InputResult> analyse_input(
+    const std::filesystem::path& path, const calibration::InstrumentProfile& profile,
+    const Eta0Inputs& eta0, reversal::ReversalOptions options,
+    CalibratedOutput calibrated = CalibratedOutput::kCompact);
 
 /// Writes DIR/summary.json, DIR/eta_rev.csv and DIR/calibrated.h5 (each atomically).
 [[nodiscard]] Status write_input_result(const InputResult& in, const std::filesystem::path& dir);

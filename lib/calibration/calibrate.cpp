@@ -157,7 +157,14 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
                       file, block.name, n, strain_channel->name, kMinCalibrationSamples);
   }
 
-  if (!profile.time_column.empty()) {
+  // The profile's time column, unless the file has none and carries a uniform time base
+  // instead (shearrev's compact calibrated.h5 writes the time that way).
+  const bool has_time_base = strain_channel->time_base && strain_channel->time_base->dt_s > 0.0 &&
+                             std::isfinite(strain_channel->time_base->dt_s);
+  const bool use_time_column =
+      !profile.time_column.empty() &&
+      (block.find_channel(profile.time_column) != nullptr || !has_time_base);
+  if (use_time_column) {
     SHEARREV_ASSIGN_OR_RETURN(const Channel* tc, decoded_channel(block, profile.time_column, file));
     if (tc->samples.size() != n) {
       return make_error(ErrorCode::kInvalidArgument,
@@ -166,8 +173,7 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
     }
     SHEARREV_RETURN_IF_ERROR(check_finite(block, *tc, file));
     trace.time_s.assign(tc->samples.begin(), tc->samples.end());
-  } else if (strain_channel->time_base && strain_channel->time_base->dt_s > 0.0 &&
-             std::isfinite(strain_channel->time_base->dt_s)) {
+  } else if (has_time_base) {
     // Uniform sampling, as core::sample_times computes it, filled without zero-filling first.
     const TimeBase tb = *strain_channel->time_base;
     trace.time_s.reserve(n);
@@ -311,6 +317,7 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
     }
   }
   trace.stress_resolution_Pa = quantisation_step(raw_stress) * trace.stress_per_volt_Pa;
+  trace.strain_resolution = quantisation_step(raw_strain) * trace.strain_per_volt;
   if (trace.stress_resolution_Pa > options.resolution_warning_fraction * typical) {
     trace.warnings.push_back(fmt::format(
         "{}: block '{}': the stress resolution ({:.3g} Pa per step of channel '{}') is {:.0f} % "

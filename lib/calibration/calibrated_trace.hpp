@@ -30,6 +30,8 @@ struct CalibratedTrace {
   bool torque_time_constant_known = true;
   double stress_resolution_Pa = 0.0;  ///< smallest non-zero step seen in the stress samples
                                       ///< (the ADC quantisation step, robust estimate) [Pa]
+  /// The strain's smallest non-zero step (ADC quantisation, robust estimate) [-]; 0 when none.
+  double strain_resolution = 0.0;
   double stress_per_volt_Pa = 0.0;    ///< gain * stress_per_torque [Pa / V] (1 in direct form)
   double strain_per_volt = 0.0;       ///< gain * strain_per_angle [1 / V] (1 in direct form)
   std::vector<std::string> warnings;  ///< one line each, naming the file

@@ -16,9 +16,10 @@
 //         @prop:<key> = "<value>"                 string, one per block property
 //         c000, c001, ...               one dataset per channel, named `c` + index (zero-padded
 //                                       to >= 3 digits); read in numeric order
-//           1-D float64 (little-endian), contiguous, no compression: the samples. Readers also
-//           accept any integer or floating-point type, chunked or compressed storage, and
-//           convert to double.
+//           1-D, the samples: float64 (little-endian), contiguous, no compression by default;
+//           write_hdf5's options may store a channel as float32 or uint8 and chunk it with
+//           shuffle + deflate. Readers accept any integer or floating-point type, chunked or
+//           compressed storage, and convert to double.
 //           @name         = "<channel name>"      string, required (any UTF-8)
 //           @unit         = "<unit>"              string, required ("" when none)
 //           @t0_s, @dt_s  = <number>              scalar numbers [s], both or neither: the
@@ -791,7 +792,8 @@ Status validate_for_writing(const Dataset& dataset, const std::string& file) {
 
 class Hdf5Writer {
  public:
-  explicit Hdf5Writer(std::string file) : file_(std::move(file)) {}
+  Hdf5Writer(std::string file, Hdf5WriteOptions options)
+      : file_(std::move(file)), options_(std::move(options)) {}
   Status write(const Dataset& dataset, const fs::path& temporary);
 
  private:
@@ -805,6 +807,7 @@ class Hdf5Writer {
                        const std::string& link_name);
 
   std::string file_;
+  Hdf5WriteOptions options_;
   Handle string_type_;
   Handle scalar_space_;
   Handle attribute_cpl_;
@@ -871,12 +874,26 @@ Status Hdf5Writer::write_channel(hid_t block_group, const std::string& block_obj
   const hsize_t length = channel.samples.size();
   const Handle space(H5Screate_simple(1, &length, nullptr), H5Sclose);
   Handle dcpl = object_create_plist(H5P_DATASET_CREATE);
-  // Contiguous, uncompressed and never pre-filled: the fastest write for 10^7 samples.
-  if (!space.valid() || !dcpl.valid() || H5Pset_layout(dcpl.get(), H5D_CONTIGUOUS) < 0 ||
-      H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER) < 0) {
-    return hdf5_failure(file_, object, "preparing the dataset", ErrorCode::kIo);
+  const auto listed = [&channel](const std::vector<std::string>& names) {
+    return std::find(names.begin(), names.end(), channel.name) != names.end();
+  };
+  const hid_t file_type = listed(options_.uint8_channels)     ? H5T_STD_U8LE
+                          : listed(options_.float32_channels) ? H5T_IEEE_F32LE
+                                                              : H5T_IEEE_F64LE;
+  bool prepared =
+      space.valid() && dcpl.valid() && H5Pset_fill_time(dcpl.get(), H5D_FILL_TIME_NEVER) >= 0;
+  if (prepared && options_.deflate_level > 0 && length > 0) {
+    // Chunks of 2^16 samples (0.5 MB as float64): large enough for the filters to work, small
+    // enough that reading part of a channel stays cheap.
+    const hsize_t chunk = std::min<hsize_t>(length, 65536);
+    prepared = H5Pset_chunk(dcpl.get(), 1, &chunk) >= 0 && H5Pset_shuffle(dcpl.get()) >= 0 &&
+               H5Pset_deflate(dcpl.get(), static_cast<unsigned>(options_.deflate_level)) >= 0;
+  } else if (prepared) {
+    // Contiguous, uncompressed and never pre-filled: the fastest write for 10^7 samples.
+    prepared = H5Pset_layout(dcpl.get(), H5D_CONTIGUOUS) >= 0;
   }
-  const Handle dataset(H5Dcreate2(block_group, link_name.c_str(), H5T_IEEE_F64LE, space.get(),
+  if (!prepared) return hdf5_failure(file_, object, "preparing the dataset", ErrorCode::kIo);
+  const Handle dataset(H5Dcreate2(block_group, link_name.c_str(), file_type, space.get(),
                                   H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
                        H5Dclose);
   if (!dataset.valid()) return hdf5_failure(file_, object, "creating the dataset", ErrorCode::kIo);
@@ -964,13 +981,35 @@ Expected<Dataset> read_hdf5(const fs::path& path, const ReadOptions& options) {
   return dataset;
 }
 
-Status write_hdf5(const Dataset& dataset, const fs::path& path) {
+Status write_hdf5(const Dataset& dataset, const fs::path& path, const Hdf5WriteOptions& options) {
   silence_hdf5();
   const std::string file = path.string();
   const Status valid = validate_for_writing(dataset, file);
   if (!valid) return one_line(valid.error());
+  if (options.deflate_level < 0 || options.deflate_level > 9) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "{}: HDF5 deflate level {}; expected 0 (none) to 9", file,
+                      options.deflate_level);
+  }
+  for (const Block& block : dataset.blocks) {
+    for (const Channel& channel : block.channels) {
+      if (std::find(options.uint8_channels.begin(), options.uint8_channels.end(), channel.name) ==
+          options.uint8_channels.end()) {
+        continue;
+      }
+      for (std::size_t i = 0; i < channel.samples.size(); ++i) {
+        const double v = channel.samples[i];
+        if (!(v >= 0.0 && v <= 255.0 && v == std::floor(v))) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "{}: channel '{}' sample {} is {}; expected a whole number 0..255 to "
+                            "store it as uint8",
+                            file, channel.name, i, v);
+        }
+      }
+    }
+  }
   const Status written = write_via_temporary(path, [&](const fs::path& temporary) -> Status {
-    Hdf5Writer writer(file);
+    Hdf5Writer writer(file, options);
     return writer.write(dataset, temporary);
   });
   if (!written) return one_line(written.error());

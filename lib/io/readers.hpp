@@ -110,11 +110,25 @@ Status write_tdms(const Dataset& dataset, const std::filesystem::path& path,
 /// ... with attributes `name`, `unit`, optional `t0_s` + `dt_s` [s], optional `time_channel`,
 /// and `prop:<key>`. All strings are UTF-8. read_hdf5 rejects any other layout with an error
 /// naming the file and the HDF5 object path; it accepts any integer or float dataset type
-/// (converted to double) and chunked/compressed storage. write_hdf5 writes contiguous,
-/// uncompressed float64, atomically; every channel must be decoded.
+/// (converted to double) and chunked/compressed storage. write_hdf5 writes float64 by default,
+/// contiguous and uncompressed (the fastest), atomically; every channel must be decoded.
 [[nodiscard]] Expected<Dataset> read_hdf5(const std::filesystem::path& path,
                                           const ReadOptions& options = {});
-Status write_hdf5(const Dataset& dataset, const std::filesystem::path& path);
+/// How write_hdf5 stores samples (the layout stays "shearrev.dataset.v1": readers accept every
+/// choice here).
+struct Hdf5WriteOptions {
+  /// Channels (by name) stored as IEEE float32: for samples whose resolution is far coarser
+  /// than float32's 2^-24 relative spacing (the caller decides; HDF5 rounds to nearest).
+  std::vector<std::string> float32_channels;
+  /// Channels stored as unsigned 8-bit integers (flags): their samples must be whole numbers in
+  /// 0..255, else write_hdf5 refuses.
+  std::vector<std::string> uint8_channels;
+  /// 0: contiguous, no filter. 1..9: chunked (65536 samples) with HDF5's shuffle and deflate at
+  /// this level.
+  int deflate_level = 0;
+};
+Status write_hdf5(const Dataset& dataset, const std::filesystem::path& path,
+                  const Hdf5WriteOptions& options = {});
 
 // --- writers for text (delimited_writer.cpp) -------------------------------------------------
 struct DelimitedWriteOptions {

@@ -61,9 +61,11 @@ TEST(ReversalOutput, CalibratedH5HoldsTheMaskedSamplesAsAChannel) {
   ASSERT_TRUE(d) << d.error().message;
   const Channel* masked = d->blocks.at(0).find_channel("masked");
   ASSERT_NE(masked, nullptr);
-  const Channel* time = d->blocks.at(0).find_channel("time_s");
-  ASSERT_NE(time, nullptr);
-  EXPECT_EQ(masked->samples.size(), time->samples.size());
+  // The compact calibrated.h5 gives the time as the channels' uniform time base.
+  const Channel* stress = d->blocks.at(0).find_channel("stress_Pa");
+  ASSERT_NE(stress, nullptr);
+  ASSERT_TRUE(masked->time_base.has_value());
+  EXPECT_EQ(masked->samples.size(), stress->samples.size());
   std::size_t count = 0;
   for (double v : masked->samples) {
     EXPECT_TRUE(v == 0.0 || v == 1.0);

@@ -170,22 +170,50 @@ TEST_F(ReversalCli, WritesTheContractOutputsAndRecoversTheTruth) {
             "eta_H,eta_H_stderr,eta_C,eta_C_stderr");
   EXPECT_EQ(rates[1].rfind((dir_ / "run.csv").string() + ",21.5,1,", 0), 0u) << rates[1];
 
-  // calibrated.h5: time, stress and strain of the whole trace.
+  // calibrated.h5 (compact, the default): stress and strain of the whole trace on the uniform
+  // time base of the input (1 kHz), and the mask.
   auto h5 = io::read_hdf5(out / "run" / "calibrated.h5");
   ASSERT_TRUE(h5) << h5.error().message;
   ASSERT_EQ(h5->blocks.size(), 1u);
   const Block& b = h5->blocks[0];
-  for (const char* name : {"time_s", "stress_Pa", "strain"}) {
+  for (const char* name : {"stress_Pa", "strain", "masked"}) {
     const Channel* c = b.find_channel(name);
     ASSERT_NE(c, nullptr) << name;
     EXPECT_EQ(c->samples.size(), 26000u) << name;  // 0.5 + 5 legs * 5 s + 0.5 s at 1 kHz
+    ASSERT_TRUE(c->time_base.has_value()) << name;
+    EXPECT_DOUBLE_EQ(c->time_base->dt_s, 1e-3) << name;
   }
-  EXPECT_EQ(b.find_channel("time_s")->unit, "s");
+  EXPECT_EQ(b.find_channel("time_s"), nullptr);
   EXPECT_EQ(b.find_channel("stress_Pa")->unit, "Pa");
   // No temporary files left behind.
   for (const auto& e : fs::recursive_directory_iterator(out)) {
     EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
   }
+}
+
+TEST_F(ReversalCli, CalibratedOutputIsFullOrNoneOnRequest) {
+  write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 3});
+  const auto full =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--calibrated", "full", "--out", (dir_ / "full").string()});
+  ASSERT_EQ(full.exit_code, 0) << full.stderr_text;
+  auto h5 = io::read_hdf5(dir_ / "full" / "run" / "calibrated.h5");
+  ASSERT_TRUE(h5) << h5.error().message;
+  ASSERT_NE(h5->blocks.at(0).find_channel("time_s"), nullptr);
+  EXPECT_EQ(h5->blocks.at(0).find_channel("time_s")->unit, "s");
+  const auto none =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--calibrated", "none", "--out", (dir_ / "none").string()});
+  ASSERT_EQ(none.exit_code, 0) << none.stderr_text;
+  EXPECT_TRUE(fs::exists(dir_ / "none" / "run" / "summary.json"));
+  EXPECT_FALSE(fs::exists(dir_ / "none" / "run" / "calibrated.h5"));
+  const auto bad =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--calibrated", "some", "--out", (dir_ / "bad").string()});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_EQ(bad.stderr_lines().size(), 1u) << bad.stderr_text;
+  EXPECT_NE(bad.stderr_text.find("'some'"), std::string::npos) << bad.stderr_text;
+  EXPECT_FALSE(fs::exists(dir_ / "bad"));
 }
 
 TEST_F(ReversalCli, TheCalibratedOutputIsItselfAValidInput) {

@@ -278,6 +278,64 @@ TEST_F(Hdf5Test, AcceptsIntegerChunkedCompressedDatasetsAndFixedLengthStrings) {
   EXPECT_EQ(c.samples[999], 499.0);
 }
 
+TEST_F(Hdf5Test, StoresChosenChannelsAsFloat32OrUint8WithShuffleAndDeflate) {
+  Dataset d;
+  d.format = "test";
+  Block b;
+  b.name = "trace";
+  std::vector<double> stress(100000), flags(100000);
+  for (std::size_t i = 0; i < stress.size(); ++i) {
+    stress[i] = 0.037 * std::round(1000.0 * std::sin(1e-3 * static_cast<double>(i)));  // an ADC
+    flags[i] = (i % 7 == 0) ? 1.0 : 0.0;
+  }
+  b.channels.push_back(shearrev::make_channel("stress_Pa", stress, "Pa"));
+  b.channels.push_back(shearrev::make_channel("masked", flags, "1"));
+  for (auto& c : b.channels) c.time_base = shearrev::TimeBase{0.0, 1e-4};
+  d.blocks.push_back(b);
+  const io::Hdf5WriteOptions options{
+      .float32_channels = {"stress_Pa"}, .uint8_channels = {"masked"}, .deflate_level = 1};
+  ASSERT_TRUE(io::write_hdf5(d, path_, options));
+  auto back = io::read_hdf5(path_);
+  ASSERT_TRUE(back) << back.error().message;
+  const Channel& s32 = back->blocks[0].channels[0];
+  const Channel& m8 = back->blocks[0].channels[1];
+  for (std::size_t i = 0; i < stress.size(); ++i) {
+    // float32 rounds to 2^-24 relative: far below the 0.037 Pa step.
+    ASSERT_NEAR(s32.samples[i], stress[i], 1e-6 * std::abs(stress[i]) + 1e-12) << i;
+    ASSERT_EQ(m8.samples[i], flags[i]) << i;
+  }
+  ASSERT_TRUE(m8.time_base.has_value());
+  // The types on disk are the ones asked for; the compressed file is far below float64's size.
+  const hid_t file = H5Fopen(path_.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(file, 0);
+  const hid_t c0 = H5Dopen2(file, "/blocks/000/c000", H5P_DEFAULT);
+  const hid_t c1 = H5Dopen2(file, "/blocks/000/c001", H5P_DEFAULT);
+  const hid_t t0 = H5Dget_type(c0), t1 = H5Dget_type(c1);
+  EXPECT_EQ(H5Tget_size(t0), 4u);
+  EXPECT_EQ(H5Tget_class(t0), H5T_FLOAT);
+  EXPECT_EQ(H5Tget_size(t1), 1u);
+  EXPECT_EQ(H5Tget_class(t1), H5T_INTEGER);
+  H5Tclose(t0);
+  H5Tclose(t1);
+  H5Dclose(c0);
+  H5Dclose(c1);
+  H5Fclose(file);
+  EXPECT_LT(fs::file_size(path_), 8u * 2u * stress.size() / 3u);
+}
+
+TEST_F(Hdf5Test, RefusesUint8ForSamplesThatAreNotWholeBytes) {
+  Dataset d = sample_dataset();
+  const std::string name = d.blocks[0].channels[0].name;
+  auto r = io::write_hdf5(d, path_, io::Hdf5WriteOptions{.uint8_channels = {name}});
+  ASSERT_FALSE(r);
+  EXPECT_NE(r.error().message.find("expected a whole number 0..255"), std::string::npos)
+      << r.error().message;
+  EXPECT_FALSE(fs::exists(path_));
+  auto level = io::write_hdf5(d, path_, io::Hdf5WriteOptions{.deflate_level = 12});
+  ASSERT_FALSE(level);
+  EXPECT_NE(level.error().message.find("deflate level 12"), std::string::npos);
+}
+
 TEST_F(Hdf5Test, RejectsAFileWithoutTheLayoutAttribute) {
   const std::string message =
       error_after([](hid_t file) { ASSERT_GE(H5Adelete(file, "shearrev_layout"), 0); });
