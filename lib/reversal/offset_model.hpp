@@ -1,6 +1,6 @@
 #pragma once
-/// The stress offset model of the reversal read-off (docs/physics.md §2.3 step 3; detail): fitted to
-/// the half-sums of the steady stresses of consecutive + and - legs, subtracted per cycle.
+/// The stress offset model of the reversal read-off (docs/physics.md §2.3 step 3; detail): fitted
+/// to the half-sums of the steady stresses of consecutive + and - legs, subtracted per cycle.
 #include <cmath>
 #include <cstddef>
 #include <limits>

@@ -10,8 +10,8 @@
 ///
 /// where gamma is the strain travelled since the motor velocity last changed sign (the apex of
 /// the measured strain), or since the start of motion for the start-up leg. It then passes the
-/// trace through a model of the instrument (docs/physics.md §2.3–2.4) and returns the two DAQ voltage
-/// channels, named after the profile's columns, as a core Dataset.
+/// trace through a model of the instrument (docs/physics.md §2.3–2.4) and returns the two DAQ
+/// voltage channels, named after the profile's columns, as a core Dataset.
 ///
 /// Stress model (SI, t in s):
 ///   sigma(t) = eta0 * eta_H * gammadot_actual(t)                          hydrodynamic part

@@ -22,8 +22,8 @@ ReversalOptions options_for(const TraceSpec& spec) {
   return o;
 }
 
-// The read-off of docs/physics.md §3 as it was before the instrument dynamics were undone: divide by
-// the nominal rate, mask 5 transducer time constants.
+// The read-off of docs/physics.md §3 as it was before the instrument dynamics were undone: divide
+// by the nominal rate, mask 5 transducer time constants.
 ReversalOptions nominal_options_for(const TraceSpec& spec) {
   ReversalOptions o = options_for(spec);
   o.rate_normalisation = RateNormalisation::kNominal;

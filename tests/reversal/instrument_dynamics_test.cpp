@@ -159,8 +159,8 @@ TEST(InstrumentDynamics, ReadOffIsAccurateAndItsErrorsHonestFromHalfToFivePerSec
 
 TEST(InstrumentDynamics, TheUncorrectedReadOffIsBiasedLowAtFivePerSecond) {
   // The same instrument read with the nominal rate and the 5-tau mask: the motor is still a few
-  // per cent short of its rate where the mask ends (docs/physics.md §2.5), so eta_H comes out low by
-  // more than the 0.3 % the corrected read-off keeps.
+  // per cent short of its rate where the mask ends (docs/physics.md §2.5), so eta_H comes out low
+  // by more than the 0.3 % the corrected read-off keeps.
   const auto profile = lagging_profile();
   const auto o = lagging_instrument(5.0, 99);
   Outcome corrected, nominal;
