@@ -56,10 +56,9 @@ namespace {
 
 /// The first block holding every channel the profile reads (its time column may be missing
 /// where the channels carry a time base; calibration decides); else the error for the first.
-Expected<const Block*> choose_block(const Dataset& dataset,
-                                    const std::vector<std::string>& channels,
-                                    const std::string& time_column, const std::string& file) {
-  for (const Block& block : dataset.blocks) {
+Expected<Block*> choose_block(Dataset& dataset, const std::vector<std::string>& channels,
+                              const std::string& time_column, const std::string& file) {
+  for (Block& block : dataset.blocks) {
     bool all = true;
     for (const auto& name : channels) {
       all = all && (block.find_channel(name) != nullptr || name == time_column);
@@ -163,11 +162,12 @@ Expected<InputResult> analyse_input(const fs::path& path,
   const std::string file = path.string();
   const std::vector<std::string> channels = calibration::required_channels(profile);
   SHEARREV_ASSIGN_OR_RETURN(Dataset dataset, io::read_any(path, ReadOptions{.channels = channels}));
-  SHEARREV_ASSIGN_OR_RETURN(const Block* block,
+  SHEARREV_ASSIGN_OR_RETURN(Block * block,
                             choose_block(dataset, channels, profile.time_column, file));
   const std::string block_name = block->name;
+  // Calibrated in the raw channels' own storage: the trace is not held twice.
   SHEARREV_ASSIGN_OR_RETURN(calibration::CalibratedTrace trace,
-                            calibration::calibrate_block(*block, profile, file));
+                            calibration::calibrate_block_consuming(*block, profile, file));
   Properties properties = dataset.properties;
   for (const auto& [key, value] : block->properties.entries()) properties.set(key, value);
   results::ReversalRun& run = in.run;

@@ -114,9 +114,13 @@ Expected<CalibratedTrace> calibrate_block(const Block& block, const InstrumentPr
   return trace;
 }
 
-Status calibrate_block_into(const Block& block, const InstrumentProfile& profile,
-                            std::string_view file, const CalibrationOptions& options,
-                            CalibratedTrace& trace) {
+namespace {
+
+// The calibration; with `owned` (the same block, writable), the stress and strain channels'
+// sample vectors are taken over and transformed in place (calibrate_block_consuming).
+Status calibrate_impl(const Block& block, Block* owned, const InstrumentProfile& profile,
+                      std::string_view file, const CalibrationOptions& options,
+                      CalibratedTrace& trace) {
   {
     // Start from a clean result but keep the sample vectors' capacity.
     std::vector<double> time = std::move(trace.time_s);
@@ -274,13 +278,8 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
     strain_offset = profile.strain.offset.volts;
   }
   trace.strain_offset_V = strain_offset;
-  // One pass per output, without zero-filling first: on 10^7 samples the page faults of the
-  // new vectors are already the largest cost.
-  trace.strain.reserve(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    trace.strain.push_back((raw_strain[k] - strain_offset) * trace.strain_per_volt);
-  }
-
+  trace.stress_resolution_Pa = quantisation_step(raw_stress) * trace.stress_per_volt_Pa;
+  trace.strain_resolution = quantisation_step(raw_strain) * trace.strain_per_volt;
   // Linear drift between the two baselines: the line through the baseline means (raw units) at
   // their mean times, so both baselines average to zero after removal.
   double drift_per_s = 0.0;  // raw unit per s
@@ -295,11 +294,29 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
     trace.drift_removed = true;
     trace.drift_Pa_per_s = drift_per_s * trace.stress_per_volt_Pa;
   }
-  trace.stress_Pa.reserve(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    trace.stress_Pa.push_back((raw_stress[k] - stress_offset - drift_per_s * (t[k] - drift_t0)) *
-                              trace.stress_per_volt_Pa);
+  const auto stress_of = [&](double raw, double time) {
+    return (raw - stress_offset - drift_per_s * (time - drift_t0)) * trace.stress_per_volt_Pa;
+  };
+  if (owned != nullptr && stress_channel != strain_channel) {
+    // In the channels' own storage: no second copy of the samples (the raw spans above, the
+    // same storage, are not read after this point).
+    std::vector<double>& strain_samples = owned->find_channel(strain_channel->name)->samples;
+    std::vector<double>& stress_samples = owned->find_channel(stress_channel->name)->samples;
+    for (double& x : strain_samples) x = (x - strain_offset) * trace.strain_per_volt;
+    for (std::size_t k = 0; k < n; ++k) stress_samples[k] = stress_of(stress_samples[k], t[k]);
+    trace.strain = std::move(strain_samples);
+    trace.stress_Pa = std::move(stress_samples);
+  } else {
+    // One pass per output, without zero-filling first: on 10^7 samples the page faults of the
+    // new vectors are already the largest cost.
+    trace.strain.reserve(n);
+    for (std::size_t k = 0; k < n; ++k) {
+      trace.strain.push_back((raw_strain[k] - strain_offset) * trace.strain_per_volt);
+    }
+    trace.stress_Pa.reserve(n);
+    for (std::size_t k = 0; k < n; ++k) trace.stress_Pa.push_back(stress_of(raw_stress[k], t[k]));
   }
+
   trace.torque_offset_V = stress_offset;
 
   const double typical =
@@ -316,8 +333,6 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
           typical > 0.0 ? 100.0 * drift_over_motion / typical : 100.0, typical));
     }
   }
-  trace.stress_resolution_Pa = quantisation_step(raw_stress) * trace.stress_per_volt_Pa;
-  trace.strain_resolution = quantisation_step(raw_strain) * trace.strain_per_volt;
   if (trace.stress_resolution_Pa > options.resolution_warning_fraction * typical) {
     trace.warnings.push_back(fmt::format(
         "{}: block '{}': the stress resolution ({:.3g} Pa per step of channel '{}') is {:.0f} % "
@@ -326,6 +341,22 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
         typical > 0.0 ? 100.0 * trace.stress_resolution_Pa / typical : 100.0, typical));
   }
   return Status::ok();
+}
+
+}  // namespace
+
+Status calibrate_block_into(const Block& block, const InstrumentProfile& profile,
+                            std::string_view file, const CalibrationOptions& options,
+                            CalibratedTrace& trace) {
+  return calibrate_impl(block, nullptr, profile, file, options, trace);
+}
+
+Expected<CalibratedTrace> calibrate_block_consuming(Block& block, const InstrumentProfile& profile,
+                                                    std::string_view file,
+                                                    const CalibrationOptions& options) {
+  CalibratedTrace trace;
+  SHEARREV_RETURN_IF_ERROR(calibrate_impl(block, &block, profile, file, options, trace));
+  return trace;
 }
 
 }  // namespace shearrev::calibration

@@ -63,6 +63,15 @@ Status calibrate_block_into(const Block& block, const InstrumentProfile& profile
                             std::string_view file_name, const CalibrationOptions& options,
                             CalibratedTrace& out);
 
+/// The same as calibrate_block, taking over the stress and strain channels' samples: the
+/// calibrated values are computed in their own storage, so a 10^7-sample trace is not held
+/// twice (the reversal pipeline's peak memory). On success those two channels of `block` are
+/// left empty; on error `block` is unchanged where the error was found before the transform
+/// (every check precedes it).
+[[nodiscard]] Expected<CalibratedTrace> calibrate_block_consuming(
+    Block& block, const InstrumentProfile& profile, std::string_view file_name,
+    const CalibrationOptions& options = {});
+
 /// Robust estimate of the quantisation step of a signal: the 10th percentile of the positive
 /// gaps between consecutive distinct values (ignoring gaps below 1e-9 of the largest |value|),
 /// from at most 65536 evenly strided samples. 0 when all values are equal. Same unit as x.

@@ -168,6 +168,27 @@ TEST(CalibrateBlock, RemovesALinearTorqueDriftBetweenTheBaselines) {
   EXPECT_THAT(c->warnings.front(), HasSubstr("run.csv"));
 }
 
+TEST(CalibrateBlock, ConsumingTheBlockGivesTheSameTraceInTheChannelsOwnStorage) {
+  const InstrumentProfile p = cone_profile();
+  Protocol r;
+  r.drift_V_per_s = 2e-3;
+  Block b = make_block(r, p);
+  auto copied = calibrate_block(b, p, "run.csv");
+  ASSERT_TRUE(copied) << copied.error().message;
+  const double* storage = b.find_channel(p.torque.column)->samples.data();
+  auto consumed = calibrate_block_consuming(b, p, "run.csv");
+  ASSERT_TRUE(consumed) << consumed.error().message;
+  // Bit for bit, and in the torque channel's former storage (no second copy of the samples).
+  EXPECT_EQ(consumed->stress_Pa, copied->stress_Pa);
+  EXPECT_EQ(consumed->strain, copied->strain);
+  EXPECT_EQ(consumed->time_s, copied->time_s);
+  EXPECT_EQ(consumed->stress_Pa.data(), storage);
+  EXPECT_DOUBLE_EQ(consumed->stress_resolution_Pa, copied->stress_resolution_Pa);
+  EXPECT_DOUBLE_EQ(consumed->strain_resolution, copied->strain_resolution);
+  EXPECT_EQ(consumed->warnings, copied->warnings);
+  EXPECT_TRUE(b.find_channel(p.torque.column)->samples.empty());
+}
+
 TEST(CalibrateBlock, UsesNumericOffsetsWhenThereIsNoBaseline) {
   InstrumentProfile p = cone_profile();
   p.torque.offset = Offset{.automatic = false, .volts = 0.137};
