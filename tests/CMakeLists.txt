@@ -5,6 +5,23 @@ include(GoogleTest)
 set(SHEARREV_SHARED_DIR "${PROJECT_SOURCE_DIR}/../shared" CACHE PATH
     "The shared/ folder with real instrument files (shared/data/formats)")
 
+# The real instrument files are not in the repository. On a clone without them the tests that
+# read them skip (tests/test_paths.hpp; CI sets SHEARREV_REQUIRE_SHARED=1 to make them fail
+# instead). Say so once: here at configure time, and as one skipped test in ctest's output whose
+# name is the missing folder.
+get_filename_component(_shared_formats "${SHEARREV_SHARED_DIR}/data/formats" ABSOLUTE)
+if(NOT EXISTS "${_shared_formats}")
+  message(WARNING "shearrev: ${_shared_formats} not found: the tests that read real instrument "
+                  "files will skip (README, 'Tests'). Point -DSHEARREV_SHARED_DIR=... (or the "
+                  "environment variable SHEARREV_SHARED_DIR) at a shared/ folder to run them.")
+  set(_missing_test "real instrument files missing: ${_shared_formats}")
+  add_test(NAME "${_missing_test}"
+           COMMAND ${CMAKE_COMMAND} -E echo
+                   "skipped: ${_shared_formats} not found; the tests that read it skip")
+  set_tests_properties("${_missing_test}" PROPERTIES SKIP_REGULAR_EXPRESSION "skipped:"
+                                                     LABELS shared)
+endif()
+
 function(shearrev_test_suite module)
   file(GLOB _tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/*_test.cpp)
   if(NOT _tests)

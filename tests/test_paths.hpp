@@ -1,7 +1,9 @@
 #pragma once
 // Paths the tests use. Real instrument files live in shared/data/formats (outside the repo);
 // on a machine without shared/, tests that need them skip, unless SHEARREV_REQUIRE_SHARED=1
-// (set by CI), in which case they fail.
+// (set by CI), in which case they fail. The shared/ folder is ../shared beside the source tree
+// (CMake cache variable SHEARREV_SHARED_DIR), or the environment variable SHEARREV_SHARED_DIR
+// when it is set when the tests run.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -14,7 +16,10 @@ inline std::filesystem::path source_dir() { return SHEARREV_SOURCE_DIR; }
 inline std::filesystem::path fixtures_dir() { return SHEARREV_FIXTURES_DIR; }
 inline std::filesystem::path shearrev_binary() { return SHEARREV_BINARY; }
 inline std::filesystem::path shared_formats_dir() {
-  return std::filesystem::path(SHEARREV_SHARED_DIR) / "data" / "formats";
+  const char* env = std::getenv("SHEARREV_SHARED_DIR");
+  const std::filesystem::path shared =
+      env != nullptr && *env != '\0' ? std::filesystem::path(env) : SHEARREV_SHARED_DIR;
+  return shared / "data" / "formats";
 }
 /// A fresh empty directory under the build tree's temp area for one test.
 inline std::filesystem::path scratch_dir(const std::string& name) {

@@ -1,8 +1,19 @@
 // shearrev convert IN OUT [--block N]: reads any supported file and writes it in the format that
 // OUT's extension names (.csv/.tsv/.txt, .lvm, .tdms, .h5/.hdf5). The output is written
 // atomically; the input is never overwritten.
+//
+// What survives every pair of formats (tests/apps/convert_round_trip_test.cpp): the samples,
+// the units, the block and file metadata, and the time base - a uniform one (CSV
+// `# sample_rate_hz`/`dt_s`/`t0_s` + a `time [s]` column, TDMS wf_increment/wf_start_offset, LVM
+// X0/Delta_X, HDF5 t0_s/dt_s) or an explicit time channel (CSV time column, TDMS channel +
+// `shearrev_time_channel`, LVM X column, HDF5 time_channel); an evenly spaced time channel also
+// gives TDMS wf_increment and LVM Delta_X. Text formats hold no NaN: a channel without a single
+// value (RepTate columns its rows never reach) is left out of CSV and LVM with a warning.
 #include <fmt/format.h>
 
+#include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <filesystem>
 #include <memory>
 #include <optional>
@@ -56,6 +67,27 @@ int run_convert(const ConvertOptions& options) {
     dataset->blocks.clear();
     dataset->blocks.push_back(std::move(kept));
   }
+  std::string ext = output.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext == ".csv" || ext == ".tsv" || ext == ".txt" || ext == ".lvm") {
+    for (Block& block : dataset->blocks) {
+      std::vector<Channel> kept;
+      for (Channel& channel : block.channels) {
+        const bool empty = channel.decoded && !channel.samples.empty() &&
+                           std::none_of(channel.samples.begin(), channel.samples.end(),
+                                        [](double v) { return std::isfinite(v); });
+        if (empty) {
+          report_warning(
+              fmt::format("{}: block '{}': channel '{}' holds no value (every sample "
+                          "is missing); left out of {}",
+                          input.string(), block.name, channel.name, output.string()));
+          continue;
+        }
+        kept.push_back(std::move(channel));
+      }
+      block.channels = std::move(kept);
+    }
+  }
   const Status written = io::write_any(*dataset, output);
   if (!written) return report_error(written.error());
   std::size_t channels = 0;
@@ -73,7 +105,7 @@ Command setup_convert(CLI::App& app) {
       app.add_subcommand("convert",
                          "Convert a data file to another format, chosen by the output extension "
                          "(.csv, .tsv, .txt, .lvm, .tdms, .h5, .hdf5)");
-  sub->add_option("input", options->input, "The file to read (CSV, LVM, TDMS or shearrev HDF5)")
+  sub->add_option("input", options->input, "The file to read (any format `shearrev info` reads)")
       ->required();
   sub->add_option("output", options->output, "The file to write (written atomically)")->required();
   sub->add_option("--block", options->block, "Convert only this block (0-based index)");

@@ -1,19 +1,24 @@
 // shearrev eta0 FILE... --model arrhenius|vft|wlf|cheng [--tref C] [--T0 K | --T0-prior K]
-//                [--plateau offset|median|mean]
+//                [--plateau auto|offset|median|mean] [--strict]
+//                [--temperatures T1,T2,... | --block-temperature NAME=T ...]
 //                [--torque-resolution N_M] [--stress-per-torque PA_PER_N_M]
 //                [--stress NAME] [--rate NAME] [--viscosity NAME] [--torque NAME]
 //                [--temperature NAME] [--out DIR]
 //
 // Solvent viscosity eta0(T) from Newtonian flow curves measured at several temperatures
 // (issue 4 section 2; lib/fit/eta0_fit.hpp). Every block of every file is a state; states within
-// 0.5 K are merged. Points below the torque resolution, with a negative or zero stress or
-// viscosity, or not finite are flagged (warnings say how many) and left out; the plateau of each
-// state is, by default (--plateau offset), eta0 of a weighted linear fit stress = eta0 rate +
-// offset of its usable points, robust to a constant torque offset (the median where fewer than
-// 3 points remain, with a warning; --plateau median|mean for the others); the model is fitted in
-// ln eta0. summary.json states[].offset_Pa / torque_offset_N_m report the offsets found, and
-// `covariance` {names, matrix} the free parameters' covariance (used by onset / mastercurve
-// --solvent to propagate the eta0(T) stderr).
+// 0.5 K are merged. Points below the torque resolution, with a negative or zero stress,
+// viscosity or rate, or not finite are flagged and left out (one warning per state and reason
+// naming the counts and channels; --strict makes non-positive or non-finite points an error).
+// The plateau of each state is, by default (--plateau auto, issue 12), chosen from the data as
+// an expert would - the highest-rate range whose torque is a decade above the transducer's
+// floor and where eta(gammadot) is flat within its noise - and eta0 is the weighted fit
+// stress = eta0 rate + offset over it alone (the criterion: plateau_viscosity in
+// lib/fit/eta0_fit.hpp). --plateau offset fits that line over every usable point; median and
+// mean are the older alternatives. The model is fitted in ln eta0. summary.json
+// states[].offset_Pa / torque_offset_N_m report the offsets found, plateau_rate_range_1_per_s
+// the rates used, and `covariance` {names, matrix} the free parameters' covariance (used by
+// onset / mastercurve --solvent to propagate the eta0(T) stderr).
 //
 // Outputs (only with --out; nothing is written when anything fails):
 //   DIR/eta0.csv      temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points
@@ -24,8 +29,11 @@
 //                     fixed}} (Arrhenius: Ea_over_R_K [K], eta_ref_Pa_s [Pa s] at T_ref_C;
 //                     VFT: A [Pa s], B_K, T0_K; WLF: eta_ref_Pa_s, C1, C2_K, T_ref_C; Cheng:
 //                     glycerol_mass_fraction), T_ref_C, rms_ln_residual, states (label, T,
-//                     plateau, points used and flagged, ln residual), solver, warnings,
-//                     provenance (inputs with sha256, options, version).
+//                     plateau, points used and flagged, non_positive [{quantity, channel,
+//                     condition, n_points, points}], plateau_rate_range_1_per_s [lo, hi],
+//                     n_plateau_points, torque_floor_N_m, relative_noise, absolute_noise_Pa,
+//                     plateau_selection, ln residual), solver, warnings, provenance (inputs
+//                     with sha256, options, version).
 // The summary.json is what `shearrev onset --solvent` and `shearrev mastercurve --physics
 // --solvent` read.
 #include <fmt/format.h>
@@ -58,10 +66,13 @@ struct Eta0CommandOptions {
   double T0_prior_sigma_K = 10.0;       ///< [K], > 0
   double torque_resolution_N_m = 1e-7;  ///< [N m], >= 0
   double stress_per_torque = 0.0;       ///< [Pa per N m], >= 0; 0 = unknown
-  /// median | mean | offset. Default offset: on the RheoCompass oil file three of eleven
-  /// medians are 13-16 % high from a ~0.09 uN m torque offset (the Arrhenius rms ln residual
-  /// falls from 0.057 to 0.037 with the offset fit); on offset-free data both are unbiased.
-  std::string plateau = "offset";
+  /// auto | offset | median | mean. Default auto (issue 12): on the RheoCompass oil file the
+  /// offset fit over all 23 usable points at 75 C gave 10.88 +- 0.14 mPa s, 3 sd below the
+  /// file's own 11.0-11.3 plateau over 10-100 1/s, because the offset-dominated low-rate points
+  /// carried the largest weights; the selected plateau gives 11.31 +- 0.02 from 10-100 1/s.
+  std::string plateau = "auto";
+  bool strict = false;  ///< non-positive or non-finite points are an error, not left out
+  BlockTemperatures temperatures;
   flow::FlowChannelNames channels;
   std::string out;
 };
@@ -75,6 +86,13 @@ std::string plateau_method(fit::PlateauOptions::Estimator e) {
     case fit::PlateauOptions::Estimator::kLinearWithOffset:
       return "weighted linear fit stress = eta0 rate + offset over the usable points (robust "
              "to a constant torque offset); the median where it cannot be made";
+    case fit::PlateauOptions::Estimator::kSelectedPlateau:
+      return "the Newtonian plateau chosen from the data: the highest-rate points whose torque "
+             "is >= 10 x the torque floor max(resolution, |fitted offset|) and whose "
+             "viscosity is flat within 3 sd of its noise ((eps stress)^2 + (floor/3)^2, eps "
+             "from the highest-torque points); then stress = eta0 rate + offset fitted over "
+             "them alone, weights 1/sd^2, HC3 stderr (lib/fit/eta0_fit.hpp); the offset fit "
+             "over every usable point where fewer than 3 points qualify";
   }
   return "?";
 }
@@ -111,7 +129,10 @@ int run_eta0(const Eta0CommandOptions& o) {
   if (!model) return report_error(model.error().with_context("--model"));
   auto estimator = fit::parse_plateau_estimator(o.plateau);
   if (!estimator) return report_error(estimator.error().with_context("--plateau"));
-  const fit::PlateauOptions plateau_options{.estimator = *estimator};
+  const fit::PlateauOptions plateau_options{.estimator = *estimator,
+                                            .torque_resolution_N_m = o.torque_resolution_N_m,
+                                            .stress_per_torque_Pa_per_N_m = o.stress_per_torque};
+  if (auto s = plateau_options.validate(); !s) return report_error(s.error());
   const flow::FlagOptions flag_options{.torque_resolution_N_m = o.torque_resolution_N_m,
                                        .stress_per_torque_Pa_per_N_m = o.stress_per_torque};
   if (auto s = flag_options.validate(); !s) return report_error(s.error());
@@ -125,7 +146,7 @@ int run_eta0(const Eta0CommandOptions& o) {
     if (auto s = check_output_directory(o.out); !s) return report_error(s.error());
   }
 
-  auto inputs = read_flow_inputs(o.inputs, o.channels);
+  auto inputs = read_flow_inputs(o.inputs, o.channels, o.temperatures);
   if (!inputs) return report_error(inputs.error());
   if (!inputs->rates.empty()) {
     return report_error(make_error(
@@ -138,9 +159,13 @@ int run_eta0(const Eta0CommandOptions& o) {
   const auto states = flow::merge_same_temperature(inputs->curves, 0.5);
   std::vector<fit::PlateauViscosity> plateaus;
   json flag_summary = json::array();
+  json non_positive = json::array();
   for (const auto& c : states) {
     auto flagged = flow::flag_points(c, flag_options);
     if (!flagged) return report_error(flagged.error());
+    if (o.strict) {
+      if (auto s = strict_check(*flagged); !s) return report_error(s.error());
+    }
     for (const auto& w : flagged->summary.warnings) warnings.push_back(w);
     auto plateau = fit::plateau_viscosity(flagged->curve, plateau_options);
     if (!plateau && flagged->summary.n_usable > 0) return report_error(plateau.error());
@@ -160,7 +185,9 @@ int run_eta0(const Eta0CommandOptions& o) {
                             {"n_below_torque_resolution", s.n_below_torque_resolution},
                             {"n_non_positive_stress", s.n_non_positive_stress},
                             {"n_non_positive_viscosity", s.n_non_positive_viscosity},
+                            {"n_non_positive_shear_rate", s.n_non_positive_shear_rate},
                             {"n_not_finite", s.n_not_finite}});
+    non_positive.push_back(non_positive_json(flagged->curve));
   }
   auto fit = fit::fit_eta0(plateaus, fit_options);
   if (!fit) return report_error(fit.error());
@@ -180,7 +207,16 @@ int run_eta0(const Eta0CommandOptions& o) {
          {"n_points", p.n_points},
          {"n_flagged", p.n_flagged},
          {"flags", flag_summary[i]},
+         {"non_positive", non_positive[i]},
          {"plateau", std::string(fit::plateau_estimator_name(p.estimator))},
+         {"plateau_rate_range_1_per_s",
+          {json_number(p.plateau_rate_min_1_per_s), json_number(p.plateau_rate_max_1_per_s)}},
+         {"n_plateau_points", p.n_plateau_points},
+         {"torque_floor_N_m", json_number(p.torque_floor_N_m)},
+         {"relative_noise", json_number(p.relative_noise)},
+         {"absolute_noise_Pa", json_number(p.absolute_noise_Pa)},
+         {"plateau_selection",
+          p.plateau_selection.empty() ? json(nullptr) : json(p.plateau_selection)},
          {"offset_Pa", p.has_offset ? json_number(p.offset_Pa) : json(nullptr)},
          {"offset_Pa_stderr", p.has_offset ? json_number(p.offset_Pa_stderr) : json(nullptr)},
          {"torque_offset_N_m", p.has_offset ? json_number(p.torque_offset_N_m) : json(nullptr)},
@@ -209,7 +245,10 @@ int run_eta0(const Eta0CommandOptions& o) {
                         {"T0_prior_sigma_K", o.T0_prior_sigma_K},
                         {"merge_tolerance_K", 0.5},
                         {"plateau", o.plateau},
-                        {"plateau_method", plateau_method(*estimator)}};
+                        {"plateau_method", plateau_method(*estimator)},
+                        {"strict", o.strict},
+                        {"temperatures", o.temperatures.in_block_order},
+                        {"block_temperatures", o.temperatures.by_name}};
   // The covariance of the free parameters (contract names), for the delta-method eta0(T)
   // stderr that `onset --solvent` and `mastercurve --physics --solvent` propagate.
   json covariance = nullptr;
@@ -280,8 +319,14 @@ Command setup_eta0(CLI::App& app) {
   sub->add_option("--torque-resolution", options->torque_resolution_N_m,
                   "Points below this |torque| [N m] are flagged (default 1e-7)");
   sub->add_option("--plateau", options->plateau,
-                  "Plateau per state: median | mean | offset (stress = eta0 rate + offset)")
+                  "Plateau per state: auto (the Newtonian plateau chosen from the data, then "
+                  "stress = eta0 rate + offset over it) | offset (that fit over every usable "
+                  "point) | median | mean")
       ->capture_default_str();
+  sub->add_flag("--strict", options->strict,
+                "Non-positive or non-finite points are an error (default: left out, with a "
+                "warning)");
+  add_block_temperature_options(sub, options->temperatures);
   sub->add_option("--stress-per-torque", options->stress_per_torque,
                   "Geometry factor [Pa per N m] to check points without a torque column");
   add_channel_options(sub, options->channels);

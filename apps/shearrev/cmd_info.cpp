@@ -30,17 +30,22 @@ constexpr std::size_t kFirstSamples = 10;
 /// larger ones one channel name at a time, so memory stays bounded by the largest channel.
 constexpr std::size_t kSinglePassSampleLimit = std::size_t{1} << 25;
 
-/// The file's metadata (as read with metadata_only) plus the first samples of every channel,
-/// indexed [block][channel].
+/// The file's metadata (as read with metadata_only) plus the first samples of every channel
+/// and its uniform time base, indexed [block][channel].
 struct FileSummary {
   Dataset dataset;
   std::vector<std::vector<std::vector<double>>> first;
+  /// The channel's uniform time base whichever way the file gives it: a sample rate, or an
+  /// evenly spaced time column (core/dataset.hpp effective_uniform_time_base).
+  std::vector<std::vector<std::optional<TimeBase>>> base;
 };
 
 void keep_first_samples(const Dataset& decoded, FileSummary& summary) {
   for (std::size_t b = 0; b < decoded.blocks.size() && b < summary.first.size(); ++b) {
-    const auto& channels = decoded.blocks[b].channels;
+    const Block& block = decoded.blocks[b];
+    const auto& channels = block.channels;
     for (std::size_t c = 0; c < channels.size() && c < summary.first[b].size(); ++c) {
+      if (!summary.base[b][c]) summary.base[b][c] = effective_uniform_time_base(block, channels[c]);
       if (!channels[c].decoded || !summary.first[b][c].empty()) continue;
       const std::size_t n = std::min(kFirstSamples, channels[c].samples.size());
       summary.first[b][c].assign(channels[c].samples.begin(), channels[c].samples.begin() + n);
@@ -55,9 +60,14 @@ Expected<FileSummary> summarize(const fs::path& path) {
   std::size_t total = 0;
   std::vector<std::string> names;
   summary.first.resize(summary.dataset.blocks.size());
+  summary.base.resize(summary.dataset.blocks.size());
   for (std::size_t b = 0; b < summary.dataset.blocks.size(); ++b) {
     const Block& block = summary.dataset.blocks[b];
     summary.first[b].resize(block.channels.size());
+    summary.base[b].resize(block.channels.size());
+    for (std::size_t c = 0; c < block.channels.size(); ++c) {
+      summary.base[b][c] = block.channels[c].time_base;
+    }
     for (const Channel& channel : block.channels) {
       total += channel.count;
       if (std::find(names.begin(), names.end(), channel.name) == names.end()) {
@@ -82,6 +92,10 @@ Expected<FileSummary> summarize(const fs::path& path) {
 nlohmann::ordered_json to_json(const FileSummary& summary) {
   nlohmann::ordered_json out;
   out["format"] = summary.dataset.format;
+  out["properties"] = nlohmann::ordered_json::object();
+  for (const auto& [key, value] : summary.dataset.properties.entries()) {
+    out["properties"][key] = value;
+  }
   out["blocks"] = nlohmann::ordered_json::array();
   for (std::size_t b = 0; b < summary.dataset.blocks.size(); ++b) {
     const Block& block = summary.dataset.blocks[b];
@@ -97,8 +111,14 @@ nlohmann::ordered_json to_json(const FileSummary& summary) {
       channel_json["name"] = channel.name;
       channel_json["unit"] = channel.unit;
       channel_json["count"] = channel.count;
-      channel_json["dt_s"] = channel.time_base ? nlohmann::ordered_json(channel.time_base->dt_s)
-                                               : nlohmann::ordered_json(nullptr);
+      const std::optional<TimeBase>& base = summary.base[b][c];
+      channel_json["dt_s"] =
+          base ? nlohmann::ordered_json(base->dt_s) : nlohmann::ordered_json(nullptr);
+      channel_json["t0_s"] =
+          base ? nlohmann::ordered_json(base->t0_s) : nlohmann::ordered_json(nullptr);
+      channel_json["time_channel"] = channel.time_channel.empty()
+                                         ? nlohmann::ordered_json(nullptr)
+                                         : nlohmann::ordered_json(channel.time_channel);
       // Non-finite samples have no JSON number; nlohmann writes them as null.
       channel_json["first"] = summary.first[b][c];
       block_json["channels"].push_back(std::move(channel_json));
@@ -117,8 +137,8 @@ std::string format_samples(const std::vector<double>& samples) {
   return out;
 }
 
-std::string time_description(const Channel& channel) {
-  if (channel.time_base) return fmt::format("{:.6g}", channel.time_base->dt_s);
+std::string time_description(const Channel& channel, const std::optional<TimeBase>& base) {
+  if (base) return fmt::format("{:.6g}", base->dt_s);
   if (!channel.time_channel.empty()) return "by '" + channel.time_channel + "'";
   return "-";
 }
@@ -151,7 +171,8 @@ void print_table(const fs::path& path, const FileSummary& summary) {
       const Channel& channel = block.channels[c];
       fmt::print("  {:<{}}  {:<{}}  {:>10}  {:>12}  {}\n", channel.name, name_width,
                  channel.unit.empty() ? "-" : channel.unit, unit_width, channel.count,
-                 time_description(channel), format_samples(summary.first[b][c]));
+                 time_description(channel, summary.base[b][c]),
+                 format_samples(summary.first[b][c]));
     }
   }
 }
@@ -184,8 +205,10 @@ Command setup_info(CLI::App& app) {
       "sample counts, sampling intervals and the first samples");
   sub->add_option("file", options->file, "The data file")->required();
   sub->add_flag("--json", options->json,
-                "Print one JSON document: {format, blocks: [{name, properties, channels: [{name, "
-                "unit, count, dt_s, first}]}]}");
+                "Print one JSON document: {format, properties, blocks: [{name, properties, "
+                "channels: [{name, unit, count, dt_s, t0_s, time_channel, first}]}]} (dt_s "
+                "whenever the channel has a uniform time base: a sample rate or an evenly "
+                "spaced time column)");
   return {sub, [options] { return run_info(*options); }};
 }
 

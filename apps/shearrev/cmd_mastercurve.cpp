@@ -1,7 +1,17 @@
 // shearrev mastercurve FILE... --x NAME --y NAME [--y2 NAME] [--vertical] [--no-horizontal]
-//                      [--drop-nonpositive] --tref C --out DIR
+//                      [--strict] [--drop-nonpositive] --tref C --out DIR
 // shearrev mastercurve FILE... --physics (--eta0 PA_S | --solvent SUMMARY.json) [--vertical]
-//                      [--no-horizontal] [--torque-resolution N_M] --tref C --out DIR
+//                      [--no-horizontal] [--torque-resolution N_M] [--strict] --tref C --out DIR
+// Both take --temperatures T1,T2,... (in block order over every input) or --block-temperature
+// NAME=T (repeatable) for blocks whose names and metadata carry no temperature (a wide X,Y
+// table of digitised curves); --x/--y name the channels of such a table `X` and `Y`.
+//
+// Points with a non-positive or non-finite x, y or y2 (free) or stress, rate or viscosity
+// (physics) cannot enter a log-log fit: by default they are left out with one warning per
+// state naming how many and which channel, and listed in summary.json states[].left_out
+// [{block, channel, condition, n_points, points}]; --strict makes them an error.
+// --drop-nonpositive (the old opt-in for leaving them out) is still accepted; it is the
+// default now.
 //
 // Free shifting (default; lib/flow/master_curve.hpp): every block of every file is a state
 // (TRIOS steps, RheoCompass tests), its temperature from its temperature channel, metadata or
@@ -44,6 +54,7 @@
 //                         before, after[, physics]}, reference {anchor_state, method}, states,
 //                         fit, warnings, provenance (inputs with sha256, options, version).
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -74,7 +85,10 @@ struct MasterCurveCommandOptions {
   std::string x, y, y2;
   bool vertical = false;
   bool no_horizontal = false;
-  bool drop_nonpositive = false;
+  bool drop_nonpositive =
+      false;            ///< accepted for old scripts; leaving such points out is the default
+  bool strict = false;  ///< non-positive or non-finite points are an error
+  BlockTemperatures temperatures;
   bool physics = false;
   std::optional<double> eta0_Pa_s;         ///< [Pa s], > 0
   std::optional<double> eta0_stderr_Pa_s;  ///< [Pa s], >= 0; with --eta0 only
@@ -95,14 +109,26 @@ json quality_json(const flow::CollapseQuality& q) {
 /// States of the free mode: channels by name from every block.
 struct FreeStates {
   std::vector<flow::ShiftState> states;
+  std::vector<json> left_out;  ///< per state: [{block, channel, condition, n_points, points}]
   json inputs = json::array();
   std::vector<std::string> warnings;
 };
 
 Expected<FreeStates> read_free_states(const MasterCurveCommandOptions& o) {
   FreeStates out;
+  std::vector<Dataset> datasets;
   for (const auto& path : o.inputs) {
-    SHEARREV_ASSIGN_OR_RETURN(const Dataset data, io::read_any(path));
+    SHEARREV_ASSIGN_OR_RETURN(Dataset data, io::read_any(path));
+    datasets.push_back(std::move(data));
+  }
+  {
+    std::vector<Dataset*> pointers;
+    for (auto& d : datasets) pointers.push_back(&d);
+    SHEARREV_RETURN_IF_ERROR(assign_block_temperatures(pointers, o.temperatures));
+  }
+  for (std::size_t file = 0; file < o.inputs.size(); ++file) {
+    const std::string& path = o.inputs[file];
+    const Dataset& data = datasets[file];
     std::size_t used_blocks = 0;
     std::optional<Error> first_missing;
     for (const auto& b : data.blocks) {
@@ -147,19 +173,21 @@ Expected<FreeStates> read_free_states(const MasterCurveCommandOptions& o) {
       s.label = fmt::format("{}: {}", path, b.name);
       s.temperature_C = *t;
       std::size_t dropped = 0;
+      const Channel* chans[3] = {&cx, &cy, cy2};
+      std::vector<std::size_t> bad[3];  // per channel: the points with a value <= 0 or NaN
       for (std::size_t i = 0; i < cx.samples.size(); ++i) {
         const double vals[3] = {cx.samples[i], cy.samples[i], cy2 ? cy2->samples[i] : 1.0};
-        const Channel* chans[3] = {&cx, &cy, cy2};
         bool ok = true;
-        for (int k = 0; k < 3 && ok; ++k) {
+        for (int k = 0; k < 3; ++k) {
           if (chans[k] == nullptr || (std::isfinite(vals[k]) && vals[k] > 0.0)) continue;
-          if (!o.drop_nonpositive) {
+          if (o.strict) {
             return make_error(ErrorCode::kInvalidArgument,
                               "{}: block '{}': channel '{}' sample {} is {}; a log-log master "
-                              "curve needs finite values > 0 (--drop-nonpositive leaves such "
-                              "points out)",
+                              "curve needs finite values > 0 (--strict makes such points an "
+                              "error; without it they are left out with a warning)",
                               path, b.name, chans[k]->name, i, vals[k]);
           }
+          bad[k].push_back(i);
           ok = false;
         }
         if (!ok) {
@@ -170,18 +198,36 @@ Expected<FreeStates> read_free_states(const MasterCurveCommandOptions& o) {
         s.y.push_back(vals[1]);
         if (cy2) s.y2.push_back(vals[2]);
       }
+      json left = json::array();
       if (dropped > 0) {
+        std::vector<std::string> parts;
+        for (int k = 0; k < 3; ++k) {
+          if (bad[k].empty()) continue;
+          parts.push_back(fmt::format("'{}' at {}", chans[k]->name, bad[k].size()));
+          left.push_back({{"block", b.name},
+                          {"channel", chans[k]->name},
+                          {"condition", "<= 0 or not finite"},
+                          {"n_points", bad[k].size()},
+                          {"points", bad[k]}});
+        }
         out.warnings.push_back(fmt::format(
-            "{}: block '{}': {} of {} points with a non-positive or non-finite value left out",
-            path, b.name, dropped, cx.samples.size()));
+            "{}: block '{}': {} of {} points left out of the log-log fit, a value <= 0 or not "
+            "finite: {} (--strict makes this an error)",
+            path, b.name, dropped, cx.samples.size(), fmt::join(parts, ", ")));
       }
       flow::ShiftState* into = nullptr;
-      for (auto& existing : out.states) {
-        if (std::abs(existing.temperature_C - *t) <= 0.5) into = &existing;
+      std::size_t into_index = 0;
+      for (std::size_t k = 0; k < out.states.size(); ++k) {
+        if (std::abs(out.states[k].temperature_C - *t) <= 0.5) {
+          into = &out.states[k];
+          into_index = k;
+        }
       }
       if (into == nullptr) {
         out.states.push_back(std::move(s));
+        out.left_out.push_back(std::move(left));
       } else {
+        for (auto& entry : left) out.left_out[into_index].push_back(std::move(entry));
         into->label += " + " + s.label;
         into->x.insert(into->x.end(), s.x.begin(), s.x.end());
         into->y.insert(into->y.end(), s.y.begin(), s.y.end());
@@ -269,6 +315,7 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
 
   std::vector<std::string> warnings;
   std::vector<flow::ShiftState> states;
+  std::vector<json> left_out;                          // per state, for summary.json
   std::vector<flow::RelativeViscosityCurve> relative;  // physics mode, one per state
   std::vector<std::string> eta0_methods;               // physics mode: eta0 stderr source
   json inputs;
@@ -276,6 +323,7 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
     auto free = read_free_states(o);
     if (!free) return report_error(free.error());
     states = std::move(free->states);
+    left_out = std::move(free->left_out);
     inputs = std::move(free->inputs);
     warnings = std::move(free->warnings);
   } else {
@@ -291,7 +339,7 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
         return e;
       };
     }
-    auto read = read_flow_inputs(o.inputs, o.channels);
+    auto read = read_flow_inputs(o.inputs, o.channels, o.temperatures);
     if (!read) return report_error(read.error());
     if (!read->rates.empty()) {
       return report_error(make_error(ErrorCode::kInvalidArgument,
@@ -304,7 +352,13 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
     for (const auto& c : flow::merge_same_temperature(read->curves, 0.5)) {
       auto flagged = flow::flag_points(c, flag_options);
       if (!flagged) return report_error(flagged.error());
+      if (o.strict) {
+        if (auto s = strict_check(*flagged); !s) return report_error(s.error());
+      }
       for (const auto& w : flagged->summary.warnings) warnings.push_back(w);
+      json left = non_positive_json(flagged->curve);
+      for (auto& entry : left) entry["block"] = c.label;
+      left_out.push_back(std::move(left));
       auto t = flagged->curve.resolved_temperature_C();
       if (!t) return report_error(t.error());
       auto eta0 = eta0_at(*t);
@@ -395,14 +449,16 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
                     "master_curve.csv eta_r_stderr, in quadrature with the point's own stderr "
                     "(the eta0 part alone where that is unknown); not into the shift fit"}};
     }
-    state_json.push_back({{"label", s.label},
-                          {"eta0_uncertainty", eta0_part},
-                          {"temperature_C", json_number(s.temperature_C)},
-                          {"log10_aT", json_number(s.log10_aT)},
-                          {"log10_aT_stderr", json_number(s.log10_aT_stderr)},
-                          {"log10_bT", json_number(s.log10_bT)},
-                          {"log10_bT_stderr", json_number(s.log10_bT_stderr)},
-                          {"n_points", s.n_points}});
+    state_json.push_back(
+        {{"label", s.label},
+         {"left_out", k_state < left_out.size() ? left_out[k_state] : json::array()},
+         {"eta0_uncertainty", eta0_part},
+         {"temperature_C", json_number(s.temperature_C)},
+         {"log10_aT", json_number(s.log10_aT)},
+         {"log10_aT_stderr", json_number(s.log10_aT_stderr)},
+         {"log10_bT", json_number(s.log10_bT)},
+         {"log10_bT_stderr", json_number(s.log10_bT_stderr)},
+         {"n_points", s.n_points}});
   }
 
   std::string curve_csv;
@@ -475,6 +531,10 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
       {"vertical", o.vertical},
       {"horizontal", !o.no_horizontal},
       {"drop_nonpositive", o.drop_nonpositive},
+      {"strict", o.strict},
+      {"nonpositive_points", o.strict ? "error" : "left out (listed in states[].left_out)"},
+      {"temperatures", o.temperatures.in_block_order},
+      {"block_temperatures", o.temperatures.by_name},
       {"tref_C", o.tref_C},
       {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
       {"eta0_stderr_Pa_s", o.eta0_stderr_Pa_s ? json(*o.eta0_stderr_Pa_s) : json(nullptr)},
@@ -543,13 +603,18 @@ Command setup_mastercurve(CLI::App& app) {
   CLI::App* sub =
       app.add_subcommand("mastercurve", "Shift states onto one master curve (log10 aT, bT)");
   sub->add_option("inputs", options->inputs, "Files; every block is a state")->required();
-  sub->add_option("--x", options->x, "x channel name (free shifting)");
-  sub->add_option("--y", options->y, "y channel name (free shifting)");
+  sub->add_option("--x", options->x, "x channel name (free shifting; `X` for a wide X,Y table)");
+  sub->add_option("--y", options->y, "y channel name (free shifting; `Y` for a wide X,Y table)");
   sub->add_option("--y2", options->y2, "Second y channel fitted with the same shifts");
   sub->add_flag("--vertical", options->vertical, "Also fit vertical shifts log10 bT");
   sub->add_flag("--no-horizontal", options->no_horizontal, "No horizontal shifts");
   sub->add_flag("--drop-nonpositive", options->drop_nonpositive,
-                "Leave out points with x or y <= 0 (with a warning) instead of failing");
+                "Leave out points with x or y <= 0 (with a warning); the default now, accepted "
+                "for old scripts");
+  sub->add_flag("--strict", options->strict,
+                "Points with a value <= 0 or not finite are an error (default: left out, with "
+                "one warning per state naming the count and channel)");
+  add_block_temperature_options(sub, options->temperatures);
   sub->add_flag("--physics", options->physics,
                 "Physics-driven master curve eta_r = eta/eta0(T) vs stress");
   auto* eta0 = sub->add_option("--eta0", options->eta0_Pa_s, "--physics: eta0 [Pa s]");

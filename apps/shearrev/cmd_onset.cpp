@@ -1,12 +1,16 @@
 // shearrev onset FILE... [--eta0 PA_S | --solvent SUMMARY.json] [--phi X] [--model wc]
 //                [--form exponential|stretched] [--beta B] [--fit-beta] [--fit-amplitude]
 //                [--component inf|H|C] [--sim TABLE.csv [--radius-m A] [--fit-viscosity-factor]]
-//                [--torque-resolution N_M] [--slope-threshold S] [--seed N] --out DIR
+//                [--torque-resolution N_M] [--slope-threshold S] [--seed N] [--strict]
+//                [--temperatures T1,T2,... | --block-temperature NAME=T ...] --out DIR
 //
 // Onset-stress fits per temperature state (issue 4 section 4):
 //  - inputs: flow-curve files (every block a state, states within 0.5 K merged; points below
 //    the torque resolution, negative or not finite are flagged and left out, never dropped
-//    from the outputs), made relative with eta_r = eta / eta0(T) from --eta0 (a constant) or
+//    from the outputs, one warning per state and reason naming counts and channels; --strict
+//    makes non-positive or non-finite points an error; summary.json states[].non_positive
+//    lists them; --temperatures / --block-temperature give blocks their temperature), made
+//    relative with eta_r = eta / eta0(T) from --eta0 (a constant) or
 //    --solvent (the model of a `shearrev eta0` summary.json); and/or reversal results (the
 //    rates.csv of `shearrev reversal`, or its output directory): there every row carries its
 //    own eta0, eta_r is the chosen --component (eta_inf default, eta_H, eta_C) and the stress
@@ -84,6 +88,8 @@ struct OnsetCommandOptions {
   double torque_resolution_N_m = 1e-7;  ///< [N m], >= 0
   double slope_threshold = 0.1;         ///< d ln eta_r / d ln sigma
   std::uint64_t seed = 1;
+  bool strict = false;  ///< non-positive or non-finite points are an error, not left out
+  BlockTemperatures temperatures;
   flow::FlowChannelNames channels;
   std::string out;
 };
@@ -93,6 +99,7 @@ struct OnsetState {
   flow::RelativeViscosityCurve curve;
   std::string eta0_source;
   std::string eta0_uncertainty_method = "none";  ///< how curve.eta0_relative_stderr was found
+  nlohmann::json non_positive = nlohmann::json::array();  ///< points left out for a value <= 0
 };
 
 Expected<fit::SimulatedFlowCurve> load_sim(const std::string& path) {
@@ -210,7 +217,7 @@ int run_onset(const OnsetCommandOptions& o) {
 
   flow::FlowChannelNames names = o.channels;
   names.require_temperature = !o.eta0_Pa_s.has_value();
-  auto inputs = read_flow_inputs(o.inputs, names);
+  auto inputs = read_flow_inputs(o.inputs, names, o.temperatures);
   if (!inputs) return report_error(inputs.error());
   std::vector<std::string> warnings = inputs->warnings;
   if (!inputs->curves.empty() && !o.eta0_Pa_s && !solvent) {
@@ -230,6 +237,9 @@ int run_onset(const OnsetCommandOptions& o) {
   for (const auto& c : flow::merge_same_temperature(inputs->curves, 0.5)) {
     auto flagged = flow::flag_points(c, flag_options);
     if (!flagged) return report_error(flagged.error());
+    if (o.strict) {
+      if (auto s = strict_check(*flagged); !s) return report_error(s.error());
+    }
     for (const auto& w : flagged->summary.warnings) warnings.push_back(w);
     double eta0 = o.eta0_Pa_s.value_or(0.0);
     std::string source = fmt::format("--eta0 {} Pa s", eta0);
@@ -248,13 +258,21 @@ int run_onset(const OnsetCommandOptions& o) {
     }
     auto rel = flow::relative_viscosity(flagged->curve, eta0, uncertainty.relative_stderr);
     if (!rel) return report_error(rel.error());
-    states.push_back({std::move(*rel), source, uncertainty.method});
+    states.push_back(
+        {std::move(*rel), source, uncertainty.method, non_positive_json(flagged->curve)});
   }
   for (const auto& table : inputs->rates) {
     auto curves = flow::reversal_relative_curves(table, *component, 0.5);
     if (!curves) return report_error(curves.error());
     for (auto& c : *curves) {
       const std::size_t flagged = c.size() - c.usable_count();
+      if (flagged > 0 && o.strict) {
+        return report_error(make_error(
+            ErrorCode::kInvalidArgument,
+            "{}: {} of {} rows with a non-positive or non-finite value; --strict makes this an "
+            "error (without it they are left out with a warning)",
+            c.label, flagged, c.size()));
+      }
       if (flagged > 0) {
         warnings.push_back(
             fmt::format("{}: {} of {} rows with a non-positive or non-finite "
@@ -349,6 +367,7 @@ int run_onset(const OnsetCommandOptions& o) {
            "parameter stderrs (a common factor of a state)"}}},
         {"n_points", rel.size()},
         {"n_usable", rel.usable_count()},
+        {"non_positive", st.non_positive},
         {"wyart_cates",
          {{"form", std::string(flow::friction_fraction_name(wcfit->params.form))},
           {"volume_fraction", o.phi ? json(*o.phi) : json(nullptr)},
@@ -426,6 +445,9 @@ int run_onset(const OnsetCommandOptions& o) {
       {"slope_threshold", o.slope_threshold},
       {"bootstrap_replicas", onset_options.n_bootstrap},
       {"seed", o.seed},
+      {"strict", o.strict},
+      {"temperatures", o.temperatures.in_block_order},
+      {"block_temperatures", o.temperatures.by_name},
       {"merge_tolerance_K", 0.5}};
   json summary = {{"schema", "shearrev.onset.v1"},
                   {"states", per_state},
@@ -480,6 +502,10 @@ Command setup_onset(CLI::App& app) {
   sub->add_option("--slope-threshold", options->slope_threshold,
                   "Onset from the data: d ln eta_r / d ln sigma threshold (default 0.1)");
   sub->add_option("--seed", options->seed, "Bootstrap seed (default 1)");
+  sub->add_flag("--strict", options->strict,
+                "Non-positive or non-finite points are an error (default: left out, with a "
+                "warning)");
+  add_block_temperature_options(sub, options->temperatures);
   sub->add_option("--stress", options->channels.stress, "Stress channel (default: by name)");
   sub->add_option("--rate", options->channels.shear_rate, "Shear-rate channel (default: by name)");
   sub->add_option("--viscosity", options->channels.viscosity, "Viscosity channel");

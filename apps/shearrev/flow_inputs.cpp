@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <charconv>
 #include <cmath>
 #include <system_error>
 
@@ -29,9 +30,136 @@ std::string csv_text(const std::string& s) {
   return quoted + "\"";
 }
 
+void add_block_temperature_options(CLI::App* sub, BlockTemperatures& temperatures) {
+  sub->add_option("--temperatures", temperatures.in_block_order,
+                  "Temperatures [degC] of the blocks, in block order over every input "
+                  "(comma-separated); they replace the files' own")
+      ->delimiter(',');
+  sub->add_option("--block-temperature", temperatures.by_name,
+                  "NAME=T: temperature T [degC] of the block NAME (repeatable); replaces the "
+                  "file's own");
+}
+
+Status assign_block_temperatures(std::vector<Dataset*>& datasets,
+                                 const BlockTemperatures& temperatures) {
+  if (temperatures.empty()) return Status::ok();
+  std::vector<Block*> blocks;
+  std::string listed;
+  for (Dataset* d : datasets) {
+    for (Block& b : d->blocks) {
+      blocks.push_back(&b);
+      if (!listed.empty()) listed += ", ";
+      listed += fmt::format("'{}' ({})", b.name, d->path);
+    }
+  }
+  auto check = [](double t, const std::string& where) -> Status {
+    if (!(std::isfinite(t) && t > -flow::kZeroCelsiusInKelvin)) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "{}: temperature {} C; expected a finite temperature above absolute "
+                        "zero",
+                        where, t);
+    }
+    return Status::ok();
+  };
+  if (!temperatures.in_block_order.empty()) {
+    if (temperatures.in_block_order.size() != blocks.size()) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "--temperatures gives {} temperatures but the inputs have {} blocks ({}); "
+                        "expected one per block, in order",
+                        temperatures.in_block_order.size(), blocks.size(), listed);
+    }
+    for (std::size_t k = 0; k < blocks.size(); ++k) {
+      SHEARREV_RETURN_IF_ERROR(
+          check(temperatures.in_block_order[k], fmt::format("--temperatures value {}", k + 1)));
+      blocks[k]->properties.set(flow::kTemperatureOverrideProperty,
+                                fmt::format("{}", temperatures.in_block_order[k]));
+    }
+  }
+  for (const std::string& given : temperatures.by_name) {
+    const std::size_t eq = given.rfind('=');
+    double t = 0.0;
+    const std::string value = eq == std::string::npos ? std::string() : given.substr(eq + 1);
+    const char* first = value.data();
+    const auto [ptr, ec] = std::from_chars(first, first + value.size(), t);
+    if (eq == std::string::npos || eq == 0 || value.empty() || ec != std::errc() ||
+        ptr != first + value.size()) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "--block-temperature '{}': expected NAME=T with T in degC (e.g. "
+                        "--block-temperature \"0.68=97\")",
+                        given);
+    }
+    const std::string name = given.substr(0, eq);
+    SHEARREV_RETURN_IF_ERROR(check(t, fmt::format("--block-temperature '{}'", given)));
+    bool found = false;
+    for (Block* b : blocks) {
+      if (b->name != name) continue;
+      b->properties.set(flow::kTemperatureOverrideProperty, fmt::format("{}", t));
+      found = true;
+    }
+    if (!found) {
+      return make_error(ErrorCode::kNotFound,
+                        "--block-temperature '{}': no block is named '{}'; the blocks are: {}",
+                        given, name, listed);
+    }
+  }
+  return Status::ok();
+}
+
+json non_positive_json(const flow::FlowCurve& flagged) {
+  struct Kind {
+    std::uint32_t bit;
+    const char* quantity;
+    const char* condition;
+    const std::string* channel;
+  };
+  const Kind kinds[] = {
+      {flow::kFlagNonPositiveStress, "stress", "<= 0", &flagged.stress_channel},
+      {flow::kFlagNonPositiveViscosity, "viscosity", "<= 0", &flagged.viscosity_channel},
+      {flow::kFlagNonPositiveShearRate, "shear rate", "<= 0", &flagged.shear_rate_channel},
+      {flow::kFlagNotFinite, "stress, rate or viscosity", "not finite", nullptr},
+  };
+  json out = json::array();
+  for (const Kind& k : kinds) {
+    json points = json::array();
+    for (std::size_t i = 0; i < flagged.points.size(); ++i) {
+      if ((flagged.points[i].flags & k.bit) != 0) points.push_back(i);
+    }
+    if (points.empty()) continue;
+    out.push_back({{"quantity", k.quantity},
+                   {"channel",
+                    k.channel != nullptr && !k.channel->empty() ? json(*k.channel) : json(nullptr)},
+                   {"condition", k.condition},
+                   {"n_points", points.size()},
+                   {"points", points}});
+  }
+  return out;
+}
+
+Status strict_check(const flow::FlaggedCurve& flagged) {
+  if (flagged.summary.n_non_positive_or_not_finite == 0) return Status::ok();
+  std::string detail;
+  for (const auto& w : flagged.summary.warnings) {
+    if (w.find("left out (a log-log fit") != std::string::npos) detail = w;
+  }
+  return make_error(ErrorCode::kInvalidArgument,
+                    "{}; --strict makes non-positive or non-finite points an error (without it "
+                    "they are left out with a warning)",
+                    detail.empty() ? flagged.curve.label : detail);
+}
+
 Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
-                                      const flow::FlowChannelNames& names) {
+                                      const flow::FlowChannelNames& names,
+                                      const BlockTemperatures& temperatures) {
   FlowInputs out;
+  // Flow-curve files are read first, so that --temperatures can be checked against every
+  // block of every input before any curve is made.
+  struct Pending {
+    fs::path path;
+    std::string hash;
+    Dataset data;
+    std::size_t provenance_index = 0;  ///< its place in out.provenance (input order)
+  };
+  std::vector<Pending> pending;
   for (const auto& given : paths) {
     fs::path path = given;
     std::error_code ec;
@@ -61,14 +189,21 @@ Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
       out.rates.push_back(std::move(table));
       continue;
     }
-    SHEARREV_ASSIGN_OR_RETURN(const Dataset data, io::read_any(path));
+    SHEARREV_ASSIGN_OR_RETURN(Dataset data, io::read_any(path));
+    pending.push_back({path, hash, std::move(data), out.provenance.size()});
+    out.provenance.push_back(nullptr);
+  }
+  std::vector<Dataset*> datasets;
+  for (auto& p : pending) datasets.push_back(&p.data);
+  SHEARREV_RETURN_IF_ERROR(assign_block_temperatures(datasets, temperatures));
+  for (auto& [path, hash, data, index] : pending) {
     SHEARREV_ASSIGN_OR_RETURN(flow::FlowTable table, flow::flow_curves_from_dataset(data, names));
     for (auto& w : table.warnings) out.warnings.push_back(std::move(w));
-    out.provenance.push_back({{"path", path.string()},
-                              {"sha256", hash},
-                              {"kind", "flow curves"},
-                              {"format", data.format},
-                              {"n_states", table.curves.size()}});
+    out.provenance[index] = {{"path", path.string()},
+                             {"sha256", hash},
+                             {"kind", "flow curves"},
+                             {"format", data.format},
+                             {"n_states", table.curves.size()}};
     for (auto& c : table.curves) {
       // Labels name the file too, so every later message about a state names its file.
       if (c.label != path.string()) c.label = fmt::format("{}: {}", path.string(), c.label);

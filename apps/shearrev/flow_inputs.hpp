@@ -9,6 +9,7 @@
 /// in memory first, then each file is written atomically; on any error nothing is written.
 /// No output contains NaN: CSV cells are empty and JSON values null where a number is not
 /// finite, with a warning.
+#include <CLI/CLI.hpp>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -39,11 +40,41 @@ struct FlowInputs {
   std::vector<std::string> warnings;
 };
 
+/// Temperatures the user gives to blocks (`--temperatures T1,T2,...` in block order over every
+/// flow-curve input, `--block-temperature NAME=T`, repeatable), for files whose blocks carry
+/// none (a wide X,Y table named `0.68,,0.70,,`) or carry a wrong one. They replace whatever
+/// the file says (flow::kTemperatureOverrideProperty) [degC].
+struct BlockTemperatures {
+  std::vector<double> in_block_order;  ///< one per block of every input, in order; empty = none
+  std::vector<std::string> by_name;    ///< "NAME=T" (NAME a block name, exact)
+  [[nodiscard]] bool empty() const { return in_block_order.empty() && by_name.empty(); }
+};
+
+/// Adds --temperatures and --block-temperature to a flow command.
+void add_block_temperature_options(CLI::App* sub, BlockTemperatures& temperatures);
+
+/// Sets the override property on the blocks of `datasets` (in order). Errors: a count that is
+/// not the number of blocks (listing them), NAME=T that is not of that form, a NAME that no
+/// block has (listing the blocks), a temperature that is not finite or below absolute zero.
+[[nodiscard]] Status assign_block_temperatures(std::vector<Dataset*>& datasets,
+                                               const BlockTemperatures& temperatures);
+
 /// Reads every input: a directory means DIR/rates.csv; a file whose first line is a rates.csv
-/// header is a reversal result; anything else goes through io::read_any and
-/// flow::flow_curves_from_dataset with `names`. Errors name the file and the place.
+/// header is a reversal result; anything else goes through io::read_any, the block
+/// temperatures, and flow::flow_curves_from_dataset with `names`. Errors name the file and the
+/// place.
 [[nodiscard]] Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
-                                                    const flow::FlowChannelNames& names);
+                                                    const flow::FlowChannelNames& names,
+                                                    const BlockTemperatures& temperatures = {});
+
+/// The points of a flagged curve a log-log fit leaves out for a non-positive or non-finite
+/// value, for summary.json: [{quantity, channel, condition, n_points, points: [indices]}]
+/// (one entry per quantity that has any; empty array when none).
+[[nodiscard]] nlohmann::json non_positive_json(const flow::FlowCurve& flagged);
+
+/// --strict: an Error naming the state, the counts and channels when the flagged curve has
+/// non-positive or non-finite points (without --strict they are left out with a warning).
+[[nodiscard]] Status strict_check(const flow::FlaggedCurve& flagged);
 
 /// The shared provenance block: tool_version, inputs (with sha256), the effective options.
 [[nodiscard]] nlohmann::json provenance_json(const nlohmann::json& inputs,

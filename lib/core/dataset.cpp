@@ -25,6 +25,14 @@ void Properties::set(std::string key, std::string value) {
   entries_.emplace_back(std::move(key), std::move(value));
 }
 
+bool Properties::erase(std::string_view key) {
+  const auto it = std::find_if(entries_.begin(), entries_.end(),
+                               [&](const Entry& e) { return e.first == key; });
+  if (it == entries_.end()) return false;
+  entries_.erase(it);
+  return true;
+}
+
 std::optional<std::string> Properties::get(std::string_view key) const {
   for (const auto& [k, v] : entries_) {
     if (k == key) return v;
@@ -114,6 +122,37 @@ Expected<std::vector<double>> sample_times(const Block& block, const Channel& ch
                     "{}: block '{}': channel '{}' has no time base (no sample rate and no time "
                     "channel); give '# sample_rate_hz: N' or a time column",
                     file, block.name, channel.name);
+}
+
+std::optional<TimeBase> uniform_time_base(std::span<const double> times) {
+  const std::size_t n = times.size();
+  if (n < 2) return std::nullopt;
+  const double t0 = times.front();
+  const double dt = (times.back() - t0) / static_cast<double>(n - 1);
+  if (!(std::isfinite(dt) && dt > 0.0 && std::isfinite(t0))) return std::nullopt;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double expected = t0 + static_cast<double>(k) * dt;
+    const double tolerance = std::max(1e-3 * dt, 4e-9 * std::abs(times[k]));
+    if (!(std::abs(times[k] - expected) <= tolerance)) return std::nullopt;
+  }
+  return TimeBase{.t0_s = t0, .dt_s = dt};
+}
+
+std::optional<TimeBase> effective_uniform_time_base(const Block& block, const Channel& channel) {
+  if (channel.time_base) return channel.time_base;
+  if (!channel.time_channel.empty()) {
+    const Channel* time = block.find_channel(channel.time_channel);
+    if (time == nullptr || time == &channel || !time->decoded) return std::nullopt;
+    if (channel.decoded && time->samples.size() != channel.samples.size()) return std::nullopt;
+    return uniform_time_base(time->samples);
+  }
+  const bool is_time_of_another =
+      std::any_of(block.channels.begin(), block.channels.end(), [&](const Channel& other) {
+        return &other != &channel && !other.time_channel.empty() &&
+               block.find_channel(other.time_channel) == &channel;
+      });
+  if (is_time_of_another && channel.decoded) return uniform_time_base(channel.samples);
+  return std::nullopt;
 }
 
 Expected<const Channel*> require_channel(const Block& block, std::string_view name,

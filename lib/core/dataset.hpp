@@ -25,6 +25,8 @@ class Properties {
  public:
   using Entry = std::pair<std::string, std::string>;
   void set(std::string key, std::string value);
+  /// Removes `key`; false when it was absent.
+  bool erase(std::string_view key);
   [[nodiscard]] std::optional<std::string> get(std::string_view key) const;
   /// Parses the value as a double (accepting a decimal comma); nullopt if absent or not numeric.
   [[nodiscard]] std::optional<double> get_number(std::string_view key) const;
@@ -95,6 +97,20 @@ struct ReadOptions {
 /// its explicit time channel. Error when neither is available or lengths differ.
 [[nodiscard]] Expected<std::vector<double>> sample_times(const Block& block, const Channel& channel,
                                                          std::string_view file_for_errors);
+
+/// The uniform time base of sample times `times` [s] when they are evenly spaced: at least 2
+/// samples, dt = (t_last - t_first) / (n - 1) > 0 and finite, and every t_k within
+/// max(1e-3 dt, 4e-9 |t_k|) of t_first + k dt; nullopt otherwise. The tolerance admits the
+/// rounding of times printed with 9 or more significant digits (shearrev writes 10) and of
+/// clocks counted in float64, and rejects any real jitter above a thousandth of an interval.
+[[nodiscard]] std::optional<TimeBase> uniform_time_base(std::span<const double> times);
+
+/// The uniform time base of `channel` in `block`, whichever way the file gives it: its own
+/// `time_base`; else the evenly spaced samples of its explicit time channel; else, when it is
+/// itself the time channel of another channel, its own evenly spaced samples. nullopt when
+/// none applies or the samples needed are not decoded.
+[[nodiscard]] std::optional<TimeBase> effective_uniform_time_base(const Block& block,
+                                                                  const Channel& channel);
 
 /// Finds a channel or returns an error that names the file, the block and lists the channels
 /// that are there.

@@ -108,6 +108,12 @@ std::string normalise(std::string_view unit) {
     const auto next = i + 1 < unit.size() ? static_cast<unsigned char>(unit[i + 1]) : 0u;
     const auto next2 = i + 2 < unit.size() ? static_cast<unsigned char>(unit[i + 2]) : 0u;
     if (c == ' ' || c == '\t' || c == '.' || c == '*') continue;
+    // A hyphen between two letters is a product separator too (TA and RepTate write "Pa-s",
+    // "N-m"); "s-1" and a lone "-" are left alone.
+    if (c == '-' && i > 0 && std::isalpha(static_cast<unsigned char>(unit[i - 1])) &&
+        std::isalpha(static_cast<unsigned char>(next))) {
+      continue;
+    }
     if (c == 0xC2 && next == 0xB7) {  // U+00B7 middle dot
       ++i;
       continue;

@@ -3,8 +3,9 @@
 ///
 /// One table (units.cpp) maps every accepted spelling to its SI unit, a factor and an offset:
 /// value_SI = factor * value + offset. Spellings are matched after normalisation: surrounding
-/// brackets "[Pa]" / "(Pa)" and spaces removed, the product separators '·' (U+00B7), '.', '*'
-/// and ' ' dropped ("mPa·s" = "mPa.s" = "mPa s" = "mPas"), the micro signs 'µ' (U+00B5), 'μ'
+/// brackets "[Pa]" / "(Pa)" and spaces removed, the product separators '·' (U+00B7), '.', '*',
+/// ' ' and a '-' between two letters dropped ("mPa·s" = "mPa.s" = "mPa s" = "mPa-s" = "mPas"),
+/// the micro signs 'µ' (U+00B5), 'μ'
 /// (U+03BC) and 'u' made equal, '°' (U+00B0) read as "deg". Matching is case-sensitive first
 /// ("mPa" is millipascal, "MPa" megapascal); a spelling found in no case is then looked up
 /// case-insensitively among the spellings whose lower-case forms are unambiguous ("pa.s" works,

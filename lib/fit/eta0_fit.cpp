@@ -5,6 +5,10 @@
 #include <algorithm>
 #include <cctype>
 #include <cmath>
+#include <span>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "fit/ceres_support.hpp"
 
@@ -210,6 +214,213 @@ bool linear_with_offset(const flow::FlowCurve& curve, PlateauViscosity& out, std
   return true;
 }
 
+/// A weighted straight line sigma = eta gammadot + offset and its bread (X^T W X)^-1.
+struct WeightedLine {
+  double eta = 0.0, offset = 0.0;
+  double b00 = 0.0, b01 = 0.0, b11 = 0.0;  ///< (eta, offset) order
+  bool ok = false;
+};
+
+/// Hand-written 2x2 normal equations, as linear_with_offset.
+WeightedLine weighted_line(std::span<const double> rate, std::span<const double> stress,
+                           std::span<const double> weight) {
+  double sw = 0, sx = 0, sxx = 0, sy = 0, sxy = 0;
+  for (std::size_t i = 0; i < rate.size(); ++i) {
+    const double w = weight[i];
+    sw += w;
+    sx += w * rate[i];
+    sxx += w * rate[i] * rate[i];
+    sy += w * stress[i];
+    sxy += w * rate[i] * stress[i];
+  }
+  WeightedLine out;
+  const double det = sw * sxx - sx * sx;
+  if (!(det > 1e-12 * sw * sxx) || !std::isfinite(det)) return out;
+  out.eta = (sw * sxy - sx * sy) / det;
+  out.offset = (sxx * sy - sx * sxy) / det;
+  out.b00 = sw / det;
+  out.b01 = -sx / det;
+  out.b11 = sxx / det;
+  out.ok = std::isfinite(out.eta) && std::isfinite(out.offset);
+  return out;
+}
+
+/// HC3 sandwich variances (eta, offset) of a weighted line (MacKinnon & White 1985; as in
+/// linear_with_offset).
+std::pair<double, double> hc3_variances(const WeightedLine& f, std::span<const double> rate,
+                                        std::span<const double> stress,
+                                        std::span<const double> weight) {
+  double m00 = 0, m01 = 0, m11 = 0;
+  for (std::size_t i = 0; i < rate.size(); ++i) {
+    const double w = weight[i];
+    const double x0 = rate[i];
+    const double h = w * (x0 * (f.b00 * x0 + f.b01) + (f.b01 * x0 + f.b11));
+    const double r = stress[i] - f.eta * rate[i] - f.offset;
+    const double u = w * r / std::max(1.0 - h, 1e-3);
+    m00 += u * u * x0 * x0;
+    m01 += u * u * x0;
+    m11 += u * u;
+  }
+  const double c00 = f.b00 * m00 + f.b01 * m01, c01 = f.b00 * m01 + f.b01 * m11;
+  const double c10 = f.b01 * m00 + f.b11 * m01, c11 = f.b01 * m01 + f.b11 * m11;
+  return {c00 * f.b00 + c01 * f.b01, c10 * f.b01 + c11 * f.b11};
+}
+
+/// The transducer noise as a fraction of its resolution (plateau_viscosity step 2).
+constexpr double kNoiseOverResolution = 1.0 / 3.0;
+
+/// The kSelectedPlateau estimate (header comment of plateau_viscosity); false with the reason
+/// in `why` when there are too few candidates.
+bool selected_plateau(const flow::FlowCurve& curve, const PlateauOptions& options,
+                      PlateauViscosity& out, std::string& why) {
+  struct P {
+    double rate, stress, torque;
+  };
+  std::vector<P> pts;
+  std::vector<double> ratios;
+  for (const auto& p : curve.points) {
+    if (!p.usable()) continue;
+    pts.push_back({p.shear_rate_1_per_s, p.stress_Pa, p.torque_N_m});
+    if (std::isfinite(p.torque_N_m) && p.torque_N_m != 0.0 && p.stress_Pa / p.torque_N_m > 0.0) {
+      ratios.push_back(p.stress_Pa / p.torque_N_m);
+    }
+  }
+  std::sort(pts.begin(), pts.end(), [](const P& a, const P& b) { return a.rate < b.rate; });
+  // Stress per torque k: the median of the file's own ratios, else the given geometry factor.
+  double k = options.stress_per_torque_Pa_per_N_m;
+  if (!ratios.empty()) {
+    std::sort(ratios.begin(), ratios.end());
+    const std::size_t m = ratios.size();
+    k = m % 2 == 1 ? ratios[m / 2] : 0.5 * (ratios[m / 2 - 1] + ratios[m / 2]);
+  }
+  // 1. the torque floor, from the offset fit over every usable point
+  double offset_all = 0.0;
+  {
+    PlateauViscosity all;
+    std::string ignored;
+    if (linear_with_offset(curve, all, ignored)) offset_all = all.offset_Pa;
+  }
+  double stress_floor = std::abs(offset_all);
+  if (k > 0.0) {
+    out.torque_floor_N_m = std::max(options.torque_resolution_N_m, std::abs(offset_all) / k);
+    stress_floor = out.torque_floor_N_m * k;
+  }
+  std::vector<std::size_t> candidates;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    if (pts[i].stress > 0.0 && pts[i].stress >= options.min_torque_factor * stress_floor) {
+      candidates.push_back(i);
+    }
+  }
+  const std::size_t nc = candidates.size();
+  if (nc < options.seed_points) {
+    why = fmt::format(
+        "{} usable points have a torque >= {:g} x the torque floor {:.3g} N m (the plateau "
+        "needs >= {})",
+        nc, options.min_torque_factor, out.torque_floor_N_m, options.seed_points);
+    return false;
+  }
+  // 2. the noise model
+  {
+    const std::size_t n_top = std::max(options.seed_points, (nc + 1) / 2);
+    double mean = 0.0;
+    for (std::size_t j = nc - n_top; j < nc; ++j) {
+      mean += pts[candidates[j]].stress / pts[candidates[j]].rate / static_cast<double>(n_top);
+    }
+    double ss = 0.0;
+    for (std::size_t j = nc - n_top; j < nc; ++j) {
+      const double e = pts[candidates[j]].stress / pts[candidates[j]].rate / mean - 1.0;
+      ss += e * e;
+    }
+    out.relative_noise =
+        std::max(options.min_relative_noise, std::sqrt(ss / static_cast<double>(n_top - 1)));
+  }
+  const double eps = out.relative_noise;
+  out.absolute_noise_Pa = kNoiseOverResolution * stress_floor;
+  const double s_abs = out.absolute_noise_Pa;
+  auto variance = [&](double model_stress) {
+    return eps * eps * model_stress * model_stress + s_abs * s_abs;
+  };
+  // A weighted fit over candidates [first, nc), weights from the model stress (two passes
+  // from the measured one).
+  std::vector<double> rate, stress, weight;
+  auto fit_from = [&](std::size_t first, int passes) {
+    rate.clear();
+    stress.clear();
+    for (std::size_t j = first; j < nc; ++j) {
+      rate.push_back(pts[candidates[j]].rate);
+      stress.push_back(pts[candidates[j]].stress);
+    }
+    weight.assign(rate.size(), 0.0);
+    for (std::size_t i = 0; i < rate.size(); ++i) weight[i] = 1.0 / variance(stress[i]);
+    WeightedLine f = weighted_line(rate, stress, weight);
+    for (int pass = 1; pass < passes && f.ok; ++pass) {
+      for (std::size_t i = 0; i < rate.size(); ++i) {
+        const double m = f.eta * rate[i] + f.offset;
+        weight[i] = 1.0 / variance(m > 0.0 ? m : stress[i]);
+      }
+      f = weighted_line(rate, stress, weight);
+    }
+    return f;
+  };
+  // 3. grow the plateau downwards from the highest rates while it stays flat
+  std::size_t first = nc - options.seed_points;
+  std::string end_reason;
+  while (first > 0) {
+    const WeightedLine f = fit_from(first, 2);
+    if (!f.ok) break;
+    const P& next = pts[candidates[first - 1]];
+    const double predicted = f.eta * next.rate + f.offset;
+    const double var_fit = next.rate * next.rate * f.b00 + 2.0 * next.rate * f.b01 + f.b11;
+    const double z = (next.stress - predicted) / std::sqrt(variance(predicted) + var_fit);
+    if (!(std::abs(z) <= options.flatness_z)) {
+      end_reason = fmt::format(
+          "the plateau ends above {:.4g} 1/s, where eta = {:.4g} Pa s is {:.1f} noise sd off "
+          "the fit through the points above it (limit {:g})",
+          next.rate, next.stress / next.rate, z, options.flatness_z);
+      break;
+    }
+    --first;
+  }
+  if (end_reason.empty()) {
+    if (candidates[first] > 0) {
+      const P& below = pts[candidates[first] - 1];
+      end_reason = fmt::format(
+          "the plateau ends above {:.4g} 1/s, whose torque is below {:g} x the torque floor",
+          below.rate, options.min_torque_factor);
+    } else {
+      end_reason = "the plateau reaches the lowest usable rate";
+    }
+  }
+  // 4. the fit over the plateau
+  const WeightedLine f = fit_from(first, 3);
+  if (!f.ok) {
+    why = "the plateau points do not span two distinct shear rates";
+    return false;
+  }
+  if (!(f.eta > 0.0)) {
+    why = fmt::format("the plateau fit gives eta0 = {:.4g} Pa s (not > 0)", f.eta);
+    return false;
+  }
+  const auto [v_eta, v_off] = hc3_variances(f, rate, stress, weight);
+  out.eta0_Pa_s = f.eta;
+  out.eta0_Pa_s_stderr = std::sqrt(std::max(0.0, v_eta));
+  out.has_offset = true;
+  out.offset_Pa = f.offset;
+  out.offset_Pa_stderr = std::sqrt(std::max(0.0, v_off));
+  if (k > 0.0) out.torque_offset_N_m = f.offset / k;
+  out.n_plateau_points = rate.size();
+  out.plateau_rate_min_1_per_s = rate.front();
+  out.plateau_rate_max_1_per_s = rate.back();
+  out.plateau_selection = fmt::format(
+      "{} of {} usable points, {:.4g}-{:.4g} 1/s: torque >= {:g} x the floor{}, flat within "
+      "{:g} sd of a noise of {:.2g} % + {:.3g} Pa; {}",
+      rate.size(), pts.size(), rate.front(), rate.back(), options.min_torque_factor,
+      std::isfinite(out.torque_floor_N_m) ? fmt::format(" {:.3g} N m", out.torque_floor_N_m)
+                                          : std::string(" (stress offset)"),
+      options.flatness_z, 100.0 * eps, s_abs, end_reason);
+  return true;
+}
+
 }  // namespace
 
 std::string_view plateau_estimator_name(PlateauOptions::Estimator estimator) {
@@ -220,22 +431,51 @@ std::string_view plateau_estimator_name(PlateauOptions::Estimator estimator) {
       return "mean";
     case PlateauOptions::Estimator::kLinearWithOffset:
       return "offset";
+    case PlateauOptions::Estimator::kSelectedPlateau:
+      return "auto";
   }
   return "?";
 }
 
 Expected<PlateauOptions::Estimator> parse_plateau_estimator(std::string_view name) {
   for (auto e : {PlateauOptions::Estimator::kMedian, PlateauOptions::Estimator::kWeightedMean,
-                 PlateauOptions::Estimator::kLinearWithOffset}) {
+                 PlateauOptions::Estimator::kLinearWithOffset,
+                 PlateauOptions::Estimator::kSelectedPlateau}) {
     if (name == plateau_estimator_name(e)) return e;
   }
   return make_error(ErrorCode::kInvalidArgument,
-                    "plateau estimator '{}' unknown; expected median, mean or offset", name);
+                    "plateau estimator '{}' unknown; expected auto, median, mean or offset", name);
 }
 
 Status PlateauOptions::validate() const {
   if (min_points < 1) {
     return make_error(ErrorCode::kInvalidArgument, "plateau options: min_points = 0 must be >= 1");
+  }
+  if (!(std::isfinite(torque_resolution_N_m) && torque_resolution_N_m >= 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "plateau options: torque_resolution_N_m = {} must be finite and >= 0",
+                      torque_resolution_N_m);
+  }
+  if (!(std::isfinite(stress_per_torque_Pa_per_N_m) && stress_per_torque_Pa_per_N_m >= 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "plateau options: stress_per_torque_Pa_per_N_m = {} must be finite and >= 0",
+                      stress_per_torque_Pa_per_N_m);
+  }
+  if (!(std::isfinite(min_torque_factor) && min_torque_factor >= 1.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "plateau options: min_torque_factor = {} must be >= 1", min_torque_factor);
+  }
+  if (!(std::isfinite(flatness_z) && flatness_z > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument, "plateau options: flatness_z = {} must be > 0",
+                      flatness_z);
+  }
+  if (!(std::isfinite(min_relative_noise) && min_relative_noise > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "plateau options: min_relative_noise = {} must be > 0", min_relative_noise);
+  }
+  if (seed_points < 3) {
+    return make_error(ErrorCode::kInvalidArgument, "plateau options: seed_points = {} must be >= 3",
+                      seed_points);
   }
   return Status::ok();
 }
@@ -263,7 +503,29 @@ Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
   }
   const std::size_t n = ln_eta.size();
   out.estimator = options.estimator;
-  if (options.estimator == PlateauOptions::Estimator::kLinearWithOffset) {
+  // Every estimator but the selected plateau uses every usable point.
+  out.n_plateau_points = n;
+  for (const auto& p : curve.points) {
+    if (!p.usable()) continue;
+    out.plateau_rate_min_1_per_s =
+        std::isfinite(out.plateau_rate_min_1_per_s)
+            ? std::min(out.plateau_rate_min_1_per_s, p.shear_rate_1_per_s)
+            : p.shear_rate_1_per_s;
+    out.plateau_rate_max_1_per_s =
+        std::isfinite(out.plateau_rate_max_1_per_s)
+            ? std::max(out.plateau_rate_max_1_per_s, p.shear_rate_1_per_s)
+            : p.shear_rate_1_per_s;
+  }
+  if (options.estimator == PlateauOptions::Estimator::kSelectedPlateau) {
+    std::string why;
+    PlateauViscosity selected = out;
+    if (selected_plateau(curve, options, selected, why)) return selected;
+    out.estimator = PlateauOptions::Estimator::kLinearWithOffset;
+    out.warnings.push_back(
+        fmt::format("flow curve '{}': {}; the offset fit over every usable point is used instead",
+                    curve.label, why));
+  }
+  if (out.estimator == PlateauOptions::Estimator::kLinearWithOffset) {
     std::string why;
     if (linear_with_offset(curve, out, why)) return out;
     out.estimator = PlateauOptions::Estimator::kMedian;

@@ -37,13 +37,35 @@ struct PlateauOptions {
     /// sigma = eta0 gammadot + sigma_offset by weighted linear least squares: robust to a
     /// constant stress (torque) offset, which biases eta = sigma/gammadot at low rates.
     kLinearWithOffset,
+    /// The Newtonian plateau chosen from the data (plateau_viscosity: "Selected plateau"),
+    /// then sigma = eta0 gammadot + sigma_offset over it alone. `shearrev eta0`'s default.
+    kSelectedPlateau,
   };
   Estimator estimator = Estimator::kMedian;
   std::size_t min_points = 1;  ///< usable points needed, >= 1
+
+  // --- kSelectedPlateau (the header comment of plateau_viscosity says why each value) -----
+  /// Transducer resolution M_res [N m], >= 0: the torque floor is max(M_res, |fitted torque
+  /// offset|). Default: the ARES-G2 steady low-torque limit 0.1 uN m (as flow::FlagOptions).
+  double torque_resolution_N_m = 1e-7;
+  /// Geometry factor [Pa per N m], >= 0, for points without a torque (0 = unknown: the floor
+  /// is then the fitted stress offset alone).
+  double stress_per_torque_Pa_per_N_m = 0.0;
+  /// A plateau point needs |torque| >= this many times the torque floor, >= 1.
+  double min_torque_factor = 10.0;
+  /// The plateau ends at the first point (going down in rate) more than this many standard
+  /// deviations of its noise off the fit through the points above it, > 0.
+  double flatness_z = 3.0;
+  /// Smallest relative point noise assumed [-], > 0 (printed exports round to 3-5 digits).
+  double min_relative_noise = 1e-3;
+  /// The highest-rate points that start the plateau, >= 3 (two parameters plus one check).
+  std::size_t seed_points = 3;
+
   [[nodiscard]] Status validate() const;
 };
 
-/// "median" | "mean" | "offset" (the names of `shearrev eta0 --plateau`).
+/// "median" | "mean" | "offset" | "auto" (the names of `shearrev eta0 --plateau`; "auto" is
+/// kSelectedPlateau).
 [[nodiscard]] std::string_view plateau_estimator_name(PlateauOptions::Estimator estimator);
 [[nodiscard]] Expected<PlateauOptions::Estimator> parse_plateau_estimator(std::string_view name);
 
@@ -57,12 +79,24 @@ struct PlateauViscosity {
   std::size_t n_flagged = 0;      ///< points left out (flags)
   /// The estimator actually used (kLinearWithOffset falls back to kMedian, with a warning).
   PlateauOptions::Estimator estimator = PlateauOptions::Estimator::kMedian;
-  bool has_offset = false;        ///< true when the offset was fitted (kLinearWithOffset)
-  double offset_Pa = 0.0;         ///< fitted constant stress offset sigma_offset [Pa]
+  bool has_offset = false;  ///< true when the offset was fitted (kLinearWithOffset, kSelected)
+  double offset_Pa = 0.0;   ///< fitted constant stress offset sigma_offset [Pa]
   double offset_Pa_stderr = 0.0;  ///< its standard error [Pa]
   /// The offset as a torque [N m] (offset / median(stress/torque) of the usable points); NaN
   /// when no point has a torque.
   double torque_offset_N_m = std::numeric_limits<double>::quiet_NaN();
+  /// The points the plateau value comes from: their number and shear-rate range [1/s] (every
+  /// usable point except for kSelectedPlateau, where they are the selected plateau).
+  std::size_t n_plateau_points = 0;
+  double plateau_rate_min_1_per_s = std::numeric_limits<double>::quiet_NaN();
+  double plateau_rate_max_1_per_s = std::numeric_limits<double>::quiet_NaN();
+  /// kSelectedPlateau: the torque floor [N m] (NaN when no point has a torque), the relative
+  /// point noise [-] and the absolute stress noise [Pa] of the noise model, and one line saying
+  /// where and why the plateau ends.
+  double torque_floor_N_m = std::numeric_limits<double>::quiet_NaN();
+  double relative_noise = std::numeric_limits<double>::quiet_NaN();
+  double absolute_noise_Pa = std::numeric_limits<double>::quiet_NaN();
+  std::string plateau_selection;
   std::vector<std::string> warnings;  ///< fallbacks
 };
 
@@ -81,6 +115,32 @@ struct PlateauViscosity {
 /// Caveat: when the torque noise is comparable to the resolution used for flagging, points just
 /// above it are selected for positive noise and bias the plateau upwards; flag at >= 5x the
 /// torque noise (the ARES-G2 steady limit 0.1 uN m is 100x its 1 nN m resolution).
+///
+/// Selected plateau (kSelectedPlateau), as an expert reads a Newtonian flow curve: the plateau
+/// is the contiguous range of the highest shear rates where the torque is well above what the
+/// transducer can resolve and eta(gammadot) is flat within its noise; eta0 is fitted there only.
+///  1. Torque floor M_f = max(M_res, |M_off|), M_off the torque offset of the "offset" fit over
+///     all usable points (a badly zeroed transducer raises the floor with it). Candidates:
+///     |M| >= min_torque_factor M_f (10: a decade above the floor, where an error of the
+///     floor's size is <= 10 % of a point before the offset fit removes its constant part).
+///     Without any torque (no column, no geometry factor) the floor is |sigma_off| alone.
+///  2. Noise model of a point: sd(sigma)^2 = (eps m)^2 + (s_abs)^2, m the model stress.
+///     eps: the rms relative deviation of sigma/gammadot from its mean over the upper half of
+///     the candidates (>= 3; there the absolute part is negligible), at least
+///     min_relative_noise. s_abs = M_f k / 3, k = median sigma/M: the transducer noise taken
+///     as a third of its resolution, a resolution (limit of detection) being 3 sd of the zero
+///     reading (IUPAC's 3-sigma convention).
+///  3. Flatness: start from the seed_points highest-rate candidates; going down in rate, fit
+///     sigma = eta0 gammadot + sigma_off (weights 1/sd^2) through the points kept so far and
+///     keep the next point while |sigma - fit| <= flatness_z sqrt(sd^2 + var(fit)) (3: a
+///     Gaussian point fails by chance 0.3 % of the time). The first point that fails, or the
+///     first below the torque criterion, ends the plateau (it must be contiguous).
+///  4. eta0 and sigma_off: the weighted fit over the plateau (weights 1/sd^2, so points near
+///     the floor cannot dominate), stderr from the HC3 sandwich (honest whatever the weights).
+/// Measured (tests/fit Monte Carlo, 11 temperatures, constant offset, resolution-limited low
+/// rates, 200 seeds): eta0 bias <= 0.03 %, stderr/scatter 1.02-1.09; on the RheoCompass oil
+/// file at 75 C, 11.31 +- 0.02 mPa s from 10-100 1/s (the offset fit over 23 points: 10.88).
+/// Fewer than seed_points candidates: the offset fit over all usable points, with a warning.
 [[nodiscard]] Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
                                                            const PlateauOptions& options = {});
 

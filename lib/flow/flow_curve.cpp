@@ -1,6 +1,7 @@
 #include "flow/flow_curve.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -139,6 +140,10 @@ Expected<FlaggedCurve> flag_points(const FlowCurve& curve, const FlagOptions& op
     if (p.flags & kFlagNonPositiveShearRate) ++s.n_non_positive_shear_rate;
     if (p.flags & kFlagNotFinite) ++s.n_not_finite;
     if (p.flags & kFlagUserExcluded) ++s.n_user_excluded;
+    if (p.flags & (kFlagNonPositiveStress | kFlagNonPositiveViscosity | kFlagNonPositiveShearRate |
+                   kFlagNotFinite)) {
+      ++s.n_non_positive_or_not_finite;
+    }
   }
   auto warn = [&](std::size_t count, const std::string& what) {
     if (count > 0) {
@@ -148,10 +153,20 @@ Expected<FlaggedCurve> flag_points(const FlowCurve& curve, const FlagOptions& op
   };
   warn(s.n_below_torque_resolution,
        fmt::format("below torque resolution {:g} N m", options.torque_resolution_N_m));
-  warn(s.n_non_positive_stress, "with stress <= 0");
-  warn(s.n_non_positive_viscosity, "with viscosity <= 0");
-  warn(s.n_non_positive_shear_rate, "with shear rate <= 0");
-  warn(s.n_not_finite, "with a non-finite value");
+  if (s.n_non_positive_or_not_finite > 0) {
+    std::vector<std::string> parts;
+    auto part = [&](std::size_t count, const char* what, const std::string& channel) {
+      if (count == 0) return;
+      parts.push_back(channel.empty() ? fmt::format("{} in {}", what, count)
+                                      : fmt::format("{} in {} ('{}')", what, count, channel));
+    };
+    part(s.n_non_positive_stress, "stress <= 0", curve.stress_channel);
+    part(s.n_non_positive_viscosity, "viscosity <= 0", curve.viscosity_channel);
+    part(s.n_non_positive_shear_rate, "shear rate <= 0", curve.shear_rate_channel);
+    part(s.n_not_finite, "a non-finite value", "");
+    warn(s.n_non_positive_or_not_finite,
+         fmt::format("left out (a log-log fit needs values > 0): {}", fmt::join(parts, ", ")));
+  }
   warn(s.n_user_excluded, "excluded by the user");
   return out;
 }

@@ -51,6 +51,9 @@ struct FlowCurve {
   std::string label;            ///< state name (file, block, "25 C" ...)
   double temperature_C = kNaN;  ///< state temperature [degC]; NaN when unknown
   std::vector<FlowPoint> points;
+  /// The file's channels the stress, rate and viscosity came from (for messages); "" when
+  /// unknown or (viscosity, stress) computed from the others.
+  std::string stress_channel, shear_rate_channel, viscosity_channel;
 
   [[nodiscard]] std::size_t usable_count() const;
   /// The state temperature: `temperature_C` when finite, else the mean of the finite point
@@ -91,8 +94,13 @@ struct FlagSummary {
   std::size_t n_non_positive_shear_rate = 0;
   std::size_t n_not_finite = 0;
   std::size_t n_user_excluded = 0;
-  /// One line per kind of flag present ("curve '25 C': 3 of 17 points below torque
-  /// resolution 1e-07 N m").
+  /// Points with any non-positive stress, viscosity or shear rate, or a non-finite value (the
+  /// points a log-log fit cannot take).
+  std::size_t n_non_positive_or_not_finite = 0;
+  /// One line per reason present: below the torque resolution ("flow curve '25 C': 3 of 17
+  /// points below torque resolution 1e-07 N m"), excluded by the user, and one line for all
+  /// non-positive or non-finite values naming each quantity and its channel ("... 2 of 25
+  /// points left out: stress <= 0 in 2 ('Shear Stress'), viscosity <= 0 in 2 ('Viscosity')").
   std::vector<std::string> warnings;
 };
 

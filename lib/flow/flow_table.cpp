@@ -97,6 +97,7 @@ std::optional<double> channel_mean_C(const Channel& temp) {
 
 std::optional<double> block_temperature_C(const Dataset& dataset, const Block& b,
                                           std::vector<std::string>& warnings) {
+  if (auto t = b.properties.get_number(kTemperatureOverrideProperty)) return t;
   if (const Channel* temp = find_by_words(b, {"temperature", "temp"}, {"1/"})) {
     if (auto t = channel_mean_C(*temp)) return t;
   }
@@ -162,14 +163,18 @@ Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
                               pick(b, names.stress, {"shear stress", "stress"}, {"rate"}));
     SHEARREV_ASSIGN_OR_RETURN(const Channel* rate,
                               pick(b, names.shear_rate, {"shear rate", "rate"}, {}));
-    if (!stress || !rate) {
+    SHEARREV_ASSIGN_OR_RETURN(const Channel* visc,
+                              pick(b, names.viscosity, {"viscosity"}, {"complex"}));
+    if (!stress && rate && visc) {
+      table.warnings.push_back(
+          fmt::format("{}: block '{}': no stress channel; stress = '{}' x '{}'", dataset.path,
+                      b.name, visc->name, rate->name));
+    } else if (!stress || !rate) {
       table.warnings.push_back(fmt::format(
           "{}: block '{}' has no stress and shear-rate channels; skipped", dataset.path, b.name));
       continue;
     }
     any_with_columns = true;
-    SHEARREV_ASSIGN_OR_RETURN(const Channel* visc,
-                              pick(b, names.viscosity, {"viscosity"}, {"complex"}));
     SHEARREV_ASSIGN_OR_RETURN(const Channel* torque, pick(b, names.torque, {"torque"}, {}));
     SHEARREV_ASSIGN_OR_RETURN(const Channel* temp,
                               pick(b, names.temperature, {"temperature", "temp"}, {"1/"}));
@@ -180,27 +185,32 @@ Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
             fmt::format("{}: block '{}': channel '{}'", dataset.path, b.name, c->name));
       return f;
     };
-    SHEARREV_ASSIGN_OR_RETURN(const double fs, factor("stress", stress));
+    double fs = 1.0, fv = 1.0, ft = 1.0;
+    if (stress) {
+      SHEARREV_ASSIGN_OR_RETURN(fs, factor("stress", stress));
+    }
     SHEARREV_ASSIGN_OR_RETURN(const double fr, factor("rate", rate));
-    double fv = 1.0, ft = 1.0;
     if (visc) {
       SHEARREV_ASSIGN_OR_RETURN(fv, factor("viscosity", visc));
     }
     if (torque) {
       SHEARREV_ASSIGN_OR_RETURN(ft, factor("torque", torque));
     }
-    const std::size_t n = stress->samples.size();
-    if (rate->samples.size() != n || (visc && visc->samples.size() != n) ||
+    const std::size_t n = rate->samples.size();
+    if ((stress && stress->samples.size() != n) || (visc && visc->samples.size() != n) ||
         (torque && torque->samples.size() != n)) {
       return make_error(ErrorCode::kParse, "{}: block '{}': flow channels have different lengths",
                         dataset.path, b.name);
     }
     FlowCurve curve;
     curve.label = b.name.empty() ? dataset.path : b.name;
+    curve.stress_channel = stress ? stress->name : std::string();
+    curve.shear_rate_channel = rate->name;
+    curve.viscosity_channel = visc ? visc->name : std::string();
     for (std::size_t i = 0; i < n; ++i) {
       FlowPoint p;
-      p.stress_Pa = stress->samples[i] * fs;
       p.shear_rate_1_per_s = rate->samples[i] * fr;
+      p.stress_Pa = stress ? stress->samples[i] * fs : visc->samples[i] * fv * p.shear_rate_1_per_s;
       p.viscosity_Pa_s = visc ? visc->samples[i] * fv : p.stress_Pa / p.shear_rate_1_per_s;
       if (torque) p.torque_N_m = torque->samples[i] * ft;
       curve.points.push_back(p);
@@ -218,7 +228,9 @@ Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
         }
       }
     }
-    {
+    if (auto given = b.properties.get_number(kTemperatureOverrideProperty)) {
+      t = given;
+    } else {
       double sum = 0.0;
       std::size_t m = 0;
       for (const auto& p : curve.points) {

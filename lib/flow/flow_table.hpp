@@ -7,12 +7,17 @@
 /// word. Units are interpreted with core/units.hpp: channels the readers already converted to
 /// SI get factor 1, channels still in a raw unit ("mPa·s", "g.cm") are converted here.
 ///
-/// A state's temperature (issue 4 section 1): the mean of its temperature channel (degC or K),
-/// else the metadata (block property `temperature_C` or `temperature`, then the dataset property
+/// A state's temperature (issue 4 section 1): the block property `temperature_override_C` when
+/// set (the flow commands' --temperatures / --block-temperature put it there: the user's word
+/// beats the file's), else the mean of its temperature channel (degC or K), else the metadata
+/// (block property `temperature_C` or `temperature`, then the dataset property
 /// `temperature_C`), else a number followed by "C" or "°C" in the block name, with a warning
 /// ("Curve-75C" is 75: a '-' glued to a word is a separator; "(-40.0 °C)" is -40); blocks
 /// without one are skipped with a warning naming them (an Error only when none remain and a
 /// temperature is required).
+///
+/// A block with a viscosity and a shear rate but no stress channel (digitised eta(gammadot)
+/// curves) gets stress = viscosity x rate, with a warning.
 #include <optional>
 #include <string>
 #include <vector>
@@ -42,8 +47,12 @@ struct FlowTable {
 [[nodiscard]] Expected<FlowTable> flow_curves_from_dataset(const Dataset& dataset,
                                                            const FlowChannelNames& names = {});
 
-/// The temperature [degC] of `block` by the rules above (temperature channel mean, block
-/// property, dataset property, number + C in the block name with a warning); nullopt when none.
+/// The block property that overrides every other source of a block's temperature [degC].
+inline constexpr const char* kTemperatureOverrideProperty = "temperature_override_C";
+
+/// The temperature [degC] of `block` by the rules above (override, temperature channel mean,
+/// block property, dataset property, number + C in the block name with a warning); nullopt
+/// when none.
 [[nodiscard]] std::optional<double> block_temperature_C(const Dataset& dataset, const Block& block,
                                                         std::vector<std::string>& warnings);
 

@@ -120,8 +120,8 @@ Status SyntheticNewtonianOptions::validate() const {
                                    "torque_noise_N_m", torque_noise_N_m, "must be >= 0"));
   SHEARREV_RETURN_IF_ERROR(require(std::isfinite(torque_offset_N_m), "torque_offset_N_m",
                                    torque_offset_N_m, "must be finite"));
-  SHEARREV_RETURN_IF_ERROR(require(std::isfinite(torque_offset_N_m), "torque_offset_N_m",
-                                   torque_offset_N_m, "must be finite"));
+  SHEARREV_RETURN_IF_ERROR(require(std::isfinite(torque_step_N_m) && torque_step_N_m >= 0.0,
+                                   "torque_step_N_m", torque_step_N_m, "must be >= 0"));
   return require(std::isfinite(stress_per_torque_Pa_per_N_m) && stress_per_torque_Pa_per_N_m > 0.0,
                  "stress_per_torque_Pa_per_N_m", stress_per_torque_Pa_per_N_m, "must be > 0");
 }
@@ -136,8 +136,11 @@ Expected<FlowCurve> synthetic_newtonian_curve(const SyntheticNewtonianOptions& o
   for (double rate :
        log_spaced(options.min_rate_1_per_s, options.max_rate_1_per_s, options.n_points)) {
     const double torque_true = options.eta0_Pa_s * rate / options.stress_per_torque_Pa_per_N_m;
-    const double torque = torque_true * (1.0 + options.relative_noise * normal(rng)) +
-                          options.torque_noise_N_m * normal(rng) + options.torque_offset_N_m;
+    double torque = torque_true * (1.0 + options.relative_noise * normal(rng)) +
+                    options.torque_noise_N_m * normal(rng) + options.torque_offset_N_m;
+    if (options.torque_step_N_m > 0.0) {
+      torque = std::round(torque / options.torque_step_N_m) * options.torque_step_N_m;
+    }
     FlowPoint p;
     p.shear_rate_1_per_s = rate;
     p.torque_N_m = torque;

@@ -74,6 +74,9 @@ struct SyntheticNewtonianOptions {
   double torque_noise_N_m = 1e-8;
   /// Constant torque offset [N m] added to every point (an unzeroed transducer), finite.
   double torque_offset_N_m = 0.0;
+  /// Reading step of the transducer [N m], >= 0: every measured torque is rounded to a
+  /// multiple of it (a resolution-limited reading); 0 = not rounded.
+  double torque_step_N_m = 0.0;
   double stress_per_torque_Pa_per_N_m = 2.445e5;  ///< geometry factor [Pa per N m], > 0
   std::uint64_t seed = 1;
 

@@ -1,4 +1,4 @@
-// Delimited text reader (CSV, semicolon, tab).
+// Delimited text reader (CSV, semicolon, tab, wide X,Y pairs, whitespace-separated columns).
 //
 // Layout accepted, top to bottom:
 //   `# key: value` metadata lines (also `# key = value`; other `#` lines are comments),
@@ -15,9 +15,23 @@
 // therefore resolves to ';' or tab). With ';' or tab as separator a decimal comma is accepted
 // in every number. A trailing separator after the last column is accepted.
 //
+// Two more layouts (issue 12; detection in delimited_layout.hpp, which says exactly when each
+// is taken): wide X,Y pairs (one block per pair, named by the first row's cell; a name such as
+// `97C`, `97 °C` or `T=97` gives the block property `temperature_C`; dataset property
+// `layout`), and whitespace-separated columns (runs of spaces/tabs, names from the header,
+// `#N: name` lines or a `#` names line, else `column_1` ...). Errors after the layout is chosen
+// end with "layouts tried: ..." naming each layout considered and why.
+//
+// Time column: the first column named time / t / elapsed time / step time / ... (see
+// text_common.hpp time_column_unit) whose unit is a time unit: `time [s]`, `time (ms)`, a units
+// row, or a name suffix `time_s`, `t_ms`, `elapsed_min` (no unit: seconds). It becomes the explicit
+// time channel of the others; else `sample_rate_hz` (or `dt_s`) metadata gives a uniform time base.
+//
 // Speed: one pass over the buffer; fields are views into it, numbers go through
 // std::from_chars, channel vectors are reserved from a row-count bound, and channels that are
 // not requested are split but never converted.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -27,6 +41,7 @@
 
 #include "core/atomic_file.hpp"
 #include "core/units.hpp"
+#include "io/delimited_layout.hpp"
 #include "io/mapped_file.hpp"
 #include "io/readers.hpp"
 #include "io/text_common.hpp"
@@ -38,92 +53,246 @@ using detail::LineReader;
 using detail::NumberStatus;
 
 constexpr std::size_t kMaxMetadataEntries = 10000;
-constexpr std::size_t kSeparatorProbeRows = 5;
-
-std::size_t count_outside_quotes(std::string_view line, char separator) {
-  std::size_t count = 0;
-  bool quoted = false;
-  for (const char c : line) {
-    if (c == '"') {
-      quoted = !quoted;
-    } else if (c == separator && !quoted) {
-      ++count;
-    }
-  }
-  return count;
-}
-
-char detect_separator(std::string_view header, const std::vector<std::string_view>& rows) {
-  constexpr std::array<char, 3> kCandidates = {'\t', ';', ','};
-  for (const char candidate : kCandidates) {
-    const std::size_t in_header = count_outside_quotes(header, candidate);
-    if (in_header == 0) continue;
-    const bool consistent = std::all_of(rows.begin(), rows.end(), [&](std::string_view row) {
-      const std::size_t n = count_outside_quotes(row, candidate);
-      // A trailing separator on either side is tolerated.
-      return n == in_header || n + 1 == in_header || n == in_header + 1;
-    });
-    if (consistent) return candidate;
-  }
-  for (const char candidate : kCandidates) {
-    if (count_outside_quotes(header, candidate) > 0) return candidate;
-  }
-  // One column: tab, so that a decimal comma in the data is read as such.
-  return '\t';
-}
-
-/// "stress [Pa]" -> ("stress", "Pa"); "stress (Pa)" -> ("stress", "Pa"); "stress" -> ("stress",
-/// "").
-void split_name_unit(std::string_view text, std::string& name, std::string& unit) {
-  text = detail::trim(text);
-  name.assign(text);
-  unit.clear();
-  if (text.size() < 3) return;
-  const char close = text.back();
-  const char open = close == ']' ? '[' : (close == ')' ? '(' : '\0');
-  if (open == '\0') return;
-  const std::size_t at = text.rfind(open);
-  if (at == std::string_view::npos || at == 0) return;
-  name.assign(detail::trim(text.substr(0, at)));
-  unit.assign(detail::trim(text.substr(at + 1, text.size() - at - 2)));
-  if (name.empty()) {
-    name.assign(text);
-    unit.clear();
-  }
-}
-
-std::string strip_unit_brackets(std::string_view cell) {
-  cell = detail::trim(cell);
-  if (cell.size() >= 2 && ((cell.front() == '[' && cell.back() == ']') ||
-                           (cell.front() == '(' && cell.back() == ')'))) {
-    cell = detail::trim(cell.substr(1, cell.size() - 2));
-  }
-  return std::string(cell);
-}
-
-bool is_comment_or_blank(std::string_view line) {
-  const std::string_view t = detail::trim(line);
-  return t.empty() || t.front() == '#';
-}
-
-/// Seconds per unit of a time column, or nullopt when the unit is not a time unit.
-std::optional<double> time_unit_scale(std::string_view unit) {
-  if (unit.empty() || unit == "s" || unit == "sec") return 1.0;
-  if (unit == "ms") return 1e-3;
-  if (unit == "min") return 60.0;
-  if (unit == "h") return 3600.0;
-  return std::nullopt;
-}
-
-bool is_time_name(std::string_view name) {
-  return detail::iequals(name, "time") || detail::iequals(name, "t") ||
-         detail::iequals(name, "time_s") || detail::iequals(name, "time_ms");
-}
 
 struct MetadataLine {
   std::size_t line = 0;
   std::string value;
 };
+
+bool skip_data_line(std::string_view line, char separator) {
+  if (line.empty()) return true;
+  const char first = line.front();
+  if (first == '#') return true;
+  if ((first == ' ' || first == '\t' || first == separator) && detail::is_blank(line, separator)) {
+    return true;
+  }
+  if ((first == ' ' || first == '\t') && detail::trim(line).front() == '#') return true;
+  return false;
+}
+
+/// Decoded columns of the table and whitespace layouts.
+struct ColumnData {
+  std::vector<char> decode;
+  std::vector<std::vector<double>> samples;
+  std::size_t rows = 0;
+};
+
+/// Reserves from a bound on the rows: at most one per remaining line, and a row of n numbers
+/// takes at least 2n bytes, so the reservation never exceeds ~4x the input.
+void reserve_rows(const LineReader& lines, ColumnData& data) {
+  const std::string_view rest = lines.rest();
+  const std::size_t ncols = data.decode.size();
+  const auto newlines = static_cast<std::size_t>(std::count(rest.begin(), rest.end(), '\n'));
+  const std::size_t bound = std::min(newlines + 1, rest.size() / (2 * ncols) + 1);
+  for (std::size_t k = 0; k < ncols; ++k) {
+    if (data.decode[k] != 0) data.samples[k].reserve(bound);
+  }
+}
+
+/// Rows of the table layout: fields at the separator, a trailing separator accepted.
+Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout,
+                        std::string_view file_name, ColumnData& data) {
+  const char separator = layout.separator;
+  const std::size_t ncols = layout.names.size();
+  const std::string_view separator_name =
+      separator == '\t' ? "tab" : std::string_view(&separator, 1);
+  std::string_view line;
+  while (lines.next(line)) {
+    if (skip_data_line(line, separator)) continue;
+    FieldSplitter splitter(line, separator);
+    std::string_view field;
+    std::size_t col = 0;
+    while (true) {
+      if (col < ncols && data.decode[col] != 0) {
+        double value = 0.0;
+        if (splitter.next_plain_number(value)) {
+          data.samples[col].push_back(value);
+          ++col;
+          continue;
+        }
+      }
+      if (!splitter.next(field)) break;
+      if (col >= ncols) {
+        if (col == ncols && splitter.done() && detail::trim(field).empty()) break;  // trailing ','
+        std::size_t fields = col + 1;
+        while (splitter.next(field)) ++fields;
+        return make_error(ErrorCode::kParse,
+                          "{}:{}: row has {} fields but the header (line {}) has {} columns; "
+                          "expected {} fields separated by '{}'; {}",
+                          file_name, lines.line_number(), fields, layout.header_line, ncols, ncols,
+                          separator_name, layout.tried);
+      }
+      if (data.decode[col] != 0) {
+        double value = 0.0;
+        const NumberStatus status = detail::parse_number(field, layout.decimal_comma, value);
+        if (status != NumberStatus::kOk) {
+          return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}; {}", file_name,
+                            lines.line_number(), col + 1, layout.names[col],
+                            detail::printable(field), detail::describe(status), layout.tried);
+        }
+        data.samples[col].push_back(value);
+      }
+      ++col;
+    }
+    if (col < ncols) {
+      return make_error(ErrorCode::kParse,
+                        "{}:{}: row has {} fields but the header (line {}) has {} columns; "
+                        "expected {} fields separated by '{}'; {}",
+                        file_name, lines.line_number(), col, layout.header_line, ncols, ncols,
+                        separator_name, layout.tried);
+    }
+    ++data.rows;
+  }
+  return Status::ok();
+}
+
+/// Rows of the whitespace layout: fields at runs of spaces and tabs.
+Status parse_whitespace_rows(LineReader& lines, const detail::DelimitedLayout& layout,
+                             std::string_view file_name, ColumnData& data) {
+  const std::size_t ncols = layout.names.size();
+  std::string_view line;
+  while (lines.next(line)) {
+    if (skip_data_line(line, '\t')) continue;
+    std::size_t col = 0;
+    std::size_t k = 0;
+    while (k < line.size()) {
+      while (k < line.size() && (line[k] == ' ' || line[k] == '\t')) ++k;
+      if (k >= line.size()) break;
+      const std::size_t start = k;
+      while (k < line.size() && line[k] != ' ' && line[k] != '\t') ++k;
+      const std::string_view field = line.substr(start, k - start);
+      if (col >= ncols) {
+        const std::size_t fields = col + detail::split_blank_runs(line.substr(start)).size();
+        return make_error(ErrorCode::kParse,
+                          "{}:{}: row has {} fields but line {} has {} columns; expected {} "
+                          "fields separated by blanks; {}",
+                          file_name, lines.line_number(), fields, layout.header_line, ncols, ncols,
+                          layout.tried);
+      }
+      if (data.decode[col] != 0) {
+        double value = 0.0;
+        const NumberStatus status = detail::parse_number(field, layout.decimal_comma, value);
+        if (status != NumberStatus::kOk) {
+          return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}; {}", file_name,
+                            lines.line_number(), col + 1, layout.names[col],
+                            detail::printable(field), detail::describe(status), layout.tried);
+        }
+        data.samples[col].push_back(value);
+      }
+      ++col;
+    }
+    if (col < ncols) {
+      return make_error(ErrorCode::kParse,
+                        "{}:{}: row has {} fields but line {} has {} columns; expected {} fields "
+                        "separated by blanks; {}",
+                        file_name, lines.line_number(), col, layout.header_line, ncols, ncols,
+                        layout.tried);
+    }
+    ++data.rows;
+  }
+  return Status::ok();
+}
+
+/// Rows of the wide X,Y-pair layout into one block per pair (see delimited_layout.hpp).
+Status parse_wide_rows(LineReader& lines, const detail::DelimitedLayout& layout,
+                       std::string_view file_name, const ReadOptions& options,
+                       const Properties& metadata, Dataset& dataset) {
+  const std::size_t npairs = layout.pairs.size();
+  const char separator = layout.separator;
+  std::vector<std::vector<double>> x(npairs), y(npairs);
+  std::vector<std::size_t> count(npairs, 0);
+  std::vector<char> decode_x(npairs, 0), decode_y(npairs, 0);
+  for (std::size_t k = 0; k < npairs; ++k) {
+    decode_x[k] = !options.metadata_only && options.wants(layout.pairs[k].x_name) ? 1 : 0;
+    decode_y[k] = !options.metadata_only && options.wants(layout.pairs[k].y_name) ? 1 : 0;
+  }
+  std::vector<std::string_view> cells(2 * npairs);
+  std::size_t rows = 0;
+  std::string_view line;
+  while (lines.next(line)) {
+    if (skip_data_line(line, separator)) continue;
+    std::fill(cells.begin(), cells.end(), std::string_view());
+    FieldSplitter splitter(line, separator);
+    std::string_view field;
+    std::size_t index = 0;
+    while (splitter.next(field)) {
+      if (index < cells.size()) {
+        cells[index] = detail::trim(field);
+      } else if (!detail::trim(field).empty()) {
+        std::size_t fields = index + 1;
+        while (splitter.next(field)) ++fields;
+        return make_error(
+            ErrorCode::kParse,
+            "{}:{}: row has {} fields but the file has {} X,Y pairs (line {}); "
+            "expected at most {} fields separated by '{}'; {}",
+            file_name, lines.line_number(), fields, npairs, layout.last_header_line, cells.size(),
+            separator == '\t' ? std::string("tab") : std::string(1, separator), layout.tried);
+      }
+      ++index;
+    }
+    for (std::size_t k = 0; k < npairs; ++k) {
+      const std::string_view xs = cells[2 * k], ys = cells[2 * k + 1];
+      if (xs.empty() && ys.empty()) continue;  // this pair has ended (a ragged end)
+      const detail::WidePair& pair = layout.pairs[k];
+      if (xs.empty() || ys.empty()) {
+        return make_error(ErrorCode::kParse,
+                          "{}:{}: pair {} ('{}'): {} is '{}' but {} is '{}'; expected both values "
+                          "of the pair or neither; {}",
+                          file_name, lines.line_number(), k + 1, detail::printable(pair.block_name),
+                          pair.x_name, detail::printable(xs), pair.y_name, detail::printable(ys),
+                          layout.tried);
+      }
+      for (int c = 0; c < 2; ++c) {
+        const std::string_view text = c == 0 ? xs : ys;
+        const bool decode = (c == 0 ? decode_x[k] : decode_y[k]) != 0;
+        if (!decode && options.metadata_only) continue;
+        double value = 0.0;
+        const NumberStatus status = detail::parse_number(text, layout.decimal_comma, value);
+        if (status != NumberStatus::kOk) {
+          return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}' {}): '{}' is {}; {}",
+                            file_name, lines.line_number(), 2 * k + c + 1,
+                            detail::printable(pair.block_name), c == 0 ? pair.x_name : pair.y_name,
+                            detail::printable(text), detail::describe(status), layout.tried);
+        }
+        if (decode) (c == 0 ? x[k] : y[k]).push_back(value);
+      }
+      ++count[k];
+    }
+    ++rows;
+  }
+  if (rows == 0 || std::all_of(count.begin(), count.end(), [](std::size_t n) { return n == 0; })) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: header only: no data rows after the X,Y header (line {}); expected "
+                      "rows of X,Y values; {}",
+                      file_name, std::max(lines.line_number(), layout.last_header_line + 1),
+                      layout.last_header_line, layout.tried);
+  }
+  dataset.properties.set("layout", std::string(detail::layout_name(layout.kind)));
+  for (std::size_t k = 0; k < npairs; ++k) {
+    const detail::WidePair& pair = layout.pairs[k];
+    Block block;
+    block.name = pair.block_name;
+    block.properties = metadata;
+    block.properties.set("pair_index", std::to_string(k + 1));
+    double t = 0.0;
+    if (!metadata.contains("temperature_C") && detail::temperature_from_name(pair.block_name, t)) {
+      block.properties.set("temperature_C", fmt::format("{}", t));
+      block.properties.set("temperature_source", "the block name (first row of the file)");
+    }
+    for (int c = 0; c < 2; ++c) {
+      Channel channel;
+      channel.name = c == 0 ? pair.x_name : pair.y_name;
+      channel.unit = c == 0 ? pair.x_unit : pair.y_unit;
+      channel.count = count[k];
+      channel.decoded = (c == 0 ? decode_x[k] : decode_y[k]) != 0;
+      if (channel.decoded) channel.samples = std::move(c == 0 ? x[k] : y[k]);
+      convert_channel_to_si(channel);
+      block.channels.push_back(std::move(channel));
+    }
+    dataset.blocks.push_back(std::move(block));
+  }
+  return Status::ok();
+}
 
 }  // namespace
 
@@ -144,6 +313,7 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   LineReader lines(text);
   std::string_view line;
   std::unordered_map<std::string, std::size_t> metadata_line_of;
+  std::vector<detail::CommentLine> comments;
   bool have_header = false;
   LineReader before_header = lines;
   while (true) {
@@ -158,7 +328,10 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
     std::string_view body = detail::trim(t.substr(1));
     std::size_t colon = body.find(':');
     if (colon == std::string_view::npos) colon = body.find('=');
-    if (colon == std::string_view::npos || colon == 0) continue;  // a plain comment
+    if (colon == std::string_view::npos || colon == 0) {  // a plain comment
+      if (!body.empty()) comments.push_back({lines.line_number(), std::string(body), 0});
+      continue;
+    }
     const std::string key(detail::trim(body.substr(0, colon)));
     if (key.empty()) continue;
     if (block.properties.size() >= kMaxMetadataEntries && !block.properties.contains(key)) {
@@ -167,8 +340,15 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
                         "lines before the header",
                         file_name, lines.line_number(), kMaxMetadataEntries, kMaxMetadataEntries);
     }
+    const std::string value(detail::trim(body.substr(colon + 1)));
+    // `#N: name` (LF_DEM's column list): kept as metadata unless the whitespace layout takes
+    // it as a column name.
+    if (std::all_of(key.begin(), key.end(), [](char c) { return c >= '0' && c <= '9'; }) &&
+        key.size() <= 6 && body[colon] == ':') {
+      comments.push_back({lines.line_number(), value, static_cast<std::size_t>(std::stoul(key))});
+    }
     metadata_line_of[key] = lines.line_number();
-    block.properties.set(key, std::string(detail::trim(body.substr(colon + 1))));
+    block.properties.set(key, value);
   }
   if (!have_header) {
     if (block.properties.empty()) {
@@ -182,159 +362,74 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
                       "names and rows of numbers",
                       file_name, lines.line_number());
   }
-  const std::size_t header_line = lines.line_number();
-  const std::string_view header = line;
 
-  // --- separator -------------------------------------------------------------------------
-  std::vector<std::string_view> probe;
-  {
-    LineReader look = lines;
-    std::string_view row;
-    while (probe.size() < kSeparatorProbeRows && look.next(row)) {
-      if (!is_comment_or_blank(row)) probe.push_back(row);
-    }
+  // --- layout ----------------------------------------------------------------------------
+  detail::DelimitedLayout layout = detail::detect_delimited_layout(before_header, comments);
+  if (layout.kind == detail::DelimitedLayoutKind::kWidePairs) {
+    dataset.properties.set("separator",
+                           layout.separator == '\t' ? "tab" : std::string(1, layout.separator));
+    dataset.properties.set("decimal_comma_accepted", layout.decimal_comma ? "yes" : "no");
+    lines = layout.data;
+    SHEARREV_RETURN_IF_ERROR(
+        parse_wide_rows(lines, layout, file_name, options, block.properties, dataset));
+    return dataset;
   }
-  const char separator = detect_separator(header, probe);
-  const bool decimal_comma = separator != ',';
-  dataset.properties.set("separator", separator == '\t' ? "tab" : std::string(1, separator));
-  dataset.properties.set("decimal_comma_accepted", decimal_comma ? "yes" : "no");
-
-  // --- header, units row -----------------------------------------------------------------
-  std::vector<std::string> cells = detail::split_fields(header, separator);
-  if (cells.size() > 1 && cells.back().empty()) cells.pop_back();  // trailing separator
-  const std::size_t ncols = cells.size();
-  std::vector<std::string> names(ncols);
-  std::vector<std::string> units(ncols);
-  const bool headerless = std::all_of(cells.begin(), cells.end(), [&](const std::string& c) {
-    double ignored = 0.0;
-    return detail::parse_number(c, decimal_comma, ignored) == NumberStatus::kOk;
-  });
-  std::size_t last_header_line = header_line;
-  if (headerless) {
-    lines = before_header;  // the first row is data
-    last_header_line = header_line - 1;
-  } else {
-    for (std::size_t k = 0; k < ncols; ++k) split_name_unit(cells[k], names[k], units[k]);
-    LineReader save = lines;
-    std::string_view row;
-    bool units_row = false;
-    while (lines.next(row)) {
-      if (is_comment_or_blank(row)) continue;
-      const std::vector<std::string> unit_cells = detail::split_fields(row, separator);
-      units_row = std::any_of(unit_cells.begin(), unit_cells.end(),
-                              [](const std::string& c) { return !c.empty(); }) &&
-                  std::all_of(unit_cells.begin(), unit_cells.end(), [&](const std::string& c) {
-                    double ignored = 0.0;
-                    return c.empty() || detail::parse_number(c, decimal_comma, ignored) ==
-                                            NumberStatus::kNotANumber;
-                  });
-      if (units_row) {
-        for (std::size_t k = 0; k < ncols && k < unit_cells.size(); ++k) {
-          std::string unit = strip_unit_brackets(unit_cells[k]);
-          if (units[k].empty()) units[k] = std::move(unit);
-        }
-        last_header_line = lines.line_number();
+  const bool whitespace = layout.kind == detail::DelimitedLayoutKind::kWhitespace;
+  if (whitespace) {
+    dataset.properties.set("separator", "blanks");
+    dataset.properties.set("decimal_comma_accepted", "yes");
+    dataset.properties.set("layout", std::string(detail::layout_name(layout.kind)));
+    dataset.properties.set("column_names", layout.names_source);
+    if (!layout.numbered_names_used.empty()) {  // `#N: name` lines are names, not metadata
+      Properties kept;
+      for (const auto& [key, value] : block.properties.entries()) {
+        const bool used =
+            std::any_of(layout.numbered_names_used.begin(), layout.numbered_names_used.end(),
+                        [&key = key](std::size_t n) { return key == std::to_string(n); });
+        if (!used) kept.set(key, value);
       }
-      break;
+      block.properties = std::move(kept);
     }
-    if (!units_row) lines = save;
+  } else {
+    dataset.properties.set("separator",
+                           layout.separator == '\t' ? "tab" : std::string(1, layout.separator));
+    dataset.properties.set("decimal_comma_accepted", layout.decimal_comma ? "yes" : "no");
   }
-  detail::make_unique_names(names);
+  lines = layout.data;
+  const std::size_t ncols = layout.names.size();
+  const std::vector<std::string>& names = layout.names;
+  const std::vector<std::string>& units = layout.units;
 
   // --- which columns to decode -----------------------------------------------------------
   std::optional<std::size_t> time_column;
-  double time_scale = 1.0;
+  detail::TimeColumnUnit time_unit;
   for (std::size_t k = 0; k < ncols && !time_column; ++k) {
-    if (!is_time_name(names[k])) continue;
-    std::string_view unit = units[k];
-    if (unit.empty() && detail::iequals(names[k], "time_ms")) unit = "ms";
-    if (const auto scale = time_unit_scale(unit)) {
+    if (const auto t = detail::time_column_unit(names[k], units[k])) {
       time_column = k;
-      time_scale = *scale;
+      time_unit = *t;
     }
   }
-  std::vector<char> decode(ncols, 0);
+  ColumnData data;
+  data.decode.assign(ncols, 0);
+  data.samples.resize(ncols);
   bool any_decoded = false;
   for (std::size_t k = 0; k < ncols; ++k) {
-    decode[k] = options.wants(names[k]) ? 1 : 0;
-    if (decode[k] != 0 && (!time_column || k != *time_column)) any_decoded = true;
+    data.decode[k] = options.wants(names[k]) ? 1 : 0;
+    if (data.decode[k] != 0 && (!time_column || k != *time_column)) any_decoded = true;
   }
-  if (time_column && any_decoded && !options.metadata_only) decode[*time_column] = 1;
-
-  // Reserve from a bound on the rows: at most one per remaining line, and a row of n numbers
-  // takes at least 2n bytes, so the reservation never exceeds ~4x the input.
-  std::vector<std::vector<double>> samples(ncols);
-  {
-    const std::string_view rest = lines.rest();
-    const auto newlines = static_cast<std::size_t>(std::count(rest.begin(), rest.end(), '\n'));
-    const std::size_t bound = std::min(newlines + 1, rest.size() / (2 * ncols) + 1);
-    for (std::size_t k = 0; k < ncols; ++k) {
-      if (decode[k] != 0) samples[k].reserve(bound);
-    }
-  }
+  if (time_column && any_decoded && !options.metadata_only) data.decode[*time_column] = 1;
+  reserve_rows(lines, data);
 
   // --- data rows -------------------------------------------------------------------------
-  const std::string_view separator_name =
-      separator == '\t' ? "tab" : std::string_view(&separator, 1);
-  std::size_t rows = 0;
-  while (lines.next(line)) {
-    if (line.empty()) continue;
-    const char first = line.front();
-    if (first == '#') continue;
-    if ((first == ' ' || first == '\t' || first == separator) &&
-        detail::is_blank(line, separator)) {
-      continue;
-    }
-    if (first == ' ' && detail::trim(line).front() == '#') continue;
-    FieldSplitter splitter(line, separator);
-    std::string_view field;
-    std::size_t col = 0;
-    while (true) {
-      if (col < ncols && decode[col] != 0) {
-        double value = 0.0;
-        if (splitter.next_plain_number(value)) {
-          samples[col].push_back(value);
-          ++col;
-          continue;
-        }
-      }
-      if (!splitter.next(field)) break;
-      if (col >= ncols) {
-        if (col == ncols && splitter.done() && detail::trim(field).empty()) break;  // trailing ','
-        std::size_t fields = col + 1;
-        while (splitter.next(field)) ++fields;
-        return make_error(ErrorCode::kParse,
-                          "{}:{}: row has {} fields but the header (line {}) has {} columns; "
-                          "expected {} fields separated by '{}'",
-                          file_name, lines.line_number(), fields, header_line, ncols, ncols,
-                          separator_name);
-      }
-      if (decode[col] != 0) {
-        double value = 0.0;
-        const NumberStatus status = detail::parse_number(field, decimal_comma, value);
-        if (status != NumberStatus::kOk) {
-          return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}", file_name,
-                            lines.line_number(), col + 1, names[col], detail::printable(field),
-                            detail::describe(status));
-        }
-        samples[col].push_back(value);
-      }
-      ++col;
-    }
-    if (col < ncols) {
-      return make_error(ErrorCode::kParse,
-                        "{}:{}: row has {} fields but the header (line {}) has {} columns; "
-                        "expected {} fields separated by '{}'",
-                        file_name, lines.line_number(), col, header_line, ncols, ncols,
-                        separator_name);
-    }
-    ++rows;
-  }
+  SHEARREV_RETURN_IF_ERROR(whitespace ? parse_whitespace_rows(lines, layout, file_name, data)
+                                      : parse_table_rows(lines, layout, file_name, data));
+  const std::size_t rows = data.rows;
   if (rows == 0) {
     return make_error(ErrorCode::kParse,
                       "{}:{}: header only: no data rows after the header (line {}); expected rows "
-                      "of numbers",
-                      file_name, std::max(lines.line_number(), last_header_line + 1), header_line);
+                      "of numbers; {}",
+                      file_name, std::max(lines.line_number(), layout.last_header_line + 1),
+                      layout.header_line, layout.tried);
   }
 
   // --- channels and time base ------------------------------------------------------------
@@ -344,9 +439,9 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
     channel.name = names[k];
     channel.unit = units[k];
     channel.count = rows;
-    channel.decoded = decode[k] != 0;
+    channel.decoded = data.decode[k] != 0;
     if (channel.decoded) {
-      channel.samples = std::move(samples[k]);
+      channel.samples = std::move(data.samples[k]);
       // The reservation is a bound on the rows; give back only a large excess (blank or
       // comment lines), since shrinking copies the whole vector.
       if (channel.samples.capacity() > channel.samples.size() + channel.samples.size() / 4 + 64) {
@@ -359,9 +454,9 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   }
   if (time_column) {
     Channel& time = block.channels[*time_column];
-    time.properties.set("original_unit", time.unit);
-    if (time_scale != 1.0) {
-      for (double& t : time.samples) t *= time_scale;
+    time.properties.set("original_unit", time_unit.unit_as_written);
+    if (time_unit.seconds_per_unit != 1.0) {
+      for (double& t : time.samples) t *= time_unit.seconds_per_unit;
     }
     time.unit = "s";
     for (std::size_t k = 0; k < ncols; ++k) {

@@ -147,11 +147,15 @@ Status write_delimited(const Dataset& dataset, const fs::path& path,
                       file, block.name);
   }
   // Column order: the time column first (computed from the shared base, or the shared explicit
-  // time channel renamed "time" when it is in seconds), then the channels in order.
+  // time channel when it is in seconds: under its own name when the reader recognises that as
+  // a time column, `time_s` say, so a profile naming it still finds it; else renamed "time"),
+  // then the channels in order.
   const bool computed_time =
       options.write_time_column && base.has_value() && block.find_channel("time") == nullptr;
   const bool rename_time =
       options.write_time_column && time_channel != nullptr && is_seconds(time_channel->unit);
+  const bool keep_time_name =
+      rename_time && detail::time_column_unit(time_channel->name, "s").has_value();
   std::vector<const Channel*> order;
   if (rename_time) order.push_back(time_channel);
   for (const Channel& c : block.channels) {
@@ -184,7 +188,8 @@ Status write_delimited(const Dataset& dataset, const fs::path& path,
     if (!first) out += sep;
     first = false;
     if (rename_time && c == time_channel) {
-      out += "time [s]";
+      out += keep_time_name ? header_cell(Channel{.name = time_channel->name, .unit = "s"}, sep)
+                            : std::string("time [s]");
     } else {
       out += header_cell(*c, sep);
     }
@@ -263,12 +268,14 @@ Status write_lvm(const Dataset& dataset, const fs::path& path) {
                       "or more",
                       file);
   }
-  // X_Columns No when every channel of every block has a uniform time base, else One.
+  // X_Columns No when every channel of every block has a uniform time base (its own, or that
+  // of an evenly spaced explicit time channel, which is then written as a channel too), with
+  // X0 / Delta_X per channel; else One, the time channel as the X column.
   bool all_uniform = true;
   for (const Block& b : dataset.blocks) {
     for (const Channel& c : b.channels) {
       SHEARREV_RETURN_IF_ERROR(check_samples(b, c, file));
-      all_uniform = all_uniform && c.time_base.has_value();
+      all_uniform = all_uniform && effective_uniform_time_base(b, c).has_value();
     }
   }
   std::vector<SegmentPlan> plans;
@@ -339,7 +346,9 @@ Status write_lvm(const Dataset& dataset, const fs::path& path) {
     for (const Channel* c : plan.y) {
       out += '\t';
       double x0 = 0.0;
-      if (c->time_base) {
+      if (const auto base = effective_uniform_time_base(*plan.block, *c); base && all_uniform) {
+        x0 = base->t0_s;
+      } else if (c->time_base) {
         x0 = c->time_base->t0_s;
       } else if (plan.x != nullptr && !plan.x->samples.empty()) {
         x0 = plan.x->samples.front();
@@ -350,7 +359,9 @@ Status write_lvm(const Dataset& dataset, const fs::path& path) {
     for (const Channel* c : plan.y) {
       out += '\t';
       double dx = 1.0;
-      if (c->time_base) {
+      if (const auto base = effective_uniform_time_base(*plan.block, *c); base && all_uniform) {
+        dx = base->dt_s;
+      } else if (c->time_base) {
         dx = c->time_base->dt_s;
       } else if (plan.x != nullptr && plan.x->samples.size() >= 2) {
         dx = (plan.x->samples.back() - plan.x->samples.front()) /

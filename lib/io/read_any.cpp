@@ -46,6 +46,12 @@ bool starts_with_nocase(std::string_view text, std::string_view prefix) {
 bool is_parameter_line(std::string_view line) {
   line = detail::trim(line);
   if (line.empty() || line.find('=') == std::string_view::npos) return false;
+  // One `key=value` with commas or tabs and no ';' is a delimited header (a wide X,Y table
+  // whose first dataset is named `T=97`), not RepTate's parameter line.
+  if (line.find(';') == std::string_view::npos &&
+      line.find_first_of(",\t") != std::string_view::npos) {
+    return false;
+  }
   std::size_t pairs = 0;
   std::size_t start = 0;
   while (start <= line.size()) {

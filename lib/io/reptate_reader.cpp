@@ -10,6 +10,21 @@
 // followed by "C" or "°C": RepTate temperatures are in degC) also gives `temperature_C`, so the
 // state's temperature comes from the parameter line, never from the file name. Units are
 // converted to SI (vendor_table.hpp).
+//
+// As RepTate's own exports write them (e.g. its PI_LINEAR .osc files): a tab-separated names
+// row of 14 columns over data rows of only 11 values, a tab-separated units row in Latin-1
+// (`°C`) with one unit blank (a lone space between two tabs), values right-aligned in
+// fixed-width fields. So:
+//  * a tab-separated units row is read cell by cell (a blank cell is a blank unit) when it
+//    has as many cells as the names row;
+//  * rows with fewer values than names fill the missing trailing columns with NaN; the block
+//    properties `short_rows` (how many rows) and `missing_trailing_columns` (the most columns
+//    any row lacked) say so. The first data row sets how many values a row holds: a later row
+//    with fewer is an error (a truncated row), except on a fixed-width grid;
+//  * fixed-width rows: when every value of the first data rows ends (right-aligned) or starts
+//    (left-aligned) on a grid of one field width (>= 4), values are assigned to columns by
+//    position, so a blank field inside a row is NaN rather than shifting the values after it; other
+//    rows are split at runs of blanks.
 #include <algorithm>
 #include <optional>
 #include <string>
@@ -38,7 +53,7 @@ std::vector<std::string_view> split_whitespace(std::string_view line) {
 }
 
 /// Names or units: tab-separated when the line has tabs (names may then hold spaces), else
-/// whitespace-separated.
+/// whitespace-separated. Empty tab-separated cells are dropped.
 std::vector<std::string> split_header(std::string_view line) {
   std::vector<std::string> out;
   if (line.find('\t') != std::string_view::npos) {
@@ -47,6 +62,87 @@ std::vector<std::string> split_header(std::string_view line) {
     }
   } else {
     for (const auto f : split_whitespace(line)) out.emplace_back(f);
+  }
+  return out;
+}
+
+/// The cells of a tab-separated line, blank cells kept, trailing blank cells dropped.
+std::vector<std::string> tab_cells(std::string_view line) {
+  std::vector<std::string> out;
+  for (const auto f : detail::split_views(line, '\t')) out.emplace_back(trim(f));
+  while (!out.empty() && out.back().empty()) out.pop_back();
+  return out;
+}
+
+/// Fixed-width rows (see the header comment): the field width and alignment found in the first
+/// data rows, or width 0 when the rows are not on one grid.
+struct FixedWidth {
+  std::size_t width = 0;
+  bool right_aligned = true;
+};
+
+/// Start and one-past-end offsets of the blank-separated tokens of `line`.
+std::vector<std::pair<std::size_t, std::size_t>> token_spans(std::string_view line) {
+  std::vector<std::pair<std::size_t, std::size_t>> out;
+  std::size_t k = 0;
+  while (k < line.size()) {
+    while (k < line.size() && line[k] == ' ') ++k;
+    if (k >= line.size()) break;
+    const std::size_t start = k;
+    while (k < line.size() && line[k] != ' ') ++k;
+    out.emplace_back(start, k);
+  }
+  return out;
+}
+
+bool on_grid(const std::vector<std::pair<std::size_t, std::size_t>>& spans, const FixedWidth& f) {
+  std::size_t previous_column = 0;
+  for (std::size_t i = 0; i < spans.size(); ++i) {
+    const std::size_t edge = f.right_aligned ? spans[i].second : spans[i].first;
+    if (edge % f.width != 0) return false;
+    std::size_t column = edge / f.width - (f.right_aligned ? 1 : 0);
+    // A token wider than its field would spill into the previous one.
+    if (spans[i].second - spans[i].first > f.width) return false;
+    if (i > 0 && column <= previous_column) return false;
+    previous_column = column;
+  }
+  return true;
+}
+
+FixedWidth detect_fixed_width(const std::vector<std::string_view>& rows) {
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> spans;
+  std::size_t widest = 0;
+  for (const auto row : rows) {
+    if (row.find('\t') != std::string_view::npos) return {};
+    spans.push_back(token_spans(row));
+    if (spans.back().size() > spans[widest].size()) widest = spans.size() - 1;
+  }
+  if (spans.empty() || spans[widest].size() < 2) return {};
+  for (const bool right : {true, false}) {
+    const auto& first = spans[widest];
+    FixedWidth f{.width = right ? first[0].second : first[1].first, .right_aligned = right};
+    // Fields of 4 or more characters: "1 2" (one blank between one-digit values) is not a
+    // grid but plain blank-separated text.
+    if (f.width < 4) continue;
+    if (std::all_of(spans.begin(), spans.end(), [&](const auto& s) { return on_grid(s, f); })) {
+      return f;
+    }
+  }
+  return {};
+}
+
+/// The fields of a data row: by position on the fixed-width grid when the row fits it (blank
+/// fields are empty), else split at runs of blanks.
+std::vector<std::string_view> split_row(std::string_view line, const FixedWidth& f) {
+  if (f.width == 0) return split_whitespace(line);
+  const auto spans = token_spans(line);
+  if (!on_grid(spans, f)) return split_whitespace(line);
+  std::vector<std::string_view> out;
+  for (const auto& [start, end] : spans) {
+    const std::size_t edge = f.right_aligned ? end : start;
+    const std::size_t column = edge / f.width - (f.right_aligned ? 1 : 0);
+    out.resize(column, std::string_view());
+    out.push_back(line.substr(start, end - start));
   }
   return out;
 }
@@ -134,6 +230,7 @@ Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_na
                       file_name, lines.line_number());
   }
   const std::size_t header_line = lines.line_number();
+  const std::string_view names_line = line;
   std::vector<std::string> names = split_header(line);
   std::vector<std::string> units;
   detail::LineReader look = lines;
@@ -146,6 +243,15 @@ Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_na
       double v = 0.0;
       return detail::parse_number(c, false, v) == detail::NumberStatus::kOk;
     });
+    // Tab-separated names and units with as many cells: the units cell by cell, so that a
+    // blank unit keeps its place.
+    if (!any_number && next.find('\t') != std::string_view::npos &&
+        names_line.find('\t') != std::string_view::npos) {
+      std::vector<std::string> positional = tab_cells(next);
+      if (tab_cells(names_line).size() == names.size() && positional.size() <= names.size()) {
+        cells = std::move(positional);
+      }
+    }
     if (!any_number) {
       for (auto& c : cells) {
         std::string_view u = trim(c);
@@ -164,14 +270,52 @@ Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_na
     }
   }
   detail::VendorTable table(file_name, std::move(names), std::move(units), header_line);
+  FixedWidth fixed;
+  {
+    constexpr std::size_t kProbeRows = 20;
+    std::vector<std::string_view> probe;
+    detail::LineReader ahead = lines;
+    std::string_view row;
+    while (probe.size() < kProbeRows && ahead.next(row)) {
+      if (!skip_line(row)) probe.push_back(row);
+    }
+    fixed = detect_fixed_width(probe);
+  }
+  // Short rows: the first data row sets how many values a row holds (RepTate writes 11 values
+  // under 14 names in every row); a later row with fewer is an error (truncated), except on a
+  // fixed-width grid, where a blank field is a missing value.
+  std::size_t first_count = 0;
+  std::size_t first_line = 0;
   while (lines.next(line)) {
     if (skip_line(line)) continue;
-    SHEARREV_RETURN_IF_ERROR(table.add_row(split_whitespace(line), lines.line_number()));
+    const std::vector<std::string_view> fields = split_row(line, fixed);
+    if (first_line == 0) {
+      first_count = fields.size();
+      first_line = lines.line_number();
+    }
+    const bool allow_short = fixed.width > 0 || fields.size() >= first_count;
+    if (!allow_short && first_count < table.columns()) {
+      return make_error(ErrorCode::kParse,
+                        "{}:{}: row has {} values but the first data row (line {}) has {}; "
+                        "expected {} values (columns {}-{} of the header, line {}, are missing "
+                        "in every row)",
+                        file_name, lines.line_number(), fields.size(), first_line, first_count,
+                        first_count, first_count + 1, table.columns(), header_line);
+    }
+    SHEARREV_RETURN_IF_ERROR(table.add_row(fields, lines.line_number(), false, allow_short));
   }
   if (table.rows() == 0) {
     return make_error(ErrorCode::kParse,
                       "{}:{}: no data rows after the header (line {}); expected rows of numbers",
                       file_name, lines.line_number() + 1, header_line);
+  }
+  if (fixed.width > 0) {
+    block.properties.set("fixed_width", fmt::format("{} characters, {}-aligned", fixed.width,
+                                                    fixed.right_aligned ? "right" : "left"));
+  }
+  if (table.short_rows() > 0) {
+    block.properties.set("short_rows", std::to_string(table.short_rows()));
+    block.properties.set("missing_trailing_columns", std::to_string(table.most_missing_columns()));
   }
   table.finish(block, options);
   dataset.blocks.push_back(std::move(block));

@@ -8,6 +8,7 @@
 //   Interval data:<TAB>Point No.<TAB>Time<TAB>Shear Rate ...   -> column names (from cell 1)
 //   <TAB><TAB>Constant component ...          -> sub-header rows (channel property `subheader`)
 //   <TAB><TAB>[s]<TAB>[1/s]<TAB>[Pa] ...      -> the units row (bracketed cells)
+//   (rows holding only tabs or blanks before the first data row are skipped, any number)
 //   <TAB>1<TAB>10<TAB>0.01 ...                -> data rows (first cell empty)
 //   a blank line or the next `Key:` line ends the table.
 // One Block per test, named by its Test: line; a test with an empty name is called "test <k>"
@@ -82,6 +83,9 @@ Expected<Dataset> parse_rheocompass(std::string_view bytes, std::string_view fil
     const std::vector<std::string_view> fields = detail::split_views(line, '\t');
     const std::string_view first = trim(fields[0]);
     if (detail::is_blank(line, '\t')) {
+      // Rows of separators (or blanks) between the names row and the first data row (some
+      // exports put a tabs-only row before the units row) do not end the table.
+      if (in_table && tests.back().tables.back().rows->rows() == 0) continue;
       in_table = false;
       continue;
     }

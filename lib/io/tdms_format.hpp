@@ -20,6 +20,10 @@
 
 namespace shearrev::io::tdms_detail {
 
+/// Channel property naming a channel's explicit time channel in the same group (written by
+/// write_tdms, read by parse_tdms into Channel::time_channel; not an NI property).
+inline constexpr std::string_view kTimeChannelProperty = "shearrev_time_channel";
+
 // --- lead-in -------------------------------------------------------------------------------
 inline constexpr std::size_t kLeadInSize = 28;  ///< tag, ToC, version, two u64 offsets
 inline constexpr std::string_view kSegmentTag = "TDSm";

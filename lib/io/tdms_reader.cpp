@@ -10,7 +10,9 @@
 //                                   base from `wf_increment` [s] and `wf_start_offset` [s]
 //                                   (default 0) when wf_increment > 0; `wf_start_time` stays an
 //                                   ISO 8601 property. Property `tdms_data_type` names the raw
-//                                   type ("f64", "i16", "daqmx i16", "string" ...).
+//                                   type ("f64", "i16", "daqmx i16", "string" ...). Property
+//                                   `shearrev_time_channel` (written by write_tdms) naming a
+//                                   channel of the same group becomes `time_channel`.
 //
 // Property values become strings: integers in decimal, floats in their shortest round-trip
 // form, booleans "true"/"false", timestamps ISO 8601 UTC with microseconds, complex "re+imi".
@@ -906,9 +908,22 @@ class Parser {
   // --- decoding -------------------------------------------------------------------------------
   Status plan_decoding() {
     std::uint64_t total = 0;
+    // A requested channel's explicit time channel (kTimeChannelProperty) is decoded too.
+    std::vector<std::pair<std::string, std::string>> time_channels;  // (group, channel)
+    for (const Object& obj : objects_) {
+      if (obj.parsed.depth != 2 || obj.has_strings || !options_.wants(obj.parsed.channel)) continue;
+      if (const std::string* t = obj.properties.get(std::string(kTimeChannelProperty))) {
+        time_channels.emplace_back(obj.parsed.group, *t);
+      }
+    }
     for (std::size_t id = 0; id < objects_.size(); ++id) {
       Object& obj = objects_[id];
-      if (obj.parsed.depth != 2 || obj.has_strings || !options_.wants(obj.parsed.channel)) continue;
+      if (obj.parsed.depth != 2 || obj.has_strings) continue;
+      const bool is_time =
+          std::any_of(time_channels.begin(), time_channels.end(), [&](const auto& t) {
+            return t.first == obj.parsed.group && t.second == obj.parsed.channel;
+          });
+      if (!options_.wants(obj.parsed.channel) && !is_time) continue;
       obj.wanted = true;
       any_wanted_ = true;
       SHEARREV_ASSIGN_OR_RETURN(obj.scaling, resolve_scaling(obj));
@@ -1255,6 +1270,16 @@ class Parser {
         if (obj.scaling.applies) ch.properties.set("NI_Scaling_Status", "scaled");
       }
       block.channels.push_back(std::move(ch));
+    }
+    // Explicit time channels written by write_tdms: the property becomes the link when it names
+    // a channel of the same group (else it stays a plain property).
+    for (Block& block : out.blocks) {
+      for (Channel& ch : block.channels) {
+        const auto name = ch.properties.get(kTimeChannelProperty);
+        if (!name || *name == ch.name || block.find_channel(*name) == nullptr) continue;
+        ch.time_channel = *name;
+        ch.properties.erase(kTimeChannelProperty);
+      }
     }
     return out;
   }

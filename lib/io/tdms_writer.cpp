@@ -5,7 +5,11 @@
 //   * the file object "/" with the dataset's properties, one group per block with the block's
 //     properties, one f64 channel per channel;
 //   * per channel: wf_increment and wf_start_offset (f64, seconds) when it has a uniform time
-//     base, unit_string when it has a unit, then its other properties as strings, except
+//     base, or an explicit time channel whose samples are evenly spaced
+//     (core/dataset.hpp uniform_time_base); `shearrev_time_channel` (string) naming its
+//     explicit time channel, so that a reader (ours) restores the link, and a non-uniform time
+//     column round-trips too; unit_string when it has a unit, then its other properties as
+//     strings, except
 //     wf_start_time, which is written as a tdsTypeTimeStamp when it is an ISO 8601 UTC string
 //     of the form the reader produces. Keys the writer derives itself (wf_increment,
 //     wf_start_offset, unit_string) and the reader's own annotations (tdms_data_type,
@@ -77,7 +81,15 @@ class Encoder {
 
 bool derived_key(std::string_view key) {
   return key == "wf_increment" || key == "wf_start_offset" || key == "unit_string" ||
-         key == "tdms_data_type" || key == "tdms_timestamp_origin";
+         key == "tdms_data_type" || key == "tdms_timestamp_origin" || key == kTimeChannelProperty;
+}
+
+/// The uniform time base written as wf_increment / wf_start_offset: the channel's own, else
+/// that of its explicit time channel when those times are evenly spaced.
+std::optional<TimeBase> written_time_base(const Block& block, const Channel& ch) {
+  if (ch.time_base) return ch.time_base;
+  if (ch.time_channel.empty()) return std::nullopt;
+  return effective_uniform_time_base(block, ch);
 }
 
 void put_properties(Encoder& e, const Properties& properties) {
@@ -85,16 +97,20 @@ void put_properties(Encoder& e, const Properties& properties) {
   for (const auto& [k, v] : properties.entries()) e.string_property(k, v);
 }
 
-void put_channel_properties(Encoder& e, const Channel& ch) {
+void put_channel_properties(Encoder& e, const Block& block, const Channel& ch) {
+  const std::optional<TimeBase> base = written_time_base(block, ch);
+  const bool link = !ch.time_channel.empty() && block.find_channel(ch.time_channel) != nullptr;
   std::uint32_t n = 0;
-  if (ch.time_base) n += 2;
+  if (base) n += 2;
+  if (link) n += 1;
   if (!ch.unit.empty()) n += 1;
   for (const auto& entry : ch.properties.entries()) n += derived_key(entry.first) ? 0 : 1;
   e.put<std::uint32_t>(n);
-  if (ch.time_base) {
-    e.double_property("wf_increment", ch.time_base->dt_s);
-    e.double_property("wf_start_offset", ch.time_base->t0_s);
+  if (base) {
+    e.double_property("wf_increment", base->dt_s);
+    e.double_property("wf_start_offset", base->t0_s);
   }
+  if (link) e.string_property(kTimeChannelProperty, block.find_channel(ch.time_channel)->name);
   if (!ch.unit.empty()) e.string_property("unit_string", ch.unit);
   for (const auto& [k, v] : ch.properties.entries()) {
     if (derived_key(k)) continue;
@@ -271,7 +287,7 @@ Status write_segments(std::FILE* f, const std::filesystem::path& target, const D
           } else {
             meta.put<std::uint32_t>(kIndexNoData);
           }
-          put_channel_properties(meta, ch);
+          put_channel_properties(meta, block, ch);
           ++c;
         }
       }

@@ -394,6 +394,41 @@ void append_number(std::string& out, double value, int significant_digits) {
   out.append(buffer.data(), static_cast<std::size_t>(result.ptr - buffer.data()));
 }
 
+namespace {
+/// Seconds per unit of a time column, or nullopt when the unit is not a time unit.
+std::optional<double> time_unit_scale(std::string_view unit) {
+  if (unit.empty() || unit == "s" || unit == "sec") return 1.0;
+  if (unit == "ms") return 1e-3;
+  if (unit == "us" || unit == "\u00b5s") return 1e-6;
+  if (unit == "min") return 60.0;
+  if (unit == "h") return 3600.0;
+  return std::nullopt;
+}
+
+bool is_time_word(std::string_view name) {
+  static constexpr std::string_view kWords[] = {
+      "time",      "t",         "elapsed time", "elapsed_time",  "elapsed",
+      "step time", "step_time", "run time",     "run_time",      "interval time",
+      "zeit",      "timestamp", "time stamp",   "relative time", "relative_time"};
+  return std::any_of(std::begin(kWords), std::end(kWords),
+                     [&](std::string_view w) { return iequals(name, w); });
+}
+}  // namespace
+
+std::optional<TimeColumnUnit> time_column_unit(std::string_view name, std::string_view unit) {
+  if (is_time_word(name)) {
+    if (const auto scale = time_unit_scale(unit)) return TimeColumnUnit{*scale, std::string(unit)};
+    return std::nullopt;
+  }
+  const std::size_t at = name.rfind('_');
+  if (at == std::string_view::npos || at == 0 || at + 1 >= name.size()) return std::nullopt;
+  const std::string_view suffix = name.substr(at + 1);
+  if (!is_time_word(name.substr(0, at)) || !time_unit_scale(suffix)) return std::nullopt;
+  const std::string_view given = unit.empty() ? suffix : unit;
+  if (const auto scale = time_unit_scale(given)) return TimeColumnUnit{*scale, std::string(given)};
+  return std::nullopt;
+}
+
 std::string file_stem(std::string_view file_name) {
   std::string stem = std::filesystem::path(std::string(file_name)).stem().string();
   return stem.empty() ? std::string("data") : stem;

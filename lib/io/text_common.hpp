@@ -9,6 +9,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstddef>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <system_error>
@@ -133,6 +134,19 @@ enum class NumberStatus {
 /// Appends `value` as text: the shortest representation that reads back exactly when
 /// `significant_digits` >= 17, else `significant_digits` significant digits ("%g" style).
 void append_number(std::string& out, double value, int significant_digits);
+
+/// A time column of delimited text and its unit, as the delimited reader recognises it (and
+/// the delimited writer keeps recognisable): a time name (time, t, elapsed time, step time,
+/// run time, interval time, relative time, timestamp, zeit; case-insensitive) with a time unit
+/// from the header or units row (`time [s]`, `time (ms)`; no unit = seconds), or a time name
+/// with a unit suffix (`time_s`, `t_ms`, `elapsed_min`, `time_us`, `time_h`), the suffix giving
+/// the unit unless the header gives one (`time_s [s]`). nullopt for any other column.
+struct TimeColumnUnit {
+  double seconds_per_unit = 1.0;
+  std::string unit_as_written;
+};
+[[nodiscard]] std::optional<TimeColumnUnit> time_column_unit(std::string_view name,
+                                                             std::string_view unit);
 
 /// File stem of a path-like name, used as block name ("data" when empty).
 [[nodiscard]] std::string file_stem(std::string_view file_name);

@@ -30,9 +30,12 @@ VendorTable::VendorTable(std::string_view file_name, std::vector<std::string> na
 }
 
 Status VendorTable::add_row(const std::vector<std::string_view>& fields, std::size_t line,
-                            bool decimal_comma) {
+                            bool decimal_comma, bool allow_short) {
   const std::size_t n = names_.size();
-  if (fields.size() < n) {
+  if (fields.size() < n && allow_short && !fields.empty()) {
+    ++short_rows_;
+    most_missing_ = std::max(most_missing_, n - fields.size());
+  } else if (fields.size() < n) {
     return make_error(ErrorCode::kParse,
                       "{}:{}: row has {} fields but the header (line {}) has {} columns; "
                       "expected {} fields",
@@ -47,7 +50,7 @@ Status VendorTable::add_row(const std::vector<std::string_view>& fields, std::si
     }
   }
   for (std::size_t k = 0; k < n; ++k) {
-    const std::string_view field = trim(fields[k]);
+    const std::string_view field = k < fields.size() ? trim(fields[k]) : std::string_view();
     if (kinds_[k] == Kind::kText) {
       auto& seen = text_[k];
       if (!field.empty() && seen.size() < kMaxTextValues &&

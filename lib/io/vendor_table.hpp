@@ -31,14 +31,19 @@ class VendorTable {
   VendorTable(std::string_view file_name, std::vector<std::string> names,
               std::vector<std::string> units, std::size_t header_line);
 
-  /// Adds a row of `fields` (one per column; fewer is an Error, more is an Error unless the
-  /// extra fields are blank). `line` is the 1-based line number. Accepts a decimal comma when
-  /// `decimal_comma` is set.
+  /// Adds a row of `fields` (one per column; more is an Error unless the extra fields are
+  /// blank; fewer is an Error unless `allow_short`, which fills the missing trailing columns
+  /// with NaN and counts the row in short_rows()). `line` is the 1-based line number. Accepts a
+  /// decimal comma when `decimal_comma` is set.
   Status add_row(const std::vector<std::string_view>& fields, std::size_t line,
-                 bool decimal_comma = false);
+                 bool decimal_comma = false, bool allow_short = false);
 
   [[nodiscard]] std::size_t rows() const { return rows_; }
   [[nodiscard]] std::size_t columns() const { return names_.size(); }
+  /// Rows that held fewer fields than there are columns (allow_short), and the most trailing
+  /// columns any of them lacked.
+  [[nodiscard]] std::size_t short_rows() const { return short_rows_; }
+  [[nodiscard]] std::size_t most_missing_columns() const { return most_missing_; }
 
   /// Moves the numeric columns into `block.channels` (converted to SI), honouring `options`
   /// (channels subset, metadata_only: the others keep name, unit and count), and the text
@@ -60,6 +65,8 @@ class VendorTable {
   std::vector<std::vector<double>> values_;
   std::vector<std::vector<std::string>> text_;  ///< distinct values of text columns
   std::size_t rows_ = 0;
+  std::size_t short_rows_ = 0;
+  std::size_t most_missing_ = 0;
 };
 
 /// Most key/value properties one dataset or block may carry (Properties is a small linear map;

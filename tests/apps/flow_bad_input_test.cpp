@@ -98,13 +98,15 @@ TEST_F(FlowBadInput, AFileWithNoUsableStateIsNamed) {
 }
 
 TEST_F(FlowBadInput, NonPositiveValuesHandedToALogFitAreAnErrorNamingTheSample) {
+  // Issue 12: by default such points are left out with a warning; --strict makes them the
+  // error this test checks.
   const auto a = file("a.csv", newtonian_csv(20.0));
   std::string bad = newtonian_csv(40.0);
   bad.replace(bad.rfind(",0.1"), 4, ",-0.1");  // last row: viscosity -0.1 Pa s
   const auto b = file("b.csv", bad);
   expect_clean_failure(
       run_shearrev({"mastercurve", a, b, "--x", "shear rate", "--y", "viscosity", "--vertical",
-                    "--no-horizontal", "--tref", "20", "--out", out_.string()}),
+                    "--no-horizontal", "--strict", "--tref", "20", "--out", out_.string()}),
       {"b.csv", "viscosity", "sample 9", "-0.1"}, out_);
 }
 

@@ -55,7 +55,7 @@ Dataset two_block_dataset() {
   a.channels = {stress, strain};
   Block b;
   b.name = "step";
-  Channel time = make_channel("time", "s", {0.0, 0.5, 1.0});
+  Channel time = make_channel("time", "s", {0.0, 0.5, 1.25});  // not evenly spaced
   Channel torque = make_channel("torque", "N m", {1.0, 2.0, 3.0});
   torque.time_channel = "time";
   b.channels = {time, torque};

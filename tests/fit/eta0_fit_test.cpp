@@ -1,8 +1,11 @@
 #include "fit/eta0_fit.hpp"
 
+#include <fmt/format.h>
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <random>
 #include <string>
 #include <vector>
@@ -347,6 +350,179 @@ TEST(Eta0RelativeStderr, FittedCovarianceMatchesTheStderrsAndAFiniteDifferenceGr
       EXPECT_GT(*rel, 0.0);
     }
   }
+}
+
+// --- the selected Newtonian plateau (issue 12) --------------------------------------------------
+
+#if defined(__SANITIZE_ADDRESS__)
+constexpr int kDefaultPlateauSeeds = 100;  // the asan build runs ~10x slower
+#else
+constexpr int kDefaultPlateauSeeds = 200;
+#endif
+/// Seeds of the plateau Monte Carlo: SHEARREV_MC_SEEDS overrides (as in tests/reversal).
+int plateau_seeds() {
+  const char* env = std::getenv("SHEARREV_MC_SEEDS");
+  if (env != nullptr && std::atoi(env) > 0) return std::atoi(env);
+  return kDefaultPlateauSeeds;
+}
+
+/// A synthetic Newtonian oil shaped like the RheoCompass file of issue 12: Arrhenius
+/// eta0 = 11.3 mPa s exp(2700 K (1/T - 1/348.15 K)), 25 rates 0.01..100 1/s, 30514 Pa per N m,
+/// a constant +90 nN m torque offset, 0.3 % relative and 20 nN m absolute torque noise (the
+/// 0.1 uN m resolution is 5x the noise: the low-rate points are resolution-limited), readings
+/// rounded to 1 nN m; then flagged at the resolution. `dip_N_m`: a torque error between 1 and
+/// 5 1/s like the file's (its viscosity dips 4-7 % there), which is not constant.
+constexpr double kOilEaOverR = 2700.0;
+double oil_eta0(double t_C) {
+  return 0.0113 * std::exp(kOilEaOverR * (1.0 / (t_C + 273.15) - 1.0 / 348.15));
+}
+Expected<flow::FlaggedCurve> synthetic_oil(double t_C, std::uint64_t seed, double dip_N_m = 0.0) {
+  auto curve = flow::synthetic_newtonian_curve({.eta0_Pa_s = oil_eta0(t_C),
+                                                .temperature_C = t_C,
+                                                .min_rate_1_per_s = 0.01,
+                                                .max_rate_1_per_s = 100.0,
+                                                .n_points = 25,
+                                                .relative_noise = 0.003,
+                                                .torque_noise_N_m = 2e-8,
+                                                .torque_offset_N_m = 9e-8,
+                                                .torque_step_N_m = 1e-9,
+                                                .stress_per_torque_Pa_per_N_m = 30514.0,
+                                                .seed = seed});
+  if (!curve) return curve.error();
+  for (auto& p : curve->points) {
+    if (p.shear_rate_1_per_s > 0.9 && p.shear_rate_1_per_s < 5.0) {
+      p.torque_N_m -= dip_N_m;
+      p.stress_Pa = p.torque_N_m * 30514.0;
+      p.viscosity_Pa_s = p.stress_Pa / p.shear_rate_1_per_s;
+    }
+  }
+  return flow::flag_points(*curve);
+}
+
+const PlateauOptions kSelected{.estimator = PlateauOptions::Estimator::kSelectedPlateau};
+
+TEST(SelectedPlateau, RecoversEta0AndEaOverROfAnOilWithATorqueOffsetWithHonestStderrs) {
+  // 11 temperatures 80..30 C, 200 seeds (100 under asan). What must hold (issue 12): E_a/R within 1
+  // % of the truth, each eta0 within 1 %, stderr/scatter in 0.8..1.5. Measured at 200 seeds: see
+  // RecordProperty below (|bias| <= 0.05 %, stderr/scatter 0.99-1.15 per temperature, E_a/R bias
+  // -0.02 %, stderr/scatter 0.90, worst single eta0 0.59 % off). The bounds are the issue's; the
+  // bias bound 1 % is ~70 standard errors of the mean bias (0.18 % / sqrt(200)).
+  const std::vector<double> temps = {80, 75, 70, 65, 60, 55, 50, 45, 40, 35, 30};
+  const int seeds = plateau_seeds();
+  std::vector<double> err(temps.size(), 0.0), err2(temps.size(), 0.0), se(temps.size(), 0.0);
+  double ea = 0.0, ea2 = 0.0, ea_se = 0.0, worst = 0.0;
+  for (int k = 0; k < seeds; ++k) {
+    std::vector<PlateauViscosity> plateaus;
+    for (std::size_t i = 0; i < temps.size(); ++i) {
+      auto oil = synthetic_oil(temps[i], 5000 + 100 * static_cast<std::uint64_t>(k) + i);
+      ASSERT_TRUE(oil.has_value()) << oil.error().message;
+      auto p = plateau_viscosity(oil->curve, kSelected);
+      ASSERT_TRUE(p.has_value()) << p.error().message;
+      ASSERT_EQ(p->estimator, PlateauOptions::Estimator::kSelectedPlateau) << p->warnings.at(0);
+      const double rel = p->eta0_Pa_s / oil_eta0(temps[i]) - 1.0;
+      err[i] += rel;
+      err2[i] += rel * rel;
+      se[i] += p->eta0_Pa_s_stderr / oil_eta0(temps[i]);
+      worst = std::max(worst, std::abs(rel));
+      plateaus.push_back(*p);
+    }
+    auto fit = fit_eta0(plateaus, {.reference_temperature_C = 55.0});
+    ASSERT_TRUE(fit.has_value()) << fit.error().message;
+    const auto* e = find_parameter(fit->parameters, "Ea_over_R_K");
+    ASSERT_TRUE(e != nullptr && e->has_stderr);
+    ea += e->value;
+    ea2 += e->value * e->value;
+    ea_se += e->stderr_value;
+  }
+  const double n = seeds;
+  for (std::size_t i = 0; i < temps.size(); ++i) {
+    const double bias = err[i] / n;
+    const double scatter = std::sqrt(err2[i] / n - bias * bias);
+    const double ratio = se[i] / n / scatter;
+    EXPECT_LT(std::abs(bias), 0.01) << "T = " << temps[i];
+    EXPECT_GT(ratio, 0.8) << "T = " << temps[i];
+    EXPECT_LT(ratio, 1.5) << "T = " << temps[i];
+    RecordProperty("eta0_" + std::to_string(static_cast<int>(temps[i])) + "C",
+                   fmt::format("bias {:+.4f} % scatter {:.4f} % stderr/scatter {:.3f}", 100 * bias,
+                               100 * scatter, ratio));
+  }
+  const double ea_mean = ea / n, ea_scatter = std::sqrt(ea2 / n - ea_mean * ea_mean);
+  EXPECT_LT(std::abs(ea_mean / kOilEaOverR - 1.0), 0.01);
+  EXPECT_GT(ea_se / n / ea_scatter, 0.8);
+  EXPECT_LT(ea_se / n / ea_scatter, 1.5);
+  RecordProperty("Ea_over_R",
+                 fmt::format("mean {:.2f} K (truth {}) scatter {:.2f} K mean stderr "
+                             "{:.2f} K stderr/scatter {:.3f}; worst eta0 error {:.3f} %",
+                             ea_mean, kOilEaOverR, ea_scatter, ea_se / n, ea_se / n / ea_scatter,
+                             100 * worst));
+}
+
+TEST(SelectedPlateau, IsPulledFarLessByAStructuredDipThanTheOffsetFitOverEveryPoint) {
+  // The file's shape: a torque error of -80 nN m at 1-5 1/s (not a constant offset; at 75 C it
+  // is 5-7 % of those points' torque, 2.4 sd of the noise model's 33 nN m). The old default,
+  // the offset fit over every usable point, weights those points most and is pulled low; the
+  // selected plateau weights them 1/sd^2 among the higher-torque points. Measured over 50 seeds
+  // at 75 C: offset fit -4.2 %, selected plateau +0.37 % (mean); bounds -2 % and 0.5 % (the
+  // mean of 50 seeds scatters by ~0.03 %).
+  double offset_bias = 0.0, selected_bias = 0.0;
+  const int n = 50;
+  for (int k = 0; k < n; ++k) {
+    auto oil = synthetic_oil(75.0, 700 + static_cast<std::uint64_t>(k), 8e-8);
+    ASSERT_TRUE(oil.has_value());
+    auto offset =
+        plateau_viscosity(oil->curve, {.estimator = PlateauOptions::Estimator::kLinearWithOffset});
+    auto selected = plateau_viscosity(oil->curve, kSelected);
+    ASSERT_TRUE(offset.has_value() && selected.has_value());
+    offset_bias += (offset->eta0_Pa_s / oil_eta0(75.0) - 1.0) / n;
+    selected_bias += (selected->eta0_Pa_s / oil_eta0(75.0) - 1.0) / n;
+    EXPECT_DOUBLE_EQ(selected->plateau_rate_max_1_per_s, 100.0);
+  }
+  EXPECT_LT(offset_bias, -0.02);
+  EXPECT_LT(std::abs(selected_bias), 0.005);
+  RecordProperty("offset_fit_bias", std::to_string(offset_bias));
+  RecordProperty("selected_bias", std::to_string(selected_bias));
+}
+
+TEST(SelectedPlateau, SaysWhereThePlateauEndsAndWhy) {
+  // Exact Newtonian stresses above 10 1/s, a point 5 % low at 6.81 1/s, torque known.
+  flow::FlowCurve curve{.label = "handmade", .temperature_C = 25.0};
+  for (double rate : {3.16, 4.64, 6.81, 10.0, 14.7, 21.5, 31.6, 46.4, 68.1, 100.0}) {
+    const double stress = 0.0113 * rate * (rate == 6.81 ? 0.95 : 1.0);
+    curve.points.push_back({.stress_Pa = stress,
+                            .shear_rate_1_per_s = rate,
+                            .viscosity_Pa_s = stress / rate,
+                            .torque_N_m = stress / 30514.0});
+  }
+  auto p = plateau_viscosity(curve, kSelected);
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  EXPECT_EQ(p->estimator, PlateauOptions::Estimator::kSelectedPlateau);
+  EXPECT_DOUBLE_EQ(p->plateau_rate_min_1_per_s, 10.0);
+  EXPECT_DOUBLE_EQ(p->plateau_rate_max_1_per_s, 100.0);
+  EXPECT_EQ(p->n_plateau_points, 7U);
+  EXPECT_EQ(p->n_points, 10U);  // the usable points, as eta0.csv reports them
+  EXPECT_NEAR(p->eta0_Pa_s, 0.0113, 1e-9);
+  EXPECT_DOUBLE_EQ(p->torque_floor_N_m, 1e-7);
+  EXPECT_THAT(p->plateau_selection, ::testing::HasSubstr("ends above 6.81 1/s"));
+}
+
+TEST(SelectedPlateau, FallsBackToTheOffsetFitWhenTooFewPointsClearTheTorqueFloor) {
+  // Torques of 0.2-0.8 uN m: none reaches 10 x 0.1 uN m.
+  flow::FlowCurve curve{.label = "weak", .temperature_C = 25.0};
+  for (double torque : {2e-7, 4e-7, 6e-7, 8e-7}) {
+    const double stress = torque * 30514.0;
+    curve.points.push_back({.stress_Pa = stress,
+                            .shear_rate_1_per_s = stress / 0.01,
+                            .viscosity_Pa_s = 0.01,
+                            .torque_N_m = torque});
+  }
+  auto p = plateau_viscosity(curve, kSelected);
+  ASSERT_TRUE(p.has_value()) << p.error().message;
+  EXPECT_EQ(p->estimator, PlateauOptions::Estimator::kLinearWithOffset);
+  ASSERT_EQ(p->warnings.size(), 1U);
+  EXPECT_THAT(p->warnings[0], ::testing::HasSubstr("the torque floor"));
+  EXPECT_NEAR(p->eta0_Pa_s, 0.01, 1e-9);
+  EXPECT_EQ(*parse_plateau_estimator("auto"), PlateauOptions::Estimator::kSelectedPlateau);
+  EXPECT_FALSE(PlateauOptions{.seed_points = 2}.validate());
 }
 
 }  // namespace
