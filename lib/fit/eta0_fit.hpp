@@ -138,8 +138,11 @@ struct PlateauViscosity {
 ///  4. eta0 and sigma_off: the weighted fit over the plateau (weights 1/sd^2, so points near
 ///     the floor cannot dominate), stderr from the HC3 sandwich (honest whatever the weights).
 /// Measured (tests/fit Monte Carlo, 11 temperatures, constant offset, resolution-limited low
-/// rates, 200 seeds): eta0 bias <= 0.03 %, stderr/scatter 1.02-1.09; on the RheoCompass oil
-/// file at 75 C, 11.31 +- 0.02 mPa s from 10-100 1/s (the offset fit over 23 points: 10.88).
+/// rates, 200 seeds): eta0 |bias| <= 0.05 %, stderr/scatter 0.99-1.15 (E_a/R fitted from
+/// them: bias -0.02 %, stderr/scatter 0.90); on the RheoCompass oil file at 75 C,
+/// 11.31 +- 0.02 mPa s from 10-100 1/s (the offset fit over its 23 usable points: 10.88 +- 0.14).
+/// Points it leaves in with low weight: a torque dip of 2.4 noise sd at 1-5 1/s moves eta0 by
+/// +0.4 % (the offset fit over every point: -4.2 %; tests/fit).
 /// Fewer than seed_points candidates: the offset fit over all usable points, with a warning.
 [[nodiscard]] Expected<PlateauViscosity> plateau_viscosity(const flow::FlowCurve& curve,
                                                            const PlateauOptions& options = {});

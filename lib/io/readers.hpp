@@ -35,9 +35,13 @@ enum class Format { kDelimited, kLvm, kTdms, kHdf5, kTrios, kRheoCompass, kRepTa
 // --- delimited text (delimited_reader.cpp) -------------------------------------------------
 /// CSV / semicolon / tab text with optional `# key: value` metadata lines, a header of channel
 /// names (`name [unit]`, or a separate units row), decimal comma, UTF-8 (with or without BOM),
-/// UTF-16LE with BOM, Windows-1252, CRLF or LF. One block named after the file stem. A channel
-/// called time/t (unit s) becomes the explicit time channel of the others; else
-/// `sample_rate_hz` (or `dt_s`) metadata gives a uniform time base.
+/// UTF-16LE with BOM, Windows-1252, CRLF or LF. One block named after the file stem. A time
+/// column (time/t/elapsed time/..., its unit from `[s]`, `(s)`, a units row or a suffix such as
+/// `time_s` or `t_ms`; io/text_common.hpp time_column_unit) becomes the explicit time channel of
+/// the others; else `sample_rate_hz` (or `dt_s`) metadata gives a uniform time base.
+/// Also wide X,Y-pair tables (one block per pair; dataset property `layout`) and
+/// whitespace-separated columns; the rules and their order: io/delimited_layout.hpp. An error
+/// after the layout is chosen ends with "layouts tried: ..." (each layout and why).
 [[nodiscard]] Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
                                                 const ReadOptions& options = {});
 [[nodiscard]] Expected<Dataset> read_delimited(const std::filesystem::path& path,
@@ -66,7 +70,8 @@ enum class Format { kDelimited, kLvm, kTdms, kHdf5, kTrios, kRheoCompass, kRepTa
 /// `Test:` (a test without a name becomes "test <k>" with the block property `name_generated`),
 /// `Result:` / `Interval and data points:` lines -> block properties, an `Interval data:` row of
 /// column names, optional sub-header rows (-> channel property `subheader`), a bracketed units
-/// row and data rows. Fewer rows than announced is an Error (truncated file).
+/// row and data rows; rows of only tabs or blanks before the first data row are skipped. Fewer
+/// rows than announced is an Error (truncated file).
 [[nodiscard]] Expected<Dataset> parse_rheocompass(std::string_view bytes,
                                                   std::string_view file_name,
                                                   const ReadOptions& options = {});
@@ -75,7 +80,10 @@ enum class Format { kDelimited, kLvm, kTdms, kHdf5, kTrios, kRheoCompass, kRepTa
 
 /// RepTate-style text: a first line of `key=value;key=value;...` parameters (-> block
 /// properties; `T=` or `temp=` also gives `temperature_C`), a line of column names, an optional
-/// units row, whitespace-separated numeric columns. One Block named after the file stem.
+/// units row (tab-separated cell by cell, so a blank unit keeps its place), whitespace-separated
+/// or fixed-width numeric columns; rows with fewer values than names give NaN in the missing
+/// trailing columns (block properties `short_rows`, `missing_trailing_columns`). One Block
+/// named after the file stem.
 [[nodiscard]] Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_name,
                                               const ReadOptions& options = {});
 [[nodiscard]] Expected<Dataset> read_reptate(const std::filesystem::path& path,
@@ -98,7 +106,9 @@ struct TdmsWriteOptions {
   bool interleaved = false;         ///< interleaved raw data instead of contiguous
   std::size_t segment_samples = 0;  ///< samples per channel per segment; 0 = one segment
 };
-/// Writes blocks as TDMS groups, channels as f64 channels with wf_start_time/wf_increment.
+/// Writes blocks as TDMS groups, channels as f64 channels with wf_increment/wf_start_offset
+/// (from a uniform time base or an evenly spaced time channel) and `shearrev_time_channel`
+/// naming an explicit time channel (tdms_writer.cpp).
 Status write_tdms(const Dataset& dataset, const std::filesystem::path& path,
                   const TdmsWriteOptions& options = {});
 
@@ -126,7 +136,9 @@ struct DelimitedWriteOptions {
 /// given) as delimited text with `# key: value` properties and `name [unit]` headers.
 Status write_delimited(const Dataset& dataset, const std::filesystem::path& path,
                        const DelimitedWriteOptions& options = {}, std::size_t block_index = 0);
-/// Writes an LVM file (one segment per block, X_Columns One).
+/// Writes an LVM file (one segment per block): X_Columns No with X0/Delta_X per channel when
+/// every channel has a uniform time base (its own, or an evenly spaced time channel's), else
+/// X_Columns One with the shared time channel as the X column.
 Status write_lvm(const Dataset& dataset, const std::filesystem::path& path);
 
 /// Chooses the writer from the extension: .csv/.txt/.tsv delimited, .lvm, .tdms, .h5/.hdf5.
