@@ -1,3 +1,5 @@
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cctype>
 #include <fstream>
@@ -125,6 +127,16 @@ Expected<Format> detect_format(const fs::path& path) {
   return Format::kDelimited;
 }
 
+namespace {
+/// An instrument export's error says which layout was tried, as the delimited reader's do.
+Expected<Dataset> with_layout(Expected<Dataset> result, std::string_view layout) {
+  if (result) return result;
+  Error error = result.error();
+  error.message += fmt::format("; layouts tried: {}", layout);
+  return error;
+}
+}  // namespace
+
 Expected<Dataset> read_any(const fs::path& path, const ReadOptions& options) {
   SHEARREV_ASSIGN_OR_RETURN(const Format format, detect_format(path));
   switch (format) {
@@ -137,11 +149,14 @@ Expected<Dataset> read_any(const fs::path& path, const ReadOptions& options) {
     case Format::kHdf5:
       return read_hdf5(path, options);
     case Format::kTrios:
-      return read_trios(path, options);
+      return with_layout(read_trios(path, options),
+                         "TRIOS LIMS export (its first line is a [Section] header)");
     case Format::kRheoCompass:
-      return read_rheocompass(path, options);
+      return with_layout(read_rheocompass(path, options),
+                         "RheoCompass export (it has 'Test:' and 'Interval data:' lines)");
     case Format::kRepTate:
-      return read_reptate(path, options);
+      return with_layout(read_reptate(path, options),
+                         "RepTate text (its first line is key=value;... parameters)");
   }
   return make_error(ErrorCode::kUnsupported, "{}: unknown format", path.string());
 }

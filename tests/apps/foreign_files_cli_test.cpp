@@ -126,6 +126,28 @@ TEST_F(ForeignFilesCli, Eta0ReadsRepTateShearFilesThroughRateAndViscosityNames) 
   const json s = json::parse(read_text_file(out / "summary.json"));
   // Exact viscosities (6 digits): E_a/R to 0.1 %.
   EXPECT_NEAR(s["parameters"]["Ea_over_R_K"]["value"].get<double>(), 3000.0, 3.0);
+
+  // onset on a RepTate .shear suspension curve (Wyart-Cates, phi 0.5, phi_0 0.64, phi_m 0.58,
+  // sigma* 10 Pa, eta0 0.1 Pa s; exact to 6 digits): sigma* to 1 %.
+  std::string susp = "T=25;phi=0.5;\ngdot      eta\n";
+  for (int i = 0; i < 30; ++i) {
+    const double sigma = 0.1 * std::pow(1e4, i / 29.0);
+    const double f = -std::expm1(-sigma / 10.0);
+    const double g = 1.0 - 0.5 / (f * 0.58 + (1.0 - f) * 0.64);
+    const double eta = 0.1 / (g * g);
+    char line[64];
+    std::snprintf(line, sizeof line, "%-14.6g%.6g\n", sigma / eta, eta);
+    susp += line;
+  }
+  const fs::path shear = dir_ / "susp_25C.shear";
+  write_text(shear, susp);
+  const fs::path onset_out = dir_ / "onset";
+  const auto o = run_shearrev({"onset", shear.string(), "--rate", "gdot", "--viscosity", "eta",
+                               "--eta0", "0.1", "--phi", "0.5", "--out", onset_out.string()});
+  ASSERT_EQ(o.exit_code, 0) << o.stderr_text;
+  const json os = json::parse(read_text_file(onset_out / "summary.json"));
+  EXPECT_NEAR(os["states"][0]["wyart_cates"]["parameters"]["sigma_star_Pa"]["value"].get<double>(),
+              10.0, 0.1);
 }
 
 // --- wide X,Y tables of digitised curves -------------------------------------------------------
@@ -259,6 +281,14 @@ TEST_F(ForeignFilesCli, InfoOnAFileNoLayoutFitsNamesTheLineAndTheLayoutsTried) {
   EXPECT_THAT(lines[0], HasSubstr("odd.txt:3: row has 4 fields"));
   EXPECT_THAT(lines[0], HasSubstr("layouts tried: wide X,Y pairs"));
   EXPECT_THAT(lines[0], HasSubstr("whitespace columns (chosen: 3 columns"));
+  // An instrument export recognised from its content names that layout.
+  const fs::path osc = dir_ / "cut.osc";
+  write_text(osc, "T=25;\nw\tG'\tG''\n1 2 3\n4 x 6\n");
+  const auto r2 = run_shearrev({"info", "--json", osc.string()});
+  EXPECT_EQ(r2.exit_code, 1);
+  ASSERT_EQ(r2.stderr_lines().size(), 1U) << r2.stderr_text;
+  EXPECT_THAT(r2.stderr_text, HasSubstr("cut.osc:4: column 2 ('G'')"));
+  EXPECT_THAT(r2.stderr_text, HasSubstr("layouts tried: RepTate text"));
 }
 
 // --- non-positive points in log-log work ------------------------------------------------------
