@@ -201,8 +201,10 @@ Command setup_info(CLI::App& app) {
   auto options = std::make_shared<InfoOptions>();
   CLI::App* sub = app.add_subcommand(
       "info",
-      "Describe a data file (CSV, LVM, TDMS or shearrev HDF5): blocks, channels, units, "
-      "sample counts, sampling intervals and the first samples");
+      "Describe a data file (delimited text in any of its layouts, LVM, TDMS, shearrev HDF5, "
+      "TRIOS, RheoCompass, RepTate): blocks, channels, units, sample counts, sampling "
+      "intervals and the first samples; on a file it cannot read, the error names the line "
+      "and the layouts tried");
   sub->add_option("file", options->file, "The data file")->required();
   sub->add_flag("--json", options->json,
                 "Print one JSON document: {format, properties, blocks: [{name, properties, "

@@ -146,9 +146,13 @@ std::optional<TimeBase> effective_uniform_time_base(const Block& block, const Ch
     if (channel.decoded && time->samples.size() != channel.samples.size()) return std::nullopt;
     return uniform_time_base(time->samples);
   }
+  // By name, as find_channel resolves it (exact, else case-insensitive), without a lookup per
+  // channel: this runs for every channel of blocks that may hold thousands.
   const bool is_time_of_another =
       std::any_of(block.channels.begin(), block.channels.end(), [&](const Channel& other) {
-        return &other != &channel && !other.time_channel.empty() &&
+        if (&other == &channel || other.time_channel.empty()) return false;
+        if (other.time_channel == channel.name) return true;
+        return iequals(other.time_channel, channel.name) &&
                block.find_channel(other.time_channel) == &channel;
       });
   if (is_time_of_another && channel.decoded) return uniform_time_base(channel.samples);

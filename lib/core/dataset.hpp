@@ -101,8 +101,9 @@ struct ReadOptions {
 /// The uniform time base of sample times `times` [s] when they are evenly spaced: at least 2
 /// samples, dt = (t_last - t_first) / (n - 1) > 0 and finite, and every t_k within
 /// max(1e-3 dt, 4e-9 |t_k|) of t_first + k dt; nullopt otherwise. The tolerance admits the
-/// rounding of times printed with 9 or more significant digits (shearrev writes 10) and of
-/// clocks counted in float64, and rejects any real jitter above a thousandth of an interval.
+/// rounding of times printed with 9 or more significant digits (shearrev writes 10; 5e-10 |t|
+/// at 9) and of clocks counted in float64; it rejects jitter above a thousandth of an interval,
+/// or above what the printed digits could resolve anyway when |t| / dt exceeds 2.5e5.
 [[nodiscard]] std::optional<TimeBase> uniform_time_base(std::span<const double> times);
 
 /// The uniform time base of `channel` in `block`, whichever way the file gives it: its own

@@ -56,6 +56,7 @@
 #include <cmath>
 #include <limits>
 #include <optional>
+#include <set>
 #include <string>
 #include <string_view>
 #include <unordered_map>
@@ -909,20 +910,18 @@ class Parser {
   Status plan_decoding() {
     std::uint64_t total = 0;
     // A requested channel's explicit time channel (kTimeChannelProperty) is decoded too.
-    std::vector<std::pair<std::string, std::string>> time_channels;  // (group, channel)
+    std::set<std::pair<std::string, std::string>> time_channels;  // (group, channel)
     for (const Object& obj : objects_) {
       if (obj.parsed.depth != 2 || obj.has_strings || !options_.wants(obj.parsed.channel)) continue;
       if (const std::string* t = obj.properties.get(std::string(kTimeChannelProperty))) {
-        time_channels.emplace_back(obj.parsed.group, *t);
+        time_channels.emplace(obj.parsed.group, *t);
       }
     }
     for (std::size_t id = 0; id < objects_.size(); ++id) {
       Object& obj = objects_[id];
       if (obj.parsed.depth != 2 || obj.has_strings) continue;
       const bool is_time =
-          std::any_of(time_channels.begin(), time_channels.end(), [&](const auto& t) {
-            return t.first == obj.parsed.group && t.second == obj.parsed.channel;
-          });
+          !time_channels.empty() && time_channels.count({obj.parsed.group, obj.parsed.channel}) > 0;
       if (!options_.wants(obj.parsed.channel) && !is_time) continue;
       obj.wanted = true;
       any_wanted_ = true;
@@ -1274,9 +1273,11 @@ class Parser {
     // Explicit time channels written by write_tdms: the property becomes the link when it names
     // a channel of the same group (else it stays a plain property).
     for (Block& block : out.blocks) {
+      std::unordered_map<std::string, std::size_t> by_name;  // exact names, as written
+      for (std::size_t k = 0; k < block.channels.size(); ++k) by_name[block.channels[k].name] = k;
       for (Channel& ch : block.channels) {
         const auto name = ch.properties.get(kTimeChannelProperty);
-        if (!name || *name == ch.name || block.find_channel(*name) == nullptr) continue;
+        if (!name || *name == ch.name || by_name.find(*name) == by_name.end()) continue;
         ch.time_channel = *name;
         ch.properties.erase(kTimeChannelProperty);
       }

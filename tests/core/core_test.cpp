@@ -1,7 +1,10 @@
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <string>
+#include <vector>
 
 #include "core/atomic_file.hpp"
 #include "core/dataset.hpp"
@@ -73,6 +76,48 @@ TEST(SampleTimes, ComeFromTheUniformTimeBaseOrTheTimeChannel) {
   Channel w{.name = "w", .samples = {1, 2}, .count = 2, .decoded = true, .time_channel = "time"};
   b.channels.push_back(w);
   EXPECT_FALSE(sample_times(b, b.channels[1], "f"));
+}
+
+TEST(UniformTimeBase, AcceptsEvenlySpacedTimesPrintedWithTenDigitsAndRejectsJitter) {
+  // 10^5 samples at 3 kHz from t = 1000 s printed with 10 significant digits (as
+  // write_delimited does): a resolution of 1e-6 s, so rounding errors up to 5e-7 s = 1.5e-3 of
+  // an interval, which the 4e-9 |t| term of the tolerance admits.
+  std::vector<double> t(100000);
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    const double exact = 1000.0 + static_cast<double>(k) / 3000.0;
+    t[k] = std::stod(fmt::format("{:.10g}", exact));
+  }
+  const auto base = uniform_time_base(t);
+  ASSERT_TRUE(base.has_value());
+  EXPECT_NEAR(base->dt_s, 1.0 / 3000.0, 1e-10);  // (t_last - t_0) / (n - 1): 1e-11 s
+  EXPECT_EQ(base->t0_s, 1000.0);
+  // A sample 3 % of an interval late is not a uniform clock; nor are < 2 samples or a clock
+  // that does not advance.
+  t[500] += 1e-5;  // 3 % of an interval
+  EXPECT_FALSE(uniform_time_base(t).has_value());
+  EXPECT_FALSE(uniform_time_base(std::vector<double>{1.0}).has_value());
+  EXPECT_FALSE(uniform_time_base(std::vector<double>{1.0, 1.0, 1.0}).has_value());
+  EXPECT_FALSE(uniform_time_base(std::vector<double>{0.0, 0.1, 0.35}).has_value());
+}
+
+TEST(UniformTimeBase, OfAChannelComesFromItsBaseItsTimeChannelOrItsOwnTimes) {
+  Block b;
+  b.channels.push_back(make_channel("Time", {0.0, 0.25, 0.5}, "s"));
+  b.channels.push_back(make_channel("x", {1.0, 2.0, 3.0}, "V"));
+  b.channels.push_back(make_channel("y", {1.0, 2.0, 3.0}, "V"));
+  b.channels[1].time_channel = "time";  // found case-insensitively, as find_channel does
+  b.channels[2].time_base = TimeBase{.t0_s = 1.0, .dt_s = 0.5};
+  EXPECT_DOUBLE_EQ(effective_uniform_time_base(b, b.channels[1])->dt_s, 0.25);
+  EXPECT_DOUBLE_EQ(effective_uniform_time_base(b, b.channels[0])->dt_s, 0.25);  // the time itself
+  EXPECT_DOUBLE_EQ(effective_uniform_time_base(b, b.channels[2])->t0_s, 1.0);
+  b.channels[0].samples = {0.0, 0.1, 0.35};
+  EXPECT_FALSE(effective_uniform_time_base(b, b.channels[1]).has_value());
+  EXPECT_FALSE(effective_uniform_time_base(b, b.channels[0]).has_value());
+  Properties p;
+  p.set("a", "1");
+  EXPECT_TRUE(p.erase("a"));
+  EXPECT_FALSE(p.erase("a"));
+  EXPECT_TRUE(p.empty());
 }
 
 TEST(AtomicFile, LeavesNoTemporaryBehindAndReplacesTheTarget) {
