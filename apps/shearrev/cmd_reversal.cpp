@@ -48,6 +48,7 @@ struct ReversalCommandOptions {
   std::string rate_normalisation = "measured";
   bool no_lag_correction = false;
   std::string calibrated = "compact";
+  unsigned threads = 0;  // 0: every core
 };
 
 void print_table(const InputResult& in) {
@@ -119,7 +120,7 @@ int run_reversal(const ReversalCommandOptions& cli) {
   results.reserve(cli.inputs.size());
   for (const auto& input : cli.inputs) {
     auto in = analyse_input(input, *profile, Eta0Inputs{cli.eta0_Pa_s, cli.temperature_C}, options,
-                            *calibrated);
+                            *calibrated, cli.threads);
     if (!in) return report_error(in.error());
     results.push_back(std::move(*in));
   }
@@ -182,6 +183,10 @@ Command setup_reversal(CLI::App& app) {
                   "What DIR/<stem>/calibrated.h5 holds: 'compact' (default: uniform time base, "
                   "float32 stress and strain where lossless against the ADC step, uint8 mask), "
                   "'full' (float64 with a time channel) or 'none' (not written)");
+  sub->add_option("--threads", options->threads,
+                  "Threads for reading large text files (0, the default: every core; the numbers "
+                  "are the same for every value)")
+      ->check(CLI::Range(0u, 1024u));
   sub->add_flag("--no-lag-correction", options->no_lag_correction,
                 "Do not undo the transducer's first-order lag (profile time_constant_s); mask 5 "
                 "time constants after each reversal instead");

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <future>
 #include <optional>
 #include <string>
 #include <vector>
@@ -155,13 +156,19 @@ Expected<CalibratedOutput> parse_calibrated_output(const std::string& name) {
 Expected<InputResult> analyse_input(const fs::path& path,
                                     const calibration::InstrumentProfile& profile,
                                     const Eta0Inputs& cli, reversal::ReversalOptions options,
-                                    CalibratedOutput calibrated) {
+                                    CalibratedOutput calibrated, unsigned threads) {
   InputResult in;
   in.path = path;
   in.stem = path.stem().string();
   const std::string file = path.string();
   const std::vector<std::string> channels = calibration::required_channels(profile);
-  SHEARREV_ASSIGN_OR_RETURN(Dataset dataset, io::read_any(path, ReadOptions{.channels = channels}));
+  // The input's SHA-256 (provenance) on a second thread while the file is read and analysed:
+  // it reads the whole file again (from the page cache) and would otherwise add ~0.1 s per
+  // 240 MB to a single-threaded read-off.
+  std::future<Expected<std::string>> input_hash =
+      std::async(std::launch::async, [path] { return sha256_file(path); });
+  SHEARREV_ASSIGN_OR_RETURN(
+      Dataset dataset, io::read_any(path, ReadOptions{.channels = channels, .threads = threads}));
   SHEARREV_ASSIGN_OR_RETURN(Block * block,
                             choose_block(dataset, channels, profile.time_column, file));
   const std::string block_name = block->name;
@@ -175,11 +182,12 @@ Expected<InputResult> analyse_input(const fs::path& path,
                                                                 properties, profile.solvent, file));
   dataset = Dataset{};  // the raw samples are no longer needed
   options.eta0_Pa_s = run.eta0.eta0_Pa_s;
+  options.threads = threads;
   auto result = reversal::analyze_reversals(trace, options);
   if (!result) return result.error().with_context(file);
   run.result = std::move(*result);
   run.input_path = file;
-  SHEARREV_ASSIGN_OR_RETURN(run.input_sha256, sha256_file(path));
+  SHEARREV_ASSIGN_OR_RETURN(run.input_sha256, input_hash.get());
   run.profile = results::ProfileRecord::of(profile);
   run.calibration = results::CalibrationRecord::of(trace, block_name, profile.direct);
   run.options = options;

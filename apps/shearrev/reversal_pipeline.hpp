@@ -57,11 +57,12 @@ struct InputResult {
   io::Hdf5WriteOptions calibrated_h5;  ///< how it is stored
 };
 
-/// Reads, calibrates and analyses one file; errors name the file and place.
+/// Reads, calibrates and analyses one file; errors name the file and place. `threads`: what
+/// the readers may use (ReadOptions::threads; 0 = every core).
 [[nodiscard]] Expected<InputResult> analyse_input(
     const std::filesystem::path& path, const calibration::InstrumentProfile& profile,
     const Eta0Inputs& eta0, reversal::ReversalOptions options,
-    CalibratedOutput calibrated = CalibratedOutput::kCompact);
+    CalibratedOutput calibrated = CalibratedOutput::kCompact, unsigned threads = 0);
 
 /// Writes DIR/summary.json, DIR/eta_rev.csv and DIR/calibrated.h5 (each atomically).
 [[nodiscard]] Status write_input_result(const InputResult& in, const std::filesystem::path& dir);

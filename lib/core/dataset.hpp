@@ -89,6 +89,9 @@ struct ReadOptions {
   std::vector<std::string> channels;
   /// Decode no samples at all (for `shearrev info` on huge files); counts are still filled.
   bool metadata_only = false;
+  /// Threads a reader may use to decode large text files (line-aligned chunks parsed in
+  /// parallel; the result is the same bit for bit). 0: every hardware thread.
+  unsigned threads = 0;
 
   [[nodiscard]] bool wants(std::string_view channel_name) const;
 };

@@ -7,6 +7,11 @@
 #include <fstream>
 #include <vector>
 
+#if defined(__x86_64__)
+#include <cpuid.h>
+#include <immintrin.h>
+#endif
+
 namespace shearrev {
 namespace {
 constexpr std::array<std::uint32_t, 64> kRound = {
@@ -21,21 +26,90 @@ constexpr std::array<std::uint32_t, 64> kRound = {
 
 inline std::uint32_t rotr(std::uint32_t x, int n) { return (x >> n) | (x << (32 - n)); }
 
+#if defined(__x86_64__)
+// The x86 SHA extensions (SHA-NI: sha256rnds2 does two rounds, sha256msg1/msg2 the message
+// schedule), as Intel describes them ("Intel SHA Extensions", 2013): ~2 GB/s per core against
+// ~0.3 GB/s for the portable rounds, which made hashing a 240 MB input the largest single cost
+// of `shearrev reversal` (issue 16). The state is kept as the instructions want it: ABEF, CDGH.
+bool cpu_has_sha_ni() {
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (__get_cpuid(1, &a, &b, &c, &d) == 0) return false;
+  const bool ssse3 = (c & (1u << 9)) != 0, sse41 = (c & (1u << 19)) != 0;
+  if (__get_cpuid_count(7, 0, &a, &b, &c, &d) == 0) return false;
+  return ssse3 && sse41 && (b & (1u << 29)) != 0;
+}
+
+__attribute__((target("sha,sse4.1,ssse3"))) void compress_sha_ni(std::uint32_t* state,
+                                                                 const unsigned char* data,
+                                                                 std::size_t blocks) {
+  const __m128i byte_swap = _mm_set_epi64x(0x0c0d0e0f08090a0bULL, 0x0405060700010203ULL);
+  __m128i tmp = _mm_loadu_si128(reinterpret_cast<const __m128i*>(state));         // DCBA
+  __m128i state1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(state + 4));  // HGFE
+  tmp = _mm_shuffle_epi32(tmp, 0xB1);                                             // CDAB
+  state1 = _mm_shuffle_epi32(state1, 0x1B);                                       // EFGH
+  __m128i state0 = _mm_alignr_epi8(tmp, state1, 8);                               // ABEF
+  state1 = _mm_blend_epi16(state1, tmp, 0xF0);                                    // CDGH
+  for (std::size_t block = 0; block < blocks; ++block, data += 64) {
+    const __m128i abef = state0, cdgh = state1;
+    __m128i msg[4];
+    // 16 groups of 4 rounds; msg[g % 4] holds W[4g .. 4g+3]. The schedule of group g + 1 is
+    // finished (msg2) during group g, and prepared (msg1) three groups ahead.
+    for (int g = 0; g < 16; ++g) {
+      __m128i& w = msg[g % 4];
+      if (g < 4) {
+        w = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(data + 16 * g)),
+                             byte_swap);
+      }
+      __m128i m = _mm_add_epi32(
+          w, _mm_loadu_si128(reinterpret_cast<const __m128i*>(kRound.data() + 4 * g)));
+      state1 = _mm_sha256rnds2_epu32(state1, state0, m);
+      if (g >= 3 && g < 15) {
+        __m128i& next = msg[(g + 1) % 4];
+        next = _mm_add_epi32(next, _mm_alignr_epi8(w, msg[(g + 3) % 4], 4));
+        next = _mm_sha256msg2_epu32(next, w);
+      }
+      m = _mm_shuffle_epi32(m, 0x0E);
+      state0 = _mm_sha256rnds2_epu32(state0, state1, m);
+      if (g >= 1 && g < 13) {
+        __m128i& previous = msg[(g + 3) % 4];
+        previous = _mm_sha256msg1_epu32(previous, w);
+      }
+    }
+    state0 = _mm_add_epi32(state0, abef);
+    state1 = _mm_add_epi32(state1, cdgh);
+  }
+  tmp = _mm_shuffle_epi32(state0, 0x1B);        // FEBA
+  state1 = _mm_shuffle_epi32(state1, 0xB1);     // DCHG
+  state0 = _mm_blend_epi16(tmp, state1, 0xF0);  // DCBA
+  state1 = _mm_alignr_epi8(state1, tmp, 8);     // HGFE
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(state), state0);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(state + 4), state1);
+}
+#else
+bool cpu_has_sha_ni() { return false; }
+#endif
+
 class Sha256 {
  public:
+  explicit Sha256(bool accelerated) : accelerated_(accelerated) {}
   void update(const unsigned char* data, std::size_t n) {
     total_ += n;
-    while (n > 0) {
+    if (fill_ > 0) {
       const std::size_t take = std::min<std::size_t>(64 - fill_, n);
       std::memcpy(buffer_.data() + fill_, data, take);
       fill_ += take;
       data += take;
       n -= take;
-      if (fill_ == 64) {
-        compress(buffer_.data());
-        fill_ = 0;
-      }
+      if (fill_ < 64) return;
+      compress(buffer_.data(), 1);
+      fill_ = 0;
     }
+    const std::size_t blocks = n / 64;
+    if (blocks > 0) compress(data, blocks);  // whole blocks straight from the input
+    data += 64 * blocks;
+    n -= 64 * blocks;
+    std::memcpy(buffer_.data(), data, n);
+    fill_ = n;
   }
   std::string hex() {
     const std::uint64_t bits = total_ * 8;
@@ -56,7 +130,17 @@ class Sha256 {
   }
 
  private:
-  void compress(const unsigned char* p) {
+  void compress(const unsigned char* p, std::size_t blocks) {
+#if defined(__x86_64__)
+    if (accelerated_) {
+      compress_sha_ni(state_.data(), p, blocks);
+      return;
+    }
+#endif
+    for (std::size_t b = 0; b < blocks; ++b) compress_portable(p + 64 * b);
+  }
+
+  void compress_portable(const unsigned char* p) {
     std::uint32_t w[64];
     for (int i = 0; i < 16; ++i) {
       w[i] = (std::uint32_t(p[4 * i]) << 24) | (std::uint32_t(p[4 * i + 1]) << 16) |
@@ -100,11 +184,17 @@ class Sha256 {
   std::array<unsigned char, 64> buffer_{};
   std::size_t fill_ = 0;
   std::uint64_t total_ = 0;
+  bool accelerated_ = false;
 };
 }  // namespace
 
+bool sha256_accelerated() {
+  static const bool available = cpu_has_sha_ni();
+  return available;
+}
+
 std::string sha256_hex(std::string_view bytes) {
-  Sha256 h;
+  Sha256 h(sha256_accelerated());
   h.update(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size());
   return h.hex();
 }
@@ -112,8 +202,8 @@ std::string sha256_hex(std::string_view bytes) {
 Expected<std::string> sha256_file(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return make_error(ErrorCode::kNotFound, "{}: cannot open to hash", path.string());
-  Sha256 h;
-  std::vector<char> buf(1 << 16);
+  Sha256 h(sha256_accelerated());
+  std::vector<char> buf(1 << 20);
   while (in) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
     const auto got = in.gcount();
@@ -122,4 +212,12 @@ Expected<std::string> sha256_file(const std::filesystem::path& path) {
   }
   return h.hex();
 }
+
+namespace detail {
+std::string sha256_hex_portable(std::string_view bytes) {
+  Sha256 h(false);
+  h.update(reinterpret_cast<const unsigned char*>(bytes.data()), bytes.size());
+  return h.hex();
+}
+}  // namespace detail
 }  // namespace shearrev

@@ -27,16 +27,20 @@
 // row, or a name suffix `time_s`, `t_ms`, `elapsed_min` (no unit: seconds). It becomes the explicit
 // time channel of the others; else `sample_rate_hz` (or `dt_s`) metadata gives a uniform time base.
 //
-// Speed: one pass over the buffer; fields are views into it, numbers go through
-// std::from_chars, channel vectors are reserved from a row-count bound, and channels that are
-// not requested are split but never converted.
+// Speed: fields are views into the buffer, numbers go through std::from_chars, channels that
+// are not requested are split but never converted, and the data rows of a large file are
+// parsed in line-aligned chunks on all cores (ReadOptions::threads), each into its own slice
+// of the column storage (sized from a row bound), then closed up: bit-identical to a serial
+// parse. A memory-mapped input gives its pages back behind the parse.
 #include <fmt/format.h>
 
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <functional>
 #include <optional>
+#include <thread>
 #include <unordered_map>
 
 #include "core/atomic_file.hpp"
@@ -77,36 +81,63 @@ struct ColumnData {
   std::size_t rows = 0;
 };
 
-/// Reserves from a bound on the rows: at most one per remaining line, and a row of n numbers
-/// takes at least 2n bytes, so the reservation never exceeds ~4x the input.
-void reserve_rows(const LineReader& lines, ColumnData& data) {
-  const std::string_view rest = lines.rest();
-  const std::size_t ncols = data.decode.size();
-  const auto newlines = static_cast<std::size_t>(std::count(rest.begin(), rest.end(), '\n'));
-  const std::size_t bound = std::min(newlines + 1, rest.size() / (2 * ncols) + 1);
-  for (std::size_t k = 0; k < ncols; ++k) {
-    if (data.decode[k] != 0) data.samples[k].reserve(bound);
-  }
+/// Where one chunk's rows go: column k's values at out[k][0 .. rows) (nullptr: not decoded).
+/// The caller sizes the storage for `capacity` rows, a bound on the rows of the chunk.
+struct RowSink {
+  std::vector<double*> out;
+  std::size_t capacity = 0;
+  std::size_t rows = 0;
+};
+
+/// Unreachable while the row bound of parse_rows holds; an error rather than a write past the
+/// storage if it ever did not.
+Status row_bound_error(std::string_view file_name, std::size_t line) {
+  return make_error(ErrorCode::kUnsupported,
+                    "{}:{}: more data rows than the bound from the line count; expected at most "
+                    "one row per line (please report this file)",
+                    file_name, line);
 }
+
+/// Lets go of the pages of a memory-mapped input behind the parse (see TextHooks).
+class ReleaseBehind {
+ public:
+  ReleaseBehind(const std::function<void(const char*, const char*)>& release, const char* begin)
+      : release_(release), released_(begin) {}
+  void at(const char* position) {
+    if (release_ && position - released_ >= kStep) {
+      release_(released_, position);
+      released_ = position;
+    }
+  }
+
+ private:
+  static constexpr std::ptrdiff_t kStep = 8 << 20;
+  const std::function<void(const char*, const char*)>& release_;
+  const char* released_;
+};
 
 /// Rows of the table layout: fields at the separator, a trailing separator accepted.
 Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout,
-                        std::string_view file_name, ColumnData& data) {
+                        std::string_view file_name, RowSink& sink, ReleaseBehind& behind) {
   const char separator = layout.separator;
   const std::size_t ncols = layout.names.size();
   const std::string_view separator_name =
       separator == '\t' ? "tab" : std::string_view(&separator, 1);
+  double* const* out = sink.out.data();
   std::string_view line;
   while (lines.next(line)) {
     if (skip_data_line(line, separator)) continue;
+    if ((sink.rows & 0xFFFF) == 0) behind.at(line.data());
+    if (sink.rows >= sink.capacity) return row_bound_error(file_name, lines.line_number());
+    const std::size_t row = sink.rows;
     FieldSplitter splitter(line, separator);
     std::string_view field;
     std::size_t col = 0;
     while (true) {
-      if (col < ncols && data.decode[col] != 0) {
+      if (col < ncols && out[col] != nullptr) {
         double value = 0.0;
         if (splitter.next_plain_number(value)) {
-          data.samples[col].push_back(value);
+          out[col][row] = value;
           ++col;
           continue;
         }
@@ -122,7 +153,7 @@ Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout
                           file_name, lines.line_number(), fields, layout.header_line, ncols, ncols,
                           separator_name, layout.tried);
       }
-      if (data.decode[col] != 0) {
+      if (out[col] != nullptr) {
         double value = 0.0;
         const NumberStatus status = detail::parse_number(field, layout.decimal_comma, value);
         if (status != NumberStatus::kOk) {
@@ -130,7 +161,7 @@ Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout
                             lines.line_number(), col + 1, layout.names[col],
                             detail::printable(field), detail::describe(status), layout.tried);
         }
-        data.samples[col].push_back(value);
+        out[col][row] = value;
       }
       ++col;
     }
@@ -141,18 +172,22 @@ Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout
                         file_name, lines.line_number(), col, layout.header_line, ncols, ncols,
                         separator_name, layout.tried);
     }
-    ++data.rows;
+    ++sink.rows;
   }
   return Status::ok();
 }
 
 /// Rows of the whitespace layout: fields at runs of spaces and tabs.
 Status parse_whitespace_rows(LineReader& lines, const detail::DelimitedLayout& layout,
-                             std::string_view file_name, ColumnData& data) {
+                             std::string_view file_name, RowSink& sink, ReleaseBehind& behind) {
   const std::size_t ncols = layout.names.size();
+  double* const* out = sink.out.data();
   std::string_view line;
   while (lines.next(line)) {
     if (skip_data_line(line, '\t')) continue;
+    if ((sink.rows & 0xFFFF) == 0) behind.at(line.data());
+    if (sink.rows >= sink.capacity) return row_bound_error(file_name, lines.line_number());
+    const std::size_t row = sink.rows;
     std::size_t col = 0;
     std::size_t k = 0;
     while (k < line.size()) {
@@ -169,7 +204,7 @@ Status parse_whitespace_rows(LineReader& lines, const detail::DelimitedLayout& l
                           file_name, lines.line_number(), fields, layout.header_line, ncols, ncols,
                           layout.tried);
       }
-      if (data.decode[col] != 0) {
+      if (out[col] != nullptr) {
         double value = 0.0;
         const NumberStatus status = detail::parse_number(field, layout.decimal_comma, value);
         if (status != NumberStatus::kOk) {
@@ -177,7 +212,7 @@ Status parse_whitespace_rows(LineReader& lines, const detail::DelimitedLayout& l
                             lines.line_number(), col + 1, layout.names[col],
                             detail::printable(field), detail::describe(status), layout.tried);
         }
-        data.samples[col].push_back(value);
+        out[col][row] = value;
       }
       ++col;
     }
@@ -188,8 +223,124 @@ Status parse_whitespace_rows(LineReader& lines, const detail::DelimitedLayout& l
                         file_name, lines.line_number(), col, layout.header_line, ncols, ncols,
                         layout.tried);
     }
-    ++data.rows;
+    ++sink.rows;
   }
+  return Status::ok();
+}
+
+/// One line-aligned piece of the data rows.
+struct Chunk {
+  std::string_view text;
+  std::size_t first_line = 0;  ///< 1-based number of its first line in the file
+  std::size_t capacity = 0;    ///< bound on its rows
+  std::size_t offset = 0;      ///< where its rows start in the column storage
+  RowSink sink;
+  Status status;
+};
+
+/// Splits the data rows at line ends into at most `threads` chunks of about `min_bytes` or more.
+std::vector<Chunk> split_chunks(const LineReader& lines, unsigned threads, std::size_t min_bytes) {
+  const std::string_view rest = lines.rest();
+  const char terminator = lines.terminator();
+  const std::size_t wanted = std::clamp<std::size_t>(
+      rest.size() / std::max<std::size_t>(min_bytes, 1), 1, std::max(1u, threads));
+  std::vector<Chunk> chunks;
+  std::size_t begin = 0;
+  for (std::size_t k = 1; k <= wanted && begin < rest.size(); ++k) {
+    std::size_t end = rest.size();
+    if (k < wanted) {
+      const std::size_t guess = std::max(begin, rest.size() / wanted * k);
+      const std::size_t hit = rest.find(terminator, guess);
+      end = hit == std::string_view::npos ? rest.size() : hit + 1;
+    }
+    Chunk chunk;
+    chunk.text = rest.substr(begin, end - begin);
+    chunks.push_back(std::move(chunk));
+    begin = end;
+  }
+  if (chunks.empty()) chunks.emplace_back();  // no data rows at all
+  return chunks;
+}
+
+/// Runs `work(k)` for every k < n, on up to n threads (the calling one included).
+template <typename Work>
+void run_parallel(std::size_t n, const Work& work) {
+  std::vector<std::thread> pool;
+  pool.reserve(n > 0 ? n - 1 : 0);
+  for (std::size_t k = 1; k < n; ++k) pool.emplace_back([&work, k] { work(k); });
+  if (n > 0) work(0);
+  for (std::thread& thread : pool) thread.join();
+}
+
+/// The data rows of the table or whitespace layout into `data`, in line-aligned chunks parsed on
+/// up to `threads` threads. Each chunk is parsed exactly as a serial pass would parse it (the
+/// parse of a row depends on that row alone), into its own slice of the column storage; the
+/// slices are then closed up in file order. So the samples are the serial parse's bit for bit,
+/// and an error is the first one in file order, with its true line number.
+Status parse_rows(const LineReader& lines, const detail::DelimitedLayout& layout, bool whitespace,
+                  std::string_view file_name, const TextHooks& hooks, ColumnData& data) {
+  const std::size_t ncols = data.decode.size();
+  std::vector<Chunk> chunks = split_chunks(lines, hooks.threads, hooks.min_chunk_bytes);
+  const char terminator = lines.terminator();
+  // Line counts (for the line numbers) and row bounds: at most one row per line, and a row of
+  // n columns takes at least n bytes (n - 1 separators and a non-blank character, or n fields
+  // between blanks) plus its line end, so the storage is at most 8 bytes per decoded column and
+  // input byte, and in practice the line count.
+  std::vector<std::size_t> newlines(chunks.size(), 0);
+  run_parallel(chunks.size(), [&](std::size_t k) {
+    const std::string_view text = chunks[k].text;
+    // Counted a piece at a time, each let go of once counted (the parse faults it back in
+    // from the page cache): the whole file is never resident at once beside the channels.
+    constexpr std::size_t kPiece = 8u << 20;
+    for (std::size_t at = 0; at < text.size(); at += kPiece) {
+      const std::string_view piece = text.substr(at, kPiece);
+      newlines[k] += detail::count_byte(piece, terminator);
+      if (hooks.release) hooks.release(piece.data(), piece.data() + piece.size());
+    }
+    const std::size_t line_count =
+        newlines[k] + (!text.empty() && text.back() != terminator ? 1 : 0);
+    chunks[k].capacity = std::min(line_count, text.size() / ncols + 1);
+  });
+  std::size_t capacity = 0;
+  std::size_t line = lines.line_number() + 1;
+  for (std::size_t k = 0; k < chunks.size(); ++k) {
+    chunks[k].first_line = line;
+    chunks[k].offset = capacity;
+    line += newlines[k];
+    capacity += chunks[k].capacity;
+  }
+  for (std::size_t c = 0; c < ncols; ++c) {
+    if (data.decode[c] == 0) continue;
+    data.samples[c].reserve(capacity);
+    advise_huge_pages(data.samples[c].data(), capacity * sizeof(double));
+    data.samples[c].resize(capacity);
+  }
+  run_parallel(chunks.size(), [&](std::size_t k) {
+    Chunk& chunk = chunks[k];
+    chunk.sink.capacity = chunk.capacity;
+    chunk.sink.out.assign(ncols, nullptr);
+    for (std::size_t c = 0; c < ncols; ++c) {
+      if (data.decode[c] != 0) chunk.sink.out[c] = data.samples[c].data() + chunk.offset;
+    }
+    LineReader reader(chunk.text, terminator, chunk.first_line);
+    ReleaseBehind behind(hooks.release, chunk.text.data());
+    chunk.status = whitespace ? parse_whitespace_rows(reader, layout, file_name, chunk.sink, behind)
+                              : parse_table_rows(reader, layout, file_name, chunk.sink, behind);
+  });
+  std::size_t rows = 0;
+  for (Chunk& chunk : chunks) {
+    SHEARREV_RETURN_IF_ERROR(chunk.status);
+    for (std::size_t c = 0; c < ncols; ++c) {
+      if (data.decode[c] == 0 || rows == chunk.offset) continue;
+      double* base = data.samples[c].data();
+      std::memmove(base + rows, base + chunk.offset, chunk.sink.rows * sizeof(double));
+    }
+    rows += chunk.sink.rows;
+  }
+  for (std::size_t c = 0; c < ncols; ++c) {
+    if (data.decode[c] != 0) data.samples[c].resize(rows);
+  }
+  data.rows = rows;
   return Status::ok();
 }
 
@@ -297,10 +448,17 @@ Status parse_wide_rows(LineReader& lines, const detail::DelimitedLayout& layout,
 }  // namespace
 
 Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
-                                  const ReadOptions& options) {
+                                  const ReadOptions& options, const TextHooks& hooks_in) {
+  TextHooks hooks = hooks_in;
+  if (hooks.threads == 0) hooks.threads = std::max(1u, std::thread::hardware_concurrency());
   std::string storage;
   std::string_view text;
   const detail::TextEncoding encoding = detail::decode_to_utf8(bytes, storage, text);
+  // The encoding check has read every page of a mapped input; let them go (the parse reads
+  // them again a chunk at a time and lets go behind itself).
+  if (hooks.release && text.data() == bytes.data())
+    hooks.release(text.data(), text.data() + text.size());
+  if (text.data() != bytes.data()) hooks.release = nullptr;  // the parse reads `storage`
 
   Dataset dataset;
   dataset.format = "csv";
@@ -418,11 +576,9 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
     if (data.decode[k] != 0 && (!time_column || k != *time_column)) any_decoded = true;
   }
   if (time_column && any_decoded && !options.metadata_only) data.decode[*time_column] = 1;
-  reserve_rows(lines, data);
 
   // --- data rows -------------------------------------------------------------------------
-  SHEARREV_RETURN_IF_ERROR(whitespace ? parse_whitespace_rows(lines, layout, file_name, data)
-                                      : parse_table_rows(lines, layout, file_name, data));
+  SHEARREV_RETURN_IF_ERROR(parse_rows(lines, layout, whitespace, file_name, hooks, data));
   const std::size_t rows = data.rows;
   if (rows == 0) {
     return make_error(ErrorCode::kParse,
@@ -493,9 +649,21 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   return dataset;
 }
 
+Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
+                                  const ReadOptions& options) {
+  return parse_delimited(bytes, file_name, options, TextHooks{.threads = options.threads});
+}
+
 Expected<Dataset> read_delimited(const std::filesystem::path& path, const ReadOptions& options) {
   MappedFile mapped;
-  if (mapped.map_if_large(path)) return parse_delimited(mapped.bytes(), path.string(), options);
+  if (mapped.map_if_large(path)) {
+    // The pages behind the parse are given back as it goes, so a 240 MB file costs its decoded
+    // channels and a few chunks of text in memory, not the file's size on top of them.
+    const TextHooks hooks{
+        .threads = options.threads,
+        .release = [&mapped](const char* begin, const char* end) { mapped.release(begin, end); }};
+    return parse_delimited(mapped.bytes(), path.string(), options, hooks);
+  }
   SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
   return parse_delimited(bytes, path.string(), options);
 }

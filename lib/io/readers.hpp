@@ -7,6 +7,7 @@
 /// offset or line, and what was expected. `parse_*` take the bytes already in memory (for the
 /// fuzzers and for tests); `read_*` take a path.
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -44,6 +45,19 @@ enum class Format { kDelimited, kLvm, kTdms, kHdf5, kTrios, kRheoCompass, kRepTa
 /// after the layout is chosen ends with "layouts tried: ..." (each layout and why).
 [[nodiscard]] Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
                                                 const ReadOptions& options = {});
+/// How parse_delimited may work on a large buffer: `threads` for the data rows (0: every
+/// hardware thread; the samples are the same bit for bit for every value), and `release`,
+/// called with byte ranges of `bytes` the parse has finished with (read_delimited gives the
+/// pages of its memory mapping back to the system there).
+struct TextHooks {
+  unsigned threads = 1;
+  /// Smallest chunk of data rows given to a thread [bytes] (tests make it small to cut files
+  /// of a few lines at every place).
+  std::size_t min_chunk_bytes = 4u << 20;
+  std::function<void(const char* begin, const char* end)> release;
+};
+[[nodiscard]] Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
+                                                const ReadOptions& options, const TextHooks& hooks);
 [[nodiscard]] Expected<Dataset> read_delimited(const std::filesystem::path& path,
                                                const ReadOptions& options = {});
 

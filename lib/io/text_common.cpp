@@ -169,6 +169,23 @@ TextEncoding decode_to_utf8(std::string_view bytes, std::string& storage, std::s
   return TextEncoding::kWindows1252;
 }
 
+std::size_t count_byte(std::string_view text, char byte) {
+  const std::uint64_t pattern = 0x0101010101010101ULL * static_cast<unsigned char>(byte);
+  constexpr std::uint64_t kLow7 = 0x7F7F7F7F7F7F7F7FULL;
+  std::size_t n = 0;
+  std::size_t k = 0;
+  for (; k + 8 <= text.size(); k += 8) {
+    std::uint64_t word = 0;
+    std::memcpy(&word, text.data() + k, 8);
+    const std::uint64_t t = word ^ pattern;  // zero bytes where `byte` is
+    // High bit of each byte set exactly where t's byte is zero (no carries between bytes).
+    const std::uint64_t zero = ~(((t & kLow7) + kLow7) | t | kLow7);
+    n += static_cast<std::size_t>(((zero >> 7) * 0x0101010101010101ULL) >> 56);
+  }
+  for (; k < text.size(); ++k) n += text[k] == byte ? 1 : 0;
+  return n;
+}
+
 LineReader::LineReader(std::string_view text) : text_(text) {
   if (text_.find('\n') == std::string_view::npos && text_.find('\r') != std::string_view::npos) {
     terminator_ = '\r';

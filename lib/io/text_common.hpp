@@ -41,6 +41,10 @@ void append_cp1252_as_utf8(std::string_view bytes, std::string& out);
 class LineReader {
  public:
   explicit LineReader(std::string_view text);
+  /// A reader of a line-aligned piece of a larger text: lines end at `terminator` (the whole
+  /// text's, see terminator()) and are numbered from `first_line_number`.
+  LineReader(std::string_view text, char terminator, std::size_t first_line_number)
+      : text_(text), line_number_(first_line_number - 1), terminator_(terminator) {}
   /// The next line without its terminator; false at the end of the text.
   bool next(std::string_view& line);
   /// 1-based number of the line last returned by next() (0 before the first call).
@@ -48,6 +52,8 @@ class LineReader {
   /// The text not yet returned.
   [[nodiscard]] std::string_view rest() const { return text_.substr(pos_); }
   [[nodiscard]] bool at_end() const { return pos_ >= text_.size(); }
+  /// The byte that ends a line ('\n', or '\r' in a file without any '\n').
+  [[nodiscard]] char terminator() const { return terminator_; }
 
  private:
   std::string_view text_;
@@ -99,6 +105,11 @@ class FieldSplitter {
   char separator_;
   bool done_ = false;
 };
+
+/// How many bytes of `text` equal `byte`. Eight bytes per step (an exact SWAR count): 3x
+/// std::count, which GCC 12 does not vectorise for char; the line count of a 240 MB file is
+/// on the reader's critical path.
+[[nodiscard]] std::size_t count_byte(std::string_view text, char byte);
 
 /// Splits a whole line into owned, trimmed and unquoted fields (for headers, not data rows).
 [[nodiscard]] std::vector<std::string> split_fields(std::string_view line, char separator);

@@ -4,10 +4,12 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <optional>
 #include <span>
+#include <thread>
 
 #include "core/check.hpp"
 #include "reversal/local_fits.hpp"
@@ -536,6 +538,10 @@ double net_of_noise(double d, double se) {
   return std::sqrt(std::max(0.0, d * d - 4.0 * se * se));
 }
 
+// Below this many samples per thread the per-leg passes stay on one thread (thread start-up
+// would cost more than it saves).
+constexpr std::size_t kMinSamplesPerThread = 200000;
+
 // The read-off of one trace, step by step (each step a method; state shared through members).
 class ReadOff {
  public:
@@ -647,15 +653,41 @@ class ReadOff {
     c.scratch.reserve(longest_leg_);
     c.weights.reserve(longest_leg_);
     passes_.resize(legs().size());
+    std::vector<double> nominal(legs().size());
+    for (std::size_t k = 0; k < legs().size(); ++k) nominal[k] = nominal_rate_of(legs()[k]);
+    // Each leg's pass reads the trace and writes only its own LegPass and its own samples'
+    // mask entries (legs are disjoint index ranges), so the legs can run on several threads,
+    // each with its own scratch (a copy of the context); nothing is summed across legs here,
+    // so the result is the serial one bit for bit. Legs are handed out in order by a counter.
+    bool disjoint = true;
+    for (std::size_t k = 1; k < legs().size(); ++k) {
+      disjoint = disjoint && legs()[k].begin_index >= legs()[k - 1].end_index;
+    }
+    unsigned threads =
+        options_.threads == 0 ? std::thread::hardware_concurrency() : options_.threads;
+    threads = std::clamp<unsigned>(threads, 1u, static_cast<unsigned>(legs().size()));
+    if (!disjoint || t_.size() < kMinSamplesPerThread * 2) threads = 1;
+    std::atomic<std::size_t> next{0};
+    auto work = [&](Context& ctx) {
+      for (std::size_t k = next++; k < legs().size(); k = next++) {
+        passes_[k] = analyse_leg(ctx, k > 0 ? &legs()[k - 1] : nullptr, legs()[k], nominal[k]);
+      }
+    };
+    std::vector<Context> contexts(threads - 1, c);
+    std::vector<std::thread> pool;
+    pool.reserve(contexts.size());
+    for (Context& ctx : contexts) pool.emplace_back([&work, &ctx] { work(ctx); });
+    work(c);
+    for (std::thread& thread : pool) thread.join();
+    for (const Context& ctx : contexts)
+      c.rate_window_capped = c.rate_window_capped || ctx.rate_window_capped;
     for (std::size_t k = 0; k < legs().size(); ++k) {
       const signal::Leg& leg = legs()[k];
-      const double nominal = nominal_rate_of(leg);
-      const double mismatch = std::abs(std::abs(leg.rate) / std::abs(nominal) - 1.0);
+      const double mismatch = std::abs(std::abs(leg.rate) / std::abs(nominal[k]) - 1.0);
       if (mismatch > worst_rate_mismatch_) {
         worst_rate_mismatch_ = mismatch;
         worst_rate_leg_ = k;
       }
-      passes_[k] = analyse_leg(c, k > 0 ? &legs()[k - 1] : nullptr, leg, nominal);
       const LegPass& pass = passes_[k];
       if (pass.masked == pass.samples) {
         return make_error(
@@ -665,7 +697,7 @@ class ReadOff {
             "leg at the nominal rate (check --rate)",
             k, leg.start_time_s, leg.end_time_s,
             measured_ ? options_.measured_rate_mask_fraction : options_.rate_mask_fraction,
-            nominal);
+            nominal[k]);
       }
     }
 

@@ -154,6 +154,10 @@ struct ReversalOptions {
   double resolution_warn_fraction = 0.05;
   /// Apex detection and line fits; its min_leg_amplitude is replaced by min_leg_strain.
   signal::LegOptions legs;
+  /// Threads for the per-leg passes (each leg is analysed on its own; the result is the same
+  /// bit for bit for every value, so it is not a provenance option and visit() leaves it out);
+  /// 0: every hardware thread.
+  unsigned threads = 1;
 
   [[nodiscard]] Status validate() const;
 

@@ -50,6 +50,12 @@ OffsetModel fit_offset(std::span<const LegSteady> legs, double rate_tolerance, b
       m.leg_variance[j] = std::isfinite(se) ? se * se : 0.0;
     }
   }
+  m.pairs_of_leg.assign(legs.size(), {OffsetModel::kNoPair, OffsetModel::kNoPair});
+  for (std::size_t i = 0; i < m.pair_first_leg.size(); ++i) {
+    const std::size_t k = m.pair_first_leg[i];
+    m.pairs_of_leg[k][1] = i;  // leg k is the first leg of pair i (after pair i - 1, if any)
+    m.pairs_of_leg[k + 1][0] = i;
+  }
   if (half_sums.empty()) return m;
   const Spread spread = spread_of(half_sums);
   m.kind = "constant";  // provisionally, for the propagation below

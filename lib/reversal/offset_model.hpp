@@ -1,6 +1,7 @@
 #pragma once
 /// The stress offset model of the reversal read-off (docs/physics.md §2.3 step 3; detail): fitted
 /// to the half-sums of the steady stresses of consecutive + and - legs, subtracted per cycle.
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <limits>
@@ -31,8 +32,13 @@ struct OffsetModel {
   // propagate its error into each window, including its correlation with the window's own leg.
   std::vector<std::size_t> pair_first_leg;  // half-sum i = (S_k + S_k+1) / 2 with k = this
   std::vector<double> pair_time;            // [s]
-  double sxx = 0.0;                         // sum (tau_i - t_ref)^2 (linear model)
-  std::vector<double> leg_variance;         // Var S_j from its window [Pa^2]; 0 if unused
+  // The (at most two) half-sums each leg belongs to, ascending (kNoPair: none); fit_offset
+  // fills it so that coefficient() costs O(1), not O(pairs) (the summaries call it
+  // legs x reversals times: 10^8 steps at 500 reversals otherwise).
+  static constexpr std::size_t kNoPair = static_cast<std::size_t>(-1);
+  std::vector<std::array<std::size_t, 2>> pairs_of_leg;
+  double sxx = 0.0;                  // sum (tau_i - t_ref)^2 (linear model)
+  std::vector<double> leg_variance;  // Var S_j from its window [Pa^2]; 0 if unused
   double inflation = 1.0;  // (spread / within-window error)^2 when the half-sums scatter more
 
   [[nodiscard]] double at(double t) const { return intercept + slope * (t - t_ref); }
@@ -40,11 +46,20 @@ struct OffsetModel {
   [[nodiscard]] double coefficient(std::size_t leg, double t) const {
     double c = 0.0;
     const double n = static_cast<double>(pair_time.size());
-    for (std::size_t i = 0; i < pair_time.size(); ++i) {
-      if (pair_first_leg[i] != leg && pair_first_leg[i] + 1 != leg) continue;
+    const bool linear = kind == "linear" && sxx > 0.0;
+    auto add = [&](std::size_t i) {
       double a = 1.0 / n;
-      if (kind == "linear" && sxx > 0.0) a += (t - t_ref) * (pair_time[i] - t_ref) / sxx;
+      if (linear) a += (t - t_ref) * (pair_time[i] - t_ref) / sxx;
       c += 0.5 * a;
+    };
+    if (leg < pairs_of_leg.size()) {
+      for (const std::size_t i : pairs_of_leg[leg]) {
+        if (i != kNoPair) add(i);
+      }
+      return c;
+    }
+    for (std::size_t i = 0; i < pair_time.size(); ++i) {
+      if (pair_first_leg[i] == leg || pair_first_leg[i] + 1 == leg) add(i);
     }
     return c;
   }

@@ -24,6 +24,41 @@ TEST(Sha256, MatchesTheFipsExampleVectors) {
             "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
 }
 
+TEST(Sha256, ThePortableRoundsMatchTheFipsVectorsToo) {
+  EXPECT_EQ(detail::sha256_hex_portable("abc"),
+            "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+  EXPECT_EQ(detail::sha256_hex_portable(std::string(1000000, 'a')),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+TEST(Sha256, TheAcceleratedRoundsGiveThePortableDigestAtEveryLengthAndAlignment) {
+  // Lengths around the block size and the padding boundary (55, 56, 64), many blocks, and a
+  // file read in 1 MB pieces; on a CPU without SHA extensions both sides are the portable code.
+  std::string bytes(3 * (1 << 20) + 17, '\0');
+  std::uint32_t x = 12345;
+  for (char& c : bytes) {
+    x = x * 1664525u + 1013904223u;
+    c = static_cast<char>(x >> 24);
+  }
+  for (const std::size_t n : {0u, 1u, 55u, 56u, 63u, 64u, 65u, 119u, 128u, 1000u, 65537u}) {
+    for (const std::size_t offset : {0u, 1u, 7u}) {
+      const std::string_view piece(bytes.data() + offset, n);
+      EXPECT_EQ(sha256_hex(piece), detail::sha256_hex_portable(piece)) << n << " " << offset;
+    }
+  }
+  const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "shearrev_sha256_test.bin";
+  {
+    std::ofstream out(path, std::ios::binary);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  }
+  auto file = sha256_file(path);
+  std::filesystem::remove(path);
+  ASSERT_TRUE(file.has_value());
+  EXPECT_EQ(*file, detail::sha256_hex_portable(bytes));
+  RecordProperty("accelerated", sha256_accelerated() ? "yes" : "no");
+}
+
 TEST(Expected, CarriesEitherAValueOrAnError) {
   Expected<int> good = 3;
   ASSERT_TRUE(good);

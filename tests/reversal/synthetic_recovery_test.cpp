@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <numbers>
 #include <string>
@@ -441,6 +442,68 @@ TEST(BundledExample, AnalysisRecoversItsTruth) {
                 5.0 * r.eta_inf_stderr + systematic_bound_steady(c, b, r));
   }
   EXPECT_TRUE(result->drift_removed);
+}
+
+}  // namespace
+}  // namespace shearrev::reversal
+
+namespace shearrev::reversal {
+namespace {
+
+// The per-leg passes on several threads (ReversalOptions::threads, issue 16) must give the
+// serial read-off bit for bit: every record, summary, curve point and mask entry.
+TEST(ParallelReadOff, GivesTheSerialResultBitForBitOnEveryThreadCount) {
+  SyntheticReversalOptions o;
+  o.legs = 24;
+  o.strain_amplitude = 2.0;
+  o.shear_rate_1_per_s = 2.0;
+  o.sample_rate_hz = 20000.0;  // 23 reversals, ~5e5 samples: above the threading threshold
+  o.torque_noise_V = 1e-3;
+  o.strain_noise_V = 2e-4;
+  o.seed = 16;
+  const calibration::InstrumentProfile profile = bundled_profile();
+  auto trace = synthesize_reversal(o, profile);
+  ASSERT_TRUE(trace) << trace.error().message;
+  auto calibrated =
+      calibration::calibrate_block(trace->dataset.blocks.at(0), profile, "synthetic", {});
+  ASSERT_TRUE(calibrated) << calibrated.error().message;
+  ASSERT_GE(calibrated->time_s.size(), 400000u);
+  auto serial = analyze_reversals(*calibrated, ReversalOptions{.eta0_Pa_s = o.eta0_Pa_s});
+  ASSERT_TRUE(serial) << serial.error().message;
+  auto same = [](double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; };
+  for (const unsigned threads : {2u, 3u, 0u}) {
+    ReversalOptions options{.eta0_Pa_s = o.eta0_Pa_s};
+    options.threads = threads;
+    auto parallel = analyze_reversals(*calibrated, options);
+    ASSERT_TRUE(parallel) << parallel.error().message;
+    ASSERT_EQ(parallel->reversals.size(), serial->reversals.size());
+    for (std::size_t k = 0; k < serial->reversals.size(); ++k) {
+      const ReversalRecord& a = serial->reversals[k];
+      const ReversalRecord& b = parallel->reversals[k];
+      EXPECT_TRUE(same(a.eta_H, b.eta_H) && same(a.eta_inf, b.eta_inf) && same(a.eta_C, b.eta_C))
+          << threads << " reversal " << k;
+      EXPECT_TRUE(same(a.eta_H_stderr_statistical, b.eta_H_stderr_statistical) &&
+                  same(a.window_start_strain, b.window_start_strain) &&
+                  same(a.diagnostics.lag_correction, b.diagnostics.lag_correction))
+          << threads << " reversal " << k;
+    }
+    ASSERT_EQ(parallel->by_rate.size(), serial->by_rate.size());
+    EXPECT_TRUE(same(parallel->by_rate[0].eta_H, serial->by_rate[0].eta_H) &&
+                same(parallel->by_rate[0].eta_H_stderr, serial->by_rate[0].eta_H_stderr) &&
+                same(parallel->by_rate[0].eta_C_stderr, serial->by_rate[0].eta_C_stderr));
+    EXPECT_EQ(parallel->sample_masked, serial->sample_masked);
+    EXPECT_EQ(parallel->warnings, serial->warnings);
+    ASSERT_EQ(parallel->curves.size(), serial->curves.size());
+    for (std::size_t c = 0; c < serial->curves.size(); ++c) {
+      const auto& a = serial->curves[c].bins;
+      const auto& b = parallel->curves[c].bins;
+      ASSERT_EQ(a.size(), b.size());
+      for (std::size_t j = 0; j < a.size(); ++j) {
+        EXPECT_TRUE(same(a[j].mean, b[j].mean) && same(a[j].standard_error, b[j].standard_error))
+            << threads << " curve " << c << " bin " << j;
+      }
+    }
+  }
 }
 
 }  // namespace
