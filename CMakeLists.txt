@@ -17,6 +17,35 @@ option(SHEARREV_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(SHEARREV_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(SHEARREV_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
 
+# The Python module (apps/python, pybind11): ON by default when pybind11 and the Python headers
+# are found. Debian's python3-numpy, -pytest, -pandas are for Debian's interpreter, so
+# /usr/bin/python3 is preferred over another python3 earlier on PATH (pyenv, conda) unless
+# Python3_EXECUTABLE is given. Sanitizer and fuzzer builds skip it: their runtime would have to
+# be preloaded into the interpreter (tests/python is not run under ASan).
+if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter for apps/python")
+endif()
+set(_shearrev_python_default OFF)
+if(NOT SHEARREV_SANITIZE AND NOT SHEARREV_BUILD_FUZZERS)
+  find_package(Python3 3.9 COMPONENTS Interpreter Development.Module)
+  if(Python3_FOUND)
+    find_package(pybind11 2.10 CONFIG QUIET)
+    find_package(pybind11_json CONFIG QUIET)
+  endif()
+  if(Python3_FOUND AND pybind11_FOUND AND pybind11_json_FOUND)
+    set(_shearrev_python_default ON)
+  endif()
+endif()
+option(SHEARREV_PYTHON "Build the Python module shearrev (apps/python)" ${_shearrev_python_default})
+if(SHEARREV_PYTHON)
+  if(NOT Python3_FOUND OR NOT pybind11_FOUND OR NOT pybind11_json_FOUND)
+    message(FATAL_ERROR "SHEARREV_PYTHON needs python3-dev, pybind11-dev and pybind11-json-dev "
+                        "(.ci/install-deps), or -DSHEARREV_PYTHON=OFF")
+  endif()
+  # The module is a shared object that links the static libraries of lib/.
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+endif()
+
 find_program(SHEARREV_CCACHE ccache)
 if(SHEARREV_CCACHE)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${SHEARREV_CCACHE})
@@ -104,6 +133,9 @@ shearrev_module(results shearrev::core shearrev::calibration shearrev::reversal
 shearrev_module(report shearrev::core shearrev::io PkgConfig::PLPLOT nlohmann_json::nlohmann_json fmt::fmt)
 
 add_subdirectory(apps/shearrev)
+if(SHEARREV_PYTHON)
+  add_subdirectory(apps/python)
+endif()
 
 if(SHEARREV_BUILD_TESTS)
   enable_testing()

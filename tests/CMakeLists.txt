@@ -42,3 +42,30 @@ shearrev_test_suite(apps shearrev::io nlohmann_json::nlohmann_json)
 if(SHEARREV_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()
+
+# The Python module's tests (tests/python, pytest; one ctest test per file), run with the
+# interpreter the module was built for. Not under the sanitizers (SHEARREV_PYTHON is off there:
+# the ASan runtime would have to be preloaded into python3).
+if(SHEARREV_PYTHON)
+  set(_python_env
+      "PYTHONPATH=${CMAKE_BINARY_DIR}/python"
+      "SHEARREV_BINARY=$<TARGET_FILE:shearrev>"
+      "SHEARREV_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+      "SHEARREV_SHARED_DIR=${SHEARREV_SHARED_DIR}")
+  file(GLOB _python_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/python/test_*.py)
+  foreach(_file ${_python_tests})
+    get_filename_component(_name ${_file} NAME_WE)
+    add_test(NAME python.${_name}
+             COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${_file}
+             WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+    set_tests_properties(python.${_name} PROPERTIES LABELS python ENVIRONMENT "${_python_env}")
+  endforeach()
+  # The example notebook, executed by jupyter nbconvert; skipped (exit 77) when nbconvert or
+  # ipykernel is missing, unless SHEARREV_REQUIRE_NOTEBOOK=1 (CI).
+  add_test(NAME python.example_notebook
+           COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/python/run_notebook.py
+                   ${PROJECT_SOURCE_DIR}/data/example/reversal.ipynb
+                   ${CMAKE_CURRENT_BINARY_DIR}/notebook)
+  set_tests_properties(python.example_notebook PROPERTIES LABELS python SKIP_RETURN_CODE 77
+                       ENVIRONMENT "${_python_env}")
+endif()

@@ -24,14 +24,13 @@
 #include "apps/shearrev/command.hpp"
 #include "calibration/profile_toml.hpp"
 #include "core/atomic_file.hpp"
-#include "core/version.hpp"
 #include "io/readers.hpp"
+#include "results/synthetic_truth.hpp"
 #include "reversal/synthetic.hpp"
 
 namespace shearrev::app {
 namespace {
 namespace fs = std::filesystem;
-using nlohmann::json;
 
 struct SynthCliOptions {
   reversal::SyntheticReversalOptions synth;
@@ -46,102 +45,6 @@ struct SynthCliOptions {
   bool no_transducer_lag = false;
   bool no_adc = false;
 };
-
-json number_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-json options_json(const reversal::SyntheticReversalOptions& o) {
-  return json{{"rest_before_s", o.rest_before_s},
-              {"rest_after_s", o.rest_after_s},
-              {"strain_amplitude", o.strain_amplitude},
-              {"shear_rate_1_per_s", o.shear_rate_1_per_s},
-              {"legs", o.legs},
-              {"centred", o.centred},
-              {"sample_rate_hz", o.sample_rate_hz},
-              {"eta0_Pa_s", o.eta0_Pa_s},
-              {"eta_H", o.eta_H},
-              {"eta_C", o.eta_C},
-              {"recovery_delay_strain", o.recovery_delay_strain},
-              {"recovery_strain", o.recovery_strain},
-              {"temperature_C", o.temperature_C},
-              {"motor_response", reversal::motor_response_name(o.motor_response)},
-              {"motor_lag_s", o.motor_lag_s},
-              {"transducer_lag", o.transducer_lag},
-              {"torque_offset_V", o.torque_offset_V},
-              {"strain_offset_V", o.strain_offset_V},
-              {"torque_drift_V_per_s", o.torque_drift_V_per_s},
-              {"mains_hum_V", o.mains_hum_V},
-              {"mains_frequency_hz", o.mains_frequency_hz},
-              {"mains_phase_rad", o.mains_phase_rad},
-              {"torque_noise_V", o.torque_noise_V},
-              {"strain_noise_V", o.strain_noise_V},
-              {"noise_ar1", o.noise_ar1},
-              {"quantise", o.quantise},
-              {"adc_bits", o.adc_bits},
-              {"adc_range_V", o.adc_range_V},
-              {"seed", o.seed}};
-}
-
-json truth_json(const reversal::SyntheticTruth& t, const std::string& data_file) {
-  json reversals = json::array();
-  for (std::size_t k = 0; k < t.reversal_times_s.size(); ++k) {
-    reversals.push_back({{"index", k + 1},
-                         {"time_s", t.reversal_times_s[k]},
-                         {"velocity_zero_time_s", t.velocity_zero_times_s[k]},
-                         {"shear_rate_1_per_s", t.reversal_shear_rates_1_per_s[k]},
-                         {"eta_H_window", t.eta_H_window_per_reversal[k]},
-                         {"eta_inf_window", t.eta_inf_window_per_reversal[k]},
-                         {"eta_C_window", t.eta_C_window_per_reversal[k]}});
-  }
-  return json{
-      {"schema", "shearrev.synth.reversal.truth.v1"},
-      {"generator", {{"program", "shearrev synth reversal"}, {"version", kVersion}}},
-      {"data_file", data_file},
-      {"seed", t.options.seed},
-      {"profile",
-       {{"name", t.profile_name},
-        {"path", t.profile_source},
-        {"stress_per_torque_Pa_per_N_m", t.stress_per_torque_Pa_per_N_m},
-        {"strain_per_angle_1_per_rad", t.strain_per_angle_1_per_rad},
-        {"torque_gain_N_m_per_V", t.torque_gain_N_m_per_V},
-        {"strain_gain_rad_per_V", t.strain_gain_rad_per_V},
-        {"torque_time_constant_s", t.torque_time_constant_s}}},
-      {"eta0_Pa_s", t.eta0_Pa_s},
-      {"temperature_C", t.options.temperature_C},
-      {"shear_rate_1_per_s", t.shear_rate_1_per_s},
-      {"eta_H", t.eta_H},
-      {"eta_C", t.eta_C},
-      {"eta_inf", t.eta_inf},
-      {"recovery",
-       {{"model", "g = 1 - exp(-max(0, gamma - gamma_d) / gamma_c)"},
-        {"gamma_d", t.options.recovery_delay_strain},
-        {"gamma_c", t.options.recovery_strain}}},
-      {"window_readoff",
-       {{"hydrodynamic_window_strain", {t.hydrodynamic_window_lo, t.hydrodynamic_window_hi}},
-        {"steady_fraction", t.steady_window_fraction},
-        {"eta_H", number_or_null(t.eta_H_window)},
-        {"eta_inf", number_or_null(t.eta_inf_window)},
-        {"eta_C", number_or_null(t.eta_C_window)}}},
-      {"material_window",
-       {{"description",
-         "the material law averaged uniformly over strain since the velocity zero: the truth "
-         "for the default (measured-rate, lag-corrected) read-off"},
-        {"hydrodynamic_window_strain", {t.hydrodynamic_window_lo, t.hydrodynamic_window_hi}},
-        {"steady_fraction", t.steady_window_fraction},
-        {"eta_H", t.eta_H_material},
-        {"eta_inf", t.eta_inf_material},
-        {"eta_C", t.eta_C_material}}},
-      {"reversals", reversals},
-      {"motion_start_s", t.motion_start_s},
-      {"motion_end_s", t.motion_end_s},
-      {"samples", t.samples},
-      {"torque_lsb_V", t.torque_lsb_V},
-      {"stress_lsb_Pa", t.stress_lsb_Pa},
-      {"stress_noise_Pa", t.stress_noise_Pa},
-      {"strain_noise", t.strain_noise},
-      {"clipped_samples", t.clipped_samples},
-      {"warnings", t.warnings},
-      {"options", options_json(t.options)}};
-}
 
 int run_synth_reversal(SynthCliOptions cli) {
   reversal::SyntheticReversalOptions& o = cli.synth;
@@ -205,7 +108,7 @@ int run_synth_reversal(SynthCliOptions cli) {
     }
     return report_error(error);
   }
-  const std::string truth_text = truth_json(trace->truth, out.filename().string()).dump(2) + "\n";
+  const std::string truth_text = results::synthetic_truth_json(trace->truth, out.filename().string()).dump(2) + "\n";
   const Status truth_written = write_file_atomic(truth_path, truth_text);
   if (!truth_written) {
     fs::remove(staged_with_ext, ec);

@@ -348,7 +348,7 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
     initial = std::move(st);
   }
   const Dataset initial_dataset = state_to_dataset(*initial);
-  SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(out));
+  if (!out.empty()) SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(out));
 
   SHEARREV_ASSIGN_OR_RETURN(sim::RunResult r,
                             sim::run_protocol(c.params, c.protocol, std::move(initial), progress));
@@ -450,6 +450,12 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
                             "lib/sim/units.hpp: length a, force F_CL, rate "
                             "F_CL/(6 pi eta0 a^2)"}};
 
+  output.virtual_daq = daq;
+  if (out.empty()) {  // in memory only
+    output.summary = std::move(summary);
+    output.result = std::move(r);
+    return output;
+  }
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "summary.json", summary.dump(2) + "\n"));
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "samples.csv", samples_csv(r)));
   if (c.protocol.protocol == sim::Protocol::kSweep) {

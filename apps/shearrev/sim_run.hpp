@@ -33,12 +33,14 @@ struct SimRunProvenance {
 struct SimRunOutput {
   sim::RunResult result;
   nlohmann::json summary;                 ///< as written to summary.json
+  Dataset virtual_daq;                    ///< as written to virtual_daq.csv (SI channels)
   std::vector<std::string> warnings;      ///< the simulator's, plus a failed read-off
   std::vector<std::string> report_lines;  ///< read-off vs direct split (reversal runs)
 };
 
 /// Runs `config` and writes its files into `out` (created if needed). Inputs (a restart file)
-/// are read and checked before `out` is touched.
+/// are read and checked before `out` is touched. An empty `out` writes nothing (the Python
+/// module's simulate(), which keeps everything in memory).
 [[nodiscard]] Expected<SimRunOutput> run_simulation(const SimulationConfig& config,
                                                     const SimRunProvenance& provenance,
                                                     const std::filesystem::path& out,

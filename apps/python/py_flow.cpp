@@ -1,0 +1,641 @@
+// shearrev.FlowCurve / flow_curves / eta0_fit / master_curve / onset_fit: the flow-curve chain
+// of lib/flow and lib/fit, called as `shearrev eta0`, `mastercurve` and `onset` call it.
+//
+// The summary.json files of those commands are still assembled inside their app files
+// (apps/shearrev/cmd_eta0.cpp, cmd_mastercurve.cpp, cmd_onset.cpp), not in lib/results, so the
+// to_dict() of these results builds the part of them that the library result holds, under the
+// same keys (with the same number rule: null when not finite).
+#include <pybind11_json/pybind11_json.hpp>
+
+#include <cmath>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "apps/python/py_common.hpp"
+#include "apps/python/py_types.hpp"
+#include "fit/eta0_fit.hpp"
+#include "fit/onset_stress.hpp"
+#include "fit/wyart_cates_fit.hpp"
+#include "flow/flow_curve.hpp"
+#include "flow/flow_table.hpp"
+#include "flow/master_curve.hpp"
+#include "results/format.hpp"
+
+namespace shearrev::python {
+using nlohmann::json;
+using results::json_number;
+
+namespace {
+
+// --- flow curves ---------------------------------------------------------------------------
+template <typename T>
+py::array_t<T> point_column(const flow::FlowCurve& c, T flow::FlowPoint::*member) {
+  py::array_t<T> a(static_cast<py::ssize_t>(c.points.size()));
+  T* out = a.mutable_data();
+  for (std::size_t i = 0; i < c.points.size(); ++i) out[i] = c.points[i].*member;
+  return a;
+}
+
+py::dict flow_columns(const flow::FlowCurve& c) {
+  py::dict d;
+  d["stress_Pa"] = point_column(c, &flow::FlowPoint::stress_Pa);
+  d["shear_rate_1_per_s"] = point_column(c, &flow::FlowPoint::shear_rate_1_per_s);
+  d["viscosity_Pa_s"] = point_column(c, &flow::FlowPoint::viscosity_Pa_s);
+  d["viscosity_stderr_Pa_s"] = point_column(c, &flow::FlowPoint::viscosity_stderr_Pa_s);
+  d["temperature_C"] = point_column(c, &flow::FlowPoint::temperature_C);
+  d["torque_N_m"] = point_column(c, &flow::FlowPoint::torque_N_m);
+  d["flags"] = point_column(c, &flow::FlowPoint::flags);
+  return d;
+}
+
+void warn_all(const std::vector<std::string>& warnings) {
+  const py::object warn = py::module_::import("warnings").attr("warn");
+  for (const auto& w : warnings) warn(w, py::module_::import("builtins").attr("UserWarning"), 2);
+}
+
+json parameters_json(const std::vector<fit::FittedParameter>& params, bool vft_contract_names) {
+  json out = json::object();
+  for (const auto& p : params) {
+    // `shearrev eta0` names VFT's prefactor "A" in its summary.json.
+    const std::string name = vft_contract_names && p.name == "A_Pa_s" ? "A" : p.name;
+    out[name] = {{"value", json_number(p.value)},
+                 {"stderr", p.has_stderr ? json_number(p.stderr_value) : json(nullptr)},
+                 {"unit", p.unit},
+                 {"fixed", p.fixed}};
+  }
+  return out;
+}
+
+json solver_json(const fit::SolverSummary& s) {
+  return {{"termination", s.termination},
+          {"converged", s.converged},
+          {"iterations", s.iterations},
+          {"initial_cost", json_number(s.initial_cost)},
+          {"final_cost", json_number(s.final_cost)},
+          {"message", s.message}};
+}
+
+// --- eta0(T) ---------------------------------------------------------------------------------
+struct Eta0Result {
+  fit::Eta0Fit fit;
+  std::vector<fit::PlateauViscosity> plateaus;
+  std::vector<std::string> warnings;
+  std::string plateau;  ///< the estimator asked for ("" when plateaus were given as arrays)
+
+  [[nodiscard]] json to_json() const {
+    json states = json::array();
+    for (std::size_t i = 0; i < plateaus.size(); ++i) {
+      const auto& p = plateaus[i];
+      states.push_back(
+          {{"label", p.label},
+           {"temperature_C", json_number(p.temperature_C)},
+           {"eta0_Pa_s", json_number(p.eta0_Pa_s)},
+           {"eta0_Pa_s_stderr", json_number(p.eta0_Pa_s_stderr)},
+           {"n_points", p.n_points},
+           {"n_flagged", p.n_flagged},
+           {"plateau", std::string(fit::plateau_estimator_name(p.estimator))},
+           {"offset_Pa", p.has_offset ? json_number(p.offset_Pa) : json(nullptr)},
+           {"offset_Pa_stderr", p.has_offset ? json_number(p.offset_Pa_stderr) : json(nullptr)},
+           {"torque_offset_N_m", p.has_offset ? json_number(p.torque_offset_N_m) : json(nullptr)},
+           {"ln_residual",
+            i < fit.ln_residuals.size() ? json_number(fit.ln_residuals[i]) : json(nullptr)}});
+    }
+    const bool vft = fit.model == fit::Eta0ModelKind::kVft;
+    json covariance = nullptr;
+    if (!fit.covariance_names.empty()) {
+      const std::size_t k = fit.covariance_names.size();
+      json names = json::array(), matrix = json::array();
+      for (const auto& n : fit.covariance_names) names.push_back(vft && n == "A_Pa_s" ? "A" : n);
+      for (std::size_t i = 0; i < k; ++i) {
+        json row = json::array();
+        for (std::size_t j = 0; j < k; ++j) row.push_back(json_number(fit.covariance[i * k + j]));
+        matrix.push_back(row);
+      }
+      covariance = {{"names", names}, {"matrix", matrix}};
+    }
+    const bool has_tref =
+        fit.model == fit::Eta0ModelKind::kArrhenius || fit.model == fit::Eta0ModelKind::kWlf;
+    return {{"schema", "shearrev.eta0.v1"},
+            {"model", std::string(fit::eta0_model_name(fit.model))},
+            {"parameters", parameters_json(fit.parameters, vft)},
+            {"T_ref_C", has_tref ? json_number(fit.reference_temperature_C) : json(nullptr)},
+            {"rms_ln_residual", json_number(fit.rms_ln_residual)},
+            {"covariance", covariance},
+            {"plateau", plateau.empty() ? json(nullptr) : json(plateau)},
+            {"n_temperatures", fit.n_temperatures},
+            {"states", states},
+            {"solver",
+             {{"termination", fit.solver.termination},
+              {"converged", fit.solver.converged},
+              {"iterations", fit.solver.iterations},
+              {"final_cost", json_number(fit.solver.final_cost)}}},
+            {"warnings", warnings}};
+  }
+};
+
+std::shared_ptr<Eta0Result> run_eta0_fit(
+    const std::optional<std::vector<flow::FlowCurve>>& curves, const py::object& temperature_C,
+    const py::object& eta0_Pa_s, const py::object& eta0_Pa_s_stderr, const std::string& model,
+    const std::string& plateau, std::optional<double> reference_temperature_C,
+    std::optional<double> fixed_T0_K, std::optional<double> T0_prior_K, double T0_prior_sigma_K,
+    double torque_resolution_N_m, double stress_per_torque_Pa_per_N_m) {
+  const fit::Eta0FitOptions fit_options{.model = unwrap(fit::parse_eta0_model(model)),
+                                        .reference_temperature_C = reference_temperature_C,
+                                        .fixed_T0_K = fixed_T0_K,
+                                        .T0_prior_K = T0_prior_K,
+                                        .T0_prior_sigma_K = T0_prior_sigma_K};
+  check(fit_options.validate());
+  auto out = std::make_shared<Eta0Result>();
+  if (curves.has_value() == !temperature_C.is_none()) {
+    raise_invalid("eta0_fit: give flow curves, or temperature_C and eta0_Pa_s arrays");
+  }
+  if (curves) {
+    out->plateau = plateau;
+    const fit::PlateauOptions plateau_options{
+        .estimator = unwrap(fit::parse_plateau_estimator(plateau))};
+    const flow::FlagOptions flag_options{.torque_resolution_N_m = torque_resolution_N_m,
+                                         .stress_per_torque_Pa_per_N_m =
+                                             stress_per_torque_Pa_per_N_m};
+    check(flag_options.validate());
+    const Status status = without_gil([&]() -> Status {
+      for (const auto& c : flow::merge_same_temperature(*curves, 0.5)) {
+        SHEARREV_ASSIGN_OR_RETURN(const flow::FlaggedCurve flagged,
+                                  flow::flag_points(c, flag_options));
+        for (const auto& w : flagged.summary.warnings) out->warnings.push_back(w);
+        SHEARREV_ASSIGN_OR_RETURN(fit::PlateauViscosity p,
+                                  fit::plateau_viscosity(flagged.curve, plateau_options));
+        for (const auto& w : p.warnings) out->warnings.push_back(w);
+        out->plateaus.push_back(std::move(p));
+      }
+      return Status::ok();
+    });
+    check(status);
+  } else {
+    const auto t = to_vector(temperature_C, "temperature_C");
+    const auto e = to_vector(eta0_Pa_s, "eta0_Pa_s");
+    const auto se = to_vector(eta0_Pa_s_stderr, "eta0_Pa_s_stderr");
+    if (e.size() != t.size() || (!se.empty() && se.size() != t.size())) {
+      raise_invalid(fmt::format("eta0_fit: temperature_C has {} values, eta0_Pa_s {}, "
+                                "eta0_Pa_s_stderr {}; expected equal lengths",
+                                t.size(), e.size(), se.size()));
+    }
+    for (std::size_t i = 0; i < t.size(); ++i) {
+      fit::PlateauViscosity p;
+      p.label = fmt::format("{} C", t[i]);
+      p.temperature_C = t[i];
+      p.eta0_Pa_s = e[i];
+      p.eta0_Pa_s_stderr = se.empty() ? 0.0 : se[i];
+      p.n_points = 1;
+      out->plateaus.push_back(std::move(p));
+    }
+  }
+  auto fitted = without_gil([&] { return fit::fit_eta0(out->plateaus, fit_options); });
+  out->fit = unwrap(std::move(fitted));
+  for (const auto& w : out->fit.warnings) out->warnings.push_back(w);
+  return out;
+}
+
+// --- master curves ---------------------------------------------------------------------------
+flow::ShiftState shift_state(const py::handle& s, std::size_t k) {
+  flow::ShiftState state;
+  if (py::isinstance<flow::FlowCurve>(s)) {
+    const auto& c = s.cast<const flow::FlowCurve&>();
+    state.label = c.label;
+    auto t = c.resolved_temperature_C();
+    state.temperature_C = t ? *t : flow::kNaN;
+    for (const auto& p : c.points) {
+      if (!p.usable()) continue;
+      state.x.push_back(p.stress_Pa);
+      state.y.push_back(p.viscosity_Pa_s);
+      state.y_relative_stderr.push_back(p.viscosity_stderr_Pa_s / p.viscosity_Pa_s);
+    }
+    return state;
+  }
+  if (!py::isinstance<py::dict>(s)) {
+    raise_invalid(fmt::format("master_curve: state {} is a {}; expected a FlowCurve or a dict "
+                              "with x, y, temperature_C",
+                              k, py::str(s.get_type().attr("__name__")).cast<std::string>()));
+  }
+  const py::dict d = s.cast<py::dict>();
+  for (const auto& key : d) {
+    const std::string name = py::str(key).cast<std::string>();
+    if (name != "x" && name != "y" && name != "y2" && name != "temperature_C" &&
+        name != "label" && name != "y_relative_stderr" && name != "y2_relative_stderr") {
+      raise_invalid(fmt::format("master_curve: state {} has key '{}'; expected x, y, y2, "
+                                "temperature_C, label, y_relative_stderr, y2_relative_stderr",
+                                k, name));
+    }
+  }
+  if (!d.contains("x") || !d.contains("y")) {
+    raise_invalid(fmt::format("master_curve: state {} needs 'x' and 'y'", k));
+  }
+  state.x = to_vector(d["x"], "x");
+  state.y = to_vector(d["y"], "y");
+  if (d.contains("y2")) state.y2 = to_vector(d["y2"], "y2");
+  if (d.contains("y_relative_stderr")) {
+    state.y_relative_stderr = to_vector(d["y_relative_stderr"], "y_relative_stderr");
+  }
+  if (d.contains("y2_relative_stderr")) {
+    state.y2_relative_stderr = to_vector(d["y2_relative_stderr"], "y2_relative_stderr");
+  }
+  state.temperature_C = d.contains("temperature_C") ? d["temperature_C"].cast<double>() : flow::kNaN;
+  state.label = d.contains("label") ? py::str(d["label"]).cast<std::string>()
+                                    : fmt::format("state {}", k);
+  return state;
+}
+
+json quality_json(const flow::CollapseQuality& q) {
+  return {{"S", q.S ? json_number(*q.S) : json(nullptr)},
+          {"n_points_compared", q.n_points_compared},
+          {"n_curves_compared", q.n_curves_compared},
+          {"note", q.note}};
+}
+
+json master_json(const flow::MasterCurveResult& r) {
+  auto valid_or_null = [](bool valid, double v) { return valid ? json_number(v) : json(nullptr); };
+  json states = json::array();
+  for (const auto& s : r.shifts) {
+    states.push_back({{"label", s.label},
+                      {"temperature_C", json_number(s.temperature_C)},
+                      {"log10_aT", json_number(s.log10_aT)},
+                      {"log10_aT_stderr", json_number(s.log10_aT_stderr)},
+                      {"log10_bT", json_number(s.log10_bT)},
+                      {"log10_bT_stderr", json_number(s.log10_bT_stderr)},
+                      {"n_points", s.n_points}});
+  }
+  json before = json::array(), after = json::array();
+  for (const auto& q : r.quality_before) before.push_back(quality_json(q));
+  for (const auto& q : r.quality_after) after.push_back(quality_json(q));
+  return {
+      {"schema", "shearrev.mastercurve.v1"},
+      {"tref_C", json_number(r.reference_temperature_C)},
+      {"convention", "x_reduced = aT * x, y_reduced = y / bT; log10; aT = bT = 1 at T_ref"},
+      {"wlf",
+       {{"C1", valid_or_null(r.wlf.valid, r.wlf.C1)},
+        {"C1_stderr", valid_or_null(r.wlf.valid, r.wlf.C1_stderr)},
+        {"C2_K", valid_or_null(r.wlf.valid, r.wlf.C2_K)},
+        {"C2_K_stderr", valid_or_null(r.wlf.valid, r.wlf.C2_K_stderr)},
+        {"T_ref_C", json_number(r.wlf.T_ref_C)},
+        {"rms_residual", valid_or_null(r.wlf.valid, r.wlf.rms_residual)},
+        {"note", r.wlf.note}}},
+      {"arrhenius",
+       {{"Ea_over_R_K", valid_or_null(r.arrhenius.valid, r.arrhenius.Ea_over_R_K)},
+        {"Ea_over_R_K_stderr", valid_or_null(r.arrhenius.valid, r.arrhenius.Ea_over_R_K_stderr)},
+        {"T_ref_C", json_number(r.arrhenius.T_ref_C)},
+        {"rms_residual", valid_or_null(r.arrhenius.valid, r.arrhenius.rms_residual)},
+        {"note", r.arrhenius.note}}},
+      {"collapse",
+       {{"metric", "Houdayer-Hartmann reduced chi^2 S (~1: collapse within noise)"},
+        {"before", before},
+        {"after", after}}},
+      {"reference", {{"anchor_state", r.anchor_state}}},
+      {"states", states},
+      {"fit",
+       {{"reduced_chi2", json_number(r.reduced_chi2)},
+        {"iterations", r.iterations},
+        {"converged", r.converged},
+        {"log10_noise", json_number(r.log10_noise)}}},
+      {"warnings", r.warnings}};
+}
+
+// --- onset -------------------------------------------------------------------------------------
+struct OnsetResult {
+  flow::RelativeViscosityCurve curve;
+  std::optional<double> phi;
+  fit::WyartCatesFit wc;
+  fit::OnsetStress onset;
+  double slope_threshold = 0.1;
+
+  [[nodiscard]] json to_json() const {
+    json starts = json::array();
+    for (const auto& s : wc.starts) {
+      starts.push_back({{"sigma_star_start_Pa", json_number(s.sigma_star_start_Pa)},
+                        {"sigma_star_Pa", json_number(s.sigma_star_Pa)},
+                        {"cost", json_number(s.cost)},
+                        {"converged", s.converged}});
+    }
+    return {
+        {"label", curve.label},
+        {"temperature_C", json_number(curve.temperature_C)},
+        {"eta0_Pa_s", json_number(curve.eta0_Pa_s)},
+        {"eta0_relative_stderr", json_number(curve.eta0_relative_stderr)},
+        {"n_points", curve.size()},
+        {"n_usable", curve.usable_count()},
+        {"wyart_cates",
+         {{"form", std::string(flow::friction_fraction_name(wc.params.form))},
+          {"volume_fraction", phi ? json(*phi) : json(nullptr)},
+          {"parameters", parameters_json(wc.parameters, false)},
+          {"rms_ln_residual", json_number(wc.rms_ln_residual)},
+          {"n_points", wc.n_points},
+          {"n_flagged", wc.n_flagged},
+          {"solver", solver_json(wc.solver)},
+          {"starts", starts},
+          {"starts_disagree", wc.starts_disagree},
+          {"warnings", wc.warnings}}},
+        {"onset",
+         {{"method",
+           fmt::format("first upward crossing of d ln eta_r / d ln sigma = {}", slope_threshold)},
+          {"found", onset.found},
+          {"onset_stress_Pa", onset.found ? json_number(onset.onset_stress_Pa) : json(nullptr)},
+          {"onset_stress_Pa_stderr",
+           onset.found ? json_number(onset.onset_stress_Pa_stderr) : json(nullptr)},
+          {"minimum_viscosity_stress_Pa", json_number(onset.minimum_viscosity_stress_Pa)},
+          {"bootstrap_found_fraction", json_number(onset.bootstrap_found_fraction)},
+          {"note", onset.note}}}};
+  }
+};
+
+flow::FrictionFraction parse_form(const std::string& form) {
+  if (form == "exponential") return flow::FrictionFraction::kExponential;
+  if (form == "stretched") return flow::FrictionFraction::kStretched;
+  raise_invalid(fmt::format("form '{}' unknown; expected exponential or stretched", form));
+}
+
+}  // namespace
+
+void bind_flow(py::module_& m) {
+  py::class_<flow::FlowCurve>(m, "FlowCurve", R"doc(
+A steady flow curve: per point stress_Pa [Pa], shear_rate_1_per_s [1/s], viscosity_Pa_s
+[Pa s] (and its stderr), temperature_C [degC], torque_N_m [N m] and flags (FlowPointFlag bits:
+0 = usable; the fits flag points themselves). Built from arrays, or by flow_curves(dataset).)doc")
+      .def(py::init([](const py::object& stress_Pa, const py::object& shear_rate_1_per_s,
+                       const py::object& viscosity_Pa_s, const py::object& torque_N_m,
+                       double temperature_C, const std::string& label) {
+             const auto s = to_vector(stress_Pa, "stress_Pa");
+             const auto r = to_vector(shear_rate_1_per_s, "shear_rate_1_per_s");
+             const auto v = to_vector(viscosity_Pa_s, "viscosity_Pa_s");
+             const auto t = to_vector(torque_N_m, "torque_N_m");
+             return unwrap(flow::make_flow_curve(label, temperature_C, s, r, v, t));
+           }),
+           py::arg("stress_Pa"), py::arg("shear_rate_1_per_s"),
+           py::arg("viscosity_Pa_s") = py::none(), py::arg("torque_N_m") = py::none(),
+           py::arg("temperature_C") = flow::kNaN, py::arg("label") = "",
+           "viscosity_Pa_s defaults to stress / rate; temperature_C [degC] is the state's.")
+      .def_readonly("label", &flow::FlowCurve::label)
+      .def_readonly("temperature_C", &flow::FlowCurve::temperature_C)
+      .def_property_readonly("stress_Pa",
+                             [](const flow::FlowCurve& c) {
+                               return point_column(c, &flow::FlowPoint::stress_Pa);
+                             })
+      .def_property_readonly("shear_rate_1_per_s",
+                             [](const flow::FlowCurve& c) {
+                               return point_column(c, &flow::FlowPoint::shear_rate_1_per_s);
+                             })
+      .def_property_readonly("viscosity_Pa_s",
+                             [](const flow::FlowCurve& c) {
+                               return point_column(c, &flow::FlowPoint::viscosity_Pa_s);
+                             })
+      .def_property_readonly("flags",
+                             [](const flow::FlowCurve& c) {
+                               return point_column(c, &flow::FlowPoint::flags);
+                             })
+      .def("to_pandas", [](const flow::FlowCurve& c) { return data_frame(flow_columns(c)); })
+      .def("__len__", [](const flow::FlowCurve& c) { return c.points.size(); })
+      .def("__repr__", [](const flow::FlowCurve& c) {
+        return fmt::format("<shearrev.FlowCurve '{}' at {} C, {} points>", c.label,
+                           c.temperature_C, c.points.size());
+      });
+
+  m.def(
+      "flow_curves",
+      [](const DatasetPtr& dataset, const std::string& stress, const std::string& shear_rate,
+         const std::string& viscosity, const std::string& torque, const std::string& temperature,
+         bool require_temperature) {
+        const flow::FlowChannelNames names{.stress = stress,
+                                           .shear_rate = shear_rate,
+                                           .viscosity = viscosity,
+                                           .torque = torque,
+                                           .temperature = temperature,
+                                           .require_temperature = require_temperature};
+        auto table = without_gil([&] { return flow::flow_curves_from_dataset(*dataset, names); });
+        flow::FlowTable t = unwrap(std::move(table));
+        warn_all(t.warnings);
+        return t.curves;
+      },
+      py::arg("dataset"), py::kw_only(), py::arg("stress") = "", py::arg("shear_rate") = "",
+      py::arg("viscosity") = "", py::arg("torque") = "", py::arg("temperature") = "",
+      py::arg("require_temperature") = true,
+      "One FlowCurve per block of a Dataset (channels found by name unless given, units to "
+      "SI, the temperature from a channel, the metadata or the block name); the library's "
+      "warnings are issued as Python warnings.");
+
+  py::class_<Eta0Result, std::shared_ptr<Eta0Result>>(m, "Eta0Fit", R"doc(
+A fitted solvent viscosity eta0(T): parameters with standard errors and units, T_ref,
+residuals, covariance, plateaus per temperature, solver summary, warnings. to_dict() uses the
+keys of `shearrev eta0`'s summary.json.)doc")
+      .def_property_readonly("model",
+                             [](const Eta0Result& r) { return fit::eta0_model_name(r.fit.model); })
+      .def_property_readonly(
+          "parameters",
+          [](const Eta0Result& r) { return pyjson::from_json(r.to_json().at("parameters")); },
+          "{name: {value, stderr, unit, fixed}}.")
+      .def_property_readonly("reference_temperature_C",
+                             [](const Eta0Result& r) { return r.fit.reference_temperature_C; })
+      .def_property_readonly("rms_ln_residual",
+                             [](const Eta0Result& r) { return r.fit.rms_ln_residual; })
+      .def_property_readonly("warnings", [](const Eta0Result& r) { return r.warnings; })
+      .def(
+          "eta0_at",
+          [](const Eta0Result& r, double t) { return unwrap(r.fit.eta0_at(t)); },
+          py::arg("temperature_C"), "eta0 [Pa s] of the fitted model at temperature_C [degC].")
+      .def(
+          "eta0_relative_stderr_at",
+          [](const Eta0Result& r, double t) { return unwrap(r.fit.eta0_relative_stderr_at(t)); },
+          py::arg("temperature_C"), "Standard error of ln eta0 at temperature_C (delta method).")
+      .def("brief_report", [](const Eta0Result& r) { return r.fit.brief_report(); })
+      .def("to_dict", [](const Eta0Result& r) { return pyjson::from_json(r.to_json()); })
+      .def("to_pandas", [](const Eta0Result& r) {
+        py::list rows;
+        for (const auto& s : r.to_json().at("states")) rows.append(pyjson::from_json(s));
+        return data_frame_from_records(rows);
+      });
+
+  m.def("eta0_fit", &run_eta0_fit, py::arg("curves") = py::none(), py::kw_only(),
+        py::arg("temperature_C") = py::none(), py::arg("eta0_Pa_s") = py::none(),
+        py::arg("eta0_Pa_s_stderr") = py::none(), py::arg("model") = "arrhenius",
+        py::arg("plateau") = "offset", py::arg("reference_temperature_C") = py::none(),
+        py::arg("fixed_T0_K") = py::none(), py::arg("T0_prior_K") = py::none(),
+        py::arg("T0_prior_sigma_K") = 10.0, py::arg("torque_resolution_N_m") = 1e-7,
+        py::arg("stress_per_torque_Pa_per_N_m") = 0.0,
+        R"doc(
+Fits eta0(T) (model 'arrhenius', 'vft', 'wlf' or 'cheng') as `shearrev eta0` does: from
+Newtonian FlowCurves (states within 0.5 K merged; points below torque_resolution_N_m [N m]
+flagged; one plateau per state by `plateau` = 'offset' | 'median' | 'mean'), or directly from
+arrays temperature_C [degC], eta0_Pa_s [Pa s] (and eta0_Pa_s_stderr [Pa s]).
+reference_temperature_C [degC] (Arrhenius, WLF), fixed_T0_K / T0_prior_K, T0_prior_sigma_K [K]
+(VFT, WLF). The GIL is released during the fit.)doc");
+
+  py::class_<flow::MasterCurveResult>(m, "MasterCurve", R"doc(
+Shift factors log10_aT (x_reduced = aT x) and log10_bT (y_reduced = y / bT) per state with
+standard errors, the collapse metric S before and after, and WLF and Arrhenius fits of log10
+aT. to_dict() uses the keys of `shearrev mastercurve`'s summary.json.)doc")
+      .def_property_readonly("log10_aT",
+                             [](const flow::MasterCurveResult& r) {
+                               std::vector<double> v;
+                               for (const auto& s : r.shifts) v.push_back(s.log10_aT);
+                               return copy_array(v);
+                             })
+      .def_property_readonly("log10_aT_stderr",
+                             [](const flow::MasterCurveResult& r) {
+                               std::vector<double> v;
+                               for (const auto& s : r.shifts) v.push_back(s.log10_aT_stderr);
+                               return copy_array(v);
+                             })
+      .def_property_readonly("log10_bT",
+                             [](const flow::MasterCurveResult& r) {
+                               std::vector<double> v;
+                               for (const auto& s : r.shifts) v.push_back(s.log10_bT);
+                               return copy_array(v);
+                             })
+      .def_property_readonly("log10_bT_stderr",
+                             [](const flow::MasterCurveResult& r) {
+                               std::vector<double> v;
+                               for (const auto& s : r.shifts) v.push_back(s.log10_bT_stderr);
+                               return copy_array(v);
+                             })
+      .def_property_readonly(
+          "wlf", [](const flow::MasterCurveResult& r) { return pyjson::from_json(master_json(r).at("wlf")); })
+      .def_property_readonly("arrhenius",
+                             [](const flow::MasterCurveResult& r) {
+                               return pyjson::from_json(master_json(r).at("arrhenius"));
+                             })
+      .def_readonly("warnings", &flow::MasterCurveResult::warnings)
+      .def("brief_report", &flow::MasterCurveResult::brief_report)
+      .def("to_dict", [](const flow::MasterCurveResult& r) { return pyjson::from_json(master_json(r)); })
+      .def("to_pandas", [](const flow::MasterCurveResult& r) {
+        py::list rows;
+        for (const auto& s : master_json(r).at("states")) rows.append(pyjson::from_json(s));
+        return data_frame_from_records(rows);
+      });
+
+  m.def(
+      "master_curve",
+      [](const py::sequence& states, std::optional<double> reference_temperature_C,
+         bool horizontal, bool vertical, std::size_t reference_state, double max_abs_log10_shift,
+         std::size_t min_overlap_points, double log10_uncertainty, double knots_per_decade,
+         double smoothing, int max_iterations) {
+        std::vector<flow::ShiftState> s;
+        for (std::size_t k = 0; k < states.size(); ++k) s.push_back(shift_state(states[k], k));
+        const flow::MasterCurveOptions options{.horizontal = horizontal,
+                                               .vertical = vertical,
+                                               .reference_temperature_C = reference_temperature_C,
+                                               .reference_state = reference_state,
+                                               .max_abs_log10_shift = max_abs_log10_shift,
+                                               .min_overlap_points = min_overlap_points,
+                                               .log10_uncertainty = log10_uncertainty,
+                                               .knots_per_decade = knots_per_decade,
+                                               .smoothing = smoothing,
+                                               .max_iterations = max_iterations};
+        check(options.validate());
+        auto r = without_gil([&] { return flow::build_master_curve(s, options); });
+        return unwrap(std::move(r));
+      },
+      py::arg("states"), py::kw_only(), py::arg("reference_temperature_C") = py::none(),
+      py::arg("horizontal") = true, py::arg("vertical") = false, py::arg("reference_state") = 0,
+      py::arg("max_abs_log10_shift") = 8.0, py::arg("min_overlap_points") = 3,
+      py::arg("log10_uncertainty") = 0.0, py::arg("knots_per_decade") = 4.0,
+      py::arg("smoothing") = 1e-3, py::arg("max_iterations") = 100,
+      R"doc(
+Free-shifting master curve (lib/flow/master_curve.hpp) of `states`: dicts {'x', 'y' (> 0, any
+unit), 'temperature_C' [degC], optional 'label', 'y2', 'y_relative_stderr'}, or FlowCurves
+(x = stress [Pa], y = viscosity [Pa s], usable points). reference_temperature_C [degC] (else
+reference_state), horizontal (log10 aT) and/or vertical (log10 bT) shifts. The GIL is released
+during the fit.)doc");
+
+  py::class_<OnsetResult, std::shared_ptr<OnsetResult>>(m, "OnsetFit", R"doc(
+A Wyart-Cates fit of eta_r(sigma) (sigma* [Pa], phi_0 and phi_m or the ratios phi/phi_0 and
+phi/phi_m, with standard errors, every start and the Ceres summary) and the onset stress [Pa]
+read from the data. to_dict() uses the keys of a state of `shearrev onset`'s summary.json.)doc")
+      .def_property_readonly("sigma_star_Pa",
+                             [](const OnsetResult& r) { return r.wc.params.sigma_star_Pa; })
+      .def_property_readonly(
+          "parameters",
+          [](const OnsetResult& r) {
+            return pyjson::from_json(r.to_json().at("wyart_cates").at("parameters"));
+          },
+          "{name: {value, stderr, unit, fixed}}.")
+      .def_property_readonly("onset_found", [](const OnsetResult& r) { return r.onset.found; })
+      .def_property_readonly("onset_stress_Pa",
+                             [](const OnsetResult& r) -> py::object {
+                               if (!r.onset.found) return py::none();
+                               return py::float_(r.onset.onset_stress_Pa);
+                             })
+      .def_property_readonly("onset_stress_Pa_stderr",
+                             [](const OnsetResult& r) -> py::object {
+                               if (!r.onset.found) return py::none();
+                               return py::float_(r.onset.onset_stress_Pa_stderr);
+                             })
+      .def_property_readonly("warnings", [](const OnsetResult& r) { return r.wc.warnings; })
+      .def("brief_report", [](const OnsetResult& r) { return r.wc.brief_report(); })
+      .def("to_dict", [](const OnsetResult& r) { return pyjson::from_json(r.to_json()); });
+
+  m.def(
+      "onset_fit",
+      [](const std::optional<flow::FlowCurve>& curve, const py::object& stress_Pa,
+         const py::object& eta_r, const py::object& eta_r_stderr, std::optional<double> eta0_Pa_s,
+         std::optional<double> phi, const std::string& form, double beta, bool fit_beta,
+         bool fit_amplitude, std::size_t n_starts, double slope_threshold, std::size_t half_width,
+         std::size_t n_bootstrap, std::uint64_t seed, double torque_resolution_N_m,
+         double temperature_C, const std::string& label) {
+        auto out = std::make_shared<OnsetResult>();
+        out->phi = phi;
+        out->slope_threshold = slope_threshold;
+        const fit::WyartCatesFitOptions wc_options{.form = parse_form(form),
+                                                   .beta = beta,
+                                                   .fit_beta = fit_beta,
+                                                   .fit_amplitude = fit_amplitude,
+                                                   .n_starts = n_starts};
+        check(wc_options.validate());
+        const fit::OnsetStressOptions onset_options{.slope_threshold = slope_threshold,
+                                                    .half_width = half_width,
+                                                    .n_bootstrap = n_bootstrap,
+                                                    .seed = seed};
+        check(onset_options.validate());
+        if (phi && !(std::isfinite(*phi) && *phi > 0.0 && *phi < 1.0)) {
+          raise_invalid(fmt::format("phi {}: a volume fraction must be in (0, 1)", *phi));
+        }
+        if (curve.has_value() == !stress_Pa.is_none()) {
+          raise_invalid("onset_fit: give a FlowCurve (with eta0_Pa_s), or stress_Pa and eta_r");
+        }
+        if (curve) {
+          if (!eta0_Pa_s) raise_invalid("onset_fit: a FlowCurve needs eta0_Pa_s [Pa s]");
+          const flow::FlagOptions flag_options{.torque_resolution_N_m = torque_resolution_N_m};
+          check(flag_options.validate());
+          const auto flagged = unwrap(flow::flag_points(*curve, flag_options));
+          out->curve = unwrap(flow::relative_viscosity(flagged.curve, *eta0_Pa_s));
+        } else {
+          const auto s = to_vector(stress_Pa, "stress_Pa");
+          const auto e = to_vector(eta_r, "eta_r");
+          const auto se = to_vector(eta_r_stderr, "eta_r_stderr");
+          out->curve =
+              unwrap(flow::make_relative_viscosity_curve(label, temperature_C, s, e, se));
+        }
+        const Status status = without_gil([&]() -> Status {
+          const std::vector<fit::WcCurve> wc = {{out->curve, phi}};
+          SHEARREV_ASSIGN_OR_RETURN(out->wc, fit::fit_wyart_cates(wc, wc_options));
+          SHEARREV_ASSIGN_OR_RETURN(out->onset, fit::onset_stress(out->curve, onset_options));
+          return Status::ok();
+        });
+        check(status);
+        return out;
+      },
+      py::arg("curve") = py::none(), py::kw_only(), py::arg("stress_Pa") = py::none(),
+      py::arg("eta_r") = py::none(), py::arg("eta_r_stderr") = py::none(),
+      py::arg("eta0_Pa_s") = py::none(), py::arg("phi") = py::none(),
+      py::arg("form") = "exponential", py::arg("beta") = 1.0, py::arg("fit_beta") = false,
+      py::arg("fit_amplitude") = false, py::arg("n_starts") = 5, py::arg("slope_threshold") = 0.1,
+      py::arg("half_width") = 2, py::arg("n_bootstrap") = 200, py::arg("seed") = 1,
+      py::arg("torque_resolution_N_m") = 1e-7, py::arg("temperature_C") = flow::kNaN,
+      py::arg("label") = "",
+      R"doc(
+Onset-stress fit of one state, as `shearrev onset` does per state: a Wyart-Cates fit of
+eta_r(sigma) (form 'exponential' | 'stretched'; with phi the jamming fractions phi_0, phi_m are
+fitted, else the ratios) and the onset read from the data (where d ln eta_r / d ln sigma first
+exceeds slope_threshold; bootstrap stderr with n_bootstrap replicas, seeded). Input: a FlowCurve
+with eta0_Pa_s [Pa s] (eta_r = eta / eta0; points below torque_resolution_N_m flagged), or
+arrays stress_Pa [Pa], eta_r [-] (and eta_r_stderr [-]). The GIL is released during the fit.)doc");
+}
+
+}  // namespace shearrev::python
