@@ -151,11 +151,11 @@ py::array_t<bool> motion_mask(const calibration::CalibratedTrace& c) {
 }  // namespace
 
 void bind_data(py::module_& m) {
-  py::class_<Dataset, DatasetPtr> dataset(m, "Dataset", R"doc(
+  py::class_<Dataset, DatasetPtr> dataset_class(m, "Dataset", R"doc(
 A file as shearrev reads it: blocks (a CSV file, an LVM segment, a TDMS group, a TRIOS step,
 ...) of channels. Units are SI where the reader converted them (the unit as written is in the
 channel's properties['original_unit']). Made by shearrev.read() or Dataset.from_arrays().)doc");
-  dataset
+  dataset_class
       .def_property_readonly("format", [](const Dataset& d) { return d.format; },
                              "Format: csv, lvm, tdms, hdf5, trios, rheocompass, reptate, arrays.")
       .def_property_readonly("path", [](const Dataset& d) { return d.path; }, "The file read.")
@@ -323,7 +323,7 @@ constant and optional solvent model, validated on loading.)doc")
             g["radius_m"] = p.geometry.radius_m;
             g["cone_angle_rad"] = p.geometry.cone_angle_rad;
             g["gap_m"] = p.geometry.gap_m;
-            return std::move(g);
+            return g;
           },
           "{'kind', 'radius_m' [m], 'cone_angle_rad' [rad], 'gap_m' [m]} or None.")
       .def_property_readonly(

@@ -219,8 +219,8 @@ flow::ShiftState shift_state(const py::handle& s, std::size_t k) {
                               k, py::str(s.get_type().attr("__name__")).cast<std::string>()));
   }
   const py::dict d = s.cast<py::dict>();
-  for (const auto& key : d) {
-    const std::string name = py::str(key).cast<std::string>();
+  for (const auto& item : d) {
+    const std::string name = py::str(item.first).cast<std::string>();
     if (name != "x" && name != "y" && name != "y2" && name != "temperature_C" &&
         name != "label" && name != "y_relative_stderr" && name != "y2_relative_stderr") {
       raise_invalid(fmt::format("master_curve: state {} has key '{}'; expected x, y, y2, "

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <variant>
 
 #include "apps/python/py_common.hpp"
 #include "apps/python/py_types.hpp"
@@ -22,48 +23,42 @@ namespace {
 
 constexpr const char* kConfigName = "simulate(config)";
 
-/// Adds a Python value (bool, int, float, str, list / tuple / NumPy array, dict) to a TOML
-/// table or array through `add(value)`; the config schema itself is checked by
-/// app::config_from_table, so this only maps types.
-template <typename Add>
-void add_toml(const py::handle& v, const std::string& key, Add&& add);
+/// A Python value (bool, int, float, str, list / tuple / NumPy array, dict) as a TOML value;
+/// the config schema itself is checked by app::config_from_table, so this only maps types.
+using TomlValue =
+    std::variant<bool, std::int64_t, double, std::string, toml::array, toml::table>;
+TomlValue toml_value(const py::handle& v, const std::string& key);
 
 void fill_table(toml::table& table, const py::dict& d, const std::string& prefix) {
   for (const auto& [k, item] : d) {
     const std::string name = py::str(k).cast<std::string>();
-    add_toml(item, prefix + name,
-             [&](auto&& value) { table.insert_or_assign(name, std::forward<decltype(value)>(value)); });
+    std::visit([&](auto&& value) { table.insert_or_assign(name, std::move(value)); },
+               toml_value(item, prefix + name));
   }
 }
 
-template <typename Add>
-void add_toml(const py::handle& v, const std::string& key, Add&& add) {
-  if (py::isinstance<py::bool_>(v)) {
-    add(v.cast<bool>());
-  } else if (py::isinstance<py::int_>(v)) {
-    add(v.cast<std::int64_t>());
-  } else if (py::isinstance<py::float_>(v)) {
-    add(v.cast<double>());
-  } else if (py::isinstance<py::str>(v)) {
-    add(v.cast<std::string>());
-  } else if (py::isinstance<py::dict>(v)) {
+TomlValue toml_value(const py::handle& v, const std::string& key) {
+  if (py::isinstance<py::bool_>(v)) return v.cast<bool>();
+  if (py::isinstance<py::int_>(v)) return v.cast<std::int64_t>();
+  if (py::isinstance<py::float_>(v)) return v.cast<double>();
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  if (py::isinstance<py::dict>(v)) {
     toml::table table;
     fill_table(table, v.cast<py::dict>(), key + ".");
-    add(std::move(table));
-  } else if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v) ||
-             py::hasattr(v, "tolist")) {
+    return table;
+  }
+  if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v) || py::hasattr(v, "tolist")) {
     const py::object items =
         py::hasattr(v, "tolist") ? v.attr("tolist")() : py::reinterpret_borrow<py::object>(v);
     toml::array array;
     for (const auto& item : items) {
-      add_toml(item, key, [&](auto&& value) { array.push_back(std::forward<decltype(value)>(value)); });
+      std::visit([&](auto&& value) { array.push_back(std::move(value)); }, toml_value(item, key));
     }
-    add(std::move(array));
-  } else {
-    raise_invalid(fmt::format("{}: key '{}' is a {}; expected a bool, number, string, list or dict",
-                              kConfigName, key,
-                              py::str(v.get_type().attr("__name__")).cast<std::string>()));
+    return array;
   }
+  raise_invalid(fmt::format("{}: key '{}' is a {}; expected a bool, number, string, list or dict",
+                            kConfigName, key,
+                            py::str(v.get_type().attr("__name__")).cast<std::string>()));
 }
 
 /// The config dict: tables simulation / virtual_daq / restart as in the TOML file; any other
@@ -81,9 +76,8 @@ toml::table config_table(const py::dict& config) {
       fill_table(t, v.cast<py::dict>(), name + ".");
       root.insert_or_assign(name, std::move(t));
     } else {
-      add_toml(v, "simulation." + name, [&](auto&& value) {
-        simulation.insert_or_assign(name, std::forward<decltype(value)>(value));
-      });
+      std::visit([&](auto&& value) { simulation.insert_or_assign(name, std::move(value)); },
+                 toml_value(v, "simulation." + name));
     }
   }
   root.insert_or_assign("simulation", std::move(simulation));

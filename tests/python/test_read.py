@@ -20,7 +20,8 @@ def test_reading_the_bundled_example_gives_one_block_of_si_channels():
     torque = block["torque_V"]
     assert torque.unit == "V"
     assert torque.values.dtype == np.float64 and torque.values.shape == (torque.count,)
-    assert torque.count == 97526 - 13  # lines less the 12 metadata lines and the header
+    lines = EXAMPLE.read_text().splitlines()
+    assert torque.count == sum(not line.startswith("#") for line in lines) - 1  # less the header
     time = torque.time
     # an explicit time column [s] (a view too) or a uniform (t0, dt) base
     if isinstance(time, tuple):
