@@ -42,8 +42,6 @@ if(SHEARREV_PYTHON)
     message(FATAL_ERROR "SHEARREV_PYTHON needs python3-dev, pybind11-dev and pybind11-json-dev "
                         "(.ci/install-deps), or -DSHEARREV_PYTHON=OFF")
   endif()
-  # The module is a shared object that links the static libraries of lib/.
-  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 endif()
 
 find_program(SHEARREV_CCACHE ccache)
@@ -104,6 +102,10 @@ function(shearrev_module name)
     message(FATAL_ERROR "lib/${name} has no sources")
   endif()
   add_library(shearrev_${name} STATIC ${_src})
+  if(SHEARREV_PYTHON)
+    # The Python module is a shared object that links these static libraries.
+    set_target_properties(shearrev_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  endif()
   target_include_directories(shearrev_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/lib)
   target_link_libraries(shearrev_${name} PUBLIC ${ARGN} PRIVATE shearrev_warnings)
   add_library(shearrev::${name} ALIAS shearrev_${name})

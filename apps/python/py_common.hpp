@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "calibration/profile.hpp"
 #include "core/dataset.hpp"
 #include "core/status.hpp"
 
@@ -65,8 +66,8 @@ py::array view(const std::vector<T>& data, const std::shared_ptr<Owner>& owner,
                py::dtype dtype = py::dtype::of<T>()) {
   auto* keep = new std::shared_ptr<const void>(owner);
   py::capsule base(keep, [](void* p) { delete static_cast<std::shared_ptr<const void>*>(p); });
-  py::array a(dtype, {static_cast<py::ssize_t>(data.size())},
-              {static_cast<py::ssize_t>(sizeof(T))}, data.data(), base);
+  py::array a(dtype, {static_cast<py::ssize_t>(data.size())}, {static_cast<py::ssize_t>(sizeof(T))},
+              data.data(), base);
   a.attr("setflags")(py::arg("write") = false);
   return a;
 }
@@ -91,6 +92,9 @@ py::array_t<T> copy_array(const std::vector<T>& data) {
 [[nodiscard]] py::object data_frame(const py::dict& columns);
 /// pandas.DataFrame(records) for a list of dicts.
 [[nodiscard]] py::object data_frame_from_records(const py::list& records);
+
+/// A Profile, or a path to one (loaded and validated); shearrev.Error otherwise.
+[[nodiscard]] std::shared_ptr<calibration::InstrumentProfile> as_profile(const py::handle& profile);
 
 /// Module parts, defined in py_*.cpp.
 void bind_data(py::module_& m);

@@ -150,15 +150,29 @@ py::array_t<bool> motion_mask(const calibration::CalibratedTrace& c) {
 
 }  // namespace
 
+ProfilePtr as_profile(const py::handle& profile) {
+  if (py::isinstance<calibration::InstrumentProfile>(profile)) return profile.cast<ProfilePtr>();
+  const py::object fspath = py::module_::import("os").attr("fspath");
+  std::string path;
+  try {
+    path = fspath(profile).cast<std::string>();
+  } catch (const py::error_already_set&) {
+    raise_invalid("profile: expected a shearrev.Profile or the path of a profile TOML file");
+  }
+  return std::make_shared<calibration::InstrumentProfile>(unwrap(calibration::load_profile(path)));
+}
+
 void bind_data(py::module_& m) {
   py::class_<Dataset, DatasetPtr> dataset_class(m, "Dataset", R"doc(
 A file as shearrev reads it: blocks (a CSV file, an LVM segment, a TDMS group, a TRIOS step,
 ...) of channels. Units are SI where the reader converted them (the unit as written is in the
 channel's properties['original_unit']). Made by shearrev.read() or Dataset.from_arrays().)doc");
   dataset_class
-      .def_property_readonly("format", [](const Dataset& d) { return d.format; },
-                             "Format: csv, lvm, tdms, hdf5, trios, rheocompass, reptate, arrays.")
-      .def_property_readonly("path", [](const Dataset& d) { return d.path; }, "The file read.")
+      .def_property_readonly(
+          "format", [](const Dataset& d) { return d.format; },
+          "Format: csv, lvm, tdms, hdf5, trios, rheocompass, reptate, arrays.")
+      .def_property_readonly(
+          "path", [](const Dataset& d) { return d.path; }, "The file read.")
       .def_property_readonly(
           "properties", [](const Dataset& d) { return properties_dict(d.properties); },
           "File-level metadata (dict of str).")
@@ -199,7 +213,9 @@ channel [s] or (t0_s, dt_s) for uniform sampling, properties = block metadata (e
 voltage profile.)doc");
 
   py::class_<BlockRef>(m, "Block", "One block of a Dataset: named channels and properties.")
-      .def_property_readonly("name", [](const BlockRef& b) { return b.get().name; })
+      .def_property_readonly(
+          "name", [](const BlockRef& b) { return b.get().name; },
+          "The block name (file stem, LVM segment, TDMS group, TRIOS step, ...).")
       .def_property_readonly(
           "properties", [](const BlockRef& b) { return properties_dict(b.get().properties); },
           "Block metadata (dict of str), e.g. temperature_C, sample_rate_hz.")
@@ -213,12 +229,14 @@ voltage profile.)doc");
             return out;
           },
           "The channels, in file order.")
-      .def_property_readonly("channel_names",
-                             [](const BlockRef& b) {
-                               std::vector<std::string> out;
-                               for (const auto& c : b.get().channels) out.push_back(c.name);
-                               return out;
-                             })
+      .def_property_readonly(
+          "channel_names",
+          [](const BlockRef& b) {
+            std::vector<std::string> out;
+            for (const auto& c : b.get().channels) out.push_back(c.name);
+            return out;
+          },
+          "The channel names, in file order.")
       .def("__getitem__", &channel_ref, py::arg("name"),
            "A channel by name (exact, then case-insensitive); shearrev.Error listing the "
            "channels when absent.")
@@ -234,7 +252,8 @@ voltage profile.)doc");
       });
 
   py::class_<ChannelRef>(m, "Channel", "One channel: samples, unit, time base, properties.")
-      .def_property_readonly("name", [](const ChannelRef& c) { return c.get().name; })
+      .def_property_readonly(
+          "name", [](const ChannelRef& c) { return c.get().name; }, "The name as in the file.")
       .def_property_readonly(
           "unit", [](const ChannelRef& c) { return c.get().unit; },
           "SI unit when the reader converted it (Pa, s, N m, Pa s, 1/s, ...), else as written.")
@@ -246,9 +265,12 @@ voltage profile.)doc");
           },
           "The samples as a read-only float64 NumPy array viewing the library's memory (no "
           "copy; it keeps the Dataset alive). None when the channel was not decoded.")
-      .def_property_readonly("count", [](const ChannelRef& c) { return c.get().count; },
-                             "Samples in the file (also when not decoded).")
-      .def_property_readonly("decoded", [](const ChannelRef& c) { return c.get().decoded; })
+      .def_property_readonly(
+          "count", [](const ChannelRef& c) { return c.get().count; },
+          "Samples in the file (also when not decoded).")
+      .def_property_readonly(
+          "decoded", [](const ChannelRef& c) { return c.get().decoded; },
+          "True when the samples were decoded (read(channels=...) decodes only those named).")
       .def_property_readonly(
           "time", &channel_time,
           "The time base: (t0_s, dt_s) for uniform sampling [s], else the explicit time "
@@ -259,13 +281,14 @@ voltage profile.)doc");
       .def(
           "times",
           [](const ChannelRef& c) {
-            auto t = without_gil(
-                [&] { return sample_times(c.get_block(), c.get(), c.owner->path); });
+            auto t =
+                without_gil([&] { return sample_times(c.get_block(), c.get(), c.owner->path); });
             return copy_array(unwrap(std::move(t)));
           },
           "The time [s] of every sample (a new array).")
       .def_property_readonly(
-          "properties", [](const ChannelRef& c) { return properties_dict(c.get().properties); })
+          "properties", [](const ChannelRef& c) { return properties_dict(c.get().properties); },
+          "Channel metadata (dict of str), e.g. original_unit, TDMS properties.")
       .def("__len__", [](const ChannelRef& c) { return c.get().count; })
       .def("__repr__", [](const ChannelRef& c) {
         return fmt::format("<shearrev.Channel '{}' [{}], {} samples>", c.get().name, c.get().unit,
@@ -308,10 +331,12 @@ constant and optional solvent model, validated on loading.)doc")
                 unwrap(calibration::load_profile(path)));
           },
           py::arg("path"), "Loads and validates a profile TOML file (shearrev.Error otherwise).")
-      .def_readonly("name", &calibration::InstrumentProfile::name)
-      .def_readonly("path", &calibration::InstrumentProfile::source_path)
-      .def_readonly("valid_from", &calibration::InstrumentProfile::valid_from)
-      .def_readonly("version", &calibration::InstrumentProfile::version)
+      .def_readonly("name", &calibration::InstrumentProfile::name, "[instrument] name.")
+      .def_readonly("path", &calibration::InstrumentProfile::source_path, "The TOML file read.")
+      .def_readonly("valid_from", &calibration::InstrumentProfile::valid_from,
+                    "[instrument] valid_from, an ISO date.")
+      .def_readonly("version", &calibration::InstrumentProfile::version,
+                    "Profile version (>= 1; `shearrev calibrate` writes version + 1).")
       .def_readonly("direct", &calibration::InstrumentProfile::direct,
                     "True: the file holds stress [Pa] and strain; False: DAQ voltages.")
       .def_property_readonly(
@@ -329,8 +354,8 @@ constant and optional solvent model, validated on loading.)doc")
       .def_property_readonly(
           "time_constant_s",
           [](const calibration::InstrumentProfile& p) -> py::object {
-            const bool given = p.direct ? p.direct_channels.time_constant_given
-                                        : p.torque.time_constant_given;
+            const bool given =
+                p.direct ? p.direct_channels.time_constant_given : p.torque.time_constant_given;
             if (!given) return py::none();
             return py::float_(p.direct ? p.direct_channels.time_constant_s
                                        : p.torque.time_constant_s);
@@ -355,8 +380,7 @@ A calibrated trace: time_s [s], stress_Pa [Pa] (offset and drift removed) and st
 read-only NumPy views (no copy), the motion window and the baselines, and what calibration did
 (offsets, drift, stress resolution, warnings). Made by shearrev.calibrate().)doc")
       .def_property_readonly(
-          "time_s", [](const TracePtr& t) { return view(t->trace.time_s, t); },
-          "Sample times [s].")
+          "time_s", [](const TracePtr& t) { return view(t->trace.time_s, t); }, "Sample times [s].")
       .def_property_readonly(
           "stress_Pa", [](const TracePtr& t) { return view(t->trace.stress_Pa, t); },
           "Shear stress [Pa].")
@@ -368,30 +392,40 @@ read-only NumPy views (no copy), the motion window and the baselines, and what c
           "Boolean array, True where the sample lies outside the motion (the rest baselines, "
           "used for offsets and drift but not analysed). The read-off's own mask is "
           "ReversalResult.masked.")
-      .def_property_readonly("file", [](const TracePtr& t) { return t->file; })
-      .def_property_readonly("block", [](const TracePtr& t) { return t->block; })
-      .def_property_readonly("profile", [](const TracePtr& t) { return t->profile; })
+      .def_property_readonly(
+          "file", [](const TracePtr& t) { return t->file; },
+          "The data file ('' for a Dataset made from arrays).")
+      .def_property_readonly(
+          "block", [](const TracePtr& t) { return t->block; }, "The block calibrated.")
+      .def_property_readonly(
+          "profile", [](const TracePtr& t) { return t->profile; }, "The Profile used.")
       .def_property_readonly(
           "properties", [](const TracePtr& t) { return properties_dict(t->properties); },
           "The file's and the block's metadata (temperature_C, ...).")
-      .def_property_readonly("motion_start_time_s",
-                             [](const TracePtr& t) { return t->trace.motion_start_time_s; })
-      .def_property_readonly("motion_end_time_s",
-                             [](const TracePtr& t) { return t->trace.motion_end_time_s; })
-      .def_property_readonly("torque_offset_V",
-                             [](const TracePtr& t) { return t->trace.torque_offset_V; },
-                             "Torque offset used [V] (stress offset [Pa] for a direct profile).")
-      .def_property_readonly("strain_offset_V",
-                             [](const TracePtr& t) { return t->trace.strain_offset_V; })
-      .def_property_readonly("drift_removed",
-                             [](const TracePtr& t) { return t->trace.drift_removed; })
-      .def_property_readonly("drift_Pa_per_s",
-                             [](const TracePtr& t) { return t->trace.drift_Pa_per_s; },
-                             "Stress drift removed between the baselines [Pa/s].")
-      .def_property_readonly("stress_resolution_Pa",
-                             [](const TracePtr& t) { return t->trace.stress_resolution_Pa; },
-                             "Stress quantisation step [Pa].")
-      .def_property_readonly("warnings", [](const TracePtr& t) { return t->trace.warnings; })
+      .def_property_readonly(
+          "motion_start_time_s", [](const TracePtr& t) { return t->trace.motion_start_time_s; },
+          "Start of motion: the rest line meets the first leg [s].")
+      .def_property_readonly(
+          "motion_end_time_s", [](const TracePtr& t) { return t->trace.motion_end_time_s; },
+          "Stop of motion [s].")
+      .def_property_readonly(
+          "torque_offset_V", [](const TracePtr& t) { return t->trace.torque_offset_V; },
+          "Torque offset used [V] (stress offset [Pa] for a direct profile).")
+      .def_property_readonly(
+          "strain_offset_V", [](const TracePtr& t) { return t->trace.strain_offset_V; },
+          "Strain offset used [V] (strain for a direct profile).")
+      .def_property_readonly(
+          "drift_removed", [](const TracePtr& t) { return t->trace.drift_removed; },
+          "True when a linear stress drift between the baselines was removed.")
+      .def_property_readonly(
+          "drift_Pa_per_s", [](const TracePtr& t) { return t->trace.drift_Pa_per_s; },
+          "Stress drift removed between the baselines [Pa/s].")
+      .def_property_readonly(
+          "stress_resolution_Pa", [](const TracePtr& t) { return t->trace.stress_resolution_Pa; },
+          "Stress quantisation step [Pa].")
+      .def_property_readonly(
+          "warnings", [](const TracePtr& t) { return t->trace.warnings; },
+          "Calibration warnings, one line each, naming the file.")
       .def(
           "to_dict", [](const TracePtr& t) { return trace_dict(*t); },
           "The scalar diagnostics of calibration (JSON-compatible; names as the library's "
@@ -415,8 +449,9 @@ read-only NumPy views (no copy), the motion window and the baselines, and what c
 
   m.def(
       "calibrate",
-      [](const DatasetPtr& dataset, const ProfilePtr& profile, const py::object& block,
+      [](const DatasetPtr& dataset, const py::object& profile_or_path, const py::object& block,
          bool remove_drift, double drift_warning_fraction, double resolution_warning_fraction) {
+        const ProfilePtr profile = as_profile(profile_or_path);
         const std::size_t k = block_index(*dataset, block);
         calibration::CalibrationOptions options{
             .remove_drift = remove_drift,
@@ -431,15 +466,14 @@ read-only NumPy views (no copy), the motion window and the baselines, and what c
         out->properties = dataset->properties;
         for (const auto& [key, value] : b.properties.entries()) out->properties.set(key, value);
         check(without_gil([&] {
-          return calibration::calibrate_block_into(b, *profile, dataset->path, options,
-                                                   out->trace);
+          return calibration::calibrate_block_into(b, *profile, dataset->path, options, out->trace);
         }));
         return out;
       },
       py::arg("dataset"), py::arg("profile"), py::arg("block") = 0, py::arg("remove_drift") = true,
       py::arg("drift_warning_fraction") = 0.05, py::arg("resolution_warning_fraction") = 0.05,
       R"doc(
-Calibrates one block (index or name) of a Dataset with a Profile: volts -> stress [Pa] and
+Calibrates one block (index or name) of a Dataset with a Profile (or its path): volts -> stress [Pa] and
 strain [-] (or a direct stress/strain file as is), offsets (numbers or "auto" from the rest
 baseline), linear drift between the baselines (remove_drift), motion window. Warnings when the
 drift removed exceeds drift_warning_fraction of the median |stress| or the stress resolution

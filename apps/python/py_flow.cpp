@@ -5,11 +5,10 @@
 // (apps/shearrev/cmd_eta0.cpp, cmd_mastercurve.cpp, cmd_onset.cpp), not in lib/results, so the
 // to_dict() of these results builds the part of them that the library result holds, under the
 // same keys (with the same number rule: null when not finite).
-#include <pybind11_json/pybind11_json.hpp>
-
 #include <cmath>
 #include <memory>
 #include <optional>
+#include <pybind11_json/pybind11_json.hpp>
 #include <string>
 #include <vector>
 
@@ -153,11 +152,11 @@ std::shared_ptr<Eta0Result> run_eta0_fit(
   }
   if (curves) {
     out->plateau = plateau;
-    const fit::PlateauOptions plateau_options{
-        .estimator = unwrap(fit::parse_plateau_estimator(plateau))};
-    const flow::FlagOptions flag_options{.torque_resolution_N_m = torque_resolution_N_m,
-                                         .stress_per_torque_Pa_per_N_m =
-                                             stress_per_torque_Pa_per_N_m};
+    const fit::PlateauOptions plateau_options{.estimator =
+                                                  unwrap(fit::parse_plateau_estimator(plateau))};
+    const flow::FlagOptions flag_options{
+        .torque_resolution_N_m = torque_resolution_N_m,
+        .stress_per_torque_Pa_per_N_m = stress_per_torque_Pa_per_N_m};
     check(flag_options.validate());
     const Status status = without_gil([&]() -> Status {
       for (const auto& c : flow::merge_same_temperature(*curves, 0.5)) {
@@ -177,9 +176,10 @@ std::shared_ptr<Eta0Result> run_eta0_fit(
     const auto e = to_vector(eta0_Pa_s, "eta0_Pa_s");
     const auto se = to_vector(eta0_Pa_s_stderr, "eta0_Pa_s_stderr");
     if (e.size() != t.size() || (!se.empty() && se.size() != t.size())) {
-      raise_invalid(fmt::format("eta0_fit: temperature_C has {} values, eta0_Pa_s {}, "
-                                "eta0_Pa_s_stderr {}; expected equal lengths",
-                                t.size(), e.size(), se.size()));
+      raise_invalid(
+          fmt::format("eta0_fit: temperature_C has {} values, eta0_Pa_s {}, "
+                      "eta0_Pa_s_stderr {}; expected equal lengths",
+                      t.size(), e.size(), se.size()));
     }
     for (std::size_t i = 0; i < t.size(); ++i) {
       fit::PlateauViscosity p;
@@ -214,18 +214,20 @@ flow::ShiftState shift_state(const py::handle& s, std::size_t k) {
     return state;
   }
   if (!py::isinstance<py::dict>(s)) {
-    raise_invalid(fmt::format("master_curve: state {} is a {}; expected a FlowCurve or a dict "
-                              "with x, y, temperature_C",
-                              k, py::str(s.get_type().attr("__name__")).cast<std::string>()));
+    raise_invalid(
+        fmt::format("master_curve: state {} is a {}; expected a FlowCurve or a dict "
+                    "with x, y, temperature_C",
+                    k, py::str(s.get_type().attr("__name__")).cast<std::string>()));
   }
   const py::dict d = s.cast<py::dict>();
   for (const auto& item : d) {
     const std::string name = py::str(item.first).cast<std::string>();
-    if (name != "x" && name != "y" && name != "y2" && name != "temperature_C" &&
-        name != "label" && name != "y_relative_stderr" && name != "y2_relative_stderr") {
-      raise_invalid(fmt::format("master_curve: state {} has key '{}'; expected x, y, y2, "
-                                "temperature_C, label, y_relative_stderr, y2_relative_stderr",
-                                k, name));
+    if (name != "x" && name != "y" && name != "y2" && name != "temperature_C" && name != "label" &&
+        name != "y_relative_stderr" && name != "y2_relative_stderr") {
+      raise_invalid(
+          fmt::format("master_curve: state {} has key '{}'; expected x, y, y2, "
+                      "temperature_C, label, y_relative_stderr, y2_relative_stderr",
+                      k, name));
     }
   }
   if (!d.contains("x") || !d.contains("y")) {
@@ -240,9 +242,10 @@ flow::ShiftState shift_state(const py::handle& s, std::size_t k) {
   if (d.contains("y2_relative_stderr")) {
     state.y2_relative_stderr = to_vector(d["y2_relative_stderr"], "y2_relative_stderr");
   }
-  state.temperature_C = d.contains("temperature_C") ? d["temperature_C"].cast<double>() : flow::kNaN;
-  state.label = d.contains("label") ? py::str(d["label"]).cast<std::string>()
-                                    : fmt::format("state {}", k);
+  state.temperature_C =
+      d.contains("temperature_C") ? d["temperature_C"].cast<double>() : flow::kNaN;
+  state.label =
+      d.contains("label") ? py::str(d["label"]).cast<std::string>() : fmt::format("state {}", k);
   return state;
 }
 
@@ -316,34 +319,33 @@ struct OnsetResult {
                         {"cost", json_number(s.cost)},
                         {"converged", s.converged}});
     }
-    return {
-        {"label", curve.label},
-        {"temperature_C", json_number(curve.temperature_C)},
-        {"eta0_Pa_s", json_number(curve.eta0_Pa_s)},
-        {"eta0_relative_stderr", json_number(curve.eta0_relative_stderr)},
-        {"n_points", curve.size()},
-        {"n_usable", curve.usable_count()},
-        {"wyart_cates",
-         {{"form", std::string(flow::friction_fraction_name(wc.params.form))},
-          {"volume_fraction", phi ? json(*phi) : json(nullptr)},
-          {"parameters", parameters_json(wc.parameters, false)},
-          {"rms_ln_residual", json_number(wc.rms_ln_residual)},
-          {"n_points", wc.n_points},
-          {"n_flagged", wc.n_flagged},
-          {"solver", solver_json(wc.solver)},
-          {"starts", starts},
-          {"starts_disagree", wc.starts_disagree},
-          {"warnings", wc.warnings}}},
-        {"onset",
-         {{"method",
-           fmt::format("first upward crossing of d ln eta_r / d ln sigma = {}", slope_threshold)},
-          {"found", onset.found},
-          {"onset_stress_Pa", onset.found ? json_number(onset.onset_stress_Pa) : json(nullptr)},
-          {"onset_stress_Pa_stderr",
-           onset.found ? json_number(onset.onset_stress_Pa_stderr) : json(nullptr)},
-          {"minimum_viscosity_stress_Pa", json_number(onset.minimum_viscosity_stress_Pa)},
-          {"bootstrap_found_fraction", json_number(onset.bootstrap_found_fraction)},
-          {"note", onset.note}}}};
+    return {{"label", curve.label},
+            {"temperature_C", json_number(curve.temperature_C)},
+            {"eta0_Pa_s", json_number(curve.eta0_Pa_s)},
+            {"eta0_relative_stderr", json_number(curve.eta0_relative_stderr)},
+            {"n_points", curve.size()},
+            {"n_usable", curve.usable_count()},
+            {"wyart_cates",
+             {{"form", std::string(flow::friction_fraction_name(wc.params.form))},
+              {"volume_fraction", phi ? json(*phi) : json(nullptr)},
+              {"parameters", parameters_json(wc.parameters, false)},
+              {"rms_ln_residual", json_number(wc.rms_ln_residual)},
+              {"n_points", wc.n_points},
+              {"n_flagged", wc.n_flagged},
+              {"solver", solver_json(wc.solver)},
+              {"starts", starts},
+              {"starts_disagree", wc.starts_disagree},
+              {"warnings", wc.warnings}}},
+            {"onset",
+             {{"method", fmt::format("first upward crossing of d ln eta_r / d ln sigma = {}",
+                                     slope_threshold)},
+              {"found", onset.found},
+              {"onset_stress_Pa", onset.found ? json_number(onset.onset_stress_Pa) : json(nullptr)},
+              {"onset_stress_Pa_stderr",
+               onset.found ? json_number(onset.onset_stress_Pa_stderr) : json(nullptr)},
+              {"minimum_viscosity_stress_Pa", json_number(onset.minimum_viscosity_stress_Pa)},
+              {"bootstrap_found_fraction", json_number(onset.bootstrap_found_fraction)},
+              {"note", onset.note}}}};
   }
 };
 
@@ -373,29 +375,37 @@ A steady flow curve: per point stress_Pa [Pa], shear_rate_1_per_s [1/s], viscosi
            py::arg("viscosity_Pa_s") = py::none(), py::arg("torque_N_m") = py::none(),
            py::arg("temperature_C") = flow::kNaN, py::arg("label") = "",
            "viscosity_Pa_s defaults to stress / rate; temperature_C [degC] is the state's.")
-      .def_readonly("label", &flow::FlowCurve::label)
-      .def_readonly("temperature_C", &flow::FlowCurve::temperature_C)
-      .def_property_readonly("stress_Pa",
-                             [](const flow::FlowCurve& c) {
-                               return point_column(c, &flow::FlowPoint::stress_Pa);
-                             })
-      .def_property_readonly("shear_rate_1_per_s",
-                             [](const flow::FlowCurve& c) {
-                               return point_column(c, &flow::FlowPoint::shear_rate_1_per_s);
-                             })
-      .def_property_readonly("viscosity_Pa_s",
-                             [](const flow::FlowCurve& c) {
-                               return point_column(c, &flow::FlowPoint::viscosity_Pa_s);
-                             })
-      .def_property_readonly("flags",
-                             [](const flow::FlowCurve& c) {
-                               return point_column(c, &flow::FlowPoint::flags);
-                             })
-      .def("to_pandas", [](const flow::FlowCurve& c) { return data_frame(flow_columns(c)); })
+      .def_readonly("label", &flow::FlowCurve::label, "State name (file, block, ...).")
+      .def_readonly("temperature_C", &flow::FlowCurve::temperature_C,
+                    "State temperature [degC] (NaN when unknown).")
+      .def_property_readonly(
+          "stress_Pa",
+          [](const flow::FlowCurve& c) { return point_column(c, &flow::FlowPoint::stress_Pa); },
+          "Shear stress per point [Pa].")
+      .def_property_readonly(
+          "shear_rate_1_per_s",
+          [](const flow::FlowCurve& c) {
+            return point_column(c, &flow::FlowPoint::shear_rate_1_per_s);
+          },
+          "Shear rate per point [1/s].")
+      .def_property_readonly(
+          "viscosity_Pa_s",
+          [](const flow::FlowCurve& c) {
+            return point_column(c, &flow::FlowPoint::viscosity_Pa_s);
+          },
+          "Viscosity per point [Pa s].")
+      .def_property_readonly(
+          "flags",
+          [](const flow::FlowCurve& c) { return point_column(c, &flow::FlowPoint::flags); },
+          "FlowPointFlag bits per point (0 = usable).")
+      .def(
+          "to_pandas", [](const flow::FlowCurve& c) { return data_frame(flow_columns(c)); },
+          "Every point (stress_Pa, shear_rate_1_per_s, viscosity_Pa_s, ..., flags) as a "
+          "pandas.DataFrame (needs pandas).")
       .def("__len__", [](const flow::FlowCurve& c) { return c.points.size(); })
       .def("__repr__", [](const flow::FlowCurve& c) {
-        return fmt::format("<shearrev.FlowCurve '{}' at {} C, {} points>", c.label,
-                           c.temperature_C, c.points.size());
+        return fmt::format("<shearrev.FlowCurve '{}' at {} C, {} points>", c.label, c.temperature_C,
+                           c.points.size());
       });
 
   m.def(
@@ -425,32 +435,44 @@ A steady flow curve: per point stress_Pa [Pa], shear_rate_1_per_s [1/s], viscosi
 A fitted solvent viscosity eta0(T): parameters with standard errors and units, T_ref,
 residuals, covariance, plateaus per temperature, solver summary, warnings. to_dict() uses the
 keys of `shearrev eta0`'s summary.json.)doc")
-      .def_property_readonly("model",
-                             [](const Eta0Result& r) { return fit::eta0_model_name(r.fit.model); })
+      .def_property_readonly(
+          "model", [](const Eta0Result& r) { return fit::eta0_model_name(r.fit.model); },
+          "'arrhenius', 'vft', 'wlf' or 'cheng'.")
       .def_property_readonly(
           "parameters",
           [](const Eta0Result& r) { return pyjson::from_json(r.to_json().at("parameters")); },
           "{name: {value, stderr, unit, fixed}}.")
-      .def_property_readonly("reference_temperature_C",
-                             [](const Eta0Result& r) { return r.fit.reference_temperature_C; })
-      .def_property_readonly("rms_ln_residual",
-                             [](const Eta0Result& r) { return r.fit.rms_ln_residual; })
-      .def_property_readonly("warnings", [](const Eta0Result& r) { return r.warnings; })
+      .def_property_readonly(
+          "reference_temperature_C",
+          [](const Eta0Result& r) { return r.fit.reference_temperature_C; },
+          "T_ref used (Arrhenius, WLF) [degC].")
+      .def_property_readonly(
+          "rms_ln_residual", [](const Eta0Result& r) { return r.fit.rms_ln_residual; },
+          "sqrt(mean (ln eta0 - model)^2) [-].")
+      .def_property_readonly(
+          "warnings", [](const Eta0Result& r) { return r.warnings; },
+          "Flagging, plateau and fit warnings, one line each.")
       .def(
-          "eta0_at",
-          [](const Eta0Result& r, double t) { return unwrap(r.fit.eta0_at(t)); },
+          "eta0_at", [](const Eta0Result& r, double t) { return unwrap(r.fit.eta0_at(t)); },
           py::arg("temperature_C"), "eta0 [Pa s] of the fitted model at temperature_C [degC].")
       .def(
           "eta0_relative_stderr_at",
           [](const Eta0Result& r, double t) { return unwrap(r.fit.eta0_relative_stderr_at(t)); },
           py::arg("temperature_C"), "Standard error of ln eta0 at temperature_C (delta method).")
-      .def("brief_report", [](const Eta0Result& r) { return r.fit.brief_report(); })
-      .def("to_dict", [](const Eta0Result& r) { return pyjson::from_json(r.to_json()); })
-      .def("to_pandas", [](const Eta0Result& r) {
-        py::list rows;
-        for (const auto& s : r.to_json().at("states")) rows.append(pyjson::from_json(s));
-        return data_frame_from_records(rows);
-      });
+      .def(
+          "brief_report", [](const Eta0Result& r) { return r.fit.brief_report(); },
+          "A few lines: model, parameters with standard errors, residual.")
+      .def(
+          "to_dict", [](const Eta0Result& r) { return pyjson::from_json(r.to_json()); },
+          "JSON-compatible, the keys of `shearrev eta0`'s summary.json (without provenance).")
+      .def(
+          "to_pandas",
+          [](const Eta0Result& r) {
+            py::list rows;
+            for (const auto& s : r.to_json().at("states")) rows.append(pyjson::from_json(s));
+            return data_frame_from_records(rows);
+          },
+          "One row per plateau (to_dict()['states']) as a pandas.DataFrame (needs pandas).");
 
   m.def("eta0_fit", &run_eta0_fit, py::arg("curves") = py::none(), py::kw_only(),
         py::arg("temperature_C") = py::none(), py::arg("eta0_Pa_s") = py::none(),
@@ -471,39 +493,52 @@ reference_temperature_C [degC] (Arrhenius, WLF), fixed_T0_K / T0_prior_K, T0_pri
 Shift factors log10_aT (x_reduced = aT x) and log10_bT (y_reduced = y / bT) per state with
 standard errors, the collapse metric S before and after, and WLF and Arrhenius fits of log10
 aT. to_dict() uses the keys of `shearrev mastercurve`'s summary.json.)doc")
-      .def_property_readonly("log10_aT",
+      .def_property_readonly(
+          "log10_aT",
+          [](const flow::MasterCurveResult& r) {
+            std::vector<double> v;
+            for (const auto& s : r.shifts) v.push_back(s.log10_aT);
+            return copy_array(v);
+          },
+          "Horizontal shift per state, input order (x_reduced = aT x) [decades].")
+      .def_property_readonly(
+          "log10_aT_stderr",
+          [](const flow::MasterCurveResult& r) {
+            std::vector<double> v;
+            for (const auto& s : r.shifts) v.push_back(s.log10_aT_stderr);
+            return copy_array(v);
+          },
+          "Its standard error [decades] (0 at the reference).")
+      .def_property_readonly(
+          "log10_bT",
+          [](const flow::MasterCurveResult& r) {
+            std::vector<double> v;
+            for (const auto& s : r.shifts) v.push_back(s.log10_bT);
+            return copy_array(v);
+          },
+          "Vertical shift per state (y_reduced = y / bT) [decades].")
+      .def_property_readonly(
+          "log10_bT_stderr",
+          [](const flow::MasterCurveResult& r) {
+            std::vector<double> v;
+            for (const auto& s : r.shifts) v.push_back(s.log10_bT_stderr);
+            return copy_array(v);
+          },
+          "Its standard error [decades].")
+      .def_property_readonly("wlf",
                              [](const flow::MasterCurveResult& r) {
-                               std::vector<double> v;
-                               for (const auto& s : r.shifts) v.push_back(s.log10_aT);
-                               return copy_array(v);
-                             })
-      .def_property_readonly("log10_aT_stderr",
-                             [](const flow::MasterCurveResult& r) {
-                               std::vector<double> v;
-                               for (const auto& s : r.shifts) v.push_back(s.log10_aT_stderr);
-                               return copy_array(v);
-                             })
-      .def_property_readonly("log10_bT",
-                             [](const flow::MasterCurveResult& r) {
-                               std::vector<double> v;
-                               for (const auto& s : r.shifts) v.push_back(s.log10_bT);
-                               return copy_array(v);
-                             })
-      .def_property_readonly("log10_bT_stderr",
-                             [](const flow::MasterCurveResult& r) {
-                               std::vector<double> v;
-                               for (const auto& s : r.shifts) v.push_back(s.log10_bT_stderr);
-                               return copy_array(v);
+                               return pyjson::from_json(master_json(r).at("wlf"));
                              })
       .def_property_readonly(
-          "wlf", [](const flow::MasterCurveResult& r) { return pyjson::from_json(master_json(r).at("wlf")); })
-      .def_property_readonly("arrhenius",
-                             [](const flow::MasterCurveResult& r) {
-                               return pyjson::from_json(master_json(r).at("arrhenius"));
-                             })
+          "arrhenius",
+          [](const flow::MasterCurveResult& r) {
+            return pyjson::from_json(master_json(r).at("arrhenius"));
+          },
+          "Arrhenius fit of log10 aT: Ea_over_R_K [K] with stderr, T_ref_C, rms_residual, note.")
       .def_readonly("warnings", &flow::MasterCurveResult::warnings)
       .def("brief_report", &flow::MasterCurveResult::brief_report)
-      .def("to_dict", [](const flow::MasterCurveResult& r) { return pyjson::from_json(master_json(r)); })
+      .def("to_dict",
+           [](const flow::MasterCurveResult& r) { return pyjson::from_json(master_json(r)); })
       .def("to_pandas", [](const flow::MasterCurveResult& r) {
         py::list rows;
         for (const auto& s : master_json(r).at("states")) rows.append(pyjson::from_json(s));
@@ -512,8 +547,8 @@ aT. to_dict() uses the keys of `shearrev mastercurve`'s summary.json.)doc")
 
   m.def(
       "master_curve",
-      [](const py::sequence& states, std::optional<double> reference_temperature_C,
-         bool horizontal, bool vertical, std::size_t reference_state, double max_abs_log10_shift,
+      [](const py::sequence& states, std::optional<double> reference_temperature_C, bool horizontal,
+         bool vertical, std::size_t reference_state, double max_abs_log10_shift,
          std::size_t min_overlap_points, double log10_uncertainty, double knots_per_decade,
          double smoothing, int max_iterations) {
         std::vector<flow::ShiftState> s;
@@ -548,28 +583,53 @@ during the fit.)doc");
 A Wyart-Cates fit of eta_r(sigma) (sigma* [Pa], phi_0 and phi_m or the ratios phi/phi_0 and
 phi/phi_m, with standard errors, every start and the Ceres summary) and the onset stress [Pa]
 read from the data. to_dict() uses the keys of a state of `shearrev onset`'s summary.json.)doc")
-      .def_property_readonly("sigma_star_Pa",
-                             [](const OnsetResult& r) { return r.wc.params.sigma_star_Pa; })
+      .def_property_readonly(
+          "sigma_star_Pa", [](const OnsetResult& r) { return r.wc.params.sigma_star_Pa; },
+          "The fitted onset stress scale sigma* [Pa].")
       .def_property_readonly(
           "parameters",
           [](const OnsetResult& r) {
             return pyjson::from_json(r.to_json().at("wyart_cates").at("parameters"));
           },
           "{name: {value, stderr, unit, fixed}}.")
-      .def_property_readonly("onset_found", [](const OnsetResult& r) { return r.onset.found; })
-      .def_property_readonly("onset_stress_Pa",
-                             [](const OnsetResult& r) -> py::object {
-                               if (!r.onset.found) return py::none();
-                               return py::float_(r.onset.onset_stress_Pa);
-                             })
-      .def_property_readonly("onset_stress_Pa_stderr",
-                             [](const OnsetResult& r) -> py::object {
-                               if (!r.onset.found) return py::none();
-                               return py::float_(r.onset.onset_stress_Pa_stderr);
-                             })
-      .def_property_readonly("warnings", [](const OnsetResult& r) { return r.wc.warnings; })
-      .def("brief_report", [](const OnsetResult& r) { return r.wc.brief_report(); })
-      .def("to_dict", [](const OnsetResult& r) { return pyjson::from_json(r.to_json()); });
+      .def_property_readonly(
+          "onset_found", [](const OnsetResult& r) { return r.onset.found; },
+          "True when the slope crosses slope_threshold inside the data.")
+      .def_property_readonly(
+          "onset_stress_Pa",
+          [](const OnsetResult& r) -> py::object {
+            if (!r.onset.found) return py::none();
+            return py::float_(r.onset.onset_stress_Pa);
+          },
+          "The onset read from the data [Pa] (None when not found).")
+      .def_property_readonly(
+          "onset_stress_Pa_stderr",
+          [](const OnsetResult& r) -> py::object {
+            if (!r.onset.found) return py::none();
+            return py::float_(r.onset.onset_stress_Pa_stderr);
+          },
+          "Its bootstrap standard error [Pa] (None when not found).")
+      .def_property_readonly(
+          "warnings", [](const OnsetResult& r) { return r.wc.warnings; },
+          "The Wyart-Cates fit's warnings, one line each.")
+      .def(
+          "brief_report", [](const OnsetResult& r) { return r.wc.brief_report(); },
+          "A few lines: the Wyart-Cates parameters with standard errors and the solver.")
+      .def(
+          "to_dict", [](const OnsetResult& r) { return pyjson::from_json(r.to_json()); },
+          "JSON-compatible, the keys of a state of `shearrev onset`'s summary.json.")
+      .def(
+          "to_pandas",
+          [](const OnsetResult& r) {
+            py::dict columns;
+            columns["stress_Pa"] = copy_array(r.curve.stress_Pa);
+            columns["eta_r"] = copy_array(r.curve.relative_viscosity);
+            columns["eta_r_stderr"] = copy_array(r.curve.relative_viscosity_stderr);
+            columns["flags"] = copy_array(r.curve.flags);
+            return data_frame(columns);
+          },
+          "The fitted points: stress_Pa [Pa], eta_r [-], eta_r_stderr [-], flags (0 = fitted) "
+          "as a pandas.DataFrame.");
 
   m.def(
       "onset_fit",
@@ -609,8 +669,7 @@ read from the data. to_dict() uses the keys of a state of `shearrev onset`'s sum
           const auto s = to_vector(stress_Pa, "stress_Pa");
           const auto e = to_vector(eta_r, "eta_r");
           const auto se = to_vector(eta_r_stderr, "eta_r_stderr");
-          out->curve =
-              unwrap(flow::make_relative_viscosity_curve(label, temperature_C, s, e, se));
+          out->curve = unwrap(flow::make_relative_viscosity_curve(label, temperature_C, s, e, se));
         }
         const Status status = without_gil([&]() -> Status {
           const std::vector<fit::WcCurve> wc = {{out->curve, phi}};

@@ -1,10 +1,9 @@
 // shearrev.reversal / ReversalResult / synth_reversal: the read-off of lib/reversal, its record
 // through lib/results (the very summary.json of `shearrev reversal`), and the synthetic traces.
-#include <pybind11_json/pybind11_json.hpp>
-
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <pybind11_json/pybind11_json.hpp>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -60,7 +59,8 @@ struct SyntheticData {
                             py::repr(value).cast<std::string>(), expected));
 }
 bool is_number(const py::handle& v) {
-  return !py::isinstance<py::bool_>(v) && (py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v));
+  return !py::isinstance<py::bool_>(v) &&
+         (py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v));
 }
 void set_option(std::string_view name, const py::handle& v, double& out) {
   if (!is_number(v)) bad_option(name, v, "a number");
@@ -198,8 +198,8 @@ RunPtr run_reversal(const TracePtr& trace, std::optional<double> eta0,
   const TraceData& t = *trace;
   auto data = std::make_shared<RunData>();
   results::ReversalRun& run = data->run;
-  run.eta0 = unwrap(calibration::resolve_eta0(eta0, temperature_C, t.properties,
-                                              t.profile->solvent, t.file));
+  run.eta0 = unwrap(
+      calibration::resolve_eta0(eta0, temperature_C, t.properties, t.profile->solvent, t.file));
   options.eta0_Pa_s = run.eta0.eta0_Pa_s;
   run.input_path = t.file;
   run.profile = results::ProfileRecord::of(*t.profile);
@@ -225,8 +225,9 @@ RunPtr run_reversal(const TracePtr& trace, std::optional<double> eta0,
 #define SHEARREV_RECORD(field, doc) \
   def_property_readonly(            \
       #field, [](const RecordRef& r) { return r.get().field; }, doc)
-#define SHEARREV_DIAGNOSTIC(field) \
-  def_property_readonly(#field, [](const RecordRef& r) { return r.get().diagnostics.field; })
+#define SHEARREV_DIAGNOSTIC(field, doc) \
+  def_property_readonly(                \
+      #field, [](const RecordRef& r) { return r.get().diagnostics.field; }, doc)
 
 void bind_reversal(py::module_& m) {
   py::class_<RecordRef>(m, "ReversalRecord", R"doc(
@@ -255,61 +256,75 @@ its warnings. The same values as summary.json's reversals[].)doc")
       .SHEARREV_RECORD(window_start_strain, "Where the hydrodynamic window starts [-].")
       .SHEARREV_RECORD(stress_before_Pa, "Mean steady stress before the reversal [Pa].")
       .SHEARREV_RECORD(stress_offset_Pa, "Stress offset subtracted from this cycle [Pa].")
-      .SHEARREV_DIAGNOSTIC(eta_min)
-      .SHEARREV_DIAGNOSTIC(eta_min_strain)
-      .SHEARREV_DIAGNOSTIC(recovery_50_strain)
-      .SHEARREV_DIAGNOSTIC(recovery_90_strain)
-      .SHEARREV_DIAGNOSTIC(masked_samples)
-      .SHEARREV_DIAGNOSTIC(hydro_samples)
-      .SHEARREV_DIAGNOSTIC(steady_samples)
+      .SHEARREV_DIAGNOSTIC(eta_min, "Minimum of the binned eta_rev after the window start [-].")
+      .SHEARREV_DIAGNOSTIC(eta_min_strain, "Strain since the reversal of that minimum [-].")
+      .SHEARREV_DIAGNOSTIC(recovery_50_strain,
+                           "Strain where eta_rev reaches eta_H + 0.5 eta_C [-] (NaN: never).")
+      .SHEARREV_DIAGNOSTIC(recovery_90_strain,
+                           "Strain where eta_rev reaches eta_H + 0.9 eta_C [-] (NaN: never).")
+      .SHEARREV_DIAGNOSTIC(masked_samples, "Masked samples of the leg after the reversal.")
+      .SHEARREV_DIAGNOSTIC(hydro_samples, "Samples averaged for eta_H.")
+      .SHEARREV_DIAGNOSTIC(steady_samples, "Samples averaged for eta_inf.")
       .def_property_readonly(
           "diagnostics",
           [](const RecordRef& r) {
-            return pyjson::from_json(r.owner->summary.at("reversals").at(r.index).at("diagnostics"));
+            return pyjson::from_json(
+                r.owner->summary.at("reversals").at(r.index).at("diagnostics"));
           },
           "summary.json's diagnostics of this reversal (dict).")
       .def_property_readonly("warnings", &record_warnings,
                              "The read-off's warnings that name this reversal.")
-      .def("to_dict",
-           [](const RecordRef& r) {
-             return pyjson::from_json(r.owner->summary.at("reversals").at(r.index));
-           })
+      .def(
+          "to_dict",
+          [](const RecordRef& r) {
+            return pyjson::from_json(r.owner->summary.at("reversals").at(r.index));
+          },
+          "This reversal as summary.json's reversals[] writes it.")
       .def("__repr__", [](const RecordRef& r) {
         const auto& x = r.get();
-        return fmt::format("<shearrev.ReversalRecord {}: eta_H {:.4g} +- {:.2g}, eta_inf {:.4g}, "
-                           "eta_C {:.4g}{}>",
-                           x.index, x.eta_H, x.eta_H_stderr, x.eta_inf, x.eta_C,
-                           x.used ? "" : " (not used)");
+        return fmt::format(
+            "<shearrev.ReversalRecord {}: eta_H {:.4g} +- {:.2g}, eta_inf {:.4g}, "
+            "eta_C {:.4g}{}>",
+            x.index, x.eta_H, x.eta_H_stderr, x.eta_inf, x.eta_C, x.used ? "" : " (not used)");
       });
 
   py::class_<CurveRef>(m, "ReversalCurve", R"doc(
 eta_rev(gamma) after the reversals of one rate sign, averaged over reversals on a log-strain
 grid: strain (bin centre) [-], strain_low / strain_high (edges) [-], eta_rev [-] and
 eta_rev_stderr [-], count (samples), n_reversals. Columns of eta_rev.csv.)doc")
-      .def_property_readonly("rate_sign", [](const CurveRef& c) { return c.get().rate_sign; },
-                             "+1 or -1: the sign of the rate after the reversal.")
       .def_property_readonly(
-          "strain", [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::strain); })
-      .def_property_readonly("strain_low",
-                             [](const CurveRef& c) {
-                               return bin_column(c.get(), &reversal::CurveBin::strain_low);
-                             })
-      .def_property_readonly("strain_high",
-                             [](const CurveRef& c) {
-                               return bin_column(c.get(), &reversal::CurveBin::strain_high);
-                             })
+          "rate_sign", [](const CurveRef& c) { return c.get().rate_sign; },
+          "+1 or -1: the sign of the rate after the reversal.")
       .def_property_readonly(
-          "eta_rev", [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::mean); })
-      .def_property_readonly("eta_rev_stderr",
-                             [](const CurveRef& c) {
-                               return bin_column(c.get(), &reversal::CurveBin::standard_error);
-                             })
+          "strain",
+          [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::strain); },
+          "Geometric bin centres [-].")
       .def_property_readonly(
-          "count", [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::count); })
-      .def_property_readonly("n_reversals",
-                             [](const CurveRef& c) {
-                               return bin_column(c.get(), &reversal::CurveBin::n_reversals);
-                             })
+          "strain_low",
+          [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::strain_low); },
+          "Lower bin edges [-].")
+      .def_property_readonly(
+          "strain_high",
+          [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::strain_high); },
+          "Upper bin edges [-].")
+      .def_property_readonly(
+          "eta_rev",
+          [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::mean); },
+          "Mean over reversals of the per-reversal bin means [-].")
+      .def_property_readonly(
+          "eta_rev_stderr",
+          [](const CurveRef& c) {
+            return bin_column(c.get(), &reversal::CurveBin::standard_error);
+          },
+          "Their standard error [-].")
+      .def_property_readonly(
+          "count",
+          [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::count); },
+          "Samples per bin, all reversals.")
+      .def_property_readonly(
+          "n_reversals",
+          [](const CurveRef& c) { return bin_column(c.get(), &reversal::CurveBin::n_reversals); },
+          "Reversals with a sample in the bin.")
       .def(
           "to_dict",
           [](const CurveRef& c) {
@@ -350,10 +365,15 @@ summary.json that `shearrev reversal` writes, made by the same code.)doc")
           "summary.json's summary: shear_rate_1_per_s, n_reversals, eta_H, eta_inf, eta_C with "
           "_stderr, _stderr_statistical, _stderr_systematic, and by_rate (one per rate). "
           "Standard errors are None with one reversal.")
-      .def_property_readonly("warnings", [](const RunPtr& d) { return d->run.result.warnings; })
-      .def_property_readonly("eta0_Pa_s", [](const RunPtr& d) { return d->run.eta0.eta0_Pa_s; },
-                             "The solvent viscosity used [Pa s].")
-      .def_property_readonly("eta0_source", [](const RunPtr& d) { return d->run.eta0.source; })
+      .def_property_readonly(
+          "warnings", [](const RunPtr& d) { return d->run.result.warnings; },
+          "The trace's calibration warnings, then the read-off's; one line each.")
+      .def_property_readonly(
+          "eta0_Pa_s", [](const RunPtr& d) { return d->run.eta0.eta0_Pa_s; },
+          "The solvent viscosity used [Pa s].")
+      .def_property_readonly(
+          "eta0_source", [](const RunPtr& d) { return d->run.eta0.source; },
+          "Where eta0 came from (eta0=, a solvent model at a temperature, ...).")
       .def_property_readonly(
           "masked",
           [](const RunPtr& d) {
@@ -363,19 +383,22 @@ summary.json that `shearrev reversal` writes, made by the same code.)doc")
           "transition, transducer lag); the `masked` channel of calibrated.h5.")
       .def_property_readonly(
           "diagnostics",
-          [](const RunPtr& d) { return pyjson::from_json(d->summary.at("diagnostics")); })
+          [](const RunPtr& d) { return pyjson::from_json(d->summary.at("diagnostics")); },
+          "summary.json's diagnostics of the whole trace (dict).")
       .def(
           "to_dict", [](const RunPtr& d) { return pyjson::from_json(d->summary); },
           "summary.json of `shearrev reversal` (schema shearrev.reversal.v1) as a dict: the same "
           "keys and numbers, from lib/results.")
-      .def("to_pandas", [](const RunPtr& d) { return records_frame(*d); },
-           "One row per reversal (summary.json's reversals[], diagnostics as "
-           "'diagnostics.<key>' columns) as a pandas.DataFrame (needs pandas).")
       .def(
-          "eta_rev_csv",
-          [](const RunPtr& d) { return results::reversal_curve_csv(d->run.result); },
+          "to_pandas", [](const RunPtr& d) { return records_frame(*d); },
+          "One row per reversal (summary.json's reversals[], diagnostics as "
+          "'diagnostics.<key>' columns) as a pandas.DataFrame (needs pandas).")
+      .def(
+          "eta_rev_csv", [](const RunPtr& d) { return results::reversal_curve_csv(d->run.result); },
           "The text of eta_rev.csv (strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals).")
-      .def("brief_report", [](const RunPtr& d) { return d->run.result.brief_report(); })
+      .def(
+          "brief_report", [](const RunPtr& d) { return d->run.result.brief_report(); },
+          "A few lines: rate, eta_H, eta_inf, eta_C with errors, reversals, warnings.")
       .def("__repr__", [](const RunPtr& d) {
         return fmt::format("<shearrev.ReversalResult '{}': {} reversal(s)>", d->run.input_path,
                            d->run.result.reversals.size());
@@ -399,13 +422,20 @@ The GIL is released during the read-off. Errors raise shearrev.Error.)doc");
 A synthetic raw ARES-style trace (lib/reversal/synthetic.hpp): .dataset (the torque and strain
 voltage channels [V], as read from a file) and .truth (the truth file of `shearrev synth
 reversal` as a dict: the material eta_H, eta_C, eta_inf [-] and what an ideal read-off gives).)doc")
-      .def_property_readonly("dataset", [](const SyntheticData& s) { return s.dataset; })
-      .def_property_readonly("truth", [](const SyntheticData& s) { return pyjson::from_json(s.truth); })
-      .def("to_dict", [](const SyntheticData& s) { return pyjson::from_json(s.truth); });
+      .def_property_readonly(
+          "dataset", [](const SyntheticData& s) { return s.dataset; },
+          "The raw voltage channels [V] as a Dataset (calibrate it with the same profile).")
+      .def_property_readonly(
+          "truth", [](const SyntheticData& s) { return pyjson::from_json(s.truth); },
+          "The truth file as a dict (material_window: what the default read-off estimates).")
+      .def(
+          "to_dict", [](const SyntheticData& s) { return pyjson::from_json(s.truth); },
+          "The truth file of `shearrev synth reversal` (data_file empty).");
 
   m.def(
       "synth_reversal",
-      [](const ProfilePtr& profile, const py::kwargs& kwargs) {
+      [](const py::object& profile_or_path, const py::kwargs& kwargs) {
+        const ProfilePtr profile = as_profile(profile_or_path);
         const json options_json = pyjson::to_json(kwargs);
         const auto options = unwrap(results::synthetic_options_from_json(options_json));
         auto trace = without_gil([&] { return reversal::synthesize_reversal(options, *profile); });
@@ -419,7 +449,7 @@ reversal` as a dict: the material eta_H, eta_C, eta_inf [-] and what an ideal re
       R"doc(
 A synthetic shear-reversal trace with exact truth, for teaching and testing: the model
 suspension eta_rev(gamma) = eta_H + eta_C (1 - exp(-max(0, gamma - gamma_d)/gamma_c)) played
-through a model of the instrument given by `profile` (a voltage-form Profile).
+through a model of the instrument given by `profile` (a voltage-form Profile, or its path).
 **options: SyntheticReversalOptions fields by name (the truth file's options keys), e.g.
 shear_rate_1_per_s=2.0 [1/s], legs=6, strain_amplitude=10 [-], sample_rate_hz=5000 [Hz],
 eta0_Pa_s=0.98 [Pa s], eta_H=20, eta_C=30 [-], motor_response='linear'|'step'|'first_order',

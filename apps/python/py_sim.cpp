@@ -2,12 +2,11 @@
 // schema (apps/shearrev/sim_config.*) and run (apps/shearrev/sim_run.*), in memory; progress to
 // a Python callable; Ctrl-C stops the run.
 #include <pybind11/stl/filesystem.h>
-#include <pybind11_json/pybind11_json.hpp>
-
 #include <toml++/toml.h>
 
 #include <filesystem>
 #include <memory>
+#include <pybind11_json/pybind11_json.hpp>
 #include <string>
 #include <variant>
 
@@ -25,8 +24,7 @@ constexpr const char* kConfigName = "simulate(config)";
 
 /// A Python value (bool, int, float, str, list / tuple / NumPy array, dict) as a TOML value;
 /// the config schema itself is checked by app::config_from_table, so this only maps types.
-using TomlValue =
-    std::variant<bool, std::int64_t, double, std::string, toml::array, toml::table>;
+using TomlValue = std::variant<bool, std::int64_t, double, std::string, toml::array, toml::table>;
 TomlValue toml_value(const py::handle& v, const std::string& key);
 
 void fill_table(toml::table& table, const py::dict& d, const std::string& prefix) {
@@ -108,8 +106,7 @@ py::dict samples_dict(const sim::RunResult& r) {
   d["shear_rate"] = sample_column(r, [](const sim::RunSample& s) { return s.stress.shear_rate; });
   d["eta_r"] = sample_column(r, [](const sim::RunSample& s) { return s.stress.eta_r; });
   d["eta_hydro"] = sample_column(r, [](const sim::RunSample& s) { return s.stress.eta_hydro; });
-  d["eta_contact"] =
-      sample_column(r, [](const sim::RunSample& s) { return s.stress.eta_contact; });
+  d["eta_contact"] = sample_column(r, [](const sim::RunSample& s) { return s.stress.eta_contact; });
   d["eta_repulsion"] =
       sample_column(r, [](const sim::RunSample& s) { return s.stress.eta_repulsion; });
   d["stress_reduced"] =
@@ -139,8 +136,7 @@ py::dict flow_curve_dict(const sim::RunResult& r) {
   return d;
 }
 
-SimPtr run(const py::dict& config, const py::object& progress,
-           const std::optional<fs::path>& out) {
+SimPtr run(const py::dict& config, const py::object& progress, const std::optional<fs::path>& out) {
   const toml::table root = config_table(config);
   app::SimulationConfig c = unwrap(app::config_from_table(root, kConfigName));
   const app::SimRunProvenance provenance{.config_path = kConfigName};
@@ -195,8 +191,7 @@ and its parts). to_dict() is the summary.json of `shearrev simulate`, from the s
           "virtual_daq", [](const SimData& d) { return d.virtual_daq; },
           "The virtual DAQ trace in SI (virtual_daq.csv) as a Dataset.")
       .def_property_readonly("warnings", [](const SimData& d) { return d.output.warnings; })
-      .def_property_readonly("report_lines",
-                             [](const SimData& d) { return d.output.report_lines; })
+      .def_property_readonly("report_lines", [](const SimData& d) { return d.output.report_lines; })
       .def("brief_report", [](const SimData& d) { return d.output.result.brief_report(); })
       .def("to_dict", [](const SimData& d) { return pyjson::from_json(d.output.summary); })
       .def(

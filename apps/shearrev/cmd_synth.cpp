@@ -108,7 +108,8 @@ int run_synth_reversal(SynthCliOptions cli) {
     }
     return report_error(error);
   }
-  const std::string truth_text = results::synthetic_truth_json(trace->truth, out.filename().string()).dump(2) + "\n";
+  const std::string truth_text =
+      results::synthetic_truth_json(trace->truth, out.filename().string()).dump(2) + "\n";
   const Status truth_written = write_file_atomic(truth_path, truth_text);
   if (!truth_written) {
     fs::remove(staged_with_ext, ec);

@@ -67,9 +67,8 @@ Expected<reversal::MotorResponse> parse_motor_response(const std::string& name) 
 
 json synthetic_options_json(const reversal::SyntheticReversalOptions& o) {
   json j = json::object();
-  visit_synthetic_options(o, [&j](const char* name, const auto& field) {
-    j[name] = option_value(field);
-  });
+  visit_synthetic_options(
+      o, [&j](const char* name, const auto& field) { j[name] = option_value(field); });
   return j;
 }
 

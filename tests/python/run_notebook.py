@@ -23,10 +23,12 @@ def main():
         print(f"skipped: {message}")
         return 77
     out_dir.mkdir(parents=True, exist_ok=True)
+    # ipykernel's debugger warns about frozen modules on every start; not our concern here.
+    env = dict(os.environ, PYDEVD_DISABLE_FILE_VALIDATION="1")
     done = subprocess.run(
         [sys.executable, "-m", "nbconvert", "--to", "notebook", "--execute",
          "--ExecutePreprocessor.timeout=600", "--ExecutePreprocessor.kernel_name=python3",
-         "--output-dir", str(out_dir), str(notebook)], check=False)
+         "--output-dir", str(out_dir), str(notebook)], env=env, check=False)
     return done.returncode
 
 
