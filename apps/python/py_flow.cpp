@@ -525,25 +525,34 @@ aT. to_dict() uses the keys of `shearrev mastercurve`'s summary.json.)doc")
             return copy_array(v);
           },
           "Its standard error [decades].")
-      .def_property_readonly("wlf",
-                             [](const flow::MasterCurveResult& r) {
-                               return pyjson::from_json(master_json(r).at("wlf"));
-                             })
+      .def_property_readonly(
+          "wlf",
+          [](const flow::MasterCurveResult& r) {
+            return pyjson::from_json(master_json(r).at("wlf"));
+          },
+          "WLF fit of log10 aT: C1, C2_K [K] with stderrs, T_ref_C [degC], rms_residual, note.")
       .def_property_readonly(
           "arrhenius",
           [](const flow::MasterCurveResult& r) {
             return pyjson::from_json(master_json(r).at("arrhenius"));
           },
           "Arrhenius fit of log10 aT: Ea_over_R_K [K] with stderr, T_ref_C, rms_residual, note.")
-      .def_readonly("warnings", &flow::MasterCurveResult::warnings)
-      .def("brief_report", &flow::MasterCurveResult::brief_report)
-      .def("to_dict",
-           [](const flow::MasterCurveResult& r) { return pyjson::from_json(master_json(r)); })
-      .def("to_pandas", [](const flow::MasterCurveResult& r) {
-        py::list rows;
-        for (const auto& s : master_json(r).at("states")) rows.append(pyjson::from_json(s));
-        return data_frame_from_records(rows);
-      });
+      .def_readonly("warnings", &flow::MasterCurveResult::warnings, "One line each.")
+      .def("brief_report", &flow::MasterCurveResult::brief_report,
+           "A few lines: shifts, collapse before and after, WLF and Arrhenius.")
+      .def(
+          "to_dict",
+          [](const flow::MasterCurveResult& r) { return pyjson::from_json(master_json(r)); },
+          "JSON-compatible, the keys of `shearrev mastercurve`'s summary.json that the fit "
+          "holds (without provenance and options).")
+      .def(
+          "to_pandas",
+          [](const flow::MasterCurveResult& r) {
+            py::list rows;
+            for (const auto& s : master_json(r).at("states")) rows.append(pyjson::from_json(s));
+            return data_frame_from_records(rows);
+          },
+          "One row per state (label, temperature_C, shifts, stderrs) as a pandas.DataFrame.");
 
   m.def(
       "master_curve",

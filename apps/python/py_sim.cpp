@@ -190,10 +190,19 @@ and its parts). to_dict() is the summary.json of `shearrev simulate`, from the s
       .def_property_readonly(
           "virtual_daq", [](const SimData& d) { return d.virtual_daq; },
           "The virtual DAQ trace in SI (virtual_daq.csv) as a Dataset.")
-      .def_property_readonly("warnings", [](const SimData& d) { return d.output.warnings; })
-      .def_property_readonly("report_lines", [](const SimData& d) { return d.output.report_lines; })
-      .def("brief_report", [](const SimData& d) { return d.output.result.brief_report(); })
-      .def("to_dict", [](const SimData& d) { return pyjson::from_json(d.output.summary); })
+      .def_property_readonly(
+          "warnings", [](const SimData& d) { return d.output.warnings; },
+          "The simulator's warnings (and a failed read-off), one line each.")
+      .def_property_readonly(
+          "report_lines", [](const SimData& d) { return d.output.report_lines; },
+          "The lines `shearrev simulate` prints: read-off against the direct split.")
+      .def(
+          "brief_report", [](const SimData& d) { return d.output.result.brief_report(); },
+          "A few lines: steady results or reversal parts, steps, run time.")
+      .def(
+          "to_dict", [](const SimData& d) { return pyjson::from_json(d.output.summary); },
+          "summary.json of `shearrev simulate` (schema shearrev.simulation.v1), from the same "
+          "code.")
       .def(
           "to_pandas", [](const SimData& d) { return data_frame(samples_dict(d.output.result)); },
           "The samples as a pandas.DataFrame (needs pandas).");
