@@ -35,7 +35,7 @@ def main():
 
     bench = build / "bench/bench_reversal_pipeline"
     done = subprocess.run(
-        [str(bench), "--benchmark_filter=BM_ReadOnly/csv$", "--benchmark_format=json",
+        [str(bench), "--benchmark_filter=BM_ReadOnly/csv", "--benchmark_format=json",
          f"--benchmark_repetitions={repeats}", "--benchmark_report_aggregates_only=true"],
         capture_output=True, text=True, check=True)
     report = json.loads(done.stdout)
