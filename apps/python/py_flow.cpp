@@ -6,6 +6,7 @@
 // to_dict() of these results builds the part of them that the library result holds, under the
 // same keys (with the same number rule: null when not finite).
 #include <cmath>
+#include <map>
 #include <memory>
 #include <optional>
 #include <pybind11_json/pybind11_json.hpp>
@@ -14,6 +15,7 @@
 
 #include "apps/python/py_common.hpp"
 #include "apps/python/py_types.hpp"
+#include "apps/shearrev/flow_inputs.hpp"
 #include "fit/eta0_fit.hpp"
 #include "fit/onset_stress.hpp"
 #include "fit/wyart_cates_fit.hpp"
@@ -80,6 +82,10 @@ json solver_json(const fit::SolverSummary& s) {
 struct Eta0Result {
   fit::Eta0Fit fit;
   std::vector<fit::PlateauViscosity> plateaus;
+  /// Per plateau, as `shearrev eta0` writes them: the flag counts and the non-positive points
+  /// (null for plateaus given as arrays).
+  std::vector<json> flags;
+  std::vector<json> non_positive;
   std::vector<std::string> warnings;
   std::string plateau;  ///< the estimator asked for ("" when plateaus were given as arrays)
 
@@ -94,7 +100,17 @@ struct Eta0Result {
            {"eta0_Pa_s_stderr", json_number(p.eta0_Pa_s_stderr)},
            {"n_points", p.n_points},
            {"n_flagged", p.n_flagged},
+           {"flags", i < flags.size() ? flags[i] : json(nullptr)},
+           {"non_positive", i < non_positive.size() ? non_positive[i] : json(nullptr)},
            {"plateau", std::string(fit::plateau_estimator_name(p.estimator))},
+           {"plateau_rate_range_1_per_s",
+            {json_number(p.plateau_rate_min_1_per_s), json_number(p.plateau_rate_max_1_per_s)}},
+           {"n_plateau_points", p.n_plateau_points},
+           {"torque_floor_N_m", json_number(p.torque_floor_N_m)},
+           {"relative_noise", json_number(p.relative_noise)},
+           {"absolute_noise_Pa", json_number(p.absolute_noise_Pa)},
+           {"plateau_selection",
+            p.plateau_selection.empty() ? json(nullptr) : json(p.plateau_selection)},
            {"offset_Pa", p.has_offset ? json_number(p.offset_Pa) : json(nullptr)},
            {"offset_Pa_stderr", p.has_offset ? json_number(p.offset_Pa_stderr) : json(nullptr)},
            {"torque_offset_N_m", p.has_offset ? json_number(p.torque_offset_N_m) : json(nullptr)},
@@ -137,7 +153,7 @@ struct Eta0Result {
 std::shared_ptr<Eta0Result> run_eta0_fit(
     const std::optional<std::vector<flow::FlowCurve>>& curves, const py::object& temperature_C,
     const py::object& eta0_Pa_s, const py::object& eta0_Pa_s_stderr, const std::string& model,
-    const std::string& plateau, std::optional<double> reference_temperature_C,
+    const std::string& plateau, bool strict, std::optional<double> reference_temperature_C,
     std::optional<double> fixed_T0_K, std::optional<double> T0_prior_K, double T0_prior_sigma_K,
     double torque_resolution_N_m, double stress_per_torque_Pa_per_N_m) {
   const fit::Eta0FitOptions fit_options{.model = unwrap(fit::parse_eta0_model(model)),
@@ -152,21 +168,37 @@ std::shared_ptr<Eta0Result> run_eta0_fit(
   }
   if (curves) {
     out->plateau = plateau;
-    const fit::PlateauOptions plateau_options{.estimator =
-                                                  unwrap(fit::parse_plateau_estimator(plateau))};
+    const auto estimator = fit::parse_plateau_estimator(plateau);
+    if (!estimator) raise(estimator.error().with_context("plateau"));
+    const fit::PlateauOptions plateau_options{
+        .estimator = *estimator,
+        .torque_resolution_N_m = torque_resolution_N_m,
+        .stress_per_torque_Pa_per_N_m = stress_per_torque_Pa_per_N_m};
+    check(plateau_options.validate());
     const flow::FlagOptions flag_options{
         .torque_resolution_N_m = torque_resolution_N_m,
         .stress_per_torque_Pa_per_N_m = stress_per_torque_Pa_per_N_m};
     check(flag_options.validate());
+    // The chain of `shearrev eta0` (cmd_eta0.cpp): merge within 0.5 K, flag, (--strict), plateau.
     const Status status = without_gil([&]() -> Status {
       for (const auto& c : flow::merge_same_temperature(*curves, 0.5)) {
         SHEARREV_ASSIGN_OR_RETURN(const flow::FlaggedCurve flagged,
                                   flow::flag_points(c, flag_options));
+        if (strict) SHEARREV_RETURN_IF_ERROR(app::strict_check(flagged));
         for (const auto& w : flagged.summary.warnings) out->warnings.push_back(w);
         SHEARREV_ASSIGN_OR_RETURN(fit::PlateauViscosity p,
                                   fit::plateau_viscosity(flagged.curve, plateau_options));
         for (const auto& w : p.warnings) out->warnings.push_back(w);
         out->plateaus.push_back(std::move(p));
+        const auto& s = flagged.summary;
+        out->flags.push_back({{"n_points", s.n_points},
+                              {"n_usable", s.n_usable},
+                              {"n_below_torque_resolution", s.n_below_torque_resolution},
+                              {"n_non_positive_stress", s.n_non_positive_stress},
+                              {"n_non_positive_viscosity", s.n_non_positive_viscosity},
+                              {"n_non_positive_shear_rate", s.n_non_positive_shear_rate},
+                              {"n_not_finite", s.n_not_finite}});
+        out->non_positive.push_back(app::non_positive_json(flagged.curve));
       }
       return Status::ok();
     });
@@ -412,24 +444,50 @@ A steady flow curve: per point stress_Pa [Pa], shear_rate_1_per_s [1/s], viscosi
       "flow_curves",
       [](const DatasetPtr& dataset, const std::string& stress, const std::string& shear_rate,
          const std::string& viscosity, const std::string& torque, const std::string& temperature,
-         bool require_temperature) {
+         bool require_temperature, const std::optional<std::vector<double>>& temperatures,
+         const std::optional<std::map<std::string, double>>& block_temperatures) {
         const flow::FlowChannelNames names{.stress = stress,
                                            .shear_rate = shear_rate,
                                            .viscosity = viscosity,
                                            .torque = torque,
                                            .temperature = temperature,
                                            .require_temperature = require_temperature};
-        auto table = without_gil([&] { return flow::flow_curves_from_dataset(*dataset, names); });
+        app::BlockTemperatures given;
+        if (temperatures) given.in_block_order = *temperatures;
+        if (block_temperatures) {
+          for (const auto& [name, t] : *block_temperatures) {
+            given.by_name.push_back(fmt::format("{}={}", name, t));
+          }
+        }
+        auto table = without_gil([&]() -> Expected<flow::FlowTable> {
+          if (given.empty()) return flow::flow_curves_from_dataset(*dataset, names);
+          // The temperatures go into the blocks' properties, as --temperatures does: on a copy,
+          // so the caller's Dataset is left as read (a flow-curve file is small).
+          Dataset copy = *dataset;
+          std::vector<Dataset*> datasets{&copy};
+          SHEARREV_RETURN_IF_ERROR(app::assign_block_temperatures(datasets, given));
+          return flow::flow_curves_from_dataset(copy, names);
+        });
         flow::FlowTable t = unwrap(std::move(table));
         warn_all(t.warnings);
+        // Labels name the file too, as the flow commands' summaries do (flow_inputs.cpp).
+        for (auto& c : t.curves) {
+          if (!dataset->path.empty() && c.label != dataset->path) {
+            c.label = fmt::format("{}: {}", dataset->path, c.label);
+          }
+        }
         return t.curves;
       },
       py::arg("dataset"), py::kw_only(), py::arg("stress") = "", py::arg("shear_rate") = "",
       py::arg("viscosity") = "", py::arg("torque") = "", py::arg("temperature") = "",
-      py::arg("require_temperature") = true,
-      "One FlowCurve per block of a Dataset (channels found by name unless given, units to "
-      "SI, the temperature from a channel, the metadata or the block name); the library's "
-      "warnings are issued as Python warnings.");
+      py::arg("require_temperature") = true, py::arg("temperatures") = py::none(),
+      py::arg("block_temperatures") = py::none(),
+      R"doc(
+One FlowCurve per block of a Dataset (channels found by name unless given, units to SI, the
+temperature from a channel, the metadata or the block name; labels 'file: block' as the flow
+commands write them). temperatures: one [degC] per block in order, block_temperatures:
+{block name: [degC]} (as --temperatures / --block-temperature), for blocks that carry none or
+a wrong one. The library's warnings are issued as Python warnings.)doc");
 
   py::class_<Eta0Result, std::shared_ptr<Eta0Result>>(m, "Eta0Fit", R"doc(
 A fitted solvent viscosity eta0(T): parameters with standard errors and units, T_ref,
@@ -477,15 +535,19 @@ keys of `shearrev eta0`'s summary.json.)doc")
   m.def("eta0_fit", &run_eta0_fit, py::arg("curves") = py::none(), py::kw_only(),
         py::arg("temperature_C") = py::none(), py::arg("eta0_Pa_s") = py::none(),
         py::arg("eta0_Pa_s_stderr") = py::none(), py::arg("model") = "arrhenius",
-        py::arg("plateau") = "offset", py::arg("reference_temperature_C") = py::none(),
-        py::arg("fixed_T0_K") = py::none(), py::arg("T0_prior_K") = py::none(),
-        py::arg("T0_prior_sigma_K") = 10.0, py::arg("torque_resolution_N_m") = 1e-7,
-        py::arg("stress_per_torque_Pa_per_N_m") = 0.0,
+        py::arg("plateau") = "auto", py::arg("strict") = false,
+        py::arg("reference_temperature_C") = py::none(), py::arg("fixed_T0_K") = py::none(),
+        py::arg("T0_prior_K") = py::none(), py::arg("T0_prior_sigma_K") = 10.0,
+        py::arg("torque_resolution_N_m") = 1e-7, py::arg("stress_per_torque_Pa_per_N_m") = 0.0,
         R"doc(
 Fits eta0(T) (model 'arrhenius', 'vft', 'wlf' or 'cheng') as `shearrev eta0` does: from
 Newtonian FlowCurves (states within 0.5 K merged; points below torque_resolution_N_m [N m]
-flagged; one plateau per state by `plateau` = 'offset' | 'median' | 'mean'), or directly from
-arrays temperature_C [degC], eta0_Pa_s [Pa s] (and eta0_Pa_s_stderr [Pa s]).
+flagged, as are non-positive and non-finite points, which strict=True makes an error; one
+plateau per state by `plateau` = 'auto' (the Newtonian plateau chosen from the data, then
+stress = eta0 rate + offset over it; stress_per_torque_Pa_per_N_m [Pa/(N m)] sets the torque
+floor for points without a torque) | 'offset' (that fit over every usable point) | 'median' |
+'mean'), or directly from arrays temperature_C [degC], eta0_Pa_s [Pa s] (and eta0_Pa_s_stderr
+[Pa s]).
 reference_temperature_C [degC] (Arrhenius, WLF), fixed_T0_K / T0_prior_K, T0_prior_sigma_K [K]
 (VFT, WLF). The GIL is released during the fit.)doc");
 

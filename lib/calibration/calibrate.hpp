@@ -1,8 +1,9 @@
 #pragma once
 /// Volts -> torque/angle -> shear stress [Pa] and strain [-], for one block of a data file.
 ///
-/// Voltage form (physics.md section 2.3): sigma = (V_torque - O_t) g_t * 3/(2 pi R^3) (cone) or
-/// 2/(pi R^3) (plate, at the rim); gamma = (V_strain - O_s) g_s / alpha (cone) or R/h (plate).
+/// Voltage form (docs/physics.md section 2.3): sigma = (V_torque - O_t) g_t * 3/(2 pi R^3)
+/// (cone) or 2/(pi R^3) (plate, at the rim); gamma = (V_strain - O_s) g_s / alpha (cone) or R/h
+/// (plate).
 /// Offsets: a number from the profile, or "auto" = the mean of the quiescent baseline before
 /// motion (error when there is none). The strain is always zeroed at its resting value before
 /// motion when that baseline exists.
@@ -61,6 +62,15 @@ struct CalibrationOptions {
 Status calibrate_block_into(const Block& block, const InstrumentProfile& profile,
                             std::string_view file_name, const CalibrationOptions& options,
                             CalibratedTrace& out);
+
+/// The same as calibrate_block, taking over the stress and strain channels' samples: the
+/// calibrated values are computed in their own storage, so a 10^7-sample trace is not held
+/// twice (the reversal pipeline's peak memory). On success those two channels of `block` are
+/// left empty; on error `block` is unchanged where the error was found before the transform
+/// (every check precedes it).
+[[nodiscard]] Expected<CalibratedTrace> calibrate_block_consuming(
+    Block& block, const InstrumentProfile& profile, std::string_view file_name,
+    const CalibrationOptions& options = {});
 
 /// Robust estimate of the quantisation step of a signal: the 10th percentile of the positive
 /// gaps between consecutive distinct values (ignoring gaps below 1e-9 of the largest |value|),

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import shearrev
 
-from conftest import SOURCE_DIR, load_json, run_cli
+from conftest import SOURCE_DIR, assert_same_json, load_json, run_cli
 
 FLOW = SOURCE_DIR / "data/example/flow"
 KELVIN = 273.15
@@ -25,20 +25,37 @@ def test_eta0_fit_of_exact_arrhenius_plateaus_recovers_the_activation_temperatur
 def test_eta0_fit_of_the_bundled_solvent_curves_equals_the_cli(tmp_path):
     files = sorted(FLOW.glob("solvent_*.csv"))
     curves = [c for f in files for c in shearrev.flow_curves(shearrev.read(f))]
-    fit = shearrev.eta0_fit(curves, model="arrhenius")
+    fit = shearrev.eta0_fit(curves, model="arrhenius")  # plateau="auto", as the CLI's default
     run_cli("eta0", *files, "--model", "arrhenius", "--out", tmp_path)
     cli = load_json(tmp_path / "summary.json")
-    for name, p in cli["parameters"].items():
-        assert fit.parameters[name]["value"] == pytest.approx(p["value"], rel=1e-12)
-        assert fit.parameters[name]["stderr"] == pytest.approx(p["stderr"], rel=1e-12)
-    d = fit.to_dict()
-    for key in ("model", "T_ref_C", "rms_ln_residual", "n_temperatures", "covariance"):
-        assert d[key] == pytest.approx(cli[key], rel=1e-12) if key != "model" else \
-            d[key] == cli[key]
-    assert [s["eta0_Pa_s"] for s in d["states"]] == pytest.approx(
-        [s["eta0_Pa_s"] for s in cli["states"]], rel=1e-12)
-    # README's figure for this file: E_a/R 3007 +- 8 K (truth 3000 K)
-    assert abs(fit.parameters["Ea_over_R_K"]["value"] - 3000.0) < 3 * 8.0
+    # Everything summary.json holds but provenance (the CLI's inputs and options): the same
+    # chain (merge, flag, selected plateau, fit) of the same library, so to 1e-12.
+    del cli["provenance"]
+    assert_same_json(fit.to_dict(), cli, rel=1e-12)
+    assert fit.parameters["Ea_over_R_K"]["value"] == cli["parameters"]["Ea_over_R_K"]["value"]
+    # README's figure for these files: E_a/R 2999 +- 5 K (truth 3000 K)
+    assert abs(fit.parameters["Ea_over_R_K"]["value"] - 3000.0) < 3 * 5.0
+
+
+def test_eta0_fit_with_the_offset_plateau_and_given_temperatures_equals_the_cli(tmp_path):
+    files = sorted(FLOW.glob("solvent_*.csv"))
+    # the files' own temperatures, given again in block order (as --temperatures does)
+    temperatures = [15.0, 25.0, 35.0, 45.0]
+    curves = [c for f, t in zip(files, temperatures)
+              for c in shearrev.flow_curves(shearrev.read(f), temperatures=[t + 1.0])]
+    fit = shearrev.eta0_fit(curves, model="arrhenius", plateau="offset")
+    run_cli("eta0", *files, "--model", "arrhenius", "--plateau", "offset", "--temperatures",
+            ",".join(str(t + 1.0) for t in temperatures), "--out", tmp_path)
+    cli = load_json(tmp_path / "summary.json")
+    del cli["provenance"]
+    assert_same_json(fit.to_dict(), cli, rel=1e-12)
+    assert [s["temperature_C"] for s in fit.to_dict()["states"]] == [16.0, 26.0, 36.0, 46.0]
+
+
+def test_a_wrong_number_of_block_temperatures_raises_the_library_error():
+    data = shearrev.read(sorted(FLOW.glob("solvent_*.csv"))[0])
+    with pytest.raises(shearrev.Error, match="--temperatures gives 2 temperatures"):
+        shearrev.flow_curves(data, temperatures=[20.0, 30.0])
 
 
 def test_master_curve_recovers_known_horizontal_shifts():

@@ -106,3 +106,28 @@ def test_synthetic_traces_carry_the_cli_truth_and_read_off_to_it(tmp_path):
     result = shearrev.reversal(shearrev.calibrate(synth.dataset, profile), eta0=0.98)
     material = synth.truth["material_window"]
     assert abs(result.summary["eta_H"] - material["eta_H"]) < 0.01 * material["eta_H"]
+
+
+def test_every_read_off_option_is_accepted_by_its_library_name_and_recorded(example_trace):
+    # The names are summary.json's provenance.options (ReversalOptions::visit): each one is a
+    # keyword, and a value given comes back in provenance.options (so none is dropped).
+    defaults = shearrev.reversal(example_trace, eta0=0.98).to_dict()["provenance"]["options"]
+    changed = {"steady_fraction": 0.12, "rate_mask_fraction": 0.9,
+               "measured_rate_mask_fraction": 0.25, "max_rate_relative_error": 0.06,
+               "corrected_lag_mask_time_constants": 2.0, "lag_mask_time_constants": 6.0,
+               "remove_stress_offset": False, "rate_group_tolerance": 0.1,
+               "short_leg_fraction": 0.8, "window_start_warn_strain": 0.06,
+               "grid_points_per_decade": 40, "min_blocks": 20, "rate_window_s": 2e-3}
+    result = shearrev.reversal(example_trace, eta0=0.98, **changed,
+                               legs={"min_fit_samples": defaults["legs"]["min_fit_samples"] + 1})
+    recorded = result.to_dict()["provenance"]["options"]
+    for name, value in changed.items():
+        assert recorded[name] == value, name
+    assert recorded["legs"]["min_fit_samples"] == defaults["legs"]["min_fit_samples"] + 1
+    # every other option kept its default
+    for name in set(defaults) - set(changed) - {"legs"}:
+        assert recorded[name] == defaults[name], name
+    # and every name there is a keyword the module takes (given its default value again)
+    scalar = {k: v for k, v in defaults.items() if k not in ("legs", "hydro_window_strain")}
+    again = shearrev.reversal(example_trace, **scalar, legs=defaults["legs"])
+    assert again.to_dict()["provenance"]["options"] == defaults
