@@ -228,6 +228,51 @@ Status parse_whitespace_rows(LineReader& lines, const detail::DelimitedLayout& l
   return Status::ok();
 }
 
+/// Runs `work(k)` for every k < n, on up to n threads (the calling one included).
+template <typename Work>
+void run_parallel(std::size_t n, const Work& work) {
+  std::vector<std::thread> pool;
+  pool.reserve(n > 0 ? n - 1 : 0);
+  for (std::size_t k = 1; k < n; ++k) pool.emplace_back([&work, k] { work(k); });
+  if (n > 0) work(0);
+  for (std::thread& thread : pool) thread.join();
+}
+
+bool has_bom(std::string_view bytes) {
+  return (bytes.size() >= 3 && bytes.substr(0, 3) == "\xEF\xBB\xBF") ||
+         (bytes.size() >= 2 &&
+          (bytes.substr(0, 2) == "\xFF\xFE" || bytes.substr(0, 2) == "\xFE\xFF"));
+}
+
+/// is_valid_utf8 of the whole buffer, on up to hooks.threads threads: pieces start at a byte that
+/// is not a continuation byte (10xxxxxx), so no multi-byte sequence is cut and the pieces are
+/// valid exactly when the whole is.
+bool valid_utf8_parallel(std::string_view bytes, const TextHooks& hooks) {
+  const std::size_t n = std::min<std::size_t>(hooks.threads, bytes.size() / hooks.min_chunk_bytes);
+  std::vector<std::size_t> cut{0};
+  for (std::size_t k = 1; k < n; ++k) {
+    std::size_t at = std::max(cut.back(), bytes.size() / n * k);
+    while (at < bytes.size() && (static_cast<unsigned char>(bytes[at]) & 0xC0) == 0x80) ++at;
+    cut.push_back(at);
+  }
+  cut.push_back(bytes.size());
+  std::vector<char> valid(n, 0);
+  run_parallel(n, [&](std::size_t k) {
+    constexpr std::size_t kPiece = 8u << 20;
+    bool ok = true;
+    std::size_t at = cut[k];
+    while (ok && at < cut[k + 1]) {
+      std::size_t end = std::min(cut[k + 1], at + kPiece);
+      while (end < cut[k + 1] && (static_cast<unsigned char>(bytes[end]) & 0xC0) == 0x80) ++end;
+      ok = detail::is_valid_utf8(bytes.substr(at, end - at));
+      if (hooks.release) hooks.release(bytes.data() + at, bytes.data() + end);
+      at = end;
+    }
+    valid[k] = ok ? 1 : 0;
+  });
+  return std::all_of(valid.begin(), valid.end(), [](char v) { return v != 0; });
+}
+
 /// One line-aligned piece of the data rows.
 struct Chunk {
   std::string_view text;
@@ -260,16 +305,6 @@ std::vector<Chunk> split_chunks(const LineReader& lines, unsigned threads, std::
   }
   if (chunks.empty()) chunks.emplace_back();  // no data rows at all
   return chunks;
-}
-
-/// Runs `work(k)` for every k < n, on up to n threads (the calling one included).
-template <typename Work>
-void run_parallel(std::size_t n, const Work& work) {
-  std::vector<std::thread> pool;
-  pool.reserve(n > 0 ? n - 1 : 0);
-  for (std::size_t k = 1; k < n; ++k) pool.emplace_back([&work, k] { work(k); });
-  if (n > 0) work(0);
-  for (std::thread& thread : pool) thread.join();
 }
 
 /// The data rows of the table or whitespace layout into `data`, in line-aligned chunks parsed on
@@ -453,11 +488,18 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   if (hooks.threads == 0) hooks.threads = std::max(1u, std::thread::hardware_concurrency());
   std::string storage;
   std::string_view text;
-  const detail::TextEncoding encoding = detail::decode_to_utf8(bytes, storage, text);
-  // The encoding check has read every page of a mapped input; let them go (the parse reads
-  // them again a chunk at a time and lets go behind itself).
-  if (hooks.release && text.data() == bytes.data())
-    hooks.release(text.data(), text.data() + text.size());
+  // A large file without a BOM is checked for UTF-8 on all cores first, each piece let go of
+  // once checked (the parse reads it again a chunk at a time and lets go behind itself); a file
+  // that is not valid UTF-8 (or has a BOM) takes the serial detection and transcoding.
+  const bool valid_utf8 = hooks.threads > 1 && bytes.size() >= 2 * hooks.min_chunk_bytes &&
+                          !has_bom(bytes) && valid_utf8_parallel(bytes, hooks);
+  const detail::TextEncoding encoding =
+      valid_utf8 ? detail::TextEncoding::kUtf8 : detail::decode_to_utf8(bytes, storage, text);
+  if (valid_utf8) {
+    text = bytes;
+  } else if (hooks.release && text.data() == bytes.data()) {
+    hooks.release(text.data(), text.data() + text.size());  // the check read every page
+  }
   if (text.data() != bytes.data()) hooks.release = nullptr;  // the parse reads `storage`
 
   Dataset dataset;

@@ -143,6 +143,35 @@ TEST(ParallelDelimitedParse, ReadsWhitespaceColumnsAndDecimalCommasAsTheSerialPa
   }
 }
 
+TEST(ParallelDelimitedParse, ChecksTheEncodingInPiecesWithoutCuttingAMultiByteCharacter) {
+  // UTF-8 comments full of two- and three-byte characters (a piece boundary falls inside one
+  // unless the cut moves past continuation bytes), then the same file with one Windows-1252
+  // byte, which must be transcoded exactly as the serial detection does.
+  std::string utf8 =
+      "# operator: J\xC3\xBCrgen \xC2\xB5\xC2\xB0\xE2\x82\xAC\ntime [s],torque [V]\n";
+  for (int r = 0; r < 400; ++r) {
+    utf8 += std::to_string(r) + "," + std::to_string(r % 13) + "\n";
+    if (r % 7 == 0)
+      utf8 +=
+          "# \xC2\xB0"
+          "C \xE2\x82\xAC\xC2\xB5\xC2\xB5\n";
+  }
+  std::string cp1252 = utf8;
+  cp1252.insert(cp1252.find("time"), "# \xB5m\n");
+  for (const std::string* text : {&utf8, &cp1252}) {
+    auto serial = parse_with(*text, 1, 1u << 30);
+    ASSERT_TRUE(serial.has_value()) << serial.error().message;
+    for (const std::size_t chunk : {std::size_t{1}, std::size_t{5}, std::size_t{333}}) {
+      auto parallel = parse_with(*text, 4, chunk);
+      ASSERT_TRUE(parallel.has_value()) << parallel.error().message;
+      expect_identical(*serial, *parallel);
+      EXPECT_EQ(parallel->properties.get("encoding"), serial->properties.get("encoding"));
+    }
+  }
+  EXPECT_EQ(parse_with(cp1252, 4, 5)->properties.get("encoding"), std::string("windows-1252"));
+  EXPECT_EQ(parse_with(utf8, 4, 5)->properties.get("encoding"), std::string("utf-8"));
+}
+
 TEST(ParallelDelimitedParse, ConvertsOnlyTheRequestedChannelsInEveryChunk) {
   std::mt19937 rng(5);
   const std::string text = random_table(rng, 300, "\n", true);
