@@ -407,7 +407,7 @@ summary.json that `shearrev reversal` writes, made by the same code.)doc")
   m.def("reversal", &run_reversal, py::arg("trace"), py::kw_only(), py::arg("eta0") = py::none(),
         py::arg("temperature_C") = py::none(),
         R"doc(
-The shear-reversal read-off (Lin et al., PRL 115, 228304 (2015); physics.md section 3) of a
+The shear-reversal read-off (Lin et al., PRL 115, 228304 (2015); docs/physics.md section 3) of a
 CalibratedTrace: eta_rev(gamma) after every reversal, eta_H, eta_inf, eta_C with standard errors.
 
 eta0: solvent viscosity [Pa s] (as --eta0); else temperature_C [degC] through the profile's

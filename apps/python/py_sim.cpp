@@ -210,7 +210,7 @@ and its parts). to_dict() is the summary.json of `shearrev simulate`, from the s
   m.def("simulate", &run, py::arg("config"), py::kw_only(), py::arg("progress") = py::none(),
         py::arg("out") = py::none(),
         R"doc(
-Runs the critical-load-model simulator (physics.md section 6) with a config dict laid out as
+Runs the critical-load-model simulator (docs/physics.md section 6) with a config dict laid out as
 the `shearrev simulate` TOML file (keys and defaults: data/sim/README.md): tables 'simulation',
 'virtual_daq' (radius_m [m], eta0_Pa_s [Pa s], critical_load_N [N]) and 'restart'; other
 top-level keys mean simulation.<key>, e.g. {'n_particles': 40, 'phi': 0.45, 'protocol':

@@ -26,9 +26,9 @@
 // of log10 aT against 1/T (Arrhenius form) through all states (log10 bT: a line in T), then is
 // subtracted from every shift (summary.json "reference" says which state and how).
 //
-// Physics-driven (--physics; physics.md section 4.1): flow curves (stress, rate, viscosity found
-// by name) become eta_r = eta / eta0(T) against stress, eta0 a constant (--eta0) or the model of
-// a `shearrev eta0` summary.json (--solvent); flagged points (below torque resolution, negative,
+// Physics-driven (--physics; docs/physics.md section 4.1): flow curves (stress, rate, viscosity
+// found by name) become eta_r = eta / eta0(T) against stress, eta0 a constant (--eta0) or the model
+// of a `shearrev eta0` summary.json (--solvent); flagged points (below torque resolution, negative,
 // not finite) are kept in master_curve.csv but left out of the collapse. The collapse S of the
 // unshifted eta_r(sigma) says how well eta0(T) alone superposes the states; the free shifts of
 // log eta_r vs log sigma are fitted as well (bT measures eta0_true/eta0_assumed; aT in stress

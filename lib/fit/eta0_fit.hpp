@@ -1,13 +1,13 @@
 #pragma once
 /// Solvent viscosity eta0(T) from Newtonian flow curves at several temperatures: one plateau
-/// viscosity per temperature, then a model fitted in ln eta0 (physics.md sections 4.2, 4.3).
+/// viscosity per temperature, then a model fitted in ln eta0 (docs/physics.md sections 4.2, 4.3).
 ///
 /// Models (T_K = T_C + 273.15):
 ///   arrhenius  ln eta0 = ln eta_ref + (E_a/R)(1/T_K - 1/T_ref_K)          params Ea_over_R_K,
 ///   eta_ref_Pa_s vft        ln eta0 = ln A + B/(T_K - T0_K)                           params
 ///   A_Pa_s, B_K, T0_K wlf        ln eta0 = ln eta_ref - ln10 C1 (T - T_ref)/(C2 + T - T_ref)
-///   params eta_ref_Pa_s, C1, C2_K cheng      glycerol-water, Cheng (2008), physics.md 4.2 param
-///   glycerol_mass_fraction
+///   params eta_ref_Pa_s, C1, C2_K cheng      glycerol-water, Cheng (2008), docs/physics.md 4.2
+///   param glycerol_mass_fraction
 /// Arrhenius is linear in (ln eta_ref, E_a/R) and solved in closed form; the others by Ceres
 /// with bounds. VFT (and WLF, which is VFT reparametrised) is badly conditioned over a narrow T
 /// window (section 8 item 11): T0 can be fixed, or held by a Gaussian prior, and a warning says
@@ -194,7 +194,7 @@ struct Eta0Fit {
                                          const Eta0FitOptions& options = {});
 
 /// Cheng (2008) glycerol-water viscosity [Pa s] (templated for automatic differentiation); the
-/// same formula as calibration::cheng_viscosity, checked against physics.md's table in tests.
+/// same formula as calibration::cheng_viscosity, checked against docs/physics.md's table in tests.
 template <typename T>
 T cheng_viscosity_Pa_s(const T& mass_fraction, double temperature_C) {
   using std::exp;

@@ -1,5 +1,5 @@
 #pragma once
-/// The onset stress of shear thickening read directly from a flow curve (physics.md section
+/// The onset stress of shear thickening read directly from a flow curve (docs/physics.md section
 /// 4.1): the first stress, scanning upwards, where the smoothed log-log slope
 /// d ln eta_r / d ln sigma rises through `slope_threshold`.
 ///

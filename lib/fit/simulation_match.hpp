@@ -2,7 +2,7 @@
 /// Matching an experimental flow curve onto a simulated one in reduced units: the stress scale
 /// sigma0 [Pa] with sigma = sigma0 sigma_reduced (and optionally a viscosity factor c, eta_r,exp =
 /// c eta_r,sim), from which the critical load F_CL = sigma0 a^2 follows for particle radius a
-/// (the CLM stress unit is F_CL/a^2, physics.md section 6).
+/// (the CLM stress unit is F_CL/a^2, docs/physics.md section 6).
 ///
 /// The simulated curve is interpolated in ln eta_r against ln sigma_reduced by a monotone
 /// piecewise-cubic Hermite (Fritsch-Carlson slopes: C1, so Ceres sees a smooth objective;

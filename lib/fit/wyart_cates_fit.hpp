@@ -1,5 +1,5 @@
 #pragma once
-/// Wyart-Cates fits of relative-viscosity flow curves eta_r(sigma) (physics.md section 5 and
+/// Wyart-Cates fits of relative-viscosity flow curves eta_r(sigma) (docs/physics.md section 5 and
 /// section 8 item 10), one curve or several volume fractions jointly (shared sigma*, phi_0,
 /// phi_m, A, beta).
 ///

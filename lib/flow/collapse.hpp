@@ -1,9 +1,9 @@
 #pragma once
 /// Collapse quality of a family of curves in log-log coordinates, and the physics-driven master
-/// curve eta_r = eta/eta0(T) against sigma (physics.md section 4.1).
+/// curve eta_r = eta/eta0(T) against sigma (docs/physics.md section 4.1).
 ///
 /// Quality metric: the Houdayer-Hartmann reduced chi^2 S (Houdayer & Hartmann, PRB 70, 014418
-/// (2004); as implemented in pyfssa; physics.md section 4.4b). For each point (i, j) the
+/// (2004); as implemented in pyfssa; docs/physics.md section 4.4b). For each point (i, j) the
 /// master-curve value Y_ij and its variance dY_ij^2 come from a weighted straight-line least
 /// squares through the two bracketing points of every *other* curve; then
 ///   S = mean over curves of the mean over their compared points of

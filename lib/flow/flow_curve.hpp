@@ -3,7 +3,7 @@
 /// left out of fits. Flagged points stay in the curve (and in every report); they are never
 /// silently dropped.
 ///
-/// Relative viscosity eta_r = eta / eta0(T) (physics.md section 4.1): the input curve carries
+/// Relative viscosity eta_r = eta / eta0(T) (docs/physics.md section 4.1): the input curve carries
 /// viscosities in Pa s; `relative_viscosity` divides by the solvent viscosity at the curve's
 /// temperature and keeps the flags.
 #include <cstddef>
@@ -72,7 +72,7 @@ struct FlowCurve {
 
 struct FlagOptions {
   /// Smallest trustworthy |torque| [N m], >= 0; 0 disables the check. Default: the ARES-G2
-  /// steady low-torque limit 0.1 uN m (physics.md section 7.2).
+  /// steady low-torque limit 0.1 uN m (docs/physics.md section 7.2).
   double torque_resolution_N_m = 1e-7;
   /// Geometry stress factor [Pa per N m], >= 0, used to check points whose torque is unknown
   /// (torque = stress / factor); 0 = unknown, such points are then not checked. The 25 mm cone

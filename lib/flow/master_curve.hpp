@@ -7,7 +7,7 @@
 ///   y_reduced = y / b_T    (log10 y_reduced = log10 y - log10 b_T)
 /// with log10 a_T = log10 b_T = 0 at the reference state. All logarithms of shift factors are
 /// base 10. For viscosity-like time scaling, a_T > 1 below T_ref. With eta_r = eta/eta0 as y,
-/// an eta0 assumed c_T times too large gives b_T = 1/c_T (physics.md section 4.1 / 7.6).
+/// an eta0 assumed c_T times too large gives b_T = 1/c_T (docs/physics.md section 4.1 / 7.6).
 ///
 /// Method (written here because lib/flow may not use Ceres and the problem is small and dense):
 ///  1. Start: consecutive states (sorted by temperature when all have one) are matched
@@ -17,7 +17,7 @@
 ///     between two plateaus does not beat the true superposition), a
 ///     golden-section refinement, and the vertical shift in closed form (inverse-variance
 ///     weighted mean of the log residuals, as in Lennon, McKinley & Swan, mastercurves,
-///     physics.md section 4.4a). A pair that cannot overlap is an Error naming both states.
+///     docs/physics.md section 4.4a). A pair that cannot overlap is an Error naming both states.
 ///  2. Refinement: one joint weighted least-squares fit of all shifts together with a cubic
 ///     B-spline master curve per y channel (uniform knots, knots_per_decade, a weak
 ///     second-difference penalty), by Levenberg-Marquardt. Every point enters once, so the

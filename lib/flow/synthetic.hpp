@@ -1,5 +1,5 @@
 #pragma once
-/// Seeded synthetic flow curves with known truth, for tests and benchmarks (physics.md section
+/// Seeded synthetic flow curves with known truth, for tests and benchmarks (docs/physics.md section
 /// 7.6): Wyart-Cates suspensions (one curve, several volume fractions, temperature sweeps
 /// through a chosen eta0(T), with the assumed eta0 perturbed by factors c_T), and Newtonian
 /// solvents with instrument torque noise.

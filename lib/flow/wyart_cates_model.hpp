@@ -1,6 +1,6 @@
 #pragma once
 /// The Wyart-Cates (WC) model of shear thickening (Wyart & Cates, PRL 112, 098302 (2014);
-/// physics.md section 5), as plain formulas: the synthetic generators of lib/flow and the fits
+/// docs/physics.md section 5), as plain formulas: the synthetic generators of lib/flow and the fits
 /// of lib/fit evaluate the same expressions (the templates work with ceres::Jet).
 ///
 ///   f(sigma)    fraction of frictional contacts
@@ -10,7 +10,7 @@
 ///   eta_r       = A (1 - phi/phi_J)^-2
 ///
 /// The gap phi_J - phi = (phi_m - phi) + (1 - f)(phi_0 - phi_m) is computed directly so that
-/// eta_r stays accurate close to jamming (physics.md section 8 item 10).
+/// eta_r stays accurate close to jamming (docs/physics.md section 8 item 10).
 #include <cmath>
 #include <string_view>
 
@@ -69,7 +69,7 @@ T ln_relative_viscosity(const T& ln_amplitude, const T& phi, const T& gap_m, con
 /// The DST threshold: the smallest phi at which min over sigma of d ln gammadot / d ln sigma
 /// = 1 - d ln eta_r / d ln sigma reaches 0 (the flow curve gammadot(sigma) turns S-shaped).
 /// Found by bisection on phi in (0, phi_m) to 1e-6; Error when there is no DST below phi_m
-/// (e.g. the stretched form with beta = 0.5, physics.md section 5).
+/// (e.g. the stretched form with beta = 0.5, docs/physics.md section 5).
 [[nodiscard]] Expected<double> wc_dst_volume_fraction(const WyartCatesParams& params);
 
 }  // namespace shearrev::flow

@@ -118,7 +118,7 @@ struct Arrhenius {
   }
 };
 
-/// Wyart-Cates eta_r(sigma), f = 1 - exp(-sigma/sigma*), A = 1 (physics.md section 5).
+/// Wyart-Cates eta_r(sigma), f = 1 - exp(-sigma/sigma*), A = 1 (docs/physics.md section 5).
 struct WyartCates {
   double phi = 0.50;
   double phi_0 = 0.64;
@@ -656,7 +656,8 @@ TEST_F(FlowCli, PhysicsMastercurveWithTheRightSolventModelCollapsesWithoutShifts
   const auto r = run_shearrev(args);
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const json s = read_json(out / "summary.json");
-  // S ~ 1 for a collapse within the noise (physics.md 4.4b); 2 % noise estimated from the data.
+  // S ~ 1 for a collapse within the noise (docs/physics.md 4.4b); 2 % noise estimated from the
+  // data.
   EXPECT_LT(s["collapse"]["physics"]["S"].get<double>(), 3.0);
   const Table shifts = read_csv(out / "shifts.csv");
   ASSERT_EQ(shifts.rows.size(), 3u);

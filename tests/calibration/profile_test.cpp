@@ -98,7 +98,7 @@ TEST(ParseProfile, ReadsTheBundledConeProfileAndItsConstants) {
   EXPECT_TRUE(p->torque.offset.automatic);
   EXPECT_TRUE(p->strain.offset.automatic);
   EXPECT_GT(p->torque.time_constant_s, 0.0);
-  // physics.md 7.2: 23.97 Pa per g cm, quoted to 4 significant figures (tolerance half a unit
+  // docs/physics.md 7.2: 23.97 Pa per g cm, quoted to 4 significant figures (tolerance half a unit
   // in the last digit); strain constant 10 per rad exactly.
   EXPECT_NEAR(p->geometry.stress_per_torque() * kNewtonMetresPerGramCentimetre, 23.97, 0.005);
   EXPECT_NEAR(p->geometry.strain_per_angle(), 10.0, 1e-12);

@@ -10,7 +10,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// The table values of physics.md section 4.2 / 7.3 are printed to 3-4 significant figures, so
+// The table values of docs/physics.md section 4.2 / 7.3 are printed to 3-4 significant figures, so
 // a relative tolerance of 0.5 % (half a unit in the last printed digit of a 3-figure value)
 // checks the formula without demanding digits the table does not have.
 constexpr double kTableRelTol = 5e-3;
@@ -41,7 +41,7 @@ TEST(ChengViscosity, ReproducesTheReferenceTable) {
 }
 
 TEST(ChengViscosity, GivesLinsSilicaSolventAcrossTheSweep) {
-  // physics.md 4.2: C_m = 0.983 gives 0.98 Pa s at 20 C, 4.36 at 5 C, 0.208 at 40 C.
+  // docs/physics.md 4.2: C_m = 0.983 gives 0.98 Pa s at 20 C, 4.36 at 5 C, 0.208 at 40 C.
   EXPECT_NEAR(cheng_mPa_s(0.983, 20.0), 980.0, kTableRelTol * 980.0);
   EXPECT_NEAR(cheng_mPa_s(0.983, 5.0), 4360.0, kTableRelTol * 4360.0);
   EXPECT_NEAR(cheng_mPa_s(0.983, 40.0), 208.0, kTableRelTol * 208.0);
@@ -50,7 +50,7 @@ TEST(ChengViscosity, GivesLinsSilicaSolventAcrossTheSweep) {
 TEST(ChengMassFraction, InvertsTheFormula) {
   auto c = cheng_mass_fraction(0.98, 20.0);
   ASSERT_TRUE(c) << c.error().message;
-  EXPECT_NEAR(*c, 0.983, 5e-4);  // 0.9830 quoted to 4 decimals in physics.md 7.3
+  EXPECT_NEAR(*c, 0.983, 5e-4);  // 0.9830 quoted to 4 decimals in docs/physics.md 7.3
   // Exact inversion: the forward formula at the returned C_m reproduces eta0 to 1e-9.
   auto back = cheng_viscosity(*c, 20.0);
   ASSERT_TRUE(back);

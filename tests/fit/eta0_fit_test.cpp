@@ -15,7 +15,7 @@
 namespace shearrev::fit {
 namespace {
 
-// Cheng table of physics.md 4.2 [D], mPa s, printed to 4 significant figures: 0.1 %.
+// Cheng table of docs/physics.md 4.2 [D], mPa s, printed to 4 significant figures: 0.1 %.
 TEST(ChengViscosity, MatchesTheTableOfPhysicsSection42) {
   struct Row {
     double t, c, mpas;
@@ -25,7 +25,7 @@ TEST(ChengViscosity, MatchesTheTableOfPhysicsSection42) {
         Row{40, 0.9, 61.5}, Row{50, 0.8, 13.77}, Row{10, 0.9, 499.7}}) {
     EXPECT_NEAR(cheng_viscosity_Pa_s(r.c, r.t) * 1e3 / r.mpas, 1.0, 1e-3) << r.t << " " << r.c;
   }
-  // Lin's silica solvent: C_m = 0.983 gives 0.98 Pa s at 20 C (physics.md 4.2), to 1 %.
+  // Lin's silica solvent: C_m = 0.983 gives 0.98 Pa s at 20 C (docs/physics.md 4.2), to 1 %.
   EXPECT_NEAR(cheng_viscosity_Pa_s(0.983, 20.0), 0.98, 0.01);
 }
 

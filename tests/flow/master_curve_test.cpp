@@ -130,7 +130,7 @@ TEST(BuildMasterCurve, AReferenceTemperatureBetweenStatesIsInterpolated) {
 }
 
 TEST(BuildMasterCurve, VerticalShiftsUndoAnEta0ErrorAndHorizontalShiftsStayNearZero) {
-  // physics.md 7.6 item 3: WC flow curves, sigma* = 10 Pa, five temperatures through Cheng's
+  // docs/physics.md 7.6 item 3: WC flow curves, sigma* = 10 Pa, five temperatures through Cheng's
   // eta0(T) at C_m = 0.983; the assumed eta0 is off by c_T, so b_T must come out as 1/c_T.
   const std::vector<double> temps = {5, 15, 20, 30, 40};
   const std::vector<double> c = {1.3, 0.8, 1.0, 1.15, 0.7};

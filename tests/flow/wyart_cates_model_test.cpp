@@ -10,7 +10,7 @@
 namespace shearrev::flow {
 namespace {
 
-// physics.md section 5 plateau table (phi_0 = 0.64, phi_m = 0.58, A = 1) [D], printed to 4
+// docs/physics.md section 5 plateau table (phi_0 = 0.64, phi_m = 0.58, A = 1) [D], printed to 4
 // significant figures, so compared to 0.05 % (plus the distance of 1e-6/1e6 sigma* from the
 // true plateaus, < 1e-6 relative).
 struct PlateauRow {
@@ -36,7 +36,7 @@ INSTANTIATE_TEST_SUITE_P(
                       PlateauRow{0.56, 64.0, 841.0}));
 
 TEST(WcDstVolumeFraction, IsAbout0556WithTheExponentialForm) {
-  // physics.md: phi_DST ~ 0.556 (given to 3 digits, so +-0.0006).
+  // docs/physics.md: phi_DST ~ 0.556 (given to 3 digits, so +-0.0006).
   auto phi = wc_dst_volume_fraction({});
   ASSERT_TRUE(phi.has_value());
   EXPECT_NEAR(*phi, 0.556, 6e-4);
