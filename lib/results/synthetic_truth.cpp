@@ -78,7 +78,10 @@ Expected<reversal::SyntheticReversalOptions> synthetic_options_from_json(const j
     return make_error(ErrorCode::kInvalidArgument, "synthetic options are {}; expected an object",
                       options.type_name());
   }
-  for (const auto& [key, value] : options.items()) {
+  for (const auto& item : options.items()) {
+    // Named copies, not structured bindings: clang 14 (the fuzz preset) cannot capture those.
+    const std::string& key = item.key();
+    const nlohmann::json& value = item.value();
     bool known = false;
     Status status = Status::ok();
     visit_synthetic_options(o, [&](const char* name, auto& field) {
