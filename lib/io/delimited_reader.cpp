@@ -482,15 +482,15 @@ Status parse_wide_rows(LineReader& lines, const detail::DelimitedLayout& layout,
 
 }  // namespace
 
-Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
-                                  const ReadOptions& options, const TextHooks& hooks_in) {
-  TextHooks hooks = hooks_in;
-  if (hooks.threads == 0) hooks.threads = std::max(1u, std::thread::hardware_concurrency());
-  std::string storage;
-  std::string_view text;
-  // A large file without a BOM is checked for UTF-8 on all cores first, each piece let go of
-  // once checked (the parse reads it again a chunk at a time and lets go behind itself); a file
-  // that is not valid UTF-8 (or has a BOM) takes the serial detection and transcoding.
+namespace {
+
+/// The text as UTF-8 (see parse_delimited's encoding rules). A large file without a BOM is
+/// checked on all cores first, each piece let go of once checked (the parse reads it again a
+/// chunk at a time and lets go behind itself); a file that is not valid UTF-8 (or has a BOM)
+/// takes the serial detection and transcoding, and then the parse reads `storage`, so
+/// hooks.release is cleared.
+detail::TextEncoding decode_text(std::string_view bytes, TextHooks& hooks, std::string& storage,
+                                 std::string_view& text) {
   const bool valid_utf8 = hooks.threads > 1 && bytes.size() >= 2 * hooks.min_chunk_bytes &&
                           !has_bom(bytes) && valid_utf8_parallel(bytes, hooks);
   const detail::TextEncoding encoding =
@@ -500,41 +500,38 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   } else if (hooks.release && text.data() == bytes.data()) {
     hooks.release(text.data(), text.data() + text.size());  // the check read every page
   }
-  if (text.data() != bytes.data()) hooks.release = nullptr;  // the parse reads `storage`
+  if (text.data() != bytes.data()) hooks.release = nullptr;
+  return encoding;
+}
 
-  Dataset dataset;
-  dataset.format = "csv";
-  dataset.path = std::string(file_name);
-  dataset.properties.set("encoding", std::string(detail::encoding_name(encoding)));
-  Block block;
-  block.name = detail::file_stem(file_name);
-
-  // --- metadata lines and the header row -------------------------------------------------
-  LineReader lines(text);
-  std::string_view line;
+/// What precedes the header row: `# key: value` metadata, comments (and `#N: name` lines).
+struct Preamble {
+  Properties properties;
   std::unordered_map<std::string, std::size_t> metadata_line_of;
   std::vector<detail::CommentLine> comments;
-  bool have_header = false;
-  LineReader before_header = lines;
+  LineReader header;  ///< positioned before the header row
+};
+
+Expected<Preamble> read_preamble(std::string_view text, std::string_view file_name) {
+  LineReader lines(text);
+  Preamble p{.properties = {}, .metadata_line_of = {}, .comments = {}, .header = lines};
+  std::string_view line;
   while (true) {
-    before_header = lines;
+    p.header = lines;
     if (!lines.next(line)) break;
     const std::string_view t = detail::trim(line);
     if (t.empty()) continue;
-    if (t.front() != '#') {
-      have_header = true;
-      break;
-    }
+    if (t.front() != '#') return p;
     std::string_view body = detail::trim(t.substr(1));
     std::size_t colon = body.find(':');
     if (colon == std::string_view::npos) colon = body.find('=');
     if (colon == std::string_view::npos || colon == 0) {  // a plain comment
-      if (!body.empty()) comments.push_back({lines.line_number(), std::string(body), 0});
+      if (!body.empty()) p.comments.push_back({lines.line_number(), std::string(body), 0});
       continue;
     }
     const std::string key(detail::trim(body.substr(0, colon)));
     if (key.empty()) continue;
-    if (block.properties.size() >= kMaxMetadataEntries && !block.properties.contains(key)) {
+    if (p.properties.size() >= kMaxMetadataEntries && !p.properties.contains(key)) {
       return make_error(ErrorCode::kUnsupported,
                         "{}:{}: more than {} metadata lines; expected at most {} '# key: value' "
                         "lines before the header",
@@ -545,98 +542,88 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
     // it as a column name.
     if (std::all_of(key.begin(), key.end(), [](char c) { return c >= '0' && c <= '9'; }) &&
         key.size() <= 6 && body[colon] == ':') {
-      comments.push_back({lines.line_number(), value, static_cast<std::size_t>(std::stoul(key))});
+      p.comments.push_back({lines.line_number(), value, static_cast<std::size_t>(std::stoul(key))});
     }
-    metadata_line_of[key] = lines.line_number();
-    block.properties.set(key, value);
+    p.metadata_line_of[key] = lines.line_number();
+    p.properties.set(key, value);
   }
-  if (!have_header) {
-    if (block.properties.empty()) {
-      return make_error(ErrorCode::kParse,
-                        "{}:1: empty file; expected a header row of channel names and rows of "
-                        "numbers",
-                        file_name);
-    }
+  if (p.properties.empty()) {
     return make_error(ErrorCode::kParse,
-                      "{}:{}: the file ends after its metadata; expected a header row of channel "
-                      "names and rows of numbers",
-                      file_name, lines.line_number());
+                      "{}:1: empty file; expected a header row of channel names and rows of "
+                      "numbers",
+                      file_name);
   }
+  return make_error(ErrorCode::kParse,
+                    "{}:{}: the file ends after its metadata; expected a header row of channel "
+                    "names and rows of numbers",
+                    file_name, lines.line_number());
+}
 
-  // --- layout ----------------------------------------------------------------------------
-  detail::DelimitedLayout layout = detail::detect_delimited_layout(before_header, comments);
-  if (layout.kind == detail::DelimitedLayoutKind::kWidePairs) {
+/// The dataset properties that say which layout was read; for whitespace columns named by
+/// `#N: name` lines, those lines leave the block's metadata.
+void record_layout(const detail::DelimitedLayout& layout, Dataset& dataset, Block& block) {
+  if (layout.kind != detail::DelimitedLayoutKind::kWhitespace) {
     dataset.properties.set("separator",
                            layout.separator == '\t' ? "tab" : std::string(1, layout.separator));
     dataset.properties.set("decimal_comma_accepted", layout.decimal_comma ? "yes" : "no");
-    lines = layout.data;
-    SHEARREV_RETURN_IF_ERROR(
-        parse_wide_rows(lines, layout, file_name, options, block.properties, dataset));
-    return dataset;
+    return;
   }
-  const bool whitespace = layout.kind == detail::DelimitedLayoutKind::kWhitespace;
-  if (whitespace) {
-    dataset.properties.set("separator", "blanks");
-    dataset.properties.set("decimal_comma_accepted", "yes");
-    dataset.properties.set("layout", std::string(detail::layout_name(layout.kind)));
-    dataset.properties.set("column_names", layout.names_source);
-    if (!layout.numbered_names_used.empty()) {  // `#N: name` lines are names, not metadata
-      Properties kept;
-      for (const auto& [key, value] : block.properties.entries()) {
-        const bool used =
-            std::any_of(layout.numbered_names_used.begin(), layout.numbered_names_used.end(),
-                        [&key = key](std::size_t n) { return key == std::to_string(n); });
-        if (!used) kept.set(key, value);
-      }
-      block.properties = std::move(kept);
+  dataset.properties.set("separator", "blanks");
+  dataset.properties.set("decimal_comma_accepted", "yes");
+  dataset.properties.set("layout", std::string(detail::layout_name(layout.kind)));
+  dataset.properties.set("column_names", layout.names_source);
+  if (layout.numbered_names_used.empty()) return;
+  Properties kept;
+  for (const auto& [key, value] : block.properties.entries()) {
+    const bool used =
+        std::any_of(layout.numbered_names_used.begin(), layout.numbered_names_used.end(),
+                    [&key = key](std::size_t n) { return key == std::to_string(n); });
+    if (!used) kept.set(key, value);
+  }
+  block.properties = std::move(kept);
+}
+
+/// The first column that is a time column (text_common.hpp time_column_unit), if any.
+struct TimeColumn {
+  std::size_t index = 0;
+  detail::TimeColumnUnit unit;
+};
+std::optional<TimeColumn> find_time_column(const detail::DelimitedLayout& layout) {
+  for (std::size_t k = 0; k < layout.names.size(); ++k) {
+    if (const auto t = detail::time_column_unit(layout.names[k], layout.units[k])) {
+      return TimeColumn{k, *t};
     }
-  } else {
-    dataset.properties.set("separator",
-                           layout.separator == '\t' ? "tab" : std::string(1, layout.separator));
-    dataset.properties.set("decimal_comma_accepted", layout.decimal_comma ? "yes" : "no");
   }
-  lines = layout.data;
+  return std::nullopt;
+}
+
+/// Which columns to convert: the requested ones, and the time column of any of them.
+ColumnData columns_to_decode(const detail::DelimitedLayout& layout, const ReadOptions& options,
+                             const std::optional<TimeColumn>& time) {
   const std::size_t ncols = layout.names.size();
-  const std::vector<std::string>& names = layout.names;
-  const std::vector<std::string>& units = layout.units;
-
-  // --- which columns to decode -----------------------------------------------------------
-  std::optional<std::size_t> time_column;
-  detail::TimeColumnUnit time_unit;
-  for (std::size_t k = 0; k < ncols && !time_column; ++k) {
-    if (const auto t = detail::time_column_unit(names[k], units[k])) {
-      time_column = k;
-      time_unit = *t;
-    }
-  }
   ColumnData data;
   data.decode.assign(ncols, 0);
   data.samples.resize(ncols);
   bool any_decoded = false;
   for (std::size_t k = 0; k < ncols; ++k) {
-    data.decode[k] = options.wants(names[k]) ? 1 : 0;
-    if (data.decode[k] != 0 && (!time_column || k != *time_column)) any_decoded = true;
+    data.decode[k] = options.wants(layout.names[k]) ? 1 : 0;
+    if (data.decode[k] != 0 && (!time || k != time->index)) any_decoded = true;
   }
-  if (time_column && any_decoded && !options.metadata_only) data.decode[*time_column] = 1;
+  if (time && any_decoded && !options.metadata_only) data.decode[time->index] = 1;
+  return data;
+}
 
-  // --- data rows -------------------------------------------------------------------------
-  SHEARREV_RETURN_IF_ERROR(parse_rows(lines, layout, whitespace, file_name, hooks, data));
-  const std::size_t rows = data.rows;
-  if (rows == 0) {
-    return make_error(ErrorCode::kParse,
-                      "{}:{}: header only: no data rows after the header (line {}); expected rows "
-                      "of numbers; {}",
-                      file_name, std::max(lines.line_number(), layout.last_header_line + 1),
-                      layout.header_line, layout.tried);
-  }
-
-  // --- channels and time base ------------------------------------------------------------
+/// The block's channels from the decoded columns, units converted to SI (the time column by
+/// its own rules: seconds, its unit as written kept).
+void make_channels(const detail::DelimitedLayout& layout, const std::optional<TimeColumn>& time,
+                   ColumnData& data, Block& block) {
+  const std::size_t ncols = layout.names.size();
   block.channels.resize(ncols);
   for (std::size_t k = 0; k < ncols; ++k) {
     Channel& channel = block.channels[k];
-    channel.name = names[k];
-    channel.unit = units[k];
-    channel.count = rows;
+    channel.name = layout.names[k];
+    channel.unit = layout.units[k];
+    channel.count = data.rows;
     channel.decoded = data.decode[k] != 0;
     if (channel.decoded) {
       channel.samples = std::move(data.samples[k]);
@@ -646,47 +633,98 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
         channel.samples.shrink_to_fit();
       }
     }
-    // Units to SI on reading (the time column is converted below, with its own rules); units
-    // that do not parse (raw DAQ volts, odd status units) stay as written.
-    if (!time_column || k != *time_column) convert_channel_to_si(channel);
+    // Units that do not parse (raw DAQ volts, odd status units) stay as written.
+    if (!time || k != time->index) convert_channel_to_si(channel);
   }
-  if (time_column) {
-    Channel& time = block.channels[*time_column];
-    time.properties.set("original_unit", time_unit.unit_as_written);
-    if (time_unit.seconds_per_unit != 1.0) {
-      for (double& t : time.samples) t *= time_unit.seconds_per_unit;
-    }
-    time.unit = "s";
-    for (std::size_t k = 0; k < ncols; ++k) {
-      if (k != *time_column) block.channels[k].time_channel = time.name;
-    }
-  } else {
-    auto metadata_number = [&](const char* key, bool positive) -> Expected<std::optional<double>> {
-      if (!block.properties.contains(key)) return std::optional<double>();
-      const std::optional<double> value = block.properties.get_number(key);
-      if (!value || (positive && !(*value > 0.0))) {
-        return make_error(ErrorCode::kParse, "{}:{}: metadata '{}' is '{}'; expected a {}number",
-                          file_name, metadata_line_of[key], key,
-                          detail::printable(*block.properties.get(key)),
-                          positive ? "positive " : "finite ");
-      }
-      return value;
-    };
-    SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> dt, metadata_number("dt_s", true));
-    SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> rate,
-                              metadata_number("sample_rate_hz", true));
-    SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> t0, metadata_number("t0_s", false));
-    if (dt || rate) {
-      const TimeBase base{.t0_s = t0.value_or(0.0), .dt_s = dt ? *dt : 1.0 / *rate};
-      if (!std::isfinite(base.dt_s)) {
-        return make_error(ErrorCode::kParse,
-                          "{}:{}: metadata 'sample_rate_hz' is too small to give a finite "
-                          "sampling interval; expected a positive rate in Hz",
-                          file_name, metadata_line_of["sample_rate_hz"]);
-      }
-      for (Channel& channel : block.channels) channel.time_base = base;
-    }
+  if (!time) return;
+  Channel& t = block.channels[time->index];
+  t.properties.set("original_unit", time->unit.unit_as_written);
+  if (time->unit.seconds_per_unit != 1.0) {
+    for (double& v : t.samples) v *= time->unit.seconds_per_unit;
   }
+  t.unit = "s";
+  for (std::size_t k = 0; k < ncols; ++k) {
+    if (k != time->index) block.channels[k].time_channel = t.name;
+  }
+}
+
+/// Without a time column: the uniform time base from `dt_s` or `sample_rate_hz` (and `t0_s`)
+/// metadata, when given; errors name the metadata line.
+Status apply_metadata_time_base(const Preamble& preamble, std::string_view file_name,
+                                Block& block) {
+  auto line_of = [&](const char* key) {
+    const auto it = preamble.metadata_line_of.find(key);
+    return it == preamble.metadata_line_of.end() ? std::size_t{0} : it->second;
+  };
+  auto metadata_number = [&](const char* key, bool positive) -> Expected<std::optional<double>> {
+    if (!block.properties.contains(key)) return std::optional<double>();
+    const std::optional<double> value = block.properties.get_number(key);
+    if (!value || (positive && !(*value > 0.0))) {
+      return make_error(ErrorCode::kParse, "{}:{}: metadata '{}' is '{}'; expected a {}number",
+                        file_name, line_of(key), key, detail::printable(*block.properties.get(key)),
+                        positive ? "positive " : "finite ");
+    }
+    return value;
+  };
+  SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> dt, metadata_number("dt_s", true));
+  SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> rate,
+                            metadata_number("sample_rate_hz", true));
+  SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> t0, metadata_number("t0_s", false));
+  if (!dt && !rate) return Status::ok();
+  const TimeBase base{.t0_s = t0.value_or(0.0), .dt_s = dt ? *dt : 1.0 / *rate};
+  if (!std::isfinite(base.dt_s)) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: metadata 'sample_rate_hz' is too small to give a finite "
+                      "sampling interval; expected a positive rate in Hz",
+                      file_name, line_of("sample_rate_hz"));
+  }
+  for (Channel& channel : block.channels) channel.time_base = base;
+  return Status::ok();
+}
+
+}  // namespace
+
+// Encoding -> preamble (metadata, header position) -> layout -> rows -> channels -> time.
+Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_name,
+                                  const ReadOptions& options, const TextHooks& hooks_in) {
+  TextHooks hooks = hooks_in;
+  if (hooks.threads == 0) hooks.threads = std::max(1u, std::thread::hardware_concurrency());
+  std::string storage;
+  std::string_view text;
+  const detail::TextEncoding encoding = decode_text(bytes, hooks, storage, text);
+  Dataset dataset;
+  dataset.format = "csv";
+  dataset.path = std::string(file_name);
+  dataset.properties.set("encoding", std::string(detail::encoding_name(encoding)));
+  SHEARREV_ASSIGN_OR_RETURN(Preamble preamble, read_preamble(text, file_name));
+  Block block;
+  block.name = detail::file_stem(file_name);
+  block.properties = preamble.properties;
+
+  const detail::DelimitedLayout layout =
+      detail::detect_delimited_layout(preamble.header, preamble.comments);
+  LineReader lines = layout.data;
+  if (layout.kind == detail::DelimitedLayoutKind::kWidePairs) {
+    record_layout(layout, dataset, block);
+    SHEARREV_RETURN_IF_ERROR(
+        parse_wide_rows(lines, layout, file_name, options, block.properties, dataset));
+    return dataset;
+  }
+  record_layout(layout, dataset, block);
+
+  const std::optional<TimeColumn> time = find_time_column(layout);
+  ColumnData data = columns_to_decode(layout, options, time);
+  const bool whitespace = layout.kind == detail::DelimitedLayoutKind::kWhitespace;
+  SHEARREV_RETURN_IF_ERROR(parse_rows(lines, layout, whitespace, file_name, hooks, data));
+  if (data.rows == 0) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: header only: no data rows after the header (line {}); expected rows "
+                      "of numbers; {}",
+                      file_name, std::max(lines.line_number(), layout.last_header_line + 1),
+                      layout.header_line, layout.tried);
+  }
+  make_channels(layout, time, data, block);
+  if (!time) SHEARREV_RETURN_IF_ERROR(apply_metadata_time_base(preamble, file_name, block));
   dataset.blocks.push_back(std::move(block));
   return dataset;
 }
