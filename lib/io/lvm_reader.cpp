@@ -99,18 +99,11 @@ struct ColumnState {
   std::vector<double> samples;
 };
 
-}  // namespace
-
-Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
-                            const ReadOptions& options) {
-  std::string storage;
-  std::string_view text;
-  const detail::TextEncoding encoding = detail::decode_to_utf8(bytes, storage, text);
-  Dataset dataset;
-  dataset.format = "lvm";
-  dataset.path = std::string(file_name);
-
-  LineReader lines(text);
+/// The file header: the `LabVIEW Measurement` line, then tags up to `***End_of_Header***`
+/// (stored as dataset properties); gives the separator, decimal mark and X_Columns mode.
+/// `lines` is left after the header.
+Expected<FileLayout> read_file_header(LineReader& lines, std::string_view file_name,
+                                      Dataset& dataset) {
   std::string_view line;
   bool found = false;
   while (lines.next(line)) {
@@ -138,7 +131,6 @@ Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
     if (!after.empty() && after.front() == ',') layout.separator = ',';
   }
 
-  // --- file header -------------------------------------------------------------------------
   std::size_t x_columns_line = 0;
   std::string x_columns_value = "One";
   bool header_closed = false;
@@ -208,309 +200,379 @@ Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
     return make_error(ErrorCode::kParse, "{}:{}: X_Columns '{}'; expected No, One or Multi",
                       file_name, x_columns_line, detail::printable(x_columns_value));
   }
-  dataset.properties.set("encoding", std::string(detail::encoding_name(encoding)));
-  const bool decimal_comma = layout.decimal == ',';
-  const char sep = layout.separator;
-  const XColumns mode = layout.x_columns;
-  const std::size_t stride = mode == XColumns::kMulti ? 2 : 1;
+  return layout;
+}
 
-  // --- segments ----------------------------------------------------------------------------
-  std::size_t channel_budget = text.size() + 16;  // bounds memory on hostile inputs
-  std::size_t total_rows = 0;
+/// What every segment of one file shares, and the state carried from segment to segment.
+struct SegmentContext {
+  std::string_view file_name;
+  const ReadOptions& options;
+  bool decimal_comma = false;
+  char sep = '\t';
+  XColumns mode = XColumns::kOne;
+  std::size_t stride = 1;          ///< fields per channel in the segment-header lines
+  std::size_t channel_budget = 0;  ///< bounds memory on hostile inputs
   std::size_t previous_channels = 0;
   std::vector<std::string> previous_names;
-  bool pending_line = false;  // `line` already holds the next line to process
-  while (true) {
-    if (!pending_line && !lines.next(line)) break;
-    pending_line = false;
-    if (detail::is_blank(line, sep)) continue;
+};
 
-    // Segment header, when the line is a tag rather than a heading or a data row.
-    SegmentHeader header;
-    header.first_line = lines.line_number();
-    std::string_view f0 = first_field(line, sep);
-    double probe = 0.0;
-    const bool is_data_start =
-        f0 == "X_Value" || f0.empty() ||
-        detail::parse_number(f0, decimal_comma, probe) != NumberStatus::kNotANumber;
-    bool have_header = false;
-    if (!is_data_start) {
-      have_header = true;
-      bool closed = false;
-      do {
-        if (first_field(line, sep) == kEndOfHeader) {
-          closed = true;
-          break;
-        }
-        if (detail::is_blank(line, sep)) continue;
-        std::string_view key;
-        std::string_view value;
-        split_tag(line, sep, key, value);
-        if (key == "Channels") {
-          double n = 0.0;
-          const std::string_view count_text = first_field(value, sep);
-          if (detail::parse_number(count_text, false, n) != NumberStatus::kOk || n < 0 ||
-              n != std::floor(n)) {
-            return make_error(ErrorCode::kParse,
-                              "{}:{}: Channels '{}'; expected a whole number of channels",
-                              file_name, lines.line_number(), detail::printable(count_text));
-          }
-          if (n > static_cast<double>(channel_budget)) {
-            return make_error(ErrorCode::kCorrupt,
-                              "{}:{}: Channels {} is more than this file can hold; expected at "
-                              "most {}",
-                              file_name, lines.line_number(), n, channel_budget);
-          }
-          header.channels = static_cast<std::size_t>(n);
-        } else if (is_per_channel_tag(key)) {
-          std::vector<std::string> values;
-          FieldSplitter splitter(line, sep);
-          std::string_view field;
-          splitter.next(field);  // the tag
-          while (splitter.next(field)) values.emplace_back(detail::trim(field));
-          header.per_channel.emplace_back(std::string(key), std::move(values));
-          header.per_channel_line.push_back(lines.line_number());
-        } else if (!key.empty() && header.properties.size() < kMaxHeaderTags) {
-          header.properties.set(std::string(key), std::string(value));
-        }
-      } while (lines.next(line));
-      if (!closed) {
+/// A segment header, when `line` is a tag rather than a heading or a data row: read up to its
+/// `***End_of_Header***` (then `line` is the line after it). False when there is none.
+Expected<bool> read_segment_header(LineReader& lines, std::string_view& line,
+                                   const SegmentContext& c, SegmentHeader& header) {
+  header.first_line = lines.line_number();
+  std::string_view f0 = first_field(line, c.sep);
+  double probe = 0.0;
+  const bool is_data_start =
+      f0 == "X_Value" || f0.empty() ||
+      detail::parse_number(f0, c.decimal_comma, probe) != NumberStatus::kNotANumber;
+  if (is_data_start) return false;
+  bool closed = false;
+  do {
+    if (first_field(line, c.sep) == kEndOfHeader) {
+      closed = true;
+      break;
+    }
+    if (detail::is_blank(line, c.sep)) continue;
+    std::string_view key;
+    std::string_view value;
+    split_tag(line, c.sep, key, value);
+    if (key == "Channels") {
+      double n = 0.0;
+      const std::string_view count_text = first_field(value, c.sep);
+      if (detail::parse_number(count_text, false, n) != NumberStatus::kOk || n < 0 ||
+          n != std::floor(n)) {
         return make_error(ErrorCode::kParse,
-                          "{}:{}: truncated LVM segment header: the header that starts at line {} "
-                          "has no '{}' line; expected the header to end with it",
-                          file_name, lines.line_number(), header.first_line, kEndOfHeader);
+                          "{}:{}: Channels '{}'; expected a whole number of channels", c.file_name,
+                          lines.line_number(), detail::printable(count_text));
       }
-      if (!lines.next(line)) line = {};
-    }
-
-    // Column heading row.
-    std::vector<std::string> heading;
-    std::size_t heading_line = 0;
-    if (first_field(line, sep) == "X_Value") {
-      heading = detail::split_fields(line, sep);
-      heading_line = lines.line_number();
-      if (!lines.next(line)) line = {};
-    }
-    // First data row, if any, without consuming it.
-    const bool have_rows = !detail::is_blank(line, sep);
-
-    // Number of channels: segment header, else heading, else previous segment, else first row.
-    std::size_t nch = 0;
-    const bool heading_has_comment = !heading.empty() && heading.back() == "Comment";
-    if (header.channels) {
-      nch = *header.channels;
-    } else if (!heading.empty()) {
-      const std::size_t fields = heading.size() - (heading_has_comment ? 1 : 0);
-      nch = mode == XColumns::kMulti ? fields / 2 : (fields > 0 ? fields - 1 : 0);
-    } else if (previous_channels > 0) {
-      nch = previous_channels;
-    } else if (have_rows) {
-      std::size_t fields = 0;
-      FieldSplitter splitter(line, sep);
+      if (n > static_cast<double>(c.channel_budget)) {
+        return make_error(ErrorCode::kCorrupt,
+                          "{}:{}: Channels {} is more than this file can hold; expected at "
+                          "most {}",
+                          c.file_name, lines.line_number(), n, c.channel_budget);
+      }
+      header.channels = static_cast<std::size_t>(n);
+    } else if (is_per_channel_tag(key)) {
+      std::vector<std::string> values;
+      FieldSplitter splitter(line, c.sep);
       std::string_view field;
-      while (splitter.next(field)) ++fields;
-      nch = mode == XColumns::kMulti ? fields / 2 : (fields > 0 ? fields - 1 : 0);
+      splitter.next(field);  // the tag
+      while (splitter.next(field)) values.emplace_back(detail::trim(field));
+      header.per_channel.emplace_back(std::string(key), std::move(values));
+      header.per_channel_line.push_back(lines.line_number());
+    } else if (!key.empty() && header.properties.size() < kMaxHeaderTags) {
+      header.properties.set(std::string(key), std::string(value));
     }
-    if (nch > channel_budget) {
-      return make_error(ErrorCode::kCorrupt,
-                        "{}:{}: segment {} has {} channels, more than this file can hold",
-                        file_name, header.first_line, dataset.blocks.size() + 1, nch);
-    }
-    channel_budget -= nch;
+  } while (lines.next(line));
+  if (!closed) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: truncated LVM segment header: the header that starts at line {} "
+                      "has no '{}' line; expected the header to end with it",
+                      c.file_name, lines.line_number(), header.first_line, kEndOfHeader);
+  }
+  if (!lines.next(line)) line = {};
+  return true;
+}
 
-    // Names: heading, else previous segment, else "channel <k>"; X columns first so they keep
-    // "X_Value" / "X_Value <k>".
-    const std::size_t nx = mode == XColumns::kOne ? 1 : (mode == XColumns::kMulti ? nch : 0);
-    std::vector<std::string> names;
-    names.reserve(nx + nch);
-    for (std::size_t k = 0; k < nx; ++k) {
-      names.push_back(mode == XColumns::kOne ? std::string("X_Value")
-                                             : "X_Value " + std::to_string(k + 1));
+/// The columns of one segment: how many channels, their names and which to decode.
+struct SegmentColumns {
+  std::size_t nch = 0;  ///< channels (Y columns)
+  std::size_t nx = 0;   ///< X columns (0, 1 or nch)
+  std::size_t ncols = 0;
+  std::vector<std::string> heading;
+  std::size_t heading_line = 0;
+  bool comment_allowed = false;
+  std::vector<std::string> names;  ///< X columns first ("X_Value" / "X_Value <k>"), then Y
+  std::vector<ColumnState> columns;
+
+  /// Index in the row -> channel slot (X slots first, then Y), or none.
+  [[nodiscard]] std::optional<std::size_t> slot_of(XColumns mode, std::size_t col) const {
+    if (mode == XColumns::kMulti) return col % 2 == 0 ? col / 2 : nch + col / 2;
+    if (col == 0) return mode == XColumns::kOne ? std::optional<std::size_t>(0) : std::nullopt;
+    return nx + col - 1;
+  }
+};
+
+/// The heading row (if any), the channel count (segment header, else heading, else previous
+/// segment, else first row), the names (heading, else previous segment, else "channel <k>")
+/// and the columns to decode. `line` is the first data row, not consumed.
+Expected<SegmentColumns> segment_columns(LineReader& lines, std::string_view& line,
+                                         const SegmentHeader& header, bool& have_rows,
+                                         SegmentContext& c, std::size_t segment) {
+  const XColumns mode = c.mode;
+  SegmentColumns s;
+  if (first_field(line, c.sep) == "X_Value") {
+    s.heading = detail::split_fields(line, c.sep);
+    s.heading_line = lines.line_number();
+    if (!lines.next(line)) line = {};
+  }
+  have_rows = !detail::is_blank(line, c.sep);
+  const std::vector<std::string>& heading = s.heading;
+  const bool heading_has_comment = !heading.empty() && heading.back() == "Comment";
+  std::size_t nch = 0;
+  if (header.channels) {
+    nch = *header.channels;
+  } else if (!heading.empty()) {
+    const std::size_t fields = heading.size() - (heading_has_comment ? 1 : 0);
+    nch = mode == XColumns::kMulti ? fields / 2 : (fields > 0 ? fields - 1 : 0);
+  } else if (c.previous_channels > 0) {
+    nch = c.previous_channels;
+  } else if (have_rows) {
+    std::size_t fields = 0;
+    FieldSplitter splitter(line, c.sep);
+    std::string_view field;
+    while (splitter.next(field)) ++fields;
+    nch = mode == XColumns::kMulti ? fields / 2 : (fields > 0 ? fields - 1 : 0);
+  }
+  if (nch > c.channel_budget) {
+    return make_error(ErrorCode::kCorrupt,
+                      "{}:{}: segment {} has {} channels, more than this file can hold",
+                      c.file_name, header.first_line, segment, nch);
+  }
+  c.channel_budget -= nch;
+  s.nch = nch;
+  const std::size_t nx = mode == XColumns::kOne ? 1 : (mode == XColumns::kMulti ? nch : 0);
+  s.nx = nx;
+  std::vector<std::string>& names = s.names;
+  names.reserve(nx + nch);
+  for (std::size_t k = 0; k < nx; ++k) {
+    names.push_back(mode == XColumns::kOne ? std::string("X_Value")
+                                           : "X_Value " + std::to_string(k + 1));
+  }
+  for (std::size_t k = 0; k < nch; ++k) {
+    const std::size_t col = mode == XColumns::kMulti ? 2 * k + 1 : k + 1;
+    if (col < heading.size()) {
+      names.push_back(heading[col]);
+    } else if (heading.empty() && k < c.previous_names.size()) {
+      names.push_back(c.previous_names[k]);
+    } else {
+      names.push_back("channel " + std::to_string(k + 1));
     }
-    for (std::size_t k = 0; k < nch; ++k) {
-      const std::size_t col = mode == XColumns::kMulti ? 2 * k + 1 : k + 1;
-      if (col < heading.size()) {
-        names.push_back(heading[col]);
-      } else if (heading.empty() && k < previous_names.size()) {
-        names.push_back(previous_names[k]);
-      } else {
-        names.push_back("channel " + std::to_string(k + 1));
+  }
+  detail::make_unique_names(names);
+  c.previous_channels = nch;
+  c.previous_names.assign(names.begin() + static_cast<std::ptrdiff_t>(nx), names.end());
+
+  s.ncols = mode == XColumns::kMulti ? 2 * nch : nch + 1;
+  s.columns.resize(nx + nch);
+  for (std::size_t k = 0; k < nch; ++k) {
+    s.columns[nx + k].decode = c.options.wants(names[nx + k]);
+  }
+  for (std::size_t k = 0; k < nx; ++k) {
+    bool needed = c.options.wants(names[k]);
+    if (mode == XColumns::kOne) {
+      for (std::size_t j = 0; j < nch; ++j) needed = needed || s.columns[nx + j].decode;
+    } else {
+      needed = needed || s.columns[nx + k].decode;
+    }
+    s.columns[k].decode = needed && !c.options.metadata_only;
+  }
+  s.comment_allowed = heading.empty() || heading_has_comment || heading.size() > s.ncols;
+  if (have_rows) {
+    const std::size_t estimate =
+        std::min<std::size_t>(lines.rest().size() / (line.size() + 1) + 2, 1U << 26);
+    for (auto& column : s.columns) {
+      if (column.decode) column.samples.reserve(estimate);
+    }
+  }
+  return s;
+}
+
+/// The rows of one segment, up to a blank line or the end (`line` holds the first); comments
+/// go into the block's properties. Returns the number of rows.
+Expected<std::size_t> read_segment_rows(LineReader& lines, std::string_view& line,
+                                        const SegmentContext& c, SegmentColumns& s, Block& block) {
+  const std::size_t ncols = s.ncols;
+  std::size_t rows = 0;
+  std::size_t comments = 0;
+  bool comments_truncated = false;
+  bool row_pending = true;
+  while (row_pending || lines.next(line)) {
+    row_pending = false;
+    if (detail::is_blank(line, c.sep)) break;
+    FieldSplitter splitter(line, c.sep);
+    std::string_view field;
+    std::size_t col = 0;
+    while (col < ncols) {
+      if (!splitter.next(field)) break;
+      const std::optional<std::size_t> slot = s.slot_of(c.mode, col);
+      if (slot) {
+        ColumnState& column = s.columns[*slot];
+        const std::string_view value = detail::trim(field);
+        if (!value.empty()) {
+          if (column.count != rows) {
+            return make_error(ErrorCode::kParse,
+                              "{}:{}: column {} ('{}'): a value after the column ended (it is "
+                              "empty from its sample {} on); expected a column to end with "
+                              "empty trailing fields, not to have gaps",
+                              c.file_name, lines.line_number(), col + 1, s.names[*slot],
+                              column.count);
+          }
+          if (column.decode) {
+            double number = 0.0;
+            const NumberStatus status = detail::parse_number(value, c.decimal_comma, number);
+            if (status != NumberStatus::kOk) {
+              return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}",
+                                c.file_name, lines.line_number(), col + 1, s.names[*slot],
+                                detail::printable(value), detail::describe(status));
+            }
+            column.samples.push_back(number);
+          }
+          ++column.count;
+        }
+      }
+      ++col;
+    }
+    if (col == ncols) {
+      const std::string_view comment = detail::trim(splitter.rest());
+      if (!comment.empty()) {
+        if (!s.comment_allowed) {
+          return make_error(ErrorCode::kParse,
+                            "{}:{}: row has more than {} fields and the heading (line {}) has "
+                            "no Comment column; expected {} fields",
+                            c.file_name, lines.line_number(), ncols, s.heading_line, ncols);
+        }
+        if (comments < kMaxCommentProperties) {
+          block.properties.set("comment row " + std::to_string(rows), std::string(comment));
+        } else {
+          comments_truncated = true;
+        }
+        ++comments;
       }
     }
-    detail::make_unique_names(names);
-    previous_channels = nch;
-    previous_names.assign(names.begin() + static_cast<std::ptrdiff_t>(nx), names.end());
+    ++rows;
+  }
+  if (comments > 0) block.properties.set("comment_rows", std::to_string(comments));
+  if (comments_truncated) {
+    block.properties.set("comments_truncated",
+                         fmt::format("only the first {} comments are kept", kMaxCommentProperties));
+  }
+  return rows;
+}
 
-    // Data columns: index in the row -> channel slot (X slots first, then Y), or none.
-    const std::size_t ncols = mode == XColumns::kMulti ? 2 * nch : nch + 1;
-    auto slot_of = [&](std::size_t col) -> std::optional<std::size_t> {
-      if (mode == XColumns::kMulti) return col % 2 == 0 ? col / 2 : nch + col / 2;
-      if (col == 0) return mode == XColumns::kOne ? std::optional<std::size_t>(0) : std::nullopt;
-      return nx + col - 1;
-    };
-    std::vector<ColumnState> columns(nx + nch);
-    for (std::size_t k = 0; k < nch; ++k) {
-      columns[nx + k].decode = options.wants(names[nx + k]);
+/// The block's channels: samples, units and per-channel header values; the time base from
+/// X0/Delta_X (X_Columns No) or the X column as explicit time channel.
+Status make_segment_channels(const SegmentContext& c, const SegmentHeader& header,
+                             SegmentColumns& s, Block& block) {
+  const XColumns mode = c.mode;
+  const std::size_t nx = s.nx, nch = s.nch;
+  auto per_channel = [&](std::string_view tag,
+                         std::size_t k) -> std::pair<std::string, std::size_t> {
+    for (std::size_t t = 0; t < header.per_channel.size(); ++t) {
+      if (header.per_channel[t].first != tag) continue;
+      const auto& values = header.per_channel[t].second;
+      const std::size_t at = c.stride * k;  // values[0] is field 1
+      return {at < values.size() ? values[at] : std::string(), header.per_channel_line[t]};
     }
-    for (std::size_t k = 0; k < nx; ++k) {
-      bool needed = options.wants(names[k]);
-      if (mode == XColumns::kOne) {
-        for (std::size_t j = 0; j < nch; ++j) needed = needed || columns[nx + j].decode;
-      } else {
-        needed = needed || columns[nx + k].decode;
+    return {std::string(), 0};
+  };
+  auto header_number = [&](std::string_view tag, std::size_t k) -> Expected<std::optional<double>> {
+    const auto [value, at_line] = per_channel(tag, k);
+    if (value.empty()) return std::optional<double>();
+    double number = 0.0;
+    const NumberStatus status = detail::parse_number(value, c.decimal_comma, number);
+    if (status != NumberStatus::kOk) {
+      return make_error(ErrorCode::kParse, "{}:{}: {} of channel {} ('{}'): '{}' is {}",
+                        c.file_name, at_line, tag, k + 1, s.names[nx + k], detail::printable(value),
+                        detail::describe(status));
+    }
+    return std::optional<double>(number);
+  };
+  block.channels.resize(nx + nch);
+  for (std::size_t k = 0; k < nx + nch; ++k) {
+    Channel& channel = block.channels[k];
+    ColumnState& column = s.columns[k];
+    channel.name = s.names[k];
+    channel.count = column.count;
+    channel.decoded = column.decode;
+    if (column.decode) {
+      channel.samples = std::move(column.samples);
+      if (channel.samples.capacity() > channel.samples.size() + channel.samples.size() / 4 + 64) {
+        channel.samples.shrink_to_fit();
       }
-      columns[k].decode = needed && !options.metadata_only;
     }
-    const bool comment_allowed = heading.empty() || heading_has_comment || heading.size() > ncols;
-    if (have_rows) {
-      const std::size_t estimate =
-          std::min<std::size_t>(lines.rest().size() / (line.size() + 1) + 2, 1U << 26);
-      for (auto& c : columns) {
-        if (c.decode) c.samples.reserve(estimate);
+  }
+  for (std::size_t k = 0; k < nch; ++k) {
+    Channel& channel = block.channels[nx + k];
+    channel.unit = per_channel("Y_Unit_Label", k).first;
+    for (const auto& [tag, values] : header.per_channel) {
+      if (tag == "Y_Unit_Label") continue;
+      const std::string value = per_channel(tag, k).first;
+      if (!value.empty()) channel.properties.set(tag, value);
+    }
+    const std::string dimension = per_channel("X_Dimension", k).first;
+    if (mode == XColumns::kNo) {
+      SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> x0, header_number("X0", k));
+      SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> dx, header_number("Delta_X", k));
+      if (dx) {
+        if (!(*dx > 0.0)) {
+          return make_error(ErrorCode::kParse,
+                            "{}:{}: Delta_X of channel {} ('{}') is {}; expected a positive "
+                            "sampling interval",
+                            c.file_name, per_channel("Delta_X", k).second, k + 1, channel.name,
+                            *dx);
+        }
+        channel.time_base = TimeBase{.t0_s = x0.value_or(0.0), .dt_s = *dx};
+      }
+    } else {
+      Channel& x = block.channels[mode == XColumns::kOne ? 0 : k];
+      channel.time_channel = x.name;
+      if (mode == XColumns::kMulti || k == 0) {
+        x.unit = x_unit_for(dimension);
+        if (!dimension.empty()) x.properties.set("X_Dimension", dimension);
       }
     }
+  }
+  if (mode == XColumns::kOne && nch == 0) block.channels[0].unit = "s";
+  return Status::ok();
+}
 
-    // Rows until a blank line or the end.
+}  // namespace
+
+// File header -> segments (each: optional segment header, optional heading, rows, channels).
+Expected<Dataset> parse_lvm(std::string_view bytes, std::string_view file_name,
+                            const ReadOptions& options) {
+  std::string storage;
+  std::string_view text;
+  const detail::TextEncoding encoding = detail::decode_to_utf8(bytes, storage, text);
+  Dataset dataset;
+  dataset.format = "lvm";
+  dataset.path = std::string(file_name);
+  LineReader lines(text);
+  SHEARREV_ASSIGN_OR_RETURN(const FileLayout layout, read_file_header(lines, file_name, dataset));
+  dataset.properties.set("encoding", std::string(detail::encoding_name(encoding)));
+  SegmentContext c{.file_name = file_name,
+                   .options = options,
+                   .decimal_comma = layout.decimal == ',',
+                   .sep = layout.separator,
+                   .mode = layout.x_columns,
+                   .stride = layout.x_columns == XColumns::kMulti ? std::size_t{2} : std::size_t{1},
+                   .channel_budget = text.size() + 16,
+                   .previous_channels = 0,
+                   .previous_names = {}};
+  std::size_t total_rows = 0;
+  std::string_view line;
+  while (lines.next(line)) {
+    if (detail::is_blank(line, c.sep)) continue;
+    SegmentHeader header;
+    SHEARREV_ASSIGN_OR_RETURN(const bool have_header, read_segment_header(lines, line, c, header));
+    bool have_rows = false;
+    SHEARREV_ASSIGN_OR_RETURN(
+        SegmentColumns columns,
+        segment_columns(lines, line, header, have_rows, c, dataset.blocks.size() + 1));
     Block block;
     block.name = "segment " + std::to_string(dataset.blocks.size() + 1);
     block.properties = std::move(header.properties);
     std::size_t rows = 0;
-    std::size_t comments = 0;
-    bool comments_truncated = false;
-    bool row_pending = have_rows;
-    while (have_rows && (row_pending || lines.next(line))) {
-      row_pending = false;
-      if (detail::is_blank(line, sep)) break;
-      FieldSplitter splitter(line, sep);
-      std::string_view field;
-      std::size_t col = 0;
-      while (col < ncols) {
-        if (!splitter.next(field)) break;
-        const std::optional<std::size_t> slot = slot_of(col);
-        if (slot) {
-          ColumnState& column = columns[*slot];
-          const std::string_view value = detail::trim(field);
-          if (!value.empty()) {
-            if (column.count != rows) {
-              return make_error(ErrorCode::kParse,
-                                "{}:{}: column {} ('{}'): a value after the column ended (it is "
-                                "empty from its sample {} on); expected a column to end with "
-                                "empty trailing fields, not to have gaps",
-                                file_name, lines.line_number(), col + 1, names[*slot],
-                                column.count);
-            }
-            if (column.decode) {
-              double number = 0.0;
-              const NumberStatus status = detail::parse_number(value, decimal_comma, number);
-              if (status != NumberStatus::kOk) {
-                return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}",
-                                  file_name, lines.line_number(), col + 1, names[*slot],
-                                  detail::printable(value), detail::describe(status));
-              }
-              column.samples.push_back(number);
-            }
-            ++column.count;
-          }
-        }
-        ++col;
-      }
-      if (col == ncols) {
-        const std::string_view comment = detail::trim(splitter.rest());
-        if (!comment.empty()) {
-          if (!comment_allowed) {
-            return make_error(ErrorCode::kParse,
-                              "{}:{}: row has more than {} fields and the heading (line {}) has "
-                              "no Comment column; expected {} fields",
-                              file_name, lines.line_number(), ncols, heading_line, ncols);
-          }
-          if (comments < kMaxCommentProperties) {
-            block.properties.set("comment row " + std::to_string(rows), std::string(comment));
-          } else {
-            comments_truncated = true;
-          }
-          ++comments;
-        }
-      }
-      ++rows;
+    if (have_rows) {
+      SHEARREV_ASSIGN_OR_RETURN(rows, read_segment_rows(lines, line, c, columns, block));
     }
     total_rows += rows;
-    if (comments > 0) block.properties.set("comment_rows", std::to_string(comments));
-    if (comments_truncated) {
-      block.properties.set("comments_truncated", fmt::format("only the first {} comments are kept",
-                                                             kMaxCommentProperties));
+    SHEARREV_RETURN_IF_ERROR(make_segment_channels(c, header, columns, block));
+    if (have_header || !columns.heading.empty() || rows > 0) {
+      dataset.blocks.push_back(std::move(block));
     }
-
-    // Channels.
-    auto per_channel = [&](std::string_view tag,
-                           std::size_t k) -> std::pair<std::string, std::size_t> {
-      for (std::size_t t = 0; t < header.per_channel.size(); ++t) {
-        if (header.per_channel[t].first != tag) continue;
-        const auto& values = header.per_channel[t].second;
-        const std::size_t at = stride * k;  // values[0] is field 1
-        return {at < values.size() ? values[at] : std::string(), header.per_channel_line[t]};
-      }
-      return {std::string(), 0};
-    };
-    auto header_number = [&](std::string_view tag,
-                             std::size_t k) -> Expected<std::optional<double>> {
-      const auto [value, at_line] = per_channel(tag, k);
-      if (value.empty()) return std::optional<double>();
-      double number = 0.0;
-      const NumberStatus status = detail::parse_number(value, decimal_comma, number);
-      if (status != NumberStatus::kOk) {
-        return make_error(ErrorCode::kParse, "{}:{}: {} of channel {} ('{}'): '{}' is {}",
-                          file_name, at_line, tag, k + 1, names[nx + k], detail::printable(value),
-                          detail::describe(status));
-      }
-      return std::optional<double>(number);
-    };
-    block.channels.resize(nx + nch);
-    for (std::size_t s = 0; s < nx + nch; ++s) {
-      Channel& channel = block.channels[s];
-      ColumnState& column = columns[s];
-      channel.name = names[s];
-      channel.count = column.count;
-      channel.decoded = column.decode;
-      if (column.decode) {
-        channel.samples = std::move(column.samples);
-        if (channel.samples.capacity() > channel.samples.size() + channel.samples.size() / 4 + 64) {
-          channel.samples.shrink_to_fit();
-        }
-      }
-    }
-    for (std::size_t k = 0; k < nch; ++k) {
-      Channel& channel = block.channels[nx + k];
-      channel.unit = per_channel("Y_Unit_Label", k).first;
-      for (const auto& [tag, values] : header.per_channel) {
-        if (tag == "Y_Unit_Label") continue;
-        const std::string value = per_channel(tag, k).first;
-        if (!value.empty()) channel.properties.set(tag, value);
-      }
-      const std::string dimension = per_channel("X_Dimension", k).first;
-      if (mode == XColumns::kNo) {
-        SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> x0, header_number("X0", k));
-        SHEARREV_ASSIGN_OR_RETURN(const std::optional<double> dx, header_number("Delta_X", k));
-        if (dx) {
-          if (!(*dx > 0.0)) {
-            return make_error(ErrorCode::kParse,
-                              "{}:{}: Delta_X of channel {} ('{}') is {}; expected a positive "
-                              "sampling interval",
-                              file_name, per_channel("Delta_X", k).second, k + 1, channel.name,
-                              *dx);
-          }
-          channel.time_base = TimeBase{.t0_s = x0.value_or(0.0), .dt_s = *dx};
-        }
-      } else {
-        Channel& x = block.channels[mode == XColumns::kOne ? 0 : k];
-        channel.time_channel = x.name;
-        if (mode == XColumns::kMulti || k == 0) {
-          x.unit = x_unit_for(dimension);
-          if (!dimension.empty()) x.properties.set("X_Dimension", dimension);
-        }
-      }
-    }
-    if (mode == XColumns::kOne && nch == 0) block.channels[0].unit = "s";
-    if (have_header || !heading.empty() || rows > 0) dataset.blocks.push_back(std::move(block));
   }
   if (total_rows == 0) {
     return make_error(ErrorCode::kParse,
