@@ -743,9 +743,11 @@ std::string Eta0Fit::brief_report() const {
   return out;
 }
 
-Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
-                           const Eta0FitOptions& options) {
-  SHEARREV_RETURN_IF_ERROR(options.validate());
+namespace {
+
+/// The observations of a fit in ln eta0: temperatures in C and K, ln eta0 and sqrt weights
+/// (eta0 / stderr when every plateau has a stderr, else 1).
+Expected<Observations> observations_of(std::span<const PlateauViscosity> plateaus) {
   Observations o;
   bool all_se = true;
   for (const auto& p : plateaus) {
@@ -764,251 +766,315 @@ Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
     o.ln_eta.push_back(std::log(p.eta0_Pa_s));
     all_se = all_se && std::isfinite(p.eta0_Pa_s_stderr) && p.eta0_Pa_s_stderr > 0.0;
   }
-  const std::size_t n = o.t_c.size();
   for (const auto& p : plateaus) {
     o.sqrt_w.push_back(all_se ? p.eta0_Pa_s / p.eta0_Pa_s_stderr : 1.0);
   }
   o.weighted = all_se;
-  Eta0Fit fit;
-  fit.model = options.model;
-  fit.n_temperatures = n;
-  if (!all_se && n > 0) fit.warnings.push_back("not every plateau has a stderr: equal weights");
+  return o;
+}
+
+/// Enough temperatures for the model's free parameters (a T0 prior counts as one), and more
+/// than one temperature.
+Status check_temperatures(const Observations& o, const Eta0FitOptions& options,
+                          std::size_t n_prior) {
+  const std::size_t n = o.t_c.size();
   const bool three_param =
       options.model == Eta0ModelKind::kVft || options.model == Eta0ModelKind::kWlf;
   const std::size_t n_free =
       options.model == Eta0ModelKind::kCheng ? 1 : (three_param && !options.fixed_T0_K ? 3 : 2);
-  const std::size_t n_prior = three_param && options.T0_prior_K && !options.fixed_T0_K ? 1 : 0;
   if (n < std::max<std::size_t>(2, n_free - n_prior)) {
     return make_error(ErrorCode::kInvalidArgument,
                       "eta0 fit ({}): {} temperatures given, need at least {}{}",
                       eta0_model_name(options.model), n, std::max<std::size_t>(2, n_free - n_prior),
                       three_param ? " (or fix T0 / give a T0 prior)" : "");
   }
-  {
-    double lo = o.t_c.front(), hi = o.t_c.front();
-    for (double t : o.t_c) {
-      lo = std::min(lo, t);
-      hi = std::max(hi, t);
+  double lo = o.t_c.front(), hi = o.t_c.front();
+  for (double t : o.t_c) {
+    lo = std::min(lo, t);
+    hi = std::max(hi, t);
+  }
+  if (hi - lo < 1e-6) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "eta0 fit: all {} plateaus are at {} C; a temperature law needs different "
+                      "temperatures",
+                      n, lo);
+  }
+  return Status::ok();
+}
+
+/// Collects the reported parameters of one fit: the covariance scale (max(1, chi2/dof) with
+/// stderr weights, chi2/dof without; dof = 0 -> 1 with a warning) and each parameter's stderr.
+struct ParameterSink {
+  const Observations& o;
+  std::size_t n_prior = 0;
+  Eta0Fit& fit;
+
+  double scale_for(double chi2, std::size_t n_params, bool& has_stderr) {
+    const std::size_t n = o.t_c.size();
+    const std::size_t dof = n + n_prior > n_params ? n + n_prior - n_params : 0;
+    has_stderr = true;
+    if (dof == 0) {
+      if (!o.weighted) has_stderr = false;
+      fit.warnings.push_back("no spare degrees of freedom: stderr from the plateau errors only");
+      return 1.0;
     }
-    if (hi - lo < 1e-6) {
+    const double red = chi2 / static_cast<double>(dof);
+    return o.weighted ? std::max(1.0, red) : red;
+  }
+  void push(std::string name, double value, double var, bool has, bool fixed, std::string unit) {
+    FittedParameter p{std::move(name), value, 0.0, has && !fixed, fixed, std::move(unit)};
+    if (p.has_stderr) p.stderr_value = std::sqrt(std::max(0.0, var));
+    fit.parameters.push_back(std::move(p));
+  }
+};
+
+/// Arrhenius: a weighted line in 1/T - 1/T_ref, closed form. Fills model_ln.
+void fit_arrhenius(const Observations& o, double tr_k, ParameterSink& sink,
+                   std::vector<double>& model_ln) {
+  Eta0Fit& fit = sink.fit;
+  const std::size_t n = o.t_c.size();
+  std::vector<double> u;
+  for (double t : o.t_k) u.push_back(1.0 / t - 1.0 / tr_k);
+  double c0 = 0.0, c1 = 0.0;
+  const double chi2 = line_fit(u, o, c0, c1);
+  double sw = 0, su = 0, suu = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const double w = o.sqrt_w[i] * o.sqrt_w[i];
+    sw += w;
+    su += w * u[i];
+    suu += w * u[i] * u[i];
+  }
+  const double det = sw * suu - su * su;
+  bool has = false;
+  const double scale = sink.scale_for(chi2, 2, has);
+  sink.push("Ea_over_R_K", c1, sw / det * scale, has, false, "K");
+  sink.push("eta_ref_Pa_s", std::exp(c0), std::exp(2.0 * c0) * suu / det * scale, has, false,
+            "Pa s");
+  sink.push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
+  if (has) {  // (Ea/R, eta_ref) from (c1, c0): eta_ref = exp(c0)
+    const double er = std::exp(c0);
+    fit.covariance_names = {"Ea_over_R_K", "eta_ref_Pa_s"};
+    fit.covariance = {sw / det * scale, -su / det * scale * er, -su / det * scale * er,
+                      suu / det * scale * er * er};
+  }
+  fit.solver = SolverSummary{"linear least squares", true, 1, 0.0, 0.5 * chi2, "closed form"};
+  for (std::size_t i = 0; i < n; ++i) model_ln[i] = c0 + c1 * u[i];
+}
+
+/// The Ceres problem of a non-linear model: parameters p0, p1, p2 (VFT: ln A, B, T0; WLF:
+/// ln eta_ref, C1, C2; Cheng: the glycerol mass fraction in p0) with their start values,
+/// bounds and priors; `blocks`/`sizes` are the free parameter blocks for the covariance.
+struct NonlinearProblem {
+  ceres::Problem problem;
+  double p0 = 0.0, p1 = 0.0, p2 = 0.0;
+  std::vector<const double*> blocks;
+  std::vector<int> sizes;
+};
+
+Status set_up_cheng(const Observations& o, NonlinearProblem& q) {
+  const std::size_t n = o.t_c.size();
+  for (double t : o.t_c) {
+    if (t < 0.0 || t > 100.0) {
       return make_error(ErrorCode::kInvalidArgument,
-                        "eta0 fit: all {} plateaus are at {} C; a temperature law needs different "
-                        "temperatures",
-                        n, lo);
+                        "eta0 fit (cheng): temperature {} C outside Cheng's 0-100 C", t);
     }
   }
+  // Start from the best of a 0.005 grid in the mass fraction (the model is not convex in it).
+  double best = std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= 200; ++k) {
+    const double c = k / 200.0;
+    double sse = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double r = o.sqrt_w[i] * (o.ln_eta[i] - std::log(cheng_viscosity_Pa_s(c, o.t_c[i])));
+      sse += r * r;
+    }
+    if (sse < best) {
+      best = sse;
+      q.p0 = c;
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    q.problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ChengResidual, 1, 1>(
+                                   new ChengResidual{o.t_c[i], o.ln_eta[i], o.sqrt_w[i]}),
+                               nullptr, &q.p0);
+  }
+  q.problem.SetParameterLowerBound(&q.p0, 0, 0.0);
+  q.problem.SetParameterUpperBound(&q.p0, 0, 1.0);
+  q.blocks = {&q.p0};
+  q.sizes = {1};
+  return Status::ok();
+}
+
+Status set_up_vft_or_wlf(const Observations& o, const Eta0FitOptions& options, double tr_k,
+                         double t_min_k, NonlinearProblem& q) {
+  const std::size_t n = o.t_c.size();
+  double ln_a = 0.0, b = 0.0, t0 = 0.0;
+  vft_start(o, options.fixed_T0_K, ln_a, b, t0);
+  if (options.T0_prior_K && !options.fixed_T0_K) {
+    t0 = std::clamp(*options.T0_prior_K, 0.0, t_min_k - 2.0);
+    std::vector<double> u;
+    for (double t : o.t_k) u.push_back(1.0 / (t - t0));
+    line_fit(u, o, ln_a, b);
+  }
+  if (options.fixed_T0_K && *options.fixed_T0_K >= t_min_k) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "eta0 fit: fixed T0 = {} K is not below the coldest state ({} K)",
+                      *options.fixed_T0_K, t_min_k);
+  }
+  ceres::Problem& problem = q.problem;
+  if (options.model == Eta0ModelKind::kVft) {
+    q.p0 = ln_a;
+    q.p1 = b;
+    q.p2 = t0;
+    for (std::size_t i = 0; i < n; ++i) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<VftResidual, 1, 1, 1, 1>(
+                                   new VftResidual{o.t_k[i], o.ln_eta[i], o.sqrt_w[i]}),
+                               nullptr, &q.p0, &q.p1, &q.p2);
+    }
+    if (!options.fixed_T0_K) {
+      problem.SetParameterLowerBound(&q.p2, 0, 0.0);
+      problem.SetParameterUpperBound(&q.p2, 0, t_min_k - 1.0);
+      if (options.T0_prior_K) {
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
+                new PriorResidual{1.0, 0.0, *options.T0_prior_K, options.T0_prior_sigma_K}),
+            nullptr, &q.p2);
+      }
+    }
+  } else {  // WLF = VFT with C2 = T_ref - T0, C1 = B / (ln10 C2), ln eta_ref = ln A + B/C2
+    q.p2 = tr_k - t0;
+    q.p1 = b / (kLn10 * q.p2);
+    q.p0 = ln_a + b / q.p2;
+    for (std::size_t i = 0; i < n; ++i) {
+      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<WlfResidual, 1, 1, 1, 1>(
+                                   new WlfResidual{o.t_k[i] - tr_k, o.ln_eta[i], o.sqrt_w[i]}),
+                               nullptr, &q.p0, &q.p1, &q.p2);
+    }
+    if (!options.fixed_T0_K) {
+      problem.SetParameterLowerBound(&q.p2, 0, tr_k - t_min_k + 1.0);
+      problem.SetParameterUpperBound(&q.p2, 0, tr_k);
+      if (options.T0_prior_K) {
+        problem.AddResidualBlock(
+            new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
+                new PriorResidual{-1.0, tr_k, *options.T0_prior_K, options.T0_prior_sigma_K}),
+            nullptr, &q.p2);
+      }
+    }
+  }
+  if (options.fixed_T0_K) problem.SetParameterBlockConstant(&q.p2);
+  q.blocks = {&q.p0, &q.p1};
+  q.sizes = {1, 1};
+  if (!options.fixed_T0_K) {
+    q.blocks.push_back(&q.p2);
+    q.sizes.push_back(1);
+  }
+  return Status::ok();
+}
+
+/// VFT, WLF or Cheng with Ceres: solve, then the reported parameters, their covariance (the
+/// first block is ln(prefactor) for VFT and WLF: Jacobian diag(exp(p0), 1, 1)) and model_ln.
+Status fit_nonlinear(const Observations& o, const Eta0FitOptions& options, double tr_k,
+                     double t_min_k, ParameterSink& sink, std::vector<double>& model_ln) {
+  Eta0Fit& fit = sink.fit;
+  const std::size_t n = o.t_c.size();
+  NonlinearProblem q;
+  SHEARREV_RETURN_IF_ERROR(options.model == Eta0ModelKind::kCheng
+                               ? set_up_cheng(o, q)
+                               : set_up_vft_or_wlf(o, options, tr_k, t_min_k, q));
+  ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &q.problem, &summary);
+  fit.solver = detail::summarize(summary);
+  std::vector<double> cov;
+  const bool cov_ok = detail::covariance(q.problem, q.blocks, q.sizes, cov);
+  bool has = false;
+  const double scale = sink.scale_for(2.0 * summary.final_cost, q.blocks.size(), has);
+  has = has && cov_ok;
+  if (!cov_ok) fit.warnings.push_back("covariance not available (rank-deficient Jacobian)");
+  const std::size_t k = q.blocks.size();
+  auto var = [&](std::size_t i, std::size_t j) { return cov_ok ? cov[i * k + j] * scale : 0.0; };
+  auto keep_covariance = [&](std::vector<std::string> names, double first_factor) {
+    if (!has) return;
+    fit.covariance_names = std::move(names);
+    fit.covariance.assign(k * k, 0.0);
+    for (std::size_t i = 0; i < k; ++i) {
+      for (std::size_t j = 0; j < k; ++j) {
+        fit.covariance[i * k + j] =
+            var(i, j) * (i == 0 ? first_factor : 1.0) * (j == 0 ? first_factor : 1.0);
+      }
+    }
+  };
+  if (options.model == Eta0ModelKind::kCheng) {
+    sink.push("glycerol_mass_fraction", q.p0, var(0, 0), has, false, "");
+    keep_covariance({"glycerol_mass_fraction"}, 1.0);
+    for (std::size_t i = 0; i < n; ++i)
+      model_ln[i] = std::log(cheng_viscosity_Pa_s(q.p0, o.t_c[i]));
+  } else if (options.model == Eta0ModelKind::kVft) {
+    sink.push("A_Pa_s", std::exp(q.p0), std::exp(2.0 * q.p0) * var(0, 0), has, false, "Pa s");
+    sink.push("B_K", q.p1, var(1, 1), has, false, "K");
+    sink.push("T0_K", q.p2, options.fixed_T0_K ? 0.0 : var(2, 2), has,
+              options.fixed_T0_K.has_value(), "K");
+    keep_covariance(k == 3 ? std::vector<std::string>{"A_Pa_s", "B_K", "T0_K"}
+                           : std::vector<std::string>{"A_Pa_s", "B_K"},
+                    std::exp(q.p0));
+    for (std::size_t i = 0; i < n; ++i) model_ln[i] = q.p0 + q.p1 / (o.t_k[i] - q.p2);
+  } else {
+    sink.push("eta_ref_Pa_s", std::exp(q.p0), std::exp(2.0 * q.p0) * var(0, 0), has, false, "Pa s");
+    sink.push("C1", q.p1, var(1, 1), has, false, "");
+    sink.push("C2_K", q.p2, options.fixed_T0_K ? 0.0 : var(2, 2), has,
+              options.fixed_T0_K.has_value(), "K");
+    sink.push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
+    keep_covariance(k == 3 ? std::vector<std::string>{"eta_ref_Pa_s", "C1", "C2_K"}
+                           : std::vector<std::string>{"eta_ref_Pa_s", "C1"},
+                    std::exp(q.p0));
+    for (std::size_t i = 0; i < n; ++i) {
+      const double dt = o.t_k[i] - tr_k;
+      model_ln[i] = q.p0 - kLn10 * q.p1 * dt / (q.p2 + dt);
+    }
+  }
+  const bool three_param = options.model != Eta0ModelKind::kCheng;
+  if (three_param && !options.fixed_T0_K) {
+    const FittedParameter* t0p = fit.parameters.back().name == "T_ref_C"
+                                     ? &fit.parameters[fit.parameters.size() - 2]
+                                     : &fit.parameters.back();
+    if (!t0p->has_stderr || t0p->stderr_value > 0.2 * std::abs(t0p->value) || n < 4) {
+      fit.warnings.push_back(fmt::format(
+          "{}: T0/C2 poorly determined over {:.0f} K ({} temperatures); fix T0 or give a prior",
+          eta0_model_name(options.model), *std::max_element(o.t_k.begin(), o.t_k.end()) - t_min_k,
+          n));
+    }
+  }
+  return Status::ok();
+}
+
+}  // namespace
+
+// Observations -> checks -> the model's fit (closed form or Ceres) -> residuals.
+Expected<Eta0Fit> fit_eta0(std::span<const PlateauViscosity> plateaus,
+                           const Eta0FitOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  SHEARREV_ASSIGN_OR_RETURN(const Observations o, observations_of(plateaus));
+  const std::size_t n = o.t_c.size();
+  Eta0Fit fit;
+  fit.model = options.model;
+  fit.n_temperatures = n;
+  if (!o.weighted && n > 0) fit.warnings.push_back("not every plateau has a stderr: equal weights");
+  const bool three_param =
+      options.model == Eta0ModelKind::kVft || options.model == Eta0ModelKind::kWlf;
+  const std::size_t n_prior = three_param && options.T0_prior_K && !options.fixed_T0_K ? 1 : 0;
+  SHEARREV_RETURN_IF_ERROR(check_temperatures(o, options, n_prior));
   double mean_t = 0.0;
   for (double t : o.t_c) mean_t += t / static_cast<double>(n);
   fit.reference_temperature_C = options.reference_temperature_C.value_or(mean_t);
   const double tr_k = fit.reference_temperature_C + kC2K;
   const double t_min_k = *std::min_element(o.t_k.begin(), o.t_k.end());
 
-  // Covariance scale: max(1, chi2/dof) with stderr-weights, chi2/dof without; dof = 0 -> 1.
-  auto scale_for = [&](double chi2, std::size_t n_params, bool& has_stderr) {
-    const std::size_t dof = n + n_prior > n_params ? n + n_prior - n_params : 0;
-    has_stderr = true;
-    if (dof == 0) {
-      if (!all_se) has_stderr = false;
-      fit.warnings.push_back("no spare degrees of freedom: stderr from the plateau errors only");
-      return 1.0;
-    }
-    const double red = chi2 / static_cast<double>(dof);
-    return all_se ? std::max(1.0, red) : red;
-  };
-  auto push = [&](std::string name, double value, double var, bool has, bool fixed,
-                  std::string unit) {
-    FittedParameter p{std::move(name), value, 0.0, has && !fixed, fixed, std::move(unit)};
-    if (p.has_stderr) p.stderr_value = std::sqrt(std::max(0.0, var));
-    fit.parameters.push_back(std::move(p));
-  };
-
+  ParameterSink sink{o, n_prior, fit};
   std::vector<double> model_ln(n);
   if (options.model == Eta0ModelKind::kArrhenius) {
-    std::vector<double> u;
-    for (double t : o.t_k) u.push_back(1.0 / t - 1.0 / tr_k);
-    double c0 = 0.0, c1 = 0.0;
-    const double chi2 = line_fit(u, o, c0, c1);
-    double sw = 0, su = 0, suu = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      const double w = o.sqrt_w[i] * o.sqrt_w[i];
-      sw += w;
-      su += w * u[i];
-      suu += w * u[i] * u[i];
-    }
-    const double det = sw * suu - su * su;
-    bool has = false;
-    const double scale = scale_for(chi2, 2, has);
-    push("Ea_over_R_K", c1, sw / det * scale, has, false, "K");
-    push("eta_ref_Pa_s", std::exp(c0), std::exp(2.0 * c0) * suu / det * scale, has, false, "Pa s");
-    push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
-    if (has) {  // (Ea/R, eta_ref) from (c1, c0): eta_ref = exp(c0)
-      const double er = std::exp(c0);
-      fit.covariance_names = {"Ea_over_R_K", "eta_ref_Pa_s"};
-      fit.covariance = {sw / det * scale, -su / det * scale * er, -su / det * scale * er,
-                        suu / det * scale * er * er};
-    }
-    fit.solver = SolverSummary{"linear least squares", true, 1, 0.0, 0.5 * chi2, "closed form"};
-    for (std::size_t i = 0; i < n; ++i) model_ln[i] = c0 + c1 * u[i];
+    fit_arrhenius(o, tr_k, sink, model_ln);
   } else {
-    ceres::Problem problem;
-    ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
-    std::vector<const double*> blocks;
-    std::vector<int> sizes;
-    double p0 = 0.0, p1 = 0.0, p2 = 0.0;  // VFT: lnA, B, T0; WLF: ln eta_ref, C1, C2; Cheng: C_m
-    if (options.model == Eta0ModelKind::kCheng) {
-      for (double t : o.t_c) {
-        if (t < 0.0 || t > 100.0) {
-          return make_error(ErrorCode::kInvalidArgument,
-                            "eta0 fit (cheng): temperature {} C outside Cheng's 0-100 C", t);
-        }
-      }
-      double best = std::numeric_limits<double>::infinity();
-      for (int k = 0; k <= 200; ++k) {
-        const double c = k / 200.0;
-        double sse = 0.0;
-        for (std::size_t i = 0; i < n; ++i) {
-          const double r =
-              o.sqrt_w[i] * (o.ln_eta[i] - std::log(cheng_viscosity_Pa_s(c, o.t_c[i])));
-          sse += r * r;
-        }
-        if (sse < best) {
-          best = sse;
-          p0 = c;
-        }
-      }
-      for (std::size_t i = 0; i < n; ++i) {
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<ChengResidual, 1, 1>(
-                                     new ChengResidual{o.t_c[i], o.ln_eta[i], o.sqrt_w[i]}),
-                                 nullptr, &p0);
-      }
-      problem.SetParameterLowerBound(&p0, 0, 0.0);
-      problem.SetParameterUpperBound(&p0, 0, 1.0);
-      blocks = {&p0};
-      sizes = {1};
-    } else {
-      double ln_a = 0.0, b = 0.0, t0 = 0.0;
-      vft_start(o, options.fixed_T0_K, ln_a, b, t0);
-      if (options.T0_prior_K && !options.fixed_T0_K) {
-        t0 = std::clamp(*options.T0_prior_K, 0.0, t_min_k - 2.0);
-        std::vector<double> u;
-        for (double t : o.t_k) u.push_back(1.0 / (t - t0));
-        line_fit(u, o, ln_a, b);
-      }
-      if (options.fixed_T0_K && *options.fixed_T0_K >= t_min_k) {
-        return make_error(ErrorCode::kInvalidArgument,
-                          "eta0 fit: fixed T0 = {} K is not below the coldest state ({} K)",
-                          *options.fixed_T0_K, t_min_k);
-      }
-      if (options.model == Eta0ModelKind::kVft) {
-        p0 = ln_a;
-        p1 = b;
-        p2 = t0;
-        for (std::size_t i = 0; i < n; ++i) {
-          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<VftResidual, 1, 1, 1, 1>(
-                                       new VftResidual{o.t_k[i], o.ln_eta[i], o.sqrt_w[i]}),
-                                   nullptr, &p0, &p1, &p2);
-        }
-        if (!options.fixed_T0_K) {
-          problem.SetParameterLowerBound(&p2, 0, 0.0);
-          problem.SetParameterUpperBound(&p2, 0, t_min_k - 1.0);
-          if (options.T0_prior_K) {
-            problem.AddResidualBlock(
-                new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
-                    new PriorResidual{1.0, 0.0, *options.T0_prior_K, options.T0_prior_sigma_K}),
-                nullptr, &p2);
-          }
-        }
-      } else {  // WLF = VFT with C2 = T_ref - T0, C1 = B / (ln10 C2), ln eta_ref = ln A + B/C2
-        p2 = tr_k - t0;
-        p1 = b / (kLn10 * p2);
-        p0 = ln_a + b / p2;
-        for (std::size_t i = 0; i < n; ++i) {
-          problem.AddResidualBlock(new ceres::AutoDiffCostFunction<WlfResidual, 1, 1, 1, 1>(
-                                       new WlfResidual{o.t_k[i] - tr_k, o.ln_eta[i], o.sqrt_w[i]}),
-                                   nullptr, &p0, &p1, &p2);
-        }
-        if (!options.fixed_T0_K) {
-          problem.SetParameterLowerBound(&p2, 0, tr_k - t_min_k + 1.0);
-          problem.SetParameterUpperBound(&p2, 0, tr_k);
-          if (options.T0_prior_K) {
-            problem.AddResidualBlock(
-                new ceres::AutoDiffCostFunction<PriorResidual, 1, 1>(
-                    new PriorResidual{-1.0, tr_k, *options.T0_prior_K, options.T0_prior_sigma_K}),
-                nullptr, &p2);
-          }
-        }
-      }
-      if (options.fixed_T0_K) problem.SetParameterBlockConstant(&p2);
-      blocks = {&p0, &p1};
-      sizes = {1, 1};
-      if (!options.fixed_T0_K) {
-        blocks.push_back(&p2);
-        sizes.push_back(1);
-      }
-    }
-    ceres::Solver::Summary summary;
-    ceres::Solve(solver_options, &problem, &summary);
-    fit.solver = detail::summarize(summary);
-    std::vector<double> cov;
-    const bool cov_ok = detail::covariance(problem, blocks, sizes, cov);
-    bool has = false;
-    const double scale = scale_for(2.0 * summary.final_cost, blocks.size(), has);
-    has = has && cov_ok;
-    if (!cov_ok) fit.warnings.push_back("covariance not available (rank-deficient Jacobian)");
-    const std::size_t k = blocks.size();
-    auto var = [&](std::size_t i, std::size_t j) { return cov_ok ? cov[i * k + j] * scale : 0.0; };
-    // Covariance in the reported parameters: the first block is ln(prefactor) for VFT and WLF,
-    // so its row and column are multiplied by the prefactor (Jacobian diag(exp(p0), 1, 1)).
-    auto keep_covariance = [&](std::vector<std::string> names, double first_factor) {
-      if (!has) return;
-      fit.covariance_names = std::move(names);
-      fit.covariance.assign(k * k, 0.0);
-      for (std::size_t i = 0; i < k; ++i) {
-        for (std::size_t j = 0; j < k; ++j) {
-          fit.covariance[i * k + j] =
-              var(i, j) * (i == 0 ? first_factor : 1.0) * (j == 0 ? first_factor : 1.0);
-        }
-      }
-    };
-    if (options.model == Eta0ModelKind::kCheng) {
-      push("glycerol_mass_fraction", p0, var(0, 0), has, false, "");
-      keep_covariance({"glycerol_mass_fraction"}, 1.0);
-      for (std::size_t i = 0; i < n; ++i)
-        model_ln[i] = std::log(cheng_viscosity_Pa_s(p0, o.t_c[i]));
-    } else if (options.model == Eta0ModelKind::kVft) {
-      push("A_Pa_s", std::exp(p0), std::exp(2.0 * p0) * var(0, 0), has, false, "Pa s");
-      push("B_K", p1, var(1, 1), has, false, "K");
-      push("T0_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(),
-           "K");
-      keep_covariance(k == 3 ? std::vector<std::string>{"A_Pa_s", "B_K", "T0_K"}
-                             : std::vector<std::string>{"A_Pa_s", "B_K"},
-                      std::exp(p0));
-      for (std::size_t i = 0; i < n; ++i) model_ln[i] = p0 + p1 / (o.t_k[i] - p2);
-    } else {
-      push("eta_ref_Pa_s", std::exp(p0), std::exp(2.0 * p0) * var(0, 0), has, false, "Pa s");
-      push("C1", p1, var(1, 1), has, false, "");
-      push("C2_K", p2, options.fixed_T0_K ? 0.0 : var(2, 2), has, options.fixed_T0_K.has_value(),
-           "K");
-      push("T_ref_C", fit.reference_temperature_C, 0.0, false, true, "C");
-      keep_covariance(k == 3 ? std::vector<std::string>{"eta_ref_Pa_s", "C1", "C2_K"}
-                             : std::vector<std::string>{"eta_ref_Pa_s", "C1"},
-                      std::exp(p0));
-      for (std::size_t i = 0; i < n; ++i) {
-        const double dt = o.t_k[i] - tr_k;
-        model_ln[i] = p0 - kLn10 * p1 * dt / (p2 + dt);
-      }
-    }
-    if (three_param && !options.fixed_T0_K) {
-      const FittedParameter* t0p = fit.parameters.back().name == "T_ref_C"
-                                       ? &fit.parameters[fit.parameters.size() - 2]
-                                       : &fit.parameters.back();
-      if (!t0p->has_stderr || t0p->stderr_value > 0.2 * std::abs(t0p->value) || n < 4) {
-        fit.warnings.push_back(fmt::format(
-            "{}: T0/C2 poorly determined over {:.0f} K ({} temperatures); fix T0 or give a prior",
-            eta0_model_name(options.model), *std::max_element(o.t_k.begin(), o.t_k.end()) - t_min_k,
-            n));
-      }
-    }
+    SHEARREV_RETURN_IF_ERROR(fit_nonlinear(o, options, tr_k, t_min_k, sink, model_ln));
   }
   double ss = 0.0;
   fit.ln_residuals.resize(n);
