@@ -629,15 +629,15 @@ std::string MasterCurveResult::brief_report() const {
   return out;
 }
 
-Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> states,
-                                               const MasterCurveOptions& options) {
-  SHEARREV_RETURN_IF_ERROR(options.validate());
-  if (states.empty())
-    return make_error(ErrorCode::kInvalidArgument, "master curve: no states given");
+namespace {
+
+/// Every state's curves in log coordinates, with their uncertainties (given, or the noise
+/// estimated from the data); result.log10_noise and warnings filled.
+Expected<std::vector<StateData>> log_data(std::span<const ShiftState> states,
+                                          const MasterCurveOptions& options,
+                                          MasterCurveResult& result) {
   const std::size_t n = states.size();
   const bool two = !states.front().y2.empty();
-  MasterCurveResult result;
-  // --- data in log coordinates ---
   std::vector<StateData> data(n);
   for (std::size_t s = 0; s < n; ++s) {
     const ShiftState& st = states[s];
@@ -685,21 +685,33 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     for (std::size_t s = 0; s < n; ++s) data[s].channels[ch] = std::move(curves[s]);
   }
   result.log10_noise = noise;
+  return data;
+}
 
-  // --- order, reference ---
-  const bool all_t = std::all_of(states.begin(), states.end(), [](const ShiftState& s) {
-    return std::isfinite(s.temperature_C);
-  });
-  std::vector<std::size_t> order(n);
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  if (all_t) {
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+/// The states in temperature order (when every state has one) and the anchor: the state nearest
+/// the reference temperature, else options.reference_state.
+struct Ordering {
+  bool all_t = false;
+  std::vector<std::size_t> order;
+  std::size_t anchor = 0;
+};
+
+Expected<Ordering> order_states(std::span<const ShiftState> states,
+                                const MasterCurveOptions& options) {
+  const std::size_t n = states.size();
+  Ordering o;
+  o.all_t = std::all_of(states.begin(), states.end(),
+                        [](const ShiftState& s) { return std::isfinite(s.temperature_C); });
+  o.order.resize(n);
+  std::iota(o.order.begin(), o.order.end(), std::size_t{0});
+  if (o.all_t) {
+    std::stable_sort(o.order.begin(), o.order.end(), [&](std::size_t a, std::size_t b) {
       return states[a].temperature_C < states[b].temperature_C;
     });
   }
-  std::size_t anchor = options.reference_state;
+  o.anchor = options.reference_state;
   if (options.reference_temperature_C) {
-    if (!all_t) {
+    if (!o.all_t) {
       for (const auto& s : states) {
         if (!std::isfinite(s.temperature_C)) {
           return make_error(ErrorCode::kInvalidArgument,
@@ -710,49 +722,26 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
       }
     }
     const double tr = *options.reference_temperature_C;
-    anchor = 0;
+    o.anchor = 0;
     for (std::size_t s = 1; s < n; ++s) {
-      if (std::abs(states[s].temperature_C - tr) < std::abs(states[anchor].temperature_C - tr))
-        anchor = s;
+      if (std::abs(states[s].temperature_C - tr) < std::abs(states[o.anchor].temperature_C - tr))
+        o.anchor = s;
     }
-  } else if (anchor >= n) {
+  } else if (o.anchor >= n) {
     return make_error(ErrorCode::kInvalidArgument,
-                      "master curve options: reference_state = {} but there are {} states", anchor,
-                      n);
+                      "master curve options: reference_state = {} but there are {} states",
+                      o.anchor, n);
   }
-  result.anchor_state = anchor;
-  result.reference_temperature_C = options.reference_temperature_C
-                                       ? *options.reference_temperature_C
-                                       : states[anchor].temperature_C;
+  return o;
+}
 
-  auto quality = [&](const std::vector<double>& a, const std::vector<double>& b,
-                     std::vector<CollapseQuality>& out) -> Status {
-    for (std::size_t ch = 0; ch < n_ch; ++ch) {
-      const auto curves = shifted_channel(data, ch, a, b);
-      SHEARREV_ASSIGN_OR_RETURN(CollapseQuality q, houdayer_hartmann_quality(curves));
-      out.push_back(std::move(q));
-    }
-    return Status::ok();
-  };
-  std::vector<double> a(n, 0.0), b(n, 0.0), sa(n, 0.0), sb(n, 0.0);
-  SHEARREV_RETURN_IF_ERROR(quality(a, b, result.quality_before));
-
-  auto fill_shifts = [&] {
-    result.shifts.clear();
-    for (std::size_t s = 0; s < n; ++s) {
-      result.shifts.push_back(StateShift{states[s].label, states[s].temperature_C, a[s], sa[s],
-                                         b[s], sb[s], data[s].x().size()});
-    }
-  };
-  if (n == 1) {
-    result.warnings.push_back("a single state: nothing to shift");
-    result.converged = true;
-    fill_shifts();
-    result.quality_after = result.quality_before;
-    return result;
-  }
-
-  // --- 1. pairwise start ---
+/// Step 1: neighbouring states (in order) matched pairwise, the shifts chained and made
+/// relative to the anchor.
+Status pairwise_start(const std::vector<StateData>& data, std::span<const ShiftState> states,
+                      const MasterCurveOptions& options, const Ordering& o, std::vector<double>& a,
+                      std::vector<double>& b) {
+  const std::size_t n = states.size();
+  const std::vector<std::size_t>& order = o.order;
   std::vector<double> rel_a(n, 0.0), rel_b(n, 0.0);
   for (std::size_t k = 1; k < n; ++k) {
     const std::size_t lo = order[k - 1], hi = order[k];
@@ -762,22 +751,28 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     rel_a[k] = da;
     rel_b[k] = e.db;
   }
-  {
-    double ca = 0.0, cb = 0.0;
-    for (std::size_t k = 0; k < n; ++k) {
-      ca += rel_a[k];
-      cb += rel_b[k];
-      a[order[k]] = ca;
-      b[order[k]] = cb;
-    }
-    const double a0 = a[anchor], b0 = b[anchor];
-    for (std::size_t s = 0; s < n; ++s) {
-      a[s] -= a0;
-      b[s] -= b0;
-    }
+  double ca = 0.0, cb = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    ca += rel_a[k];
+    cb += rel_b[k];
+    a[order[k]] = ca;
+    b[order[k]] = cb;
   }
+  const double a0 = a[o.anchor], b0 = b[o.anchor];
+  for (std::size_t s = 0; s < n; ++s) {
+    a[s] -= a0;
+    b[s] -= b0;
+  }
+  return Status::ok();
+}
 
-  // --- 2. joint refinement ---
+/// The joint problem of step 2: every free shift and a smoothing spline per channel over the
+/// shifted range.
+Expected<JointProblem> joint_problem(const std::vector<StateData>& data,
+                                     const MasterCurveOptions& options, std::size_t anchor,
+                                     const std::vector<double>& a) {
+  const std::size_t n = data.size();
+  const std::size_t n_ch = data.front().channels.size();
   JointProblem prob;
   prob.states = &data;
   prob.a_index.assign(n, -1);
@@ -816,13 +811,32 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
                       "coefficients",
                       prob.n_data, prob.n_shift, np - prob.n_shift);
   }
-  Eigen::VectorXd theta = Eigen::VectorXd::Zero(np);
+  return prob;
+}
+
+/// Step 2's solution: the parameters, the residuals and Jacobian there.
+struct JointSolution {
+  Eigen::VectorXd theta, r;
+  Eigen::MatrixXd jac;
+};
+
+/// Levenberg–Marquardt on the joint problem from the pairwise shifts (spline coefficients
+/// first solved linearly); result.converged/iterations/reduced_chi2 filled.
+JointSolution solve_joint(JointProblem& prob, const MasterCurveOptions& options,
+                          const std::vector<double>& a, const std::vector<double>& b,
+                          MasterCurveResult& result) {
+  const std::size_t n = a.size();
+  const int np = prob.n_params();
+  const auto dof = static_cast<long>(prob.n_data) - np;
+  JointSolution sol;
+  Eigen::VectorXd& theta = sol.theta;
+  Eigen::VectorXd& r = sol.r;
+  Eigen::MatrixXd& jac = sol.jac;
+  theta = Eigen::VectorXd::Zero(np);
   for (std::size_t s = 0; s < n; ++s) {
     if (prob.a_index[s] >= 0) theta[prob.a_index[s]] = a[s];
     if (prob.b_index[s] >= 0) theta[prob.b_index[s]] = b[s];
   }
-  Eigen::VectorXd r;
-  Eigen::MatrixXd jac;
   {  // spline coefficients for the starting shifts: a linear least-squares problem
     prob.evaluate(theta, r, &jac);
     const auto nc = np - prob.n_shift;
@@ -875,7 +889,107 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
   }
   const double data_chi2 = r.head(static_cast<Eigen::Index>(prob.n_data)).squaredNorm();
   result.reduced_chi2 = data_chi2 / static_cast<double>(dof);
-  Eigen::MatrixXd h = jac.transpose() * jac;
+  return sol;
+}
+
+/// Step 3: shifts re-referenced to a reference temperature between states, through an
+/// Arrhenius line of log10 aT in 1/T (and a straight line of log10 bT in T), with the
+/// covariance of the horizontal shifts carried along.
+void re_reference(std::span<const ShiftState> states, const MasterCurveOptions& options,
+                  std::size_t anchor, std::vector<double>& a, std::vector<double>& b,
+                  std::vector<double>& sa, std::vector<double>& sb, Eigen::MatrixXd& cov_a,
+                  MasterCurveResult& result) {
+  const std::size_t n = states.size();
+  const auto ns = static_cast<Eigen::Index>(n);
+  const double tr = *options.reference_temperature_C;
+  std::vector<double> z, wa, wb, tb;
+  for (std::size_t s = 0; s < n; ++s) {
+    z.push_back(1.0 / (states[s].temperature_C + kZeroCelsiusInKelvin) -
+                1.0 / (tr + kZeroCelsiusInKelvin));
+    tb.push_back(states[s].temperature_C - tr);
+    wa.push_back(shift_weight(sa[s]));
+    wb.push_back(shift_weight(sb[s]));
+  }
+  const Line la = weighted_line(z, a, wa);
+  const Line lb = weighted_line(tb, b, wb);
+  if (options.horizontal && la.ok) {
+    // a' = a - c0 1 with c0 = l^T a the line's intercept: cov' = M cov M^T, M = I - 1 l^T,
+    // plus the part of var(c0) that is the line's misfit (beyond what cov implies) on all.
+    Eigen::VectorXd l = intercept_weights(z, wa);
+    const Eigen::MatrixXd m =
+        Eigen::MatrixXd::Identity(ns, ns) - Eigen::VectorXd::Ones(ns) * l.transpose();
+    const double misfit = std::max(0.0, la.var_c0 - l.dot(cov_a * l));
+    cov_a = m * cov_a * m.transpose() + misfit * Eigen::MatrixXd::Ones(ns, ns);
+    for (std::size_t s = 0; s < n; ++s) {
+      a[s] -= la.c0;
+      sa[s] = std::sqrt(
+          std::max(0.0, cov_a(static_cast<Eigen::Index>(s), static_cast<Eigen::Index>(s))));
+    }
+  }
+  if (options.vertical && lb.ok) {
+    for (std::size_t s = 0; s < n; ++s) {
+      b[s] -= lb.c0;
+      sb[s] = std::sqrt(sb[s] * sb[s] + lb.var_c0);
+    }
+  }
+  result.warnings.push_back(fmt::format(
+      "T_ref = {:g} C is not a measured state: shifts re-referenced from state '{}' through an "
+      "Arrhenius line of log10 aT in 1/T (and a straight line of log10 bT in T)",
+      tr, states[anchor].label));
+}
+
+}  // namespace
+
+// Log data -> order and anchor -> 1. pairwise start -> 2. joint refinement (shifts + spline,
+// Levenberg–Marquardt) -> shift errors and covariance -> 3. re-referencing -> 4. shift laws.
+Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> states,
+                                               const MasterCurveOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  if (states.empty())
+    return make_error(ErrorCode::kInvalidArgument, "master curve: no states given");
+  const std::size_t n = states.size();
+  MasterCurveResult result;
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<StateData> data, log_data(states, options, result));
+  const std::size_t n_ch = data.front().channels.size();
+  SHEARREV_ASSIGN_OR_RETURN(const Ordering ordering, order_states(states, options));
+  const std::size_t anchor = ordering.anchor;
+  result.anchor_state = anchor;
+  result.reference_temperature_C = options.reference_temperature_C
+                                       ? *options.reference_temperature_C
+                                       : states[anchor].temperature_C;
+
+  auto quality = [&](const std::vector<double>& a, const std::vector<double>& b,
+                     std::vector<CollapseQuality>& out) -> Status {
+    for (std::size_t ch = 0; ch < n_ch; ++ch) {
+      const auto curves = shifted_channel(data, ch, a, b);
+      SHEARREV_ASSIGN_OR_RETURN(CollapseQuality q, houdayer_hartmann_quality(curves));
+      out.push_back(std::move(q));
+    }
+    return Status::ok();
+  };
+  std::vector<double> a(n, 0.0), b(n, 0.0), sa(n, 0.0), sb(n, 0.0);
+  SHEARREV_RETURN_IF_ERROR(quality(a, b, result.quality_before));
+
+  auto fill_shifts = [&] {
+    result.shifts.clear();
+    for (std::size_t s = 0; s < n; ++s) {
+      result.shifts.push_back(StateShift{states[s].label, states[s].temperature_C, a[s], sa[s],
+                                         b[s], sb[s], data[s].x().size()});
+    }
+  };
+  if (n == 1) {
+    result.warnings.push_back("a single state: nothing to shift");
+    result.converged = true;
+    fill_shifts();
+    result.quality_after = result.quality_before;
+    return result;
+  }
+
+  SHEARREV_RETURN_IF_ERROR(pairwise_start(data, states, options, ordering, a, b));
+  SHEARREV_ASSIGN_OR_RETURN(JointProblem prob, joint_problem(data, options, anchor, a));
+  const JointSolution sol = solve_joint(prob, options, a, b, result);
+  const int np = prob.n_params();
+  Eigen::MatrixXd h = sol.jac.transpose() * sol.jac;
   Eigen::LDLT<Eigen::MatrixXd> ldlt(h);
   Eigen::MatrixXd cov;
   if (ldlt.info() == Eigen::Success && ldlt.isPositive()) {
@@ -893,7 +1007,7 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
                           "(featureless curve or no overlap; variance {:g})",
                           which == 0 ? "horizontal" : "vertical", states[s].label, var);
       }
-      (which == 0 ? a : b)[s] = theta[idx];
+      (which == 0 ? a : b)[s] = sol.theta[idx];
       (which == 0 ? sa : sb)[s] = std::sqrt(var);
     }
   }
@@ -911,6 +1025,7 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     }
   }
   // The laws are fitted to these anchor-relative shifts (full rank), before any re-referencing.
+  const bool all_t = ordering.all_t;
   LawData law;
   if (all_t && options.horizontal) {
     std::vector<Eigen::Index> keep;
@@ -925,45 +1040,9 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     law.t_ref_C = result.reference_temperature_C;
     law.full_covariance = true;
   }
-
-  // --- 3. a reference temperature between states ---
   if (options.reference_temperature_C &&
       std::abs(states[anchor].temperature_C - *options.reference_temperature_C) > 1e-6) {
-    const double tr = *options.reference_temperature_C;
-    std::vector<double> z, za, wa, zb, wb, tb;
-    for (std::size_t s = 0; s < n; ++s) {
-      z.push_back(1.0 / (states[s].temperature_C + kZeroCelsiusInKelvin) -
-                  1.0 / (tr + kZeroCelsiusInKelvin));
-      tb.push_back(states[s].temperature_C - tr);
-      wa.push_back(shift_weight(sa[s]));
-      wb.push_back(shift_weight(sb[s]));
-    }
-    const Line la = weighted_line(z, a, wa);
-    const Line lb = weighted_line(tb, b, wb);
-    if (options.horizontal && la.ok) {
-      // a' = a - c0 1 with c0 = l^T a the line's intercept: cov' = M cov M^T, M = I - 1 l^T,
-      // plus the part of var(c0) that is the line's misfit (beyond what cov implies) on all.
-      Eigen::VectorXd l = intercept_weights(z, wa);
-      const Eigen::MatrixXd m =
-          Eigen::MatrixXd::Identity(ns, ns) - Eigen::VectorXd::Ones(ns) * l.transpose();
-      const double misfit = std::max(0.0, la.var_c0 - l.dot(cov_a * l));
-      cov_a = m * cov_a * m.transpose() + misfit * Eigen::MatrixXd::Ones(ns, ns);
-      for (std::size_t s = 0; s < n; ++s) {
-        a[s] -= la.c0;
-        sa[s] = std::sqrt(
-            std::max(0.0, cov_a(static_cast<Eigen::Index>(s), static_cast<Eigen::Index>(s))));
-      }
-    }
-    if (options.vertical && lb.ok) {
-      for (std::size_t s = 0; s < n; ++s) {
-        b[s] -= lb.c0;
-        sb[s] = std::sqrt(sb[s] * sb[s] + lb.var_c0);
-      }
-    }
-    result.warnings.push_back(fmt::format(
-        "T_ref = {:g} C is not a measured state: shifts re-referenced from state '{}' through an "
-        "Arrhenius line of log10 aT in 1/T (and a straight line of log10 bT in T)",
-        tr, states[anchor].label));
+    re_reference(states, options, anchor, a, b, sa, sb, cov_a, result);
   }
   fill_shifts();
   if (options.horizontal) {
