@@ -3,7 +3,12 @@
 # side by side on all cores, seeded as in CI and growing build/fuzz/corpus/<target>. Prints the
 # executions per target; non-zero exit on any finding (crash, leak, timeout, OOM; the log of the
 # target is build/fuzz/<target>.log and the input that failed is saved beside the corpus).
+# One input may take up to SHEARREV_FUZZ_TIMEOUT seconds of wall time (default here 60, not CI's
+# 10: libFuzzer's timeout is wall-clock, and a soak beside other work starves the fuzzers; a
+# 10 s limit then reports starvation, as a first soak here did on a 315-byte input that takes
+# 0.2 ms alone). A real hang still fails.
 # Usage: bash bench/fuzz-soak.sh [SECONDS]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+export SHEARREV_FUZZ_TIMEOUT="${SHEARREV_FUZZ_TIMEOUT:-60}"
 exec bash .ci/run-fuzzers --parallel "${1:-600}"

@@ -127,16 +127,21 @@ std::string WyartCatesFit::brief_report() const {
   return out;
 }
 
-Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
-                                        const WyartCatesFitOptions& options) {
-  SHEARREV_RETURN_IF_ERROR(options.validate());
-  if (curves.empty()) return make_error(ErrorCode::kInvalidArgument, "Wyart-Cates fit: no curves");
-  const bool known = curves.front().volume_fraction.has_value();
+namespace {
+
+/// The fit's points (flagged ones left out and counted), bounds, and the plateau points of the
+/// curve with the largest phi (for the starting gaps).
+struct Points {
   Setup s;
+  std::vector<std::pair<double, double>> lead;  // (ln sigma, ln eta)
+  double lead_phi = -1.0;
+};
+
+Expected<Points> collect_points(std::span<const WcCurve> curves, bool known,
+                                const WyartCatesFitOptions& options, WyartCatesFit& fit) {
+  Points out;
+  Setup& s = out.s;
   s.known_phi = known;
-  WyartCatesFit fit;
-  fit.volume_fractions_known = known;
-  fit.n_curves = curves.size();
   for (const auto& c : curves) {
     if (c.volume_fraction.has_value() != known) {
       return make_error(ErrorCode::kInvalidArgument,
@@ -164,9 +169,6 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   }
   s.gap_upper = known ? std::log(std::max(1e-6, 1.0 - s.max_phi)) : std::log(1e3);
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  // Plateau estimates of the curve with the largest phi, for the starting gaps.
-  std::vector<std::pair<double, double>> lead;  // (ln sigma, ln eta)
-  double lead_phi = -1.0;
   for (const auto& c : curves) {
     const double phi = known ? *c.volume_fraction : 1.0;
     std::vector<std::pair<double, double>> pts;
@@ -191,9 +193,9 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
       lo = std::min(lo, std::log(sigma));
       hi = std::max(hi, std::log(sigma));
     }
-    if (phi > lead_phi && pts.size() >= 2) {
-      lead_phi = phi;
-      lead = std::move(pts);
+    if (phi > out.lead_phi && pts.size() >= 2) {
+      out.lead_phi = phi;
+      out.lead = std::move(pts);
     }
   }
   if (!s.all_weighted) {
@@ -201,15 +203,21 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   }
   const std::size_t n_free = 3 + (options.fit_amplitude ? 1 : 0) + (options.fit_beta ? 1 : 0);
   fit.n_points = s.points.size();
-  if (s.points.size() < n_free + 1 || lead.empty()) {
+  if (s.points.size() < n_free + 1 || out.lead.empty()) {
     return make_error(ErrorCode::kInvalidArgument,
                       "Wyart-Cates fit: {} usable points for {} free parameters (need at least {})",
                       s.points.size(), n_free, n_free + 1);
   }
   s.ln_sigma_lo = lo;
   s.ln_sigma_hi = hi;
+  return out;
+}
 
-  // Starting gaps from the plateaus: 1 - phi/phi_J = sqrt(A/eta_r) -> gap = phi s / (1 - s).
+/// Starting gaps from the plateaus of the lead curve: 1 - phi/phi_J = sqrt(A/eta_r), so
+/// gap = phi s / (1 - s); sigma* is set per start.
+Params starting_params(Points& pts, bool known, const WyartCatesFitOptions& options) {
+  const Setup& s = pts.s;
+  auto& lead = pts.lead;
   std::sort(lead.begin(), lead.end());
   const std::size_t m = std::min<std::size_t>(3, lead.size());
   std::vector<double> low, high;
@@ -219,11 +227,11 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   }
   auto gap_from = [&](double ln_eta) {
     const double sroot = std::clamp(std::sqrt(options.amplitude / std::exp(ln_eta)), 1e-4, 0.9);
-    return (known ? lead_phi : 1.0) * sroot / (1.0 - sroot);
+    return (known ? pts.lead_phi : 1.0) * sroot / (1.0 - sroot);
   };
   const double gap_high = gap_from(std::max(median_of(high), median_of(low)));
   const double gap_low = gap_from(median_of(low));
-  const double head = s.max_phi - (known ? lead_phi : 1.0);
+  const double head = s.max_phi - (known ? pts.lead_phi : 1.0);
   Params start;
   start.gaps[0] =
       std::clamp(std::log(std::max(gap_high - head, 1e-4)), std::log(1e-6), s.gap_upper);
@@ -231,60 +239,25 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
       std::clamp(std::log(std::max(gap_low - gap_high, 1e-3)), std::log(1e-6), s.gap_upper);
   start.ln_a = std::log(options.amplitude);
   start.beta = options.beta;
+  return start;
+}
 
-  ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
-  std::vector<Run> runs;
-  for (std::size_t k = 0; k < options.n_starts; ++k) {
-    const double t =
-        options.n_starts == 1 ? 0.5 : static_cast<double>(k) / (options.n_starts - 1.0);
-    Run run;
-    run.params = start;
-    run.params.ln_sigma_star = lo + t * (hi - lo);
-    ceres::Problem problem;
-    build(problem, s, options, run.params);
-    ceres::Solve(solver_options, &problem, &run.summary);
-    fit.starts.push_back(WcStart{std::exp(lo + t * (hi - lo)), std::exp(run.params.ln_sigma_star),
-                                 run.summary.final_cost,
-                                 run.summary.termination_type == ceres::CONVERGENCE});
-    runs.push_back(run);
-  }
-  std::size_t best = 0;
-  for (std::size_t k = 1; k < runs.size(); ++k) {
-    if (runs[k].summary.final_cost < runs[best].summary.final_cost) best = k;
-  }
-  // Final solve from the best parameters, to own a problem for the covariance.
-  Params p = runs[best].params;
-  ceres::Problem problem;
-  build(problem, s, options, p);
-  ceres::Solver::Summary summary;
-  ceres::Solve(solver_options, &problem, &summary);
-  fit.solver = detail::summarize(summary);
-  fit.solver.iterations += static_cast<int>(runs[best].summary.iterations.size());
-  fit.solver.initial_cost = runs[best].summary.initial_cost;
-
-  std::vector<const double*> blocks = {&p.ln_sigma_star, p.gaps};
-  std::vector<int> sizes = {1, 2};
+/// The reported parameters from the final solution and its covariance (scaled by the reduced
+/// chi2, at least 1 with stderr weights): sigma*, phi_0 and phi_m (or their ratios to phi when
+/// phi is unknown), amplitude and beta.
+void report_parameters(const Setup& s, const Params& p, std::span<const WcCurve> curves,
+                       const WyartCatesFitOptions& options, const std::vector<double>& cov,
+                       bool cov_ok, double final_cost, WyartCatesFit& fit) {
+  const bool known = s.known_phi;
   const bool free_a = options.fit_amplitude;
   const bool free_b = options.fit_beta;
-  if (free_a) {
-    blocks.push_back(&p.ln_a);
-    sizes.push_back(1);
-  }
-  if (free_b) {
-    blocks.push_back(&p.beta);
-    sizes.push_back(1);
-  }
-  std::vector<double> cov;
-  const bool cov_ok = detail::covariance(problem, blocks, sizes, cov);
-  const std::size_t k = static_cast<std::size_t>(3 + (free_a ? 1 : 0) + (free_b ? 1 : 0));
-  const double chi2 = 2.0 * summary.final_cost;
+  const std::size_t n_free = 3 + (free_a ? 1 : 0) + (free_b ? 1 : 0);
+  const std::size_t k = n_free;
+  const double chi2 = 2.0 * final_cost;
   const std::size_t dof = s.points.size() - n_free;
   const double red = chi2 / static_cast<double>(dof);
   const double scale = s.all_weighted ? std::max(1.0, red) : red;
   auto v = [&](std::size_t i, std::size_t j) { return cov_ok ? cov[i * k + j] * scale : 0.0; };
-  if (!cov_ok) {
-    fit.warnings.push_back("covariance not available (rank-deficient Jacobian): no stderr");
-  }
   auto push = [&](std::string name, double value, double var, bool fixed, std::string unit) {
     FittedParameter fp{std::move(name), value, 0.0, cov_ok && !fixed, fixed, std::move(unit)};
     if (fp.has_stderr) fp.stderr_value = std::sqrt(std::max(0.0, var));
@@ -329,21 +302,26 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
     const std::size_t ib = free_a ? 4 : 3;
     push("beta", p.beta, free_b ? v(ib, ib) : 0.0, !free_b, "");
   }
-  // rms in ln eta_r, unweighted
-  {
-    double ss = 0.0;
-    for (const auto& pt : s.points) {
-      const double x = pt.ln_sigma - p.ln_sigma_star;
-      const double omf = flow::detail::one_minus_friction_fraction(x, p.beta, options.form);
-      const double r = pt.ln_eta - flow::detail::ln_relative_viscosity(p.ln_a, pt.phi,
-                                                                       pt.head_gap + em, e0, omf);
-      ss += r * r;
-    }
-    fit.rms_ln_residual = std::sqrt(ss / static_cast<double>(s.points.size()));
+}
+
+/// The rms ln residual (unweighted) and the warnings: starts that disagree, sigma* outside the
+/// data, gaps at their bounds, no convergence.
+void diagnose(const Setup& s, const Params& p, const std::vector<Run>& runs,
+              const WyartCatesFitOptions& options, double se_ln, double best_cost,
+              WyartCatesFit& fit) {
+  const bool known = s.known_phi;
+  const double lo = s.ln_sigma_lo, hi = s.ln_sigma_hi;
+  const double em = std::exp(p.gaps[0]), e0 = std::exp(p.gaps[1]);
+  const double sigma_star = std::exp(p.ln_sigma_star);
+  double ss = 0.0;
+  for (const auto& pt : s.points) {
+    const double x = pt.ln_sigma - p.ln_sigma_star;
+    const double omf = flow::detail::one_minus_friction_fraction(x, p.beta, options.form);
+    const double r =
+        pt.ln_eta - flow::detail::ln_relative_viscosity(p.ln_a, pt.phi, pt.head_gap + em, e0, omf);
+    ss += r * r;
   }
-  // Starts that disagree.
-  const double se_ln = cov_ok ? std::sqrt(std::max(0.0, v(0, 0))) : 0.0;
-  const double best_cost = summary.final_cost;
+  fit.rms_ln_residual = std::sqrt(ss / static_cast<double>(s.points.size()));
   for (const auto& r : runs) {
     const double dl = std::abs(r.params.ln_sigma_star - p.ln_sigma_star);
     if (r.summary.final_cost <= best_cost * (1.0 + options.disagreement_cost_tolerance) + 1e-12 &&
@@ -371,6 +349,77 @@ Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
   if (!fit.solver.converged) {
     fit.warnings.push_back("the best start did not converge: " + fit.solver.message);
   }
+}
+
+}  // namespace
+
+// Points -> starting parameters -> n_starts solves spread over the measured stresses -> the
+// best solved again for its covariance -> reported parameters -> diagnosis.
+Expected<WyartCatesFit> fit_wyart_cates(std::span<const WcCurve> curves,
+                                        const WyartCatesFitOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  if (curves.empty()) return make_error(ErrorCode::kInvalidArgument, "Wyart-Cates fit: no curves");
+  const bool known = curves.front().volume_fraction.has_value();
+  WyartCatesFit fit;
+  fit.volume_fractions_known = known;
+  fit.n_curves = curves.size();
+  SHEARREV_ASSIGN_OR_RETURN(Points pts, collect_points(curves, known, options, fit));
+  const Setup& s = pts.s;
+  const double lo = s.ln_sigma_lo, hi = s.ln_sigma_hi;
+  const Params start = starting_params(pts, known, options);
+
+  ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
+  std::vector<Run> runs;
+  for (std::size_t k = 0; k < options.n_starts; ++k) {
+    const double t =
+        options.n_starts == 1 ? 0.5 : static_cast<double>(k) / (options.n_starts - 1.0);
+    Run run;
+    run.params = start;
+    run.params.ln_sigma_star = lo + t * (hi - lo);
+    ceres::Problem problem;
+    build(problem, s, options, run.params);
+    ceres::Solve(solver_options, &problem, &run.summary);
+    fit.starts.push_back(WcStart{std::exp(lo + t * (hi - lo)), std::exp(run.params.ln_sigma_star),
+                                 run.summary.final_cost,
+                                 run.summary.termination_type == ceres::CONVERGENCE});
+    runs.push_back(run);
+  }
+  std::size_t best = 0;
+  for (std::size_t k = 1; k < runs.size(); ++k) {
+    if (runs[k].summary.final_cost < runs[best].summary.final_cost) best = k;
+  }
+  // Final solve from the best parameters, to own a problem for the covariance.
+  Params p = runs[best].params;
+  ceres::Problem problem;
+  build(problem, s, options, p);
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+  fit.solver = detail::summarize(summary);
+  fit.solver.iterations += static_cast<int>(runs[best].summary.iterations.size());
+  fit.solver.initial_cost = runs[best].summary.initial_cost;
+
+  std::vector<const double*> blocks = {&p.ln_sigma_star, p.gaps};
+  std::vector<int> sizes = {1, 2};
+  if (options.fit_amplitude) {
+    blocks.push_back(&p.ln_a);
+    sizes.push_back(1);
+  }
+  if (options.fit_beta) {
+    blocks.push_back(&p.beta);
+    sizes.push_back(1);
+  }
+  std::vector<double> cov;
+  const bool cov_ok = detail::covariance(problem, blocks, sizes, cov);
+  if (!cov_ok) {
+    fit.warnings.push_back("covariance not available (rank-deficient Jacobian): no stderr");
+  }
+  report_parameters(s, p, curves, options, cov, cov_ok, summary.final_cost, fit);
+  const std::size_t n_free = 3 + (options.fit_amplitude ? 1 : 0) + (options.fit_beta ? 1 : 0);
+  const double chi2 = 2.0 * summary.final_cost;
+  const double red = chi2 / static_cast<double>(s.points.size() - n_free);
+  const double scale = s.all_weighted ? std::max(1.0, red) : red;
+  const double se_ln = cov_ok ? std::sqrt(std::max(0.0, cov[0] * scale)) : 0.0;
+  diagnose(s, p, runs, options, se_ln, summary.final_cost, fit);
   for (const auto& fp : fit.parameters) {
     if (!std::isfinite(fp.value) || !std::isfinite(fp.stderr_value)) {
       return make_error(ErrorCode::kNumerical, "Wyart-Cates fit: parameter {} is not finite",
