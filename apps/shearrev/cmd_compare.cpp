@@ -358,7 +358,7 @@ int run_compare(const CompareCommandOptions& o) {
                                    "--critical-load-N > 0"));
   }
   const fs::path out(o.out);
-  if (Status s = precheck_output_directory(out); !s) return report_error(s.error());
+  if (Status s = check_output_directory(out); !s) return report_error(s.error());
   auto experiment = load_experiment(o.exp_dir);
   if (!experiment) return report_error(experiment.error());
   auto simulation = load_simulation(o.sim_dir, experiment->options);

@@ -101,7 +101,7 @@ int run_reversal(const ReversalCommandOptions& cli) {
                                    *cli.eta0_Pa_s));
   }
   const fs::path out_dir = cli.out;
-  if (Status s = precheck_output_directory(out_dir); !s) return report_error(s.error());
+  if (Status s = check_output_directory(out_dir); !s) return report_error(s.error());
   auto profile = calibration::load_profile(cli.profile);
   if (!profile) return report_error(profile.error());
 

@@ -218,18 +218,6 @@ json provenance_json(const json& inputs, const json& options) {
       {"tool", "shearrev"}, {"tool_version", kVersion}, {"inputs", inputs}, {"options", options}};
 }
 
-Status check_output_directory(const fs::path& dir) {
-  if (dir.empty()) {
-    return make_error(ErrorCode::kInvalidArgument, "--out is empty; expected a directory");
-  }
-  std::error_code ec;
-  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {
-    return make_error(ErrorCode::kIo, "{}: cannot write output: it exists and is not a directory",
-                      dir.string());
-  }
-  return precheck_output_directory(dir);  // the nearest existing ancestor must be writable
-}
-
 Status write_outputs(const fs::path& dir,
                      const std::vector<std::pair<std::string, std::string>>& files) {
   SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));

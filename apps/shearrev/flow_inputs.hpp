@@ -17,6 +17,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/atomic_file.hpp"  // check_output_directory
 #include "core/status.hpp"
 #include "fit/eta0_fit.hpp"
 #include "flow/flow_curve.hpp"
@@ -79,9 +80,6 @@ void add_block_temperature_options(CLI::App* sub, BlockTemperatures& temperature
 /// The shared provenance block: tool_version, inputs (with sha256), the effective options.
 [[nodiscard]] nlohmann::json provenance_json(const nlohmann::json& inputs,
                                              const nlohmann::json& options);
-
-/// Fails (without creating anything) when `dir` could not be created or written.
-[[nodiscard]] Status check_output_directory(const std::filesystem::path& dir);
 
 /// Creates `dir` and writes each (file name, content) atomically, in order.
 [[nodiscard]] Status write_outputs(const std::filesystem::path& dir,

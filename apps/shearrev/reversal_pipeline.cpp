@@ -3,7 +3,6 @@
 #include "apps/shearrev/reversal_pipeline.hpp"
 
 #include <fmt/format.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -27,31 +26,6 @@ using nlohmann::json;
 
 nlohmann::json number(double v) { return results::json_number(v); }
 std::string cell(double v) { return results::csv_cell(v); }
-
-/// Checks, without creating anything, that `dir` could be created or written: the nearest
-/// existing ancestor must be a writable directory. The real creation happens after all work.
-Status precheck_output_directory(const fs::path& dir) {
-  std::error_code ec;
-  fs::path probe = dir.empty() ? fs::path(".") : dir;
-  while (!fs::exists(probe, ec)) {
-    if (!probe.has_parent_path() || probe.parent_path() == probe) {
-      probe = ".";
-      break;
-    }
-    probe = probe.parent_path();
-  }
-  if (!fs::is_directory(probe, ec)) {
-    return make_error(ErrorCode::kIo,
-                      "{}: cannot write output: '{}' exists and is not a "
-                      "directory",
-                      dir.string(), probe.string());
-  }
-  if (::access(probe.c_str(), W_OK | X_OK) != 0) {
-    return make_error(ErrorCode::kIo, "{}: cannot write output: directory '{}' is not writable",
-                      dir.string(), probe.string());
-  }
-  return Status::ok();
-}
 
 namespace {
 

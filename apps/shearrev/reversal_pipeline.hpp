@@ -28,10 +28,6 @@ namespace shearrev::app {
 nlohmann::json number(double v);
 std::string cell(double v);
 
-/// Checks, without creating anything, that `dir` could be created or written: the nearest
-/// existing ancestor must be a writable directory. The real creation happens after all work.
-Status precheck_output_directory(const std::filesystem::path& dir);
-
 /// How eta0 [Pa s] is chosen (calibration::resolve_eta0): given, or from a temperature [degC]
 /// through the profile's solvent model, else the file's temperature_C metadata.
 struct Eta0Inputs {

@@ -59,6 +59,36 @@ Status write_file_atomic(const fs::path& path, std::string_view content) {
   });
 }
 
+Status check_output_directory(const fs::path& dir) {
+  if (dir.empty()) {
+    return make_error(ErrorCode::kInvalidArgument, "--out is empty; expected a directory");
+  }
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {
+    return make_error(ErrorCode::kIo, "{}: cannot write output: it exists and is not a directory",
+                      dir.string());
+  }
+  fs::path probe = dir;
+  while (!fs::exists(probe, ec)) {
+    if (!probe.has_parent_path() || probe.parent_path() == probe) {
+      probe = ".";
+      break;
+    }
+    probe = probe.parent_path();
+  }
+  if (!fs::is_directory(probe, ec)) {
+    return make_error(ErrorCode::kIo,
+                      "{}: cannot write output: '{}' exists and is not a "
+                      "directory",
+                      dir.string(), probe.string());
+  }
+  if (::access(probe.c_str(), W_OK | X_OK) != 0) {
+    return make_error(ErrorCode::kIo, "{}: cannot write output: directory '{}' is not writable",
+                      dir.string(), probe.string());
+  }
+  return Status::ok();
+}
+
 Status ensure_writable_directory(const fs::path& dir) {
   std::error_code ec;
   if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) {

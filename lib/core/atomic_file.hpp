@@ -19,6 +19,12 @@ Status write_file_atomic(const std::filesystem::path& path, std::string_view con
 Status write_via_temporary(const std::filesystem::path& path,
                            const std::function<Status(const std::filesystem::path&)>& writer);
 
+/// Checks, without creating anything, that `dir` could be created or written, before the work
+/// whose results go there: not empty, not an existing non-directory, and its nearest existing
+/// ancestor a writable directory. The one output-directory check of every command; the real
+/// creation (ensure_writable_directory) happens after all work succeeded.
+Status check_output_directory(const std::filesystem::path& dir);
+
 /// Creates `dir` (and parents) and checks that a file can be created in it. The error names the
 /// directory and the reason.
 Status ensure_writable_directory(const std::filesystem::path& dir);
