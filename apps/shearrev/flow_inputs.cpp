@@ -12,23 +12,16 @@
 #include "core/sha256.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
+#include "results/format.hpp"
 
 namespace shearrev::app {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-json json_number(double v) { return std::isfinite(v) ? json(v) : json(nullptr); }
-
-std::string csv_number(double v) {
-  return std::isfinite(v) ? fmt::format("{:.10g}", v) : std::string();
-}
-
-std::string csv_text(const std::string& s) {
-  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
-  std::string quoted = "\"";
-  for (char c : s) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return quoted + "\"";
-}
+// The app's names for lib/results' one number formatter.
+json json_number(double v) { return results::json_number(v); }
+std::string csv_number(double v) { return results::csv_cell(v); }
+std::string csv_text(const std::string& s) { return results::csv_field(s); }
 
 void add_block_temperature_options(CLI::App* sub, BlockTemperatures& temperatures) {
   sub->add_option("--temperatures", temperatures.in_block_order,
