@@ -298,19 +298,22 @@ voltage profile.)doc");
   m.def(
       "read",
       [](const fs::path& path, const std::optional<std::vector<std::string>>& channels,
-         bool metadata_only) {
+         bool metadata_only, unsigned threads) {
         ReadOptions options;
         if (channels) options.channels = *channels;
         options.metadata_only = metadata_only;
+        options.threads = threads;
         auto data = without_gil([&] { return io::read_any(path, options); });
         return std::make_shared<Dataset>(unwrap(std::move(data)));
       },
       py::arg("path"), py::arg("channels") = py::none(), py::arg("metadata_only") = false,
+      py::arg("threads") = 0u,
       R"doc(
 Reads any file `shearrev info` reads (delimited text, LVM, TDMS, shearrev HDF5, TRIOS LIMS,
 RheoCompass, RepTate) into a Dataset. channels: names to decode (others keep name, unit and
-count); metadata_only: decode no samples. Units are converted to SI on reading. The GIL is
-released while the file is read. Errors raise shearrev.Error naming the file and the place.)doc");
+count); metadata_only: decode no samples; threads: threads for large text files (0, the
+default: every core; the samples are the same for every value). Units are converted to SI on
+reading. The GIL is released while the file is read. Errors raise shearrev.Error naming the file and the place.)doc");
 
   m.def(
       "write",

@@ -50,6 +50,19 @@ def test_a_view_keeps_the_dataset_alive_after_the_dataset_is_gone():
     assert np.array_equal(values, expected) and len(junk) == 50
 
 
+def test_reading_with_one_or_every_thread_gives_the_same_samples(tmp_path):
+    # 10 MB of CSV: above the reader's 4 MB chunk, so threads=0 really parses in chunks.
+    rng = np.random.default_rng(16)
+    values = rng.normal(size=(400000, 2))
+    path = tmp_path / "big.csv"
+    np.savetxt(path, values, delimiter=",", header="a [V],b [V]", comments="", fmt="%.17g")
+    one = shearrev.read(path, threads=1)[0]
+    every = shearrev.read(path, threads=0)[0]
+    for name in ("a", "b"):
+        assert np.array_equal(one[name].values, every[name].values)
+    assert np.array_equal(one["a"].values, values[:, 0])
+
+
 def test_reading_a_subset_of_channels_leaves_the_others_undecoded():
     data = shearrev.read(EXAMPLE, channels=["torque_V"])
     assert data[0]["torque_V"].decoded
