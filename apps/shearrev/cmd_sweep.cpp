@@ -18,7 +18,11 @@
 //                            ([A-Za-z0-9._+-] only), arrays as their elements joined by '_'.
 //   flowcurve.csv            every steady result of every successful run: the swept keys, then
 //                            shear_rate_reduced,stress_reduced,eta_r,eta_r_stderr,eta_hydro,
-//                            eta_contact,eta_repulsion,contact_number,frictional_contact_number
+//                            eta_contact,eta_repulsion,contact_number,frictional_contact_number,
+//                            eta_hydro_stderr,eta_contact_stderr,eta_contact_dashpot,max_overlap
+//                            (by force type: hydro = all lubrication incl. the touching pairs'
+//                            dashpots, contact = springs; eta_contact_dashpot = that dashpot
+//                            part of eta_hydro)
 //                            Rows are grouped by the swept keys other than shear_rate and
 //                            shear_rates (grid order) and sorted by stress_reduced inside a
 //                            group, so with one group the file is directly
@@ -482,14 +486,18 @@ std::string csv_cell(const json& v) {
 }
 
 constexpr const char* kTableColumns[] = {
-    "shear_rate_reduced", "stress_reduced", "eta_r",
-    "eta_r_stderr",       "eta_hydro",      "eta_contact",
-    "eta_repulsion",      "contact_number", "frictional_contact_number"};
+    "shear_rate_reduced", "stress_reduced",     "eta_r",
+    "eta_r_stderr",       "eta_hydro",          "eta_contact",
+    "eta_repulsion",      "contact_number",     "frictional_contact_number",
+    "eta_hydro_stderr",   "eta_contact_stderr", "eta_contact_dashpot",
+    "max_overlap"};
 // summary.json "steady" fields behind each column.
 constexpr const char* kSteadyFields[] = {
-    "shear_rate",    "stress_reduced", "eta_r",
-    "eta_r_stderr",  "eta_hydro",      "eta_contact",
-    "eta_repulsion", "contact_number", "frictional_contact_number"};
+    "shear_rate",       "stress_reduced",     "eta_r",
+    "eta_r_stderr",     "eta_hydro",          "eta_contact",
+    "eta_repulsion",    "contact_number",     "frictional_contact_number",
+    "eta_hydro_stderr", "eta_contact_stderr", "eta_contact_dashpot",
+    "max_overlap"};
 
 struct TableRow {
   std::size_t run = 0;

@@ -172,6 +172,8 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   std::string protocol(sim::to_string(q.protocol));
   std::string stiffness = p.stiffness_scaling == sim::StiffnessScaling::kRate ? "rate" : "fixed";
   std::string lubrication = "tangential";
+  std::string dashpot(sim::to_string(p.dashpot));
+  std::string lubrication_stress(sim::to_string(p.lubrication_stress));
   SHEARREV_RETURN_IF_ERROR(r.get("n_particles", p.n_particles));
   SHEARREV_RETURN_IF_ERROR(r.get("phi", p.volume_fraction));
   SHEARREV_RETURN_IF_ERROR(r.get("size_ratio", p.size_ratio));
@@ -183,6 +185,8 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   SHEARREV_RETURN_IF_ERROR(r.get("kn", p.normal_stiffness));
   SHEARREV_RETURN_IF_ERROR(r.get("kt_ratio", p.tangential_stiffness_ratio));
   SHEARREV_RETURN_IF_ERROR(r.get("stiffness_scaling", stiffness));
+  SHEARREV_RETURN_IF_ERROR(r.get("dashpot", dashpot));
+  SHEARREV_RETURN_IF_ERROR(r.get("contact_relaxation_time", p.contact_relaxation_time));
   SHEARREV_RETURN_IF_ERROR(r.get("repulsion", p.repulsion));
   SHEARREV_RETURN_IF_ERROR(r.get("repulsive_force", p.repulsive_force));
   SHEARREV_RETURN_IF_ERROR(r.get("debye_length", p.debye_length));
@@ -190,6 +194,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   SHEARREV_RETURN_IF_ERROR(r.get("lubrication_regularization", p.lubrication_regularization));
   SHEARREV_RETURN_IF_ERROR(r.get("lubrication_cutoff", p.lubrication_cutoff));
   SHEARREV_RETURN_IF_ERROR(r.get("drag_coefficient", p.drag_coefficient));
+  SHEARREV_RETURN_IF_ERROR(r.get("lubrication_stress", lubrication_stress));
   SHEARREV_RETURN_IF_ERROR(r.get("max_displacement", p.max_displacement));
   SHEARREV_RETURN_IF_ERROR(r.get("dt_max", p.dt_max));
   SHEARREV_RETURN_IF_ERROR(r.get("dt_min", p.dt_min));
@@ -213,6 +218,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   SHEARREV_RETURN_IF_ERROR(r.get("first_log_strain", q.first_log_strain));
   SHEARREV_RETURN_IF_ERROR(r.get("log_outputs_per_decade", q.log_outputs_per_decade));
   SHEARREV_RETURN_IF_ERROR(r.get("blocks", q.blocks));
+  SHEARREV_RETURN_IF_ERROR(r.get("window_samples", q.window_samples));
   SHEARREV_RETURN_IF_ERROR(r.check_unknown());
   {
     auto f = sim::parse_friction_model(friction);
@@ -227,6 +233,12 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
     auto cs = sim::parse_corrector(corrector);
     if (!cs) return r.wrap(cs.error(), "corrector");
     p.corrector = *cs;
+    auto dp = sim::parse_dashpot(dashpot);
+    if (!dp) return r.wrap(dp.error(), "dashpot");
+    p.dashpot = *dp;
+    auto ls = sim::parse_lubrication_stress(lubrication_stress);
+    if (!ls) return r.wrap(ls.error(), "lubrication_stress");
+    p.lubrication_stress = *ls;
     auto pr = sim::parse_protocol(protocol);
     if (!pr) return r.wrap(pr.error(), "protocol");
     q.protocol = *pr;
@@ -283,6 +295,8 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
                  {"kn", p.normal_stiffness},
                  {"kt_ratio", p.tangential_stiffness_ratio},
                  {"stiffness_scaling", stiffness},
+                 {"dashpot", sim::to_string(p.dashpot)},
+                 {"contact_relaxation_time", p.contact_relaxation_time},
                  {"repulsion", p.repulsion},
                  {"repulsive_force", p.repulsive_force},
                  {"debye_length", p.debye_length},
@@ -290,6 +304,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
                  {"lubrication_regularization", p.lubrication_regularization},
                  {"lubrication_cutoff", p.lubrication_cutoff},
                  {"drag_coefficient", p.drag_coefficient},
+                 {"lubrication_stress", sim::to_string(p.lubrication_stress)},
                  {"max_displacement", p.max_displacement},
                  {"dt_max", p.dt_max},
                  {"dt_min", p.dt_min},
@@ -312,7 +327,8 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
                  {"output_interval", q.output_interval},
                  {"first_log_strain", q.first_log_strain},
                  {"log_outputs_per_decade", q.log_outputs_per_decade},
-                 {"blocks", q.blocks}};
+                 {"blocks", q.blocks},
+                 {"window_samples", q.window_samples}};
   return c;
 }
 

@@ -261,11 +261,12 @@ std::string samples_csv(const sim::RunResult& r) {
 std::string flowcurve_csv(const sim::RunResult& r) {
   std::string out =
       "shear_rate_reduced,stress_reduced,eta_r,eta_r_stderr,eta_hydro,eta_contact,"
-      "eta_repulsion\n";
+      "eta_repulsion,eta_hydro_stderr,eta_contact_stderr,eta_contact_dashpot\n";
   for (const auto& s : r.steady) {
-    out += fmt::format("{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n", s.shear_rate,
-                       s.stress_reduced, s.eta_r, s.eta_r_stderr, s.eta_hydro, s.eta_contact,
-                       s.eta_repulsion);
+    out += fmt::format(
+        "{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n",
+        s.shear_rate, s.stress_reduced, s.eta_r, s.eta_r_stderr, s.eta_hydro, s.eta_contact,
+        s.eta_repulsion, s.eta_hydro_stderr, s.eta_contact_stderr, s.eta_contact_dashpot);
   }
   return out;
 }
@@ -278,6 +279,9 @@ json steady_json(const sim::SteadyStateResult& s) {
           {"eta_hydro", s.eta_hydro},
           {"eta_contact", s.eta_contact},
           {"eta_repulsion", s.eta_repulsion},
+          {"eta_hydro_stderr", number(s.eta_hydro_stderr)},
+          {"eta_contact_stderr", number(s.eta_contact_stderr)},
+          {"eta_contact_dashpot", s.eta_contact_dashpot},
           {"by_source",
            {{"eta_hydro", s.eta_hydro_source},
             {"eta_contact", s.eta_contact_source},
@@ -300,7 +304,9 @@ json components_json(const sim::ReversalComponents& c) {
           {"eta_contact_after", c.contact_after},
           {"eta_repulsion_after", c.repulsion_after},
           {"eta_hydro_after_stderr", c.hydro_after_stderr},
-          {"eta_contact_before_stderr", c.contact_before_stderr}};
+          {"eta_contact_before_stderr", c.contact_before_stderr},
+          {"eta_r_before", c.total_before},
+          {"eta_r_before_stderr", c.total_before_stderr}};
 }
 
 /// The read-off of lib/reversal on the virtual DAQ trace (as `shearrev reversal` would do on a
@@ -336,12 +342,14 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
 Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunProvenance& prov,
                                       const fs::path& out, const sim::ProgressCallback& progress) {
   std::optional<sim::SimulationState> initial;
+  sim::PackingDiagnostics packing{.relaxed = true};
   if (!c.restart.empty()) {
     SHEARREV_ASSIGN_OR_RETURN(const Dataset ds, io::read_hdf5(c.restart));
     SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st, state_from_dataset(ds, c.restart));
     initial = std::move(st);
   } else {
-    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st, sim::make_random_packing(c.params));
+    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st,
+                              sim::make_random_packing(c.params, &packing));
     initial = std::move(st);
   }
   const Dataset initial_dataset = state_to_dataset(*initial);
@@ -349,6 +357,9 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
 
   SHEARREV_ASSIGN_OR_RETURN(sim::RunResult r,
                             sim::run_protocol(c.params, c.protocol, std::move(initial), progress));
+  // The packing was made here, not in run_protocol: its warning is added here.
+  if (!packing.relaxed)
+    r.warnings.insert(r.warnings.begin(), sim::packing_warning(c.params, packing));
   SimRunOutput output;
   output.warnings = r.warnings;
 
@@ -364,6 +375,12 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
     direct["eta_contact_dashpot_after"] = r.reversal->by_type.contact_dashpot_after;
     direct["by_source"] = components_json(r.reversal->by_source);
     direct["by_type_all_lubrication"] = components_json(r.reversal->by_type_all_lubrication);
+    json as_contact = components_json(r.reversal->by_type_dashpots_as_contact);
+    as_contact["eta_contact_dashpot_before"] =
+        r.reversal->by_type_dashpots_as_contact.contact_dashpot_before;
+    as_contact["eta_contact_dashpot_after"] =
+        r.reversal->by_type_dashpots_as_contact.contact_dashpot_after;
+    direct["by_type_dashpots_as_contact"] = as_contact;
     direct["reversals"] = r.reversal->reversals;
     rev["direct"] = direct;
     auto ro = readoff(daq, c);
@@ -376,27 +393,31 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
           {"n_reversals", s.n_reversals}, {"warnings", ro->warnings}};
       const auto& d = r.reversal->by_type;
       const auto& ds = r.reversal->by_source;
+      const auto& dd = r.reversal->by_type_dashpots_as_contact;
       output.report_lines.push_back(fmt::format(
           "reversal read-off (lib/reversal on virtual_daq.csv): eta_H = {:.4g} +- {:.2g}, "
           "eta_inf = {:.4g} +- {:.2g}, eta_C = {:.4g} +- {:.2g}",
           s.eta_H, s.eta_H_stderr, s.eta_inf, s.eta_inf_stderr, s.eta_C, s.eta_C_stderr));
+      output.report_lines.push_back(fmt::format(
+          "direct split by force type (hydrodynamic = all lubrication, touching pairs' dashpots "
+          "included; contact = springs): hydro after = {:.4g} +- {:.2g}, contact before = "
+          "{:.4g} +- {:.2g}, eta_r before = {:.4g} +- {:.2g} (hydro before {:.4g}, contact "
+          "after {:.4g}; dashpots before {:.4g}, after {:.4g})",
+          d.hydro_after, d.hydro_after_stderr, d.contact_before, d.contact_before_stderr,
+          d.total_before, d.total_before_stderr, d.hydro_before, d.contact_after,
+          d.contact_dashpot_before, d.contact_dashpot_after));
+      output.report_lines.push_back(fmt::format(
+          "direct split by type, dashpots as contact: hydro after = {:.4g}, contact before = "
+          "{:.4g}",
+          dd.hydro_after, dd.contact_before));
       output.report_lines.push_back(
-          fmt::format("direct split by force type: hydro after = {:.4g}, contact before = {:.4g} "
-                      "(hydro before {:.4g}, contact after {:.4g})",
-                      d.hydro_after, d.contact_before, d.hydro_before, d.contact_after));
-      output.report_lines.push_back(
-          fmt::format("direct split by source:     hydro after = {:.4g}, contact before = {:.4g} "
+          fmt::format("direct split by source: hydro after = {:.4g}, contact before = {:.4g} "
                       "(hydro before {:.4g}, contact after {:.4g})",
                       ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after));
-      output.report_lines.push_back(
-          fmt::format("read-off vs direct (by type): eta_H/hydro_after = {:.3f}, "
-                      "eta_C/(contact_before - contact_after) = {:.3f}",
-                      s.eta_H / d.hydro_after, s.eta_C / (d.contact_before - d.contact_after)));
-      const auto& dl = r.reversal->by_type_all_lubrication;
       output.report_lines.push_back(fmt::format(
-          "read-off vs direct (by type, all lubrication incl. touching pairs as hydrodynamic): "
-          "eta_H/hydro_after = {:.3f}, eta_C/(contact_before - contact_after) = {:.3f}",
-          s.eta_H / dl.hydro_after, s.eta_C / (dl.contact_before - dl.contact_after)));
+          "read-off / direct (by type): eta_H / hydro after = {:.3f}, eta_C / contact before = "
+          "{:.3f}, eta_inf / eta_r before = {:.3f}",
+          s.eta_H / d.hydro_after, s.eta_C / d.contact_before, s.eta_inf / d.total_before));
     } else {
       rev["readoff"] = nullptr;
       rev["readoff_error"] = ro.error().message;

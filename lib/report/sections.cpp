@@ -167,8 +167,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 const std::vector<std::string>& known_schemas() {
   static const std::vector<std::string> schemas = {
-      "shearrev.reversal.v1", "shearrev.mastercurve.v1", "shearrev.eta0.v1",
-      "shearrev.onset.v1",    "shearrev.simulation.v1",  "shearrev.comparison.v1"};
+      "shearrev.reversal.v1",   "shearrev.mastercurve.v1", "shearrev.eta0.v1", "shearrev.onset.v1",
+      "shearrev.simulation.v1", "shearrev.comparison.v1",  "shearrev.sweep.v1"};
   return schemas;
 }
 
@@ -659,6 +659,7 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
   if (!rev.empty()) {
     TableView t{.caption = "Reversal: read-off (lib/reversal on virtual_daq.csv) and direct split",
                 .header = {"quantity", "read-off", "direct (by force type)"}};
+    const json& as_contact = obj(direct, "by_type_dashpots_as_contact");
     t.rows = {
         {"η_{H} / hydrodynamic after reversal",
          format_uncertain(num(readoff, "eta_H"), num(readoff, "eta_H_stderr")),
@@ -667,7 +668,15 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
          format_uncertain(num(readoff, "eta_C"), num(readoff, "eta_C_stderr")),
          format_uncertain(num(direct, "eta_contact_before"),
                           num(direct, "eta_contact_before_stderr"))},
-        {"η_{∞}", format_uncertain(num(readoff, "eta_inf"), num(readoff, "eta_inf_stderr")), "–"},
+        {"η_{∞} / η_{r} before reversal",
+         format_uncertain(num(readoff, "eta_inf"), num(readoff, "eta_inf_stderr")),
+         format_uncertain(num(direct, "eta_r_before"), num(direct, "eta_r_before_stderr"))},
+        {"dashpots of touching pairs before / after (in hydrodynamic)", "–",
+         format_number(num(direct, "eta_contact_dashpot_before")) + " / " +
+             format_number(num(direct, "eta_contact_dashpot_after"))},
+        {"hydro after / contact before, dashpots as contact", "–",
+         format_number(num(as_contact, "eta_hydro_after")) + " / " +
+             format_number(num(as_contact, "eta_contact_before"))},
         {"hydrodynamic before reversal", "–", format_number(num(direct, "eta_hydro_before"))},
         {"contact after reversal", "–", format_number(num(direct, "eta_contact_after"))},
         {"repulsion before / after", "–",
@@ -726,29 +735,36 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
 }
 
 // Fig. 3(c) of the seed across simulation directories: read-off against direct components.
+// Groupings of the direct split (summary.json reversal.direct): since issue 13 `direct` counts
+// every rate-proportional resistance (the touching pairs' dashpots included) as hydrodynamic and
+// the springs as contact, and `by_type_dashpots_as_contact` moves the dashpots into contact.
+// Older summaries (no by_type_dashpots_as_contact) had the dashpots in `direct`'s contact and
+// the all-lubrication split in `by_type_all_lubrication`; both are read into the same series.
 std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, json>>& sims) {
-  std::vector<double> rate, rH, rHe, rC, rCe, dH, dHe, dC, dCe, lH, lHe, lC, lCe;
-  bool all_lubrication = true;  // every run has the all-lubrication grouping (newer summaries)
+  std::vector<double> rate, rH, rHe, rC, rCe, lH, lHe, lC, lCe, cH, cHe, cC, cCe;
+  bool both = true;  // every run has both by-type groupings
   for (const auto& [dir, summary] : sims) {
     const json& rev = obj(summary, "reversal");
     if (rev.empty()) continue;
     const json& ro = obj(rev, "readoff");
     const json& d = obj(rev, "direct");
+    const bool new_layout = d.contains("by_type_dashpots_as_contact");
+    const json& lub = new_layout ? d : obj(d, "by_type_all_lubrication");
+    const json& as_contact = new_layout ? obj(d, "by_type_dashpots_as_contact") : d;
+    both = both && !lub.empty() && !as_contact.empty();
     rate.push_back(simulation_rate(summary));
     rH.push_back(num(ro, "eta_H"));
     rHe.push_back(num(ro, "eta_H_stderr"));
     rC.push_back(num(ro, "eta_C"));
     rCe.push_back(num(ro, "eta_C_stderr"));
-    dH.push_back(num(d, "eta_hydro_after"));
-    dHe.push_back(num(d, "eta_hydro_after_stderr"));
-    dC.push_back(num(d, "eta_contact_before"));
-    dCe.push_back(num(d, "eta_contact_before_stderr"));
-    const json& l = obj(d, "by_type_all_lubrication");
-    all_lubrication = all_lubrication && !l.empty();
-    lH.push_back(num(l, "eta_hydro_after"));
-    lHe.push_back(num(l, "eta_hydro_after_stderr"));
-    lC.push_back(num(l, "eta_contact_before"));
-    lCe.push_back(num(l, "eta_contact_before_stderr"));
+    lH.push_back(num(lub, "eta_hydro_after"));
+    lHe.push_back(num(lub, "eta_hydro_after_stderr"));
+    lC.push_back(num(lub, "eta_contact_before"));
+    lCe.push_back(num(lub, "eta_contact_before_stderr"));
+    cH.push_back(num(as_contact, "eta_hydro_after"));
+    cHe.push_back(num(as_contact, "eta_hydro_after_stderr"));
+    cC.push_back(num(as_contact, "eta_contact_before"));
+    cCe.push_back(num(as_contact, "eta_contact_before_stderr"));
   }
   if (rate.empty()) return std::nullopt;
   Section sec;
@@ -763,44 +779,168 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
   p.y = {.label = "relative viscosity (–)"};
   p.series.push_back(series_with_errors("η_{H} read-off", rate, rH, rHe, SeriesStyle::kPoints,
                                         ErrorStyle::kBars, 0));
-  Series dh = series_with_errors("hydrodynamic after reversal (direct)", rate, dH, dHe,
-                                 SeriesStyle::kLinePoints, ErrorStyle::kBars, 0);
-  dh.dashed = true;
-  p.series.push_back(std::move(dh));
+  p.series.push_back(series_with_errors("hydro after: all lubrication (default)", rate, lH, lHe,
+                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 0));
   p.series.push_back(series_with_errors("η_{C} read-off", rate, rC, rCe, SeriesStyle::kPoints,
                                         ErrorStyle::kBars, 3));
-  Series dc = series_with_errors("contact before reversal (direct)", rate, dC, dCe,
-                                 SeriesStyle::kLinePoints, ErrorStyle::kBars, 3);
-  dc.dashed = true;
-  p.series.push_back(std::move(dc));
-  if (all_lubrication) {
-    p.series.push_back(series_with_errors("hydro after, all lubrication", rate, lH, lHe,
-                                          SeriesStyle::kLinePoints, ErrorStyle::kBars, 1));
-    p.series.push_back(series_with_errors("contact springs before", rate, lC, lCe,
-                                          SeriesStyle::kLinePoints, ErrorStyle::kBars, 4));
+  p.series.push_back(series_with_errors("contact before: springs (default)", rate, lC, lCe,
+                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 3));
+  if (both) {
+    Series dh = series_with_errors("hydro after: dashpots as contact", rate, cH, cHe,
+                                   SeriesStyle::kLinePoints, ErrorStyle::kBars, 1);
+    dh.dashed = true;
+    p.series.push_back(std::move(dh));
+    Series dc = series_with_errors("contact before: springs + dashpots", rate, cC, cCe,
+                                   SeriesStyle::kLinePoints, ErrorStyle::kBars, 4);
+    dc.dashed = true;
+    p.series.push_back(std::move(dc));
   }
   f.spec.panels.push_back(std::move(p));
-  f.spec.caption = all_lubrication ? "points: read-off; dashed: direct by force type; solid: "
-                                     "touching-pair lubrication as hydrodynamic"
-                                   : "points: read-off of the virtual DAQ file; dashed: direct "
-                                     "split by force type";
+  f.spec.caption = both ? "points: read-off; solid: direct by force type (hydrodynamic = all "
+                          "lubrication); dashed: the touching pairs' dashpots as contact"
+                        : "points: read-off of the virtual DAQ file; solid: direct split by "
+                          "force type";
   f.caption =
       "The seed's Fig. 3(c): η_{H} and η_{C} read off each simulation's virtual DAQ trace "
-      "against the hydrodynamic and contact stresses the simulator splits directly.";
+      "against the hydrodynamic part after the reversal and the contact part before it, as the "
+      "simulator splits them directly; by force type the hydrodynamic part is every "
+      "rate-proportional resistance (the touching pairs' dashpots included) and contact the "
+      "springs (solid), or the dashpots counted as contact (dashed).";
   sec.figures.push_back(std::move(f));
-  TableView t{.caption = "Per run",
-              .header = {"run", "rate", "η_{H} read-off", "hydro after", "η_{C} read-off",
-                         "contact before"}};
+  TableView t{
+      .caption = "Per run (direct by force type: hydrodynamic = all lubrication)",
+      .header = {"run", "rate", "η_{H} read-off", "hydro after", "η_{C} read-off", "contact before",
+                 "hydro after (dashpots as contact)", "contact before (dashpots as contact)"}};
   std::size_t k = 0;
   for (const auto& [dir, summary] : sims) {
     if (obj(summary, "reversal").empty()) continue;
     t.rows.push_back({dir.string(), format_number(rate[k]), format_uncertain(rH[k], rHe[k]),
-                      format_uncertain(dH[k], dHe[k]), format_uncertain(rC[k], rCe[k]),
-                      format_uncertain(dC[k], dCe[k])});
+                      format_uncertain(lH[k], lHe[k]), format_uncertain(rC[k], rCe[k]),
+                      format_uncertain(lC[k], lCe[k]), format_uncertain(cH[k], cHe[k]),
+                      format_uncertain(cC[k], cCe[k])});
     ++k;
   }
   sec.tables.push_back(std::move(t));
-  sec.provenance = {{"note", "each run's provenance is in its own section"}};
+  sec.provenance = {{"note", "each run's provenance is in its own section or its run directory"}};
+  return sec;
+}
+
+// A `shearrev sweep` output directory: sweep.json (shearrev.sweep.v1) and flowcurve.csv. The
+// flow curve by force type (relative viscosities with their block-averaged standard errors)
+// against reduced stress, one colour per curve (the swept keys other than the rate); the runs'
+// summaries are returned in `runs` for the read-off-vs-direct figure.
+Expected<Section> load_sweep(const fs::path& dir, const json& sweep,
+                             std::vector<std::pair<fs::path, json>>& runs) {
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, "flowcurve.csv", "sweep"));
+  SHEARREV_ASSIGN_OR_RETURN(Table table, read_table(dir / "flowcurve.csv"));
+  Section sec;
+  sec.dir = dir;
+  sec.kind = "shearrev.sweep.v1";
+  sec.title = "Sweep: " + dir.filename().string();
+  SHEARREV_ASSIGN_OR_RETURN(auto cols,
+                            columns(table, {"stress_reduced", "eta_r", "eta_r_stderr", "eta_hydro",
+                                            "eta_contact", "eta_repulsion", "shear_rate_reduced"}));
+  const std::size_t n = cols[0].size();
+  auto optional_column = [&](const char* name) {
+    if (!table.has_column(name)) return std::vector<double>(n, kNaN);
+    auto v = table.numbers(name);
+    return v ? *v : std::vector<double>(n, kNaN);
+  };
+  const std::vector<double> hydro_err = optional_column("eta_hydro_stderr");
+  const std::vector<double> contact_err = optional_column("eta_contact_stderr");
+  // Curves: the swept keys before shear_rate_reduced, other than the rate keys.
+  std::vector<std::string> group_keys;
+  for (const auto& c : table.columns) {
+    if (c == "shear_rate_reduced") break;
+    if (c != "shear_rate" && c != "shear_rates") group_keys.push_back(c);
+  }
+  std::vector<std::string> group_of(n);
+  std::vector<std::string> groups;
+  for (std::size_t r = 0; r < n; ++r) {
+    std::string g;
+    for (const auto& key : group_keys) {
+      const auto idx = table.column_index(key);
+      g += (g.empty() ? "" : ",") + key + "=" + table.rows[r][*idx];
+    }
+    group_of[r] = g;
+    if (std::find(groups.begin(), groups.end(), g) == groups.end()) groups.push_back(g);
+  }
+  FigureEntry f;
+  f.name = "sweep_flow_curve";
+  f.spec.title = "simulated flow curve by force type";
+  f.spec.x = {.label = "reduced stress σa^{2}/F (–)", .log = true};
+  Panel p;
+  p.legend_position = LegendPosition::kOutside;
+  p.y = {.label = "relative viscosity (–)", .log = true};
+  int color = 0;
+  for (const auto& g : groups) {
+    std::vector<double> x, eta, eta_e, h, h_e, c, c_e;
+    for (std::size_t r = 0; r < n; ++r) {
+      if (group_of[r] != g) continue;
+      x.push_back(cols[0][r]);
+      eta.push_back(cols[1][r]);
+      eta_e.push_back(cols[2][r]);
+      h.push_back(cols[3][r]);
+      h_e.push_back(hydro_err[r]);
+      c.push_back(cols[4][r]);
+      c_e.push_back(contact_err[r]);
+    }
+    const std::string suffix = g.empty() ? "" : " (" + g + ")";
+    p.series.push_back(series_with_errors("η_{r}" + suffix, x, eta, eta_e, SeriesStyle::kLinePoints,
+                                          ErrorStyle::kBars, color));
+    Series hs = series_with_errors("hydrodynamic" + suffix, x, h, h_e, SeriesStyle::kLinePoints,
+                                   ErrorStyle::kBars, color);
+    hs.dashed = true;
+    p.series.push_back(std::move(hs));
+    p.series.push_back(series_with_errors("contact" + suffix, x, c, c_e, SeriesStyle::kPoints,
+                                          ErrorStyle::kBars, color));
+    color = (color + 1) % 10;
+  }
+  f.spec.panels.push_back(std::move(p));
+  f.spec.caption =
+      "solid: η_{r}; dashed: hydrodynamic (all lubrication, dashpots included); points: contact "
+      "(springs); bars: block-averaged standard errors";
+  f.caption =
+      "The sweep's flowcurve.csv: steady relative viscosity and its parts by force type "
+      "against reduced stress.";
+  sec.figures.push_back(std::move(f));
+  TableView t{
+      .caption = "flowcurve.csv (reduced units)",
+      .header = {"curve", "rate", "stress", "η_{r}", "η_{hydro}", "η_{contact}", "η_{repulsion}"}};
+  for (std::size_t r = 0; r < n; ++r) {
+    t.rows.push_back({group_of[r], format_number(cols[6][r]), format_number(cols[0][r]),
+                      format_uncertain(cols[1][r], cols[2][r]),
+                      format_uncertain(cols[3][r], hydro_err[r]),
+                      format_uncertain(cols[4][r], contact_err[r]), format_number(cols[5][r])});
+  }
+  sec.tables.push_back(std::move(t));
+  // The runs (their summaries feed the read-off-vs-direct figure); failed ones are warnings.
+  if (sweep.contains("runs") && sweep["runs"].is_array()) {
+    for (const auto& run : sweep["runs"]) {
+      const std::string name = str(run, "name");
+      const std::string status = str(run, "status");
+      if (status != "ok" && status != "skipped") {
+        sec.warnings.push_back(fmt::format("run {} is {}: {}", name, status, str(run, "error")));
+        continue;
+      }
+      const fs::path summary = dir / "runs" / name / "summary.json";
+      std::error_code ec;
+      if (name.empty() || !fs::is_regular_file(summary, ec)) {
+        sec.notes.push_back(fmt::format("run {}: no {} (not drawn)", name, summary.string()));
+        continue;
+      }
+      SHEARREV_ASSIGN_OR_RETURN(json j, read_json(summary));
+      SHEARREV_RETURN_IF_ERROR(check_schema(summary, j));
+      if (str(j, "schema") == "shearrev.simulation.v1") runs.emplace_back(dir / "runs" / name, j);
+    }
+  }
+  for (const auto& w : strings(sweep, "warnings")) sec.warnings.push_back(w);
+  sec.inputs.emplace_back(str(sweep, "config"), str(sweep, "config_sha256"));
+  sec.provenance = {{"tool_version", str(sweep, "tool_version")},
+                    {"config", str(sweep, "config")},
+                    {"keys", sweep.contains("keys") ? sweep["keys"] : json::array()},
+                    {"counts", obj(sweep, "counts")},
+                    {"runs", "each run's options are in DIR/runs/<name>/summary.json"}};
   return sec;
 }
 
@@ -820,7 +960,7 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
                         dir.string());
     }
     std::optional<fs::path> json_file;
-    for (const char* name : {"comparison.json", "summary.json"}) {
+    for (const char* name : {"comparison.json", "summary.json", "sweep.json"}) {
       if (fs::is_regular_file(dir / name, ec)) {
         json_file = dir / name;
         break;
@@ -833,13 +973,17 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
         continue;
       }
       return make_error(ErrorCode::kNotFound,
-                        "{}: not a shearrev result directory: no summary.json, comparison.json or "
-                        "rates.csv in it",
+                        "{}: not a shearrev result directory: no summary.json, comparison.json, "
+                        "sweep.json or rates.csv in it",
                         dir.string());
     }
     SHEARREV_ASSIGN_OR_RETURN(json j, read_json(*json_file));
     SHEARREV_RETURN_IF_ERROR(check_schema(*json_file, j));
     const std::string schema = str(j, "schema");
+    if (json_file->filename() == "sweep.json" && schema != "shearrev.sweep.v1") {
+      return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected shearrev.sweep.v1",
+                        json_file->string(), schema);
+    }
     if (json_file->filename() == "comparison.json" && schema != "shearrev.comparison.v1") {
       return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected shearrev.comparison.v1",
                         json_file->string(), schema);
@@ -858,6 +1002,8 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
       sec = load_eta0(dir, j);
     } else if (schema == "shearrev.onset.v1") {
       sec = load_onset(dir, j);
+    } else if (schema == "shearrev.sweep.v1") {
+      sec = load_sweep(dir, j, sims);
     }
     if (!sec) return sec.error();
     out.push_back(std::move(*sec));

@@ -70,6 +70,9 @@ struct LubricationLaw {
     double regularization = 1.0e-3;  ///< delta
     double cutoff = 0.5;             ///< lubrication acts while xi < cutoff
     bool tangential = true;          ///< keep YA, YB, YC (LF_DEM "tangential" model)
+    /// Squeeze coefficient of a touching pair (xi < 0) in place of 1/delta, when > 0: LF_DEM's
+    /// contact dashpot 4 kn tau (params.hpp ContactDashpot::kLfdem). 0: lubrication at h = 0.
+    double contact_squeeze = 0.0;
   };
   Params params;
 
@@ -83,11 +86,13 @@ struct LubricationLaw {
   static double g4_yc(double l) { return 0.8 * l * l / std::pow(1.0 + l, 4); }
 
   /// Squeeze factor 1/(xi + delta) and shear factor ln(1/(xi + delta)) (>= 0). A contact
-  /// (xi < 0) uses the values at contact, so the contact dashpot equals lubrication at h = 0.
+  /// (xi < 0) uses the values at contact, so the contact dashpot equals lubrication at h = 0,
+  /// unless params.contact_squeeze replaces its squeeze factor.
   void gap_factors(double reduced_gap, double& squeeze, double& shear) const {
     const double x = std::max(reduced_gap, 0.0) + params.regularization;
     squeeze = 1.0 / x;
     shear = squeeze > 1.0 ? std::log(squeeze) : 0.0;
+    if (reduced_gap < 0.0 && params.contact_squeeze > 0.0) squeeze = params.contact_squeeze;
   }
 
   /// Scalar resistance functions of the pair, in units of 6 pi eta0 a^k.

@@ -80,6 +80,44 @@ Expected<CorrectorSolve> parse_corrector(std::string_view text) {
                     text);
 }
 
+std::string_view to_string(ContactDashpot dashpot) {
+  switch (dashpot) {
+    case ContactDashpot::kLubrication:
+      return "lubrication";
+    case ContactDashpot::kLfdem:
+      return "lfdem";
+  }
+  return "?";
+}
+
+Expected<ContactDashpot> parse_dashpot(std::string_view text) {
+  if (text == "lubrication") return ContactDashpot::kLubrication;
+  if (text == "lfdem") return ContactDashpot::kLfdem;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "dashpot: '{}' is not a contact dashpot (expected \"lubrication\" or "
+                    "\"lfdem\")",
+                    text);
+}
+
+std::string_view to_string(LubricationStress stress) {
+  switch (stress) {
+    case LubricationStress::kVirial:
+      return "virial";
+    case LubricationStress::kStresslet:
+      return "stresslet";
+  }
+  return "?";
+}
+
+Expected<LubricationStress> parse_lubrication_stress(std::string_view text) {
+  if (text == "virial") return LubricationStress::kVirial;
+  if (text == "stresslet") return LubricationStress::kStresslet;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "lubrication_stress: '{}' is not a stress formula (expected \"virial\" or "
+                    "\"stresslet\")",
+                    text);
+}
+
 Expected<FrictionModel> parse_friction_model(std::string_view text) {
   if (text == "none") return FrictionModel::kNone;
   if (text == "coulomb") return FrictionModel::kCoulomb;
@@ -126,6 +164,8 @@ Status SimulationParams::validate() const {
   SHEARREV_RETURN_IF_ERROR(check_range("kn", normal_stiffness, 0.0, 1e9, true, false));
   SHEARREV_RETURN_IF_ERROR(
       check_range("kt_ratio", tangential_stiffness_ratio, 0.0, 10.0, true, false));
+  SHEARREV_RETURN_IF_ERROR(
+      check_range("contact_relaxation_time", contact_relaxation_time, 0.0, 1.0, true, false));
   SHEARREV_RETURN_IF_ERROR(check_range("repulsive_force", repulsive_force, 0.0, 1e6, true, false));
   SHEARREV_RETURN_IF_ERROR(check_range("debye_length", debye_length, 0.0, 1.0, true, false));
   SHEARREV_RETURN_IF_ERROR(

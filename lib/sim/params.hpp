@@ -55,6 +55,19 @@ inline constexpr int kMetisFromParticles = 500;
 /// linear in N; below a few thousand particles kPcgReuse is faster (bench_sim_study scaling).
 /// Restarts agree to the CG tolerance, not bit for bit (the warm start is not saved).
 enum class CorrectorSolve { kFactorize, kPcg, kPcgReuse, kCgJacobi };
+/// Resistance of a touching pair (its "contact dashpot"). kLubrication: the lubrication block at
+/// h = 0 (squeeze 1/delta, shear ln(1/delta)), so the resistance is continuous across contact
+/// (physics.md §8.1). kLfdem: LF_DEM's model with a positive `contact_relaxation_time` tau
+/// (LF_DEM ContactDashpot::setDashpotResistanceCoeffs): the squeeze coefficient is 4 kn tau in
+/// place of 1/delta (so the normal relaxation time of a unit pair is tau), the shear
+/// coefficients stay ln(1/delta); the resistance then drops by (1/delta)/(4 kn tau) on contact.
+enum class ContactDashpot { kLubrication, kLfdem };
+/// How the lubrication stress of a non-touching pair is measured (the dynamics is the same):
+/// kVirial, (1/V) r (x) F with the centre distance |r| as lever arm (the power conjugate of the
+/// integrated forces); kStresslet, the explicit Jeffrey stresslet R_SU (U - U_inf) + R_SE:E_inf
+/// as LF_DEM computes it, i.e. the virial times (a_i + a_j)/|r| for the velocity part and its
+/// square for the imposed-strain part (tests/sim/stresslet_test.cpp shows the identity).
+enum class LubricationStress { kVirial, kStresslet };
 
 [[nodiscard]] std::string_view to_string(FrictionModel model);
 [[nodiscard]] std::string_view to_string(LinearSolver solver);
@@ -64,6 +77,10 @@ enum class CorrectorSolve { kFactorize, kPcg, kPcgReuse, kCgJacobi };
 [[nodiscard]] Expected<FillOrdering> parse_ordering(std::string_view text);
 [[nodiscard]] std::string_view to_string(CorrectorSolve corrector);
 [[nodiscard]] Expected<CorrectorSolve> parse_corrector(std::string_view text);
+[[nodiscard]] std::string_view to_string(ContactDashpot dashpot);
+[[nodiscard]] Expected<ContactDashpot> parse_dashpot(std::string_view text);
+[[nodiscard]] std::string_view to_string(LubricationStress stress);
+[[nodiscard]] Expected<LubricationStress> parse_lubrication_stress(std::string_view text);
 
 struct SimulationParams {
   // --- system (physics.md §6.2) ---
@@ -80,6 +97,10 @@ struct SimulationParams {
   double normal_stiffness = 1.0e4;    ///< kn [F/a, or 6 pi eta0 a gammadot], in (0, 1e9]
   double tangential_stiffness_ratio = 0.5;  ///< kt/kn, in (0, 10]
   StiffnessScaling stiffness_scaling = StiffnessScaling::kRate;
+  ContactDashpot dashpot = ContactDashpot::kLubrication;  ///< see ContactDashpot
+  /// tau of ContactDashpot::kLfdem, in (0, 1]: in strain (time x |gammadot|, LF_DEM's "h") with
+  /// rate scaling, in 1/gammadot0 with fixed kn; unused with kLubrication.
+  double contact_relaxation_time = 1.0e-3;
 
   // --- repulsion (physics.md §6.5) F_R = F_0 a_red exp(-h/lambda), a_red = a_i a_j/(a_i+a_j) ---
   bool repulsion = false;        ///< add the electrostatic-like repulsion
@@ -91,6 +112,7 @@ struct SimulationParams {
   double lubrication_regularization = 1.0e-3;  ///< delta [reduced gap], in (0, 0.1]
   double lubrication_cutoff = 0.5;             ///< lubrication acts for reduced gap < this, (0, 1)
   double drag_coefficient = 1.0;  ///< scales the one-body drag (LF_DEM sd_coeff), (0, 1]
+  LubricationStress lubrication_stress = LubricationStress::kVirial;  ///< see LubricationStress
 
   // --- integration (physics.md §6.3, §8.4) ---
   double max_displacement = 2.0e-3;  ///< disp_max [a] per step, in (0, 0.1]

@@ -64,6 +64,10 @@ Status ProtocolParams::validate() const {
   if (blocks < 2) {
     return make_error(ErrorCode::kInvalidArgument, "blocks = {} must be >= 2", blocks);
   }
+  if (window_samples < 2 || window_samples > 1000) {
+    return make_error(ErrorCode::kInvalidArgument, "window_samples = {} is outside [2, 1000]",
+                      window_samples);
+  }
   if (!(before_fraction > 0.0 && before_fraction <= 1.0)) {
     return make_error(ErrorCode::kInvalidArgument, "before_fraction = {} is outside (0, 1]",
                       before_fraction);
@@ -101,6 +105,74 @@ BlockAverage block_average(const std::vector<double>& values, int blocks) {
   var /= (nb - 1);
   out.stderr_ = std::sqrt(var / nb);
   return out;
+}
+
+BlockAverage weighted_block_average(const std::vector<double>& values,
+                                    const std::vector<double>& weights, int blocks) {
+  BlockAverage out;
+  const std::size_t n = values.size();
+  if (n == 0 || weights.size() != n) return out;
+  double total = 0.0;
+  double sum = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    total += weights[k];
+    sum += weights[k] * values[k];
+  }
+  if (!(total > 0.0)) return out;
+  out.mean = sum / total;
+  const int nb = std::min<int>(blocks, static_cast<int>(n));
+  if (nb < 2) return out;
+  // Each sample goes to the block that holds the midpoint of its weight interval.
+  std::vector<double> block_sum(static_cast<std::size_t>(nb), 0.0);
+  std::vector<double> block_weight(static_cast<std::size_t>(nb), 0.0);
+  double cumulative = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double mid = cumulative + 0.5 * weights[k];
+    cumulative += weights[k];
+    const auto b = std::min<std::size_t>(static_cast<std::size_t>(mid / total * nb),
+                                         static_cast<std::size_t>(nb - 1));
+    block_sum[b] += weights[k] * values[k];
+    block_weight[b] += weights[k];
+  }
+  std::vector<double> means;
+  for (int b = 0; b < nb; ++b) {
+    if (block_weight[b] > 0.0) means.push_back(block_sum[b] / block_weight[b]);
+  }
+  if (means.size() < 2) return out;
+  double m = 0.0;
+  for (double v : means) m += v;
+  m /= static_cast<double>(means.size());
+  double var = 0.0;
+  for (double v : means) var += (v - m) * (v - m);
+  var /= static_cast<double>(means.size() - 1);
+  out.stderr_ = std::sqrt(var / static_cast<double>(means.size()));
+  return out;
+}
+
+std::vector<double> trapezoid_weights(const std::vector<double>& x) {
+  const std::size_t n = x.size();
+  std::vector<double> w(n, 0.0);
+  if (n == 1) w[0] = 1.0;
+  if (n < 2) return w;
+  for (std::size_t k = 0; k + 1 < n; ++k) {
+    const double half = 0.5 * (x[k + 1] - x[k]);
+    w[k] += half;
+    w[k + 1] += half;
+  }
+  return w;
+}
+
+double trapezoid_mean(const std::vector<double>& x, const std::vector<double>& y) {
+  if (x.empty() || x.size() != y.size()) return std::nan("");
+  if (x.size() == 1 || !(x.back() > x.front())) {
+    double s = 0.0;
+    for (double v : y) s += v;
+    return s / static_cast<double>(y.size());
+  }
+  const std::vector<double> w = trapezoid_weights(x);
+  double s = 0.0;
+  for (std::size_t k = 0; k < x.size(); ++k) s += w[k] * y[k];
+  return s / (x.back() - x.front());
 }
 
 namespace {
@@ -168,45 +240,98 @@ std::vector<double> regular_outputs(double length, double interval) {
   return out;
 }
 
-std::vector<double> reversal_outputs(double length, const ProtocolParams& p) {
-  std::vector<double> out = regular_outputs(length, p.output_interval);
-  for (int k = 0;; ++k) {
-    const double g =
-        p.first_log_strain * std::pow(10.0, static_cast<double>(k) / p.log_outputs_per_decade);
-    if (g >= length) break;
-    out.push_back(g);
+/// Uniform outputs over [lo, hi] (both ends) at a spacing of at most min(interval,
+/// (hi - lo)/samples).
+void add_window(std::vector<double>& out, double lo, double hi, double interval, int samples) {
+  if (!(hi > lo)) return;
+  const double spacing = std::min(interval, (hi - lo) / samples);
+  const auto count = static_cast<long>(std::ceil((hi - lo) / spacing - 1e-9));
+  for (long k = 0; k <= count; ++k) {
+    out.push_back(lo + (hi - lo) * static_cast<double>(k) / static_cast<double>(count));
   }
+}
+
+}  // namespace
+
+std::vector<double> leg_outputs(double length, const ProtocolParams& p, bool after_reversal) {
+  std::vector<double> out = regular_outputs(length, p.output_interval);
+  if (after_reversal) {
+    for (int k = 0;; ++k) {
+      const double g =
+          p.first_log_strain * std::pow(10.0, static_cast<double>(k) / p.log_outputs_per_decade);
+      if (g >= length) break;
+      out.push_back(g);
+    }
+    add_window(out, p.after_min_strain, std::min(p.after_max_strain, length), p.output_interval,
+               p.window_samples);
+  }
+  add_window(out, (1.0 - p.before_fraction) * length, length, p.output_interval, p.window_samples);
   std::sort(out.begin(), out.end());
   std::vector<double> unique;
   for (double g : out) {
-    if (unique.empty() || g - unique.back() > 1e-9) unique.push_back(g);
+    if (g <= 1e-12 || g > length + 1e-9) continue;
+    if (unique.empty() || g - unique.back() > 1e-9) unique.push_back(std::min(g, length));
   }
   return unique;
+}
+
+namespace {
+
+/// Strain weights of the selected rows: trapezoidal in segment_strain within each contiguous
+/// run (same leg and segment, strain ascending), so every run's samples stand for the strain
+/// they span.
+std::vector<double> strain_weights(const std::vector<const RunSample*>& rows) {
+  std::vector<double> w;
+  w.reserve(rows.size());
+  std::size_t k = 0;
+  while (k < rows.size()) {
+    std::size_t e = k + 1;
+    while (e < rows.size() && rows[e]->leg == rows[k]->leg &&
+           rows[e]->segment == rows[k]->segment &&
+           rows[e]->segment_strain > rows[e - 1]->segment_strain) {
+      ++e;
+    }
+    std::vector<double> x;
+    for (std::size_t q = k; q < e; ++q) x.push_back(rows[q]->segment_strain);
+    std::vector<double> t = trapezoid_weights(x);
+    if (e - k == 1) t[0] = 0.0;  // an isolated sample spans no strain of its own ...
+    w.insert(w.end(), t.begin(), t.end());
+    k = e;
+  }
+  double total = 0.0;
+  for (double v : w) total += v;
+  if (!(total > 0.0)) std::fill(w.begin(), w.end(), 1.0);  // ... unless all are isolated
+  return w;
 }
 
 SteadyStateResult summarise_steady(const std::vector<RunSample>& samples, int segment, double rate,
                                    int blocks) {
   SteadyStateResult r;
   r.shear_rate = rate;
-  std::vector<double> eta;
+  std::vector<const RunSample*> rows;
+  for (const auto& row : samples) {
+    if (row.segment == segment && row.steady) rows.push_back(&row);
+  }
+  r.samples = static_cast<int>(rows.size());
+  if (rows.empty()) return r;
+  const std::vector<double> w = strain_weights(rows);
+  double total = 0.0;
+  for (double v : w) total += v;
   auto mean_of = [&](auto field) {
     double s = 0.0;
-    int n = 0;
-    for (const auto& row : samples) {
-      if (row.segment == segment && row.steady) {
-        s += field(row.stress);
-        ++n;
-      }
-    }
-    return n > 0 ? s / n : 0.0;
+    for (std::size_t k = 0; k < rows.size(); ++k) s += w[k] * field(rows[k]->stress);
+    return s / total;
   };
-  for (const auto& row : samples) {
-    if (row.segment == segment && row.steady) eta.push_back(row.stress.eta_r);
-  }
-  r.samples = static_cast<int>(eta.size());
-  const BlockAverage b = block_average(eta, blocks);
+  auto block_of = [&](auto field) {
+    std::vector<double> v;
+    for (const RunSample* row : rows) v.push_back(field(row->stress));
+    return weighted_block_average(v, w, blocks);
+  };
+  const BlockAverage b = block_of([](const StressSample& s) { return s.eta_r; });
   r.eta_r = b.mean;
   r.eta_r_stderr = b.stderr_;
+  r.eta_hydro_stderr = block_of([](const StressSample& s) { return s.eta_hydro; }).stderr_;
+  r.eta_contact_stderr = block_of([](const StressSample& s) { return s.eta_contact; }).stderr_;
   r.stress_reduced = mean_of([](const StressSample& s) { return std::abs(s.stress_reduced); });
   r.eta_hydro = mean_of([](const StressSample& s) { return s.eta_hydro; });
   r.eta_contact = mean_of([](const StressSample& s) { return s.eta_contact; });
@@ -214,6 +339,7 @@ SteadyStateResult summarise_steady(const std::vector<RunSample>& samples, int se
   r.eta_hydro_source = mean_of([](const StressSample& s) { return s.eta_hydro_source; });
   r.eta_contact_source = mean_of([](const StressSample& s) { return s.eta_contact_source; });
   r.eta_repulsion_source = mean_of([](const StressSample& s) { return s.eta_repulsion_source; });
+  r.eta_contact_dashpot = mean_of([](const StressSample& s) { return s.eta_contact_dashpot; });
   r.n1 = mean_of([](const StressSample& s) { return s.n1; });
   r.n2 = mean_of([](const StressSample& s) { return s.n2; });
   r.particle_pressure = mean_of([](const StressSample& s) { return s.particle_pressure; });
@@ -221,47 +347,51 @@ SteadyStateResult summarise_steady(const std::vector<RunSample>& samples, int se
   r.frictional_contact_number =
       mean_of([](const StressSample& s) { return s.frictional_contact_number; });
   r.mean_overlap = mean_of([](const StressSample& s) { return s.mean_overlap; });
-  for (const auto& row : samples) {
-    if (row.segment == segment && row.steady) {
-      r.max_overlap = std::max(r.max_overlap, row.stress.max_overlap);
-    }
+  for (const RunSample* row : rows) {
+    r.max_overlap = std::max(r.max_overlap, row->stress.max_overlap);
   }
   return r;
 }
 
+}  // namespace
+
 ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int reversals,
                                    const ProtocolParams& p) {
-  ReversalDirect d;
-  d.reversals = reversals;
-  std::vector<double> hb, cb, rb, ha, ca, ra, hbs, cbs, rbs, has, cas, ras, db, da;
-  for (int k = 1; k <= reversals; ++k) {
-    double s[14] = {};
-    int nb = 0;
-    int na = 0;
+  // Per reversal: the strain-trapezoid mean of every part over the window before it (the end
+  // of leg k - 1) and after it (leg k), in three groupings.
+  struct Parts {
+    double hydro = 0, contact = 0, repulsion = 0;                       // by type
+    double hydro_source = 0, contact_source = 0, repulsion_source = 0;  // by source
+    double dashpot = 0, total = 0;
+  };
+  auto window_mean = [&](int leg, double lo, double hi) -> std::optional<Parts> {
+    std::vector<double> x;
+    std::vector<std::vector<double>> y(8);
     for (const auto& row : samples) {
+      if (row.leg != leg || row.segment_strain < lo - 1e-9 || row.segment_strain > hi + 1e-9) {
+        continue;
+      }
       const StressSample& st = row.stress;
-      if (row.leg == k - 1 && row.segment_strain >= (1.0 - p.before_fraction) * p.strain - 1e-9) {
-        s[0] += st.eta_hydro, s[1] += st.eta_contact, s[2] += st.eta_repulsion;
-        s[3] += st.eta_hydro_source, s[4] += st.eta_contact_source;
-        s[5] += st.eta_repulsion_source;
-        s[12] += st.eta_contact_dashpot;
-        ++nb;
-      }
-      if (row.leg == k && row.segment_strain >= p.after_min_strain - 1e-12 &&
-          row.segment_strain <= p.after_max_strain + 1e-12) {
-        s[6] += st.eta_hydro, s[7] += st.eta_contact, s[8] += st.eta_repulsion;
-        s[9] += st.eta_hydro_source, s[10] += st.eta_contact_source;
-        s[11] += st.eta_repulsion_source;
-        s[13] += st.eta_contact_dashpot;
-        ++na;
-      }
+      x.push_back(row.segment_strain);
+      const double v[8] = {st.eta_hydro,           st.eta_contact,
+                           st.eta_repulsion,       st.eta_hydro_source,
+                           st.eta_contact_source,  st.eta_repulsion_source,
+                           st.eta_contact_dashpot, st.eta_r};
+      for (int c = 0; c < 8; ++c) y[c].push_back(v[c]);
     }
-    if (nb == 0 || na == 0) continue;
-    hb.push_back(s[0] / nb), cb.push_back(s[1] / nb), rb.push_back(s[2] / nb);
-    hbs.push_back(s[3] / nb), cbs.push_back(s[4] / nb), rbs.push_back(s[5] / nb);
-    ha.push_back(s[6] / na), ca.push_back(s[7] / na), ra.push_back(s[8] / na);
-    has.push_back(s[9] / na), cas.push_back(s[10] / na), ras.push_back(s[11] / na);
-    db.push_back(s[12] / nb), da.push_back(s[13] / na);
+    if (x.empty()) return std::nullopt;
+    double m[8];
+    for (int c = 0; c < 8; ++c) m[c] = trapezoid_mean(x, y[c]);
+    return Parts{m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7]};
+  };
+  std::vector<Parts> before;
+  std::vector<Parts> after;
+  for (int k = 1; k <= reversals; ++k) {
+    auto b = window_mean(k - 1, (1.0 - p.before_fraction) * p.strain, p.strain);
+    auto a = window_mean(k, p.after_min_strain, p.after_max_strain);
+    if (!b || !a) continue;
+    before.push_back(*b);
+    after.push_back(*a);
   }
   auto mean = [](const std::vector<double>& v) {
     double s = 0.0;
@@ -275,20 +405,48 @@ ReversalDirect summarise_reversals(const std::vector<RunSample>& samples, int re
     for (double x : v) var += (x - m) * (x - m);
     return std::sqrt(var / static_cast<double>(v.size() - 1) / static_cast<double>(v.size()));
   };
-  d.by_type = {mean(hb), mean(cb), mean(rb), mean(ha), mean(ca),
-               mean(ra), sem(ha),  sem(cb),  mean(db), mean(da)};
-  d.by_source = {mean(hbs), mean(cbs), mean(rbs), mean(has),
-                 mean(cas), mean(ras), sem(has),  sem(cbs)};
-  std::vector<double> hbl = hb, cbl = cb, hal = ha, cal = ca;
-  for (std::size_t k = 0; k < hb.size(); ++k) {
-    hbl[k] += db[k], cbl[k] -= db[k], hal[k] += da[k], cal[k] -= da[k];
-  }
-  d.by_type_all_lubrication = {mean(hbl), mean(cbl), mean(rb), mean(hal),
-                               mean(cal), mean(ra),  sem(hal), sem(cbl)};
+  // One grouping from per-reversal accessors of (hydro, contact, repulsion).
+  auto grouping = [&](auto hydro, auto contact, auto repulsion, bool with_dashpot) {
+    std::vector<double> hb, cb, rb, ha, ca, ra, db, da, tb;
+    for (std::size_t k = 0; k < before.size(); ++k) {
+      hb.push_back(hydro(before[k])), cb.push_back(contact(before[k]));
+      rb.push_back(repulsion(before[k]));
+      ha.push_back(hydro(after[k])), ca.push_back(contact(after[k]));
+      ra.push_back(repulsion(after[k]));
+      db.push_back(with_dashpot ? before[k].dashpot : 0.0);
+      da.push_back(with_dashpot ? after[k].dashpot : 0.0);
+      tb.push_back(before[k].total);
+    }
+    ReversalComponents c;
+    c.hydro_before = mean(hb), c.contact_before = mean(cb), c.repulsion_before = mean(rb);
+    c.hydro_after = mean(ha), c.contact_after = mean(ca), c.repulsion_after = mean(ra);
+    c.hydro_after_stderr = sem(ha), c.contact_before_stderr = sem(cb);
+    c.contact_dashpot_before = mean(db), c.contact_dashpot_after = mean(da);
+    c.total_before = mean(tb), c.total_before_stderr = sem(tb);
+    return c;
+  };
+  ReversalDirect d;
+  d.reversals = reversals;
+  d.by_type =
+      grouping([](const Parts& q) { return q.hydro; }, [](const Parts& q) { return q.contact; },
+               [](const Parts& q) { return q.repulsion; }, true);
+  d.by_type_all_lubrication = d.by_type;
+  d.by_type_dashpots_as_contact = grouping([](const Parts& q) { return q.hydro - q.dashpot; },
+                                           [](const Parts& q) { return q.contact + q.dashpot; },
+                                           [](const Parts& q) { return q.repulsion; }, true);
+  d.by_source = grouping([](const Parts& q) { return q.hydro_source; },
+                         [](const Parts& q) { return q.contact_source; },
+                         [](const Parts& q) { return q.repulsion_source; }, false);
   return d;
 }
 
-}  // namespace
+std::string packing_warning(const SimulationParams& params, const PackingDiagnostics& packing) {
+  return fmt::format(
+      "the random packing at phi = {} did not relax: after {} sweeps its largest overlap is "
+      "{:.3g} abar (target < {:.3g}); the contact springs push the overlaps apart in the first "
+      "steps, so leave equilibration_strain long enough, or start from a relaxed restart.h5",
+      params.volume_fraction, packing.sweeps, packing.max_overlap, kPackingOverlap);
+}
 
 std::string RunResult::brief_report() const {
   std::string out =
@@ -340,13 +498,15 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
   SHEARREV_RETURN_IF_ERROR(params.validate());
   SHEARREV_RETURN_IF_ERROR(protocol.validate());
   SimulationState state;
+  PackingDiagnostics packing{.relaxed = true};
   if (initial.has_value()) {
     state = std::move(*initial);
   } else {
-    SHEARREV_ASSIGN_OR_RETURN(state, make_random_packing(params));
+    SHEARREV_ASSIGN_OR_RETURN(state, make_random_packing(params, &packing));
   }
   SHEARREV_ASSIGN_OR_RETURN(Simulation sim, Simulation::create(params, std::move(state)));
   RunResult result;
+  if (!packing.relaxed) result.warnings.push_back(packing_warning(params, packing));
   Runner runner{sim, protocol, progress, result};
   const std::vector<double> rates = protocol.protocol == Protocol::kSweep
                                         ? protocol.shear_rates
@@ -383,9 +543,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
       }
       for (int leg = 0; leg <= protocol.reversals; ++leg) {
         const double signed_rate = leg % 2 == 0 ? rate : -rate;
-        const std::vector<double> outputs =
-            leg == 0 ? regular_outputs(protocol.strain, protocol.output_interval)
-                     : reversal_outputs(protocol.strain, protocol);
+        const std::vector<double> outputs = leg_outputs(protocol.strain, protocol, leg > 0);
         // Steady averages use the second half of every leg (away from the transients).
         SHEARREV_RETURN_IF_ERROR(runner.run_segment(signed_rate, protocol.strain, outputs, leg,
                                                     true, 0.5 * protocol.strain));

@@ -31,6 +31,13 @@ struct ProtocolParams {
   double before_fraction = 0.1;       ///< "before" window = last fraction of the leg, (0, 1]
   double after_min_strain = 0.01;     ///< "after" window lower bound [strain]
   double after_max_strain = 0.2;      ///< "after" window upper bound [strain]
+  /// Reversal protocol: outputs in each averaging window at least (the "after" window and the
+  /// "before" window, the last before_fraction of every leg), in [2, 1000]. Those windows are
+  /// sampled uniformly at min(output_interval, window / window_samples), on top of the
+  /// log-spaced outputs after a reversal and the regular ones, so every window holds enough
+  /// samples for block averaging (the read-off's and the direct means') whatever the leg
+  /// length and output interval. 32 = two levels of the read-off's 16-block averaging.
+  int window_samples = 32;
 
   [[nodiscard]] Status validate() const;
 };
@@ -44,36 +51,51 @@ struct RunSample {
   bool steady = false;          ///< counts towards steady averages
 };
 
-/// Block-averaged steady state at one rate.
+/// Block-averaged steady state at one rate. Means are over strain (trapezoidal in the strain
+/// of each contiguous run of samples), so non-uniform outputs are weighted by the strain they
+/// span, as the read-off weights a trace.
 struct SteadyStateResult {
   double shear_rate = 0.0;      ///< [gammadot0]
   double stress_reduced = 0.0;  ///< sigma_xz a^2/F
   double eta_r = 0.0;
   double eta_r_stderr = 0.0;  ///< block-averaging standard error
   double eta_hydro = 0.0, eta_contact = 0.0, eta_repulsion = 0.0;  ///< by force type
+  double eta_hydro_stderr = 0.0, eta_contact_stderr = 0.0;  ///< block-averaging standard errors
   double eta_hydro_source = 0.0, eta_contact_source = 0.0, eta_repulsion_source = 0.0;
   double n1 = 0.0, n2 = 0.0, particle_pressure = 0.0;
   double contact_number = 0.0, frictional_contact_number = 0.0;
   double max_overlap = 0.0, mean_overlap = 0.0;
+  double eta_contact_dashpot = 0.0;  ///< the dashpots' part of eta_hydro (StressSample)
   int samples = 0;
 };
 
-/// Components measured directly around the reversals (averaged over all reversals).
+/// Components measured directly around the reversals, relative viscosities averaged over all
+/// reversals. "Before" = the mean over the last before_fraction of the leg before a reversal,
+/// "after" = the mean over after_min_strain <= gamma <= after_max_strain after it; both are
+/// means over strain (trapezoidal in gamma over the window's samples), not over samples, the
+/// rule of the read-off (issue 11 item 7), so log-spaced outputs do not over-weight the start.
 struct ReversalComponents {
   double hydro_before = 0.0, contact_before = 0.0, repulsion_before = 0.0;
   double hydro_after = 0.0, contact_after = 0.0, repulsion_after = 0.0;
   double hydro_after_stderr = 0.0, contact_before_stderr = 0.0;  ///< over reversals
-  /// By type only: the dashpot (lubrication at h = 0) part of contact_before / contact_after
-  /// (StressSample::eta_contact_dashpot); 0 in the by-source grouping.
+  /// The dashpot (lubrication at h = 0) part of the touching pairs
+  /// (StressSample::eta_contact_dashpot): inside hydro_* by type, inside contact_* in
+  /// by_type_dashpots_as_contact; 0 in the by-source grouping.
   double contact_dashpot_before = 0.0, contact_dashpot_after = 0.0;
+  double total_before = 0.0, total_before_stderr = 0.0;  ///< eta_r before, over reversals
 };
 struct ReversalDirect {
+  /// By force type: hydrodynamic = every rate-proportional resistance (lubrication of every
+  /// pair, the dashpots of touching pairs included, one-body drag, solvent), contact = the
+  /// springs (normal and tangential), repulsion on its own — the read-off's, the seed's and
+  /// LF_DEM's accounting.
   ReversalComponents by_type;
   ReversalComponents by_source;
-  /// By type with the dashpots of touching pairs (their lubrication at h = 0) counted as
-  /// hydrodynamic and only the springs (and friction) as contact — how the seed's DEM code and
-  /// LF_DEM account the lubrication of touching pairs.
+  /// The same as by_type (kept: summaries before issue 13 named this grouping so).
   ReversalComponents by_type_all_lubrication;
+  /// By type with the dashpots of touching pairs counted as contact (the default before
+  /// issue 13).
+  ReversalComponents by_type_dashpots_as_contact;
   int reversals = 0;
 };
 
@@ -105,6 +127,29 @@ struct BlockAverage {
   double stderr_ = 0.0;
 };
 [[nodiscard]] BlockAverage block_average(const std::vector<double>& values, int blocks);
+/// The same with weights (> 0, e.g. the strain each sample spans): the weighted mean, and the
+/// standard error of `blocks` contiguous blocks of (nearly) equal total weight.
+[[nodiscard]] BlockAverage weighted_block_average(const std::vector<double>& values,
+                                                  const std::vector<double>& weights, int blocks);
+/// Trapezoid weights of samples at ascending abscissae x (the strain each one stands for):
+/// (x[k+1] - x[k-1])/2 inside, half the neighbouring interval at the ends; one sample gets 1.
+[[nodiscard]] std::vector<double> trapezoid_weights(const std::vector<double>& x);
+/// Mean over x of the samples y(x) (ascending x), trapezoidal: sum of weights * y / (x_back -
+/// x_front); the single value for one sample; NaN for none.
+[[nodiscard]] double trapezoid_mean(const std::vector<double>& x, const std::vector<double>& y);
+
+/// The output strains of one reversal leg of `length` (after a reversal when `after_reversal`,
+/// else the leg from the pre-sheared state): the regular outputs at output_interval, the
+/// log-spaced ones after a reversal, and the averaging windows sampled at
+/// min(output_interval, window / window_samples) with both window ends included. Ascending,
+/// within (0, length], length included.
+[[nodiscard]] std::vector<double> leg_outputs(double length, const ProtocolParams& protocol,
+                                              bool after_reversal);
+
+/// The direct components around `reversals` reversals from a reversal run's samples
+/// (RunSample::leg, segment_strain) — what run_protocol reports as RunResult::reversal.
+[[nodiscard]] ReversalDirect summarise_reversals(const std::vector<RunSample>& samples,
+                                                 int reversals, const ProtocolParams& protocol);
 
 /// Continues `sim` at `shear_rate` for `strain` (> 0) of strain and returns the mean eta_r of
 /// the stress sampled every `interval` (the first sample at the start; each one the stress at
@@ -113,7 +158,12 @@ struct BlockAverage {
 [[nodiscard]] Expected<double> mean_viscosity_over(Simulation& sim, double shear_rate,
                                                    double strain, double interval);
 
-/// Runs a protocol from `initial` (a restart) or from a fresh random packing.
+/// The warning for a random packing that did not relax (make_random_packing, phi >= 0.6).
+[[nodiscard]] std::string packing_warning(const SimulationParams& params,
+                                          const PackingDiagnostics& packing);
+
+/// Runs a protocol from `initial` (a restart) or from a fresh random packing (a packing that did
+/// not relax is a warning in RunResult::warnings).
 [[nodiscard]] Expected<RunResult> run_protocol(const SimulationParams& params,
                                                const ProtocolParams& protocol,
                                                std::optional<SimulationState> initial = {},

@@ -86,10 +86,20 @@ void pair_resistive_force(const PairResistance& rb, const double* wi, const doub
   for (int k = 0; k < 6; ++k) fj[k] = -(a[k] + b[k]);
 }
 
+/// Squeeze coefficient of a touching pair: 1/delta (lubrication at h = 0), or LF_DEM's
+/// 4 kn tau. kn and tau carry the same rate scaling (both in LF_DEM's "h" units, or both fixed),
+/// so 4 kn tau is the same at every rate.
+double contact_squeeze(const SimulationParams& p) {
+  return p.dashpot == ContactDashpot::kLfdem ? 4.0 * p.normal_stiffness * p.contact_relaxation_time
+                                             : 1.0 / p.lubrication_regularization;
+}
+
 LubricationLaw make_lubrication(const SimulationParams& p) {
-  return LubricationLaw{{.regularization = p.lubrication_regularization,
-                         .cutoff = p.lubrication_cutoff,
-                         .tangential = p.lubrication == LubricationModel::kTangential}};
+  return LubricationLaw{
+      {.regularization = p.lubrication_regularization,
+       .cutoff = p.lubrication_cutoff,
+       .tangential = p.lubrication == LubricationModel::kTangential,
+       .contact_squeeze = p.dashpot == ContactDashpot::kLfdem ? contact_squeeze(p) : 0.0}};
 }
 
 }  // namespace
@@ -97,7 +107,8 @@ LubricationLaw make_lubrication(const SimulationParams& p) {
 // ------------------------------------------------------------------------------------------
 // Packing
 // ------------------------------------------------------------------------------------------
-Expected<SimulationState> make_random_packing(const SimulationParams& params) {
+Expected<SimulationState> make_random_packing(const SimulationParams& params,
+                                              PackingDiagnostics* diagnostics) {
   SHEARREV_RETURN_IF_ERROR(params.validate());
   const int n = params.n_particles;
   const double big = params.size_ratio;
@@ -128,10 +139,12 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
   const NeighborCriterion contacts{.reach_per_abar = 0.0, .reach_fixed = 0.0};
   std::vector<Vec3> move(static_cast<std::size_t>(n));
   bool relaxed = false;
-  for (int sweep = 0; sweep < 5000; ++sweep) {
+  double worst = 0.0;
+  int sweeps = 0;
+  for (int sweep = 0; sweep < kPackingSweeps; ++sweep, ++sweeps) {
     cells.build(s.positions, s.radii, box, contacts, pairs);
     std::fill(move.begin(), move.end(), Vec3{});
-    double worst = 0.0;
+    worst = 0.0;
     for (std::size_t p = 0; p < pairs.size(); ++p) {
       const int i = pairs.first[p];
       const int j = pairs.second[p];
@@ -143,7 +156,7 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
       move[i] = move[i] - d;
       move[j] = move[j] + d;
     }
-    if (worst < 1e-3) {
+    if (worst < kPackingOverlap) {
       relaxed = true;
       break;
     }
@@ -151,8 +164,12 @@ Expected<SimulationState> make_random_packing(const SimulationParams& params) {
   }
   if (!relaxed && params.volume_fraction < 0.6) {
     return make_error(ErrorCode::kNumerical,
-                      "packing: overlaps did not relax at phi = {} with N = {} (5000 sweeps)",
-                      params.volume_fraction, n);
+                      "packing: overlaps did not relax at phi = {} with N = {} ({} sweeps; "
+                      "largest overlap {:.3g} abar, expected < {:.3g})",
+                      params.volume_fraction, n, kPackingSweeps, worst, kPackingOverlap);
+  }
+  if (diagnostics != nullptr) {
+    *diagnostics = {.relaxed = relaxed, .max_overlap = worst, .sweeps = sweeps};
   }
   for (auto& p : s.positions) p = box.wrap(p);
   return s;
@@ -308,9 +325,10 @@ double Simulation::normal_stiffness(double shear_rate) const {
 }
 
 double Simulation::contact_relaxation_time(double shear_rate) const {
-  // Dashpot at contact XA = a g1(1)/delta = 0.25/delta (unit spheres) against kn * abar.
+  // Dashpot at contact XA = a g1(1) squeeze = 0.25 squeeze (unit spheres) against kn * abar,
+  // squeeze = 1/delta (lubrication at h = 0) or 4 kn tau (LF_DEM's dashpot).
   const double kn = normal_stiffness(shear_rate);
-  return kn > 0 ? (0.25 / params_.lubrication_regularization) / kn : 0.0;
+  return kn > 0 ? 0.25 * contact_squeeze(params_) / kn : 0.0;
 }
 
 // ------------------------------------------------------------------------------------------
@@ -704,8 +722,16 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
   SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
   st = resistance_.solve(v_c);
   SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
-  std::vector<double> v_r(dim);
-  for (std::size_t k = 0; k < dim; ++k) v_r[k] = vel[k] - v_e[k] - v_c[k];
+  // V_repulsion by its own back-substitution (not as the remainder vel - V_E - V_contact), so
+  // that the by-source parts adding up to the total checks the solve's linearity and that the
+  // three right-hand sides are the whole of it.
+  std::vector<double> v_r(dim, 0.0);
+  if (params_.repulsion) {
+    v_r.assign(rhs_parts.begin() + static_cast<std::ptrdiff_t>(2 * dim),
+               rhs_parts.begin() + static_cast<std::ptrdiff_t>(3 * dim));
+    st = resistance_.solve(v_r);
+    SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
+  }
 
   const LubricationLaw lub = make_lubrication(params_);
   const double kn = normal_stiffness(shear_rate);
@@ -737,10 +763,13 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
     if (g.reduced_gap < cutoff) {
       const PairResistance rb = lub.evaluate(g);
       auto force_from = [&](std::span<const double> v, bool add_affine, double* fi, double* fj) {
-        double wi[6], wj[6];
-        for (int k = 0; k < 6; ++k) {
-          wi[k] = v[6 * i + k];
-          wj[k] = v[6 * j + k];
+        double wi[6] = {0, 0, 0, 0, 0, 0};
+        double wj[6] = {0, 0, 0, 0, 0, 0};
+        if (!v.empty()) {
+          for (int k = 0; k < 6; ++k) {
+            wi[k] = v[6 * i + k];
+            wj[k] = v[6 * j + k];
+          }
         }
         if (add_affine) {
           wj[0] += er.x;
@@ -752,17 +781,33 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
         for (int k = 0; k < 6; ++k) diss -= fi[k] * wi[k] + fj[k] * wj[k];
         return diss;
       };
+      // Lever arms of the stress (LubricationStress): the virial's is |r| for both parts; the
+      // explicit stresslet's is a_i + a_j, i.e. the virial times (a_i + a_j)/|r| for the part
+      // driven by the particle velocities and its square for the part driven by E_inf
+      // (tests/sim/stresslet_test.cpp). A touching pair's dashpot is a contact force, measured
+      // by its virial in both (LF_DEM's xF of the dashpot).
+      const double lever = params_.lubrication_stress == LubricationStress::kStresslet && !touching
+                               ? (radii_[i] + radii_[j]) / g.distance
+                               : 1.0;
       double fi[6], fj[6];
+      double fai[6], faj[6];
+      force_from({}, true, fai, faj);
+      const SymTensor from_strain = (lever * lever) * virial(r, {fai[0], fai[1], fai[2]}, inv_v);
+      auto stress_of = [&](std::span<const double> v, bool with_strain) {
+        force_from(v, false, fi, fj);
+        SymTensor t = lever * virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+        if (with_strain) t += from_strain;
+        return t;
+      };
       s.dissipation += force_from(vel, true, fi, fj);
-      const SymTensor total = virial(r, {fi[0], fi[1], fi[2]}, inv_v);
-      (touching ? s.by_type.contact : s.by_type.hydrodynamic) += total;
+      // By type, every rate-proportional pair resistance is hydrodynamic, the dashpots of
+      // touching pairs (their lubrication at h = 0) included; eta_contact_dashpot is that part.
+      const SymTensor total = stress_of(vel, true);
+      s.by_type.hydrodynamic += total;
       if (touching) dashpot_xz += total.xz;
-      force_from(v_e, true, fi, fj);
-      s.by_source.hydrodynamic += virial(r, {fi[0], fi[1], fi[2]}, inv_v);
-      force_from(v_c, false, fi, fj);
-      s.by_source.contact += virial(r, {fi[0], fi[1], fi[2]}, inv_v);
-      force_from(v_r, false, fi, fj);
-      s.by_source.repulsion += virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+      s.by_source.hydrodynamic += stress_of(v_e, true);
+      s.by_source.contact += stress_of(v_c, false);
+      if (params_.repulsion) s.by_source.repulsion += stress_of(v_r, false);
     }
     const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
     if (touching) {

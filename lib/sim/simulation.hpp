@@ -20,11 +20,15 @@
 /// part): tests/sim/stresslet_test.cpp builds the explicit stresslets from the physics.md table
 /// and finds agreement to round-off for every family and size pair. The virial is kept because
 /// it is the power conjugate of the forces integrated (the per-step power balance then holds to
-/// round-off). The one-body drag has no stresslet (physics.md §6.3); the solvent adds
-/// 2 eta0 E_inf. Two groupings (physics.md §6.7): by force type (hydrodynamic = lubrication of
-/// non-touching pairs + solvent; contact = springs + dashpots of touching pairs; repulsion) and
-/// by source (the resistive response to contact and repulsive forces, found by solving with
-/// each right-hand side separately, is counted with its source).
+/// round-off). `lubrication_stress = kStresslet` measures LF_DEM's explicit stresslet instead
+/// (params.hpp). The one-body drag has no stresslet (physics.md §6.3); the solvent adds
+/// 2 eta0 E_inf. Two groupings (physics.md §6.7): by force type (hydrodynamic = every
+/// rate-proportional resistance: the lubrication of every pair, the dashpots of touching pairs
+/// (their lubrication at h = 0) included, and the solvent; contact = the springs, normal and
+/// tangential; repulsion) — how the read-off, the seed's DEM code and LF_DEM account them; the
+/// dashpot part is also reported on its own (eta_contact_dashpot) — and by source (the
+/// resistive response to contact and repulsive forces, found by solving with each right-hand
+/// side separately, is counted with its source).
 #include <cstdint>
 #include <span>
 #include <string>
@@ -69,11 +73,24 @@ struct SimulationState {
   [[nodiscard]] std::size_t size() const { return positions.size(); }
 };
 
+/// How the overlaps of a random packing relaxed.
+struct PackingDiagnostics {
+  bool relaxed = false;      ///< the largest overlap went below kPackingOverlap abar
+  double max_overlap = 0.0;  ///< largest overlap / abar left [-]
+  int sweeps = 0;            ///< relaxation sweeps run
+};
+inline constexpr double kPackingOverlap = 1.0e-3;
+inline constexpr int kPackingSweeps = 5000;
+
 /// Random bidisperse packing at the requested volume fraction (radii 1 and size_ratio, the large
 /// species carrying `large_volume_share` of phi), cubic box, overlaps relaxed by steepest descent
-/// of a soft harmonic repulsion until the largest overlap is below 1e-3 a (or 2000 sweeps).
-/// Deterministic for a seed.
-[[nodiscard]] Expected<SimulationState> make_random_packing(const SimulationParams& params);
+/// of a soft harmonic repulsion until the largest overlap is below kPackingOverlap abar (at most
+/// kPackingSweeps sweeps). Below phi = 0.6 a packing that does not relax is an Error; from 0.6
+/// on it is returned with `diagnostics->relaxed` false (the contact springs push the overlaps
+/// apart in the first steps), and run_protocol / `shearrev simulate` warn with its largest
+/// overlap. Deterministic for a seed.
+[[nodiscard]] Expected<SimulationState> make_random_packing(
+    const SimulationParams& params, PackingDiagnostics* diagnostics = nullptr);
 
 /// Symmetric 3x3 tensor (reduced stress F/a^2).
 struct SymTensor {
@@ -85,6 +102,10 @@ struct SymTensor {
   [[nodiscard]] double trace() const { return xx + yy + zz; }
 };
 inline SymTensor operator+(SymTensor a, const SymTensor& b) { return a += b; }
+inline SymTensor operator*(double f, SymTensor a) {
+  a.xx *= f, a.yy *= f, a.zz *= f, a.xy *= f, a.xz *= f, a.yz *= f;
+  return a;
+}
 
 /// Stress parts in one grouping.
 struct StressSplit {

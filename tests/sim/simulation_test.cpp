@@ -9,6 +9,7 @@
 #include <cmath>
 #include <random>
 
+#include "sim/pair_forces.hpp"
 #include "sim/protocol.hpp"
 #include "sim/resistance_system.hpp"
 #include "sim/units.hpp"
@@ -202,7 +203,12 @@ INSTANTIATE_TEST_SUITE_P(Friction, PowerBalance,
                                            FrictionModel::kCoulomb));
 
 TEST(Simulation, StressGroupingsAddUpToTheSameTotal) {
+  // With repulsion the by-source split solves three right-hand sides (imposed flow, contact,
+  // repulsion) separately; their stresses must add up to the by-type total of the full solve,
+  // which fails if a part of the right-hand side is missing or the solve is not linear.
   auto p = small_params(80, 0.52, FrictionModel::kCriticalLoad);
+  p.repulsion = true;
+  p.repulsive_force = 0.5;
   Simulation sim = make_sim(p);
   shear(sim, 2.0, 60);
   auto s = sim.measure(2.0);
@@ -211,63 +217,198 @@ TEST(Simulation, StressGroupingsAddUpToTheSameTotal) {
   const SymTensor b = s->by_source.total();
   EXPECT_NEAR(a.xz, b.xz, 1e-9 * std::abs(a.xz));
   EXPECT_NEAR(a.xx, b.xx, 1e-9 * std::abs(a.xx));
+  EXPECT_NEAR(a.zz, b.zz, 1e-9 * std::abs(a.zz));
   EXPECT_NEAR(s->eta_hydro + s->eta_contact + s->eta_repulsion, s->eta_r, 1e-9 * s->eta_r);
   EXPECT_NEAR(s->eta_hydro_source + s->eta_contact_source + s->eta_repulsion_source, s->eta_r,
               1e-9 * s->eta_r);
+  EXPECT_NE(s->eta_repulsion_source, s->eta_repulsion);  // the response to repulsion is there
   EXPECT_GT(s->eta_r, 1.0);
 }
 
-TEST(Simulation, ContactDashpotPartIsTheContactStressLessTheSpringsCountedPairByPair) {
-  // Frictionless, so a touching pair's contact stress is its normal spring plus its dashpot
-  // (the lubrication block at h = 0). The springs are recounted here over all pairs (O(N^2)).
-  auto p = small_params(80, 0.54, FrictionModel::kNone);
+TEST(Simulation, ByTypeContactStressIsTheSpringsCountedPairByPair) {
+  // By force type, contact = the springs, normal and tangential; the dashpots of touching
+  // pairs (their lubrication at h = 0) are hydrodynamic. The springs are recounted here over
+  // all pairs (O(N^2)) from the positions and the tangential displacements of the state, with
+  // physics.md §6.4's laws; CLM at a high rate so that contacts are frictional.
+  auto p = small_params(80, 0.54, FrictionModel::kCriticalLoad);
+  constexpr double kRate = 5.0;
   Simulation sim = make_sim(p);
-  constexpr double kRate = 2.0;
-  shear(sim, kRate, 60);
+  shear(sim, kRate, 80);
   auto s = sim.measure(kRate);
   ASSERT_TRUE(s.has_value());
+  const SimulationState state = sim.state();
   const double kn = sim.normal_stiffness(kRate);
+  const double kt = kn * p.tangential_stiffness_ratio;
   const auto x = sim.positions();
   const auto a = sim.radii();
   double springs_xz = 0.0;
   int touching = 0;
+  int frictional = 0;
   for (std::size_t i = 0; i < x.size(); ++i) {
     for (std::size_t j = i + 1; j < x.size(); ++j) {
       const PairGeometry g = make_pair_geometry(sim.box().separation(x[i], x[j]), a[i], a[j]);
       if (g.gap >= 0.0) continue;
       ++touching;
-      const Vec3 f = (-kn * g.abar * (-g.gap)) * g.n;  // on i, pushing it away from j
+      Vec3 f = (-kn * g.abar * (-g.gap)) * g.n;  // on i, pushing it away from j
+      for (const ContactRecord& c : state.contacts) {
+        if (c.first == static_cast<int>(i) && c.second == static_cast<int>(j)) {
+          f = f + (kt * g.abar) * c.tangential_displacement;
+          frictional += norm(c.tangential_displacement) > 0.0;
+        }
+      }
       springs_xz += 0.5 * (g.r.x * f.z + g.r.z * f.x) / sim.box().volume();
     }
   }
   ASSERT_GT(touching, 0);
+  ASSERT_GT(frictional, 0);
   const double springs = springs_xz * kSixPi / kRate;
-  EXPECT_NEAR(s->eta_contact - s->eta_contact_dashpot, springs, 1e-9 * std::abs(s->eta_contact));
-  EXPECT_NE(s->eta_contact_dashpot, 0.0);
+  EXPECT_NEAR(s->eta_contact, springs, 1e-9 * std::abs(s->eta_contact));
+  EXPECT_NE(s->eta_contact_dashpot, 0.0);  // the touching pairs' dashpots, inside eta_hydro
 }
 
-TEST(Protocol, AllLubricationGroupingMovesTheContactDashpotsIntoTheHydrodynamicPart) {
-  SimulationParams p = small_params(40, 0.52, FrictionModel::kCriticalLoad);
+TEST(Simulation, LfdemDashpotSwitchesTheTouchingPairsSqueezeTo4KnTau) {
+  // ContactDashpot::kLfdem (LF_DEM ContactDashpot with contact_relaxation_time tau > 0): a
+  // touching pair's squeeze resistance is 4 kn tau instead of 1/delta, the shear terms stay;
+  // pairs with a gap keep their lubrication. So the contact relaxation time is tau (rate-scaled
+  // kn: in strain) and the resistance of a touching unit pair is XA11 = g1(1) 4 kn tau = kn tau.
+  auto p = small_params(80, 0.54, FrictionModel::kNone);
+  p.dashpot = ContactDashpot::kLfdem;
+  p.contact_relaxation_time = 1e-3;
+  Simulation sim = make_sim(p);
+  constexpr double kRate = 0.5;
+  EXPECT_NEAR(sim.contact_relaxation_time(kRate), 1e-3 / kRate, 1e-15);
+  const LubricationLaw lub{{.regularization = p.lubrication_regularization,
+                            .cutoff = p.lubrication_cutoff,
+                            .tangential = true,
+                            .contact_squeeze = 4.0 * p.normal_stiffness * 1e-3}};
+  const PairGeometry touching = make_pair_geometry({1.999, 0.0, 0.0}, 1.0, 1.0);
+  const PairGeometry apart = make_pair_geometry({2.001, 0.0, 0.0}, 1.0, 1.0);
+  const LubricationLaw plain{{.regularization = p.lubrication_regularization}};
+  EXPECT_NEAR(lub.scalars(touching).xa, p.normal_stiffness * 1e-3, 1e-9);
+  EXPECT_EQ(lub.scalars(touching).ya, plain.scalars(touching).ya);
+  EXPECT_EQ(lub.scalars(apart).xa, plain.scalars(apart).xa);
+  // And it runs: contacts are 25x softer in squeeze, the viscosity stays finite and positive.
+  shear(sim, kRate, 60);
+  auto s = sim.measure(kRate);
+  ASSERT_TRUE(s.has_value());
+  EXPECT_GT(s->eta_r, 1.0);
+  EXPECT_TRUE(std::isfinite(s->eta_r));
+}
+
+TEST(Simulation, StressletFormulaScalesEachGappedPairByTheContactOverCentreDistance) {
+  // LubricationStress::kStresslet measures the same trajectory with the explicit stresslet: the
+  // virial times (a_i + a_j)/|r| (velocity part) and its square (E_inf part), for pairs with a
+  // gap (tests/sim/stresslet_test.cpp shows the identity pair by pair). The dynamics is the
+  // same, so two runs from one state stay identical and only the hydrodynamic stress differs;
+  // every gapped pair's lever factor is < 1, so the stresslet's hydrodynamic part is smaller.
+  auto p = small_params(80, 0.52, FrictionModel::kCriticalLoad);
+  Simulation virial = make_sim(p);
+  shear(virial, 1.0, 40);
+  SimulationParams q = p;
+  q.lubrication_stress = LubricationStress::kStresslet;
+  auto stresslet = Simulation::create(q, virial.state());
+  ASSERT_TRUE(stresslet.has_value());
+  auto a = virial.measure(1.0);
+  auto b = stresslet->measure(1.0);
+  ASSERT_TRUE(a.has_value() && b.has_value());
+  EXPECT_EQ(a->eta_contact, b->eta_contact);
+  EXPECT_EQ(a->eta_contact_dashpot, b->eta_contact_dashpot);
+  EXPECT_LT(b->eta_hydro, a->eta_hydro);
+  EXPECT_GT(b->eta_hydro, 0.5 * a->eta_hydro);
+}
+
+TEST(Protocol, DirectWindowMeansAreOverStrainNotOverSamples) {
+  // Synthetic rows (no simulation): before the reversal eta_hydro = 3, after it
+  // eta_hydro(gamma) = 10 + 100 gamma on the log-spaced + uniform outputs of leg_outputs. The
+  // strain mean over 0.01 <= gamma <= 0.2 is 10 + 100 (0.01 + 0.2)/2 = 20.5 exactly
+  // (trapezoidal is exact for a line); a mean over the samples, which crowd at small gamma,
+  // would be lower.
   ProtocolParams q;
   q.protocol = Protocol::kReversal;
-  q.shear_rate = 1.0;
-  q.strain = 0.3;
+  q.strain = 3.0;
   q.reversals = 1;
-  q.equilibration_strain = 0.1;
-  q.output_interval = 0.02;
+  q.output_interval = 0.25;
+  std::vector<RunSample> rows;
+  auto add = [&](int leg, double gamma, double hydro, double dashpot) {
+    RunSample r;
+    r.leg = leg;
+    r.segment = leg;
+    r.segment_strain = gamma;
+    r.stress.eta_hydro = hydro;
+    r.stress.eta_contact = 50.0;
+    r.stress.eta_contact_dashpot = dashpot;
+    r.stress.eta_r = hydro + 50.0;
+    rows.push_back(r);
+  };
+  for (double g : leg_outputs(q.strain, q, false)) add(0, g, 3.0, 1.0);
+  double sample_mean = 0.0;
+  int in_window = 0;
+  for (double g : leg_outputs(q.strain, q, true)) {
+    add(1, g, 10.0 + 100.0 * g, 2.0);
+    if (g >= 0.01 - 1e-12 && g <= 0.2 + 1e-12) sample_mean += 10.0 + 100.0 * g, ++in_window;
+  }
+  sample_mean /= in_window;
+  const ReversalDirect d = summarise_reversals(rows, 1, q);
+  EXPECT_NEAR(d.by_type.hydro_after, 20.5, 1e-9);
+  // What a per-sample mean would have reported (19.54 here: the log-spaced outputs below 0.03
+  // outweigh the uniform ones).
+  EXPECT_LT(sample_mean, 20.5 - 0.5);
+  EXPECT_NEAR(d.by_type.hydro_before, 3.0, 1e-12);
+  EXPECT_NEAR(d.by_type.total_before, 53.0, 1e-12);
+  // The dashpots-as-contact grouping moves the dashpot part (1 before, 2 after) to contact.
+  EXPECT_NEAR(d.by_type_dashpots_as_contact.hydro_after, 18.5, 1e-9);
+  EXPECT_NEAR(d.by_type_dashpots_as_contact.contact_before, 51.0, 1e-12);
+  EXPECT_NEAR(d.by_type_all_lubrication.hydro_after, d.by_type.hydro_after, 0.0);
+}
+
+TEST(Protocol, EveryAveragingWindowHoldsWindowSamplesOutputsAtAnyOutputInterval) {
+  // Decision of issue 13: after a reversal the outputs are log-spaced at the start and at least
+  // uniform at the output interval later; the "after" window and the last before_fraction of
+  // the leg hold at least window_samples outputs each, with their ends included.
+  ProtocolParams q;
+  q.strain = 3.0;
+  q.output_interval = 0.25;  // coarse: the regular outputs alone would put 2 in the last 10 %
+  for (const bool after : {false, true}) {
+    const std::vector<double> g = leg_outputs(q.strain, q, after);
+    ASSERT_FALSE(g.empty());
+    EXPECT_NEAR(g.back(), q.strain, 1e-12);
+    int before_window = 0;
+    int after_window = 0;
+    for (std::size_t k = 0; k < g.size(); ++k) {
+      if (k > 0) {
+        EXPECT_GT(g[k], g[k - 1]);
+        EXPECT_LE(g[k] - g[k - 1], q.output_interval + 1e-12) << g[k];
+      }
+      before_window += g[k] >= 0.9 * q.strain - 1e-12;
+      after_window += g[k] >= q.after_min_strain - 1e-12 && g[k] <= q.after_max_strain + 1e-12;
+    }
+    EXPECT_GE(before_window, q.window_samples + 1);
+    if (after) {
+      EXPECT_GE(after_window, q.window_samples + 1);
+      EXPECT_NEAR(g.front(), q.first_log_strain, 1e-15);
+      EXPECT_NEAR(g[10], 10.0 * q.first_log_strain, 1e-15);  // 10 per decade at the start
+    }
+  }
+}
+
+TEST(Packing, ThatCannotBeRelaxedAboveSixtyPercentIsReportedAsAWarning) {
+  SimulationParams p;
+  p.n_particles = 100;
+  p.volume_fraction = 0.66;  // above random close packing: the overlaps cannot all go
+  PackingDiagnostics diag;
+  auto s = make_random_packing(p, &diag);
+  ASSERT_TRUE(s.has_value()) << s.error().message;
+  EXPECT_FALSE(diag.relaxed);
+  EXPECT_EQ(diag.sweeps, kPackingSweeps);
+  EXPECT_GT(diag.max_overlap, kPackingOverlap);
+  ProtocolParams q;
+  q.strain = 0.002;
+  q.equilibration_strain = 0.0;
+  q.output_interval = 0.001;
   auto r = run_protocol(p, q);
   ASSERT_TRUE(r.has_value()) << r.error().message;
-  ASSERT_TRUE(r->reversal.has_value());
-  const ReversalComponents& t = r->reversal->by_type;
-  const ReversalComponents& l = r->reversal->by_type_all_lubrication;
-  EXPECT_NEAR(l.hydro_after, t.hydro_after + t.contact_dashpot_after, 1e-9 * t.contact_before);
-  EXPECT_NEAR(l.contact_after, t.contact_after - t.contact_dashpot_after, 1e-9 * t.contact_before);
-  EXPECT_NEAR(l.hydro_before, t.hydro_before + t.contact_dashpot_before, 1e-9 * t.contact_before);
-  EXPECT_NEAR(l.contact_before, t.contact_before - t.contact_dashpot_before,
-              1e-9 * t.contact_before);
-  EXPECT_NEAR(l.hydro_before + l.contact_before, t.hydro_before + t.contact_before,
-              1e-9 * t.contact_before);
-  EXPECT_GT(t.contact_dashpot_before, 0.0);  // touching pairs before the reversal
+  ASSERT_FALSE(r->warnings.empty());
+  EXPECT_NE(r->warnings.front().find("did not relax"), std::string::npos) << r->warnings.front();
 }
 
 TEST(Simulation, IsDeterministicForASeed) {
