@@ -174,6 +174,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   std::string lubrication = "tangential";
   std::string dashpot(sim::to_string(p.dashpot));
   std::string lubrication_stress(sim::to_string(p.lubrication_stress));
+  std::string tangential_springs(sim::to_string(p.tangential_springs));
   SHEARREV_RETURN_IF_ERROR(r.get("n_particles", p.n_particles));
   SHEARREV_RETURN_IF_ERROR(r.get("phi", p.volume_fraction));
   SHEARREV_RETURN_IF_ERROR(r.get("size_ratio", p.size_ratio));
@@ -198,6 +199,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   SHEARREV_RETURN_IF_ERROR(r.get("max_displacement", p.max_displacement));
   SHEARREV_RETURN_IF_ERROR(r.get("dt_max", p.dt_max));
   SHEARREV_RETURN_IF_ERROR(r.get("dt_min", p.dt_min));
+  SHEARREV_RETURN_IF_ERROR(r.get("tangential_springs", tangential_springs));
   SHEARREV_RETURN_IF_ERROR(r.get("verlet_skin", p.verlet_skin));
   SHEARREV_RETURN_IF_ERROR(r.get("solver", solver));
   SHEARREV_RETURN_IF_ERROR(r.get("ordering", ordering));
@@ -239,6 +241,9 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
     auto ls = sim::parse_lubrication_stress(lubrication_stress);
     if (!ls) return r.wrap(ls.error(), "lubrication_stress");
     p.lubrication_stress = *ls;
+    auto ts = sim::parse_tangential_springs(tangential_springs);
+    if (!ts) return r.wrap(ts.error(), "tangential_springs");
+    p.tangential_springs = *ts;
     auto pr = sim::parse_protocol(protocol);
     if (!pr) return r.wrap(pr.error(), "protocol");
     q.protocol = *pr;
@@ -308,6 +313,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
                  {"max_displacement", p.max_displacement},
                  {"dt_max", p.dt_max},
                  {"dt_min", p.dt_min},
+                 {"tangential_springs", sim::to_string(p.tangential_springs)},
                  {"verlet_skin", p.verlet_skin},
                  {"solver", sim::to_string(p.solver)},
                  {"ordering", sim::to_string(p.ordering)},

@@ -45,6 +45,10 @@ Dataset state_to_dataset(const sim::SimulationState& s) {
   // same (stale) factor and continues bit for bit.
   d.properties.set("factor_strain", exact(s.factor_strain));
   d.properties.set("last_pcg_iterations", std::to_string(s.last_pcg_iterations));
+  // Implicit tangential springs: the last step (the next one's guess follows it) and the held
+  // factor's kt dt; its sticking contacts are the block "factor_sticking".
+  d.properties.set("last_dt", exact(s.last_dt));
+  d.properties.set("factor_kt_dt", exact(s.factor_kt_dt));
   d.properties.set("units", "length a (small radius), time 1/gammadot0 (see lib/sim/units.hpp)");
   const std::size_t n = s.size();
   auto column = [&](const std::vector<sim::Vec3>& v, int k) {
@@ -92,6 +96,16 @@ Dataset state_to_dataset(const sim::SimulationState& s) {
   contacts.channels.push_back(make_channel("xi_t_y", std::move(ty), "a"));
   contacts.channels.push_back(make_channel("xi_t_z", std::move(tz), "a"));
   d.blocks.push_back(std::move(contacts));
+  Block sticking;
+  sticking.name = "factor_sticking";
+  std::vector<double> sf, ss;
+  for (const auto& [i, j] : s.factor_sticking) {
+    sf.push_back(i);
+    ss.push_back(j);
+  }
+  sticking.channels.push_back(make_channel("first", std::move(sf)));
+  sticking.channels.push_back(make_channel("second", std::move(ss)));
+  d.blocks.push_back(std::move(sticking));
   return d;
 }
 
@@ -120,9 +134,15 @@ Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::s
   s.steps = static_cast<std::uint64_t>(steps);
   const Block* particles = nullptr;
   const Block* contacts = nullptr;
+  const Block* sticking = nullptr;
   for (const auto& b : d.blocks) {
     if (b.name == "particles") particles = &b;
     if (b.name == "contacts") contacts = &b;
+    if (b.name == "factor_sticking") sticking = &b;
+  }
+  // Written since issue 13 (implicit springs); older restart files lack them: 0 = no guess.
+  if (d.properties.get_number("last_dt")) {
+    SHEARREV_ASSIGN_OR_RETURN(s.last_dt, prop("last_dt"));
   }
   if (particles == nullptr || contacts == nullptr) {
     return make_error(ErrorCode::kNotFound, "{}: restart needs blocks 'particles' and 'contacts'",
@@ -170,6 +190,27 @@ Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::s
     SHEARREV_ASSIGN_OR_RETURN(s.factor_strain, prop("factor_strain"));
     SHEARREV_ASSIGN_OR_RETURN(const double pcg, prop("last_pcg_iterations"));
     s.last_pcg_iterations = static_cast<int>(pcg);
+    if (d.properties.get_number("factor_kt_dt")) {
+      SHEARREV_ASSIGN_OR_RETURN(s.factor_kt_dt, prop("factor_kt_dt"));
+    }
+    if (sticking != nullptr) {
+      SHEARREV_ASSIGN_OR_RETURN(const auto* sf, col(*sticking, "first"));
+      SHEARREV_ASSIGN_OR_RETURN(const auto* ss, col(*sticking, "second"));
+      if (sf->size() != ss->size()) {
+        return make_error(ErrorCode::kCorrupt, "{}: factor_sticking channels differ in length",
+                          file);
+      }
+      for (std::size_t k = 0; k < sf->size(); ++k) {
+        const double i = (*sf)[k];
+        const double j = (*ss)[k];
+        if (!(i >= 0 && j > i && j < static_cast<double>(n)) || i != std::floor(i) ||
+            j != std::floor(j)) {
+          return make_error(ErrorCode::kCorrupt,
+                            "{}: factor_sticking row {} has invalid particle indices", file, k);
+        }
+        s.factor_sticking.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      }
+    }
   }
   SHEARREV_ASSIGN_OR_RETURN(const auto* first, col(*contacts, "first"));
   SHEARREV_ASSIGN_OR_RETURN(const auto* second, col(*contacts, "second"));

@@ -207,6 +207,44 @@ inline bool apply_friction_law(const Friction& law, double fn, double kt_abar, c
   return true;
 }
 
+/// The linearised tangential spring of a sticking contact over a step (implicit springs,
+/// params.hpp TangentialSprings::kImplicit): over a step dt the spring force grows by
+/// c v_t with c = kt abar dt and v_t = B w the relative surface velocity of the pair,
+///   v_t = (I - nn)(U_j - U_i) - (a_i Omega_i + a_j Omega_j) x n,
+/// so the generalised force on the pair (force and torque on i, on j) changes by -c B^T B w —
+/// the force on i by +c v_t, the torque on i by a_i n x (c v_t), on j the opposite force and
+/// a_j n x (c v_t), exactly the spring's laws (pair_forces above, simulation.cpp). Returns
+/// c B^T B in the resistance layout (R11, R12, R22 = the (i,i), (i,j), (j,j) 6x6 blocks):
+/// symmetric positive semi-definite, zero for uniform translation and for rotations that
+/// roll the surfaces without slip. With nx v = v x n:
+/// B_i = [-P, -a_i nx], B_j = [P, -a_j nx], P = I - nn, nx^T nx = P, P nx = nx.
+[[nodiscard]] inline PairResistance tangential_stiffness(const PairGeometry& g, double c) {
+  PairResistance out;
+  const double n[3] = {g.n.x, g.n.y, g.n.z};
+  const double nx[3][3] = {{0.0, n[2], -n[1]}, {-n[2], 0.0, n[0]}, {n[1], -n[0], 0.0}};
+  const double ai = g.ai;
+  const double aj = g.aj;
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) {
+      const double p = (r == k ? 1.0 : 0.0) - n[r] * n[k];
+      // Rows u (0..2), omega (3..5); columns the same.
+      out.r11[r * 6 + k] = c * p;
+      out.r11[r * 6 + 3 + k] = c * ai * nx[r][k];        // (-P)^T (-a_i nx)
+      out.r11[(3 + r) * 6 + k] = c * ai * nx[k][r];      // (a_i nx)^T P
+      out.r11[(3 + r) * 6 + 3 + k] = c * ai * ai * p;    // a_i^2 nx^T nx
+      out.r12[r * 6 + k] = -c * p;                       // (-P)^T P
+      out.r12[r * 6 + 3 + k] = c * aj * nx[r][k];        // (-P)^T (-a_j nx)
+      out.r12[(3 + r) * 6 + k] = -c * ai * nx[k][r];     // (-a_i nx)^T P
+      out.r12[(3 + r) * 6 + 3 + k] = c * ai * aj * p;    // a_i a_j nx^T nx
+      out.r22[r * 6 + k] = c * p;
+      out.r22[r * 6 + 3 + k] = -c * aj * nx[r][k];       // P^T (-a_j nx)
+      out.r22[(3 + r) * 6 + k] = -c * aj * nx[k][r];     // (-a_j nx)^T P
+      out.r22[(3 + r) * 6 + 3 + k] = c * aj * aj * p;
+    }
+  }
+  return out;
+}
+
 /// Repulsion F_R = F_0 a_red exp(-h/lambda) for h > 0, F_0 a_red at and below contact, with
 /// a_red = a_i a_j/(a_i + a_j) (LF_DEM's convention: F_0/2 at contact for unit spheres).
 /// Cut at h > 20 lambda (force below 2e-9 F_0 a_red).

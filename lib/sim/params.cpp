@@ -118,6 +118,25 @@ Expected<LubricationStress> parse_lubrication_stress(std::string_view text) {
                     text);
 }
 
+std::string_view to_string(TangentialSprings springs) {
+  switch (springs) {
+    case TangentialSprings::kExplicit:
+      return "explicit";
+    case TangentialSprings::kImplicit:
+      return "implicit";
+  }
+  return "?";
+}
+
+Expected<TangentialSprings> parse_tangential_springs(std::string_view text) {
+  if (text == "explicit") return TangentialSprings::kExplicit;
+  if (text == "implicit") return TangentialSprings::kImplicit;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "tangential_springs: '{}' is not a scheme (expected \"implicit\" or "
+                    "\"explicit\")",
+                    text);
+}
+
 Expected<FrictionModel> parse_friction_model(std::string_view text) {
   if (text == "none") return FrictionModel::kNone;
   if (text == "coulomb") return FrictionModel::kCoulomb;

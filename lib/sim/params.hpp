@@ -68,6 +68,25 @@ enum class ContactDashpot { kLubrication, kLfdem };
 /// as LF_DEM computes it, i.e. the virial times (a_i + a_j)/|r| for the velocity part and its
 /// square for the imposed-strain part (tests/sim/stresslet_test.cpp shows the identity).
 enum class LubricationStress { kVirial, kStresslet };
+/// How the tangential springs of sticking contacts enter a step. kExplicit (LF_DEM's scheme):
+/// with their force at the step's start; the step is then bounded by their relaxation time
+/// ~ (tangential resistance ~ 2)/(kt abar), about 4e-5 strain at rate-scaled kn = 1e5, through
+/// the sliding-velocity limit of dt (measured at N = 60, gammadot = 5: 2830 steps per strain
+/// at kn = 1e4, 13080 at 1e5, 2590 at 1e5 with kt = 0.05 kn). kImplicit: with their force at
+/// the step's END, linearised — F_t + kt abar dt v_t for the velocities being solved for
+/// (pair_forces.hpp tangential_stiffness), i.e. backward Euler for the spring (the theta
+/// method with theta = dt_guess/dt >= 1 for both Heun solves, dt_guess = the step bound halved
+/// to just above 1.25 x the last step, so the scheme is stable at any kt dt). Sliding and
+/// frictionless contacts stay explicit (their tangential force is the cap or zero). The
+/// measured stress uses the same end-of-step spring forces as the velocities it is measured
+/// with (force balance holds per particle). Measured (N = 60, phi = 0.51, gammadot = 5,
+/// kn = 1e5, 3 strain, dev build): 3490 steps per strain instead of 13080 and 21 CPU-s instead
+/// of 34; but the matrix then carries kt abar dt ~ 10-100 x the tangential lubrication on
+/// every sticking contact and changes as contacts stick and slide, so a stale factor
+/// preconditions it badly (20 PCG iterations per solve, kPcgReuse refactorises at nearly every
+/// step) and block-Jacobi CG needs 95 iterations instead of 42. At N = 500, where a
+/// factorisation costs several steps, that loses the gain: kExplicit stays the default.
+enum class TangentialSprings { kExplicit, kImplicit };
 
 [[nodiscard]] std::string_view to_string(FrictionModel model);
 [[nodiscard]] std::string_view to_string(LinearSolver solver);
@@ -81,6 +100,8 @@ enum class LubricationStress { kVirial, kStresslet };
 [[nodiscard]] Expected<ContactDashpot> parse_dashpot(std::string_view text);
 [[nodiscard]] std::string_view to_string(LubricationStress stress);
 [[nodiscard]] Expected<LubricationStress> parse_lubrication_stress(std::string_view text);
+[[nodiscard]] std::string_view to_string(TangentialSprings springs);
+[[nodiscard]] Expected<TangentialSprings> parse_tangential_springs(std::string_view text);
 
 struct SimulationParams {
   // --- system (physics.md §6.2) ---
@@ -118,6 +139,7 @@ struct SimulationParams {
   double max_displacement = 2.0e-3;  ///< disp_max [a] per step, in (0, 0.1]
   double dt_max = 1.0e-1;            ///< largest step [1/gammadot0 x |gammadot|, i.e. strain], > 0
   double dt_min = 1.0e-9;            ///< a step below this [strain] is an Error (step collapse)
+  TangentialSprings tangential_springs = TangentialSprings::kExplicit;  ///< see the enum
   double verlet_skin = 0.25;  ///< neighbour-list skin [a], in (0, 5] (why: resistance_system.cpp)
   LinearSolver solver = LinearSolver::kCholmodSupernodal;
   FillOrdering ordering = FillOrdering::kAuto;  ///< CHOLMOD fill-reducing ordering

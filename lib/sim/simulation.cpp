@@ -244,12 +244,25 @@ Expected<Simulation> Simulation::create(const SimulationParams& params, Simulati
   sim.v0_.assign(6 * n, 0.0);
   sim.v1_.assign(6 * n, 0.0);
   sim.pos1_.resize(n);
+  sim.last_dt_ = state.last_dt;
   if (params.corrector == CorrectorSolve::kPcgReuse && state.factor_positions.size() == n) {
-    // Rebuild the held preconditioner exactly (the matrix depends on geometry only).
+    // Rebuild the held preconditioner exactly: the matrix depends on the geometry and, with
+    // implicit springs, on kt dt and the sticking contacts of that assembly.
     std::vector<double> scratch(6 * n);
+    std::vector<std::uint8_t> sticking(sim.pairs_.size(), 0);
+    {
+      std::sort(state.factor_sticking.begin(), state.factor_sticking.end());
+      std::size_t h = 0;
+      for (std::size_t p = 0; p < sim.pairs_.size(); ++p) {
+        const auto key = std::pair(sim.pairs_.first[p], sim.pairs_.second[p]);
+        while (h < state.factor_sticking.size() && state.factor_sticking[h] < key) ++h;
+        if (h < state.factor_sticking.size() && state.factor_sticking[h] == key) sticking[p] = 1;
+      }
+    }
     const SimulationDiagnostics before = sim.diag_;
-    SHEARREV_RETURN_IF_ERROR(
-        sim.solve_velocities(state.factor_positions, state.factor_strain, 1.0, scratch, nullptr));
+    SHEARREV_RETURN_IF_ERROR(sim.solve_velocities(state.factor_positions, state.factor_strain,
+                                                  1.0, scratch, nullptr, false, {},
+                                                  state.factor_kt_dt, &sticking));
     sim.box_.set_strain(state.strain);
     sim.last_pcg_iterations_ = state.last_pcg_iterations;
     sim.diag_ = before;  // the rebuilt preconditioner is not a step's work
@@ -314,7 +327,12 @@ SimulationState Simulation::state() const {
     s.factor_positions = factor_pos_;
     s.factor_strain = factor_strain_;
     s.last_pcg_iterations = last_pcg_iterations_;
+    s.factor_kt_dt = factor_kt_dt_;
+    for (std::size_t p = 0; p < factor_sticking_.size() && p < pairs_.size(); ++p) {
+      if (factor_sticking_[p] != 0) s.factor_sticking.emplace_back(pairs_.first[p], pairs_.second[p]);
+    }
   }
+  s.last_dt = last_dt_;
   return s;
 }
 
@@ -334,10 +352,25 @@ double Simulation::contact_relaxation_time(double shear_rate) const {
 // ------------------------------------------------------------------------------------------
 // Assembly and solve
 // ------------------------------------------------------------------------------------------
+template <class Friction>
+Friction Simulation::friction_law() const {
+  Friction law{};
+  if constexpr (std::is_same_v<Friction, CoulombFriction>) {
+    law.mu = params_.friction_coefficient;
+  } else if constexpr (std::is_same_v<Friction, CriticalLoadFriction>) {
+    law.mu = params_.friction_coefficient;
+    law.critical_load = params_.critical_load;
+  }
+  return law;
+}
+
 template <class Friction, bool kRepulsion>
 void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
-                          double* parts) {
+                          double* parts, double kt_dt,
+                          const std::vector<std::uint8_t>* forced_sticking) {
   const LubricationLaw lub = make_lubrication(params_);
+  const Friction law = friction_law<Friction>();
+  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
   const NormalContactLaw spring{{.stiffness = kn}};
   const double kt = kn * params_.tangential_stiffness_ratio;
   const RepulsionLaw rep{
@@ -360,7 +393,51 @@ void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn,
     const PairGeometry g = make_pair_geometry(r, ai, aj);
     if (g.reduced_gap < cutoff) {
       const PairResistance rb = lub.evaluate(g);
-      resistance_.add_pair(p, rb);
+      if constexpr (Friction::kHasTangential) {
+        // Implicit tangential spring of a sticking contact (TangentialSprings::kImplicit): the
+        // matrix gains c B^T B (c = kt abar dt) and the right-hand side -c B^T B w_aff, the
+        // end-of-step spring force of the imposed flow's relative surface motion.
+        bool sticking = false;
+        if (kt_dt > 0.0 && g.gap < 0.0) {
+          if (forced_sticking != nullptr) {
+            sticking = (*forced_sticking)[p] != 0;
+          } else {
+            // A sliding contact sits on its cap (apply_friction rescaled it there, to
+            // round-off): the margin keeps round-off from deciding the state.
+            const double cap = law.limit(kn * g.abar * (-g.gap));
+            sticking = cap >= 0.0 && kt * g.abar * norm(xi_t_[p]) < (1.0 - 1e-6) * cap;
+          }
+        }
+        sticking_[p] = sticking ? 1 : 0;
+        if (sticking) {
+          const PairResistance k = tangential_stiffness(g, kt_dt * g.abar);
+          PairResistance sum = rb;
+          for (std::size_t e = 0; e < sum.r11.size(); ++e) {
+            sum.r11[e] += k.r11[e];
+            sum.r12[e] += k.r12[e];
+            sum.r22[e] += k.r22[e];
+          }
+          resistance_.add_pair(p, sum);
+          const double wi[6] = {0.0, 0.0, 0.0, omega_inf.x, omega_inf.y, omega_inf.z};
+          const double wj[6] = {shear_rate * r.z, 0.0, 0.0, omega_inf.x, omega_inf.y, omega_inf.z};
+          double fi[6], fj[6];
+          pair_resistive_force(k, wi, wj, fi, fj);
+          for (int q = 0; q < 6; ++q) {
+            rhs[6 * i + q] += fi[q];
+            rhs[6 * j + q] += fj[q];
+          }
+          if (part_c != nullptr) {
+            for (int q = 0; q < 6; ++q) {
+              part_c[6 * i + q] += fi[q];
+              part_c[6 * j + q] += fj[q];
+            }
+          }
+        } else {
+          resistance_.add_pair(p, rb);
+        }
+      } else {
+        resistance_.add_pair(p, rb);
+      }
       // -R e_E with e_E = (0, 0, E r, 0): only the U_j columns are driven.
       const Vec3 er = strain_rate_times(shear_rate, r);
       const double wj[6] = {er.x, er.y, er.z, 0.0, 0.0, 0.0};
@@ -413,29 +490,37 @@ void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn,
 }
 
 void Simulation::dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs,
-                                   double* parts) {
+                                   double* parts, double kt_dt,
+                                   const std::vector<std::uint8_t>* forced_sticking) {
   const double kn = normal_stiffness(shear_rate);
-  const double mu = params_.friction_coefficient;
+  sticking_.assign(pairs_.size(), 0);
+  assembled_kt_dt_ = params_.friction == FrictionModel::kNone ? 0.0 : kt_dt;
   switch (params_.friction) {
     case FrictionModel::kNone:
-      params_.repulsion ? assemble<NoFriction, true>(x, shear_rate, kn, rhs, parts)
-                        : assemble<NoFriction, false>(x, shear_rate, kn, rhs, parts);
+      params_.repulsion
+          ? assemble<NoFriction, true>(x, shear_rate, kn, rhs, parts, 0.0, nullptr)
+          : assemble<NoFriction, false>(x, shear_rate, kn, rhs, parts, 0.0, nullptr);
       break;
     case FrictionModel::kCoulomb:
-      (void)mu;
-      params_.repulsion ? assemble<CoulombFriction, true>(x, shear_rate, kn, rhs, parts)
-                        : assemble<CoulombFriction, false>(x, shear_rate, kn, rhs, parts);
+      params_.repulsion ? assemble<CoulombFriction, true>(x, shear_rate, kn, rhs, parts, kt_dt,
+                                                          forced_sticking)
+                        : assemble<CoulombFriction, false>(x, shear_rate, kn, rhs, parts, kt_dt,
+                                                           forced_sticking);
       break;
     case FrictionModel::kCriticalLoad:
-      params_.repulsion ? assemble<CriticalLoadFriction, true>(x, shear_rate, kn, rhs, parts)
-                        : assemble<CriticalLoadFriction, false>(x, shear_rate, kn, rhs, parts);
+      params_.repulsion ? assemble<CriticalLoadFriction, true>(x, shear_rate, kn, rhs, parts,
+                                                               kt_dt, forced_sticking)
+                        : assemble<CriticalLoadFriction, false>(x, shear_rate, kn, rhs, parts,
+                                                                kt_dt, forced_sticking);
       break;
   }
 }
 
 Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                                     std::span<double> vel, std::vector<double>* rhs_parts,
-                                    bool reuse_factor, std::span<const double> guess) {
+                                    bool reuse_factor, std::span<const double> guess,
+                                    double kt_dt,
+                                    const std::vector<std::uint8_t>* forced_sticking) {
   auto t0 = Clock::now();
   box_.set_strain(strain);
   resistance_.clear_values();
@@ -452,7 +537,7 @@ Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, doub
     rhs_parts->assign(18 * static_cast<std::size_t>(n_), 0.0);
     parts = rhs_parts->data();
   }
-  dispatch_assemble(x, shear_rate, vel.data(), parts);
+  dispatch_assemble(x, shear_rate, vel.data(), parts, kt_dt, forced_sticking);
   diag_.seconds_assembly += seconds_since(t0);
   if (params_.corrector == CorrectorSolve::kCgJacobi && rhs_parts == nullptr) {
     // Block-Jacobi CG, warm-started from the previous solve (no factor).
@@ -497,6 +582,8 @@ Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, doub
   if (params_.corrector == CorrectorSolve::kPcgReuse) {
     factor_pos_.assign(x.begin(), x.end());
     factor_strain_ = strain;
+    factor_sticking_ = sticking_;
+    factor_kt_dt_ = assembled_kt_dt_;
   }
   diag_.seconds_factorize += seconds_since(t0);
   ++diag_.factorizations;
@@ -567,13 +654,7 @@ void Simulation::update_tangential(std::span<const Vec3> x, double shear_rate,
 
 template <class Friction>
 void Simulation::apply_friction(std::span<const Vec3> x, double kn) {
-  Friction law{};
-  if constexpr (std::is_same_v<Friction, CoulombFriction>) {
-    law.mu = params_.friction_coefficient;
-  } else if constexpr (std::is_same_v<Friction, CriticalLoadFriction>) {
-    law.mu = params_.friction_coefficient;
-    law.critical_load = params_.critical_load;
-  }
+  const Friction law = friction_law<Friction>();
   const double kt = kn * params_.tangential_stiffness_ratio;
   for (std::size_t p = 0; p < pairs_.size(); ++p) {
     const int i = pairs_.first[p];
@@ -610,6 +691,12 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
     rebuild_list(pos_, box_.strain(), contact_history());
   }
   const double strain0 = box_.strain();
+  // Implicit tangential springs: the predictor is solved for a guessed step (1.25 x the last
+  // one, within the step's bounds); the step actually taken is never longer (theta >= 1).
+  const double dt_guess = step_guess(rate);
+  const double kt = normal_stiffness(shear_rate) * params_.tangential_stiffness_ratio;
+  const bool implicit = params_.tangential_springs == TangentialSprings::kImplicit &&
+                        params_.friction != FrictionModel::kNone;
   // Predictor (kPcgReuse: PCG with an earlier step's factor while it stays a good
   // preconditioner; a stress sample needs a fresh factor for its back-substitutions).
   const bool reuse_predictor = params_.corrector == CorrectorSolve::kPcgReuse &&
@@ -617,7 +704,7 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
                                last_pcg_iterations_ <= params_.refactor_iterations;
   SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, strain0, shear_rate, v0_,
                                             sample != nullptr ? &rhs_parts_ : nullptr,
-                                            reuse_predictor, v1_));
+                                            reuse_predictor, v1_, implicit ? kt * dt_guess : 0.0));
   if (sample != nullptr) {
     const auto t0 = Clock::now();
     *sample = compute_stress(shear_rate, v0_, rhs_parts_);
@@ -637,6 +724,7 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
                       steps_, strain0, dt * rate, params_.dt_min, vmax, vslide);
   }
   dt = std::min(dt, max_strain_step / rate);
+  if (implicit) dt = std::min(dt, dt_guess);
   for (int i = 0; i < n_; ++i) {
     const Vec3 u = translational(v0_, i) + Vec3{shear_rate * pos_[i].z, 0.0, 0.0};
     pos1_[i] = pos_[i] + dt * u;
@@ -662,7 +750,8 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   diag_.seconds_forces += seconds_since(t0);
   // Corrector.
   SHEARREV_RETURN_IF_ERROR(solve_velocities(pos1_, strain1, shear_rate, v1_, nullptr,
-                                            params_.corrector != CorrectorSolve::kFactorize, v0_));
+                                            params_.corrector != CorrectorSolve::kFactorize, v0_,
+                                            implicit ? kt * dt_guess : 0.0));
   for (int i = 0; i < n_; ++i) {
     const Vec3 u0 = translational(v0_, i);
     const Vec3 u1 = translational(v1_, i);
@@ -688,6 +777,7 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   diag_.seconds_forces += seconds_since(t0);
   strain_travel_ += rate * dt;
   time_ += dt;
+  last_dt_ = dt;
   ++steps_;
   ++diag_.steps;
   const double dts = dt * rate;
@@ -703,8 +793,27 @@ Expected<std::vector<double>> Simulation::velocities(double shear_rate) {
 }
 
 Expected<StressSample> Simulation::measure(double shear_rate) {
-  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, box_.strain(), shear_rate, v0_, &rhs_parts_));
+  // With implicit springs, measured as a step would measure it (the same end-of-step springs).
+  const double kt_dt =
+      params_.tangential_springs == TangentialSprings::kImplicit &&
+              params_.friction != FrictionModel::kNone && shear_rate != 0.0
+          ? normal_stiffness(shear_rate) * params_.tangential_stiffness_ratio *
+                step_guess(std::abs(shear_rate))
+          : 0.0;
+  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, box_.strain(), shear_rate, v0_, &rhs_parts_,
+                                            false, {}, kt_dt));
   return compute_stress(shear_rate, v0_, rhs_parts_);
+}
+
+double Simulation::step_guess(double rate) const {
+  // The bound of every step, halved until it is just above 1.25 x the last step: kt dt then
+  // changes by factors of 2 only, now and then, so the matrix stays close to the factor that
+  // preconditions it (kPcgReuse), and theta = dt_guess/dt stays in about [1.25, 2.5].
+  const double bound = std::min(params_.max_displacement, params_.dt_max) / rate;
+  const double target = 1.25 * last_dt_;
+  if (!(target > 0.0) || target >= bound) return bound;
+  const double halvings = std::floor(std::log2(bound / target));
+  return std::ldexp(bound, -static_cast<int>(halvings));
 }
 
 // ------------------------------------------------------------------------------------------
@@ -817,8 +926,15 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
       s.max_overlap = std::max(s.max_overlap, overlap);
       const double fn = kn * g.abar * (-g.gap);
       Vec3 fi = (-fn) * g.n;
+      const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
+                     radii_[j] * (rotational(vel, j) + omega_inf);
       if (params_.friction != FrictionModel::kNone) {
-        const Vec3 ft = (kt * g.abar) * xi_t_[p];
+        Vec3 ft = (kt * g.abar) * xi_t_[p];
+        if (p < sticking_.size() && sticking_[p] != 0) {
+          // Implicit springs: the end-of-step force the velocities were solved with.
+          const Vec3 v = du - cross(w, g.n);
+          ft = ft + (assembled_kt_dt_ * g.abar) * (v - dot(v, g.n) * g.n);
+        }
         fi = fi + ft;
         const bool is_frictional = params_.friction == FrictionModel::kCoulomb
                                        ? params_.friction_coefficient > 0.0
@@ -828,8 +944,6 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
       const SymTensor c = virial(r, fi, inv_v);
       s.by_type.contact += c;
       s.by_source.contact += c;
-      const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
-                     radii_[j] * (rotational(vel, j) + omega_inf);
       s.elastic_power += dot(fi, du - cross(w, g.n));
     }
     if (params_.repulsion) {

@@ -69,6 +69,12 @@ struct SimulationState {
   std::vector<Vec3> factor_positions;  ///< positions the held factor was assembled at [a]
   double factor_strain = 0.0;          ///< box strain of that assembly
   int last_pcg_iterations = 0;         ///< iterations of the last PCG solve (0: fresh factor)
+  /// Implicit tangential springs (TangentialSprings::kImplicit): the coefficient kt dt of that
+  /// assembly [F/a x 1/gammadot0] and its sticking contacts (index pairs, sorted), which the
+  /// factor's matrix also depends on.
+  double factor_kt_dt = 0.0;
+  std::vector<std::pair<std::int32_t, std::int32_t>> factor_sticking;
+  double last_dt = 0.0;  ///< the last step [1/gammadot0]; the next step's dt guess follows it
 
   [[nodiscard]] std::size_t size() const { return positions.size(); }
 };
@@ -207,20 +213,33 @@ class Simulation {
   /// and solves for V' (into vel). When parts != nullptr, also stores the RHS split (E, contact,
   /// repulsion) for by-source stresses.
   /// `guess`: kCgJacobi's warm start (empty or wrong size: zero).
+  /// `kt_dt` > 0: implicit tangential springs with that kt dt (TangentialSprings::kImplicit);
+  /// `forced_sticking`: the sticking set to use instead of deciding it from the springs (the
+  /// rebuild of a saved factor). The assembly's set and kt dt are kept for compute_stress.
   Status solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                           std::span<double> vel, std::vector<double>* rhs_parts,
-                          bool reuse_factor = false, std::span<const double> guess = {});
+                          bool reuse_factor = false, std::span<const double> guess = {},
+                          double kt_dt = 0.0,
+                          const std::vector<std::uint8_t>* forced_sticking = nullptr);
+  /// The step the implicit springs are solved for [1/gammadot0]: min(disp_max, dt_max)/rate
+  /// halved k times, k the most that keeps it >= 1.25 x the last step (see simulation.cpp).
+  [[nodiscard]] double step_guess(double rate) const;
   [[nodiscard]] Status check_finite(std::span<const double> vel, double strain) const;
   template <class Friction, bool kRepulsion>
   void assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
-                double* rhs_parts);
+                double* rhs_parts, double kt_dt,
+                const std::vector<std::uint8_t>* forced_sticking);
+  /// The friction law with this run's parameters.
+  template <class Friction>
+  [[nodiscard]] Friction friction_law() const;
   template <class Friction>
   void update_tangential(std::span<const Vec3> x, double shear_rate, std::span<const double> vel,
                          double dt, double kn);
   template <class Friction>
   void apply_friction(std::span<const Vec3> x, double kn);
   void dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs,
-                         double* rhs_parts);
+                         double* rhs_parts, double kt_dt,
+                         const std::vector<std::uint8_t>* forced_sticking);
   [[nodiscard]] StressSample compute_stress(double shear_rate, std::span<const double> vel,
                                             const std::vector<double>& rhs_parts);
   [[nodiscard]] double max_sliding_velocity(std::span<const Vec3> x, double shear_rate,
@@ -248,6 +267,13 @@ class Simulation {
   std::vector<Vec3> factor_pos_;  ///< positions of the held factor's assembly (kPcgReuse)
   double factor_strain_ = 0.0;
   std::vector<Vec3> pos1_;
+  // Implicit tangential springs: the last assembly's sticking flags (per listed pair) and kt dt;
+  // the held factor's (kPcgReuse); the last step [time].
+  std::vector<std::uint8_t> sticking_;
+  double assembled_kt_dt_ = 0.0;
+  std::vector<std::uint8_t> factor_sticking_;
+  double factor_kt_dt_ = 0.0;
+  double last_dt_ = 0.0;
   SimulationDiagnostics diag_;
 };
 

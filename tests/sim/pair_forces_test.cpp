@@ -6,6 +6,8 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <random>
+#include <utility>
 
 namespace shearrev::sim {
 namespace {
@@ -215,6 +217,60 @@ TEST(LubricationLaw, LargeLargeAndMixedPrefactorsFollowLfDemsRoScaling) {
   EXPECT_NEAR(mixed.yc12, ro * ro * ro / 6 * LubricationLaw::g4_yc(l) * shear, 1e-12);
   EXPECT_NEAR(-mixed.yb11,
               (ro * ro / 6) * (-4 / ((1 + l) * (1 + l))) * LubricationLaw::g2_yb(l) * shear, 1e-12);
+}
+
+}  // namespace
+}  // namespace shearrev::sim
+
+namespace shearrev::sim {
+namespace {
+
+TEST(TangentialStiffness, IsTheLinearisedSpringForceOfTheRelativeSurfaceMotion) {
+  // Over a step dt the tangential spring (force on i = kt abar xi_t, torque a_i n x F_t, the
+  // opposite force and a_j n x F_t on j) grows by c v_t, c = kt abar dt, with v_t the relative
+  // surface velocity (U_j - U_i) - (a_i Omega_i + a_j Omega_j) x n projected on the tangent
+  // plane (simulation.cpp update_tangential). The block must reproduce that for any motion,
+  // and be symmetric with w.K.w = c |v_t|^2 >= 0.
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (const auto& [ai, aj] : {std::pair{1.0, 1.0}, std::pair{1.0, 1.4}, std::pair{1.4, 1.0}}) {
+    for (int trial = 0; trial < 20; ++trial) {
+      Vec3 dir{u(rng), u(rng), u(rng)};
+      dir = (1.0 / norm(dir)) * dir;
+      const PairGeometry g = make_pair_geometry((ai + aj - 0.01) * dir, ai, aj);
+      const double c = 3.7;
+      const PairResistance k = tangential_stiffness(g, c);
+      double wi[6], wj[6];
+      for (int q = 0; q < 6; ++q) wi[q] = u(rng), wj[q] = u(rng);
+      const Vec3 ui{wi[0], wi[1], wi[2]}, oi{wi[3], wi[4], wi[5]};
+      const Vec3 uj{wj[0], wj[1], wj[2]}, oj{wj[3], wj[4], wj[5]};
+      Vec3 v = (uj - ui) - cross(ai * oi + aj * oj, g.n);
+      v = v - dot(v, g.n) * g.n;
+      const Vec3 f = c * v;
+      const Vec3 ti = cross(ai * g.n, f);
+      const Vec3 tj = cross(aj * g.n, f);
+      Eigen::Matrix<double, 12, 1> w;
+      for (int q = 0; q < 6; ++q) w(q) = wi[q], w(6 + q) = wj[q];
+      const Eigen::Matrix<double, 12, 1> force = -(full_matrix(k) * w);
+      double fi[6], fj[6];
+      for (int q = 0; q < 6; ++q) fi[q] = force(q), fj[q] = force(6 + q);
+      const double expected_i[6] = {f.x, f.y, f.z, ti.x, ti.y, ti.z};
+      const double expected_j[6] = {-f.x, -f.y, -f.z, tj.x, tj.y, tj.z};
+      for (int q = 0; q < 6; ++q) {
+        EXPECT_NEAR(fi[q], expected_i[q], 1e-12) << ai << " " << aj << " " << q;
+        EXPECT_NEAR(fj[q], expected_j[q], 1e-12) << ai << " " << aj << " " << q;
+      }
+      double power = 0.0;  // w.K.w = -(w . force)
+      for (int q = 0; q < 6; ++q) power -= wi[q] * fi[q] + wj[q] * fj[q];
+      EXPECT_NEAR(power, c * dot(v, v), 1e-12);
+      for (int r = 0; r < 6; ++r) {
+        for (int q = 0; q < 6; ++q) {
+          EXPECT_NEAR(k.r11[r * 6 + q], k.r11[q * 6 + r], 1e-15);
+          EXPECT_NEAR(k.r22[r * 6 + q], k.r22[q * 6 + r], 1e-15);
+        }
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "sim/pair_forces.hpp"
@@ -230,7 +231,10 @@ TEST(Simulation, ByTypeContactStressIsTheSpringsCountedPairByPair) {
   // pairs (their lubrication at h = 0) are hydrodynamic. The springs are recounted here over
   // all pairs (O(N^2)) from the positions and the tangential displacements of the state, with
   // physics.md §6.4's laws; CLM at a high rate so that contacts are frictional.
+  // Explicit springs: the force of a contact is then its spring law at the current state
+  // (implicit ones add the end-of-step increment, checked by TangentialStiffness).
   auto p = small_params(80, 0.54, FrictionModel::kCriticalLoad);
+  p.tangential_springs = TangentialSprings::kExplicit;
   constexpr double kRate = 5.0;
   Simulation sim = make_sim(p);
   shear(sim, kRate, 80);
@@ -725,6 +729,80 @@ TEST(Simulation, ContinuesExactlyFromACopiedStateWithEveryCorrectorStrategy) {
       ASSERT_EQ(a.positions()[i].x, b->positions()[i].x) << to_string(c) << " " << i;
       ASSERT_EQ(a.positions()[i].z, b->positions()[i].z) << to_string(c) << " " << i;
     }
+  }
+}
+
+}  // namespace
+}  // namespace shearrev::sim
+
+namespace shearrev::sim {
+namespace {
+
+/// Shears `sim` by exactly `strain` at `rate` (the last step lands on it).
+void advance(Simulation& sim, double rate, double strain) {
+  const double start = sim.box().strain();
+  while (std::abs(sim.box().strain() - start) < strain - 1e-13) {
+    const Status st = sim.step(rate, strain - std::abs(sim.box().strain() - start));
+    ASSERT_TRUE(st.is_ok()) << st.error().message;
+  }
+}
+
+TEST(Simulation, ImplicitTangentialSpringsConvergeToTheExplicitTrajectoryAsTheStepShrinks) {
+  // Both schemes integrate the same equations and differ by the theta-method's first-order
+  // term: from one state, over the same 0.002 strain, the distance between the implicit and
+  // the explicit end positions shrinks with disp_max. Measured (N = 60, kn = 1e4, rate 1):
+  // disp_max 1e-4 -> 5e-5 -> 2.5e-5 gives 2.15e-5, 1.91e-6, 1.14e-6 a (the first step also
+  // removes a stick-slip switch that only the coarse runs take differently; first order
+  // would halve).
+  auto p = small_params(60, 0.52, FrictionModel::kCriticalLoad);
+  Simulation base = make_sim(p);
+  shear(base, 1.0, 200);  // contacts form, some stick
+  const SimulationState start = base.state();
+  std::vector<double> distance;
+  for (const double disp : {1e-4, 5e-5, 2.5e-5}) {
+    SimulationParams q = p;
+    q.max_displacement = disp;
+    auto a = Simulation::create(q, start);
+    q.tangential_springs = TangentialSprings::kImplicit;
+    auto b = Simulation::create(q, start);
+    ASSERT_TRUE(a.has_value() && b.has_value());
+    advance(*a, 1.0, 0.002);
+    advance(*b, 1.0, 0.002);
+    double worst = 0.0;
+    for (std::size_t i = 0; i < a->positions().size(); ++i) {
+      worst = std::max(worst, norm(a->box().separation(a->positions()[i], b->positions()[i])));
+    }
+    distance.push_back(worst);
+    char text[32];
+    std::snprintf(text, sizeof text, "%.3g", worst);
+    RecordProperty("distance_disp" + std::to_string(disp), text);
+  }
+  EXPECT_GT(distance[0], 0.0);  // not the same code path
+  EXPECT_LT(distance[1], 0.7 * distance[0]);  // measured 0.09
+  EXPECT_LT(distance[2], 0.8 * distance[1]);  // measured 0.60 (first order: 0.5)
+}
+
+TEST(Simulation, ImplicitTangentialSpringsKeepThePowerBalanceAndRestartExactly) {
+  auto p = small_params(60, 0.52, FrictionModel::kCriticalLoad);
+  p.tangential_springs = TangentialSprings::kImplicit;
+  p.normal_stiffness = 1e5;  // stiff: the implicit term is large (kt abar dt >> resistance)
+  Simulation a = make_sim(p);
+  for (int k = 0; k < 60; ++k) {
+    StressSample s;
+    ASSERT_TRUE(a.step(2.0, 1.0, k % 20 == 19 ? &s : nullptr).is_ok());
+    if (k % 20 != 19) continue;
+    // The measured spring forces are the end-of-step ones the velocities balance, so the
+    // power identity holds as for explicit springs (torque-arm term, see PowerBalance).
+    EXPECT_NEAR(s.power_input, s.dissipation + s.elastic_power, 2e-2 * std::abs(s.power_input));
+    EXPECT_GT(s.dissipation, 0.0);
+  }
+  auto b = Simulation::create(p, a.state());
+  ASSERT_TRUE(b.has_value());
+  shear(a, 2.0, 40);
+  shear(*b, 2.0, 40);
+  for (std::size_t i = 0; i < a.positions().size(); ++i) {
+    ASSERT_EQ(a.positions()[i].x, b->positions()[i].x) << i;
+    ASSERT_EQ(a.positions()[i].z, b->positions()[i].z) << i;
   }
 }
 
