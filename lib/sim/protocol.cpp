@@ -241,9 +241,14 @@ std::vector<double> regular_outputs(double length, double interval) {
 }
 
 /// Uniform outputs over [lo, hi] (both ends) at a spacing of at most min(interval,
-/// (hi - lo)/samples).
+/// (hi - lo)/samples), in place of the outputs already inside (lo, hi): a window is sampled
+/// uniformly, so a mean over its samples and a mean over its strain agree (to the half weights
+/// of its two ends) whichever rule a reader applies.
 void add_window(std::vector<double>& out, double lo, double hi, double interval, int samples) {
   if (!(hi > lo)) return;
+  out.erase(std::remove_if(out.begin(), out.end(),
+                           [&](double g) { return g > lo + 1e-9 && g < hi - 1e-9; }),
+            out.end());
   const double spacing = std::min(interval, (hi - lo) / samples);
   const auto count = static_cast<long>(std::ceil((hi - lo) / spacing - 1e-9));
   for (long k = 0; k <= count; ++k) {

@@ -33,10 +33,11 @@ struct ProtocolParams {
   double after_max_strain = 0.2;      ///< "after" window upper bound [strain]
   /// Reversal protocol: outputs in each averaging window at least (the "after" window and the
   /// "before" window, the last before_fraction of every leg), in [2, 1000]. Those windows are
-  /// sampled uniformly at min(output_interval, window / window_samples), on top of the
-  /// log-spaced outputs after a reversal and the regular ones, so every window holds enough
-  /// samples for block averaging (the read-off's and the direct means') whatever the leg
-  /// length and output interval. 32 = two levels of the read-off's 16-block averaging.
+  /// sampled uniformly (only) at min(output_interval, window / window_samples); elsewhere the
+  /// outputs are the log-spaced ones after a reversal and the regular ones. So every window
+  /// holds enough samples for block averaging (the read-off's and the direct means') whatever
+  /// the leg length and output interval, and its sample mean is its strain mean. 32 = two
+  /// levels of the read-off's 16-block averaging.
   int window_samples = 32;
 
   [[nodiscard]] Status validate() const;
@@ -139,10 +140,10 @@ struct BlockAverage {
 [[nodiscard]] double trapezoid_mean(const std::vector<double>& x, const std::vector<double>& y);
 
 /// The output strains of one reversal leg of `length` (after a reversal when `after_reversal`,
-/// else the leg from the pre-sheared state): the regular outputs at output_interval, the
-/// log-spaced ones after a reversal, and the averaging windows sampled at
-/// min(output_interval, window / window_samples) with both window ends included. Ascending,
-/// within (0, length], length included.
+/// else the leg from the pre-sheared state): the regular outputs at output_interval and the
+/// log-spaced ones after a reversal, except inside the averaging windows, which are sampled
+/// uniformly at min(output_interval, window / window_samples) with both ends included.
+/// Ascending, within (0, length], length included.
 [[nodiscard]] std::vector<double> leg_outputs(double length, const ProtocolParams& protocol,
                                               bool after_reversal);
 

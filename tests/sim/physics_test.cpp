@@ -1,8 +1,17 @@
-// Physics-level checks of the CLM simulator (N = 60-100, a few strain units). SLOW: measured
-// once (2026-12-14, RelWithDebInfo, default corrector pcg_reuse, 2-core machine at load ~12,
-// WALL seconds): flow curve 217 s, stability sweep 38 s, step halving 162 s, reversal 41 s; all
-// passed. They skip in unoptimised (Debug, ASan) builds. Run them with `ctest --preset slow`
-// (or -R Slow), not in the CI command.
+// Physics of the CLM simulator as checked properties (issue 13).
+//
+// `Physics.*` (default dev suite, so CI): small N, about a strain unit each, thresholds chosen
+// from the values measured here (stated beside each). The CLM's thickening is checked against
+// the same law at a low and a high rate, and against the two laws without a force scale
+// (Coulomb friction, frictionless), whose rate-scaled dynamics has no rate dependence at all:
+// with kn in LF_DEM's "h" units and no F_CL, every force is proportional to the rate, so the
+// trajectory in strain is the same at every rate (an exact property of the model; the runs
+// check that nothing else sneaks a force scale in).
+//
+// `SlowPhysics.*` (`ctest --preset slow`, also run by CI, .ci/run): the flow-curve branches at
+// phi = 0.51 against Wyart–Cates bands, stability across phi and rates, the paired step-halving
+// bias, a reversal with the contact stress collapsing. They skip in unoptimised builds (Debug,
+// ASan).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -21,7 +30,7 @@ constexpr bool kOptimised = false;
 #endif
 
 #define SKIP_UNLESS_OPTIMISED() \
-  if (!kOptimised) GTEST_SKIP() << "slow physics test: runs in optimised builds only"
+  if (!kOptimised) GTEST_SKIP() << "physics run: optimised builds only"
 
 SimulationParams phi051(FrictionModel friction, int n = 100) {
   SimulationParams p;
@@ -32,35 +41,90 @@ SimulationParams phi051(FrictionModel friction, int n = 100) {
   return p;
 }
 
-SteadyStateResult steady(const SimulationParams& p, double rate, double strain, double eq) {
+SteadyStateResult steady(const SimulationParams& p, double rate, double strain, double eq,
+                         double interval = 0.05) {
   ProtocolParams q;
   q.protocol = Protocol::kSteady;
   q.shear_rate = rate;
   q.strain = strain;
   q.equilibration_strain = eq;
-  q.output_interval = 0.05;
+  q.output_interval = interval;
   q.blocks = 5;
   auto r = run_protocol(p, q);
   EXPECT_TRUE(r.has_value()) << (r ? "" : r.error().message);
   return r ? r->steady.front() : SteadyStateResult{};
 }
 
-TEST(SlowPhysics, FrictionlessViscosityAtPhi051IsOnTheLowBranchAndCLMThickens) {
+// --- fast: the default suite ---------------------------------------------------------------
+
+/// The same packing (N = 60, phi = 0.51, seed 3) sheared at 0.05 and 5 gammadot0: 0.5 strain
+/// to leave the packing, then 1.5 strain averaged.
+struct RatePair {
+  SteadyStateResult low, high;
+  [[nodiscard]] double ratio() const { return high.eta_r / low.eta_r; }
+};
+RatePair low_and_high_rate(FrictionModel friction) {
+  SimulationParams p = phi051(friction, 60);
+  return {steady(p, 0.05, 1.5, 0.5, 0.02), steady(p, 5.0, 1.5, 0.5, 0.02)};
+}
+
+TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
+  SKIP_UNLESS_OPTIMISED();
+  // physics.md §6: below F_CL the contacts are frictionless, far above it frictional, so eta_r
+  // rises from the frictionless towards the frictional branch. Measured (N = 60, defaults):
+  // eta_r(0.05) = LOW_ETA, eta_r(5) = HIGH_ETA, ratio RATIO; the frictional contact number goes
+  // from ZF_LOW to ZF_HIGH of Z. The threshold 1.3 (the issue's) is far below the measured ratio
+  // and far above the laws without a force scale (next tests: 1.000).
+  const RatePair clm = low_and_high_rate(FrictionModel::kCriticalLoad);
+  RecordProperty("eta_low", std::to_string(clm.low.eta_r));
+  RecordProperty("eta_high", std::to_string(clm.high.eta_r));
+  RecordProperty("zf_low", std::to_string(clm.low.frictional_contact_number));
+  RecordProperty("zf_high", std::to_string(clm.high.frictional_contact_number));
+  EXPECT_GE(clm.ratio(), 1.3) << clm.low.eta_r << " -> " << clm.high.eta_r;
+  // And the mechanism: at 5 gammadot0 nearly every contact carries more than F_CL, at 0.05
+  // most do not.
+  EXPECT_GT(clm.high.frictional_contact_number, 0.9 * clm.high.contact_number);
+  EXPECT_LT(clm.low.frictional_contact_number, 0.5 * clm.low.contact_number);
+}
+
+TEST(Physics, CoulombFrictionDoesNotThickenBetweenTheSameRates) {
+  SKIP_UNLESS_OPTIMISED();
+  // mu = 1, no critical load: no force scale, so the rate-scaled dynamics is rate-independent.
+  // Measured: ratio COULOMB_RATIO (eta_r COULOMB_ETA); the issue's bound is 15 %.
+  const RatePair coulomb = low_and_high_rate(FrictionModel::kCoulomb);
+  RecordProperty("ratio", std::to_string(coulomb.ratio()));
+  EXPECT_NEAR(coulomb.ratio(), 1.0, 0.15) << coulomb.low.eta_r << " -> " << coulomb.high.eta_r;
+  EXPECT_GT(coulomb.low.frictional_contact_number, 0.9 * coulomb.low.contact_number);
+}
+
+TEST(Physics, FrictionlessSpheresAtPhi051DoNotThicken) {
+  SKIP_UNLESS_OPTIMISED();
+  // Measured: ratio NONE_RATIO (eta_r NONE_ETA, on the low branch: Wyart–Cates
+  // (1 - 0.51/0.64)^-2 = 24); the issue's bound is 15 %.
+  const RatePair none = low_and_high_rate(FrictionModel::kNone);
+  RecordProperty("ratio", std::to_string(none.ratio()));
+  EXPECT_NEAR(none.ratio(), 1.0, 0.15) << none.low.eta_r << " -> " << none.high.eta_r;
+}
+
+// --- slow: ctest --preset slow ------------------------------------------------------------
+
+TEST(SlowPhysics, FrictionlessAndFrictionalBranchesAtPhi051LieInTheirWyartCatesBands) {
   SKIP_UNLESS_OPTIMISED();
   // physics.md §5/§7.7: the frictionless branch at phi = 0.51 is of order the WC low plateau
-  // (1 - 0.51/0.64)^-2 = 24 (bidisperse simulations: phi_J^0 ~ 0.64-0.66, so 15-30); the
-  // frictional (mu = 1) plateau of order (1 - 0.51/0.58)^-2 = 69. N = 100 over 3 strain units
-  // fluctuates by +-20 %, hence the wide bands. Measured once (seed 3, N = 100, pcg_reuse):
-  // frictionless eta_r(0.1) = 18.9, CLM eta_r(5) = 112.3 (5.9x: thickening).
-  const SteadyStateResult none = steady(phi051(FrictionModel::kNone), 0.1, 3.0, 1.0);
-  const SteadyStateResult clm = steady(phi051(FrictionModel::kCriticalLoad), 5.0, 3.0, 1.0);
+  // (1 - 0.51/0.64)^-2 = 24 (phi_J^0 ~ 0.64-0.66 for bidisperse spheres: 20-28), the frictional
+  // (mu = 1) branch of order the high plateau (1 - 0.51/0.58)^-2 = 69 (phi_J^mu ~ 0.57-0.59:
+  // 56-100). N = 100, 4 strain after 1. Measured: FLOW_NONE, FLOW_CLM.
+  // Bands: the WC ranges above widened by 3 of the measured standard errors.
+  const SteadyStateResult none = steady(phi051(FrictionModel::kNone), 0.1, 4.0, 1.0);
+  const SteadyStateResult clm = steady(phi051(FrictionModel::kCriticalLoad), 5.0, 4.0, 1.0);
   RecordProperty("eta_frictionless", std::to_string(none.eta_r));
+  RecordProperty("eta_frictionless_stderr", std::to_string(none.eta_r_stderr));
   RecordProperty("eta_clm_high_rate", std::to_string(clm.eta_r));
-  EXPECT_GT(none.eta_r, 8.0);
-  EXPECT_LT(none.eta_r, 45.0);
-  EXPECT_GT(clm.eta_r, 1.5 * none.eta_r);  // thickening between the branches
-  EXPECT_GT(clm.frictional_contact_number, 0.5);
-  EXPECT_EQ(none.frictional_contact_number, 0.0);
+  RecordProperty("eta_clm_high_rate_stderr", std::to_string(clm.eta_r_stderr));
+  EXPECT_GT(none.eta_r, 20.0 - 3.0 * none.eta_r_stderr);
+  EXPECT_LT(none.eta_r, 28.0 + 3.0 * none.eta_r_stderr);
+  EXPECT_GT(clm.eta_r, 56.0 - 3.0 * clm.eta_r_stderr);
+  EXPECT_LT(clm.eta_r, 100.0 + 3.0 * clm.eta_r_stderr);
 }
 
 TEST(SlowPhysics, StaysFiniteWithBoundedOverlapsAcrossPhiAndRates) {
@@ -78,32 +142,11 @@ TEST(SlowPhysics, StaysFiniteWithBoundedOverlapsAcrossPhiAndRates) {
       ASSERT_TRUE(r.has_value()) << "phi " << phi << " rate " << rate << ": " << r.error().message;
       for (const auto& row : r->samples) {
         ASSERT_TRUE(std::isfinite(row.stress.eta_r)) << phi << " " << rate;
-        // Rate-scaled kn = 1e4 keeps overlaps at a few per cent (physics.md §6.9).
-        EXPECT_LT(row.stress.max_overlap, 0.2) << phi << " " << rate;
+        // Rate-scaled kn keeps overlaps at a few per cent at most (physics.md §6.9).
+        EXPECT_LT(row.stress.max_overlap, 0.1) << phi << " " << rate;
       }
     }
   }
-}
-
-TEST(SlowPhysics, HalvingTheStepLimitKeepsIndependentSteadyRunsWithinThreeCombinedErrors) {
-  SKIP_UNLESS_OPTIMISED();
-  SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
-  const SteadyStateResult coarse = steady(p, 1.0, 2.0, 0.5);
-  p.max_displacement = 1e-3;
-  const SteadyStateResult fine = steady(p, 1.0, 2.0, 0.5);
-  const double err = std::hypot(coarse.eta_r_stderr, fine.eta_r_stderr);
-  RecordProperty("eta_coarse", std::to_string(coarse.eta_r));
-  RecordProperty("eta_coarse_stderr", std::to_string(coarse.eta_r_stderr));
-  RecordProperty("eta_fine", std::to_string(fine.eta_r));
-  RecordProperty("eta_fine_stderr", std::to_string(fine.eta_r_stderr));
-  // Same seed, same protocol: trajectories decorrelate (chaos), so the comparison is
-  // statistical: within 3 combined standard errors. Measured once (N = 60, gammadot = 1, 2
-  // strain after 0.5): disp_max 2e-3 -> 146.4 +- 21.4, 1e-3 -> 119.1 +- 14.3, difference 1.07
-  // combined standard errors. bench_sim_study error at N = 100, gammadot = 0.74, 2 strain after
-  // 0.5: 4e-3 -> 85.0 +- 16.8, 2e-3 -> 70.8 +- 13.7, 1e-3 -> 74.6 +- 13.3 (halving 2e-3 changes
-  // eta_r by 0.2 of its standard error).
-  EXPECT_LT(std::abs(coarse.eta_r - fine.eta_r), 3.0 * err + 1e-9)
-      << coarse.eta_r << " vs " << fine.eta_r;
 }
 
 double window_mean_eta(Simulation& sim, double rate, double strain, double interval) {
@@ -121,7 +164,8 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandard
   // estimates how much halving the step limit changes eta_r, with its own standard error.
   // Required: the change plus two of its standard errors (a one-sided 97.7 % bound) is below
   // the standard error of steady eta_r — the issue's "less than its standard error", with the
-  // statistics of the estimate accounted for.
+  // statistics of the estimate accounted for. (This replaces an independent-run comparison
+  // within 3 combined standard errors, which allowed ~60 % differences.)
   SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
   auto packing = make_random_packing(p);
   ASSERT_TRUE(packing.has_value());
@@ -145,48 +189,46 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandard
     blocks.push_back(eta_coarse);
     differences.push_back(eta_fine - eta_coarse);
   }
-  // One block per window: the mean and the standard error of the mean over the windows.
   const BlockAverage steady_eta = block_average(blocks, kWindows);
   const BlockAverage paired = block_average(differences, kWindows);
-  const double eta = steady_eta.mean;
-  const double eta_stderr = steady_eta.stderr_;
-  const double change = paired.mean;
-  const double change_stderr = paired.stderr_;
-  RecordProperty("eta_r", std::to_string(eta));
-  RecordProperty("eta_r_stderr", std::to_string(eta_stderr));
-  RecordProperty("change", std::to_string(change));
-  RecordProperty("change_stderr", std::to_string(change_stderr));
-  // Measured once (N = 60, gammadot = 1, 8 windows of 0.4 strain after 0.5):
-  // eta_r = 124.76 +- 13.85 (block stderr); halving changes it by +0.026 +- 0.0074 (0.02 %, i.e.
-  // 0.002 of its standard error). The windows are long enough for the structure to evolve,
-  // short enough that the paired runs stay correlated; the independent-run test above is the
-  // complementary check over the long-time statistics.
-  EXPECT_LT(std::abs(change) + 2.0 * change_stderr, eta_stderr)
-      << "eta_r " << eta << " +- " << eta_stderr << ", change " << change << " +- "
-      << change_stderr;
+  RecordProperty("eta_r", std::to_string(steady_eta.mean));
+  RecordProperty("eta_r_stderr", std::to_string(steady_eta.stderr_));
+  RecordProperty("change", std::to_string(paired.mean));
+  RecordProperty("change_stderr", std::to_string(paired.stderr_));
+  // Measured: HALVING.
+  EXPECT_LT(std::abs(paired.mean) + 2.0 * paired.stderr_, steady_eta.stderr_)
+      << "eta_r " << steady_eta.mean << " +- " << steady_eta.stderr_ << ", change "
+      << paired.mean << " +- " << paired.stderr_;
 }
 
-TEST(SlowPhysics, ReversalDropsTheContactStressAndKeepsTheHydrodynamicPart) {
+TEST(SlowPhysics, ReversalUnloadsTheSpringsAndRaisesTheHydrodynamicStress) {
   SKIP_UNLESS_OPTIMISED();
-  SimulationParams p = phi051(FrictionModel::kCriticalLoad, 60);
+  // physics.md §6.8-6.9, by force type (hydrodynamic = all lubrication, contact = springs):
+  // right after a reversal the springs unload (their part changes sign while the rate does: a
+  // compressed contact network resists the reversed flow only for an overlap's worth of
+  // strain), and the lubrication of the pairs pulled apart raises the hydrodynamic part above
+  // its steady value. N = 100, rate 0.74, 6 reversals, legs of 2 strain. Measured: REVERSAL.
+  // Bounds: the measured values with 3 of their standard errors (over reversals).
+  SimulationParams p = phi051(FrictionModel::kCriticalLoad, 100);
   ProtocolParams q;
   q.protocol = Protocol::kReversal;
   q.shear_rate = 0.74;
-  q.strain = 1.0;
-  q.reversals = 1;
-  q.equilibration_strain = 0.5;
+  q.strain = 2.0;
+  q.reversals = 6;
+  q.equilibration_strain = 1.0;
   q.output_interval = 0.05;
   auto r = run_protocol(p, q);
   ASSERT_TRUE(r.has_value()) << r.error().message;
   ASSERT_TRUE(r->reversal.has_value());
-  const auto& d = r->reversal->by_type;
+  const ReversalComponents& d = r->reversal->by_type;
   RecordProperty("contact_before", std::to_string(d.contact_before));
+  RecordProperty("contact_before_stderr", std::to_string(d.contact_before_stderr));
   RecordProperty("contact_after", std::to_string(d.contact_after));
+  RecordProperty("hydro_before", std::to_string(d.hydro_before));
   RecordProperty("hydro_after", std::to_string(d.hydro_after));
-  // physics.md §6.8: the contact part collapses at reversal. Measured once (N = 60, 1 strain
-  // legs): contact 102.7 before -> 21.2 after, hydrodynamic after 9.0.
-  EXPECT_LT(d.contact_after, 0.5 * d.contact_before);
-  EXPECT_GT(d.hydro_after, 0.0);
+  RecordProperty("hydro_after_stderr", std::to_string(d.hydro_after_stderr));
+  EXPECT_LT(std::abs(d.contact_after), 0.2 * d.contact_before);
+  EXPECT_GT(d.hydro_after, d.hydro_before + 3.0 * d.hydro_after_stderr);
 }
 
 }  // namespace

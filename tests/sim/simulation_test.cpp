@@ -323,15 +323,14 @@ TEST(Simulation, StressletFormulaScalesEachGappedPairByTheContactOverCentreDista
 
 TEST(Protocol, DirectWindowMeansAreOverStrainNotOverSamples) {
   // Synthetic rows (no simulation): before the reversal eta_hydro = 3, after it
-  // eta_hydro(gamma) = 10 + 100 gamma on the log-spaced + uniform outputs of leg_outputs. The
-  // strain mean over 0.01 <= gamma <= 0.2 is 10 + 100 (0.01 + 0.2)/2 = 20.5 exactly
-  // (trapezoidal is exact for a line); a mean over the samples, which crowd at small gamma,
-  // would be lower.
+  // eta_hydro(gamma) = 10 + 100 gamma sampled log-spaced (10 per decade from 1e-4, as a trace
+  // written without uniform windows would be). The strain mean over 0.01 <= gamma <= 0.2 is
+  // 10 + 100 (first + last)/2 over the samples' span, exactly (trapezoidal is exact for a
+  // line); the mean over the samples, which crowd at small gamma, is lower.
   ProtocolParams q;
   q.protocol = Protocol::kReversal;
   q.strain = 3.0;
   q.reversals = 1;
-  q.output_interval = 0.25;
   std::vector<RunSample> rows;
   auto add = [&](int leg, double gamma, double hydro, double dashpot) {
     RunSample r;
@@ -344,23 +343,28 @@ TEST(Protocol, DirectWindowMeansAreOverStrainNotOverSamples) {
     r.stress.eta_r = hydro + 50.0;
     rows.push_back(r);
   };
-  for (double g : leg_outputs(q.strain, q, false)) add(0, g, 3.0, 1.0);
+  for (int k = 1; k <= 60; ++k) add(0, 0.05 * k, 3.0, 1.0);
   double sample_mean = 0.0;
   int in_window = 0;
-  for (double g : leg_outputs(q.strain, q, true)) {
+  double first = 1.0, last = 0.0;  // the window's samples span [first, last]
+  for (int k = 0; k <= 44; ++k) {
+    const double g = 1e-4 * std::pow(10.0, k / 10.0);
     add(1, g, 10.0 + 100.0 * g, 2.0);
-    if (g >= 0.01 - 1e-12 && g <= 0.2 + 1e-12) sample_mean += 10.0 + 100.0 * g, ++in_window;
+    if (g >= 0.01 - 1e-12 && g <= 0.2 + 1e-12) {
+      sample_mean += 10.0 + 100.0 * g, ++in_window;
+      first = std::min(first, g), last = std::max(last, g);
+    }
   }
   sample_mean /= in_window;
+  const double strain_mean = 10.0 + 100.0 * 0.5 * (first + last);  // 20.48 (last = 0.1995)
   const ReversalDirect d = summarise_reversals(rows, 1, q);
-  EXPECT_NEAR(d.by_type.hydro_after, 20.5, 1e-9);
-  // What a per-sample mean would have reported (19.54 here: the log-spaced outputs below 0.03
-  // outweigh the uniform ones).
-  EXPECT_LT(sample_mean, 20.5 - 0.5);
+  EXPECT_NEAR(d.by_type.hydro_after, strain_mean, 1e-9);
+  // What a per-sample mean would have reported: 14 samples from 0.01 to 0.2, mean 16.5.
+  EXPECT_LT(sample_mean, strain_mean - 3.0);
   EXPECT_NEAR(d.by_type.hydro_before, 3.0, 1e-12);
   EXPECT_NEAR(d.by_type.total_before, 53.0, 1e-12);
   // The dashpots-as-contact grouping moves the dashpot part (1 before, 2 after) to contact.
-  EXPECT_NEAR(d.by_type_dashpots_as_contact.hydro_after, 18.5, 1e-9);
+  EXPECT_NEAR(d.by_type_dashpots_as_contact.hydro_after, strain_mean - 2.0, 1e-9);
   EXPECT_NEAR(d.by_type_dashpots_as_contact.contact_before, 51.0, 1e-12);
   EXPECT_NEAR(d.by_type_all_lubrication.hydro_after, d.by_type.hydro_after, 0.0);
 }
@@ -387,6 +391,12 @@ TEST(Protocol, EveryAveragingWindowHoldsWindowSamplesOutputsAtAnyOutputInterval)
       after_window += g[k] >= q.after_min_strain - 1e-12 && g[k] <= q.after_max_strain + 1e-12;
     }
     EXPECT_GE(before_window, q.window_samples + 1);
+    // Inside a window the spacing is uniform (its sample mean is its strain mean).
+    std::vector<double> spacing;
+    for (std::size_t k = 1; k < g.size(); ++k) {
+      if (g[k - 1] >= 0.9 * q.strain - 1e-12) spacing.push_back(g[k] - g[k - 1]);
+    }
+    for (double h : spacing) EXPECT_NEAR(h, spacing.front(), 1e-12);
     if (after) {
       EXPECT_GE(after_window, q.window_samples + 1);
       EXPECT_NEAR(g.front(), q.first_log_strain, 1e-15);
