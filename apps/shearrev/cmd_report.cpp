@@ -1,6 +1,6 @@
 // shearrev report RESULT_DIR... --out report.html [--title TEXT]
 // One self-contained HTML report of shearrev result directories (reversal top directory or
-// per-input directory, mastercurve, eta0, onset, simulate, compare): figures inline, a table
+// per-input directory, mastercurve, eta0, onset, simulate, sweep, compare): figures inline, a table
 // of each result's numbers with uncertainties, its warnings and its provenance
 // (lib/report/report.hpp). Every figure is also written as SVG, PNG and the CSV of its data into
 // OUT_files/ beside the report. Every directory is loaded and checked before anything is drawn;
@@ -46,7 +46,8 @@ Command setup_report(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "report",
       "Write one self-contained HTML report (figures inline, no network) of result directories: "
-      "reversal, mastercurve, eta0, onset, simulate, compare. Figures also go to OUT_files/ as "
+      "reversal, mastercurve, eta0, onset, simulate, sweep, compare. Figures also go to "
+      "OUT_files/ as "
       "SVG, PNG and CSV.");
   sub->add_option("dirs", options->dirs, "Result directories written by shearrev commands")
       ->required();

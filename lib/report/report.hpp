@@ -14,7 +14,10 @@
 ///     lines are drawn only from these tables, never evaluated here; an absent optional table
 ///     leaves its figure or line out with a note naming the file;
 ///   - a comparison directory: comparison.json of schema shearrev.comparison.v1 with
-///     comparison.csv, eta_rev_experiment.csv and eta_rev_simulation.csv.
+///     comparison.csv, eta_rev_experiment.csv and eta_rev_simulation.csv;
+///   - a sweep directory: sweep.json of schema shearrev.sweep.v1 with flowcurve.csv (its flow
+///     curve by force type with the block-averaged standard errors, one colour per curve), and
+///     the runs' summary.json under runs/ (their reversals join the read-off-vs-direct figure).
 /// Anything else is an Error naming the directory and the missing file; a summary.json whose
 /// schema is older or unknown is an Error naming the schema found and the ones this version
 /// reads. Every directory is loaded and checked before anything is drawn or written.
@@ -67,8 +70,9 @@ struct Section {
 };
 
 /// Loads every directory into sections (a top reversal directory gives its own section plus one
-/// per input directory; several simulation directories also give one read-off-vs-direct
-/// section across them). Errors as described at the top of this file.
+/// per input directory; simulation directories, and the runs of sweep directories, with
+/// reversals also give one read-off-vs-direct section across them: the seed's Fig. 3(c), both
+/// by-type groupings of the direct split). Errors as described at the top of this file.
 [[nodiscard]] Expected<std::vector<Section>> load_results(
     const std::vector<std::filesystem::path>& dirs);
 

@@ -742,7 +742,8 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
 // the all-lubrication split in `by_type_all_lubrication`; both are read into the same series.
 std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, json>>& sims) {
   std::vector<double> rate, rH, rHe, rC, rCe, lH, lHe, lC, lCe, cH, cHe, cC, cCe;
-  bool both = true;  // every run has both by-type groupings
+  bool all_lub = true;     // every run has the all-lubrication grouping
+  bool as_contact = true;  // every run has the dashpots-as-contact grouping
   for (const auto& [dir, summary] : sims) {
     const json& rev = obj(summary, "reversal");
     if (rev.empty()) continue;
@@ -750,8 +751,9 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
     const json& d = obj(rev, "direct");
     const bool new_layout = d.contains("by_type_dashpots_as_contact");
     const json& lub = new_layout ? d : obj(d, "by_type_all_lubrication");
-    const json& as_contact = new_layout ? obj(d, "by_type_dashpots_as_contact") : d;
-    both = both && !lub.empty() && !as_contact.empty();
+    const json& con = new_layout ? obj(d, "by_type_dashpots_as_contact") : d;
+    all_lub = all_lub && !lub.empty();
+    as_contact = as_contact && !con.empty();
     rate.push_back(simulation_rate(summary));
     rH.push_back(num(ro, "eta_H"));
     rHe.push_back(num(ro, "eta_H_stderr"));
@@ -761,10 +763,10 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
     lHe.push_back(num(lub, "eta_hydro_after_stderr"));
     lC.push_back(num(lub, "eta_contact_before"));
     lCe.push_back(num(lub, "eta_contact_before_stderr"));
-    cH.push_back(num(as_contact, "eta_hydro_after"));
-    cHe.push_back(num(as_contact, "eta_hydro_after_stderr"));
-    cC.push_back(num(as_contact, "eta_contact_before"));
-    cCe.push_back(num(as_contact, "eta_contact_before_stderr"));
+    cH.push_back(num(con, "eta_hydro_after"));
+    cHe.push_back(num(con, "eta_hydro_after_stderr"));
+    cC.push_back(num(con, "eta_contact_before"));
+    cCe.push_back(num(con, "eta_contact_before_stderr"));
   }
   if (rate.empty()) return std::nullopt;
   Section sec;
@@ -779,13 +781,15 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
   p.y = {.label = "relative viscosity (–)"};
   p.series.push_back(series_with_errors("η_{H} read-off", rate, rH, rHe, SeriesStyle::kPoints,
                                         ErrorStyle::kBars, 0));
-  p.series.push_back(series_with_errors("hydro after: all lubrication (default)", rate, lH, lHe,
-                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 0));
   p.series.push_back(series_with_errors("η_{C} read-off", rate, rC, rCe, SeriesStyle::kPoints,
                                         ErrorStyle::kBars, 3));
-  p.series.push_back(series_with_errors("contact before: springs (default)", rate, lC, lCe,
-                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 3));
-  if (both) {
+  if (all_lub) {
+    p.series.push_back(series_with_errors("hydro after: all lubrication (default)", rate, lH, lHe,
+                                          SeriesStyle::kLinePoints, ErrorStyle::kBars, 0));
+    p.series.push_back(series_with_errors("contact before: springs (default)", rate, lC, lCe,
+                                          SeriesStyle::kLinePoints, ErrorStyle::kBars, 3));
+  }
+  if (as_contact) {
     Series dh = series_with_errors("hydro after: dashpots as contact", rate, cH, cHe,
                                    SeriesStyle::kLinePoints, ErrorStyle::kBars, 1);
     dh.dashed = true;
@@ -796,27 +800,28 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
     p.series.push_back(std::move(dc));
   }
   f.spec.panels.push_back(std::move(p));
-  f.spec.caption = both ? "points: read-off; solid: direct by force type (hydrodynamic = all "
-                          "lubrication); dashed: the touching pairs' dashpots as contact"
-                        : "points: read-off of the virtual DAQ file; solid: direct split by "
-                          "force type";
+  f.spec.caption =
+      "points: read-off of the virtual DAQ trace; solid: direct by force type, "
+      "hydrodynamic = all lubrication; dashed: the touching pairs' dashpots as "
+      "contact";
   f.caption =
       "The seed's Fig. 3(c): η_{H} and η_{C} read off each simulation's virtual DAQ trace "
       "against the hydrodynamic part after the reversal and the contact part before it, as the "
       "simulator splits them directly; by force type the hydrodynamic part is every "
       "rate-proportional resistance (the touching pairs' dashpots included) and contact the "
-      "springs (solid), or the dashpots counted as contact (dashed).";
+      "springs (solid; summaries since issue 13 call it `direct`), or the dashpots counted as "
+      "contact (dashed; `direct` before issue 13).";
   sec.figures.push_back(std::move(f));
-  TableView t{
-      .caption = "Per run (direct by force type: hydrodynamic = all lubrication)",
-      .header = {"run", "rate", "η_{H} read-off", "hydro after", "η_{C} read-off", "contact before",
-                 "hydro after (dashpots as contact)", "contact before (dashpots as contact)"}};
+  TableView t{.caption = "Per run (direct by force type)",
+              .header = {"run", "rate", "η_{H} read-off", "hydro after (all lubrication)",
+                         "hydro after (dashpots as contact)", "η_{C} read-off",
+                         "contact before (springs)", "contact before (springs + dashpots)"}};
   std::size_t k = 0;
   for (const auto& [dir, summary] : sims) {
     if (obj(summary, "reversal").empty()) continue;
     t.rows.push_back({dir.string(), format_number(rate[k]), format_uncertain(rH[k], rHe[k]),
-                      format_uncertain(lH[k], lHe[k]), format_uncertain(rC[k], rCe[k]),
-                      format_uncertain(lC[k], lCe[k]), format_uncertain(cH[k], cHe[k]),
+                      format_uncertain(lH[k], lHe[k]), format_uncertain(cH[k], cHe[k]),
+                      format_uncertain(rC[k], rCe[k]), format_uncertain(lC[k], lCe[k]),
                       format_uncertain(cC[k], cCe[k])});
     ++k;
   }

@@ -104,7 +104,8 @@ TEST(ReportCli, RejectsADirectoryThatIsNotAResult) {
   fs::create_directories(out.parent_path());
   auto r = run_shearrev({"report", report_fixture("comparison").string(),
                          (scratch / "empty").string(), "--out", out.string()});
-  expect_one_error_line_and_no_report(r, out, "no summary.json, comparison.json or rates.csv");
+  expect_one_error_line_and_no_report(r, out,
+                                      "no summary.json, comparison.json, sweep.json or rates.csv");
 }
 
 TEST(ReportCli, RejectsAnOlderSchemaNamingIt) {

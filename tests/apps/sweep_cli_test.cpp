@@ -72,7 +72,8 @@ TEST(Sweep, RunsTheFullGridIntoOneDirectoryPerRunAndGathersOneTable) {
   ASSERT_EQ(table.size(), 5U);
   EXPECT_EQ(table[0],
             "seed,shear_rate,shear_rate_reduced,stress_reduced,eta_r,eta_r_stderr,eta_hydro,"
-            "eta_contact,eta_repulsion,contact_number,frictional_contact_number");
+            "eta_contact,eta_repulsion,contact_number,frictional_contact_number,"
+            "eta_hydro_stderr,eta_contact_stderr,eta_contact_dashpot,max_overlap");
   // Grouped by seed, rates ascending within a group (stress rises with rate here).
   EXPECT_EQ(table[1].substr(0, 8), "1,0.3,0.");
   EXPECT_EQ(table[2].substr(0, 4), "1,3,");

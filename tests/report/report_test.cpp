@@ -119,11 +119,14 @@ TEST(LoadResults, GroupsSimulationsIntoAReadOffAgainstDirectFigure) {
   EXPECT_EQ(group.kind, "simulation read-off vs direct");
   ASSERT_EQ(group.figures.size(), 1u);
   const Panel& p = group.figures[0].spec.panels.at(0);
+  // Summaries written before the all-lubrication grouping existed: their `direct` counts the
+  // dashpots as contact, so only that grouping is drawn (read-off eta_H, eta_C, and it).
   ASSERT_EQ(p.series.size(), 4u);
   // x = the imposed reduced rate of each run's options; y = read-off eta_H (19.2 * 1.02).
   EXPECT_EQ(p.series[0].x, (std::vector<double>{0.5, 2.0}));
   EXPECT_DOUBLE_EQ(p.series[0].y[0], 19.2 * 1.02);
-  EXPECT_DOUBLE_EQ(p.series[1].y[1], 18.7);  // direct hydrodynamic after reversal
+  EXPECT_EQ(p.series[2].name, "hydro after: dashpots as contact");
+  EXPECT_DOUBLE_EQ(p.series[2].y[1], 18.7);  // direct hydrodynamic after reversal
 }
 
 // The series named `name` of a figure panel; fails the test when there is none.
@@ -257,8 +260,9 @@ TEST(LoadResults, RejectsADirectoryThatIsNotAResultNamingWhatIsMissing) {
   const fs::path dir = testing::scratch_dir("report_not_result");
   auto sections = load_results({dir});
   ASSERT_FALSE(sections);
-  EXPECT_NE(sections.error().message.find("no summary.json, comparison.json or rates.csv"),
-            std::string::npos)
+  EXPECT_NE(
+      sections.error().message.find("no summary.json, comparison.json, sweep.json or rates.csv"),
+      std::string::npos)
       << sections.error().message;
 }
 
@@ -362,6 +366,54 @@ TEST(WriteReport, RejectsAnOutputThatIsNotHtml) {
   auto summary = write_report({fixture("comparison")}, dir / "report.txt");
   ASSERT_FALSE(summary);
   EXPECT_TRUE(fs::is_empty(dir));
+}
+
+TEST(LoadResults, ShowsASweepDirectoryWithItsFlowCurveByForceTypeAndBothGroupingsOfItsRuns) {
+  // tests/fixtures/report/sweep: hand-written after `shearrev sweep` (sweep.json,
+  // flowcurve.csv) of two reversal runs in the issue-13 layout (direct = all lubrication as
+  // hydrodynamic; by_type_dashpots_as_contact).
+  auto sections = load_results({fixture("sweep")});
+  ASSERT_TRUE(sections) << sections.error().message;
+  ASSERT_EQ(sections->size(), 2u);  // the sweep and the read-off-vs-direct group of its runs
+  const Section& sweep = sections->front();
+  EXPECT_EQ(sweep.kind, "shearrev.sweep.v1");
+  const FigureEntry* flow = find_figure(sweep, "sweep_flow_curve");
+  ASSERT_NE(flow, nullptr);
+  const Panel& fp = flow->spec.panels.at(0);
+  const Series* eta = find_series(fp, "η_{r}");
+  const Series* hydro = find_series(fp, "hydrodynamic");
+  const Series* contact = find_series(fp, "contact");
+  ASSERT_TRUE(eta && hydro && contact);
+  EXPECT_DOUBLE_EQ(eta->y[1], 73.0);
+  EXPECT_DOUBLE_EQ(eta->y_high[1], 75.0);         // eta_r_stderr 2
+  EXPECT_DOUBLE_EQ(hydro->y_low[0], 12.0 - 0.3);  // eta_hydro_stderr
+  EXPECT_DOUBLE_EQ(contact->y_high[0], 40.0 + 1.9);
+  EXPECT_DOUBLE_EQ(contact->x[1], 11.61831085);  // against reduced stress
+  const Section& group = sections->back();
+  EXPECT_EQ(group.kind, "simulation read-off vs direct");
+  const Panel& p = group.figures.at(0).spec.panels.at(0);
+  ASSERT_EQ(p.series.size(), 6u);
+  const Series* lub = find_series(p, "hydro after: all lubrication (default)");
+  const Series* dash = find_series(p, "hydro after: dashpots as contact");
+  const Series* springs = find_series(p, "contact before: springs (default)");
+  const Series* both = find_series(p, "contact before: springs + dashpots");
+  ASSERT_TRUE(lub && dash && springs && both);
+  EXPECT_EQ(lub->x, (std::vector<double>{0.3, 3.0}));
+  EXPECT_DOUBLE_EQ(lub->y[0], 28.0);
+  EXPECT_DOUBLE_EQ(dash->y[0], 28.0 - 6.0);  // less the dashpots after the reversal
+  EXPECT_DOUBLE_EQ(springs->y[1], 60.0);
+  EXPECT_DOUBLE_EQ(both->y[1], 60.0 + 3.5);  // plus the dashpots before it
+}
+
+TEST(LoadResults, NamesTheMissingFlowCurveOfASweepDirectory) {
+  const fs::path dir = testing::scratch_dir("report_sweep_missing") / "sweep";
+  fs::create_directories(dir);
+  fs::copy_file(fixture("sweep") / "sweep.json", dir / "sweep.json");
+  auto sections = load_results({dir});
+  ASSERT_FALSE(sections);
+  EXPECT_NE(sections.error().message.find("flowcurve.csv"), std::string::npos)
+      << sections.error().message;
+  EXPECT_NE(sections.error().message.find(dir.string()), std::string::npos);
 }
 
 }  // namespace
