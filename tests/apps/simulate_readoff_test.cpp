@@ -24,112 +24,94 @@ using nlohmann::json;
 using shearrev::testing::read_text_file;
 using testing::run_shearrev;
 
-class SimulateReadOff : public ::testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new fs::path(testing::scratch_dir("simulate_readoff"));
-    std::ofstream(*dir_ / "run.toml") << "[simulation]\n"
-                                         "n_particles = 60\nphi = 0.51\nseed = 3\n"
-                                         "friction = \"clm\"\nprotocol = \"reversal\"\n"
-                                         "shear_rate = 0.74\nstrain = 1.5\nreversals = 6\n"
-                                         "equilibration_strain = 1.0\noutput_interval = 0.05\n";
-    auto r = run_shearrev({"simulate", (*dir_ / "run.toml").string(), "--out",
-                           (*dir_ / "sim").string(), "--no-progress"});
-    ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
-    *summary_ = json::parse(read_text_file(*dir_ / "sim" / "summary.json"));
-  }
-  static void TearDownTestSuite() {
-    fs::remove_all(*dir_);
-    delete dir_;
-  }
-  static fs::path* dir_;
-  static json* summary_;
-};
-fs::path* SimulateReadOff::dir_ = nullptr;
-json* SimulateReadOff::summary_ = new json;
-
 double num(const json& j, const char* key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
 }
 
-TEST_F(SimulateReadOff, EtaHIsTheDirectHydrodynamicPartAfterTheReversal) {
-  const json& ro = (*summary_)["reversal"]["readoff"];
-  const json& d = (*summary_)["reversal"]["direct"];
-  ASSERT_TRUE(ro.is_object()) << summary_->dump(2);
+// One test, one simulation (ctest runs every test in its own process, so a suite fixture would
+// simulate once per test).
+TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoint) {
+  const fs::path dir = testing::scratch_dir("simulate_readoff");
+  std::ofstream(dir / "run.toml") << "[simulation]\n"
+                                     "n_particles = 60\nphi = 0.51\nseed = 3\n"
+                                     "friction = \"clm\"\nprotocol = \"reversal\"\n"
+                                     "shear_rate = 0.74\nstrain = 1.5\nreversals = 6\n"
+                                     "equilibration_strain = 1.0\noutput_interval = 0.05\n";
+  auto r = run_shearrev({"simulate", (dir / "run.toml").string(), "--out",
+                         (dir / "sim").string(), "--no-progress"});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  const json summary = json::parse(read_text_file(dir / "sim" / "summary.json"));
+  const json& ro = summary["reversal"]["readoff"];
+  const json& d = summary["reversal"]["direct"];
+  ASSERT_TRUE(ro.is_object()) << summary.dump(2);
+
+  // eta_H is the direct hydrodynamic part after the reversal: the bounds, 2 combined
+  // standard errors and 25 %. Measured (this run): eta_H MEASURED_H vs hydro after MEASURED_HA
+  // (combined stderr MEASURED_HE). The read-off's window mean is of the whole stress, so it
+  // also holds the springs' part after the reversal (eta_contact_after, MEASURED_CA here):
+  // that is the difference, and it shrinks as the springs stiffen (data/sim/README.md).
   const double eta_h = num(ro, "eta_H");
   const double hydro = num(d, "eta_hydro_after");
-  const double combined = std::hypot(num(ro, "eta_H_stderr"), num(d, "eta_hydro_after_stderr"));
+  const double h_err = std::hypot(num(ro, "eta_H_stderr"), num(d, "eta_hydro_after_stderr"));
   RecordProperty("eta_H", std::to_string(eta_h));
   RecordProperty("hydro_after", std::to_string(hydro));
-  RecordProperty("combined_stderr", std::to_string(combined));
-  // The bounds: 2 combined standard errors and 25 %. Measured (this run): eta_H
-  // MEASURED_H vs hydro after MEASURED_HA (combined stderr MEASURED_HE). The read-off's window
-  // mean is of the whole stress, so it also holds the springs' part after the reversal
-  // (eta_contact_after, MEASURED_CA here): that is the difference, and it shrinks as the
-  // springs stiffen (data/sim/README.md, stiffness study).
-  EXPECT_LT(std::abs(eta_h - hydro), 2.0 * combined) << eta_h << " vs " << hydro;
+  RecordProperty("eta_H_combined_stderr", std::to_string(h_err));
+  RecordProperty("contact_after", std::to_string(num(d, "eta_contact_after")));
+  EXPECT_LT(std::abs(eta_h - hydro), 2.0 * h_err) << eta_h << " vs " << hydro;
   EXPECT_LT(std::abs(eta_h - hydro), 0.25 * hydro) << eta_h << " vs " << hydro;
-  // And the direct split is the thickened state's: hydrodynamic < contact.
-  EXPECT_GT(num(d, "eta_contact_before"), hydro);
-}
+  EXPECT_GT(num(d, "eta_contact_before"), hydro);  // the thickened state
 
-TEST_F(SimulateReadOff, EtaCIsTheDirectContactPartBeforeTheReversal) {
-  const json& ro = (*summary_)["reversal"]["readoff"];
-  const json& d = (*summary_)["reversal"]["direct"];
+  // eta_C is the direct contact part before the reversal, eta_inf the whole stress there.
+  // Measured: eta_C MEASURED_C vs contact before MEASURED_CB (combined MEASURED_CE).
   const double eta_c = num(ro, "eta_C");
   const double contact = num(d, "eta_contact_before");
-  const double combined = std::hypot(num(ro, "eta_C_stderr"), num(d, "eta_contact_before_stderr"));
-  // Measured: eta_C MEASURED_C vs contact before MEASURED_CB (combined stderr MEASURED_CE).
-  EXPECT_LT(std::abs(eta_c - contact), 2.0 * combined) << eta_c << " vs " << contact;
-  // eta_inf is the whole stress before the reversal.
+  const double c_err = std::hypot(num(ro, "eta_C_stderr"), num(d, "eta_contact_before_stderr"));
+  RecordProperty("eta_C", std::to_string(eta_c));
+  RecordProperty("contact_before", std::to_string(contact));
+  RecordProperty("eta_C_combined_stderr", std::to_string(c_err));
+  EXPECT_LT(std::abs(eta_c - contact), 2.0 * c_err) << eta_c << " vs " << contact;
   const double eta_inf = num(ro, "eta_inf");
   const double before = num(d, "eta_r_before");
   EXPECT_LT(std::abs(eta_inf - before),
             2.0 * std::hypot(num(ro, "eta_inf_stderr"), num(d, "eta_r_before_stderr")))
       << eta_inf << " vs " << before;
-}
 
-TEST_F(SimulateReadOff, VirtualDaqReadByTheReversalCommandGivesTheSimulatorsOwnReadOff) {
-  // The virtual DAQ file is a direct stress/strain file: calibration/direct_stress_strain.toml,
-  // eta0 and the imposed rate from summary.json's virtual_daq description.
-  const json& vd = (*summary_)["virtual_daq"];
-  const double rate = 0.74 * num(vd, "rate_unit_per_s");
-  const fs::path out = *dir_ / "readoff";
-  auto r =
-      run_shearrev({"reversal", (*dir_ / "sim" / "virtual_daq.csv").string(), "--profile",
+  // The virtual DAQ file read by `shearrev reversal` like an experiment's (a direct
+  // stress/strain file: calibration/direct_stress_strain.toml, eta0 and the imposed rate from
+  // summary.json's virtual_daq) gives the simulator's own read-off: the bound 1 %.
+  // Measured: MEASURED_CLI (they differ only in the width of the local-rate fit that masks
+  // samples: the command's default against the simulator's 2.5 output spacings).
+  const json& vd = summary["virtual_daq"];
+  const fs::path out = dir / "readoff";
+  r = run_shearrev({"reversal", (dir / "sim" / "virtual_daq.csv").string(), "--profile",
                     (testing::source_dir() / "calibration" / "direct_stress_strain.toml").string(),
-                    "--eta0", std::to_string(num(vd, "eta0_Pa_s")), "--rate", std::to_string(rate),
-                    "--out", out.string()});
+                    "--eta0", std::to_string(num(vd, "eta0_Pa_s")), "--rate",
+                    std::to_string(0.74 * num(vd, "rate_unit_per_s")), "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const json cli = json::parse(read_text_file(out / "virtual_daq" / "summary.json"))["summary"];
-  const json& own = (*summary_)["reversal"]["readoff"];
-  // The bound: 1 %. Measured: MEASURED_CLI (the two differ only in the width of the
-  // local-rate fit that masks samples: the CLI's default against the simulator's 2.5 output
-  // spacings).
   for (const char* k : {"eta_H", "eta_inf"}) {
-    EXPECT_NEAR(num(cli, k), num(own, k), 0.01 * std::abs(num(own, k))) << k;
+    RecordProperty(std::string("cli_") + k, std::to_string(num(cli, k)));
+    EXPECT_NEAR(num(cli, k), num(ro, k), 0.01 * std::abs(num(ro, k))) << k;
   }
-  EXPECT_EQ(cli["n_reversals"], own["n_reversals"]);
-}
+  EXPECT_EQ(cli["n_reversals"], ro["n_reversals"]);
 
-TEST_F(SimulateReadOff, SummaryKeepsEveryGroupingUnderItsOwnKey) {
-  const json& d = (*summary_)["reversal"]["direct"];
+  // Every grouping under its own key; dashpots as contact moves the dashpot part from
+  // hydrodynamic to contact.
   for (const char* k : {"eta_hydro_before", "eta_contact_before", "eta_hydro_after",
                         "eta_contact_after", "eta_hydro_after_stderr", "eta_contact_before_stderr",
                         "eta_r_before", "eta_contact_dashpot_before", "eta_contact_dashpot_after",
                         "by_source", "by_type_all_lubrication", "by_type_dashpots_as_contact"}) {
     EXPECT_TRUE(d.contains(k)) << k;
   }
-  // Dashpots as contact: the dashpot part moves from hydrodynamic to contact, the total stays.
   const json& c = d["by_type_dashpots_as_contact"];
   EXPECT_NEAR(num(c, "eta_hydro_after") + num(d, "eta_contact_dashpot_after"),
               num(d, "eta_hydro_after"), 1e-9 * std::abs(num(d, "eta_hydro_after")));
   EXPECT_NEAR(num(c, "eta_contact_before") - num(d, "eta_contact_dashpot_before"),
               num(d, "eta_contact_before"), 1e-9 * std::abs(num(d, "eta_contact_before")));
-  // Every averaging window holds at least window_samples outputs (32 by default).
-  const json& opts = (*summary_)["provenance"]["options"];
+  const json& opts = summary["provenance"]["options"];
   EXPECT_EQ(opts["window_samples"], 32);
   EXPECT_EQ(opts["dashpot"], "lubrication");
+  fs::remove_all(dir);
 }
 
 TEST(SimulateBadInput, NamesTheKeyAndTheExpectedValuesOfTheNewOptions) {

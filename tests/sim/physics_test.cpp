@@ -57,15 +57,15 @@ SteadyStateResult steady(const SimulationParams& p, double rate, double strain, 
 
 // --- fast: the default suite ---------------------------------------------------------------
 
-/// The same packing (N = 60, phi = 0.51, seed 3) sheared at 0.05 and 5 gammadot0: 0.5 strain
-/// to leave the packing, then 1.5 strain averaged.
+/// The same packing (N = 60, phi = 0.51, seed 3) sheared at 0.05 and 5 gammadot0: `eq` strain
+/// to leave the packing, then `strain` averaged.
 struct RatePair {
   SteadyStateResult low, high;
   [[nodiscard]] double ratio() const { return high.eta_r / low.eta_r; }
 };
-RatePair low_and_high_rate(FrictionModel friction) {
+RatePair low_and_high_rate(FrictionModel friction, double strain, double eq) {
   SimulationParams p = phi051(friction, 60);
-  return {steady(p, 0.05, 1.5, 0.5, 0.02), steady(p, 5.0, 1.5, 0.5, 0.02)};
+  return {steady(p, 0.05, strain, eq, 0.02), steady(p, 5.0, strain, eq, 0.02)};
 }
 
 TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
@@ -75,7 +75,7 @@ TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
   // eta_r(0.05) = LOW_ETA, eta_r(5) = HIGH_ETA, ratio RATIO; the frictional contact number goes
   // from ZF_LOW to ZF_HIGH of Z. The threshold 1.3 (the issue's) is far below the measured ratio
   // and far above the laws without a force scale (next tests: 1.000).
-  const RatePair clm = low_and_high_rate(FrictionModel::kCriticalLoad);
+  const RatePair clm = low_and_high_rate(FrictionModel::kCriticalLoad, 1.5, 0.5);
   RecordProperty("eta_low", std::to_string(clm.low.eta_r));
   RecordProperty("eta_high", std::to_string(clm.high.eta_r));
   RecordProperty("zf_low", std::to_string(clm.low.frictional_contact_number));
@@ -91,7 +91,7 @@ TEST(Physics, CoulombFrictionDoesNotThickenBetweenTheSameRates) {
   SKIP_UNLESS_OPTIMISED();
   // mu = 1, no critical load: no force scale, so the rate-scaled dynamics is rate-independent.
   // Measured: ratio COULOMB_RATIO (eta_r COULOMB_ETA); the bound is 15 %.
-  const RatePair coulomb = low_and_high_rate(FrictionModel::kCoulomb);
+  const RatePair coulomb = low_and_high_rate(FrictionModel::kCoulomb, 1.0, 0.3);
   RecordProperty("ratio", std::to_string(coulomb.ratio()));
   EXPECT_NEAR(coulomb.ratio(), 1.0, 0.15) << coulomb.low.eta_r << " -> " << coulomb.high.eta_r;
   EXPECT_GT(coulomb.low.frictional_contact_number, 0.9 * coulomb.low.contact_number);
@@ -101,7 +101,7 @@ TEST(Physics, FrictionlessSpheresAtPhi051DoNotThicken) {
   SKIP_UNLESS_OPTIMISED();
   // Measured: ratio NONE_RATIO (eta_r NONE_ETA, on the low branch: Wyart–Cates
   // (1 - 0.51/0.64)^-2 = 24); the bound is 15 %.
-  const RatePair none = low_and_high_rate(FrictionModel::kNone);
+  const RatePair none = low_and_high_rate(FrictionModel::kNone, 1.0, 0.3);
   RecordProperty("ratio", std::to_string(none.ratio()));
   EXPECT_NEAR(none.ratio(), 1.0, 0.15) << none.low.eta_r << " -> " << none.high.eta_r;
 }
