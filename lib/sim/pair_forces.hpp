@@ -229,16 +229,16 @@ inline bool apply_friction_law(const Friction& law, double fn, double kt_abar, c
       const double p = (r == k ? 1.0 : 0.0) - n[r] * n[k];
       // Rows u (0..2), omega (3..5); columns the same.
       out.r11[r * 6 + k] = c * p;
-      out.r11[r * 6 + 3 + k] = c * ai * nx[r][k];        // (-P)^T (-a_i nx)
-      out.r11[(3 + r) * 6 + k] = c * ai * nx[k][r];      // (a_i nx)^T P
-      out.r11[(3 + r) * 6 + 3 + k] = c * ai * ai * p;    // a_i^2 nx^T nx
-      out.r12[r * 6 + k] = -c * p;                       // (-P)^T P
-      out.r12[r * 6 + 3 + k] = c * aj * nx[r][k];        // (-P)^T (-a_j nx)
-      out.r12[(3 + r) * 6 + k] = -c * ai * nx[k][r];     // (-a_i nx)^T P
-      out.r12[(3 + r) * 6 + 3 + k] = c * ai * aj * p;    // a_i a_j nx^T nx
+      out.r11[r * 6 + 3 + k] = c * ai * nx[r][k];      // (-P)^T (-a_i nx)
+      out.r11[(3 + r) * 6 + k] = c * ai * nx[k][r];    // (a_i nx)^T P
+      out.r11[(3 + r) * 6 + 3 + k] = c * ai * ai * p;  // a_i^2 nx^T nx
+      out.r12[r * 6 + k] = -c * p;                     // (-P)^T P
+      out.r12[r * 6 + 3 + k] = c * aj * nx[r][k];      // (-P)^T (-a_j nx)
+      out.r12[(3 + r) * 6 + k] = -c * ai * nx[k][r];   // (-a_i nx)^T P
+      out.r12[(3 + r) * 6 + 3 + k] = c * ai * aj * p;  // a_i a_j nx^T nx
       out.r22[r * 6 + k] = c * p;
-      out.r22[r * 6 + 3 + k] = -c * aj * nx[r][k];       // P^T (-a_j nx)
-      out.r22[(3 + r) * 6 + k] = -c * aj * nx[k][r];     // (-a_j nx)^T P
+      out.r22[r * 6 + 3 + k] = -c * aj * nx[r][k];    // P^T (-a_j nx)
+      out.r22[(3 + r) * 6 + k] = -c * aj * nx[k][r];  // (-a_j nx)^T P
       out.r22[(3 + r) * 6 + 3 + k] = c * aj * aj * p;
     }
   }

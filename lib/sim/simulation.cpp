@@ -260,9 +260,9 @@ Expected<Simulation> Simulation::create(const SimulationParams& params, Simulati
       }
     }
     const SimulationDiagnostics before = sim.diag_;
-    SHEARREV_RETURN_IF_ERROR(sim.solve_velocities(state.factor_positions, state.factor_strain,
-                                                  1.0, scratch, nullptr, false, {},
-                                                  state.factor_kt_dt, &sticking));
+    SHEARREV_RETURN_IF_ERROR(sim.solve_velocities(state.factor_positions, state.factor_strain, 1.0,
+                                                  scratch, nullptr, false, {}, state.factor_kt_dt,
+                                                  &sticking));
     sim.box_.set_strain(state.strain);
     sim.last_pcg_iterations_ = state.last_pcg_iterations;
     sim.diag_ = before;  // the rebuilt preconditioner is not a step's work
@@ -329,7 +329,8 @@ SimulationState Simulation::state() const {
     s.last_pcg_iterations = last_pcg_iterations_;
     s.factor_kt_dt = factor_kt_dt_;
     for (std::size_t p = 0; p < factor_sticking_.size() && p < pairs_.size(); ++p) {
-      if (factor_sticking_[p] != 0) s.factor_sticking.emplace_back(pairs_.first[p], pairs_.second[p]);
+      if (factor_sticking_[p] != 0)
+        s.factor_sticking.emplace_back(pairs_.first[p], pairs_.second[p]);
     }
   }
   s.last_dt = last_dt_;
@@ -497,19 +498,17 @@ void Simulation::dispatch_assemble(std::span<const Vec3> x, double shear_rate, d
   assembled_kt_dt_ = params_.friction == FrictionModel::kNone ? 0.0 : kt_dt;
   switch (params_.friction) {
     case FrictionModel::kNone:
-      params_.repulsion
-          ? assemble<NoFriction, true>(x, shear_rate, kn, rhs, parts, 0.0, nullptr)
-          : assemble<NoFriction, false>(x, shear_rate, kn, rhs, parts, 0.0, nullptr);
+      params_.repulsion ? assemble<NoFriction, true>(x, shear_rate, kn, rhs, parts, 0.0, nullptr)
+                        : assemble<NoFriction, false>(x, shear_rate, kn, rhs, parts, 0.0, nullptr);
       break;
     case FrictionModel::kCoulomb:
-      params_.repulsion ? assemble<CoulombFriction, true>(x, shear_rate, kn, rhs, parts, kt_dt,
-                                                          forced_sticking)
-                        : assemble<CoulombFriction, false>(x, shear_rate, kn, rhs, parts, kt_dt,
-                                                           forced_sticking);
+      params_.repulsion
+          ? assemble<CoulombFriction, true>(x, shear_rate, kn, rhs, parts, kt_dt, forced_sticking)
+          : assemble<CoulombFriction, false>(x, shear_rate, kn, rhs, parts, kt_dt, forced_sticking);
       break;
     case FrictionModel::kCriticalLoad:
-      params_.repulsion ? assemble<CriticalLoadFriction, true>(x, shear_rate, kn, rhs, parts,
-                                                               kt_dt, forced_sticking)
+      params_.repulsion ? assemble<CriticalLoadFriction, true>(x, shear_rate, kn, rhs, parts, kt_dt,
+                                                               forced_sticking)
                         : assemble<CriticalLoadFriction, false>(x, shear_rate, kn, rhs, parts,
                                                                 kt_dt, forced_sticking);
       break;
@@ -518,8 +517,7 @@ void Simulation::dispatch_assemble(std::span<const Vec3> x, double shear_rate, d
 
 Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                                     std::span<double> vel, std::vector<double>* rhs_parts,
-                                    bool reuse_factor, std::span<const double> guess,
-                                    double kt_dt,
+                                    bool reuse_factor, std::span<const double> guess, double kt_dt,
                                     const std::vector<std::uint8_t>* forced_sticking) {
   auto t0 = Clock::now();
   box_.set_strain(strain);
@@ -794,14 +792,13 @@ Expected<std::vector<double>> Simulation::velocities(double shear_rate) {
 
 Expected<StressSample> Simulation::measure(double shear_rate) {
   // With implicit springs, measured as a step would measure it (the same end-of-step springs).
-  const double kt_dt =
-      params_.tangential_springs == TangentialSprings::kImplicit &&
-              params_.friction != FrictionModel::kNone && shear_rate != 0.0
-          ? normal_stiffness(shear_rate) * params_.tangential_stiffness_ratio *
-                step_guess(std::abs(shear_rate))
-          : 0.0;
-  SHEARREV_RETURN_IF_ERROR(solve_velocities(pos_, box_.strain(), shear_rate, v0_, &rhs_parts_,
-                                            false, {}, kt_dt));
+  const double kt_dt = params_.tangential_springs == TangentialSprings::kImplicit &&
+                               params_.friction != FrictionModel::kNone && shear_rate != 0.0
+                           ? normal_stiffness(shear_rate) * params_.tangential_stiffness_ratio *
+                                 step_guess(std::abs(shear_rate))
+                           : 0.0;
+  SHEARREV_RETURN_IF_ERROR(
+      solve_velocities(pos_, box_.strain(), shear_rate, v0_, &rhs_parts_, false, {}, kt_dt));
   return compute_stress(shear_rate, v0_, rhs_parts_);
 }
 

@@ -227,8 +227,7 @@ class Simulation {
   [[nodiscard]] Status check_finite(std::span<const double> vel, double strain) const;
   template <class Friction, bool kRepulsion>
   void assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
-                double* rhs_parts, double kt_dt,
-                const std::vector<std::uint8_t>* forced_sticking);
+                double* rhs_parts, double kt_dt, const std::vector<std::uint8_t>* forced_sticking);
   /// The friction law with this run's parameters.
   template <class Friction>
   [[nodiscard]] Friction friction_law() const;
@@ -237,9 +236,8 @@ class Simulation {
                          double dt, double kn);
   template <class Friction>
   void apply_friction(std::span<const Vec3> x, double kn);
-  void dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs,
-                         double* rhs_parts, double kt_dt,
-                         const std::vector<std::uint8_t>* forced_sticking);
+  void dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs, double* rhs_parts,
+                         double kt_dt, const std::vector<std::uint8_t>* forced_sticking);
   [[nodiscard]] StressSample compute_stress(double shear_rate, std::span<const double> vel,
                                             const std::vector<double>& rhs_parts);
   [[nodiscard]] double max_sliding_velocity(std::span<const Vec3> x, double shear_rate,

@@ -37,8 +37,8 @@ TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoi
                                      "friction = \"clm\"\nprotocol = \"reversal\"\n"
                                      "shear_rate = 0.74\nstrain = 1.5\nreversals = 6\n"
                                      "equilibration_strain = 1.0\noutput_interval = 0.05\n";
-  auto r = run_shearrev({"simulate", (dir / "run.toml").string(), "--out",
-                         (dir / "sim").string(), "--no-progress"});
+  auto r = run_shearrev(
+      {"simulate", (dir / "run.toml").string(), "--out", (dir / "sim").string(), "--no-progress"});
   ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
   const json summary = json::parse(read_text_file(dir / "sim" / "summary.json"));
   const json& ro = summary["reversal"]["readoff"];

@@ -197,8 +197,8 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandard
   RecordProperty("change_stderr", std::to_string(paired.stderr_));
   // Measured: HALVING.
   EXPECT_LT(std::abs(paired.mean) + 2.0 * paired.stderr_, steady_eta.stderr_)
-      << "eta_r " << steady_eta.mean << " +- " << steady_eta.stderr_ << ", change "
-      << paired.mean << " +- " << paired.stderr_;
+      << "eta_r " << steady_eta.mean << " +- " << steady_eta.stderr_ << ", change " << paired.mean
+      << " +- " << paired.stderr_;
 }
 
 TEST(SlowPhysics, ReversalUnloadsTheSpringsAndRaisesTheHydrodynamicStress) {

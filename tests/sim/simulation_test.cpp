@@ -787,7 +787,7 @@ TEST(Simulation, ImplicitTangentialSpringsConvergeToTheExplicitTrajectoryAsTheSt
     std::snprintf(text, sizeof text, "%.3g", worst);
     RecordProperty("distance_disp" + std::to_string(disp), text);
   }
-  EXPECT_GT(distance[0], 0.0);  // not the same code path
+  EXPECT_GT(distance[0], 0.0);                // not the same code path
   EXPECT_LT(distance[1], 0.7 * distance[0]);  // measured 0.09
   EXPECT_LT(distance[2], 0.8 * distance[1]);  // measured 0.60 (first order: 0.5)
 }
