@@ -184,6 +184,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   SHEARREV_RETURN_IF_ERROR(r.get("mu", p.friction_coefficient));
   SHEARREV_RETURN_IF_ERROR(r.get("critical_load", p.critical_load));
   SHEARREV_RETURN_IF_ERROR(r.get("kn", p.normal_stiffness));
+  SHEARREV_RETURN_IF_ERROR(r.get("overlap_target", p.overlap_target));
   SHEARREV_RETURN_IF_ERROR(r.get("kt_ratio", p.tangential_stiffness_ratio));
   SHEARREV_RETURN_IF_ERROR(r.get("stiffness_scaling", stiffness));
   SHEARREV_RETURN_IF_ERROR(r.get("dashpot", dashpot));
@@ -298,6 +299,7 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
                  {"mu", p.friction_coefficient},
                  {"critical_load", p.critical_load},
                  {"kn", p.normal_stiffness},
+                 {"overlap_target", p.overlap_target},
                  {"kt_ratio", p.tangential_stiffness_ratio},
                  {"stiffness_scaling", stiffness},
                  {"dashpot", sim::to_string(p.dashpot)},

@@ -323,6 +323,7 @@ json steady_json(const sim::SteadyStateResult& s) {
           {"eta_hydro_stderr", number(s.eta_hydro_stderr)},
           {"eta_contact_stderr", number(s.eta_contact_stderr)},
           {"eta_contact_dashpot", s.eta_contact_dashpot},
+          {"kn", s.kn},
           {"by_source",
            {{"eta_hydro", s.eta_hydro_source},
             {"eta_contact", s.eta_contact_source},
@@ -473,6 +474,9 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
                     {"strain", r.strain_travelled},
                     {"n_particles", c.params.n_particles},
                     {"threads", threads},
+                    // kn at the end of the run: the configured one, or with overlap_target the
+                    // one the pre-shear adjusted it to (provenance.options.kn is the start)
+                    {"kn", r.normal_stiffness},
                     {"list_rebuilds", r.diagnostics.list_rebuilds},
                     {"factorizations", r.diagnostics.factorizations},
                     {"min_strain_step", r.diagnostics.min_dt},

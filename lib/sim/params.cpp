@@ -183,6 +183,9 @@ Status SimulationParams::validate() const {
   SHEARREV_RETURN_IF_ERROR(check_range("kn", normal_stiffness, 0.0, 1e9, true, false));
   SHEARREV_RETURN_IF_ERROR(
       check_range("kt_ratio", tangential_stiffness_ratio, 0.0, 10.0, true, false));
+  if (overlap_target != 0.0) {
+    SHEARREV_RETURN_IF_ERROR(check_range("overlap_target", overlap_target, 0.0, 0.2, true, false));
+  }
   SHEARREV_RETURN_IF_ERROR(
       check_range("contact_relaxation_time", contact_relaxation_time, 0.0, 1.0, true, false));
   SHEARREV_RETURN_IF_ERROR(check_range("repulsive_force", repulsive_force, 0.0, 1e6, true, false));

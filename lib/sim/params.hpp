@@ -116,6 +116,13 @@ struct SimulationParams {
   double friction_coefficient = 1.0;  ///< mu, in [0, 1e3]
   double critical_load = 1.0;         ///< F_CL in force units F (1 when F = F_CL), in [0, 1e6]
   double normal_stiffness = 1.0e4;    ///< kn [F/a, or 6 pi eta0 a gammadot], in (0, 1e9]
+  /// Automatic stiffness (LF_DEM's auto_determine_knkt, kept to the pre-shear): when > 0, kn is
+  /// adjusted during every `equilibration_strain` towards the stiffness whose largest overlap
+  /// (per output, averaged over 0.1 strain) is this fraction of abar, assuming overlap ~ 1/kn;
+  /// then frozen for the measured strain (so the measurement has one kn; summary.json
+  /// steady[].kn and run.kn record it). 0 = kn fixed; else in (0, 0.2]. The tangential kt
+  /// follows kn (kt_ratio).
+  double overlap_target = 0.0;
   double tangential_stiffness_ratio = 0.5;  ///< kt/kn, in (0, 10]
   StiffnessScaling stiffness_scaling = StiffnessScaling::kRate;
   ContactDashpot dashpot = ContactDashpot::kLubrication;  ///< see ContactDashpot

@@ -187,11 +187,33 @@ struct Runner {
 
   /// Shears |strain_length| at `rate`, measuring at every strain in `outputs` (measured from
   /// the start of the segment, ascending, within (0, length]); 0 is measured too when listed.
+  /// `adjust_stiffness`: the segment is a pre-shear in which overlap_target adjusts kn.
   Status run_segment(double rate, double length, const std::vector<double>& outputs, int leg,
-                     bool steady_after, double steady_from) {
+                     bool steady_after, double steady_from, bool adjust_stiffness = false) {
     double travelled = 0.0;
     std::size_t next = 0;
+    double overlap_average = -1.0;  // of the samples' largest overlaps, over kMemory strain
+    double last_adjusted = 0.0;
+    auto adjust = [&](const StressSample& s) {
+      // LF_DEM's scheme (System::adjustContactModelParameters): overlap ~ 1/kn, so the target
+      // stiffness is kn * overlap / target; kn relaxes towards it over kRelax strain. Each
+      // change is bounded to a factor 2 (one output's extreme overlap is noisy).
+      constexpr double kMemory = 0.1;
+      constexpr double kRelax = 0.2;
+      const double target = sim.params().overlap_target;
+      const double step = travelled - last_adjusted;
+      last_adjusted = travelled;
+      overlap_average =
+          overlap_average < 0.0
+              ? s.max_overlap
+              : overlap_average + (s.max_overlap - overlap_average) * std::min(1.0, step / kMemory);
+      if (!(overlap_average > 0.0) || !(step > 0.0)) return;
+      const double factor =
+          std::clamp(std::pow(overlap_average / target, std::min(1.0, step / kRelax)), 0.5, 2.0);
+      sim.set_normal_stiffness(std::clamp(sim.params().normal_stiffness * factor, 1e2, 1e9));
+    };
     auto record = [&](const StressSample& s) {
+      if (adjust_stiffness) adjust(s);
       RunSample row;
       row.stress = s;
       row.segment = segment;
@@ -516,6 +538,13 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
   const std::vector<double> rates = protocol.protocol == Protocol::kSweep
                                         ? protocol.shear_rates
                                         : std::vector<double>{protocol.shear_rate};
+  const bool adjusting = params.overlap_target > 0.0;
+  if (adjusting && !(protocol.equilibration_strain > 0.0)) {
+    result.warnings.push_back(fmt::format(
+        "overlap_target = {} adjusts kn only during the pre-shear, and equilibration_strain is "
+        "0: kn stays {}",
+        params.overlap_target, params.normal_stiffness));
+  }
   switch (protocol.protocol) {
     case Protocol::kSteady:
     case Protocol::kSweep: {
@@ -526,13 +555,14 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
           SHEARREV_RETURN_IF_ERROR(runner.run_segment(
               rate, protocol.equilibration_strain,
               regular_outputs(protocol.equilibration_strain, protocol.output_interval), -1, false,
-              0.0));
+              0.0, adjusting));
         }
         SHEARREV_RETURN_IF_ERROR(runner.run_segment(
             rate, protocol.strain, regular_outputs(protocol.strain, protocol.output_interval), -1,
             true, 0.0));
         result.steady.push_back(
             summarise_steady(result.samples, runner.segment - 1, rate, protocol.blocks));
+        result.steady.back().kn = sim.params().normal_stiffness;
       }
       break;
     }
@@ -544,7 +574,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
         SHEARREV_RETURN_IF_ERROR(runner.run_segment(
             rate, protocol.equilibration_strain,
             regular_outputs(protocol.equilibration_strain, protocol.output_interval), -1, false,
-            0.0));
+            0.0, adjusting));
       }
       for (int leg = 0; leg <= protocol.reversals; ++leg) {
         const double signed_rate = leg % 2 == 0 ? rate : -rate;
@@ -564,6 +594,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
           }
         }
         all = summarise_steady(steady_rows, 0, rate, protocol.blocks);
+        all.kn = sim.params().normal_stiffness;
       }
       result.steady.push_back(all);
       result.reversal = summarise_reversals(result.samples, protocol.reversals, protocol);
@@ -572,6 +603,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
   }
   result.final_state = sim.state();
   result.diagnostics = sim.diagnostics();
+  result.normal_stiffness = sim.params().normal_stiffness;
   // Diagnosis: contact stiffness against the stress.
   for (const auto& s : result.steady) {
     if (s.max_overlap > params.overlap_warning) {

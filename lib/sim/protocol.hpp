@@ -67,6 +67,7 @@ struct SteadyStateResult {
   double contact_number = 0.0, frictional_contact_number = 0.0;
   double max_overlap = 0.0, mean_overlap = 0.0;
   double eta_contact_dashpot = 0.0;  ///< the dashpots' part of eta_hydro (StressSample)
+  double kn = 0.0;  ///< the normal stiffness of this measurement (SimulationParams units)
   int samples = 0;
 };
 
@@ -107,6 +108,7 @@ struct RunResult {
   SimulationState final_state;
   SimulationDiagnostics diagnostics;
   std::vector<std::string> warnings;
+  double normal_stiffness = 0.0;  ///< kn at the end (overlap_target adjusts it in the pre-shear)
   double wall_seconds = 0.0;
   double cpu_seconds = 0.0;  ///< CPU seconds of the run's thread (meaningful on a loaded machine)
   double strain_travelled = 0.0;

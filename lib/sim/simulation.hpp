@@ -199,6 +199,10 @@ class Simulation {
   [[nodiscard]] const ResistanceSystem& resistance() const { return resistance_; }
   /// Effective normal stiffness at a rate (kn, or kn |gammadot| with rate scaling) [F/a].
   [[nodiscard]] double normal_stiffness(double shear_rate) const;
+  /// Sets kn (SimulationParams::normal_stiffness, same units; > 0): the automatic stiffness of
+  /// the protocols (overlap_target). The held factor stays valid (the matrix does not hold kn
+  /// unless the dashpot is LF_DEM's or the springs implicit, where the next PCG catches up).
+  void set_normal_stiffness(double kn) { params_.normal_stiffness = kn; }
   /// Largest step allowed by the contact relaxation (damping/kn) [1/gammadot0].
   [[nodiscard]] double contact_relaxation_time(double shear_rate) const;
 

@@ -818,3 +818,36 @@ TEST(Simulation, ImplicitTangentialSpringsKeepThePowerBalanceAndRestartExactly) 
 
 }  // namespace
 }  // namespace shearrev::sim
+
+namespace shearrev::sim {
+namespace {
+
+TEST(Protocol, OverlapTargetAdjustsKnDuringThePreShearOnlyAndRecordsIt) {
+  // LF_DEM-style automatic stiffness, kept to the pre-shear: with a target well below the
+  // overlaps of kn = 1e4 (N = 40, phi = 0.52, rate 2: largest overlaps ~1-2 %), kn rises during
+  // the 0.6 strain of pre-shear and is the same for the whole measured strain (the steady
+  // result records it). Without pre-shear it cannot adjust, and says so.
+  SimulationParams p = small_params(40, 0.52, FrictionModel::kCriticalLoad);
+  p.overlap_target = 0.002;
+  ProtocolParams q;
+  q.shear_rate = 2.0;
+  q.strain = 0.1;
+  q.equilibration_strain = 0.6;
+  q.output_interval = 0.02;
+  auto r = run_protocol(p, q);
+  ASSERT_TRUE(r.has_value()) << r.error().message;
+  EXPECT_GT(r->normal_stiffness, 2.0 * p.normal_stiffness);
+  EXPECT_EQ(r->steady.front().kn, r->normal_stiffness);
+  q.equilibration_strain = 0.0;
+  auto fixed = run_protocol(p, q);
+  ASSERT_TRUE(fixed.has_value()) << fixed.error().message;
+  EXPECT_EQ(fixed->normal_stiffness, p.normal_stiffness);
+  ASSERT_FALSE(fixed->warnings.empty());
+  EXPECT_NE(fixed->warnings.front().find("overlap_target"), std::string::npos);
+  SimulationParams bad = p;
+  bad.overlap_target = 0.5;
+  EXPECT_FALSE(bad.validate().is_ok());
+}
+
+}  // namespace
+}  // namespace shearrev::sim
