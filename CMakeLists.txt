@@ -85,7 +85,7 @@ shearrev_module(signal shearrev::core Eigen3::Eigen)
 shearrev_module(io shearrev::core hdf5::hdf5)
 target_include_directories(shearrev_io PRIVATE ${HDF5_INCLUDE_DIRS})
 shearrev_module(calibration shearrev::core shearrev::signal tomlplusplus::tomlplusplus Eigen3::Eigen)
-shearrev_module(reversal shearrev::core shearrev::signal shearrev::calibration)
+shearrev_module(reversal shearrev::core shearrev::signal shearrev::calibration Eigen3::Eigen)
 shearrev_module(flow shearrev::core shearrev::signal shearrev::calibration Eigen3::Eigen)
 # Ceres is seen only by lib/fit (its CHECKs abort, so inputs are validated before it runs).
 shearrev_module(fit shearrev::core shearrev::signal shearrev::flow Ceres::ceres Eigen3::Eigen)
@@ -97,6 +97,9 @@ if(OpenMP_CXX_FOUND)
   target_link_libraries(shearrev_sim PRIVATE OpenMP::OpenMP_CXX)
   target_compile_definitions(shearrev_sim PRIVATE SHEARREV_HAVE_OPENMP=1)
 endif()
+# lib/results: the typed home of every result file (writers, readers, schemas, number format).
+shearrev_module(results shearrev::core shearrev::calibration shearrev::reversal
+                nlohmann_json::nlohmann_json fmt::fmt)
 # lib/report draws and assembles; it computes nothing (PLplot is seen only here).
 shearrev_module(report shearrev::core shearrev::io PkgConfig::PLPLOT nlohmann_json::nlohmann_json fmt::fmt)
 

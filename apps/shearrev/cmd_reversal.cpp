@@ -1,7 +1,7 @@
 // shearrev reversal INPUT... --profile P.toml [--eta0 PA_S | --temperature C] [--rate 1/s]
 //                   --out DIR
-// The shear-reversal read-off of every input (physics.md §3): calibrate the raw voltages with the
-// profile, find the reversals, and decompose eta_rev(gamma) into eta_H, eta_inf and eta_C.
+// The shear-reversal read-off of every input (docs/physics.md §3): calibrate the raw voltages with
+// the profile, find the reversals, and decompose eta_rev(gamma) into eta_H, eta_inf and eta_C.
 //
 // Writes, per input, DIR/<stem>/summary.json, DIR/<stem>/eta_rev.csv and
 // DIR/<stem>/calibrated.h5, and DIR/rates.csv with one row per input (the seed's Fig. 2(a)
@@ -45,24 +45,31 @@ struct ReversalCommandOptions {
   std::string out;
   std::vector<double> hydro_window;  // {min, max} when given
   std::optional<double> steady_fraction;
+  std::string rate_normalisation = "measured";
+  bool no_lag_correction = false;
+  std::string calibrated = "compact";
 };
 
 void print_table(const InputResult& in) {
-  const auto& r = in.result;
-  fmt::print("{}: eta0 = {:.4g} Pa s ({})\n", in.path.string(), in.eta0.eta0_Pa_s, in.eta0.source);
+  const auto& r = in.run.result;
+  fmt::print("{}: eta0 = {:.4g} Pa s ({})\n", in.path.string(), in.run.eta0.eta0_Pa_s,
+             in.run.eta0.source);
   fmt::print("{:>4} {:>10} {:>9} {:>18} {:>18} {:>18} {:>8}\n", "rev", "t [s]", "rate [1/s]",
              "eta_H", "eta_inf", "eta_C", "window");
-  const auto pm = [](double v, double e) { return fmt::format("{:.4g} +- {:.2g}", v, e); };
+  const auto pm = [](double v, double e) {
+    return std::isfinite(e) ? fmt::format("{:.4g} +- {:.2g}", v, e) : fmt::format("{:.4g}", v);
+  };
   for (const auto& rec : r.reversals) {
-    fmt::print("{:>4} {:>10.4f} {:>9.4g} {:>18} {:>18} {:>18} {:>8.3g}\n", rec.index, rec.time_s,
+    fmt::print("{:>4} {:>10.4f} {:>9.4g} {:>18} {:>18} {:>18} {:>8.3g}{}\n", rec.index, rec.time_s,
                rec.shear_rate_1_per_s, pm(rec.eta_H, rec.eta_H_stderr),
                pm(rec.eta_inf, rec.eta_inf_stderr), pm(rec.eta_C, rec.eta_C_stderr),
-               rec.window_start_strain);
+               rec.window_start_strain, rec.used ? "" : "  (not used)");
   }
-  const auto& s = r.summary;
-  fmt::print("{:>4} {:>10} {:>9.4g} {:>18} {:>18} {:>18}\n", "all", "", s.shear_rate_1_per_s,
-             pm(s.eta_H, s.eta_H_stderr), pm(s.eta_inf, s.eta_inf_stderr),
-             pm(s.eta_C, s.eta_C_stderr));
+  for (const auto& s : r.by_rate) {
+    fmt::print("{:>4} {:>10} {:>9.4g} {:>18} {:>18} {:>18}\n", "all", "", s.shear_rate_1_per_s,
+               pm(s.eta_H, s.eta_H_stderr), pm(s.eta_inf, s.eta_inf_stderr),
+               pm(s.eta_C, s.eta_C_stderr));
+  }
 }
 
 int run_reversal(const ReversalCommandOptions& cli) {
@@ -73,6 +80,14 @@ int run_reversal(const ReversalCommandOptions& cli) {
     options.hydro_window_max_strain = cli.hydro_window[1];
   }
   if (cli.steady_fraction) options.steady_fraction = *cli.steady_fraction;
+  auto normalisation = reversal::parse_rate_normalisation(cli.rate_normalisation);
+  if (!normalisation) {
+    return report_error(normalisation.error().with_context("--rate-normalisation"));
+  }
+  options.rate_normalisation = *normalisation;
+  options.lag_correction = !cli.no_lag_correction;
+  auto calibrated = parse_calibrated_output(cli.calibrated);
+  if (!calibrated) return report_error(calibrated.error());
   // Everything but eta0 can be checked before any file is read.
   {
     reversal::ReversalOptions probe = options;
@@ -103,7 +118,8 @@ int run_reversal(const ReversalCommandOptions& cli) {
   std::vector<InputResult> results;
   results.reserve(cli.inputs.size());
   for (const auto& input : cli.inputs) {
-    auto in = analyse_input(input, *profile, Eta0Inputs{cli.eta0_Pa_s, cli.temperature_C}, options);
+    auto in = analyse_input(input, *profile, Eta0Inputs{cli.eta0_Pa_s, cli.temperature_C}, options,
+                            *calibrated);
     if (!in) return report_error(in.error());
     results.push_back(std::move(*in));
   }
@@ -118,18 +134,19 @@ int run_reversal(const ReversalCommandOptions& cli) {
   }
 
   for (const auto& in : results) {
-    for (const auto& w : in.result.warnings) report_warning(w);
+    for (const auto& w : in.run.result.warnings) report_warning(w);
   }
   if (results.size() == 1) {
     print_table(results.front());
   } else {
     for (const auto& in : results) {
-      const auto& s = in.result.summary;
-      fmt::print(
-          "{}: rate {:.4g} 1/s, eta_H {:.4g} +- {:.2g}, eta_inf {:.4g} +- {:.2g}, eta_C "
-          "{:.4g} +- {:.2g}\n",
-          in.path.string(), s.shear_rate_1_per_s, s.eta_H, s.eta_H_stderr, s.eta_inf,
-          s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
+      for (const auto& s : in.run.result.by_rate) {
+        fmt::print(
+            "{}: rate {:.4g} 1/s, eta_H {:.4g} +- {:.2g}, eta_inf {:.4g} +- {:.2g}, eta_C "
+            "{:.4g} +- {:.2g}\n",
+            in.path.string(), s.shear_rate_1_per_s, s.eta_H, s.eta_H_stderr, s.eta_inf,
+            s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
+      }
     }
   }
   fmt::print("wrote {}\n", (out_dir / "rates.csv").string());
@@ -157,6 +174,17 @@ Command setup_reversal(CLI::App& app) {
       ->expected(2);
   sub->add_option("--steady-fraction", options->steady_fraction,
                   "eta_inf over the last FRACTION of each leg's strain (default 0.1)");
+  sub->add_option("--rate-normalisation", options->rate_normalisation,
+                  "eta_rev = stress / (rate eta0) with the 'measured' local rate from the strain "
+                  "channel (default; right while the motor is still reaching its rate) or the "
+                  "'nominal' leg rate (docs/physics.md §3)");
+  sub->add_option("--calibrated", options->calibrated,
+                  "What DIR/<stem>/calibrated.h5 holds: 'compact' (default: uniform time base, "
+                  "float32 stress and strain where lossless against the ADC step, uint8 mask), "
+                  "'full' (float64 with a time channel) or 'none' (not written)");
+  sub->add_flag("--no-lag-correction", options->no_lag_correction,
+                "Do not undo the transducer's first-order lag (profile time_constant_s); mask 5 "
+                "time constants after each reversal instead");
   return {sub, [options] { return run_reversal(*options); }};
 }
 

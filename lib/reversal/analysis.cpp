@@ -2,21 +2,28 @@
 
 #include <fmt/format.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <span>
 
 #include "core/check.hpp"
+#include "reversal/local_fits.hpp"
 #include "reversal/local_rate.hpp"
 #include "reversal/log_grid.hpp"
+#include "reversal/offset_model.hpp"
+#include "reversal/stop_lag_residual.hpp"
+#include "reversal/window_stats.hpp"
 #include "signal/motion.hpp"
 #include "signal/statistics.hpp"
 
 namespace shearrev::reversal {
 
+using namespace detail;  // the read-off's pieces (local_fits, window_stats, offset_model, ...)
+
 namespace {
-constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Samples per group of bins for the minimum / recovery diagnostics.
 constexpr std::size_t kMinDiagnosticGroupCount = 32;
 
@@ -25,6 +32,19 @@ Status invalid(const char* field, double value, const char* rule) {
                     value, rule);
 }
 }  // namespace
+
+std::string rate_normalisation_name(RateNormalisation n) {
+  return n == RateNormalisation::kNominal ? "nominal" : "measured";
+}
+
+Expected<RateNormalisation> parse_rate_normalisation(const std::string& name) {
+  if (name == "measured") return RateNormalisation::kMeasured;
+  if (name == "nominal") return RateNormalisation::kNominal;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "rate normalisation '{}'; expected 'measured' (the local rate from the strain "
+                    "channel) or 'nominal' (the leg's nominal rate)",
+                    name);
+}
 
 Status ReversalOptions::validate() const {
   if (!(eta0_Pa_s > 0.0) || !std::isfinite(eta0_Pa_s)) {
@@ -48,8 +68,26 @@ Status ReversalOptions::validate() const {
   if (!(rate_mask_fraction > 0.0 && rate_mask_fraction <= 1.0)) {
     return invalid("rate_mask_fraction", rate_mask_fraction, "0 < fraction <= 1");
   }
+  if (!(measured_rate_mask_fraction > 0.0 && measured_rate_mask_fraction <= rate_mask_fraction)) {
+    return invalid("measured_rate_mask_fraction", measured_rate_mask_fraction,
+                   "0 < fraction <= rate_mask_fraction");
+  }
+  if (!(max_rate_relative_error > 0.0 && max_rate_relative_error < 1.0)) {
+    return invalid("max_rate_relative_error", max_rate_relative_error, "0 < fraction < 1");
+  }
+  if (!(corrected_lag_mask_time_constants >= 0.0) ||
+      !std::isfinite(corrected_lag_mask_time_constants)) {
+    return invalid("corrected_lag_mask_time_constants", corrected_lag_mask_time_constants,
+                   "a finite value >= 0");
+  }
   if (!(lag_mask_time_constants >= 0.0) || !std::isfinite(lag_mask_time_constants)) {
     return invalid("lag_mask_time_constants", lag_mask_time_constants, "a finite value >= 0");
+  }
+  if (!(rate_group_tolerance > 0.0) || !std::isfinite(rate_group_tolerance)) {
+    return invalid("rate_group_tolerance", rate_group_tolerance, "a finite fraction > 0");
+  }
+  if (!(short_leg_fraction > 0.0 && short_leg_fraction <= 1.0)) {
+    return invalid("short_leg_fraction", short_leg_fraction, "0 < fraction <= 1");
   }
   if (!(window_start_warn_strain >= 0.0)) {
     return invalid("window_start_warn_strain", window_start_warn_strain, "a strain >= 0");
@@ -89,26 +127,14 @@ Status ReversalOptions::validate() const {
 
 namespace {
 
-struct Stats {
+// Mean and standard error of the mean of independent values (NaN error for fewer than two).
+struct Spread {
   double mean = kNaN;
   double standard_error = kNaN;
-  double naive_stderr = kNaN;  // sd / sqrt(n), as if the samples were independent
   std::size_t n = 0;
 };
-Stats block_stats(std::span<const double> v, std::size_t min_blocks) {
-  Stats s;
-  s.n = v.size();
-  if (v.empty()) return s;
-  const signal::BlockAverage b = signal::block_average(v, min_blocks);
-  s.mean = b.mean;
-  s.standard_error = b.standard_error;
-  s.naive_stderr = b.naive_stderr;
-  return s;
-}
-
-// Mean and standard error of the mean of independent values (NaN error for fewer than two).
-Stats independent_stats(std::span<const double> v) {
-  Stats s;
+Spread independent_stats(std::span<const double> v) {
+  Spread s;
   s.n = v.size();
   if (v.empty()) return s;
   s.mean = signal::mean(v);
@@ -120,203 +146,292 @@ Stats independent_stats(std::span<const double> v) {
   return s;
 }
 
-double sum_k2(std::size_t k) {  // sum_{j=-k..k} j^2
-  const double d = static_cast<double>(k);
-  return d * (d + 1.0) * (2.0 * d + 1.0) / 3.0;
-}
-
-// The strain noise that the local-rate estimator sees, measured rather than modelled: the
-// standard deviation of the local slope over the straight middle half of `leg`, converted back
-// to an equivalent white strain noise sigma_x = sd(slope) dt sqrt(sum j^2). Measuring covers
-// every kind of noise alike (white, correlated, ADC staircases, where a robust second-difference
-// estimate reads 0). At most 4096 strided samples.
-double effective_strain_noise(std::span<const double> t, std::span<const double> x,
-                              const signal::Leg& leg, double dt, std::size_t half_width) {
-  const std::size_t len = leg.end_index - leg.begin_index;
-  const std::size_t from = leg.begin_index + len / 4;
-  const std::size_t to = leg.begin_index + 3 * len / 4;
-  if (to <= from + 2) return 0.0;
-  const std::size_t stride = std::max<std::size_t>(1, (to - from) / 4096);
-  LocalRate rate(t, x, half_width);
-  double sum = 0.0, sum2 = 0.0;
-  std::size_t n = 0;
-  for (std::size_t i = from; i < to; i += stride) {
-    const double r = rate.at(i);
-    if (!std::isfinite(r)) continue;
-    sum += r;
-    sum2 += r * r;
-    ++n;
-  }
-  if (n < 3) return 0.0;
-  const double m = sum / static_cast<double>(n);
-  const double sd = std::sqrt(
-      std::max(0.0, (sum2 - static_cast<double>(n) * m * m) / static_cast<double>(n - 1)));
-  return sd * dt * std::sqrt(sum_k2(rate.half_width()));
-}
-
-std::size_t min_half_width(const ReversalOptions& o, double dt) {
-  return std::max<std::size_t>(2,
-                               static_cast<std::size_t>(std::llround(0.5 * o.rate_window_s / dt)));
-}
-
-// Half-width (samples) of the local-rate fit: at least rate_window_s wide, wide enough that the
-// slope noise sigma_x / sqrt(sum (t - tbar)^2) = sigma_x / (dt sqrt(m (m+1) (2m+1) / 3)) is
-// below rate_noise_target |rate|, and at most max_rate_window_s wide.
-std::size_t rate_half_width(const ReversalOptions& o, double dt, double noise, double rate,
-                            bool* capped) {
-  const auto from_time = [dt](double width) {
-    return std::max<std::size_t>(1, static_cast<std::size_t>(std::llround(0.5 * width / dt)));
-  };
-  const std::size_t lo = min_half_width(o, dt);
-  const std::size_t hi = std::max(lo, from_time(o.max_rate_window_s));
-  const double q = noise / (dt * o.rate_noise_target * std::abs(rate));
-  const double needed = q * q;  // m (m+1) (2m+1) / 3 must reach this
-  std::size_t m = lo;
-  if (sum_k2(m) < needed) {
-    m = std::max(m, static_cast<std::size_t>(std::cbrt(1.5 * needed)));
-    while (m < hi && sum_k2(m) < needed) ++m;
-  }
-  *capped = m >= hi && sum_k2(hi) < needed;
-  return std::min(m, hi);
-}
-
-// Per-bin accumulators of one leg.
-struct BinSums {
-  std::vector<double> sum, sum2;
-  std::vector<std::size_t> count;
-  void reset(std::size_t bins) {
-    sum.assign(bins, 0.0);
-    sum2.assign(bins, 0.0);
-    count.assign(bins, 0);
-  }
-};
-// Per-bin accumulators across the reversals of one rate sign.
-struct CurveSums {
-  std::vector<double> sum_means, sum_means2, pooled_sum, pooled_sum2;
-  std::vector<std::size_t> n_reversals, count;
-  explicit CurveSums(std::size_t bins)
-      : sum_means(bins),
-        sum_means2(bins),
-        pooled_sum(bins),
-        pooled_sum2(bins),
-        n_reversals(bins),
-        count(bins) {}
-  bool used = false;
+// One non-empty bin of one reversal's eta_rev(gamma).
+struct BinEntry {
+  std::size_t bin = 0;
+  double num = 0.0;   // sum weight * value
+  double den = 0.0;   // sum weight
+  double norm = 0.0;  // divides num (measured: sum dt * rate; nominal: sum weight)
+  double sum_wt = 0.0;
+  double eta_sum = 0.0, eta_sum2 = 0.0;  // per-sample eta (single-reversal spread)
+  std::size_t count = 0;
 };
 
 // What one pass over a leg produces.
 struct LegPass {
-  Stats steady;
-  double steady_stress_mean_Pa = kNaN;
+  WindowStats steady, hydro;
+  double lag_correction_eta = 0.0;          // what the lag correction changed eta_H by [-]
+  std::size_t rate_half = 0, lag_half = 0;  // the local fits' half-widths [samples]
+  double steady_slope = kNaN, steady_slope_stderr = kNaN;  // eta per unit strain
   double steady_drift_fraction = 0.0;
-  Stats hydro;
   double window_start_strain = kNaN;
   double first_valid_strain = kNaN;
+  double leg_strain = 0.0;  // from the origin to the leg's end value
+  Apex origin;
+  double kappa = 0.0;  // stored value per Pa of stress (offset coefficient)
   std::size_t masked = 0;
   std::size_t samples = 0;
   double rate_window_s = 0.0;
+  double lag_window_s = 0.0;
+  std::vector<BinEntry> bins;
 };
 
 struct Context {
   std::span<const double> t, stress, strain;
   const ReversalOptions& options;
+  bool measured = true;
   double dt = 0.0;
   double strain_noise = 0.0;
-  double lag_time_s = 0.0;
+  bool noise_free = false;
+  double tau = 0.0;  // transducer time constant used for correction or mask [s]
+  bool lag_corrected = false;
+  double lag_mask_s = 0.0;
   const LogStrainGrid& grid;
-  // Scratch buffers sized once for the longest leg: no allocation per sample.
-  std::vector<double>& hydro_eta;
-  std::vector<double>& steady_eta;
-  std::vector<double>& steady_gamma;
-  BinSums& bins;
-  std::vector<std::uint8_t>& sample_masked;  // one flag per trace sample, set by analyse_leg
+  // Scratch sized once for the longest leg: no allocation per sample.
+  WindowSamples hydro, steady;
+  std::vector<double> scratch;        // steady drift fit
+  std::vector<double> weights;        // window weights
+  std::vector<std::size_t> bin_slot;  // grid bin -> index into the pass' bins, or npos
+  std::vector<std::uint8_t>& sample_masked;
   bool rate_window_capped = false;
 };
 
-// One O(leg) pass: masks, eta_rev, hydrodynamic and steady windows, and (after a reversal) the
-// per-bin sums of eta_rev(gamma).
-LegPass analyse_leg(Context& c, const signal::Leg& leg, double nominal_rate, bool after_reversal) {
-  const ReversalOptions& o = c.options;
-  LegPass out;
-  const double sign = nominal_rate >= 0.0 ? 1.0 : -1.0;
-  const double abs_rate = std::abs(nominal_rate);
-  const double to_eta = sign / (abs_rate * o.eta0_Pa_s);
-  const double steady_from = (1.0 - o.steady_fraction) * leg.amplitude();
-  const double threshold = o.rate_mask_fraction * abs_rate;
-  bool capped = false;
-  LocalRate local_rate(c.t, c.strain, rate_half_width(o, c.dt, c.strain_noise, abs_rate, &capped));
-  c.rate_window_capped = c.rate_window_capped || capped;
-  out.rate_window_s = 2.0 * static_cast<double>(local_rate.half_width()) * c.dt;
+// The fits and thresholds of one leg's pass (what analyse_leg decides before its loop).
+struct LegSetup {
+  double sign = 1.0;      // of the nominal rate
+  double abs_rate = 0.0;  // |nominal rate| [1/s]
+  std::size_t rate_half = 0, lag_half = 0, straddle = 0;
+  double rate_sigma = 0.0;  // noise of one local slope [1/s]
+  double steady_from = 0.0, full_rate = 0.0, low_rate = 0.0;
+};
 
-  c.hydro_eta.clear();
-  c.steady_eta.clear();
-  c.steady_gamma.clear();
-  if (after_reversal) c.bins.reset(c.grid.size());
-  double steady_stress_sum = 0.0;
+// Origin of gamma and time: the strain apex after a reversal (measured mode), else the line
+// intersection (nominal mode, and the start-up from rest).
+Apex leg_origin(const Context& c, const signal::Leg* before, const signal::Leg& leg,
+                const LegSetup& setup) {
+  if (before == nullptr || !c.measured)
+    return Apex{leg.begin_index, leg.start_time_s, leg.start_value};
+  // The narrowest quadratic whose vertex noise stays below 0.1 % of the hydrodynamic window:
+  // a wider one would bend around a motor's asymmetric rounding of the apex (a shift of the
+  // origin moves the whole window along a curve that may already rise in it).
+  std::size_t apex_half = 2;
+  while (apex_half < setup.rate_half && c.strain_noise * smoothed_strain_noise_factor(apex_half) >
+                                            1e-3 * c.options.hydro_window_max_strain) {
+    ++apex_half;
+  }
+  return find_apex(c.t, c.strain, *before, leg, setup.sign, setup.rate_half, apex_half,
+                   c.noise_free);
+}
+
+// What sample i contributes, once it is valid: gamma, the (lag-corrected) stress, its eta_rev
+// and the values and weights of the windows.
+SampleTerms sample_terms(const Context& c, std::size_t i, double rate, double lag_slope,
+                         const signal::Leg& leg, const Apex& origin, const LegSetup& setup) {
+  const ReversalOptions& o = c.options;
+  const std::size_t n = c.t.size();
+  SampleTerms s;
+  s.index = i;
+  s.time = c.t[i];
+  s.rate = rate;
+  s.half_before = i > 0 ? 0.5 * (c.t[i] - c.t[i - 1]) : 0.0;
+  s.half_after = i + 1 < n ? 0.5 * (c.t[i + 1] - c.t[i]) : 0.0;
+  s.gamma = c.measured ? setup.sign * (c.strain[i] - origin.strain)
+                       : std::abs(c.strain[i] - leg.start_value);
+  const double raw_stress = c.stress[i];
+  const double lag_stress = c.lag_corrected ? c.tau * lag_slope : 0.0;
+  s.stress = raw_stress + lag_stress;
+  const double to_eta = setup.sign / (o.eta0_Pa_s * (c.measured ? rate : setup.abs_rate));
+  s.eta = s.stress * to_eta;
+  s.lag_term = lag_stress * to_eta;
+  if (c.measured) {
+    s.value = setup.sign * s.stress / o.eta0_Pa_s;
+    s.raw = setup.sign * raw_stress / o.eta0_Pa_s;
+  } else {
+    s.value = s.eta;
+    s.raw = setup.sign * raw_stress / (o.eta0_Pa_s * setup.abs_rate);
+  }
+  return s;
+}
+
+// The sample's share of its eta_rev(gamma) bin (strain-weighted like the windows).
+void add_to_bin(Context& c, LegPass& out, const SampleTerms& s, std::size_t& bin_hint) {
+  const std::size_t bin = s.gamma > 0.0 ? c.grid.find_near(s.gamma, bin_hint) : c.grid.size();
+  if (bin >= c.grid.size()) return;
+  bin_hint = bin;
+  std::size_t& slot = c.bin_slot[bin];
+  if (slot == static_cast<std::size_t>(-1)) {
+    slot = out.bins.size();
+    out.bins.push_back(BinEntry{.bin = bin});
+  }
+  const double weight = c.measured ? s.dt() : s.dt() * s.rate;
+  BinEntry& e = out.bins[slot];
+  e.num += weight * s.value;
+  e.den += weight;
+  e.norm += c.measured ? s.dt() * s.rate : weight;
+  e.sum_wt += weight * s.time;
+  e.eta_sum += s.eta;
+  e.eta_sum2 += s.eta * s.eta;
+  ++e.count;
+}
+
+// The steady window's mean, noise and drift.
+void finish_steady(Context& c, const signal::Leg& leg, LegPass& out) {
+  const ReversalOptions& o = c.options;
+  // The steady window lies on the leg's straight part, so its strain span is the leg's fitted
+  // rate times its duration (no end effect; the deceleration into the next reversal, masked,
+  // would bend a local fit at its end).
+  const double steady_duration =
+      c.steady.size() > 1
+          ? c.steady.time.back() - c.steady.time.front()
+          : (c.steady.size() == 1 ? c.steady.half_before[0] + c.steady.half_after[0] : 0.0);
+  out.steady = window_mean(c.steady, c.measured, std::abs(leg.rate) * steady_duration, c.weights);
+  steady_noise(c.steady, c.weights, o.min_blocks, out.steady);
+  if (out.steady.n < 3) return;
+  // Drift across the steady window: a line of eta against gamma; its slope error from the
+  // residuals, inflated by the window's statistical inefficiency (correlated noise).
+  c.scratch.resize(out.steady.n);
+  for (std::size_t i = 0; i < out.steady.n; ++i)
+    c.scratch[i] = c.steady.value[i] * out.steady.scale;
+  const signal::LinearFit drift = signal::fit_line(c.steady.gamma, c.scratch);
+  if (!drift.valid) return;
+  const double inefficiency =
+      out.steady.naive_stderr > 0.0 ? out.steady.standard_error / out.steady.naive_stderr : 1.0;
+  out.steady_slope = drift.slope;
+  out.steady_slope_stderr = drift.slope_stderr * std::max(1.0, inefficiency);
+  if (out.steady.mean != 0.0) {
+    out.steady_drift_fraction =
+        drift.slope * o.steady_fraction * out.leg_strain / std::abs(out.steady.mean);
+  }
+}
+
+// The hydrodynamic window's mean and error, and what the lag correction changed in it.
+void finish_hydro(Context& c, const signal::Leg& leg, const LegSetup& setup, LegPass& out) {
+  // Its strain span from centred quadratics at its first and last samples (the motor may still
+  // be ramping there).
+  const std::size_t end_half = c.noise_free ? 0 : setup.rate_half;
+  double hydro_span = kNaN;
+  if (c.hydro.size() > 0) {
+    hydro_span = setup.sign * (smoothed_strain(c.t, c.strain, c.hydro.index.back(), end_half) -
+                               smoothed_strain(c.t, c.strain, c.hydro.index.front(), end_half));
+  }
+  out.hydro = window_mean(c.hydro, c.measured, hydro_span, c.weights);
+  modelled_noise(out.steady, out.hydro);
+  // Measured mode: the span's two ends carry the strain noise, a relative error
+  // sqrt(2) * (noise of one smoothed end value) / span of the mean. That noise is measured, as
+  // the scatter of the smoothed strain about the leg's straight line (any correlation included).
+  if (c.measured && out.hydro.n > 0 && hydro_span > 0.0) {
+    const double end_noise = smoothed_strain_scatter(c.t, c.strain, leg, end_half);
+    out.hydro.standard_error = std::hypot(out.hydro.standard_error,
+                                          out.hydro.mean * std::sqrt(2.0) * end_noise / hydro_span);
+  }
+  if (!c.lag_corrected || out.hydro.n == 0) return;
+  // What the correction changed eta_H by: its strain-weighted mean over the window.
+  double num = 0.0, den = 0.0;
+  for (std::size_t i = 0; i < c.hydro.size(); ++i) {
+    const double sw = c.measured ? c.weights[i] * c.hydro.rate[i] : c.weights[i];
+    num += sw * c.hydro.lag_term[i];
+    den += sw;
+  }
+  out.lag_correction_eta = den > 0.0 ? num / den : 0.0;
+  // The lag correction's derivative noise telescopes in a window mean to
+  // tau (sigma(t_b) - sigma(t_a)) / T, whose two ends are local fits of 2m+1 samples: a small
+  // term the white-noise model leaves out.
+  if (out.hydro.duration_s > 0.0 && std::isfinite(out.steady.sample_sigma)) {
+    const double ends = c.tau / out.hydro.duration_s * out.steady.sample_sigma *
+                        std::sqrt(2.0 / (2.0 * static_cast<double>(setup.lag_half) + 1.0)) *
+                        std::abs(out.hydro.scale);
+    out.hydro.standard_error = std::hypot(out.hydro.standard_error, ends);
+  }
+}
+
+// One O(leg) pass: origin, masks, eta_rev, the windows and (after a reversal) the per-bin sums.
+LegPass analyse_leg(Context& c, const signal::Leg* before, const signal::Leg& leg,
+                    double nominal_rate) {
+  const ReversalOptions& o = c.options;
+  const bool after_reversal = before != nullptr;
+  LegPass out;
+  LegSetup setup;
+  setup.sign = nominal_rate >= 0.0 ? 1.0 : -1.0;
+  setup.abs_rate = std::abs(nominal_rate);
+  bool capped = false;
+  setup.rate_half =
+      rate_half_width(RateWindow{o.rate_window_s, o.max_rate_window_s, o.rate_noise_target}, c.dt,
+                      c.strain_noise, setup.abs_rate, &capped);
+  c.rate_window_capped = c.rate_window_capped || capped;
+  setup.rate_sigma = c.strain_noise / (c.dt * std::sqrt(sum_k2(setup.rate_half)));
+  setup.lag_half = c.lag_corrected ? lag_half_width(c.tau, c.dt) : 0;
+  LocalRate local_rate(c.t, c.strain, setup.rate_half);
+  LocalRate stress_slope(c.t, c.stress, std::max<std::size_t>(1, setup.lag_half));
+  out.rate_half = setup.rate_half;
+  out.lag_half = setup.lag_half;
+  out.rate_window_s = 2.0 * static_cast<double>(setup.rate_half) * c.dt;
+  out.lag_window_s = c.lag_corrected ? 2.0 * static_cast<double>(setup.lag_half) * c.dt : 0.0;
+  out.origin = leg_origin(c, before, leg, setup);
+  out.leg_strain = setup.sign * (leg.end_value - out.origin.strain);
+  out.kappa = setup.sign / (o.eta0_Pa_s * (c.measured ? 1.0 : setup.abs_rate));
+  // The local fits of samples this close to the apex reach across it.
+  setup.straddle = after_reversal && c.measured ? std::max(setup.rate_half, setup.lag_half) : 0;
+  setup.steady_from = (1.0 - o.steady_fraction) * out.leg_strain;
+  setup.full_rate = o.rate_mask_fraction * setup.abs_rate;
+  setup.low_rate =
+      (c.measured ? o.measured_rate_mask_fraction : o.rate_mask_fraction) * setup.abs_rate;
+
+  c.hydro.clear();
+  c.steady.clear();
+  bool reached_full_rate = !c.measured;  // nominal mode: one threshold throughout
   bool have_first = false;
   std::size_t bin_hint = 0;
-  const double hydro_max = o.hydro_window_max_strain;
   out.samples = leg.end_index - leg.begin_index;
   for (std::size_t i = leg.begin_index; i < leg.end_index; ++i) {
-    const double since = c.t[i] - leg.start_time_s;
-    const bool reversal_sample = i == leg.begin_index && since < 0.5 * c.dt;
-    // `!(x >= y)` also masks a NaN local rate (a window of one sample).
-    if (reversal_sample || since < c.lag_time_s || !(sign * local_rate.at(i) >= threshold)) {
+    const double rate = setup.sign * local_rate.at(i);
+    const double since = c.t[i] - out.origin.time_s;
+    const bool reversal_sample = i == leg.begin_index && c.t[i] - leg.start_time_s < 0.5 * c.dt;
+    const bool near_apex =
+        setup.straddle > 0 &&
+        (i > out.origin.index ? i - out.origin.index : out.origin.index - i) <= setup.straddle;
+    if (rate >= setup.full_rate) reached_full_rate = true;
+    // `!(x >= y)` also masks a NaN local rate (a window of one sample). Once at full rate, only
+    // a drop beyond the rate's own noise is a deceleration.
+    const double floor_rate =
+        reached_full_rate
+            ? (c.measured ? setup.full_rate - 3.0 * setup.rate_sigma : setup.full_rate)
+            : setup.low_rate;
+    bool masked = reversal_sample || near_apex || since < c.lag_mask_s || !(rate >= floor_rate);
+    if (!masked && c.measured && setup.rate_sigma > o.max_rate_relative_error * rate) {
+      masked = true;
+    }
+    if (masked) {
       ++out.masked;
       c.sample_masked[i] = 1;
       continue;
     }
-    const double gamma = std::abs(c.strain[i] - leg.start_value);
-    const double eta = c.stress[i] * to_eta;
+    const SampleTerms s = sample_terms(c, i, rate, c.lag_corrected ? stress_slope.at(i) : 0.0, leg,
+                                       out.origin, setup);
     if (after_reversal) {
       if (!have_first) {
         have_first = true;
-        out.first_valid_strain = gamma;
-        out.window_start_strain = std::max(o.hydro_window_min_strain, gamma);
+        out.first_valid_strain = s.gamma;
+        out.window_start_strain = std::max(o.hydro_window_min_strain, s.gamma);
       }
-      if (gamma >= out.window_start_strain && gamma <= hydro_max) c.hydro_eta.push_back(eta);
-      const std::size_t bin = c.grid.find_near(gamma, bin_hint);
-      if (bin < c.grid.size()) {
-        bin_hint = bin;
-        c.bins.sum[bin] += eta;
-        c.bins.sum2[bin] += eta * eta;
-        ++c.bins.count[bin];
+      if (s.gamma >= out.window_start_strain && s.gamma <= o.hydro_window_max_strain) {
+        add(c.hydro, s);
       }
+      add_to_bin(c, out, s, bin_hint);
     }
-    if (gamma >= steady_from) {
-      c.steady_eta.push_back(eta);
-      c.steady_gamma.push_back(gamma);
-      steady_stress_sum += c.stress[i];
-    }
+    if (s.gamma >= setup.steady_from && rate >= setup.full_rate) add(c.steady, s);
   }
-  out.steady = block_stats(c.steady_eta, o.min_blocks);
-  if (!c.steady_eta.empty()) {
-    out.steady_stress_mean_Pa = steady_stress_sum / static_cast<double>(c.steady_eta.size());
-    const signal::LinearFit drift = signal::fit_line(c.steady_gamma, c.steady_eta);
-    if (drift.valid && out.steady.mean != 0.0) {
-      out.steady_drift_fraction =
-          drift.slope * o.steady_fraction * leg.amplitude() / std::abs(out.steady.mean);
-    }
-  }
-  out.hydro = block_stats(c.hydro_eta, o.min_blocks);
-  // The hydrodynamic window is short (~100-400 samples), so block averaging there cannot reach
-  // blocks much longer than a few samples and under-reports strongly correlated noise. The
-  // steady window of the same leg is several times longer and carries the same instrument
-  // noise: its statistical inefficiency (block / naive variance ratio) is applied to the
-  // hydrodynamic window too, and the larger of the two estimates is reported.
-  if (after_reversal && out.steady.naive_stderr > 0.0 && std::isfinite(out.hydro.naive_stderr)) {
-    const double inefficiency = out.steady.standard_error / out.steady.naive_stderr;
-    out.hydro.standard_error =
-        std::max(out.hydro.standard_error, out.hydro.naive_stderr * inefficiency);
-  }
+  for (const BinEntry& e : out.bins) c.bin_slot[e.bin] = static_cast<std::size_t>(-1);
+  finish_steady(c, leg, out);
+  if (after_reversal) finish_hydro(c, leg, setup, out);
   return out;
 }
 
 // Minimum and recovery strains from the binned eta_rev(gamma) of one reversal. Sparse bins
 // (small strains, low sample rates) are merged with their neighbours until each group holds
 // kMinDiagnosticGroupCount samples, so that the minimum is not just the deepest noise dip.
-void bin_diagnostics(const LogStrainGrid& grid, const BinSums& bins, double window_start,
-                     double eta_H, double eta_C, ReversalDiagnostics& d) {
+void bin_diagnostics(const LogStrainGrid& grid, const std::vector<BinEntry>& bins,
+                     const std::vector<double>& bin_means, double window_start, double eta_H,
+                     double eta_C, ReversalDiagnostics& d) {
   d.eta_min = kNaN;
   d.eta_min_strain = kNaN;
   d.recovery_50_strain = kNaN;
@@ -325,16 +440,18 @@ void bin_diagnostics(const LogStrainGrid& grid, const BinSums& bins, double wind
     double strain, mean;
   };
   std::vector<Group> groups;
-  double sum = 0.0, low = 0.0;
+  double sum = 0.0, weight = 0.0, low = 0.0;
   std::size_t count = 0;
-  for (std::size_t j = 0; j < grid.size(); ++j) {
-    if (bins.count[j] == 0 || grid.lower_edge(j) < window_start) continue;
-    if (count == 0) low = grid.lower_edge(j);
-    sum += bins.sum[j];
-    count += bins.count[j];
-    if (count >= kMinDiagnosticGroupCount) {
-      groups.push_back({std::sqrt(low * grid.upper_edge(j)), sum / static_cast<double>(count)});
-      sum = 0.0;
+  for (std::size_t k = 0; k < bins.size(); ++k) {
+    const BinEntry& e = bins[k];
+    if (e.count == 0 || grid.lower_edge(e.bin) < window_start) continue;
+    if (count == 0) low = grid.lower_edge(e.bin);
+    sum += bin_means[k] * e.den;
+    weight += e.den;
+    count += e.count;
+    if (count >= kMinDiagnosticGroupCount && weight > 0.0) {
+      groups.push_back({std::sqrt(low * grid.upper_edge(e.bin)), sum / weight});
+      sum = weight = 0.0;
       count = 0;
     }
   }
@@ -391,304 +508,658 @@ Status check_trace(const calibration::CalibratedTrace& trace) {
   return Status::ok();
 }
 
+// Statistical mean and error across the reversals of one group: the larger of the spread
+// (std / sqrt(n)) and the pooled per-reversal errors; NaN error with one value.
+struct Across {
+  double mean = kNaN;
+  double standard_error = kNaN;
+};
+Across across(std::span<const double> values, std::span<const double> errors) {
+  Across a;
+  const Spread s = independent_stats(values);
+  a.mean = s.mean;
+  if (values.size() < 2) return a;
+  double pooled = 0.0;
+  for (double e : errors) pooled += e * e;
+  pooled = std::sqrt(pooled) / static_cast<double>(values.size());
+  a.standard_error = std::isfinite(pooled) ? std::max(s.standard_error, pooled) : s.standard_error;
+  return a;
+}
+
+// A bias estimate net of its own noise: sqrt(max(0, d^2 - (2 se)^2)). A deviation that is not
+// significant at two standard errors counts as none (noise alone gives more than that in 5 %
+// of files, so the systematic part does not inflate the error of a right model); a large one
+// counts nearly fully.
+double net_of_noise(double d, double se) {
+  if (!std::isfinite(d)) return 0.0;
+  if (!std::isfinite(se)) se = 0.0;
+  return std::sqrt(std::max(0.0, d * d - 4.0 * se * se));
+}
+
+// The read-off of one trace, step by step (each step a method; state shared through members).
+class ReadOff {
+ public:
+  ReadOff(const calibration::CalibratedTrace& trace, const ReversalOptions& options)
+      : trace_(trace),
+        options_(options),
+        t_(trace.time_s),
+        strain_(trace.strain),
+        stress_(trace.stress_Pa),
+        measured_(options.rate_normalisation == RateNormalisation::kMeasured) {}
+
+  Expected<ReversalResult> run() {
+    SHEARREV_RETURN_IF_ERROR(segment());
+    SHEARREV_RETURN_IF_ERROR(pass_legs());
+    SHEARREV_RETURN_IF_ERROR(choose_legs());
+    check_lag_model();
+    fit_stress_offset();
+    make_records();
+    summarise_rates();
+    add_warnings();
+    build_curves();
+    return std::move(result_);
+  }
+
+ private:
+  [[nodiscard]] const std::vector<signal::Leg>& legs() const { return result_.legs; }
+  [[nodiscard]] double nominal_rate_of(const signal::Leg& leg) const {
+    const double sign = leg.rate >= 0.0 ? 1.0 : -1.0;
+    return options_.nominal_rate_1_per_s ? sign * *options_.nominal_rate_1_per_s : leg.rate;
+  }
+  // eta change of a window for the offset model.
+  [[nodiscard]] double offset_eta(const LegPass& p, const WindowStats& w) const {
+    return subtract_ ? p.kappa * w.scale * offset_.at(w.time_s) : 0.0;
+  }
+  // Statistical error of a window's mean after the offset is subtracted: its own, and the
+  // offset model's (less its covariance with the window's own leg, for a steady window).
+  [[nodiscard]] double corrected_stderr(std::size_t leg, const LegPass& p, const WindowStats& w,
+                                        bool steady_window) const {
+    if (!subtract_) return w.standard_error;
+    const double k2 = (p.kappa * w.scale) * (p.kappa * w.scale);
+    const double v = w.standard_error * w.standard_error +
+                     k2 * offset_.variance_against(leg, steady_window, w.time_s);
+    return std::sqrt(std::max(0.0, v));
+  }
+
+  // Legs, strain noise, the curve grid, the result's trace diagnostics.
+  Status segment() {
+    const std::size_t n = t_.size();
+    result_.warnings = trace_.warnings;
+    result_.eta0_Pa_s = options_.eta0_Pa_s;
+    result_.drift_removed = trace_.drift_removed;
+    result_.drift_Pa_per_s = trace_.drift_Pa_per_s;
+    result_.stress_resolution_Pa = trace_.stress_resolution_Pa;
+    result_.sample_interval_s = (t_.back() - t_.front()) / static_cast<double>(n - 1);
+    result_.rate_normalisation = options_.rate_normalisation;
+    result_.torque_time_constant_s = trace_.torque_time_constant_s;
+    result_.lag_corrected = options_.lag_correction && trace_.torque_time_constant_s > 0.0;
+    SHEARREV_ASSIGN_OR_RETURN(const signal::MotionWindow motion, signal::find_motion(t_, strain_));
+    signal::LegOptions leg_options = options_.legs;
+    leg_options.min_leg_amplitude = options_.min_leg_strain;
+    auto segmentation = signal::segment_triangle(t_, strain_, motion, leg_options);
+    if (!segmentation) return segmentation.error().with_context("strain");
+    result_.legs = std::move(segmentation->legs);
+    result_.hysteresis_strain = segmentation->hysteresis;
+    // Measured on the first leg after a reversal (a full leg; the start-up may be shorter).
+    result_.strain_noise_rms =
+        effective_strain_noise(t_, strain_, legs()[1], result_.sample_interval_s,
+                               min_half_width(options_.rate_window_s, result_.sample_interval_s));
+    for (const signal::Leg& leg : legs()) {
+      max_leg_strain_ = std::max(max_leg_strain_, leg.amplitude());
+      longest_leg_ = std::max(longest_leg_, leg.end_index - leg.begin_index);
+    }
+    grid_.emplace(options_.grid_min_strain,
+                  std::max(max_leg_strain_, 10.0 * options_.grid_min_strain),
+                  options_.grid_points_per_decade);
+    if (!trace_.torque_time_constant_known) {
+      result_.warnings.emplace_back(
+          "the profile gives no time_constant_s for the stress channel: no transducer-lag "
+          "correction or mask is applied (state time_constant_s = 0 for a lag-free stress)");
+    }
+    return Status::ok();
+  }
+
+  // One O(leg) pass per leg.
+  Status pass_legs() {
+    const double tau = trace_.torque_time_constant_s;
+    result_.sample_masked.assign(t_.size(), 0);
+    Context c{
+        .t = t_,
+        .stress = stress_,
+        .strain = strain_,
+        .options = options_,
+        .measured = measured_,
+        .dt = result_.sample_interval_s,
+        .strain_noise = result_.strain_noise_rms,
+        .noise_free = result_.strain_noise_rms <= 1e-9 * max_leg_strain_,
+        .tau = tau,
+        .lag_corrected = result_.lag_corrected,
+        .lag_mask_s = tau * (result_.lag_corrected ? options_.corrected_lag_mask_time_constants
+                                                   : options_.lag_mask_time_constants),
+        .grid = *grid_,
+        .hydro = {},
+        .steady = {},
+        .scratch = {},
+        .weights = {},
+        .bin_slot = std::vector<std::size_t>(grid_->size(), static_cast<std::size_t>(-1)),
+        .sample_masked = result_.sample_masked};
+    for (WindowSamples* w : {&c.hydro, &c.steady}) w->reserve(longest_leg_);
+    c.scratch.reserve(longest_leg_);
+    c.weights.reserve(longest_leg_);
+    passes_.resize(legs().size());
+    for (std::size_t k = 0; k < legs().size(); ++k) {
+      const signal::Leg& leg = legs()[k];
+      const double nominal = nominal_rate_of(leg);
+      const double mismatch = std::abs(std::abs(leg.rate) / std::abs(nominal) - 1.0);
+      if (mismatch > worst_rate_mismatch_) {
+        worst_rate_mismatch_ = mismatch;
+        worst_rate_leg_ = k;
+      }
+      passes_[k] = analyse_leg(c, k > 0 ? &legs()[k - 1] : nullptr, leg, nominal);
+      const LegPass& pass = passes_[k];
+      if (pass.masked == pass.samples) {
+        return make_error(
+            ErrorCode::kNotFound,
+            "strain: every sample of leg {} (t = {:.6g} s to {:.6g} s) is masked: its "
+            "measured rate stays below {:.3g} of the nominal {:.4g} 1/s; expected a "
+            "leg at the nominal rate (check --rate)",
+            k, leg.start_time_s, leg.end_time_s,
+            measured_ ? options_.measured_rate_mask_fraction : options_.rate_mask_fraction,
+            nominal);
+      }
+    }
+
+    rate_window_capped_ = c.rate_window_capped;
+    return Status::ok();
+  }
+
+  // Which legs count, and the checks every counted leg must pass.
+  Status choose_legs() {
+    // A last leg clearly shorter than the other reversal legs(): the run was stopped.
+    used_.assign(legs().size(), true);
+    if (legs().size() > 2) {
+      double longest_other = 0.0;
+      for (std::size_t k = 1; k + 1 < legs().size(); ++k) {
+        longest_other = std::max(longest_other, legs()[k].amplitude());
+      }
+      const signal::Leg& last = legs().back();
+      if (last.amplitude() < options_.short_leg_fraction * longest_other) {
+        used_.back() = false;
+        result_.warnings.push_back(fmt::format(
+            "reversal {} at t = {:.6g} s: the leg after it spans only {:.3g} of strain, less than "
+            "{:.0f} % of the other legs ({:.3g}; the run was stopped?): it is listed with "
+            "\"used\": false and left out of the summary",
+            legs().size() - 1, last.start_time_s, last.amplitude(),
+            100.0 * options_.short_leg_fraction, longest_other));
+      }
+    }
+    // Every counted leg needs a steady window apart from the hydrodynamic one, and two samples in
+    // it; the start-up leg is only used for its steady window.
+    const double shortest_usable =
+        options_.hydro_window_max_strain / (1.0 - options_.steady_fraction);
+    for (std::size_t k = 0; k < legs().size(); ++k) {
+      if (!used_[k]) continue;
+      const LegPass& pass = passes_[k];
+      if (k > 0 &&
+          (1.0 - options_.steady_fraction) * pass.leg_strain <= options_.hydro_window_max_strain) {
+        return make_error(
+            ErrorCode::kInvalidArgument,
+            "strain: leg {} (t = {:.6g} s to {:.6g} s) spans {:.4g} of strain, so its "
+            "steady window (the last {:.3g} of it) overlaps the hydrodynamic window "
+            "up to {:.3g}; expected legs of at least {:.4g} strain",
+            k, legs()[k].start_time_s, legs()[k].end_time_s, pass.leg_strain,
+            options_.steady_fraction, options_.hydro_window_max_strain, shortest_usable);
+      }
+      if (pass.steady.n < 2) {
+        return make_error(ErrorCode::kNotFound,
+                          "strain: leg {} (t = {:.6g} s to {:.6g} s) has {} valid samples in its "
+                          "steady window (the last {:.3g} of its strain); expected at least 2",
+                          k, legs()[k].start_time_s, legs()[k].end_time_s, pass.steady.n,
+                          options_.steady_fraction);
+      }
+      if (k == 0) continue;
+      if (std::isnan(pass.window_start_strain)) {
+        return make_error(
+            ErrorCode::kNotFound,
+            "reversal {} at t = {:.6g} s: every sample of the following leg is masked "
+            "(measured rate below {:.3g} of the nominal {:.4g} 1/s); expected a leg "
+            "at the nominal rate (check --rate)",
+            k, legs()[k].start_time_s, options_.measured_rate_mask_fraction,
+            nominal_rate_of(legs()[k]));
+      }
+      if (pass.window_start_strain >= options_.hydro_window_max_strain || pass.hydro.n < 2) {
+        return make_error(
+            ErrorCode::kNotFound,
+            "reversal {} at t = {:.6g} s: masking (motor transition, {:g} transducer time "
+            "constants of {:.3g} s) reaches strain {:.3g} and leaves {} valid samples in the "
+            "hydrodynamic window up to {:.3g}; expected at least 2 (a slower rate, a faster "
+            "transducer or a higher sample rate)",
+            k, legs()[k].start_time_s,
+            result_.lag_corrected ? options_.corrected_lag_mask_time_constants
+                                  : options_.lag_mask_time_constants,
+            trace_.torque_time_constant_s, pass.window_start_strain, pass.hydro.n,
+            options_.hydro_window_max_strain);
+      }
+    }
+
+    return Status::ok();
+  }
+
+  // The lag model's residual at the stop.
+  void check_lag_model() {
+    result_.lag_model_residual = kNaN;
+    result_.lag_model_residual_stderr = kNaN;
+    if (result_.lag_corrected && trace_.has_baseline_after) {
+      const LegPass& last = passes_.back();
+      const LagResidual lr =
+          stop_lag_residual(t_, stress_, strain_, legs().back(), trace_.torque_time_constant_s,
+                            last.rate_half, std::max<std::size_t>(2, last.lag_half),
+                            options_.rate_mask_fraction * std::abs(nominal_rate_of(legs().back())));
+      result_.lag_model_residual = lr.value;
+      result_.lag_model_residual_stderr = lr.standard_error;
+    }
+  }
+
+  // The stress offset model, subtracted per cycle.
+  void fit_stress_offset() {
+    std::vector<LegSteady> steady(legs().size());
+    for (std::size_t k = 0; k < legs().size(); ++k) {
+      const WindowStats& w = passes_[k].steady;
+      steady[k] =
+          LegSteady{.stress_Pa = w.stress_Pa,
+                    .time_s = w.time_s,
+                    .stress_stderr_Pa = w.standard_error / std::abs(passes_[k].kappa * w.scale),
+                    .rate = legs()[k].rate,
+                    .usable = used_[k]};
+    }
+    offset_ = fit_offset(steady, options_.rate_group_tolerance, options_.remove_stress_offset);
+    result_.antisymmetry_offset_Pa = offset_.mean;
+    result_.antisymmetry_offset_stderr_Pa = offset_.mean_stderr;
+    result_.offset_model = offset_.kind;
+    result_.offset_slope_Pa_per_s = offset_.slope;
+    subtract_ = offset_.kind != "none";
+  }
+
+  // Per-reversal records (offset removed) and their bins' means.
+  void make_records() {
+    bin_means_.resize(legs().size());
+    for (std::size_t k = 1; k < legs().size(); ++k) {
+      const signal::Leg& leg = legs()[k];
+      const LegPass& pass = passes_[k];
+      const LegPass& previous = passes_[k - 1];
+      const double nominal = nominal_rate_of(leg);
+      ReversalRecord r;
+      r.index = k;
+      r.time_s = leg.start_time_s;
+      r.shear_rate_1_per_s = nominal;
+      r.fitted_rate_1_per_s = leg.rate;
+      r.leg_strain = pass.leg_strain;
+      r.used = used_[k];
+      r.eta_H = pass.hydro.mean - offset_eta(pass, pass.hydro);
+      r.eta_H_stderr_statistical = corrected_stderr(k, pass, pass.hydro, false);
+      r.eta_inf = pass.steady.mean - offset_eta(pass, pass.steady);
+      r.eta_inf_stderr_statistical = corrected_stderr(k, pass, pass.steady, true);
+      r.eta_C = r.eta_inf - r.eta_H;
+      // Disjoint windows; the offset term is common to both and cancels in eta_C (to the drift
+      // over one leg), so eta_C carries the two window errors only.
+      r.eta_C_stderr_statistical =
+          std::hypot(pass.hydro.standard_error, pass.steady.standard_error);
+      r.window_start_strain = pass.window_start_strain;
+      r.stress_offset_Pa = subtract_ ? offset_.at(pass.hydro.time_s) : 0.0;
+      r.stress_before_Pa =
+          previous.steady.stress_Pa - (subtract_ ? offset_.at(previous.steady.time_s) : 0.0);
+      ReversalDiagnostics& d = r.diagnostics;
+      d.eta_before = previous.steady.mean - offset_eta(previous, previous.steady);
+      d.eta_before_stderr = corrected_stderr(k - 1, previous, previous.steady, true);
+      d.masked_samples = pass.masked;
+      d.hydro_samples = pass.hydro.n;
+      d.steady_samples = pass.steady.n;
+      d.steady_drift_fraction = pass.steady_drift_fraction;
+      d.rate_window_s = pass.rate_window_s;
+      d.lag_fit_window_s = pass.lag_window_s;
+      d.origin_time_s = pass.origin.time_s;
+      d.origin_strain = pass.origin.strain;
+      d.hydro_rate_fraction = pass.hydro.mean_rate / std::abs(nominal);
+      d.steady_slope = pass.steady_slope;
+      d.steady_slope_stderr = pass.steady_slope_stderr;
+      d.lag_correction = pass.lag_correction_eta;
+      // Bin means of this reversal, offset removed.
+      std::vector<double>& means = bin_means_[k];
+      means.resize(pass.bins.size());
+      for (std::size_t j = 0; j < pass.bins.size(); ++j) {
+        const BinEntry& e = pass.bins[j];
+        const double t_bin = e.den > 0.0 ? e.sum_wt / e.den : pass.hydro.time_s;
+        const double o = subtract_ ? offset_.at(t_bin) : 0.0;
+        means[j] = (e.num - pass.kappa * o * e.den) / e.norm;
+      }
+      bin_diagnostics(*grid_, pass.bins, means, r.window_start_strain, r.eta_H, r.eta_C, d);
+      result_.masked_samples += pass.masked;
+      result_.analysed_samples += pass.samples;
+      result_.reversals.push_back(r);
+    }
+    SHEARREV_CHECK(!result_.reversals.empty(), "segment_triangle returned no reversal");
+  }
+
+  // Rate groups and their summaries; the per-reversal totals.
+  void summarise_rates() {
+    const std::vector<std::vector<std::size_t>> groups = group_by_rate();
+    for (const auto& members : groups) result_.by_rate.push_back(summary_of(members));
+    finish_totals();
+  }
+
+  // Used reversals grouped by nominal rate (within rate_group_tolerance, increasing rate);
+  // unused ones are assigned the group of the nearest rate (for their systematic errors).
+  std::vector<std::vector<std::size_t>> group_by_rate() {
+    std::vector<std::size_t> order;
+    for (std::size_t i = 0; i < result_.reversals.size(); ++i) {
+      if (result_.reversals[i].used) order.push_back(i);
+    }
+    std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+      return std::abs(result_.reversals[a].shear_rate_1_per_s) <
+             std::abs(result_.reversals[b].shear_rate_1_per_s);
+    });
+    std::vector<std::vector<std::size_t>> groups;
+    double group_rate = 0.0;
+    for (std::size_t i : order) {
+      const double rate = std::abs(result_.reversals[i].shear_rate_1_per_s);
+      if (groups.empty() || rate > (1.0 + options_.rate_group_tolerance) * group_rate) {
+        groups.emplace_back();
+        group_rate = rate;
+      }
+      groups.back().push_back(i);
+      result_.reversals[i].rate_group = groups.size() - 1;
+    }
+    // Unused reversals join the group of the nearest rate (for their systematic errors).
+    for (ReversalRecord& r : result_.reversals) {
+      if (r.used || groups.empty()) continue;
+      double best = std::numeric_limits<double>::infinity();
+      for (std::size_t g = 0; g < groups.size(); ++g) {
+        const double d =
+            std::abs(std::abs(result_.reversals[groups[g].front()].shear_rate_1_per_s) -
+                     std::abs(r.shear_rate_1_per_s));
+        if (d < best) {
+          best = d;
+          r.rate_group = g;
+        }
+      }
+    }
+    return groups;
+  }
+
+  // The summary of one rate group: means, statistical errors (spread or pooled, and the offset
+  // model's common part), systematic errors from the data.
+  ReversalSummary summary_of(const std::vector<std::size_t>& members) const {
+    ReversalSummary s;
+    s.n_reversals = members.size();
+    std::vector<double> v, e, rates, lag_eta, slope, slope_se, steady_span;
+    auto collect = [&](auto value, auto error) {
+      v.clear();
+      e.clear();
+      for (std::size_t i : members) {
+        v.push_back(value(result_.reversals[i]));
+        e.push_back(error(result_.reversals[i]));
+      }
+      return across(v, e);
+    };
+    for (std::size_t i : members) {
+      const ReversalRecord& r = result_.reversals[i];
+      rates.push_back(std::abs(r.shear_rate_1_per_s));
+      const ReversalDiagnostics& d = r.diagnostics;
+      lag_eta.push_back(d.lag_correction);
+      if (std::isfinite(d.steady_slope)) {
+        slope.push_back(d.steady_slope);
+        slope_se.push_back(d.steady_slope_stderr);
+        steady_span.push_back(options_.steady_fraction * r.leg_strain);
+      }
+    }
+    s.shear_rate_1_per_s = signal::mean(rates);
+    const Across h =
+        collect([](const ReversalRecord& r) { return r.eta_H; },
+                [&](const ReversalRecord& r) { return passes_[r.index].hydro.standard_error; });
+    const Across inf =
+        collect([](const ReversalRecord& r) { return r.eta_inf; },
+                [&](const ReversalRecord& r) { return passes_[r.index].steady.standard_error; });
+    const Across contact =
+        collect([](const ReversalRecord& r) { return r.eta_C; },
+                [](const ReversalRecord& r) { return r.eta_C_stderr_statistical; });
+    // The offset model's error is common to every reversal, so the spread does not show it: it
+    // enters the mean through the mean of each leg's signed coefficients, which nearly cancel
+    // over alternating legs.
+    double c_h = 0.0, c_inf = 0.0;
+    if (subtract_) {
+      for (std::size_t j = 0; j < legs().size(); ++j) {
+        if (offset_.leg_variance[j] == 0.0) continue;
+        double a_h = 0.0, a_inf = 0.0;
+        for (std::size_t i : members) {
+          const LegPass& p = passes_[result_.reversals[i].index];
+          a_h += p.kappa * p.hydro.scale * offset_.coefficient(j, p.hydro.time_s);
+          a_inf += p.kappa * p.steady.scale * offset_.coefficient(j, p.steady.time_s);
+        }
+        const double nm = static_cast<double>(members.size());
+        c_h += (a_h / nm) * (a_h / nm) * offset_.leg_variance[j];
+        c_inf += (a_inf / nm) * (a_inf / nm) * offset_.leg_variance[j];
+      }
+      c_h = std::sqrt(offset_.inflation * c_h);
+      c_inf = std::sqrt(offset_.inflation * c_inf);
+    }
+    s.eta_H = h.mean;
+    s.eta_inf = inf.mean;
+    s.eta_C = contact.mean;
+    s.eta_H_stderr_statistical = std::hypot(h.standard_error, c_h);
+    s.eta_inf_stderr_statistical = std::hypot(inf.standard_error, c_inf);
+    s.eta_C_stderr_statistical = contact.standard_error;
+    // Systematic parts from the data (see the header).
+    // eta_H: the lag correction times the relative error of its time constant that the stop
+    // shows (beyond two of its standard errors).
+    const double correction = lag_eta.empty() ? 0.0 : std::abs(signal::mean(lag_eta));
+    s.eta_H_stderr_systematic =
+        correction * net_of_noise(result_.lag_model_residual, result_.lag_model_residual_stderr);
+    const Across slopes = across(slope, slope_se);
+    const double span = steady_span.empty() ? 0.0 : signal::mean(steady_span);
+    s.eta_inf_stderr_systematic =
+        slope.size() >= 2
+            ? 0.5 * span * net_of_noise(slopes.mean, slopes.standard_error)
+            : (slope.size() == 1 ? 0.5 * span * net_of_noise(slope[0], slope_se[0]) : 0.0);
+    s.eta_C_stderr_systematic = std::hypot(s.eta_H_stderr_systematic, s.eta_inf_stderr_systematic);
+    s.eta_H_stderr = std::hypot(s.eta_H_stderr_statistical, s.eta_H_stderr_systematic);
+    s.eta_inf_stderr = std::hypot(s.eta_inf_stderr_statistical, s.eta_inf_stderr_systematic);
+    s.eta_C_stderr = std::hypot(s.eta_C_stderr_statistical, s.eta_C_stderr_systematic);
+    return s;
+  }
+
+  // Per-reversal totals with their group's systematic parts; the file's summary.
+  void finish_totals() {
+    // Per-reversal totals carry their group's systematic parts.
+    for (ReversalRecord& r : result_.reversals) {
+      const ReversalSummary* g = result_.by_rate.empty() ? nullptr : &result_.by_rate[r.rate_group];
+      r.eta_H_stderr_systematic = g != nullptr ? g->eta_H_stderr_systematic : 0.0;
+      r.eta_inf_stderr_systematic = g != nullptr ? g->eta_inf_stderr_systematic : 0.0;
+      r.eta_C_stderr_systematic = g != nullptr ? g->eta_C_stderr_systematic : 0.0;
+      r.eta_H_stderr = std::hypot(r.eta_H_stderr_statistical, r.eta_H_stderr_systematic);
+      r.eta_inf_stderr = std::hypot(r.eta_inf_stderr_statistical, r.eta_inf_stderr_systematic);
+      r.eta_C_stderr = std::hypot(r.eta_C_stderr_statistical, r.eta_C_stderr_systematic);
+    }
+    used_count_ = 0;
+    for (const ReversalRecord& r : result_.reversals) used_count_ += r.used ? 1 : 0;
+    if (result_.by_rate.size() == 1) {
+      result_.summary = result_.by_rate.front();
+    } else {
+      ReversalSummary& s = result_.summary;
+      s = ReversalSummary{};
+      s.n_reversals = used_count_;
+      for (double* f :
+           {&s.shear_rate_1_per_s, &s.eta_H, &s.eta_H_stderr, &s.eta_H_stderr_statistical,
+            &s.eta_H_stderr_systematic, &s.eta_inf, &s.eta_inf_stderr,
+            &s.eta_inf_stderr_statistical, &s.eta_inf_stderr_systematic, &s.eta_C, &s.eta_C_stderr,
+            &s.eta_C_stderr_statistical, &s.eta_C_stderr_systematic}) {
+        *f = kNaN;
+      }
+      std::string list;
+      for (const ReversalSummary& g : result_.by_rate) {
+        list += fmt::format("{}{:.4g}", list.empty() ? "" : ", ", g.shear_rate_1_per_s);
+      }
+      result_.warnings.push_back(fmt::format(
+          "the reversals run at {} different rates ({} 1/s): one summary per rate (by_rate), none "
+          "across them",
+          result_.by_rate.size(), list));
+    }
+  }
+
+  void add_warnings() {
+    for (const ReversalRecord& r : result_.reversals) {
+      const ReversalDiagnostics& d = r.diagnostics;
+      if (r.window_start_strain > options_.window_start_warn_strain) {
+        result_.warnings.push_back(fmt::format(
+            "reversal {} at t = {:.6g} s: masking reaches strain {:.3g}, so the hydrodynamic "
+            "window starts at {:.3g}, above {:.3g}; eta_H may miss the start of the plateau",
+            r.index, r.time_s, passes_[r.index].first_valid_strain, r.window_start_strain,
+            options_.window_start_warn_strain));
+      }
+      if (std::abs(d.steady_drift_fraction) > options_.steady_drift_warn_fraction) {
+        result_.warnings.push_back(fmt::format(
+            "reversal {} at t = {:.6g} s: eta_rev changes by {:.1f} % across the steady window; "
+            "the leg may not reach steady state (or slip / edge fracture)",
+            r.index, r.time_s, 100.0 * d.steady_drift_fraction));
+      }
+    }
+    if (options_.nominal_rate_1_per_s &&
+        worst_rate_mismatch_ > options_.rate_mismatch_warn_fraction) {
+      result_.warnings.push_back(fmt::format(
+          "--rate {:.4g} 1/s differs by {:.1f} % from the fitted strain rate {:.4g} 1/s of leg {}",
+          *options_.nominal_rate_1_per_s, 100.0 * worst_rate_mismatch_,
+          std::abs(legs()[worst_rate_leg_].rate), worst_rate_leg_));
+    }
+    if (rate_window_capped_) {
+      result_.warnings.push_back(fmt::format(
+          "the strain noise ({:.3g}) is too large for a local rate within {:.3g} of nominal over "
+          "max_rate_window_s = {:.3g} s; samples may be masked at random",
+          result_.strain_noise_rms, options_.rate_noise_target, options_.max_rate_window_s));
+    }
+    if (used_count_ == 1) {
+      result_.warnings.emplace_back(
+          "only one reversal: the summary standard errors need a spread across reversals and are "
+          "not given (null); the reversal's own within-window errors are in its record");
+    }
+    if (std::isfinite(offset_.mean)) {
+      double steady_magnitude = 0.0;
+      std::size_t m = 0;
+      for (std::size_t k = 0; k < legs().size(); ++k) {
+        if (!used_[k] || !std::isfinite(passes_[k].steady.stress_Pa)) continue;
+        steady_magnitude += std::abs(passes_[k].steady.stress_Pa);
+        ++m;
+      }
+      steady_magnitude /= static_cast<double>(std::max<std::size_t>(1, m));
+      const bool significant =
+          !std::isfinite(offset_.mean_stderr) || std::abs(offset_.mean) > 3.0 * offset_.mean_stderr;
+      if (significant && std::abs(offset_.mean) > 0.02 * steady_magnitude) {
+        result_.warnings.push_back(fmt::format(
+            "the steady stresses of + and - legs are not antisymmetric: offset {:.4g} Pa ({:.1f} % "
+            "of the steady stress {:.4g} Pa); {}; check the torque offset and drift",
+            offset_.mean, 100.0 * std::abs(offset_.mean) / steady_magnitude, steady_magnitude,
+            subtract_ ? "it is subtracted per cycle" : "it is not subtracted"));
+      }
+    }
+    const ReversalSummary& s0 = result_.by_rate.front();
+    const double hydro_stress = std::abs(s0.eta_H) * s0.shear_rate_1_per_s * options_.eta0_Pa_s;
+    if (trace_.stress_resolution_Pa > options_.resolution_warn_fraction * hydro_stress) {
+      result_.warnings.push_back(fmt::format(
+          "the stress resolution {:.3g} Pa is {:.1f} % of the hydrodynamic stress {:.3g} Pa; use a "
+          "more sensitive transducer range or average more reversals",
+          trace_.stress_resolution_Pa, 100.0 * trace_.stress_resolution_Pa / hydro_stress,
+          hydro_stress));
+    }
+  }
+
+  // The eta_rev(gamma) curve per rate sign (used reversals).
+  void build_curves() {
+    struct CurveSums {
+      std::vector<double> sum_means, sum_means2, pooled_sum, pooled_sum2;
+      std::vector<std::size_t> n_reversals, count;
+      explicit CurveSums(std::size_t bins)
+          : sum_means(bins),
+            sum_means2(bins),
+            pooled_sum(bins),
+            pooled_sum2(bins),
+            n_reversals(bins),
+            count(bins) {}
+      bool used = false;
+    };
+    CurveSums positive(grid_->size()), negative(grid_->size());
+    for (const ReversalRecord& r : result_.reversals) {
+      if (!r.used) continue;
+      CurveSums& curve = r.shear_rate_1_per_s >= 0.0 ? positive : negative;
+      curve.used = true;
+      const LegPass& pass = passes_[r.index];
+      for (std::size_t j = 0; j < pass.bins.size(); ++j) {
+        const BinEntry& e = pass.bins[j];
+        const double m = bin_means_[r.index][j];
+        curve.sum_means[e.bin] += m;
+        curve.sum_means2[e.bin] += m * m;
+        curve.pooled_sum[e.bin] += e.eta_sum;
+        curve.pooled_sum2[e.bin] += e.eta_sum2;
+        curve.count[e.bin] += e.count;
+        ++curve.n_reversals[e.bin];
+      }
+    }
+    for (const auto* curve : {&positive, &negative}) {
+      if (!curve->used) continue;
+      ReversalCurve out;
+      out.rate_sign = curve == &positive ? +1 : -1;
+      for (std::size_t j = 0; j < grid_->size(); ++j) {
+        if (curve->count[j] == 0) continue;
+        CurveBin b;
+        b.strain = grid_->centre(j);
+        b.strain_low = grid_->lower_edge(j);
+        b.strain_high = grid_->upper_edge(j);
+        b.count = curve->count[j];
+        b.n_reversals = curve->n_reversals[j];
+        const double nrev = static_cast<double>(b.n_reversals);
+        b.mean = curve->sum_means[j] / nrev;
+        if (b.n_reversals >= 2) {
+          const double var =
+              std::max(0.0, (curve->sum_means2[j] - nrev * b.mean * b.mean) / (nrev - 1.0));
+          b.standard_error = std::sqrt(var / nrev);
+        } else if (b.count >= 2) {
+          const double cnt = static_cast<double>(b.count);
+          const double pooled_mean = curve->pooled_sum[j] / cnt;
+          const double var = std::max(
+              0.0, (curve->pooled_sum2[j] - cnt * pooled_mean * pooled_mean) / (cnt - 1.0));
+          b.standard_error = std::sqrt(var / cnt);
+        } else {
+          b.standard_error = kNaN;
+        }
+        out.bins.push_back(b);
+      }
+      result_.curves.push_back(std::move(out));
+    }
+  }
+
+  const calibration::CalibratedTrace& trace_;
+  const ReversalOptions& options_;
+  std::span<const double> t_, strain_, stress_;
+  bool measured_ = true;
+  ReversalResult result_;
+  std::optional<LogStrainGrid> grid_;
+  double max_leg_strain_ = 0.0;
+  std::size_t longest_leg_ = 0;
+  std::vector<LegPass> passes_;
+  std::vector<bool> used_;
+  double worst_rate_mismatch_ = 0.0;
+  std::size_t worst_rate_leg_ = 0;
+  bool rate_window_capped_ = false;
+  OffsetModel offset_;
+  bool subtract_ = false;
+  std::vector<std::vector<double>> bin_means_;
+  std::size_t used_count_ = 0;
+};
+
 }  // namespace
 
 Expected<ReversalResult> analyze_reversals(const calibration::CalibratedTrace& trace,
                                            const ReversalOptions& options) {
   SHEARREV_RETURN_IF_ERROR(options.validate());
   SHEARREV_RETURN_IF_ERROR(check_trace(trace));
-  const std::span<const double> t(trace.time_s);
-  const std::span<const double> strain(trace.strain);
-  const std::span<const double> stress(trace.stress_Pa);
-  const std::size_t n = t.size();
-
-  ReversalResult result;
-  result.warnings = trace.warnings;
-  result.eta0_Pa_s = options.eta0_Pa_s;
-  result.drift_removed = trace.drift_removed;
-  result.drift_Pa_per_s = trace.drift_Pa_per_s;
-  result.stress_resolution_Pa = trace.stress_resolution_Pa;
-  result.sample_interval_s = (t.back() - t.front()) / static_cast<double>(n - 1);
-
-  SHEARREV_ASSIGN_OR_RETURN(const signal::MotionWindow motion, signal::find_motion(t, strain));
-  signal::LegOptions leg_options = options.legs;
-  leg_options.min_leg_amplitude = options.min_leg_strain;
-  auto segmentation = signal::segment_triangle(t, strain, motion, leg_options);
-  if (!segmentation) return segmentation.error().with_context("strain");
-  result.legs = std::move(segmentation->legs);
-  result.hysteresis_strain = segmentation->hysteresis;
-  const std::vector<signal::Leg>& legs = result.legs;
-  // Measured on the first leg after a reversal (a full leg; the start-up may be shorter).
-  result.strain_noise_rms =
-      effective_strain_noise(t, strain, legs[1], result.sample_interval_s,
-                             min_half_width(options, result.sample_interval_s));
-
-  double max_leg_strain = 0.0;
-  std::size_t longest_leg = 0;
-  for (const signal::Leg& leg : legs) {
-    max_leg_strain = std::max(max_leg_strain, leg.amplitude());
-    longest_leg = std::max(longest_leg, leg.end_index - leg.begin_index);
-  }
-  const LogStrainGrid grid(options.grid_min_strain,
-                           std::max(max_leg_strain, 10.0 * options.grid_min_strain),
-                           options.grid_points_per_decade);
-
-  std::vector<double> hydro_eta, steady_eta, steady_gamma;
-  hydro_eta.reserve(longest_leg);
-  steady_eta.reserve(longest_leg);
-  steady_gamma.reserve(longest_leg);
-  BinSums bins;
-  result.sample_masked.assign(n, 0);
-  Context context{t,
-                  stress,
-                  strain,
-                  options,
-                  result.sample_interval_s,
-                  result.strain_noise_rms,
-                  options.lag_mask_time_constants * trace.torque_time_constant_s,
-                  grid,
-                  hydro_eta,
-                  steady_eta,
-                  steady_gamma,
-                  bins,
-                  result.sample_masked};
-  CurveSums positive(grid.size()), negative(grid.size());
-
-  auto nominal_rate_of = [&](const signal::Leg& leg) {
-    const double sign = leg.rate >= 0.0 ? 1.0 : -1.0;
-    return options.nominal_rate_1_per_s ? sign * *options.nominal_rate_1_per_s : leg.rate;
-  };
-
-  std::vector<double> leg_steady_stress(legs.size(), kNaN);
-  double worst_rate_mismatch = 0.0;
-  std::size_t worst_rate_leg = 0;
-  LegPass previous;
-  for (std::size_t k = 0; k < legs.size(); ++k) {
-    const signal::Leg& leg = legs[k];
-    const double nominal = nominal_rate_of(leg);
-    const double mismatch = std::abs(std::abs(leg.rate) / std::abs(nominal) - 1.0);
-    if (mismatch > worst_rate_mismatch) {
-      worst_rate_mismatch = mismatch;
-      worst_rate_leg = k;
-    }
-    const bool after_reversal = k > 0;
-    LegPass pass = analyse_leg(context, leg, nominal, after_reversal);
-    leg_steady_stress[k] = pass.steady_stress_mean_Pa;
-    if (pass.masked == pass.samples) {
-      return make_error(ErrorCode::kNotFound,
-                        "strain: every sample of leg {} (t = {:.6g} s to {:.6g} s) is masked: its "
-                        "measured rate stays below {:.3g} of the nominal {:.4g} 1/s; expected a "
-                        "leg at the nominal rate (check --rate)",
-                        k, leg.start_time_s, leg.end_time_s, options.rate_mask_fraction, nominal);
-    }
-    if (pass.steady.n < 2) {
-      return make_error(ErrorCode::kNotFound,
-                        "strain: leg {} (t = {:.6g} s to {:.6g} s) has {} valid samples in its "
-                        "steady window (the last {:.3g} of its strain); expected at least 2",
-                        k, leg.start_time_s, leg.end_time_s, pass.steady.n,
-                        options.steady_fraction);
-    }
-    if (!after_reversal) {
-      previous = pass;
-      continue;
-    }
-    result.masked_samples += pass.masked;
-    result.analysed_samples += pass.samples;
-    ReversalRecord r;
-    r.index = k;
-    r.time_s = leg.start_time_s;
-    r.shear_rate_1_per_s = nominal;
-    r.fitted_rate_1_per_s = leg.rate;
-    r.leg_strain = leg.amplitude();
-    if (std::isnan(pass.window_start_strain)) {
-      return make_error(ErrorCode::kNotFound,
-                        "reversal {} at t = {:.6g} s: every sample of the following leg is masked "
-                        "(measured rate below {:.3g} of the nominal {:.4g} 1/s); expected a leg "
-                        "at the nominal rate (check --rate)",
-                        k, r.time_s, options.rate_mask_fraction, nominal);
-    }
-    if (pass.window_start_strain >= options.hydro_window_max_strain || pass.hydro.n < 2) {
-      return make_error(
-          ErrorCode::kNotFound,
-          "reversal {} at t = {:.6g} s: masking (motor transition, {:g} transducer time "
-          "constants of {:.3g} s) reaches strain {:.3g} and leaves {} valid samples in the "
-          "hydrodynamic window up to {:.3g}; expected at least 2 (a slower rate, a faster "
-          "transducer or a higher sample rate)",
-          k, r.time_s, options.lag_mask_time_constants, trace.torque_time_constant_s,
-          pass.window_start_strain, pass.hydro.n, options.hydro_window_max_strain);
-    }
-    r.eta_H = pass.hydro.mean;
-    r.eta_H_stderr = pass.hydro.standard_error;
-    r.eta_inf = pass.steady.mean;
-    r.eta_inf_stderr = pass.steady.standard_error;
-    r.eta_C = r.eta_inf - r.eta_H;
-    r.eta_C_stderr = std::hypot(r.eta_H_stderr, r.eta_inf_stderr);
-    r.window_start_strain = pass.window_start_strain;
-    r.stress_before_Pa = previous.steady_stress_mean_Pa;
-    ReversalDiagnostics& d = r.diagnostics;
-    d.eta_before = previous.steady.mean;
-    d.eta_before_stderr = previous.steady.standard_error;
-    d.masked_samples = pass.masked;
-    d.hydro_samples = pass.hydro.n;
-    d.steady_samples = pass.steady.n;
-    d.steady_drift_fraction = pass.steady_drift_fraction;
-    d.rate_window_s = pass.rate_window_s;
-    bin_diagnostics(grid, bins, r.window_start_strain, r.eta_H, r.eta_C, d);
-
-    CurveSums& curve = nominal >= 0.0 ? positive : negative;
-    curve.used = true;
-    for (std::size_t j = 0; j < grid.size(); ++j) {
-      if (bins.count[j] == 0) continue;
-      const double m = bins.sum[j] / static_cast<double>(bins.count[j]);
-      curve.sum_means[j] += m;
-      curve.sum_means2[j] += m * m;
-      curve.pooled_sum[j] += bins.sum[j];
-      curve.pooled_sum2[j] += bins.sum2[j];
-      curve.count[j] += bins.count[j];
-      ++curve.n_reversals[j];
-    }
-
-    if (r.window_start_strain > options.window_start_warn_strain) {
-      result.warnings.push_back(fmt::format(
-          "reversal {} at t = {:.6g} s: masking reaches strain {:.3g}, so the hydrodynamic "
-          "window starts at {:.3g}, above {:.3g}; eta_H may miss the start of the plateau",
-          k, r.time_s, pass.first_valid_strain, r.window_start_strain,
-          options.window_start_warn_strain));
-    }
-    if (std::abs(d.steady_drift_fraction) > options.steady_drift_warn_fraction) {
-      result.warnings.push_back(fmt::format(
-          "reversal {} at t = {:.6g} s: eta_rev changes by {:.1f} % across the steady window; "
-          "the leg may not reach steady state (or slip / edge fracture)",
-          k, r.time_s, 100.0 * d.steady_drift_fraction));
-    }
-    if (r.leg_strain < 0.9 * max_leg_strain) {
-      result.warnings.push_back(fmt::format(
-          "reversal {} at t = {:.6g} s: the leg after it spans only {:.3g} of strain (longest "
-          "leg {:.3g}); its eta_inf may not be steady",
-          k, r.time_s, r.leg_strain, max_leg_strain));
-    }
-    result.reversals.push_back(r);
-    previous = pass;
-  }
-
-  if (options.nominal_rate_1_per_s && worst_rate_mismatch > options.rate_mismatch_warn_fraction) {
-    result.warnings.push_back(fmt::format(
-        "--rate {:.4g} 1/s differs by {:.1f} % from the fitted strain rate {:.4g} 1/s of leg {}",
-        *options.nominal_rate_1_per_s, 100.0 * worst_rate_mismatch,
-        std::abs(legs[worst_rate_leg].rate), worst_rate_leg));
-  }
-  if (context.rate_window_capped) {
-    result.warnings.push_back(fmt::format(
-        "the strain noise ({:.3g}) is too large for a local rate within {:.3g} of nominal over "
-        "max_rate_window_s = {:.3g} s; samples may be masked at random",
-        result.strain_noise_rms, options.rate_noise_target, options.max_rate_window_s));
-  }
-
-  // Summary across reversals.
-  ReversalSummary& s = result.summary;
-  const std::size_t nr = result.reversals.size();
-  SHEARREV_CHECK(nr >= 1, "segment_triangle returned no reversal");
-  std::vector<double> values(nr);
-  auto across = [&](auto field) {
-    for (std::size_t i = 0; i < nr; ++i) values[i] = field(result.reversals[i]);
-    return independent_stats(values);
-  };
-  s.n_reversals = nr;
-  s.shear_rate_1_per_s =
-      across([](const ReversalRecord& r) { return std::abs(r.shear_rate_1_per_s); }).mean;
-  const Stats h = across([](const ReversalRecord& r) { return r.eta_H; });
-  const Stats inf = across([](const ReversalRecord& r) { return r.eta_inf; });
-  const Stats contact = across([](const ReversalRecord& r) { return r.eta_C; });
-  s.eta_H = h.mean;
-  s.eta_inf = inf.mean;
-  s.eta_C = contact.mean;
-  if (nr >= 2) {
-    s.eta_H_stderr = h.standard_error;
-    s.eta_inf_stderr = inf.standard_error;
-    s.eta_C_stderr = contact.standard_error;
-  } else {
-    s.eta_H_stderr = result.reversals[0].eta_H_stderr;
-    s.eta_inf_stderr = result.reversals[0].eta_inf_stderr;
-    s.eta_C_stderr = result.reversals[0].eta_C_stderr;
-    result.warnings.push_back(
-        "only one reversal: the summary standard errors are that reversal's within-window "
-        "block-averaging errors, not a spread across reversals");
-  }
-  double min_rate = std::numeric_limits<double>::infinity(), max_rate = 0.0;
-  for (const ReversalRecord& r : result.reversals) {
-    min_rate = std::min(min_rate, std::abs(r.shear_rate_1_per_s));
-    max_rate = std::max(max_rate, std::abs(r.shear_rate_1_per_s));
-  }
-  if (max_rate > 1.05 * min_rate) {
-    result.warnings.push_back(fmt::format(
-        "the reversals run at different rates ({:.4g} to {:.4g} 1/s); the summary averages them",
-        min_rate, max_rate));
-  }
-
-  // Stress offset from the +/- antisymmetry of consecutive steady legs.
-  std::vector<double> half_sums;
-  double steady_magnitude = 0.0;
-  for (std::size_t k = 0; k + 1 < legs.size(); ++k) {
-    if (legs[k].rate * legs[k + 1].rate >= 0.0) continue;
-    half_sums.push_back(0.5 * (leg_steady_stress[k] + leg_steady_stress[k + 1]));
-    steady_magnitude += 0.5 * (std::abs(leg_steady_stress[k]) + std::abs(leg_steady_stress[k + 1]));
-  }
-  const Stats offset = independent_stats(half_sums);
-  result.antisymmetry_offset_Pa = offset.mean;
-  result.antisymmetry_offset_stderr_Pa = offset.standard_error;
-  if (!half_sums.empty()) {
-    steady_magnitude /= static_cast<double>(half_sums.size());
-    const bool significant =
-        std::isnan(offset.standard_error) || std::abs(offset.mean) > 3.0 * offset.standard_error;
-    if (significant && std::abs(offset.mean) > 0.02 * steady_magnitude) {
-      result.warnings.push_back(fmt::format(
-          "the steady stresses of + and - legs are not antisymmetric: offset {:.4g} Pa ({:.1f} % "
-          "of the steady stress {:.4g} Pa); check the torque offset and drift",
-          offset.mean, 100.0 * std::abs(offset.mean) / steady_magnitude, steady_magnitude));
-    }
-  }
-  const double hydro_stress = std::abs(s.eta_H) * s.shear_rate_1_per_s * options.eta0_Pa_s;
-  if (trace.stress_resolution_Pa > options.resolution_warn_fraction * hydro_stress) {
-    result.warnings.push_back(fmt::format(
-        "the stress resolution {:.3g} Pa is {:.1f} % of the hydrodynamic stress {:.3g} Pa; use a "
-        "more sensitive transducer range or average more reversals",
-        trace.stress_resolution_Pa, 100.0 * trace.stress_resolution_Pa / hydro_stress,
-        hydro_stress));
-  }
-
-  // Curves per rate sign.
-  for (const auto* curve : {&positive, &negative}) {
-    if (!curve->used) continue;
-    ReversalCurve out;
-    out.rate_sign = curve == &positive ? +1 : -1;
-    for (std::size_t j = 0; j < grid.size(); ++j) {
-      if (curve->count[j] == 0) continue;
-      CurveBin b;
-      b.strain = grid.centre(j);
-      b.strain_low = grid.lower_edge(j);
-      b.strain_high = grid.upper_edge(j);
-      b.count = curve->count[j];
-      b.n_reversals = curve->n_reversals[j];
-      const double nrev = static_cast<double>(b.n_reversals);
-      b.mean = curve->sum_means[j] / nrev;
-      if (b.n_reversals >= 2) {
-        const double var =
-            std::max(0.0, (curve->sum_means2[j] - nrev * b.mean * b.mean) / (nrev - 1.0));
-        b.standard_error = std::sqrt(var / nrev);
-      } else if (b.count >= 2) {
-        const double c = static_cast<double>(b.count);
-        const double pooled_mean = curve->pooled_sum[j] / c;
-        const double var =
-            std::max(0.0, (curve->pooled_sum2[j] - c * pooled_mean * pooled_mean) / (c - 1.0));
-        b.standard_error = std::sqrt(var / c);
-      } else {
-        b.standard_error = kNaN;
-      }
-      out.bins.push_back(b);
-    }
-    result.curves.push_back(std::move(out));
-  }
-  return result;
+  return ReadOff(trace, options).run();
 }
 
 std::string ReversalResult::brief_report() const {
@@ -700,11 +1171,16 @@ std::string ReversalResult::brief_report() const {
       "  eta_C   = {:.4g} +- {:.2g}\n",
       s.n_reversals, s.shear_rate_1_per_s, eta0_Pa_s, s.eta_H, s.eta_H_stderr, s.eta_inf,
       s.eta_inf_stderr, s.eta_C, s.eta_C_stderr);
-  out += fmt::format("  masked {} of {} samples after reversals; drift {}; {} warning(s)\n",
-                     masked_samples, analysed_samples,
-                     drift_removed ? fmt::format("removed ({:.3g} Pa/s)", drift_Pa_per_s)
-                                   : std::string("not removed"),
-                     warnings.size());
+  out += fmt::format(
+      "  rate normalisation {}; transducer lag {}; masked {} of {} samples after reversals; "
+      "drift {}; {} warning(s)\n",
+      rate_normalisation_name(rate_normalisation),
+      lag_corrected ? fmt::format("corrected (tau = {:.3g} s)", torque_time_constant_s)
+                    : std::string("not corrected"),
+      masked_samples, analysed_samples,
+      drift_removed ? fmt::format("removed ({:.3g} Pa/s)", drift_Pa_per_s)
+                    : std::string("not removed"),
+      warnings.size());
   return out;
 }
 
