@@ -4,19 +4,27 @@
 # at rate-scaled kn = 1e4, 3e4, 1e5 (LF_DEM's "h" units), one run after the other (--jobs 1, so
 # the CPU figures are per run). Prints, per kn: the largest and mean overlap (over the steady
 # samples, in abar), the read-off eta_H, eta_C, eta_inf of the virtual DAQ trace (lib/reversal,
-# as `shearrev simulate` reports it), the direct parts by force type (hydrodynamic = all
-# lubrication incl. the touching pairs' dashpots; contact = springs), and CPU seconds per unit
-# strain. Run by hand (about an hour of CPU at the defaults); not part of the test suite.
+# as `shearrev simulate` reports it, and the same trace read by `shearrev reversal` like an
+# experiment's), the direct parts by force type (hydrodynamic = all lubrication incl. the
+# touching pairs' dashpots; contact = springs), and CPU seconds per unit strain. Run by hand
+# (about 45 CPU-minutes at 10 reversals); not part of the test suite.
 #   bench/stiffness_study.sh [path/to/shearrev] [OUT_DIR] [REVERSALS] [KN_LIST] [extra --set ...]
-#   e.g. bench/stiffness_study.sh build/release/apps/shearrev/shearrev /tmp/stiff 8 "1e4,3e4,1e5"
+#   e.g. bench/stiffness_study.sh build/release/apps/shearrev/shearrev /tmp/stiff 10 "1e4,3e4,1e5"
+# STIFFNESS_TABLE_ONLY=1 bench/stiffness_study.sh BIN OUT_DIR SWEEP_DIR... only prints the table
+# of finished sweep directories (e.g. one sweep per kn run at different times).
 set -euo pipefail
 bin=${1:-build/release/apps/shearrev/shearrev}
 out=${2:-$(mktemp -d)}
-reversals=${3:-8}
-kn_list=${4:-1.0e4,3.0e4,1.0e5}
-shift $(( $# < 4 ? $# : 4 ))
-mkdir -p "$out"
-cat > "$out/stiffness.toml" <<TOML
+here=$(cd "$(dirname "$0")/.." && pwd)
+if [[ "${STIFFNESS_TABLE_ONLY:-0}" == 1 ]]; then
+  shift 2
+  sweeps=("$@")
+else
+  reversals=${3:-10}
+  kn_list=${4:-1.0e4,3.0e4,1.0e5}
+  shift $(( $# < 4 ? $# : 4 ))
+  mkdir -p "$out"
+  cat > "$out/stiffness.toml" <<TOML
 [simulation]
 n_particles = 250
 phi = 0.51
@@ -33,31 +41,55 @@ output_interval = 0.05
 [sweep]
 kn = [$kn_list]
 TOML
-"$bin" sweep "$out/stiffness.toml" --out "$out/sweep" --jobs 1 --no-progress "$@" > "$out/sweep.log"
-python3 - "$out/sweep" <<'PY'
+  "$bin" sweep "$out/stiffness.toml" --out "$out/sweep" --jobs 1 --no-progress "$@" \
+    > "$out/sweep.log"
+  sweeps=("$out/sweep")
+fi
+# Every run's virtual DAQ trace read like an experiment's (direct stress/strain profile).
+for sweep in "${sweeps[@]}"; do
+  for run in "$sweep"/runs/*/; do
+    python3 - "$run" > "$run/readoff.args" <<'PY'
+import json, sys
+s = json.load(open(sys.argv[1] + "/summary.json"))
+v = s["virtual_daq"]
+rate = s["steady"][0]["shear_rate"] if s.get("steady") else s["provenance"]["options"]["shear_rate"]
+print(v["eta0_Pa_s"], abs(rate) * v["rate_unit_per_s"])
+PY
+    read -r eta0 rate_si < "$run/readoff.args"
+    "$bin" reversal "$run/virtual_daq.csv" --profile "$here/calibration/direct_stress_strain.toml" \
+      --eta0 "$eta0" --rate "$rate_si" --out "$run/readoff_cli" > /dev/null
+  done
+done
+python3 - "${sweeps[@]}" <<'PY'
 import json, pathlib, sys
-root = pathlib.Path(sys.argv[1])
-runs = json.loads((root / "sweep.json").read_text())["runs"]
-print("| kn (rate-scaled) | max overlap | mean overlap | eta_H read-off | eta_C read-off "
-      "| eta_inf read-off | hydro after (direct) | contact before (direct) | eta_r before "
-      "| hydro before | dashpots before / after | CPU-s per strain |")
-print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-for run in runs:
-    s = json.loads((root / run["dir"] / "summary.json").read_text())
-    st = s["steady"][0]
-    ro = s["reversal"]["readoff"] or {}
-    d = s["reversal"]["direct"]
-    kn = s["provenance"]["options"]["kn"]
-    cpu = s["run"]["cpu_s"] / s["run"]["strain"]
-    f = lambda v, e: f"{v:.1f} ± {e:.1f}"
-    print(f"| {kn:.0e} | {s['run']['max_overlap']:.4f} (steady {st['max_overlap']:.4f}) "
-          f"| {st['mean_overlap']:.4f} "
-          f"| {f(ro.get('eta_H', float('nan')), ro.get('eta_H_stderr', float('nan')))} "
-          f"| {f(ro.get('eta_C', float('nan')), ro.get('eta_C_stderr', float('nan')))} "
-          f"| {f(ro.get('eta_inf', float('nan')), ro.get('eta_inf_stderr', float('nan')))} "
-          f"| {f(d['eta_hydro_after'], d['eta_hydro_after_stderr'])} "
-          f"| {f(d['eta_contact_before'], d['eta_contact_before_stderr'])} "
-          f"| {f(d['eta_r_before'], d['eta_r_before_stderr'])} | {d['eta_hydro_before']:.1f} "
-          f"| {d['eta_contact_dashpot_before']:.1f} / {d['eta_contact_dashpot_after']:.1f} "
-          f"| {cpu:.1f} |")
+print("| kn (rate-scaled) | reversals | max overlap (steady) | mean overlap | eta_H read-off "
+      "| eta_H by `reversal` | eta_C read-off | eta_inf read-off | hydro after (direct) "
+      "| contact after | contact before (direct) | eta_r before | hydro before "
+      "| dashpots before / after | CPU-s per strain |")
+print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+for root in map(pathlib.Path, sys.argv[1:]):
+    runs = json.loads((root / "sweep.json").read_text())["runs"]
+    for run in runs:
+        d_run = root / run["dir"]
+        s = json.loads((d_run / "summary.json").read_text())
+        st = s["steady"][0]
+        ro = s["reversal"]["readoff"] or {}
+        cli = json.loads((d_run / "readoff_cli" / "virtual_daq" / "summary.json").read_text())
+        cli = cli["summary"]
+        d = s["reversal"]["direct"]
+        kn = s["run"].get("kn", s["provenance"]["options"]["kn"])
+        cpu = s["run"]["cpu_s"] / s["run"]["strain"]
+        f = lambda v, e: f"{v:.1f} ± {e:.1f}"
+        g = lambda m, k: f(m.get(k, float("nan")) or float("nan"),
+                           m.get(k + "_stderr", float("nan")) or float("nan"))
+        print(f"| {kn:.0e} | {d['reversals']} "
+              f"| {s['run']['max_overlap']:.4f} ({st['max_overlap']:.4f}) "
+              f"| {st['mean_overlap']:.4f} | {g(ro, 'eta_H')} | {g(cli, 'eta_H')} "
+              f"| {g(ro, 'eta_C')} | {g(ro, 'eta_inf')} "
+              f"| {f(d['eta_hydro_after'], d['eta_hydro_after_stderr'])} "
+              f"| {d['eta_contact_after']:.1f} "
+              f"| {f(d['eta_contact_before'], d['eta_contact_before_stderr'])} "
+              f"| {f(d['eta_r_before'], d['eta_r_before_stderr'])} | {d['eta_hydro_before']:.1f} "
+              f"| {d['eta_contact_dashpot_before']:.1f} / {d['eta_contact_dashpot_after']:.1f} "
+              f"| {cpu:.1f} |")
 PY

@@ -1,5 +1,5 @@
 // shearrev simulate CONFIG.toml --out DIR [--set key=value ...] [--restart FILE.h5]
-// Runs the embedded critical-load-model simulator (lib/sim; physics.md §6) with a TOML options
+// Runs the embedded critical-load-model simulator (lib/sim; docs/physics.md §6) with a TOML options
 // file and writes, atomically, into DIR:
 //   summary.json     schema "shearrev.simulation.v1": steady results, reversal read-off and
 //                    direct split, run figures, provenance, virtual DAQ description

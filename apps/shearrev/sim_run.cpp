@@ -372,12 +372,10 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
   // A simulation has no instrument offset: a per-cycle offset estimated from its fluctuating
   // steady legs would only add their noise to eta_H.
   o.remove_stress_offset = false;
-  // The simulated trace is noise-free but sparse (regular outputs every output_interval of
-  // strain): the local-rate fit needs a window of a few regular sample spacings.
-  const double spacing_s =
-      c.protocol.output_interval / (c.protocol.shear_rate * c.si.rate_unit_per_s());
-  o.rate_window_s = 2.5 * spacing_s;
-  o.max_rate_window_s = 5.0 * spacing_s;
+  // The local-rate fit keeps the read-off's defaults (its widening rule finds the width the
+  // sparse regular outputs need), as `shearrev reversal` of virtual_daq.csv does. (The fixed
+  // 2.5 output spacings used before issue 11 gave the same eta_H at N = 60 and moved eta_inf by
+  // 3e-5 relative.)
   // The simulation's outputs are exact (no noise): the steady window is the same last 10 %.
   o.steady_fraction = 0.1;
   return reversal::analyze_reversals(trace, o);

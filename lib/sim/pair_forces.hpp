@@ -1,5 +1,5 @@
 #pragma once
-/// Pair force laws of the critical-load model, one small evaluator each (physics.md §6.3–6.5).
+/// Pair force laws of the critical-load model, one small evaluator each (docs/physics.md §6.3–6.5).
 ///
 /// Conventions: a pair is (i, j); r = x_j - x_i is the minimum-image separation (box.hpp),
 /// n = r/|r| points from i to j. Forces returned are those ON PARTICLE i; particle j feels the
@@ -51,7 +51,7 @@ struct PairResistance {
 };
 
 /// Jeffrey–Onishi leading-order lubrication (Jeffrey & Onishi, JFM 139, 261 (1984); Jeffrey,
-/// Phys. Fluids A 4, 16 (1992)), as LF_DEM keeps it (physics.md §6.3): squeeze terms XA scale
+/// Phys. Fluids A 4, 16 (1992)), as LF_DEM keeps it (docs/physics.md §6.3): squeeze terms XA scale
 /// as 1/(xi + delta), shear/pump terms YA, YB, YC as ln(1/(xi + delta)) (clipped at 0).
 ///
 /// Resistance form (JO eq. 1.6): for the pair, (F_a, T_a) = -sum_b R^{ab} (U_b, Omega_b) with
@@ -63,7 +63,7 @@ struct PairResistance {
 /// pair exactly (tested), so the pair force depends only on the relative motion.
 /// Checked against LF_DEM's LubricationCoefficients (ryseto/LF_DEM): its cross terms use
 /// ro = a_i + a_j (cYB[1] = ro^2/6 (-4/(1+l)^2) g2_YB = -B_11, cYC[1] = ro^3/6 g4_YC), i.e. the
-/// (a_i + a_j)^k/6 kept here; physics.md's "abar^2/6" would make a large-large pair 4x (YB) or
+/// (a_i + a_j)^k/6 kept here; docs/physics.md's "abar^2/6" would make a large-large pair 4x (YB) or
 /// 8x (YC) too weak relative to LF_DEM. Test: LargeLargeAndMixedPrefactorsFollowLfDemsRoScaling.
 struct LubricationLaw {
   struct Params {
@@ -76,7 +76,7 @@ struct LubricationLaw {
   };
   Params params;
 
-  // Coefficient functions g(lambda), lambda = a_j / a_i (physics.md §6.3 table).
+  // Coefficient functions g(lambda), lambda = a_j / a_i (docs/physics.md §6.3 table).
   static double g1_xa(double l) { return 2.0 * l * l / std::pow(1.0 + l, 3); }
   static double g2_ya(double l) {
     return (4.0 / 15.0) * l * (2.0 + l + 2.0 * l * l) / std::pow(1.0 + l, 3);
@@ -153,7 +153,7 @@ struct LubricationLaw {
   }
 };
 
-/// Normal contact spring F_n = kn * abar * overlap (physics.md §6.4), pushing the pair apart.
+/// Normal contact spring F_n = kn * abar * overlap (docs/physics.md §6.4), pushing the pair apart.
 struct NormalContactLaw {
   struct Params {
     double stiffness = 1.0e4;  ///< kn [F/a] (already rate-scaled by the caller if asked)

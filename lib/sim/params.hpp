@@ -1,7 +1,7 @@
 #pragma once
-/// Parameters of the critical-load-model simulator (physics.md §6, formulation A: overdamped
+/// Parameters of the critical-load-model simulator (docs/physics.md §6, formulation A: overdamped
 /// resistance form as in LF_DEM). Every quantity is in the reduced units of units.hpp.
-/// Defaults are LF_DEM's (physics.md §7.4) unless a comment says otherwise.
+/// Defaults are LF_DEM's (docs/physics.md §7.4) unless a comment says otherwise.
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -57,7 +57,7 @@ inline constexpr int kMetisFromParticles = 500;
 enum class CorrectorSolve { kFactorize, kPcg, kPcgReuse, kCgJacobi };
 /// Resistance of a touching pair (its "contact dashpot"). kLubrication: the lubrication block at
 /// h = 0 (squeeze 1/delta, shear ln(1/delta)), so the resistance is continuous across contact
-/// (physics.md §8.1). kLfdem: LF_DEM's model with a positive `contact_relaxation_time` tau
+/// (docs/physics.md §8.1). kLfdem: LF_DEM's model with a positive `contact_relaxation_time` tau
 /// (LF_DEM ContactDashpot::setDashpotResistanceCoeffs): the squeeze coefficient is 4 kn tau in
 /// place of 1/delta (so the normal relaxation time of a unit pair is tau), the shear
 /// coefficients stay ln(1/delta); the resistance then drops by (1/delta)/(4 kn tau) on contact.
@@ -104,14 +104,14 @@ enum class TangentialSprings { kExplicit, kImplicit };
 [[nodiscard]] Expected<TangentialSprings> parse_tangential_springs(std::string_view text);
 
 struct SimulationParams {
-  // --- system (physics.md §6.2) ---
+  // --- system (docs/physics.md §6.2) ---
   int n_particles = 500;            ///< N, number of spheres, in [2, 1e6]
   double volume_fraction = 0.51;    ///< phi, in (0, 0.70)
   double size_ratio = 1.4;          ///< large radius / small radius, in [1, 10]
   double large_volume_share = 0.5;  ///< share of phi carried by the large spheres, in [0, 1]
   std::uint64_t seed = 1;           ///< RNG seed of the initial packing (recorded in provenance)
 
-  // --- contact model (physics.md §6.4) ---
+  // --- contact model (docs/physics.md §6.4) ---
   FrictionModel friction = FrictionModel::kCriticalLoad;
   double friction_coefficient = 1.0;  ///< mu, in [0, 1e3]
   double critical_load = 1.0;         ///< F_CL in force units F (1 when F = F_CL), in [0, 1e6]
@@ -130,19 +130,20 @@ struct SimulationParams {
   /// rate scaling, in 1/gammadot0 with fixed kn; unused with kLubrication.
   double contact_relaxation_time = 1.0e-3;
 
-  // --- repulsion (physics.md §6.5) F_R = F_0 a_red exp(-h/lambda), a_red = a_i a_j/(a_i+a_j) ---
+  // --- repulsion (docs/physics.md §6.5) F_R = F_0 a_red exp(-h/lambda), a_red = a_i a_j/(a_i+a_j)
+  // ---
   bool repulsion = false;        ///< add the electrostatic-like repulsion
   double repulsive_force = 1.0;  ///< F_0 in force units F, in (0, 1e6]
   double debye_length = 0.02;    ///< lambda [a], in (0, 1]; the force is cut at 20 lambda
 
-  // --- hydrodynamics (physics.md §6.3) ---
+  // --- hydrodynamics (docs/physics.md §6.3) ---
   LubricationModel lubrication = LubricationModel::kTangential;
   double lubrication_regularization = 1.0e-3;  ///< delta [reduced gap], in (0, 0.1]
   double lubrication_cutoff = 0.5;             ///< lubrication acts for reduced gap < this, (0, 1)
   double drag_coefficient = 1.0;  ///< scales the one-body drag (LF_DEM sd_coeff), (0, 1]
   LubricationStress lubrication_stress = LubricationStress::kVirial;  ///< see LubricationStress
 
-  // --- integration (physics.md §6.3, §8.4) ---
+  // --- integration (docs/physics.md §6.3, §8.4) ---
   double max_displacement = 2.0e-3;  ///< disp_max [a] per step, in (0, 0.1]
   double dt_max = 1.0e-1;            ///< largest step [1/gammadot0 x |gammadot|, i.e. strain], > 0
   double dt_min = 1.0e-9;            ///< a step below this [strain] is an Error (step collapse)

@@ -620,7 +620,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
     if (tau > 0.0 && dt > 0.2 * tau) {
       result.warnings.push_back(fmt::format(
           "at rate {:.4g} the step bound {:.3g} is not << the contact relaxation time {:.3g} "
-          "(damping/kn, physics.md §8.4); lower max_displacement or kn",
+          "(damping/kn, docs/physics.md §8.4); lower max_displacement or kn",
           rate, dt, tau));
     }
   }

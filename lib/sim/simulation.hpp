@@ -1,5 +1,5 @@
 #pragma once
-/// The overdamped critical-load-model simulator (physics.md §6, formulation A, LF_DEM-like).
+/// The overdamped critical-load-model simulator (docs/physics.md §6, formulation A, LF_DEM-like).
 ///
 /// Each velocity evaluation solves the 6N x 6N SPD resistance system
 ///   (R_drag + sum_pairs R_pair) V' = sum_pairs [-R_pair e_E] + F_contact + F_repulsion
@@ -11,18 +11,18 @@
 ///
 /// Time stepping: Heun predictor–corrector; dt = disp_max / max(max |U'|, max sliding
 /// velocity, |gammadot|), bounded by dt_max; tangential springs are integrated once per step
-/// with the predictor velocities and never corrected (physics.md §8.5).
+/// with the predictor velocities and never corrected (docs/physics.md §8.5).
 ///
 /// Stress (at output times only, `measure`): every pair force F_i on i contributes the virial
-/// (1/V) r (x) F_i (r = x_j - x_i). For the lubrication blocks this IS physics.md's explicit
+/// (1/V) r (x) F_i (r = x_j - x_i). For the lubrication blocks this IS docs/physics.md's explicit
 /// stresslet sum R_SU (U - U_inf) + R_SE : E_inf (Jeffrey's XG, YG, YH, XM, YM with LF_DEM's
 /// prefactors) up to the lever arm |r|/(a_i + a_j) = 1 + h/(a_i + a_j) (squared for the E_inf
-/// part): tests/sim/stresslet_test.cpp builds the explicit stresslets from the physics.md table
-/// and finds agreement to round-off for every family and size pair. The virial is kept because
-/// it is the power conjugate of the forces integrated (the per-step power balance then holds to
-/// round-off). `lubrication_stress = kStresslet` measures LF_DEM's explicit stresslet instead
-/// (params.hpp). The one-body drag has no stresslet (physics.md §6.3); the solvent adds
-/// 2 eta0 E_inf. Two groupings (physics.md §6.7): by force type (hydrodynamic = every
+/// part): tests/sim/stresslet_test.cpp builds the explicit stresslets from the docs/physics.md
+/// table and finds agreement to round-off for every family and size pair. The virial is kept
+/// because it is the power conjugate of the forces integrated (the per-step power balance then
+/// holds to round-off). `lubrication_stress = kStresslet` measures LF_DEM's explicit stresslet
+/// instead (params.hpp). The one-body drag has no stresslet (docs/physics.md §6.3); the solvent
+/// adds 2 eta0 E_inf. Two groupings (docs/physics.md §6.7): by force type (hydrodynamic = every
 /// rate-proportional resistance: the lubrication of every pair, the dashpots of touching pairs
 /// (their lubrication at h = 0) included, and the solvent; contact = the springs, normal and
 /// tangential; repulsion) — how the read-off, the seed's DEM code and LF_DEM account them; the

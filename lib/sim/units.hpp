@@ -2,7 +2,7 @@
 /// Reduced units of the critical-load-model simulator (the one place they are defined).
 ///
 /// The simulator works in the units of LF_DEM (Seto et al. PRL 111, 218301 (2013); Mari et al.
-/// J. Rheol. 58, 1693 (2014)); physics.md §6.1:
+/// J. Rheol. 58, 1693 (2014)); docs/physics.md §6.1:
 ///
 /// | quantity   | unit                                   | symbol |
 /// |------------|----------------------------------------|--------|

@@ -33,7 +33,7 @@ PairGeometry geometry_at_gap(double ai, double aj, double reduced_gap, Vec3 dire
 }
 
 TEST(LubricationLaw, ReproducesTheJeffreyOnishiTableForEqualSpheres) {
-  // physics.md §6.3 table (delta = 1e-3, units of 6 pi eta0 a); printed to 4-5 digits.
+  // docs/physics.md §6.3 table (delta = 1e-3, units of 6 pi eta0 a); printed to 4-5 digits.
   const LubricationLaw lub{};
   const struct {
     double xi, xa11, ya11;
@@ -50,7 +50,7 @@ TEST(LubricationLaw, ReproducesTheJeffreyOnishiTableForEqualSpheres) {
 }
 
 TEST(LubricationLaw, CoefficientFunctionsMatchTheTableForSizeRatio14) {
-  // physics.md §6.3, columns lambda = 1.4 and 1/1.4 (6 digits printed).
+  // docs/physics.md §6.3, columns lambda = 1.4 and 1/1.4 (6 digits printed).
   EXPECT_NEAR(LubricationLaw::g1_xa(1.4), 0.283565, 1e-6);
   EXPECT_NEAR(LubricationLaw::g1_xa(1 / 1.4), 0.202546, 1e-6);
   EXPECT_NEAR(LubricationLaw::g2_ya(1.4), 0.197685, 1e-6);
@@ -198,7 +198,7 @@ TEST(LubricationLaw, LargeLargeAndMixedPrefactorsFollowLfDemsRoScaling) {
   // LF_DEM (LubricationCoefficients.cpp) normalises the cross terms with ro = a_i + a_j:
   // XA12 = -(ro/2)(2/(1+l)) g1, YB12 = (ro^2/6)(-4/(1+l)^2) g2_YB, YC12 = (ro^3/6) g4_YC.
   // At equal reduced gap a pair of two large spheres (a = 1.4) is the small pair scaled by
-  // a^k: XA, YA by a, YB by a^2, YC by a^3 (NOT by abar^2/6 as physics.md's table reads).
+  // a^k: XA, YA by a, YB by a^2, YC by a^3 (NOT by abar^2/6 as docs/physics.md's table reads).
   const LubricationLaw lub{};
   const double a = 1.4;
   const auto small = lub.scalars(geometry_at_gap(1.0, 1.0, 0.01, {1, 0, 0}));

@@ -70,7 +70,7 @@ RatePair low_and_high_rate(FrictionModel friction, double strain, double eq) {
 
 TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
   SKIP_UNLESS_OPTIMISED();
-  // physics.md §6: below F_CL the contacts are frictionless, far above it frictional, so eta_r
+  // docs/physics.md §6: below F_CL the contacts are frictionless, far above it frictional, so eta_r
   // rises from the frictionless towards the frictional branch. Measured (N = 60, defaults):
   // eta_r(0.05) = LOW_ETA, eta_r(5) = HIGH_ETA, ratio RATIO; the frictional contact number goes
   // from ZF_LOW to ZF_HIGH of Z. The threshold 1.3 (the issue's) is far below the measured ratio
@@ -110,7 +110,7 @@ TEST(Physics, FrictionlessSpheresAtPhi051DoNotThicken) {
 
 TEST(SlowPhysics, FrictionlessAndFrictionalBranchesAtPhi051LieInTheirWyartCatesBands) {
   SKIP_UNLESS_OPTIMISED();
-  // physics.md §5/§7.7: the frictionless branch at phi = 0.51 is of order the WC low plateau
+  // docs/physics.md §5/§7.7: the frictionless branch at phi = 0.51 is of order the WC low plateau
   // (1 - 0.51/0.64)^-2 = 24 (phi_J^0 ~ 0.64-0.66 for bidisperse spheres: 20-28), the frictional
   // (mu = 1) branch of order the high plateau (1 - 0.51/0.58)^-2 = 69 (phi_J^mu ~ 0.57-0.59:
   // 56-100). N = 100, 4 strain after 1. Measured: FLOW_NONE, FLOW_CLM.
@@ -142,7 +142,7 @@ TEST(SlowPhysics, StaysFiniteWithBoundedOverlapsAcrossPhiAndRates) {
       ASSERT_TRUE(r.has_value()) << "phi " << phi << " rate " << rate << ": " << r.error().message;
       for (const auto& row : r->samples) {
         ASSERT_TRUE(std::isfinite(row.stress.eta_r)) << phi << " " << rate;
-        // Rate-scaled kn keeps overlaps at a few per cent at most (physics.md §6.9).
+        // Rate-scaled kn keeps overlaps at a few per cent at most (docs/physics.md §6.9).
         EXPECT_LT(row.stress.max_overlap, 0.1) << phi << " " << rate;
       }
     }
@@ -203,7 +203,7 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandard
 
 TEST(SlowPhysics, ReversalUnloadsTheSpringsAndRaisesTheHydrodynamicStress) {
   SKIP_UNLESS_OPTIMISED();
-  // physics.md §6.8-6.9, by force type (hydrodynamic = all lubrication, contact = springs):
+  // docs/physics.md §6.8-6.9, by force type (hydrodynamic = all lubrication, contact = springs):
   // right after a reversal the springs unload (their part changes sign while the rate does: a
   // compressed contact network resists the reversed flow only for an overlap's worth of
   // strain), and the lubrication of the pairs pulled apart raises the hydrodynamic part above

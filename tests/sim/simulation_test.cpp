@@ -126,7 +126,7 @@ TEST(Packing, HasTheRequestedSpeciesVolumeFractionAndNoLargeOverlaps) {
     large += a > 1.2;
     volume += 4.0 / 3.0 * M_PI * a * a * a;
   }
-  // physics.md §6.2: N = 200, phi = 0.45 -> 147 small + 53 large, L = 13.9626.
+  // docs/physics.md §6.2: N = 200, phi = 0.45 -> 147 small + 53 large, L = 13.9626.
   EXPECT_EQ(large, 53);
   EXPECT_NEAR(s->box_size.x, 13.9626, 1e-4);
   EXPECT_NEAR(volume / (s->box_size.x * s->box_size.y * s->box_size.z), 0.45, 1e-12);
@@ -230,7 +230,7 @@ TEST(Simulation, ByTypeContactStressIsTheSpringsCountedPairByPair) {
   // By force type, contact = the springs, normal and tangential; the dashpots of touching
   // pairs (their lubrication at h = 0) are hydrodynamic. The springs are recounted here over
   // all pairs (O(N^2)) from the positions and the tangential displacements of the state, with
-  // physics.md §6.4's laws; CLM at a high rate so that contacts are frictional.
+  // docs/physics.md §6.4's laws; CLM at a high rate so that contacts are frictional.
   // Explicit springs: the force of a contact is then its spring law at the current state
   // (implicit ones add the end-of-step increment, checked by TangentialStiffness).
   auto p = small_params(80, 0.54, FrictionModel::kCriticalLoad);

@@ -1,7 +1,7 @@
 // The simulator's hydrodynamic stress is the virial (1/V) r (x) F_i of the lubrication force it
-// integrates (simulation.cpp). physics.md §6.3 writes the stress as the explicit stresslet sum
+// integrates (simulation.cpp). docs/physics.md §6.3 writes the stress as the explicit stresslet sum
 // S = R_SU (U - U_inf) + R_SE : E_inf with the Jeffrey (1992) families XG, YG, YH, XM, YM.
-// This file builds that explicit stresslet independently, straight from the physics.md table
+// This file builds that explicit stresslet independently, straight from the docs/physics.md table
 // of g(lambda) and Jeffrey's tensor forms, and shows the two are the same tensor: for any
 // non-affine velocities, rotations and imposed shear, and any size pair, they agree to
 // round-off once the lever arm is accounted for — the virial's is the centre distance |r|,
@@ -25,7 +25,8 @@ namespace {
 using Mat3 = Eigen::Matrix3d;
 using V3 = Eigen::Vector3d;
 
-// physics.md §6.3 coefficient functions (the stresslet families; A/B/C live in pair_forces.hpp).
+// docs/physics.md §6.3 coefficient functions (the stresslet families; A/B/C live in
+// pair_forces.hpp).
 double g1_xg(double l) { return 3.0 * l * l / std::pow(1.0 + l, 3); }
 double g2_yg(double l) { return 0.1 * l * (4.0 - l + 7.0 * l * l) / std::pow(1.0 + l, 3); }
 double g2_yh(double l) { return 0.1 * l * (2.0 - l) / std::pow(1.0 + l, 2); }
