@@ -11,7 +11,9 @@
 #include <vector>
 
 #include "apps/shearrev/reversal_pipeline.hpp"
+#include "calibration/calibrate.hpp"
 #include "calibration/calibrated_trace.hpp"
+#include "calibration/profile_toml.hpp"
 #include "core/atomic_file.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
@@ -351,20 +353,32 @@ json components_json(const sim::ReversalComponents& c) {
           {"eta_r_before_stderr", c.total_before_stderr}};
 }
 
-/// The read-off of lib/reversal on the virtual DAQ trace (as `shearrev reversal` would do on a
-/// direct-channel file).
+/// The direct-form profile of calibration/direct_stress_strain.toml (stress [Pa] and strain
+/// columns as they are, no transducer lag), so the simulator's read-off calibrates its trace
+/// exactly as `shearrev reversal --profile calibration/direct_stress_strain.toml` does.
+constexpr const char* kDirectProfileToml = R"(
+[instrument]
+name = "direct stress and strain"
+valid_from = 2015-01-01
+version = 1
+[channels.stress]
+column = "stress_Pa"
+time_constant_s = 0.0
+[channels.strain]
+column = "strain"
+[channels.time]
+column = "time_s"
+)";
+
+/// The read-off of lib/reversal on the virtual DAQ trace, through the same calibration step
+/// (motion window, strain zero) as `shearrev reversal` on a direct-channel file.
 Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationConfig& c) {
-  calibration::CalibratedTrace trace;
-  const Block& b = daq.blocks.front();
-  trace.time_s = b.find_channel("time_s")->samples;
-  trace.strain = b.find_channel("strain")->samples;
-  trace.stress_Pa = b.find_channel("stress_Pa")->samples;
-  trace.motion_start_index = 0;
-  trace.motion_end_index = trace.time_s.size();
-  trace.motion_start_time_s = 0.0;
-  trace.motion_end_time_s = trace.time_s.empty() ? 0.0 : trace.time_s.back();
-  trace.stress_per_volt_Pa = 1.0;
-  trace.strain_per_volt = 1.0;
+  SHEARREV_ASSIGN_OR_RETURN(
+      const calibration::InstrumentProfile profile,
+      calibration::parse_profile(kDirectProfileToml, "built-in direct stress/strain profile"));
+  SHEARREV_ASSIGN_OR_RETURN(
+      const calibration::CalibratedTrace trace,
+      calibration::calibrate_block(daq.blocks.front(), profile, "virtual_daq.csv"));
   reversal::ReversalOptions o;
   o.eta0_Pa_s = c.si.solvent_viscosity_pa_s;
   o.nominal_rate_1_per_s = c.protocol.shear_rate * c.si.rate_unit_per_s();
@@ -521,7 +535,10 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   }
   io::DelimitedWriteOptions dw;
   dw.write_time_column = false;
-  dw.significant_digits = 12;
+  // 17 digits: the file holds the trace the simulator's own read-off used, bit for bit. At 12
+  // digits the read-off of the file moved eta_H by 2.2 % at N = 60 (rounding the leg ends'
+  // strains, e.g. 2.4999999999995546 to 2.5, moves samples across the reversal instants).
+  dw.significant_digits = 17;
   SHEARREV_RETURN_IF_ERROR(write_via_temporary(out / "virtual_daq.csv", [&](const fs::path& tmp) {
     return io::write_delimited(daq, tmp, dw);
   }));

@@ -46,9 +46,9 @@ TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoi
   ASSERT_TRUE(ro.is_object()) << summary.dump(2);
 
   // eta_H is the direct hydrodynamic part after the reversal: the bounds, 2 combined
-  // standard errors and 25 %. Measured (this run): eta_H MEASURED_H vs hydro after MEASURED_HA
-  // (combined stderr MEASURED_HE). The read-off's window mean is of the whole stress, so it
-  // also holds the springs' part after the reversal (eta_contact_after, MEASURED_CA here):
+  // standard errors and 25 %. Measured (this run): eta_H 18.77 vs hydro after 17.20
+  // (combined stderr 1.35). The read-off's window mean is of the whole stress, so it
+  // also holds the springs' part after the reversal (eta_contact_after, 2.20 here):
   // that is the difference, and it shrinks as the springs stiffen (data/sim/README.md).
   const double eta_h = num(ro, "eta_H");
   const double hydro = num(d, "eta_hydro_after");
@@ -62,7 +62,7 @@ TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoi
   EXPECT_GT(num(d, "eta_contact_before"), hydro);  // the thickened state
 
   // eta_C is the direct contact part before the reversal, eta_inf the whole stress there.
-  // Measured: eta_C MEASURED_C vs contact before MEASURED_CB (combined MEASURED_CE).
+  // Measured: eta_C 80.78 vs contact before 74.04 (combined 14.2).
   const double eta_c = num(ro, "eta_C");
   const double contact = num(d, "eta_contact_before");
   const double c_err = std::hypot(num(ro, "eta_C_stderr"), num(d, "eta_contact_before_stderr"));
@@ -79,8 +79,10 @@ TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoi
   // The virtual DAQ file read by `shearrev reversal` like an experiment's (a direct
   // stress/strain file: calibration/direct_stress_strain.toml, eta0 and the imposed rate from
   // summary.json's virtual_daq) gives the simulator's own read-off: the bound 1 %.
-  // Measured: MEASURED_CLI (they differ only in the width of the local-rate fit that masks
-  // samples: the command's default against the simulator's 2.5 output spacings).
+  // Measured: equal to 1e-14 relative (the file holds the trace at 17 digits, the simulator
+  // calibrates it with the same direct profile, and the command's per-cycle offset model, equal
+  // and opposite in the 3 + and 3 - legs, cancels from the means). At 12 digits eta_H moved by
+  // 2.2 %: this test caught that.
   const json& vd = summary["virtual_daq"];
   const fs::path out = dir / "readoff";
   r = run_shearrev({"reversal", (dir / "sim" / "virtual_daq.csv").string(), "--profile",

@@ -72,8 +72,8 @@ TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
   SKIP_UNLESS_OPTIMISED();
   // docs/physics.md §6: below F_CL the contacts are frictionless, far above it frictional, so eta_r
   // rises from the frictionless towards the frictional branch. Measured (N = 60, defaults):
-  // eta_r(0.05) = LOW_ETA, eta_r(5) = HIGH_ETA, ratio RATIO; the frictional contact number goes
-  // from ZF_LOW to ZF_HIGH of Z. The threshold 1.3 (the issue's) is far below the measured ratio
+  // eta_r(0.05) = 22.85, eta_r(5) = 113.1, ratio 4.95; the frictional contact number goes
+  // from 0.37 to 3.14. The threshold 1.3 (the issue's) is far below the measured ratio
   // and far above the laws without a force scale (next tests: 1.000).
   const RatePair clm = low_and_high_rate(FrictionModel::kCriticalLoad, 1.5, 0.5);
   RecordProperty("eta_low", std::to_string(clm.low.eta_r));
@@ -90,7 +90,7 @@ TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
 TEST(Physics, CoulombFrictionDoesNotThickenBetweenTheSameRates) {
   SKIP_UNLESS_OPTIMISED();
   // mu = 1, no critical load: no force scale, so the rate-scaled dynamics is rate-independent.
-  // Measured: ratio COULOMB_RATIO (eta_r COULOMB_ETA); the bound is 15 %.
+  // Measured: ratio 1.000000 (to the 6 digits printed); the bound is 15 %.
   const RatePair coulomb = low_and_high_rate(FrictionModel::kCoulomb, 1.0, 0.3);
   RecordProperty("ratio", std::to_string(coulomb.ratio()));
   EXPECT_NEAR(coulomb.ratio(), 1.0, 0.15) << coulomb.low.eta_r << " -> " << coulomb.high.eta_r;
@@ -99,7 +99,7 @@ TEST(Physics, CoulombFrictionDoesNotThickenBetweenTheSameRates) {
 
 TEST(Physics, FrictionlessSpheresAtPhi051DoNotThicken) {
   SKIP_UNLESS_OPTIMISED();
-  // Measured: ratio NONE_RATIO (eta_r NONE_ETA, on the low branch: Wyart–Cates
+  // Measured: ratio 1.000000 (to the 6 digits printed; on the low branch, Wyart–Cates
   // (1 - 0.51/0.64)^-2 = 24); the bound is 15 %.
   const RatePair none = low_and_high_rate(FrictionModel::kNone, 1.0, 0.3);
   RecordProperty("ratio", std::to_string(none.ratio()));
