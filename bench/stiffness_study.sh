@@ -48,6 +48,7 @@ fi
 # Every run's virtual DAQ trace read like an experiment's (direct stress/strain profile).
 for sweep in "${sweeps[@]}"; do
   for run in "$sweep"/runs/*/; do
+    [[ -f "$run/summary.json" ]] || continue
     python3 - "$run" > "$run/readoff.args" <<'PY'
 import json, sys
 s = json.load(open(sys.argv[1] + "/summary.json"))
@@ -68,9 +69,10 @@ print("| kn (rate-scaled) | reversals | max overlap (steady) | mean overlap | et
       "| dashpots before / after | CPU-s per strain |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for root in map(pathlib.Path, sys.argv[1:]):
-    runs = json.loads((root / "sweep.json").read_text())["runs"]
-    for run in runs:
-        d_run = root / run["dir"]
+    # Every finished run (a sweep stopped part way has no sweep.json yet).
+    for d_run in sorted((root / "runs").glob("*/"), key=lambda p: p.name):
+        if not (d_run / "summary.json").exists():
+            continue
         s = json.loads((d_run / "summary.json").read_text())
         st = s["steady"][0]
         ro = s["reversal"]["readoff"] or {}
