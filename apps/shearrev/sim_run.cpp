@@ -11,7 +11,9 @@
 #include <vector>
 
 #include "apps/shearrev/reversal_pipeline.hpp"
+#include "calibration/calibrate.hpp"
 #include "calibration/calibrated_trace.hpp"
+#include "calibration/profile_toml.hpp"
 #include "core/atomic_file.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
@@ -45,6 +47,10 @@ Dataset state_to_dataset(const sim::SimulationState& s) {
   // same (stale) factor and continues bit for bit.
   d.properties.set("factor_strain", exact(s.factor_strain));
   d.properties.set("last_pcg_iterations", std::to_string(s.last_pcg_iterations));
+  // Implicit tangential springs: the last step (the next one's guess follows it) and the held
+  // factor's kt dt; its sticking contacts are the block "factor_sticking".
+  d.properties.set("last_dt", exact(s.last_dt));
+  d.properties.set("factor_kt_dt", exact(s.factor_kt_dt));
   d.properties.set("units", "length a (small radius), time 1/gammadot0 (see lib/sim/units.hpp)");
   const std::size_t n = s.size();
   auto column = [&](const std::vector<sim::Vec3>& v, int k) {
@@ -92,6 +98,16 @@ Dataset state_to_dataset(const sim::SimulationState& s) {
   contacts.channels.push_back(make_channel("xi_t_y", std::move(ty), "a"));
   contacts.channels.push_back(make_channel("xi_t_z", std::move(tz), "a"));
   d.blocks.push_back(std::move(contacts));
+  Block sticking;
+  sticking.name = "factor_sticking";
+  std::vector<double> sf, ss;
+  for (const auto& [i, j] : s.factor_sticking) {
+    sf.push_back(i);
+    ss.push_back(j);
+  }
+  sticking.channels.push_back(make_channel("first", std::move(sf)));
+  sticking.channels.push_back(make_channel("second", std::move(ss)));
+  d.blocks.push_back(std::move(sticking));
   return d;
 }
 
@@ -120,9 +136,15 @@ Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::s
   s.steps = static_cast<std::uint64_t>(steps);
   const Block* particles = nullptr;
   const Block* contacts = nullptr;
+  const Block* sticking = nullptr;
   for (const auto& b : d.blocks) {
     if (b.name == "particles") particles = &b;
     if (b.name == "contacts") contacts = &b;
+    if (b.name == "factor_sticking") sticking = &b;
+  }
+  // Written since issue 13 (implicit springs); older restart files lack them: 0 = no guess.
+  if (d.properties.get_number("last_dt")) {
+    SHEARREV_ASSIGN_OR_RETURN(s.last_dt, prop("last_dt"));
   }
   if (particles == nullptr || contacts == nullptr) {
     return make_error(ErrorCode::kNotFound, "{}: restart needs blocks 'particles' and 'contacts'",
@@ -170,6 +192,27 @@ Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::s
     SHEARREV_ASSIGN_OR_RETURN(s.factor_strain, prop("factor_strain"));
     SHEARREV_ASSIGN_OR_RETURN(const double pcg, prop("last_pcg_iterations"));
     s.last_pcg_iterations = static_cast<int>(pcg);
+    if (d.properties.get_number("factor_kt_dt")) {
+      SHEARREV_ASSIGN_OR_RETURN(s.factor_kt_dt, prop("factor_kt_dt"));
+    }
+    if (sticking != nullptr) {
+      SHEARREV_ASSIGN_OR_RETURN(const auto* sf, col(*sticking, "first"));
+      SHEARREV_ASSIGN_OR_RETURN(const auto* ss, col(*sticking, "second"));
+      if (sf->size() != ss->size()) {
+        return make_error(ErrorCode::kCorrupt, "{}: factor_sticking channels differ in length",
+                          file);
+      }
+      for (std::size_t k = 0; k < sf->size(); ++k) {
+        const double i = (*sf)[k];
+        const double j = (*ss)[k];
+        if (!(i >= 0 && j > i && j < static_cast<double>(n)) || i != std::floor(i) ||
+            j != std::floor(j)) {
+          return make_error(ErrorCode::kCorrupt,
+                            "{}: factor_sticking row {} has invalid particle indices", file, k);
+        }
+        s.factor_sticking.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
+      }
+    }
   }
   SHEARREV_ASSIGN_OR_RETURN(const auto* first, col(*contacts, "first"));
   SHEARREV_ASSIGN_OR_RETURN(const auto* second, col(*contacts, "second"));
@@ -261,11 +304,12 @@ std::string samples_csv(const sim::RunResult& r) {
 std::string flowcurve_csv(const sim::RunResult& r) {
   std::string out =
       "shear_rate_reduced,stress_reduced,eta_r,eta_r_stderr,eta_hydro,eta_contact,"
-      "eta_repulsion\n";
+      "eta_repulsion,eta_hydro_stderr,eta_contact_stderr,eta_contact_dashpot\n";
   for (const auto& s : r.steady) {
-    out += fmt::format("{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n", s.shear_rate,
-                       s.stress_reduced, s.eta_r, s.eta_r_stderr, s.eta_hydro, s.eta_contact,
-                       s.eta_repulsion);
+    out += fmt::format(
+        "{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g},{:.10g}\n",
+        s.shear_rate, s.stress_reduced, s.eta_r, s.eta_r_stderr, s.eta_hydro, s.eta_contact,
+        s.eta_repulsion, s.eta_hydro_stderr, s.eta_contact_stderr, s.eta_contact_dashpot);
   }
   return out;
 }
@@ -278,6 +322,10 @@ json steady_json(const sim::SteadyStateResult& s) {
           {"eta_hydro", s.eta_hydro},
           {"eta_contact", s.eta_contact},
           {"eta_repulsion", s.eta_repulsion},
+          {"eta_hydro_stderr", number(s.eta_hydro_stderr)},
+          {"eta_contact_stderr", number(s.eta_contact_stderr)},
+          {"eta_contact_dashpot", s.eta_contact_dashpot},
+          {"kn", s.kn},
           {"by_source",
            {{"eta_hydro", s.eta_hydro_source},
             {"eta_contact", s.eta_contact_source},
@@ -300,23 +348,37 @@ json components_json(const sim::ReversalComponents& c) {
           {"eta_contact_after", c.contact_after},
           {"eta_repulsion_after", c.repulsion_after},
           {"eta_hydro_after_stderr", c.hydro_after_stderr},
-          {"eta_contact_before_stderr", c.contact_before_stderr}};
+          {"eta_contact_before_stderr", c.contact_before_stderr},
+          {"eta_r_before", c.total_before},
+          {"eta_r_before_stderr", c.total_before_stderr}};
 }
 
-/// The read-off of lib/reversal on the virtual DAQ trace (as `shearrev reversal` would do on a
-/// direct-channel file).
+/// The direct-form profile of calibration/direct_stress_strain.toml (stress [Pa] and strain
+/// columns as they are, no transducer lag), so the simulator's read-off calibrates its trace
+/// exactly as `shearrev reversal --profile calibration/direct_stress_strain.toml` does.
+constexpr const char* kDirectProfileToml = R"(
+[instrument]
+name = "direct stress and strain"
+valid_from = 2015-01-01
+version = 1
+[channels.stress]
+column = "stress_Pa"
+time_constant_s = 0.0
+[channels.strain]
+column = "strain"
+[channels.time]
+column = "time_s"
+)";
+
+/// The read-off of lib/reversal on the virtual DAQ trace, through the same calibration step
+/// (motion window, strain zero) as `shearrev reversal` on a direct-channel file.
 Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationConfig& c) {
-  calibration::CalibratedTrace trace;
-  const Block& b = daq.blocks.front();
-  trace.time_s = b.find_channel("time_s")->samples;
-  trace.strain = b.find_channel("strain")->samples;
-  trace.stress_Pa = b.find_channel("stress_Pa")->samples;
-  trace.motion_start_index = 0;
-  trace.motion_end_index = trace.time_s.size();
-  trace.motion_start_time_s = 0.0;
-  trace.motion_end_time_s = trace.time_s.empty() ? 0.0 : trace.time_s.back();
-  trace.stress_per_volt_Pa = 1.0;
-  trace.strain_per_volt = 1.0;
+  SHEARREV_ASSIGN_OR_RETURN(
+      const calibration::InstrumentProfile profile,
+      calibration::parse_profile(kDirectProfileToml, "built-in direct stress/strain profile"));
+  SHEARREV_ASSIGN_OR_RETURN(
+      const calibration::CalibratedTrace trace,
+      calibration::calibrate_block(daq.blocks.front(), profile, "virtual_daq.csv"));
   reversal::ReversalOptions o;
   o.eta0_Pa_s = c.si.solvent_viscosity_pa_s;
   o.nominal_rate_1_per_s = c.protocol.shear_rate * c.si.rate_unit_per_s();
@@ -324,12 +386,10 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
   // A simulation has no instrument offset: a per-cycle offset estimated from its fluctuating
   // steady legs would only add their noise to eta_H.
   o.remove_stress_offset = false;
-  // The simulated trace is noise-free but sparse (regular outputs every output_interval of
-  // strain): the local-rate fit needs a window of a few regular sample spacings.
-  const double spacing_s =
-      c.protocol.output_interval / (c.protocol.shear_rate * c.si.rate_unit_per_s());
-  o.rate_window_s = 2.5 * spacing_s;
-  o.max_rate_window_s = 5.0 * spacing_s;
+  // The local-rate fit keeps the read-off's defaults (its widening rule finds the width the
+  // sparse regular outputs need), as `shearrev reversal` of virtual_daq.csv does. (The fixed
+  // 2.5 output spacings used before issue 11 gave the same eta_H at N = 60 and moved eta_inf by
+  // 3e-5 relative.)
   // The simulation's outputs are exact (no noise): the steady window is the same last 10 %.
   o.steady_fraction = 0.1;
   return reversal::analyze_reversals(trace, o);
@@ -339,12 +399,14 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
 Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunProvenance& prov,
                                       const fs::path& out, const sim::ProgressCallback& progress) {
   std::optional<sim::SimulationState> initial;
+  sim::PackingDiagnostics packing{.relaxed = true};
   if (!c.restart.empty()) {
     SHEARREV_ASSIGN_OR_RETURN(const Dataset ds, io::read_hdf5(c.restart));
     SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st, state_from_dataset(ds, c.restart));
     initial = std::move(st);
   } else {
-    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st, sim::make_random_packing(c.params));
+    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st,
+                              sim::make_random_packing(c.params, &packing));
     initial = std::move(st);
   }
   const Dataset initial_dataset = state_to_dataset(*initial);
@@ -352,6 +414,9 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
 
   SHEARREV_ASSIGN_OR_RETURN(sim::RunResult r,
                             sim::run_protocol(c.params, c.protocol, std::move(initial), progress));
+  // The packing was made here, not in run_protocol: its warning is added here.
+  if (!packing.relaxed)
+    r.warnings.insert(r.warnings.begin(), sim::packing_warning(c.params, packing));
   SimRunOutput output;
   output.warnings = r.warnings;
 
@@ -367,6 +432,12 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
     direct["eta_contact_dashpot_after"] = r.reversal->by_type.contact_dashpot_after;
     direct["by_source"] = components_json(r.reversal->by_source);
     direct["by_type_all_lubrication"] = components_json(r.reversal->by_type_all_lubrication);
+    json as_contact = components_json(r.reversal->by_type_dashpots_as_contact);
+    as_contact["eta_contact_dashpot_before"] =
+        r.reversal->by_type_dashpots_as_contact.contact_dashpot_before;
+    as_contact["eta_contact_dashpot_after"] =
+        r.reversal->by_type_dashpots_as_contact.contact_dashpot_after;
+    direct["by_type_dashpots_as_contact"] = as_contact;
     direct["reversals"] = r.reversal->reversals;
     rev["direct"] = direct;
     auto ro = readoff(daq, c);
@@ -379,27 +450,31 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
           {"n_reversals", s.n_reversals}, {"warnings", ro->warnings}};
       const auto& d = r.reversal->by_type;
       const auto& ds = r.reversal->by_source;
+      const auto& dd = r.reversal->by_type_dashpots_as_contact;
       output.report_lines.push_back(fmt::format(
           "reversal read-off (lib/reversal on virtual_daq.csv): eta_H = {:.4g} +- {:.2g}, "
           "eta_inf = {:.4g} +- {:.2g}, eta_C = {:.4g} +- {:.2g}",
           s.eta_H, s.eta_H_stderr, s.eta_inf, s.eta_inf_stderr, s.eta_C, s.eta_C_stderr));
+      output.report_lines.push_back(fmt::format(
+          "direct split by force type (hydrodynamic = all lubrication, touching pairs' dashpots "
+          "included; contact = springs): hydro after = {:.4g} +- {:.2g}, contact before = "
+          "{:.4g} +- {:.2g}, eta_r before = {:.4g} +- {:.2g} (hydro before {:.4g}, contact "
+          "after {:.4g}; dashpots before {:.4g}, after {:.4g})",
+          d.hydro_after, d.hydro_after_stderr, d.contact_before, d.contact_before_stderr,
+          d.total_before, d.total_before_stderr, d.hydro_before, d.contact_after,
+          d.contact_dashpot_before, d.contact_dashpot_after));
+      output.report_lines.push_back(fmt::format(
+          "direct split by type, dashpots as contact: hydro after = {:.4g}, contact before = "
+          "{:.4g}",
+          dd.hydro_after, dd.contact_before));
       output.report_lines.push_back(
-          fmt::format("direct split by force type: hydro after = {:.4g}, contact before = {:.4g} "
-                      "(hydro before {:.4g}, contact after {:.4g})",
-                      d.hydro_after, d.contact_before, d.hydro_before, d.contact_after));
-      output.report_lines.push_back(
-          fmt::format("direct split by source:     hydro after = {:.4g}, contact before = {:.4g} "
+          fmt::format("direct split by source: hydro after = {:.4g}, contact before = {:.4g} "
                       "(hydro before {:.4g}, contact after {:.4g})",
                       ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after));
-      output.report_lines.push_back(
-          fmt::format("read-off vs direct (by type): eta_H/hydro_after = {:.3f}, "
-                      "eta_C/(contact_before - contact_after) = {:.3f}",
-                      s.eta_H / d.hydro_after, s.eta_C / (d.contact_before - d.contact_after)));
-      const auto& dl = r.reversal->by_type_all_lubrication;
       output.report_lines.push_back(fmt::format(
-          "read-off vs direct (by type, all lubrication incl. touching pairs as hydrodynamic): "
-          "eta_H/hydro_after = {:.3f}, eta_C/(contact_before - contact_after) = {:.3f}",
-          s.eta_H / dl.hydro_after, s.eta_C / (dl.contact_before - dl.contact_after)));
+          "read-off / direct (by type): eta_H / hydro after = {:.3f}, eta_C / contact before = "
+          "{:.3f}, eta_inf / eta_r before = {:.3f}",
+          s.eta_H / d.hydro_after, s.eta_C / d.contact_before, s.eta_inf / d.total_before));
     } else {
       rev["readoff"] = nullptr;
       rev["readoff_error"] = ro.error().message;
@@ -414,6 +489,9 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
                     {"strain", r.strain_travelled},
                     {"n_particles", c.params.n_particles},
                     {"threads", threads},
+                    // kn at the end of the run: the configured one, or with overlap_target the
+                    // one the pre-shear adjusted it to (provenance.options.kn is the start)
+                    {"kn", r.normal_stiffness},
                     {"list_rebuilds", r.diagnostics.list_rebuilds},
                     {"factorizations", r.diagnostics.factorizations},
                     {"min_strain_step", r.diagnostics.min_dt},
@@ -463,7 +541,10 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   }
   io::DelimitedWriteOptions dw;
   dw.write_time_column = false;
-  dw.significant_digits = 12;
+  // 17 digits: the file holds the trace the simulator's own read-off used, bit for bit. At 12
+  // digits the read-off of the file moved eta_H by 2.2 % at N = 60 (rounding the leg ends'
+  // strains, e.g. 2.4999999999995546 to 2.5, moves samples across the reversal instants).
+  dw.significant_digits = 17;
   SHEARREV_RETURN_IF_ERROR(write_via_temporary(out / "virtual_daq.csv", [&](const fs::path& tmp) {
     return io::write_delimited(daq, tmp, dw);
   }));

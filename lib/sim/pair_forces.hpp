@@ -1,5 +1,5 @@
 #pragma once
-/// Pair force laws of the critical-load model, one small evaluator each (physics.md §6.3–6.5).
+/// Pair force laws of the critical-load model, one small evaluator each (docs/physics.md §6.3–6.5).
 ///
 /// Conventions: a pair is (i, j); r = x_j - x_i is the minimum-image separation (box.hpp),
 /// n = r/|r| points from i to j. Forces returned are those ON PARTICLE i; particle j feels the
@@ -51,7 +51,7 @@ struct PairResistance {
 };
 
 /// Jeffrey–Onishi leading-order lubrication (Jeffrey & Onishi, JFM 139, 261 (1984); Jeffrey,
-/// Phys. Fluids A 4, 16 (1992)), as LF_DEM keeps it (physics.md §6.3): squeeze terms XA scale
+/// Phys. Fluids A 4, 16 (1992)), as LF_DEM keeps it (docs/physics.md §6.3): squeeze terms XA scale
 /// as 1/(xi + delta), shear/pump terms YA, YB, YC as ln(1/(xi + delta)) (clipped at 0).
 ///
 /// Resistance form (JO eq. 1.6): for the pair, (F_a, T_a) = -sum_b R^{ab} (U_b, Omega_b) with
@@ -63,17 +63,20 @@ struct PairResistance {
 /// pair exactly (tested), so the pair force depends only on the relative motion.
 /// Checked against LF_DEM's LubricationCoefficients (ryseto/LF_DEM): its cross terms use
 /// ro = a_i + a_j (cYB[1] = ro^2/6 (-4/(1+l)^2) g2_YB = -B_11, cYC[1] = ro^3/6 g4_YC), i.e. the
-/// (a_i + a_j)^k/6 kept here; physics.md's "abar^2/6" would make a large-large pair 4x (YB) or
+/// (a_i + a_j)^k/6 kept here; docs/physics.md's "abar^2/6" would make a large-large pair 4x (YB) or
 /// 8x (YC) too weak relative to LF_DEM. Test: LargeLargeAndMixedPrefactorsFollowLfDemsRoScaling.
 struct LubricationLaw {
   struct Params {
     double regularization = 1.0e-3;  ///< delta
     double cutoff = 0.5;             ///< lubrication acts while xi < cutoff
     bool tangential = true;          ///< keep YA, YB, YC (LF_DEM "tangential" model)
+    /// Squeeze coefficient of a touching pair (xi < 0) in place of 1/delta, when > 0: LF_DEM's
+    /// contact dashpot 4 kn tau (params.hpp ContactDashpot::kLfdem). 0: lubrication at h = 0.
+    double contact_squeeze = 0.0;
   };
   Params params;
 
-  // Coefficient functions g(lambda), lambda = a_j / a_i (physics.md §6.3 table).
+  // Coefficient functions g(lambda), lambda = a_j / a_i (docs/physics.md §6.3 table).
   static double g1_xa(double l) { return 2.0 * l * l / std::pow(1.0 + l, 3); }
   static double g2_ya(double l) {
     return (4.0 / 15.0) * l * (2.0 + l + 2.0 * l * l) / std::pow(1.0 + l, 3);
@@ -83,11 +86,13 @@ struct LubricationLaw {
   static double g4_yc(double l) { return 0.8 * l * l / std::pow(1.0 + l, 4); }
 
   /// Squeeze factor 1/(xi + delta) and shear factor ln(1/(xi + delta)) (>= 0). A contact
-  /// (xi < 0) uses the values at contact, so the contact dashpot equals lubrication at h = 0.
+  /// (xi < 0) uses the values at contact, so the contact dashpot equals lubrication at h = 0,
+  /// unless params.contact_squeeze replaces its squeeze factor.
   void gap_factors(double reduced_gap, double& squeeze, double& shear) const {
     const double x = std::max(reduced_gap, 0.0) + params.regularization;
     squeeze = 1.0 / x;
     shear = squeeze > 1.0 ? std::log(squeeze) : 0.0;
+    if (reduced_gap < 0.0 && params.contact_squeeze > 0.0) squeeze = params.contact_squeeze;
   }
 
   /// Scalar resistance functions of the pair, in units of 6 pi eta0 a^k.
@@ -148,7 +153,7 @@ struct LubricationLaw {
   }
 };
 
-/// Normal contact spring F_n = kn * abar * overlap (physics.md §6.4), pushing the pair apart.
+/// Normal contact spring F_n = kn * abar * overlap (docs/physics.md §6.4), pushing the pair apart.
 struct NormalContactLaw {
   struct Params {
     double stiffness = 1.0e4;  ///< kn [F/a] (already rate-scaled by the caller if asked)
@@ -200,6 +205,44 @@ inline bool apply_friction_law(const Friction& law, double fn, double kt_abar, c
   const double ft = kt_abar * norm(xi_t);
   if (ft > cap) xi_t = (cap / ft) * xi_t;
   return true;
+}
+
+/// The linearised tangential spring of a sticking contact over a step (implicit springs,
+/// params.hpp TangentialSprings::kImplicit): over a step dt the spring force grows by
+/// c v_t with c = kt abar dt and v_t = B w the relative surface velocity of the pair,
+///   v_t = (I - nn)(U_j - U_i) - (a_i Omega_i + a_j Omega_j) x n,
+/// so the generalised force on the pair (force and torque on i, on j) changes by -c B^T B w —
+/// the force on i by +c v_t, the torque on i by a_i n x (c v_t), on j the opposite force and
+/// a_j n x (c v_t), exactly the spring's laws (pair_forces above, simulation.cpp). Returns
+/// c B^T B in the resistance layout (R11, R12, R22 = the (i,i), (i,j), (j,j) 6x6 blocks):
+/// symmetric positive semi-definite, zero for uniform translation and for rotations that
+/// roll the surfaces without slip. With nx v = v x n:
+/// B_i = [-P, -a_i nx], B_j = [P, -a_j nx], P = I - nn, nx^T nx = P, P nx = nx.
+[[nodiscard]] inline PairResistance tangential_stiffness(const PairGeometry& g, double c) {
+  PairResistance out;
+  const double n[3] = {g.n.x, g.n.y, g.n.z};
+  const double nx[3][3] = {{0.0, n[2], -n[1]}, {-n[2], 0.0, n[0]}, {n[1], -n[0], 0.0}};
+  const double ai = g.ai;
+  const double aj = g.aj;
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 3; ++k) {
+      const double p = (r == k ? 1.0 : 0.0) - n[r] * n[k];
+      // Rows u (0..2), omega (3..5); columns the same.
+      out.r11[r * 6 + k] = c * p;
+      out.r11[r * 6 + 3 + k] = c * ai * nx[r][k];      // (-P)^T (-a_i nx)
+      out.r11[(3 + r) * 6 + k] = c * ai * nx[k][r];    // (a_i nx)^T P
+      out.r11[(3 + r) * 6 + 3 + k] = c * ai * ai * p;  // a_i^2 nx^T nx
+      out.r12[r * 6 + k] = -c * p;                     // (-P)^T P
+      out.r12[r * 6 + 3 + k] = c * aj * nx[r][k];      // (-P)^T (-a_j nx)
+      out.r12[(3 + r) * 6 + k] = -c * ai * nx[k][r];   // (-a_i nx)^T P
+      out.r12[(3 + r) * 6 + 3 + k] = c * ai * aj * p;  // a_i a_j nx^T nx
+      out.r22[r * 6 + k] = c * p;
+      out.r22[r * 6 + 3 + k] = -c * aj * nx[r][k];    // P^T (-a_j nx)
+      out.r22[(3 + r) * 6 + k] = -c * aj * nx[k][r];  // (-a_j nx)^T P
+      out.r22[(3 + r) * 6 + 3 + k] = c * aj * aj * p;
+    }
+  }
+  return out;
 }
 
 /// Repulsion F_R = F_0 a_red exp(-h/lambda) for h > 0, F_0 a_red at and below contact, with

@@ -1,5 +1,5 @@
 #pragma once
-/// The overdamped critical-load-model simulator (physics.md §6, formulation A, LF_DEM-like).
+/// The overdamped critical-load-model simulator (docs/physics.md §6, formulation A, LF_DEM-like).
 ///
 /// Each velocity evaluation solves the 6N x 6N SPD resistance system
 ///   (R_drag + sum_pairs R_pair) V' = sum_pairs [-R_pair e_E] + F_contact + F_repulsion
@@ -11,20 +11,24 @@
 ///
 /// Time stepping: Heun predictor–corrector; dt = disp_max / max(max |U'|, max sliding
 /// velocity, |gammadot|), bounded by dt_max; tangential springs are integrated once per step
-/// with the predictor velocities and never corrected (physics.md §8.5).
+/// with the predictor velocities and never corrected (docs/physics.md §8.5).
 ///
 /// Stress (at output times only, `measure`): every pair force F_i on i contributes the virial
-/// (1/V) r (x) F_i (r = x_j - x_i). For the lubrication blocks this IS physics.md's explicit
+/// (1/V) r (x) F_i (r = x_j - x_i). For the lubrication blocks this IS docs/physics.md's explicit
 /// stresslet sum R_SU (U - U_inf) + R_SE : E_inf (Jeffrey's XG, YG, YH, XM, YM with LF_DEM's
 /// prefactors) up to the lever arm |r|/(a_i + a_j) = 1 + h/(a_i + a_j) (squared for the E_inf
-/// part): tests/sim/stresslet_test.cpp builds the explicit stresslets from the physics.md table
-/// and finds agreement to round-off for every family and size pair. The virial is kept because
-/// it is the power conjugate of the forces integrated (the per-step power balance then holds to
-/// round-off). The one-body drag has no stresslet (physics.md §6.3); the solvent adds
-/// 2 eta0 E_inf. Two groupings (physics.md §6.7): by force type (hydrodynamic = lubrication of
-/// non-touching pairs + solvent; contact = springs + dashpots of touching pairs; repulsion) and
-/// by source (the resistive response to contact and repulsive forces, found by solving with
-/// each right-hand side separately, is counted with its source).
+/// part): tests/sim/stresslet_test.cpp builds the explicit stresslets from the docs/physics.md
+/// table and finds agreement to round-off for every family and size pair. The virial is kept
+/// because it is the power conjugate of the forces integrated (the per-step power balance then
+/// holds to round-off). `lubrication_stress = kStresslet` measures LF_DEM's explicit stresslet
+/// instead (params.hpp). The one-body drag has no stresslet (docs/physics.md §6.3); the solvent
+/// adds 2 eta0 E_inf. Two groupings (docs/physics.md §6.7): by force type (hydrodynamic = every
+/// rate-proportional resistance: the lubrication of every pair, the dashpots of touching pairs
+/// (their lubrication at h = 0) included, and the solvent; contact = the springs, normal and
+/// tangential; repulsion) — how the read-off, the seed's DEM code and LF_DEM account them; the
+/// dashpot part is also reported on its own (eta_contact_dashpot) — and by source (the
+/// resistive response to contact and repulsive forces, found by solving with each right-hand
+/// side separately, is counted with its source).
 #include <cstdint>
 #include <span>
 #include <string>
@@ -65,15 +69,34 @@ struct SimulationState {
   std::vector<Vec3> factor_positions;  ///< positions the held factor was assembled at [a]
   double factor_strain = 0.0;          ///< box strain of that assembly
   int last_pcg_iterations = 0;         ///< iterations of the last PCG solve (0: fresh factor)
+  /// Implicit tangential springs (TangentialSprings::kImplicit): the coefficient kt dt of that
+  /// assembly [F/a x 1/gammadot0] and its sticking contacts (index pairs, sorted), which the
+  /// factor's matrix also depends on.
+  double factor_kt_dt = 0.0;
+  std::vector<std::pair<std::int32_t, std::int32_t>> factor_sticking;
+  double last_dt = 0.0;  ///< the last step [1/gammadot0]; the next step's dt guess follows it
 
   [[nodiscard]] std::size_t size() const { return positions.size(); }
 };
 
+/// How the overlaps of a random packing relaxed.
+struct PackingDiagnostics {
+  bool relaxed = false;      ///< the largest overlap went below kPackingOverlap abar
+  double max_overlap = 0.0;  ///< largest overlap / abar left [-]
+  int sweeps = 0;            ///< relaxation sweeps run
+};
+inline constexpr double kPackingOverlap = 1.0e-3;
+inline constexpr int kPackingSweeps = 5000;
+
 /// Random bidisperse packing at the requested volume fraction (radii 1 and size_ratio, the large
 /// species carrying `large_volume_share` of phi), cubic box, overlaps relaxed by steepest descent
-/// of a soft harmonic repulsion until the largest overlap is below 1e-3 a (or 2000 sweeps).
-/// Deterministic for a seed.
-[[nodiscard]] Expected<SimulationState> make_random_packing(const SimulationParams& params);
+/// of a soft harmonic repulsion until the largest overlap is below kPackingOverlap abar (at most
+/// kPackingSweeps sweeps). Below phi = 0.6 a packing that does not relax is an Error; from 0.6
+/// on it is returned with `diagnostics->relaxed` false (the contact springs push the overlaps
+/// apart in the first steps), and run_protocol / `shearrev simulate` warn with its largest
+/// overlap. Deterministic for a seed.
+[[nodiscard]] Expected<SimulationState> make_random_packing(
+    const SimulationParams& params, PackingDiagnostics* diagnostics = nullptr);
 
 /// Symmetric 3x3 tensor (reduced stress F/a^2).
 struct SymTensor {
@@ -85,6 +108,10 @@ struct SymTensor {
   [[nodiscard]] double trace() const { return xx + yy + zz; }
 };
 inline SymTensor operator+(SymTensor a, const SymTensor& b) { return a += b; }
+inline SymTensor operator*(double f, SymTensor a) {
+  a.xx *= f, a.yy *= f, a.zz *= f, a.xy *= f, a.xz *= f, a.yz *= f;
+  return a;
+}
 
 /// Stress parts in one grouping.
 struct StressSplit {
@@ -172,6 +199,10 @@ class Simulation {
   [[nodiscard]] const ResistanceSystem& resistance() const { return resistance_; }
   /// Effective normal stiffness at a rate (kn, or kn |gammadot| with rate scaling) [F/a].
   [[nodiscard]] double normal_stiffness(double shear_rate) const;
+  /// Sets kn (SimulationParams::normal_stiffness, same units; > 0): the automatic stiffness of
+  /// the protocols (overlap_target). The held factor stays valid (the matrix does not hold kn
+  /// unless the dashpot is LF_DEM's or the springs implicit, where the next PCG catches up).
+  void set_normal_stiffness(double kn) { params_.normal_stiffness = kn; }
   /// Largest step allowed by the contact relaxation (damping/kn) [1/gammadot0].
   [[nodiscard]] double contact_relaxation_time(double shear_rate) const;
 
@@ -186,20 +217,31 @@ class Simulation {
   /// and solves for V' (into vel). When parts != nullptr, also stores the RHS split (E, contact,
   /// repulsion) for by-source stresses.
   /// `guess`: kCgJacobi's warm start (empty or wrong size: zero).
+  /// `kt_dt` > 0: implicit tangential springs with that kt dt (TangentialSprings::kImplicit);
+  /// `forced_sticking`: the sticking set to use instead of deciding it from the springs (the
+  /// rebuild of a saved factor). The assembly's set and kt dt are kept for compute_stress.
   Status solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                           std::span<double> vel, std::vector<double>* rhs_parts,
-                          bool reuse_factor = false, std::span<const double> guess = {});
+                          bool reuse_factor = false, std::span<const double> guess = {},
+                          double kt_dt = 0.0,
+                          const std::vector<std::uint8_t>* forced_sticking = nullptr);
+  /// The step the implicit springs are solved for [1/gammadot0]: min(disp_max, dt_max)/rate
+  /// halved k times, k the most that keeps it >= 1.25 x the last step (see simulation.cpp).
+  [[nodiscard]] double step_guess(double rate) const;
   [[nodiscard]] Status check_finite(std::span<const double> vel, double strain) const;
   template <class Friction, bool kRepulsion>
   void assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
-                double* rhs_parts);
+                double* rhs_parts, double kt_dt, const std::vector<std::uint8_t>* forced_sticking);
+  /// The friction law with this run's parameters.
+  template <class Friction>
+  [[nodiscard]] Friction friction_law() const;
   template <class Friction>
   void update_tangential(std::span<const Vec3> x, double shear_rate, std::span<const double> vel,
                          double dt, double kn);
   template <class Friction>
   void apply_friction(std::span<const Vec3> x, double kn);
-  void dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs,
-                         double* rhs_parts);
+  void dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs, double* rhs_parts,
+                         double kt_dt, const std::vector<std::uint8_t>* forced_sticking);
   [[nodiscard]] StressSample compute_stress(double shear_rate, std::span<const double> vel,
                                             const std::vector<double>& rhs_parts);
   [[nodiscard]] double max_sliding_velocity(std::span<const Vec3> x, double shear_rate,
@@ -227,6 +269,13 @@ class Simulation {
   std::vector<Vec3> factor_pos_;  ///< positions of the held factor's assembly (kPcgReuse)
   double factor_strain_ = 0.0;
   std::vector<Vec3> pos1_;
+  // Implicit tangential springs: the last assembly's sticking flags (per listed pair) and kt dt;
+  // the held factor's (kPcgReuse); the last step [time].
+  std::vector<std::uint8_t> sticking_;
+  double assembled_kt_dt_ = 0.0;
+  std::vector<std::uint8_t> factor_sticking_;
+  double factor_kt_dt_ = 0.0;
+  double last_dt_ = 0.0;
   SimulationDiagnostics diag_;
 };
 
