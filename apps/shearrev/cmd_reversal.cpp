@@ -47,6 +47,7 @@ struct ReversalCommandOptions {
   std::optional<double> steady_fraction;
   std::string rate_normalisation = "measured";
   bool no_lag_correction = false;
+  bool no_offset_removal = false;
   std::string calibrated = "compact";
   unsigned threads = 0;  // 0: every core
 };
@@ -87,6 +88,7 @@ int run_reversal(const ReversalCommandOptions& cli) {
   }
   options.rate_normalisation = *normalisation;
   options.lag_correction = !cli.no_lag_correction;
+  options.remove_stress_offset = !cli.no_offset_removal;
   auto calibrated = parse_calibrated_output(cli.calibrated);
   if (!calibrated) return report_error(calibrated.error());
   // Everything but eta0 can be checked before any file is read.
@@ -187,6 +189,9 @@ Command setup_reversal(CLI::App& app) {
                   "Threads for reading large text files (0, the default: every core; the numbers "
                   "are the same for every value)")
       ->check(CLI::Range(0u, 1024u));
+  sub->add_flag("--no-offset-removal", options->no_offset_removal,
+                "Do not subtract the per-cycle stress offset model (its mean is still reported); "
+                "for traces without an instrument offset, such as a simulator's virtual DAQ file");
   sub->add_flag("--no-lag-correction", options->no_lag_correction,
                 "Do not undo the transducer's first-order lag (profile time_constant_s); mask 5 "
                 "time constants after each reversal instead");

@@ -310,6 +310,15 @@ TEST_F(ReversalCli, SaysWhatItCorrectedAndGivesBothPartsOfEveryError) {
   ASSERT_EQ(off.exit_code, 0) << off.stderr_text;
   const json so = json::parse(read_text_file(dir_ / "off" / "run" / "summary.json"));
   EXPECT_FALSE(so["provenance"]["options"]["lag_correction"].get<bool>());
+  // --no-offset-removal keeps the stress as calibrated: no model subtracted, its mean reported.
+  const auto kept =
+      run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--no-offset-removal", "--out", (dir_ / "kept").string()});
+  ASSERT_EQ(kept.exit_code, 0) << kept.stderr_text;
+  const json sk = json::parse(read_text_file(dir_ / "kept" / "run" / "summary.json"));
+  EXPECT_FALSE(sk["provenance"]["options"]["remove_stress_offset"].get<bool>());
+  EXPECT_EQ(sk["provenance"]["stress_offset_model"], "none");
+  for (const json& rev : sk["reversals"]) EXPECT_EQ(rev["stress_offset_Pa"].get<double>(), 0.0);
 }
 
 TEST_F(ReversalCli, WarnsWhenTheProfileGivesNoTransducerTimeConstant) {
