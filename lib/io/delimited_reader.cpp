@@ -116,6 +116,34 @@ class ReleaseBehind {
   const char* released_;
 };
 
+/// A decoded cell of the table or whitespace layout, or the error naming its line and column.
+Status store_cell(std::string_view field, const detail::DelimitedLayout& layout,
+                  std::string_view file_name, std::size_t line, std::size_t col, double& out) {
+  const NumberStatus status = detail::parse_number(field, layout.decimal_comma, out);
+  if (status == NumberStatus::kOk) return Status::ok();
+  return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}; {}", file_name, line,
+                    col + 1, layout.names[col], detail::printable(field), detail::describe(status),
+                    layout.tried);
+}
+
+/// A row with the wrong number of fields: `separator_name` of the table layout, or empty for
+/// whitespace columns (separated by blanks).
+Status field_count_error(std::string_view file_name, std::size_t line, std::size_t fields,
+                         const detail::DelimitedLayout& layout, std::string_view separator_name) {
+  const std::size_t ncols = layout.names.size();
+  if (separator_name.empty()) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: row has {} fields but line {} has {} columns; expected {} fields "
+                      "separated by blanks; {}",
+                      file_name, line, fields, layout.header_line, ncols, ncols, layout.tried);
+  }
+  return make_error(ErrorCode::kParse,
+                    "{}:{}: row has {} fields but the header (line {}) has {} columns; "
+                    "expected {} fields separated by '{}'; {}",
+                    file_name, line, fields, layout.header_line, ncols, ncols, separator_name,
+                    layout.tried);
+}
+
 /// Rows of the table layout: fields at the separator, a trailing separator accepted.
 Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout,
                         std::string_view file_name, RowSink& sink, ReleaseBehind& behind) {
@@ -147,30 +175,16 @@ Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout
         if (col == ncols && splitter.done() && detail::trim(field).empty()) break;  // trailing ','
         std::size_t fields = col + 1;
         while (splitter.next(field)) ++fields;
-        return make_error(ErrorCode::kParse,
-                          "{}:{}: row has {} fields but the header (line {}) has {} columns; "
-                          "expected {} fields separated by '{}'; {}",
-                          file_name, lines.line_number(), fields, layout.header_line, ncols, ncols,
-                          separator_name, layout.tried);
+        return field_count_error(file_name, lines.line_number(), fields, layout, separator_name);
       }
       if (out[col] != nullptr) {
-        double value = 0.0;
-        const NumberStatus status = detail::parse_number(field, layout.decimal_comma, value);
-        if (status != NumberStatus::kOk) {
-          return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}; {}", file_name,
-                            lines.line_number(), col + 1, layout.names[col],
-                            detail::printable(field), detail::describe(status), layout.tried);
-        }
-        out[col][row] = value;
+        SHEARREV_RETURN_IF_ERROR(
+            store_cell(field, layout, file_name, lines.line_number(), col, out[col][row]));
       }
       ++col;
     }
     if (col < ncols) {
-      return make_error(ErrorCode::kParse,
-                        "{}:{}: row has {} fields but the header (line {}) has {} columns; "
-                        "expected {} fields separated by '{}'; {}",
-                        file_name, lines.line_number(), col, layout.header_line, ncols, ncols,
-                        separator_name, layout.tried);
+      return field_count_error(file_name, lines.line_number(), col, layout, separator_name);
     }
     ++sink.rows;
   }
@@ -198,30 +212,16 @@ Status parse_whitespace_rows(LineReader& lines, const detail::DelimitedLayout& l
       const std::string_view field = line.substr(start, k - start);
       if (col >= ncols) {
         const std::size_t fields = col + detail::split_blank_runs(line.substr(start)).size();
-        return make_error(ErrorCode::kParse,
-                          "{}:{}: row has {} fields but line {} has {} columns; expected {} "
-                          "fields separated by blanks; {}",
-                          file_name, lines.line_number(), fields, layout.header_line, ncols, ncols,
-                          layout.tried);
+        return field_count_error(file_name, lines.line_number(), fields, layout, {});
       }
       if (out[col] != nullptr) {
-        double value = 0.0;
-        const NumberStatus status = detail::parse_number(field, layout.decimal_comma, value);
-        if (status != NumberStatus::kOk) {
-          return make_error(ErrorCode::kParse, "{}:{}: column {} ('{}'): '{}' is {}; {}", file_name,
-                            lines.line_number(), col + 1, layout.names[col],
-                            detail::printable(field), detail::describe(status), layout.tried);
-        }
-        out[col][row] = value;
+        SHEARREV_RETURN_IF_ERROR(
+            store_cell(field, layout, file_name, lines.line_number(), col, out[col][row]));
       }
       ++col;
     }
     if (col < ncols) {
-      return make_error(ErrorCode::kParse,
-                        "{}:{}: row has {} fields but line {} has {} columns; expected {} fields "
-                        "separated by blanks; {}",
-                        file_name, lines.line_number(), col, layout.header_line, ncols, ncols,
-                        layout.tried);
+      return field_count_error(file_name, lines.line_number(), col, layout, {});
     }
     ++sink.rows;
   }
