@@ -41,9 +41,11 @@ void expect_identical(const Dataset& a, const Dataset& b) {
       EXPECT_EQ(p.decoded, q.decoded);
       EXPECT_EQ(p.time_channel, q.time_channel);
       ASSERT_EQ(p.samples.size(), q.samples.size()) << p.name;
-      EXPECT_EQ(0,
-                std::memcmp(p.samples.data(), q.samples.data(), p.samples.size() * sizeof(double)))
-          << p.name;
+      if (!p.samples.empty()) {  // memcmp of the empty vectors' null data() is undefined
+        EXPECT_EQ(
+            0, std::memcmp(p.samples.data(), q.samples.data(), p.samples.size() * sizeof(double)))
+            << p.name;
+      }
     }
   }
 }
