@@ -45,6 +45,7 @@
 
 #include "apps/shearrev/command.hpp"
 #include "apps/shearrev/reversal_pipeline.hpp"
+#include "apps/shearrev/sim_run.hpp"
 #include "calibration/profile_toml.hpp"
 #include "core/atomic_file.hpp"
 #include "core/version.hpp"
@@ -66,25 +67,6 @@ struct CompareCommandOptions {
   std::optional<double> critical_load_N;  ///< F_CL [N]
   double match_tolerance = 1.5;           ///< max ratio of reduced stresses for a match, > 1
 };
-
-/// calibration/direct_stress_strain.toml, embedded so the command does not depend on where the
-/// repository is: the virtual DAQ trace already holds SI stress and strain.
-constexpr const char* kDirectProfile = R"(
-[instrument]
-name = "direct stress and strain"
-valid_from = 2015-01-01
-version = 1
-
-[channels.stress]
-column = "stress_Pa"
-time_constant_s = 0.0
-
-[channels.strain]
-column = "strain"
-
-[channels.time]
-column = "time_s"
-)";
 
 struct Side {
   std::string path;
@@ -332,7 +314,7 @@ Expected<Simulation> load_simulation(const fs::path& dir,
   }
   SHEARREV_ASSIGN_OR_RETURN(
       const calibration::InstrumentProfile profile,
-      calibration::parse_profile(kDirectProfile, "direct_stress_strain.toml"));
+      calibration::parse_profile(kDirectProfileToml, "direct_stress_strain.toml"));
   Simulation sim;
   for (const auto& rd : run_dirs) {
     double radius = 0.0;

@@ -353,23 +353,6 @@ json components_json(const sim::ReversalComponents& c) {
           {"eta_r_before_stderr", c.total_before_stderr}};
 }
 
-/// The direct-form profile of calibration/direct_stress_strain.toml (stress [Pa] and strain
-/// columns as they are, no transducer lag), so the simulator's read-off calibrates its trace
-/// exactly as `shearrev reversal --profile calibration/direct_stress_strain.toml` does.
-constexpr const char* kDirectProfileToml = R"(
-[instrument]
-name = "direct stress and strain"
-valid_from = 2015-01-01
-version = 1
-[channels.stress]
-column = "stress_Pa"
-time_constant_s = 0.0
-[channels.strain]
-column = "strain"
-[channels.time]
-column = "time_s"
-)";
-
 /// The read-off of lib/reversal on the virtual DAQ trace, through the same calibration step
 /// (motion window, strain zero) as `shearrev reversal` on a direct-channel file.
 Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationConfig& c) {
