@@ -24,6 +24,8 @@ const char* error_code_name(ErrorCode code) {
       return "unsupported";
     case ErrorCode::kNumerical:
       return "numerical";
+    case ErrorCode::kCancelled:
+      return "cancelled";
   }
   return "unknown";
 }
@@ -37,7 +39,8 @@ void register_error(py::module_& m) {
       "shearrev.Error",
       "A failure that an input file, an option or the data caused. str(e) is the library's "
       "one-line message naming the file, the place, the value and what was expected; e.code is "
-      "its kind (invalid_argument, not_found, parse, corrupt, io, unsupported, numerical). A "
+      "its kind (invalid_argument, not_found, parse, corrupt, io, unsupported, numerical, "
+      "cancelled). A "
       "subclass of ValueError.",
       PyExc_ValueError, nullptr);
   if (g_error_type == nullptr) throw py::error_already_set();

@@ -1,4 +1,4 @@
-// shearrev simulate CONFIG.toml --out DIR [--set key=value ...] [--restart FILE.h5]
+// shearrev simulate CONFIG.toml --out DIR [--set key=value ...] [--restart FILE.h5] [--fresh]
 // Runs the embedded critical-load-model simulator (lib/sim; docs/physics.md §6) with a TOML options
 // file and writes, atomically, into DIR:
 //   summary.json     schema "shearrev.simulation.v1": steady results, reversal read-off and
@@ -7,12 +7,23 @@
 //   virtual_daq.csv  time_s, strain, stress_Pa (+ direct split) in SI for the chosen a, eta0, F
 //   flowcurve.csv    sweeps: shear_rate_reduced,stress_reduced,eta_r,eta_r_stderr,eta_hydro,
 //                    eta_contact,eta_repulsion
-//   initial.h5, restart.h5  configurations (positions, radii, box strain, contact history and
-//                    neighbour-list bookkeeping) from which `--restart` continues exactly
+//   initial.h5       the starting configuration
+//   restart.h5       the checkpoint: the configuration now (positions, radii, box strain,
+//                    contact history, neighbour-list and factor bookkeeping, from which
+//                    `--restart` continues exactly) plus the run's progress and samples
 // Every key is documented in data/sim/README.md with its default.
+//
+// Long runs survive faults: restart.h5 is rewritten atomically every checkpoint_interval_s of
+// wall time ([simulation] key, default 600 s, 0 = only at the end). Running the same command
+// again on a DIR holding a checkpoint of the same configuration continues the run and ends
+// with the numbers of an uninterrupted run; a DIR holding a finished run is left alone (exit
+// 0); --fresh starts over. SIGINT/SIGTERM write a checkpoint, print one line and exit with
+// code 75; a second signal exits at once.
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -20,6 +31,7 @@
 #include <vector>
 
 #include "apps/shearrev/command.hpp"
+#include "apps/shearrev/interrupt.hpp"
 #include "apps/shearrev/sim_config.hpp"
 #include "apps/shearrev/sim_run.hpp"
 #include "core/sha256.hpp"
@@ -34,6 +46,7 @@ struct SimulateCommandOptions {
   std::string out;
   std::vector<std::string> overrides;
   std::string restart;
+  bool fresh = false;
   bool no_progress = false;
 };
 
@@ -63,9 +76,31 @@ int run_simulate(const SimulateCommandOptions& opt) {
   const auto start = std::chrono::steady_clock::now();
   sim::ProgressCallback progress;
   if (tty) progress = [start](const sim::Progress& p) { draw_progress(p, start); };
-  auto output = run_simulation(c, provenance, fs::path(opt.out), progress);
+  install_interrupt_handlers();
+  const SimRunControl control{.fresh = opt.fresh, .stop_requested = interrupt_requested};
+  auto output = run_simulation(c, provenance, fs::path(opt.out), progress, control);
   if (tty) std::fprintf(stderr, "\n");
+  if (!output && output.error().code == ErrorCode::kCancelled) {
+    const std::string line = fmt::format(
+        "shearrev: interrupted by {}: {}; checkpoint written to {}; run the same command again "
+        "to continue\n",
+        interrupt_signal() == SIGTERM ? "SIGTERM" : "SIGINT", output.error().message,
+        (fs::path(opt.out) / "restart.h5").string());
+    std::fputs(line.c_str(), stderr);
+    return kInterruptedExitCode;
+  }
   if (!output) return report_error(output.error());
+  if (output->already_finished) {
+    std::printf(
+        "%s holds a finished run of this configuration (summary.json): nothing to do "
+        "(--fresh runs it again)\n",
+        opt.out.c_str());
+    return 0;
+  }
+  if (!output->resumed_from.empty()) {
+    std::printf("continued from the checkpoint %s (%.1f %% done)\n", output->resumed_from.c_str(),
+                100.0 * output->result.resumed_from_fraction);
+  }
   for (const auto& w : output->warnings) report_warning(w);
   for (const auto& line : output->report_lines) std::printf("%s\n", line.c_str());
   std::printf("%s\n", output->result.brief_report().c_str());
@@ -85,7 +120,10 @@ Command setup_simulate(CLI::App& app) {
   sub->add_option("--set", options->overrides,
                   "Override a key: --set phi=0.55 --set friction=none (repeatable)");
   sub->add_option("--restart", options->restart,
-                  "Continue from a restart.h5 written by an earlier run");
+                  "Start from the configuration in a restart.h5 of an earlier run (an unfinished "
+                  "checkpoint of this configuration: continue that run)");
+  sub->add_flag("--fresh", options->fresh,
+                "Start over: ignore (and replace) a checkpoint or finished run in --out");
   sub->add_flag("--no-progress", options->no_progress, "Never draw the progress bar");
   return {sub, [options] { return run_simulate(*options); }};
 }

@@ -30,12 +30,22 @@
 //   curves/<group>.csv       with more than one group: each group's rows alone (onset-ready).
 //   flowcurve.h5             the same table as a Dataset (block "flowcurve"; numeric columns).
 //   sweep.json               schema shearrev.sweep.v1: every run with its key values, status
-//                            ok | failed | skipped | missing, error, seed, hash, wall/CPU s.
+//                            ok | failed | skipped | missing | interrupted, error, seed, hash,
+//                            wall/CPU s, resumed (continued from its checkpoint) and
+//                            resumed_from_fraction.
 // Grid order: the first key varies slowest, values in the order written.
 //
 // Restart: a run whose runs/<name>/run.json holds status "ok" and the same options_sha256
 // (sha256 of the canonical resolved config, sim_config.hpp) is skipped; others are (re)run.
-// Each run is simulated into runs/.<name>.tmp-<pid> and renamed into place only when complete.
+// Each run is simulated into runs/.<name>.partial and renamed into place only when complete;
+// its checkpoints (restart.h5, every checkpoint_interval_s of wall time) stay there, so a run
+// that was in flight when the sweep died continues from its last checkpoint on the next launch
+// (serial or MPI: the directory, not the process, holds it) and sweep.json says "resumed". A
+// checkpoint of another configuration (the grid changed) is discarded.
+// Signals: SIGINT/SIGTERM make every running run write its checkpoint and stop, no new run
+// starts, sweep.json lists them "interrupted", one line says how to continue, and the exit
+// code is 75; a second signal exits at once. Under mpirun (which forwards SIGTERM to every
+// rank) each rank does the same.
 // A failed run (invalid value, simulator error) is reported and does not stop the others; the
 // exit code is 1 if any run failed or is missing, and the table holds the successful ones.
 //
@@ -72,6 +82,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
@@ -87,9 +98,11 @@
 #include <vector>
 
 #include "apps/shearrev/command.hpp"
+#include "apps/shearrev/interrupt.hpp"
 #include "apps/shearrev/sim_config.hpp"
 #include "apps/shearrev/sim_run.hpp"
 #include "core/atomic_file.hpp"
+#include "core/cpu_clock.hpp"
 #include "core/dataset.hpp"
 #include "core/sha256.hpp"
 #include "core/version.hpp"
@@ -130,16 +143,26 @@ struct PlannedRun {
 };
 
 struct RunRecord {
-  std::string status;  ///< ok | failed | skipped | missing
+  std::string status;  ///< ok | failed | skipped | missing | interrupted
   std::string error;
   double wall_s = 0.0, cpu_s = 0.0;
   int rank = 0;
+  bool resumed = false;                ///< continued from its checkpoint
+  double resumed_from_fraction = 0.0;  ///< of its planned strain, when continued
 };
 
 json record_json(const PlannedRun& p, const RunRecord& r) {
-  json j = {{"name", p.name},     {"dir", "runs/" + p.name}, {"values", p.values},
-            {"status", r.status}, {"error", r.error},        {"options_sha256", p.hash},
-            {"wall_s", r.wall_s}, {"cpu_s", r.cpu_s},        {"rank", r.rank}};
+  json j = {{"name", p.name},
+            {"dir", "runs/" + p.name},
+            {"values", p.values},
+            {"status", r.status},
+            {"error", r.error},
+            {"options_sha256", p.hash},
+            {"wall_s", r.wall_s},
+            {"cpu_s", r.cpu_s},
+            {"rank", r.rank},
+            {"resumed", r.resumed},
+            {"resumed_from_fraction", r.resumed_from_fraction}};
   j["seed"] = p.config ? json(p.config->params.seed) : json(nullptr);
   return j;
 }
@@ -151,6 +174,8 @@ RunRecord record_from_json(const json& j) {
   r.wall_s = j.value("wall_s", 0.0);
   r.cpu_s = j.value("cpu_s", 0.0);
   r.rank = j.value("rank", 0);
+  r.resumed = j.value("resumed", false);
+  r.resumed_from_fraction = j.value("resumed_from_fraction", 0.0);
   return r;
 }
 
@@ -303,12 +328,6 @@ Expected<Plan> make_plan(const std::string& path) {
   return plan;
 }
 
-double thread_cpu_seconds() {
-  timespec ts{};
-  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 /// True when runs/<name>/run.json records a finished run of exactly this configuration.
 bool already_done(const fs::path& dir, const PlannedRun& run) {
   auto text = read_file_bytes(dir / "run.json");
@@ -318,13 +337,20 @@ bool already_done(const fs::path& dir, const PlannedRun& run) {
          j.value("options_sha256", std::string()) == run.hash;
 }
 
-/// Removes leftovers of an interrupted earlier attempt at this run (runs/.<name>.tmp-*).
+/// The directory a run is simulated in until it is complete; it keeps the run's checkpoints.
+fs::path partial_dir(const fs::path& runs_dir, const std::string& name) {
+  return runs_dir / ("." + name + ".partial");
+}
+
+/// Removes leftovers of an interrupted earlier attempt at this run (runs/.<name>.tmp-* of
+/// versions before checkpoints, .old-* of a swap that died), keeping runs/.<name>.partial.
 void remove_leftovers(const fs::path& runs_dir, const std::string& name) {
   std::error_code ec;
   const std::string prefix = "." + name + ".";
+  const fs::path keep = partial_dir(runs_dir, name);
   for (const auto& entry : fs::directory_iterator(runs_dir, ec)) {
     const std::string f = entry.path().filename().string();
-    if (f.rfind(prefix, 0) == 0) fs::remove_all(entry.path(), ec);
+    if (f.rfind(prefix, 0) == 0 && entry.path() != keep) fs::remove_all(entry.path(), ec);
   }
 }
 
@@ -351,21 +377,35 @@ RunRecord execute_run(const Plan& plan, const PlannedRun& run, Context& ctx,
     return rec;
   }
   remove_leftovers(runs_dir, run.name);
-  const fs::path tmp = runs_dir / fmt::format(".{}.tmp-{}", run.name, ::getpid());
+  const fs::path tmp = partial_dir(runs_dir, run.name);
   const auto wall0 = std::chrono::steady_clock::now();
   const double cpu0 = thread_cpu_seconds();
   const SimRunProvenance prov{
       .config_path = plan.path, .config_sha256 = plan.config_sha256, .overrides = run.overrides};
-  auto output = run_simulation(*run.config, prov, tmp, progress);
+  const SimRunControl control{.discard_mismatched_checkpoint = true,
+                              .stop_requested = interrupt_requested};
+  auto output = run_simulation(*run.config, prov, tmp, progress, control);
   rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   rec.cpu_s = thread_cpu_seconds() - cpu0;
   std::error_code ec;
+  if (!output && output.error().code == ErrorCode::kCancelled) {
+    rec.status = "interrupted";  // its checkpoint stays in runs/.<name>.partial
+    rec.error = output.error().message;
+    return rec;
+  }
   if (!output) {
     fs::remove_all(tmp, ec);
     rec.status = "failed";
     rec.error = output.error().message;
     return rec;
   }
+  // Finished before (the sweep died before moving it into place): its outputs are complete.
+  if (output->already_finished) {
+    rec.wall_s = 0.0;
+    rec.cpu_s = 0.0;
+  }
+  rec.resumed = !output->resumed_from.empty();
+  rec.resumed_from_fraction = output->result.resumed_from_fraction;
   if (ctx.rank == ctx.die_rank && !ctx.died_once.exchange(true)) std::_Exit(42);  // test hook
   rec.status = "ok";
   json rj = record_json(run, rec);
@@ -424,6 +464,7 @@ void run_local(const Plan& plan, const std::vector<std::size_t>& mine, int jobs,
   const auto start = std::chrono::steady_clock::now();
   auto worker = [&] {
     for (;;) {
+      if (interrupt_requested()) return;  // no new run after SIGINT/SIGTERM
       const std::size_t k = next.fetch_add(1);
       if (k >= mine.size()) return;
       const PlannedRun& run = plan.runs[mine[k]];
@@ -448,9 +489,14 @@ void run_local(const Plan& plan, const std::vector<std::size_t>& mine, int jobs,
         if (rec.status == "failed") {
           report_warning(fmt::format("run {} failed: {}", run.name, rec.error));
         } else {
-          std::printf("%s%s: %s (%.1f s)\n",
-                      ctx.rank > 0 ? fmt::format("[rank {}] ", ctx.rank).c_str() : "",
-                      run.name.c_str(), rec.status.c_str(), rec.wall_s);
+          std::printf(
+              "%s%s: %s%s (%.1f s)\n",
+              ctx.rank > 0 ? fmt::format("[rank {}] ", ctx.rank).c_str() : "", run.name.c_str(),
+              rec.status.c_str(),
+              rec.resumed
+                  ? fmt::format(", resumed at {:.0f} %", 100.0 * rec.resumed_from_fraction).c_str()
+                  : "",
+              rec.wall_s);
           std::fflush(stdout);
         }
       }
@@ -465,6 +511,7 @@ void run_local(const Plan& plan, const std::vector<std::size_t>& mine, int jobs,
       {
         std::lock_guard lock(board.mutex);
         if (board.finished == mine.size()) break;
+        if (interrupt_requested() && board.running.empty()) break;  // the rest never starts
       }
       {
         std::lock_guard lock(print_mutex);
@@ -669,6 +716,17 @@ class Heartbeat {
   std::thread thread_;
 };
 
+/// The record of a run of this process; a run that never started (the sweep was interrupted
+/// first) is "interrupted" too.
+RunRecord local_record(const std::optional<RunRecord>& record, int rank) {
+  if (record) return *record;
+  RunRecord r;
+  r.status = "interrupted";
+  r.error = "not started: the sweep was interrupted";
+  r.rank = rank;
+  return r;
+}
+
 int run_sweep(const SweepCommandOptions& opt) {
   if (!(opt.heartbeat_timeout_s > 0.0) || opt.jobs < 0) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
@@ -676,6 +734,7 @@ int run_sweep(const SweepCommandOptions& opt) {
   }
   MpiSession mpi;
   if (launched_by_mpi()) mpi = start_mpi();
+  install_interrupt_handlers();
   bool rank_died = false;
   const auto finish = [&](int code) {
     if (mpi.active && rank_died) {
@@ -724,7 +783,9 @@ int run_sweep(const SweepCommandOptions& opt) {
 
   if (mpi.active && mpi.rank != 0) {
     json mine_json = json::array();
-    for (std::size_t i : mine) mine_json.push_back(record_json(plan.runs[i], *local[i]));
+    for (std::size_t i : mine) {
+      mine_json.push_back(record_json(plan.runs[i], local_record(local[i], mpi.rank)));
+    }
     heartbeat.reset();
     (void)write_file_atomic(report_dir / fmt::format("rank-{}.done.json", mpi.rank),
                             mine_json.dump() + "\n");
@@ -733,7 +794,7 @@ int run_sweep(const SweepCommandOptions& opt) {
 
   // Rank 0 (or the serial process) gathers.
   std::vector<RunRecord> records(plan.runs.size());
-  for (std::size_t i : mine) records[i] = *local[i];
+  for (std::size_t i : mine) records[i] = local_record(local[i], mpi.rank);
   std::vector<std::string> warnings;
   if (mpi.active) {
     std::vector<bool> reported(static_cast<std::size_t>(mpi.size), false);
@@ -741,7 +802,14 @@ int run_sweep(const SweepCommandOptions& opt) {
     const fs::path own_alive = report_dir / "rank-0.alive";
     std::error_code start_ec;
     const auto rank0_start = fs::last_write_time(own_alive, start_ec);
+    std::optional<std::chrono::steady_clock::time_point> interrupted_at;
     for (;;) {
+      // Interrupted: every rank got the signal too (mpirun forwards SIGTERM) and checkpoints;
+      // wait a few seconds for their reports, no longer (mpirun kills the job soon after).
+      if (interrupt_requested() && !interrupted_at)
+        interrupted_at = std::chrono::steady_clock::now();
+      const bool give_up = interrupted_at && std::chrono::steady_clock::now() - *interrupted_at >
+                                                 std::chrono::seconds(3);
       bool waiting = false;
       for (int r = 1; r < mpi.size; ++r) {
         if (reported[static_cast<std::size_t>(r)]) continue;
@@ -755,6 +823,18 @@ int run_sweep(const SweepCommandOptions& opt) {
                 if (run.name == name && run.rank == r) records[run.index] = record_from_json(e);
               }
             }
+          }
+          reported[static_cast<std::size_t>(r)] = true;
+          continue;
+        }
+        if (give_up) {
+          for (const auto& run : plan.runs) {
+            if (run.rank != r) continue;
+            RunRecord rec;
+            rec.rank = r;
+            rec.status = "interrupted";
+            rec.error = fmt::format("rank {} did not report before the sweep stopped", r);
+            records[run.index] = rec;
           }
           reported[static_cast<std::size_t>(r)] = true;
           continue;
@@ -798,7 +878,8 @@ int run_sweep(const SweepCommandOptions& opt) {
     fs::remove(out / ".sweep", ec);  // only if empty (another launch may share it)
   }
 
-  std::size_t n_ok = 0, n_skipped = 0, n_failed = 0, n_missing = 0;
+  std::size_t n_ok = 0, n_skipped = 0, n_failed = 0, n_missing = 0, n_interrupted = 0,
+              n_resumed = 0;
   json runs_json = json::array();
   for (const auto& run : plan.runs) {
     const auto& rec = records[run.index];
@@ -806,6 +887,8 @@ int run_sweep(const SweepCommandOptions& opt) {
     if (rec.status == "skipped") ++n_skipped;
     if (rec.status == "failed") ++n_failed;
     if (rec.status == "missing") ++n_missing;
+    if (rec.status == "interrupted") ++n_interrupted;
+    if (rec.resumed) ++n_resumed;
     runs_json.push_back(record_json(run, rec));
   }
   if (n_failed + n_missing > 0) {
@@ -829,16 +912,26 @@ int run_sweep(const SweepCommandOptions& opt) {
                   {"ok", n_ok},
                   {"skipped", n_skipped},
                   {"failed", n_failed},
-                  {"missing", n_missing}}},
+                  {"missing", n_missing},
+                  {"interrupted", n_interrupted},
+                  {"resumed", n_resumed}}},
                 {"runs", runs_json},
                 {"tables", {{"csv", "flowcurve.csv"}, {"hdf5", "flowcurve.h5"}}},
                 {"warnings", warnings}};
   if (Status s = write_file_atomic(out / "sweep.json", sweep.dump(2) + "\n"); !s) {
     return finish(report_error(s.error()));
   }
+  if (n_interrupted > 0) {
+    std::fflush(stdout);
+    std::fprintf(stderr,
+                 "shearrev: sweep interrupted by %s: %zu runs stopped at their checkpoints "
+                 "(runs/.<name>.partial/restart.h5); run the same command again to continue\n",
+                 interrupt_signal() == SIGTERM ? "SIGTERM" : "SIGINT", n_interrupted);
+    return finish(kInterruptedExitCode);
+  }
   for (const auto& w : warnings) report_warning(w);
-  std::printf("sweep: %zu runs (%zu ok, %zu skipped, %zu failed, %zu missing) -> %s\n",
-              plan.runs.size(), n_ok, n_skipped, n_failed, n_missing,
+  std::printf("sweep: %zu runs (%zu ok, %zu skipped, %zu failed, %zu missing; %zu resumed) -> %s\n",
+              plan.runs.size(), n_ok, n_skipped, n_failed, n_missing, n_resumed,
               (out / "flowcurve.csv").string().c_str());
   return finish(n_failed + n_missing > 0 ? 1 : 0);
 }

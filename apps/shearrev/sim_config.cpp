@@ -222,7 +222,14 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
   SHEARREV_RETURN_IF_ERROR(r.get("log_outputs_per_decade", q.log_outputs_per_decade));
   SHEARREV_RETURN_IF_ERROR(r.get("blocks", q.blocks));
   SHEARREV_RETURN_IF_ERROR(r.get("window_samples", q.window_samples));
+  SHEARREV_RETURN_IF_ERROR(r.get("checkpoint_interval_s", c.checkpoint_interval_s));
   SHEARREV_RETURN_IF_ERROR(r.check_unknown());
+  if (!(std::isfinite(c.checkpoint_interval_s) && c.checkpoint_interval_s >= 0.0)) {
+    return r.wrap(make_error(ErrorCode::kInvalidArgument,
+                             "{} must be >= 0 s (0: checkpoints only at the end and on a signal)",
+                             c.checkpoint_interval_s),
+                  "checkpoint_interval_s");
+  }
   {
     auto f = sim::parse_friction_model(friction);
     if (!f) return r.wrap(f.error(), "friction");
@@ -336,18 +343,57 @@ Expected<SimulationConfig> config_from_table(const toml::table& root, const std:
                  {"first_log_strain", q.first_log_strain},
                  {"log_outputs_per_decade", q.log_outputs_per_decade},
                  {"blocks", q.blocks},
-                 {"window_samples", q.window_samples}};
+                 {"window_samples", q.window_samples},
+                 {"checkpoint_interval_s", c.checkpoint_interval_s}};
   return c;
 }
 
 json canonical_config(const SimulationConfig& c) {
   json j;
   j["simulation"] = c.effective;
+  j["simulation"].erase("checkpoint_interval_s");  // when to save does not change results
   j["virtual_daq"] = {{"radius_m", c.si.radius_m},
                       {"eta0_Pa_s", c.si.solvent_viscosity_pa_s},
                       {"critical_load_N", c.si.force_n}};
   j["restart"] = c.restart;
   return j;
+}
+
+std::vector<std::string> config_differences(const json& a, const json& b) {
+  std::vector<std::string> out;
+  auto value = [](const json& j) { return j.is_null() ? std::string("(unset)") : j.dump(); };
+  auto compare = [&](const std::string& where, const json& x, const json& y) {
+    if (!x.is_object() || !y.is_object()) {
+      if (x != y) out.push_back(fmt::format("{}: {} vs {}", where, value(x), value(y)));
+      return;
+    }
+    std::vector<std::string> keys;
+    for (const auto& [k, v] : x.items()) keys.push_back(k);
+    for (const auto& [k, v] : y.items()) {
+      if (!x.contains(k)) keys.push_back(k);
+    }
+    for (const auto& k : keys) {
+      const json xv = x.contains(k) ? x[k] : json();
+      const json yv = y.contains(k) ? y[k] : json();
+      if (xv != yv) out.push_back(fmt::format("{}.{}: {} vs {}", where, k, value(xv), value(yv)));
+    }
+  };
+  const json empty = json::object();
+  if (!a.is_object() || !b.is_object()) {
+    out.push_back("the configuration is not a JSON object");
+    return out;
+  }
+  std::vector<std::string> sections;
+  for (const auto& [k, v] : a.items()) sections.push_back(k);
+  for (const auto& [k, v] : b.items()) {
+    if (!a.contains(k)) sections.push_back(k);
+  }
+  for (const auto& k : sections) {
+    if (k == "restart") continue;
+    compare(k, a.contains(k) ? a[k] : empty, b.contains(k) ? b[k] : empty);
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 std::string options_sha256(const SimulationConfig& c) {

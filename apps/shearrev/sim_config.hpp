@@ -22,7 +22,11 @@ struct SimulationConfig {
   sim::ProtocolParams protocol;
   /// SI scales of the virtual DAQ trace: a [m], eta0 [Pa s], F_CL [N].
   sim::SiUnits si{.radius_m = 0.7e-6, .solvent_viscosity_pa_s = 1.78, .force_n = 0.5e-12};
-  std::string restart;       ///< restart.h5 to continue from ("" = fresh random packing)
+  std::string restart;  ///< restart.h5 to continue from ("" = fresh random packing)
+  /// [simulation] checkpoint_interval_s: wall time between checkpoints (restart.h5) [s]; 0 = only
+  /// at the end and on a signal. Not part of the canonical configuration (results do not
+  /// depend on it).
+  double checkpoint_interval_s = 600.0;
   nlohmann::json effective;  ///< every [simulation] key with its effective value (provenance)
 };
 
@@ -42,6 +46,12 @@ struct SimulationConfig {
 /// [virtual_daq] scales and the restart input) as JSON with sorted keys: equal configurations
 /// give equal text, whatever the file's layout, comments or key order.
 [[nodiscard]] nlohmann::json canonical_config(const SimulationConfig& config);
+
+/// The keys in which two canonical configurations differ, each as
+/// "section.key: <value in a> vs <value in b>", sorted; the "restart" input is not compared
+/// (a continued run's state comes from its checkpoint, not from that file).
+[[nodiscard]] std::vector<std::string> config_differences(const nlohmann::json& a,
+                                                          const nlohmann::json& b);
 
 /// sha256 (hex) of canonical_config(config).dump().
 [[nodiscard]] std::string options_sha256(const SimulationConfig& config);

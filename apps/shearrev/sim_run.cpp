@@ -3,6 +3,7 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <optional>
@@ -17,223 +18,13 @@
 #include "core/atomic_file.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
+#include "results/sim_checkpoint.hpp"
 #include "reversal/analysis.hpp"
 #include "sim/units.hpp"
 
 namespace shearrev::app {
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-// --- simulation state <-> Dataset (HDF5 through lib/io) ------------------------------------
-namespace {
-constexpr const char* kStateSchema = "shearrev.sim_state.v1";
-
-}  // namespace
-
-Dataset state_to_dataset(const sim::SimulationState& s) {
-  Dataset d;
-  d.format = "hdf5";
-  d.properties.set("schema", kStateSchema);
-  auto exact = [](double v) { return fmt::format("{}", v); };  // shortest round-trip form
-  d.properties.set("box_lx", exact(s.box_size.x));
-  d.properties.set("box_ly", exact(s.box_size.y));
-  d.properties.set("box_lz", exact(s.box_size.z));
-  d.properties.set("strain", exact(s.strain));
-  d.properties.set("time", exact(s.time));
-  d.properties.set("steps", std::to_string(s.steps));
-  d.properties.set("list_strain", exact(s.list_strain));
-  d.properties.set("strain_travel", exact(s.strain_travel));
-  // The corrector's reused factor (CorrectorSolve::kPcgReuse): saved so a restart rebuilds the
-  // same (stale) factor and continues bit for bit.
-  d.properties.set("factor_strain", exact(s.factor_strain));
-  d.properties.set("last_pcg_iterations", std::to_string(s.last_pcg_iterations));
-  // Implicit tangential springs: the last step (the next one's guess follows it) and the held
-  // factor's kt dt; its sticking contacts are the block "factor_sticking".
-  d.properties.set("last_dt", exact(s.last_dt));
-  d.properties.set("factor_kt_dt", exact(s.factor_kt_dt));
-  d.properties.set("units", "length a (small radius), time 1/gammadot0 (see lib/sim/units.hpp)");
-  const std::size_t n = s.size();
-  auto column = [&](const std::vector<sim::Vec3>& v, int k) {
-    std::vector<double> out(v.size());
-    for (std::size_t i = 0; i < v.size(); ++i) out[i] = k == 0 ? v[i].x : k == 1 ? v[i].y : v[i].z;
-    return out;
-  };
-  Block particles;
-  particles.name = "particles";
-  particles.channels.push_back(make_channel("x", column(s.positions, 0), "a"));
-  particles.channels.push_back(make_channel("y", column(s.positions, 1), "a"));
-  particles.channels.push_back(make_channel("z", column(s.positions, 2), "a"));
-  particles.channels.push_back(make_channel("radius", s.radii, "a"));
-  const bool has_list = s.list_positions.size() == n && s.nonaffine_displacement.size() == n;
-  if (has_list) {
-    particles.channels.push_back(make_channel("list_x", column(s.list_positions, 0), "a"));
-    particles.channels.push_back(make_channel("list_y", column(s.list_positions, 1), "a"));
-    particles.channels.push_back(make_channel("list_z", column(s.list_positions, 2), "a"));
-    particles.channels.push_back(
-        make_channel("nonaffine_x", column(s.nonaffine_displacement, 0), "a"));
-    particles.channels.push_back(
-        make_channel("nonaffine_y", column(s.nonaffine_displacement, 1), "a"));
-    particles.channels.push_back(
-        make_channel("nonaffine_z", column(s.nonaffine_displacement, 2), "a"));
-  }
-  if (s.factor_positions.size() == n) {
-    particles.channels.push_back(make_channel("factor_x", column(s.factor_positions, 0), "a"));
-    particles.channels.push_back(make_channel("factor_y", column(s.factor_positions, 1), "a"));
-    particles.channels.push_back(make_channel("factor_z", column(s.factor_positions, 2), "a"));
-  }
-  d.blocks.push_back(std::move(particles));
-  Block contacts;
-  contacts.name = "contacts";
-  std::vector<double> first, second, tx, ty, tz;
-  for (const auto& c : s.contacts) {
-    first.push_back(c.first);
-    second.push_back(c.second);
-    tx.push_back(c.tangential_displacement.x);
-    ty.push_back(c.tangential_displacement.y);
-    tz.push_back(c.tangential_displacement.z);
-  }
-  contacts.channels.push_back(make_channel("first", std::move(first)));
-  contacts.channels.push_back(make_channel("second", std::move(second)));
-  contacts.channels.push_back(make_channel("xi_t_x", std::move(tx), "a"));
-  contacts.channels.push_back(make_channel("xi_t_y", std::move(ty), "a"));
-  contacts.channels.push_back(make_channel("xi_t_z", std::move(tz), "a"));
-  d.blocks.push_back(std::move(contacts));
-  Block sticking;
-  sticking.name = "factor_sticking";
-  std::vector<double> sf, ss;
-  for (const auto& [i, j] : s.factor_sticking) {
-    sf.push_back(i);
-    ss.push_back(j);
-  }
-  sticking.channels.push_back(make_channel("first", std::move(sf)));
-  sticking.channels.push_back(make_channel("second", std::move(ss)));
-  d.blocks.push_back(std::move(sticking));
-  return d;
-}
-
-Expected<sim::SimulationState> state_from_dataset(const Dataset& d, const std::string& file) {
-  auto prop = [&](const char* key) -> Expected<double> {
-    auto v = d.properties.get_number(key);
-    if (!v) {
-      return make_error(ErrorCode::kNotFound, "{}: restart property '{}' missing or not numeric",
-                        file, key);
-    }
-    return *v;
-  };
-  if (d.properties.get("schema") != std::optional<std::string>(kStateSchema)) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "{}: not a simulation state (property schema != \"{}\")", file, kStateSchema);
-  }
-  sim::SimulationState s;
-  SHEARREV_ASSIGN_OR_RETURN(s.box_size.x, prop("box_lx"));
-  SHEARREV_ASSIGN_OR_RETURN(s.box_size.y, prop("box_ly"));
-  SHEARREV_ASSIGN_OR_RETURN(s.box_size.z, prop("box_lz"));
-  SHEARREV_ASSIGN_OR_RETURN(s.strain, prop("strain"));
-  SHEARREV_ASSIGN_OR_RETURN(s.time, prop("time"));
-  SHEARREV_ASSIGN_OR_RETURN(s.list_strain, prop("list_strain"));
-  SHEARREV_ASSIGN_OR_RETURN(s.strain_travel, prop("strain_travel"));
-  SHEARREV_ASSIGN_OR_RETURN(const double steps, prop("steps"));
-  s.steps = static_cast<std::uint64_t>(steps);
-  const Block* particles = nullptr;
-  const Block* contacts = nullptr;
-  const Block* sticking = nullptr;
-  for (const auto& b : d.blocks) {
-    if (b.name == "particles") particles = &b;
-    if (b.name == "contacts") contacts = &b;
-    if (b.name == "factor_sticking") sticking = &b;
-  }
-  // Written since issue 13 (implicit springs); older restart files lack them: 0 = no guess.
-  if (d.properties.get_number("last_dt")) {
-    SHEARREV_ASSIGN_OR_RETURN(s.last_dt, prop("last_dt"));
-  }
-  if (particles == nullptr || contacts == nullptr) {
-    return make_error(ErrorCode::kNotFound, "{}: restart needs blocks 'particles' and 'contacts'",
-                      file);
-  }
-  auto col = [&](const Block& b, const char* name) -> Expected<const std::vector<double>*> {
-    SHEARREV_ASSIGN_OR_RETURN(const Channel* ch, require_channel(b, name, file));
-    return &ch->samples;
-  };
-  SHEARREV_ASSIGN_OR_RETURN(const auto* x, col(*particles, "x"));
-  SHEARREV_ASSIGN_OR_RETURN(const auto* y, col(*particles, "y"));
-  SHEARREV_ASSIGN_OR_RETURN(const auto* z, col(*particles, "z"));
-  SHEARREV_ASSIGN_OR_RETURN(const auto* radius, col(*particles, "radius"));
-  const std::size_t n = x->size();
-  if (y->size() != n || z->size() != n || radius->size() != n) {
-    return make_error(ErrorCode::kCorrupt, "{}: particle channels differ in length", file);
-  }
-  s.radii = *radius;
-  for (std::size_t i = 0; i < n; ++i) s.positions.push_back({(*x)[i], (*y)[i], (*z)[i]});
-  if (particles->find_channel("list_x") != nullptr) {
-    SHEARREV_ASSIGN_OR_RETURN(const auto* lx, col(*particles, "list_x"));
-    SHEARREV_ASSIGN_OR_RETURN(const auto* ly, col(*particles, "list_y"));
-    SHEARREV_ASSIGN_OR_RETURN(const auto* lz, col(*particles, "list_z"));
-    SHEARREV_ASSIGN_OR_RETURN(const auto* nx, col(*particles, "nonaffine_x"));
-    SHEARREV_ASSIGN_OR_RETURN(const auto* ny, col(*particles, "nonaffine_y"));
-    SHEARREV_ASSIGN_OR_RETURN(const auto* nz, col(*particles, "nonaffine_z"));
-    if (lx->size() != n || ly->size() != n || lz->size() != n || nx->size() != n ||
-        ny->size() != n || nz->size() != n) {
-      return make_error(ErrorCode::kCorrupt, "{}: neighbour-list channels differ in length", file);
-    }
-    for (std::size_t i = 0; i < n; ++i) {
-      s.list_positions.push_back({(*lx)[i], (*ly)[i], (*lz)[i]});
-      s.nonaffine_displacement.push_back({(*nx)[i], (*ny)[i], (*nz)[i]});
-    }
-  }
-  if (particles->find_channel("factor_x") != nullptr) {
-    SHEARREV_ASSIGN_OR_RETURN(const auto* fx, col(*particles, "factor_x"));
-    SHEARREV_ASSIGN_OR_RETURN(const auto* fy, col(*particles, "factor_y"));
-    SHEARREV_ASSIGN_OR_RETURN(const auto* fz, col(*particles, "factor_z"));
-    if (fx->size() != n || fy->size() != n || fz->size() != n) {
-      return make_error(ErrorCode::kCorrupt, "{}: factor-position channels differ in length", file);
-    }
-    for (std::size_t i = 0; i < n; ++i)
-      s.factor_positions.push_back({(*fx)[i], (*fy)[i], (*fz)[i]});
-    SHEARREV_ASSIGN_OR_RETURN(s.factor_strain, prop("factor_strain"));
-    SHEARREV_ASSIGN_OR_RETURN(const double pcg, prop("last_pcg_iterations"));
-    s.last_pcg_iterations = static_cast<int>(pcg);
-    if (d.properties.get_number("factor_kt_dt")) {
-      SHEARREV_ASSIGN_OR_RETURN(s.factor_kt_dt, prop("factor_kt_dt"));
-    }
-    if (sticking != nullptr) {
-      SHEARREV_ASSIGN_OR_RETURN(const auto* sf, col(*sticking, "first"));
-      SHEARREV_ASSIGN_OR_RETURN(const auto* ss, col(*sticking, "second"));
-      if (sf->size() != ss->size()) {
-        return make_error(ErrorCode::kCorrupt, "{}: factor_sticking channels differ in length",
-                          file);
-      }
-      for (std::size_t k = 0; k < sf->size(); ++k) {
-        const double i = (*sf)[k];
-        const double j = (*ss)[k];
-        if (!(i >= 0 && j > i && j < static_cast<double>(n)) || i != std::floor(i) ||
-            j != std::floor(j)) {
-          return make_error(ErrorCode::kCorrupt,
-                            "{}: factor_sticking row {} has invalid particle indices", file, k);
-        }
-        s.factor_sticking.emplace_back(static_cast<std::int32_t>(i), static_cast<std::int32_t>(j));
-      }
-    }
-  }
-  SHEARREV_ASSIGN_OR_RETURN(const auto* first, col(*contacts, "first"));
-  SHEARREV_ASSIGN_OR_RETURN(const auto* second, col(*contacts, "second"));
-  SHEARREV_ASSIGN_OR_RETURN(const auto* tx, col(*contacts, "xi_t_x"));
-  SHEARREV_ASSIGN_OR_RETURN(const auto* ty, col(*contacts, "xi_t_y"));
-  SHEARREV_ASSIGN_OR_RETURN(const auto* tz, col(*contacts, "xi_t_z"));
-  for (std::size_t k = 0; k < first->size(); ++k) {
-    const double i = (*first)[k];
-    const double j = (*second)[k];
-    if (!(i >= 0 && j > i && j < static_cast<double>(n)) || i != std::floor(i) ||
-        j != std::floor(j) || k >= second->size() || k >= tx->size() || k >= ty->size() ||
-        k >= tz->size()) {
-      return make_error(ErrorCode::kCorrupt, "{}: contact {} has invalid particle indices", file,
-                        k);
-    }
-    s.contacts.push_back({static_cast<std::int32_t>(i),
-                          static_cast<std::int32_t>(j),
-                          {(*tx)[k], (*ty)[k], (*tz)[k]}});
-  }
-  return s;
-}
 
 namespace {
 // --- outputs -----------------------------------------------------------------------------
@@ -379,27 +170,197 @@ Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationC
 }
 }  // namespace
 
-Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunProvenance& prov,
-                                      const fs::path& out, const sim::ProgressCallback& progress) {
-  std::optional<sim::SimulationState> initial;
-  sim::PackingDiagnostics packing{.relaxed = true};
+namespace {
+
+/// Removes temporary files an interrupted earlier write left in `dir` (core/atomic_file's
+/// "<name>.tmp<16 hex digits>"; a second Ctrl-C or kill -9 during a write leaves one).
+void remove_temporaries(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    const auto at = name.rfind(".tmp");
+    if (at == std::string::npos || name.size() != at + 4 + 16) continue;
+    if (name.find_first_not_of("0123456789abcdef", at + 4) != std::string::npos) continue;
+    fs::remove(entry.path(), ec);
+  }
+}
+
+std::string differences_text(const std::vector<std::string>& differences) {
+  std::string out;
+  for (std::size_t k = 0; k < differences.size() && k < 8; ++k) {
+    out += (k == 0 ? "" : "; ") + differences[k];
+  }
+  if (differences.size() > 8) out += fmt::format("; and {} more", differences.size() - 8);
+  return out;
+}
+
+/// What `out` and the restart input say about where the run starts.
+struct StartingPoint {
+  std::optional<results::SimCheckpoint> checkpoint;  ///< continue from it
+  std::string checkpoint_path;
+  bool finished = false;          ///< `out` holds this configuration's finished run
+  bool replace_finished = false;  ///< `out` holds another configuration's run, to be replaced
+};
+
+Expected<results::SimCheckpoint> read_checkpoint(const fs::path& path) {
+  auto ds = io::read_hdf5(path);
+  if (!ds) {
+    return make_error(ErrorCode::kCorrupt,
+                      "{}: cannot continue from this checkpoint ({}); move it away or use "
+                      "--fresh to start over",
+                      path.string(), ds.error().message);
+  }
+  if (!results::is_checkpoint(*ds)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "{}: not a checkpoint of a run (a plain simulation state); move it away or "
+                      "use --fresh to start over",
+                      path.string());
+  }
+  auto c = results::checkpoint_from_dataset(*ds, path.string());
+  if (!c) {
+    return make_error(c.error().code, "{}; move it away or use --fresh to start over",
+                      c.error().message);
+  }
+  return c;
+}
+
+Expected<StartingPoint> find_starting_point(const SimulationConfig& c, const json& config,
+                                            const fs::path& out, const SimRunControl& control) {
+  StartingPoint start;
+  if (control.fresh) return start;
+  auto check_config = [&](const results::SimCheckpoint& cp,
+                          const fs::path& path) -> Expected<bool> {
+    const json theirs = json::parse(cp.config_json, nullptr, false);
+    const std::vector<std::string> diff = config_differences(theirs, config);
+    if (diff.empty()) return true;
+    if (control.discard_mismatched_checkpoint) return false;
+    return make_error(ErrorCode::kInvalidArgument,
+                      "{}: the checkpoint belongs to another configuration ({}; checkpoint vs "
+                      "now): run that configuration again, or use --fresh or another --out",
+                      path.string(), differences_text(diff));
+  };
+  // An unfinished checkpoint given as --restart continues that run.
   if (!c.restart.empty()) {
+    auto ds = io::read_hdf5(c.restart);
+    if (ds && results::is_checkpoint(*ds)) {
+      SHEARREV_ASSIGN_OR_RETURN(results::SimCheckpoint cp, read_checkpoint(c.restart));
+      if (!cp.progress.complete) {
+        SHEARREV_ASSIGN_OR_RETURN(const bool same, check_config(cp, c.restart));
+        if (same) {
+          start.checkpoint = std::move(cp);
+          start.checkpoint_path = c.restart;
+          return start;
+        }
+      }
+    }
+  }
+  if (out.empty()) return start;
+  std::error_code ec;
+  const fs::path restart = out / "restart.h5";
+  const bool has_summary = fs::exists(out / "summary.json", ec);
+  const bool has_restart = fs::exists(restart, ec);
+  if (has_summary) {
+    if (!has_restart) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "{}: holds a finished run (summary.json) whose configuration cannot be "
+                        "checked (no restart.h5): use --fresh to replace it, or another --out",
+                        out.string());
+    }
+    SHEARREV_ASSIGN_OR_RETURN(results::SimCheckpoint cp, read_checkpoint(restart));
+    SHEARREV_ASSIGN_OR_RETURN(const bool same, check_config(cp, restart));
+    start.finished = same;
+    start.replace_finished = !same;  // a sweep's stale run of another configuration
+    return start;
+  }
+  if (!has_restart) return start;
+  SHEARREV_ASSIGN_OR_RETURN(results::SimCheckpoint cp, read_checkpoint(restart));
+  SHEARREV_ASSIGN_OR_RETURN(const bool same, check_config(cp, restart));
+  if (same) {
+    start.checkpoint = std::move(cp);
+    start.checkpoint_path = restart.string();
+  }
+  return start;
+}
+
+}  // namespace
+
+Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunProvenance& prov,
+                                      const fs::path& out, const sim::ProgressCallback& progress,
+                                      const SimRunControl& control) {
+  const json config = canonical_config(c);
+  SHEARREV_ASSIGN_OR_RETURN(StartingPoint start, find_starting_point(c, config, out, control));
+  if (start.finished) {
+    SimRunOutput output;
+    output.already_finished = true;
+    return output;
+  }
+  results::SimCheckpoint checkpoint;  // what every checkpoint of this run holds besides progress
+  checkpoint.config_json = config.dump();
+  std::optional<sim::SimulationState> initial;
+  std::string restart_input = c.restart;  // provenance: the run's own starting file
+  if (start.checkpoint) {
+    checkpoint.initial = start.checkpoint->initial;
+    checkpoint.preamble_warnings = start.checkpoint->preamble_warnings;
+    const json theirs = json::parse(start.checkpoint->config_json, nullptr, false);
+    if (theirs.is_object() && theirs.contains("restart") && theirs["restart"].is_string()) {
+      restart_input = theirs["restart"].get<std::string>();
+    }
+  } else if (!c.restart.empty()) {
     SHEARREV_ASSIGN_OR_RETURN(const Dataset ds, io::read_hdf5(c.restart));
-    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st, state_from_dataset(ds, c.restart));
+    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st, results::state_from_dataset(ds, c.restart));
     initial = std::move(st);
   } else {
+    sim::PackingDiagnostics packing{.relaxed = true};
     SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st,
                               sim::make_random_packing(c.params, &packing));
     initial = std::move(st);
+    // The packing was made here, not in run_protocol: its warning is added here.
+    if (!packing.relaxed) {
+      checkpoint.preamble_warnings.push_back(sim::packing_warning(c.params, packing));
+    }
   }
-  const Dataset initial_dataset = state_to_dataset(*initial);
-  if (!out.empty()) SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(out));
+  if (initial) checkpoint.initial = *initial;
+  const Dataset initial_dataset = results::state_to_dataset(checkpoint.initial);
+  if (!out.empty()) {
+    SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(out));
+    remove_temporaries(out);
+    if (control.fresh || start.replace_finished) {  // what is there is being replaced
+      std::error_code ec;
+      fs::remove(out / "summary.json", ec);
+      if (!fs::exists(c.restart, ec) || !fs::equivalent(c.restart, out / "restart.h5", ec)) {
+        fs::remove(out / "restart.h5", ec);
+      }
+    }
+  }
 
-  SHEARREV_ASSIGN_OR_RETURN(sim::RunResult r,
-                            sim::run_protocol(c.params, c.protocol, std::move(initial), progress));
-  // The packing was made here, not in run_protocol: its warning is added here.
-  if (!packing.relaxed)
-    r.warnings.insert(r.warnings.begin(), sim::packing_warning(c.params, packing));
+  sim::RunControl run_control;
+  run_control.progress = progress;
+  run_control.stop_requested = control.stop_requested;
+  auto last_checkpoint = std::chrono::steady_clock::now();
+  if (!out.empty()) {
+    const double interval = c.checkpoint_interval_s;
+    if (interval > 0.0) {
+      run_control.checkpoint_due = [&last_checkpoint, interval] {
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint)
+                   .count() >= interval;
+      };
+    }
+    run_control.checkpoint = [&](const sim::ProtocolCheckpoint& p) -> Status {
+      checkpoint.progress = p;
+      const Dataset ds = results::checkpoint_to_dataset(checkpoint);
+      checkpoint.progress = {};
+      Status s = write_via_temporary(out / "restart.h5",
+                                     [&](const fs::path& tmp) { return io::write_hdf5(ds, tmp); });
+      last_checkpoint = std::chrono::steady_clock::now();
+      return s;
+    };
+  }
+  SHEARREV_ASSIGN_OR_RETURN(
+      sim::RunResult r,
+      sim::run_protocol(c.params, c.protocol, std::move(initial), run_control,
+                        start.checkpoint ? &start.checkpoint->progress : nullptr));
+  r.warnings.insert(r.warnings.begin(), checkpoint.preamble_warnings.begin(),
+                    checkpoint.preamble_warnings.end());
   SimRunOutput output;
   output.warnings = r.warnings;
 
@@ -490,7 +451,14 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
                       {"factorize", r.diagnostics.seconds_factorize},
                       {"solve", r.diagnostics.seconds_solve},
                       {"forces", r.diagnostics.seconds_forces},
-                      {"stress", r.diagnostics.seconds_stress}}}};
+                      {"stress", r.diagnostics.seconds_stress}}},
+                    // checkpoints (restart.h5) of this attempt and their cost [s]; a continued
+                    // run reports where it picked up (fraction of the planned strain)
+                    {"checkpoint_interval_s", c.checkpoint_interval_s},
+                    {"checkpoints", r.checkpoints},
+                    {"checkpoint_s", r.checkpoint_seconds},
+                    {"resumed", r.resumed},
+                    {"resumed_from_fraction", r.resumed_from_fraction}};
   summary["virtual_daq"] = {{"path", "virtual_daq.csv"},
                             {"eta0_Pa_s", c.si.solvent_viscosity_pa_s},
                             {"radius_m", c.si.radius_m},
@@ -502,7 +470,8 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
                            {"config", prov.config_path},
                            {"config_sha256", prov.config_sha256},
                            {"overrides", prov.overrides},
-                           {"restart", c.restart},
+                           {"restart", restart_input},
+                           {"resumed_from", start.checkpoint_path},
                            {"seed", c.params.seed},
                            {"options", c.effective},
                            {"ordering_used", sim::to_string(sim::effective_ordering(
@@ -517,7 +486,8 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
     output.result = std::move(r);
     return output;
   }
-  SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "summary.json", summary.dump(2) + "\n"));
+  // restart.h5 (the complete checkpoint) is written; summary.json goes last, so a directory
+  // with summary.json holds every output.
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "samples.csv", samples_csv(r)));
   if (c.protocol.protocol == sim::Protocol::kSweep) {
     SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "flowcurve.csv", flowcurve_csv(r)));
@@ -531,13 +501,11 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   SHEARREV_RETURN_IF_ERROR(write_via_temporary(out / "virtual_daq.csv", [&](const fs::path& tmp) {
     return io::write_delimited(daq, tmp, dw);
   }));
-  const Dataset final_dataset = state_to_dataset(r.final_state);
-  for (const auto& [name, ds] :
-       {std::pair{"initial.h5", &initial_dataset}, std::pair{"restart.h5", &final_dataset}}) {
-    const Dataset* data = ds;  // clang 14 cannot capture a structured binding
-    SHEARREV_RETURN_IF_ERROR(write_via_temporary(
-        out / name, [&](const fs::path& tmp) { return io::write_hdf5(*data, tmp); }));
-  }
+  SHEARREV_RETURN_IF_ERROR(write_via_temporary(out / "initial.h5", [&](const fs::path& tmp) {
+    return io::write_hdf5(initial_dataset, tmp);
+  }));
+  SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "summary.json", summary.dump(2) + "\n"));
+  output.resumed_from = start.checkpoint_path;
   output.summary = std::move(summary);
   output.result = std::move(r);
   return output;

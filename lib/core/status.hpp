@@ -22,6 +22,7 @@ enum class ErrorCode {
   kIo,               ///< the operating system refused a read or a write
   kUnsupported,      ///< a valid input this version cannot handle
   kNumerical,        ///< a computation that cannot go on (singular matrix, step collapse)
+  kCancelled,        ///< stopped on request (a signal) after saving what lets it continue
 };
 
 /// One-line description of a failure. `message` is complete on its own (it already contains

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <ctime>
 
+#include "core/cpu_clock.hpp"
+
 namespace shearrev::sim {
 
 std::string_view to_string(Protocol protocol) {
@@ -180,20 +182,75 @@ namespace {
 struct Runner {
   Simulation& sim;
   const ProtocolParams& protocol;
-  const ProgressCallback& progress;
+  const RunControl& control;
   RunResult& result;
   double planned_strain = 1.0;
   int segment = 0;
+  const ProtocolCheckpoint* resume = nullptr;  ///< where a continued run picks up, or null
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  double cpu_start = 0.0;
+  double wall_before = 0.0, cpu_before = 0.0;  ///< spent by earlier attempts [s]
+
+  /// The checkpoint of the run standing at `travelled`/`next` in the current segment.
+  ProtocolCheckpoint checkpoint(double travelled, std::size_t next, double overlap_average,
+                                double last_adjusted, bool complete) const {
+    ProtocolCheckpoint c;
+    c.state = sim.state();
+    c.diagnostics = sim.diagnostics();
+    c.normal_stiffness = sim.params().normal_stiffness;
+    c.samples = result.samples;
+    c.steady = result.steady;
+    c.warnings = result.warnings;
+    c.segment = segment;
+    c.segment_strain = travelled;
+    c.next_output = next;
+    c.overlap_average = overlap_average;
+    c.last_adjusted = last_adjusted;
+    c.strain_travelled = result.strain_travelled;
+    c.planned_strain = planned_strain;
+    c.wall_seconds = wall_before + wall_elapsed();
+    c.cpu_seconds = cpu_before + thread_cpu_seconds() - cpu_start;
+    c.complete = complete;
+    return c;
+  }
+  [[nodiscard]] double wall_elapsed() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  /// Hands a checkpoint to the control (timing it).
+  Status save(double travelled, std::size_t next, double overlap_average, double last_adjusted,
+              bool complete) {
+    if (!control.checkpoint) return Status::ok();
+    const auto t0 = std::chrono::steady_clock::now();
+    Status s =
+        control.checkpoint(checkpoint(travelled, next, overlap_average, last_adjusted, complete));
+    result.checkpoint_seconds +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++result.checkpoints;
+    return s;
+  }
 
   /// Shears |strain_length| at `rate`, measuring at every strain in `outputs` (measured from
   /// the start of the segment, ascending, within (0, length]); 0 is measured too when listed.
   /// `adjust_stiffness`: the segment is a pre-shear in which overlap_target adjusts kn.
+  /// A continued run skips the segments its checkpoint had finished and enters the one in
+  /// progress where the checkpoint stood.
   Status run_segment(double rate, double length, const std::vector<double>& outputs, int leg,
                      bool steady_after, double steady_from, bool adjust_stiffness = false) {
     double travelled = 0.0;
     std::size_t next = 0;
     double overlap_average = -1.0;  // of the samples' largest overlaps, over kMemory strain
     double last_adjusted = 0.0;
+    if (resume != nullptr) {
+      if (segment < resume->segment) {  // finished before the checkpoint
+        ++segment;
+        return Status::ok();
+      }
+      travelled = resume->segment_strain;
+      next = resume->next_output;
+      overlap_average = resume->overlap_average;
+      last_adjusted = resume->last_adjusted;
+      resume = nullptr;
+    }
     auto adjust = [&](const StressSample& s) {
       // LF_DEM's scheme (System::adjustContactModelParameters): overlap ~ 1/kn, so the target
       // stiffness is kn * overlap / target; kn relaxes towards it over kRelax strain. Each
@@ -221,8 +278,8 @@ struct Runner {
       row.segment_strain = travelled;
       row.steady = steady_after && travelled >= steady_from - 1e-12;
       result.samples.push_back(row);
-      if (progress) {
-        progress(Progress{
+      if (control.progress) {
+        control.progress(Progress{
             .fraction = std::min(1.0, (result.strain_travelled + travelled) / planned_strain),
             .strain_travelled = result.strain_travelled + travelled,
             .steps = sim.diagnostics().steps,
@@ -232,6 +289,17 @@ struct Runner {
     };
     constexpr double kTol = 1e-10;
     while (travelled < length - kTol) {
+      // Between two steps the run is fully described by (state, samples, travelled, next):
+      // the place to checkpoint and to stop.
+      if (control.stop_requested && control.stop_requested()) {
+        SHEARREV_RETURN_IF_ERROR(save(travelled, next, overlap_average, last_adjusted, false));
+        return make_error(ErrorCode::kCancelled,
+                          "stopped on request at {:.1f} % of the planned strain",
+                          100.0 * (result.strain_travelled + travelled) / planned_strain);
+      }
+      if (control.checkpoint_due && control.checkpoint_due()) {
+        SHEARREV_RETURN_IF_ERROR(save(travelled, next, overlap_average, last_adjusted, false));
+      }
       while (next < outputs.size() && outputs[next] < travelled - kTol) ++next;
       const bool measure_now = next < outputs.size() && std::abs(outputs[next] - travelled) <= kTol;
       if (measure_now) ++next;
@@ -516,41 +584,77 @@ Expected<double> mean_viscosity_over(Simulation& sim, double shear_rate, double 
   return sum / count;
 }
 
+double ProtocolCheckpoint::fraction() const {
+  if (complete) return 1.0;
+  if (!(planned_strain > 0.0)) return 0.0;
+  return std::clamp((strain_travelled + segment_strain) / planned_strain, 0.0, 1.0);
+}
+
 Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolParams& protocol,
                                  std::optional<SimulationState> initial,
                                  const ProgressCallback& progress) {
+  return run_protocol(params, protocol, std::move(initial), RunControl{.progress = progress},
+                      nullptr);
+}
+
+Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolParams& protocol,
+                                 std::optional<SimulationState> initial, const RunControl& control,
+                                 const ProtocolCheckpoint* resume) {
   const auto t0 = std::chrono::steady_clock::now();
-  timespec c0{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
+  const double c0 = thread_cpu_seconds();
   SHEARREV_RETURN_IF_ERROR(params.validate());
   SHEARREV_RETURN_IF_ERROR(protocol.validate());
   SimulationState state;
   PackingDiagnostics packing{.relaxed = true};
-  if (initial.has_value()) {
+  SimulationParams start_params = params;
+  if (resume != nullptr) {
+    if (!(resume->normal_stiffness > 0.0)) {
+      return make_error(ErrorCode::kInvalidArgument, "checkpoint: normal stiffness {} must be > 0",
+                        resume->normal_stiffness);
+    }
+    state = resume->state;
+    start_params.normal_stiffness = resume->normal_stiffness;  // where overlap_target left it
+  } else if (initial.has_value()) {
     state = std::move(*initial);
   } else {
     SHEARREV_ASSIGN_OR_RETURN(state, make_random_packing(params, &packing));
   }
-  SHEARREV_ASSIGN_OR_RETURN(Simulation sim, Simulation::create(params, std::move(state)));
+  SHEARREV_ASSIGN_OR_RETURN(Simulation sim, Simulation::create(start_params, std::move(state)));
   RunResult result;
-  if (!packing.relaxed) result.warnings.push_back(packing_warning(params, packing));
-  Runner runner{sim, protocol, progress, result};
+  Runner runner{sim, protocol, control, result};
+  runner.start = t0;
+  runner.cpu_start = c0;
   const std::vector<double> rates = protocol.protocol == Protocol::kSweep
                                         ? protocol.shear_rates
                                         : std::vector<double>{protocol.shear_rate};
   const bool adjusting = params.overlap_target > 0.0;
-  if (adjusting && !(protocol.equilibration_strain > 0.0)) {
-    result.warnings.push_back(fmt::format(
-        "overlap_target = {} adjusts kn only during the pre-shear, and equilibration_strain is "
-        "0: kn stays {}",
-        params.overlap_target, params.normal_stiffness));
+  if (resume != nullptr) {
+    sim.restore_diagnostics(resume->diagnostics);
+    result.samples = resume->samples;
+    result.steady = resume->steady;
+    result.warnings = resume->warnings;  // the start's warnings below are among them
+    result.strain_travelled = resume->strain_travelled;
+    result.resumed = true;
+    result.resumed_from_fraction = resume->fraction();
+    runner.resume = resume;
+    runner.wall_before = resume->wall_seconds;
+    runner.cpu_before = resume->cpu_seconds;
+  } else {
+    if (!packing.relaxed) result.warnings.push_back(packing_warning(params, packing));
+    if (adjusting && !(protocol.equilibration_strain > 0.0)) {
+      result.warnings.push_back(fmt::format(
+          "overlap_target = {} adjusts kn only during the pre-shear, and equilibration_strain is "
+          "0: kn stays {}",
+          params.overlap_target, params.normal_stiffness));
+    }
   }
   switch (protocol.protocol) {
     case Protocol::kSteady:
     case Protocol::kSweep: {
       runner.planned_strain =
           static_cast<double>(rates.size()) * (protocol.equilibration_strain + protocol.strain);
-      for (double rate : rates) {
+      for (std::size_t k = 0; k < rates.size(); ++k) {
+        const double rate = rates[k];
         if (protocol.equilibration_strain > 0.0) {
           SHEARREV_RETURN_IF_ERROR(runner.run_segment(
               rate, protocol.equilibration_strain,
@@ -560,6 +664,7 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
         SHEARREV_RETURN_IF_ERROR(runner.run_segment(
             rate, protocol.strain, regular_outputs(protocol.strain, protocol.output_interval), -1,
             true, 0.0));
+        if (result.steady.size() > k) continue;  // summarised before the checkpoint
         result.steady.push_back(
             summarise_steady(result.samples, runner.segment - 1, rate, protocol.blocks));
         result.steady.back().kn = sim.params().normal_stiffness;
@@ -596,11 +701,21 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
         all = summarise_steady(steady_rows, 0, rate, protocol.blocks);
         all.kn = sim.params().normal_stiffness;
       }
+      result.steady.clear();
       result.steady.push_back(all);
       result.reversal = summarise_reversals(result.samples, protocol.reversals, protocol);
       break;
     }
   }
+  if (runner.resume != nullptr &&
+      !(runner.resume->complete && runner.resume->segment == runner.segment)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "checkpoint: segment {} is beyond the protocol's {} segments (a checkpoint "
+                      "of another protocol?)",
+                      runner.resume->segment, runner.segment);
+  }
+  // The complete checkpoint: continuing it repeats only the summaries below.
+  SHEARREV_RETURN_IF_ERROR(runner.save(0.0, 0, -1.0, 0.0, true));
   result.final_state = sim.state();
   result.diagnostics = sim.diagnostics();
   result.normal_stiffness = sim.params().normal_stiffness;
@@ -625,11 +740,9 @@ Expected<RunResult> run_protocol(const SimulationParams& params, const ProtocolP
     }
   }
   result.wall_seconds =
+      runner.wall_before +
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  timespec c1{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
-  result.cpu_seconds = static_cast<double>(c1.tv_sec - c0.tv_sec) +
-                       1e-9 * static_cast<double>(c1.tv_nsec - c0.tv_nsec);
+  result.cpu_seconds = runner.cpu_before + thread_cpu_seconds() - c0;
   return result;
 }
 

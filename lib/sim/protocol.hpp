@@ -112,6 +112,10 @@ struct RunResult {
   double wall_seconds = 0.0;
   double cpu_seconds = 0.0;  ///< CPU seconds of the run's thread (meaningful on a loaded machine)
   double strain_travelled = 0.0;
+  bool resumed = false;                ///< continued from a ProtocolCheckpoint
+  double resumed_from_fraction = 0.0;  ///< of the planned strain done when it was continued
+  int checkpoints = 0;              ///< checkpoints handed to RunControl::checkpoint (this attempt)
+  double checkpoint_seconds = 0.0;  ///< wall time spent in RunControl::checkpoint [s]
   [[nodiscard]] std::string brief_report() const;
 };
 
@@ -165,11 +169,60 @@ struct BlockAverage {
 [[nodiscard]] std::string packing_warning(const SimulationParams& params,
                                           const PackingDiagnostics& packing);
 
+/// Where a run stands between two steps: everything run_protocol needs to continue it so that
+/// the continued run ends with the uninterrupted run's results bit for bit (the state continues
+/// exactly, see SimulationState; the samples so far are kept, not recomputed). Written by the
+/// apps as restart.h5 (lib/results/sim_checkpoint.hpp).
+struct ProtocolCheckpoint {
+  SimulationState state;              ///< the configuration now
+  SimulationDiagnostics diagnostics;  ///< the counters so far (steps, rebuilds, CPU per phase)
+  double normal_stiffness = 0.0;      ///< kn now [SimulationParams units] (overlap_target moves it)
+  std::vector<RunSample> samples;     ///< every output so far
+  std::vector<SteadyStateResult> steady;  ///< the steady summaries of the finished rates
+  std::vector<std::string> warnings;      ///< the run's warnings so far
+  int segment = 0;              ///< the constant-rate segment in progress (earlier ones are done)
+  double segment_strain = 0.0;  ///< |strain| travelled in it
+  std::size_t next_output = 0;  ///< index of its next output strain (leg_outputs / regular)
+  double overlap_average =
+      -1.0;                    ///< overlap_target's running mean of the largest overlap (<0: none)
+  double last_adjusted = 0.0;  ///< segment strain of its last kn adjustment
+  double strain_travelled = 0.0;  ///< |strain| of the finished segments
+  double planned_strain = 0.0;    ///< |strain| of the whole protocol
+  double wall_seconds = 0.0;      ///< wall time spent so far, over every earlier attempt [s]
+  double cpu_seconds = 0.0;       ///< thread CPU time spent so far [s]
+  bool complete = false;          ///< every segment is done (the checkpoint at the end)
+  /// Fraction of the planned strain done, [0, 1].
+  [[nodiscard]] double fraction() const;
+};
+
+/// How a caller steers a long run between steps. Every member may be empty.
+struct RunControl {
+  ProgressCallback progress;
+  /// Polled between steps: true takes a checkpoint now (e.g. every N seconds of wall time).
+  std::function<bool()> checkpoint_due;
+  /// Receives each checkpoint (periodic, on stop, and the complete one at the end); an error
+  /// stops the run with that error.
+  std::function<Status(const ProtocolCheckpoint&)> checkpoint;
+  /// Polled between steps: true stops the run after handing a checkpoint to `checkpoint`;
+  /// run_protocol then returns an ErrorCode::kCancelled error.
+  std::function<bool()> stop_requested;
+};
+
 /// Runs a protocol from `initial` (a restart) or from a fresh random packing (a packing that did
 /// not relax is a warning in RunResult::warnings).
 [[nodiscard]] Expected<RunResult> run_protocol(const SimulationParams& params,
                                                const ProtocolParams& protocol,
                                                std::optional<SimulationState> initial = {},
                                                const ProgressCallback& progress = {});
+
+/// The same, steered by `control` (checkpoints, stop requests), and continued from `resume`
+/// when given (a ProtocolCheckpoint of the same params and protocol; `initial` is then
+/// ignored). The result equals the uninterrupted run's (RunResult::wall_seconds and
+/// cpu_seconds add up every attempt).
+[[nodiscard]] Expected<RunResult> run_protocol(const SimulationParams& params,
+                                               const ProtocolParams& protocol,
+                                               std::optional<SimulationState> initial,
+                                               const RunControl& control,
+                                               const ProtocolCheckpoint* resume);
 
 }  // namespace shearrev::sim

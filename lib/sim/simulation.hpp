@@ -203,6 +203,9 @@ class Simulation {
   /// the protocols (overlap_target). The held factor stays valid (the matrix does not hold kn
   /// unless the dashpot is LF_DEM's or the springs implicit, where the next PCG catches up).
   void set_normal_stiffness(double kn) { params_.normal_stiffness = kn; }
+  /// Replaces the counters (a run continued from a checkpoint carries on the earlier ones; the
+  /// list built by create() is part of them already).
+  void restore_diagnostics(const SimulationDiagnostics& diagnostics) { diag_ = diagnostics; }
   /// Largest step allowed by the contact relaxation (damping/kn) [1/gammadot0].
   [[nodiscard]] double contact_relaxation_time(double shear_rate) const;
 
