@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -178,6 +179,96 @@ inline RunResult run_shearrev(const std::vector<std::string>& args,
   std::vector<std::string> argv = {shearrev_binary().string()};
   argv.insert(argv.end(), args.begin(), args.end());
   return run(argv, options);
+}
+
+/// A program running in the background (for fault tests: signal or kill it mid-run). Its
+/// stdout and stderr go to files beside `log_prefix` (".out", ".err"); stdin is /dev/null.
+/// The destructor kills a process still running.
+class Background {
+ public:
+  Background(const std::vector<std::string>& argv, const std::filesystem::path& log_prefix)
+      : out_(log_prefix.string() + ".out"), err_(log_prefix.string() + ".err") {
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_.c_str(),
+                                     O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    std::vector<std::string> args = argv;
+    std::vector<char*> c_args;
+    for (auto& a : args) c_args.push_back(a.data());
+    c_args.push_back(nullptr);
+    posix_spawnattr_t attributes;
+    posix_spawnattr_init(&attributes);
+    sigset_t default_signals;
+    sigemptyset(&default_signals);
+    sigaddset(&default_signals, SIGPIPE);
+    sigaddset(&default_signals, SIGINT);
+    sigaddset(&default_signals, SIGTERM);
+    posix_spawnattr_setsigdefault(&attributes, &default_signals);
+    posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETSIGDEF);
+    const int spawned =
+        ::posix_spawnp(&pid_, c_args[0], &actions, &attributes, c_args.data(), environ);
+    posix_spawn_file_actions_destroy(&actions);
+    posix_spawnattr_destroy(&attributes);
+    if (spawned != 0) {
+      errno = spawned;
+      detail::throw_errno(("cannot start " + args[0]).c_str());
+    }
+  }
+  Background(const Background&) = delete;
+  Background& operator=(const Background&) = delete;
+  ~Background() {
+    if (pid_ > 0 && running()) {
+      ::kill(pid_, SIGKILL);
+      (void)wait();
+    }
+  }
+  /// True while the process has not exited (reaps it when it has).
+  bool running() {
+    if (exited_) return false;
+    int status = 0;
+    const pid_t r = ::waitpid(pid_, &status, WNOHANG);
+    if (r == pid_) {
+      exited_ = true;
+      status_ = status;
+      return false;
+    }
+    return r == 0;
+  }
+  void signal(int signal_number) const { ::kill(pid_, signal_number); }
+  /// Waits for the exit; exit_code is 128 + signal when killed by one.
+  RunResult wait() {
+    if (!exited_) {
+      int status = 0;
+      while (::waitpid(pid_, &status, 0) < 0) {
+        if (errno != EINTR) detail::throw_errno("waitpid");
+      }
+      exited_ = true;
+      status_ = status;
+    }
+    RunResult result;
+    if (WIFEXITED(status_)) result.exit_code = WEXITSTATUS(status_);
+    if (WIFSIGNALED(status_)) result.exit_code = 128 + WTERMSIG(status_);
+    result.stdout_text = read_text_file(out_);
+    result.stderr_text = read_text_file(err_);
+    return result;
+  }
+
+ private:
+  std::string out_, err_;
+  pid_t pid_ = 0;
+  bool exited_ = false;
+  int status_ = 0;
+};
+
+/// Starts the built `shearrev` binary with `args` in the background.
+inline std::unique_ptr<Background> start_shearrev(const std::vector<std::string>& args,
+                                                  const std::filesystem::path& log_prefix) {
+  std::vector<std::string> argv = {shearrev_binary().string()};
+  argv.insert(argv.end(), args.begin(), args.end());
+  return std::make_unique<Background>(argv, log_prefix);
 }
 
 }  // namespace shearrev::testing
