@@ -72,7 +72,7 @@ std::string Block::channel_list() const {
   std::string out;
   for (const auto& c : channels) {
     if (!out.empty()) out += ", ";
-    out += "'" + c.name + "'";
+    out += "'" + printable_name(c.name) + "'";
   }
   return out.empty() ? "(no channels)" : out;
 }
@@ -165,9 +165,23 @@ Expected<const Channel*> require_channel(const Block& block, std::string_view na
   if (c == nullptr) {
     return make_error(ErrorCode::kNotFound,
                       "{}: block '{}': no channel named '{}'; the channels are: {}", file,
-                      block.name, name, block.channel_list());
+                      printable_name(block.name), printable_name(name), block.channel_list());
   }
   return c;
+}
+
+std::string printable_name(std::string_view name) {
+  std::string out;
+  out.reserve(name.size());
+  for (const char ch : name) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (u < 0x20 || u == 0x7f) {
+      out += fmt::format("\\x{:02x}", u);
+    } else {
+      out += ch;
+    }
+  }
+  return out;
 }
 
 Channel make_channel(std::string name, std::vector<double> samples, std::string unit) {

@@ -70,9 +70,14 @@ struct Block {
   /// Exact name match first, then case-insensitive; nullptr when absent.
   [[nodiscard]] const Channel* find_channel(std::string_view name) const;
   [[nodiscard]] Channel* find_channel(std::string_view name);
-  /// Comma-separated list of channel names, for "channel X not found; the file has: ..." errors.
+  /// Comma-separated list of channel names, for "channel X not found; the file has: ..." errors
+  /// (each through printable_name, so the message stays one line).
   [[nodiscard]] std::string channel_list() const;
 };
+
+/// `name` for an error message: control characters (a newline in a channel name read from a
+/// file, say) as \xNN, so a message naming it stays one line.
+[[nodiscard]] std::string printable_name(std::string_view name);
 
 struct Dataset {
   std::string format;     ///< "csv", "lvm", "tdms", "hdf5", ...

@@ -475,7 +475,7 @@ Expected<SimCheckpoint> checkpoint_from_dataset(const Dataset& d, const std::str
     auto v = d.properties.get_number(std::string(kProgress) + key);
     if (!v || !from_double(*v, out) || !std::isfinite(*v)) {
       return make_error(ErrorCode::kCorrupt, "{}: checkpoint property '{}{}' = \"{}\" is not valid",
-                        file, kProgress, key, t);
+                        file, kProgress, key, printable_name(t));
     }
     return Status::ok();
   };

@@ -182,7 +182,7 @@ TEST_F(SimulateCheckpoint, AKilledRunContinuedBySameCommandEndsWithTheUninterrup
 TEST_F(SimulateCheckpoint, AKilledRunContinuedWithRestartFromItsCheckpointEndsTheSame) {
   const fs::path ref = reference();
   const fs::path killed = dir_ / "killed";
-  kill_at(killed, 0.3);
+  kill_at(killed, 0.7);  // the "kill -9 at ~70 % of its strain"
   const fs::path out = dir_ / "continued";
   auto r = run_shearrev({"simulate", config_, "--restart", (killed / "restart.h5").string(),
                          "--out", out.string(), "--no-progress"});

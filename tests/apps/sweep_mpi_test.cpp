@@ -5,15 +5,19 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <chrono>
+#include <csignal>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "apps/run_command.hpp"
+#include "io/readers.hpp"
 #include "test_paths.hpp"
 
 namespace shearrev {
@@ -111,6 +115,105 @@ TEST(SweepMpi, ARankThatDiesLeavesTheOtherToFinishAndTheRestartPicksItsRunsUp) {
   for (const auto& e : fs::directory_iterator(out / "runs")) {
     EXPECT_NE(e.path().filename().string().front(), '.') << e.path();  // leftovers removed
   }
+}
+
+// Issue 17: a run in flight when the sweep died continues from its checkpoint on the next
+// launch, whichever way the sweep is launched; the checkpoints live in the run directories.
+constexpr const char* kCheckpointed =
+    "[simulation]\n"
+    "n_particles = 60\nphi = 0.5\nfriction = \"clm\"\nprotocol = \"reversal\"\n"
+    "shear_rate = 1.0\nstrain = 0.25\nreversals = 2\nequilibration_strain = 0.1\n"
+    "output_interval = 0.02\nblocks = 4\ncheckpoint_interval_s = 0.02\n"
+    "[sweep]\nseed = [1, 2]\n";
+
+/// Polls until a run of the sweep in `out` has an unfinished checkpoint past `fraction`.
+bool wait_for_run_checkpoint(testing::Background& process, const fs::path& out, double fraction) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+  while (std::chrono::steady_clock::now() < deadline) {
+    for (const char* name : {".seed=1.partial", ".seed=2.partial"}) {
+      const fs::path file = out / "runs" / name / "restart.h5";
+      std::error_code ec;
+      if (!fs::exists(file, ec)) continue;
+      auto ds = io::read_any(file);
+      if (ds && ds->properties.get("checkpoint_complete") == "0" &&
+          ds->properties.get_number("checkpoint_fraction").value_or(0.0) >= fraction) {
+        return true;
+      }
+    }
+    if (!process.running()) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+int resumed_runs(const json& sweep) {
+  int n = 0;
+  for (const auto& run : sweep["runs"]) {
+    if (run["resumed"].get<bool>()) {
+      ++n;
+      EXPECT_GT(run["resumed_from_fraction"].get<double>(), 0.0) << run.dump();
+    }
+  }
+  return n;
+}
+
+TEST(SweepMpi, AKilledSweepRelaunchedUnderMpirunResumesItsInFlightRunsFromTheirCheckpoints) {
+  const std::string mpirun = find_mpirun();
+  SHEARREV_REQUIRE_MPIRUN(mpirun);
+  const fs::path dir = testing::scratch_dir("sweep_mpi_resume");
+  const fs::path config = dir / "sweep.toml";
+  std::ofstream(config) << kCheckpointed;
+  auto reference = run_shearrev(
+      {"sweep", config.string(), "--out", (dir / "reference").string(), "--no-progress"});
+  ASSERT_EQ(reference.exit_code, 0) << reference.stderr_text;
+  const fs::path out = dir / "out";
+  {
+    auto p = testing::start_shearrev(
+        {"sweep", config.string(), "--out", out.string(), "--jobs", "2", "--no-progress"},
+        dir / "killed");
+    ASSERT_TRUE(wait_for_run_checkpoint(*p, out, 0.3));
+    p->signal(SIGKILL);
+    (void)p->wait();
+  }
+  auto r = mpirun_shearrev(mpirun, {"sweep", config.string(), "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text << r.stdout_text;
+  const json sweep = json::parse(read_text_file(out / "sweep.json"));
+  EXPECT_EQ(sweep["ranks"], 2);
+  EXPECT_GE(resumed_runs(sweep), 1) << sweep.dump(2);
+  EXPECT_EQ(read_text_file(out / "flowcurve.csv"),
+            read_text_file(dir / "reference" / "flowcurve.csv"));
+}
+
+TEST(SweepMpi, SigtermToMpirunCheckpointsEveryRankAndTheRelaunchResumes) {
+  const std::string mpirun = find_mpirun();
+  SHEARREV_REQUIRE_MPIRUN(mpirun);
+  const fs::path dir = testing::scratch_dir("sweep_mpi_sigterm");
+  const fs::path config = dir / "sweep.toml";
+  std::ofstream(config) << kCheckpointed;
+  auto reference = run_shearrev(
+      {"sweep", config.string(), "--out", (dir / "reference").string(), "--no-progress"});
+  ASSERT_EQ(reference.exit_code, 0) << reference.stderr_text;
+  const fs::path out = dir / "out";
+  {
+    ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
+    ::setenv("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1", 1);
+    testing::Background p(
+        {mpirun, "--oversubscribe", "-n", "2", "-x", "ASAN_OPTIONS=detect_leaks=0",
+         testing::shearrev_binary().string(), "sweep", config.string(), "--out", out.string()},
+        dir / "mpirun");
+    ASSERT_TRUE(wait_for_run_checkpoint(p, out, 0.2));
+    p.signal(SIGTERM);  // mpirun passes it on to every rank
+    const auto stopped = p.wait();
+    EXPECT_NE(stopped.exit_code, 0);
+    EXPECT_NE(stopped.stderr_text.find("run the same command again"), std::string::npos)
+        << stopped.stderr_text;
+  }
+  auto r = mpirun_shearrev(mpirun, {"sweep", config.string(), "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text << r.stdout_text;
+  const json sweep = json::parse(read_text_file(out / "sweep.json"));
+  EXPECT_EQ(resumed_runs(sweep), 2) << sweep.dump(2);  // both ranks were in their run
+  EXPECT_EQ(read_text_file(out / "flowcurve.csv"),
+            read_text_file(dir / "reference" / "flowcurve.csv"));
 }
 
 }  // namespace

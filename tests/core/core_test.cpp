@@ -97,6 +97,22 @@ TEST(Block, RequireChannelListsTheChannelsThatAreThere) {
   EXPECT_NE(missing.error().message.find("x.csv"), std::string::npos);
 }
 
+// Regression (fuzz_checkpoint): a channel named "\n" in a file made the missing-channel error
+// two lines.
+TEST(Block, RequireChannelNamesControlCharactersEscapedSoTheErrorStaysOneLine) {
+  Block b;
+  b.name = "blo\nck";
+  b.channels.push_back(Channel{.name = "\n"});
+  b.channels.push_back(Channel{.name = "y\r\t"});
+  auto missing = require_channel(b, "x\n", "restart.h5");
+  ASSERT_FALSE(missing);
+  const std::string& m = missing.error().message;
+  EXPECT_EQ(m.find('\n'), std::string::npos) << m;
+  EXPECT_EQ(m.find('\r'), std::string::npos) << m;
+  EXPECT_NE(m.find("'\\x0a', 'y\\x0d\\x09'"), std::string::npos) << m;
+  EXPECT_NE(m.find("block 'blo\\x0ack'"), std::string::npos) << m;
+}
+
 TEST(SampleTimes, ComeFromTheUniformTimeBaseOrTheTimeChannel) {
   Block b;
   Channel v{.name = "v",
