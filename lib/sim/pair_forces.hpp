@@ -169,14 +169,18 @@ struct NormalContactLaw {
 /// displacement of j with respect to i): force on i = +kt * abar * xi_t, capped by the law.
 /// `limit` returns the largest supportable |F_t| for a normal spring force fn, or a negative
 /// value when the contact must be frictionless (and its history reset).
+/// `frictional` is the one test of whether a touching pair counts as frictional (the
+/// frictional contact number Z_f).
 struct NoFriction {
   static constexpr bool kHasTangential = false;
   [[nodiscard]] double limit(double /*fn*/) const { return -1.0; }
+  [[nodiscard]] bool frictional(double /*fn*/) const { return false; }
 };
 struct CoulombFriction {
   static constexpr bool kHasTangential = true;
   double mu = 1.0;  ///< friction coefficient
   [[nodiscard]] double limit(double fn) const { return mu * fn; }
+  [[nodiscard]] bool frictional(double /*fn*/) const { return mu > 0.0; }
 };
 /// Critical load model (Seto et al. 2013; LF_DEM friction_model 2): friction only while
 /// F_n - F_CL > 0, with |F_t| <= mu (F_n - F_CL); below F_CL the tangential history is reset.
@@ -188,7 +192,66 @@ struct CriticalLoadFriction {
     const double excess = fn - critical_load;
     return excess > 0.0 ? mu * excess : -1.0;
   }
+  [[nodiscard]] bool frictional(double fn) const { return fn > critical_load; }
 };
+
+/// Tangential contact spring (docs/physics.md §6.4): force on i = kt abar xi_t for the
+/// accumulated tangential displacement xi_t, the torques a_i n x F_t on i and a_j n x F_t on j
+/// (the force on j is -F_t, its lever arm -a_j n).
+struct TangentialSpringLaw {
+  struct Params {
+    double stiffness = 5.0e3;  ///< kt [F/a] (already rate-scaled by the caller if asked)
+  };
+  Params params;
+  [[nodiscard]] Vec3 evaluate(const PairGeometry& g, const Vec3& xi_t) const {
+    return (params.stiffness * g.abar) * xi_t;
+  }
+  /// Implicit springs (params.hpp TangentialSprings::kImplicit): the growth over the step of a
+  /// sticking contact's force, kt dt abar v_t (tangential_stiffness below is its matrix).
+  [[nodiscard]] static Vec3 implicit_growth(const PairGeometry& g, double kt_dt, const Vec3& v_t) {
+    return (kt_dt * g.abar) * v_t;
+  }
+};
+
+/// The contact force of a touching pair, from the normal and tangential spring laws: on i
+/// `normal` + `tangential`, on j the opposite.
+struct ContactForce {
+  double fn = 0.0;  ///< normal spring magnitude [F] (>= 0)
+  Vec3 normal;      ///< -fn n [F]
+  Vec3 tangential;  ///< F_t on i [F] (zero without friction)
+};
+template <class Friction>
+[[nodiscard]] inline ContactForce contact_force(const NormalContactLaw& normal,
+                                                const TangentialSpringLaw& tangential,
+                                                const PairGeometry& g, const Vec3& xi_t) {
+  ContactForce c;
+  c.fn = normal.evaluate(g);
+  c.normal = (-c.fn) * g.n;
+  if constexpr (Friction::kHasTangential) c.tangential = tangential.evaluate(g, xi_t);
+  return c;
+}
+
+/// Relative motion of a pair from the non-affine velocities (U', Omega' of i and j) at shear
+/// rate gammadot (flow x, gradient z; Omega_inf = (0, gammadot/2, 0)):
+/// du = U'_j - U'_i + gammadot r_z e_x (relative velocity of the centres), v = du - w x n with
+/// w = a_i (Omega_i + Omega_inf) + a_j (Omega_j + Omega_inf) (relative velocity of the surfaces
+/// at the contact point), v_t its tangential part (what the tangential spring integrates).
+struct PairKinematics {
+  Vec3 du;
+  Vec3 v;
+  Vec3 v_t;
+};
+[[nodiscard]] inline PairKinematics pair_kinematics(const PairGeometry& g, const Vec3& ui,
+                                                    const Vec3& wi, const Vec3& uj, const Vec3& wj,
+                                                    double shear_rate) {
+  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
+  PairKinematics k;
+  k.du = uj - ui + Vec3{shear_rate * g.r.z, 0, 0};
+  const Vec3 w = g.ai * (wi + omega_inf) + g.aj * (wj + omega_inf);
+  k.v = k.du - cross(w, g.n);
+  k.v_t = k.v - dot(k.v, g.n) * g.n;
+  return k;
+}
 
 /// Applies a friction law to a tangential displacement after it was integrated: projects it on
 /// the tangent plane, resets it when the law says frictionless, rescales it onto the cap when

@@ -5,9 +5,11 @@
 #include <ctime>
 #include <numbers>
 #include <random>
+#include <type_traits>
 
 #include "core/check.hpp"
 #include "sim/pair_forces.hpp"
+#include "sim/pair_loop.hpp"
 #include "sim/units.hpp"
 
 namespace shearrev::sim {
@@ -92,6 +94,22 @@ void pair_resistive_force(const PairResistance& rb, const double* wi, const doub
 double contact_squeeze(const SimulationParams& p) {
   return p.dashpot == ContactDashpot::kLfdem ? 4.0 * p.normal_stiffness * p.contact_relaxation_time
                                              : 1.0 / p.lubrication_regularization;
+}
+
+/// The one friction dispatch: calls f with the run's friction law and its parameters
+/// (NoFriction, CoulombFriction or CriticalLoadFriction); the pair passes are templates on it.
+template <class F>
+decltype(auto) visit_friction(const SimulationParams& p, F&& f) {
+  switch (p.friction) {
+    case FrictionModel::kCoulomb:
+      return f(CoulombFriction{.mu = p.friction_coefficient});
+    case FrictionModel::kCriticalLoad:
+      return f(
+          CriticalLoadFriction{.mu = p.friction_coefficient, .critical_load = p.critical_load});
+    case FrictionModel::kNone:
+      break;
+  }
+  return f(NoFriction{});
 }
 
 LubricationLaw make_lubrication(const SimulationParams& p) {
@@ -353,27 +371,15 @@ double Simulation::contact_relaxation_time(double shear_rate) const {
 // ------------------------------------------------------------------------------------------
 // Assembly and solve
 // ------------------------------------------------------------------------------------------
-template <class Friction>
-Friction Simulation::friction_law() const {
-  Friction law{};
-  if constexpr (std::is_same_v<Friction, CoulombFriction>) {
-    law.mu = params_.friction_coefficient;
-  } else if constexpr (std::is_same_v<Friction, CriticalLoadFriction>) {
-    law.mu = params_.friction_coefficient;
-    law.critical_load = params_.critical_load;
-  }
-  return law;
-}
-
 template <class Friction, bool kRepulsion>
-void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
-                          double* parts, double kt_dt,
-                          const std::vector<std::uint8_t>* forced_sticking) {
+void Simulation::assemble(const Friction& law, std::span<const Vec3> x, double shear_rate,
+                          double kn, double* rhs, double* parts, double kt_dt,
+                          const std::vector<std::uint8_t>* forced_sticking, bool cap_history) {
   const LubricationLaw lub = make_lubrication(params_);
-  const Friction law = friction_law<Friction>();
   const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
   const NormalContactLaw spring{{.stiffness = kn}};
   const double kt = kn * params_.tangential_stiffness_ratio;
+  const TangentialSpringLaw tangential{{.stiffness = kt}};
   const RepulsionLaw rep{
       {.amplitude = params_.repulsive_force, .debye_length = params_.debye_length}};
   const std::size_t dim = 6 * static_cast<std::size_t>(n_);
@@ -381,17 +387,25 @@ void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn,
   double* part_c = parts != nullptr ? parts + dim : nullptr;
   double* part_r = parts != nullptr ? parts + 2 * dim : nullptr;
   const double cutoff = params_.lubrication_cutoff;
-  const double rep_range = kRepulsion ? rep.range() : 0.0;
-  for (std::size_t p = 0; p < pairs_.size(); ++p) {
-    const int i = pairs_.first[p];
-    const int j = pairs_.second[p];
-    const Vec3 r = box_.separation(x[i], x[j]);
-    const double ai = radii_[i];
-    const double aj = radii_[j];
-    const double abar = 0.5 * (ai + aj);
-    const double reach = std::max(abar * (2.0 + cutoff), ai + aj + rep_range);
-    if (dot(r, r) >= reach * reach) continue;
-    const PairGeometry g = make_pair_geometry(r, ai, aj);
+  const PairReach reach{.per_abar = cutoff, .beyond_contact = kRepulsion ? rep.range() : 0.0};
+  // cap_history: the friction caps of these positions (apply_friction_law) are applied to the
+  // tangential history first, in this walk, as a separate pass before it would (step()).
+  auto far = [&](std::size_t p) {
+    if constexpr (Friction::kHasTangential) {
+      if (cap_history) xi_t_[p] = {};
+    }
+  };
+  auto near = [&](std::size_t p, int i, int j, const PairGeometry& g) {
+    const Vec3& r = g.r;
+    if constexpr (Friction::kHasTangential) {
+      if (cap_history) {
+        if (in_history_contact(g)) {
+          apply_friction_law(law, spring.evaluate(g), kt * g.abar, g.n, xi_t_[p]);
+        } else {
+          xi_t_[p] = {};
+        }
+      }
+    }
     if (g.reduced_gap < cutoff) {
       const PairResistance rb = lub.evaluate(g);
       if constexpr (Friction::kHasTangential) {
@@ -405,7 +419,7 @@ void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn,
           } else {
             // A sliding contact sits on its cap (apply_friction rescaled it there, to
             // round-off): the margin keeps round-off from deciding the state.
-            const double cap = law.limit(kn * g.abar * (-g.gap));
+            const double cap = law.limit(spring.evaluate(g));
             sticking = cap >= 0.0 && kt * g.abar * norm(xi_t_[p]) < (1.0 - 1e-6) * cap;
           }
         }
@@ -457,15 +471,14 @@ void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn,
       }
     }
     if (g.gap < 0.0) {
-      const double fn = spring.evaluate(g);
-      Vec3 fi = (-fn) * g.n;
+      const ContactForce c = contact_force<Friction>(spring, tangential, g, xi_t_[p]);
+      Vec3 fi = c.normal;
       Vec3 ti{};
       Vec3 tj{};
       if constexpr (Friction::kHasTangential) {
-        const Vec3 ft = (kt * g.abar) * xi_t_[p];
-        fi = fi + ft;
-        ti = cross((g.ai) * g.n, ft);
-        tj = cross((g.aj) * g.n, ft);
+        fi = fi + c.tangential;
+        ti = cross((g.ai) * g.n, c.tangential);
+        tj = cross((g.aj) * g.n, c.tangential);
       }
       const Vec3 fj = -1.0 * fi;
       add_to(rhs, i, fi, ti);
@@ -487,38 +500,34 @@ void Simulation::assemble(std::span<const Vec3> x, double shear_rate, double kn,
         }
       }
     }
-  }
+  };
+  for_each_pair(pairs_, box_, x, radii_, reach, near, far);
 }
 
 void Simulation::dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs,
                                    double* parts, double kt_dt,
-                                   const std::vector<std::uint8_t>* forced_sticking) {
+                                   const std::vector<std::uint8_t>* forced_sticking,
+                                   bool cap_history) {
   const double kn = normal_stiffness(shear_rate);
   sticking_.assign(pairs_.size(), 0);
   assembled_kt_dt_ = params_.friction == FrictionModel::kNone ? 0.0 : kt_dt;
-  switch (params_.friction) {
-    case FrictionModel::kNone:
-      params_.repulsion ? assemble<NoFriction, true>(x, shear_rate, kn, rhs, parts, 0.0, nullptr)
-                        : assemble<NoFriction, false>(x, shear_rate, kn, rhs, parts, 0.0, nullptr);
-      break;
-    case FrictionModel::kCoulomb:
-      params_.repulsion
-          ? assemble<CoulombFriction, true>(x, shear_rate, kn, rhs, parts, kt_dt, forced_sticking)
-          : assemble<CoulombFriction, false>(x, shear_rate, kn, rhs, parts, kt_dt, forced_sticking);
-      break;
-    case FrictionModel::kCriticalLoad:
-      params_.repulsion ? assemble<CriticalLoadFriction, true>(x, shear_rate, kn, rhs, parts, kt_dt,
-                                                               forced_sticking)
-                        : assemble<CriticalLoadFriction, false>(x, shear_rate, kn, rhs, parts,
-                                                                kt_dt, forced_sticking);
-      break;
-  }
+  visit_friction(params_, [&](const auto& law) {
+    using Friction = std::decay_t<decltype(law)>;
+    const double kt_dt_law = Friction::kHasTangential ? kt_dt : 0.0;
+    const auto* forced = Friction::kHasTangential ? forced_sticking : nullptr;
+    if (params_.repulsion) {
+      assemble<Friction, true>(law, x, shear_rate, kn, rhs, parts, kt_dt_law, forced, cap_history);
+    } else {
+      assemble<Friction, false>(law, x, shear_rate, kn, rhs, parts, kt_dt_law, forced, cap_history);
+    }
+  });
 }
 
 Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                                     std::span<double> vel, std::vector<double>* rhs_parts,
                                     bool reuse_factor, std::span<const double> guess, double kt_dt,
-                                    const std::vector<std::uint8_t>* forced_sticking) {
+                                    const std::vector<std::uint8_t>* forced_sticking,
+                                    bool cap_history) {
   auto t0 = Clock::now();
   box_.set_strain(strain);
   resistance_.clear_values();
@@ -535,7 +544,7 @@ Status Simulation::solve_velocities(std::span<const Vec3> x, double strain, doub
     rhs_parts->assign(18 * static_cast<std::size_t>(n_), 0.0);
     parts = rhs_parts->data();
   }
-  dispatch_assemble(x, shear_rate, vel.data(), parts, kt_dt, forced_sticking);
+  dispatch_assemble(x, shear_rate, vel.data(), parts, kt_dt, forced_sticking, cap_history);
   diag_.seconds_assembly += seconds_since(t0);
   if (params_.corrector == CorrectorSolve::kCgJacobi && rhs_parts == nullptr) {
     // Block-Jacobi CG, warm-started from the previous solve (no factor).
@@ -606,67 +615,41 @@ Status Simulation::check_finite(std::span<const double> vel, double strain) cons
   return Status::ok();
 }
 
-double Simulation::max_sliding_velocity(std::span<const Vec3> x, double shear_rate,
-                                        std::span<const double> vel) const {
+double Simulation::contact_kinematics(std::span<const Vec3> x, double shear_rate,
+                                      std::span<const double> vel) {
+  slip_.assign(pairs_.size(), Vec3{});
+  touching_.assign(pairs_.size(), 0);
   double vmax = 0.0;
-  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
-  for (std::size_t p = 0; p < pairs_.size(); ++p) {
-    const int i = pairs_.first[p];
-    const int j = pairs_.second[p];
-    const Vec3 r = box_.separation(x[i], x[j]);
-    const double contact = radii_[i] + radii_[j];
-    if (dot(r, r) >= contact * contact) continue;
-    const Vec3 n = (1.0 / norm(r)) * r;
-    const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
-    const Vec3 w =
-        radii_[i] * (rotational(vel, i) + omega_inf) + radii_[j] * (rotational(vel, j) + omega_inf);
-    const Vec3 v = du - cross(w, n);
-    const Vec3 vt = v - dot(v, n) * n;
-    vmax = std::max(vmax, norm(vt));
-  }
+  // PairReach{} visits the pairs in_history_contact.
+  for_each_pair(pairs_, box_, x, radii_, PairReach{},
+                [&](std::size_t p, int i, int j, const PairGeometry& g) {
+                  const PairKinematics k =
+                      pair_kinematics(g, translational(vel, i), rotational(vel, i),
+                                      translational(vel, j), rotational(vel, j), shear_rate);
+                  slip_[p] = k.v_t;
+                  touching_[p] = 1;
+                  vmax = std::max(vmax, norm(k.v_t));
+                });
   return vmax;
 }
 
-template <class Friction>
-void Simulation::update_tangential(std::span<const Vec3> x, double shear_rate,
-                                   std::span<const double> vel, double dt, double /*kn*/) {
-  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
+void Simulation::advance_tangential(double dt) {
   for (std::size_t p = 0; p < pairs_.size(); ++p) {
-    const int i = pairs_.first[p];
-    const int j = pairs_.second[p];
-    const Vec3 r = box_.separation(x[i], x[j]);
-    const double contact = radii_[i] + radii_[j];
-    if (dot(r, r) >= contact * contact) {
-      xi_t_[p] = {};
-      continue;
-    }
-    const Vec3 n = (1.0 / norm(r)) * r;
-    const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
-    const Vec3 w =
-        radii_[i] * (rotational(vel, i) + omega_inf) + radii_[j] * (rotational(vel, j) + omega_inf);
-    const Vec3 v = du - cross(w, n);
-    const Vec3 vt = v - dot(v, n) * n;
-    xi_t_[p] = xi_t_[p] + dt * vt;
+    xi_t_[p] = touching_[p] != 0 ? xi_t_[p] + dt * slip_[p] : Vec3{};
   }
 }
 
 template <class Friction>
-void Simulation::apply_friction(std::span<const Vec3> x, double kn) {
-  const Friction law = friction_law<Friction>();
+void Simulation::cap_tangential(const Friction& law, std::span<const Vec3> x, double kn) {
+  const NormalContactLaw spring{{.stiffness = kn}};
   const double kt = kn * params_.tangential_stiffness_ratio;
-  for (std::size_t p = 0; p < pairs_.size(); ++p) {
-    const int i = pairs_.first[p];
-    const int j = pairs_.second[p];
-    const Vec3 r = box_.separation(x[i], x[j]);
-    const double contact = radii_[i] + radii_[j];
-    if (dot(r, r) >= contact * contact) {
-      xi_t_[p] = {};
-      continue;
-    }
-    const PairGeometry g = make_pair_geometry(r, radii_[i], radii_[j]);
-    const double fn = kn * g.abar * (-g.gap);
-    apply_friction_law(law, fn, kt * g.abar, g.n, xi_t_[p]);
-  }
+  // PairReach{} visits the pairs in_history_contact.
+  for_each_pair(
+      pairs_, box_, x, radii_, PairReach{},
+      [&](std::size_t p, int /*i*/, int /*j*/, const PairGeometry& g) {
+        apply_friction_law(law, spring.evaluate(g), kt * g.abar, g.n, xi_t_[p]);
+      },
+      [&](std::size_t p) { xi_t_[p] = {}; });
 }
 
 // ------------------------------------------------------------------------------------------
@@ -710,8 +693,11 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   }
   double vmax = 0.0;
   for (int i = 0; i < n_; ++i) vmax = std::max(vmax, norm(translational(v0_, i)));
-  const double vslide =
-      params_.friction == FrictionModel::kNone ? 0.0 : max_sliding_velocity(pos_, shear_rate, v0_);
+  // The touching pairs' slip velocities (the step bound, then the tangential springs).
+  const bool friction = params_.friction != FrictionModel::kNone;
+  auto t0 = Clock::now();
+  const double vslide = friction ? contact_kinematics(pos_, shear_rate, v0_) : 0.0;
+  diag_.seconds_forces += seconds_since(t0);
   double dt = params_.max_displacement / std::max({vmax, vslide, rate});
   dt = std::min(dt, params_.dt_max / rate);
   if (dt * rate < params_.dt_min) {
@@ -729,27 +715,13 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   }
   const double strain1 = strain0 + shear_rate * dt;
   const double kn = normal_stiffness(shear_rate);
-  auto t0 = Clock::now();
-  box_.set_strain(strain0);
-  switch (params_.friction) {
-    case FrictionModel::kNone:
-      break;
-    case FrictionModel::kCoulomb:
-      update_tangential<CoulombFriction>(pos_, shear_rate, v0_, dt, kn);
-      box_.set_strain(strain1);
-      apply_friction<CoulombFriction>(pos1_, kn);
-      break;
-    case FrictionModel::kCriticalLoad:
-      update_tangential<CriticalLoadFriction>(pos_, shear_rate, v0_, dt, kn);
-      box_.set_strain(strain1);
-      apply_friction<CriticalLoadFriction>(pos1_, kn);
-      break;
-  }
+  t0 = Clock::now();
+  if (friction) advance_tangential(dt);
   diag_.seconds_forces += seconds_since(t0);
-  // Corrector.
+  // Corrector: its assembly caps the advanced springs at the predicted positions first.
   SHEARREV_RETURN_IF_ERROR(solve_velocities(pos1_, strain1, shear_rate, v1_, nullptr,
                                             params_.corrector != CorrectorSolve::kFactorize, v0_,
-                                            implicit ? kt * dt_guess : 0.0));
+                                            implicit ? kt * dt_guess : 0.0, nullptr, friction));
   for (int i = 0; i < n_; ++i) {
     const Vec3 u0 = translational(v0_, i);
     const Vec3 u1 = translational(v1_, i);
@@ -762,16 +734,9 @@ Status Simulation::step(double shear_rate, double max_strain_step, StressSample*
   box_.set_strain(strain1);
   for (auto& p : pos_) p = box_.wrap(p);
   t0 = Clock::now();
-  switch (params_.friction) {
-    case FrictionModel::kNone:
-      break;
-    case FrictionModel::kCoulomb:
-      apply_friction<CoulombFriction>(pos_, kn);
-      break;
-    case FrictionModel::kCriticalLoad:
-      apply_friction<CriticalLoadFriction>(pos_, kn);
-      break;
-  }
+  visit_friction(params_, [&](const auto& law) {
+    if constexpr (std::decay_t<decltype(law)>::kHasTangential) cap_tangential(law, pos_, kn);
+  });
   diag_.seconds_forces += seconds_since(t0);
   strain_travel_ += rate * dt;
   time_ += dt;
@@ -841,12 +806,14 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
 
   const LubricationLaw lub = make_lubrication(params_);
   const double kn = normal_stiffness(shear_rate);
-  const double kt = kn * params_.tangential_stiffness_ratio;
+  const NormalContactLaw spring{{.stiffness = kn}};
+  const TangentialSpringLaw tangential{{.stiffness = kn * params_.tangential_stiffness_ratio}};
   const RepulsionLaw rep{
       {.amplitude = params_.repulsive_force, .debye_length = params_.debye_length}};
   const double inv_v = 1.0 / box_.volume();
   const double cutoff = params_.lubrication_cutoff;
-  const Vec3 omega_inf{0.0, 0.5 * shear_rate, 0.0};
+  const PairReach reach{.per_abar = cutoff,
+                        .beyond_contact = params_.repulsion ? rep.range() : 0.0};
   StressSample s;
   s.strain = box_.strain();
   s.time = time_;
@@ -855,105 +822,104 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
   int frictional = 0;
   double overlap_sum = 0.0;
   double dashpot_xz = 0.0;
-  for (std::size_t p = 0; p < pairs_.size(); ++p) {
-    const int i = pairs_.first[p];
-    const int j = pairs_.second[p];
-    const Vec3 r = box_.separation(pos_[i], pos_[j]);
-    const double abar = 0.5 * (radii_[i] + radii_[j]);
-    const double reach = std::max(abar * (2.0 + cutoff),
-                                  radii_[i] + radii_[j] + (params_.repulsion ? rep.range() : 0.0));
-    if (dot(r, r) >= reach * reach) continue;
-    const PairGeometry g = make_pair_geometry(r, radii_[i], radii_[j]);
-    const bool touching = g.gap < 0.0;
-    const Vec3 er = strain_rate_times(shear_rate, r);
-    if (g.reduced_gap < cutoff) {
-      const PairResistance rb = lub.evaluate(g);
-      auto force_from = [&](std::span<const double> v, bool add_affine, double* fi, double* fj) {
-        double wi[6] = {0, 0, 0, 0, 0, 0};
-        double wj[6] = {0, 0, 0, 0, 0, 0};
-        if (!v.empty()) {
-          for (int k = 0; k < 6; ++k) {
-            wi[k] = v[6 * i + k];
-            wj[k] = v[6 * j + k];
+  // The same evaluators as the assembly (pair_forces.hpp) on the same pair walk.
+  visit_friction(params_, [&](const auto& law) {
+    using Friction = std::decay_t<decltype(law)>;
+    for_each_pair(
+        pairs_, box_, pos_, radii_, reach, [&](std::size_t p, int i, int j, const PairGeometry& g) {
+          const Vec3& r = g.r;
+          const bool touching = g.gap < 0.0;
+          if (g.reduced_gap < cutoff) {
+            const PairResistance rb = lub.evaluate(g);
+            const Vec3 er = strain_rate_times(shear_rate, r);
+            auto force_from = [&](std::span<const double> v, bool add_affine, double* fi,
+                                  double* fj) {
+              double wi[6] = {0, 0, 0, 0, 0, 0};
+              double wj[6] = {0, 0, 0, 0, 0, 0};
+              if (!v.empty()) {
+                for (int k = 0; k < 6; ++k) {
+                  wi[k] = v[6 * i + k];
+                  wj[k] = v[6 * j + k];
+                }
+              }
+              if (add_affine) {
+                wj[0] += er.x;
+                wj[1] += er.y;
+                wj[2] += er.z;
+              }
+              pair_resistive_force(rb, wi, wj, fi, fj);
+              double diss = 0.0;
+              for (int k = 0; k < 6; ++k) diss -= fi[k] * wi[k] + fj[k] * wj[k];
+              return diss;
+            };
+            // Lever arms of the stress (LubricationStress): the virial's is |r| for both parts; the
+            // explicit stresslet's is a_i + a_j, i.e. the virial times (a_i + a_j)/|r| for the part
+            // driven by the particle velocities and its square for the part driven by E_inf
+            // (tests/sim/stresslet_test.cpp). A touching pair's dashpot is a contact force,
+            // measured by its virial in both (LF_DEM's xF of the dashpot).
+            const double lever =
+                params_.lubrication_stress == LubricationStress::kStresslet && !touching
+                    ? (g.ai + g.aj) / g.distance
+                    : 1.0;
+            double fi[6], fj[6];
+            double fai[6], faj[6];
+            force_from({}, true, fai, faj);
+            const SymTensor from_strain =
+                (lever * lever) * virial(r, {fai[0], fai[1], fai[2]}, inv_v);
+            auto stress_of = [&](std::span<const double> v, bool with_strain) {
+              force_from(v, false, fi, fj);
+              SymTensor t = lever * virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+              if (with_strain) t += from_strain;
+              return t;
+            };
+            s.dissipation += force_from(vel, true, fi, fj);
+            // By type, every rate-proportional pair resistance is hydrodynamic, the dashpots of
+            // touching pairs (their lubrication at h = 0) included; eta_contact_dashpot is that
+            // part.
+            const SymTensor total = stress_of(vel, true);
+            s.by_type.hydrodynamic += total;
+            if (touching) dashpot_xz += total.xz;
+            s.by_source.hydrodynamic += stress_of(v_e, true);
+            s.by_source.contact += stress_of(v_c, false);
+            if (params_.repulsion) s.by_source.repulsion += stress_of(v_r, false);
           }
-        }
-        if (add_affine) {
-          wj[0] += er.x;
-          wj[1] += er.y;
-          wj[2] += er.z;
-        }
-        pair_resistive_force(rb, wi, wj, fi, fj);
-        double diss = 0.0;
-        for (int k = 0; k < 6; ++k) diss -= fi[k] * wi[k] + fj[k] * wj[k];
-        return diss;
-      };
-      // Lever arms of the stress (LubricationStress): the virial's is |r| for both parts; the
-      // explicit stresslet's is a_i + a_j, i.e. the virial times (a_i + a_j)/|r| for the part
-      // driven by the particle velocities and its square for the part driven by E_inf
-      // (tests/sim/stresslet_test.cpp). A touching pair's dashpot is a contact force, measured
-      // by its virial in both (LF_DEM's xF of the dashpot).
-      const double lever = params_.lubrication_stress == LubricationStress::kStresslet && !touching
-                               ? (radii_[i] + radii_[j]) / g.distance
-                               : 1.0;
-      double fi[6], fj[6];
-      double fai[6], faj[6];
-      force_from({}, true, fai, faj);
-      const SymTensor from_strain = (lever * lever) * virial(r, {fai[0], fai[1], fai[2]}, inv_v);
-      auto stress_of = [&](std::span<const double> v, bool with_strain) {
-        force_from(v, false, fi, fj);
-        SymTensor t = lever * virial(r, {fi[0], fi[1], fi[2]}, inv_v);
-        if (with_strain) t += from_strain;
-        return t;
-      };
-      s.dissipation += force_from(vel, true, fi, fj);
-      // By type, every rate-proportional pair resistance is hydrodynamic, the dashpots of
-      // touching pairs (their lubrication at h = 0) included; eta_contact_dashpot is that part.
-      const SymTensor total = stress_of(vel, true);
-      s.by_type.hydrodynamic += total;
-      if (touching) dashpot_xz += total.xz;
-      s.by_source.hydrodynamic += stress_of(v_e, true);
-      s.by_source.contact += stress_of(v_c, false);
-      if (params_.repulsion) s.by_source.repulsion += stress_of(v_r, false);
-    }
-    const Vec3 du = translational(vel, j) - translational(vel, i) + Vec3{shear_rate * r.z, 0, 0};
-    if (touching) {
-      ++contacts;
-      const double overlap = -g.reduced_gap;
-      overlap_sum += overlap;
-      s.max_overlap = std::max(s.max_overlap, overlap);
-      const double fn = kn * g.abar * (-g.gap);
-      Vec3 fi = (-fn) * g.n;
-      const Vec3 w = radii_[i] * (rotational(vel, i) + omega_inf) +
-                     radii_[j] * (rotational(vel, j) + omega_inf);
-      if (params_.friction != FrictionModel::kNone) {
-        Vec3 ft = (kt * g.abar) * xi_t_[p];
-        if (p < sticking_.size() && sticking_[p] != 0) {
-          // Implicit springs: the end-of-step force the velocities were solved with.
-          const Vec3 v = du - cross(w, g.n);
-          ft = ft + (assembled_kt_dt_ * g.abar) * (v - dot(v, g.n) * g.n);
-        }
-        fi = fi + ft;
-        const bool is_frictional = params_.friction == FrictionModel::kCoulomb
-                                       ? params_.friction_coefficient > 0.0
-                                       : fn > params_.critical_load;
-        if (is_frictional) ++frictional;
-      }
-      const SymTensor c = virial(r, fi, inv_v);
-      s.by_type.contact += c;
-      s.by_source.contact += c;
-      s.elastic_power += dot(fi, du - cross(w, g.n));
-    }
-    if (params_.repulsion) {
-      const double fr = rep.evaluate(g);
-      if (fr > 0.0) {
-        const Vec3 fi = (-fr) * g.n;
-        const SymTensor c = virial(r, fi, inv_v);
-        s.by_type.repulsion += c;
-        s.by_source.repulsion += c;
-        s.elastic_power += dot(fi, du);
-      }
-    }
-  }
+          const PairKinematics k =
+              pair_kinematics(g, translational(vel, i), rotational(vel, i), translational(vel, j),
+                              rotational(vel, j), shear_rate);
+          if (touching) {
+            ++contacts;
+            const double overlap = -g.reduced_gap;
+            overlap_sum += overlap;
+            s.max_overlap = std::max(s.max_overlap, overlap);
+            // The force the assembly applied (contact_force), plus with implicit springs the
+            // end-of-step growth the velocities were solved with.
+            const ContactForce c = contact_force<Friction>(spring, tangential, g, xi_t_[p]);
+            Vec3 fi = c.normal;
+            if constexpr (Friction::kHasTangential) {
+              Vec3 ft = c.tangential;
+              if (p < sticking_.size() && sticking_[p] != 0) {
+                ft = ft + TangentialSpringLaw::implicit_growth(g, assembled_kt_dt_, k.v_t);
+              }
+              fi = fi + ft;
+            }
+            if (law.frictional(c.fn)) ++frictional;
+            const SymTensor t = virial(r, fi, inv_v);
+            s.by_type.contact += t;
+            s.by_source.contact += t;
+            s.elastic_power += dot(fi, k.v);
+          }
+          if (params_.repulsion) {
+            const double fr = rep.evaluate(g);
+            if (fr > 0.0) {
+              const Vec3 fi = (-fr) * g.n;
+              const SymTensor t = virial(r, fi, inv_v);
+              s.by_type.repulsion += t;
+              s.by_source.repulsion += t;
+              s.elastic_power += dot(fi, k.du);
+            }
+          }
+        });
+  });
   const double drag = params_.drag_coefficient;
   for (int i = 0; i < n_; ++i) {
     const double a = radii_[i];

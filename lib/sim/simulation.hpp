@@ -220,32 +220,40 @@ class Simulation {
   /// `kt_dt` > 0: implicit tangential springs with that kt dt (TangentialSprings::kImplicit);
   /// `forced_sticking`: the sticking set to use instead of deciding it from the springs (the
   /// rebuild of a saved factor). The assembly's set and kt dt are kept for compute_stress.
+  /// `cap_history`: the assembly first applies the friction caps at x to the tangential
+  /// history (cap_tangential's work, done in the same pair walk).
   Status solve_velocities(std::span<const Vec3> x, double strain, double shear_rate,
                           std::span<double> vel, std::vector<double>* rhs_parts,
                           bool reuse_factor = false, std::span<const double> guess = {},
                           double kt_dt = 0.0,
-                          const std::vector<std::uint8_t>* forced_sticking = nullptr);
+                          const std::vector<std::uint8_t>* forced_sticking = nullptr,
+                          bool cap_history = false);
   /// The step the implicit springs are solved for [1/gammadot0]: min(disp_max, dt_max)/rate
   /// halved k times, k the most that keeps it >= 1.25 x the last step (see simulation.cpp).
   [[nodiscard]] double step_guess(double rate) const;
   [[nodiscard]] Status check_finite(std::span<const double> vel, double strain) const;
+  /// The resistance assembly: one walk over the pairs (pair_loop.hpp) with the friction law
+  /// `law`; `cap_history`: first apply the friction caps at `x` to the tangential history
+  /// (the corrector's assembly, at the predicted positions).
   template <class Friction, bool kRepulsion>
-  void assemble(std::span<const Vec3> x, double shear_rate, double kn, double* rhs,
-                double* rhs_parts, double kt_dt, const std::vector<std::uint8_t>* forced_sticking);
-  /// The friction law with this run's parameters.
-  template <class Friction>
-  [[nodiscard]] Friction friction_law() const;
-  template <class Friction>
-  void update_tangential(std::span<const Vec3> x, double shear_rate, std::span<const double> vel,
-                         double dt, double kn);
-  template <class Friction>
-  void apply_friction(std::span<const Vec3> x, double kn);
+  void assemble(const Friction& law, std::span<const Vec3> x, double shear_rate, double kn,
+                double* rhs, double* rhs_parts, double kt_dt,
+                const std::vector<std::uint8_t>* forced_sticking, bool cap_history);
   void dispatch_assemble(std::span<const Vec3> x, double shear_rate, double* rhs, double* rhs_parts,
-                         double kt_dt, const std::vector<std::uint8_t>* forced_sticking);
+                         double kt_dt, const std::vector<std::uint8_t>* forced_sticking,
+                         bool cap_history);
+  /// The touching pairs' tangential slip velocities at x with velocities vel (kept for
+  /// advance_tangential); returns the largest (the step bound).
+  [[nodiscard]] double contact_kinematics(std::span<const Vec3> x, double shear_rate,
+                                          std::span<const double> vel);
+  /// xi_t += dt v_t for the pairs contact_kinematics found touching; the others' reset.
+  void advance_tangential(double dt);
+  /// The friction caps at positions x (apply_friction_law on every touching pair; the history
+  /// of the others reset).
+  template <class Friction>
+  void cap_tangential(const Friction& law, std::span<const Vec3> x, double kn);
   [[nodiscard]] StressSample compute_stress(double shear_rate, std::span<const double> vel,
                                             const std::vector<double>& rhs_parts);
-  [[nodiscard]] double max_sliding_velocity(std::span<const Vec3> x, double shear_rate,
-                                            std::span<const double> vel) const;
 
   SimulationParams params_;
   LeesEdwardsBox box_;
@@ -262,6 +270,9 @@ class Simulation {
   PairList pairs_;
   NeighborCriterion criterion_;
   std::vector<Vec3> xi_t_;  ///< tangential displacement per listed pair [a]
+  // contact_kinematics: per listed pair, its tangential slip velocity and whether it touches.
+  std::vector<Vec3> slip_;
+  std::vector<std::uint8_t> touching_;
   ResistanceSystem resistance_;
   // Step buffers (sized once).
   std::vector<double> v0_, v1_, rhs_parts_, rhs_copy_;
