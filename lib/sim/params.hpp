@@ -115,7 +115,11 @@ struct SimulationParams {
   FrictionModel friction = FrictionModel::kCriticalLoad;
   double friction_coefficient = 1.0;  ///< mu, in [0, 1e3]
   double critical_load = 1.0;         ///< F_CL in force units F (1 when F = F_CL), in [0, 1e6]
-  double normal_stiffness = 1.0e4;    ///< kn [F/a, or 6 pi eta0 a gammadot], in (0, 1e9]
+  /// kn [F/a, or 6 pi eta0 a gammadot], in (0, 1e9]. Default 5e4 (rate-scaled): the stiffness
+  /// study at the seed's point (bench/stiffness_study.sh, data/sim/README.md) gives a largest
+  /// overlap of 1.7 % of abar and a read-off eta_H within its standard error of kn = 1e5, at
+  /// 68 CPU-s per unit strain at N = 500, 0.1 gammadot0 (1e4: 6.3 %, 36 CPU-s).
+  double normal_stiffness = 5.0e4;
   /// Automatic stiffness (LF_DEM's auto_determine_knkt, kept to the pre-shear): when > 0, kn is
   /// adjusted during every `equilibration_strain` towards the stiffness whose largest overlap
   /// (per output, averaged over 0.1 strain) is this fraction of abar, assuming overlap ~ 1/kn;

@@ -5,7 +5,8 @@
 // touching pairs' dashpots included; contact = the springs); and the virtual DAQ file read by
 // `shearrev reversal` like an experiment's gives the simulator's own read-off. Plus the new
 // keys' bad values and the packing warning. One simulation for the suite (N = 60, phi = 0.51,
-// CLM, 0.74 gammadot0, 6 reversals, legs of 1.5 strain: ~20 CPU-s in the dev build).
+// CLM, 0.74 gammadot0, 6 reversals, legs of 1.5 strain: ~53 CPU-s in the dev build at the
+// default kn = 5e4, ~20 at 1e4).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -46,10 +47,11 @@ TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoi
   ASSERT_TRUE(ro.is_object()) << summary.dump(2);
 
   // eta_H is the direct hydrodynamic part after the reversal: the bounds, 2 combined
-  // standard errors and 25 %. Measured (this run): eta_H 18.77 vs hydro after 17.20
-  // (combined stderr 1.35). The read-off's window mean is of the whole stress, so it
-  // also holds the springs' part after the reversal (eta_contact_after, 2.20 here):
-  // that is the difference, and it shrinks as the springs stiffen (data/sim/README.md).
+  // standard errors and 25 %. Measured (this run, default kn = 5e4): eta_H 13.29 vs hydro
+  // after 12.09 (combined stderr 1.49; at kn = 1e4, the default before: 18.77 vs 17.20,
+  // combined 1.35). The read-off's window mean is of the whole stress, so it also holds the
+  // springs' part after the reversal (eta_contact_after, 1.41 here, 2.20 at 1e4): that is the
+  // difference, and it shrinks as the springs stiffen (data/sim/README.md).
   const double eta_h = num(ro, "eta_H");
   const double hydro = num(d, "eta_hydro_after");
   const double h_err = std::hypot(num(ro, "eta_H_stderr"), num(d, "eta_hydro_after_stderr"));
@@ -62,7 +64,8 @@ TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoi
   EXPECT_GT(num(d, "eta_contact_before"), hydro);  // the thickened state
 
   // eta_C is the direct contact part before the reversal, eta_inf the whole stress there.
-  // Measured: eta_C 80.78 vs contact before 74.04 (combined 14.2).
+  // Measured: eta_C 49.40 vs contact before 70.25 (combined 25.5; at kn = 1e4: 80.78 vs
+  // 74.04, combined 14.2).
   const double eta_c = num(ro, "eta_C");
   const double contact = num(d, "eta_contact_before");
   const double c_err = std::hypot(num(ro, "eta_C_stderr"), num(d, "eta_contact_before_stderr"));

@@ -63,18 +63,21 @@ struct RatePair {
   SteadyStateResult low, high;
   [[nodiscard]] double ratio() const { return high.eta_r / low.eta_r; }
 };
-RatePair low_and_high_rate(FrictionModel friction, double strain, double eq) {
+RatePair low_and_high_rate(FrictionModel friction, double strain, double eq,
+                           double kn = SimulationParams{}.normal_stiffness) {
   SimulationParams p = phi051(friction, 60);
+  p.normal_stiffness = kn;
   return {steady(p, 0.05, strain, eq, 0.02), steady(p, 5.0, strain, eq, 0.02)};
 }
 
 TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
   SKIP_UNLESS_OPTIMISED();
   // docs/physics.md §6: below F_CL the contacts are frictionless, far above it frictional, so eta_r
-  // rises from the frictionless towards the frictional branch. Measured (N = 60, defaults):
-  // eta_r(0.05) = 22.85, eta_r(5) = 113.1, ratio 4.95; the frictional contact number goes
-  // from 0.37 to 3.14. The threshold 1.3 (the issue's) is far below the measured ratio
-  // and far above the laws without a force scale (next tests: 1.000).
+  // rises from the frictionless towards the frictional branch. Measured (N = 60, defaults,
+  // kn = 5e4): eta_r(0.05) = 28.14, eta_r(5) = 108.15, ratio 3.84; the frictional contact
+  // number goes from 0.48 to 2.76 (kn = 1e4, the default before: 22.85, 113.1, ratio 4.95,
+  // 0.37 to 3.14). The threshold 1.3 (the issue's) is far below the measured ratio and far
+  // above the laws without a force scale (next tests: 1.000).
   const RatePair clm = low_and_high_rate(FrictionModel::kCriticalLoad, 1.5, 0.5);
   RecordProperty("eta_low", std::to_string(clm.low.eta_r));
   RecordProperty("eta_high", std::to_string(clm.high.eta_r));
@@ -90,8 +93,13 @@ TEST(Physics, CriticalLoadModelThickensBetweenALowAndAHighRateWithTheSameLaw) {
 TEST(Physics, CoulombFrictionDoesNotThickenBetweenTheSameRates) {
   SKIP_UNLESS_OPTIMISED();
   // mu = 1, no critical load: no force scale, so the rate-scaled dynamics is rate-independent.
-  // Measured: ratio 1.000000 (to the 6 digits printed); the bound is 15 %.
-  const RatePair coulomb = low_and_high_rate(FrictionModel::kCoulomb, 1.0, 0.3);
+  // Measured at kn = 1e4: ratio 1.000000 (the two trajectories agree to the 10 digits of
+  // samples.csv over 2 strain); the bound is 15 %. At kn = 5e4 (the default) the same
+  // two runs agree to 8e-6 after 0.1 strain and decorrelate by 0.2 strain (3 % apart), also
+  // with the factorising corrector, i.e. round-off amplified by the stiffer stick-slip
+  // dynamics, and the ratio is a statistical one (measured 0.883, near the bound). So this
+  // checks the property where it is exact to the digits: kn = 1e4.
+  const RatePair coulomb = low_and_high_rate(FrictionModel::kCoulomb, 1.0, 0.3, 1e4);
   RecordProperty("ratio", std::to_string(coulomb.ratio()));
   EXPECT_NEAR(coulomb.ratio(), 1.0, 0.15) << coulomb.low.eta_r << " -> " << coulomb.high.eta_r;
   EXPECT_GT(coulomb.low.frictional_contact_number, 0.9 * coulomb.low.contact_number);
@@ -99,8 +107,8 @@ TEST(Physics, CoulombFrictionDoesNotThickenBetweenTheSameRates) {
 
 TEST(Physics, FrictionlessSpheresAtPhi051DoNotThicken) {
   SKIP_UNLESS_OPTIMISED();
-  // Measured: ratio 1.000000 (to the 6 digits printed; on the low branch, Wyart–Cates
-  // (1 - 0.51/0.64)^-2 = 24); the bound is 15 %.
+  // Measured: ratio 1.000000 (to the 6 digits printed, at kn = 1e4 and at the default 5e4; on
+  // the low branch, Wyart–Cates (1 - 0.51/0.64)^-2 = 24); the bound is 15 %.
   const RatePair none = low_and_high_rate(FrictionModel::kNone, 1.0, 0.3);
   RecordProperty("ratio", std::to_string(none.ratio()));
   EXPECT_NEAR(none.ratio(), 1.0, 0.15) << none.low.eta_r << " -> " << none.high.eta_r;

@@ -828,6 +828,7 @@ TEST(Protocol, OverlapTargetAdjustsKnDuringThePreShearOnlyAndRecordsIt) {
   // the 0.6 strain of pre-shear and is the same for the whole measured strain (the steady
   // result records it). Without pre-shear it cannot adjust, and says so.
   SimulationParams p = small_params(40, 0.52, FrictionModel::kCriticalLoad);
+  p.normal_stiffness = 1e4;  // the overlaps quoted above (not the default 5e4)
   p.overlap_target = 0.002;
   ProtocolParams q;
   q.shear_rate = 2.0;
