@@ -1,15 +1,15 @@
 #!/usr/bin/env bash
 # Contact-stiffness study (issue 13 item 1): the seed's point (N = 250, phi = 0.51, CLM mu = 1,
 # gammadot = 0.74 gammadot0, legs of 3 strain, REVERSALS reversals after 3 strain of pre-shear)
-# at rate-scaled kn = 1e4, 3e4, 1e5 (LF_DEM's "h" units), one run after the other (--jobs 1, so
+# at rate-scaled kn = 1e4, 3e4, 5e4, 1e5 (LF_DEM's "h" units), one run after the other (--jobs 1, so
 # the CPU figures are per run). Prints, per kn: the largest and mean overlap (over the steady
 # samples, in abar), the read-off eta_H, eta_C, eta_inf of the virtual DAQ trace (lib/reversal,
 # as `shearrev simulate` reports it, and the same trace read by `shearrev reversal` like an
 # experiment's), the direct parts by force type (hydrodynamic = all lubrication incl. the
 # touching pairs' dashpots; contact = springs), and CPU seconds per unit strain. Run by hand
-# (about 45 CPU-minutes at 10 reversals); not part of the test suite.
+# (about 75 CPU-minutes at 10 reversals: 10, 13, 18 and 32 per kn); not part of the test suite.
 #   bench/stiffness_study.sh [path/to/shearrev] [OUT_DIR] [REVERSALS] [KN_LIST] [extra --set ...]
-#   e.g. bench/stiffness_study.sh build/release/apps/shearrev/shearrev /tmp/stiff 10 "1e4,3e4,1e5"
+#   e.g. bench/stiffness_study.sh build/release/apps/shearrev/shearrev /tmp/stiff 10 "1e4,5e4,1e5"
 # STIFFNESS_TABLE_ONLY=1 bench/stiffness_study.sh BIN OUT_DIR SWEEP_DIR... only prints the table
 # of finished sweep directories (e.g. one sweep per kn run at different times).
 set -euo pipefail
@@ -21,7 +21,7 @@ if [[ "${STIFFNESS_TABLE_ONLY:-0}" == 1 ]]; then
   sweeps=("$@")
 else
   reversals=${3:-10}
-  kn_list=${4:-1.0e4,3.0e4,1.0e5}
+  kn_list=${4:-1.0e4,3.0e4,5.0e4,1.0e5}
   shift $(( $# < 4 ? $# : 4 ))
   mkdir -p "$out"
   cat > "$out/stiffness.toml" <<TOML
@@ -57,8 +57,10 @@ rate = s["steady"][0]["shear_rate"] if s.get("steady") else s["provenance"]["opt
 print(v["eta0_Pa_s"], abs(rate) * v["rate_unit_per_s"])
 PY
     read -r eta0 rate_si < "$run/readoff.args"
+    # --no-offset-removal: a simulated trace has no torque offset; the offset model would fit a
+    # line to the simulation's fluctuating steady stresses (data/sim/README.md).
     "$bin" reversal "$run/virtual_daq.csv" --profile "$here/calibration/direct_stress_strain.toml" \
-      --eta0 "$eta0" --rate "$rate_si" --out "$run/readoff_cli" > /dev/null
+      --eta0 "$eta0" --rate "$rate_si" --no-offset-removal --out "$run/readoff_cli" > /dev/null
   done
 done
 python3 - "${sweeps[@]}" <<'PY'

@@ -229,8 +229,8 @@ TEST(TangentialStiffness, IsTheLinearisedSpringForceOfTheRelativeSurfaceMotion) 
   // Over a step dt the tangential spring (force on i = kt abar xi_t, torque a_i n x F_t, the
   // opposite force and a_j n x F_t on j) grows by c v_t, c = kt abar dt, with v_t the relative
   // surface velocity (U_j - U_i) - (a_i Omega_i + a_j Omega_j) x n projected on the tangent
-  // plane (simulation.cpp update_tangential). The block must reproduce that for any motion,
-  // and be symmetric with w.K.w = c |v_t|^2 >= 0.
+  // plane (simulation.cpp contact_kinematics, advance_tangential). The block must reproduce that
+  // for any motion, and be symmetric with w.K.w = c |v_t|^2 >= 0.
   std::mt19937_64 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (const auto& [ai, aj] : {std::pair{1.0, 1.0}, std::pair{1.0, 1.4}, std::pair{1.4, 1.0}}) {
