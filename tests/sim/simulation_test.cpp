@@ -444,6 +444,9 @@ TEST(Simulation, IsDeterministicForASeed) {
 
 TEST(Simulation, ContinuesExactlyFromACopiedState) {
   auto p = small_params(80, 0.52, FrictionModel::kCriticalLoad);
+  // 60 steps at kn = 1e4 (the default before issue 13) reach a list rebuild; at the default 5e4
+  // the steps are shorter and they do not.
+  p.normal_stiffness = 1e4;
   Simulation a = make_sim(p);
   shear(a, 1.0, 40);
   auto b = Simulation::create(p, a.state());
