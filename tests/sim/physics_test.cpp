@@ -121,8 +121,11 @@ TEST(SlowPhysics, FrictionlessAndFrictionalBranchesAtPhi051LieInTheirWyartCatesB
   // docs/physics.md §5/§7.7: the frictionless branch at phi = 0.51 is of order the WC low plateau
   // (1 - 0.51/0.64)^-2 = 24 (phi_J^0 ~ 0.64-0.66 for bidisperse spheres: 20-28), the frictional
   // (mu = 1) branch of order the high plateau (1 - 0.51/0.58)^-2 = 69 (phi_J^mu ~ 0.57-0.59:
-  // 56-100). N = 100, 4 strain after 1. Measured: frictionless 18.35 +- 0.59 (just inside
-  // 20 - 3 sd: it is phi_J^0 ~ 0.67 for this packing), CLM at 5 gammadot0 112.3 +- 8.3.
+  // 56-100). N = 100, 4 strain after 1. Measured at kn = 1e4: frictionless 18.35 +- 0.59 (just
+  // inside 20 - 3 sd: it is phi_J^0 ~ 0.67 for this packing), CLM at 5 gammadot0 112.3 +- 8.3.
+  // At the default kn = 5e4: frictionless 18.13 +- 0.56, just OUTSIDE 20 - 3 sd = 18.31 (this
+  // test fails there; the frictionless value moved by 0.3 of its standard error, the band was
+  // marginal before), CLM 104.3 +- 12.7. Not loosened: left for a decision (issue 13 note).
   // Bands: the WC ranges above widened by 3 of the measured standard errors.
   const SteadyStateResult none = steady(phi051(FrictionModel::kNone), 0.1, 4.0, 1.0);
   const SteadyStateResult clm = steady(phi051(FrictionModel::kCriticalLoad), 5.0, 4.0, 1.0);
@@ -206,7 +209,10 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandard
   RecordProperty("eta_r_stderr", std::to_string(steady_eta.stderr_));
   RecordProperty("change", std::to_string(paired.mean));
   RecordProperty("change_stderr", std::to_string(paired.stderr_));
-  // Measured: eta_r 124.8 +- 13.9, change 0.026 +- 0.007 (0.2 % of eta_r).
+  // Measured at kn = 1e4 (the default before issue 13): eta_r 124.8 +- 13.9, change
+  // 0.026 +- 0.007 (0.2 % of eta_r); at the default 5e4: eta_r 83.7 +- 12.0, change 2.2 +- 3.1
+  // (the paired runs decorrelate within a window at the stiffer springs, so the paired
+  // difference is noisier; 2.2 + 2 x 3.1 = 8.4 < 12.0).
   EXPECT_LT(std::abs(paired.mean) + 2.0 * paired.stderr_, steady_eta.stderr_)
       << "eta_r " << steady_eta.mean << " +- " << steady_eta.stderr_ << ", change " << paired.mean
       << " +- " << paired.stderr_;
@@ -218,10 +224,12 @@ TEST(SlowPhysics, ReversalUnloadsTheSpringsAndRaisesTheHydrodynamicStress) {
   // right after a reversal the springs unload (their part changes sign while the rate does: a
   // compressed contact network resists the reversed flow only for an overlap's worth of
   // strain), and the lubrication of the pairs pulled apart raises the hydrodynamic part above
-  // its steady value. N = 100, rate 0.74, 6 reversals, legs of 2 strain. Measured: contact
-  // 98.7 +- 20.5 before, 4.0 after; hydrodynamic 14.1 before, 22.2 +- 2.8 after (2.85 of its
-  // standard errors above; over reversals). Bounds: the springs keep under a fifth of their
-  // part, the hydrodynamic rise exceeds 2 standard errors (one-sided 97.7 %).
+  // its steady value. N = 100, rate 0.74, 6 reversals, legs of 2 strain. Measured (default
+  // kn = 5e4): contact 84.9 +- 12.9 before, 2.8 after; hydrodynamic 8.2 before, 12.10 +- 0.17
+  // after (23 of its standard errors above; over reversals). At kn = 1e4 (the default before):
+  // 98.7 +- 20.5, 4.0; 14.1, 22.2 +- 2.8 (2.85 standard errors; the soft springs' dashpots made
+  // most of the rise and its scatter). Bounds: the springs keep under a fifth of their part,
+  // the hydrodynamic rise exceeds 2 standard errors (one-sided 97.7 %).
   SimulationParams p = phi051(FrictionModel::kCriticalLoad, 100);
   ProtocolParams q;
   q.protocol = Protocol::kReversal;
@@ -234,6 +242,7 @@ TEST(SlowPhysics, ReversalUnloadsTheSpringsAndRaisesTheHydrodynamicStress) {
   ASSERT_TRUE(r.has_value()) << r.error().message;
   ASSERT_TRUE(r->reversal.has_value());
   const ReversalComponents& d = r->reversal->by_type;
+  RecordProperty("kn", std::to_string(r->normal_stiffness));
   RecordProperty("contact_before", std::to_string(d.contact_before));
   RecordProperty("contact_before_stderr", std::to_string(d.contact_before_stderr));
   RecordProperty("contact_after", std::to_string(d.contact_after));
