@@ -444,6 +444,9 @@ TEST(Simulation, IsDeterministicForASeed) {
 
 TEST(Simulation, ContinuesExactlyFromACopiedState) {
   auto p = small_params(80, 0.52, FrictionModel::kCriticalLoad);
+  // 60 steps at kn = 1e4 (the default before issue 13) reach a list rebuild; at the default 5e4
+  // the steps are shorter and they do not.
+  p.normal_stiffness = 1e4;
   Simulation a = make_sim(p);
   shear(a, 1.0, 40);
   auto b = Simulation::create(p, a.state());
@@ -828,6 +831,7 @@ TEST(Protocol, OverlapTargetAdjustsKnDuringThePreShearOnlyAndRecordsIt) {
   // the 0.6 strain of pre-shear and is the same for the whole measured strain (the steady
   // result records it). Without pre-shear it cannot adjust, and says so.
   SimulationParams p = small_params(40, 0.52, FrictionModel::kCriticalLoad);
+  p.normal_stiffness = 1e4;  // the overlaps quoted above (not the default 5e4)
   p.overlap_target = 0.002;
   ProtocolParams q;
   q.shear_rate = 2.0;
