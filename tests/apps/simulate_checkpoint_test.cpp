@@ -20,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "apps/checkpoint_wait.hpp"
 #include "apps/run_command.hpp"
 #include "io/readers.hpp"
 #include "test_paths.hpp"
@@ -28,6 +29,7 @@ namespace shearrev {
 namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
+using testing::checkpoint_fraction;
 using testing::read_text_file;
 using testing::run_shearrev;
 using testing::start_shearrev;
@@ -37,31 +39,6 @@ constexpr const char* kConfig =
     "n_particles = 60\nphi = 0.5\nfriction = \"clm\"\nprotocol = \"reversal\"\n"
     "shear_rate = 1.0\nstrain = 0.25\nreversals = 2\nequilibration_strain = 0.1\n"
     "output_interval = 0.02\nblocks = 4\ncheckpoint_interval_s = 0.02\n";
-
-/// The progress recorded in a checkpoint file: fraction of the planned strain, or -1 while the
-/// file is absent or unreadable; `complete` set from it.
-double checkpoint_fraction(const fs::path& file, bool* complete = nullptr) {
-  std::error_code ec;
-  if (!fs::exists(file, ec)) return -1.0;
-  auto ds = io::read_any(file);
-  if (!ds) return -1.0;
-  if (complete != nullptr) *complete = ds->properties.get("checkpoint_complete") == "1";
-  return ds->properties.get_number("checkpoint_fraction").value_or(-1.0);
-}
-
-/// Polls `file` until it holds an unfinished checkpoint at >= `fraction`; false when the process
-/// ended first (or after 10 minutes).
-bool wait_for_checkpoint(testing::Background& process, const fs::path& file, double fraction) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
-  while (std::chrono::steady_clock::now() < deadline) {
-    bool complete = false;
-    const double f = checkpoint_fraction(file, &complete);
-    if (f >= fraction && !complete) return true;
-    if (!process.running()) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return false;
-}
 
 /// Largest relative difference of the numbers of two summary.json files, recursing into
 /// objects and arrays, without the figures of an attempt (wall and CPU time, checkpoint counts,
@@ -141,7 +118,7 @@ class SimulateCheckpoint : public ::testing::Test {
   void kill_at(const fs::path& out, double fraction) {
     auto p = start_shearrev({"simulate", config_, "--out", out.string(), "--no-progress"},
                             dir_ / out.filename());
-    ASSERT_TRUE(wait_for_checkpoint(*p, out / "restart.h5", fraction))
+    ASSERT_TRUE(testing::wait_for_checkpoint(*p, {out / "restart.h5"}, fraction))
         << "the run ended before a checkpoint at " << fraction << ": " << p->wait().stderr_text;
     p->signal(SIGKILL);
     EXPECT_EQ(p->wait().exit_code, 128 + SIGKILL);
@@ -199,7 +176,7 @@ TEST_F(SimulateCheckpoint, SigtermWritesACheckpointPrintsOneLineAndExitsWithCode
   const fs::path out = dir_ / "stopped";
   auto p = start_shearrev({"simulate", config_, "--out", out.string(), "--no-progress"},
                           dir_ / "stopped");
-  ASSERT_TRUE(wait_for_checkpoint(*p, out / "restart.h5", 0.2));
+  ASSERT_TRUE(testing::wait_for_checkpoint(*p, {out / "restart.h5"}, 0.2));
   p->signal(SIGTERM);
   const auto r = p->wait();
   EXPECT_EQ(r.exit_code, 75) << r.stderr_text;
@@ -241,7 +218,7 @@ TEST_F(SimulateCheckpoint, ACorruptedOrTruncatedCheckpointIsAOneLineErrorNotAFre
   // A real checkpoint, then the same file cut in half, then bytes that are not HDF5 at all.
   auto p = start_shearrev({"simulate", config_, "--out", out.string(), "--no-progress"},
                           dir_ / "broken");
-  ASSERT_TRUE(wait_for_checkpoint(*p, out / "restart.h5", 0.1));
+  ASSERT_TRUE(testing::wait_for_checkpoint(*p, {out / "restart.h5"}, 0.1));
   p->signal(SIGKILL);
   (void)p->wait();
   const std::string whole = read_text_file(out / "restart.h5");
@@ -308,20 +285,6 @@ class SweepCheckpoint : public SimulateCheckpoint {
     EXPECT_EQ(r.exit_code, 0) << r.stderr_text;
     return read_text_file(reference_ / "flowcurve.csv");
   }
-  /// Polls until some run of the sweep in `out` has an unfinished checkpoint past `fraction`.
-  bool wait_for_run_checkpoint(testing::Background& process, const fs::path& out, double fraction) {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
-    while (std::chrono::steady_clock::now() < deadline) {
-      for (const char* name : {".seed=1.partial", ".seed=2.partial"}) {
-        bool complete = false;
-        const double f = checkpoint_fraction(out / "runs" / name / "restart.h5", &complete);
-        if (f >= fraction && !complete) return true;
-      }
-      if (!process.running()) return false;
-      std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    }
-    return false;
-  }
   std::string sweep_;
   fs::path reference_;
 };
@@ -332,7 +295,8 @@ TEST_F(SweepCheckpoint, AKilledSweepResumesItsInFlightRunsAndGivesTheUninterrupt
   const fs::path out = dir_ / "sweep";
   auto p = start_shearrev({"sweep", sweep_, "--out", out.string(), "--jobs", "2", "--no-progress"},
                           dir_ / "sweep");
-  ASSERT_TRUE(wait_for_run_checkpoint(*p, out, 0.4)) << p->wait().stderr_text;
+  ASSERT_TRUE(testing::wait_for_checkpoint(*p, testing::seed_sweep_checkpoints(out), 0.4))
+      << p->wait().stderr_text;
   p->signal(SIGKILL);
   EXPECT_EQ(p->wait().exit_code, 128 + SIGKILL);
   auto r = run_shearrev({"sweep", sweep_, "--out", out.string(), "--jobs", "2", "--no-progress"});
@@ -367,7 +331,7 @@ TEST_F(SweepCheckpoint, SigtermStopsTheSweepWithItsRunsCheckpointedAndTheRelaunc
   // One run at a time: the second never starts before the signal.
   auto p = start_shearrev({"sweep", sweep_, "--out", out.string(), "--jobs", "1", "--no-progress"},
                           dir_ / "sweep");
-  ASSERT_TRUE(wait_for_run_checkpoint(*p, out, 0.2));
+  ASSERT_TRUE(testing::wait_for_checkpoint(*p, testing::seed_sweep_checkpoints(out), 0.2));
   p->signal(SIGTERM);
   const auto r = p->wait();
   EXPECT_EQ(r.exit_code, 75) << r.stderr_text;

@@ -16,6 +16,7 @@
 #include <thread>
 #include <vector>
 
+#include "apps/checkpoint_wait.hpp"
 #include "apps/run_command.hpp"
 #include "io/readers.hpp"
 #include "test_paths.hpp"
@@ -126,24 +127,15 @@ constexpr const char* kCheckpointed =
     "output_interval = 0.02\nblocks = 4\ncheckpoint_interval_s = 0.02\n"
     "[sweep]\nseed = [1, 2]\n";
 
-/// Polls until a run of the sweep in `out` has an unfinished checkpoint past `fraction`.
-bool wait_for_run_checkpoint(testing::Background& process, const fs::path& out, double fraction) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::minutes(10);
-  while (std::chrono::steady_clock::now() < deadline) {
-    for (const char* name : {".seed=1.partial", ".seed=2.partial"}) {
-      const fs::path file = out / "runs" / name / "restart.h5";
-      std::error_code ec;
-      if (!fs::exists(file, ec)) continue;
-      auto ds = io::read_any(file);
-      if (ds && ds->properties.get("checkpoint_complete") == "0" &&
-          ds->properties.get_number("checkpoint_fraction").value_or(0.0) >= fraction) {
-        return true;
-      }
-    }
-    if (!process.running()) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return false;
+/// Writes the checkpointed sweep config into `dir` and runs it once uninterrupted (serial):
+/// the reference table. Returns the config path.
+fs::path checkpointed_sweep_with_reference(const fs::path& dir) {
+  const fs::path config = dir / "sweep.toml";
+  std::ofstream(config) << kCheckpointed;
+  auto reference = run_shearrev(
+      {"sweep", config.string(), "--out", (dir / "reference").string(), "--no-progress"});
+  EXPECT_EQ(reference.exit_code, 0) << reference.stderr_text;
+  return config;
 }
 
 int resumed_runs(const json& sweep) {
@@ -161,17 +153,13 @@ TEST(SweepMpi, AKilledSweepRelaunchedUnderMpirunResumesItsInFlightRunsFromTheirC
   const std::string mpirun = find_mpirun();
   SHEARREV_REQUIRE_MPIRUN(mpirun);
   const fs::path dir = testing::scratch_dir("sweep_mpi_resume");
-  const fs::path config = dir / "sweep.toml";
-  std::ofstream(config) << kCheckpointed;
-  auto reference = run_shearrev(
-      {"sweep", config.string(), "--out", (dir / "reference").string(), "--no-progress"});
-  ASSERT_EQ(reference.exit_code, 0) << reference.stderr_text;
+  const fs::path config = checkpointed_sweep_with_reference(dir);
   const fs::path out = dir / "out";
   {
     auto p = testing::start_shearrev(
         {"sweep", config.string(), "--out", out.string(), "--jobs", "2", "--no-progress"},
         dir / "killed");
-    ASSERT_TRUE(wait_for_run_checkpoint(*p, out, 0.3));
+    ASSERT_TRUE(testing::wait_for_checkpoint(*p, testing::seed_sweep_checkpoints(out), 0.3));
     p->signal(SIGKILL);
     (void)p->wait();
   }
@@ -188,11 +176,7 @@ TEST(SweepMpi, SigtermToMpirunCheckpointsEveryRankAndTheRelaunchResumes) {
   const std::string mpirun = find_mpirun();
   SHEARREV_REQUIRE_MPIRUN(mpirun);
   const fs::path dir = testing::scratch_dir("sweep_mpi_sigterm");
-  const fs::path config = dir / "sweep.toml";
-  std::ofstream(config) << kCheckpointed;
-  auto reference = run_shearrev(
-      {"sweep", config.string(), "--out", (dir / "reference").string(), "--no-progress"});
-  ASSERT_EQ(reference.exit_code, 0) << reference.stderr_text;
+  const fs::path config = checkpointed_sweep_with_reference(dir);
   const fs::path out = dir / "out";
   {
     ::setenv("OMPI_ALLOW_RUN_AS_ROOT", "1", 1);
@@ -201,7 +185,7 @@ TEST(SweepMpi, SigtermToMpirunCheckpointsEveryRankAndTheRelaunchResumes) {
         {mpirun, "--oversubscribe", "-n", "2", "-x", "ASAN_OPTIONS=detect_leaks=0",
          testing::shearrev_binary().string(), "sweep", config.string(), "--out", out.string()},
         dir / "mpirun");
-    ASSERT_TRUE(wait_for_run_checkpoint(p, out, 0.2));
+    ASSERT_TRUE(testing::wait_for_checkpoint(p, testing::seed_sweep_checkpoints(out), 0.2));
     p.signal(SIGTERM);  // mpirun passes it on to every rank
     const auto stopped = p.wait();
     EXPECT_NE(stopped.exit_code, 0);
