@@ -200,7 +200,25 @@ struct StartingPoint {
   std::string checkpoint_path;
   bool finished = false;          ///< `out` holds this configuration's finished run
   bool replace_finished = false;  ///< `out` holds another configuration's run, to be replaced
+  /// The --restart file as read, when the run starts from its state (read once).
+  std::optional<Dataset> restart_dataset;
 };
+
+/// The checkpoint in `ds`, read from `path`.
+Expected<results::SimCheckpoint> checkpoint_of(const Dataset& ds, const fs::path& path) {
+  if (!results::is_checkpoint(ds)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "{}: not a checkpoint of a run (a plain simulation state); move it away or "
+                      "use --fresh to start over",
+                      path.string());
+  }
+  auto c = results::checkpoint_from_dataset(ds, path.string());
+  if (!c) {
+    return make_error(c.error().code, "{}; move it away or use --fresh to start over",
+                      c.error().message);
+  }
+  return c;
+}
 
 Expected<results::SimCheckpoint> read_checkpoint(const fs::path& path) {
   auto ds = io::read_hdf5(path);
@@ -210,18 +228,7 @@ Expected<results::SimCheckpoint> read_checkpoint(const fs::path& path) {
                       "--fresh to start over",
                       path.string(), ds.error().message);
   }
-  if (!results::is_checkpoint(*ds)) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "{}: not a checkpoint of a run (a plain simulation state); move it away or "
-                      "use --fresh to start over",
-                      path.string());
-  }
-  auto c = results::checkpoint_from_dataset(*ds, path.string());
-  if (!c) {
-    return make_error(c.error().code, "{}; move it away or use --fresh to start over",
-                      c.error().message);
-  }
-  return c;
+  return checkpoint_of(*ds, path);
 }
 
 Expected<StartingPoint> find_starting_point(const SimulationConfig& c, const json& config,
@@ -241,9 +248,9 @@ Expected<StartingPoint> find_starting_point(const SimulationConfig& c, const jso
   };
   // An unfinished checkpoint given as --restart continues that run.
   if (!c.restart.empty()) {
-    auto ds = io::read_hdf5(c.restart);
-    if (ds && results::is_checkpoint(*ds)) {
-      SHEARREV_ASSIGN_OR_RETURN(results::SimCheckpoint cp, read_checkpoint(c.restart));
+    SHEARREV_ASSIGN_OR_RETURN(Dataset ds, io::read_hdf5(c.restart));
+    if (results::is_checkpoint(ds)) {
+      SHEARREV_ASSIGN_OR_RETURN(results::SimCheckpoint cp, checkpoint_of(ds, c.restart));
       if (!cp.progress.complete) {
         SHEARREV_ASSIGN_OR_RETURN(const bool same, check_config(cp, c.restart));
         if (same) {
@@ -253,6 +260,7 @@ Expected<StartingPoint> find_starting_point(const SimulationConfig& c, const jso
         }
       }
     }
+    start.restart_dataset = std::move(ds);  // the run starts from its state
   }
   if (out.empty()) return start;
   std::error_code ec;
@@ -306,8 +314,11 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
       restart_input = theirs["restart"].get<std::string>();
     }
   } else if (!c.restart.empty()) {
-    SHEARREV_ASSIGN_OR_RETURN(const Dataset ds, io::read_hdf5(c.restart));
-    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st, results::state_from_dataset(ds, c.restart));
+    if (!start.restart_dataset) {  // --fresh skipped find_starting_point's read
+      SHEARREV_ASSIGN_OR_RETURN(start.restart_dataset, io::read_hdf5(c.restart));
+    }
+    SHEARREV_ASSIGN_OR_RETURN(sim::SimulationState st,
+                              results::state_from_dataset(*start.restart_dataset, c.restart));
     initial = std::move(st);
   } else {
     sim::PackingDiagnostics packing{.relaxed = true};
