@@ -369,6 +369,11 @@ void check_result(const shearrev::Expected<shearrev::Dataset>& result, const std
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   static const bool raw = [] {
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    // Speed, not semantics: libhdf5 callocs its ~1 MB metadata-cache structure for every file it
+    // creates or opens, and by default its free lists hand blocks that large back to the
+    // allocator, so each input paid for fresh pages twice (page faults were ~45 % of the time at
+    // 137 inputs/s). Unlimited free lists keep the block for reuse.
+    H5set_free_list_limits(-1, -1, -1, -1, -1, -1);
     const char* env = std::getenv("SHEARREV_FUZZ_HDF5_RAW");
     return env != nullptr && std::string(env) == "1";
   }();
@@ -386,6 +391,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (mode == 2) options.channels = {"ch" + std::to_string(fdp.ConsumeIntegralInRange(0, 3))};
     const hid_t fapl = H5Pcreate(H5P_FILE_ACCESS);
     H5Pset_fclose_degree(fapl, H5F_CLOSE_STRONG);  // closes whatever the builder left open
+    // Built in memory and written to the file once at close: the same bytes as the default
+    // driver, without a system call per metadata write.
+    H5Pset_fapl_core(fapl, 1 << 16, /*backing_store=*/true);
     const hid_t fcpl = H5Pcreate(H5P_FILE_CREATE);
     if (fdp.ConsumeBool()) {
       H5Pset_attr_creation_order(fcpl, H5P_CRT_ORDER_TRACKED | H5P_CRT_ORDER_INDEXED);
