@@ -51,6 +51,7 @@
 #include "core/version.hpp"
 #include "fit/simulation_match.hpp"
 #include "flow/flow_curve.hpp"
+#include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 #include "reversal/analysis.hpp"
 
@@ -118,37 +119,12 @@ std::string four_columns(const std::string& csv) {
   return out;
 }
 
-/// The input stems listed in rates.csv (first column, possibly quoted).
+/// The input stems listed in rates.csv, in order (a file with several rates has one row per
+/// rate, so a stem may repeat).
 Expected<std::vector<std::string>> rates_stems(const fs::path& rates) {
-  SHEARREV_ASSIGN_OR_RETURN(const std::string text, read_file_bytes(rates));
-  std::istringstream in(text);
-  std::string line;
-  std::getline(in, line);
-  if (line.rfind("input,", 0) != 0) {
-    return make_error(ErrorCode::kParse, "{}:1: expected the header 'input,...' of rates.csv",
-                      rates.string());
-  }
+  SHEARREV_ASSIGN_OR_RETURN(const flow::ReversalRatesTable table, results::read_rates_table(rates));
   std::vector<std::string> stems;
-  while (std::getline(in, line)) {
-    if (line.empty()) continue;
-    std::string name;
-    if (line.front() == '"') {
-      std::size_t i = 1;
-      for (; i < line.size(); ++i) {
-        if (line[i] == '"' && i + 1 < line.size() && line[i + 1] == '"') {
-          name += '"';
-          ++i;
-        } else if (line[i] == '"') {
-          break;
-        } else {
-          name += line[i];
-        }
-      }
-    } else {
-      name = line.substr(0, line.find(','));
-    }
-    stems.push_back(fs::path(name).stem().string());
-  }
+  for (const auto& row : table.rows) stems.push_back(fs::path(row.input).stem().string());
   if (stems.empty()) {
     return make_error(ErrorCode::kInvalidArgument, "{}: no input rows", rates.string());
   }
@@ -179,36 +155,31 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
   Experiment e;
   for (const auto& stem : stems) {
     const fs::path summary_path = dir / stem / "summary.json";
-    SHEARREV_ASSIGN_OR_RETURN(
-        const json s, read_json_file(summary_path, "reversal summary (listed in rates.csv)"));
-    SHEARREV_RETURN_IF_ERROR(require_schema(s, summary_path, "shearrev.reversal.v1"));
+    if (!fs::exists(summary_path, ec)) {
+      return make_error(ErrorCode::kNotFound,
+                        "{}: missing (the reversal summary of '{}', listed "
+                        "in rates.csv)",
+                        summary_path.string(), stem);
+    }
+    SHEARREV_ASSIGN_OR_RETURN(const results::ReversalSummaryFile s,
+                              results::read_reversal_summary(summary_path.string()));
     const fs::path curve_path = dir / stem / "eta_rev.csv";
     if (!fs::exists(curve_path, ec)) {
       return make_error(ErrorCode::kNotFound, "{}: eta_rev.csv missing", curve_path.string());
     }
     SHEARREV_ASSIGN_OR_RETURN(const std::string curve, read_file_bytes(curve_path));
-    if (!s.contains("summary") || !s["summary"].is_object()) {
-      return make_error(ErrorCode::kParse, "{}: no \"summary\" object", summary_path.string());
-    }
-    const json& summary = s["summary"];
-    // One point per rate: summary.by_rate when present (it is since reversal files carry it),
-    // else the summary itself.
-    const json per_rate =
-        summary.contains("by_rate") && summary["by_rate"].is_array() && !summary["by_rate"].empty()
-            ? summary["by_rate"]
-            : json::array({summary});
-    for (const json& sm : per_rate) {
+    // One point per rate (summary.by_rate; the summary itself for a file from before by_rate).
+    for (const reversal::ReversalSummary& sm : s.by_rate) {
       Side p;
       p.path = (dir / stem).string();
-      p.rate_1_per_s = num(sm, "shear_rate_1_per_s");
-      p.eta_H = num(sm, "eta_H");
-      p.eta_H_stderr = num(sm, "eta_H_stderr");
-      p.eta_inf = num(sm, "eta_inf");
-      p.eta_inf_stderr = num(sm, "eta_inf_stderr");
-      p.eta_C = num(sm, "eta_C");
-      p.eta_C_stderr = num(sm, "eta_C_stderr");
-      const double eta0 = num(s, "eta0_Pa_s");
-      p.stress_Pa = p.eta_inf * eta0 * p.rate_1_per_s;
+      p.rate_1_per_s = sm.shear_rate_1_per_s;
+      p.eta_H = sm.eta_H;
+      p.eta_H_stderr = sm.eta_H_stderr;
+      p.eta_inf = sm.eta_inf;
+      p.eta_inf_stderr = sm.eta_inf_stderr;
+      p.eta_C = sm.eta_C;
+      p.eta_C_stderr = sm.eta_C_stderr;
+      p.stress_Pa = p.eta_inf * s.eta0_Pa_s * p.rate_1_per_s;
       if (!(std::isfinite(p.stress_Pa) && p.stress_Pa > 0.0)) {
         return make_error(ErrorCode::kInvalidArgument,
                           "{}: no usable read-off (eta_inf, eta0_Pa_s and shear_rate_1_per_s must "
@@ -217,17 +188,15 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
       }
       p.curve = four_columns(curve);
       if (e.points.empty()) {
-        e.eta0_Pa_s = eta0;
-        if (s.contains("provenance") && s["provenance"].contains("options")) {
-          e.options_json = s["provenance"]["options"];
+        e.eta0_Pa_s = s.eta0_Pa_s;
+        if (s.options_json) {
+          e.options_json = *s.options_json;
           SHEARREV_ASSIGN_OR_RETURN(e.options, results::reversal_options_from_json(e.options_json));
         }
       }
       e.points.push_back(std::move(p));
     }
-    if (s.contains("inputs") && s["inputs"].is_array()) {
-      for (const auto& in : s["inputs"]) e.inputs.push_back(in.value("path", std::string()));
-    }
+    e.inputs.insert(e.inputs.end(), s.inputs.begin(), s.inputs.end());
   }
   return e;
 }

@@ -13,6 +13,7 @@
 #include "core/version.hpp"
 #include "io/readers.hpp"
 #include "results/format.hpp"
+#include "results/rates_table.hpp"
 
 namespace shearrev::app {
 namespace fs = std::filesystem;
@@ -167,9 +168,9 @@ Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
     }
     SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
     const std::string hash = sha256_hex(bytes);
-    if (flow::looks_like_reversal_rates(bytes)) {
+    if (results::looks_like_rates_table(bytes)) {
       SHEARREV_ASSIGN_OR_RETURN(flow::ReversalRatesTable table,
-                                flow::parse_reversal_rates(bytes, path.string()));
+                                results::parse_rates_table(bytes, path.string()));
       if (table.rows.empty()) {
         return make_error(ErrorCode::kNotFound,
                           "{}: no rows after the header; expected one row per analysed input",

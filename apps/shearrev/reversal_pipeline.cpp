@@ -18,6 +18,7 @@
 #include "core/version.hpp"
 #include "io/readers.hpp"
 #include "results/format.hpp"
+#include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 
 namespace shearrev::app {
@@ -102,15 +103,20 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
     }
     return c;
   };
+  // 1 where the read-off masked the sample (ReversalResult::sample_masked), for the report's
+  // calibrated-trace figure. With a uniform time base the time samples are not written, so their
+  // storage holds the mask: a fresh 8 bytes/sample buffer costs more in first-touch page faults
+  // (kernel zeroing; ~0.35-0.6 GB/s on this VM kind) than filling it does.
+  const std::vector<std::uint8_t>& flags = in.run.result.sample_masked;
+  std::vector<double> masked;
+  if (uniform) masked = std::move(trace.time_s);
+  masked.assign(flags.begin(), flags.end());
   if (!uniform) {
     block.channels.push_back(make_channel("time_s", std::move(trace.time_s), "s"));
   }
   block.channels.push_back(channel("stress_Pa", "Pa", std::move(trace.stress_Pa)));
   block.channels.push_back(channel("strain", "1", std::move(trace.strain)));
-  // 1 where the read-off masked the sample (ReversalResult::sample_masked), for the report's
-  // calibrated-trace figure.
-  const std::vector<std::uint8_t>& flags = in.run.result.sample_masked;
-  block.channels.push_back(channel("masked", "1", std::vector<double>(flags.begin(), flags.end())));
+  block.channels.push_back(channel("masked", "1", std::move(masked)));
   d.blocks.push_back(std::move(block));
   return d;
 }

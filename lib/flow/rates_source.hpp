@@ -1,13 +1,10 @@
 #pragma once
 /// Results of the shear-reversal pipeline as flow-curve sources (issue 4 section 2).
 ///
-/// `shearrev reversal ... --out DIR` writes DIR/rates.csv with one row per analysed input:
-///
-///   input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,eta_inf_stderr,
-///   eta_H,eta_H_stderr,eta_C,eta_C_stderr
-///
-/// `eta_*` are relative viscosities [-] (eta / eta0); `temperature_C` [degC] may be empty; empty
-/// cells mean "not finite". Each row is one steady state sheared at `shear_rate_1_per_s` before
+/// `shearrev reversal ... --out DIR` writes DIR/rates.csv with one row per analysed input and
+/// rate; results/rates_table.hpp writes and reads it (parse_rates_table gives the table below).
+/// `eta_*` are relative viscosities [-] (eta / eta0); `temperature_C` [degC] may be NaN. Each
+/// row is one steady state sheared at `shear_rate_1_per_s` before
 /// its reversals, so the stress that set the microstructure is the steady stress
 ///
 ///   sigma = eta_inf * eta0 * gammadot   [Pa]
@@ -15,10 +12,6 @@
 /// and every component (eta_inf, eta_H = hydrodynamic, eta_C = contact) becomes a curve of its
 /// own against that stress and rate. Rows are grouped into temperature states (within
 /// `tolerance_K`; rows with no temperature form one state of their own), points sorted by rate.
-///
-/// The table is parsed here, not by lib/io's delimited reader, because its first column is text
-/// (the input path) and that reader decodes numeric columns only; it is our own output format
-/// and this is its one consumer.
 #include <cstddef>
 #include <string>
 #include <string_view>
@@ -62,16 +55,6 @@ struct ReversalRatesTable {
   std::string path;  ///< the file it came from (for messages)
   std::vector<ReversalRate> rows;
 };
-
-/// Parses rates.csv bytes. The header must contain every column above (any order; extra
-/// columns ignored); Errors name the file, the line and the column ("rates.csv:3: column
-/// 'eta_inf': 'abc' is not a number"), and list the columns a missing one was looked for in.
-[[nodiscard]] Expected<ReversalRatesTable> parse_reversal_rates(std::string_view bytes,
-                                                                std::string_view file_name);
-
-/// True when the first line of `bytes` is a rates.csv header (starts with "input," and has
-/// the eta_inf column): lets a command tell reversal results from flow-curve files.
-[[nodiscard]] bool looks_like_reversal_rates(std::string_view bytes);
 
 /// One flow curve per temperature state for `component`: stress = steady stress [Pa], shear rate
 /// [1/s], viscosity = eta_component * eta0 [Pa s] (stderr likewise), torque unknown. Flags are

@@ -15,7 +15,7 @@
 
 #include "report/report.hpp"
 #include "report/section_util.hpp"
-#include "report/table.hpp"
+#include "results/table.hpp"
 
 namespace shearrev::report::detail {
 namespace fs = std::filesystem;

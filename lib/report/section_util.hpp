@@ -11,7 +11,14 @@
 
 #include "core/status.hpp"
 #include "report/report.hpp"
-#include "report/table.hpp"
+#include "results/table.hpp"
+
+namespace shearrev::report {
+// The result tables are read by lib/results' one CSV reader.
+using results::parse_table;
+using results::read_table;
+using results::Table;
+}  // namespace shearrev::report
 
 namespace shearrev::report::detail {
 

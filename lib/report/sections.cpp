@@ -17,7 +17,8 @@
 #include "io/readers.hpp"
 #include "report/report.hpp"
 #include "report/section_util.hpp"
-#include "report/table.hpp"
+#include "results/rates_table.hpp"
+#include "results/table.hpp"
 
 namespace shearrev::report {
 namespace fs = std::filesystem;
@@ -448,16 +449,20 @@ Expected<Section> load_reversal_input(const fs::path& dir, const json& summary) 
 // --- reversal, top directory (rates.csv) -----------------------------------------------------
 
 Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
-  SHEARREV_ASSIGN_OR_RETURN(Table rates, read_table(dir / "rates.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(
-      auto c,
-      columns(rates, {"shear_rate_1_per_s", "eta_inf", "eta_inf_stderr", "eta_H", "eta_H_stderr",
-                      "eta_C", "eta_C_stderr", "n_reversals", "temperature_C", "eta0_Pa_s"}));
-  SHEARREV_ASSIGN_OR_RETURN(std::vector<std::string> input, rates.text("input"));
+  SHEARREV_ASSIGN_OR_RETURN(const results::RatesTable rates,
+                            results::read_rates_table(dir / "rates.csv"));
   if (rates.rows.empty()) {
     return make_error(ErrorCode::kNotFound, "{}: no row; expected one row per input",
                       (dir / "rates.csv").string());
   }
+  // The figure's series, one vector per quantity, in row order.
+  const auto column = [&](double results::RatesRow::*field) {
+    std::vector<double> v;
+    for (const auto& row : rates.rows) v.push_back(row.*field);
+    return v;
+  };
+  using Row = results::RatesRow;
+  const std::vector<double> rate = column(&Row::shear_rate_1_per_s);
   std::vector<Section> out;
   Section top;
   top.dir = dir;
@@ -470,12 +475,15 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
   Panel p;
   p.legend_position = LegendPosition::kOutside;
   p.y = {.label = "relative viscosity (–)"};
-  p.series.push_back(series_with_errors("η_{∞} (steady)", c[0], c[1], c[2],
-                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 0));
-  p.series.push_back(series_with_errors("η_{H} (hydrodynamic)", c[0], c[3], c[4],
-                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 1));
-  p.series.push_back(series_with_errors("η_{C} (contact)", c[0], c[5], c[6],
-                                        SeriesStyle::kLinePoints, ErrorStyle::kBars, 2));
+  p.series.push_back(series_with_errors("η_{∞} (steady)", rate, column(&Row::eta_inf),
+                                        column(&Row::eta_inf_stderr), SeriesStyle::kLinePoints,
+                                        ErrorStyle::kBars, 0));
+  p.series.push_back(series_with_errors("η_{H} (hydrodynamic)", rate, column(&Row::eta_H),
+                                        column(&Row::eta_H_stderr), SeriesStyle::kLinePoints,
+                                        ErrorStyle::kBars, 1));
+  p.series.push_back(series_with_errors("η_{C} (contact)", rate, column(&Row::eta_C),
+                                        column(&Row::eta_C_stderr), SeriesStyle::kLinePoints,
+                                        ErrorStyle::kBars, 2));
   f.spec.panels.push_back(std::move(p));
   f.spec.caption = "error bars: ± standard error over reversals";
   f.caption =
@@ -485,11 +493,12 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
   TableView t{.caption = "rates.csv (η relative to η_{0}; ± standard error over reversals)",
               .header = {"input", "T (°C)", "η_{0} (Pa s)", "|γ̇| (1/s)", "reversals", "η_{∞}",
                          "η_{H}", "η_{C}"}};
-  for (std::size_t i = 0; i < rates.rows.size(); ++i) {
-    t.rows.push_back({input[i], format_number(c[8][i]), format_number(c[9][i]),
-                      format_number(c[0][i]), format_number(c[7][i]),
-                      format_uncertain(c[1][i], c[2][i]), format_uncertain(c[3][i], c[4][i]),
-                      format_uncertain(c[5][i], c[6][i])});
+  for (const Row& r : rates.rows) {
+    t.rows.push_back(
+        {r.input, format_number(r.temperature_C), format_number(r.eta0_Pa_s),
+         format_number(r.shear_rate_1_per_s), format_number(static_cast<double>(r.n_reversals)),
+         format_uncertain(r.eta_inf, r.eta_inf_stderr), format_uncertain(r.eta_H, r.eta_H_stderr),
+         format_uncertain(r.eta_C, r.eta_C_stderr)});
   }
   top.tables.push_back(std::move(t));
 
@@ -501,12 +510,13 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
   Panel op;
   op.legend_position = LegendPosition::kOutside;
   op.y = {.label = "relative viscosity η_{rev} (–)"};
-  for (std::size_t i = 0; i < input.size(); ++i) {
-    const fs::path sub = dir / fs::path(input[i]).stem();
+  for (std::size_t i = 0; i < rates.rows.size(); ++i) {
+    const std::string& input = rates.rows[i].input;
+    const fs::path sub = dir / fs::path(input).stem();
     std::error_code ec;
     if (!fs::is_regular_file(sub / "summary.json", ec)) {
       top.notes.push_back(fmt::format("{}: no {} beside rates.csv; its own section is skipped",
-                                      input[i], (sub / "summary.json").string()));
+                                      input, (sub / "summary.json").string()));
       continue;
     }
     SHEARREV_ASSIGN_OR_RETURN(json summary, read_json(sub / "summary.json"));
@@ -519,7 +529,7 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
     SHEARREV_ASSIGN_OR_RETURN(Section s, load_reversal_input(sub, summary));
     SHEARREV_ASSIGN_OR_RETURN(Table curve, read_table(sub / "eta_rev.csv"));
     SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> curves,
-                              eta_rev_series(curve, fmt::format("γ̇ = {}", rate_text(c[0][i])),
+                              eta_rev_series(curve, fmt::format("γ̇ = {}", rate_text(rate[i])),
                                              static_cast<int>(i), false));
     for (std::size_t k = 0; k < curves.size(); ++k) {
       curves[k].color = static_cast<int>(i);

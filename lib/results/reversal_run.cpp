@@ -182,26 +182,6 @@ std::string reversal_curve_csv(const reversal::ReversalResult& r) {
   return out;
 }
 
-std::string rates_csv(const std::vector<const ReversalRun*>& runs) {
-  std::string out =
-      "input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,eta_inf_stderr,eta_H,"
-      "eta_H_stderr,eta_C,eta_C_stderr\n";
-  for (const ReversalRun* run : runs) {
-    const std::string name = csv_field(run->input_path);
-    const std::string temperature =
-        run->eta0.temperature_C ? csv_cell(*run->eta0.temperature_C) : std::string();
-    // One row per rate present in the file (one row for the usual single-rate file).
-    for (const auto& s : run->result.by_rate) {
-      out +=
-          fmt::format("{},{},{},{},{},{},{},{},{},{},{}\n", name, temperature,
-                      csv_cell(run->eta0.eta0_Pa_s), csv_cell(s.shear_rate_1_per_s), s.n_reversals,
-                      csv_cell(s.eta_inf), csv_cell(s.eta_inf_stderr), csv_cell(s.eta_H),
-                      csv_cell(s.eta_H_stderr), csv_cell(s.eta_C), csv_cell(s.eta_C_stderr));
-    }
-  }
-  return out;
-}
-
 namespace {
 
 // The JSON value of one option field, and the field read back from one.

@@ -10,9 +10,7 @@
 ///       command, profile, profile_info, rate_normalisation, transducer_time_constant_s,
 ///       lag_correction_applied, stress_offset_model, options: every ReversalOptions field).
 ///   DIR/<stem>/eta_rev.csv   strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals
-///   DIR/rates.csv            input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,
-///       eta_inf,eta_inf_stderr,eta_H,eta_H_stderr,eta_C,eta_C_stderr (one row per input and
-///       rate; an error that cannot be given is an empty cell)
+///   DIR/rates.csv            one row per input and rate: results/rates_table.hpp
 ///   DIR/<stem>/calibrated.h5 (written by the caller through io: time_s, stress_Pa, strain,
 ///       masked)
 /// Every number goes through results/format.hpp (null / empty when not finite).
@@ -78,8 +76,6 @@ struct ReversalRun {
 [[nodiscard]] nlohmann::json reversal_summary_json(const ReversalRun& run);
 /// eta_rev.csv of one input.
 [[nodiscard]] std::string reversal_curve_csv(const reversal::ReversalResult& result);
-/// rates.csv of several inputs: one row per input and rate group.
-[[nodiscard]] std::string rates_csv(const std::vector<const ReversalRun*>& runs);
 
 /// provenance.options: every ReversalOptions field (ReversalOptions::visit), the leg options
 /// nested under "legs", and "hydro_window_strain" = [min, max] as earlier files wrote it.

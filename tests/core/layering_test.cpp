@@ -24,8 +24,8 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"flow", {"core", "signal", "calibration", "reversal"}},
     {"fit", {"core", "signal", "flow"}},
     {"sim", {"core"}},
-    {"report", {"core", "io"}},
-    {"results", {"core", "calibration", "reversal", "signal", "sim"}},
+    {"report", {"core", "io", "results"}},
+    {"results", {"core", "calibration", "reversal", "signal", "flow", "sim"}},
 };
 
 // third-party header prefix -> the only modules that may include it.

@@ -9,11 +9,13 @@
 #include <string>
 
 #include "core/atomic_file.hpp"
-#include "report/table.hpp"
+#include "results/table.hpp"
 #include "test_paths.hpp"
 
 namespace shearrev::report {
 namespace {
+using results::parse_table;
+using results::read_table;
 namespace fs = std::filesystem;
 
 FigureSpec small_figure() {

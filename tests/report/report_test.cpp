@@ -11,11 +11,12 @@
 #include <vector>
 
 #include "core/atomic_file.hpp"
-#include "report/table.hpp"
+#include "results/table.hpp"
 #include "test_paths.hpp"
 
 namespace shearrev::report {
 namespace {
+using results::read_table;
 namespace fs = std::filesystem;
 
 // Fixtures (tests/fixtures/report): reversal/ is the output of
@@ -51,25 +52,6 @@ TEST(Base64, EncodesTheRfc4648TestVectors) {
 
 TEST(HtmlEscape, EscapesMarkupCharacters) {
   EXPECT_EQ(html_escape("<a href=\"x\">&'"), "&lt;a href=&quot;x&quot;&gt;&amp;&#39;");
-}
-
-TEST(ParseTable, ReadsQuotedCellsAndNamesTheLineOfABadNumber) {
-  auto t = parse_table("# comment\na,b\n\"x,1\",2\ny,z\n", "t.csv");
-  ASSERT_TRUE(t) << t.error().message;
-  EXPECT_EQ(t->rows.size(), 2u);
-  EXPECT_EQ(t->rows[0][0], "x,1");
-  auto b = t->numbers("b");
-  ASSERT_FALSE(b);
-  EXPECT_NE(b.error().message.find("t.csv:4"), std::string::npos) << b.error().message;
-  auto missing = t->numbers("c");
-  ASSERT_FALSE(missing);
-  EXPECT_NE(missing.error().message.find("a, b"), std::string::npos);
-}
-
-TEST(ParseTable, RejectsARowWithTheWrongNumberOfCells) {
-  auto t = parse_table("a,b\n1,2,3\n", "t.csv");
-  ASSERT_FALSE(t);
-  EXPECT_NE(t.error().message.find("t.csv:2"), std::string::npos) << t.error().message;
 }
 
 TEST(LoadResults, ShowsATopReversalDirectoryAndItsInputDirectory) {

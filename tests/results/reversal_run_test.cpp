@@ -10,7 +10,7 @@
 #include <fstream>
 #include <string>
 
-#include "flow/rates_source.hpp"
+#include "results/rates_table.hpp"
 #include "reversal/trace_builder.hpp"
 #include "test_paths.hpp"
 
@@ -128,19 +128,57 @@ TEST(ReversalSummaryFile, RefusesAnotherSchemaNamingTheFile) {
   std::filesystem::remove_all(dir);
 }
 
-TEST(RatesCsv, ReadsBackThroughTheFlowReaderWithQuotedNamesAndEmptyErrors) {
+TEST(RatesCsv, ReadsBackEveryColumnWithQuotedNamesAndEmptyErrors) {
   ReversalRun run = analysed_run();
   ReversalRun single = analysed_run();
   single.input_path = "single.csv";
   single.result.by_rate[0].eta_H_stderr = std::nan("");  // as with one reversal
   const std::string csv = rates_csv({&run, &single});
-  auto table = flow::parse_reversal_rates(csv, "rates.csv");
+  EXPECT_TRUE(looks_like_rates_table(csv));
+  auto table = parse_rates_table(csv, "rates.csv");
   ASSERT_TRUE(table) << table.error().message;
   ASSERT_EQ(table->rows.size(), 2u);
   EXPECT_EQ(table->rows[0].input, "run, one.csv");
+  EXPECT_EQ(table->rows[1].input, "single.csv");
   EXPECT_DOUBLE_EQ(table->rows[0].temperature_C, 21.5);
-  EXPECT_NEAR(table->rows[0].eta_H, run.result.by_rate[0].eta_H, 1e-8 * run.result.summary.eta_H);
+  // Every number as written: csv_cell's 10 significant digits, so 1e-9 relative.
+  const reversal::ReversalSummary& s = run.result.by_rate[0];
+  const RatesRow& r = table->rows[0];
+  const auto near = [](double got, double want) {
+    EXPECT_NEAR(got, want, 1e-9 * std::abs(want)) << got << " vs " << want;
+  };
+  near(r.eta0_Pa_s, run.eta0.eta0_Pa_s);
+  near(r.shear_rate_1_per_s, s.shear_rate_1_per_s);
+  EXPECT_EQ(r.n_reversals, s.n_reversals);
+  near(r.eta_inf, s.eta_inf);
+  near(r.eta_inf_stderr, s.eta_inf_stderr);
+  near(r.eta_H, s.eta_H);
+  near(r.eta_H_stderr, s.eta_H_stderr);
+  near(r.eta_C, s.eta_C);
+  near(r.eta_C_stderr, s.eta_C_stderr);
   EXPECT_TRUE(std::isnan(table->rows[1].eta_H_stderr));
+}
+
+TEST(RatesCsv, ReadsTheFileFromDiskNamingItInErrors) {
+  const auto dir = std::filesystem::temp_directory_path() / "shearrev_rates_table_test";
+  std::filesystem::create_directories(dir);
+  ReversalRun run = analysed_run();
+  {
+    std::ofstream(dir / "rates.csv") << rates_csv({&run});
+    std::ofstream(dir / "bad.csv") << rates_csv({&run}) << "x,1,2,3,zz,5,6,7,8,9,10\n";
+  }
+  auto table = read_rates_table(dir / "rates.csv");
+  ASSERT_TRUE(table) << table.error().message;
+  EXPECT_EQ(table->rows.size(), run.result.by_rate.size());
+  auto bad = read_rates_table(dir / "bad.csv");
+  ASSERT_FALSE(bad);
+  const std::string where =
+      "bad.csv:" + std::to_string(2 + run.result.by_rate.size()) + ": column 'n_reversals'";
+  EXPECT_NE(bad.error().message.find(where), std::string::npos) << bad.error().message;
+  auto missing = read_rates_table(dir / "none.csv");
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message.find("none.csv"), std::string::npos);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

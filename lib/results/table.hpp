@@ -1,10 +1,12 @@
 #pragma once
 /// Reading the small result tables that shearrev commands write (rates.csv, eta_rev.csv,
 /// comparison.csv, shifts.csv ...): comma-separated, one header line of column names, optional
-/// `#` comment lines before the header, RFC 4180 quoting, empty cell = no value.
+/// `#` comment lines before the header, RFC 4180 quoting (a quoted cell may hold commas, doubled
+/// quotes and line ends), blanks around an unquoted cell trimmed, empty cell = no value. The one
+/// reader of every CSV result file (the typed readers in lib/results build on it).
 ///
 /// Hand-written rather than through io::read_delimited because these tables mix text columns
-/// (input paths, labels) with numbers, and the report must name the table, the line and the
+/// (input paths, labels) with numbers, and a reader must name the table, the line and the
 /// column of a bad cell exactly; the grammar is the one our own writers emit.
 #include <filesystem>
 #include <optional>
@@ -14,11 +16,12 @@
 
 #include "core/status.hpp"
 
-namespace shearrev::report {
+namespace shearrev::results {
 
 struct Table {
   std::string path;                            ///< the file it came from (for errors)
   std::vector<std::string> columns;            ///< header names, in order
+  std::size_t header_line = 1;                 ///< 1-based line number of the header
   std::vector<std::vector<std::string>> rows;  ///< cells as text; every row has columns.size()
   std::vector<std::size_t> row_lines;          ///< 1-based line number of each row
 
@@ -38,4 +41,4 @@ struct Table {
 /// Reads and parses a table file; errors name the file.
 [[nodiscard]] Expected<Table> read_table(const std::filesystem::path& path);
 
-}  // namespace shearrev::report
+}  // namespace shearrev::results

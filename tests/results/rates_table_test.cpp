@@ -1,5 +1,6 @@
-// Reversal results (rates.csv of `shearrev reversal`) as flow-curve sources.
-#include "flow/rates_source.hpp"
+// rates.csv of `shearrev reversal`: read (results/rates_table) and used as flow-curve sources
+// (flow/rates_source).
+#include "results/rates_table.hpp"
 
 #include <gtest/gtest.h>
 
@@ -12,6 +13,8 @@
 
 namespace shearrev::flow {
 namespace {
+using results::looks_like_rates_table;
+using results::parse_rates_table;
 
 const std::string kHeader =
     "input,temperature_C,eta0_Pa_s,shear_rate_1_per_s,n_reversals,eta_inf,eta_inf_stderr,eta_H,"
@@ -21,7 +24,7 @@ TEST(ParseReversalRates, ReadsEveryColumnAndQuotedInputNames) {
   const std::string text = kHeader +
                            "\"/data/run 1, 25C.csv\",25,0.5,2,4,30,0.3,10,0.1,20,0.2\n"
                            "/data/run2.csv,,0.5,5,3,31,,11,0.1,,\n";
-  auto t = parse_reversal_rates(text, "rates.csv");
+  auto t = parse_rates_table(text, "rates.csv");
   ASSERT_TRUE(t) << t.error().message;
   ASSERT_EQ(t->rows.size(), 2u);
   EXPECT_EQ(t->rows[0].input, "/data/run 1, 25C.csv");
@@ -39,7 +42,7 @@ TEST(ParseReversalRates, ReadsEveryColumnAndQuotedInputNames) {
 }
 
 TEST(ParseReversalRates, NamesTheLineAndColumnOfABadCell) {
-  auto t = parse_reversal_rates(kHeader + "a,25,1,2,4,abc,0.3,10,0.1,20,0.2\n", "r.csv");
+  auto t = parse_rates_table(kHeader + "a,25,1,2,4,abc,0.3,10,0.1,20,0.2\n", "r.csv");
   ASSERT_FALSE(t);
   EXPECT_NE(t.error().message.find("r.csv:2"), std::string::npos) << t.error().message;
   EXPECT_NE(t.error().message.find("eta_inf"), std::string::npos) << t.error().message;
@@ -47,7 +50,7 @@ TEST(ParseReversalRates, NamesTheLineAndColumnOfABadCell) {
 }
 
 TEST(ParseReversalRates, AMissingColumnListsTheColumnsThatAreThere) {
-  auto t = parse_reversal_rates("input,temperature_C,eta0_Pa_s\nx,1,2\n", "r.csv");
+  auto t = parse_rates_table("input,temperature_C,eta0_Pa_s\nx,1,2\n", "r.csv");
   ASSERT_FALSE(t);
   EXPECT_NE(t.error().message.find("shear_rate_1_per_s"), std::string::npos);
   EXPECT_NE(t.error().message.find("input, temperature_C, eta0_Pa_s"), std::string::npos)
@@ -55,17 +58,17 @@ TEST(ParseReversalRates, AMissingColumnListsTheColumnsThatAreThere) {
 }
 
 TEST(ParseReversalRates, RejectsRowsWithTheWrongFieldCountAndUnclosedQuotes) {
-  EXPECT_FALSE(parse_reversal_rates(kHeader + "a,25,1\n", "r.csv"));
-  auto t = parse_reversal_rates(kHeader + "\"a,25,1,2,4,30,0.3,10,0.1,20,0.2\n", "r.csv");
+  EXPECT_FALSE(parse_rates_table(kHeader + "a,25,1\n", "r.csv"));
+  auto t = parse_rates_table(kHeader + "\"a,25,1,2,4,30,0.3,10,0.1,20,0.2\n", "r.csv");
   ASSERT_FALSE(t);
   EXPECT_NE(t.error().message.find("quoted"), std::string::npos) << t.error().message;
-  EXPECT_FALSE(parse_reversal_rates(kHeader + "a,25,1,2,-1,30,0.3,10,0.1,20,0.2\n", "r.csv"));
+  EXPECT_FALSE(parse_rates_table(kHeader + "a,25,1,2,-1,30,0.3,10,0.1,20,0.2\n", "r.csv"));
 }
 
 TEST(LooksLikeReversalRates, TellsARatesHeaderFromAFlowCurveFile) {
-  EXPECT_TRUE(looks_like_reversal_rates(kHeader));
-  EXPECT_FALSE(looks_like_reversal_rates("shear rate [1/s],stress [Pa]\n1,2\n"));
-  EXPECT_FALSE(looks_like_reversal_rates(""));
+  EXPECT_TRUE(looks_like_rates_table(kHeader));
+  EXPECT_FALSE(looks_like_rates_table("shear rate [1/s],stress [Pa]\n1,2\n"));
+  EXPECT_FALSE(looks_like_rates_table(""));
 }
 
 TEST(ReversalCurves, GroupStatesByTemperatureSortedByRateForEachComponent) {
@@ -73,7 +76,7 @@ TEST(ReversalCurves, GroupStatesByTemperatureSortedByRateForEachComponent) {
                            "a,25,2,5,4,30,0.3,10,0.1,20,0.2\n"
                            "b,40,1,1,4,12,0.3,8,0.1,4,0.2\n"
                            "c,25.2,2,1,4,25,0.3,9,0.1,16,0.2\n";
-  auto t = parse_reversal_rates(text, "rates.csv");
+  auto t = parse_rates_table(text, "rates.csv");
   ASSERT_TRUE(t) << t.error().message;
   auto rel = reversal_relative_curves(*t, ReversalComponent::kContact);
   ASSERT_TRUE(rel) << rel.error().message;
@@ -102,7 +105,7 @@ TEST(ReversalCurves, FlagNegativeAndMissingValuesInsteadOfDroppingThem) {
                            "a,25,1,5,4,30,0.3,10,0.1,-2,0.2\n"
                            "b,25,1,2,4,28,0.3,9,0.1,,\n"
                            "c,25,1,1,4,26,0.3,9,0.1,17,0.2\n";
-  auto t = parse_reversal_rates(text, "rates.csv");
+  auto t = parse_rates_table(text, "rates.csv");
   ASSERT_TRUE(t) << t.error().message;
   auto rel = reversal_relative_curves(*t, ReversalComponent::kContact);
   ASSERT_TRUE(rel) << rel.error().message;
@@ -116,13 +119,13 @@ TEST(ReversalCurves, FlagNegativeAndMissingValuesInsteadOfDroppingThem) {
 }
 
 TEST(ReversalCurves, RowsWithoutTemperatureFormOneStateAndAnEmptyTableIsAnError) {
-  auto t = parse_reversal_rates(kHeader + "a,,1,5,4,30,0.3,10,0.1,20,0.2\n", "rates.csv");
+  auto t = parse_rates_table(kHeader + "a,,1,5,4,30,0.3,10,0.1,20,0.2\n", "rates.csv");
   ASSERT_TRUE(t);
   auto rel = reversal_relative_curves(*t, ReversalComponent::kSteady);
   ASSERT_TRUE(rel);
   ASSERT_EQ(rel->size(), 1u);
   EXPECT_TRUE(std::isnan(rel->front().temperature_C));
-  auto empty = parse_reversal_rates(kHeader, "rates.csv");
+  auto empty = parse_rates_table(kHeader, "rates.csv");
   ASSERT_TRUE(empty);
   EXPECT_FALSE(reversal_relative_curves(*empty, ReversalComponent::kSteady));
   EXPECT_FALSE(reversal_flow_curves(*empty, ReversalComponent::kSteady));
@@ -142,7 +145,7 @@ TEST(ParseReversalRates, ReadsARatesFileWrittenByTheReversalCommand) {
   ASSERT_TRUE(in) << path;
   std::stringstream ss;
   ss << in.rdbuf();
-  auto t = parse_reversal_rates(ss.str(), path.string());
+  auto t = parse_rates_table(ss.str(), path.string());
   ASSERT_TRUE(t) << t.error().message;
   ASSERT_GE(t->rows.size(), 2u);
   for (const auto& r : t->rows) {

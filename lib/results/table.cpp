@@ -1,4 +1,4 @@
-#include "report/table.hpp"
+#include "results/table.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -6,9 +6,16 @@
 
 #include "core/atomic_file.hpp"
 
-namespace shearrev::report {
+namespace shearrev::results {
 
 namespace {
+
+// Blanks around an unquoted cell are not part of it ("1, 2" is two numbers).
+std::string_view trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
 
 // Splits one CSV record starting at `pos`; advances `pos` past its line end. `line` counts
 // physical lines (a quoted field may span several).
@@ -35,11 +42,12 @@ Expected<std::vector<std::string>> split_record(std::string_view bytes, std::siz
       }
       continue;
     }
-    if (c == '"' && cell.empty() && !was_quoted) {
+    if (c == '"' && trim(cell).empty() && !was_quoted) {
+      cell.clear();  // blanks before an opening quote are not part of the cell
       quoted = true;
       was_quoted = true;
     } else if (c == ',') {
-      cells.push_back(std::move(cell));
+      cells.push_back(was_quoted ? std::move(cell) : std::string(trim(cell)));
       cell.clear();
       was_quoted = false;
     } else if (c == '\n') {
@@ -53,7 +61,7 @@ Expected<std::vector<std::string>> split_record(std::string_view bytes, std::siz
     return make_error(ErrorCode::kParse, "{}:{}: a quoted cell is never closed; expected '\"'",
                       path, start_line);
   }
-  cells.push_back(std::move(cell));
+  cells.push_back(was_quoted ? std::move(cell) : std::string(trim(cell)));
   return cells;
 }
 
@@ -116,6 +124,7 @@ Expected<Table> parse_table(std::string_view bytes, const std::string& path) {
     return make_error(ErrorCode::kParse, "{}: empty table; expected a header line", path);
   }
   const std::size_t header_line = line;
+  table.header_line = header_line;
   SHEARREV_ASSIGN_OR_RETURN(table.columns, split_record(bytes, pos, line, path));
   for (std::size_t k = 0; k < table.columns.size(); ++k) {
     if (table.columns[k].empty()) {
@@ -147,4 +156,4 @@ Expected<Table> read_table(const std::filesystem::path& path) {
   return parse_table(bytes, path.string());
 }
 
-}  // namespace shearrev::report
+}  // namespace shearrev::results
