@@ -8,9 +8,9 @@
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 
 #include "core/check.hpp"
+#include "core/cpu_clock.hpp"
 #ifdef SHEARREV_HAVE_OPENMP
 #include <omp.h>
 #endif
@@ -73,11 +73,7 @@ namespace shearrev::sim {
 //   56.2 and 57.4 CPU-s/strain (fewer structural zeros in L; more rebuilds, 28 vs 17 per 0.5
 //   strain). The 109 above was measured under load ~11 (shared caches), so ~+-30 % it is.
 namespace {
-double cpu_seconds() {
-  timespec ts{};
-  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
+double cpu_seconds() { return thread_cpu_seconds(); }
 bool is_cholmod(LinearSolver s) {
   return s == LinearSolver::kCholmodSupernodal || s == LinearSolver::kCholmodSimplicial;
 }

@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <ctime>
 #include <numbers>
 #include <random>
 #include <type_traits>
 
 #include "core/check.hpp"
+#include "core/cpu_clock.hpp"
 #include "sim/pair_forces.hpp"
 #include "sim/pair_loop.hpp"
 #include "sim/units.hpp"
@@ -20,11 +20,7 @@ namespace {
 /// gets each run's own CPU time (a run is single-threaded: OpenBLAS is pinned to one thread).
 struct Clock {
   using time_point = double;
-  static double now() {
-    timespec ts{};
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-    return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-  }
+  static double now() { return thread_cpu_seconds(); }
 };
 double seconds_since(double t0) { return Clock::now() - t0; }
 
