@@ -13,6 +13,7 @@
 #include "apps/python/py_types.hpp"
 #include "calibration/solvent.hpp"
 #include "core/sha256.hpp"
+#include "results/eta_rev_curve.hpp"
 #include "results/reversal_run.hpp"
 #include "results/synthetic_truth.hpp"
 #include "reversal/analysis.hpp"

@@ -39,7 +39,6 @@
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -51,6 +50,7 @@
 #include "core/version.hpp"
 #include "fit/simulation_match.hpp"
 #include "flow/flow_curve.hpp"
+#include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 #include "reversal/analysis.hpp"
@@ -75,7 +75,7 @@ struct Side {
   double stress_Pa = 0.0;       ///< experiment: eta_inf eta0 rate; simulation: mapped
   double stress_reduced = 0.0;  ///< simulation: eta_inf rate_reduced / (6 pi); experiment: mapped
   double eta_H = 0, eta_H_stderr = 0, eta_inf = 0, eta_inf_stderr = 0, eta_C = 0, eta_C_stderr = 0;
-  std::string curve;  ///< strain,rate_sign,eta_rev,eta_rev_stderr rows (no header)
+  std::vector<reversal::ReversalCurve> curve;  ///< eta_rev(gamma) of this side
 };
 
 Expected<json> read_json_file(const fs::path& p, const std::string& what) {
@@ -103,20 +103,6 @@ Status require_schema(const json& j, const fs::path& p, const char* schema) {
 double num(const json& j, const char* key) {
   return j.contains(key) && j[key].is_number() ? j[key].get<double>()
                                                : std::numeric_limits<double>::quiet_NaN();
-}
-
-/// The first four columns of an eta_rev.csv body (header dropped).
-std::string four_columns(const std::string& csv) {
-  std::istringstream in(csv);
-  std::string line, out;
-  std::getline(in, line);  // header
-  while (std::getline(in, line)) {
-    std::size_t end = 0;
-    int commas = 0;
-    while (end < line.size() && !(line[end] == ',' && ++commas == 4)) ++end;
-    out += line.substr(0, end) + "\n";
-  }
-  return out;
 }
 
 /// The input stems listed in rates.csv, in order (a file with several rates has one row per
@@ -167,7 +153,8 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
     if (!fs::exists(curve_path, ec)) {
       return make_error(ErrorCode::kNotFound, "{}: eta_rev.csv missing", curve_path.string());
     }
-    SHEARREV_ASSIGN_OR_RETURN(const std::string curve, read_file_bytes(curve_path));
+    SHEARREV_ASSIGN_OR_RETURN(const std::vector<reversal::ReversalCurve> curve,
+                              results::read_eta_rev_curve(curve_path));
     // One point per rate (summary.by_rate; the summary itself for a file from before by_rate).
     for (const reversal::ReversalSummary& sm : s.by_rate) {
       Side p;
@@ -186,7 +173,7 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
                           "be > 0)",
                           summary_path.string());
       }
-      p.curve = four_columns(curve);
+      p.curve = curve;
       if (e.points.empty()) {
         e.eta0_Pa_s = s.eta0_Pa_s;
         if (s.options_json) {
@@ -252,7 +239,7 @@ Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOpti
   p.eta_C = sm.eta_C;
   p.eta_C_stderr = sm.eta_C_stderr;
   p.stress_reduced = sm.eta_inf * rate_reduced / (6.0 * std::numbers::pi);
-  p.curve = four_columns(in.curve_csv);
+  p.curve = in.run.result.curves;
   if (!(std::isfinite(p.stress_reduced) && p.stress_reduced > 0.0)) {
     return make_error(ErrorCode::kInvalidArgument, "{}: the read-off gave no usable eta_inf",
                       daq.string());
@@ -369,7 +356,7 @@ int run_compare(const CompareCommandOptions& o) {
       "exp_eta_inf_stderr,exp_eta_C,exp_eta_C_stderr,sim_eta_H,sim_eta_H_stderr,sim_eta_inf,"
       "sim_eta_inf_stderr,sim_eta_C,sim_eta_C_stderr,diff_eta_H,diff_eta_H_stderr,diff_eta_inf,"
       "diff_eta_inf_stderr,diff_eta_C,diff_eta_C_stderr\n";
-  std::string exp_curves = "strain,rate_sign,eta_rev,eta_rev_stderr,shear_rate_1_per_s\n";
+  std::string exp_curves = results::matched_curves_header();
   std::string sim_curves = exp_curves;
   std::vector<bool> used(sim.points.size(), false);
   for (const auto& p : e.points) {
@@ -416,15 +403,8 @@ int run_compare(const CompareCommandOptions& o) {
                        cell(s.eta_H - p.eta_H), cell(quad(s.eta_H_stderr, p.eta_H_stderr)),
                        cell(s.eta_inf - p.eta_inf), cell(quad(s.eta_inf_stderr, p.eta_inf_stderr)),
                        cell(s.eta_C - p.eta_C), cell(quad(s.eta_C_stderr, p.eta_C_stderr)));
-    const std::string rate = "," + cell(p.rate_1_per_s) + "\n";
-    auto tag = [&rate](const std::string& body) {
-      std::string outs;
-      std::istringstream in(body);
-      for (std::string l; std::getline(in, l);) outs += l + rate;
-      return outs;
-    };
-    exp_curves += tag(p.curve);
-    sim_curves += tag(s.curve);
+    exp_curves += results::matched_curve_rows(p.curve, p.rate_1_per_s);
+    sim_curves += results::matched_curve_rows(s.curve, p.rate_1_per_s);
   }
   for (std::size_t k = 0; k < sim.points.size(); ++k) {
     if (!used[k]) {

@@ -17,6 +17,7 @@
 #include "core/sha256.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
+#include "results/eta_rev_curve.hpp"
 #include "results/format.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"

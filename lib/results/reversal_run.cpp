@@ -171,17 +171,6 @@ json reversal_summary_json(const ReversalRun& run) {
   return j;
 }
 
-std::string reversal_curve_csv(const reversal::ReversalResult& r) {
-  std::string out = "strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals\n";
-  for (const auto& curve : r.curves) {
-    for (const auto& b : curve.bins) {
-      out += fmt::format("{},{},{},{},{},{}\n", csv_cell(b.strain), curve.rate_sign,
-                         csv_cell(b.mean), csv_cell(b.standard_error), b.count, b.n_reversals);
-    }
-  }
-  return out;
-}
-
 namespace {
 
 // The JSON value of one option field, and the field read back from one.

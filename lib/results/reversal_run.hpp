@@ -9,7 +9,7 @@
 ///       present), warnings, drift_removed, diagnostics, calibration, provenance (version,
 ///       command, profile, profile_info, rate_normalisation, transducer_time_constant_s,
 ///       lag_correction_applied, stress_offset_model, options: every ReversalOptions field).
-///   DIR/<stem>/eta_rev.csv   strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals
+///   DIR/<stem>/eta_rev.csv   results/eta_rev_curve.hpp
 ///   DIR/rates.csv            one row per input and rate: results/rates_table.hpp
 ///   DIR/<stem>/calibrated.h5 (written by the caller through io: time_s, stress_Pa, strain,
 ///       masked)
@@ -74,8 +74,6 @@ struct ReversalRun {
 
 /// summary.json of one input.
 [[nodiscard]] nlohmann::json reversal_summary_json(const ReversalRun& run);
-/// eta_rev.csv of one input.
-[[nodiscard]] std::string reversal_curve_csv(const reversal::ReversalResult& result);
 
 /// provenance.options: every ReversalOptions field (ReversalOptions::visit), the leg options
 /// nested under "legs", and "hydro_window_strain" = [min, max] as earlier files wrote it.

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <string>
 
+#include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "reversal/trace_builder.hpp"
 #include "test_paths.hpp"
@@ -179,6 +180,59 @@ TEST(RatesCsv, ReadsTheFileFromDiskNamingItInErrors) {
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.error().message.find("none.csv"), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+TEST(EtaRevCsv, ReadsBackEveryBinOfBothRateSigns) {
+  const ReversalRun run = analysed_run();
+  ASSERT_FALSE(run.result.curves.empty());
+  auto curves = parse_eta_rev_curve(reversal_curve_csv(run.result), "eta_rev.csv");
+  ASSERT_TRUE(curves) << curves.error().message;
+  ASSERT_EQ(curves->size(), run.result.curves.size());
+  for (std::size_t c = 0; c < curves->size(); ++c) {
+    const reversal::ReversalCurve& want = run.result.curves[c];
+    const reversal::ReversalCurve& got = (*curves)[c];
+    EXPECT_EQ(got.rate_sign, want.rate_sign);
+    ASSERT_EQ(got.bins.size(), want.bins.size());
+    // csv_cell's 10 significant digits: 1e-9 relative; a value that is not finite (the error of
+    // a bin one reversal reaches) is an empty cell and reads back as NaN.
+    const auto same = [](double got_value, double want_value) {
+      if (!std::isfinite(want_value)) {
+        EXPECT_TRUE(std::isnan(got_value)) << got_value;
+      } else {
+        EXPECT_NEAR(got_value, want_value, 1e-9 * std::abs(want_value));
+      }
+    };
+    for (std::size_t k = 0; k < got.bins.size(); ++k) {
+      same(got.bins[k].strain, want.bins[k].strain);
+      same(got.bins[k].mean, want.bins[k].mean);
+      same(got.bins[k].standard_error, want.bins[k].standard_error);
+      EXPECT_EQ(got.bins[k].count, want.bins[k].count);
+      EXPECT_EQ(got.bins[k].n_reversals, want.bins[k].n_reversals);
+    }
+  }
+  // Written again from what was read: the same text (the compare command relies on it).
+  reversal::ReversalResult again;
+  again.curves = *curves;
+  EXPECT_EQ(reversal_curve_csv(again), reversal_curve_csv(run.result));
+}
+
+TEST(EtaRevCsv, NamesTheLineOfABadRateSignOrCount) {
+  const std::string header = "strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals\n";
+  auto sign = parse_eta_rev_curve(header + "0.01,1,2,0.1,5,2\n0.02,0,2,0.1,5,2\n", "e.csv");
+  ASSERT_FALSE(sign);
+  EXPECT_NE(sign.error().message.find("e.csv:3: column 'rate_sign'"), std::string::npos)
+      << sign.error().message;
+  auto count = parse_eta_rev_curve(header + "0.01,-1,2,0.1,2.5,2\n", "e.csv");
+  ASSERT_FALSE(count);
+  EXPECT_NE(count.error().message.find("e.csv:2: column 'count'"), std::string::npos)
+      << count.error().message;
+  auto missing = parse_eta_rev_curve("strain,eta_rev\n0.01,2\n", "e.csv");
+  ASSERT_FALSE(missing);
+  EXPECT_NE(missing.error().message.find("rate_sign"), std::string::npos);
+  // Empty cells are values that are not finite, not errors.
+  auto empty = parse_eta_rev_curve(header + "0.01,1,,,5,1\n", "e.csv");
+  ASSERT_TRUE(empty) << empty.error().message;
+  EXPECT_TRUE(std::isnan((*empty)[0].bins[0].mean));
 }
 
 }  // namespace
