@@ -11,6 +11,7 @@
 
 #include "core/status.hpp"
 #include "report/report.hpp"
+#include "results/eta_rev_curve.hpp"
 #include "results/table.hpp"
 
 namespace shearrev::report {
@@ -58,11 +59,12 @@ struct WithErrors {
                                         const std::vector<double>& err, SeriesStyle style,
                                         ErrorStyle errors, int color = -1);
 
-/// The per-sign curves of an eta_rev.csv-style table (strain,rate_sign,eta_rev,eta_rev_stderr)
-/// as banded series, named `prefix` plus the sign.
-[[nodiscard]] Expected<std::vector<Series>> eta_rev_series(const Table& table,
-                                                           const std::string& prefix,
-                                                           int first_color, bool dashed);
+/// The eta_rev(gamma) curves (read by lib/results from eta_rev.csv or compare's matched-curve
+/// files) as one banded series per rate sign, named `prefix` plus the sign; `path` names the
+/// file in the error when no curve has rate sign +1 or -1.
+[[nodiscard]] Expected<std::vector<Series>> eta_rev_series(
+    const std::vector<results::EtaRevCurve>& curves, const std::string& path,
+    const std::string& prefix, int first_color, bool dashed);
 
 /// The section kinds dispatched by load_results.
 [[nodiscard]] Expected<Section> load_mastercurve(const std::filesystem::path& dir,

@@ -17,6 +17,7 @@
 #include "io/readers.hpp"
 #include "report/report.hpp"
 #include "report/section_util.hpp"
+#include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/table.hpp"
 
@@ -131,19 +132,20 @@ Series series_with_errors(std::string name, std::vector<double> x, const std::ve
   return s;
 }
 
-Expected<std::vector<Series>> eta_rev_series(const Table& table, const std::string& prefix,
+Expected<std::vector<Series>> eta_rev_series(const std::vector<results::EtaRevCurve>& curves,
+                                             const std::string& path, const std::string& prefix,
                                              int first_color, bool dashed) {
-  SHEARREV_ASSIGN_OR_RETURN(auto cols,
-                            columns(table, {"strain", "rate_sign", "eta_rev", "eta_rev_stderr"}));
   std::vector<Series> out;
   int color = first_color;
-  for (const double sign : {1.0, -1.0}) {
+  for (const int sign : {1, -1}) {
     std::vector<double> x, y, e;
-    for (std::size_t i = 0; i < cols[0].size(); ++i) {
-      if (cols[1][i] != sign) continue;
-      x.push_back(cols[0][i]);
-      y.push_back(cols[2][i]);
-      e.push_back(cols[3][i]);
+    for (const auto& curve : curves) {
+      if (curve.rate_sign != sign) continue;
+      for (const auto& b : curve.bins) {
+        x.push_back(b.strain);
+        y.push_back(b.mean);
+        e.push_back(b.standard_error);
+      }
     }
     if (x.empty()) continue;
     Series s =
@@ -154,7 +156,7 @@ Expected<std::vector<Series>> eta_rev_series(const Table& table, const std::stri
   }
   if (out.empty()) {
     return make_error(ErrorCode::kParse, "{}: no row with rate_sign +1 or -1; expected a curve",
-                      table.path);
+                      path);
   }
   return out;
 }
@@ -399,8 +401,11 @@ Expected<Section> load_reversal_input(const fs::path& dir, const json& summary) 
   sec.kind = "shearrev.reversal.v1";
   const std::string stem = dir.filename().string();
   sec.title = "Reversal read-off: " + stem;
-  SHEARREV_ASSIGN_OR_RETURN(Table curve, read_table(dir / "eta_rev.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> curves, eta_rev_series(curve, "η_{rev}", 0, false));
+  const fs::path curve_path = dir / "eta_rev.csv";
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::EtaRevCurve> curve,
+                            results::read_eta_rev_curve(curve_path));
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> curves,
+                            eta_rev_series(curve, curve_path.string(), "η_{rev}", 0, false));
   sec.figures.push_back(eta_rev_figure(stem, summary, std::move(curves)));
   std::error_code ec;
   if (fs::is_regular_file(dir / "calibrated.h5", ec)) {
@@ -527,10 +532,13 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
                         (sub / "summary.json").string(), str(summary, "schema"));
     }
     SHEARREV_ASSIGN_OR_RETURN(Section s, load_reversal_input(sub, summary));
-    SHEARREV_ASSIGN_OR_RETURN(Table curve, read_table(sub / "eta_rev.csv"));
-    SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> curves,
-                              eta_rev_series(curve, fmt::format("γ̇ = {}", rate_text(rate[i])),
-                                             static_cast<int>(i), false));
+    const fs::path curve_path = sub / "eta_rev.csv";
+    SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::EtaRevCurve> curve,
+                              results::read_eta_rev_curve(curve_path));
+    SHEARREV_ASSIGN_OR_RETURN(
+        std::vector<Series> curves,
+        eta_rev_series(curve, curve_path.string(), fmt::format("γ̇ = {}", rate_text(rate[i])),
+                       static_cast<int>(i), false));
     for (std::size_t k = 0; k < curves.size(); ++k) {
       curves[k].color = static_cast<int>(i);
       curves[k].dashed = k > 0;
@@ -561,12 +569,16 @@ Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
   sec.dir = dir;
   sec.kind = "shearrev.comparison.v1";
   sec.title = "Simulation against experiment: " + dir.filename().string();
-  SHEARREV_ASSIGN_OR_RETURN(Table exp_curve, read_table(dir / "eta_rev_experiment.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(Table sim_curve, read_table(dir / "eta_rev_simulation.csv"));
+  const fs::path exp_path = dir / "eta_rev_experiment.csv";
+  const fs::path sim_path = dir / "eta_rev_simulation.csv";
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::EtaRevCurve> exp_curve,
+                            results::read_matched_curves(exp_path));
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::EtaRevCurve> sim_curve,
+                            results::read_matched_curves(sim_path));
   SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> e,
-                            eta_rev_series(exp_curve, "experiment", 0, false));
+                            eta_rev_series(exp_curve, exp_path.string(), "experiment", 0, false));
   SHEARREV_ASSIGN_OR_RETURN(std::vector<Series> s,
-                            eta_rev_series(sim_curve, "simulation", 3, true));
+                            eta_rev_series(sim_curve, sim_path.string(), "simulation", 3, true));
   FigureEntry g;
   g.name = "eta_rev_sim_vs_exp";
   g.spec.title = "simulated and measured η_{rev}(γ)";

@@ -26,28 +26,18 @@ Expected<std::size_t> count_at(const Table& t, const std::vector<double>& column
   return static_cast<std::size_t>(v);
 }
 
-}  // namespace
-
-std::string reversal_curve_csv(const reversal::ReversalResult& r) {
-  std::string out = "strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals\n";
-  for (const auto& curve : r.curves) {
-    for (const auto& b : curve.bins) {
-      out += fmt::format("{},{},{},{},{},{}\n", csv_cell(b.strain), curve.rate_sign,
-                         csv_cell(b.mean), csv_cell(b.standard_error), b.count, b.n_reversals);
-    }
-  }
-  return out;
-}
-
-Expected<std::vector<reversal::ReversalCurve>> parse_eta_rev_curve(std::string_view bytes,
-                                                                   std::string_view file_name) {
-  SHEARREV_ASSIGN_OR_RETURN(const Table t, parse_table(bytes, std::string(file_name)));
+// The curves of a table with strain, rate_sign, eta_rev, eta_rev_stderr and, when `counts`,
+// count and n_reversals columns.
+Expected<std::vector<reversal::ReversalCurve>> curves_of(const Table& t, bool counts) {
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> strain, t.numbers("strain"));
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> sign, t.numbers("rate_sign"));
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> eta, t.numbers("eta_rev"));
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> err, t.numbers("eta_rev_stderr"));
-  SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> count, t.numbers("count"));
-  SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> n_rev, t.numbers("n_reversals"));
+  std::vector<double> count(t.rows.size(), 0.0), n_rev(t.rows.size(), 0.0);
+  if (counts) {
+    SHEARREV_ASSIGN_OR_RETURN(count, t.numbers("count"));
+    SHEARREV_ASSIGN_OR_RETURN(n_rev, t.numbers("n_reversals"));
+  }
   std::vector<reversal::ReversalCurve> curves;
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
     if (sign[i] != 1.0 && sign[i] != -1.0) {
@@ -64,11 +54,38 @@ Expected<std::vector<reversal::ReversalCurve>> parse_eta_rev_curve(std::string_v
     b.strain_high = kNaN;
     b.mean = eta[i];
     b.standard_error = err[i];
-    SHEARREV_ASSIGN_OR_RETURN(b.count, count_at(t, count, i, "count"));
-    SHEARREV_ASSIGN_OR_RETURN(b.n_reversals, count_at(t, n_rev, i, "n_reversals"));
+    if (counts) {
+      SHEARREV_ASSIGN_OR_RETURN(b.count, count_at(t, count, i, "count"));
+      SHEARREV_ASSIGN_OR_RETURN(b.n_reversals, count_at(t, n_rev, i, "n_reversals"));
+    }
     curves.back().bins.push_back(b);
   }
   return curves;
+}
+
+}  // namespace
+
+std::string reversal_curve_csv(const reversal::ReversalResult& r) {
+  std::string out = "strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals\n";
+  for (const auto& curve : r.curves) {
+    for (const auto& b : curve.bins) {
+      out += fmt::format("{},{},{},{},{},{}\n", csv_cell(b.strain), curve.rate_sign,
+                         csv_cell(b.mean), csv_cell(b.standard_error), b.count, b.n_reversals);
+    }
+  }
+  return out;
+}
+
+Expected<std::vector<reversal::ReversalCurve>> parse_eta_rev_curve(std::string_view bytes,
+                                                                   std::string_view file_name) {
+  SHEARREV_ASSIGN_OR_RETURN(const Table t, parse_table(bytes, std::string(file_name)));
+  return curves_of(t, true);
+}
+
+Expected<std::vector<reversal::ReversalCurve>> read_matched_curves(
+    const std::filesystem::path& file) {
+  SHEARREV_ASSIGN_OR_RETURN(const Table t, read_table(file));
+  return curves_of(t, false);
 }
 
 Expected<std::vector<reversal::ReversalCurve>> read_eta_rev_curve(

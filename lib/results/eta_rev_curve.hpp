@@ -22,6 +22,9 @@
 
 namespace shearrev::results {
 
+/// The typed curve of one rate sign (bins in increasing strain).
+using EtaRevCurve = reversal::ReversalCurve;
+
 /// eta_rev.csv of one analysed input.
 [[nodiscard]] std::string reversal_curve_csv(const reversal::ReversalResult& result);
 
@@ -39,5 +42,9 @@ namespace shearrev::results {
 /// The rows of `curves` with a fifth column, the experimental rate [1/s] they were matched at.
 [[nodiscard]] std::string matched_curve_rows(const std::vector<reversal::ReversalCurve>& curves,
                                              double shear_rate_1_per_s);
+/// Reads compare's eta_rev_experiment.csv / eta_rev_simulation.csv back: one curve per run of
+/// rows with the same rate sign (the files hold no counts: count and n_reversals read as 0).
+[[nodiscard]] Expected<std::vector<reversal::ReversalCurve>> read_matched_curves(
+    const std::filesystem::path& file);
 
 }  // namespace shearrev::results

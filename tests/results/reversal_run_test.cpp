@@ -235,5 +235,23 @@ TEST(EtaRevCsv, NamesTheLineOfABadRateSignOrCount) {
   EXPECT_TRUE(std::isnan((*empty)[0].bins[0].mean));
 }
 
+TEST(EtaRevCsv, CompareMatchedCurvesReadBackPerRateSign) {
+  const ReversalRun run = analysed_run();
+  const auto dir = std::filesystem::temp_directory_path() / "shearrev_matched_curves_test";
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir / "m.csv") << matched_curves_header()
+                               << matched_curve_rows(run.result.curves, 2.5);
+  auto back = read_matched_curves(dir / "m.csv");
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(back) << back.error().message;
+  ASSERT_EQ(back->size(), run.result.curves.size());
+  for (std::size_t c = 0; c < back->size(); ++c) {
+    EXPECT_EQ((*back)[c].rate_sign, run.result.curves[c].rate_sign);
+    ASSERT_EQ((*back)[c].bins.size(), run.result.curves[c].bins.size());
+    EXPECT_NEAR((*back)[c].bins.back().strain, run.result.curves[c].bins.back().strain,
+                1e-9 * run.result.curves[c].bins.back().strain);
+  }
+}
+
 }  // namespace
 }  // namespace shearrev::results
