@@ -105,7 +105,7 @@ struct ReportSummary {
                                                    const std::filesystem::path& out,
                                                    const ReportOptions& options = {});
 
-// --- helpers shared by the section loaders (sections.cpp, html.cpp) -------------------------
+// --- helpers of the section loaders and the page (sections, flow_sections, report.cpp) ---
 /// "1.234 ± 0.012": the value to the precision of its standard error (2 significant digits of
 /// the error); "1.234" when the error is not finite; "–" when the value is not finite.
 [[nodiscard]] std::string format_uncertain(double value, double stderr_value);
