@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "core/atomic_file.hpp"
+#include "core/dataset.hpp"  // printable_name: cells may hold line ends
 #include "results/format.hpp"
 #include "results/table.hpp"
 
@@ -21,7 +22,7 @@ Expected<std::size_t> count_at(const Table& t, const std::vector<double>& column
   if (!(std::isfinite(v) && v >= 0.0 && v == std::floor(v) && v < 9.007199254740992e15)) {
     return make_error(ErrorCode::kParse,
                       "{}:{}: column '{}' holds '{}'; expected a whole number >= 0", t.path,
-                      t.row_lines[row], name, t.rows[row][*t.column_index(name)]);
+                      t.row_lines[row], name, printable_name(t.rows[row][*t.column_index(name)]));
   }
   return static_cast<std::size_t>(v);
 }
@@ -42,7 +43,8 @@ Expected<std::vector<reversal::ReversalCurve>> curves_of(const Table& t, bool co
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
     if (sign[i] != 1.0 && sign[i] != -1.0) {
       return make_error(ErrorCode::kParse, "{}:{}: column 'rate_sign' holds '{}'; expected 1 or -1",
-                        t.path, t.row_lines[i], t.rows[i][*t.column_index("rate_sign")]);
+                        t.path, t.row_lines[i],
+                        printable_name(t.rows[i][*t.column_index("rate_sign")]));
     }
     const int s = sign[i] > 0.0 ? 1 : -1;
     if (curves.empty() || curves.back().rate_sign != s) {

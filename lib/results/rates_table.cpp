@@ -9,6 +9,7 @@
 #include <limits>
 
 #include "core/atomic_file.hpp"
+#include "core/dataset.hpp"  // printable_name: cells may hold line ends
 #include "results/format.hpp"
 #include "results/table.hpp"
 
@@ -31,7 +32,7 @@ Expected<double> parse_cell(const std::string& cell, std::string_view file, std:
   const auto [ptr, ec] = std::from_chars(begin, end, v);
   if (ec != std::errc() || ptr != end) {
     return make_error(ErrorCode::kParse, "{}:{}: column '{}': '{}' is not a number", file, line,
-                      column, cell);
+                      column, printable_name(cell));
   }
   return v;
 }
@@ -85,7 +86,7 @@ Expected<flow::ReversalRatesTable> parse_rates_table(std::string_view bytes,
     const auto found = table.column_index(kRatesTableColumns[k]);
     if (!found) {
       std::string have;
-      for (const auto& c : table.columns) have += (have.empty() ? "" : ", ") + c;
+      for (const auto& c : table.columns) have += (have.empty() ? "" : ", ") + printable_name(c);
       return make_error(ErrorCode::kNotFound,
                         "{}:{}: column '{}' not found; the header has: {} (expected the "
                         "rates.csv of `shearrev reversal`)",
@@ -113,7 +114,7 @@ Expected<flow::ReversalRatesTable> parse_rates_table(std::string_view bytes,
       return make_error(ErrorCode::kParse,
                         "{}:{}: column 'n_reversals': '{}' is not a count; expected an integer "
                         ">= 0",
-                        file, line, cells[index[4]]);
+                        file, line, printable_name(cells[index[4]]));
     }
     row.n_reversals = static_cast<std::size_t>(v[4]);
     row.eta_inf = v[5];

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "core/atomic_file.hpp"
+#include "core/dataset.hpp"  // printable_name: cells may hold line ends
 
 namespace shearrev::results {
 
@@ -78,9 +79,9 @@ Expected<std::vector<std::string>> Table::text(std::string_view name) const {
   const auto k = column_index(name);
   if (!k) {
     std::string list;
-    for (const auto& c : columns) list += (list.empty() ? "" : ", ") + c;
-    return make_error(ErrorCode::kNotFound, "{}: no column '{}'; the table has: {}", path, name,
-                      list);
+    for (const auto& c : columns) list += (list.empty() ? "" : ", ") + printable_name(c);
+    return make_error(ErrorCode::kNotFound, "{}: no column '{}'; the table has: {}", path,
+                      printable_name(name), list);
   }
   std::vector<std::string> out;
   out.reserve(rows.size());
@@ -102,7 +103,7 @@ Expected<std::vector<double>> Table::numbers(std::string_view name) const {
     const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
     if (ec != std::errc() || end != s.data() + s.size()) {
       return make_error(ErrorCode::kParse, "{}:{}: column '{}' holds '{}'; expected a number", path,
-                        row_lines[r], name, s);
+                        row_lines[r], printable_name(name), printable_name(s));
     }
     out.push_back(v);
   }

@@ -1,18 +1,51 @@
-// libFuzzer target: result files read back (lib/results). Any bytes as a reversal summary.json:
-// an error or a value, never a crash, a hang or an exception; the provenance options read back
-// when present.
+// libFuzzer target: result files read back (lib/results). Any bytes as a reversal summary.json,
+// as rates.csv and as eta_rev.csv: an error or a value, never a crash, a hang or an exception;
+// the provenance options read back when present; a value read back is self-consistent (rows of
+// finite counts, curves of one rate sign each, +1 or -1) and an error is one line naming the file.
 #include <cstddef>
 #include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <string_view>
 
+#include "results/eta_rev_curve.hpp"
+#include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
+
+namespace {
+
+[[noreturn]] void fail(const char* what, const std::string& detail) {
+  std::fprintf(stderr, "invariant broken: %s: %s\n", what, detail.c_str());
+  std::abort();
+}
+
+void check_error(const shearrev::Error& e, const std::string& file) {
+  if (e.message.rfind(file, 0) != 0) fail("error does not start with the file", e.message);
+  if (e.message.find('\n') != std::string::npos) fail("error is not one line", e.message);
+}
+
+}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string_view text(reinterpret_cast<const char*>(data), size);
   auto summary = shearrev::results::parse_reversal_summary(text, "fuzz/summary.json");
   if (summary && summary->options_json) {
     (void)shearrev::results::reversal_options_from_json(*summary->options_json);
+  }
+  (void)shearrev::results::looks_like_rates_table(text);
+  auto rates = shearrev::results::parse_rates_table(text, "fuzz/rates.csv");
+  if (!rates) check_error(rates.error(), "fuzz/rates.csv");
+  auto curves = shearrev::results::parse_eta_rev_curve(text, "fuzz/eta_rev.csv");
+  if (!curves) {
+    check_error(curves.error(), "fuzz/eta_rev.csv");
+  } else {
+    for (std::size_t k = 0; k < curves->size(); ++k) {
+      const auto& c = (*curves)[k];
+      if (c.rate_sign != 1 && c.rate_sign != -1) fail("rate sign", std::to_string(c.rate_sign));
+      if (c.bins.empty()) fail("empty curve", std::to_string(k));
+      if (k > 0 && (*curves)[k - 1].rate_sign == c.rate_sign) fail("split curve", "");
+    }
   }
   return 0;
 }

@@ -5,6 +5,9 @@
 
 #include <string>
 
+#include "results/eta_rev_curve.hpp"
+#include "results/rates_table.hpp"
+
 namespace shearrev::results {
 namespace {
 
@@ -34,6 +37,30 @@ TEST(ParseTable, TrimsBlanksAroundUnquotedCellsButKeepsThemInsideQuotes) {
   EXPECT_EQ(t->rows[0][0], "1");
   EXPECT_EQ(t->rows[0][1], " x ");
   EXPECT_EQ(t->header_line, 1u);
+}
+
+TEST(ResultTables, ErrorsStayOneLineWhenAQuotedHeaderOrCellHoldsALineEnd) {
+  // fuzz_results finding: a quoted header name "\n" was echoed into the rates.csv error.
+  const auto one_line = [](const std::string& message) {
+    EXPECT_EQ(message.find('\n'), std::string::npos) << message;
+    EXPECT_EQ(message.find('\r'), std::string::npos) << message;
+  };
+  auto rates = parse_rates_table("\"\n\"\n", "r.csv");
+  ASSERT_FALSE(rates);
+  one_line(rates.error().message);
+  auto cell = parse_table("a,b\n\"1\n2\",3\n", "t.csv");
+  ASSERT_TRUE(cell) << cell.error().message;
+  auto numbers = cell->numbers("a");
+  ASSERT_FALSE(numbers);
+  one_line(numbers.error().message);
+  EXPECT_NE(numbers.error().message.find("\\x0a"), std::string::npos) << numbers.error().message;
+  auto missing = cell->numbers("a\nb");
+  ASSERT_FALSE(missing);
+  one_line(missing.error().message);
+  auto sign = parse_eta_rev_curve(
+      "strain,rate_sign,eta_rev,eta_rev_stderr,count,n_reversals\n1,\"\r\",1,1,1,1\n", "e.csv");
+  ASSERT_FALSE(sign);
+  one_line(sign.error().message);
 }
 
 }  // namespace
