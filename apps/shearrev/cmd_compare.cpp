@@ -40,6 +40,7 @@
 #include <numbers>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "apps/shearrev/command.hpp"
@@ -77,6 +78,20 @@ struct Side {
   double eta_H = 0, eta_H_stderr = 0, eta_inf = 0, eta_inf_stderr = 0, eta_C = 0, eta_C_stderr = 0;
   std::vector<reversal::ReversalCurve> curve;  ///< eta_rev(gamma) of this side
 };
+
+/// The read-off values of one side from its summary (stresses and curve are the caller's).
+Side side_of(const reversal::ReversalSummary& sm, std::string path, double rate_1_per_s) {
+  Side p;
+  p.path = std::move(path);
+  p.rate_1_per_s = rate_1_per_s;
+  p.eta_H = sm.eta_H;
+  p.eta_H_stderr = sm.eta_H_stderr;
+  p.eta_inf = sm.eta_inf;
+  p.eta_inf_stderr = sm.eta_inf_stderr;
+  p.eta_C = sm.eta_C;
+  p.eta_C_stderr = sm.eta_C_stderr;
+  return p;
+}
 
 Expected<json> read_json_file(const fs::path& p, const std::string& what) {
   std::error_code ec;
@@ -157,15 +172,7 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
                               results::read_eta_rev_curve(curve_path));
     // One point per rate (summary.by_rate; the summary itself for a file from before by_rate).
     for (const reversal::ReversalSummary& sm : s.by_rate) {
-      Side p;
-      p.path = (dir / stem).string();
-      p.rate_1_per_s = sm.shear_rate_1_per_s;
-      p.eta_H = sm.eta_H;
-      p.eta_H_stderr = sm.eta_H_stderr;
-      p.eta_inf = sm.eta_inf;
-      p.eta_inf_stderr = sm.eta_inf_stderr;
-      p.eta_C = sm.eta_C;
-      p.eta_C_stderr = sm.eta_C_stderr;
+      Side p = side_of(sm, (dir / stem).string(), sm.shear_rate_1_per_s);
       p.stress_Pa = p.eta_inf * s.eta0_Pa_s * p.rate_1_per_s;
       if (!(std::isfinite(p.stress_Pa) && p.stress_Pa > 0.0)) {
         return make_error(ErrorCode::kInvalidArgument,
@@ -229,15 +236,7 @@ Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOpti
   SHEARREV_ASSIGN_OR_RETURN(InputResult in,
                             analyse_input(daq, profile, Eta0Inputs{eta0, std::nullopt}, o));
   const auto& sm = in.run.result.summary;
-  Side p;
-  p.path = run_dir.string();
-  p.rate_1_per_s = rate_reduced * rate_unit;
-  p.eta_H = sm.eta_H;
-  p.eta_H_stderr = sm.eta_H_stderr;
-  p.eta_inf = sm.eta_inf;
-  p.eta_inf_stderr = sm.eta_inf_stderr;
-  p.eta_C = sm.eta_C;
-  p.eta_C_stderr = sm.eta_C_stderr;
+  Side p = side_of(sm, run_dir.string(), rate_reduced * rate_unit);
   p.stress_reduced = sm.eta_inf * rate_reduced / (6.0 * std::numbers::pi);
   p.curve = in.run.result.curves;
   if (!(std::isfinite(p.stress_reduced) && p.stress_reduced > 0.0)) {
