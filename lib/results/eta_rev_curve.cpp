@@ -2,7 +2,6 @@
 
 #include <fmt/format.h>
 
-#include <cmath>
 #include <limits>
 
 #include "core/atomic_file.hpp"
@@ -15,18 +14,6 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// A count column: a whole number >= 0 (below 2^53, where doubles count exactly).
-Expected<std::size_t> count_at(const Table& t, const std::vector<double>& column, std::size_t row,
-                               std::string_view name) {
-  const double v = column[row];
-  if (!(std::isfinite(v) && v >= 0.0 && v == std::floor(v) && v < 9.007199254740992e15)) {
-    return make_error(ErrorCode::kParse,
-                      "{}:{}: column '{}' holds '{}'; expected a whole number >= 0", t.path,
-                      t.row_lines[row], name, printable_name(t.rows[row][*t.column_index(name)]));
-  }
-  return static_cast<std::size_t>(v);
-}
-
 // The curves of a table with strain, rate_sign, eta_rev, eta_rev_stderr and, when `counts`,
 // count and n_reversals columns.
 Expected<std::vector<reversal::ReversalCurve>> curves_of(const Table& t, bool counts) {
@@ -34,10 +21,10 @@ Expected<std::vector<reversal::ReversalCurve>> curves_of(const Table& t, bool co
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> sign, t.numbers("rate_sign"));
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> eta, t.numbers("eta_rev"));
   SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> err, t.numbers("eta_rev_stderr"));
-  std::vector<double> count(t.rows.size(), 0.0), n_rev(t.rows.size(), 0.0);
+  std::vector<std::size_t> count(t.rows.size(), 0), n_rev(t.rows.size(), 0);
   if (counts) {
-    SHEARREV_ASSIGN_OR_RETURN(count, t.numbers("count"));
-    SHEARREV_ASSIGN_OR_RETURN(n_rev, t.numbers("n_reversals"));
+    SHEARREV_ASSIGN_OR_RETURN(count, t.counts("count"));
+    SHEARREV_ASSIGN_OR_RETURN(n_rev, t.counts("n_reversals"));
   }
   std::vector<reversal::ReversalCurve> curves;
   for (std::size_t i = 0; i < t.rows.size(); ++i) {
@@ -56,10 +43,8 @@ Expected<std::vector<reversal::ReversalCurve>> curves_of(const Table& t, bool co
     b.strain_high = kNaN;
     b.mean = eta[i];
     b.standard_error = err[i];
-    if (counts) {
-      SHEARREV_ASSIGN_OR_RETURN(b.count, count_at(t, count, i, "count"));
-      SHEARREV_ASSIGN_OR_RETURN(b.n_reversals, count_at(t, n_rev, i, "n_reversals"));
-    }
+    b.count = count[i];
+    b.n_reversals = n_rev[i];
     curves.back().bins.push_back(b);
   }
   return curves;

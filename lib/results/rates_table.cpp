@@ -2,11 +2,7 @@
 
 #include <fmt/format.h>
 
-#include <algorithm>
-#include <cctype>
-#include <charconv>
-#include <cmath>
-#include <limits>
+#include <array>
 
 #include "core/atomic_file.hpp"
 #include "core/dataset.hpp"  // printable_name: cells may hold line ends
@@ -14,30 +10,6 @@
 #include "results/table.hpp"
 
 namespace shearrev::results {
-namespace {
-
-/// A cell as a double: "" (and "nan", "null" in any case) = NaN, else a full decimal number.
-Expected<double> parse_cell(const std::string& cell, std::string_view file, std::size_t line,
-                            std::string_view column) {
-  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-  if (cell.empty()) return kNaN;
-  std::string lower = cell;
-  std::transform(lower.begin(), lower.end(), lower.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (lower == "nan" || lower == "null") return kNaN;
-  double v = 0.0;
-  const char* begin = cell.data();
-  const char* end = cell.data() + cell.size();
-  if (*begin == '+') ++begin;
-  const auto [ptr, ec] = std::from_chars(begin, end, v);
-  if (ec != std::errc() || ptr != end) {
-    return make_error(ErrorCode::kParse, "{}:{}: column '{}': '{}' is not a number", file, line,
-                      column, printable_name(cell));
-  }
-  return v;
-}
-
-}  // namespace
 
 std::string rates_csv(const std::vector<const ReversalRun*>& runs) {
   std::string out;
@@ -72,15 +44,7 @@ bool looks_like_rates_table(std::string_view bytes) {
 Expected<flow::ReversalRatesTable> parse_rates_table(std::string_view bytes,
                                                      std::string_view file_name) {
   const std::string file(file_name);
-  auto parsed = parse_table(bytes, file);
-  if (!parsed) {
-    if (parsed.error().message.find("empty table") != std::string::npos) {
-      return make_error(ErrorCode::kParse, "{}: empty; expected a rates.csv header line ({}, ...)",
-                        file, kRatesTableColumns[0]);
-    }
-    return parsed.error();
-  }
-  const Table& table = *parsed;
+  SHEARREV_ASSIGN_OR_RETURN(const Table table, parse_table(bytes, file));
   std::array<std::size_t, kRatesTableColumns.size()> index{};
   for (std::size_t k = 0; k < kRatesTableColumns.size(); ++k) {
     const auto found = table.column_index(kRatesTableColumns[k]);
@@ -94,35 +58,30 @@ Expected<flow::ReversalRatesTable> parse_rates_table(std::string_view bytes,
     }
     index[k] = *found;
   }
+  // Every numeric column at once (empty cell = NaN); the first bad cell is the error.
+  std::array<std::vector<double>, kRatesTableColumns.size()> v;
+  for (std::size_t k = 1; k < kRatesTableColumns.size(); ++k) {
+    if (k == 4) continue;  // n_reversals: a count
+    SHEARREV_ASSIGN_OR_RETURN(v[k], table.numbers(kRatesTableColumns[k]));
+  }
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<std::size_t> n_reversals,
+                            table.counts(kRatesTableColumns[4]));
   flow::ReversalRatesTable out;
   out.path = file;
   for (std::size_t r = 0; r < table.rows.size(); ++r) {
-    const std::vector<std::string>& cells = table.rows[r];
-    const std::size_t line = table.row_lines[r];
     flow::ReversalRate row;
-    row.line = line;
-    row.input = cells[index[0]];
-    std::array<double, kRatesTableColumns.size()> v{};
-    for (std::size_t k = 1; k < kRatesTableColumns.size(); ++k) {
-      SHEARREV_ASSIGN_OR_RETURN(v[k],
-                                parse_cell(cells[index[k]], file, line, kRatesTableColumns[k]));
-    }
-    row.temperature_C = v[1];
-    row.eta0_Pa_s = v[2];
-    row.shear_rate_1_per_s = v[3];
-    if (!(std::isfinite(v[4]) && v[4] >= 0.0 && v[4] == std::floor(v[4]))) {
-      return make_error(ErrorCode::kParse,
-                        "{}:{}: column 'n_reversals': '{}' is not a count; expected an integer "
-                        ">= 0",
-                        file, line, printable_name(cells[index[4]]));
-    }
-    row.n_reversals = static_cast<std::size_t>(v[4]);
-    row.eta_inf = v[5];
-    row.eta_inf_stderr = v[6];
-    row.eta_H = v[7];
-    row.eta_H_stderr = v[8];
-    row.eta_C = v[9];
-    row.eta_C_stderr = v[10];
+    row.line = table.row_lines[r];
+    row.input = table.rows[r][index[0]];
+    row.temperature_C = v[1][r];
+    row.eta0_Pa_s = v[2][r];
+    row.shear_rate_1_per_s = v[3][r];
+    row.n_reversals = n_reversals[r];
+    row.eta_inf = v[5][r];
+    row.eta_inf_stderr = v[6][r];
+    row.eta_H = v[7][r];
+    row.eta_H_stderr = v[8][r];
+    row.eta_C = v[9][r];
+    row.eta_C_stderr = v[10][r];
     out.rows.push_back(std::move(row));
   }
   return out;

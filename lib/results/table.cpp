@@ -1,5 +1,6 @@
 #include "results/table.hpp"
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -10,6 +11,15 @@
 namespace shearrev::results {
 
 namespace {
+
+// A cell that holds no value: empty, or nan / null in any case.
+bool is_no_value(std::string_view s) {
+  if (s.empty()) return true;
+  if (s.size() != 3 && s.size() != 4) return false;
+  std::string lower(s);
+  for (char& c : lower) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return lower == "nan" || lower == "null";
+}
 
 // Blanks around an unquoted cell are not part of it ("1, 2" is two numbers).
 std::string_view trim(std::string_view s) {
@@ -95,17 +105,35 @@ Expected<std::vector<double>> Table::numbers(std::string_view name) const {
   out.reserve(cells.size());
   for (std::size_t r = 0; r < cells.size(); ++r) {
     const std::string& s = cells[r];
-    if (s.empty() || s == "nan" || s == "NaN") {
+    if (is_no_value(s)) {
       out.push_back(std::numeric_limits<double>::quiet_NaN());
       continue;
     }
     double v = 0.0;
-    const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    const char* begin = s.data() + (s.front() == '+' ? 1 : 0);  // from_chars takes no '+'
+    const auto [end, ec] = std::from_chars(begin, s.data() + s.size(), v);
     if (ec != std::errc() || end != s.data() + s.size()) {
       return make_error(ErrorCode::kParse, "{}:{}: column '{}' holds '{}'; expected a number", path,
                         row_lines[r], printable_name(name), printable_name(s));
     }
     out.push_back(v);
+  }
+  return out;
+}
+
+Expected<std::vector<std::size_t>> Table::counts(std::string_view name) const {
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<double> values, numbers(name));
+  std::vector<std::size_t> out;
+  out.reserve(values.size());
+  for (std::size_t r = 0; r < values.size(); ++r) {
+    const double v = values[r];
+    // Whole, >= 0 and below 2^53, where doubles count exactly.
+    if (!(std::isfinite(v) && v >= 0.0 && v == std::floor(v) && v < 9.007199254740992e15)) {
+      return make_error(
+          ErrorCode::kParse, "{}:{}: column '{}' holds '{}'; expected a whole number >= 0", path,
+          row_lines[r], printable_name(name), printable_name(rows[r][*column_index(name)]));
+    }
+    out.push_back(static_cast<std::size_t>(v));
   }
   return out;
 }

@@ -29,9 +29,12 @@ struct Table {
   [[nodiscard]] bool has_column(std::string_view name) const {
     return column_index(name).has_value();
   }
-  /// The column as numbers (empty cell = NaN). Errors name the file, the line and the column
+  /// The column as numbers (an empty cell, nan or null in any case = NaN; a leading '+' is
+  /// allowed). Errors name the file, the line and the column
   /// (missing column: lists the columns there are).
   [[nodiscard]] Expected<std::vector<double>> numbers(std::string_view name) const;
+  /// The column as counts: whole numbers >= 0 (an empty cell is an error). Errors as numbers().
+  [[nodiscard]] Expected<std::vector<std::size_t>> counts(std::string_view name) const;
   /// The column as text. Error when the column is absent.
   [[nodiscard]] Expected<std::vector<std::string>> text(std::string_view name) const;
 };

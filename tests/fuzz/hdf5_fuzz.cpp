@@ -371,8 +371,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
     // Speed, not semantics: libhdf5 callocs its ~1 MB metadata-cache structure for every file it
     // creates or opens, and by default its free lists hand blocks that large back to the
-    // allocator, so each input paid for fresh pages twice (page faults were ~45 % of the time at
-    // 137 inputs/s). Unlimited free lists keep the block for reuse.
+    // allocator, so each input paid for fresh pages twice (zeroing and page faults inside
+    // H5FL_reg_calloc were ~27 % of the time at 137 inputs/s). Unlimited free lists keep it.
     H5set_free_list_limits(-1, -1, -1, -1, -1, -1);
     const char* env = std::getenv("SHEARREV_FUZZ_HDF5_RAW");
     return env != nullptr && std::string(env) == "1";

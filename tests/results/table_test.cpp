@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <string>
 
 #include "results/eta_rev_curve.hpp"
@@ -37,6 +38,25 @@ TEST(ParseTable, TrimsBlanksAroundUnquotedCellsButKeepsThemInsideQuotes) {
   EXPECT_EQ(t->rows[0][0], "1");
   EXPECT_EQ(t->rows[0][1], " x ");
   EXPECT_EQ(t->header_line, 1u);
+}
+
+TEST(ParseTable, NumbersTakeAPlusAndNullAndCountsTakeOnlyWholeNumbers) {
+  auto t = parse_table("x,n\n+1.5,3\nNULL,2.5\nNaN,-1\n", "t.csv");
+  ASSERT_TRUE(t) << t.error().message;
+  auto x = t->numbers("x");
+  ASSERT_TRUE(x) << x.error().message;
+  EXPECT_DOUBLE_EQ((*x)[0], 1.5);
+  EXPECT_TRUE(std::isnan((*x)[1]));
+  EXPECT_TRUE(std::isnan((*x)[2]));
+  auto n = t->counts("n");
+  ASSERT_FALSE(n);
+  EXPECT_NE(n.error().message.find("t.csv:3: column 'n' holds '2.5'"), std::string::npos)
+      << n.error().message;
+  auto ok = parse_table("n\n0\n7\n", "c.csv");
+  ASSERT_TRUE(ok);
+  auto counts = ok->counts("n");
+  ASSERT_TRUE(counts) << counts.error().message;
+  EXPECT_EQ((*counts)[1], 7u);
 }
 
 TEST(ResultTables, ErrorsStayOneLineWhenAQuotedHeaderOrCellHoldsALineEnd) {
