@@ -191,6 +191,9 @@ struct Context {
   const LogStrainGrid& grid;
   // Scratch sized once for the longest leg: no allocation per sample.
   WindowSamples hydro, steady;
+  // The valid samples just outside the hydrodynamic window (its ends are interpolated to the
+  // exact window edges between them and the window's first and last samples).
+  std::optional<SampleTerms> before_window, after_window;
   std::vector<double> scratch;        // steady drift fit
   std::vector<double> weights;        // window weights
   std::vector<std::size_t> bin_slot;  // grid bin -> index into the pass' bins, or npos
@@ -311,12 +314,47 @@ void finish_hydro(Context& c, const signal::Leg& leg, const LegSetup& setup, Leg
   // Its strain span from centred quadratics at its first and last samples (the motor may still
   // be ramping there).
   const std::size_t end_half = c.noise_free ? 0 : setup.rate_half;
+  const std::size_t real_samples = c.hydro.size();
   double hydro_span = kNaN;
-  if (c.hydro.size() > 0) {
-    hydro_span = setup.sign * (smoothed_strain(c.t, c.strain, c.hydro.index.back(), end_half) -
-                               smoothed_strain(c.t, c.strain, c.hydro.index.front(), end_half));
+  double front_fraction = 0.0, back_fraction = 0.0;  // of the interpolated ends
+  if (real_samples > 0) {
+    // The strain coordinate of the span: measured mode, the smoothed strain from the origin
+    // (its noise is what the end-noise term below models); nominal mode, the sample's gamma.
+    auto span_gamma = [&](const SampleTerms& s) {
+      return c.measured ? setup.sign * (smoothed_strain(c.t, c.strain, s.index, end_half) -
+                                        out.origin.strain)
+                        : s.gamma;
+    };
+    const SampleTerms first = terms_at(c.hydro, 0);
+    const SampleTerms last = terms_at(c.hydro, real_samples - 1);
+    const double g_first = span_gamma(first), g_last = span_gamma(last);
+    hydro_span = g_last - g_first;
+    // The window's ends at the exact edges: the trapezoid goes on from the first (last) sample
+    // along the straight line to the valid sample before (after) the window, as far as the
+    // edge. Without this the mean would cover [gamma_first, gamma_last] instead of the window,
+    // and a sample lying on an edge (the simulator writes samples at 0.01 and 0.2 exactly)
+    // would be in or out by round-off, moving eta_H by several percent on sparse samples.
+    if (c.before_window) {
+      const double g_before = span_gamma(*c.before_window);
+      const double f = edge_fraction(g_first, g_before, out.window_start_strain);
+      front_fraction = f;
+      if (f > 0.0) {
+        prepend(c.hydro, lerp(first, *c.before_window, f));
+        hydro_span += f * (g_first - g_before);
+      }
+    }
+    if (c.after_window) {
+      const double g_after = span_gamma(*c.after_window);
+      const double f = edge_fraction(g_last, g_after, c.options.hydro_window_max_strain);
+      back_fraction = f;
+      if (f > 0.0) {
+        add(c.hydro, lerp(last, *c.after_window, f));
+        hydro_span += f * (g_after - g_last);
+      }
+    }
   }
   out.hydro = window_mean(c.hydro, c.measured, hydro_span, c.weights);
+  out.hydro.n = real_samples;  // the interpolated ends are not samples of their own
   modelled_noise(out.steady, out.hydro);
   // Measured mode: the span's two ends carry the strain noise, a relative error
   // sqrt(2) * (noise of one smoothed end value) / span of the mean. That noise is measured, as
@@ -327,12 +365,39 @@ void finish_hydro(Context& c, const signal::Leg& leg, const LegSetup& setup, Leg
                                           out.hydro.mean * std::sqrt(2.0) * end_noise / hydro_span);
   }
   if (!c.lag_corrected || out.hydro.n == 0) return;
-  // What the correction changed eta_H by: its strain-weighted mean over the window.
+  if (c.measured && out.hydro.sum_w > 0.0) {
+    // Measured mode weighs each sample by its time interval, so the window's share of the
+    // correction, tau integral dsigma_meas/dt dt, is exactly tau (sigma_meas(t_b) -
+    // sigma_meas(t_a)) between the window's exact edges: taken so, from the raw stress, instead
+    // of summing the per-sample local slopes. A centred line's slope is off by
+    // ~ sigma''' h^2 (sum j^4 / sum j^2) / 6, which right after a fast reversal (the transducer
+    // still catching up with the motor's ramp) biased eta_H high: +0.08 % at 5 /s with a 4 ms
+    // motor, +0.3 % with a 1 ms one (tests/reversal/instrument_dynamics_test.cpp).
+    double raw_integral = 0.0;
+    for (std::size_t i = 0; i < c.hydro.size(); ++i) raw_integral += c.weights[i] * c.hydro.raw[i];
+    const double lag_integral = c.tau * (c.hydro.raw.back() - c.hydro.raw.front());
+    out.hydro.mean = (raw_integral + lag_integral) / out.hydro.sum_w * out.hydro.scale;
+    out.lag_correction_eta = lag_integral / out.hydro.sum_w * out.hydro.scale;
+    if (out.hydro.duration_s > 0.0) {
+      out.hydro.stress_Pa =
+          setup.sign * c.options.eta0_Pa_s * (raw_integral + lag_integral) / out.hydro.duration_s;
+    }
+    // Its noise: that of the two end values, each a sample or interpolated between two.
+    if (std::isfinite(out.steady.sample_sigma)) {
+      auto end_factor = [](double f) { return f * f + (1.0 - f) * (1.0 - f); };
+      const double ends = c.tau / out.hydro.sum_w * out.steady.sample_sigma *
+                          std::sqrt(end_factor(front_fraction) + end_factor(back_fraction)) *
+                          std::abs(out.hydro.scale);
+      out.hydro.standard_error = std::hypot(out.hydro.standard_error, ends);
+    }
+    return;
+  }
+  // Nominal mode (strain weights): what the correction changed eta_H by, its strain-weighted
+  // mean over the window.
   double num = 0.0, den = 0.0;
   for (std::size_t i = 0; i < c.hydro.size(); ++i) {
-    const double sw = c.measured ? c.weights[i] * c.hydro.rate[i] : c.weights[i];
-    num += sw * c.hydro.lag_term[i];
-    den += sw;
+    num += c.weights[i] * c.hydro.lag_term[i];
+    den += c.weights[i];
   }
   out.lag_correction_eta = den > 0.0 ? num / den : 0.0;
   // The lag correction's derivative noise telescopes in a window mean to
@@ -380,6 +445,8 @@ LegPass analyse_leg(Context& c, const signal::Leg* before, const signal::Leg& le
 
   c.hydro.clear();
   c.steady.clear();
+  c.before_window.reset();
+  c.after_window.reset();
   bool reached_full_rate = !c.measured;  // nominal mode: one threshold throughout
   bool have_first = false;
   std::size_t bin_hint = 0;
@@ -417,6 +484,10 @@ LegPass analyse_leg(Context& c, const signal::Leg* before, const signal::Leg& le
       }
       if (s.gamma >= out.window_start_strain && s.gamma <= o.hydro_window_max_strain) {
         add(c.hydro, s);
+      } else if (c.hydro.size() == 0 && s.gamma < out.window_start_strain) {
+        c.before_window = s;
+      } else if (c.hydro.size() > 0 && s.gamma > o.hydro_window_max_strain && !c.after_window) {
+        c.after_window = s;
       }
       add_to_bin(c, out, s, bin_hint);
     }

@@ -38,6 +38,12 @@
 ///        eta_H = (1 / eta0) integral sigma dt / integral gammadot dt = <sigma / gammadot>_gamma,
 ///    the stress averaged over strain, not over time or samples. With the measured rate the local
 ///    rate cancels from this ratio, so its noise does not enter the mean.
+///    The means run to the window's exact edges: past its first and last samples the trapezoid
+///    goes on along the straight line to the valid sample outside, as far as the edge (so eta_H
+///    is continuous in the sample positions; a sample on an edge cannot flip it by round-off).
+///    Measured mode with the lag correction: the window's share of tau dsigma/dt is integrated
+///    exactly, tau (sigma_meas at the window's end - at its start), not as a sum of local slopes
+///    (whose O(h^2 sigma''') error biased eta_H right after a fast reversal).
 ///  - eta_H = that mean over hydro_window_min_strain <= gamma <= hydro_window_max_strain; when
 ///    masking reaches past the window's lower bound the window starts at the first valid strain
 ///    (window_start_strain; a warning above window_start_warn_strain). eta_inf = the mean over

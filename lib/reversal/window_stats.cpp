@@ -21,6 +21,58 @@ void add(WindowSamples& w, const SampleTerms& s) {
   w.index.push_back(s.index);
 }
 
+void prepend(WindowSamples& w, const SampleTerms& s) {
+  w.value.insert(w.value.begin(), s.value);
+  w.raw.insert(w.raw.begin(), s.raw);
+  w.gamma.insert(w.gamma.begin(), s.gamma);
+  w.time.insert(w.time.begin(), s.time);
+  w.half_before.insert(w.half_before.begin(), s.half_before);
+  w.half_after.insert(w.half_after.begin(), s.half_after);
+  w.rate.insert(w.rate.begin(), s.rate);
+  w.stress.insert(w.stress.begin(), s.stress);
+  w.eta.insert(w.eta.begin(), s.eta);
+  w.lag_term.insert(w.lag_term.begin(), s.lag_term);
+  w.index.insert(w.index.begin(), s.index);
+}
+
+SampleTerms terms_at(const WindowSamples& w, std::size_t k) {
+  SampleTerms s;
+  s.index = w.index[k];
+  s.value = w.value[k];
+  s.raw = w.raw[k];
+  s.gamma = w.gamma[k];
+  s.time = w.time[k];
+  s.half_before = w.half_before[k];
+  s.half_after = w.half_after[k];
+  s.rate = w.rate[k];
+  s.stress = w.stress[k];
+  s.eta = w.eta[k];
+  s.lag_term = w.lag_term[k];
+  return s;
+}
+
+SampleTerms lerp(const SampleTerms& a, const SampleTerms& b, double f) {
+  auto mix = [f](double x, double y) { return x + f * (y - x); };
+  SampleTerms s;
+  s.index = a.index;
+  s.value = mix(a.value, b.value);
+  s.raw = mix(a.raw, b.raw);
+  s.gamma = mix(a.gamma, b.gamma);
+  s.time = mix(a.time, b.time);
+  s.rate = mix(a.rate, b.rate);
+  s.stress = mix(a.stress, b.stress);
+  s.eta = mix(a.eta, b.eta);
+  s.lag_term = mix(a.lag_term, b.lag_term);
+  return s;
+}
+
+double edge_fraction(double inner, double outer, double edge) {
+  const double gap = outer - inner;
+  const double to_edge = edge - inner;
+  if (!(gap != 0.0) || !(to_edge / gap > 0.0)) return 0.0;
+  return std::min(1.0, to_edge / gap);
+}
+
 void window_weights(const WindowSamples& w, bool measured, std::vector<double>& weights) {
   const std::size_t n = w.size();
   weights.resize(n);

@@ -44,6 +44,17 @@ struct SampleTerms {
   [[nodiscard]] double dt() const { return half_before + half_after; }
 };
 void add(WindowSamples& w, const SampleTerms& s);
+/// `s` as the window's new first sample (O(window); once per window).
+void prepend(WindowSamples& w, const SampleTerms& s);
+/// Sample k of the window, as the terms it was added with.
+[[nodiscard]] SampleTerms terms_at(const WindowSamples& w, std::size_t k);
+/// The point a fraction f of the way from `a` to `b`: every term interpolated linearly, the
+/// index (and so the local fits) kept from `a`, no half-intervals of its own.
+[[nodiscard]] SampleTerms lerp(const SampleTerms& a, const SampleTerms& b, double f);
+/// How far (0..1) from the inner sample at strain `inner` towards the outer one at `outer` the
+/// window edge `edge` lies; 0 when the inner sample is on or beyond the edge or the two do not
+/// bracket it in order.
+[[nodiscard]] double edge_fraction(double inner, double outer, double edge);
 
 /// A window's mean and statistical error, in eta units. In measured mode the stored values are
 /// sign sigma / eta0 and each sample weighs its time interval dt; the mean is scaled by

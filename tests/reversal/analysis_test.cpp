@@ -637,6 +637,54 @@ TEST(AnalyzeReversals, WeighsLogSpacedSamplesByStrainNotByCount) {
   EXPECT_GT(std::abs(sum / count - truth), 10.0 * 5e-4 * truth);
 }
 
+TEST(AnalyzeReversals, IntegratesToTheExactWindowEdgesSoSparseSamplesOnAnEdgeDoNotFlipEtaH) {
+  // Noise-free, sparse samples as a simulator writes them: 8 per decade after each reversal
+  // from gamma = 1e-3, plus samples exactly at the window's edges gamma = 0.01 and 0.2, and
+  // coarse uniform ones (0.05 strain) elsewhere, with a curve that rises inside the window
+  // (gamma_d = 0.1). Truth: the model's mean over exactly 0.01..0.2.
+  TraceSpec spec;
+  spec.legs = 4;
+  spec.amplitude = 3.0;
+  spec.gamma_d = 0.1;
+  spec.gamma_c = 0.2;
+  spec.stress_noise_Pa = 0.0;
+  spec.strain_noise = 0.0;
+  const double t_end = spec.rest_before_s + spec.legs * spec.amplitude / spec.rate;
+  std::vector<double> times;
+  for (double t = 0.0; t < t_end + spec.rest_after_s; t += 0.05) times.push_back(t);
+  for (int k = 1; k < spec.legs; ++k) {
+    const double t_rev = spec.rest_before_s + k * spec.amplitude / spec.rate;
+    times.push_back(t_rev);
+    for (int j = 0; j <= 20; ++j) times.push_back(t_rev + 1e-3 * std::pow(10.0, j / 8.0));
+    times.push_back(t_rev + 0.01 / spec.rate);
+    times.push_back(t_rev + 0.2 / spec.rate);
+  }
+  std::sort(times.begin(), times.end());
+  times.erase(std::unique(times.begin(), times.end(),
+                          [](double a, double b) { return std::abs(a - b) < 1e-9; }),
+              times.end());
+  spec.times = times;
+  const auto built = build_trace(spec);
+  const double truth = model_window_mean(spec, 0.01, 0.2);
+  // The trapezoid's own error over the window: at most h^2 max|eta''| / 12 with h the largest
+  // spacing in the window (0.2 (1 - 10^(-1/8)) = 0.051) and |eta''| <= eta_C / gamma_c^2.
+  const double h = 0.2 * (1.0 - std::pow(10.0, -1.0 / 8.0));
+  const double trapezoid_bound = h * h * spec.eta_C / (spec.gamma_c * spec.gamma_c) / 12.0;
+  std::vector<double> eta_H;
+  for (double scale : {1.0, 1.0 + 1e-12, 1.0 - 1e-12}) {
+    calibration::CalibratedTrace trace = built.trace;
+    for (double& g : trace.strain) g *= scale;
+    auto result = analyze_reversals(trace, options_for(spec));
+    ASSERT_TRUE(result) << result.error().message;
+    EXPECT_NEAR(result->summary.eta_H, truth, trapezoid_bound) << "strain x " << scale;
+    eta_H.push_back(result->summary.eta_H);
+  }
+  // A relative change of 1e-12 in the strains moves eta_H by round-off only (a window that
+  // ended at its last inner sample lost or kept the edge sample, 0.05 strain of 0.19, by it).
+  EXPECT_NEAR(eta_H[1], eta_H[0], 1e-9 * eta_H[0]);
+  EXPECT_NEAR(eta_H[2], eta_H[0], 1e-9 * eta_H[0]);
+}
+
 TEST(AnalyzeReversals, RejectsTracesWithMismatchedLengthsOrNonFiniteSamples) {
   TraceSpec spec;
   spec.legs = 2;
