@@ -6,13 +6,12 @@
 //            summary.json (schema shearrev.reversal.v1) and eta_rev.csv.
 //   SIM_DIR  one `shearrev simulate` output (summary.json + virtual_daq.csv), or a
 //            `shearrev sweep` output (sweep.json; every ok/skipped run under runs/).
-// Each simulated run's virtual_daq.csv is read by io::read_any, calibrated with the semantics of
-// calibration/direct_stress_strain.toml (time_s, stress_Pa, strain taken as they are) and
-// analysed by app::analyse_input (reversal_pipeline) with the experiment's ReversalOptions
-// (summary.json provenance.options: windows, fractions, grid, leg detection). Only the
-// time-based local-rate windows differ: the simulation's outputs are noise-free and regular
-// (every output_interval of strain), so as in `simulate` the window is 2.5 (max 5) output
-// spacings and no transducer-lag mask is applied.
+// Each simulated run's virtual_daq.csv is read by io::read_any and read off exactly as the
+// simulator reads its own trace (lib/reversal/simulated_trace: the built-in direct profile,
+// then the read-off), with the experiment's ReversalOptions for everything that defines the
+// windows (summary.json provenance.options: windows, fractions, grid, leg detection). What
+// belongs to the instrument is the simulation's: its eta0 and rate, no transducer-lag mask, no
+// offset removal, the read-off's default local-rate widths.
 //
 // Stress scale: sigma = sigma0 sigma_reduced with sigma0 = F_CL / a^2 when --critical-load-N is
 // given (a = --radius-m, else the simulation's virtual_daq radius_m), else fitted by
@@ -45,16 +44,16 @@
 
 #include "apps/shearrev/command.hpp"
 #include "apps/shearrev/reversal_pipeline.hpp"
-#include "apps/shearrev/sim_run.hpp"
-#include "calibration/profile_toml.hpp"
 #include "core/atomic_file.hpp"
 #include "core/version.hpp"
 #include "fit/simulation_match.hpp"
 #include "flow/flow_curve.hpp"
+#include "io/readers.hpp"
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 #include "reversal/analysis.hpp"
+#include "reversal/simulated_trace.hpp"
 
 namespace shearrev::app {
 namespace {
@@ -202,7 +201,7 @@ struct Simulation {
 };
 
 Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOptions& exp_options,
-                           const calibration::InstrumentProfile& profile, double& radius_m) {
+                           double& radius_m) {
   const fs::path daq = run_dir / "virtual_daq.csv";
   std::error_code ec;
   if (!fs::exists(daq, ec)) {
@@ -223,22 +222,24 @@ Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOpti
   const double eta0 = num(vd, "eta0_Pa_s");
   const double rate_unit = num(vd, "rate_unit_per_s");
   const double rate_reduced = num(opt, "shear_rate");
-  const double output_interval = num(opt, "output_interval");
   radius_m = num(vd, "radius_m");
-  reversal::ReversalOptions o = exp_options;
-  o.nominal_rate_1_per_s = rate_reduced * rate_unit;
-  o.lag_mask_time_constants = 0.0;
-  // No instrument offset in a simulation (see sim_run.cpp).
-  o.remove_stress_offset = false;
-  const double spacing_s = output_interval / (rate_reduced * rate_unit);
-  o.rate_window_s = 2.5 * spacing_s;
-  o.max_rate_window_s = 5.0 * spacing_s;
-  SHEARREV_ASSIGN_OR_RETURN(InputResult in,
-                            analyse_input(daq, profile, Eta0Inputs{eta0, std::nullopt}, o));
-  const auto& sm = in.run.result.summary;
+  // The simulated side is read as the simulator reads its own trace (lib/reversal's
+  // simulated_trace), with the experiment's windows, so both sides of the comparison mean the
+  // same eta_H, eta_inf and eta_C.
+  SHEARREV_ASSIGN_OR_RETURN(const Dataset trace, io::read_any(daq, ReadOptions{}));
+  if (trace.blocks.empty()) {
+    return make_error(ErrorCode::kParse, "{}: no data block", daq.string());
+  }
+  reversal::ReversalOptions windows = exp_options;
+  windows.threads = 1;
+  SHEARREV_ASSIGN_OR_RETURN(
+      const reversal::ReversalResult result,
+      reversal::read_off_simulated_trace(trace.blocks.front(), daq.string(), windows, eta0,
+                                         rate_reduced * rate_unit));
+  const auto& sm = result.summary;
   Side p = side_of(sm, run_dir.string(), rate_reduced * rate_unit);
   p.stress_reduced = sm.eta_inf * rate_reduced / (6.0 * std::numbers::pi);
-  p.curve = in.run.result.curves;
+  p.curve = result.curves;
   if (!(std::isfinite(p.stress_reduced) && p.stress_reduced > 0.0)) {
     return make_error(ErrorCode::kInvalidArgument, "{}: the read-off gave no usable eta_inf",
                       daq.string());
@@ -267,13 +268,10 @@ Expected<Simulation> load_simulation(const fs::path& dir,
   } else {
     run_dirs.push_back(dir);
   }
-  SHEARREV_ASSIGN_OR_RETURN(
-      const calibration::InstrumentProfile profile,
-      calibration::parse_profile(kDirectProfileToml, "direct_stress_strain.toml"));
   Simulation sim;
   for (const auto& rd : run_dirs) {
     double radius = 0.0;
-    SHEARREV_ASSIGN_OR_RETURN(Side p, analyse_run(rd, exp_options, profile, radius));
+    SHEARREV_ASSIGN_OR_RETURN(Side p, analyse_run(rd, exp_options, radius));
     sim.radius_m = radius;
     sim.runs.push_back(rd.string());
     sim.points.push_back(std::move(p));

@@ -12,14 +12,12 @@
 #include <vector>
 
 #include "apps/shearrev/reversal_pipeline.hpp"
-#include "calibration/calibrate.hpp"
-#include "calibration/calibrated_trace.hpp"
-#include "calibration/profile_toml.hpp"
 #include "core/atomic_file.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
 #include "results/sim_checkpoint.hpp"
 #include "reversal/analysis.hpp"
+#include "reversal/simulated_trace.hpp"
 #include "sim/units.hpp"
 
 namespace shearrev::app {
@@ -144,30 +142,6 @@ json components_json(const sim::ReversalComponents& c) {
           {"eta_r_before_stderr", c.total_before_stderr}};
 }
 
-/// The read-off of lib/reversal on the virtual DAQ trace, through the same calibration step
-/// (motion window, strain zero) as `shearrev reversal` on a direct-channel file.
-Expected<reversal::ReversalResult> readoff(const Dataset& daq, const SimulationConfig& c) {
-  SHEARREV_ASSIGN_OR_RETURN(
-      const calibration::InstrumentProfile profile,
-      calibration::parse_profile(kDirectProfileToml, "built-in direct stress/strain profile"));
-  SHEARREV_ASSIGN_OR_RETURN(
-      const calibration::CalibratedTrace trace,
-      calibration::calibrate_block(daq.blocks.front(), profile, "virtual_daq.csv"));
-  reversal::ReversalOptions o;
-  o.eta0_Pa_s = c.si.solvent_viscosity_pa_s;
-  o.nominal_rate_1_per_s = c.protocol.shear_rate * c.si.rate_unit_per_s();
-  o.lag_mask_time_constants = 0.0;
-  // A simulation has no instrument offset: a per-cycle offset estimated from its fluctuating
-  // steady legs would only add their noise to eta_H.
-  o.remove_stress_offset = false;
-  // The local-rate fit keeps the read-off's defaults (its widening rule finds the width the
-  // sparse regular outputs need), as `shearrev reversal` of virtual_daq.csv does. (The fixed
-  // 2.5 output spacings used before issue 11 gave the same eta_H at N = 60 and moved eta_inf by
-  // 3e-5 relative.)
-  // The simulation's outputs are exact (no noise): the steady window is the same last 10 %.
-  o.steady_fraction = 0.1;
-  return reversal::analyze_reversals(trace, o);
-}
 }  // namespace
 
 namespace {
@@ -395,7 +369,11 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
     direct["by_type_dashpots_as_contact"] = as_contact;
     direct["reversals"] = r.reversal->reversals;
     rev["direct"] = direct;
-    auto ro = readoff(daq, c);
+    // The read-off every simulated trace gets (lib/reversal/simulated_trace), with the default
+    // windows: the same result as `shearrev reversal` of virtual_daq.csv.
+    auto ro = reversal::read_off_simulated_trace(
+        daq.blocks.front(), "virtual_daq.csv", reversal::ReversalOptions{},
+        c.si.solvent_viscosity_pa_s, c.protocol.shear_rate * c.si.rate_unit_per_s());
     if (ro) {
       const auto& s = ro->summary;
       rev["readoff"] = {

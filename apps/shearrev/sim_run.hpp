@@ -27,23 +27,6 @@
 
 namespace shearrev::app {
 
-/// The direct-form profile of calibration/direct_stress_strain.toml (stress [Pa] and strain
-/// columns as they are, no transducer lag), so the simulator's read-off calibrates its trace
-/// exactly as `shearrev reversal --profile calibration/direct_stress_strain.toml` does.
-inline constexpr const char* kDirectProfileToml = R"(
-[instrument]
-name = "direct stress and strain"
-valid_from = 2015-01-01
-version = 1
-[channels.stress]
-column = "stress_Pa"
-time_constant_s = 0.0
-[channels.strain]
-column = "strain"
-[channels.time]
-column = "time_s"
-)";
-
 /// Where a run's configuration came from (summary.json provenance).
 struct SimRunProvenance {
   std::string config_path;             ///< the TOML file

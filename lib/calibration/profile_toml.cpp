@@ -491,4 +491,26 @@ Status save_profile(const InstrumentProfile& profile, const std::filesystem::pat
   return write_file_atomic(path, *text);
 }
 
+std::string_view direct_stress_strain_profile_toml() {
+  return R"([instrument]
+name = "direct stress and strain"
+valid_from = 2015-01-01
+version = 1
+
+[channels.stress]
+column = "stress_Pa"
+time_constant_s = 0.0
+
+[channels.strain]
+column = "strain"
+
+[channels.time]
+column = "time_s"
+)";
+}
+
+Expected<InstrumentProfile> direct_stress_strain_profile() {
+  return parse_profile(direct_stress_strain_profile_toml(), "direct_stress_strain.toml (built in)");
+}
+
 }  // namespace shearrev::calibration

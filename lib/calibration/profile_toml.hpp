@@ -39,6 +39,13 @@ namespace shearrev::calibration {
 [[nodiscard]] Expected<InstrumentProfile> parse_profile(std::string_view toml_text,
                                                         std::string_view file_name);
 
+/// The text of calibration/direct_stress_strain.toml (stress [Pa] and strain columns used as
+/// they are, no transducer lag): the profile a simulated trace is calibrated with, built in so
+/// that the simulator, `compare` and the Python module need no file (a test keeps the two equal).
+[[nodiscard]] std::string_view direct_stress_strain_profile_toml();
+/// That profile, parsed (source_path "direct_stress_strain.toml (built in)").
+[[nodiscard]] Expected<InstrumentProfile> direct_stress_strain_profile();
+
 /// Reads and parses a profile file.
 [[nodiscard]] Expected<InstrumentProfile> load_profile(const std::filesystem::path& path);
 

@@ -88,6 +88,15 @@ TEST_F(Compare, ReadsOffBothSidesAlikeAndWritesTheContract) {
   // bias; 5 % here only checks the right number landed in the right field).
   EXPECT_NEAR(rate["experiment"]["eta_H"].get<double>(), 8.0, 0.4);
   EXPECT_GT(rate["simulation"]["eta_inf"].get<double>(), 1.0);
+  // The simulated side is read exactly as the simulator read its own trace (one function,
+  // lib/reversal/simulated_trace; virtual_daq.csv holds 17 digits): the same numbers as the
+  // simulation's summary.json, to round-off.
+  const json sim = json::parse(read_text_file(*dir_ / "sim" / "summary.json"));
+  const json& own = sim["reversal"]["readoff"];
+  for (const char* k : {"eta_H", "eta_inf", "eta_C", "eta_H_stderr"}) {
+    const double v = own[k].get<double>();
+    EXPECT_NEAR(rate["simulation"][k].get<double>(), v, 1e-12 * std::abs(v)) << k;
+  }
   // Differences are simulation - experiment, stderrs added in quadrature.
   const double d =
       rate["simulation"]["eta_inf"].get<double>() - rate["experiment"]["eta_inf"].get<double>();

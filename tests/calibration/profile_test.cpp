@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
 
 #include "calibration/profile_toml.hpp"
@@ -122,6 +124,33 @@ TEST(ParseProfile, ReadsTheBundledDirectProfile) {
   EXPECT_EQ(p->direct_channels.strain_column, "strain");
   EXPECT_EQ(p->time_column, "time_s");
   EXPECT_FALSE(p->direct_channels.stress_offset_given);
+}
+
+TEST(ParseProfile, TheBuiltInDirectProfileIsTheBundledFileWithoutItsComments) {
+  // The simulator and `compare` calibrate simulated traces with the built-in text; a user's
+  // `shearrev reversal --profile calibration/direct_stress_strain.toml` must read them alike.
+  auto without_comments = [](std::string_view text) {
+    std::string out;
+    std::size_t at = 0;
+    while (at < text.size()) {
+      std::size_t end = text.find('\n', at);
+      if (end == std::string_view::npos) end = text.size();
+      const std::string_view line = text.substr(at, end - at);
+      if (!line.empty() && line.front() != '#') out += std::string(line) + "\n";
+      at = end + 1;
+    }
+    return out;
+  };
+  std::ifstream in(bundled("direct_stress_strain.toml"), std::ios::binary);
+  ASSERT_TRUE(in);
+  const std::string file((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(without_comments(direct_stress_strain_profile_toml()), without_comments(file));
+  auto p = direct_stress_strain_profile();
+  ASSERT_TRUE(p) << p.error().message;
+  EXPECT_TRUE(p->direct);
+  EXPECT_EQ(p->direct_channels.stress_column, "stress_Pa");
+  EXPECT_TRUE(p->direct_channels.time_constant_given);
+  EXPECT_EQ(p->direct_channels.time_constant_s, 0.0);
 }
 
 TEST(ParseProfile, ReadsEverySolventModel) {

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "reversal/simulated_trace.hpp"
 #include "reversal/trace_builder.hpp"
 
 namespace shearrev::reversal {
@@ -699,6 +700,38 @@ TEST(AnalyzeReversals, RejectsTracesWithMismatchedLengthsOrNonFiniteSamples) {
   auto r2 = analyze_reversals(trace, options_for(spec));
   ASSERT_FALSE(r2);
   EXPECT_NE(r2.error().message.find("sample 1234"), std::string::npos) << r2.error().message;
+}
+
+TEST(SimulatedTraceOptions, KeepTheWindowsAndReplaceWhatBelongsToTheInstrument) {
+  ReversalOptions exp;  // an experiment's options, every kind of field off its default
+  exp.eta0_Pa_s = 0.05;
+  exp.nominal_rate_1_per_s = 3.0;
+  exp.hydro_window_min_strain = 0.02;
+  exp.hydro_window_max_strain = 0.25;
+  exp.steady_fraction = 0.2;
+  exp.grid_points_per_decade = 20;
+  exp.lag_mask_time_constants = 7.0;
+  exp.remove_stress_offset = true;
+  exp.rate_window_s = 0.02;
+  exp.max_rate_window_s = 0.4;
+  exp.rate_noise_target = 0.05;
+  const ReversalOptions o = simulated_trace_options(exp, 1e-3, 0.5);
+  // What eta_H, eta_inf and eta_C mean: the experiment's.
+  EXPECT_EQ(o.hydro_window_min_strain, 0.02);
+  EXPECT_EQ(o.hydro_window_max_strain, 0.25);
+  EXPECT_EQ(o.steady_fraction, 0.2);
+  EXPECT_EQ(o.grid_points_per_decade, 20);
+  // The instrument's: the simulation's eta0 and rate, no lag mask, no offset, default widths.
+  const ReversalOptions defaults;
+  EXPECT_EQ(o.eta0_Pa_s, 1e-3);
+  ASSERT_TRUE(o.nominal_rate_1_per_s.has_value());
+  EXPECT_EQ(*o.nominal_rate_1_per_s, 0.5);
+  EXPECT_EQ(o.lag_mask_time_constants, 0.0);
+  EXPECT_FALSE(o.remove_stress_offset);
+  EXPECT_EQ(o.rate_window_s, defaults.rate_window_s);
+  EXPECT_EQ(o.max_rate_window_s, defaults.max_rate_window_s);
+  EXPECT_EQ(o.rate_noise_target, defaults.rate_noise_target);
+  EXPECT_TRUE(o.validate()) << o.validate().error().message;
 }
 
 TEST(ReversalOptions, ValidateNamesTheFieldTheValueAndTheRule) {
