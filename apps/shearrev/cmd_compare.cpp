@@ -52,6 +52,7 @@
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
+#include "results/simulation_run.hpp"
 #include "reversal/analysis.hpp"
 #include "reversal/simulated_trace.hpp"
 
@@ -112,11 +113,6 @@ Status require_schema(const json& j, const fs::path& p, const char* schema) {
                       got.empty() ? std::string("none") : got, schema);
   }
   return Status::ok();
-}
-
-double num(const json& j, const char* key) {
-  return j.contains(key) && j[key].is_number() ? j[key].get<double>()
-                                               : std::numeric_limits<double>::quiet_NaN();
 }
 
 /// The input stems listed in rates.csv, in order (a file with several rates has one row per
@@ -209,20 +205,18 @@ Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOpti
                       "{}: virtual_daq.csv missing (not a `shearrev simulate` output)",
                       run_dir.string());
   }
-  const fs::path summary_path = run_dir / "summary.json";
-  SHEARREV_ASSIGN_OR_RETURN(const json s, read_json_file(summary_path, "simulation summary"));
-  SHEARREV_RETURN_IF_ERROR(require_schema(s, summary_path, "shearrev.simulation.v1"));
-  if (!s.contains("virtual_daq") || !s.contains("provenance") ||
-      !s["provenance"].contains("options")) {
-    return make_error(ErrorCode::kParse, "{}: no virtual_daq or provenance.options",
-                      summary_path.string());
+  SHEARREV_ASSIGN_OR_RETURN(const results::SimulationSummary s,
+                            results::read_simulation_summary(run_dir / "summary.json"));
+  const double eta0 = s.virtual_daq.eta0_Pa_s;
+  const double rate_unit = s.virtual_daq.rate_unit_per_s;
+  const double rate_reduced = s.shear_rate_reduced();
+  radius_m = s.virtual_daq.radius_m;
+  if (!(eta0 > 0.0 && rate_unit > 0.0 && rate_reduced > 0.0 && radius_m > 0.0)) {
+    return make_error(ErrorCode::kParse,
+                      "{}: virtual_daq (eta0_Pa_s, rate_unit_per_s, radius_m) and "
+                      "provenance.options.shear_rate must be > 0",
+                      (run_dir / "summary.json").string());
   }
-  const json& vd = s["virtual_daq"];
-  const json& opt = s["provenance"]["options"];
-  const double eta0 = num(vd, "eta0_Pa_s");
-  const double rate_unit = num(vd, "rate_unit_per_s");
-  const double rate_reduced = num(opt, "shear_rate");
-  radius_m = num(vd, "radius_m");
   // The simulated side is read as the simulator reads its own trace (lib/reversal's
   // simulated_trace), with the experiment's windows, so both sides of the comparison mean the
   // same eta_H, eta_inf and eta_C.

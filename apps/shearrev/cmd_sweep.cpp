@@ -107,6 +107,8 @@
 #include "core/sha256.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
+#include "results/format.hpp"
+#include "results/simulation_run.hpp"
 
 namespace shearrev::app {
 namespace {
@@ -524,34 +526,29 @@ void run_local(const Plan& plan, const std::vector<std::size_t>& mine, int jobs,
   for (auto& t : threads) t.join();
 }
 
-std::string csv_cell(const json& v) {
-  if (v.is_number()) {
-    const double d = v.get<double>();
-    return std::isfinite(d) ? fmt::format("{:.10g}", d) : std::string();
-  }
-  return std::string();
-}
-
-constexpr const char* kTableColumns[] = {
-    "shear_rate_reduced", "stress_reduced",     "eta_r",
-    "eta_r_stderr",       "eta_hydro",          "eta_contact",
-    "eta_repulsion",      "contact_number",     "frictional_contact_number",
-    "eta_hydro_stderr",   "eta_contact_stderr", "eta_contact_dashpot",
-    "max_overlap"};
-// summary.json "steady" fields behind each column.
-constexpr const char* kSteadyFields[] = {
-    "shear_rate",       "stress_reduced",     "eta_r",
-    "eta_r_stderr",     "eta_hydro",          "eta_contact",
-    "eta_repulsion",    "contact_number",     "frictional_contact_number",
-    "eta_hydro_stderr", "eta_contact_stderr", "eta_contact_dashpot",
-    "max_overlap"};
+// The flow-curve table's columns after the sweep's keys, each with the steady field behind it.
+using SteadyField = double sim::SteadyStateResult::*;
+constexpr std::pair<const char*, SteadyField> kTableColumns[] = {
+    {"shear_rate_reduced", &sim::SteadyStateResult::shear_rate},
+    {"stress_reduced", &sim::SteadyStateResult::stress_reduced},
+    {"eta_r", &sim::SteadyStateResult::eta_r},
+    {"eta_r_stderr", &sim::SteadyStateResult::eta_r_stderr},
+    {"eta_hydro", &sim::SteadyStateResult::eta_hydro},
+    {"eta_contact", &sim::SteadyStateResult::eta_contact},
+    {"eta_repulsion", &sim::SteadyStateResult::eta_repulsion},
+    {"contact_number", &sim::SteadyStateResult::contact_number},
+    {"frictional_contact_number", &sim::SteadyStateResult::frictional_contact_number},
+    {"eta_hydro_stderr", &sim::SteadyStateResult::eta_hydro_stderr},
+    {"eta_contact_stderr", &sim::SteadyStateResult::eta_contact_stderr},
+    {"eta_contact_dashpot", &sim::SteadyStateResult::eta_contact_dashpot},
+    {"max_overlap", &sim::SteadyStateResult::max_overlap}};
 
 struct TableRow {
   std::size_t run = 0;
   std::size_t group_rank = 0;
   double stress = 0.0;
   std::vector<std::string> keys;
-  std::vector<json> numbers;
+  sim::SteadyStateResult steady;
 };
 
 /// Gathers the flow-curve table from the run directories on disk, so a serial and an MPI run
@@ -566,13 +563,10 @@ Status write_tables(const Plan& plan, const std::vector<RunRecord>& records, con
     }
     const auto& rec = records[run.index];
     if (rec.status != "ok" && rec.status != "skipped") continue;
-    const fs::path summary_path = out / "runs" / run.name / "summary.json";
-    SHEARREV_ASSIGN_OR_RETURN(const std::string text, read_file_bytes(summary_path));
-    const json summary = json::parse(text, nullptr, false);
-    if (!summary.is_object() || !summary.contains("steady") || !summary["steady"].is_array()) {
-      return make_error(ErrorCode::kCorrupt, "{}: no \"steady\" array", summary_path.string());
-    }
-    for (const auto& s : summary["steady"]) {
+    SHEARREV_ASSIGN_OR_RETURN(
+        const results::SimulationSummary summary,
+        results::read_simulation_summary(out / "runs" / run.name / "summary.json"));
+    for (const sim::SteadyStateResult& s : summary.steady) {
       TableRow row;
       row.run = run.index;
       row.group_rank = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), run.group) -
@@ -580,9 +574,8 @@ Status write_tables(const Plan& plan, const std::vector<RunRecord>& records, con
       for (std::size_t a = 0; a < plan.axes.size(); ++a) {
         row.keys.push_back(plan.axes[a].labels[run.choice[a]]);
       }
-      for (const char* f : kSteadyFields) row.numbers.push_back(s.value(f, json(nullptr)));
-      const json& st = row.numbers[1];
-      row.stress = st.is_number() ? st.get<double>() : std::nan("");
+      row.steady = s;
+      row.stress = s.stress_reduced;
       rows.push_back(std::move(row));
     }
   }
@@ -592,12 +585,12 @@ Status write_tables(const Plan& plan, const std::vector<RunRecord>& records, con
   });
   std::string header;
   for (const auto& a : plan.axes) header += a.key + ",";
-  for (const char* c : kTableColumns) header += std::string(c) + ",";
+  for (const auto& [column, field] : kTableColumns) header += std::string(column) + ",";
   header.back() = '\n';
   auto line = [](const TableRow& r) {
     std::string l;
     for (const auto& k : r.keys) l += k + ",";
-    for (const auto& n : r.numbers) l += csv_cell(n) + ",";
+    for (const auto& [column, field] : kTableColumns) l += results::csv_cell(r.steady.*field) + ",";
     l.back() = '\n';
     return l;
   };
@@ -632,12 +625,10 @@ Status write_tables(const Plan& plan, const std::vector<RunRecord>& records, con
     }
     b.channels.push_back(make_channel(plan.axes[a].key, std::move(col)));
   }
-  for (std::size_t c = 0; c < std::size(kTableColumns); ++c) {
+  for (const auto& [column, field] : kTableColumns) {
     std::vector<double> col;
-    for (const auto& r : rows) {
-      col.push_back(r.numbers[c].is_number() ? r.numbers[c].get<double>() : std::nan(""));
-    }
-    b.channels.push_back(make_channel(kTableColumns[c], std::move(col)));
+    for (const auto& r : rows) col.push_back(r.steady.*field);
+    b.channels.push_back(make_channel(column, std::move(col)));
   }
   d.blocks.push_back(std::move(b));
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "flowcurve.csv", all));

@@ -16,6 +16,7 @@
 #include "core/version.hpp"
 #include "io/readers.hpp"
 #include "results/sim_checkpoint.hpp"
+#include "results/simulation_run.hpp"
 #include "reversal/analysis.hpp"
 #include "reversal/simulated_trace.hpp"
 #include "sim/units.hpp"
@@ -103,45 +104,6 @@ std::string flowcurve_csv(const sim::RunResult& r) {
   return out;
 }
 
-json steady_json(const sim::SteadyStateResult& s) {
-  return {{"shear_rate", s.shear_rate},
-          {"stress_reduced", s.stress_reduced},
-          {"eta_r", number(s.eta_r)},
-          {"eta_r_stderr", number(s.eta_r_stderr)},
-          {"eta_hydro", s.eta_hydro},
-          {"eta_contact", s.eta_contact},
-          {"eta_repulsion", s.eta_repulsion},
-          {"eta_hydro_stderr", number(s.eta_hydro_stderr)},
-          {"eta_contact_stderr", number(s.eta_contact_stderr)},
-          {"eta_contact_dashpot", s.eta_contact_dashpot},
-          {"kn", s.kn},
-          {"by_source",
-           {{"eta_hydro", s.eta_hydro_source},
-            {"eta_contact", s.eta_contact_source},
-            {"eta_repulsion", s.eta_repulsion_source}}},
-          {"n1", s.n1},
-          {"n2", s.n2},
-          {"particle_pressure", s.particle_pressure},
-          {"contact_number", s.contact_number},
-          {"frictional_contact_number", s.frictional_contact_number},
-          {"max_overlap", s.max_overlap},
-          {"mean_overlap", s.mean_overlap},
-          {"samples", s.samples}};
-}
-
-json components_json(const sim::ReversalComponents& c) {
-  return {{"eta_hydro_before", c.hydro_before},
-          {"eta_contact_before", c.contact_before},
-          {"eta_repulsion_before", c.repulsion_before},
-          {"eta_hydro_after", c.hydro_after},
-          {"eta_contact_after", c.contact_after},
-          {"eta_repulsion_after", c.repulsion_after},
-          {"eta_hydro_after_stderr", c.hydro_after_stderr},
-          {"eta_contact_before_stderr", c.contact_before_stderr},
-          {"eta_r_before", c.total_before},
-          {"eta_r_before_stderr", c.total_before_stderr}};
-}
-
 }  // namespace
 
 namespace {
@@ -157,6 +119,40 @@ void remove_temporaries(const fs::path& dir) {
     if (name.find_first_not_of("0123456789abcdef", at + 4) != std::string::npos) continue;
     fs::remove(entry.path(), ec);
   }
+}
+
+/// The lines `simulate` prints after a reversal run: the read-off beside the direct parts.
+std::vector<std::string> readoff_report_lines(const results::SimReadoff& s,
+                                              const sim::ReversalDirect& direct) {
+  const auto& d = direct.by_type;
+  const auto& ds = direct.by_source;
+  const auto& dd = direct.by_type_dashpots_as_contact;
+  std::vector<std::string> lines;
+  lines.push_back(
+      fmt::format("reversal read-off (lib/reversal on virtual_daq.csv): eta_H = {:.4g} +- {:.2g}, "
+                  "eta_inf = {:.4g} +- {:.2g}, eta_C = {:.4g} +- {:.2g}",
+                  s.eta_H, s.eta_H_stderr, s.eta_inf, s.eta_inf_stderr, s.eta_C, s.eta_C_stderr));
+  lines.push_back(fmt::format(
+      "direct split by force type (hydrodynamic = all lubrication, touching pairs' dashpots "
+      "included; contact = springs): hydro after = {:.4g} +- {:.2g}, contact before = "
+      "{:.4g} +- {:.2g}, eta_r before = {:.4g} +- {:.2g} (hydro before {:.4g}, contact "
+      "after {:.4g}; dashpots before {:.4g}, after {:.4g})",
+      d.hydro_after, d.hydro_after_stderr, d.contact_before, d.contact_before_stderr,
+      d.total_before, d.total_before_stderr, d.hydro_before, d.contact_after,
+      d.contact_dashpot_before, d.contact_dashpot_after));
+  lines.push_back(
+      fmt::format("direct split by type, dashpots as contact: hydro after = {:.4g}, contact "
+                  "before = {:.4g}",
+                  dd.hydro_after, dd.contact_before));
+  lines.push_back(
+      fmt::format("direct split by source: hydro after = {:.4g}, contact before = {:.4g} "
+                  "(hydro before {:.4g}, contact after {:.4g})",
+                  ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after));
+  lines.push_back(fmt::format(
+      "read-off / direct (by type): eta_H / hydro after = {:.3f}, eta_C / contact before = "
+      "{:.3f}, eta_inf / eta_r before = {:.3f}",
+      s.eta_H / d.hydro_after, s.eta_C / d.contact_before, s.eta_inf / d.total_before));
+  return lines;
 }
 
 std::string differences_text(const std::vector<std::string>& differences) {
@@ -350,128 +346,58 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   output.warnings = r.warnings;
 
   const Dataset daq = virtual_daq_dataset(r, c.si);
-  json summary;
-  summary["schema"] = "shearrev.simulation.v1";
-  summary["steady"] = json::array();
-  for (const auto& s : r.steady) summary["steady"].push_back(steady_json(s));
+  results::SimulationSummary summary;
+  summary.steady = r.steady;
   if (r.reversal.has_value()) {
-    json rev;
-    json direct = components_json(r.reversal->by_type);
-    direct["eta_contact_dashpot_before"] = r.reversal->by_type.contact_dashpot_before;
-    direct["eta_contact_dashpot_after"] = r.reversal->by_type.contact_dashpot_after;
-    direct["by_source"] = components_json(r.reversal->by_source);
-    direct["by_type_all_lubrication"] = components_json(r.reversal->by_type_all_lubrication);
-    json as_contact = components_json(r.reversal->by_type_dashpots_as_contact);
-    as_contact["eta_contact_dashpot_before"] =
-        r.reversal->by_type_dashpots_as_contact.contact_dashpot_before;
-    as_contact["eta_contact_dashpot_after"] =
-        r.reversal->by_type_dashpots_as_contact.contact_dashpot_after;
-    direct["by_type_dashpots_as_contact"] = as_contact;
-    direct["reversals"] = r.reversal->reversals;
-    rev["direct"] = direct;
+    summary.direct = *r.reversal;
     // The read-off every simulated trace gets (lib/reversal/simulated_trace), with the default
     // windows: the same result as `shearrev reversal` of virtual_daq.csv.
     auto ro = reversal::read_off_simulated_trace(
         daq.blocks.front(), "virtual_daq.csv", reversal::ReversalOptions{},
         c.si.solvent_viscosity_pa_s, c.protocol.shear_rate * c.si.rate_unit_per_s());
     if (ro) {
-      const auto& s = ro->summary;
-      rev["readoff"] = {
-          {"eta_H", number(s.eta_H)},     {"eta_H_stderr", number(s.eta_H_stderr)},
-          {"eta_inf", number(s.eta_inf)}, {"eta_inf_stderr", number(s.eta_inf_stderr)},
-          {"eta_C", number(s.eta_C)},     {"eta_C_stderr", number(s.eta_C_stderr)},
-          {"n_reversals", s.n_reversals}, {"warnings", ro->warnings}};
-      const auto& d = r.reversal->by_type;
-      const auto& ds = r.reversal->by_source;
-      const auto& dd = r.reversal->by_type_dashpots_as_contact;
-      output.report_lines.push_back(fmt::format(
-          "reversal read-off (lib/reversal on virtual_daq.csv): eta_H = {:.4g} +- {:.2g}, "
-          "eta_inf = {:.4g} +- {:.2g}, eta_C = {:.4g} +- {:.2g}",
-          s.eta_H, s.eta_H_stderr, s.eta_inf, s.eta_inf_stderr, s.eta_C, s.eta_C_stderr));
-      output.report_lines.push_back(fmt::format(
-          "direct split by force type (hydrodynamic = all lubrication, touching pairs' dashpots "
-          "included; contact = springs): hydro after = {:.4g} +- {:.2g}, contact before = "
-          "{:.4g} +- {:.2g}, eta_r before = {:.4g} +- {:.2g} (hydro before {:.4g}, contact "
-          "after {:.4g}; dashpots before {:.4g}, after {:.4g})",
-          d.hydro_after, d.hydro_after_stderr, d.contact_before, d.contact_before_stderr,
-          d.total_before, d.total_before_stderr, d.hydro_before, d.contact_after,
-          d.contact_dashpot_before, d.contact_dashpot_after));
-      output.report_lines.push_back(fmt::format(
-          "direct split by type, dashpots as contact: hydro after = {:.4g}, contact before = "
-          "{:.4g}",
-          dd.hydro_after, dd.contact_before));
-      output.report_lines.push_back(
-          fmt::format("direct split by source: hydro after = {:.4g}, contact before = {:.4g} "
-                      "(hydro before {:.4g}, contact after {:.4g})",
-                      ds.hydro_after, ds.contact_before, ds.hydro_before, ds.contact_after));
-      output.report_lines.push_back(fmt::format(
-          "read-off / direct (by type): eta_H / hydro after = {:.3f}, eta_C / contact before = "
-          "{:.3f}, eta_inf / eta_r before = {:.3f}",
-          s.eta_H / d.hydro_after, s.eta_C / d.contact_before, s.eta_inf / d.total_before));
+      summary.readoff = results::SimReadoff::of(*ro);
+      output.report_lines = readoff_report_lines(*summary.readoff, *r.reversal);
     } else {
-      rev["readoff"] = nullptr;
-      rev["readoff_error"] = ro.error().message;
+      summary.readoff_error = ro.error().message;
       output.warnings.push_back("reversal read-off failed: " + ro.error().message);
     }
-    summary["reversal"] = rev;
   }
-  const int threads = c.params.threads;
-  summary["run"] = {{"wall_s", r.wall_seconds},
-                    {"cpu_s", r.cpu_seconds},
-                    {"steps", r.diagnostics.steps},
-                    {"strain", r.strain_travelled},
-                    {"n_particles", c.params.n_particles},
-                    {"threads", threads},
-                    // kn at the end of the run: the configured one, or with overlap_target the
-                    // one the pre-shear adjusted it to (provenance.options.kn is the start)
-                    {"kn", r.normal_stiffness},
-                    {"list_rebuilds", r.diagnostics.list_rebuilds},
-                    {"factorizations", r.diagnostics.factorizations},
-                    {"min_strain_step", r.diagnostics.min_dt},
-                    {"max_strain_step", r.diagnostics.max_dt},
-                    {"max_overlap", r.diagnostics.max_overlap},
-                    {"pcg_solves", r.diagnostics.pcg_solves},
-                    {"pcg_iterations", r.diagnostics.pcg_iterations},
-                    {"pcg_fallbacks", r.diagnostics.pcg_fallbacks},
-                    // process CPU seconds per phase of the step
-                    {"cpu_seconds",
-                     {{"neighbors", r.diagnostics.seconds_neighbors},
-                      {"assembly", r.diagnostics.seconds_assembly},
-                      {"factorize", r.diagnostics.seconds_factorize},
-                      {"solve", r.diagnostics.seconds_solve},
-                      {"forces", r.diagnostics.seconds_forces},
-                      {"stress", r.diagnostics.seconds_stress}}},
-                    // checkpoints (restart.h5) of this attempt and their cost [s]; a continued
-                    // run reports where it picked up (fraction of the planned strain)
-                    {"checkpoint_interval_s", c.checkpoint_interval_s},
-                    {"checkpoints", r.checkpoints},
-                    {"checkpoint_s", r.checkpoint_seconds},
-                    {"resumed", r.resumed},
-                    {"resumed_from_fraction", r.resumed_from_fraction}};
-  summary["virtual_daq"] = {{"path", "virtual_daq.csv"},
-                            {"eta0_Pa_s", c.si.solvent_viscosity_pa_s},
-                            {"radius_m", c.si.radius_m},
-                            {"critical_load_N", c.si.force_n},
-                            {"rate_unit_per_s", c.si.rate_unit_per_s()},
-                            {"stress_unit_Pa", c.si.stress_unit_pa()}};
-  summary["warnings"] = r.warnings;
-  summary["provenance"] = {{"tool", std::string("shearrev ") + kVersion},
-                           {"config", prov.config_path},
-                           {"config_sha256", prov.config_sha256},
-                           {"overrides", prov.overrides},
-                           {"restart", restart_input},
-                           {"resumed_from", start.checkpoint_path},
-                           {"seed", c.params.seed},
-                           {"options", c.effective},
-                           {"ordering_used", sim::to_string(sim::effective_ordering(
-                                                 c.params.ordering, c.params.n_particles))},
-                           {"units",
-                            "lib/sim/units.hpp: length a, force F_CL, rate "
-                            "F_CL/(6 pi eta0 a^2)"}};
+  summary.run = results::SimRunStats{.wall_s = r.wall_seconds,
+                                     .cpu_s = r.cpu_seconds,
+                                     .diagnostics = r.diagnostics,
+                                     .strain = r.strain_travelled,
+                                     .n_particles = c.params.n_particles,
+                                     .threads = c.params.threads,
+                                     .kn = r.normal_stiffness,
+                                     .checkpoint_interval_s = c.checkpoint_interval_s,
+                                     .checkpoints = r.checkpoints,
+                                     .checkpoint_s = r.checkpoint_seconds,
+                                     .resumed = r.resumed,
+                                     .resumed_from_fraction = r.resumed_from_fraction};
+  summary.virtual_daq = results::VirtualDaqRecord{.path = "virtual_daq.csv",
+                                                  .eta0_Pa_s = c.si.solvent_viscosity_pa_s,
+                                                  .radius_m = c.si.radius_m,
+                                                  .critical_load_N = c.si.force_n,
+                                                  .rate_unit_per_s = c.si.rate_unit_per_s(),
+                                                  .stress_unit_Pa = c.si.stress_unit_pa()};
+  summary.warnings = r.warnings;
+  summary.provenance = results::SimProvenance{
+      .tool = std::string("shearrev ") + kVersion,
+      .config = prov.config_path,
+      .config_sha256 = prov.config_sha256,
+      .overrides = prov.overrides,
+      .restart = restart_input,
+      .resumed_from = start.checkpoint_path,
+      .seed = c.params.seed,
+      .options = c.effective,
+      .ordering_used = std::string(
+          sim::to_string(sim::effective_ordering(c.params.ordering, c.params.n_particles))),
+      .units = "lib/sim/units.hpp: length a, force F_CL, rate F_CL/(6 pi eta0 a^2)"};
+  output.summary = results::simulation_summary_json(summary);
 
   output.virtual_daq = daq;
   if (out.empty()) {  // in memory only
-    output.summary = std::move(summary);
     output.result = std::move(r);
     return output;
   }
@@ -493,9 +419,8 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   SHEARREV_RETURN_IF_ERROR(write_via_temporary(out / "initial.h5", [&](const fs::path& tmp) {
     return io::write_hdf5(initial_dataset, tmp);
   }));
-  SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "summary.json", summary.dump(2) + "\n"));
+  SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "summary.json", output.summary.dump(2) + "\n"));
   output.resumed_from = start.checkpoint_path;
-  output.summary = std::move(summary);
   output.result = std::move(r);
   return output;
 }

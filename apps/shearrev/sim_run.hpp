@@ -5,7 +5,8 @@
 ///
 /// Files written into `out` (each atomically, after the run succeeded):
 ///   summary.json     schema "shearrev.simulation.v1" (steady results, reversal read-off and
-///                    direct split, run figures, virtual DAQ description, provenance)
+///                    direct split, run figures, virtual DAQ description, provenance;
+///                    written and read by lib/results/simulation_run.hpp)
 ///   samples.csv      every output sample
 ///   virtual_daq.csv  time_s, strain, stress_Pa (+ direct split) in SI
 ///   flowcurve.csv    protocol "sweep" only: shear_rate_reduced,stress_reduced,eta_r,
