@@ -149,10 +149,12 @@ struct Reader {
       }
     } else if constexpr (std::is_integral_v<T>) {
       // Every whole-number field here is a count.
-      if (v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0)) {
-        value = v.get<T>();
+      const bool count =
+          v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0);
+      if (count && v.get<std::uint64_t>() <= std::numeric_limits<T>::max()) {
+        value = static_cast<T>(v.get<std::uint64_t>());
       } else {
-        wrong("a whole number >= 0");
+        wrong("a whole number >= 0 that fits");
       }
     } else if constexpr (std::is_same_v<T, std::string>) {
       if (v.is_string()) {

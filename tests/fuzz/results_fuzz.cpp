@@ -1,17 +1,20 @@
 // libFuzzer target: result files read back (lib/results). Any bytes as a reversal summary.json,
-// as rates.csv and as eta_rev.csv: an error or a value, never a crash, a hang or an exception;
+// as a simulate summary.json (written back, it reads back the same), as rates.csv and as
+// eta_rev.csv: an error or a value, never a crash, a hang or an exception;
 // the provenance options read back when present; a value read back is self-consistent (rows of
 // finite counts, curves of one rate sign each, +1 or -1) and an error is one line naming the file.
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
+#include "results/simulation_run.hpp"
 
 namespace {
 
@@ -32,6 +35,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   auto summary = shearrev::results::parse_reversal_summary(text, "fuzz/summary.json");
   if (summary && summary->options_json) {
     (void)shearrev::results::reversal_options_from_json(*summary->options_json);
+  }
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (!j.is_discarded()) {
+    auto sim = shearrev::results::parse_simulation_summary(j, "fuzz/sim.json");
+    if (!sim) {
+      check_error(sim.error(), "fuzz/sim.json");
+    } else {
+      const nlohmann::json once = shearrev::results::simulation_summary_json(*sim);
+      auto again = shearrev::results::parse_simulation_summary(once, "fuzz/sim.json");
+      if (!again) fail("written summary does not read back", again.error().message);
+      if (shearrev::results::simulation_summary_json(*again).dump() != once.dump()) {
+        fail("summary round trip", once.dump().substr(0, 200));
+      }
+    }
   }
   (void)shearrev::results::looks_like_rates_table(text);
   auto rates = shearrev::results::parse_rates_table(text, "fuzz/rates.csv");

@@ -8,6 +8,8 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "test_paths.hpp"
+
 namespace shearrev::results {
 namespace {
 
@@ -141,6 +143,18 @@ TEST(SimulationSummary, AWrongTypeOrSchemaIsAOneLineErrorNamingTheFileAndKey) {
   auto missing = read_simulation_summary("/nonexistent/summary.json");
   ASSERT_FALSE(missing);
   EXPECT_NE(missing.error().message.find("/nonexistent/summary.json"), std::string::npos);
+}
+
+TEST(SimulationSummary, ReadsTheBundledSimulateOutputsOfEarlierVersions) {
+  // The report's fixtures were written by simulate before this reader existed.
+  const auto dir = shearrev::testing::fixtures_dir() / "report";
+  for (const char* run : {"simulation_rate_0.5", "simulation_rate_2", "sweep/runs/shear_rate=3"}) {
+    auto s = read_simulation_summary(dir / run / "summary.json");
+    ASSERT_TRUE(s) << s.error().message;
+    EXPECT_FALSE(s->steady.empty() && !s->direct) << run;
+    EXPECT_GT(s->virtual_daq.eta0_Pa_s, 0.0) << run;
+    EXPECT_GT(s->shear_rate_reduced(), 0.0) << run;
+  }
 }
 
 }  // namespace
