@@ -19,6 +19,7 @@
 #include "report/section_util.hpp"
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
+#include "results/simulation_run.hpp"
 #include "results/table.hpp"
 
 namespace shearrev::report {
@@ -660,69 +661,56 @@ Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
 
 // --- simulation ----------------------------------------------------------------------------------
 
-// The imposed reduced shear rate of a simulation, as its effective options record it.
-double simulation_rate(const json& summary) {
-  const json& options = obj(obj(summary, "provenance"), "options");
-  for (const json* o : {&obj(options, "protocol"), &options}) {
-    const double v = num(*o, "shear_rate");
-    if (std::isfinite(v)) return v;
-  }
-  return kNaN;
-}
+using SimRuns = std::vector<std::pair<fs::path, results::SimulationSummary>>;
 
-Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
+Section load_simulation(const fs::path& dir, const results::SimulationSummary& summary) {
   Section sec;
   sec.dir = dir;
-  sec.kind = "shearrev.simulation.v1";
+  sec.kind = results::kSimulationSchema;
   sec.title = "Simulation: " + dir.filename().string();
-  const json& rev = obj(summary, "reversal");
-  const json& readoff = obj(rev, "readoff");
-  const json& direct = obj(rev, "direct");
-  if (!rev.empty()) {
+  if (summary.direct) {
+    const sim::ReversalDirect& direct = *summary.direct;
+    const sim::ReversalComponents& d = direct.by_type;
+    const sim::ReversalComponents& as_contact = direct.by_type_dashpots_as_contact;
+    const results::SimReadoff readoff = summary.readoff.value_or(results::SimReadoff{});
     TableView t{.caption = "Reversal: read-off (lib/reversal on virtual_daq.csv) and direct split",
                 .header = {"quantity", "read-off", "direct (by force type)"}};
-    const json& as_contact = obj(direct, "by_type_dashpots_as_contact");
     t.rows = {
         {"η_{H} / hydrodynamic after reversal",
-         format_uncertain(num(readoff, "eta_H"), num(readoff, "eta_H_stderr")),
-         format_uncertain(num(direct, "eta_hydro_after"), num(direct, "eta_hydro_after_stderr"))},
-        {"η_{C} / contact before reversal",
-         format_uncertain(num(readoff, "eta_C"), num(readoff, "eta_C_stderr")),
-         format_uncertain(num(direct, "eta_contact_before"),
-                          num(direct, "eta_contact_before_stderr"))},
-        {"η_{∞} / η_{r} before reversal",
-         format_uncertain(num(readoff, "eta_inf"), num(readoff, "eta_inf_stderr")),
-         format_uncertain(num(direct, "eta_r_before"), num(direct, "eta_r_before_stderr"))},
+         format_uncertain(readoff.eta_H, readoff.eta_H_stderr),
+         format_uncertain(d.hydro_after, d.hydro_after_stderr)},
+        {"η_{C} / contact before reversal", format_uncertain(readoff.eta_C, readoff.eta_C_stderr),
+         format_uncertain(d.contact_before, d.contact_before_stderr)},
+        {"η_{∞} / η_{r} before reversal", format_uncertain(readoff.eta_inf, readoff.eta_inf_stderr),
+         format_uncertain(d.total_before, d.total_before_stderr)},
         {"dashpots of touching pairs before / after (in hydrodynamic)", "–",
-         format_number(num(direct, "eta_contact_dashpot_before")) + " / " +
-             format_number(num(direct, "eta_contact_dashpot_after"))},
+         format_number(d.contact_dashpot_before) + " / " + format_number(d.contact_dashpot_after)},
         {"hydro after / contact before, dashpots as contact", "–",
-         format_number(num(as_contact, "eta_hydro_after")) + " / " +
-             format_number(num(as_contact, "eta_contact_before"))},
-        {"hydrodynamic before reversal", "–", format_number(num(direct, "eta_hydro_before"))},
-        {"contact after reversal", "–", format_number(num(direct, "eta_contact_after"))},
+         format_number(as_contact.hydro_after) + " / " + format_number(as_contact.contact_before)},
+        {"hydrodynamic before reversal", "–", format_number(d.hydro_before)},
+        {"contact after reversal", "–", format_number(d.contact_after)},
         {"repulsion before / after", "–",
-         format_number(num(direct, "eta_repulsion_before")) + " / " +
-             format_number(num(direct, "eta_repulsion_after"))}};
-    sec.tables.push_back(std::move(t));
-    if (readoff.empty()) {
-      sec.notes.push_back("the read-off failed: " + str(rev, "readoff_error"));
+         format_number(d.repulsion_before) + " / " + format_number(d.repulsion_after)}};
+    if (!summary.all_lubrication_known) {
+      sec.notes.push_back(
+          "this summary predates the all-lubrication grouping: the direct column by force type "
+          "is not known (the dashpots-as-contact row is)");
     }
+    sec.tables.push_back(std::move(t));
+    if (!summary.readoff) sec.notes.push_back("the read-off failed: " + summary.readoff_error);
   }
-  if (summary.contains("steady") && summary["steady"].is_array() && !summary["steady"].empty()) {
+  if (!summary.steady.empty()) {
     TableView t{
         .caption = "Steady states (reduced units)",
         .header = {"shear rate", "stress", "η_{r}", "η_{hydro}", "η_{contact}", "η_{repulsion}"}};
     std::vector<double> rate, eta, err;
-    for (const auto& s : summary["steady"]) {
-      t.rows.push_back({format_number(num(s, "shear_rate")),
-                        format_number(num(s, "stress_reduced")),
-                        format_uncertain(num(s, "eta_r"), num(s, "eta_r_stderr")),
-                        format_number(num(s, "eta_hydro")), format_number(num(s, "eta_contact")),
-                        format_number(num(s, "eta_repulsion"))});
-      rate.push_back(num(s, "stress_reduced"));
-      eta.push_back(num(s, "eta_r"));
-      err.push_back(num(s, "eta_r_stderr"));
+    for (const sim::SteadyStateResult& st : summary.steady) {
+      t.rows.push_back({format_number(st.shear_rate), format_number(st.stress_reduced),
+                        format_uncertain(st.eta_r, st.eta_r_stderr), format_number(st.eta_hydro),
+                        format_number(st.eta_contact), format_number(st.eta_repulsion)});
+      rate.push_back(st.stress_reduced);
+      eta.push_back(st.eta_r);
+      err.push_back(st.eta_r_stderr);
     }
     sec.tables.push_back(std::move(t));
     if (rate.size() >= 2) {
@@ -740,19 +728,17 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
       sec.figures.push_back(std::move(f));
     }
   }
-  const json& run = obj(summary, "run");
+  const results::SimRunStats& run = summary.run;
   TableView r{.caption = "Run", .header = {"quantity", "value"}};
-  r.rows = {{"particles", format_number(num(run, "n_particles"))},
-            {"strain travelled", format_number(num(run, "strain"))},
-            {"steps", format_number(num(run, "steps"))},
-            {"wall time (s)", format_number(num(run, "wall_s"))},
-            {"imposed reduced shear rate", format_number(simulation_rate(summary))}};
+  r.rows = {{"particles", format_number(run.n_particles)},
+            {"strain travelled", format_number(run.strain)},
+            {"steps", format_number(static_cast<double>(run.diagnostics.steps))},
+            {"wall time (s)", format_number(run.wall_s)},
+            {"imposed reduced shear rate", format_number(summary.shear_rate_reduced())}};
   sec.tables.push_back(std::move(r));
-  sec.warnings = strings(summary, "warnings");
-  const json& prov = obj(summary, "provenance");
-  sec.inputs.emplace_back(str(prov, "config"), str(prov, "config_sha256"));
-  sec.provenance = prov;
-  sec.provenance["virtual_daq"] = obj(summary, "virtual_daq");
+  sec.warnings = summary.warnings;
+  sec.inputs.emplace_back(summary.provenance.config, summary.provenance.config_sha256);
+  sec.provenance = results::simulation_provenance_json(summary);
   return sec;
 }
 
@@ -762,33 +748,28 @@ Expected<Section> load_simulation(const fs::path& dir, const json& summary) {
 // the springs as contact, and `by_type_dashpots_as_contact` moves the dashpots into contact.
 // Older summaries (no by_type_dashpots_as_contact) had the dashpots in `direct`'s contact and
 // the all-lubrication split in `by_type_all_lubrication`; both are read into the same series.
-std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, json>>& sims) {
+std::optional<Section> simulation_group(const SimRuns& sims) {
   std::vector<double> rate, rH, rHe, rC, rCe, lH, lHe, lC, lCe, cH, cHe, cC, cCe;
-  bool all_lub = true;     // every run has the all-lubrication grouping
-  bool as_contact = true;  // every run has the dashpots-as-contact grouping
+  bool all_lub = true;  // every run has the all-lubrication grouping
   for (const auto& [dir, summary] : sims) {
-    const json& rev = obj(summary, "reversal");
-    if (rev.empty()) continue;
-    const json& ro = obj(rev, "readoff");
-    const json& d = obj(rev, "direct");
-    const bool new_layout = d.contains("by_type_dashpots_as_contact");
-    const json& lub = new_layout ? d : obj(d, "by_type_all_lubrication");
-    const json& con = new_layout ? obj(d, "by_type_dashpots_as_contact") : d;
-    all_lub = all_lub && !lub.empty();
-    as_contact = as_contact && !con.empty();
-    rate.push_back(simulation_rate(summary));
-    rH.push_back(num(ro, "eta_H"));
-    rHe.push_back(num(ro, "eta_H_stderr"));
-    rC.push_back(num(ro, "eta_C"));
-    rCe.push_back(num(ro, "eta_C_stderr"));
-    lH.push_back(num(lub, "eta_hydro_after"));
-    lHe.push_back(num(lub, "eta_hydro_after_stderr"));
-    lC.push_back(num(lub, "eta_contact_before"));
-    lCe.push_back(num(lub, "eta_contact_before_stderr"));
-    cH.push_back(num(con, "eta_hydro_after"));
-    cHe.push_back(num(con, "eta_hydro_after_stderr"));
-    cC.push_back(num(con, "eta_contact_before"));
-    cCe.push_back(num(con, "eta_contact_before_stderr"));
+    if (!summary.direct) continue;
+    const results::SimReadoff ro = summary.readoff.value_or(results::SimReadoff{});
+    const sim::ReversalComponents& lub = summary.direct->by_type;
+    const sim::ReversalComponents& con = summary.direct->by_type_dashpots_as_contact;
+    all_lub = all_lub && summary.all_lubrication_known;
+    rate.push_back(summary.shear_rate_reduced());
+    rH.push_back(ro.eta_H);
+    rHe.push_back(ro.eta_H_stderr);
+    rC.push_back(ro.eta_C);
+    rCe.push_back(ro.eta_C_stderr);
+    lH.push_back(lub.hydro_after);
+    lHe.push_back(lub.hydro_after_stderr);
+    lC.push_back(lub.contact_before);
+    lCe.push_back(lub.contact_before_stderr);
+    cH.push_back(con.hydro_after);
+    cHe.push_back(con.hydro_after_stderr);
+    cC.push_back(con.contact_before);
+    cCe.push_back(con.contact_before_stderr);
   }
   if (rate.empty()) return std::nullopt;
   Section sec;
@@ -811,7 +792,7 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
     p.series.push_back(series_with_errors("contact before: springs (default)", rate, lC, lCe,
                                           SeriesStyle::kLinePoints, ErrorStyle::kBars, 3));
   }
-  if (as_contact) {
+  {  // every layout has the dashpots-as-contact grouping
     Series dh = series_with_errors("hydro after: dashpots as contact", rate, cH, cHe,
                                    SeriesStyle::kLinePoints, ErrorStyle::kBars, 1);
     dh.dashed = true;
@@ -840,7 +821,7 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
                          "contact before (springs)", "contact before (springs + dashpots)"}};
   std::size_t k = 0;
   for (const auto& [dir, summary] : sims) {
-    if (obj(summary, "reversal").empty()) continue;
+    if (!summary.direct) continue;
     t.rows.push_back({dir.string(), format_number(rate[k]), format_uncertain(rH[k], rHe[k]),
                       format_uncertain(lH[k], lHe[k]), format_uncertain(cH[k], cHe[k]),
                       format_uncertain(rC[k], rCe[k]), format_uncertain(lC[k], lCe[k]),
@@ -856,8 +837,7 @@ std::optional<Section> simulation_group(const std::vector<std::pair<fs::path, js
 // flow curve by force type (relative viscosities with their block-averaged standard errors)
 // against reduced stress, one colour per curve (the swept keys other than the rate); the runs'
 // summaries are returned in `runs` for the read-off-vs-direct figure.
-Expected<Section> load_sweep(const fs::path& dir, const json& sweep,
-                             std::vector<std::pair<fs::path, json>>& runs) {
+Expected<Section> load_sweep(const fs::path& dir, const json& sweep, SimRuns& runs) {
   SHEARREV_RETURN_IF_ERROR(require_file(dir, "flowcurve.csv", "sweep"));
   SHEARREV_ASSIGN_OR_RETURN(Table table, read_table(dir / "flowcurve.csv"));
   Section sec;
@@ -956,9 +936,9 @@ Expected<Section> load_sweep(const fs::path& dir, const json& sweep,
         sec.notes.push_back(fmt::format("run {}: no {} (not drawn)", name, summary.string()));
         continue;
       }
-      SHEARREV_ASSIGN_OR_RETURN(json j, read_json(summary));
-      SHEARREV_RETURN_IF_ERROR(check_schema(summary, j));
-      if (str(j, "schema") == "shearrev.simulation.v1") runs.emplace_back(dir / "runs" / name, j);
+      SHEARREV_ASSIGN_OR_RETURN(results::SimulationSummary s,
+                                results::read_simulation_summary(summary));
+      runs.emplace_back(dir / "runs" / name, std::move(s));
     }
   }
   for (const auto& w : strings(sweep, "warnings")) sec.warnings.push_back(w);
@@ -979,7 +959,7 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
                       "no result directory given; expected at least one");
   }
   std::vector<Section> out;
-  std::vector<std::pair<fs::path, json>> sims;
+  SimRuns sims;
   for (const fs::path& dir : dirs) {
     std::error_code ec;
     if (!fs::is_directory(dir, ec)) {
@@ -1020,9 +1000,11 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
       sec = load_reversal_input(dir, j);
     } else if (schema == "shearrev.comparison.v1") {
       sec = load_comparison(dir, j);
-    } else if (schema == "shearrev.simulation.v1") {
-      sec = load_simulation(dir, j);
-      sims.emplace_back(dir, j);
+    } else if (schema == results::kSimulationSchema) {
+      SHEARREV_ASSIGN_OR_RETURN(results::SimulationSummary summary,
+                                results::parse_simulation_summary(j, json_file->string()));
+      sec = load_simulation(dir, summary);
+      sims.emplace_back(dir, std::move(summary));
     } else if (schema == "shearrev.mastercurve.v1") {
       sec = load_mastercurve(dir, j);
     } else if (schema == "shearrev.eta0.v1") {

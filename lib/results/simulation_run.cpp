@@ -224,10 +224,21 @@ SimReadoff SimReadoff::of(const reversal::ReversalResult& r) {
 }
 
 double SimulationSummary::shear_rate_reduced() const {
-  const auto it = provenance.options.find("shear_rate");
-  return it != provenance.options.end() && it->is_number()
-             ? it->get<double>()
-             : std::numeric_limits<double>::quiet_NaN();
+  const json& options = provenance.options;
+  for (const json* o :
+       {&options,
+        options.is_object() && options.contains("protocol") ? &options["protocol"] : &options}) {
+    if (!o->is_object()) continue;
+    const auto it = o->find("shear_rate");
+    if (it != o->end() && it->is_number()) return it->get<double>();
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+json simulation_provenance_json(const SimulationSummary& s) {
+  json p = write_object(s.provenance, [](auto& x, auto&& f) { provenance_keys(x, f); });
+  p["virtual_daq"] = write_object(s.virtual_daq, [](auto& x, auto&& f) { virtual_daq_keys(x, f); });
+  return p;
 }
 
 json simulation_summary_json(const SimulationSummary& s) {
@@ -302,6 +313,15 @@ Expected<SimulationSummary> parse_simulation_summary(const json& j, const std::s
                            [dashpot](auto& x, auto&& f) { component_keys(x, dashpot, f); });
     });
     SHEARREV_RETURN_IF_ERROR(status);
+    if (!direct->contains("by_type_dashpots_as_contact")) {
+      // Before issue 13 the top grouping counted the dashpots as contact.
+      d.by_type_dashpots_as_contact = d.by_type;
+      s.all_lubrication_known = direct->contains("by_type_all_lubrication");
+      d.by_type = d.by_type_all_lubrication;
+      // The dashpots' part is the same in both groupings (inside hydro or inside contact).
+      d.by_type.contact_dashpot_before = d.by_type_dashpots_as_contact.contact_dashpot_before;
+      d.by_type.contact_dashpot_after = d.by_type_dashpots_as_contact.contact_dashpot_after;
+    }
     Reader count{*direct, file + ": reversal.direct", {}};
     count("reversals", d.reversals);
     if (!count.error.empty()) return make_error(ErrorCode::kParse, "{}", count.error);

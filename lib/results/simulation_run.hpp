@@ -91,17 +91,27 @@ struct SimProvenance {
 /// One simulate run's summary.json.
 struct SimulationSummary {
   std::vector<sim::SteadyStateResult> steady;
-  std::optional<sim::ReversalDirect> direct;  ///< reversal protocol only
-  std::optional<SimReadoff> readoff;          ///< with `direct`: the read-off, unless it failed
-  std::string readoff_error;                  ///< ... then why
+  /// Reversal protocol only, in the current layout: summaries written before issue 13 (no
+  /// by_type_dashpots_as_contact) had the dashpots in the top grouping's contact part and the
+  /// all-lubrication split under by_type_all_lubrication; they are read into the same fields.
+  std::optional<sim::ReversalDirect> direct;
+  /// False when the file has no all-lubrication grouping at all (the oldest layout): then
+  /// direct->by_type and by_type_all_lubrication are not known.
+  bool all_lubrication_known = true;
+  std::optional<SimReadoff> readoff;  ///< with `direct`: the read-off, unless it failed
+  std::string readoff_error;          ///< ... then why
   SimRunStats run;
   VirtualDaqRecord virtual_daq;
   std::vector<std::string> warnings;
   SimProvenance provenance;
 
-  /// The protocol's shear rate [gammadot0] (provenance.options.shear_rate); NaN when absent.
+  /// The protocol's shear rate [gammadot0] (provenance.options.shear_rate, or
+  /// options.protocol.shear_rate); NaN when absent.
   [[nodiscard]] double shear_rate_reduced() const;
 };
+
+/// The run's provenance for display: summary.json "provenance" with its "virtual_daq" inside.
+[[nodiscard]] nlohmann::json simulation_provenance_json(const SimulationSummary& s);
 
 [[nodiscard]] nlohmann::json simulation_summary_json(const SimulationSummary& s);
 /// The summary from its JSON; `file` names it in errors. Keys a v1 file of an earlier version

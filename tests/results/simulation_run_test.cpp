@@ -112,13 +112,40 @@ TEST(SimulationSummary, ReadsAHandWrittenFileAndLeavesMissingKeysAtTheirDefaults
   EXPECT_EQ(s->steady[0].eta_contact_source, 40.0);
   EXPECT_EQ(s->steady[0].kn, 0.0);
   ASSERT_TRUE(s->direct.has_value());
-  EXPECT_EQ(s->direct->by_type.hydro_after, 11.0);
+  // Before issue 13 the top grouping counted the dashpots as contact, and this file has no
+  // all-lubrication grouping at all.
+  EXPECT_EQ(s->direct->by_type_dashpots_as_contact.hydro_after, 11.0);
+  EXPECT_FALSE(s->all_lubrication_known);
   EXPECT_EQ(s->direct->by_source.hydro_after, 9.0);
   EXPECT_EQ(s->direct->reversals, 3);
   EXPECT_FALSE(s->readoff.has_value());
   EXPECT_EQ(s->readoff_error, "too few legs");
   EXPECT_EQ(s->virtual_daq.rate_unit_per_s, 2.0);
   EXPECT_EQ(s->shear_rate_reduced(), 0.1);
+}
+
+TEST(SimulationSummary, ReadsThePreIssue13GroupingsIntoTheCurrentOnes) {
+  const json j = json::parse(R"({
+    "schema": "shearrev.simulation.v1", "steady": [],
+    "reversal": {"direct": {"eta_hydro_after": 9.0, "eta_contact_before": 80.0,
+                            "eta_contact_dashpot_before": 3.0, "reversals": 2,
+                            "by_type_all_lubrication": {"eta_hydro_after": 12.0,
+                                                        "eta_contact_before": 77.0}},
+                 "readoff": {"eta_H": 13.0}}})");
+  auto s = parse_simulation_summary(j, "old/summary.json");
+  ASSERT_TRUE(s) << s.error().message;
+  ASSERT_TRUE(s->direct.has_value());
+  EXPECT_TRUE(s->all_lubrication_known);
+  EXPECT_EQ(s->direct->by_type.hydro_after, 12.0);
+  EXPECT_EQ(s->direct->by_type.contact_before, 77.0);
+  EXPECT_EQ(s->direct->by_type.contact_dashpot_before, 3.0);
+  EXPECT_EQ(s->direct->by_type_dashpots_as_contact.hydro_after, 9.0);
+  EXPECT_EQ(s->direct->by_type_dashpots_as_contact.contact_before, 80.0);
+  // Written back in the current layout, it reads back the same.
+  auto again = parse_simulation_summary(simulation_summary_json(*s), "again.json");
+  ASSERT_TRUE(again) << again.error().message;
+  EXPECT_EQ(again->direct->by_type.hydro_after, 12.0);
+  EXPECT_EQ(again->direct->by_type_dashpots_as_contact.hydro_after, 9.0);
 }
 
 TEST(SimulationSummary, AWrongTypeOrSchemaIsAOneLineErrorNamingTheFileAndKey) {
