@@ -11,7 +11,8 @@
 #   bench/stiffness_study.sh [path/to/shearrev] [OUT_DIR] [REVERSALS] [KN_LIST] [extra --set ...]
 #   e.g. bench/stiffness_study.sh build/release/apps/shearrev/shearrev /tmp/stiff 10 "1e4,5e4,1e5"
 # STIFFNESS_TABLE_ONLY=1 bench/stiffness_study.sh BIN OUT_DIR SWEEP_DIR... only prints the table
-# of finished sweep directories (e.g. one sweep per kn run at different times).
+# of finished sweep directories (e.g. one sweep per kn run at different times); runs of the same
+# kn (a sweep over seed as well) are then also pooled in a second table.
 set -euo pipefail
 bin=${1:-build/release/apps/shearrev/shearrev}
 out=${2:-$(mktemp -d)}
@@ -96,4 +97,53 @@ for root in map(pathlib.Path, sys.argv[1:]):
               f"| {f(d['eta_r_before'], d['eta_r_before_stderr'])} | {d['eta_hydro_before']:.1f} "
               f"| {d['eta_contact_dashpot_before']:.1f} / {d['eta_contact_dashpot_after']:.1f} "
               f"| {cpu:.1f} |")
+# Runs of the same kn (different seeds: independent packings) pooled: the read-off over all
+# their reversals (mean of the per-reversal values of `reversal`, standard error from their
+# spread), the direct parts weighted by each run's number of reversals.
+pooled = {}
+for root in map(pathlib.Path, sys.argv[1:]):
+    for d_run in sorted((root / "runs").glob("*/"), key=lambda p: p.name):
+        if not (d_run / "summary.json").exists():
+            continue
+        s = json.loads((d_run / "summary.json").read_text())
+        cli = json.loads((d_run / "readoff_cli" / "virtual_daq" / "summary.json").read_text())
+        kn = s["provenance"]["options"]["kn"]
+        p = pooled.setdefault(kn, {"H": [], "C": [], "inf": [], "runs": [], "cpu": [0.0, 0.0],
+                                   "overlap": 0.0})
+        used = [r for r in cli["reversals"] if r.get("used", True)]
+        p["H"] += [r["eta_H"] for r in used]
+        p["C"] += [r["eta_C"] for r in used]
+        p["inf"] += [r["eta_inf"] for r in used]
+        p["runs"].append(s["reversal"]["direct"])
+        p["cpu"][0] += s["run"]["cpu_s"]
+        p["cpu"][1] += s["run"]["strain"]
+        p["overlap"] = max(p["overlap"], s["run"]["max_overlap"])
+if any(len(p["runs"]) > 1 for p in pooled.values()):
+    import math
+    def mean_se(v):
+        m = sum(v) / len(v)
+        sd = math.sqrt(sum((x - m) ** 2 for x in v) / (len(v) - 1)) if len(v) > 1 else float("nan")
+        return m, sd / math.sqrt(len(v))
+    def direct(runs, key, se_key=None):
+        n = [r["reversals"] for r in runs]
+        m = sum(k * r[key] for k, r in zip(n, runs)) / sum(n)
+        if se_key is None:
+            return f"{m:.2f}"
+        se = math.sqrt(sum((k * r[se_key]) ** 2 for k, r in zip(n, runs))) / sum(n)
+        return f"{m:.2f} ± {se:.2f}"
+    print()
+    print("| kn (rate-scaled) | runs | reversals | max overlap | eta_H by `reversal` "
+          "| eta_C by `reversal` | eta_inf by `reversal` | hydro after (direct) "
+          "| contact before (direct) | eta_r before (direct) | CPU-s per strain |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for kn in sorted(pooled):
+        p = pooled[kn]
+        (h, he), (c, ce), (i, ie) = mean_se(p["H"]), mean_se(p["C"]), mean_se(p["inf"])
+        r = p["runs"]
+        print(f"| {kn:.0e} | {len(r)} | {len(p['H'])} | {p['overlap']:.4f} "
+              f"| {h:.2f} ± {he:.2f} ({100 * he / h:.1f} %) | {c:.2f} ± {ce:.2f} "
+              f"| {i:.2f} ± {ie:.2f} | {direct(r, 'eta_hydro_after', 'eta_hydro_after_stderr')} "
+              f"| {direct(r, 'eta_contact_before', 'eta_contact_before_stderr')} "
+              f"| {direct(r, 'eta_r_before', 'eta_r_before_stderr')} "
+              f"| {p['cpu'][0] / p['cpu'][1]:.1f} |")
 PY
