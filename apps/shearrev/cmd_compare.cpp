@@ -49,6 +49,7 @@
 #include "fit/simulation_match.hpp"
 #include "flow/flow_curve.hpp"
 #include "io/readers.hpp"
+#include "results/comparison.hpp"
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
@@ -70,28 +71,7 @@ struct CompareCommandOptions {
   double match_tolerance = 1.5;           ///< max ratio of reduced stresses for a match, > 1
 };
 
-struct Side {
-  std::string path;
-  double rate_1_per_s = 0.0;
-  double stress_Pa = 0.0;       ///< experiment: eta_inf eta0 rate; simulation: mapped
-  double stress_reduced = 0.0;  ///< simulation: eta_inf rate_reduced / (6 pi); experiment: mapped
-  double eta_H = 0, eta_H_stderr = 0, eta_inf = 0, eta_inf_stderr = 0, eta_C = 0, eta_C_stderr = 0;
-  std::vector<reversal::ReversalCurve> curve;  ///< eta_rev(gamma) of this side
-};
-
-/// The read-off values of one side from its summary (stresses and curve are the caller's).
-Side side_of(const reversal::ReversalSummary& sm, std::string path, double rate_1_per_s) {
-  Side p;
-  p.path = std::move(path);
-  p.rate_1_per_s = rate_1_per_s;
-  p.eta_H = sm.eta_H;
-  p.eta_H_stderr = sm.eta_H_stderr;
-  p.eta_inf = sm.eta_inf;
-  p.eta_inf_stderr = sm.eta_inf_stderr;
-  p.eta_C = sm.eta_C;
-  p.eta_C_stderr = sm.eta_C_stderr;
-  return p;
-}
+using Side = results::ReadoffPoint;
 
 Expected<json> read_json_file(const fs::path& p, const std::string& what) {
   std::error_code ec;
@@ -167,7 +147,7 @@ Expected<Experiment> load_experiment(const fs::path& dir) {
                               results::read_eta_rev_curve(curve_path));
     // One point per rate (summary.by_rate; the summary itself for a file from before by_rate).
     for (const reversal::ReversalSummary& sm : s.by_rate) {
-      Side p = side_of(sm, (dir / stem).string(), sm.shear_rate_1_per_s);
+      Side p = Side::of(sm, (dir / stem).string(), sm.shear_rate_1_per_s);
       p.stress_Pa = p.eta_inf * s.eta0_Pa_s * p.rate_1_per_s;
       if (!(std::isfinite(p.stress_Pa) && p.stress_Pa > 0.0)) {
         return make_error(ErrorCode::kInvalidArgument,
@@ -231,7 +211,7 @@ Expected<Side> analyse_run(const fs::path& run_dir, const reversal::ReversalOpti
       reversal::read_off_simulated_trace(trace.blocks.front(), daq.string(), windows, eta0,
                                          rate_reduced * rate_unit));
   const auto& sm = result.summary;
-  Side p = side_of(sm, run_dir.string(), rate_reduced * rate_unit);
+  Side p = Side::of(sm, run_dir.string(), rate_reduced * rate_unit);
   p.stress_reduced = sm.eta_inf * rate_reduced / (6.0 * std::numbers::pi);
   p.curve = result.curves;
   if (!(std::isfinite(p.stress_reduced) && p.stress_reduced > 0.0)) {
@@ -273,12 +253,6 @@ Expected<Simulation> load_simulation(const fs::path& dir,
   return sim;
 }
 
-json side_json(const Side& s) {
-  return {{"eta_H", number(s.eta_H)},     {"eta_H_stderr", number(s.eta_H_stderr)},
-          {"eta_inf", number(s.eta_inf)}, {"eta_inf_stderr", number(s.eta_inf_stderr)},
-          {"eta_C", number(s.eta_C)},     {"eta_C_stderr", number(s.eta_C_stderr)}};
-}
-
 int run_compare(const CompareCommandOptions& o) {
   if (!(o.match_tolerance > 1.0) || (o.radius_m && !(*o.radius_m > 0.0)) ||
       (o.critical_load_N && !(*o.critical_load_N > 0.0))) {
@@ -297,16 +271,13 @@ int run_compare(const CompareCommandOptions& o) {
   std::sort(sim.points.begin(), sim.points.end(),
             [](const Side& a, const Side& b) { return a.stress_reduced < b.stress_reduced; });
   const double radius = o.radius_m ? *o.radius_m : sim.radius_m;
-  json scale;
-  std::vector<std::string> warnings;
-  double sigma0 = 0.0;
+  results::Comparison comparison;
+  results::StressScale& scale = comparison.stress_scale;
+  scale.radius_m = radius;
   if (o.critical_load_N) {
-    sigma0 = *o.critical_load_N / (radius * radius);
-    scale = {{"sigma0_Pa", sigma0},
-             {"sigma0_Pa_stderr", 0.0},
-             {"critical_load_N", *o.critical_load_N},
-             {"radius_m", radius},
-             {"source", "given"}};
+    scale.sigma0_Pa = *o.critical_load_N / (radius * radius);
+    scale.critical_load_N = *o.critical_load_N;
+    scale.source = "given";
   } else {
     flow::RelativeViscosityCurve curve;
     curve.label = "experiment";
@@ -330,114 +301,38 @@ int run_compare(const CompareCommandOptions& o) {
                                      "{}: cannot fit the stress scale ({}); give --critical-load-N",
                                      o.sim_dir, m.error().message));
     }
-    sigma0 = m->sigma0_Pa;
-    scale = {{"sigma0_Pa", sigma0},
-             {"sigma0_Pa_stderr", m->sigma0_Pa_stderr},
-             {"critical_load_N",
-              number(m->has_critical_load ? m->critical_load_N
-                                          : std::numeric_limits<double>::quiet_NaN())},
-             {"radius_m", radius},
-             {"source", "fitted"}};
-    for (const auto& w : m->warnings) warnings.push_back("sigma0 fit: " + w);
+    scale.sigma0_Pa = m->sigma0_Pa;
+    scale.sigma0_Pa_stderr = m->sigma0_Pa_stderr;
+    scale.critical_load_N =
+        m->has_critical_load ? m->critical_load_N : std::numeric_limits<double>::quiet_NaN();
+    scale.source = "fitted";
+    for (const auto& w : m->warnings) comparison.warnings.push_back("sigma0 fit: " + w);
   }
-
-  json rates = json::array();
-  std::string csv =
-      "shear_rate_1_per_s,stress_Pa,stress_reduced,exp_eta_H,exp_eta_H_stderr,exp_eta_inf,"
-      "exp_eta_inf_stderr,exp_eta_C,exp_eta_C_stderr,sim_eta_H,sim_eta_H_stderr,sim_eta_inf,"
-      "sim_eta_inf_stderr,sim_eta_C,sim_eta_C_stderr,diff_eta_H,diff_eta_H_stderr,diff_eta_inf,"
-      "diff_eta_inf_stderr,diff_eta_C,diff_eta_C_stderr\n";
-  std::string exp_curves = results::matched_curves_header();
-  std::string sim_curves = exp_curves;
-  std::vector<bool> used(sim.points.size(), false);
-  for (const auto& p : e.points) {
-    const double reduced = p.stress_Pa / sigma0;
-    std::size_t best = 0;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (std::size_t k = 0; k < sim.points.size(); ++k) {
-      const double d = std::abs(std::log(reduced / sim.points[k].stress_reduced));
-      if (d < best_d) {
-        best_d = d;
-        best = k;
-      }
-    }
-    if (!(best_d <= std::log(o.match_tolerance))) {
-      warnings.push_back(fmt::format(
-          "experiment {} (stress {:.4g} Pa, reduced {:.4g}): no simulated run within a factor "
-          "{} in reduced stress; not compared",
-          p.path, p.stress_Pa, reduced, o.match_tolerance));
-      continue;
-    }
-    used[best] = true;
-    const Side& s = sim.points[best];
-    auto diff = [](double a, double b) { return a - b; };
-    auto quad = [](double a, double b) { return std::sqrt(a * a + b * b); };
-    const json d = {{"eta_H", number(diff(s.eta_H, p.eta_H))},
-                    {"eta_H_stderr", number(quad(s.eta_H_stderr, p.eta_H_stderr))},
-                    {"eta_inf", number(diff(s.eta_inf, p.eta_inf))},
-                    {"eta_inf_stderr", number(quad(s.eta_inf_stderr, p.eta_inf_stderr))},
-                    {"eta_C", number(diff(s.eta_C, p.eta_C))},
-                    {"eta_C_stderr", number(quad(s.eta_C_stderr, p.eta_C_stderr))}};
-    rates.push_back({{"shear_rate_1_per_s", p.rate_1_per_s},
-                     {"stress_Pa", p.stress_Pa},
-                     {"stress_reduced", reduced},
-                     {"experiment", side_json(p)},
-                     {"simulation", side_json(s)},
-                     {"simulation_run", s.path},
-                     {"simulation_stress_reduced", s.stress_reduced},
-                     {"difference", d}});
-    csv += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
-                       cell(p.rate_1_per_s), cell(p.stress_Pa), cell(reduced), cell(p.eta_H),
-                       cell(p.eta_H_stderr), cell(p.eta_inf), cell(p.eta_inf_stderr), cell(p.eta_C),
-                       cell(p.eta_C_stderr), cell(s.eta_H), cell(s.eta_H_stderr), cell(s.eta_inf),
-                       cell(s.eta_inf_stderr), cell(s.eta_C), cell(s.eta_C_stderr),
-                       cell(s.eta_H - p.eta_H), cell(quad(s.eta_H_stderr, p.eta_H_stderr)),
-                       cell(s.eta_inf - p.eta_inf), cell(quad(s.eta_inf_stderr, p.eta_inf_stderr)),
-                       cell(s.eta_C - p.eta_C), cell(quad(s.eta_C_stderr, p.eta_C_stderr)));
-    exp_curves += results::matched_curve_rows(p.curve, p.rate_1_per_s);
-    sim_curves += results::matched_curve_rows(s.curve, p.rate_1_per_s);
-  }
-  for (std::size_t k = 0; k < sim.points.size(); ++k) {
-    if (!used[k]) {
-      warnings.push_back(
-          fmt::format("simulated run {} (reduced stress {:.4g}) matched no "
-                      "experimental rate",
-                      sim.points[k].path, sim.points[k].stress_reduced));
-    }
-  }
-  if (rates.empty()) {
+  const double sigma0 = scale.sigma0_Pa;
+  results::Pairing pairing =
+      results::pair_by_reduced_stress(e.points, sim.points, sigma0, o.match_tolerance);
+  comparison.rates = std::move(pairing.rates);
+  comparison.warnings.insert(comparison.warnings.end(), pairing.warnings.begin(),
+                             pairing.warnings.end());
+  if (comparison.rates.empty()) {
     return report_error(make_error(
         ErrorCode::kInvalidArgument,
         "no experimental rate lies within a factor {} of a simulated one in reduced stress "
         "(sigma0 = {:.4g} Pa); nothing to compare",
         o.match_tolerance, sigma0));
   }
-  json comparison = {
-      {"schema", "shearrev.comparison.v1"},
-      {"tool_version", kVersion},
-      {"experiment", {{"path", o.exp_dir}, {"inputs", e.inputs}}},
-      {"simulation", {{"path", o.sim_dir}, {"runs", sim.runs}}},
-      {"stress_scale", scale},
-      {"rates", rates},
-      {"warnings", warnings},
-      {"provenance",
-       {{"version", kVersion},
-        {"command", "shearrev compare"},
-        {"match",
-         {{"by", "reduced stress, nearest in ln"}, {"tolerance_factor", o.match_tolerance}}},
-        {"reversal_options", e.options_json},
-        {"simulation_profile", "calibration/direct_stress_strain.toml (embedded)"}}}};
+  comparison.experiment_path = o.exp_dir;
+  comparison.experiment_inputs = e.inputs;
+  comparison.simulation_path = o.sim_dir;
+  comparison.simulation_runs = sim.runs;
+  comparison.match_tolerance = o.match_tolerance;
+  comparison.reversal_options = e.options_json;
+  comparison.tool_version = kVersion;
   if (Status s = ensure_writable_directory(out); !s) return report_error(s.error());
-  for (const auto& [name, text] :
-       {std::pair<const char*, std::string>{"comparison.json", comparison.dump(2) + "\n"},
-        {"comparison.csv", csv},
-        {"eta_rev_experiment.csv", exp_curves},
-        {"eta_rev_simulation.csv", sim_curves}}) {
-    if (Status s = write_file_atomic(out / name, text); !s) return report_error(s.error());
-  }
-  for (const auto& w : warnings) report_warning(w);
-  fmt::print("compare: {} rates matched, sigma0 = {:.4g} Pa ({}) -> {}\n", rates.size(), sigma0,
-             scale["source"].get<std::string>(), (out / "comparison.json").string());
+  if (Status s = results::write_comparison(out, comparison); !s) return report_error(s.error());
+  for (const auto& w : comparison.warnings) report_warning(w);
+  fmt::print("compare: {} rates matched, sigma0 = {:.4g} Pa ({}) -> {}\n", comparison.rates.size(),
+             sigma0, scale.source, (out / "comparison.json").string());
   return 0;
 }
 

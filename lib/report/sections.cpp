@@ -17,6 +17,7 @@
 #include "io/readers.hpp"
 #include "report/report.hpp"
 #include "report/section_util.hpp"
+#include "results/comparison.hpp"
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/simulation_run.hpp"
@@ -562,7 +563,7 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
 
 // --- comparison --------------------------------------------------------------------------------
 
-Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
+Expected<Section> load_comparison(const fs::path& dir) {
   for (const char* file : {"comparison.csv", "eta_rev_experiment.csv", "eta_rev_simulation.csv"}) {
     SHEARREV_RETURN_IF_ERROR(require_file(dir, file, "shearrev compare"));
   }
@@ -596,15 +597,29 @@ Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
       "virtual DAQ file read off the same way (eta_rev_simulation.csv).";
   sec.figures.push_back(std::move(g));
 
-  SHEARREV_ASSIGN_OR_RETURN(Table rows, read_table(dir / "comparison.csv"));
-  const std::vector<std::string> names = {
-      "shear_rate_1_per_s", "stress_Pa",    "stress_reduced",      "exp_eta_H",
-      "exp_eta_H_stderr",   "exp_eta_inf",  "exp_eta_inf_stderr",  "exp_eta_C",
-      "exp_eta_C_stderr",   "sim_eta_H",    "sim_eta_H_stderr",    "sim_eta_inf",
-      "sim_eta_inf_stderr", "sim_eta_C",    "sim_eta_C_stderr",    "diff_eta_H",
-      "diff_eta_H_stderr",  "diff_eta_inf", "diff_eta_inf_stderr", "diff_eta_C",
-      "diff_eta_C_stderr"};
-  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(rows, names));
+  SHEARREV_ASSIGN_OR_RETURN(const results::Comparison cmp_typed, results::read_comparison(dir));
+  const std::vector<results::MatchedRate>& rates = cmp_typed.rates;
+  std::vector<double> rate;
+  for (const auto& m : rates) rate.push_back(m.experiment.rate_1_per_s);
+  // eta_H, eta_inf, eta_C of a side (or of the difference) and their standard errors.
+  auto values = [&](auto side, auto value, auto error) {
+    std::pair<std::vector<double>, std::vector<double>> v;
+    for (const auto& m : rates) {
+      v.first.push_back(side(m).*value);
+      v.second.push_back(side(m).*error);
+    }
+    return v;
+  };
+  const auto exp_side = [](const results::MatchedRate& m) -> const results::ReadoffPoint& {
+    return m.experiment;
+  };
+  const auto sim_side = [](const results::MatchedRate& m) -> const results::ReadoffPoint& {
+    return m.simulation;
+  };
+  using P = results::ReadoffPoint;
+  const std::pair<double P::*, double P::*> quantities[] = {{&P::eta_H, &P::eta_H_stderr},
+                                                            {&P::eta_inf, &P::eta_inf_stderr},
+                                                            {&P::eta_C, &P::eta_C_stderr}};
   FigureEntry h;
   h.name = "components_sim_vs_exp";
   h.spec.title = "η_{H}, η_{∞}, η_{C}: experiment and simulation against rate";
@@ -614,48 +629,51 @@ Expected<Section> load_comparison(const fs::path& dir, const json& cmp) {
   hp.y = {.label = "relative viscosity (–)"};
   const char* labels[] = {"η_{H}", "η_{∞}", "η_{C}"};
   for (int q = 0; q < 3; ++q) {
-    const std::size_t ei = 3 + 2 * static_cast<std::size_t>(q),
-                      si = 9 + 2 * static_cast<std::size_t>(q);
-    hp.series.push_back(series_with_errors(std::string(labels[q]) + " experiment", c[0], c[ei],
-                                           c[ei + 1], SeriesStyle::kLinePoints, ErrorStyle::kBars,
-                                           q));
-    Series sim = series_with_errors(std::string(labels[q]) + " simulation", c[0], c[si], c[si + 1],
+    const auto [value, error] = quantities[q];
+    const auto [ev, ee] = values(exp_side, value, error);
+    const auto [sv, se] = values(sim_side, value, error);
+    hp.series.push_back(series_with_errors(std::string(labels[q]) + " experiment", rate, ev, ee,
+                                           SeriesStyle::kLinePoints, ErrorStyle::kBars, q));
+    Series sim = series_with_errors(std::string(labels[q]) + " simulation", rate, sv, se,
                                     SeriesStyle::kLinePoints, ErrorStyle::kBars, q);
     sim.dashed = true;
     hp.series.push_back(std::move(sim));
   }
   h.spec.panels.push_back(std::move(hp));
   h.spec.caption = "solid: experiment; dashed: simulation; error bars: ± standard error";
-  h.caption = "The read-off components of both sides per rate (comparison.csv).";
+  h.caption =
+      "The read-off components of both sides per rate (comparison.json, as comparison.csv).";
   sec.figures.push_back(std::move(h));
 
   TableView t{.caption = "comparison.csv (difference = simulation − experiment; ± standard error)",
               .header = {"|γ̇| (1/s)", "σ (Pa)", "σ reduced", "η_{H} exp", "η_{H} sim", "Δη_{H}",
                          "η_{∞} exp", "η_{∞} sim", "Δη_{∞}", "η_{C} exp", "η_{C} sim", "Δη_{C}"}};
-  for (std::size_t i = 0; i < rows.rows.size(); ++i) {
-    t.rows.push_back({format_number(c[0][i]), format_number(c[1][i]), format_number(c[2][i]),
-                      format_uncertain(c[3][i], c[4][i]), format_uncertain(c[9][i], c[10][i]),
-                      format_uncertain(c[15][i], c[16][i]), format_uncertain(c[5][i], c[6][i]),
-                      format_uncertain(c[11][i], c[12][i]), format_uncertain(c[17][i], c[18][i]),
-                      format_uncertain(c[7][i], c[8][i]), format_uncertain(c[13][i], c[14][i]),
-                      format_uncertain(c[19][i], c[20][i])});
+  for (const auto& m : rates) {
+    const auto& ex = m.experiment;
+    const auto& si = m.simulation;
+    const auto& d = m.difference;
+    t.rows.push_back(
+        {format_number(ex.rate_1_per_s), format_number(ex.stress_Pa),
+         format_number(m.stress_reduced), format_uncertain(ex.eta_H, ex.eta_H_stderr),
+         format_uncertain(si.eta_H, si.eta_H_stderr), format_uncertain(d.eta_H, d.eta_H_stderr),
+         format_uncertain(ex.eta_inf, ex.eta_inf_stderr),
+         format_uncertain(si.eta_inf, si.eta_inf_stderr),
+         format_uncertain(d.eta_inf, d.eta_inf_stderr), format_uncertain(ex.eta_C, ex.eta_C_stderr),
+         format_uncertain(si.eta_C, si.eta_C_stderr), format_uncertain(d.eta_C, d.eta_C_stderr)});
   }
   sec.tables.push_back(std::move(t));
-  const json& scale = obj(cmp, "stress_scale");
+  const results::StressScale& scale = cmp_typed.stress_scale;
   TableView st{.caption = "Stress scale mapping the experiment onto the simulation",
                .header = {"quantity", "value"}};
-  st.rows = {{"σ0 (Pa)", format_uncertain(num(scale, "sigma0_Pa"), num(scale, "sigma0_Pa_stderr"))},
-             {"critical load F_{CL} (N)", format_number(num(scale, "critical_load_N"))},
-             {"particle radius a (m)", format_number(num(scale, "radius_m"))},
-             {"source", str(scale, "source")}};
+  st.rows = {{"σ0 (Pa)", format_uncertain(scale.sigma0_Pa, scale.sigma0_Pa_stderr)},
+             {"critical load F_{CL} (N)", format_number(scale.critical_load_N)},
+             {"particle radius a (m)", format_number(scale.radius_m)},
+             {"source", scale.source}};
   sec.tables.push_back(std::move(st));
-  sec.warnings = strings(cmp, "warnings");
-  const json& experiment = obj(cmp, "experiment");
-  const json& simulation = obj(cmp, "simulation");
-  sec.inputs.emplace_back("experiment: " + str(experiment, "path"), str(experiment, "sha256"));
-  sec.inputs.emplace_back("simulation: " + str(simulation, "path"), str(simulation, "sha256"));
-  sec.provenance = obj(cmp, "provenance");
-  sec.provenance["tool_version"] = str(cmp, "tool_version");
+  sec.warnings = cmp_typed.warnings;
+  sec.inputs.emplace_back("experiment: " + cmp_typed.experiment_path, "");
+  sec.inputs.emplace_back("simulation: " + cmp_typed.simulation_path, "");
+  sec.provenance = results::comparison_provenance_json(cmp_typed);
   return sec;
 }
 
@@ -999,7 +1017,7 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
     if (schema == "shearrev.reversal.v1") {
       sec = load_reversal_input(dir, j);
     } else if (schema == "shearrev.comparison.v1") {
-      sec = load_comparison(dir, j);
+      sec = load_comparison(dir);
     } else if (schema == results::kSimulationSchema) {
       SHEARREV_ASSIGN_OR_RETURN(results::SimulationSummary summary,
                                 results::parse_simulation_summary(j, json_file->string()));

@@ -1,7 +1,7 @@
 // libFuzzer target: result files read back (lib/results). Any bytes as a reversal summary.json,
-// as a simulate summary.json (written back, it reads back the same), as rates.csv and as
-// eta_rev.csv: an error or a value, never a crash, a hang or an exception;
-// the provenance options read back when present; a value read back is self-consistent (rows of
+// as a simulate summary.json (written back, it reads back the same), as comparison.json, as
+// rates.csv and as eta_rev.csv: an error or a value, never a crash, a hang or an exception; the
+// provenance options read back when present; a value read back is self-consistent (rows of
 // finite counts, curves of one rate sign each, +1 or -1) and an error is one line naming the file.
 #include <cstddef>
 #include <cstdint>
@@ -11,6 +11,7 @@
 #include <string>
 #include <string_view>
 
+#include "results/comparison.hpp"
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
@@ -38,6 +39,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (!j.is_discarded()) {
+    auto cmp = shearrev::results::parse_comparison(j, "fuzz/comparison.json");
+    if (!cmp) {
+      check_error(cmp.error(), "fuzz/comparison.json");
+    } else {
+      (void)shearrev::results::comparison_csv(*cmp);
+    }
     auto sim = shearrev::results::parse_simulation_summary(j, "fuzz/sim.json");
     if (!sim) {
       check_error(sim.error(), "fuzz/sim.json");
