@@ -20,6 +20,7 @@
 #include "results/comparison.hpp"
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
+#include "results/reversal_run.hpp"
 #include "results/simulation_run.hpp"
 #include "results/table.hpp"
 
@@ -206,35 +207,31 @@ std::string rate_text(double rate) { return fmt::format("{:.4g} 1/s", std::abs(r
 
 // --- reversal, one input ---------------------------------------------------------------------
 
-FigureEntry eta_rev_figure(const std::string& stem, const json& summary,
+FigureEntry eta_rev_figure(const std::string& stem, const results::ReversalSummaryFile& summary,
                            std::vector<Series> curves) {
-  const json& s = obj(summary, "summary");
-  const json& options = obj(obj(summary, "provenance"), "options");
-  double hydro_min = 0.01, hydro_max = 0.2;
-  if (options.contains("hydro_window_strain") && options["hydro_window_strain"].is_array() &&
-      options["hydro_window_strain"].size() == 2 && options["hydro_window_strain"][0].is_number() &&
-      options["hydro_window_strain"][1].is_number()) {
-    hydro_min = options["hydro_window_strain"][0].get<double>();
-    hydro_max = options["hydro_window_strain"][1].get<double>();
+  const reversal::ReversalSummary& s = summary.summary;
+  // The windows the file's options name (defaults for a file without them).
+  reversal::ReversalOptions options;
+  if (summary.options_json) {
+    if (auto o = results::reversal_options_from_json(*summary.options_json)) options = *o;
   }
-  const double steady_fraction =
-      std::isfinite(num(options, "steady_fraction")) ? num(options, "steady_fraction") : 0.1;
+  const double hydro_min = options.hydro_window_min_strain;
+  const double hydro_max = options.hydro_window_max_strain;
+  const double steady_fraction = options.steady_fraction;
   // The windows as the read-off used them: the latest window start and the shortest leg over
   // the reversals (so the shaded windows are inside every reversal's windows).
   double window_start = hydro_min;
   double leg_strain = std::numeric_limits<double>::infinity();
-  if (summary.contains("reversals") && summary["reversals"].is_array()) {
-    for (const auto& r : summary["reversals"]) {
-      const double w = num(r, "window_start_strain");
-      if (std::isfinite(w)) window_start = std::max(window_start, w);
-      const double l = num(r, "leg_strain");
-      if (std::isfinite(l)) leg_strain = std::min(leg_strain, l);
+  for (const reversal::ReversalRecord& r : summary.reversals) {
+    if (std::isfinite(r.window_start_strain)) {
+      window_start = std::max(window_start, r.window_start_strain);
     }
+    if (std::isfinite(r.leg_strain)) leg_strain = std::min(leg_strain, r.leg_strain);
   }
   FigureEntry f;
   f.name = "eta_rev";
-  f.spec.title = fmt::format("η_{{rev}}(γ) after reversal: {}, γ̇ = {}", stem,
-                             rate_text(num(s, "shear_rate_1_per_s")));
+  f.spec.title =
+      fmt::format("η_{{rev}}(γ) after reversal: {}, γ̇ = {}", stem, rate_text(s.shear_rate_1_per_s));
   f.spec.x = {.label = "strain since reversal γ (–)", .log = true};
   Panel p;
   p.y = {.label = "relative viscosity η_{rev} (–)"};
@@ -248,24 +245,22 @@ FigureEntry eta_rev_figure(const std::string& stem, const json& summary,
                            .label = "η_{∞} window",
                            .color = 2});
   }
-  const double eta_H = num(s, "eta_H"), eta_inf = num(s, "eta_inf");
+  const double eta_H = s.eta_H, eta_inf = s.eta_inf;
   p.markers.push_back(Marker{.at = eta_H,
-                             .label = "η_{H} = " + format_uncertain(eta_H, num(s, "eta_H_stderr")),
+                             .label = "η_{H} = " + format_uncertain(eta_H, s.eta_H_stderr),
                              .horizontal = true});
-  p.markers.push_back(
-      Marker{.at = eta_inf,
-             .label = "η_{∞} = " + format_uncertain(eta_inf, num(s, "eta_inf_stderr")),
-             .horizontal = true});
+  p.markers.push_back(Marker{.at = eta_inf,
+                             .label = "η_{∞} = " + format_uncertain(eta_inf, s.eta_inf_stderr),
+                             .horizontal = true});
   if (std::isfinite(leg_strain) && leg_strain > hydro_max) {
-    p.brackets.push_back(
-        Bracket{.x = std::sqrt(hydro_max * (1.0 - steady_fraction) * leg_strain),
-                .y_low = eta_H,
-                .y_high = eta_inf,
-                .label = "η_{C} = " + format_uncertain(num(s, "eta_C"), num(s, "eta_C_stderr"))});
+    p.brackets.push_back(Bracket{.x = std::sqrt(hydro_max * (1.0 - steady_fraction) * leg_strain),
+                                 .y_low = eta_H,
+                                 .y_high = eta_inf,
+                                 .label = "η_{C} = " + format_uncertain(s.eta_C, s.eta_C_stderr)});
   }
   f.spec.panels.push_back(std::move(p));
   f.spec.caption = fmt::format("{} reversal(s); band: ± standard error of the binned mean",
-                               format_number(num(s, "n_reversals")));
+                               format_number(static_cast<double>(s.n_reversals)));
   f.caption = fmt::format(
       "η_{{rev}}(γ) of {} (eta_rev.csv) on log strain with the η_{{H}} window [{:.3g}, {:.3g}] and "
       "the "
@@ -277,7 +272,8 @@ FigureEntry eta_rev_figure(const std::string& stem, const json& summary,
 }
 
 // The calibrated sigma(t), gamma(t) around the first reversal, masked samples highlighted.
-Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem, const json& summary,
+Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem,
+                                   const results::ReversalSummaryFile& summary,
                                    std::vector<std::string>& notes) {
   SHEARREV_ASSIGN_OR_RETURN(Dataset d, io::read_any(h5));
   if (d.blocks.empty()) {
@@ -299,13 +295,11 @@ Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem, 
     return make_error(ErrorCode::kCorrupt, "{}: channels of different lengths; expected one trace",
                       h5.string());
   }
-  if (!summary.contains("reversals") || !summary["reversals"].is_array() ||
-      summary["reversals"].empty()) {
+  if (summary.reversals.empty()) {
     return make_error(ErrorCode::kNotFound, "{}: no reversal listed; expected at least one",
                       (h5.parent_path() / "summary.json").string());
   }
-  const json& first = summary["reversals"][0];
-  const double t_rev = num(first, "time_s");
+  const double t_rev = summary.reversals.front().time_s;
   const std::size_t n = t.size();
   const std::size_t rev =
       static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t_rev) - t.begin());
@@ -396,7 +390,8 @@ Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem, 
   return f;
 }
 
-Expected<Section> load_reversal_input(const fs::path& dir, const json& summary) {
+Expected<Section> load_reversal_input(const fs::path& dir,
+                                      const results::ReversalSummaryFile& summary) {
   SHEARREV_RETURN_IF_ERROR(require_file(dir, "eta_rev.csv", "shearrev reversal"));
   Section sec;
   sec.dir = dir;
@@ -417,39 +412,35 @@ Expected<Section> load_reversal_input(const fs::path& dir, const json& summary) 
   } else {
     sec.notes.push_back("no calibrated.h5: the calibrated-trace figure is skipped");
   }
-  const json& s = obj(summary, "summary");
+  const reversal::ReversalSummary& s = summary.summary;
   TableView t{.caption = "Result (mean over reversals ± standard error; η relative to η_{0})",
               .header = {"quantity", "value"}};
-  t.rows = {{"shear rate |γ̇| (1/s)", format_number(num(s, "shear_rate_1_per_s"))},
-            {"reversals", format_number(num(s, "n_reversals"))},
-            {"η_{H} (–)", format_uncertain(num(s, "eta_H"), num(s, "eta_H_stderr"))},
-            {"η_{∞} (–)", format_uncertain(num(s, "eta_inf"), num(s, "eta_inf_stderr"))},
-            {"η_{C} (–)", format_uncertain(num(s, "eta_C"), num(s, "eta_C_stderr"))},
-            {"η_{0} (Pa s)",
-             format_number(num(summary, "eta0_Pa_s")) + " (" + str(summary, "eta0_source") + ")"},
-            {"temperature (°C)", format_number(num(summary, "temperature_C"))}};
+  t.rows = {{"shear rate |γ̇| (1/s)", format_number(s.shear_rate_1_per_s)},
+            {"reversals", format_number(static_cast<double>(s.n_reversals))},
+            {"η_{H} (–)", format_uncertain(s.eta_H, s.eta_H_stderr)},
+            {"η_{∞} (–)", format_uncertain(s.eta_inf, s.eta_inf_stderr)},
+            {"η_{C} (–)", format_uncertain(s.eta_C, s.eta_C_stderr)},
+            {"η_{0} (Pa s)", format_number(summary.eta0_Pa_s) + " (" + summary.eta0_source + ")"},
+            {"temperature (°C)", format_number(summary.temperature_C.value_or(kNaN))}};
   sec.tables.push_back(std::move(t));
   TableView per{.caption = "Per reversal",
                 .header = {"#", "t (s)", "γ̇ (1/s)", "η_{H}", "η_{∞}", "η_{C}", "window start γ",
                            "leg strain", "masked samples"}};
-  if (summary.contains("reversals") && summary["reversals"].is_array()) {
-    for (const auto& r : summary["reversals"]) {
-      per.rows.push_back({format_number(num(r, "index")), fmt::format("{:.6g}", num(r, "time_s")),
-                          format_number(num(r, "shear_rate_1_per_s")),
-                          format_uncertain(num(r, "eta_H"), num(r, "eta_H_stderr")),
-                          format_uncertain(num(r, "eta_inf"), num(r, "eta_inf_stderr")),
-                          format_uncertain(num(r, "eta_C"), num(r, "eta_C_stderr")),
-                          format_number(num(r, "window_start_strain")),
-                          format_number(num(r, "leg_strain")),
-                          format_number(num(obj(r, "diagnostics"), "masked_samples"))});
-    }
+  for (const reversal::ReversalRecord& r : summary.reversals) {
+    per.rows.push_back(
+        {format_number(static_cast<double>(r.index)), fmt::format("{:.6g}", r.time_s),
+         format_number(r.shear_rate_1_per_s), format_uncertain(r.eta_H, r.eta_H_stderr),
+         format_uncertain(r.eta_inf, r.eta_inf_stderr), format_uncertain(r.eta_C, r.eta_C_stderr),
+         format_number(r.window_start_strain), format_number(r.leg_strain),
+         format_number(static_cast<double>(r.diagnostics.masked_samples))});
   }
   sec.tables.push_back(std::move(per));
-  sec.warnings = strings(summary, "warnings");
-  sec.inputs = input_list(summary, "inputs");
-  sec.provenance = obj(summary, "provenance");
-  sec.provenance["calibration"] = obj(summary, "calibration");
-  sec.provenance["eta0_source"] = str(summary, "eta0_source");
+  sec.warnings = summary.warnings;
+  for (std::size_t i = 0; i < summary.inputs.size(); ++i) {
+    sec.inputs.emplace_back(summary.inputs[i],
+                            i < summary.input_sha256.size() ? summary.input_sha256[i] : "");
+  }
+  sec.provenance = results::reversal_provenance_json(summary);
   return sec;
 }
 
@@ -526,13 +517,11 @@ Expected<std::vector<Section>> load_reversal_top(const fs::path& dir) {
                                       input, (sub / "summary.json").string()));
       continue;
     }
-    SHEARREV_ASSIGN_OR_RETURN(json summary, read_json(sub / "summary.json"));
-    SHEARREV_RETURN_IF_ERROR(check_schema(sub / "summary.json", summary));
-    if (str(summary, "schema") != "shearrev.reversal.v1") {
-      return make_error(ErrorCode::kUnsupported,
-                        "{}: schema '{}' beside rates.csv; expected shearrev.reversal.v1",
-                        (sub / "summary.json").string(), str(summary, "schema"));
-    }
+    SHEARREV_ASSIGN_OR_RETURN(json summary_json, read_json(sub / "summary.json"));
+    SHEARREV_RETURN_IF_ERROR(check_schema(sub / "summary.json", summary_json));
+    SHEARREV_ASSIGN_OR_RETURN(
+        const results::ReversalSummaryFile summary,
+        results::parse_reversal_summary(summary_json.dump(), (sub / "summary.json").string()));
     SHEARREV_ASSIGN_OR_RETURN(Section s, load_reversal_input(sub, summary));
     const fs::path curve_path = sub / "eta_rev.csv";
     SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::EtaRevCurve> curve,
@@ -1014,8 +1003,10 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
                         json_file->string(), schema);
     }
     Expected<Section> sec = make_error(ErrorCode::kUnsupported, "unreachable");
-    if (schema == "shearrev.reversal.v1") {
-      sec = load_reversal_input(dir, j);
+    if (schema == results::kReversalSchema) {
+      SHEARREV_ASSIGN_OR_RETURN(const results::ReversalSummaryFile summary,
+                                results::parse_reversal_summary(j.dump(), json_file->string()));
+      sec = load_reversal_input(dir, summary);
     } else if (schema == "shearrev.comparison.v1") {
       sec = load_comparison(dir);
     } else if (schema == results::kSimulationSchema) {

@@ -8,8 +8,10 @@
 #include <limits>
 #include <sstream>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 
+#include "core/dataset.hpp"
 #include "core/version.hpp"
 #include "results/format.hpp"
 
@@ -61,6 +63,109 @@ json summary_fields(const reversal::ReversalSummary& s) {
           {"eta_C_stderr_systematic", json_number(s.eta_C_stderr_systematic)}};
 }
 
+/// The keys of one reversals[] record, once: the writer and the reader walk this list.
+template <class R, class F>
+void record_keys(R& rec, F&& f) {
+  auto& d = rec.diagnostics;
+  f("index", rec.index), f("used", rec.used), f("rate_group", rec.rate_group);
+  f("time_s", rec.time_s), f("shear_rate_1_per_s", rec.shear_rate_1_per_s);
+  f("eta_H", rec.eta_H), f("eta_H_stderr", rec.eta_H_stderr);
+  f("eta_H_stderr_statistical", rec.eta_H_stderr_statistical);
+  f("eta_H_stderr_systematic", rec.eta_H_stderr_systematic);
+  f("eta_inf", rec.eta_inf), f("eta_inf_stderr", rec.eta_inf_stderr);
+  f("eta_inf_stderr_statistical", rec.eta_inf_stderr_statistical);
+  f("eta_inf_stderr_systematic", rec.eta_inf_stderr_systematic);
+  f("eta_C", rec.eta_C), f("eta_C_stderr", rec.eta_C_stderr);
+  f("eta_C_stderr_statistical", rec.eta_C_stderr_statistical);
+  f("eta_C_stderr_systematic", rec.eta_C_stderr_systematic);
+  f("window_start_strain", rec.window_start_strain), f("stress_before_Pa", rec.stress_before_Pa);
+  f("stress_offset_Pa", rec.stress_offset_Pa);
+  f("fitted_rate_1_per_s", rec.fitted_rate_1_per_s), f("leg_strain", rec.leg_strain);
+  f("diagnostics.eta_min", d.eta_min), f("diagnostics.eta_min_strain", d.eta_min_strain);
+  f("diagnostics.recovery_50_strain", d.recovery_50_strain);
+  f("diagnostics.recovery_90_strain", d.recovery_90_strain);
+  f("diagnostics.eta_before", d.eta_before),
+      f("diagnostics.eta_before_stderr", d.eta_before_stderr);
+  f("diagnostics.masked_samples", d.masked_samples);
+  f("diagnostics.hydro_samples", d.hydro_samples);
+  f("diagnostics.steady_samples", d.steady_samples);
+  f("diagnostics.steady_drift_fraction", d.steady_drift_fraction);
+  f("diagnostics.rate_window_s", d.rate_window_s);
+  f("diagnostics.lag_fit_window_s", d.lag_fit_window_s);
+  f("diagnostics.origin_time_s", d.origin_time_s), f("diagnostics.origin_strain", d.origin_strain);
+  f("diagnostics.hydro_rate_fraction", d.hydro_rate_fraction);
+  f("diagnostics.lag_correction", d.lag_correction);
+  f("diagnostics.steady_slope", d.steady_slope);
+  f("diagnostics.steady_slope_stderr", d.steady_slope_stderr);
+}
+
+/// Splits "a.b" into the object "a" (created) and the key "b".
+json& slot_at(json& root, std::string_view path) {
+  const auto dot = path.find('.');
+  if (dot == std::string_view::npos) return root[std::string(path)];
+  return root[std::string(path.substr(0, dot))][std::string(path.substr(dot + 1))];
+}
+const json* find_at(const json& root, std::string_view path) {
+  const auto dot = path.find('.');
+  const std::string first(path.substr(0, dot));
+  const auto it = root.find(first);
+  if (it == root.end()) return nullptr;
+  if (dot == std::string_view::npos) return &*it;
+  if (!it->is_object()) return nullptr;
+  const auto in = it->find(std::string(path.substr(dot + 1)));
+  return in == it->end() ? nullptr : &*in;
+}
+
+json record_json(const reversal::ReversalRecord& rec) {
+  json j = json::object();
+  record_keys(rec, [&](std::string_view key, const auto& v) {
+    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, double>) {
+      slot_at(j, key) = json_number(v);
+    } else {
+      slot_at(j, key) = v;
+    }
+  });
+  return j;
+}
+
+/// One reversals[] record read back: a missing key keeps its default, null reads as NaN, a
+/// value of the wrong type is an error naming it.
+Expected<reversal::ReversalRecord> record_from_json(const json& j, const std::string& where) {
+  reversal::ReversalRecord rec;
+  if (!j.is_object()) return make_error(ErrorCode::kParse, "{}: expected an object", where);
+  std::string error;
+  record_keys(rec, [&](std::string_view key, auto& v) {
+    const json* at = find_at(j, key);
+    if (!error.empty() || at == nullptr) return;
+    using T = std::decay_t<decltype(v)>;
+    if constexpr (std::is_same_v<T, double>) {
+      if (at->is_null()) {
+        v = std::numeric_limits<double>::quiet_NaN();
+      } else if (at->is_number()) {
+        v = at->get<double>();
+      } else {
+        error = fmt::format("{}.{} = {}; expected a number", where, key, at->dump().substr(0, 60));
+      }
+    } else if constexpr (std::is_same_v<T, bool>) {
+      if (at->is_boolean()) {
+        v = at->get<bool>();
+      } else {
+        error =
+            fmt::format("{}.{} = {}; expected true or false", where, key, at->dump().substr(0, 60));
+      }
+    } else {
+      if (at->is_number_unsigned()) {
+        v = at->get<T>();
+      } else {
+        error = fmt::format("{}.{} = {}; expected a whole number >= 0", where, key,
+                            at->dump().substr(0, 60));
+      }
+    }
+  });
+  if (!error.empty()) return make_error(ErrorCode::kParse, "{}", printable_name(error));
+  return rec;
+}
+
 }  // namespace
 
 json reversal_summary_json(const ReversalRun& run) {
@@ -74,52 +179,7 @@ json reversal_summary_json(const ReversalRun& run) {
       run.eta0.temperature_C ? json_number(*run.eta0.temperature_C) : json(nullptr);
   j["eta0_source"] = run.eta0.source;
   json reversals = json::array();
-  for (const auto& rec : r.reversals) {
-    const auto& d = rec.diagnostics;
-    reversals.push_back({
-        {"index", rec.index},
-        {"used", rec.used},
-        {"rate_group", rec.rate_group},
-        {"time_s", json_number(rec.time_s)},
-        {"shear_rate_1_per_s", json_number(rec.shear_rate_1_per_s)},
-        {"eta_H", json_number(rec.eta_H)},
-        {"eta_H_stderr", json_number(rec.eta_H_stderr)},
-        {"eta_H_stderr_statistical", json_number(rec.eta_H_stderr_statistical)},
-        {"eta_H_stderr_systematic", json_number(rec.eta_H_stderr_systematic)},
-        {"eta_inf", json_number(rec.eta_inf)},
-        {"eta_inf_stderr", json_number(rec.eta_inf_stderr)},
-        {"eta_inf_stderr_statistical", json_number(rec.eta_inf_stderr_statistical)},
-        {"eta_inf_stderr_systematic", json_number(rec.eta_inf_stderr_systematic)},
-        {"eta_C", json_number(rec.eta_C)},
-        {"eta_C_stderr", json_number(rec.eta_C_stderr)},
-        {"eta_C_stderr_statistical", json_number(rec.eta_C_stderr_statistical)},
-        {"eta_C_stderr_systematic", json_number(rec.eta_C_stderr_systematic)},
-        {"window_start_strain", json_number(rec.window_start_strain)},
-        {"stress_before_Pa", json_number(rec.stress_before_Pa)},
-        {"stress_offset_Pa", json_number(rec.stress_offset_Pa)},
-        {"fitted_rate_1_per_s", json_number(rec.fitted_rate_1_per_s)},
-        {"leg_strain", json_number(rec.leg_strain)},
-        {"diagnostics",
-         {{"eta_min", json_number(d.eta_min)},
-          {"eta_min_strain", json_number(d.eta_min_strain)},
-          {"recovery_50_strain", json_number(d.recovery_50_strain)},
-          {"recovery_90_strain", json_number(d.recovery_90_strain)},
-          {"eta_before", json_number(d.eta_before)},
-          {"eta_before_stderr", json_number(d.eta_before_stderr)},
-          {"masked_samples", d.masked_samples},
-          {"hydro_samples", d.hydro_samples},
-          {"steady_samples", d.steady_samples},
-          {"steady_drift_fraction", json_number(d.steady_drift_fraction)},
-          {"rate_window_s", json_number(d.rate_window_s)},
-          {"lag_fit_window_s", json_number(d.lag_fit_window_s)},
-          {"origin_time_s", json_number(d.origin_time_s)},
-          {"origin_strain", json_number(d.origin_strain)},
-          {"hydro_rate_fraction", json_number(d.hydro_rate_fraction)},
-          {"lag_correction", json_number(d.lag_correction)},
-          {"steady_slope", json_number(d.steady_slope)},
-          {"steady_slope_stderr", json_number(d.steady_slope_stderr)}}},
-    });
-  }
+  for (const auto& rec : r.reversals) reversals.push_back(record_json(rec));
   j["reversals"] = reversals;
   json summary = summary_fields(r.summary);
   json by_rate = json::array();
@@ -283,6 +343,13 @@ Expected<reversal::ReversalOptions> reversal_options_from_json(const json& optio
   return o;
 }
 
+json reversal_provenance_json(const ReversalSummaryFile& f) {
+  json p = f.provenance;
+  p["calibration"] = f.calibration;
+  p["eta0_source"] = f.eta0_source;
+  return p;
+}
+
 Expected<ReversalSummaryFile> read_reversal_summary(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
@@ -331,8 +398,11 @@ Expected<ReversalSummaryFile> parse_reversal_summary(std::string_view text,
   if (const auto ins = s.find("inputs"); ins != s.end() && ins->is_array()) {
     for (const json& i : *ins) {
       const auto p = i.is_object() ? i.find("path") : i.end();
-      if (i.is_object() && p != i.end() && p->is_string())
+      if (i.is_object() && p != i.end() && p->is_string()) {
         f.inputs.push_back(p->get<std::string>());
+        const auto h = i.find("sha256");
+        f.input_sha256.push_back(h != i.end() && h->is_string() ? h->get<std::string>() : "");
+      }
     }
   }
   const auto summary = s.find("summary");
@@ -382,7 +452,25 @@ Expected<ReversalSummaryFile> parse_reversal_summary(std::string_view text,
     SHEARREV_ASSIGN_OR_RETURN(auto r, read_one(*summary, "summary."));
     f.by_rate.push_back(r);
   }
+  SHEARREV_ASSIGN_OR_RETURN(f.summary, read_one(*summary, "summary."));
+  if (const auto recs = s.find("reversals"); recs != s.end() && recs->is_array()) {
+    for (std::size_t i = 0; i < recs->size(); ++i) {
+      SHEARREV_ASSIGN_OR_RETURN(
+          auto rec, record_from_json((*recs)[i], fmt::format("{}: reversals[{}]", path, i)));
+      f.reversals.push_back(rec);
+    }
+  }
+  if (const auto w = s.find("warnings"); w != s.end() && w->is_array()) {
+    for (const json& x : *w) {
+      if (x.is_string()) f.warnings.push_back(x.get<std::string>());
+    }
+  }
+  if (const auto e = s.find("eta0_source"); e != s.end() && e->is_string()) {
+    f.eta0_source = e->get<std::string>();
+  }
+  if (const auto c = s.find("calibration"); c != s.end() && c->is_object()) f.calibration = *c;
   if (const auto p = s.find("provenance"); p != s.end() && p->is_object()) {
+    f.provenance = *p;
     if (const auto o = p->find("options"); o != p->end() && o->is_object()) f.options_json = *o;
   }
   return f;

@@ -89,10 +89,20 @@ struct ReversalSummaryFile {
   double eta0_Pa_s = 0.0;
   std::optional<double> temperature_C;
   std::vector<std::string> inputs;
+  std::vector<std::string> input_sha256;  ///< beside `inputs` ("" when the file has none)
+  std::string eta0_source;
+  /// The file's own summary (its values not a number when several rates are present).
+  reversal::ReversalSummary summary;
   /// summary.by_rate, or the summary itself for a file from before by_rate existed.
   std::vector<reversal::ReversalSummary> by_rate;
-  std::optional<nlohmann::json> options_json;  ///< provenance.options as written
+  std::vector<reversal::ReversalRecord> reversals;  ///< reversals[], every key of the writer's
+  std::vector<std::string> warnings;
+  std::optional<nlohmann::json> options_json;             ///< provenance.options as written
+  nlohmann::json provenance = nlohmann::json::object();   ///< as written, for display
+  nlohmann::json calibration = nlohmann::json::object();  ///< as written, for display
 };
+/// Its provenance with "calibration" and "eta0_source" inside, for display.
+[[nodiscard]] nlohmann::json reversal_provenance_json(const ReversalSummaryFile& f);
 /// Reads DIR/<stem>/summary.json; errors name the file and the key.
 [[nodiscard]] Expected<ReversalSummaryFile> read_reversal_summary(const std::string& path);
 /// The same from the file's bytes (`path` names it in errors). Never throws, whatever the bytes.

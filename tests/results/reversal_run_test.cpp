@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "results/eta_rev_curve.hpp"
@@ -116,6 +117,42 @@ TEST(ReversalSummaryFile, ReadsBackTheValuesThatWereWritten) {
   ASSERT_TRUE(options) << options.error().message;
   EXPECT_EQ(reversal_options_json(*options), reversal_options_json(run.options));
   std::filesystem::remove_all(dir);
+}
+
+TEST(ReversalSummaryFile, ReadsBackEveryReversalRecordAndTheDisplayedParts) {
+  const ReversalRun run = analysed_run();
+  nlohmann::json j = reversal_summary_json(run);
+  auto f = parse_reversal_summary(j.dump(), "summary.json");
+  ASSERT_TRUE(f) << f.error().message;
+  ASSERT_EQ(f->reversals.size(), run.result.reversals.size());
+  ASSERT_FALSE(f->reversals.empty());
+  for (std::size_t k = 0; k < f->reversals.size(); ++k) {
+    const reversal::ReversalRecord& a = run.result.reversals[k];
+    const reversal::ReversalRecord& b = f->reversals[k];
+    EXPECT_EQ(a.index, b.index);
+    EXPECT_EQ(a.used, b.used);
+    EXPECT_DOUBLE_EQ(a.time_s, b.time_s);
+    EXPECT_DOUBLE_EQ(a.eta_H, b.eta_H);
+    EXPECT_DOUBLE_EQ(a.eta_C_stderr_systematic, b.eta_C_stderr_systematic);
+    EXPECT_DOUBLE_EQ(a.window_start_strain, b.window_start_strain);
+    EXPECT_DOUBLE_EQ(a.leg_strain, b.leg_strain);
+    EXPECT_EQ(a.diagnostics.masked_samples, b.diagnostics.masked_samples);
+    EXPECT_EQ(a.diagnostics.hydro_samples, b.diagnostics.hydro_samples);
+    EXPECT_DOUBLE_EQ(a.diagnostics.origin_strain, b.diagnostics.origin_strain);
+  }
+  EXPECT_DOUBLE_EQ(f->summary.eta_H, run.result.summary.eta_H);
+  EXPECT_EQ(f->eta0_source, "--eta0");
+  ASSERT_EQ(f->input_sha256.size(), 1U);
+  EXPECT_EQ(f->input_sha256[0], "abc");
+  EXPECT_EQ(f->warnings, run.result.warnings);
+  EXPECT_EQ(reversal_provenance_json(*f)["eta0_source"], "--eta0");
+  // A record value of the wrong type is one line naming the record and the key.
+  j["reversals"][0]["diagnostics"]["masked_samples"] = -1;
+  auto bad = parse_reversal_summary(j.dump(), "d/summary.json");
+  ASSERT_FALSE(bad);
+  EXPECT_NE(bad.error().message.find("d/summary.json: reversals[0].diagnostics.masked_samples"),
+            std::string::npos)
+      << bad.error().message;
 }
 
 TEST(ReversalSummaryFile, RefusesAnotherSchemaNamingTheFile) {
