@@ -11,6 +11,7 @@
 #include "core/dataset.hpp"
 #include "results/eta_rev_curve.hpp"
 #include "results/format.hpp"
+#include "results/json_fields.hpp"
 
 namespace shearrev::results {
 namespace {
@@ -32,31 +33,19 @@ json values_json(const V& v) {
   return j;
 }
 
-// A number at `key` of `obj`: null or absent reads as NaN; anything else is an error.
+// A number at `key` of `obj` (results/json_fields.hpp's rules; absent reads as NaN here).
 Status read_number(const json& obj, const char* key, double& out, const std::string& where) {
-  const auto it = obj.find(key);
-  if (it == obj.end() || it->is_null()) {
-    out = kNaN;
-    return Status::ok();
-  }
-  if (!it->is_number()) {
-    return make_error(ErrorCode::kParse, "{}.{}: {}; expected a number or null", where, key,
-                      printable_name(it->dump().substr(0, 60)));
-  }
-  out = it->get<double>();
+  out = kNaN;
+  detail::Reader r{obj, where, {}};
+  r(key, out);
+  if (!r.error.empty()) return make_error(ErrorCode::kParse, "{}", r.error);
   return Status::ok();
 }
 
 template <class V>
 Status read_values(const json& obj, const std::string& where, V& v) {
-  if (!obj.is_object()) {
-    return make_error(ErrorCode::kParse, "{}: expected an object", where);
-  }
-  Status status = Status::ok();
-  value_keys(v, [&](const char* key, double& x) {
-    if (status) status = read_number(obj, key, x, where);
-  });
-  return status;
+  value_keys(v, [](const char*, double& x) { x = kNaN; });
+  return detail::read_object(obj, where, v, [](auto& x, auto&& f) { value_keys(x, f); });
 }
 
 std::vector<std::string> strings_at(const json& obj, const char* key) {

@@ -14,6 +14,7 @@
 #include "core/dataset.hpp"
 #include "core/version.hpp"
 #include "results/format.hpp"
+#include "results/json_fields.hpp"
 
 namespace shearrev::results {
 using nlohmann::json;
@@ -99,70 +100,15 @@ void record_keys(R& rec, F&& f) {
   f("diagnostics.steady_slope_stderr", d.steady_slope_stderr);
 }
 
-/// Splits "a.b" into the object "a" (created) and the key "b".
-json& slot_at(json& root, std::string_view path) {
-  const auto dot = path.find('.');
-  if (dot == std::string_view::npos) return root[std::string(path)];
-  return root[std::string(path.substr(0, dot))][std::string(path.substr(dot + 1))];
-}
-const json* find_at(const json& root, std::string_view path) {
-  const auto dot = path.find('.');
-  const std::string first(path.substr(0, dot));
-  const auto it = root.find(first);
-  if (it == root.end()) return nullptr;
-  if (dot == std::string_view::npos) return &*it;
-  if (!it->is_object()) return nullptr;
-  const auto in = it->find(std::string(path.substr(dot + 1)));
-  return in == it->end() ? nullptr : &*in;
-}
-
 json record_json(const reversal::ReversalRecord& rec) {
-  json j = json::object();
-  record_keys(rec, [&](std::string_view key, const auto& v) {
-    if constexpr (std::is_same_v<std::decay_t<decltype(v)>, double>) {
-      slot_at(j, key) = json_number(v);
-    } else {
-      slot_at(j, key) = v;
-    }
-  });
-  return j;
+  return detail::write_object(rec, [](auto& x, auto&& f) { record_keys(x, f); });
 }
 
-/// One reversals[] record read back: a missing key keeps its default, null reads as NaN, a
-/// value of the wrong type is an error naming it.
+/// One reversals[] record read back (results/json_fields.hpp's rules).
 Expected<reversal::ReversalRecord> record_from_json(const json& j, const std::string& where) {
   reversal::ReversalRecord rec;
-  if (!j.is_object()) return make_error(ErrorCode::kParse, "{}: expected an object", where);
-  std::string error;
-  record_keys(rec, [&](std::string_view key, auto& v) {
-    const json* at = find_at(j, key);
-    if (!error.empty() || at == nullptr) return;
-    using T = std::decay_t<decltype(v)>;
-    if constexpr (std::is_same_v<T, double>) {
-      if (at->is_null()) {
-        v = std::numeric_limits<double>::quiet_NaN();
-      } else if (at->is_number()) {
-        v = at->get<double>();
-      } else {
-        error = fmt::format("{}.{} = {}; expected a number", where, key, at->dump().substr(0, 60));
-      }
-    } else if constexpr (std::is_same_v<T, bool>) {
-      if (at->is_boolean()) {
-        v = at->get<bool>();
-      } else {
-        error =
-            fmt::format("{}.{} = {}; expected true or false", where, key, at->dump().substr(0, 60));
-      }
-    } else {
-      if (at->is_number_unsigned()) {
-        v = at->get<T>();
-      } else {
-        error = fmt::format("{}.{} = {}; expected a whole number >= 0", where, key,
-                            at->dump().substr(0, 60));
-      }
-    }
-  });
-  if (!error.empty()) return make_error(ErrorCode::kParse, "{}", printable_name(error));
+  SHEARREV_RETURN_IF_ERROR(
+      detail::read_object(j, where, rec, [](auto& x, auto&& f) { record_keys(x, f); }));
   return rec;
 }
 

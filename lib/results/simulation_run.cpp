@@ -10,10 +10,14 @@
 
 #include "core/dataset.hpp"
 #include "results/format.hpp"
+#include "results/json_fields.hpp"
 
 namespace shearrev::results {
 namespace {
 
+using detail::read_object;
+using detail::Reader;
+using detail::write_object;
 using nlohmann::json;
 
 // Every struct's keys, once: `f(path, field)` with a dotted path into the object. The writer
@@ -85,120 +89,6 @@ void provenance_keys(P& p, F&& f) {
   f("overrides", p.overrides), f("restart", p.restart), f("resumed_from", p.resumed_from);
   f("seed", p.seed), f("options", p.options), f("ordering_used", p.ordering_used);
   f("units", p.units);
-}
-
-// The writer: each field at its dotted path, numbers through json_number.
-struct Writer {
-  json& root;
-  template <class T>
-  void operator()(std::string_view path, const T& value) const {
-    json* at = &root;
-    std::size_t start = 0;
-    for (std::size_t dot = path.find('.'); dot != std::string_view::npos;
-         start = dot + 1, dot = path.find('.', start)) {
-      at = &(*at)[std::string(path.substr(start, dot - start))];
-    }
-    json& slot = (*at)[std::string(path.substr(start))];
-    if constexpr (std::is_same_v<T, double>) {
-      slot = json_number(value);
-    } else {
-      slot = value;
-    }
-  }
-};
-
-// The reader: a missing key keeps the field's default (files of earlier v1 versions lack the
-// newer keys); a present key of the wrong type is the first error.
-struct Reader {
-  const json& root;
-  std::string where;  // "file: object"
-  std::string error;
-  template <class T>
-  void operator()(std::string_view path, T& value) {
-    if (!error.empty()) return;
-    const json* at = &root;
-    std::size_t start = 0;
-    while (true) {
-      const std::size_t dot = path.find('.', start);
-      const std::string key(path.substr(start, dot == std::string_view::npos ? dot : dot - start));
-      if (!at->is_object()) return;
-      const auto it = at->find(key);
-      if (it == at->end()) return;
-      at = &*it;
-      if (dot == std::string_view::npos) break;
-      start = dot + 1;
-    }
-    const json& v = *at;
-    const auto wrong = [&](const char* expected) {
-      error = fmt::format("{}.{}: {}; expected {}", where, path,
-                          printable_name(v.dump().substr(0, 60)), expected);
-    };
-    if constexpr (std::is_same_v<T, double>) {
-      if (v.is_null()) {
-        value = std::numeric_limits<double>::quiet_NaN();
-      } else if (v.is_number()) {
-        value = v.get<double>();
-      } else {
-        wrong("a number or null");
-      }
-    } else if constexpr (std::is_same_v<T, bool>) {
-      if (v.is_boolean()) {
-        value = v.get<bool>();
-      } else {
-        wrong("true or false");
-      }
-    } else if constexpr (std::is_integral_v<T>) {
-      // Every whole-number field here is a count.
-      const bool count =
-          v.is_number_unsigned() || (v.is_number_integer() && v.get<std::int64_t>() >= 0);
-      if (count && v.get<std::uint64_t>() <= std::numeric_limits<T>::max()) {
-        value = static_cast<T>(v.get<std::uint64_t>());
-      } else {
-        wrong("a whole number >= 0 that fits");
-      }
-    } else if constexpr (std::is_same_v<T, std::string>) {
-      if (v.is_string()) {
-        value = v.get<std::string>();
-      } else {
-        wrong("a string");
-      }
-    } else if constexpr (std::is_same_v<T, std::vector<std::string>>) {
-      value.clear();
-      if (!v.is_array()) {
-        wrong("an array of strings");
-        return;
-      }
-      for (const json& e : v) {
-        if (!e.is_string()) {
-          wrong("an array of strings");
-          return;
-        }
-        value.push_back(e.get<std::string>());
-      }
-    } else {
-      static_assert(std::is_same_v<T, json>);
-      value = v;
-    }
-  }
-};
-
-template <class S, class Keys>
-json write_object(const S& s, Keys keys) {
-  json j = json::object();
-  keys(s, Writer{j});
-  return j;
-}
-
-template <class S, class Keys>
-Status read_object(const json& j, const std::string& where, S& s, Keys keys) {
-  if (!j.is_object()) {
-    return make_error(ErrorCode::kParse, "{}: {}; expected an object", where,
-                      printable_name(j.dump().substr(0, 60)));
-  }
-  Reader r{j, where, {}};
-  keys(s, r);
-  if (!r.error.empty()) return make_error(ErrorCode::kParse, "{}", r.error);
-  return Status::ok();
 }
 
 // The direct parts' groupings: (key, member, with the dashpot keys).
