@@ -60,8 +60,11 @@ PY
     read -r eta0 rate_si < "$run/readoff.args"
     # --no-offset-removal: a simulated trace has no torque offset; the offset model would fit a
     # line to the simulation's fluctuating steady stresses (data/sim/README.md).
+    # --across-reversal-errors spread: the errors from the reversals' spread, as the simulator's
+    # own read-off takes them (no instrument noise to model).
     "$bin" reversal "$run/virtual_daq.csv" --profile "$here/calibration/direct_stress_strain.toml" \
-      --eta0 "$eta0" --rate "$rate_si" --no-offset-removal --out "$run/readoff_cli" > /dev/null
+      --eta0 "$eta0" --rate "$rate_si" --no-offset-removal --across-reversal-errors spread \
+      --out "$run/readoff_cli" > /dev/null
   done
 done
 python3 - "${sweeps[@]}" <<'PY'

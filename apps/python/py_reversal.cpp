@@ -98,6 +98,13 @@ void set_option(std::string_view name, const py::handle& v, reversal::RateNormal
   out = *parsed;
 }
 
+void set_option(std::string_view name, const py::handle& v, reversal::AcrossReversalErrors& out) {
+  if (!py::isinstance<py::str>(v)) bad_option(name, v, "'spread_or_pooled' or 'spread'");
+  auto parsed = reversal::parse_across_reversal_errors(v.cast<std::string>());
+  if (!parsed) raise(parsed.error().with_context(fmt::format("reversal option {}", name)));
+  out = *parsed;
+}
+
 std::string option_names() {
   reversal::ReversalOptions probe;
   std::string names;

@@ -46,6 +46,7 @@ struct ReversalCommandOptions {
   std::vector<double> hydro_window;  // {min, max} when given
   std::optional<double> steady_fraction;
   std::string rate_normalisation = "measured";
+  std::string across_reversal_errors = "spread_or_pooled";
   bool no_lag_correction = false;
   bool no_offset_removal = false;
   std::string calibrated = "compact";
@@ -87,6 +88,9 @@ int run_reversal(const ReversalCommandOptions& cli) {
     return report_error(normalisation.error().with_context("--rate-normalisation"));
   }
   options.rate_normalisation = *normalisation;
+  auto across = reversal::parse_across_reversal_errors(cli.across_reversal_errors);
+  if (!across) return report_error(across.error().with_context("--across-reversal-errors"));
+  options.across_reversal_errors = *across;
   options.lag_correction = !cli.no_lag_correction;
   options.remove_stress_offset = !cli.no_offset_removal;
   auto calibrated = parse_calibrated_output(cli.calibrated);
@@ -181,6 +185,11 @@ Command setup_reversal(CLI::App& app) {
                   "eta_rev = stress / (rate eta0) with the 'measured' local rate from the strain "
                   "channel (default; right while the motor is still reaching its rate) or the "
                   "'nominal' leg rate (docs/physics.md §3)");
+  sub->add_option("--across-reversal-errors", options->across_reversal_errors,
+                  "Summary errors across reversals: 'spread_or_pooled' (default: the larger of "
+                  "the reversals' spread and their pooled noise-model errors) or 'spread' (the "
+                  "spread alone, each reversal's error its scatter; for a simulator's virtual "
+                  "DAQ file, which has no instrument noise)");
   sub->add_option("--calibrated", options->calibrated,
                   "What DIR/<stem>/calibrated.h5 holds: 'compact' (default: uniform time base, "
                   "float32 stress and strain where lossless against the ADC step, uint8 mask), "

@@ -186,6 +186,9 @@ json option_value(bool v) { return v; }
 json option_value(int v) { return v; }
 json option_value(std::size_t v) { return v; }
 json option_value(reversal::RateNormalisation v) { return reversal::rate_normalisation_name(v); }
+json option_value(reversal::AcrossReversalErrors v) {
+  return reversal::across_reversal_errors_name(v);
+}
 
 Status option_error(std::string_view key, const json& value, std::string_view expected) {
   return make_error(ErrorCode::kParse, "provenance.options.{} = {}; expected {}", key, value.dump(),
@@ -229,6 +232,14 @@ Status read_option(std::string_view key, const json& v, std::size_t& out) {
 Status read_option(std::string_view key, const json& v, reversal::RateNormalisation& out) {
   if (!v.is_string()) return option_error(key, v, "\"measured\" or \"nominal\"");
   auto parsed = reversal::parse_rate_normalisation(v.get<std::string>());
+  if (!parsed) return parsed.error().with_context(fmt::format("provenance.options.{}", key));
+  out = *parsed;
+  return Status::ok();
+}
+
+Status read_option(std::string_view key, const json& v, reversal::AcrossReversalErrors& out) {
+  if (!v.is_string()) return option_error(key, v, "\"spread_or_pooled\" or \"spread\"");
+  auto parsed = reversal::parse_across_reversal_errors(v.get<std::string>());
   if (!parsed) return parsed.error().with_context(fmt::format("provenance.options.{}", key));
   out = *parsed;
   return Status::ok();

@@ -48,6 +48,20 @@ Expected<RateNormalisation> parse_rate_normalisation(const std::string& name) {
                     name);
 }
 
+std::string across_reversal_errors_name(AcrossReversalErrors e) {
+  return e == AcrossReversalErrors::kSpread ? "spread" : "spread_or_pooled";
+}
+
+Expected<AcrossReversalErrors> parse_across_reversal_errors(const std::string& name) {
+  if (name == "spread_or_pooled") return AcrossReversalErrors::kSpreadOrPooled;
+  if (name == "spread") return AcrossReversalErrors::kSpread;
+  return make_error(ErrorCode::kInvalidArgument,
+                    "across-reversal errors '{}'; expected 'spread_or_pooled' (the larger of the "
+                    "reversals' spread and their pooled errors, for instrument traces) or "
+                    "'spread' (the spread alone, for simulated traces)",
+                    name);
+}
+
 Status ReversalOptions::validate() const {
   if (!(eta0_Pa_s > 0.0) || !std::isfinite(eta0_Pa_s)) {
     return invalid("eta0_Pa_s", eta0_Pa_s,
@@ -194,6 +208,9 @@ struct Context {
   // The valid samples just outside the hydrodynamic window (its ends are interpolated to the
   // exact window edges between them and the window's first and last samples).
   std::optional<SampleTerms> before_window, after_window;
+  // The last valid full-rate sample before the steady window (its start is interpolated to the
+  // exact edge between it and the window's first sample).
+  std::optional<SampleTerms> before_steady;
   std::vector<double> scratch;        // steady drift fit
   std::vector<double> weights;        // window weights
   std::vector<std::size_t> bin_slot;  // grid bin -> index into the pass' bins, or npos
@@ -280,8 +297,20 @@ void add_to_bin(Context& c, LegPass& out, const SampleTerms& s, std::size_t& bin
 }
 
 // The steady window's mean, noise and drift.
-void finish_steady(Context& c, const signal::Leg& leg, LegPass& out) {
+void finish_steady(Context& c, const signal::Leg& leg, const LegSetup& setup, LegPass& out) {
   const ReversalOptions& o = c.options;
+  // The window starts at the exact edge, as the hydrodynamic window does (finish_hydro): the
+  // trapezoid goes on from the first sample along the line to the valid sample before, as far
+  // as steady_from. Without this a sample on the edge (the simulator writes one every output
+  // interval, and 0.9 of a leg is a multiple of it) is in or out by round-off: a strain noise of
+  // 1e-12 moved eta_inf by -0.7 ... +0.7 % on the N = 60 seed-point run.
+  const std::size_t real_samples = c.steady.size();
+  if (real_samples > 0 && c.before_steady) {
+    const SampleTerms first = terms_at(c.steady, 0);
+    const double f = edge_fraction(first.gamma, c.before_steady->gamma, setup.steady_from);
+    if (f > 0.0) prepend(c.steady, lerp(first, *c.before_steady, f));
+  }
+  const std::size_t skip = c.steady.size() - real_samples;  // the interpolated start, if any
   // The steady window lies on the leg's straight part, so its strain span is the leg's fitted
   // rate times its duration (no end effect; the deceleration into the next reversal, masked,
   // would bend a local fit at its end).
@@ -291,13 +320,16 @@ void finish_steady(Context& c, const signal::Leg& leg, LegPass& out) {
           : (c.steady.size() == 1 ? c.steady.half_before[0] + c.steady.half_after[0] : 0.0);
   out.steady = window_mean(c.steady, c.measured, std::abs(leg.rate) * steady_duration, c.weights);
   steady_noise(c.steady, c.weights, o.min_blocks, out.steady);
+  out.steady.n = real_samples;  // the interpolated start is not a sample of its own
   if (out.steady.n < 3) return;
-  // Drift across the steady window: a line of eta against gamma; its slope error from the
-  // residuals, inflated by the window's statistical inefficiency (correlated noise).
+  // Drift across the steady window: a line of eta against gamma (the samples only); its slope
+  // error from the residuals, inflated by the window's statistical inefficiency (correlated
+  // noise).
   c.scratch.resize(out.steady.n);
   for (std::size_t i = 0; i < out.steady.n; ++i)
-    c.scratch[i] = c.steady.value[i] * out.steady.scale;
-  const signal::LinearFit drift = signal::fit_line(c.steady.gamma, c.scratch);
+    c.scratch[i] = c.steady.value[skip + i] * out.steady.scale;
+  const signal::LinearFit drift = signal::fit_line(
+      std::span<const double>(c.steady.gamma).subspan(skip, out.steady.n), c.scratch);
   if (!drift.valid) return;
   const double inefficiency =
       out.steady.naive_stderr > 0.0 ? out.steady.standard_error / out.steady.naive_stderr : 1.0;
@@ -447,6 +479,7 @@ LegPass analyse_leg(Context& c, const signal::Leg* before, const signal::Leg& le
   c.steady.clear();
   c.before_window.reset();
   c.after_window.reset();
+  c.before_steady.reset();
   bool reached_full_rate = !c.measured;  // nominal mode: one threshold throughout
   bool have_first = false;
   std::size_t bin_hint = 0;
@@ -454,7 +487,16 @@ LegPass analyse_leg(Context& c, const signal::Leg* before, const signal::Leg& le
   for (std::size_t i = leg.begin_index; i < leg.end_index; ++i) {
     const double rate = setup.sign * local_rate.at(i);
     const double since = c.t[i] - out.origin.time_s;
-    const bool reversal_sample = i == leg.begin_index && c.t[i] - leg.start_time_s < 0.5 * c.dt;
+    // The sample at a sharp reversal corner (a simulation's apex, where the two legs' line fits
+    // meet to round-off) is masked in whichever leg the segmentation put it: at a leg's start
+    // within half a sample interval of the reversal, at its end within round-off of the next
+    // one (there the segmentation's choice flips with a strain noise of 1e-12, and with it
+    // whether the steady window ends at the corner: -0.7 ... +0.7 % in eta_inf on the N = 60
+    // seed-point run). An instrument trace decelerates there, so its corner sample is masked by
+    // its rate anyway.
+    const bool reversal_sample =
+        (i == leg.begin_index && c.t[i] - leg.start_time_s < 0.5 * c.dt) ||
+        (i + 1 == leg.end_index && std::abs(leg.end_time_s - c.t[i]) < 1e-6 * c.dt);
     const bool near_apex =
         setup.straddle > 0 &&
         (i > out.origin.index ? i - out.origin.index : out.origin.index - i) <= setup.straddle;
@@ -491,10 +533,16 @@ LegPass analyse_leg(Context& c, const signal::Leg* before, const signal::Leg& le
       }
       add_to_bin(c, out, s, bin_hint);
     }
-    if (s.gamma >= setup.steady_from && rate >= setup.full_rate) add(c.steady, s);
+    if (rate >= setup.full_rate) {
+      if (s.gamma >= setup.steady_from) {
+        add(c.steady, s);
+      } else {
+        c.before_steady = s;
+      }
+    }
   }
   for (const BinEntry& e : out.bins) c.bin_slot[e.bin] = static_cast<std::size_t>(-1);
-  finish_steady(c, leg, out);
+  finish_steady(c, leg, setup, out);
   if (after_reversal) finish_hydro(c, leg, setup, out);
   return out;
 }
@@ -582,16 +630,24 @@ Status check_trace(const calibration::CalibratedTrace& trace) {
 }
 
 // Statistical mean and error across the reversals of one group: the larger of the spread
-// (std / sqrt(n)) and the pooled per-reversal errors; NaN error with one value.
+// (std / sqrt(n)) and the pooled per-reversal errors, or the spread alone (`spread_only`);
+// NaN error with one value. `scatter` is the spread's standard deviation (one value's scatter).
 struct Across {
   double mean = kNaN;
   double standard_error = kNaN;
+  double scatter = kNaN;
 };
-Across across(std::span<const double> values, std::span<const double> errors) {
+Across across(std::span<const double> values, std::span<const double> errors,
+              bool spread_only = false) {
   Across a;
   const Spread s = independent_stats(values);
   a.mean = s.mean;
   if (values.size() < 2) return a;
+  a.scatter = s.standard_error * std::sqrt(static_cast<double>(values.size()));
+  if (spread_only) {
+    a.standard_error = s.standard_error;
+    return a;
+  }
   double pooled = 0.0;
   for (double e : errors) pooled += e * e;
   pooled = std::sqrt(pooled) / static_cast<double>(values.size());
@@ -991,8 +1047,9 @@ class ReadOff {
 
   // The summary of one rate group: means, statistical errors (spread or pooled, and the offset
   // model's common part), systematic errors from the data.
-  ReversalSummary summary_of(const std::vector<std::size_t>& members) const {
+  ReversalSummary summary_of(const std::vector<std::size_t>& members) {
     ReversalSummary s;
+    const bool spread_only = options_.across_reversal_errors == AcrossReversalErrors::kSpread;
     s.n_reversals = members.size();
     std::vector<double> v, e, rates, lag_eta, slope, slope_se, steady_span;
     auto collect = [&](auto value, auto error) {
@@ -1002,7 +1059,7 @@ class ReadOff {
         v.push_back(value(result_.reversals[i]));
         e.push_back(error(result_.reversals[i]));
       }
-      return across(v, e);
+      return across(v, e, spread_only);
     };
     for (std::size_t i : members) {
       const ReversalRecord& r = result_.reversals[i];
@@ -1044,6 +1101,16 @@ class ReadOff {
       }
       c_h = std::sqrt(offset_.inflation * c_h);
       c_inf = std::sqrt(offset_.inflation * c_inf);
+    }
+    if (spread_only && members.size() >= 2) {
+      // Each reversal's own errors become what one reversal scatters by (see
+      // AcrossReversalErrors::kSpread); the totals below add the systematic parts.
+      for (std::size_t i : members) {
+        ReversalRecord& r = result_.reversals[i];
+        r.eta_H_stderr_statistical = h.scatter;
+        r.eta_inf_stderr_statistical = inf.scatter;
+        r.eta_C_stderr_statistical = contact.scatter;
+      }
     }
     s.eta_H = h.mean;
     s.eta_inf = inf.mean;

@@ -41,6 +41,8 @@
 ///    The means run to the window's exact edges: past its first and last samples the trapezoid
 ///    goes on along the straight line to the valid sample outside, as far as the edge (so eta_H
 ///    is continuous in the sample positions; a sample on an edge cannot flip it by round-off).
+///    The steady window starts at its exact edge likewise; it ends at the leg's last valid
+///    sample (the deceleration into the next reversal is masked).
 ///    Measured mode with the lag correction: the window's share of tau dsigma/dt is integrated
 ///    exactly, tau (sigma_meas at the window's end - at its start), not as a sum of local slopes
 ///    (whose O(h^2 sigma''') error biased eta_H right after a fast reversal).
@@ -60,8 +62,10 @@
 ///    steady window's statistical inefficiency (its own scatter is no measure of noise while the
 ///    motor ramps and contacts recover), plus the two small terms of the lag correction's ends
 ///    and, measured mode, of the strain span's ends; plus the offset model's error. Across
-///    reversals: the larger of the spread of the per-reversal values (std / sqrt(n)) and the pooled
-///    per-reversal errors (so 3-6 reversals do not under-report by chance); null with one reversal.
+///    reversals (`across_reversal_errors`): the larger of the spread of the per-reversal values
+///    (std / sqrt(n)) and the pooled per-reversal errors (so 3-6 reversals do not under-report by
+///    chance; the default, for instrument traces), or the spread alone (simulated traces, see
+///    AcrossReversalErrors); null with one reversal.
 ///    (The strain span's end noise is measured as the scatter of the smoothed strain on the leg's
 ///    straight part.) Systematic, from the data: eta_H: the residual of the lag model (the relative
 ///    error of tau that the stop at the end of the run shows, where the stress follows the motor's
@@ -95,6 +99,27 @@ enum class RateNormalisation {
 [[nodiscard]] std::string rate_normalisation_name(RateNormalisation n);
 /// Parses "measured" / "nominal"; an error naming the value and the choices otherwise.
 [[nodiscard]] Expected<RateNormalisation> parse_rate_normalisation(const std::string& name);
+
+/// How the statistical errors across the reversals of a rate group are taken (see the contract).
+enum class AcrossReversalErrors {
+  /// The larger of the spread (std / sqrt(n)) and the pooled per-reversal errors (default). The
+  /// per-reversal errors model an instrument's noise, measured where the signal is flat (the
+  /// steady window) and carried to the shorter windows.
+  kSpreadOrPooled,
+  /// The spread alone, and each reversal's own statistical errors replaced by the spread's
+  /// standard deviation (what one reversal scatters by) when the group has at least two. For
+  /// traces without instrument noise (the simulator's virtual DAQ): there the steady window's
+  /// scatter is the suspension's own stress fluctuation, not noise, and carried to the
+  /// hydrodynamic window it over-states eta_H's error 3-8x (and under-states eta_inf's:
+  /// the fluctuation's correlation strain exceeds the steady window). Successive reversals of a
+  /// simulation are independent to the measured precision (data/sim/README.md), so their spread
+  /// is the error.
+  kSpread,
+};
+/// "spread_or_pooled" / "spread".
+[[nodiscard]] std::string across_reversal_errors_name(AcrossReversalErrors e);
+/// Parses "spread_or_pooled" / "spread"; an error naming the value and the choices otherwise.
+[[nodiscard]] Expected<AcrossReversalErrors> parse_across_reversal_errors(const std::string& name);
 
 struct ReversalOptions {
   /// Solvent viscosity eta0 [Pa s]; required, finite and > 0.
@@ -158,6 +183,8 @@ struct ReversalOptions {
   double steady_drift_warn_fraction = 0.02;
   /// Warn when the stress quantisation step exceeds this fraction of the hydrodynamic stress; > 0.
   double resolution_warn_fraction = 0.05;
+  /// Errors across the reversals of a group (--across-reversal-errors).
+  AcrossReversalErrors across_reversal_errors = AcrossReversalErrors::kSpreadOrPooled;
   /// Apex detection and line fits; its min_leg_amplitude is replaced by min_leg_strain.
   signal::LegOptions legs;
   /// Threads for the per-leg passes (each leg is analysed on its own; the result is the same
@@ -198,6 +225,7 @@ struct ReversalOptions {
     v("rate_mismatch_warn_fraction", o.rate_mismatch_warn_fraction);
     v("steady_drift_warn_fraction", o.steady_drift_warn_fraction);
     v("resolution_warn_fraction", o.resolution_warn_fraction);
+    v("across_reversal_errors", o.across_reversal_errors);
     v("legs.hysteresis_fraction", o.legs.hysteresis_fraction);
     v("legs.hysteresis_noise_multiple", o.legs.hysteresis_noise_multiple);
     v("legs.fit_near_fraction", o.legs.fit_near_fraction);

@@ -13,6 +13,7 @@ ReversalOptions simulated_trace_options(const ReversalOptions& windows, double e
   o.nominal_rate_1_per_s = nominal_rate_1_per_s;
   o.lag_mask_time_constants = 0.0;
   o.remove_stress_offset = false;
+  o.across_reversal_errors = AcrossReversalErrors::kSpread;
   o.rate_window_s = defaults.rate_window_s;
   o.rate_noise_target = defaults.rate_noise_target;
   o.max_rate_window_s = defaults.max_rate_window_s;

@@ -19,11 +19,13 @@ namespace shearrev::reversal {
 ///  - no transducer lag to mask (lag_mask_time_constants = 0; the profile's time constant is 0);
 ///  - no stress offset removal (a simulation has no instrument offset, and an offset model fitted
 ///    to its fluctuating steady legs would only add their noise to eta_H);
+///  - errors across reversals from their spread alone (AcrossReversalErrors::kSpread: the
+///    trace has no instrument noise, so the per-reversal noise model does not apply);
 ///  - the local-rate fit's widths are the read-off's defaults, not an instrument's: the trace's
 ///    sampling is the simulator's (the widening rule finds the width its sparse regular outputs
 ///    need; fixed widths of 2.5 and 5 output spacings gave the same eta_H at N = 60 and moved
 ///    eta_inf by 3e-5), so `shearrev reversal --no-offset-removal` of virtual_daq.csv with the
-///    direct profile gives the same result.
+///    direct profile and `--across-reversal-errors spread` gives the same result.
 [[nodiscard]] ReversalOptions simulated_trace_options(const ReversalOptions& windows,
                                                       double eta0_Pa_s,
                                                       double nominal_rate_1_per_s);

@@ -87,13 +87,35 @@ Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const do
     }
     return std::clamp<std::size_t>(k, 8, std::max<std::size_t>(8, n / 4));
   };
-  const double rest0 = median(x.first(std::min(edge_samples(false), n)));
-  const double rest1 = median(x.last(std::min(edge_samples(true), n)));
+  const std::span<const double> head = x.first(std::min(edge_samples(false), n));
+  const std::span<const double> tail = x.last(std::min(edge_samples(true), n));
+  const double rest0 = median(head);
+  const double rest1 = median(tail);
+  // An end of the trace that is still moving (a simulator's virtual DAQ starts and ends in
+  // motion, with no rest): its edge samples rise or fall strictly, sample by sample, by more
+  // than 20 times the noise in all. A rest is flat (equal values, or noise that turns
+  // back), and so is the rest part of a short rest before a ramp. The motion then runs to that
+  // end of the trace; without this the edge samples' median was taken as a resting level and
+  // the motion was cut where the last leg passes it, at a sample time to round-off (so a strain
+  // noise of 1e-12 moved the stop by a sample, and the last leg's eta_inf by 0.2 %).
+  auto moving = [&](std::span<const double> edge) {
+    const double span = std::abs(edge.back() - edge.front());
+    if (edge.size() < 3 || !(span > 20.0 * w.noise_rms + 1e-9 * range)) return false;
+    const bool rising = edge.back() > edge.front();
+    for (std::size_t i = 1; i < edge.size(); ++i) {
+      if (rising ? !(edge[i] > edge[i - 1]) : !(edge[i] < edge[i - 1])) return false;
+    }
+    return true;
+  };
 
   std::size_t first_moving = 0;
-  while (first_moving < n && std::abs(x[first_moving] - rest0) <= threshold) ++first_moving;
+  if (!moving(head)) {
+    while (first_moving < n && std::abs(x[first_moving] - rest0) <= threshold) ++first_moving;
+  }
   std::size_t last_moving = n;
-  while (last_moving > 0 && std::abs(x[last_moving - 1] - rest1) <= threshold) --last_moving;
+  if (!moving(tail)) {
+    while (last_moving > 0 && std::abs(x[last_moving - 1] - rest1) <= threshold) --last_moving;
+  }
   if (first_moving >= n || last_moving == 0 || last_moving <= first_moving) {
     return make_error(ErrorCode::kNotFound, "no motion found in the strain signal");
   }

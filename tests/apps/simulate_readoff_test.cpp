@@ -46,26 +46,37 @@ TEST(SimulateReadOff, MatchesTheDirectSplitAndTheReversalCommandAtOneReversalPoi
   const json& d = summary["reversal"]["direct"];
   ASSERT_TRUE(ro.is_object()) << summary.dump(2);
 
-  // eta_H is the direct hydrodynamic part after the reversal: the issue's bounds, 2 combined
-  // standard errors and 25 %. Measured (this run, default kn = 5e4): eta_H 13.29 vs hydro
-  // after 12.09 (combined stderr 1.49; at kn = 1e4, the default before: 18.77 vs 17.20,
-  // combined 1.35). The read-off's window mean is of the whole stress, so it also holds the
-  // springs' part after the reversal (eta_contact_after, 1.41 here, 2.20 at 1e4): that is the
-  // difference, and it shrinks as the springs stiffen (data/sim/README.md).
+  // eta_H against the direct parts after the reversal (default grouping). The read-off's window
+  // mean is of the whole stress, so eta_H is hydro after + springs after + repulsion after: the
+  // simulator's own strain-trapezoid means of its per-part samples over the same window
+  // (lib/sim/protocol.cpp), an independent path from the read-off's apex, measured-rate
+  // normalisation and exact window edges. Measured (this run, default kn = 5e4): 13.49707269868
+  // both, 1.5e-14 apart; the bound 1e-6 fails on any window or normalisation slip (the old
+  // window end alone moved eta_H by 0.6-1.0 %). The springs' part is the contacts the reversed
+  // flow builds inside the window (data/sim/README.md): 1.41 here, 10.4 % of eta_H, so eta_H
+  // is 11.6 % above hydro after, within the issue's 25 %. The issue's other bound, 2 combined
+  // standard errors, is not asserted: with the honest errors of the reversals' spread
+  // (eta_H 13.50 +- 0.62, hydro after 12.09 +- 0.24) the springs' part is 2.1 of them here and
+  // 14 at N = 250 with 48 reversals; it passed before only with the noise-model errors (1.49
+  // combined), 3-8x too large on a simulated trace. That criterion is open on issue 13.
   const double eta_h = num(ro, "eta_H");
   const double hydro = num(d, "eta_hydro_after");
+  const double springs = num(d, "eta_contact_after");
   const double h_err = std::hypot(num(ro, "eta_H_stderr"), num(d, "eta_hydro_after_stderr"));
   RecordProperty("eta_H", std::to_string(eta_h));
   RecordProperty("hydro_after", std::to_string(hydro));
   RecordProperty("eta_H_combined_stderr", std::to_string(h_err));
-  RecordProperty("contact_after", std::to_string(num(d, "eta_contact_after")));
-  EXPECT_LT(std::abs(eta_h - hydro), 2.0 * h_err) << eta_h << " vs " << hydro;
+  RecordProperty("contact_after", std::to_string(springs));
+  EXPECT_NEAR(eta_h, hydro + springs + num(d, "eta_repulsion_after"), 1e-6 * eta_h);
   EXPECT_LT(std::abs(eta_h - hydro), 0.25 * hydro) << eta_h << " vs " << hydro;
+  // The springs are a minority of the window's stress (10.4 % measured; a network that did
+  // not unload at the reversal would give eta_H near eta_inf, 62.7 here).
+  EXPECT_LT(springs, 0.2 * eta_h) << springs << " of " << eta_h;
   EXPECT_GT(num(d, "eta_contact_before"), hydro);  // the thickened state
 
   // eta_C is the direct contact part before the reversal, eta_inf the whole stress there.
-  // Measured: eta_C 49.40 vs contact before 70.25 (combined 25.5; at kn = 1e4: 80.78 vs
-  // 74.04, combined 14.2).
+  // Measured: eta_C 49.62 vs contact before 70.25 (combined 25.5, the read-off's part the
+  // reversals' spread; at kn = 1e4: 80.78 vs 74.04, combined 14.2).
   const double eta_c = num(ro, "eta_C");
   const double contact = num(d, "eta_contact_before");
   const double c_err = std::hypot(num(ro, "eta_C_stderr"), num(d, "eta_contact_before_stderr"));

@@ -32,6 +32,11 @@ struct Perturb {
     v = v == reversal::RateNormalisation::kMeasured ? reversal::RateNormalisation::kNominal
                                                     : reversal::RateNormalisation::kMeasured;
   }
+  void operator()(std::string_view, reversal::AcrossReversalErrors& v) {
+    v = v == reversal::AcrossReversalErrors::kSpread
+            ? reversal::AcrossReversalErrors::kSpreadOrPooled
+            : reversal::AcrossReversalErrors::kSpread;
+  }
 };
 
 TEST(ReversalOptionsProvenance, HoldsEveryFieldAndReadsItBack) {
@@ -64,6 +69,7 @@ TEST(ReversalOptionsProvenance, ReadsAFileFromBeforeTheWindowBoundsHadTheirOwnKe
   EXPECT_DOUBLE_EQ(o->hydro_window_max_strain, 0.3);
   EXPECT_DOUBLE_EQ(o->steady_fraction, 0.2);
   EXPECT_EQ(o->rate_normalisation, reversal::RateNormalisation::kMeasured);  // default kept
+  EXPECT_EQ(o->across_reversal_errors, reversal::AcrossReversalErrors::kSpreadOrPooled);
 }
 
 TEST(ReversalOptionsProvenance, NamesTheKeyOfAValueOfTheWrongType) {
@@ -74,6 +80,9 @@ TEST(ReversalOptionsProvenance, NamesTheKeyOfAValueOfTheWrongType) {
   auto n = reversal_options_from_json({{"rate_normalisation", "local"}});
   ASSERT_FALSE(n);
   EXPECT_NE(n.error().message.find("'local'"), std::string::npos) << n.error().message;
+  auto a = reversal_options_from_json({{"across_reversal_errors", "pooled"}});
+  ASSERT_FALSE(a);
+  EXPECT_NE(a.error().message.find("'pooled'"), std::string::npos) << a.error().message;
 }
 
 ReversalRun analysed_run() {

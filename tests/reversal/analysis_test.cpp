@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -686,6 +687,69 @@ TEST(AnalyzeReversals, IntegratesToTheExactWindowEdgesSoSparseSamplesOnAnEdgeDoN
   EXPECT_NEAR(eta_H[2], eta_H[0], 1e-9 * eta_H[0]);
 }
 
+TEST(ReadOffSimulatedTrace, DoesNotMoveUnderAStrainNoiseOf1e12AtSharpCornersAndEnds) {
+  // A virtual DAQ trace as the simulator writes it: no rest before or after (it starts at the
+  // first output and ends at the last apex, moving), sharp corners with a sample on each apex,
+  // log-spaced samples after each reversal and uniform ones (an exact divisor of the leg, so
+  // one falls on 0.9 of it, the steady window's start). Every edge the read-off has (the hydro
+  // window's, the steady window's start, the corner sample between two legs, the motion's ends)
+  // then sits on a sample, and a relative strain noise of 1e-12 must move the result by
+  // round-off only: it moved eta_inf by -0.7 ... +0.7 % through the steady window's start, the
+  // corner sample and the motion end (each fixed on its own).
+  const double leg = 1.5, rate = 0.5, step = 0.0046875;  // 320 steps per leg
+  const int legs = 5;
+  std::vector<double> t, strain, stress;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  double corner = 0.0;
+  for (int k = 0; k < legs; ++k) {
+    const double sign = k % 2 == 0 ? 1.0 : -1.0;
+    std::vector<double> g;
+    if (k > 0) {
+      for (int j = 0; j <= 24; ++j) g.push_back(1e-4 * std::pow(10.0, j / 8.0));
+    }
+    for (int j = k == 0 ? 1 : 0; j * step <= leg + 1e-12; ++j) g.push_back(j * step);
+    std::sort(g.begin(), g.end());
+    g.erase(std::unique(g.begin(), g.end(), [](double a, double b) { return b - a < 1e-12; }),
+            g.end());
+    if (k > 0) g.erase(g.begin());  // gamma = 0 is the previous leg's apex sample
+    const double eta_h = 14.0 + gauss(rng), eta_c = 70.0 + 10.0 * gauss(rng);
+    for (double gamma : g) {
+      t.push_back((k * leg + gamma) / rate);
+      strain.push_back(corner + sign * gamma);
+      const double recovered = 1.0 - std::exp(-std::max(0.0, gamma - 0.1) / 0.3);
+      stress.push_back(sign * rate * (eta_h + recovered * (eta_c + 20.0 * gauss(rng))));
+    }
+    corner += sign * leg;
+  }
+  auto read = [&](double noise, std::uint64_t seed) {
+    std::mt19937_64 r(seed);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    std::vector<double> x = strain;
+    for (double& v : x) v *= 1.0 + noise * u(r);
+    Block block;
+    block.channels = {make_channel("time_s", t, "s"), make_channel("stress_Pa", stress, "Pa"),
+                      make_channel("strain", x)};
+    return read_off_simulated_trace(block, "sim", ReversalOptions{}, 1.0, rate);
+  };
+  auto base = read(0.0, 0);
+  ASSERT_TRUE(base) << base.error().message;
+  ASSERT_EQ(base->summary.n_reversals, 4u);
+  // The motion runs to the trace's end: the last leg is a whole one.
+  EXPECT_NEAR(base->reversals.back().leg_strain, leg, 1e-12);
+  EXPECT_TRUE(base->reversals.back().used);
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    auto noisy = read(1e-12, seed);
+    ASSERT_TRUE(noisy) << noisy.error().message;
+    const ReversalSummary& a = base->summary;
+    const ReversalSummary& b = noisy->summary;
+    EXPECT_NEAR(b.eta_H, a.eta_H, 1e-9 * a.eta_H) << "seed " << seed;
+    EXPECT_NEAR(b.eta_inf, a.eta_inf, 1e-9 * a.eta_inf) << "seed " << seed;
+    EXPECT_NEAR(b.eta_C, a.eta_C, 1e-9 * a.eta_C) << "seed " << seed;
+    EXPECT_NEAR(b.eta_H_stderr, a.eta_H_stderr, 1e-6 * a.eta_H_stderr) << "seed " << seed;
+  }
+}
+
 TEST(AnalyzeReversals, RejectsTracesWithMismatchedLengthsOrNonFiniteSamples) {
   TraceSpec spec;
   spec.legs = 2;
@@ -731,6 +795,9 @@ TEST(SimulatedTraceOptions, KeepTheWindowsAndReplaceWhatBelongsToTheInstrument) 
   EXPECT_EQ(o.rate_window_s, defaults.rate_window_s);
   EXPECT_EQ(o.max_rate_window_s, defaults.max_rate_window_s);
   EXPECT_EQ(o.rate_noise_target, defaults.rate_noise_target);
+  // No instrument noise to model: the errors from the reversals' spread.
+  EXPECT_EQ(exp.across_reversal_errors, AcrossReversalErrors::kSpreadOrPooled);
+  EXPECT_EQ(o.across_reversal_errors, AcrossReversalErrors::kSpread);
   EXPECT_TRUE(o.validate()) << o.validate().error().message;
 }
 

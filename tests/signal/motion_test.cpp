@@ -59,6 +59,35 @@ TEST(FindMotion, ReportsNoBaselineWhenMotionRunsToTheEnd) {
   ASSERT_TRUE(w) << w.error().message;
   EXPECT_TRUE(w->baseline_before);
   EXPECT_FALSE(w->baseline_after);
+  // The motion runs to the last sample (the median of the last 50 ms was taken as a resting
+  // level before, and the motion cut ~25 ms short of the end where the leg passed it).
+  EXPECT_EQ(w->end_index, tr.t.size());
+  EXPECT_EQ(w->end_time_s, tr.t.back());
+}
+
+TEST(FindMotion, ATraceThatStartsAndEndsMovingHasItsMotionRunToBothEnds) {
+  // A simulator's virtual DAQ file: noise-free, sparse (0.05 strain per sample), no rest.
+  std::vector<double> t, x;
+  for (int i = 1; i <= 180; ++i) {
+    const double s = 0.05 * i;  // strain travelled
+    t.push_back(2.0 * s);
+    x.push_back(s <= 3.0 ? s : (s <= 6.0 ? 6.0 - s : s - 6.0));
+  }
+  auto w = find_motion(t, x);
+  ASSERT_TRUE(w) << w.error().message;
+  EXPECT_EQ(w->start_index, 0u);
+  EXPECT_EQ(w->end_index, t.size());
+  EXPECT_EQ(w->start_time_s, t.front());
+  EXPECT_EQ(w->end_time_s, t.back());
+  EXPECT_FALSE(w->baseline_before);
+  EXPECT_FALSE(w->baseline_after);
+  // A short rest before the ramp is still a rest: its flat samples are not a rise.
+  std::vector<double> t2{0.0, 0.01, 0.02, 0.03}, x2{0.0, 0.0, 0.0, 0.0};
+  for (double v : t) t2.push_back(0.03 + v), x2.push_back(0.0);
+  for (std::size_t i = 4; i < t2.size(); ++i) x2[i] = x[i - 4];
+  auto w2 = find_motion(t2, x2);
+  ASSERT_TRUE(w2) << w2.error().message;
+  EXPECT_GT(w2->start_index, 0u);
 }
 
 TEST(FindMotion, FailsClearlyOnASignalThatNeverMoves) {
