@@ -1,10 +1,9 @@
 // shearrev.FlowCurve / flow_curves / eta0_fit / master_curve / onset_fit: the flow-curve chain
 // of lib/flow and lib/fit, called as `shearrev eta0`, `mastercurve` and `onset` call it.
 //
-// The summary.json files of those commands are still assembled inside their app files
-// (apps/shearrev/cmd_eta0.cpp, cmd_mastercurve.cpp, cmd_onset.cpp), not in lib/results, so the
-// to_dict() of these results builds the part of them that the library result holds, under the
-// same keys (with the same number rule: null when not finite).
+// to_dict() of these results is lib/results' summary.json of those commands (results/eta0_fit,
+// master_curve, onset_fit: the same writer, so the keys exist once), without the provenance the
+// commands add (their inputs and options).
 #include <cmath>
 #include <map>
 #include <memory>
@@ -22,7 +21,10 @@
 #include "flow/flow_curve.hpp"
 #include "flow/flow_table.hpp"
 #include "flow/master_curve.hpp"
+#include "results/eta0_fit.hpp"
 #include "results/format.hpp"
+#include "results/master_curve.hpp"
+#include "results/onset_fit.hpp"
 
 namespace shearrev::python {
 using nlohmann::json;
@@ -56,97 +58,25 @@ void warn_all(const std::vector<std::string>& warnings) {
   for (const auto& w : warnings) warn(w, py::module_::import("builtins").attr("UserWarning"), 2);
 }
 
-json parameters_json(const std::vector<fit::FittedParameter>& params, bool vft_contract_names) {
-  json out = json::object();
-  for (const auto& p : params) {
-    // `shearrev eta0` names VFT's prefactor "A" in its summary.json.
-    const std::string name = vft_contract_names && p.name == "A_Pa_s" ? "A" : p.name;
-    out[name] = {{"value", json_number(p.value)},
-                 {"stderr", p.has_stderr ? json_number(p.stderr_value) : json(nullptr)},
-                 {"unit", p.unit},
-                 {"fixed", p.fixed}};
-  }
-  return out;
-}
-
-json solver_json(const fit::SolverSummary& s) {
-  return {{"termination", s.termination},
-          {"converged", s.converged},
-          {"iterations", s.iterations},
-          {"initial_cost", json_number(s.initial_cost)},
-          {"final_cost", json_number(s.final_cost)},
-          {"message", s.message}};
-}
-
 // --- eta0(T) ---------------------------------------------------------------------------------
 struct Eta0Result {
   fit::Eta0Fit fit;
   std::vector<fit::PlateauViscosity> plateaus;
   /// Per plateau, as `shearrev eta0` writes them: the flag counts and the non-positive points
-  /// (null for plateaus given as arrays).
-  std::vector<json> flags;
-  std::vector<json> non_positive;
+  /// (none for plateaus given as arrays: null in to_dict()).
+  std::vector<flow::FlagSummary> flags;
+  std::vector<std::vector<results::LeftOutPoints>> non_positive;
   std::vector<std::string> warnings;
   std::string plateau;  ///< the estimator asked for ("" when plateaus were given as arrays)
 
   [[nodiscard]] json to_json() const {
-    json states = json::array();
+    results::Eta0Summary s{.fit = fit, .plateau = plateau, .warnings = warnings};
     for (std::size_t i = 0; i < plateaus.size(); ++i) {
-      const auto& p = plateaus[i];
-      states.push_back(
-          {{"label", p.label},
-           {"temperature_C", json_number(p.temperature_C)},
-           {"eta0_Pa_s", json_number(p.eta0_Pa_s)},
-           {"eta0_Pa_s_stderr", json_number(p.eta0_Pa_s_stderr)},
-           {"n_points", p.n_points},
-           {"n_flagged", p.n_flagged},
-           {"flags", i < flags.size() ? flags[i] : json(nullptr)},
-           {"non_positive", i < non_positive.size() ? non_positive[i] : json(nullptr)},
-           {"plateau", std::string(fit::plateau_estimator_name(p.estimator))},
-           {"plateau_rate_range_1_per_s",
-            {json_number(p.plateau_rate_min_1_per_s), json_number(p.plateau_rate_max_1_per_s)}},
-           {"n_plateau_points", p.n_plateau_points},
-           {"torque_floor_N_m", json_number(p.torque_floor_N_m)},
-           {"relative_noise", json_number(p.relative_noise)},
-           {"absolute_noise_Pa", json_number(p.absolute_noise_Pa)},
-           {"plateau_selection",
-            p.plateau_selection.empty() ? json(nullptr) : json(p.plateau_selection)},
-           {"offset_Pa", p.has_offset ? json_number(p.offset_Pa) : json(nullptr)},
-           {"offset_Pa_stderr", p.has_offset ? json_number(p.offset_Pa_stderr) : json(nullptr)},
-           {"torque_offset_N_m", p.has_offset ? json_number(p.torque_offset_N_m) : json(nullptr)},
-           {"ln_residual",
-            i < fit.ln_residuals.size() ? json_number(fit.ln_residuals[i]) : json(nullptr)}});
+      results::Eta0State& st = s.states.emplace_back(results::Eta0State{.plateau = plateaus[i]});
+      if (i < flags.size()) st.flags = flags[i];
+      if (i < non_positive.size()) st.non_positive = non_positive[i];
     }
-    const bool vft = fit.model == fit::Eta0ModelKind::kVft;
-    json covariance = nullptr;
-    if (!fit.covariance_names.empty()) {
-      const std::size_t k = fit.covariance_names.size();
-      json names = json::array(), matrix = json::array();
-      for (const auto& n : fit.covariance_names) names.push_back(vft && n == "A_Pa_s" ? "A" : n);
-      for (std::size_t i = 0; i < k; ++i) {
-        json row = json::array();
-        for (std::size_t j = 0; j < k; ++j) row.push_back(json_number(fit.covariance[i * k + j]));
-        matrix.push_back(row);
-      }
-      covariance = {{"names", names}, {"matrix", matrix}};
-    }
-    const bool has_tref =
-        fit.model == fit::Eta0ModelKind::kArrhenius || fit.model == fit::Eta0ModelKind::kWlf;
-    return {{"schema", "shearrev.eta0.v1"},
-            {"model", std::string(fit::eta0_model_name(fit.model))},
-            {"parameters", parameters_json(fit.parameters, vft)},
-            {"T_ref_C", has_tref ? json_number(fit.reference_temperature_C) : json(nullptr)},
-            {"rms_ln_residual", json_number(fit.rms_ln_residual)},
-            {"covariance", covariance},
-            {"plateau", plateau.empty() ? json(nullptr) : json(plateau)},
-            {"n_temperatures", fit.n_temperatures},
-            {"states", states},
-            {"solver",
-             {{"termination", fit.solver.termination},
-              {"converged", fit.solver.converged},
-              {"iterations", fit.solver.iterations},
-              {"final_cost", json_number(fit.solver.final_cost)}}},
-            {"warnings", warnings}};
+    return results::eta0_summary_json(s);
   }
 };
 
@@ -190,15 +120,8 @@ std::shared_ptr<Eta0Result> run_eta0_fit(
                                   fit::plateau_viscosity(flagged.curve, plateau_options));
         for (const auto& w : p.warnings) out->warnings.push_back(w);
         out->plateaus.push_back(std::move(p));
-        const auto& s = flagged.summary;
-        out->flags.push_back({{"n_points", s.n_points},
-                              {"n_usable", s.n_usable},
-                              {"n_below_torque_resolution", s.n_below_torque_resolution},
-                              {"n_non_positive_stress", s.n_non_positive_stress},
-                              {"n_non_positive_viscosity", s.n_non_positive_viscosity},
-                              {"n_non_positive_shear_rate", s.n_non_positive_shear_rate},
-                              {"n_not_finite", s.n_not_finite}});
-        out->non_positive.push_back(app::non_positive_json(flagged.curve));
+        out->flags.push_back(flagged.summary);
+        out->non_positive.push_back(results::non_positive_points(flagged.curve));
       }
       return Status::ok();
     });
@@ -281,58 +204,9 @@ flow::ShiftState shift_state(const py::handle& s, std::size_t k) {
   return state;
 }
 
-json quality_json(const flow::CollapseQuality& q) {
-  return {{"S", q.S ? json_number(*q.S) : json(nullptr)},
-          {"n_points_compared", q.n_points_compared},
-          {"n_curves_compared", q.n_curves_compared},
-          {"note", q.note}};
-}
-
 json master_json(const flow::MasterCurveResult& r) {
-  auto valid_or_null = [](bool valid, double v) { return valid ? json_number(v) : json(nullptr); };
-  json states = json::array();
-  for (const auto& s : r.shifts) {
-    states.push_back({{"label", s.label},
-                      {"temperature_C", json_number(s.temperature_C)},
-                      {"log10_aT", json_number(s.log10_aT)},
-                      {"log10_aT_stderr", json_number(s.log10_aT_stderr)},
-                      {"log10_bT", json_number(s.log10_bT)},
-                      {"log10_bT_stderr", json_number(s.log10_bT_stderr)},
-                      {"n_points", s.n_points}});
-  }
-  json before = json::array(), after = json::array();
-  for (const auto& q : r.quality_before) before.push_back(quality_json(q));
-  for (const auto& q : r.quality_after) after.push_back(quality_json(q));
-  return {
-      {"schema", "shearrev.mastercurve.v1"},
-      {"tref_C", json_number(r.reference_temperature_C)},
-      {"convention", "x_reduced = aT * x, y_reduced = y / bT; log10; aT = bT = 1 at T_ref"},
-      {"wlf",
-       {{"C1", valid_or_null(r.wlf.valid, r.wlf.C1)},
-        {"C1_stderr", valid_or_null(r.wlf.valid, r.wlf.C1_stderr)},
-        {"C2_K", valid_or_null(r.wlf.valid, r.wlf.C2_K)},
-        {"C2_K_stderr", valid_or_null(r.wlf.valid, r.wlf.C2_K_stderr)},
-        {"T_ref_C", json_number(r.wlf.T_ref_C)},
-        {"rms_residual", valid_or_null(r.wlf.valid, r.wlf.rms_residual)},
-        {"note", r.wlf.note}}},
-      {"arrhenius",
-       {{"Ea_over_R_K", valid_or_null(r.arrhenius.valid, r.arrhenius.Ea_over_R_K)},
-        {"Ea_over_R_K_stderr", valid_or_null(r.arrhenius.valid, r.arrhenius.Ea_over_R_K_stderr)},
-        {"T_ref_C", json_number(r.arrhenius.T_ref_C)},
-        {"rms_residual", valid_or_null(r.arrhenius.valid, r.arrhenius.rms_residual)},
-        {"note", r.arrhenius.note}}},
-      {"collapse",
-       {{"metric", "Houdayer-Hartmann reduced chi^2 S (~1: collapse within noise)"},
-        {"before", before},
-        {"after", after}}},
-      {"reference", {{"anchor_state", r.anchor_state}}},
-      {"states", states},
-      {"fit",
-       {{"reduced_chi2", json_number(r.reduced_chi2)},
-        {"iterations", r.iterations},
-        {"converged", r.converged},
-        {"log10_noise", json_number(r.log10_noise)}}},
-      {"warnings", r.warnings}};
+  return results::master_curve_summary_json(
+      results::MasterCurveSummary::of(r, r.reference_temperature_C));
 }
 
 // --- onset -------------------------------------------------------------------------------------
@@ -343,41 +217,19 @@ struct OnsetResult {
   fit::OnsetStress onset;
   double slope_threshold = 0.1;
 
+  std::string eta0_source;  ///< "eta0_Pa_s X Pa s", or "eta_r given"
+  std::vector<results::LeftOutPoints> non_positive;
+
+  /// A state of `shearrev onset`'s summary.json.
   [[nodiscard]] json to_json() const {
-    json starts = json::array();
-    for (const auto& s : wc.starts) {
-      starts.push_back({{"sigma_star_start_Pa", json_number(s.sigma_star_start_Pa)},
-                        {"sigma_star_Pa", json_number(s.sigma_star_Pa)},
-                        {"cost", json_number(s.cost)},
-                        {"converged", s.converged}});
-    }
-    return {{"label", curve.label},
-            {"temperature_C", json_number(curve.temperature_C)},
-            {"eta0_Pa_s", json_number(curve.eta0_Pa_s)},
-            {"eta0_relative_stderr", json_number(curve.eta0_relative_stderr)},
-            {"n_points", curve.size()},
-            {"n_usable", curve.usable_count()},
-            {"wyart_cates",
-             {{"form", std::string(flow::friction_fraction_name(wc.params.form))},
-              {"volume_fraction", phi ? json(*phi) : json(nullptr)},
-              {"parameters", parameters_json(wc.parameters, false)},
-              {"rms_ln_residual", json_number(wc.rms_ln_residual)},
-              {"n_points", wc.n_points},
-              {"n_flagged", wc.n_flagged},
-              {"solver", solver_json(wc.solver)},
-              {"starts", starts},
-              {"starts_disagree", wc.starts_disagree},
-              {"warnings", wc.warnings}}},
-            {"onset",
-             {{"method", fmt::format("first upward crossing of d ln eta_r / d ln sigma = {}",
-                                     slope_threshold)},
-              {"found", onset.found},
-              {"onset_stress_Pa", onset.found ? json_number(onset.onset_stress_Pa) : json(nullptr)},
-              {"onset_stress_Pa_stderr",
-               onset.found ? json_number(onset.onset_stress_Pa_stderr) : json(nullptr)},
-              {"minimum_viscosity_stress_Pa", json_number(onset.minimum_viscosity_stress_Pa)},
-              {"bootstrap_found_fraction", json_number(onset.bootstrap_found_fraction)},
-              {"note", onset.note}}}};
+    results::OnsetState s{.eta0_source = eta0_source,
+                          .non_positive = non_positive,
+                          .wyart_cates = wc,
+                          .volume_fraction = phi,
+                          .onset_method = results::onset_method_text(slope_threshold),
+                          .onset = onset};
+    s.set_curve(curve);
+    return results::onset_state_json(s);
   }
 };
 
@@ -736,11 +588,14 @@ read from the data. to_dict() uses the keys of a state of `shearrev onset`'s sum
           check(flag_options.validate());
           const auto flagged = unwrap(flow::flag_points(*curve, flag_options));
           out->curve = unwrap(flow::relative_viscosity(flagged.curve, *eta0_Pa_s));
+          out->eta0_source = fmt::format("eta0_Pa_s {} Pa s", *eta0_Pa_s);
+          out->non_positive = results::non_positive_points(flagged.curve);
         } else {
           const auto s = to_vector(stress_Pa, "stress_Pa");
           const auto e = to_vector(eta_r, "eta_r");
           const auto se = to_vector(eta_r_stderr, "eta_r_stderr");
           out->curve = unwrap(flow::make_relative_viscosity_curve(label, temperature_C, s, e, se));
+          out->eta0_source = "eta_r given";
         }
         const Status status = without_gil([&]() -> Status {
           const std::vector<fit::WcCurve> wc = {{out->curve, phi}};

@@ -20,20 +20,8 @@
 // the rates used, and `covariance` {names, matrix} the free parameters' covariance (used by
 // onset / mastercurve --solvent to propagate the eta0(T) stderr).
 //
-// Outputs (only with --out; nothing is written when anything fails):
-//   DIR/eta0.csv      temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points
-//                     one row per state: [degC], plateau [Pa s], its stderr [Pa s], usable points
-//   DIR/model_curve.csv temperature_C,eta0_model_Pa_s: the fitted model on 101 evenly spaced
-//                     temperatures over the measured range (rows where it is undefined left out)
-//   DIR/summary.json  schema shearrev.eta0.v1: model, parameters {name: {value, stderr, unit,
-//                     fixed}} (Arrhenius: Ea_over_R_K [K], eta_ref_Pa_s [Pa s] at T_ref_C;
-//                     VFT: A [Pa s], B_K, T0_K; WLF: eta_ref_Pa_s, C1, C2_K, T_ref_C; Cheng:
-//                     glycerol_mass_fraction), T_ref_C, rms_ln_residual, states (label, T,
-//                     plateau, points used and flagged, non_positive [{quantity, channel,
-//                     condition, n_points, points}], plateau_rate_range_1_per_s [lo, hi],
-//                     n_plateau_points, torque_floor_N_m, relative_noise, absolute_noise_Pa,
-//                     plateau_selection, ln residual), solver, warnings, provenance (inputs
-//                     with sha256, options, version).
+// Outputs (only with --out; nothing is written when anything fails): eta0.csv, model_curve.csv
+// and summary.json (schema shearrev.eta0.v1), their layout in lib/results/eta0_fit.hpp.
 // The summary.json is what `shearrev onset --solvent` and `shearrev mastercurve --physics
 // --solvent` read.
 #include <fmt/format.h>
@@ -51,6 +39,7 @@
 #include "apps/shearrev/flow_inputs.hpp"
 #include "fit/eta0_fit.hpp"
 #include "flow/flow_curve.hpp"
+#include "results/eta0_fit.hpp"
 
 namespace shearrev::app {
 namespace {
@@ -97,33 +86,6 @@ std::string plateau_method(fit::PlateauOptions::Estimator e) {
   return "?";
 }
 
-/// The parameter name of the JSON contract (VFT's prefactor is "A" there).
-std::string contract_name(fit::Eta0ModelKind model, const std::string& name) {
-  return (model == fit::Eta0ModelKind::kVft && name == "A_Pa_s") ? "A" : name;
-}
-
-/// The fitted eta0(T) on 101 evenly spaced temperatures over the measured range, for the
-/// report's figure line; a temperature where the model is undefined (VFT at or below T0, WLF
-/// below its pole) gets no row.
-std::string model_curve_csv(const fit::Eta0Fit& fit,
-                            const std::vector<fit::PlateauViscosity>& plateaus) {
-  std::string csv = "temperature_C,eta0_model_Pa_s\n";
-  if (plateaus.empty()) return csv;
-  double lo = plateaus.front().temperature_C, hi = lo;
-  for (const auto& p : plateaus) {
-    lo = std::min(lo, p.temperature_C);
-    hi = std::max(hi, p.temperature_C);
-  }
-  constexpr int kRows = 101;
-  for (int k = 0; k < kRows; ++k) {
-    const double t = lo + (hi - lo) * k / (kRows - 1.0);
-    const auto eta0 = fit.eta0_at(t);
-    if (!eta0 || !std::isfinite(*eta0)) continue;
-    csv += fmt::format("{},{}\n", csv_number(t), csv_number(*eta0));
-  }
-  return csv;
-}
-
 int run_eta0(const Eta0CommandOptions& o) {
   auto model = fit::parse_eta0_model(o.model);
   if (!model) return report_error(model.error().with_context("--model"));
@@ -155,12 +117,10 @@ int run_eta0(const Eta0CommandOptions& o) {
         "curves",
         inputs->rates.front().path));
   }
-  std::vector<std::string> warnings = inputs->warnings;
-  const auto states = flow::merge_same_temperature(inputs->curves, 0.5);
+  results::Eta0Summary summary{.plateau = o.plateau, .warnings = inputs->warnings};
+  std::vector<std::string>& warnings = summary.warnings;
   std::vector<fit::PlateauViscosity> plateaus;
-  json flag_summary = json::array();
-  json non_positive = json::array();
-  for (const auto& c : states) {
+  for (const auto& c : flow::merge_same_temperature(inputs->curves, 0.5)) {
     auto flagged = flow::flag_points(c, flag_options);
     if (!flagged) return report_error(flagged.error());
     if (o.strict) {
@@ -179,63 +139,18 @@ int run_eta0(const Eta0CommandOptions& o) {
     }
     for (const auto& w : plateau->warnings) warnings.push_back(w);
     plateaus.push_back(*plateau);
-    const auto& s = flagged->summary;
-    flag_summary.push_back({{"n_points", s.n_points},
-                            {"n_usable", s.n_usable},
-                            {"n_below_torque_resolution", s.n_below_torque_resolution},
-                            {"n_non_positive_stress", s.n_non_positive_stress},
-                            {"n_non_positive_viscosity", s.n_non_positive_viscosity},
-                            {"n_non_positive_shear_rate", s.n_non_positive_shear_rate},
-                            {"n_not_finite", s.n_not_finite}});
-    non_positive.push_back(non_positive_json(flagged->curve));
+    summary.states.push_back({.plateau = *plateau,
+                              .flags = flagged->summary,
+                              .non_positive = results::non_positive_points(flagged->curve)});
   }
   auto fit = fit::fit_eta0(plateaus, fit_options);
   if (!fit) return report_error(fit.error());
   for (const auto& w : fit->warnings) warnings.push_back(w);
-
-  std::string csv = "temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points\n";
-  json state_json = json::array();
-  for (std::size_t i = 0; i < plateaus.size(); ++i) {
-    const auto& p = plateaus[i];
-    csv += fmt::format("{},{},{},{}\n", csv_number(p.temperature_C), csv_number(p.eta0_Pa_s),
-                       csv_number(p.eta0_Pa_s_stderr), p.n_points);
-    state_json.push_back(
-        {{"label", p.label},
-         {"temperature_C", json_number(p.temperature_C)},
-         {"eta0_Pa_s", json_number(p.eta0_Pa_s)},
-         {"eta0_Pa_s_stderr", json_number(p.eta0_Pa_s_stderr)},
-         {"n_points", p.n_points},
-         {"n_flagged", p.n_flagged},
-         {"flags", flag_summary[i]},
-         {"non_positive", non_positive[i]},
-         {"plateau", std::string(fit::plateau_estimator_name(p.estimator))},
-         {"plateau_rate_range_1_per_s",
-          {json_number(p.plateau_rate_min_1_per_s), json_number(p.plateau_rate_max_1_per_s)}},
-         {"n_plateau_points", p.n_plateau_points},
-         {"torque_floor_N_m", json_number(p.torque_floor_N_m)},
-         {"relative_noise", json_number(p.relative_noise)},
-         {"absolute_noise_Pa", json_number(p.absolute_noise_Pa)},
-         {"plateau_selection",
-          p.plateau_selection.empty() ? json(nullptr) : json(p.plateau_selection)},
-         {"offset_Pa", p.has_offset ? json_number(p.offset_Pa) : json(nullptr)},
-         {"offset_Pa_stderr", p.has_offset ? json_number(p.offset_Pa_stderr) : json(nullptr)},
-         {"torque_offset_N_m", p.has_offset ? json_number(p.torque_offset_N_m) : json(nullptr)},
-         {"ln_residual",
-          i < fit->ln_residuals.size() ? json_number(fit->ln_residuals[i]) : json(nullptr)}});
-  }
-  json params = json::object();
   for (const auto& p : fit->parameters) {
     if (!std::isfinite(p.value) || (p.has_stderr && !std::isfinite(p.stderr_value))) {
       warnings.push_back(fmt::format("parameter {} is not finite; written as null", p.name));
     }
-    params[contract_name(fit->model, p.name)] = {
-        {"value", json_number(p.value)},
-        {"stderr", p.has_stderr ? json_number(p.stderr_value) : json(nullptr)},
-        {"unit", p.unit},
-        {"fixed", p.fixed}};
   }
-  const bool has_tref =
-      fit->model == fit::Eta0ModelKind::kArrhenius || fit->model == fit::Eta0ModelKind::kWlf;
   const json options = {{"model", std::string(fit::eta0_model_name(fit->model))},
                         {"tref_C", o.tref_C ? json(*o.tref_C) : json(nullptr)},
                         {"torque_resolution_N_m", o.torque_resolution_N_m},
@@ -249,45 +164,12 @@ int run_eta0(const Eta0CommandOptions& o) {
                         {"strict", o.strict},
                         {"temperatures", o.temperatures.in_block_order},
                         {"block_temperatures", o.temperatures.by_name}};
-  // The covariance of the free parameters (contract names), for the delta-method eta0(T)
-  // stderr that `onset --solvent` and `mastercurve --physics --solvent` propagate.
-  json covariance = nullptr;
-  if (!fit->covariance_names.empty()) {
-    const std::size_t k = fit->covariance_names.size();
-    json names = json::array(), matrix = json::array();
-    for (const auto& name : fit->covariance_names) names.push_back(contract_name(fit->model, name));
-    for (std::size_t i = 0; i < k; ++i) {
-      json row = json::array();
-      for (std::size_t j = 0; j < k; ++j) row.push_back(json_number(fit->covariance[i * k + j]));
-      matrix.push_back(row);
-    }
-    covariance = {{"names", names}, {"matrix", matrix}};
-  }
-  json summary = {{"schema", "shearrev.eta0.v1"},
-                  {"model", std::string(fit::eta0_model_name(fit->model))},
-                  {"parameters", params},
-                  {"T_ref_C", has_tref ? json_number(fit->reference_temperature_C) : json(nullptr)},
-                  {"rms_ln_residual", json_number(fit->rms_ln_residual)},
-                  {"covariance", covariance},
-                  {"plateau", o.plateau},
-                  {"n_temperatures", fit->n_temperatures},
-                  {"states", state_json},
-                  {"solver",
-                   {{"termination", fit->solver.termination},
-                    {"converged", fit->solver.converged},
-                    {"iterations", fit->solver.iterations},
-                    {"final_cost", json_number(fit->solver.final_cost)}}},
-                  {"warnings", warnings},
-                  {"provenance", provenance_json(inputs->provenance, options)}};
+  summary.fit = std::move(*fit);
+  summary.provenance = results::flow_provenance(inputs->provenance, options);
   for (const auto& w : warnings) report_warning(w);
-  fmt::print("{}", fit->brief_report());
+  fmt::print("{}", summary.fit.brief_report());
   if (o.out.empty()) return 0;
-  if (auto s = write_outputs(o.out, {{"eta0.csv", csv},
-                                     {"model_curve.csv", model_curve_csv(*fit, plateaus)},
-                                     {"summary.json", summary.dump(2) + "\n"}});
-      !s) {
-    return report_error(s.error());
-  }
+  if (auto s = results::write_eta0(o.out, summary); !s) return report_error(s.error());
   fmt::print("wrote {}\n", (fs::path(o.out) / "summary.json").string());
   return 0;
 }

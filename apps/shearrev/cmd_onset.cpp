@@ -22,24 +22,8 @@
 //  - with --sim, the stress scale sigma0 mapping the simulated reduced flow curve
 //    (stress_reduced,eta_r[,eta_r_stderr]) onto the data, and F_CL = sigma0 a^2 with --radius-m.
 //
-// Outputs (nothing is written when anything fails):
-//   DIR/onset.csv       temperature_C,sigma_star_Pa,sigma_star_Pa_stderr,onset_stress_Pa,
-//                       onset_stress_Pa_stderr[,sigma0_Pa,sigma0_Pa_stderr,critical_load_N,
-//                       critical_load_N_stderr]   one row per state; empty cell = not found /
-//                       not finite (onset not inside the data, no --radius-m, no temperature)
-//   DIR/fit_curve.csv   temperature_C,stress_Pa,eta_r,eta_r_stderr,eta_r_model,residual,flags
-//                       every point of every state: data (eta_r_stderr with the eta0(T) stderr
-//                       in quadrature: --solvent by the delta method from the model's
-//                       covariance, --eta0 with --eta0-stderr), the fitted WC model at its stress,
-//                       residual = ln eta_r - ln eta_r_model (empty for flagged points), flags =
-//                       FlowPointFlag bits (0 = fitted)
-//   DIR/model_curve.csv temperature_C,stress_Pa,eta_r_model: the fitted WC curve on 100
-//                       log-spaced stresses over each state's data range (for the figure line)
-//   DIR/summary.json    schema shearrev.onset.v1: per state the label, T, eta0 and its source,
-//                       WC parameters {value, stderr, unit, fixed}, rms ln residual, Ceres
-//                       summary (termination, iterations, costs, message), every start and
-//                       whether they agree, the onset read from the data, the simulation match;
-//                       warnings; provenance (inputs with sha256, options, version).
+// Outputs (nothing is written when anything fails): onset.csv, fit_curve.csv, model_curve.csv
+// and summary.json (schema shearrev.onset.v1), their layout in lib/results/onset_fit.hpp.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -64,6 +48,8 @@
 #include "flow/rates_source.hpp"
 #include "flow/wyart_cates_model.hpp"
 #include "io/readers.hpp"
+#include "results/eta0_fit.hpp"
+#include "results/onset_fit.hpp"
 
 namespace shearrev::app {
 namespace {
@@ -94,14 +80,6 @@ struct OnsetCommandOptions {
   std::string out;
 };
 
-/// One state to fit: a relative-viscosity curve and where its eta0 came from.
-struct OnsetState {
-  flow::RelativeViscosityCurve curve;
-  std::string eta0_source;
-  std::string eta0_uncertainty_method = "none";  ///< how curve.eta0_relative_stderr was found
-  nlohmann::json non_positive = nlohmann::json::array();  ///< points left out for a value <= 0
-};
-
 Expected<fit::SimulatedFlowCurve> load_sim(const std::string& path) {
   SHEARREV_ASSIGN_OR_RETURN(const Dataset data, io::read_any(path));
   if (data.blocks.empty()) {
@@ -119,33 +97,6 @@ Expected<fit::SimulatedFlowCurve> load_sim(const std::string& path) {
   if (const Channel* c = b.find_channel("eta_contact")) sim.eta_contact = c->samples;
   if (auto st = sim.validate(); !st) return st.error().with_context(path);
   return sim;
-}
-
-/// The fitted WC eta_r at `stress` (NaN outside the model's domain). Without a volume fraction
-/// the model is evaluated from the fitted ratios: phi_J / phi = f / x_m + (1 - f) / x_0.
-double wc_model(double stress_Pa, const fit::WyartCatesFit& f, std::optional<double> phi) {
-  if (!(stress_Pa > 0.0)) return flow::kNaN;
-  if (phi) {
-    auto v = flow::wc_relative_viscosity(stress_Pa, *phi, f.params);
-    return v ? *v : flow::kNaN;
-  }
-  const double ratio = stress_Pa / f.params.sigma_star_Pa;
-  const double friction = f.params.form == flow::FrictionFraction::kExponential
-                              ? -std::expm1(-ratio)
-                              : std::exp(-std::pow(1.0 / ratio, f.params.beta));
-  const double jam_over_phi = friction / f.phi_over_phi_m + (1.0 - friction) / f.phi_over_phi_0;
-  const double gap = 1.0 - 1.0 / jam_over_phi;
-  if (!(gap > 0.0)) return flow::kNaN;
-  return f.params.amplitude / (gap * gap);
-}
-
-json solver_json(const fit::SolverSummary& s) {
-  return {{"termination", s.termination},
-          {"converged", s.converged},
-          {"iterations", s.iterations},
-          {"initial_cost", json_number(s.initial_cost)},
-          {"final_cost", json_number(s.final_cost)},
-          {"message", s.message}};
 }
 
 int run_onset(const OnsetCommandOptions& o) {
@@ -200,7 +151,7 @@ int run_onset(const OnsetCommandOptions& o) {
 
   std::optional<fit::Eta0Fit> solvent;
   if (!o.solvent.empty()) {
-    auto s = load_solvent_model(o.solvent);
+    auto s = results::read_solvent_model(o.solvent);
     if (!s) return report_error(s.error());
     solvent = std::move(*s);
   }
@@ -233,33 +184,18 @@ int run_onset(const OnsetCommandOptions& o) {
         inputs->rates.front().path));
   }
 
-  std::vector<OnsetState> states;
+  // Every state's curve with where its eta0 came from, before any fit.
+  results::OnsetRun run;
+  std::vector<results::OnsetState>& states = run.summary.states;
+  const SolventViscosity eta0{o.eta0_Pa_s, o.eta0_stderr_Pa_s, solvent ? &*solvent : nullptr,
+                              o.solvent};
   for (const auto& c : flow::merge_same_temperature(inputs->curves, 0.5)) {
-    auto flagged = flow::flag_points(c, flag_options);
-    if (!flagged) return report_error(flagged.error());
-    if (o.strict) {
-      if (auto s = strict_check(*flagged); !s) return report_error(s.error());
-    }
-    for (const auto& w : flagged->summary.warnings) warnings.push_back(w);
-    double eta0 = o.eta0_Pa_s.value_or(0.0);
-    std::string source = fmt::format("--eta0 {} Pa s", eta0);
-    const auto resolved_t = flagged->curve.resolved_temperature_C();
-    const Eta0Uncertainty uncertainty =
-        eta0_uncertainty(solvent ? &*solvent : nullptr, o.eta0_Pa_s, o.eta0_stderr_Pa_s,
-                         resolved_t ? *resolved_t : flow::kNaN, warnings);
-    if (solvent) {
-      const auto& t = resolved_t;
-      if (!t) return report_error(t.error());
-      auto e = solvent->eta0_at(*t);
-      if (!e) return report_error(e.error().with_context(o.solvent));
-      eta0 = *e;
-      source = fmt::format("{} model of {} at {} C", fit::eta0_model_name(solvent->model),
-                           o.solvent, *t);
-    }
-    auto rel = flow::relative_viscosity(flagged->curve, eta0, uncertainty.relative_stderr);
+    auto rel = relative_state(c, flag_options, o.strict, eta0, false, warnings);
     if (!rel) return report_error(rel.error());
-    states.push_back(
-        {std::move(*rel), source, uncertainty.method, non_positive_json(flagged->curve)});
+    states.push_back({.eta0_source = rel->eta0_source,
+                      .eta0_uncertainty_method = rel->uncertainty.method,
+                      .non_positive = std::move(rel->non_positive)});
+    run.curves.push_back(std::move(rel->curve));
   }
   for (const auto& table : inputs->rates) {
     auto curves = flow::reversal_relative_curves(table, *component, 0.5);
@@ -279,20 +215,16 @@ int run_onset(const OnsetCommandOptions& o) {
                         "value flagged",
                         c.label, flagged, c.size()));
       }
-      states.push_back({std::move(c), fmt::format("eta0 per row of {}", table.path)});
+      states.push_back({.eta0_source = fmt::format("eta0 per row of {}", table.path)});
+      run.curves.push_back(std::move(c));
     }
   }
 
-  std::string onset_csv =
-      "temperature_C,sigma_star_Pa,sigma_star_Pa_stderr,onset_stress_Pa,onset_stress_Pa_stderr";
-  if (sim) onset_csv += ",sigma0_Pa,sigma0_Pa_stderr,critical_load_N,critical_load_N_stderr";
-  onset_csv += "\n";
-  std::string fit_csv = "temperature_C,stress_Pa,eta_r,eta_r_stderr,eta_r_model,residual,flags\n";
-  std::string model_csv = "temperature_C,stress_Pa,eta_r_model\n";
-  json per_state = json::array();
   std::string report;
-  for (const auto& st : states) {
-    const auto& rel = st.curve;
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    results::OnsetState& st = states[k];
+    const flow::RelativeViscosityCurve& rel = run.curves[k];
+    st.set_curve(rel);
     if (rel.usable_count() == 0) {
       return report_error(make_error(ErrorCode::kInvalidArgument,
                                      "{}: all {} points flagged (see the warnings); nothing to "
@@ -316,111 +248,23 @@ int run_onset(const OnsetCommandOptions& o) {
     } else if (!onset->note.empty()) {
       warnings.push_back(rel.label + ": " + onset->note);
     }
-    const fit::FittedParameter* ss = fit::find_parameter(wcfit->parameters, "sigma_star_Pa");
-    SHEARREV_CHECK(ss != nullptr, "Wyart-Cates fit without sigma_star_Pa");
-    onset_csv += fmt::format("{},{},{},{},{}", csv_number(rel.temperature_C), csv_number(ss->value),
-                             ss->has_stderr ? csv_number(ss->stderr_value) : "",
-                             onset->found ? csv_number(onset->onset_stress_Pa) : "",
-                             onset->found ? csv_number(onset->onset_stress_Pa_stderr) : "");
-    // Data and model, point by point; then the smooth model line.
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (std::size_t i = 0; i < rel.size(); ++i) {
-      const double sigma = rel.stress_Pa[i];
-      const double model = wc_model(sigma, *wcfit, o.phi);
-      const bool used = rel.usable(i);
-      const double residual =
-          used ? std::log(rel.relative_viscosity[i]) - std::log(model) : flow::kNaN;
-      fit_csv +=
-          fmt::format("{},{},{},{},{},{},{}\n", csv_number(rel.temperature_C), csv_number(sigma),
-                      csv_number(rel.relative_viscosity[i]), csv_number(rel.stderr_with_eta0(i)),
-                      csv_number(model), csv_number(residual), rel.flags[i]);
-      if (used) {
-        lo = std::min(lo, sigma);
-        hi = std::max(hi, sigma);
-      }
-    }
-    constexpr int kModelPoints = 100;
-    for (int k = 0; k < kModelPoints && lo < hi; ++k) {
-      const double sigma = lo * std::pow(hi / lo, static_cast<double>(k) / (kModelPoints - 1));
-      model_csv += fmt::format("{},{},{}\n", csv_number(rel.temperature_C), csv_number(sigma),
-                               csv_number(wc_model(sigma, *wcfit, o.phi)));
-    }
-    json starts = json::array();
-    for (const auto& s : wcfit->starts) {
-      starts.push_back({{"sigma_star_start_Pa", json_number(s.sigma_star_start_Pa)},
-                        {"sigma_star_Pa", json_number(s.sigma_star_Pa)},
-                        {"cost", json_number(s.cost)},
-                        {"converged", s.converged}});
-    }
-    json state = {
-        {"label", rel.label},
-        {"temperature_C", json_number(rel.temperature_C)},
-        {"eta0_Pa_s", json_number(rel.eta0_Pa_s)},
-        {"eta0_source", st.eta0_source},
-        {"eta0_relative_stderr", json_number(rel.eta0_relative_stderr)},
-        {"eta0_uncertainty",
-         {{"method", st.eta0_uncertainty_method},
-          {"relative_stderr", json_number(rel.eta0_relative_stderr)},
-          {"propagated_into",
-           "fit_curve.csv eta_r_stderr, in quadrature with the point's own stderr (the eta0 "
-           "part alone where that is unknown); not into the fit weights nor the Wyart-Cates "
-           "parameter stderrs (a common factor of a state)"}}},
-        {"n_points", rel.size()},
-        {"n_usable", rel.usable_count()},
-        {"non_positive", st.non_positive},
-        {"wyart_cates",
-         {{"form", std::string(flow::friction_fraction_name(wcfit->params.form))},
-          {"volume_fraction", o.phi ? json(*o.phi) : json(nullptr)},
-          {"parameters", parameters_json(wcfit->parameters)},
-          {"rms_ln_residual", json_number(wcfit->rms_ln_residual)},
-          {"n_points", wcfit->n_points},
-          {"n_flagged", wcfit->n_flagged},
-          {"solver", solver_json(wcfit->solver)},
-          {"starts", starts},
-          {"starts_disagree", wcfit->starts_disagree},
-          {"warnings", wcfit->warnings}}},
-        {"onset",
-         {{"method",
-           fmt::format("first upward crossing of d ln eta_r / d ln sigma = {}", o.slope_threshold)},
-          {"found", onset->found},
-          {"onset_stress_Pa", onset->found ? json_number(onset->onset_stress_Pa) : json(nullptr)},
-          {"onset_stress_Pa_stderr",
-           onset->found ? json_number(onset->onset_stress_Pa_stderr) : json(nullptr)},
-          {"minimum_viscosity_stress_Pa", json_number(onset->minimum_viscosity_stress_Pa)},
-          {"bootstrap_found_fraction", json_number(onset->bootstrap_found_fraction)},
-          {"note", onset->note}}}};
+    SHEARREV_CHECK(fit::find_parameter(wcfit->parameters, "sigma_star_Pa") != nullptr,
+                   "Wyart-Cates fit without sigma_star_Pa");
     if (sim) {
       auto m = fit::match_simulation(rel, *sim, sim_options);
       if (!m) return report_error(m.error().with_context(rel.label));
       for (const auto& w : m->warnings) warnings.push_back(rel.label + ": " + w);
-      onset_csv += fmt::format(
-          ",{},{},{},{}", csv_number(m->sigma0_Pa),
-          m->has_stderr ? csv_number(m->sigma0_Pa_stderr) : "",
-          m->has_critical_load ? csv_number(m->critical_load_N) : "",
-          m->has_critical_load && m->has_stderr ? csv_number(m->critical_load_N_stderr) : "");
-      state["simulation"] = {
-          {"sigma0_Pa", json_number(m->sigma0_Pa)},
-          {"sigma0_Pa_stderr", m->has_stderr ? json_number(m->sigma0_Pa_stderr) : json(nullptr)},
-          {"viscosity_factor", json_number(m->viscosity_factor)},
-          {"viscosity_factor_stderr", json_number(m->viscosity_factor_stderr)},
-          {"critical_load_N",
-           m->has_critical_load ? json_number(m->critical_load_N) : json(nullptr)},
-          {"critical_load_N_stderr", m->has_critical_load && m->has_stderr
-                                         ? json_number(m->critical_load_N_stderr)
-                                         : json(nullptr)},
-          {"n_points_used", m->n_points_used},
-          {"n_points_outside", m->n_points_outside},
-          {"rms_ln_residual", json_number(m->rms_ln_residual)},
-          {"solver", solver_json(m->solver)},
-          {"warnings", m->warnings}};
+      st.simulation = std::move(*m);
     }
-    onset_csv += "\n";
     report += fmt::format("{}: {}", rel.label, wcfit->brief_report());
     if (onset->found) {
       report += fmt::format("  onset from the data: {:.4g} +- {:.2g} Pa\n", onset->onset_stress_Pa,
                             onset->onset_stress_Pa_stderr);
     }
-    per_state.push_back(std::move(state));
+    st.wyart_cates = std::move(*wcfit);
+    st.volume_fraction = o.phi;
+    st.onset = *onset;
+    st.onset_method = results::onset_method_text(o.slope_threshold);
   }
   if (states.empty()) {
     return report_error(
@@ -449,19 +293,11 @@ int run_onset(const OnsetCommandOptions& o) {
       {"temperatures", o.temperatures.in_block_order},
       {"block_temperatures", o.temperatures.by_name},
       {"merge_tolerance_K", 0.5}};
-  json summary = {{"schema", "shearrev.onset.v1"},
-                  {"states", per_state},
-                  {"warnings", warnings},
-                  {"provenance", provenance_json(inputs->provenance, options)}};
-  for (const auto& w : warnings) report_warning(w);
+  run.summary.warnings = std::move(warnings);
+  run.summary.provenance = results::flow_provenance(inputs->provenance, options);
+  for (const auto& w : run.summary.warnings) report_warning(w);
   fmt::print("{}", report);
-  if (auto s = write_outputs(o.out, {{"onset.csv", onset_csv},
-                                     {"fit_curve.csv", fit_csv},
-                                     {"model_curve.csv", model_csv},
-                                     {"summary.json", summary.dump(2) + "\n"}});
-      !s) {
-    return report_error(s.error());
-  }
+  if (auto s = results::write_onset(o.out, run); !s) return report_error(s.error());
   fmt::print("wrote {}\n", (fs::path(o.out) / "summary.json").string());
   return 0;
 }

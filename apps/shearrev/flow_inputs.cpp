@@ -1,8 +1,10 @@
 #include "apps/shearrev/flow_inputs.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <unistd.h>
 
+#include <array>
 #include <charconv>
 #include <cmath>
 #include <system_error>
@@ -10,7 +12,7 @@
 #include "apps/shearrev/reversal_pipeline.hpp"
 #include "core/atomic_file.hpp"
 #include "core/sha256.hpp"
-#include "core/version.hpp"
+#include "flow/master_curve.hpp"
 #include "io/readers.hpp"
 #include "results/format.hpp"
 #include "results/rates_table.hpp"
@@ -99,36 +101,6 @@ Status assign_block_temperatures(std::vector<Dataset*>& datasets,
   return Status::ok();
 }
 
-json non_positive_json(const flow::FlowCurve& flagged) {
-  struct Kind {
-    std::uint32_t bit;
-    const char* quantity;
-    const char* condition;
-    const std::string* channel;
-  };
-  const Kind kinds[] = {
-      {flow::kFlagNonPositiveStress, "stress", "<= 0", &flagged.stress_channel},
-      {flow::kFlagNonPositiveViscosity, "viscosity", "<= 0", &flagged.viscosity_channel},
-      {flow::kFlagNonPositiveShearRate, "shear rate", "<= 0", &flagged.shear_rate_channel},
-      {flow::kFlagNotFinite, "stress, rate or viscosity", "not finite", nullptr},
-  };
-  json out = json::array();
-  for (const Kind& k : kinds) {
-    json points = json::array();
-    for (std::size_t i = 0; i < flagged.points.size(); ++i) {
-      if ((flagged.points[i].flags & k.bit) != 0) points.push_back(i);
-    }
-    if (points.empty()) continue;
-    out.push_back({{"quantity", k.quantity},
-                   {"channel",
-                    k.channel != nullptr && !k.channel->empty() ? json(*k.channel) : json(nullptr)},
-                   {"condition", k.condition},
-                   {"n_points", points.size()},
-                   {"points", points}});
-  }
-  return out;
-}
-
 Status strict_check(const flow::FlaggedCurve& flagged) {
   if (flagged.summary.n_non_positive_or_not_finite == 0) return Status::ok();
   std::string detail;
@@ -207,9 +179,101 @@ Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
   return out;
 }
 
-json provenance_json(const json& inputs, const json& options) {
-  return {
-      {"tool", "shearrev"}, {"tool_version", kVersion}, {"inputs", inputs}, {"options", options}};
+namespace {
+/// One block's chosen channels (nullptr for an unused y2), or the first missing channel.
+Expected<std::array<const Channel*, 3>> chosen_channels(const std::array<std::string, 3>& names,
+                                                        const Block& b, const std::string& path) {
+  std::array<const Channel*, 3> cs{};
+  for (int k = 0; k < 3; ++k) {
+    if (names[k].empty()) continue;
+    SHEARREV_ASSIGN_OR_RETURN(cs[k], require_channel(b, names[k], path));
+  }
+  return cs;
+}
+}  // namespace
+
+Expected<ChannelStates> read_channel_states(const std::vector<std::string>& paths,
+                                            const std::array<std::string, 3>& names, bool strict,
+                                            const BlockTemperatures& temperatures) {
+  ChannelStates out;
+  std::vector<Dataset> datasets;
+  for (const auto& path : paths) {
+    SHEARREV_ASSIGN_OR_RETURN(Dataset data, io::read_any(path));
+    datasets.push_back(std::move(data));
+  }
+  std::vector<Dataset*> pointers;
+  for (auto& d : datasets) pointers.push_back(&d);
+  SHEARREV_RETURN_IF_ERROR(assign_block_temperatures(pointers, temperatures));
+  std::vector<flow::ShiftState> blocks;
+  std::vector<std::vector<results::LeftOutPoints>> left_out;
+  for (std::size_t file = 0; file < paths.size(); ++file) {
+    const std::string& path = paths[file];
+    const Dataset& data = datasets[file];
+    std::size_t used_blocks = 0;
+    std::optional<Error> first_missing;
+    for (const auto& b : data.blocks) {
+      const auto cs = chosen_channels(names, b, path);
+      if (!cs && !first_missing) first_missing = cs.error();
+      const auto t = cs ? flow::block_temperature_C(data, b, out.warnings) : std::nullopt;
+      if (!cs || !t) {
+        out.warnings.push_back(fmt::format("{}: block '{}' {}; skipped", path, b.name,
+                                           cs ? "has no temperature" : "lacks a chosen channel"));
+        continue;
+      }
+      ++used_blocks;
+      const auto [cx, cy, cy2] = *cs;
+      const std::string where = fmt::format("{}: block '{}'", path, b.name);
+      auto points = flow::channel_points(fmt::format("{}: {}", path, b.name), *t, *cx, *cy, cy2);
+      if (!points) return points.error().with_context(where);
+      std::vector<results::LeftOutPoints> left;
+      std::vector<std::string> parts;
+      std::size_t first = cx->samples.size();
+      const Channel* first_channel = nullptr;
+      for (const auto& l : points->left_out) {
+        parts.push_back(fmt::format("'{}' at {}", l.channel, l.points.size()));
+        left.push_back({.block = b.name,
+                        .channel = l.channel,
+                        .condition = "<= 0 or not finite",
+                        .points = l.points});
+        for (const Channel* c : *cs) {
+          if (c != nullptr && c->name == l.channel && l.points.front() < first) {
+            first = l.points.front(), first_channel = c;
+          }
+        }
+      }
+      if (strict && first_channel != nullptr) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "{}: channel '{}' sample {} is {}; a log-log master curve needs finite "
+                          "values > 0 (--strict makes such points an error; without it they are "
+                          "left out with a warning)",
+                          where, first_channel->name, first, first_channel->samples[first]);
+      }
+      if (points->n_left_out > 0) {
+        out.warnings.push_back(fmt::format(
+            "{}: {} of {} points left out of the log-log fit, a value <= 0 or not finite: {} "
+            "(--strict makes this an error)",
+            where, points->n_left_out, cx->samples.size(), fmt::join(parts, ", ")));
+      }
+      blocks.push_back(std::move(points->state));
+      left_out.push_back(std::move(left));
+    }
+    if (used_blocks == 0) {
+      if (first_missing) return *first_missing;
+      return make_error(ErrorCode::kNotFound,
+                        "{}: no block with a temperature (from a temperature channel, the "
+                        "metadata, or the block name); expected at least one state",
+                        path);
+    }
+    SHEARREV_ASSIGN_OR_RETURN(const std::string hash, sha256_file(path));
+    out.inputs.push_back({{"path", path}, {"sha256", hash}, {"format", data.format}});
+  }
+  std::vector<std::size_t> into;
+  out.states = flow::merge_same_temperature(blocks, 0.5, &into);
+  out.left_out.resize(out.states.size());
+  for (std::size_t k = 0; k < blocks.size(); ++k) {
+    for (auto& l : left_out[k]) out.left_out[into[k]].push_back(std::move(l));
+  }
+  return out;
 }
 
 Status write_outputs(const fs::path& dir,
@@ -219,124 +283,6 @@ Status write_outputs(const fs::path& dir,
     SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / name, content));
   }
   return Status::ok();
-}
-
-Expected<fit::Eta0Fit> load_solvent_model(const fs::path& path) {
-  SHEARREV_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path));
-  const json j = json::parse(bytes, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) {
-    return make_error(ErrorCode::kParse,
-                      "{}: not JSON; expected the summary.json of `shearrev "
-                      "eta0`",
-                      path.string());
-  }
-  if (!j.contains("model") || !j["model"].is_string()) {
-    return make_error(ErrorCode::kParse,
-                      "{}: key 'model' missing or not a string; expected the summary.json of "
-                      "`shearrev eta0`",
-                      path.string());
-  }
-  if (!j.contains("parameters") || !j["parameters"].is_object()) {
-    return make_error(ErrorCode::kParse,
-                      "{}: key 'parameters' missing or not an object; expected the summary.json "
-                      "of `shearrev eta0`",
-                      path.string());
-  }
-  auto kind = fit::parse_eta0_model(j["model"].get<std::string>());
-  if (!kind) return kind.error().with_context(path.string() + ": key 'model'");
-  fit::Eta0Fit model;
-  model.model = *kind;
-  for (const auto& [name, p] : j["parameters"].items()) {
-    if (!p.is_object() || !p.contains("value") || !p["value"].is_number()) {
-      return make_error(ErrorCode::kParse, "{}: parameters.{}: no numeric 'value'", path.string(),
-                        name);
-    }
-    fit::FittedParameter fp;
-    fp.name = (model.model == fit::Eta0ModelKind::kVft && name == "A") ? "A_Pa_s" : name;
-    fp.value = p["value"].get<double>();
-    if (p.contains("stderr") && p["stderr"].is_number()) {
-      fp.stderr_value = p["stderr"].get<double>();
-      fp.has_stderr = true;
-    }
-    if (p.contains("unit") && p["unit"].is_string()) fp.unit = p["unit"].get<std::string>();
-    if (name == "T_ref_C") model.reference_temperature_C = fp.value;
-    model.parameters.push_back(std::move(fp));
-  }
-  if (j.contains("T_ref_C") && j["T_ref_C"].is_number()) {
-    model.reference_temperature_C = j["T_ref_C"].get<double>();
-  }
-  // Optional covariance {names: [...], matrix: [[...]]} of the free parameters (contract names).
-  if (j.contains("covariance") && !j["covariance"].is_null()) {
-    const json& c = j["covariance"];
-    if (!c.is_object() || !c.contains("names") || !c["names"].is_array() || !c.contains("matrix") ||
-        !c["matrix"].is_array()) {
-      return make_error(ErrorCode::kParse,
-                        "{}: key 'covariance' must be {{names: [...], matrix: [[...]]}}",
-                        path.string());
-    }
-    const std::size_t k = c["names"].size();
-    for (std::size_t i = 0; i < k; ++i) {
-      if (!c["names"][i].is_string()) {
-        return make_error(ErrorCode::kParse, "{}: covariance.names[{}] is not a string",
-                          path.string(), i);
-      }
-      std::string name = c["names"][i].get<std::string>();
-      if (model.model == fit::Eta0ModelKind::kVft && name == "A") name = "A_Pa_s";
-      if (fit::find_parameter(model.parameters, name) == nullptr) {
-        return make_error(ErrorCode::kParse,
-                          "{}: covariance.names[{}] = '{}' is not one of the parameters",
-                          path.string(), i, name);
-      }
-      model.covariance_names.push_back(std::move(name));
-    }
-    if (c["matrix"].size() != k) {
-      return make_error(ErrorCode::kParse, "{}: covariance.matrix has {} rows; expected {}",
-                        path.string(), c["matrix"].size(), k);
-    }
-    for (std::size_t i = 0; i < k; ++i) {
-      const json& row = c["matrix"][i];
-      if (!row.is_array() || row.size() != k) {
-        return make_error(ErrorCode::kParse, "{}: covariance.matrix[{}] is not a row of {} numbers",
-                          path.string(), i, k);
-      }
-      for (std::size_t jj = 0; jj < k; ++jj) {
-        if (!row[jj].is_number()) {
-          return make_error(ErrorCode::kParse, "{}: covariance.matrix[{}][{}] is not a number",
-                            path.string(), i, jj);
-        }
-        model.covariance.push_back(row[jj].get<double>());
-      }
-    }
-  }
-  auto need = [&](const char* name) -> Status {
-    if (fit::find_parameter(model.parameters, name) == nullptr) {
-      return make_error(ErrorCode::kParse, "{}: parameters.{} missing for model {}", path.string(),
-                        name, fit::eta0_model_name(model.model));
-    }
-    return Status::ok();
-  };
-  switch (model.model) {
-    case fit::Eta0ModelKind::kArrhenius:
-      SHEARREV_RETURN_IF_ERROR(need("eta_ref_Pa_s"));
-      SHEARREV_RETURN_IF_ERROR(need("Ea_over_R_K"));
-      SHEARREV_RETURN_IF_ERROR(need("T_ref_C"));
-      break;
-    case fit::Eta0ModelKind::kVft:
-      SHEARREV_RETURN_IF_ERROR(need("A_Pa_s"));
-      SHEARREV_RETURN_IF_ERROR(need("B_K"));
-      SHEARREV_RETURN_IF_ERROR(need("T0_K"));
-      break;
-    case fit::Eta0ModelKind::kWlf:
-      SHEARREV_RETURN_IF_ERROR(need("eta_ref_Pa_s"));
-      SHEARREV_RETURN_IF_ERROR(need("C1"));
-      SHEARREV_RETURN_IF_ERROR(need("C2_K"));
-      SHEARREV_RETURN_IF_ERROR(need("T_ref_C"));
-      break;
-    case fit::Eta0ModelKind::kCheng:
-      SHEARREV_RETURN_IF_ERROR(need("glycerol_mass_fraction"));
-      break;
-  }
-  return model;
 }
 
 Eta0Uncertainty eta0_uncertainty(const fit::Eta0Fit* solvent, std::optional<double> eta0_Pa_s,
@@ -359,14 +305,33 @@ Eta0Uncertainty eta0_uncertainty(const fit::Eta0Fit* solvent, std::optional<doub
   return {0.0, "none"};
 }
 
-json parameters_json(const std::vector<fit::FittedParameter>& params) {
-  json out = json::object();
-  for (const auto& p : params) {
-    out[p.name] = {{"value", json_number(p.value)},
-                   {"stderr", p.has_stderr ? json_number(p.stderr_value) : json(nullptr)},
-                   {"unit", p.unit},
-                   {"fixed", p.fixed}};
+Expected<RelativeState> relative_state(const flow::FlowCurve& state,
+                                       const flow::FlagOptions& flag_options, bool strict,
+                                       const SolventViscosity& solvent, bool require_temperature,
+                                       std::vector<std::string>& warnings) {
+  SHEARREV_ASSIGN_OR_RETURN(const flow::FlaggedCurve flagged,
+                            flow::flag_points(state, flag_options));
+  if (strict) SHEARREV_RETURN_IF_ERROR(strict_check(flagged));
+  for (const auto& w : flagged.summary.warnings) warnings.push_back(w);
+  RelativeState out;
+  out.non_positive = results::non_positive_points(flagged.curve);
+  const auto t = flagged.curve.resolved_temperature_C();
+  if (!t && (require_temperature || solvent.model != nullptr)) return t.error();
+  out.temperature_C = t ? *t : flow::kNaN;
+  double eta0 = solvent.eta0_Pa_s.value_or(0.0);
+  out.eta0_source = fmt::format("--eta0 {} Pa s", eta0);
+  if (solvent.model != nullptr) {
+    auto e = solvent.model->eta0_at(*t);
+    if (!e) return e.error().with_context(solvent.model_path).with_context(state.label);
+    eta0 = *e;
+    out.eta0_source =
+        fmt::format("{} model of {} at {} C", fit::eta0_model_name(solvent.model->model),
+                    solvent.model_path, *t);
   }
+  out.uncertainty = eta0_uncertainty(solvent.model, solvent.eta0_Pa_s, solvent.eta0_stderr_Pa_s,
+                                     out.temperature_C, warnings);
+  SHEARREV_ASSIGN_OR_RETURN(
+      out.curve, flow::relative_viscosity(flagged.curve, eta0, out.uncertainty.relative_stderr));
   return out;
 }
 

@@ -1,8 +1,8 @@
 #pragma once
 /// What the flow-curve commands (`eta0`, `mastercurve`, `onset`) share: reading FILE... into
 /// flow curves (any format lib/io reads, plus the rates.csv of `shearrev reversal` or a reversal
-/// output directory holding one), provenance JSON, the solvent model of an `eta0` summary.json,
-/// and writing a set of outputs only after everything has been computed.
+/// output directory holding one), the eta0 uncertainty of eta_r = eta / eta0, and writing a set
+/// of outputs only after everything has been computed (the files' layouts are lib/results').
 ///
 /// Output contract shared by the three commands: the output directory is checked before any
 /// work (its nearest existing ancestor must be a writable directory), every output is computed
@@ -10,6 +10,7 @@
 /// No output contains NaN: CSV cells are empty and JSON values null where a number is not
 /// finite, with a warning.
 #include <CLI/CLI.hpp>
+#include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -22,7 +23,9 @@
 #include "fit/eta0_fit.hpp"
 #include "flow/flow_curve.hpp"
 #include "flow/flow_table.hpp"
+#include "flow/master_curve.hpp"
 #include "flow/rates_source.hpp"
+#include "results/flow_fields.hpp"
 
 namespace shearrev::app {
 
@@ -68,33 +71,62 @@ void add_block_temperature_options(CLI::App* sub, BlockTemperatures& temperature
                                                     const flow::FlowChannelNames& names,
                                                     const BlockTemperatures& temperatures = {});
 
-/// The points of a flagged curve a log-log fit leaves out for a non-positive or non-finite
-/// value, for summary.json: [{quantity, channel, condition, n_points, points: [indices]}]
-/// (one entry per quantity that has any; empty array when none).
-[[nodiscard]] nlohmann::json non_positive_json(const flow::FlowCurve& flagged);
+/// `mastercurve`'s free states: channels `names` (x, y and an optional y2; "" = none) of every
+/// block of every input, the block temperatures (`--temperatures`), same-temperature blocks
+/// merged (flow::merge_same_temperature of ShiftStates). Points with a value <= 0 or not
+/// finite are left out with a warning per block naming the counts and channels, or (`strict`)
+/// an Error naming the first. A block without a chosen channel or a temperature is skipped with
+/// a warning; a file without any usable block is an Error.
+struct ChannelStates {
+  std::vector<flow::ShiftState> states;
+  std::vector<std::vector<results::LeftOutPoints>> left_out;  ///< per state
+  nlohmann::json inputs = nlohmann::json::array();            ///< [{path, sha256, format}]
+  std::vector<std::string> warnings;
+};
+[[nodiscard]] Expected<ChannelStates> read_channel_states(const std::vector<std::string>& paths,
+                                                          const std::array<std::string, 3>& names,
+                                                          bool strict,
+                                                          const BlockTemperatures& temperatures);
 
 /// --strict: an Error naming the state, the counts and channels when the flagged curve has
 /// non-positive or non-finite points (without --strict they are left out with a warning).
 [[nodiscard]] Status strict_check(const flow::FlaggedCurve& flagged);
 
-/// The shared provenance block: tool_version, inputs (with sha256), the effective options.
-[[nodiscard]] nlohmann::json provenance_json(const nlohmann::json& inputs,
-                                             const nlohmann::json& options);
-
 /// Creates `dir` and writes each (file name, content) atomically, in order.
 [[nodiscard]] Status write_outputs(const std::filesystem::path& dir,
                                    const std::vector<std::pair<std::string, std::string>>& files);
-
-/// The eta0(T) model of a `shearrev eta0` summary.json (schema shearrev.eta0.v1): model,
-/// parameters (VFT's "A" is the library's "A_Pa_s"), T_ref_C and, when present, the covariance
-/// {names, matrix} of the free parameters. Errors name the file and key.
-[[nodiscard]] Expected<fit::Eta0Fit> load_solvent_model(const std::filesystem::path& path);
 
 /// Where the eta0 uncertainty of eta_r = eta / eta0 comes from, for summary.json.
 struct Eta0Uncertainty {
   double relative_stderr = 0.0;  ///< delta eta0 / eta0 [-], >= 0
   std::string method;            ///< how it was obtained ("none" when not known)
 };
+
+/// The solvent viscosity of `onset` and `mastercurve --physics`: a constant (--eta0,
+/// --eta0-stderr) or the model of an `eta0` summary.json (--solvent).
+struct SolventViscosity {
+  std::optional<double> eta0_Pa_s;         ///< [Pa s]
+  std::optional<double> eta0_stderr_Pa_s;  ///< [Pa s]
+  const fit::Eta0Fit* model = nullptr;     ///< --solvent's, when given
+  std::string model_path;                  ///< its file
+};
+
+/// One flow-curve state made relative: flagged, eta_r = eta / eta0(T).
+struct RelativeState {
+  flow::RelativeViscosityCurve curve;
+  std::vector<results::LeftOutPoints> non_positive;  ///< the points left out, for summary.json
+  Eta0Uncertainty uncertainty;
+  std::string eta0_source;     ///< "--eta0 X Pa s" or "<model> model of FILE at T C"
+  double temperature_C = 0.0;  ///< the state's [degC] (NaN when unknown and not needed)
+};
+/// Flags `state`'s points (`strict`: non-positive or non-finite points are an Error; else their
+/// warnings are added), finds eta0 at its temperature (needed with a model, or when
+/// `require_temperature`) and its relative stderr, and divides.
+[[nodiscard]] Expected<RelativeState> relative_state(const flow::FlowCurve& state,
+                                                     const flow::FlagOptions& flag_options,
+                                                     bool strict, const SolventViscosity& solvent,
+                                                     bool require_temperature,
+                                                     std::vector<std::string>& warnings);
 /// The relative eta0 stderr at `temperature_C`: from the solvent model (delta method with its
 /// covariance, else its stderrs without correlations) or from --eta0-stderr / --eta0; method
 /// "none" (0) when neither gives one (a warning is added then).
@@ -103,8 +135,5 @@ struct Eta0Uncertainty {
                                                std::optional<double> eta0_stderr_Pa_s,
                                                double temperature_C,
                                                std::vector<std::string>& warnings);
-
-/// Parameters as JSON {name: {value, stderr, unit, fixed}} (stderr null when unknown).
-[[nodiscard]] nlohmann::json parameters_json(const std::vector<fit::FittedParameter>& params);
 
 }  // namespace shearrev::app

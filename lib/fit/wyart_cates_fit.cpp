@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "fit/ceres_support.hpp"
 
@@ -108,6 +109,20 @@ Status WyartCatesFitOptions::validate() const {
                       "exp(-(sigma*/sigma)^beta)");
   }
   return Status::ok();
+}
+
+double WyartCatesFit::relative_viscosity_at(double stress_Pa, std::optional<double> phi) const {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  if (!(stress_Pa > 0.0)) return kNaN;
+  if (phi) {
+    auto v = flow::wc_relative_viscosity(stress_Pa, *phi, params);
+    return v ? *v : kNaN;
+  }
+  const double friction = flow::friction_fraction(stress_Pa, params);
+  const double jam_over_phi = friction / phi_over_phi_m + (1.0 - friction) / phi_over_phi_0;
+  const double gap = 1.0 - 1.0 / jam_over_phi;
+  if (!(gap > 0.0)) return kNaN;
+  return params.amplitude / (gap * gap);
 }
 
 std::string WyartCatesFit::brief_report() const {

@@ -72,6 +72,11 @@ struct WyartCatesFit {
   std::size_t n_curves = 0;
   std::vector<std::string> warnings;
 
+  /// The fitted eta_r [-] at `stress_Pa` [Pa] for the curve of volume fraction `phi` (NaN
+  /// outside the model's domain: stress <= 0 or jammed). Without a volume fraction it is
+  /// evaluated from the fitted ratios: phi_J / phi = f / x_m + (1 - f) / x_0, with f the
+  /// library's friction fraction (flow::friction_fraction).
+  [[nodiscard]] double relative_viscosity_at(double stress_Pa, std::optional<double> phi) const;
   [[nodiscard]] std::string brief_report() const;
 };
 

@@ -10,6 +10,85 @@
 
 namespace shearrev::flow {
 
+Expected<ChannelPoints> channel_points(std::string label, double temperature_C, const Channel& x,
+                                       const Channel& y, const Channel* y2) {
+  const std::size_t n = x.samples.size();
+  if (y.samples.size() != n || (y2 != nullptr && y2->samples.size() != n)) {
+    return make_error(ErrorCode::kParse,
+                      "channels '{}' ({} samples) and '{}' ({}) differ in length", x.name, n,
+                      y.name, y.samples.size());
+  }
+  ChannelPoints out;
+  out.state.label = std::move(label);
+  out.state.temperature_C = temperature_C;
+  const Channel* channels[3] = {&x, &y, y2};
+  std::vector<std::size_t> bad[3];
+  for (std::size_t i = 0; i < n; ++i) {
+    bool ok = true;
+    for (int k = 0; k < 3; ++k) {
+      if (channels[k] == nullptr) continue;
+      const double v = channels[k]->samples[i];
+      if (std::isfinite(v) && v > 0.0) continue;
+      bad[k].push_back(i);
+      ok = false;
+    }
+    if (!ok) {
+      ++out.n_left_out;
+      continue;
+    }
+    out.state.x.push_back(x.samples[i]);
+    out.state.y.push_back(y.samples[i]);
+    if (y2 != nullptr) out.state.y2.push_back(y2->samples[i]);
+  }
+  for (int k = 0; k < 3; ++k) {
+    if (!bad[k].empty()) out.left_out.push_back({channels[k]->name, std::move(bad[k])});
+  }
+  return out;
+}
+
+ShiftState shift_state(const RelativeViscosityCurve& curve) {
+  ShiftState s;
+  s.label = curve.label;
+  s.temperature_C = curve.temperature_C;
+  for (std::size_t i = 0; i < curve.size(); ++i) {
+    if (!curve.usable(i)) continue;
+    s.x.push_back(curve.stress_Pa[i]);
+    s.y.push_back(curve.relative_viscosity[i]);
+    const double se = curve.relative_viscosity_stderr[i] / curve.relative_viscosity[i];
+    s.y_relative_stderr.push_back(std::isfinite(se) && se > 0.0 ? se : kNaN);
+  }
+  return s;
+}
+
+std::vector<ShiftState> merge_same_temperature(std::span<const ShiftState> states,
+                                               double tolerance_K, std::vector<std::size_t>* into) {
+  std::vector<ShiftState> merged;
+  if (into != nullptr) into->clear();
+  const auto append = [](std::vector<double>& to, const std::vector<double>& from) {
+    to.insert(to.end(), from.begin(), from.end());
+  };
+  for (const ShiftState& s : states) {
+    std::optional<std::size_t> target;
+    for (std::size_t k = 0; k < merged.size(); ++k) {
+      if (std::abs(merged[k].temperature_C - s.temperature_C) <= tolerance_K) target = k;
+    }
+    if (!target) {
+      merged.push_back(s);
+      if (into != nullptr) into->push_back(merged.size() - 1);
+      continue;
+    }
+    ShiftState& m = merged[*target];
+    m.label += " + " + s.label;
+    append(m.x, s.x);
+    append(m.y, s.y);
+    append(m.y2, s.y2);
+    append(m.y_relative_stderr, s.y_relative_stderr);
+    append(m.y2_relative_stderr, s.y2_relative_stderr);
+    if (into != nullptr) into->push_back(*target);
+  }
+  return merged;
+}
+
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kLn10 = 2.302585092994046;

@@ -41,6 +41,7 @@
 #include <string>
 #include <vector>
 
+#include "core/dataset.hpp"
 #include "core/status.hpp"
 #include "flow/collapse.hpp"
 #include "flow/flow_curve.hpp"
@@ -57,6 +58,37 @@ struct ShiftState {
   std::vector<double> y_relative_stderr;  ///< optional dy/y per point (empty or NaN = unknown)
   std::vector<double> y2_relative_stderr;
 };
+
+/// One block's chosen channels as a state of free shifting: only the points at which every
+/// channel is finite and > 0 (a log-log fit can take no others), and per channel the points
+/// left out.
+struct ChannelPoints {
+  struct LeftOut {
+    std::string channel;              ///< its name
+    std::vector<std::size_t> points;  ///< indices into the block's samples
+  };
+  ShiftState state;
+  std::vector<LeftOut> left_out;  ///< per channel with any, in the order x, y, y2
+  std::size_t n_left_out = 0;     ///< points left out (for any channel)
+};
+/// `y2` may be null. Error when the channels differ in length (naming them and their lengths).
+[[nodiscard]] Expected<ChannelPoints> channel_points(std::string label, double temperature_C,
+                                                     const Channel& x, const Channel& y,
+                                                     const Channel* y2);
+
+/// The usable points of an eta_r(sigma) curve as a state: x = stress [Pa], y = eta_r [-],
+/// y_relative_stderr = its relative stderr (NaN where unknown or not > 0); label and
+/// temperature the curve's.
+[[nodiscard]] ShiftState shift_state(const RelativeViscosityCurve& curve);
+
+/// Free shifting's states within `tolerance_K` [K] of an earlier merged state joined into it
+/// (the last such when several): every per-point vector concatenated in input order, the labels
+/// joined "a + b", the temperature that of the first member (the measured channels are shifted
+/// as they are, so no temperature is averaged). `into`, when given, receives for each input
+/// state the index of the merged state it went into.
+[[nodiscard]] std::vector<ShiftState> merge_same_temperature(
+    std::span<const ShiftState> states, double tolerance_K = 0.5,
+    std::vector<std::size_t>* into = nullptr);
 
 struct MasterCurveOptions {
   bool horizontal = true;  ///< fit log10 a_T

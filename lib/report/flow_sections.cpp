@@ -1,5 +1,6 @@
 // Report sections of the flow results: `shearrev mastercurve`, `shearrev eta0` and
-// `shearrev onset` directories. Only their files are read, nothing is computed: master_curve.csv
+// `shearrev onset` directories. Only their files are read, nothing is computed: summary.json
+// through lib/results (eta0_fit, master_curve, onset_fit), and master_curve.csv
 // and shift_law_curve.csv (mastercurve), model_curve.csv (eta0), fit_curve.csv and
 // model_curve.csv (onset) when present; a figure or line whose optional file is absent is
 // left out with a note naming the file.
@@ -9,12 +10,16 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <optional>
 #include <string>
 #include <system_error>
 #include <vector>
 
 #include "report/report.hpp"
 #include "report/section_util.hpp"
+#include "results/eta0_fit.hpp"
+#include "results/master_curve.hpp"
+#include "results/onset_fit.hpp"
 #include "results/table.hpp"
 
 namespace shearrev::report::detail {
@@ -60,22 +65,41 @@ std::string first_present(const Table& t, const std::vector<std::string>& names)
   return "";
 }
 
-void common(Section& sec, const json& summary) {
-  sec.warnings = strings(summary, "warnings");
-  sec.inputs = input_list(summary, "inputs");
-  if (sec.inputs.empty()) sec.inputs = input_list(obj(summary, "provenance"), "inputs");
-  sec.provenance = obj(summary, "provenance");
-  if (sec.provenance.empty()) {
+// A parameter's stderr as the file holds it: NaN (shown "–") when unknown.
+double stderr_or_nan(const fit::FittedParameter& p) {
+  return p.has_stderr ? p.stderr_value : std::numeric_limits<double>::quiet_NaN();
+}
+
+// In the order the summary.json object lists them (by name), as the table always showed them.
+std::vector<fit::FittedParameter> sorted_by_name(std::vector<fit::FittedParameter> params) {
+  std::stable_sort(params.begin(), params.end(),
+                   [](const auto& a, const auto& b) { return a.name < b.name; });
+  return params;
+}
+std::vector<fit::FittedParameter> sorted_by_file_name(const results::Eta0Summary& s) {
+  std::vector<fit::FittedParameter> params = s.fit.parameters;
+  std::stable_sort(params.begin(), params.end(), [&](const auto& a, const auto& b) {
+    return results::eta0_contract_name(s.fit.model, a.name) <
+           results::eta0_contract_name(s.fit.model, b.name);
+  });
+  return params;
+}
+
+void common(Section& sec, const std::vector<std::string>& warnings,
+            const std::optional<results::FlowProvenance>& provenance) {
+  sec.warnings = warnings;
+  if (provenance) {
+    sec.inputs = provenance->input_files();
+    sec.provenance = results::flow_provenance_json(*provenance);
+  } else {
     sec.provenance = json::object();
-    for (const char* key : {"tool_version", "options", "tref_C", "convention", "channels"}) {
-      if (summary.contains(key)) sec.provenance[key] = summary[key];
-    }
   }
 }
 
 }  // namespace
 
-Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
+Expected<Section> load_mastercurve(const fs::path& dir,
+                                   const results::MasterCurveSummary& summary) {
   SHEARREV_RETURN_IF_ERROR(require_file(dir, "shifts.csv", "shearrev mastercurve"));
   Section sec;
   sec.dir = dir;
@@ -133,7 +157,7 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
       raw.caption = "The flow curves of every temperature state as measured (master_curve.csv).";
       shifted.caption = fmt::format(
           "The same points shifted onto the reference temperature {} °C (master_curve.csv).",
-          format_number(num(summary, "tref_C")));
+          format_number(summary.tref_C));
       sec.figures.push_back(std::move(raw));
       sec.figures.push_back(std::move(shifted));
     }
@@ -189,7 +213,7 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
         "no shift_law_curve.csv (written by `shearrev mastercurve`): the WLF and Arrhenius "
         "lines are not drawn");
   }
-  p.markers.push_back(Marker{.at = num(summary, "tref_C"), .label = "T_{ref}"});
+  p.markers.push_back(Marker{.at = summary.tref_C, .label = "T_{ref}"});
   f.spec.panels.push_back(std::move(p));
   f.caption =
       "log10 a_{T} (and b_{T}) of every state (shifts.csv) with ± standard errors, and the "
@@ -203,23 +227,30 @@ Expected<Section> load_mastercurve(const fs::path& dir, const json& summary) {
                       format_uncertain(c[3][i], c[4][i])});
   }
   sec.tables.push_back(std::move(t));
-  const json& w = obj(summary, "wlf");
-  const json& a = obj(summary, "arrhenius");
+  // A law that is not valid has its values written as null: shown as "–".
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  const auto valid = [&](bool ok, double v) { return ok ? v : kNaN; };
+  const flow::WlfFit& w = summary.wlf;
+  const flow::ArrheniusShiftFit& a = summary.arrhenius;
   TableView fits{.caption = "Fits of the shift factors", .header = {"model", "parameters", "note"}};
-  fits.rows.push_back({"WLF",
-                       "C1 = " + format_uncertain(num(w, "C1"), num(w, "C1_stderr")) + ", C2 = " +
-                           format_uncertain(num(w, "C2_K"), num(w, "C2_K_stderr")) + " K",
-                       str(w, "note")});
+  fits.rows.push_back(
+      {"WLF",
+       "C1 = " + format_uncertain(valid(w.valid, w.C1), valid(w.valid, w.C1_stderr)) + ", C2 = " +
+           format_uncertain(valid(w.valid, w.C2_K), valid(w.valid, w.C2_K_stderr)) + " K",
+       w.note});
   fits.rows.push_back(
       {"Arrhenius",
-       "E_{a}/R = " + format_uncertain(num(a, "Ea_over_R_K"), num(a, "Ea_over_R_K_stderr")) + " K",
-       str(a, "note")});
+       "E_{a}/R = " +
+           format_uncertain(valid(a.valid, a.Ea_over_R_K), valid(a.valid, a.Ea_over_R_K_stderr)) +
+           " K",
+       a.note});
   sec.tables.push_back(std::move(fits));
-  common(sec, summary);
+  common(sec, summary.warnings, summary.provenance);
   return sec;
 }
 
-Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
+Expected<Section> load_eta0(const fs::path& dir, const results::Eta0Summary& summary) {
+  const std::string model(fit::eta0_model_name(summary.fit.model));
   SHEARREV_RETURN_IF_ERROR(require_file(dir, "eta0.csv", "shearrev eta0"));
   Section sec;
   sec.dir = dir;
@@ -229,7 +260,7 @@ Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
   SHEARREV_ASSIGN_OR_RETURN(auto c, columns(t, {"temperature_C", "eta0_Pa_s", "eta0_Pa_s_stderr"}));
   FigureEntry f;
   f.name = "eta0";
-  f.spec.title = "solvent viscosity against temperature, model " + str(summary, "model");
+  f.spec.title = "solvent viscosity against temperature, model " + model;
   f.spec.x = {.label = "temperature T (°C)"};
   Panel p;
   p.y = {.label = "η_{0} (Pa s)", .log = true};
@@ -240,7 +271,7 @@ Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
   if (file_exists(dir / "model_curve.csv")) {
     SHEARREV_ASSIGN_OR_RETURN(Table mc, read_table(dir / "model_curve.csv"));
     SHEARREV_ASSIGN_OR_RETURN(auto m, columns(mc, {"temperature_C", "eta0_model_Pa_s"}));
-    p.series.push_back(Series{.name = str(summary, "model") + " fit",
+    p.series.push_back(Series{.name = model + " fit",
                               .x = m[0],
                               .y = m[1],
                               .style = SeriesStyle::kLine,
@@ -255,18 +286,14 @@ Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
       "The plateau viscosity of every temperature state (eta0.csv) with ± standard "
       "errors, and the fitted model as tabulated in model_curve.csv.";
   sec.figures.push_back(std::move(f));
-  TableView params{.caption = "Model " + str(summary, "model") + " (± standard error)",
+  TableView params{.caption = "Model " + model + " (± standard error)",
                    .header = {"parameter", "value", "unit", "fixed"}};
-  const json& ps = obj(summary, "parameters");
-  for (auto it = ps.begin(); it != ps.end(); ++it) {
-    params.rows.push_back(
-        {it.key(), format_uncertain(num(*it, "value"), num(*it, "stderr")), str(*it, "unit"),
-         it->contains("fixed") && (*it)["fixed"].is_boolean() && (*it)["fixed"].get<bool>()
-             ? "yes"
-             : "no"});
+  for (const fit::FittedParameter& par : sorted_by_file_name(summary)) {
+    params.rows.push_back({results::eta0_contract_name(summary.fit.model, par.name),
+                           format_uncertain(par.value, stderr_or_nan(par)), par.unit,
+                           par.fixed ? "yes" : "no"});
   }
-  params.rows.push_back(
-      {"rms ln residual", format_number(num(summary, "rms_ln_residual")), "", ""});
+  params.rows.push_back({"rms ln residual", format_number(summary.fit.rms_ln_residual), "", ""});
   sec.tables.push_back(std::move(params));
   TableView rows{.caption = "eta0.csv", .header = {"T (°C)", "η_{0} (Pa s)", "points"}};
   SHEARREV_ASSIGN_OR_RETURN(std::vector<double> n_points, t.numbers("n_points"));
@@ -275,11 +302,11 @@ Expected<Section> load_eta0(const fs::path& dir, const json& summary) {
         {format_number(c[0][i]), format_uncertain(c[1][i], c[2][i]), format_number(n_points[i])});
   }
   sec.tables.push_back(std::move(rows));
-  common(sec, summary);
+  common(sec, summary.warnings, summary.provenance);
   return sec;
 }
 
-Expected<Section> load_onset(const fs::path& dir, const json& summary) {
+Expected<Section> load_onset(const fs::path& dir, const results::OnsetSummary& summary) {
   SHEARREV_RETURN_IF_ERROR(require_file(dir, "onset.csv", "shearrev onset"));
   Section sec;
   sec.dir = dir;
@@ -387,25 +414,19 @@ Expected<Section> load_onset(const fs::path& dir, const json& summary) {
                          format_uncertain(c[3][i], c[4][i])});
   }
   sec.tables.push_back(std::move(rows));
-  if (summary.contains("states") && summary["states"].is_array()) {
+  if (!summary.states.empty()) {
     TableView p{.caption = "Wyart–Cates parameters per state",
                 .header = {"state", "parameter", "value"}};
-    for (const auto& s : summary["states"]) {
-      const json& wc = obj(s, "wyart_cates");
-      const json& ps = obj(wc, "parameters");
-      for (auto it = ps.begin(); it != ps.end(); ++it) {
-        p.rows.push_back({str(s, "label"), it.key(),
-                          it->is_object() ? format_uncertain(num(*it, "value"), num(*it, "stderr"))
-                          : it->is_number() ? format_number(it->get<double>())
-                                            : it->dump()});
+    for (const results::OnsetState& s : summary.states) {
+      for (const fit::FittedParameter& par : sorted_by_name(s.wyart_cates.parameters)) {
+        p.rows.push_back({s.label, par.name, format_uncertain(par.value, stderr_or_nan(par))});
       }
-      for (const auto& w : strings(wc, "warnings"))
-        sec.warnings.push_back(str(s, "label") + ": " + w);
+      for (const auto& w : s.wyart_cates.warnings) sec.warnings.push_back(s.label + ": " + w);
     }
     sec.tables.push_back(std::move(p));
   }
   std::vector<std::string> state_warnings = std::move(sec.warnings);
-  common(sec, summary);
+  common(sec, summary.warnings, summary.provenance);
   sec.warnings.insert(sec.warnings.end(), state_warnings.begin(), state_warnings.end());
   return sec;
 }

@@ -11,7 +11,10 @@
 
 #include "core/status.hpp"
 #include "report/report.hpp"
+#include "results/eta0_fit.hpp"
 #include "results/eta_rev_curve.hpp"
+#include "results/master_curve.hpp"
+#include "results/onset_fit.hpp"
 #include "results/table.hpp"
 
 namespace shearrev::report {
@@ -68,10 +71,10 @@ struct WithErrors {
 
 /// The section kinds dispatched by load_results.
 [[nodiscard]] Expected<Section> load_mastercurve(const std::filesystem::path& dir,
-                                                 const nlohmann::json& summary);
+                                                 const results::MasterCurveSummary& summary);
 [[nodiscard]] Expected<Section> load_eta0(const std::filesystem::path& dir,
-                                          const nlohmann::json& summary);
+                                          const results::Eta0Summary& summary);
 [[nodiscard]] Expected<Section> load_onset(const std::filesystem::path& dir,
-                                           const nlohmann::json& summary);
+                                           const results::OnsetSummary& summary);
 
 }  // namespace shearrev::report::detail

@@ -1014,12 +1014,18 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
                                 results::parse_simulation_summary(j, json_file->string()));
       sec = load_simulation(dir, summary);
       sims.emplace_back(dir, std::move(summary));
-    } else if (schema == "shearrev.mastercurve.v1") {
-      sec = load_mastercurve(dir, j);
-    } else if (schema == "shearrev.eta0.v1") {
-      sec = load_eta0(dir, j);
-    } else if (schema == "shearrev.onset.v1") {
-      sec = load_onset(dir, j);
+    } else if (schema == results::kMasterCurveSchema) {
+      SHEARREV_ASSIGN_OR_RETURN(const results::MasterCurveSummary summary,
+                                results::parse_master_curve_summary(j, json_file->string()));
+      sec = load_mastercurve(dir, summary);
+    } else if (schema == results::kEta0Schema) {
+      SHEARREV_ASSIGN_OR_RETURN(const results::Eta0Summary summary,
+                                results::parse_eta0_summary(j, json_file->string()));
+      sec = load_eta0(dir, summary);
+    } else if (schema == results::kOnsetSchema) {
+      SHEARREV_ASSIGN_OR_RETURN(const results::OnsetSummary summary,
+                                results::parse_onset_summary(j, json_file->string()));
+      sec = load_onset(dir, summary);
     } else if (schema == "shearrev.sweep.v1") {
       sec = load_sweep(dir, j, sims);
     }
