@@ -233,12 +233,6 @@ struct OnsetResult {
   }
 };
 
-flow::FrictionFraction parse_form(const std::string& form) {
-  if (form == "exponential") return flow::FrictionFraction::kExponential;
-  if (form == "stretched") return flow::FrictionFraction::kStretched;
-  raise_invalid(fmt::format("form '{}' unknown; expected exponential or stretched", form));
-}
-
 }  // namespace
 
 void bind_flow(py::module_& m) {
@@ -565,7 +559,9 @@ read from the data. to_dict() uses the keys of a state of `shearrev onset`'s sum
         auto out = std::make_shared<OnsetResult>();
         out->phi = phi;
         out->slope_threshold = slope_threshold;
-        const fit::WyartCatesFitOptions wc_options{.form = parse_form(form),
+        const auto parsed_form = flow::parse_friction_fraction(form);
+        if (!parsed_form) raise(parsed_form.error().with_context("form"));
+        const fit::WyartCatesFitOptions wc_options{.form = *parsed_form,
                                                    .beta = beta,
                                                    .fit_beta = fit_beta,
                                                    .fit_amplitude = fit_amplitude,

@@ -39,13 +39,10 @@
 // shift_law_curve.csv and summary.json (schema shearrev.mastercurve.v1), their layout in
 // lib/results/master_curve.hpp.
 #include <fmt/format.h>
-#include <fmt/ranges.h>
 
 #include <algorithm>
-#include <array>
 #include <cmath>
 #include <filesystem>
-#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -54,12 +51,9 @@
 
 #include "apps/shearrev/command.hpp"
 #include "apps/shearrev/flow_inputs.hpp"
-#include "core/sha256.hpp"
 #include "flow/collapse.hpp"
 #include "flow/flow_table.hpp"
 #include "flow/master_curve.hpp"
-#include "io/readers.hpp"
-#include "results/eta0_fit.hpp"
 #include "results/master_curve.hpp"
 
 namespace shearrev::app {
@@ -102,15 +96,8 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
                    "mastercurve --physics: give the solvent viscosity: --eta0 PA_S or --solvent "
                    "SUMMARY.json"));
   }
-  if (o.eta0_Pa_s && !(std::isfinite(*o.eta0_Pa_s) && *o.eta0_Pa_s > 0.0)) {
-    return report_error(make_error(ErrorCode::kInvalidArgument,
-                                   "--eta0 {}; expected a solvent viscosity > 0 Pa s",
-                                   *o.eta0_Pa_s));
-  }
-  if (o.eta0_stderr_Pa_s && !(std::isfinite(*o.eta0_stderr_Pa_s) && *o.eta0_stderr_Pa_s >= 0.0)) {
-    return report_error(make_error(ErrorCode::kInvalidArgument,
-                                   "--eta0-stderr {}; expected a standard error >= 0 Pa s",
-                                   *o.eta0_stderr_Pa_s));
+  if (auto s = check_eta0_options(o.eta0_Pa_s, o.eta0_stderr_Pa_s); !s) {
+    return report_error(s.error());
   }
   const bool fit_shifts = o.vertical || !o.no_horizontal;
   if (!o.physics && !fit_shifts) {
@@ -141,13 +128,9 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
     inputs = std::move(free->inputs);
     warnings = std::move(free->warnings);
   } else {
-    std::optional<fit::Eta0Fit> model;
-    if (!o.solvent.empty()) {
-      auto s = results::read_solvent_model(o.solvent);
-      if (!s) return report_error(s.error());
-      model = std::move(*s);
-    }
-    const SolventViscosity solvent{o.eta0_Pa_s, o.eta0_stderr_Pa_s, model ? &*model : nullptr,
+    auto model = read_solvent_option(o.solvent);
+    if (!model) return report_error(model.error());
+    const SolventViscosity solvent{o.eta0_Pa_s, o.eta0_stderr_Pa_s, *model ? &**model : nullptr,
                                    o.solvent};
     auto read = read_flow_inputs(o.inputs, o.channels, o.temperatures);
     if (!read) return report_error(read.error());

@@ -30,7 +30,6 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
-#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -47,8 +46,6 @@
 #include "fit/wyart_cates_fit.hpp"
 #include "flow/rates_source.hpp"
 #include "flow/wyart_cates_model.hpp"
-#include "io/readers.hpp"
-#include "results/eta0_fit.hpp"
 #include "results/onset_fit.hpp"
 
 namespace shearrev::app {
@@ -80,41 +77,15 @@ struct OnsetCommandOptions {
   std::string out;
 };
 
-Expected<fit::SimulatedFlowCurve> load_sim(const std::string& path) {
-  SHEARREV_ASSIGN_OR_RETURN(const Dataset data, io::read_any(path));
-  if (data.blocks.empty()) {
-    return make_error(ErrorCode::kParse, "{}: no table; expected columns stress_reduced,eta_r",
-                      path);
-  }
-  const Block& b = data.blocks.front();
-  fit::SimulatedFlowCurve sim;
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* s, require_channel(b, "stress_reduced", path));
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* e, require_channel(b, "eta_r", path));
-  sim.stress_reduced = s->samples;
-  sim.eta_r = e->samples;
-  if (const Channel* se = b.find_channel("eta_r_stderr")) sim.eta_r_stderr = se->samples;
-  if (const Channel* h = b.find_channel("eta_hydro")) sim.eta_hydro = h->samples;
-  if (const Channel* c = b.find_channel("eta_contact")) sim.eta_contact = c->samples;
-  if (auto st = sim.validate(); !st) return st.error().with_context(path);
-  return sim;
-}
-
 int run_onset(const OnsetCommandOptions& o) {
   if (o.model != "wc") {
     return report_error(make_error(ErrorCode::kInvalidArgument,
                                    "--model '{}' unknown; expected wc (Wyart-Cates)", o.model));
   }
-  fit::WyartCatesFitOptions wc_options{
-      .beta = o.beta, .fit_beta = o.fit_beta, .fit_amplitude = o.fit_amplitude};
-  if (o.form == "exponential") {
-    wc_options.form = flow::FrictionFraction::kExponential;
-  } else if (o.form == "stretched") {
-    wc_options.form = flow::FrictionFraction::kStretched;
-  } else {
-    return report_error(make_error(ErrorCode::kInvalidArgument,
-                                   "--form '{}' unknown; expected exponential or stretched",
-                                   o.form));
-  }
+  auto form = flow::parse_friction_fraction(o.form);
+  if (!form) return report_error(form.error().with_context("--form"));
+  const fit::WyartCatesFitOptions wc_options{
+      .form = *form, .beta = o.beta, .fit_beta = o.fit_beta, .fit_amplitude = o.fit_amplitude};
   if (o.fit_beta && wc_options.form != flow::FrictionFraction::kStretched) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
                                    "--fit-beta needs --form stretched (beta only enters there)"));
@@ -124,15 +95,8 @@ int run_onset(const OnsetCommandOptions& o) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
                                    "--phi {}: a volume fraction must be in (0, 1)", *o.phi));
   }
-  if (o.eta0_Pa_s && !(std::isfinite(*o.eta0_Pa_s) && *o.eta0_Pa_s > 0.0)) {
-    return report_error(make_error(ErrorCode::kInvalidArgument,
-                                   "--eta0 {}; expected a solvent viscosity > 0 Pa s",
-                                   *o.eta0_Pa_s));
-  }
-  if (o.eta0_stderr_Pa_s && !(std::isfinite(*o.eta0_stderr_Pa_s) && *o.eta0_stderr_Pa_s >= 0.0)) {
-    return report_error(make_error(ErrorCode::kInvalidArgument,
-                                   "--eta0-stderr {}; expected a standard error >= 0 Pa s",
-                                   *o.eta0_stderr_Pa_s));
+  if (auto s = check_eta0_options(o.eta0_Pa_s, o.eta0_stderr_Pa_s); !s) {
+    return report_error(s.error());
   }
   if (o.radius_m && !(std::isfinite(*o.radius_m) && *o.radius_m > 0.0)) {
     return report_error(make_error(ErrorCode::kInvalidArgument,
@@ -149,16 +113,12 @@ int run_onset(const OnsetCommandOptions& o) {
   if (auto s = sim_options.validate(); !s) return report_error(s.error());
   if (auto s = check_output_directory(o.out); !s) return report_error(s.error());
 
-  std::optional<fit::Eta0Fit> solvent;
-  if (!o.solvent.empty()) {
-    auto s = results::read_solvent_model(o.solvent);
-    if (!s) return report_error(s.error());
-    solvent = std::move(*s);
-  }
+  auto solvent = read_solvent_option(o.solvent);
+  if (!solvent) return report_error(solvent.error());
   std::optional<fit::SimulatedFlowCurve> sim;
   json sim_provenance = nullptr;
   if (!o.sim.empty()) {
-    auto s = load_sim(o.sim);
+    auto s = read_simulated_flow_curve(o.sim);
     if (!s) return report_error(s.error());
     sim = std::move(*s);
     auto hash = sha256_file(o.sim);
@@ -171,14 +131,14 @@ int run_onset(const OnsetCommandOptions& o) {
   auto inputs = read_flow_inputs(o.inputs, names, o.temperatures);
   if (!inputs) return report_error(inputs.error());
   std::vector<std::string> warnings = inputs->warnings;
-  if (!inputs->curves.empty() && !o.eta0_Pa_s && !solvent) {
+  if (!inputs->curves.empty() && !o.eta0_Pa_s && !*solvent) {
     return report_error(make_error(
         ErrorCode::kInvalidArgument,
         "onset: {} holds flow curves in Pa s; give the solvent viscosity: --eta0 PA_S or "
         "--solvent SUMMARY.json",
         inputs->curves.front().label));
   }
-  if (!inputs->rates.empty() && (o.eta0_Pa_s || solvent)) {
+  if (!inputs->rates.empty() && (o.eta0_Pa_s || *solvent)) {
     warnings.push_back(fmt::format(
         "{}: reversal results carry their own eta0 per row; --eta0/--solvent not applied to them",
         inputs->rates.front().path));
@@ -187,37 +147,15 @@ int run_onset(const OnsetCommandOptions& o) {
   // Every state's curve with where its eta0 came from, before any fit.
   results::OnsetRun run;
   std::vector<results::OnsetState>& states = run.summary.states;
-  const SolventViscosity eta0{o.eta0_Pa_s, o.eta0_stderr_Pa_s, solvent ? &*solvent : nullptr,
+  const SolventViscosity eta0{o.eta0_Pa_s, o.eta0_stderr_Pa_s, *solvent ? &**solvent : nullptr,
                               o.solvent};
-  for (const auto& c : flow::merge_same_temperature(inputs->curves, 0.5)) {
-    auto rel = relative_state(c, flag_options, o.strict, eta0, false, warnings);
-    if (!rel) return report_error(rel.error());
-    states.push_back({.eta0_source = rel->eta0_source,
-                      .eta0_uncertainty_method = rel->uncertainty.method,
-                      .non_positive = std::move(rel->non_positive)});
-    run.curves.push_back(std::move(rel->curve));
-  }
-  for (const auto& table : inputs->rates) {
-    auto curves = flow::reversal_relative_curves(table, *component, 0.5);
-    if (!curves) return report_error(curves.error());
-    for (auto& c : *curves) {
-      const std::size_t flagged = c.size() - c.usable_count();
-      if (flagged > 0 && o.strict) {
-        return report_error(make_error(
-            ErrorCode::kInvalidArgument,
-            "{}: {} of {} rows with a non-positive or non-finite value; --strict makes this an "
-            "error (without it they are left out with a warning)",
-            c.label, flagged, c.size()));
-      }
-      if (flagged > 0) {
-        warnings.push_back(
-            fmt::format("{}: {} of {} rows with a non-positive or non-finite "
-                        "value flagged",
-                        c.label, flagged, c.size()));
-      }
-      states.push_back({.eta0_source = fmt::format("eta0 per row of {}", table.path)});
-      run.curves.push_back(std::move(c));
-    }
+  auto relative = relative_states(*inputs, *component, flag_options, o.strict, eta0, warnings);
+  if (!relative) return report_error(relative.error());
+  for (auto& rel : *relative) {
+    states.push_back({.eta0_source = rel.eta0_source,
+                      .eta0_uncertainty_method = rel.uncertainty.method,
+                      .non_positive = std::move(rel.non_positive)});
+    run.curves.push_back(std::move(rel.curve));
   }
 
   std::string report;

@@ -14,6 +14,7 @@
 #include "core/sha256.hpp"
 #include "flow/master_curve.hpp"
 #include "io/readers.hpp"
+#include "results/eta0_fit.hpp"
 #include "results/format.hpp"
 #include "results/rates_table.hpp"
 
@@ -305,6 +306,43 @@ Eta0Uncertainty eta0_uncertainty(const fit::Eta0Fit* solvent, std::optional<doub
   return {0.0, "none"};
 }
 
+Expected<fit::SimulatedFlowCurve> read_simulated_flow_curve(const std::string& path) {
+  SHEARREV_ASSIGN_OR_RETURN(const Dataset data, io::read_any(path));
+  if (data.blocks.empty()) {
+    return make_error(ErrorCode::kParse, "{}: no table; expected columns stress_reduced,eta_r",
+                      path);
+  }
+  const Block& b = data.blocks.front();
+  fit::SimulatedFlowCurve sim;
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* s, require_channel(b, "stress_reduced", path));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* e, require_channel(b, "eta_r", path));
+  sim.stress_reduced = s->samples;
+  sim.eta_r = e->samples;
+  if (const Channel* se = b.find_channel("eta_r_stderr")) sim.eta_r_stderr = se->samples;
+  if (const Channel* h = b.find_channel("eta_hydro")) sim.eta_hydro = h->samples;
+  if (const Channel* c = b.find_channel("eta_contact")) sim.eta_contact = c->samples;
+  if (auto st = sim.validate(); !st) return st.error().with_context(path);
+  return sim;
+}
+
+Status check_eta0_options(std::optional<double> eta0_Pa_s, std::optional<double> eta0_stderr_Pa_s) {
+  if (eta0_Pa_s && !(std::isfinite(*eta0_Pa_s) && *eta0_Pa_s > 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--eta0 {}; expected a solvent viscosity > 0 Pa s", *eta0_Pa_s);
+  }
+  if (eta0_stderr_Pa_s && !(std::isfinite(*eta0_stderr_Pa_s) && *eta0_stderr_Pa_s >= 0.0)) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "--eta0-stderr {}; expected a standard error >= 0 Pa s", *eta0_stderr_Pa_s);
+  }
+  return Status::ok();
+}
+
+Expected<std::optional<fit::Eta0Fit>> read_solvent_option(const std::string& path) {
+  if (path.empty()) return std::optional<fit::Eta0Fit>();
+  SHEARREV_ASSIGN_OR_RETURN(fit::Eta0Fit model, results::read_solvent_model(path));
+  return std::optional<fit::Eta0Fit>(std::move(model));
+}
+
 Expected<RelativeState> relative_state(const flow::FlowCurve& state,
                                        const flow::FlagOptions& flag_options, bool strict,
                                        const SolventViscosity& solvent, bool require_temperature,
@@ -332,6 +370,44 @@ Expected<RelativeState> relative_state(const flow::FlowCurve& state,
                                      out.temperature_C, warnings);
   SHEARREV_ASSIGN_OR_RETURN(
       out.curve, flow::relative_viscosity(flagged.curve, eta0, out.uncertainty.relative_stderr));
+  return out;
+}
+
+Expected<std::vector<RelativeState>> relative_states(const FlowInputs& inputs,
+                                                     flow::ReversalComponent component,
+                                                     const flow::FlagOptions& flag_options,
+                                                     bool strict, const SolventViscosity& solvent,
+                                                     std::vector<std::string>& warnings) {
+  std::vector<RelativeState> out;
+  for (const auto& c : flow::merge_same_temperature(inputs.curves, 0.5)) {
+    SHEARREV_ASSIGN_OR_RETURN(RelativeState s,
+                              relative_state(c, flag_options, strict, solvent, false, warnings));
+    out.push_back(std::move(s));
+  }
+  for (const auto& table : inputs.rates) {
+    SHEARREV_ASSIGN_OR_RETURN(auto curves, flow::reversal_relative_curves(table, component, 0.5));
+    for (auto& c : curves) {
+      const std::size_t flagged = c.size() - c.usable_count();
+      if (flagged > 0 && strict) {
+        return make_error(
+            ErrorCode::kInvalidArgument,
+            "{}: {} of {} rows with a non-positive or non-finite value; --strict makes this an "
+            "error (without it they are left out with a warning)",
+            c.label, flagged, c.size());
+      }
+      if (flagged > 0) {
+        warnings.push_back(
+            fmt::format("{}: {} of {} rows with a non-positive or non-finite "
+                        "value flagged",
+                        c.label, flagged, c.size()));
+      }
+      RelativeState s{.uncertainty = {0.0, "none"},
+                      .eta0_source = fmt::format("eta0 per row of {}", table.path),
+                      .temperature_C = c.temperature_C};
+      s.curve = std::move(c);
+      out.push_back(std::move(s));
+    }
+  }
   return out;
 }
 

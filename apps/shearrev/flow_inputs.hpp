@@ -21,6 +21,7 @@
 #include "core/atomic_file.hpp"  // check_output_directory
 #include "core/status.hpp"
 #include "fit/eta0_fit.hpp"
+#include "fit/simulation_match.hpp"
 #include "flow/flow_curve.hpp"
 #include "flow/flow_table.hpp"
 #include "flow/master_curve.hpp"
@@ -111,6 +112,16 @@ struct SolventViscosity {
   std::string model_path;                  ///< its file
 };
 
+/// --eta0 (> 0 Pa s) and --eta0-stderr (>= 0 Pa s), when given; the Error names the option.
+[[nodiscard]] Status check_eta0_options(std::optional<double> eta0_Pa_s,
+                                        std::optional<double> eta0_stderr_Pa_s);
+/// --solvent: the eta0(T) model of that `eta0` summary.json (results::read_solvent_model), or
+/// none when `path` is empty.
+[[nodiscard]] Expected<std::optional<fit::Eta0Fit>> read_solvent_option(const std::string& path);
+/// `onset --sim`: a simulated flow curve, columns stress_reduced, eta_r and optionally
+/// eta_r_stderr, eta_hydro, eta_contact of the first table of any file lib/io reads.
+[[nodiscard]] Expected<fit::SimulatedFlowCurve> read_simulated_flow_curve(const std::string& path);
+
 /// One flow-curve state made relative: flagged, eta_r = eta / eta0(T).
 struct RelativeState {
   flow::RelativeViscosityCurve curve;
@@ -127,6 +138,15 @@ struct RelativeState {
                                                      bool strict, const SolventViscosity& solvent,
                                                      bool require_temperature,
                                                      std::vector<std::string>& warnings);
+/// `onset`'s states: every flow-curve state of `inputs` (within 0.5 K merged) made relative
+/// (relative_state; a temperature is needed only with a model), then the states of every
+/// reversal rates table (flow::reversal_relative_curves of `component`; each row's own eta0;
+/// rows with a non-positive or non-finite value flagged with a warning, or with `strict` an
+/// Error).
+[[nodiscard]] Expected<std::vector<RelativeState>> relative_states(
+    const FlowInputs& inputs, flow::ReversalComponent component,
+    const flow::FlagOptions& flag_options, bool strict, const SolventViscosity& solvent,
+    std::vector<std::string>& warnings);
 /// The relative eta0 stderr at `temperature_C`: from the solvent model (delta method with its
 /// covariance, else its stderrs without correlations) or from --eta0-stderr / --eta0; method
 /// "none" (0) when neither gives one (a warning is added then).

@@ -11,6 +11,13 @@ std::string_view friction_fraction_name(FrictionFraction form) {
                                                 : "exp(-(sigma*/sigma)^beta)";
 }
 
+Expected<FrictionFraction> parse_friction_fraction(std::string_view name) {
+  if (name == "exponential") return FrictionFraction::kExponential;
+  if (name == "stretched") return FrictionFraction::kStretched;
+  return make_error(ErrorCode::kInvalidArgument, "'{}' unknown; expected exponential or stretched",
+                    name);
+}
+
 Status WyartCatesParams::validate() const {
   auto bad = [](const char* name, double v, const char* rule) {
     return make_error(ErrorCode::kInvalidArgument, "Wyart-Cates parameters: {} = {} {}", name, v,

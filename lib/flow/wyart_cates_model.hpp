@@ -23,6 +23,8 @@ enum class FrictionFraction {
   kStretched,    ///< f = exp(-(sigma*/sigma)^beta)
 };
 [[nodiscard]] std::string_view friction_fraction_name(FrictionFraction form);
+/// "exponential" or "stretched" (the option names of `onset --form` and Python's onset_fit).
+[[nodiscard]] Expected<FrictionFraction> parse_friction_fraction(std::string_view name);
 
 struct WyartCatesParams {
   double amplitude = 1.0;       ///< A [-], > 0 (1 in WC)
