@@ -277,15 +277,6 @@ Expected<ChannelStates> read_channel_states(const std::vector<std::string>& path
   return out;
 }
 
-Status write_outputs(const fs::path& dir,
-                     const std::vector<std::pair<std::string, std::string>>& files) {
-  SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));
-  for (const auto& [name, content] : files) {
-    SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / name, content));
-  }
-  return Status::ok();
-}
-
 Eta0Uncertainty eta0_uncertainty(const fit::Eta0Fit* solvent, std::optional<double> eta0_Pa_s,
                                  std::optional<double> eta0_stderr_Pa_s, double temperature_C,
                                  std::vector<std::string>& warnings) {

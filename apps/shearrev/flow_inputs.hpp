@@ -93,10 +93,6 @@ struct ChannelStates {
 /// non-positive or non-finite points (without --strict they are left out with a warning).
 [[nodiscard]] Status strict_check(const flow::FlaggedCurve& flagged);
 
-/// Creates `dir` and writes each (file name, content) atomically, in order.
-[[nodiscard]] Status write_outputs(const std::filesystem::path& dir,
-                                   const std::vector<std::pair<std::string, std::string>>& files);
-
 /// Where the eta0 uncertainty of eta_r = eta / eta0 comes from, for summary.json.
 struct Eta0Uncertainty {
   double relative_stderr = 0.0;  ///< delta eta0 / eta0 [-], >= 0

@@ -5,7 +5,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/atomic_file.hpp"
 #include "results/format.hpp"
 #include "results/json_fields.hpp"
 
@@ -173,14 +172,9 @@ std::string eta0_model_curve_csv(const Eta0Summary& s) {
 }
 
 Status write_eta0(const std::filesystem::path& dir, const Eta0Summary& s) {
-  const std::string files[][2] = {{"eta0.csv", eta0_csv(s)},
-                                  {"model_curve.csv", eta0_model_curve_csv(s)},
-                                  {"summary.json", eta0_summary_json(s).dump(2) + "\n"}};
-  SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));
-  for (const auto& [name, content] : files) {
-    SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / name, content));
-  }
-  return Status::ok();
+  return detail::write_files(dir, {{"eta0.csv", eta0_csv(s)},
+                                   {"model_curve.csv", eta0_model_curve_csv(s)},
+                                   {"summary.json", eta0_summary_json(s).dump(2) + "\n"}});
 }
 
 Expected<Eta0Summary> parse_eta0_summary(const json& j, const std::string& file) {
@@ -216,55 +210,47 @@ Expected<Eta0Summary> parse_eta0_summary(const json& j, const std::string& file)
   if (const auto solver = j.find("solver"); solver != j.end()) {
     SHEARREV_RETURN_IF_ERROR(detail::read_solver(*solver, file + ": solver", model.solver));
   }
-  if (const auto states = j.find("states"); states != j.end()) {
-    if (!states->is_array()) return bad(file, "states", "not an array");
-    for (std::size_t i = 0; i < states->size(); ++i) {
-      const json& e = (*states)[i];
-      const std::string at = fmt::format("{}: states[{}]", file, i);
-      Eta0State st;
-      fit::PlateauViscosity& p = st.plateau;
-      SHEARREV_RETURN_IF_ERROR(
-          read_object(e, at, p, [](auto& x, auto&& f) { plateau_keys(x, f); }));
-      if (const auto flags = e.find("flags"); flags != e.end() && !flags->is_null()) {
-        st.flags.emplace();
-        SHEARREV_RETURN_IF_ERROR(read_object(*flags, at + ".flags", *st.flags,
-                                             [](auto& x, auto&& f) { flag_keys(x, f); }));
-      }
-      if (const auto np = e.find("non_positive"); np != e.end() && !np->is_null()) {
-        st.non_positive.emplace();
-        SHEARREV_RETURN_IF_ERROR(
-            detail::read_left_out(*np, at + ".non_positive", *st.non_positive));
-      }
-      std::string estimator;
-      double offset = std::nan(""), offset_se = std::nan(""), torque_offset = std::nan("");
-      double ln_residual = std::nan("");
-      json range, selection;
-      SHEARREV_RETURN_IF_ERROR(read_object(e, at, p, [&](auto&, auto&& f) {
-        f("plateau", estimator), f("offset_Pa", offset), f("offset_Pa_stderr", offset_se);
-        f("torque_offset_N_m", torque_offset), f("ln_residual", ln_residual);
-        f("plateau_rate_range_1_per_s", range), f("plateau_selection", selection);
-      }));
-      if (!estimator.empty()) {
-        auto est = fit::parse_plateau_estimator(estimator);
-        if (!est) return est.error().with_context(at + ".plateau");
-        p.estimator = *est;
-      }
-      p.has_offset = e.contains("offset_Pa") && e["offset_Pa"].is_number();
-      if (p.has_offset) p.offset_Pa = offset, p.offset_Pa_stderr = offset_se;
-      p.torque_offset_N_m = torque_offset;
-      if (range.is_array() && range.size() == 2) {
-        p.plateau_rate_min_1_per_s = range[0].is_number() ? range[0].get<double>() : std::nan("");
-        p.plateau_rate_max_1_per_s = range[1].is_number() ? range[1].get<double>() : std::nan("");
-      }
-      if (selection.is_string()) p.plateau_selection = selection.get<std::string>();
-      model.ln_residuals.push_back(ln_residual);
-      s.states.push_back(std::move(st));
+  const auto read_state = [&](const json& e, const std::string& at) -> Status {
+    Eta0State st;
+    fit::PlateauViscosity& p = st.plateau;
+    SHEARREV_RETURN_IF_ERROR(read_object(e, at, p, [](auto& x, auto&& f) { plateau_keys(x, f); }));
+    if (const auto flags = e.find("flags"); flags != e.end() && !flags->is_null()) {
+      st.flags.emplace();
+      SHEARREV_RETURN_IF_ERROR(read_object(*flags, at + ".flags", *st.flags,
+                                           [](auto& x, auto&& f) { flag_keys(x, f); }));
     }
-  }
-  if (const auto prov = j.find("provenance"); prov != j.end()) {
-    s.provenance.emplace();
-    SHEARREV_RETURN_IF_ERROR(detail::read_provenance(*prov, file + ": provenance", *s.provenance));
-  }
+    if (const auto np = e.find("non_positive"); np != e.end() && !np->is_null()) {
+      st.non_positive.emplace();
+      SHEARREV_RETURN_IF_ERROR(detail::read_left_out(*np, at + ".non_positive", *st.non_positive));
+    }
+    std::string estimator;
+    double offset = std::nan(""), offset_se = std::nan(""), torque_offset = std::nan("");
+    double ln_residual = std::nan("");
+    json range, selection;
+    SHEARREV_RETURN_IF_ERROR(read_object(e, at, p, [&](auto&, auto&& f) {
+      f("plateau", estimator), f("offset_Pa", offset), f("offset_Pa_stderr", offset_se);
+      f("torque_offset_N_m", torque_offset), f("ln_residual", ln_residual);
+      f("plateau_rate_range_1_per_s", range), f("plateau_selection", selection);
+    }));
+    if (!estimator.empty()) {
+      auto est = fit::parse_plateau_estimator(estimator);
+      if (!est) return est.error().with_context(at + ".plateau");
+      p.estimator = *est;
+    }
+    p.has_offset = e.contains("offset_Pa") && e["offset_Pa"].is_number();
+    if (p.has_offset) p.offset_Pa = offset, p.offset_Pa_stderr = offset_se;
+    p.torque_offset_N_m = torque_offset;
+    if (range.is_array() && range.size() == 2) {
+      p.plateau_rate_min_1_per_s = range[0].is_number() ? range[0].get<double>() : std::nan("");
+      p.plateau_rate_max_1_per_s = range[1].is_number() ? range[1].get<double>() : std::nan("");
+    }
+    if (selection.is_string()) p.plateau_selection = selection.get<std::string>();
+    model.ln_residuals.push_back(ln_residual);
+    s.states.push_back(std::move(st));
+    return Status::ok();
+  };
+  SHEARREV_RETURN_IF_ERROR(detail::read_array(j, "states", file + ": ", read_state));
+  SHEARREV_RETURN_IF_ERROR(detail::read_provenance(j, file, s.provenance));
   return s;
 }
 

@@ -166,8 +166,21 @@ Status read_solver(const json& j, const std::string& where, fit::SolverSummary& 
   return read_object(j, where, s, [](auto& x, auto&& f) { solver_keys(x, false, f); });
 }
 
-Status read_provenance(const json& j, const std::string& where, FlowProvenance& p) {
-  return read_object(j, where, p, [](auto& x, auto&& f) { provenance_keys(x, f); });
+Status read_provenance(const json& j, const std::string& file, std::optional<FlowProvenance>& p) {
+  const auto it = j.find("provenance");
+  if (it == j.end()) return Status::ok();
+  p.emplace();
+  return read_object(*it, file + ": provenance", *p,
+                     [](auto& x, auto&& f) { provenance_keys(x, f); });
+}
+
+Status write_files(const std::filesystem::path& dir,
+                   const std::vector<std::pair<std::string, std::string>>& files) {
+  SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));
+  for (const auto& [name, content] : files) {
+    SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / name, content));
+  }
+  return Status::ok();
 }
 
 Expected<json> read_json_file(const std::string& file, const char* what) {

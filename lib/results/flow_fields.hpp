@@ -4,6 +4,7 @@
 /// log-log fit leaves out, the provenance block, and (internal to lib/results) the fitted
 /// parameters {name: {value, stderr, unit, fixed}} and the solver summary.
 #include <cstddef>
+#include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -69,8 +70,27 @@ using NameMap = std::function<std::string(const std::string&)>;
 [[nodiscard]] Status read_solver(const nlohmann::json& j, const std::string& where,
                                  fit::SolverSummary& s);
 [[nodiscard]] nlohmann::json provenance_json(const FlowProvenance& p);
-[[nodiscard]] Status read_provenance(const nlohmann::json& j, const std::string& where,
-                                     FlowProvenance& p);
+/// j["provenance"], when present, into `p`; `file` names the file in errors.
+[[nodiscard]] Status read_provenance(const nlohmann::json& j, const std::string& file,
+                                     std::optional<FlowProvenance>& p);
+/// Creates `dir` when missing and writes each (file name, content) atomically, in order.
+[[nodiscard]] Status write_files(const std::filesystem::path& dir,
+                                 const std::vector<std::pair<std::string, std::string>>& files);
+/// Calls `each(element, "<prefix><key>[i]")` for every element of j[key] (none when absent); an
+/// Error when j[key] is not an array. `prefix` is "file: " or "file: path.", for the messages.
+template <class Each>
+[[nodiscard]] Status read_array(const nlohmann::json& j, const char* key, const std::string& prefix,
+                                Each each) {
+  const auto it = j.find(key);
+  if (it == j.end()) return Status::ok();
+  if (!it->is_array()) {
+    return make_error(ErrorCode::kParse, "{}{}: not an array", prefix, key);
+  }
+  for (std::size_t i = 0; i < it->size(); ++i) {
+    SHEARREV_RETURN_IF_ERROR(each((*it)[i], prefix + key + "[" + std::to_string(i) + "]"));
+  }
+  return Status::ok();
+}
 /// Reads and parses a JSON file; `what` names the expected content in errors.
 [[nodiscard]] Expected<nlohmann::json> read_json_file(const std::string& file, const char* what);
 /// Error unless j is an object whose "schema" (when present) is `schema`.

@@ -6,7 +6,6 @@
 #include <cmath>
 #include <limits>
 
-#include "core/atomic_file.hpp"
 #include "results/format.hpp"
 #include "results/json_fields.hpp"
 
@@ -111,18 +110,11 @@ Status read_quality(const json& j, const std::string& where, flow::CollapseQuali
 
 Status read_qualities(const json& collapse, const char* key, const std::string& file,
                       std::vector<flow::CollapseQuality>& out) {
-  const auto it = collapse.find(key);
-  if (it == collapse.end()) return Status::ok();
-  if (!it->is_array()) {
-    return make_error(ErrorCode::kParse, "{}: collapse.{}: not an array", file, key);
-  }
-  for (std::size_t k = 0; k < it->size(); ++k) {
-    flow::CollapseQuality q;
-    SHEARREV_RETURN_IF_ERROR(
-        read_quality((*it)[k], fmt::format("{}: collapse.{}[{}]", file, key, k), q));
-    out.push_back(std::move(q));
-  }
-  return Status::ok();
+  return detail::read_array(collapse, key, file + ": collapse.",
+                            [&](const json& e, const std::string& at) -> Status {
+                              SHEARREV_RETURN_IF_ERROR(read_quality(e, at, out.emplace_back()));
+                              return Status::ok();
+                            });
 }
 
 }  // namespace
@@ -260,16 +252,11 @@ std::string shift_law_csv(const MasterCurveRun& run) {
 }
 
 Status write_master_curve(const std::filesystem::path& dir, const MasterCurveRun& run) {
-  const std::string files[][2] = {
-      {"shifts.csv", shifts_csv(run.summary)},
-      {"master_curve.csv", master_curve_csv(run)},
-      {"shift_law_curve.csv", shift_law_csv(run)},
-      {"summary.json", master_curve_summary_json(run.summary).dump(2) + "\n"}};
-  SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));
-  for (const auto& [name, content] : files) {
-    SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / name, content));
-  }
-  return Status::ok();
+  return detail::write_files(
+      dir, {{"shifts.csv", shifts_csv(run.summary)},
+            {"master_curve.csv", master_curve_csv(run)},
+            {"shift_law_curve.csv", shift_law_csv(run)},
+            {"summary.json", master_curve_summary_json(run.summary).dump(2) + "\n"}});
 }
 
 Expected<MasterCurveSummary> parse_master_curve_summary(const json& j, const std::string& file) {
@@ -309,36 +296,28 @@ Expected<MasterCurveSummary> parse_master_curve_summary(const json& j, const std
     }));
     if (anchor.is_number_unsigned()) s.anchor_state = anchor.get<std::size_t>();
   }
-  if (const auto states = j.find("states"); states != j.end()) {
-    if (!states->is_array()) {
-      return make_error(ErrorCode::kParse, "{}: states: not an array", file);
+  const auto read_state = [&](const json& e, const std::string& at) -> Status {
+    MasterCurveState st;
+    SHEARREV_RETURN_IF_ERROR(
+        read_object(e, at, st.shift, [](auto& x, auto&& f) { shift_keys(x, f); }));
+    if (const auto l = e.find("left_out"); l != e.end()) {
+      SHEARREV_RETURN_IF_ERROR(detail::read_left_out(*l, at + ".left_out", st.left_out));
     }
-    for (std::size_t k = 0; k < states->size(); ++k) {
-      const json& e = (*states)[k];
-      const std::string at = fmt::format("{}: states[{}]", file, k);
-      MasterCurveState st;
-      SHEARREV_RETURN_IF_ERROR(
-          read_object(e, at, st.shift, [](auto& x, auto&& f) { shift_keys(x, f); }));
-      if (const auto l = e.find("left_out"); l != e.end()) {
-        SHEARREV_RETURN_IF_ERROR(detail::read_left_out(*l, at + ".left_out", st.left_out));
-      }
-      if (const auto u = e.find("eta0_uncertainty"); u != e.end() && !u->is_null()) {
-        st.eta0.emplace();
-        SHEARREV_RETURN_IF_ERROR(read_object(*u, at + ".eta0_uncertainty", *st.eta0,
-                                             [](auto& x, auto&& f) { eta0_keys(x, f); }));
-      }
-      s.states.push_back(std::move(st));
+    if (const auto u = e.find("eta0_uncertainty"); u != e.end() && !u->is_null()) {
+      st.eta0.emplace();
+      SHEARREV_RETURN_IF_ERROR(read_object(*u, at + ".eta0_uncertainty", *st.eta0,
+                                           [](auto& x, auto&& f) { eta0_keys(x, f); }));
     }
-  }
+    s.states.push_back(std::move(st));
+    return Status::ok();
+  };
+  SHEARREV_RETURN_IF_ERROR(detail::read_array(j, "states", file + ": ", read_state));
   if (const auto fit = j.find("fit"); fit != j.end() && !fit->is_null()) {
     s.fit.emplace();
     SHEARREV_RETURN_IF_ERROR(
         read_object(*fit, file + ": fit", *s.fit, [](auto& x, auto&& f) { fit_keys(x, f); }));
   }
-  if (const auto prov = j.find("provenance"); prov != j.end()) {
-    s.provenance.emplace();
-    SHEARREV_RETURN_IF_ERROR(detail::read_provenance(*prov, file + ": provenance", *s.provenance));
-  }
+  SHEARREV_RETURN_IF_ERROR(detail::read_provenance(j, file, s.provenance));
   return s;
 }
 

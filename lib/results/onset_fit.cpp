@@ -6,7 +6,6 @@
 #include <cmath>
 #include <limits>
 
-#include "core/atomic_file.hpp"
 #include "results/format.hpp"
 #include "results/json_fields.hpp"
 
@@ -104,18 +103,10 @@ Status read_wyart_cates(const json& w, const std::string& at, OnsetState& st) {
   if (const auto s = w.find("solver"); s != w.end()) {
     SHEARREV_RETURN_IF_ERROR(detail::read_solver(*s, at + ".solver", wc.solver));
   }
-  if (const auto starts = w.find("starts"); starts != w.end()) {
-    if (!starts->is_array()) {
-      return make_error(ErrorCode::kParse, "{}.starts: not an array", at);
-    }
-    for (std::size_t k = 0; k < starts->size(); ++k) {
-      fit::WcStart s;
-      SHEARREV_RETURN_IF_ERROR(read_object((*starts)[k], fmt::format("{}.starts[{}]", at, k), s,
-                                           [](auto& x, auto&& f) { start_keys(x, f); }));
-      wc.starts.push_back(s);
-    }
-  }
-  return Status::ok();
+  return detail::read_array(w, "starts", at + ".", [&](const json& e, const std::string& where) {
+    return read_object(e, where, wc.starts.emplace_back(),
+                       [](auto& x, auto&& f) { start_keys(x, f); });
+  });
 }
 
 }  // namespace
@@ -241,15 +232,11 @@ std::string onset_model_curve_csv(const OnsetRun& run) {
 }
 
 Status write_onset(const std::filesystem::path& dir, const OnsetRun& run) {
-  const std::string files[][2] = {{"onset.csv", onset_csv(run.summary)},
-                                  {"fit_curve.csv", onset_fit_curve_csv(run)},
-                                  {"model_curve.csv", onset_model_curve_csv(run)},
-                                  {"summary.json", onset_summary_json(run.summary).dump(2) + "\n"}};
-  SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(dir));
-  for (const auto& [name, content] : files) {
-    SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / name, content));
-  }
-  return Status::ok();
+  return detail::write_files(dir,
+                             {{"onset.csv", onset_csv(run.summary)},
+                              {"fit_curve.csv", onset_fit_curve_csv(run)},
+                              {"model_curve.csv", onset_model_curve_csv(run)},
+                              {"summary.json", onset_summary_json(run.summary).dump(2) + "\n"}});
 }
 
 Expected<OnsetSummary> parse_onset_summary(const json& j, const std::string& file) {
@@ -257,61 +244,51 @@ Expected<OnsetSummary> parse_onset_summary(const json& j, const std::string& fil
   OnsetSummary s;
   SHEARREV_RETURN_IF_ERROR(
       read_object(j, file, s, [](auto& x, auto&& f) { f("warnings", x.warnings); }));
-  if (const auto states = j.find("states"); states != j.end()) {
-    if (!states->is_array()) {
-      return make_error(ErrorCode::kParse, "{}: states: not an array", file);
+  const auto read_state = [&](const json& e, const std::string& at) -> Status {
+    OnsetState st;
+    SHEARREV_RETURN_IF_ERROR(read_object(e, at, st, [](auto& x, auto&& f) { state_keys(x, f); }));
+    if (const auto u = e.find("eta0_uncertainty"); u != e.end()) {
+      SHEARREV_RETURN_IF_ERROR(read_object(*u, at + ".eta0_uncertainty", st,
+                                           [](auto& x, auto&& f) { eta0_uncertainty_keys(x, f); }));
     }
-    for (std::size_t k = 0; k < states->size(); ++k) {
-      const json& e = (*states)[k];
-      const std::string at = fmt::format("{}: states[{}]", file, k);
-      OnsetState st;
-      SHEARREV_RETURN_IF_ERROR(read_object(e, at, st, [](auto& x, auto&& f) { state_keys(x, f); }));
-      if (const auto u = e.find("eta0_uncertainty"); u != e.end()) {
-        SHEARREV_RETURN_IF_ERROR(
-            read_object(*u, at + ".eta0_uncertainty", st,
-                        [](auto& x, auto&& f) { eta0_uncertainty_keys(x, f); }));
-      }
-      if (const auto np = e.find("non_positive"); np != e.end()) {
-        SHEARREV_RETURN_IF_ERROR(detail::read_left_out(*np, at + ".non_positive", st.non_positive));
-      }
-      if (const auto w = e.find("wyart_cates"); w != e.end()) {
-        SHEARREV_RETURN_IF_ERROR(read_wyart_cates(*w, at + ".wyart_cates", st));
-      }
-      if (const auto o = e.find("onset"); o != e.end()) {
-        const std::string where = at + ".onset";
-        SHEARREV_RETURN_IF_ERROR(
-            read_object(*o, where, st.onset, [](auto& x, auto&& f) { onset_keys(x, f); }));
-        SHEARREV_RETURN_IF_ERROR(
-            read_object(*o, where, st, [](auto& x, auto&& f) { f("method", x.onset_method); }));
-        SHEARREV_RETURN_IF_ERROR(
-            optional_number(*o, "onset_stress_Pa", where, st.onset.onset_stress_Pa));
-        SHEARREV_RETURN_IF_ERROR(
-            optional_number(*o, "onset_stress_Pa_stderr", where, st.onset.onset_stress_Pa_stderr));
-      }
-      if (const auto m = e.find("simulation"); m != e.end() && !m->is_null()) {
-        const std::string where = at + ".simulation";
-        fit::SimulationMatch sim;
-        SHEARREV_RETURN_IF_ERROR(
-            read_object(*m, where, sim, [](auto& x, auto&& f) { simulation_keys(x, f); }));
-        SHEARREV_ASSIGN_OR_RETURN(
-            sim.has_stderr, optional_number(*m, "sigma0_Pa_stderr", where, sim.sigma0_Pa_stderr));
-        SHEARREV_ASSIGN_OR_RETURN(
-            sim.has_critical_load,
-            optional_number(*m, "critical_load_N", where, sim.critical_load_N));
-        SHEARREV_RETURN_IF_ERROR(
-            optional_number(*m, "critical_load_N_stderr", where, sim.critical_load_N_stderr));
-        if (const auto solver = m->find("solver"); solver != m->end()) {
-          SHEARREV_RETURN_IF_ERROR(detail::read_solver(*solver, where + ".solver", sim.solver));
-        }
-        st.simulation = std::move(sim);
-      }
-      s.states.push_back(std::move(st));
+    if (const auto np = e.find("non_positive"); np != e.end()) {
+      SHEARREV_RETURN_IF_ERROR(detail::read_left_out(*np, at + ".non_positive", st.non_positive));
     }
-  }
-  if (const auto prov = j.find("provenance"); prov != j.end()) {
-    s.provenance.emplace();
-    SHEARREV_RETURN_IF_ERROR(detail::read_provenance(*prov, file + ": provenance", *s.provenance));
-  }
+    if (const auto w = e.find("wyart_cates"); w != e.end()) {
+      SHEARREV_RETURN_IF_ERROR(read_wyart_cates(*w, at + ".wyart_cates", st));
+    }
+    if (const auto o = e.find("onset"); o != e.end()) {
+      const std::string where = at + ".onset";
+      SHEARREV_RETURN_IF_ERROR(
+          read_object(*o, where, st.onset, [](auto& x, auto&& f) { onset_keys(x, f); }));
+      SHEARREV_RETURN_IF_ERROR(
+          read_object(*o, where, st, [](auto& x, auto&& f) { f("method", x.onset_method); }));
+      SHEARREV_RETURN_IF_ERROR(
+          optional_number(*o, "onset_stress_Pa", where, st.onset.onset_stress_Pa));
+      SHEARREV_RETURN_IF_ERROR(
+          optional_number(*o, "onset_stress_Pa_stderr", where, st.onset.onset_stress_Pa_stderr));
+    }
+    if (const auto m = e.find("simulation"); m != e.end() && !m->is_null()) {
+      const std::string where = at + ".simulation";
+      fit::SimulationMatch sim;
+      SHEARREV_RETURN_IF_ERROR(
+          read_object(*m, where, sim, [](auto& x, auto&& f) { simulation_keys(x, f); }));
+      SHEARREV_ASSIGN_OR_RETURN(
+          sim.has_stderr, optional_number(*m, "sigma0_Pa_stderr", where, sim.sigma0_Pa_stderr));
+      SHEARREV_ASSIGN_OR_RETURN(sim.has_critical_load,
+                                optional_number(*m, "critical_load_N", where, sim.critical_load_N));
+      SHEARREV_RETURN_IF_ERROR(
+          optional_number(*m, "critical_load_N_stderr", where, sim.critical_load_N_stderr));
+      if (const auto solver = m->find("solver"); solver != m->end()) {
+        SHEARREV_RETURN_IF_ERROR(detail::read_solver(*solver, where + ".solver", sim.solver));
+      }
+      st.simulation = std::move(sim);
+    }
+    s.states.push_back(std::move(st));
+    return Status::ok();
+  };
+  SHEARREV_RETURN_IF_ERROR(detail::read_array(j, "states", file + ": ", read_state));
+  SHEARREV_RETURN_IF_ERROR(detail::read_provenance(j, file, s.provenance));
   return s;
 }
 

@@ -1,8 +1,9 @@
 // libFuzzer target: result files read back (lib/results). Any bytes as a reversal summary.json,
-// as a simulate summary.json (written back, it reads back the same), as comparison.json, as
-// rates.csv and as eta_rev.csv: an error or a value, never a crash, a hang or an exception; the
-// provenance options read back when present; a value read back is self-consistent (rows of
-// finite counts, curves of one rate sign each, +1 or -1) and an error is one line naming the file.
+// as a simulate summary.json, as the summary.json of eta0, mastercurve and onset (each written
+// back, it reads back the same), as comparison.json, as rates.csv and as eta_rev.csv: an error or a
+// value, never a crash, a hang or an exception; the provenance options read back when present; a
+// value read back is self-consistent (rows of finite counts, curves of one rate sign each, +1 or
+// -1) and an error is one line naming the file.
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -12,7 +13,10 @@
 #include <string_view>
 
 #include "results/comparison.hpp"
+#include "results/eta0_fit.hpp"
 #include "results/eta_rev_curve.hpp"
+#include "results/master_curve.hpp"
+#include "results/onset_fit.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 #include "results/simulation_run.hpp"
@@ -27,6 +31,21 @@ namespace {
 void check_error(const shearrev::Error& e, const std::string& file) {
   if (e.message.rfind(file, 0) != 0) fail("error does not start with the file", e.message);
   if (e.message.find('\n') != std::string::npos) fail("error is not one line", e.message);
+}
+
+// Parsed as a summary of one kind: an error naming the file, or a value whose written form
+// reads back to the same written form.
+template <class Parse, class Write>
+void round_trip(const nlohmann::json& j, const std::string& file, Parse parse, Write write) {
+  auto value = parse(j, file);
+  if (!value) {
+    check_error(value.error(), file);
+    return;
+  }
+  const nlohmann::json once = write(*value);
+  auto again = parse(once, file);
+  if (!again) fail("written summary does not read back", again.error().message);
+  if (write(*again).dump() != once.dump()) fail("summary round trip", once.dump().substr(0, 200));
 }
 
 }  // namespace
@@ -56,6 +75,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         fail("summary round trip", once.dump().substr(0, 200));
       }
     }
+  }
+  if (!j.is_discarded()) {
+    namespace r = shearrev::results;
+    round_trip(j, "fuzz/eta0.json", r::parse_eta0_summary, r::eta0_summary_json);
+    round_trip(j, "fuzz/mastercurve.json", r::parse_master_curve_summary,
+               r::master_curve_summary_json);
+    round_trip(j, "fuzz/onset.json", r::parse_onset_summary, r::onset_summary_json);
   }
   (void)shearrev::results::looks_like_rates_table(text);
   auto rates = shearrev::results::parse_rates_table(text, "fuzz/rates.csv");

@@ -18,12 +18,7 @@ namespace shearrev::results {
 namespace {
 
 using nlohmann::json;
-
-// The first line of a written CSV file (its header, the column contract).
-std::string header(const std::filesystem::path& file) {
-  const std::string text = read_file_bytes(file).value();
-  return text.substr(0, text.find('\n'));
-}
+using testing::header;
 
 Eta0Summary example() {
   Eta0Summary s;
