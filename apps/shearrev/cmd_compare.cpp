@@ -54,6 +54,7 @@
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 #include "results/simulation_run.hpp"
+#include "results/sweep.hpp"
 #include "reversal/analysis.hpp"
 #include "reversal/simulated_trace.hpp"
 
@@ -72,28 +73,6 @@ struct CompareCommandOptions {
 };
 
 using Side = results::ReadoffPoint;
-
-Expected<json> read_json_file(const fs::path& p, const std::string& what) {
-  std::error_code ec;
-  if (!fs::exists(p, ec)) {
-    return make_error(ErrorCode::kNotFound, "{}: {} missing", p.string(), what);
-  }
-  SHEARREV_ASSIGN_OR_RETURN(const std::string text, read_file_bytes(p));
-  json j = json::parse(text, nullptr, false);
-  if (j.is_discarded() || !j.is_object()) {
-    return make_error(ErrorCode::kParse, "{}: not a JSON object", p.string());
-  }
-  return j;
-}
-
-Status require_schema(const json& j, const fs::path& p, const char* schema) {
-  const std::string got = j.value("schema", std::string());
-  if (got != schema) {
-    return make_error(ErrorCode::kInvalidArgument, "{}: schema '{}' (expected '{}')", p.string(),
-                      got.empty() ? std::string("none") : got, schema);
-  }
-  return Status::ok();
-}
 
 /// The input stems listed in rates.csv, in order (a file with several rates has one row per
 /// rate, so a stem may repeat).
@@ -229,11 +208,9 @@ Expected<Simulation> load_simulation(const fs::path& dir,
   }
   std::vector<fs::path> run_dirs;
   if (fs::exists(dir / "sweep.json", ec)) {
-    SHEARREV_ASSIGN_OR_RETURN(const json sw, read_json_file(dir / "sweep.json", "sweep.json"));
-    SHEARREV_RETURN_IF_ERROR(require_schema(sw, dir / "sweep.json", "shearrev.sweep.v1"));
-    for (const auto& r : sw.value("runs", json::array())) {
-      const std::string status = r.value("status", std::string());
-      if (status == "ok" || status == "skipped") run_dirs.push_back(dir / r.value("dir", ""));
+    SHEARREV_ASSIGN_OR_RETURN(const results::SweepSummary sweep, results::read_sweep(dir));
+    for (const results::SweepRunRecord& r : sweep.runs) {
+      if (r.finished()) run_dirs.push_back(dir / r.dir);
     }
     if (run_dirs.empty()) {
       return make_error(ErrorCode::kInvalidArgument, "{}: the sweep has no finished run",

@@ -109,6 +109,7 @@
 #include "io/readers.hpp"
 #include "results/format.hpp"
 #include "results/simulation_run.hpp"
+#include "results/sweep.hpp"
 
 namespace shearrev::app {
 namespace {
@@ -153,32 +154,35 @@ struct RunRecord {
   double resumed_from_fraction = 0.0;  ///< of its planned strain, when continued
 };
 
-json record_json(const PlannedRun& p, const RunRecord& r) {
-  json j = {{"name", p.name},
-            {"dir", "runs/" + p.name},
-            {"values", p.values},
-            {"status", r.status},
-            {"error", r.error},
-            {"options_sha256", p.hash},
-            {"wall_s", r.wall_s},
-            {"cpu_s", r.cpu_s},
-            {"rank", r.rank},
-            {"resumed", r.resumed},
-            {"resumed_from_fraction", r.resumed_from_fraction}};
-  j["seed"] = p.config ? json(p.config->params.seed) : json(nullptr);
-  return j;
+/// The full record of a run (lib/results/sweep.hpp: sweep.json's runs[], run.json, the rank
+/// reports).
+results::SweepRunRecord full_record(const PlannedRun& p, const RunRecord& r) {
+  results::SweepRunRecord out;
+  out.name = p.name;
+  out.dir = "runs/" + p.name;
+  out.values = p.values;
+  out.status = r.status;
+  out.error = r.error;
+  out.options_sha256 = p.hash;
+  out.wall_s = r.wall_s;
+  out.cpu_s = r.cpu_s;
+  out.rank = static_cast<std::size_t>(r.rank);
+  out.resumed = r.resumed;
+  out.resumed_from_fraction = r.resumed_from_fraction;
+  out.seed = p.config ? json(p.config->params.seed) : json(nullptr);
+  return out;
 }
 
-RunRecord record_from_json(const json& j) {
-  RunRecord r;
-  r.status = j.value("status", std::string("missing"));
-  r.error = j.value("error", std::string());
-  r.wall_s = j.value("wall_s", 0.0);
-  r.cpu_s = j.value("cpu_s", 0.0);
-  r.rank = j.value("rank", 0);
-  r.resumed = j.value("resumed", false);
-  r.resumed_from_fraction = j.value("resumed_from_fraction", 0.0);
-  return r;
+RunRecord outcome_of(const results::SweepRunRecord& r) {
+  RunRecord out;
+  out.status = r.status;
+  out.error = r.error;
+  out.wall_s = r.wall_s;
+  out.cpu_s = r.cpu_s;
+  out.rank = static_cast<int>(r.rank);
+  out.resumed = r.resumed;
+  out.resumed_from_fraction = r.resumed_from_fraction;
+  return out;
 }
 
 bool is_rate_key(const std::string& key) { return key == "shear_rate" || key == "shear_rates"; }
@@ -332,11 +336,8 @@ Expected<Plan> make_plan(const std::string& path) {
 
 /// True when runs/<name>/run.json records a finished run of exactly this configuration.
 bool already_done(const fs::path& dir, const PlannedRun& run) {
-  auto text = read_file_bytes(dir / "run.json");
-  if (!text) return false;
-  const json j = json::parse(*text, nullptr, false);
-  return j.is_object() && j.value("status", std::string()) == "ok" &&
-         j.value("options_sha256", std::string()) == run.hash;
+  const auto file = results::read_sweep_run_file(dir);
+  return file && file->record.status == "ok" && file->record.options_sha256 == run.hash;
 }
 
 /// The directory a run is simulated in until it is complete; it keeps the run's checkpoints.
@@ -410,12 +411,11 @@ RunRecord execute_run(const Plan& plan, const PlannedRun& run, Context& ctx,
   rec.resumed_from_fraction = output->result.resumed_from_fraction;
   if (ctx.rank == ctx.die_rank && !ctx.died_once.exchange(true)) std::_Exit(42);  // test hook
   rec.status = "ok";
-  json rj = record_json(run, rec);
-  rj["schema"] = "shearrev.sweep_run.v1";
-  rj["tool_version"] = kVersion;
-  rj["config"] = plan.path;
-  rj["resolved_config"] = canonical_config(*run.config);
-  Status s = write_file_atomic(tmp / "run.json", rj.dump(2) + "\n");
+  Status s = results::write_sweep_run_file(
+      tmp, results::SweepRunFile{.record = full_record(run, rec),
+                                 .tool_version = kVersion,
+                                 .config = plan.path,
+                                 .resolved_config = canonical_config(*run.config)});
   if (s) {
     // Swap the finished directory into place: the old one (a stale run) moves aside first, so
     // runs/<name> is at every moment either the old complete run or the new one.
@@ -775,7 +775,8 @@ int run_sweep(const SweepCommandOptions& opt) {
   if (mpi.active && mpi.rank != 0) {
     json mine_json = json::array();
     for (std::size_t i : mine) {
-      mine_json.push_back(record_json(plan.runs[i], local_record(local[i], mpi.rank)));
+      mine_json.push_back(
+          results::sweep_run_json(full_record(plan.runs[i], local_record(local[i], mpi.rank))));
     }
     heartbeat.reset();
     (void)write_file_atomic(report_dir / fmt::format("rank-{}.done.json", mpi.rank),
@@ -808,10 +809,12 @@ int run_sweep(const SweepCommandOptions& opt) {
         if (auto text = read_file_bytes(done)) {
           const json j = json::parse(*text, nullptr, false);
           if (j.is_array()) {
-            for (const auto& e : j) {
-              const std::string name = e.value("name", std::string());
+            for (std::size_t k = 0; k < j.size(); ++k) {
+              // A record that does not parse leaves its run missing (reported below).
+              auto e = results::parse_sweep_run(j[k], fmt::format("{}[{}]", done.string(), k));
+              if (!e) continue;
               for (const auto& run : plan.runs) {
-                if (run.name == name && run.rank == r) records[run.index] = record_from_json(e);
+                if (run.name == e->name && run.rank == r) records[run.index] = outcome_of(*e);
               }
             }
           }
@@ -869,62 +872,38 @@ int run_sweep(const SweepCommandOptions& opt) {
     fs::remove(out / ".sweep", ec);  // only if empty (another launch may share it)
   }
 
-  std::size_t n_ok = 0, n_skipped = 0, n_failed = 0, n_missing = 0, n_interrupted = 0,
-              n_resumed = 0;
-  json runs_json = json::array();
-  for (const auto& run : plan.runs) {
-    const auto& rec = records[run.index];
-    if (rec.status == "ok") ++n_ok;
-    if (rec.status == "skipped") ++n_skipped;
-    if (rec.status == "failed") ++n_failed;
-    if (rec.status == "missing") ++n_missing;
-    if (rec.status == "interrupted") ++n_interrupted;
-    if (rec.resumed) ++n_resumed;
-    runs_json.push_back(record_json(run, rec));
-  }
-  if (n_failed + n_missing > 0) {
+  results::SweepSummary summary;
+  for (const auto& run : plan.runs) summary.runs.push_back(full_record(run, records[run.index]));
+  summary.counts = results::SweepCounts::of(summary.runs);
+  const results::SweepCounts& n = summary.counts;
+  if (n.failed + n.missing > 0) {
     warnings.push_back(fmt::format(
         "{} of {} runs failed or are missing (see sweep.json); the table holds the others",
-        n_failed + n_missing, plan.runs.size()));
+        n.failed + n.missing, plan.runs.size()));
   }
   Status table = write_tables(plan, records, out, warnings);
   if (!table) return finish(report_error(table.error()));
-  json keys = json::array();
-  for (const auto& a : plan.axes) keys.push_back({{"key", a.key}, {"values", a.json_values}});
-  json sweep = {{"schema", "shearrev.sweep.v1"},
-                {"tool_version", kVersion},
-                {"config", plan.path},
-                {"config_sha256", plan.config_sha256},
-                {"keys", keys},
-                {"ranks", mpi.size},
-                {"threads_per_rank", jobs},
-                {"counts",
-                 {{"runs", plan.runs.size()},
-                  {"ok", n_ok},
-                  {"skipped", n_skipped},
-                  {"failed", n_failed},
-                  {"missing", n_missing},
-                  {"interrupted", n_interrupted},
-                  {"resumed", n_resumed}}},
-                {"runs", runs_json},
-                {"tables", {{"csv", "flowcurve.csv"}, {"hdf5", "flowcurve.h5"}}},
-                {"warnings", warnings}};
-  if (Status s = write_file_atomic(out / "sweep.json", sweep.dump(2) + "\n"); !s) {
-    return finish(report_error(s.error()));
-  }
-  if (n_interrupted > 0) {
+  summary.tool_version = kVersion;
+  summary.config = plan.path;
+  summary.config_sha256 = plan.config_sha256;
+  for (const auto& a : plan.axes) summary.keys.push_back({.key = a.key, .values = a.json_values});
+  summary.ranks = static_cast<std::size_t>(mpi.size);
+  summary.threads_per_rank = static_cast<std::size_t>(jobs);
+  summary.warnings = warnings;
+  if (Status s = results::write_sweep(out, summary); !s) return finish(report_error(s.error()));
+  if (n.interrupted > 0) {
     std::fflush(stdout);
     std::fprintf(stderr,
                  "shearrev: sweep interrupted by %s: %zu runs stopped at their checkpoints "
                  "(runs/.<name>.partial/restart.h5); run the same command again to continue\n",
-                 interrupt_signal() == SIGTERM ? "SIGTERM" : "SIGINT", n_interrupted);
+                 interrupt_signal() == SIGTERM ? "SIGTERM" : "SIGINT", n.interrupted);
     return finish(kInterruptedExitCode);
   }
   for (const auto& w : warnings) report_warning(w);
   std::printf("sweep: %zu runs (%zu ok, %zu skipped, %zu failed, %zu missing; %zu resumed) -> %s\n",
-              plan.runs.size(), n_ok, n_skipped, n_failed, n_missing, n_resumed,
+              plan.runs.size(), n.ok, n.skipped, n.failed, n.missing, n.resumed,
               (out / "flowcurve.csv").string().c_str());
-  return finish(n_failed + n_missing > 0 ? 1 : 0);
+  return finish(n.failed + n.missing > 0 ? 1 : 0);
 }
 
 }  // namespace

@@ -22,6 +22,7 @@
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 #include "results/simulation_run.hpp"
+#include "results/sweep.hpp"
 #include "results/table.hpp"
 
 namespace shearrev::report {
@@ -844,7 +845,8 @@ std::optional<Section> simulation_group(const SimRuns& sims) {
 // flow curve by force type (relative viscosities with their block-averaged standard errors)
 // against reduced stress, one colour per curve (the swept keys other than the rate); the runs'
 // summaries are returned in `runs` for the read-off-vs-direct figure.
-Expected<Section> load_sweep(const fs::path& dir, const json& sweep, SimRuns& runs) {
+Expected<Section> load_sweep(const fs::path& dir, const results::SweepSummary& sweep,
+                             SimRuns& runs) {
   SHEARREV_RETURN_IF_ERROR(require_file(dir, "flowcurve.csv", "sweep"));
   SHEARREV_ASSIGN_OR_RETURN(Table table, read_table(dir / "flowcurve.csv"));
   Section sec;
@@ -929,31 +931,28 @@ Expected<Section> load_sweep(const fs::path& dir, const json& sweep, SimRuns& ru
   }
   sec.tables.push_back(std::move(t));
   // The runs (their summaries feed the read-off-vs-direct figure); failed ones are warnings.
-  if (sweep.contains("runs") && sweep["runs"].is_array()) {
-    for (const auto& run : sweep["runs"]) {
-      const std::string name = str(run, "name");
-      const std::string status = str(run, "status");
-      if (status != "ok" && status != "skipped") {
-        sec.warnings.push_back(fmt::format("run {} is {}: {}", name, status, str(run, "error")));
-        continue;
-      }
-      const fs::path summary = dir / "runs" / name / "summary.json";
-      std::error_code ec;
-      if (name.empty() || !fs::is_regular_file(summary, ec)) {
-        sec.notes.push_back(fmt::format("run {}: no {} (not drawn)", name, summary.string()));
-        continue;
-      }
-      SHEARREV_ASSIGN_OR_RETURN(results::SimulationSummary s,
-                                results::read_simulation_summary(summary));
-      runs.emplace_back(dir / "runs" / name, std::move(s));
+  for (const results::SweepRunRecord& run : sweep.runs) {
+    if (!run.finished()) {
+      sec.warnings.push_back(fmt::format("run {} is {}: {}", run.name, run.status, run.error));
+      continue;
     }
+    const fs::path summary = dir / "runs" / run.name / "summary.json";
+    std::error_code ec;
+    if (run.name.empty() || !fs::is_regular_file(summary, ec)) {
+      sec.notes.push_back(fmt::format("run {}: no {} (not drawn)", run.name, summary.string()));
+      continue;
+    }
+    SHEARREV_ASSIGN_OR_RETURN(results::SimulationSummary s,
+                              results::read_simulation_summary(summary));
+    runs.emplace_back(dir / "runs" / run.name, std::move(s));
   }
-  for (const auto& w : strings(sweep, "warnings")) sec.warnings.push_back(w);
-  sec.inputs.emplace_back(str(sweep, "config"), str(sweep, "config_sha256"));
-  sec.provenance = {{"tool_version", str(sweep, "tool_version")},
-                    {"config", str(sweep, "config")},
-                    {"keys", sweep.contains("keys") ? sweep["keys"] : json::array()},
-                    {"counts", obj(sweep, "counts")},
+  for (const auto& w : sweep.warnings) sec.warnings.push_back(w);
+  sec.inputs.emplace_back(sweep.config, sweep.config_sha256);
+  const json summary = results::sweep_json(sweep);
+  sec.provenance = {{"tool_version", sweep.tool_version},
+                    {"config", sweep.config},
+                    {"keys", summary.at("keys")},
+                    {"counts", summary.at("counts")},
                     {"runs", "each run's options are in DIR/runs/<name>/summary.json"}};
   return sec;
 }
@@ -994,9 +993,9 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
     SHEARREV_ASSIGN_OR_RETURN(json j, read_json(*json_file));
     SHEARREV_RETURN_IF_ERROR(check_schema(*json_file, j));
     const std::string schema = str(j, "schema");
-    if (json_file->filename() == "sweep.json" && schema != "shearrev.sweep.v1") {
-      return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected shearrev.sweep.v1",
-                        json_file->string(), schema);
+    if (json_file->filename() == "sweep.json" && schema != results::kSweepSchema) {
+      return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected {}",
+                        json_file->string(), schema, results::kSweepSchema);
     }
     if (json_file->filename() == "comparison.json" && schema != "shearrev.comparison.v1") {
       return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected shearrev.comparison.v1",
@@ -1026,8 +1025,10 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
       SHEARREV_ASSIGN_OR_RETURN(const results::OnsetSummary summary,
                                 results::parse_onset_summary(j, json_file->string()));
       sec = load_onset(dir, summary);
-    } else if (schema == "shearrev.sweep.v1") {
-      sec = load_sweep(dir, j, sims);
+    } else if (schema == results::kSweepSchema) {
+      SHEARREV_ASSIGN_OR_RETURN(const results::SweepSummary sweep,
+                                results::parse_sweep(j, json_file->string()));
+      sec = load_sweep(dir, sweep, sims);
     }
     if (!sec) return sec.error();
     out.push_back(std::move(*sec));

@@ -20,6 +20,7 @@
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
 #include "results/simulation_run.hpp"
+#include "results/sweep.hpp"
 
 namespace {
 
@@ -82,6 +83,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     round_trip(j, "fuzz/mastercurve.json", r::parse_master_curve_summary,
                r::master_curve_summary_json);
     round_trip(j, "fuzz/onset.json", r::parse_onset_summary, r::onset_summary_json);
+    round_trip(j, "fuzz/sweep.json", r::parse_sweep, r::sweep_json);
+    round_trip(j, "fuzz/run.json", r::parse_sweep_run, r::sweep_run_json);
   }
   (void)shearrev::results::looks_like_rates_table(text);
   auto rates = shearrev::results::parse_rates_table(text, "fuzz/rates.csv");
