@@ -30,8 +30,11 @@
 // Speed: fields are views into the buffer, numbers go through std::from_chars, channels that
 // are not requested are split but never converted, and the data rows of a large file are
 // parsed in line-aligned chunks on all cores (ReadOptions::threads), each into its own slice
-// of the column storage (sized from a row bound), then closed up: bit-identical to a serial
-// parse. A memory-mapped input gives its pages back behind the parse.
+// of the column storage (sized from a row bound, its page faults taken on the chunks' threads),
+// then closed up: bit-identical to a serial parse. The UTF-8 check counts the line ends in the
+// same pass (the row bound costs no pass of its own); rows of plain numbers are read in one
+// scan (LineReader::next_plain_row). A memory-mapped input gives its pages back behind the
+// parse.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -44,6 +47,7 @@
 #include <unordered_map>
 
 #include "core/atomic_file.hpp"
+#include "core/page_advice.hpp"
 #include "core/units.hpp"
 #include "io/delimited_layout.hpp"
 #include "io/mapped_file.hpp"
@@ -152,8 +156,25 @@ Status parse_table_rows(LineReader& lines, const detail::DelimitedLayout& layout
   const std::string_view separator_name =
       separator == '\t' ? "tab" : std::string_view(&separator, 1);
   double* const* out = sink.out.data();
+  // Rows of nothing but plain numbers in every column (what a DAQ writes), when every column
+  // is decoded: LineReader::next_plain_row, which gives what the general path below would.
+  constexpr std::size_t kMaxPlainColumns = 16;
+  std::array<double, kMaxPlainColumns> plain{};
+  const bool plain_rows =
+      lines.terminator() == '\n' && ncols <= kMaxPlainColumns &&
+      std::all_of(sink.out.begin(), sink.out.end(), [](const double* c) { return c != nullptr; });
   std::string_view line;
-  while (lines.next(line)) {
+  while (true) {
+    if (plain_rows && sink.rows < sink.capacity) {
+      const char* start = lines.rest().data();
+      if (lines.next_plain_row(separator, ncols, plain.data())) {
+        if ((sink.rows & 0xFFFF) == 0) behind.at(start);
+        for (std::size_t col = 0; col < ncols; ++col) out[col][sink.rows] = plain[col];
+        ++sink.rows;
+        continue;
+      }
+    }
+    if (!lines.next(line)) break;
     if (skip_data_line(line, separator)) continue;
     if ((sink.rows & 0xFFFF) == 0) behind.at(line.data());
     if (sink.rows >= sink.capacity) return row_bound_error(file_name, lines.line_number());
@@ -244,10 +265,37 @@ bool has_bom(std::string_view bytes) {
           (bytes.substr(0, 2) == "\xFF\xFE" || bytes.substr(0, 2) == "\xFE\xFF"));
 }
 
+/// The '\n' bytes of a buffer counted piece by piece during its UTF-8 check, so that the line
+/// counts of the data rows' chunks take no second pass over the file: piece j starts at
+/// starts[j] (ascending, starts[0] = 0) with before[j] '\n' bytes in front of it.
+struct NewlineIndex {
+  std::string_view bytes;
+  std::vector<std::size_t> starts;
+  std::vector<std::size_t> before;
+
+  /// Whether it counts the lines of `text`, a part of the buffer split at `terminator`.
+  [[nodiscard]] bool covers(std::string_view text, char terminator) const {
+    return !starts.empty() && terminator == '\n' && text.data() >= bytes.data() &&
+           text.data() + text.size() <= bytes.data() + bytes.size();
+  }
+  /// The '\n' bytes in bytes[0, position): the pieces before, and a count of the rest of one.
+  [[nodiscard]] std::size_t before_position(std::size_t position) const {
+    const auto after = std::upper_bound(starts.begin(), starts.end(), position);
+    const auto j = static_cast<std::size_t>(after - starts.begin()) - 1;
+    return before[j] + detail::count_byte(bytes.substr(starts[j], position - starts[j]), '\n');
+  }
+  /// The '\n' bytes in `text` (covers(text, '\n') must hold).
+  [[nodiscard]] std::size_t in(std::string_view text) const {
+    const auto begin = static_cast<std::size_t>(text.data() - bytes.data());
+    return before_position(begin + text.size()) - before_position(begin);
+  }
+};
+
 /// is_valid_utf8 of the whole buffer, on up to hooks.threads threads: pieces start at a byte that
 /// is not a continuation byte (10xxxxxx), so no multi-byte sequence is cut and the pieces are
-/// valid exactly when the whole is.
-bool valid_utf8_parallel(std::string_view bytes, const TextHooks& hooks) {
+/// valid exactly when the whole is. The same pass counts each piece's '\n' bytes into `index`
+/// (left empty when the buffer is not valid).
+bool valid_utf8_parallel(std::string_view bytes, const TextHooks& hooks, NewlineIndex& index) {
   const std::size_t n = std::min<std::size_t>(hooks.threads, bytes.size() / hooks.min_chunk_bytes);
   std::vector<std::size_t> cut{0};
   for (std::size_t k = 1; k < n; ++k) {
@@ -256,6 +304,11 @@ bool valid_utf8_parallel(std::string_view bytes, const TextHooks& hooks) {
     cut.push_back(at);
   }
   cut.push_back(bytes.size());
+  struct Piece {
+    std::size_t start = 0;
+    std::size_t newlines = 0;
+  };
+  std::vector<std::vector<Piece>> pieces(n);
   std::vector<char> valid(n, 0);
   run_parallel(n, [&](std::size_t k) {
     constexpr std::size_t kPiece = 8u << 20;
@@ -264,13 +317,25 @@ bool valid_utf8_parallel(std::string_view bytes, const TextHooks& hooks) {
     while (ok && at < cut[k + 1]) {
       std::size_t end = std::min(cut[k + 1], at + kPiece);
       while (end < cut[k + 1] && (static_cast<unsigned char>(bytes[end]) & 0xC0) == 0x80) ++end;
-      ok = detail::is_valid_utf8(bytes.substr(at, end - at));
+      Piece piece{.start = at};
+      ok = detail::is_valid_utf8_counting_newlines(bytes.substr(at, end - at), piece.newlines);
+      pieces[k].push_back(piece);
       if (hooks.release) hooks.release(bytes.data() + at, bytes.data() + end);
       at = end;
     }
     valid[k] = ok ? 1 : 0;
   });
-  return std::all_of(valid.begin(), valid.end(), [](char v) { return v != 0; });
+  if (!std::all_of(valid.begin(), valid.end(), [](char v) { return v != 0; })) return false;
+  index.bytes = bytes;
+  std::size_t before = 0;
+  for (const std::vector<Piece>& part : pieces) {
+    for (const Piece& piece : part) {
+      index.starts.push_back(piece.start);
+      index.before.push_back(before);
+      before += piece.newlines;
+    }
+  }
+  return true;
 }
 
 /// One line-aligned piece of the data rows.
@@ -313,7 +378,8 @@ std::vector<Chunk> split_chunks(const LineReader& lines, unsigned threads, std::
 /// slices are then closed up in file order. So the samples are the serial parse's bit for bit,
 /// and an error is the first one in file order, with its true line number.
 Status parse_rows(const LineReader& lines, const detail::DelimitedLayout& layout, bool whitespace,
-                  std::string_view file_name, const TextHooks& hooks, ColumnData& data) {
+                  std::string_view file_name, const TextHooks& hooks, const NewlineIndex& index,
+                  ColumnData& data) {
   const std::size_t ncols = data.decode.size();
   std::vector<Chunk> chunks = split_chunks(lines, hooks.threads, hooks.min_chunk_bytes);
   const char terminator = lines.terminator();
@@ -324,13 +390,17 @@ Status parse_rows(const LineReader& lines, const detail::DelimitedLayout& layout
   std::vector<std::size_t> newlines(chunks.size(), 0);
   run_parallel(chunks.size(), [&](std::size_t k) {
     const std::string_view text = chunks[k].text;
-    // Counted a piece at a time, each let go of once counted (the parse faults it back in
-    // from the page cache): the whole file is never resident at once beside the channels.
-    constexpr std::size_t kPiece = 8u << 20;
-    for (std::size_t at = 0; at < text.size(); at += kPiece) {
-      const std::string_view piece = text.substr(at, kPiece);
-      newlines[k] += detail::count_byte(piece, terminator);
-      if (hooks.release) hooks.release(piece.data(), piece.data() + piece.size());
+    if (index.covers(text, terminator)) {
+      newlines[k] = index.in(text);  // counted by the UTF-8 check's pass
+    } else {
+      // Counted a piece at a time, each let go of once counted (the parse faults it back in
+      // from the page cache): the whole file is never resident at once beside the channels.
+      constexpr std::size_t kPiece = 8u << 20;
+      for (std::size_t at = 0; at < text.size(); at += kPiece) {
+        const std::string_view piece = text.substr(at, kPiece);
+        newlines[k] += detail::count_byte(piece, terminator);
+        if (hooks.release) hooks.release(piece.data(), piece.data() + piece.size());
+      }
     }
     const std::size_t line_count =
         newlines[k] + (!text.empty() && text.back() != terminator ? 1 : 0);
@@ -348,7 +418,21 @@ Status parse_rows(const LineReader& lines, const detail::DelimitedLayout& layout
     if (data.decode[c] == 0) continue;
     data.samples[c].reserve(capacity);
     advise_huge_pages(data.samples[c].data(), capacity * sizeof(double));
-    data.samples[c].resize(capacity);
+  }
+  // The storage's first-touch page faults (the kernel zeroing fresh pages: ~0.5 GB/s on a
+  // virtual machine) taken on every chunk's thread, each for its own slice, rather than all by
+  // resize() on this one.
+  if (chunks.size() > 1) {
+    run_parallel(chunks.size(), [&](std::size_t k) {
+      for (std::size_t c = 0; c < ncols; ++c) {
+        if (data.decode[c] == 0) continue;
+        populate_for_writing(data.samples[c].data() + chunks[k].offset,
+                             chunks[k].capacity * sizeof(double));
+      }
+    });
+  }
+  for (std::size_t c = 0; c < ncols; ++c) {
+    if (data.decode[c] != 0) data.samples[c].resize(capacity);
   }
   run_parallel(chunks.size(), [&](std::size_t k) {
     Chunk& chunk = chunks[k];
@@ -490,9 +574,9 @@ namespace {
 /// takes the serial detection and transcoding, and then the parse reads `storage`, so
 /// hooks.release is cleared.
 detail::TextEncoding decode_text(std::string_view bytes, TextHooks& hooks, std::string& storage,
-                                 std::string_view& text) {
+                                 std::string_view& text, NewlineIndex& newlines) {
   const bool valid_utf8 = hooks.threads > 1 && bytes.size() >= 2 * hooks.min_chunk_bytes &&
-                          !has_bom(bytes) && valid_utf8_parallel(bytes, hooks);
+                          !has_bom(bytes) && valid_utf8_parallel(bytes, hooks, newlines);
   const detail::TextEncoding encoding =
       valid_utf8 ? detail::TextEncoding::kUtf8 : detail::decode_to_utf8(bytes, storage, text);
   if (valid_utf8) {
@@ -691,7 +775,8 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   if (hooks.threads == 0) hooks.threads = std::max(1u, std::thread::hardware_concurrency());
   std::string storage;
   std::string_view text;
-  const detail::TextEncoding encoding = decode_text(bytes, hooks, storage, text);
+  NewlineIndex newlines;
+  const detail::TextEncoding encoding = decode_text(bytes, hooks, storage, text, newlines);
   Dataset dataset;
   dataset.format = "csv";
   dataset.path = std::string(file_name);
@@ -715,7 +800,7 @@ Expected<Dataset> parse_delimited(std::string_view bytes, std::string_view file_
   const std::optional<TimeColumn> time = find_time_column(layout);
   ColumnData data = columns_to_decode(layout, options, time);
   const bool whitespace = layout.kind == detail::DelimitedLayoutKind::kWhitespace;
-  SHEARREV_RETURN_IF_ERROR(parse_rows(lines, layout, whitespace, file_name, hooks, data));
+  SHEARREV_RETURN_IF_ERROR(parse_rows(lines, layout, whitespace, file_name, hooks, newlines, data));
   if (data.rows == 0) {
     return make_error(ErrorCode::kParse,
                       "{}:{}: header only: no data rows after the header (line {}); expected rows "

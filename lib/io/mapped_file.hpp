@@ -14,26 +14,9 @@
 #include <filesystem>
 #include <string_view>
 
-namespace shearrev::io {
+#include "core/page_advice.hpp"
 
-/// Asks Linux to back the 2 MB-aligned interior of a large, not yet touched buffer with
-/// transparent huge pages (MADV_HUGEPAGE; ignored where THP is off). Filling a 160 MB channel
-/// then takes ~80 page faults instead of ~40 000, which on a virtual machine cost more than the
-/// parse itself (measured: 17 % of reading a 240 MB CSV). Advice only: no effect on the data.
-inline void advise_huge_pages(void* data, std::size_t bytes) {
-#ifdef MADV_HUGEPAGE
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
-  const auto begin = reinterpret_cast<std::uintptr_t>(data);
-  const std::uintptr_t first = (begin + kHuge - 1) / kHuge * kHuge;
-  const std::uintptr_t last = (begin + bytes) / kHuge * kHuge;
-  if (data != nullptr && last > first) {
-    ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);  // NOLINT
-  }
-#else
-  (void)data;
-  (void)bytes;
-#endif
-}
+namespace shearrev::io {
 
 class MappedFile {
  public:

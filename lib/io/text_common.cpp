@@ -29,7 +29,22 @@ std::string_view encoding_name(TextEncoding encoding) {
   return "unknown";
 }
 
-bool is_valid_utf8(std::string_view bytes) {
+namespace {
+// How many of the eight bytes of `word` equal the byte repeated in `pattern` (an exact SWAR
+// count).
+std::size_t matching_bytes(std::uint64_t word, std::uint64_t pattern) {
+  constexpr std::uint64_t kLow7 = 0x7F7F7F7F7F7F7F7FULL;
+  const std::uint64_t t = word ^ pattern;  // zero bytes where the byte is
+  // High bit of each byte set exactly where t's byte is zero (no carries between bytes).
+  const std::uint64_t zero = ~(((t & kLow7) + kLow7) | t | kLow7);
+  return static_cast<std::size_t>(((zero >> 7) * 0x0101010101010101ULL) >> 56);
+}
+constexpr std::uint64_t kEveryByte = 0x0101010101010101ULL;
+
+// is_valid_utf8, and with kCount the number of '\n' bytes in `bytes` (a '\n' is never part of
+// a multi-byte sequence), counted in the same pass.
+template <bool kCount>
+bool check_utf8(std::string_view bytes, std::size_t& newlines) {
   const auto* p = reinterpret_cast<const unsigned char*>(bytes.data());
   const auto* end = p + bytes.size();
   while (p < end) {
@@ -38,11 +53,13 @@ bool is_valid_utf8(std::string_view bytes) {
       std::uint64_t chunk = 0;
       std::memcpy(&chunk, p, 8);
       if ((chunk & 0x8080808080808080ULL) != 0) break;
+      if constexpr (kCount) newlines += matching_bytes(chunk, kEveryByte * '\n');
       p += 8;
     }
     if (p >= end) break;
     const unsigned char c = *p;
     if (c < 0x80) {
+      if constexpr (kCount) newlines += c == '\n' ? 1 : 0;
       ++p;
       continue;
     }
@@ -72,6 +89,17 @@ bool is_valid_utf8(std::string_view bytes) {
     p += extra + 1;
   }
   return true;
+}
+}  // namespace
+
+bool is_valid_utf8(std::string_view bytes) {
+  std::size_t unused = 0;
+  return check_utf8<false>(bytes, unused);
+}
+
+bool is_valid_utf8_counting_newlines(std::string_view bytes, std::size_t& newlines) {
+  newlines = 0;
+  return check_utf8<true>(bytes, newlines);
 }
 
 namespace {
@@ -170,17 +198,13 @@ TextEncoding decode_to_utf8(std::string_view bytes, std::string& storage, std::s
 }
 
 std::size_t count_byte(std::string_view text, char byte) {
-  const std::uint64_t pattern = 0x0101010101010101ULL * static_cast<unsigned char>(byte);
-  constexpr std::uint64_t kLow7 = 0x7F7F7F7F7F7F7F7FULL;
+  const std::uint64_t pattern = kEveryByte * static_cast<unsigned char>(byte);
   std::size_t n = 0;
   std::size_t k = 0;
   for (; k + 8 <= text.size(); k += 8) {
     std::uint64_t word = 0;
     std::memcpy(&word, text.data() + k, 8);
-    const std::uint64_t t = word ^ pattern;  // zero bytes where `byte` is
-    // High bit of each byte set exactly where t's byte is zero (no carries between bytes).
-    const std::uint64_t zero = ~(((t & kLow7) + kLow7) | t | kLow7);
-    n += static_cast<std::size_t>(((zero >> 7) * 0x0101010101010101ULL) >> 56);
+    n += matching_bytes(word, pattern);
   }
   for (; k < text.size(); ++k) n += text[k] == byte ? 1 : 0;
   return n;

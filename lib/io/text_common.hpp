@@ -24,6 +24,10 @@ enum class TextEncoding { kUtf8, kUtf8Bom, kUtf16Le, kUtf16Be, kWindows1252 };
 
 /// True when `bytes` is well-formed UTF-8 (no overlongs, no surrogates, <= U+10FFFF).
 [[nodiscard]] bool is_valid_utf8(std::string_view bytes);
+/// is_valid_utf8, and the number of '\n' bytes of `bytes` in `newlines`, in one pass (the
+/// delimited reader's line count then costs no second pass over a large file). `newlines` is
+/// meaningful only when the result is true.
+[[nodiscard]] bool is_valid_utf8_counting_newlines(std::string_view bytes, std::size_t& newlines);
 
 /// Detects the encoding of `bytes` and returns the text as UTF-8 in `text`:
 /// UTF-8 with BOM (BOM dropped), UTF-16LE/BE with BOM (transcoded; unpaired surrogates become
@@ -47,6 +51,34 @@ class LineReader {
       : text_(text), line_number_(first_line_number - 1), terminator_(terminator) {}
   /// The next line without its terminator; false at the end of the text.
   bool next(std::string_view& line);
+  /// Fast path for data rows: when the next line is exactly `count` plain finite numbers as
+  /// FieldSplitter::next_plain_number takes them, separated by `separator` and ended by the
+  /// terminator '\n' (CRLF too) or the end of the text, stores them in out[0, count), moves past
+  /// the line (line_number() is then its number) and returns true. Otherwise returns false and
+  /// moves nothing (out[] may have been written); next() then gives the line. One scan of the
+  /// line instead of a search for its end and a second pass over its fields. Only for '\n'.
+  bool next_plain_row(char separator, std::size_t count, double* out) {
+    const char* const end = text_.data() + text_.size();
+    const char* p = text_.data() + pos_;
+    for (std::size_t k = 0; k < count; ++k) {
+      if (p >= end) return false;
+      double value = 0.0;
+      const auto [ptr, ec] = std::from_chars(p, end, value);
+      if (ec != std::errc() || !std::isfinite(value)) return false;
+      out[k] = value;
+      if (k + 1 < count) {
+        if (ptr == end || *ptr != separator) return false;
+        p = ptr + 1;
+      } else {
+        p = ptr;
+      }
+    }
+    if (p < end && *p == '\r') ++p;  // a CR before the LF, or at the end of the text
+    if (p < end && *p != '\n') return false;
+    pos_ = static_cast<std::size_t>(p - text_.data()) + (p < end ? 1 : 0);
+    ++line_number_;
+    return true;
+  }
   /// 1-based number of the line last returned by next() (0 before the first call).
   [[nodiscard]] std::size_t line_number() const { return line_number_; }
   /// The text not yet returned.

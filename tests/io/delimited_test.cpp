@@ -337,5 +337,19 @@ TEST(IsValidUtf8, RejectsOverlongsSurrogatesAndTruncatedSequences) {
   EXPECT_FALSE(detail::is_valid_utf8("\xF4\x90\x80\x80"));  // above U+10FFFF
 }
 
+TEST(IsValidUtf8, CountsTheLineFeedsInTheSamePassAsCountByteDoes) {
+  // Line feeds in the eight-byte fast path, next to multi-byte characters and in the tail.
+  const std::string text = "1,2\n3,4\n\n\xC2\xB5s,\xE2\x82\xAC\n12345678\n\r\nabc\n";
+  for (std::size_t from = 0; from < text.size(); ++from) {
+    const std::string_view piece = std::string_view(text).substr(from);
+    if (!detail::is_valid_utf8(piece)) continue;  // cut inside a character
+    std::size_t newlines = 99;
+    EXPECT_TRUE(detail::is_valid_utf8_counting_newlines(piece, newlines));
+    EXPECT_EQ(newlines, detail::count_byte(piece, '\n')) << from;
+  }
+  std::size_t newlines = 0;
+  EXPECT_FALSE(detail::is_valid_utf8_counting_newlines("a\nb\xC0\xAF\n", newlines));
+}
+
 }  // namespace
 }  // namespace shearrev::io
