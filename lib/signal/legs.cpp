@@ -58,8 +58,8 @@ Line fit_range(std::span<const double> t, std::span<const double> x, std::size_t
   const auto xs = x.subspan(begin, end - begin);
   const LinearFit fit = fit_line(ts, xs);
   Line line;
-  line.t_mean = mean(ts);
-  line.x_mean = mean(xs);
+  line.t_mean = fit.x_mean;  // mean(ts), mean(xs)
+  line.x_mean = fit.y_mean;
   line.slope = fit.slope;
   line.slope_stderr = fit.slope_stderr;
   return line;

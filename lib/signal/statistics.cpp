@@ -19,8 +19,17 @@ LinearFit fit_line(std::span<const double> x, std::span<const double> y) {
   const std::size_t n = std::min(x.size(), y.size());
   fit.n = n;
   if (n < 2) return fit;
-  const double xm = mean(x.first(n));
-  const double ym = mean(y.first(n));
+  // mean(x) and mean(y) in one loop: two independent sums, each in mean()'s order (the same
+  // bits), at the cost of one dependent chain of additions instead of two.
+  double sx = 0.0, sy = 0.0;
+  for (std::size_t i = 0; i < n; ++i) {
+    sx += x[i];
+    sy += y[i];
+  }
+  const double xm = sx / static_cast<double>(n);
+  const double ym = sy / static_cast<double>(n);
+  fit.x_mean = xm;
+  fit.y_mean = ym;
   double sxx = 0.0, sxy = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     const double dx = x[i] - xm;

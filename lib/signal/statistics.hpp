@@ -16,6 +16,8 @@ struct LinearFit {
   double slope_stderr = 0.0;  ///< from the residual variance (n - 2 degrees of freedom)
   double intercept_stderr = 0.0;
   double residual_rms = 0.0;  ///< sqrt(sum r^2 / (n - 2)), same unit as y
+  double x_mean = 0.0;        ///< the mean of x the fit is centred on (set when n >= 2)
+  double y_mean = 0.0;        ///< and the mean of y: mean(x), mean(y) bit for bit
   std::size_t n = 0;
   bool valid = false;  ///< false when n < 2 or all x are equal
 };
