@@ -154,8 +154,10 @@ Expected<InputResult> analyse_input(const fs::path& path,
                             choose_block(dataset, channels, profile.time_column, file));
   const std::string block_name = block->name;
   // Calibrated in the raw channels' own storage: the trace is not held twice.
-  SHEARREV_ASSIGN_OR_RETURN(calibration::CalibratedTrace trace,
-                            calibration::calibrate_block_consuming(*block, profile, file));
+  SHEARREV_ASSIGN_OR_RETURN(
+      calibration::CalibratedTrace trace,
+      calibration::calibrate_block_consuming(*block, profile, file,
+                                             calibration::CalibrationOptions{.threads = threads}));
   Properties properties = dataset.properties;
   for (const auto& [key, value] : block->properties.entries()) properties.set(key, value);
   results::ReversalRun& run = in.run;

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <thread>
 #include <vector>
 
+#include "core/page_advice.hpp"
 #include "signal/statistics.hpp"
 
 namespace shearrev::calibration {
@@ -180,7 +182,15 @@ Status calibrate_impl(const Block& block, Block* owned, const InstrumentProfile&
   } else if (has_time_base) {
     // Uniform sampling, as core::sample_times computes it, filled without zero-filling first.
     const TimeBase tb = *strain_channel->time_base;
-    trace.time_s.reserve(n);
+    if (trace.time_s.capacity() < n) {
+      trace.time_s = std::vector<double>();
+      trace.time_s.reserve(n);
+      // 8 bytes a sample of fresh memory: its page faults, not the fill, are the cost.
+      advise_huge_pages(trace.time_s.data(), n * sizeof(double));
+      populate_for_writing(
+          trace.time_s.data(), n * sizeof(double),
+          options.threads == 0 ? std::thread::hardware_concurrency() : options.threads);
+    }
     for (std::size_t k = 0; k < n; ++k)
       trace.time_s.push_back(tb.t0_s + static_cast<double>(k) * tb.dt_s);
     if (!std::isfinite(trace.time_s.back()) || !std::isfinite(tb.t0_s)) {
