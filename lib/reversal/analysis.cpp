@@ -673,7 +673,9 @@ class ReadOff {
     SHEARREV_ASSIGN_OR_RETURN(const signal::MotionWindow motion, signal::find_motion(t_, strain_));
     signal::LegOptions leg_options = options_.legs;
     leg_options.min_leg_amplitude = options_.min_leg_strain;
-    auto segmentation = signal::segment_triangle(t_, strain_, motion, leg_options);
+    auto segmentation = signal::segment_triangle(
+        t_, strain_, motion, leg_options,
+        options_.threads == 0 ? std::thread::hardware_concurrency() : options_.threads);
     if (!segmentation) return segmentation.error().with_context("strain");
     result_.legs = std::move(segmentation->legs);
     result_.hysteresis_strain = segmentation->hysteresis;

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <thread>
+#include <vector>
 
 #include "signal/statistics.hpp"
 
@@ -85,12 +87,29 @@ Range walk_from(std::span<const double> x, std::size_t apex, std::size_t limit, 
   return forward ? Range{inner, outer} : Range{outer + 1, inner + 1};
 }
 
+// Runs work(k) for every k < n, in `threads` contiguous blocks of k, one per thread (the
+// calling one included); one thread below kMinItemsPerThread items a thread.
+template <typename Work>
+void for_each_index(std::size_t n, unsigned threads, const Work& work) {
+  constexpr std::size_t kMinItemsPerThread = 8;
+  const std::size_t parts =
+      std::clamp<std::size_t>(n / kMinItemsPerThread, 1, std::max(1u, threads));
+  auto block = [&](std::size_t part) {
+    for (std::size_t k = n * part / parts; k < n * (part + 1) / parts; ++k) work(k);
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(parts - 1);
+  for (std::size_t part = 1; part < parts; ++part) pool.emplace_back(block, part);
+  block(0);
+  for (std::thread& thread : pool) thread.join();
+}
+
 }  // namespace
 
 Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
                                                 std::span<const double> x,
                                                 const MotionWindow& motion,
-                                                const LegOptions& options) {
+                                                const LegOptions& options, unsigned threads) {
   SHEARREV_RETURN_IF_ERROR(options.validate());
   const std::size_t n = x.size();
   if (t.size() != n) {
@@ -165,25 +184,41 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     return std::abs(x[corners[leg + 1]] - x[corners[leg]]);
   };
 
-  // Reversal instants: intersect the lines fitted on both sides of each apex.
-  std::vector<double> left_value(apexes.size()), right_value(apexes.size());
-  for (std::size_t k = 0; k < apexes.size(); ++k) {
+  // Reversal instants: intersect the lines fitted on both sides of each apex. The fits are the
+  // bulk of the work (O(leg) each) and pure functions of their samples, so they are computed
+  // first, on up to `threads` threads (the same bits on any number); the checks then go in apex
+  // order, so the first error is the serial one.
+  struct ApexFit {
+    Range left, right;
+    Line l, r;
+  };
+  std::vector<ApexFit> apex_fits(apexes.size());
+  for_each_index(apexes.size(), threads, [&](std::size_t k) {
     const std::size_t apex = apexes[k];
     const double a_left = raw_amplitude(k);
     const double a_right = raw_amplitude(k + 1);
-    const Range left = walk_from(x, apex, corners[k], false, options.fit_near_fraction * a_left,
-                                 options.fit_far_fraction * a_left);
-    const Range right =
-        walk_from(x, apex, corners[k + 2] + 1, true, options.fit_near_fraction * a_right,
-                  options.fit_far_fraction * a_right);
+    ApexFit& f = apex_fits[k];
+    f.left = walk_from(x, apex, corners[k], false, options.fit_near_fraction * a_left,
+                       options.fit_far_fraction * a_left);
+    f.right = walk_from(x, apex, corners[k + 2] + 1, true, options.fit_near_fraction * a_right,
+                        options.fit_far_fraction * a_right);
+    if (f.left.size() < options.min_fit_samples || f.right.size() < options.min_fit_samples) return;
+    f.l = fit_range(t, x, f.left.begin, f.left.end);
+    f.r = fit_range(t, x, f.right.begin, f.right.end);
+  });
+  std::vector<double> left_value(apexes.size()), right_value(apexes.size());
+  for (std::size_t k = 0; k < apexes.size(); ++k) {
+    const std::size_t apex = apexes[k];
+    const Range& left = apex_fits[k].left;
+    const Range& right = apex_fits[k].right;
     if (left.size() < options.min_fit_samples || right.size() < options.min_fit_samples) {
       return make_error(ErrorCode::kNotFound,
                         "reversal {} near t = {:.6g} s: only {} and {} samples on the straight "
                         "parts before and after the apex; expected at least {} on each side",
                         k + 1, t[apex], left.size(), right.size(), options.min_fit_samples);
     }
-    const Line l = fit_range(t, x, left.begin, left.end);
-    const Line r = fit_range(t, x, right.begin, right.end);
+    const Line& l = apex_fits[k].l;
+    const Line& r = apex_fits[k].r;
     if (!(l.slope * r.slope < 0.0)) {
       return make_error(ErrorCode::kNotFound,
                         "reversal {} near t = {:.6g} s: the legs before and after the apex have "
@@ -201,7 +236,13 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
   }
 
   out.legs.resize(n_legs);
-  for (std::size_t k = 0; k < n_legs; ++k) {
+  // Each leg's straight part and its line fit, on up to `threads` threads as above.
+  struct SteadyFit {
+    std::size_t samples = 0;
+    Line line;
+  };
+  std::vector<SteadyFit> steady_fits(n_legs);
+  for_each_index(n_legs, threads, [&](std::size_t k) {
     Leg& leg = out.legs[k];
     leg.starts_from_rest = k == 0;
     leg.start_time_s = k == 0 ? motion.start_time_s : out.reversal_times_s[k - 1];
@@ -222,13 +263,19 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     const double x_end = x[corners[k + 1]];
     while (a < b && std::abs(x[a] - x_start) < margin) ++a;
     while (b > a && std::abs(x[b - 1] - x_end) < margin) --b;
-    if (b - a < options.min_fit_samples) {
+    steady_fits[k].samples = b - a;
+    if (b - a >= options.min_fit_samples) steady_fits[k].line = fit_range(t, x, a, b);
+  });
+  for (std::size_t k = 0; k < n_legs; ++k) {
+    Leg& leg = out.legs[k];
+    if (steady_fits[k].samples < options.min_fit_samples) {
       return make_error(ErrorCode::kNotFound,
                         "leg {} (t = {:.6g} s to {:.6g} s) has {} samples on its straight part; "
                         "expected at least {}",
-                        k, leg.start_time_s, leg.end_time_s, b - a, options.min_fit_samples);
+                        k, leg.start_time_s, leg.end_time_s, steady_fits[k].samples,
+                        options.min_fit_samples);
     }
-    const Line fit = fit_range(t, x, a, b);
+    const Line& fit = steady_fits[k].line;
     leg.rate = fit.slope;
     leg.rate_stderr = fit.slope_stderr;
     leg.start_value =

@@ -62,10 +62,12 @@ struct TriangleSegmentation {
 /// Splits the motion window of a triangle-wave signal into legs and finds every reversal.
 /// `t` strictly increasing, same length as `x`; `motion` from find_motion on the same signal.
 /// Errors (kNotFound / kInvalidArgument, one line): no reversal in the motion window; a leg
-/// spanning less than options.min_leg_amplitude; too few samples to fit a leg.
+/// spanning less than options.min_leg_amplitude; too few samples to fit a leg. The line fits
+/// run on up to `threads` threads (the result is the same bits for every value).
 [[nodiscard]] Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
                                                               std::span<const double> x,
                                                               const MotionWindow& motion,
-                                                              const LegOptions& options = {});
+                                                              const LegOptions& options = {},
+                                                              unsigned threads = 1);
 
 }  // namespace shearrev::signal
