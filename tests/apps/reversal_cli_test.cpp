@@ -348,6 +348,30 @@ TEST_F(ReversalCli, AnUnknownRateNormalisationIsAOneLineError) {
   EXPECT_FALSE(fs::exists(dir_ / "out"));
 }
 
+TEST_F(ReversalCli, AcrossReversalErrorsSpreadIsRecordedAndAnUnknownValueIsAOneLineError) {
+  write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 5});
+  auto r = run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile",
+                         kDirectProfile.string(), "--eta0", "1", "--across-reversal-errors",
+                         "spread", "--out", (dir_ / "spread").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.stderr_text;
+  const json s = json::parse(read_text_file(dir_ / "spread" / "run" / "summary.json"));
+  EXPECT_EQ(s["provenance"]["options"]["across_reversal_errors"], "spread");
+  // Each reversal's statistical error is the group's scatter: sqrt(n) x the summary's.
+  const double n = s["summary"]["n_reversals"].get<double>();
+  for (const auto& rec : s["reversals"]) {
+    EXPECT_NEAR(rec["eta_H_stderr_statistical"].get<double>(),
+                std::sqrt(n) * s["summary"]["eta_H_stderr_statistical"].get<double>(), 1e-9);
+  }
+  r = run_shearrev({"reversal", (dir_ / "run.csv").string(), "--profile", kDirectProfile.string(),
+                    "--eta0", "1", "--across-reversal-errors", "pooled", "--out",
+                    (dir_ / "out").string()});
+  EXPECT_EQ(r.exit_code, 1);
+  ASSERT_EQ(r.stderr_lines().size(), 1u) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find("'pooled'"), std::string::npos) << r.stderr_text;
+  EXPECT_NE(r.stderr_text.find("'spread_or_pooled'"), std::string::npos) << r.stderr_text;
+  EXPECT_FALSE(fs::exists(dir_ / "out"));
+}
+
 TEST_F(ReversalCli, OneReversalGivesNullSummaryErrorsAndEmptyCells) {
   write_model_csv(dir_ / "run.csv", CsvSpec{.legs = 2});
   const auto r =
