@@ -145,44 +145,18 @@ struct PlannedRun {
   int rank = 0;
 };
 
-struct RunRecord {
-  std::string status;  ///< ok | failed | skipped | missing | interrupted
-  std::string error;
-  double wall_s = 0.0, cpu_s = 0.0;
-  int rank = 0;
-  bool resumed = false;                ///< continued from its checkpoint
-  double resumed_from_fraction = 0.0;  ///< of its planned strain, when continued
-};
+/// A run's record (lib/results/sweep.hpp: sweep.json's runs[], run.json, the rank reports).
+/// Running it fills the outcome (status, error, times, rank, resumed); full_record adds what
+/// the plan says (name, dir, values, options hash, seed).
+using RunRecord = results::SweepRunRecord;
 
-/// The full record of a run (lib/results/sweep.hpp: sweep.json's runs[], run.json, the rank
-/// reports).
-results::SweepRunRecord full_record(const PlannedRun& p, const RunRecord& r) {
-  results::SweepRunRecord out;
-  out.name = p.name;
-  out.dir = "runs/" + p.name;
-  out.values = p.values;
-  out.status = r.status;
-  out.error = r.error;
-  out.options_sha256 = p.hash;
-  out.wall_s = r.wall_s;
-  out.cpu_s = r.cpu_s;
-  out.rank = static_cast<std::size_t>(r.rank);
-  out.resumed = r.resumed;
-  out.resumed_from_fraction = r.resumed_from_fraction;
-  out.seed = p.config ? json(p.config->params.seed) : json(nullptr);
-  return out;
-}
-
-RunRecord outcome_of(const results::SweepRunRecord& r) {
-  RunRecord out;
-  out.status = r.status;
-  out.error = r.error;
-  out.wall_s = r.wall_s;
-  out.cpu_s = r.cpu_s;
-  out.rank = static_cast<int>(r.rank);
-  out.resumed = r.resumed;
-  out.resumed_from_fraction = r.resumed_from_fraction;
-  return out;
+RunRecord full_record(const PlannedRun& p, RunRecord r) {
+  r.name = p.name;
+  r.dir = "runs/" + p.name;
+  r.values = p.values;
+  r.options_sha256 = p.hash;
+  r.seed = p.config ? json(p.config->params.seed) : json(nullptr);
+  return r;
 }
 
 bool is_rate_key(const std::string& key) { return key == "shear_rate" || key == "shear_rates"; }
@@ -367,7 +341,7 @@ struct Context {
 RunRecord execute_run(const Plan& plan, const PlannedRun& run, Context& ctx,
                       const sim::ProgressCallback& progress) {
   RunRecord rec;
-  rec.rank = ctx.rank;
+  rec.rank = static_cast<std::size_t>(ctx.rank);
   if (!run.config) {
     rec.status = "failed";
     rec.error = run.config_error;
@@ -714,7 +688,7 @@ RunRecord local_record(const std::optional<RunRecord>& record, int rank) {
   RunRecord r;
   r.status = "interrupted";
   r.error = "not started: the sweep was interrupted";
-  r.rank = rank;
+  r.rank = static_cast<std::size_t>(rank);
   return r;
 }
 
@@ -814,7 +788,7 @@ int run_sweep(const SweepCommandOptions& opt) {
               auto e = results::parse_sweep_run(j[k], fmt::format("{}[{}]", done.string(), k));
               if (!e) continue;
               for (const auto& run : plan.runs) {
-                if (run.name == e->name && run.rank == r) records[run.index] = outcome_of(*e);
+                if (run.name == e->name && run.rank == r) records[run.index] = *e;
               }
             }
           }
@@ -825,7 +799,7 @@ int run_sweep(const SweepCommandOptions& opt) {
           for (const auto& run : plan.runs) {
             if (run.rank != r) continue;
             RunRecord rec;
-            rec.rank = r;
+            rec.rank = static_cast<std::size_t>(r);
             rec.status = "interrupted";
             rec.error = fmt::format("rank {} did not report before the sweep stopped", r);
             records[run.index] = rec;
@@ -848,7 +822,7 @@ int run_sweep(const SweepCommandOptions& opt) {
           for (const auto& run : plan.runs) {
             if (run.rank != r) continue;
             RunRecord rec;
-            rec.rank = r;
+            rec.rank = static_cast<std::size_t>(r);
             if (run.config && already_done(out / "runs" / run.name, run)) {
               rec.status = "ok";  // finished and moved into place before the rank died
             } else {

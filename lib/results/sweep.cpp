@@ -11,8 +11,7 @@ using nlohmann::json;
 namespace {
 
 // One key list per struct, for writer and reader (results/json_fields.hpp).
-template <class R, class F>
-void record_keys(R& r, F&& f) {
+constexpr auto kRecordKeys = [](auto& r, auto&& f) {
   f("name", r.name);
   f("dir", r.dir);
   f("values", r.values);
@@ -25,10 +24,9 @@ void record_keys(R& r, F&& f) {
   f("resumed", r.resumed);
   f("resumed_from_fraction", r.resumed_from_fraction);
   f("seed", r.seed);
-}
+};
 
-template <class S, class F>
-void summary_keys(S& s, F&& f) {
+constexpr auto kSummaryKeys = [](auto& s, auto&& f) {
   f("tool_version", s.tool_version);
   f("config", s.config);
   f("config_sha256", s.config_sha256);
@@ -44,25 +42,18 @@ void summary_keys(S& s, F&& f) {
   f("tables.csv", s.table_csv);
   f("tables.hdf5", s.table_hdf5);
   f("warnings", s.warnings);
-}
+};
 
-template <class A, class F>
-void axis_keys(A& a, F&& f) {
+constexpr auto kAxisKeys = [](auto& a, auto&& f) {
   f("key", a.key);
   f("values", a.values);
-}
+};
 
-template <class P, class F>
-void run_file_keys(P& p, F&& f) {
+constexpr auto kRunFileKeys = [](auto& p, auto&& f) {
   f("tool_version", p.tool_version);
   f("config", p.config);
   f("resolved_config", p.resolved_config);
-}
-
-constexpr auto kRecordKeys = [](auto& r, auto&& f) { record_keys(r, f); };
-constexpr auto kSummaryKeys = [](auto& s, auto&& f) { summary_keys(s, f); };
-constexpr auto kAxisKeys = [](auto& a, auto&& f) { axis_keys(a, f); };
-constexpr auto kRunFileKeys = [](auto& p, auto&& f) { run_file_keys(p, f); };
+};
 
 }  // namespace
 

@@ -99,13 +99,12 @@ Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const do
   // the motion was cut where the last leg passes it, at a sample time to round-off (so a strain
   // noise of 1e-12 moved the stop by a sample, and the last leg's eta_inf by 0.2 %).
   auto moving = [&](std::span<const double> edge) {
+    if (edge.size() < 3) return false;
     const double span = std::abs(edge.back() - edge.front());
-    if (edge.size() < 3 || !(span > 20.0 * w.noise_rms + 1e-9 * range)) return false;
+    if (!(span > 20.0 * w.noise_rms + 1e-9 * range)) return false;
     const bool rising = edge.back() > edge.front();
-    for (std::size_t i = 1; i < edge.size(); ++i) {
-      if (rising ? !(edge[i] > edge[i - 1]) : !(edge[i] < edge[i - 1])) return false;
-    }
-    return true;
+    const auto turns = [rising](double a, double b) { return rising ? !(b > a) : !(b < a); };
+    return std::adjacent_find(edge.begin(), edge.end(), turns) == edge.end();
   };
 
   std::size_t first_moving = 0;
