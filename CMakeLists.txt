@@ -120,7 +120,7 @@ shearrev_module(reversal shearrev::core shearrev::signal shearrev::calibration E
 shearrev_module(flow shearrev::core shearrev::signal shearrev::calibration Eigen3::Eigen)
 # Ceres is seen only by lib/fit (its CHECKs abort, so inputs are validated before it runs).
 shearrev_module(fit shearrev::core shearrev::signal shearrev::flow Ceres::ceres Eigen3::Eigen)
-shearrev_module(sim shearrev::core Eigen3::Eigen shearrev_cholmod Threads::Threads)
+shearrev_module(sim shearrev::core shearrev::signal Eigen3::Eigen shearrev_cholmod Threads::Threads)
 # OpenMP (GCC's libgomp, part of the compiler): the loops of the cg_jacobi solve when a run asks
 # for threads > 1. Optional: without it (e.g. clang without libomp) those loops run serially.
 find_package(OpenMP COMPONENTS CXX)

@@ -30,6 +30,7 @@
 #include <string>
 #include <vector>
 
+#include "signal/statistics.hpp"
 #include "sim/protocol.hpp"
 #include "sim/simulation.hpp"
 
@@ -414,19 +415,19 @@ int paired_curve(const Options& o) {
       blocks.push_back(eta_ref);
       for (std::size_t d = 0; d < disps.size(); ++d) diffs[d].push_back(tested[d] - eta_ref);
     }
-    const BlockAverage steady = block_average(blocks, windows);
+    const signal::BlockAverage steady = signal::fixed_block_average(blocks, windows);
     const double strain = windows * window;
     fmt::print(
         "N {}: reference disp {:.3g}: steady eta_r {:.3f} +- {:.3f} (block stderr), {:.1f} "
         "CPU-s/strain\n",
-        p.n_particles, ref, steady.mean, steady.stderr_, ref_cpu / strain);
+        p.n_particles, ref, steady.mean, steady.standard_error, ref_cpu / strain);
     fmt::print("{:>5} {:>8} {:>10} {:>9} {:>10} {:>9} {:>10}\n", "N", "disp", "bias", "stderr",
                "rel_bias", "cpu_s/str", "bias/err");
     for (std::size_t d = 0; d < disps.size(); ++d) {
-      const BlockAverage b = block_average(diffs[d], windows);
+      const signal::BlockAverage b = signal::fixed_block_average(diffs[d], windows);
       fmt::print("{:>5} {:>8.2g} {:>10.3f} {:>9.3f} {:>9.2f}% {:>9.1f} {:>10.2f}\n", p.n_particles,
-                 disps[d], b.mean, b.stderr_, 100.0 * b.mean / steady.mean, cpu[d] / strain,
-                 b.mean / steady.stderr_);
+                 disps[d], b.mean, b.standard_error, 100.0 * b.mean / steady.mean, cpu[d] / strain,
+                 b.mean / steady.standard_error);
     }
     std::fflush(stdout);
   }

@@ -169,4 +169,92 @@ BlockAverage weighted_block_average(std::span<const double> x, std::span<const d
   return out;
 }
 
+// The arithmetic of both fixed-block averages is the simulator's since its first summary.json
+// (lib/sim's former block_average): the same operations in the same order, so the numbers of a
+// fixed-seed `shearrev simulate` run are unchanged bit for bit.
+BlockAverage fixed_block_average(std::span<const double> x, std::size_t blocks) {
+  BlockAverage out;
+  const std::size_t n = x.size();
+  out.n = n;
+  if (n == 0) return out;
+  double sum = 0.0;
+  for (double v : x) sum += v;
+  out.mean = sum / static_cast<double>(n);
+  const std::size_t nb = std::min(blocks, n);
+  out.block_size = nb > 0 ? n / nb : n;
+  if (n >= 2) {
+    double ss = 0.0;
+    for (double v : x) ss += (v - out.mean) * (v - out.mean);
+    out.naive_stderr = std::sqrt(ss / static_cast<double>(n - 1) / static_cast<double>(n));
+  }
+  if (nb < 2) return out;
+  std::vector<double> means(nb, 0.0);
+  for (std::size_t b = 0; b < nb; ++b) {
+    const std::size_t lo = b * n / nb;
+    const std::size_t hi = (b + 1) * n / nb;
+    double s = 0.0;
+    for (std::size_t k = lo; k < hi; ++k) s += x[k];
+    means[b] = s / static_cast<double>(hi - lo);
+  }
+  double m = 0.0;
+  for (double v : means) m += v;
+  m /= static_cast<double>(nb);
+  double var = 0.0;
+  for (double v : means) var += (v - m) * (v - m);
+  var /= static_cast<double>(nb - 1);
+  out.standard_error = std::sqrt(var / static_cast<double>(nb));
+  return out;
+}
+
+BlockAverage weighted_fixed_block_average(std::span<const double> x, std::span<const double> w,
+                                          std::size_t blocks) {
+  BlockAverage out;
+  const std::size_t n = x.size();
+  if (n == 0 || w.size() != n) return out;
+  out.n = n;
+  double total = 0.0;
+  double sum = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    total += w[k];
+    sum += w[k] * x[k];
+  }
+  if (!(total > 0.0)) return out;
+  out.mean = sum / total;
+  const std::size_t nb = std::min(blocks, n);
+  out.block_size = nb > 0 ? n / nb : n;
+  if (n >= 2) {
+    // Every sample its own block: the weighted standard error of weighted_block_average's level 0.
+    double ss = 0.0;
+    for (std::size_t k = 0; k < n; ++k) ss += w[k] * w[k] * (x[k] - out.mean) * (x[k] - out.mean);
+    out.naive_stderr =
+        std::sqrt(static_cast<double>(n) / static_cast<double>(n - 1) * ss / (total * total));
+  }
+  if (nb < 2) return out;
+  // Each sample goes to the block that holds the midpoint of its weight interval.
+  std::vector<double> block_sum(nb, 0.0);
+  std::vector<double> block_weight(nb, 0.0);
+  double cumulative = 0.0;
+  for (std::size_t k = 0; k < n; ++k) {
+    const double mid = cumulative + 0.5 * w[k];
+    cumulative += w[k];
+    const auto b = std::min<std::size_t>(
+        static_cast<std::size_t>(mid / total * static_cast<double>(nb)), nb - 1);
+    block_sum[b] += w[k] * x[k];
+    block_weight[b] += w[k];
+  }
+  std::vector<double> means;
+  for (std::size_t b = 0; b < nb; ++b) {
+    if (block_weight[b] > 0.0) means.push_back(block_sum[b] / block_weight[b]);
+  }
+  if (means.size() < 2) return out;
+  double m = 0.0;
+  for (double v : means) m += v;
+  m /= static_cast<double>(means.size());
+  double var = 0.0;
+  for (double v : means) var += (v - m) * (v - m);
+  var /= static_cast<double>(means.size() - 1);
+  out.standard_error = std::sqrt(var / static_cast<double>(means.size()));
+  return out;
+}
+
 }  // namespace shearrev::signal

@@ -24,18 +24,22 @@ struct LinearFit {
 /// Fits a line to (x, y). Numerically centred on the mean of x, so large time offsets are fine.
 [[nodiscard]] LinearFit fit_line(std::span<const double> x, std::span<const double> y);
 
-/// Mean and standard error of a correlated series by block averaging (Flyvbjerg & Petersen,
-/// J. Chem. Phys. 91, 461 (1989)): the series is repeatedly halved into pair averages; the
-/// standard error estimate rises with block size until blocks are longer than the correlation
-/// time, then plateaus. We return the largest estimate among block levels that still have at
-/// least `min_blocks` blocks, which is conservative (it never under-reports the plateau).
+/// Mean and standard error of a correlated series by block averaging: the one result type of the
+/// four block averages below (pair-merging levels, plain and weighted; a fixed number of
+/// contiguous blocks, plain and weighted, as the simulator summarises a steady state).
 struct BlockAverage {
-  double mean = 0.0;
+  double mean = 0.0;            ///< (weighted) mean, same unit as x
   double standard_error = 0.0;  ///< standard error of the mean, same unit as x
-  double naive_stderr = 0.0;    ///< sigma/sqrt(n), assuming independent samples
-  std::size_t n = 0;
-  std::size_t block_size = 1;  ///< samples per block at the chosen level
+  double naive_stderr = 0.0;    ///< the same with every sample its own block (independent samples)
+  std::size_t n = 0;            ///< samples used
+  std::size_t block_size = 1;  ///< samples per block at the chosen level (fixed blocks: n / blocks)
 };
+
+/// Pair-merging block averaging (Flyvbjerg & Petersen, J. Chem. Phys. 91, 461 (1989)): the series
+/// is repeatedly halved into pair averages; the standard error estimate rises with block size
+/// until blocks are longer than the correlation time, then plateaus. We return the largest
+/// estimate among block levels that still have at least `min_blocks` blocks, which is
+/// conservative (it never under-reports the plateau). NaN for no samples, infinite error for one.
 [[nodiscard]] BlockAverage block_average(std::span<const double> x, std::size_t min_blocks = 16);
 
 /// Block averaging of a weighted series (the strain-weighted window means of the reversal
@@ -49,5 +53,22 @@ struct BlockAverage {
 [[nodiscard]] BlockAverage weighted_block_average(std::span<const double> x,
                                                   std::span<const double> w,
                                                   std::size_t min_blocks = 16);
+
+/// Block averaging over a fixed number of contiguous blocks (the simulator's steady-state errors,
+/// `ProtocolParams::blocks`): the mean of all samples, and the standard error of the mean of the
+/// min(blocks, n) block means, sd(block means) / sqrt(blocks); block b holds the samples
+/// [b n / blocks, (b + 1) n / blocks). Mean 0 and error 0 for no samples; error 0 for fewer than
+/// two blocks.
+[[nodiscard]] BlockAverage fixed_block_average(std::span<const double> x, std::size_t blocks);
+
+/// The same with weights w_i > 0 (e.g. the strain each sample spans): the weighted mean, and the
+/// standard error of min(blocks, n) contiguous blocks of (nearly) equal total weight (a sample goes
+/// to the block that holds the midpoint of its weight interval; empty blocks are left out), each
+/// block's value its weighted mean, sd(block values) / sqrt(non-empty blocks). Mean 0 and error 0
+/// for no samples, x and w of different lengths or a total weight <= 0; error 0 for fewer than two
+/// non-empty blocks.
+[[nodiscard]] BlockAverage weighted_fixed_block_average(std::span<const double> x,
+                                                        std::span<const double> w,
+                                                        std::size_t blocks);
 
 }  // namespace shearrev::signal

@@ -8,6 +8,7 @@
 #include <ctime>
 
 #include "core/cpu_clock.hpp"
+#include "signal/statistics.hpp"
 
 namespace shearrev::sim {
 
@@ -80,75 +81,6 @@ Status ProtocolParams::validate() const {
                       after_max_strain);
   }
   return Status::ok();
-}
-
-BlockAverage block_average(const std::vector<double>& values, int blocks) {
-  BlockAverage out;
-  const auto n = static_cast<int>(values.size());
-  if (n == 0) return out;
-  double sum = 0.0;
-  for (double v : values) sum += v;
-  out.mean = sum / n;
-  const int nb = std::min(blocks, n);
-  if (nb < 2) return out;
-  std::vector<double> means(static_cast<std::size_t>(nb), 0.0);
-  for (int b = 0; b < nb; ++b) {
-    const int lo = b * n / nb;
-    const int hi = (b + 1) * n / nb;
-    double s = 0.0;
-    for (int k = lo; k < hi; ++k) s += values[k];
-    means[b] = s / (hi - lo);
-  }
-  double m = 0.0;
-  for (double v : means) m += v;
-  m /= nb;
-  double var = 0.0;
-  for (double v : means) var += (v - m) * (v - m);
-  var /= (nb - 1);
-  out.stderr_ = std::sqrt(var / nb);
-  return out;
-}
-
-BlockAverage weighted_block_average(const std::vector<double>& values,
-                                    const std::vector<double>& weights, int blocks) {
-  BlockAverage out;
-  const std::size_t n = values.size();
-  if (n == 0 || weights.size() != n) return out;
-  double total = 0.0;
-  double sum = 0.0;
-  for (std::size_t k = 0; k < n; ++k) {
-    total += weights[k];
-    sum += weights[k] * values[k];
-  }
-  if (!(total > 0.0)) return out;
-  out.mean = sum / total;
-  const int nb = std::min<int>(blocks, static_cast<int>(n));
-  if (nb < 2) return out;
-  // Each sample goes to the block that holds the midpoint of its weight interval.
-  std::vector<double> block_sum(static_cast<std::size_t>(nb), 0.0);
-  std::vector<double> block_weight(static_cast<std::size_t>(nb), 0.0);
-  double cumulative = 0.0;
-  for (std::size_t k = 0; k < n; ++k) {
-    const double mid = cumulative + 0.5 * weights[k];
-    cumulative += weights[k];
-    const auto b = std::min<std::size_t>(static_cast<std::size_t>(mid / total * nb),
-                                         static_cast<std::size_t>(nb - 1));
-    block_sum[b] += weights[k] * values[k];
-    block_weight[b] += weights[k];
-  }
-  std::vector<double> means;
-  for (int b = 0; b < nb; ++b) {
-    if (block_weight[b] > 0.0) means.push_back(block_sum[b] / block_weight[b]);
-  }
-  if (means.size() < 2) return out;
-  double m = 0.0;
-  for (double v : means) m += v;
-  m /= static_cast<double>(means.size());
-  double var = 0.0;
-  for (double v : means) var += (v - m) * (v - m);
-  var /= static_cast<double>(means.size() - 1);
-  out.stderr_ = std::sqrt(var / static_cast<double>(means.size()));
-  return out;
 }
 
 std::vector<double> trapezoid_weights(const std::vector<double>& x) {
@@ -420,13 +352,14 @@ SteadyStateResult summarise_steady(const std::vector<RunSample>& samples, int se
   auto block_of = [&](auto field) {
     std::vector<double> v;
     for (const RunSample* row : rows) v.push_back(field(row->stress));
-    return weighted_block_average(v, w, blocks);
+    return signal::weighted_fixed_block_average(v, w, static_cast<std::size_t>(blocks));
   };
-  const BlockAverage b = block_of([](const StressSample& s) { return s.eta_r; });
+  const signal::BlockAverage b = block_of([](const StressSample& s) { return s.eta_r; });
   r.eta_r = b.mean;
-  r.eta_r_stderr = b.stderr_;
-  r.eta_hydro_stderr = block_of([](const StressSample& s) { return s.eta_hydro; }).stderr_;
-  r.eta_contact_stderr = block_of([](const StressSample& s) { return s.eta_contact; }).stderr_;
+  r.eta_r_stderr = b.standard_error;
+  r.eta_hydro_stderr = block_of([](const StressSample& s) { return s.eta_hydro; }).standard_error;
+  r.eta_contact_stderr =
+      block_of([](const StressSample& s) { return s.eta_contact; }).standard_error;
   r.stress_reduced = mean_of([](const StressSample& s) { return std::abs(s.stress_reduced); });
   r.eta_hydro = mean_of([](const StressSample& s) { return s.eta_hydro; });
   r.eta_contact = mean_of([](const StressSample& s) { return s.eta_contact; });

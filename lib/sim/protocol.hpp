@@ -128,16 +128,6 @@ struct Progress {
 };
 using ProgressCallback = std::function<void(const Progress&)>;
 
-/// Block average: mean and standard error of `values` over `blocks` contiguous blocks.
-struct BlockAverage {
-  double mean = 0.0;
-  double stderr_ = 0.0;
-};
-[[nodiscard]] BlockAverage block_average(const std::vector<double>& values, int blocks);
-/// The same with weights (> 0, e.g. the strain each sample spans): the weighted mean, and the
-/// standard error of `blocks` contiguous blocks of (nearly) equal total weight.
-[[nodiscard]] BlockAverage weighted_block_average(const std::vector<double>& values,
-                                                  const std::vector<double>& weights, int blocks);
 /// Trapezoid weights of samples at ascending abscissae x (the strain each one stands for):
 /// (x[k+1] - x[k-1])/2 inside, half the neighbouring interval at the ends; one sample gets 1.
 [[nodiscard]] std::vector<double> trapezoid_weights(const std::vector<double>& x);

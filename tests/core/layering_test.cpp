@@ -23,7 +23,7 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"reversal", {"core", "signal", "calibration"}},
     {"flow", {"core", "signal", "calibration", "reversal"}},
     {"fit", {"core", "signal", "flow"}},
-    {"sim", {"core"}},
+    {"sim", {"core", "signal"}},
     {"report", {"core", "io", "results"}},
     {"results", {"core", "calibration", "reversal", "signal", "flow", "fit", "sim"}},
 };

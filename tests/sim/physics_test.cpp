@@ -17,6 +17,7 @@
 #include <cmath>
 #include <vector>
 
+#include "signal/statistics.hpp"
 #include "sim/protocol.hpp"
 #include "sim/simulation.hpp"
 
@@ -208,19 +209,19 @@ TEST(SlowPhysics, HalvingTheStepLimitChangesSteadyViscosityByLessThanItsStandard
     blocks.push_back(eta_coarse);
     differences.push_back(eta_fine - eta_coarse);
   }
-  const BlockAverage steady_eta = block_average(blocks, kWindows);
-  const BlockAverage paired = block_average(differences, kWindows);
+  const signal::BlockAverage steady_eta = signal::fixed_block_average(blocks, kWindows);
+  const signal::BlockAverage paired = signal::fixed_block_average(differences, kWindows);
   RecordProperty("eta_r", std::to_string(steady_eta.mean));
-  RecordProperty("eta_r_stderr", std::to_string(steady_eta.stderr_));
+  RecordProperty("eta_r_stderr", std::to_string(steady_eta.standard_error));
   RecordProperty("change", std::to_string(paired.mean));
-  RecordProperty("change_stderr", std::to_string(paired.stderr_));
+  RecordProperty("change_stderr", std::to_string(paired.standard_error));
   // Measured at kn = 1e4 (the default before issue 13): eta_r 124.8 +- 13.9, change
   // 0.026 +- 0.007 (0.2 % of eta_r); at the default 5e4: eta_r 83.7 +- 12.0, change 2.2 +- 3.1
   // (the paired runs decorrelate within a window at the stiffer springs, so the paired
   // difference is noisier; 2.2 + 2 x 3.1 = 8.4 < 12.0).
-  EXPECT_LT(std::abs(paired.mean) + 2.0 * paired.stderr_, steady_eta.stderr_)
-      << "eta_r " << steady_eta.mean << " +- " << steady_eta.stderr_ << ", change " << paired.mean
-      << " +- " << paired.stderr_;
+  EXPECT_LT(std::abs(paired.mean) + 2.0 * paired.standard_error, steady_eta.standard_error)
+      << "eta_r " << steady_eta.mean << " +- " << steady_eta.standard_error << ", change "
+      << paired.mean << " +- " << paired.standard_error;
 }
 
 TEST(SlowPhysics, ReversalUnloadsTheSpringsAndRaisesTheHydrodynamicStress) {
