@@ -136,12 +136,39 @@ std::string SimulationMatch::brief_report() const {
   return out;
 }
 
-Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& experiment,
-                                           const SimulatedFlowCurve& simulation,
-                                           const SimulationMatchOptions& options) {
-  SHEARREV_RETURN_IF_ERROR(options.validate());
-  SHEARREV_RETURN_IF_ERROR(simulation.validate());
+namespace {
+
+// The data of one match: the simulated curve ln eta_r(ln sigma_reduced) as a monotone Hermite
+// interpolant (and its relative stderr, linear), and the experiment's usable points in logs.
+struct MatchData {
   Hermite sim, sim_se;
+  std::vector<double> lx, ly, lse;  ///< ln stress [ln Pa], ln eta_r, relative stderr
+  bool weighted = false;            ///< both sides carry stderr
+  std::size_t n_free = 1;           ///< free parameters: ln sigma0 (and ln c)
+  std::size_t need = 2;             ///< overlapping points needed
+
+  // The weight of point i at shift ln_s0: 1 / (the experiment's and the simulation's relative
+  // stderr in quadrature), or 1 unweighted.
+  [[nodiscard]] double weight(std::size_t i, double ln_s0) const {
+    if (!weighted) return 1.0;
+    const double ss = sim_se.eval_linear(std::clamp(lx[i] - ln_s0, sim.x.front(), sim.x.back()));
+    return 1.0 / std::sqrt(lse[i] * lse[i] + ss * ss);
+  }
+  // The points whose shifted stress lies inside the simulated range.
+  [[nodiscard]] std::vector<std::size_t> in_range(double ln_s0) const {
+    std::vector<std::size_t> in;
+    for (std::size_t i = 0; i < lx.size(); ++i) {
+      if (sim.inside(lx[i] - ln_s0)) in.push_back(i);
+    }
+    return in;
+  }
+};
+
+// Step 1 of match_simulation: both curves in logs, and the point count the fit needs.
+Expected<MatchData> match_data(const flow::RelativeViscosityCurve& experiment,
+                               const SimulatedFlowCurve& simulation,
+                               const SimulationMatchOptions& options) {
+  MatchData d;
   {
     std::vector<double> xs, ys, ses;
     for (std::size_t i = 0; i < simulation.stress_reduced.size(); ++i) {
@@ -150,116 +177,132 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
       ses.push_back(
           simulation.eta_r_stderr.empty() ? 0.0 : simulation.eta_r_stderr[i] / simulation.eta_r[i]);
     }
-    sim.init(xs, ys);
-    sim_se.x = xs;
-    sim_se.y = ses;
+    d.sim.init(xs, ys);
+    d.sim_se.x = xs;
+    d.sim_se.y = ses;
   }
   const bool sim_has_se = !simulation.eta_r_stderr.empty();
-  std::vector<double> lx, ly, lse;
   bool exp_has_se = true;
   for (std::size_t i = 0; i < experiment.size(); ++i) {
     if (!experiment.usable(i)) continue;
-    lx.push_back(std::log(experiment.stress_Pa[i]));
-    ly.push_back(std::log(experiment.relative_viscosity[i]));
+    d.lx.push_back(std::log(experiment.stress_Pa[i]));
+    d.ly.push_back(std::log(experiment.relative_viscosity[i]));
     const double s = experiment.relative_viscosity_stderr[i] / experiment.relative_viscosity[i];
-    lse.push_back(s);
+    d.lse.push_back(s);
     exp_has_se = exp_has_se && std::isfinite(s) && s > 0.0;
   }
-  const std::size_t n_free = options.fit_viscosity_factor ? 2 : 1;
-  const std::size_t need = std::max(options.min_overlap_points, n_free + 1);
-  if (lx.size() < need) {
+  d.n_free = options.fit_viscosity_factor ? 2 : 1;
+  d.need = std::max(options.min_overlap_points, d.n_free + 1);
+  if (d.lx.size() < d.need) {
     return make_error(ErrorCode::kInvalidArgument,
                       "simulation match: curve '{}' has {} usable points (need {})",
-                      experiment.label, lx.size(), need);
+                      experiment.label, d.lx.size(), d.need);
   }
-  const bool weighted = exp_has_se && sim_has_se;
-  auto weight = [&](std::size_t i, double ln_s0) {
-    if (!weighted) return 1.0;
-    const double ss = sim_se.eval_linear(std::clamp(lx[i] - ln_s0, sim.x.front(), sim.x.back()));
-    return 1.0 / std::sqrt(lse[i] * lse[i] + ss * ss);
-  };
-  auto in_range = [&](double ln_s0) {
-    std::vector<std::size_t> in;
-    for (std::size_t i = 0; i < lx.size(); ++i) {
-      if (sim.inside(lx[i] - ln_s0)) in.push_back(i);
-    }
-    return in;
-  };
-  // Grid start over all sigma0 that give any overlap. Cost: chi^2 of the overlap plus 4 (a
-  // 2-sigma miss) per usable point outside it, so that a sliver of overlap on a flat plateau
-  // (matched perfectly by a free viscosity factor) does not beat the true match. Without
-  // stderr, the noise is estimated from the data to put both terms on one scale.
-  double grid_noise = 1.0;
-  if (!weighted) {
-    flow::LogCurve lc;
-    for (std::size_t i = 0; i < lx.size(); ++i) {
-      lc.log10_x.push_back(lx[i] / std::log(10.0));
-      lc.log10_y.push_back(ly[i] / std::log(10.0));
-    }
-    std::vector<std::size_t> order(lx.size());
-    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
-    std::sort(order.begin(), order.end(),
-              [&](std::size_t a, std::size_t b) { return lx[a] < lx[b]; });
-    flow::LogCurve sorted;
-    for (std::size_t i : order) {
-      sorted.log10_x.push_back(lc.log10_x[i]);
-      sorted.log10_y.push_back(lc.log10_y[i]);
-    }
-    grid_noise =
-        std::max(1e-3, flow::estimate_log10_noise(std::span<const flow::LogCurve>(&sorted, 1)) *
-                           std::log(10.0));
+  d.weighted = exp_has_se && sim_has_se;
+  return d;
+}
+
+// Without stderr, the grid's noise scale in ln eta: estimated from the experiment's scatter about
+// a smooth curve (flow::estimate_log10_noise of the points in stress order), at least 1e-3.
+double unweighted_noise(const MatchData& d) {
+  flow::LogCurve lc;
+  for (std::size_t i = 0; i < d.lx.size(); ++i) {
+    lc.log10_x.push_back(d.lx[i] / std::log(10.0));
+    lc.log10_y.push_back(d.ly[i] / std::log(10.0));
   }
-  const double g_lo = *std::min_element(lx.begin(), lx.end()) - sim.x.back();
-  const double g_hi = *std::max_element(lx.begin(), lx.end()) - sim.x.front();
-  double best_cost = std::numeric_limits<double>::infinity(), ln_s0 = 0.0, ln_c = 0.0;
+  std::vector<std::size_t> order(d.lx.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(),
+            [&](std::size_t a, std::size_t b) { return d.lx[a] < d.lx[b]; });
+  flow::LogCurve sorted;
+  for (std::size_t i : order) {
+    sorted.log10_x.push_back(lc.log10_x[i]);
+    sorted.log10_y.push_back(lc.log10_y[i]);
+  }
+  return std::max(1e-3, flow::estimate_log10_noise(std::span<const flow::LogCurve>(&sorted, 1)) *
+                            std::log(10.0));
+}
+
+// The fit's parameters, ln sigma0 and ln c, and the bounds of ln sigma0 (any overlap).
+struct MatchStart {
+  double ln_s0 = 0.0, ln_c = 0.0;
+  double lo = 0.0, hi = 0.0;
+};
+
+// Step 2: a grid start over all sigma0 that give any overlap. Cost: chi^2 of the overlap plus 4
+// (a 2-sigma miss) per usable point outside it, so that a sliver of overlap on a flat plateau
+// (matched perfectly by a free viscosity factor) does not beat the true match. Without stderr,
+// the noise is estimated from the data to put both terms on one scale.
+Expected<MatchStart> grid_start(const MatchData& d, const flow::RelativeViscosityCurve& experiment,
+                                const SimulationMatchOptions& options) {
+  const double grid_noise = d.weighted ? 1.0 : unweighted_noise(d);
+  MatchStart start;
+  start.lo = *std::min_element(d.lx.begin(), d.lx.end()) - d.sim.x.back();
+  start.hi = *std::max_element(d.lx.begin(), d.lx.end()) - d.sim.x.front();
+  const double g_lo = start.lo, g_hi = start.hi;
+  double best_cost = std::numeric_limits<double>::infinity();
   for (int k = 0; k <= 400; ++k) {
     const double t = g_lo + (g_hi - g_lo) * k / 400.0;
-    const auto in = in_range(t);
-    if (in.size() < need) continue;
+    const auto in = d.in_range(t);
+    if (in.size() < d.need) continue;
     double sw = 0.0, swr = 0.0, swrr = 0.0;
     for (std::size_t i : in) {
-      const double w = weight(i, t) * weight(i, t);
-      const double r = ly[i] - sim.eval(lx[i] - t);
+      const double w = d.weight(i, t) * d.weight(i, t);
+      const double r = d.ly[i] - d.sim.eval(d.lx[i] - t);
       sw += w;
       swr += w * r;
       swrr += w * r * r;
     }
     const double c = options.fit_viscosity_factor ? swr / sw : 0.0;
     const double chi2 = (swrr - 2.0 * c * swr + c * c * sw) / (grid_noise * grid_noise);
-    const double cost = chi2 + 4.0 * static_cast<double>(lx.size() - in.size());
+    const double cost = chi2 + 4.0 * static_cast<double>(d.lx.size() - in.size());
     if (cost < best_cost) {
       best_cost = cost;
-      ln_s0 = t;
-      ln_c = c;
+      start.ln_s0 = t;
+      start.ln_c = c;
     }
   }
   if (!std::isfinite(best_cost)) {
     return make_error(ErrorCode::kInvalidArgument,
                       "simulation match: curve '{}' and the simulated curve never overlap in {} "
                       "points for any sigma0 (compare their eta_r ranges)",
-                      experiment.label, need);
+                      experiment.label, d.need);
   }
-  SimulationMatch out;
-  ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
+  return start;
+}
+
+// The refined fit: the points used and the parameters' variances (scaled by the reduced chi^2,
+// at least 1 when weighted).
+struct MatchRefinement {
   std::vector<std::size_t> used;
   double var_s0 = 0.0, var_c = 0.0;
   bool cov_ok = false;
+};
+
+// Step 3: weighted least squares by Ceres on the overlapping points, repeated (at most 6 times)
+// until the overlap no longer changes with the fitted sigma0. Moves p's ln_s0 and ln_c.
+Expected<MatchRefinement> refine_match(const MatchData& d, const SimulationMatchOptions& options,
+                                       MatchStart& p, SimulationMatch& out) {
+  ceres::Solver::Options solver_options = detail::quiet_solver_options(options.max_iterations);
+  MatchRefinement fit;
+  double& ln_s0 = p.ln_s0;
+  double& ln_c = p.ln_c;
   for (int outer = 0; outer < 6; ++outer) {
-    used = in_range(ln_s0);
-    if (used.size() < need) {
+    fit.used = d.in_range(ln_s0);
+    if (fit.used.size() < d.need) {
       return make_error(ErrorCode::kNumerical,
                         "simulation match: the fit moved sigma0 to {:.4g} Pa where only {} points "
                         "overlap the simulation",
-                        std::exp(ln_s0), used.size());
+                        std::exp(ln_s0), fit.used.size());
     }
     ceres::Problem problem;
-    for (std::size_t i : used) {
+    for (std::size_t i : fit.used) {
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<MatchResidual, 1, 1, 1>(
-                                   new MatchResidual{&sim, lx[i], ly[i], weight(i, ln_s0)}),
+                                   new MatchResidual{&d.sim, d.lx[i], d.ly[i], d.weight(i, ln_s0)}),
                                nullptr, &ln_s0, &ln_c);
     }
-    problem.SetParameterLowerBound(&ln_s0, 0, g_lo);
-    problem.SetParameterUpperBound(&ln_s0, 0, g_hi);
+    problem.SetParameterLowerBound(&ln_s0, 0, p.lo);
+    problem.SetParameterUpperBound(&ln_s0, 0, p.hi);
     if (!options.fit_viscosity_factor) problem.SetParameterBlockConstant(&ln_c);
     ceres::Solver::Summary summary;
     ceres::Solve(solver_options, &problem, &summary);
@@ -271,21 +314,29 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
       sizes.push_back(1);
     }
     std::vector<double> cov;
-    cov_ok = detail::covariance(problem, blocks, sizes, cov);
-    const double red = 2.0 * summary.final_cost / static_cast<double>(used.size() - n_free);
-    const double scale = weighted ? std::max(1.0, red) : red;
-    if (cov_ok) {
-      var_s0 = cov[0] * scale;
-      var_c = options.fit_viscosity_factor ? cov[3] * scale : 0.0;
+    fit.cov_ok = detail::covariance(problem, blocks, sizes, cov);
+    const double red = 2.0 * summary.final_cost / static_cast<double>(fit.used.size() - d.n_free);
+    const double scale = d.weighted ? std::max(1.0, red) : red;
+    if (fit.cov_ok) {
+      fit.var_s0 = cov[0] * scale;
+      fit.var_c = options.fit_viscosity_factor ? cov[3] * scale : 0.0;
     }
-    if (in_range(ln_s0) == used) break;
+    if (d.in_range(ln_s0) == fit.used) break;
   }
+  return fit;
+}
+
+// Step 4: the result's parameters (sigma0, c and F_CL = sigma0 a^2 with their stderr), counts,
+// rms ln residual and warnings.
+void report_match(const MatchData& d, const SimulationMatchOptions& options, const MatchStart& p,
+                  const MatchRefinement& fit, SimulationMatch& out) {
+  const bool cov_ok = fit.cov_ok;
   out.has_stderr = cov_ok;
-  out.sigma0_Pa = std::exp(ln_s0);
-  out.sigma0_Pa_stderr = cov_ok ? out.sigma0_Pa * std::sqrt(std::max(0.0, var_s0)) : 0.0;
-  out.viscosity_factor = std::exp(ln_c);
+  out.sigma0_Pa = std::exp(p.ln_s0);
+  out.sigma0_Pa_stderr = cov_ok ? out.sigma0_Pa * std::sqrt(std::max(0.0, fit.var_s0)) : 0.0;
+  out.viscosity_factor = std::exp(p.ln_c);
   out.viscosity_factor_stderr =
-      cov_ok ? out.viscosity_factor * std::sqrt(std::max(0.0, var_c)) : 0.0;
+      cov_ok ? out.viscosity_factor * std::sqrt(std::max(0.0, fit.var_c)) : 0.0;
   out.parameters.push_back(
       FittedParameter{"sigma0_Pa", out.sigma0_Pa, out.sigma0_Pa_stderr, cov_ok, false, "Pa"});
   out.parameters.push_back(
@@ -299,20 +350,36 @@ Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& e
     out.parameters.push_back(FittedParameter{"critical_load_N", out.critical_load_N,
                                              out.critical_load_N_stderr, cov_ok, false, "N"});
   }
-  out.n_points_used = used.size();
-  out.n_points_outside = lx.size() - used.size();
+  out.n_points_used = fit.used.size();
+  out.n_points_outside = d.lx.size() - fit.used.size();
   double ss = 0.0;
-  for (std::size_t i : used) {
-    const double r = ly[i] - ln_c - sim.eval(lx[i] - ln_s0);
+  for (std::size_t i : fit.used) {
+    const double r = d.ly[i] - p.ln_c - d.sim.eval(d.lx[i] - p.ln_s0);
     ss += r * r;
   }
-  out.rms_ln_residual = std::sqrt(ss / static_cast<double>(used.size()));
+  out.rms_ln_residual = std::sqrt(ss / static_cast<double>(fit.used.size()));
   if (!cov_ok) out.warnings.push_back("covariance not available: no stderr");
   if (out.n_points_outside > 0) {
     out.warnings.push_back(fmt::format("{} of {} points lie outside the simulated stress range",
-                                       out.n_points_outside, lx.size()));
+                                       out.n_points_outside, d.lx.size()));
   }
-  if (!weighted) out.warnings.push_back("stderr missing (experiment or simulation): equal weights");
+  if (!d.weighted) {
+    out.warnings.push_back("stderr missing (experiment or simulation): equal weights");
+  }
+}
+
+}  // namespace
+
+Expected<SimulationMatch> match_simulation(const flow::RelativeViscosityCurve& experiment,
+                                           const SimulatedFlowCurve& simulation,
+                                           const SimulationMatchOptions& options) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  SHEARREV_RETURN_IF_ERROR(simulation.validate());
+  SHEARREV_ASSIGN_OR_RETURN(const MatchData d, match_data(experiment, simulation, options));
+  SHEARREV_ASSIGN_OR_RETURN(MatchStart p, grid_start(d, experiment, options));
+  SimulationMatch out;
+  SHEARREV_ASSIGN_OR_RETURN(const MatchRefinement fit, refine_match(d, options, p, out));
+  report_match(d, options, p, fit, out);
   return out;
 }
 

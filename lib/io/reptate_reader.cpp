@@ -165,125 +165,105 @@ std::optional<double> temperature_value(std::string_view value) {
   return t;
 }
 
-}  // namespace
-
-Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_name,
-                                const ReadOptions& options) {
-  std::string storage;
-  std::string_view text;
-  const detail::TextEncoding encoding = detail::decode_to_utf8(bytes, storage, text);
-  Dataset dataset;
-  dataset.format = "reptate";
-  dataset.path = std::string(file_name);
-  dataset.properties.set("encoding", std::string(detail::encoding_name(encoding)));
-  Block block;
-  block.name = detail::file_stem(file_name);
-
-  detail::LineReader lines(text);
-  std::string_view line;
-  while (lines.next(line) && skip_line(line)) {
-  }
-  if (skip_line(line)) {
-    return make_error(ErrorCode::kParse,
-                      "{}:1: empty file; expected a 'key=value;...' parameter line, column names "
-                      "and data rows",
-                      file_name);
-  }
-  const std::size_t parameter_line = lines.line_number();
-  {
-    std::size_t start = 0;
-    const std::string_view t = trim(line);
-    while (start <= t.size()) {
-      std::size_t end = t.find(';', start);
-      if (end == std::string_view::npos) end = t.size();
-      const std::string_view piece = trim(t.substr(start, end - start));
-      start = end + 1;
-      if (piece.empty()) continue;
-      const std::size_t eq = piece.find('=');
-      if (eq == std::string_view::npos || eq == 0) {
+// Step 1 of parse_reptate: the first line's 'key=value;...' parameters into `properties` (T or
+// temp, a temperature in degC, also as temperature_C).
+Status read_parameter_line(std::string_view line, std::string_view file_name,
+                           std::size_t parameter_line, Properties& properties) {
+  std::size_t start = 0;
+  const std::string_view t = trim(line);
+  while (start <= t.size()) {
+    std::size_t end = t.find(';', start);
+    if (end == std::string_view::npos) end = t.size();
+    const std::string_view piece = trim(t.substr(start, end - start));
+    start = end + 1;
+    if (piece.empty()) continue;
+    const std::size_t eq = piece.find('=');
+    if (eq == std::string_view::npos || eq == 0) {
+      return make_error(ErrorCode::kParse,
+                        "{}:{}: parameter '{}' is not key=value; expected a first line such as "
+                        "'Mw=13.5;T=160;'",
+                        file_name, parameter_line, detail::printable(piece));
+    }
+    const std::string key(trim(piece.substr(0, eq)));
+    const std::string_view value = trim(piece.substr(eq + 1));
+    SHEARREV_RETURN_IF_ERROR(
+        detail::set_property(properties, key, std::string(value), file_name, parameter_line));
+    if (detail::iequals(key, "T") || detail::iequals(key, "temp")) {
+      const auto t_c = temperature_value(value);
+      if (!t_c) {
         return make_error(ErrorCode::kParse,
-                          "{}:{}: parameter '{}' is not key=value; expected a first line such as "
-                          "'Mw=13.5;T=160;'",
-                          file_name, parameter_line, detail::printable(piece));
+                          "{}:{}: parameter '{}' is '{}'; expected a temperature in degC",
+                          file_name, parameter_line, key, detail::printable(value));
       }
-      const std::string key(trim(piece.substr(0, eq)));
-      const std::string_view value = trim(piece.substr(eq + 1));
-      SHEARREV_RETURN_IF_ERROR(detail::set_property(block.properties, key, std::string(value),
-                                                    file_name, parameter_line));
-      if (detail::iequals(key, "T") || detail::iequals(key, "temp")) {
-        const auto t_c = temperature_value(value);
-        if (!t_c) {
-          return make_error(ErrorCode::kParse,
-                            "{}:{}: parameter '{}' is '{}'; expected a temperature in degC",
-                            file_name, parameter_line, key, detail::printable(value));
-        }
-        block.properties.set("temperature_C", fmt::format("{}", *t_c));
-      }
+      properties.set("temperature_C", fmt::format("{}", *t_c));
     }
   }
-  while (lines.next(line) && skip_line(line)) {
-  }
-  if (skip_line(line)) {
-    return make_error(ErrorCode::kParse,
-                      "{}:{}: the file ends after its parameter line; expected a line of column "
-                      "names and data rows",
-                      file_name, lines.line_number());
-  }
-  const std::size_t header_line = lines.line_number();
-  const std::string_view names_line = line;
-  std::vector<std::string> names = split_header(line);
+  return Status::ok();
+}
+
+// Step 2: the optional units row under the column names (a row without numbers; '[unit]' and
+// '(unit)' unwrapped). When there is one, `lines` moves past it; none: no units.
+Expected<std::vector<std::string>> read_units_row(detail::LineReader& lines,
+                                                  std::string_view names_line,
+                                                  const std::vector<std::string>& names,
+                                                  std::size_t header_line,
+                                                  std::string_view file_name) {
   std::vector<std::string> units;
   detail::LineReader look = lines;
   std::string_view next;
   while (look.next(next) && skip_line(next)) {
   }
-  if (!skip_line(next)) {
-    std::vector<std::string> cells = split_header(next);
-    const bool any_number = std::any_of(cells.begin(), cells.end(), [](const std::string& c) {
-      double v = 0.0;
-      return detail::parse_number(c, false, v) == detail::NumberStatus::kOk;
-    });
-    // Tab-separated names and units with as many cells: the units cell by cell, so that a
-    // blank unit keeps its place.
-    if (!any_number && next.find('\t') != std::string_view::npos &&
-        names_line.find('\t') != std::string_view::npos) {
-      std::vector<std::string> positional = tab_cells(next);
-      if (tab_cells(names_line).size() == names.size() && positional.size() <= names.size()) {
-        cells = std::move(positional);
-      }
-    }
-    if (!any_number) {
-      for (auto& c : cells) {
-        std::string_view u = trim(c);
-        if (u.size() >= 2 &&
-            ((u.front() == '[' && u.back() == ']') || (u.front() == '(' && u.back() == ')'))) {
-          u = trim(u.substr(1, u.size() - 2));
-        }
-        units.emplace_back(u);
-      }
-      if (units.size() > names.size()) {
-        return make_error(ErrorCode::kParse,
-                          "{}:{}: units row has {} cells but the header (line {}) has {} columns",
-                          file_name, look.line_number(), units.size(), header_line, names.size());
-      }
-      lines = look;
+  if (skip_line(next)) return units;
+  std::vector<std::string> cells = split_header(next);
+  const bool any_number = std::any_of(cells.begin(), cells.end(), [](const std::string& c) {
+    double v = 0.0;
+    return detail::parse_number(c, false, v) == detail::NumberStatus::kOk;
+  });
+  if (any_number) return units;
+  // Tab-separated names and units with as many cells: the units cell by cell, so that a
+  // blank unit keeps its place.
+  if (next.find('\t') != std::string_view::npos &&
+      names_line.find('\t') != std::string_view::npos) {
+    std::vector<std::string> positional = tab_cells(next);
+    if (tab_cells(names_line).size() == names.size() && positional.size() <= names.size()) {
+      cells = std::move(positional);
     }
   }
-  detail::VendorTable table(file_name, std::move(names), std::move(units), header_line);
-  FixedWidth fixed;
-  {
-    constexpr std::size_t kProbeRows = 20;
-    std::vector<std::string_view> probe;
-    detail::LineReader ahead = lines;
-    std::string_view row;
-    while (probe.size() < kProbeRows && ahead.next(row)) {
-      if (!skip_line(row)) probe.push_back(row);
+  for (auto& c : cells) {
+    std::string_view u = trim(c);
+    if (u.size() >= 2 &&
+        ((u.front() == '[' && u.back() == ']') || (u.front() == '(' && u.back() == ')'))) {
+      u = trim(u.substr(1, u.size() - 2));
     }
-    fixed = detect_fixed_width(probe);
+    units.emplace_back(u);
   }
-  // Short rows: the first data row sets how many values a row holds (RepTate writes 11 values
-  // under 14 names in every row); a later row with fewer is an error (truncated), except on a
-  // fixed-width grid, where a blank field is a missing value.
+  if (units.size() > names.size()) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: units row has {} cells but the header (line {}) has {} columns",
+                      file_name, look.line_number(), units.size(), header_line, names.size());
+  }
+  lines = look;
+  return units;
+}
+
+// Step 3: the fixed-width grid of the first data rows (up to 20), if they sit on one.
+FixedWidth probe_fixed_width(const detail::LineReader& lines) {
+  constexpr std::size_t kProbeRows = 20;
+  std::vector<std::string_view> probe;
+  detail::LineReader ahead = lines;
+  std::string_view row;
+  while (probe.size() < kProbeRows && ahead.next(row)) {
+    if (!skip_line(row)) probe.push_back(row);
+  }
+  return detect_fixed_width(probe);
+}
+
+// Step 4: the data rows into `table`. Short rows: the first data row sets how many values a row
+// holds (RepTate writes 11 values under 14 names in every row); a later row with fewer is an
+// error (truncated), except on a fixed-width grid, where a blank field is a missing value.
+Status read_data_rows(detail::LineReader& lines, const FixedWidth& fixed, std::size_t header_line,
+                      std::string_view file_name, detail::VendorTable& table) {
+  std::string_view line;
   std::size_t first_count = 0;
   std::size_t first_line = 0;
   while (lines.next(line)) {
@@ -309,6 +289,50 @@ Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_na
                       "{}:{}: no data rows after the header (line {}); expected rows of numbers",
                       file_name, lines.line_number() + 1, header_line);
   }
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<Dataset> parse_reptate(std::string_view bytes, std::string_view file_name,
+                                const ReadOptions& options) {
+  std::string storage;
+  std::string_view text;
+  const detail::TextEncoding encoding = detail::decode_to_utf8(bytes, storage, text);
+  Dataset dataset;
+  dataset.format = "reptate";
+  dataset.path = std::string(file_name);
+  dataset.properties.set("encoding", std::string(detail::encoding_name(encoding)));
+  Block block;
+  block.name = detail::file_stem(file_name);
+
+  detail::LineReader lines(text);
+  std::string_view line;
+  while (lines.next(line) && skip_line(line)) {
+  }
+  if (skip_line(line)) {
+    return make_error(ErrorCode::kParse,
+                      "{}:1: empty file; expected a 'key=value;...' parameter line, column names "
+                      "and data rows",
+                      file_name);
+  }
+  SHEARREV_RETURN_IF_ERROR(
+      read_parameter_line(line, file_name, lines.line_number(), block.properties));
+  while (lines.next(line) && skip_line(line)) {
+  }
+  if (skip_line(line)) {
+    return make_error(ErrorCode::kParse,
+                      "{}:{}: the file ends after its parameter line; expected a line of column "
+                      "names and data rows",
+                      file_name, lines.line_number());
+  }
+  const std::size_t header_line = lines.line_number();
+  std::vector<std::string> names = split_header(line);
+  SHEARREV_ASSIGN_OR_RETURN(std::vector<std::string> units,
+                            read_units_row(lines, line, names, header_line, file_name));
+  detail::VendorTable table(file_name, std::move(names), std::move(units), header_line);
+  const FixedWidth fixed = probe_fixed_width(lines);
+  SHEARREV_RETURN_IF_ERROR(read_data_rows(lines, fixed, header_line, file_name, table));
   if (fixed.width > 0) {
     block.properties.set("fixed_width", fmt::format("{} characters, {}-aligned", fixed.width,
                                                     fixed.right_aligned ? "right" : "left"));

@@ -466,12 +466,15 @@ Expected<double> ideal_window_readoff(const SyntheticReversalOptions& options,
   return readoff(model, options, reversal_index, lo, hi);
 }
 
-Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
-                                             const calibration::InstrumentProfile& profile) {
-  SHEARREV_RETURN_IF_ERROR(o.validate());
-  SHEARREV_RETURN_IF_ERROR(check_profile(profile));
-  const ProtocolModel model(o);
+namespace {
 
+// Step 1 of synthesize_reversal: the truth that does not depend on the samples: the profile's
+// scales, the protocol's motion and reversal times, and the ideal read-off per reversal (the leg
+// strain for the steady window is the strain between this reversal's apex and the next one, or
+// the final rest) and of the material.
+Expected<SyntheticTruth> protocol_truth(const SyntheticReversalOptions& o,
+                                        const calibration::InstrumentProfile& profile,
+                                        const ProtocolModel& model) {
   SyntheticTruth truth;
   truth.options = o;
   truth.profile_name = profile.name;
@@ -497,8 +500,6 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
   }
   truth.velocity_zero_times_s = model.zero_times();
 
-  // Ideal read-off per reversal. The leg strain for the steady window is the strain between
-  // this reversal's apex and the next one (or the final rest).
   const std::size_t reversals = truth.reversal_times_s.size();
   double sum_h = 0.0, sum_inf = 0.0;
   for (std::size_t k = 0; k < reversals; ++k) {
@@ -529,44 +530,47 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
   } else {
     truth.eta_H_window = truth.eta_inf_window = truth.eta_C_window = kNaN;
   }
+  return truth;
+}
 
-  // --- samples ----------------------------------------------------------------------------
-  const double dt = 1.0 / o.sample_rate_hz;
-  const double duration = model.stop_time() + o.rest_after_s;
-  const auto n = static_cast<std::size_t>(std::floor(duration / dt + 1e-9)) + 1;
-  truth.samples = n;
+// The torque and strain channels in volts, sample by sample.
+struct VoltageTraces {
+  std::vector<double> torque, strain;
+};
 
-  const double volts_per_Pa =
-      1.0 / (truth.stress_per_torque_Pa_per_N_m * profile.torque.gain_N_m_per_V);
-  const double volts_per_strain =
-      1.0 / (truth.strain_per_angle_1_per_rad * profile.strain.gain_rad_per_V);
-  truth.stress_noise_Pa = o.torque_noise_V / volts_per_Pa;
-  truth.strain_noise = o.strain_noise_V / volts_per_strain;
-
-  std::vector<double> torque(n), strain(n);
+// Step 2: the noise-free transducer voltages of the model's stress and strain at the n sample
+// times k dt.
+VoltageTraces ideal_voltages(const ProtocolModel& model, std::size_t n, double dt,
+                             double volts_per_Pa, double volts_per_strain) {
+  VoltageTraces v{.torque = std::vector<double>(n), .strain = std::vector<double>(n)};
   for (std::size_t k = 0; k < n; ++k) {
     const double t = static_cast<double>(k) * dt;
-    torque[k] = model.stress(t) * volts_per_Pa;
-    strain[k] = model.strain(t) * volts_per_strain;
+    v.torque[k] = model.stress(t) * volts_per_Pa;
+    v.strain[k] = model.strain(t) * volts_per_strain;
   }
+  return v;
+}
 
-  // Transducer lag: exact response of y' = (x - y)/tau to an input linear between samples,
-  // y_{k+1} = x_{k+1} - s tau + (y_k - x_k + s tau) a, with s the input slope and a = e^{-dt/tau}.
-  const double tau_t = truth.torque_time_constant_s;
-  if (tau_t > 0.0) {
-    const double a = std::exp(-dt / tau_t);
-    double x_prev = torque[0];
-    double y = torque[0];  // at rest: the transducer has settled
-    for (std::size_t k = 1; k < n; ++k) {
-      const double x = torque[k];
-      const double s_tau = (x - x_prev) / dt * tau_t;
-      y = x - s_tau + (y - x_prev + s_tau) * a;
-      x_prev = x;
-      torque[k] = y;
-    }
+// Step 3, the transducer lag (time constant tau_t > 0): the exact response of y' = (x - y)/tau to
+// an input linear between samples, y_{k+1} = x_{k+1} - s tau + (y_k - x_k + s tau) a, with s the
+// input slope and a = e^{-dt/tau}; the transducer starts settled (at rest).
+void apply_transducer_lag(std::vector<double>& torque, double dt, double tau_t) {
+  const double a = std::exp(-dt / tau_t);
+  double x_prev = torque[0];
+  double y = torque[0];
+  for (std::size_t k = 1; k < torque.size(); ++k) {
+    const double x = torque[k];
+    const double s_tau = (x - x_prev) / dt * tau_t;
+    y = x - s_tau + (y - x_prev + s_tau) * a;
+    x_prev = x;
+    torque[k] = y;
   }
+}
 
-  // Hum, noise, offsets, drift, then the ADC.
+// Step 4: hum, noise, offsets, drift, then the ADC (quantisation and clipping, both recorded in
+// the truth, with a warning for clipped samples).
+void add_disturbances_and_digitise(const SyntheticReversalOptions& o, double dt,
+                                   double volts_per_Pa, VoltageTraces& v, SyntheticTruth& truth) {
   NormalSource normal(o.seed);
   Ar1Noise torque_noise(o.torque_noise_V, o.noise_ar1);
   Ar1Noise strain_noise(o.strain_noise_V, o.noise_ar1);
@@ -585,7 +589,9 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
     return code * lsb;
   };
   const double omega = 2.0 * std::numbers::pi * o.mains_frequency_hz;
-  for (std::size_t k = 0; k < n; ++k) {
+  std::vector<double>& torque = v.torque;
+  std::vector<double>& strain = v.strain;
+  for (std::size_t k = 0; k < torque.size(); ++k) {
     const double t = static_cast<double>(k) * dt;
     double vt = torque[k] + o.torque_offset_V + o.torque_drift_V_per_s * t;
     double vs = strain[k] + o.strain_offset_V;
@@ -610,10 +616,12 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
     truth.warnings.push_back(
         fmt::format("{} samples clipped at the ADC range of +-{} V", clipped, o.adc_range_V));
   }
+}
 
-  // --- dataset ----------------------------------------------------------------------------
-  SyntheticTrace out;
-  out.dataset.format = "synthetic";
+// Step 5: the block of the two voltage channels (uniform time base from 0 at dt) with the
+// generator's options as properties.
+Block trace_block(const SyntheticReversalOptions& o, const calibration::InstrumentProfile& profile,
+                  const SyntheticTruth& truth, double dt, VoltageTraces&& v) {
   Block block;
   block.name = "synthetic_reversal";
   Properties& p = block.properties;
@@ -646,9 +654,40 @@ Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
     c.time_base = TimeBase{0.0, dt};
     return c;
   };
-  block.channels.push_back(voltage_channel(profile.torque.column, std::move(torque)));
-  block.channels.push_back(voltage_channel(profile.strain.column, std::move(strain)));
-  out.dataset.blocks.push_back(std::move(block));
+  block.channels.push_back(voltage_channel(profile.torque.column, std::move(v.torque)));
+  block.channels.push_back(voltage_channel(profile.strain.column, std::move(v.strain)));
+  return block;
+}
+
+}  // namespace
+
+Expected<SyntheticTrace> synthesize_reversal(const SyntheticReversalOptions& o,
+                                             const calibration::InstrumentProfile& profile) {
+  SHEARREV_RETURN_IF_ERROR(o.validate());
+  SHEARREV_RETURN_IF_ERROR(check_profile(profile));
+  const ProtocolModel model(o);
+  SHEARREV_ASSIGN_OR_RETURN(SyntheticTruth truth, protocol_truth(o, profile, model));
+
+  const double dt = 1.0 / o.sample_rate_hz;
+  const double duration = model.stop_time() + o.rest_after_s;
+  const auto n = static_cast<std::size_t>(std::floor(duration / dt + 1e-9)) + 1;
+  truth.samples = n;
+  const double volts_per_Pa =
+      1.0 / (truth.stress_per_torque_Pa_per_N_m * profile.torque.gain_N_m_per_V);
+  const double volts_per_strain =
+      1.0 / (truth.strain_per_angle_1_per_rad * profile.strain.gain_rad_per_V);
+  truth.stress_noise_Pa = o.torque_noise_V / volts_per_Pa;
+  truth.strain_noise = o.strain_noise_V / volts_per_strain;
+
+  VoltageTraces volts = ideal_voltages(model, n, dt, volts_per_Pa, volts_per_strain);
+  if (truth.torque_time_constant_s > 0.0) {
+    apply_transducer_lag(volts.torque, dt, truth.torque_time_constant_s);
+  }
+  add_disturbances_and_digitise(o, dt, volts_per_Pa, volts, truth);
+
+  SyntheticTrace out;
+  out.dataset.format = "synthetic";
+  out.dataset.blocks.push_back(trace_block(o, profile, truth, dt, std::move(volts)));
   out.truth = std::move(truth);
   return out;
 }

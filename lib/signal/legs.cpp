@@ -104,37 +104,11 @@ void for_each_index(std::size_t n, unsigned threads, const Work& work) {
   for (std::thread& thread : pool) thread.join();
 }
 
-}  // namespace
-
-Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
-                                                std::span<const double> x,
-                                                const MotionWindow& motion,
-                                                const LegOptions& options, unsigned threads) {
-  SHEARREV_RETURN_IF_ERROR(options.validate());
-  const std::size_t n = x.size();
-  if (t.size() != n) {
-    return make_error(ErrorCode::kInvalidArgument,
-                      "leg segmentation: {} times for {} samples; expected equal lengths", t.size(),
-                      n);
-  }
-  const std::size_t begin = motion.start_index;
-  const std::size_t end = std::min(motion.end_index, n);
-  if (end <= begin || end - begin < 4 * options.min_fit_samples) {
-    return make_error(ErrorCode::kNotFound,
-                      "no reversal found: the motion window holds {} samples; expected a "
-                      "triangle wave with at least {}",
-                      end > begin ? end - begin : 0, 4 * options.min_fit_samples);
-  }
-
-  const auto [lo, hi] = std::minmax_element(x.begin() + static_cast<std::ptrdiff_t>(begin),
-                                            x.begin() + static_cast<std::ptrdiff_t>(end));
-  const double range = *hi - *lo;
-  TriangleSegmentation out;
-  out.hysteresis = std::max(options.hysteresis_fraction * range,
-                            options.hysteresis_noise_multiple * motion.noise_rms);
-  const double h = out.hysteresis;
-
-  // Apexes: a running extreme that the signal leaves by more than the hysteresis. One pass.
+// Step 1 of segment_triangle: the apexes, a running extreme that the signal leaves by more than
+// the hysteresis h, in one pass over [begin, end). Error when there is none.
+Expected<std::vector<std::size_t>> find_apexes(std::span<const double> t, std::span<const double> x,
+                                               std::size_t begin, std::size_t end, double range,
+                                               double h) {
   std::vector<std::size_t> apexes;
   int direction = 0;
   std::size_t extreme = begin;
@@ -163,31 +137,49 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
                       "a triangle wave with at least one apex",
                       t[begin], t[end - 1], range, h);
   }
+  return apexes;
+}
 
-  // Raw corner points of the legs: motion start, apexes, motion end.
+// Step 2: the raw corner points of the legs: motion start, apexes, and the last leg's end at its
+// extreme in its own direction: that is where the motor stopped even when the motion window runs
+// on into the final rest (or the recording ends mid-leg).
+std::vector<std::size_t> leg_corners(std::span<const double> x,
+                                     const std::vector<std::size_t>& apexes, std::size_t begin,
+                                     std::size_t end) {
   std::vector<std::size_t> corners;
   corners.reserve(apexes.size() + 2);
   corners.push_back(begin);
   corners.insert(corners.end(), apexes.begin(), apexes.end());
-  // The last leg ends at its extreme in its own direction: that is where the motor stopped even
-  // when the motion window runs on into the final rest (or the recording ends mid-leg).
-  {
-    const double last_direction = x[apexes.back()] > x[end - 1] ? -1.0 : 1.0;
-    std::size_t stop = apexes.back();
-    for (std::size_t i = apexes.back(); i < end; ++i) {
-      if (last_direction * (x[i] - x[stop]) > 0.0) stop = i;
-    }
-    corners.push_back(stop);
+  const double last_direction = x[apexes.back()] > x[end - 1] ? -1.0 : 1.0;
+  std::size_t stop = apexes.back();
+  for (std::size_t i = apexes.back(); i < end; ++i) {
+    if (last_direction * (x[i] - x[stop]) > 0.0) stop = i;
   }
-  const std::size_t n_legs = corners.size() - 1;
-  auto raw_amplitude = [&](std::size_t leg) {
-    return std::abs(x[corners[leg + 1]] - x[corners[leg]]);
-  };
+  corners.push_back(stop);
+  return corners;
+}
 
-  // Reversal instants: intersect the lines fitted on both sides of each apex. The fits are the
-  // bulk of the work (O(leg) each) and pure functions of their samples, so they are computed
-  // first, on up to `threads` threads (the same bits on any number); the checks then go in apex
-  // order, so the first error is the serial one.
+// The corner-to-corner amplitude of leg `leg`.
+double raw_amplitude(std::span<const double> x, const std::vector<std::size_t>& corners,
+                     std::size_t leg) {
+  return std::abs(x[corners[leg + 1]] - x[corners[leg]]);
+}
+
+// The fitted lines' values on both sides of each reversal instant (they differ by the fits'
+// scatter; a leg's end value is their mean).
+struct ApexValues {
+  std::vector<double> left, right;
+};
+
+// Step 3: the reversal instants, where the lines fitted on both sides of each apex intersect,
+// into out.reversal_times_s. The fits are the bulk of the work (O(leg) each) and pure functions
+// of their samples, so they are computed first, on up to `threads` threads (the same bits on any
+// number); the checks then go in apex order, so the first error is the serial one.
+Expected<ApexValues> reversal_instants(std::span<const double> t, std::span<const double> x,
+                                       const std::vector<std::size_t>& apexes,
+                                       const std::vector<std::size_t>& corners,
+                                       const LegOptions& options, unsigned threads,
+                                       TriangleSegmentation& out) {
   struct ApexFit {
     Range left, right;
     Line l, r;
@@ -195,8 +187,8 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
   std::vector<ApexFit> apex_fits(apexes.size());
   for_each_index(apexes.size(), threads, [&](std::size_t k) {
     const std::size_t apex = apexes[k];
-    const double a_left = raw_amplitude(k);
-    const double a_right = raw_amplitude(k + 1);
+    const double a_left = raw_amplitude(x, corners, k);
+    const double a_right = raw_amplitude(x, corners, k + 1);
     ApexFit& f = apex_fits[k];
     f.left = walk_from(x, apex, corners[k], false, options.fit_near_fraction * a_left,
                        options.fit_far_fraction * a_left);
@@ -206,7 +198,8 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     f.l = fit_range(t, x, f.left.begin, f.left.end);
     f.r = fit_range(t, x, f.right.begin, f.right.end);
   });
-  std::vector<double> left_value(apexes.size()), right_value(apexes.size());
+  ApexValues values{.left = std::vector<double>(apexes.size()),
+                    .right = std::vector<double>(apexes.size())};
   for (std::size_t k = 0; k < apexes.size(); ++k) {
     const std::size_t apex = apexes[k];
     const Range& left = apex_fits[k].left;
@@ -231,16 +224,28 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     // The lines can only meet between the two fitted ranges; clamp against pathological fits.
     t_rev = std::clamp(t_rev, t[left.end - 1], t[right.begin]);
     out.reversal_times_s.push_back(t_rev);
-    left_value[k] = l.at(t_rev);
-    right_value[k] = r.at(t_rev);
+    values.left[k] = l.at(t_rev);
+    values.right[k] = r.at(t_rev);
   }
+  return values;
+}
 
+// A leg's straight part (its sample count) and the line fitted to it.
+struct SteadyFit {
+  std::size_t samples = 0;
+  Line line;
+};
+
+// Step 4: each leg's time and index span (between the reversal instants; the motion window at
+// the ends) into out.legs, and the line fitted to its straight part, away from both corners by
+// fit_near_fraction of the raw amplitude; on up to `threads` threads as in step 3.
+std::vector<SteadyFit> fit_steady_parts(std::span<const double> t, std::span<const double> x,
+                                        const MotionWindow& motion,
+                                        const std::vector<std::size_t>& corners, std::size_t begin,
+                                        std::size_t end, const LegOptions& options,
+                                        unsigned threads, TriangleSegmentation& out) {
+  const std::size_t n_legs = corners.size() - 1;
   out.legs.resize(n_legs);
-  // Each leg's straight part and its line fit, on up to `threads` threads as above.
-  struct SteadyFit {
-    std::size_t samples = 0;
-    Line line;
-  };
   std::vector<SteadyFit> steady_fits(n_legs);
   for_each_index(n_legs, threads, [&](std::size_t k) {
     Leg& leg = out.legs[k];
@@ -255,8 +260,7 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
                         ? static_cast<std::size_t>(
                               std::lower_bound(t.begin(), t.end(), leg.end_time_s) - t.begin())
                         : end;
-    // Steady part: away from both corners by fit_near_fraction of the raw amplitude.
-    const double margin = options.fit_near_fraction * raw_amplitude(k);
+    const double margin = options.fit_near_fraction * raw_amplitude(x, corners, k);
     std::size_t a = leg.begin_index;
     std::size_t b = leg.end_index;
     const double x_start = x[corners[k]];
@@ -266,6 +270,19 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
     steady_fits[k].samples = b - a;
     if (b - a >= options.min_fit_samples) steady_fits[k].line = fit_range(t, x, a, b);
   });
+  return steady_fits;
+}
+
+// Step 5, in leg order (the first error is the serial one): each leg's rate from its straight
+// part's line and its end values (the reversal instants' line values; the first leg's start and
+// the last leg's stop from its own line), checked against min_fit_samples and min_leg_amplitude.
+Status finish_legs(std::span<const double> t, std::span<const double> x,
+                   const std::vector<std::size_t>& corners, std::size_t end,
+                   const std::vector<SteadyFit>& steady_fits, const ApexValues& apex_values,
+                   const LegOptions& options, TriangleSegmentation& out) {
+  const std::size_t n_legs = out.legs.size();
+  const std::vector<double>& left_value = apex_values.left;
+  const std::vector<double>& right_value = apex_values.right;
   for (std::size_t k = 0; k < n_legs; ++k) {
     Leg& leg = out.legs[k];
     if (steady_fits[k].samples < options.min_fit_samples) {
@@ -302,6 +319,46 @@ Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
                         options.min_leg_amplitude);
     }
   }
+  return Status::ok();
+}
+
+}  // namespace
+
+Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
+                                                std::span<const double> x,
+                                                const MotionWindow& motion,
+                                                const LegOptions& options, unsigned threads) {
+  SHEARREV_RETURN_IF_ERROR(options.validate());
+  const std::size_t n = x.size();
+  if (t.size() != n) {
+    return make_error(ErrorCode::kInvalidArgument,
+                      "leg segmentation: {} times for {} samples; expected equal lengths", t.size(),
+                      n);
+  }
+  const std::size_t begin = motion.start_index;
+  const std::size_t end = std::min(motion.end_index, n);
+  if (end <= begin || end - begin < 4 * options.min_fit_samples) {
+    return make_error(ErrorCode::kNotFound,
+                      "no reversal found: the motion window holds {} samples; expected a "
+                      "triangle wave with at least {}",
+                      end > begin ? end - begin : 0, 4 * options.min_fit_samples);
+  }
+
+  const auto [lo, hi] = std::minmax_element(x.begin() + static_cast<std::ptrdiff_t>(begin),
+                                            x.begin() + static_cast<std::ptrdiff_t>(end));
+  const double range = *hi - *lo;
+  TriangleSegmentation out;
+  out.hysteresis = std::max(options.hysteresis_fraction * range,
+                            options.hysteresis_noise_multiple * motion.noise_rms);
+
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<std::size_t> apexes,
+                            find_apexes(t, x, begin, end, range, out.hysteresis));
+  const std::vector<std::size_t> corners = leg_corners(x, apexes, begin, end);
+  SHEARREV_ASSIGN_OR_RETURN(const ApexValues apex_values,
+                            reversal_instants(t, x, apexes, corners, options, threads, out));
+  const std::vector<SteadyFit> steady_fits =
+      fit_steady_parts(t, x, motion, corners, begin, end, options, threads, out);
+  SHEARREV_RETURN_IF_ERROR(finish_legs(t, x, corners, end, steady_fits, apex_values, options, out));
   return out;
 }
 

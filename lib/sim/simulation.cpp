@@ -777,28 +777,153 @@ double Simulation::step_guess(double rate) const {
 // ------------------------------------------------------------------------------------------
 // Stress
 // ------------------------------------------------------------------------------------------
+namespace {
+
+// The velocities that each source of the right-hand side drives, for the by-source stress:
+// E_inf (the imposed flow), the contact forces and the repulsion (empty without repulsion).
+struct SourceVelocities {
+  std::vector<double> strain, contact, repulsion;
+};
+
+// Step 1 of compute_stress: V_E and V_contact by back-substitution with the current factor;
+// V_repulsion by its own back-substitution (not as the remainder vel - V_E - V_contact), so that
+// the by-source parts adding up to the total checks the solve's linearity and that the three
+// right-hand sides are the whole of it.
+SourceVelocities source_velocities(ResistanceSystem& resistance,
+                                   const std::vector<double>& rhs_parts, std::size_t dim,
+                                   bool repulsion) {
+  const auto part = [&](std::size_t k) {
+    return rhs_parts.begin() + static_cast<std::ptrdiff_t>(k * dim);
+  };
+  SourceVelocities v{.strain = std::vector<double>(part(0), part(1)),
+                     .contact = std::vector<double>(part(1), part(2)),
+                     .repulsion = std::vector<double>(dim, 0.0)};
+  Status st = resistance.solve(v.strain);
+  SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
+  st = resistance.solve(v.contact);
+  SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
+  if (repulsion) {
+    v.repulsion.assign(part(2), part(3));
+    st = resistance.solve(v.repulsion);
+    SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
+  }
+  return v;
+}
+
+// What the pair walk of compute_stress counts besides the stress tensors.
+struct PairTallies {
+  int contacts = 0;
+  int frictional = 0;
+  double overlap_sum = 0.0;
+  double dashpot_xz = 0.0;  ///< xz stress of the touching pairs' dashpots
+};
+
+// Step 2a, one pair inside the lubrication cutoff: its dissipation, and its lubrication stress
+// by type (all hydrodynamic) and by source. Called from the pair walk (one call site: inlined).
+void add_lubrication_stress(const LubricationLaw& lub, const SimulationParams& params,
+                            const PairGeometry& g, int i, int j, double shear_rate, double inv_v,
+                            std::span<const double> vel, const SourceVelocities& sources,
+                            StressSample& s, PairTallies& tally) {
+  const Vec3& r = g.r;
+  const bool touching = g.gap < 0.0;
+  const PairResistance rb = lub.evaluate(g);
+  const Vec3 er = strain_rate_times(shear_rate, r);
+  auto force_from = [&](std::span<const double> v, bool add_affine, double* fi, double* fj) {
+    double wi[6] = {0, 0, 0, 0, 0, 0};
+    double wj[6] = {0, 0, 0, 0, 0, 0};
+    if (!v.empty()) {
+      for (int k = 0; k < 6; ++k) {
+        wi[k] = v[6 * i + k];
+        wj[k] = v[6 * j + k];
+      }
+    }
+    if (add_affine) {
+      wj[0] += er.x;
+      wj[1] += er.y;
+      wj[2] += er.z;
+    }
+    pair_resistive_force(rb, wi, wj, fi, fj);
+    double diss = 0.0;
+    for (int k = 0; k < 6; ++k) diss -= fi[k] * wi[k] + fj[k] * wj[k];
+    return diss;
+  };
+  // Lever arms of the stress (LubricationStress): the virial's is |r| for both parts; the
+  // explicit stresslet's is a_i + a_j, i.e. the virial times (a_i + a_j)/|r| for the part
+  // driven by the particle velocities and its square for the part driven by E_inf
+  // (tests/sim/stresslet_test.cpp). A touching pair's dashpot is a contact force,
+  // measured by its virial in both (LF_DEM's xF of the dashpot).
+  const double lever = params.lubrication_stress == LubricationStress::kStresslet && !touching
+                           ? (g.ai + g.aj) / g.distance
+                           : 1.0;
+  double fi[6], fj[6];
+  double fai[6], faj[6];
+  force_from({}, true, fai, faj);
+  const SymTensor from_strain = (lever * lever) * virial(r, {fai[0], fai[1], fai[2]}, inv_v);
+  auto stress_of = [&](std::span<const double> v, bool with_strain) {
+    force_from(v, false, fi, fj);
+    SymTensor t = lever * virial(r, {fi[0], fi[1], fi[2]}, inv_v);
+    if (with_strain) t += from_strain;
+    return t;
+  };
+  s.dissipation += force_from(vel, true, fi, fj);
+  // By type, every rate-proportional pair resistance is hydrodynamic, the dashpots of
+  // touching pairs (their lubrication at h = 0) included; eta_contact_dashpot is that
+  // part.
+  const SymTensor total = stress_of(vel, true);
+  s.by_type.hydrodynamic += total;
+  if (touching) tally.dashpot_xz += total.xz;
+  s.by_source.hydrodynamic += stress_of(sources.strain, true);
+  s.by_source.contact += stress_of(sources.contact, false);
+  if (params.repulsion) s.by_source.repulsion += stress_of(sources.repulsion, false);
+}
+
+// Step 3: the one-body drag's dissipation, particle by particle into `dissipation`.
+void add_drag_dissipation(std::span<const double> vel, const std::vector<double>& radii, int n,
+                          double drag, double& dissipation) {
+  for (int i = 0; i < n; ++i) {
+    const double a = radii[i];
+    const Vec3 u = translational(vel, i);
+    const Vec3 w = rotational(vel, i);
+    dissipation += drag * (a * dot(u, u) + (4.0 / 3.0) * a * a * a * dot(w, w));
+  }
+}
+
+// Step 4: the solvent's part, the totals, the viscosities (in units of eta0), normal stress
+// differences, power input, pressure and the contact statistics of n particles.
+void finish_stress_sample(double shear_rate, double volume, int n, const PairTallies& tally,
+                          StressSample& s) {
+  const SymTensor particles = s.by_type.total();
+  s.power_input = volume * shear_rate * particles.xz;
+  s.particle_pressure = -particles.trace() / 3.0;
+  // Solvent: 2 eta0 E_inf = gammadot/(6 pi) (e_x e_z + e_z e_x) in F/a^2.
+  const double solvent = shear_rate / kSixPi;
+  s.by_type.hydrodynamic.xz += solvent;
+  s.by_source.hydrodynamic.xz += solvent;
+  s.total = s.by_type.total();
+  const double to_eta = kSixPi / shear_rate;
+  s.eta_r = s.total.xz * to_eta;
+  s.eta_hydro = s.by_type.hydrodynamic.xz * to_eta;
+  s.eta_contact = s.by_type.contact.xz * to_eta;
+  s.eta_repulsion = s.by_type.repulsion.xz * to_eta;
+  s.eta_contact_dashpot = tally.dashpot_xz * to_eta;
+  s.eta_hydro_source = s.by_source.hydrodynamic.xz * to_eta;
+  s.eta_contact_source = s.by_source.contact.xz * to_eta;
+  s.eta_repulsion_source = s.by_source.repulsion.xz * to_eta;
+  s.stress_reduced = s.total.xz;
+  s.n1 = s.total.xx - s.total.zz;
+  s.n2 = s.total.zz - s.total.yy;
+  s.contact_number = 2.0 * tally.contacts / n;
+  s.frictional_contact_number = 2.0 * tally.frictional / n;
+  s.mean_overlap = tally.contacts > 0 ? tally.overlap_sum / tally.contacts : 0.0;
+}
+
+}  // namespace
+
 StressSample Simulation::compute_stress(double shear_rate, std::span<const double> vel,
                                         const std::vector<double>& rhs_parts) {
   const std::size_t dim = 6 * static_cast<std::size_t>(n_);
-  // By-source velocities: V_E and V_contact by back-substitution with the current factor;
-  // V_repulsion by linearity.
-  std::vector<double> v_e(rhs_parts.begin(), rhs_parts.begin() + static_cast<std::ptrdiff_t>(dim));
-  std::vector<double> v_c(rhs_parts.begin() + static_cast<std::ptrdiff_t>(dim),
-                          rhs_parts.begin() + static_cast<std::ptrdiff_t>(2 * dim));
-  Status st = resistance_.solve(v_e);
-  SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
-  st = resistance_.solve(v_c);
-  SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
-  // V_repulsion by its own back-substitution (not as the remainder vel - V_E - V_contact), so
-  // that the by-source parts adding up to the total checks the solve's linearity and that the
-  // three right-hand sides are the whole of it.
-  std::vector<double> v_r(dim, 0.0);
-  if (params_.repulsion) {
-    v_r.assign(rhs_parts.begin() + static_cast<std::ptrdiff_t>(2 * dim),
-               rhs_parts.begin() + static_cast<std::ptrdiff_t>(3 * dim));
-    st = resistance_.solve(v_r);
-    SHEARREV_CHECK(st.is_ok(), "back-substitution with an existing factor failed");
-  }
+  const SourceVelocities sources =
+      source_velocities(resistance_, rhs_parts, dim, params_.repulsion);
 
   const LubricationLaw lub = make_lubrication(params_);
   const double kn = normal_stiffness(shear_rate);
@@ -814,11 +939,8 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
   s.strain = box_.strain();
   s.time = time_;
   s.shear_rate = shear_rate;
-  int contacts = 0;
-  int frictional = 0;
-  double overlap_sum = 0.0;
-  double dashpot_xz = 0.0;
-  // The same evaluators as the assembly (pair_forces.hpp) on the same pair walk.
+  PairTallies tally;
+  // Step 2: the same evaluators as the assembly (pair_forces.hpp) on the same pair walk.
   visit_friction(params_, [&](const auto& law) {
     using Friction = std::decay_t<decltype(law)>;
     for_each_pair(
@@ -826,66 +948,16 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
           const Vec3& r = g.r;
           const bool touching = g.gap < 0.0;
           if (g.reduced_gap < cutoff) {
-            const PairResistance rb = lub.evaluate(g);
-            const Vec3 er = strain_rate_times(shear_rate, r);
-            auto force_from = [&](std::span<const double> v, bool add_affine, double* fi,
-                                  double* fj) {
-              double wi[6] = {0, 0, 0, 0, 0, 0};
-              double wj[6] = {0, 0, 0, 0, 0, 0};
-              if (!v.empty()) {
-                for (int k = 0; k < 6; ++k) {
-                  wi[k] = v[6 * i + k];
-                  wj[k] = v[6 * j + k];
-                }
-              }
-              if (add_affine) {
-                wj[0] += er.x;
-                wj[1] += er.y;
-                wj[2] += er.z;
-              }
-              pair_resistive_force(rb, wi, wj, fi, fj);
-              double diss = 0.0;
-              for (int k = 0; k < 6; ++k) diss -= fi[k] * wi[k] + fj[k] * wj[k];
-              return diss;
-            };
-            // Lever arms of the stress (LubricationStress): the virial's is |r| for both parts; the
-            // explicit stresslet's is a_i + a_j, i.e. the virial times (a_i + a_j)/|r| for the part
-            // driven by the particle velocities and its square for the part driven by E_inf
-            // (tests/sim/stresslet_test.cpp). A touching pair's dashpot is a contact force,
-            // measured by its virial in both (LF_DEM's xF of the dashpot).
-            const double lever =
-                params_.lubrication_stress == LubricationStress::kStresslet && !touching
-                    ? (g.ai + g.aj) / g.distance
-                    : 1.0;
-            double fi[6], fj[6];
-            double fai[6], faj[6];
-            force_from({}, true, fai, faj);
-            const SymTensor from_strain =
-                (lever * lever) * virial(r, {fai[0], fai[1], fai[2]}, inv_v);
-            auto stress_of = [&](std::span<const double> v, bool with_strain) {
-              force_from(v, false, fi, fj);
-              SymTensor t = lever * virial(r, {fi[0], fi[1], fi[2]}, inv_v);
-              if (with_strain) t += from_strain;
-              return t;
-            };
-            s.dissipation += force_from(vel, true, fi, fj);
-            // By type, every rate-proportional pair resistance is hydrodynamic, the dashpots of
-            // touching pairs (their lubrication at h = 0) included; eta_contact_dashpot is that
-            // part.
-            const SymTensor total = stress_of(vel, true);
-            s.by_type.hydrodynamic += total;
-            if (touching) dashpot_xz += total.xz;
-            s.by_source.hydrodynamic += stress_of(v_e, true);
-            s.by_source.contact += stress_of(v_c, false);
-            if (params_.repulsion) s.by_source.repulsion += stress_of(v_r, false);
+            add_lubrication_stress(lub, params_, g, i, j, shear_rate, inv_v, vel, sources, s,
+                                   tally);
           }
           const PairKinematics k =
               pair_kinematics(g, translational(vel, i), rotational(vel, i), translational(vel, j),
                               rotational(vel, j), shear_rate);
           if (touching) {
-            ++contacts;
+            ++tally.contacts;
             const double overlap = -g.reduced_gap;
-            overlap_sum += overlap;
+            tally.overlap_sum += overlap;
             s.max_overlap = std::max(s.max_overlap, overlap);
             // The force the assembly applied (contact_force), plus with implicit springs the
             // end-of-step growth the velocities were solved with.
@@ -898,7 +970,7 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
               }
               fi = fi + ft;
             }
-            if (law.frictional(c.fn)) ++frictional;
+            if (law.frictional(c.fn)) ++tally.frictional;
             const SymTensor t = virial(r, fi, inv_v);
             s.by_type.contact += t;
             s.by_source.contact += t;
@@ -916,36 +988,8 @@ StressSample Simulation::compute_stress(double shear_rate, std::span<const doubl
           }
         });
   });
-  const double drag = params_.drag_coefficient;
-  for (int i = 0; i < n_; ++i) {
-    const double a = radii_[i];
-    const Vec3 u = translational(vel, i);
-    const Vec3 w = rotational(vel, i);
-    s.dissipation += drag * (a * dot(u, u) + (4.0 / 3.0) * a * a * a * dot(w, w));
-  }
-  const SymTensor particles = s.by_type.total();
-  s.power_input = box_.volume() * shear_rate * particles.xz;
-  s.particle_pressure = -particles.trace() / 3.0;
-  // Solvent: 2 eta0 E_inf = gammadot/(6 pi) (e_x e_z + e_z e_x) in F/a^2.
-  const double solvent = shear_rate / kSixPi;
-  s.by_type.hydrodynamic.xz += solvent;
-  s.by_source.hydrodynamic.xz += solvent;
-  s.total = s.by_type.total();
-  const double to_eta = kSixPi / shear_rate;
-  s.eta_r = s.total.xz * to_eta;
-  s.eta_hydro = s.by_type.hydrodynamic.xz * to_eta;
-  s.eta_contact = s.by_type.contact.xz * to_eta;
-  s.eta_repulsion = s.by_type.repulsion.xz * to_eta;
-  s.eta_contact_dashpot = dashpot_xz * to_eta;
-  s.eta_hydro_source = s.by_source.hydrodynamic.xz * to_eta;
-  s.eta_contact_source = s.by_source.contact.xz * to_eta;
-  s.eta_repulsion_source = s.by_source.repulsion.xz * to_eta;
-  s.stress_reduced = s.total.xz;
-  s.n1 = s.total.xx - s.total.zz;
-  s.n2 = s.total.zz - s.total.yy;
-  s.contact_number = 2.0 * contacts / n_;
-  s.frictional_contact_number = 2.0 * frictional / n_;
-  s.mean_overlap = contacts > 0 ? overlap_sum / contacts : 0.0;
+  add_drag_dissipation(vel, radii_, n_, params_.drag_coefficient, s.dissipation);
+  finish_stress_sample(shear_rate, box_.volume(), n_, tally, s);
   diag_.max_overlap = std::max(diag_.max_overlap, s.max_overlap);
   return s;
 }
