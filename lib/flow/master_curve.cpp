@@ -515,6 +515,75 @@ bool whitening(const Eigen::MatrixXd& cov, Eigen::LLT<Eigen::MatrixXd>& llt, std
   return false;
 }
 
+/// The one Levenberg-Marquardt loop of this file, for the joint shift + spline fit (step 2) and
+/// the WLF law (step 4): minimises |r(theta)|^2, r already whitened, with the damped normal
+/// equations (J^T J + mu diag(J^T J) + eps) step = -J^T r, mu divided by 3 on an accepted step
+/// and multiplied by 4 on a rejected one. Hand-written because lib/flow sits below lib/fit, the
+/// only module that sees Ceres (ARCHITECTURE.md), and the problems are small and dense.
+struct LmSettings {
+  double initial_damping = 1e-4;      ///< mu at the start
+  int max_iterations = 200;           ///< outer iterations, >= 1
+  double relative_tolerance = 1e-12;  ///< converged when a step lowers the cost by less than
+                                      ///< this times (1 + cost), or no step lowers it
+  Eigen::Index capped_begin = 0;      ///< parameters [begin, begin + count) move at most max_step
+  Eigen::Index capped_count = 0;      ///< per iteration (0: no cap)
+  double max_step = 0.0;
+};
+struct LmOutcome {
+  double cost = 0.0;  ///< |r|^2 at theta
+  int iterations = 0;
+  bool converged = false;
+};
+/// `residuals(theta, r, jac)` fills r (and the Jacobian dr/dtheta when jac is not null). On
+/// return theta is the minimiser, r and jac are evaluated there.
+template <typename Residuals>
+LmOutcome levenberg_marquardt(const Residuals& residuals, const LmSettings& settings,
+                              Eigen::VectorXd& theta, Eigen::VectorXd& r, Eigen::MatrixXd& jac) {
+  const Eigen::Index np = theta.size();
+  LmOutcome out;
+  residuals(theta, r, &jac);
+  double& cost = out.cost;
+  cost = r.squaredNorm();
+  double mu = settings.initial_damping;
+  int& it = out.iterations;
+  for (; it < settings.max_iterations; ++it) {
+    const Eigen::MatrixXd h = jac.transpose() * jac;
+    const Eigen::VectorXd g = jac.transpose() * r;
+    bool accepted = false;
+    double decrease = 0.0;
+    while (mu < 1e12) {
+      Eigen::MatrixXd aug = h;
+      aug.diagonal() += mu * h.diagonal() +
+                        Eigen::VectorXd::Constant(np, 1e-14 * (1.0 + h.diagonal().maxCoeff()));
+      Eigen::VectorXd step = -aug.ldlt().solve(g);
+      const double max_capped_step =
+          settings.capped_count > 0
+              ? step.segment(settings.capped_begin, settings.capped_count).cwiseAbs().maxCoeff()
+              : 0.0;
+      if (max_capped_step > settings.max_step) step *= settings.max_step / max_capped_step;
+      const Eigen::VectorXd trial = theta + step;
+      Eigen::VectorXd rt;
+      residuals(trial, rt, nullptr);
+      const double ct = rt.squaredNorm();
+      if (std::isfinite(ct) && ct <= cost) {
+        decrease = cost - ct;
+        theta = trial;
+        cost = ct;
+        residuals(theta, r, &jac);
+        mu = std::max(1e-12, mu / 3.0);
+        accepted = true;
+        break;
+      }
+      mu *= 4.0;
+    }
+    if (!accepted || decrease <= settings.relative_tolerance * (1.0 + cost)) {
+      out.converged = true;
+      break;
+    }
+  }
+  return out;
+}
+
 /// Covariance scale of a GLS fit: max(1, chi^2/dof) - never below what the shift errors imply,
 /// inflated when the law does not describe the shifts (as fit_eta0 does).
 double covariance_scale(double chi2, std::size_t n, std::size_t n_params) {
@@ -522,6 +591,16 @@ double covariance_scale(double chi2, std::size_t n, std::size_t n_params) {
   return std::max(1.0, chi2 / static_cast<double>(n - n_params));
 }
 
+/// The WLF law of a master curve's shifts. Not lib/fit's Ceres WLF (fit_eta0's Eta0ModelKind::kWlf)
+/// for three reasons: (1) layering: build_master_curve in lib/flow returns the laws with the
+/// shifts, and lib/flow may not include lib/fit (fit ──> flow, ARCHITECTURE.md); (2) the data: the
+/// joint fit's anchor-relative log10 a_T, correlated (shared anchor noise, shared spline), fitted
+/// by generalised least squares with their full covariance (residuals whitened by its Cholesky
+/// factor; model W(T) - W(T_anchor)), where fit_eta0 fits ln eta0 of independent plateaus with
+/// per-point weights, a free ln eta_ref, bounds and an optional T0 prior; (3) the covariance:
+/// (J^T J)^-1 of the whitened residuals times max(1, chi^2/dof) here, Ceres' covariance of the
+/// weighted residuals with fit_eta0's scaling there. What the two shared, a hand-written solver,
+/// is now the file's one levenberg_marquardt (also the joint fit's).
 WlfFit fit_wlf(const LawData& d) {
   WlfFit fit;
   fit.T_ref_C = d.t_ref_C;
@@ -544,9 +623,10 @@ WlfFit fit_wlf(const LawData& d) {
   double min_dt = da;
   for (double t : d.t_C) min_dt = std::min(min_dt, t - d.t_ref_C);
   const double c2_floor = std::max(0.0, -min_dt);
-  Eigen::Vector2d p(8.86, std::log(std::max(1.0, 101.6 - c2_floor)));
+  Eigen::VectorXd p(2);
+  p << 8.86, std::log(std::max(1.0, 101.6 - c2_floor));
   const auto ni = static_cast<Eigen::Index>(n);
-  auto residuals = [&](const Eigen::Vector2d& q, Eigen::VectorXd& r, Eigen::MatrixXd* j) {
+  auto residuals = [&](const Eigen::VectorXd& q, Eigen::VectorXd& r, Eigen::MatrixXd* j) {
     const double c2 = c2_floor + std::exp(q[1]);
     Eigen::VectorXd raw(ni);
     Eigen::MatrixXd jraw(ni, 2);
@@ -565,35 +645,16 @@ WlfFit fit_wlf(const LawData& d) {
   };
   Eigen::VectorXd r;
   Eigen::MatrixXd jac;
-  residuals(p, r, &jac);
-  double cost = r.squaredNorm();
-  double mu = 1e-3;
-  for (int it = 0; it < 200; ++it) {
-    const Eigen::Matrix2d h = jac.transpose() * jac;
-    const Eigen::Vector2d g = jac.transpose() * r;
-    bool accepted = false;
-    while (mu < 1e12) {
-      Eigen::Matrix2d a = h;
-      a.diagonal() *= (1.0 + mu);
-      a.diagonal().array() += 1e-15;
-      Eigen::Vector2d step = -a.ldlt().solve(g);
-      if (std::abs(step[1]) > 2.0) step *= 2.0 / std::abs(step[1]);
-      Eigen::Vector2d trial = p + step;
-      Eigen::VectorXd rt;
-      residuals(trial, rt, nullptr);
-      if (std::isfinite(rt.squaredNorm()) && rt.squaredNorm() < cost) {
-        const double old = cost;
-        p = trial;
-        cost = rt.squaredNorm();
-        residuals(p, r, &jac);
-        mu = std::max(1e-12, mu / 3.0);
-        accepted = old - cost > 1e-14 * (1.0 + old);
-        break;
-      }
-      mu *= 4.0;
-    }
-    if (!accepted) break;
-  }
+  // q moves at most 2 (a factor e^2 in C2 - c2_floor) per iteration.
+  const LmOutcome lm = levenberg_marquardt(residuals,
+                                           LmSettings{.initial_damping = 1e-3,
+                                                      .max_iterations = 200,
+                                                      .relative_tolerance = 1e-14,
+                                                      .capped_begin = 1,
+                                                      .capped_count = 1,
+                                                      .max_step = 2.0},
+                                           p, r, jac);
+  const double cost = lm.cost;
   const Eigen::Matrix2d h = jac.transpose() * jac;
   Eigen::FullPivLU<Eigen::Matrix2d> lu(h);
   if (!lu.isInvertible()) {
@@ -924,43 +985,18 @@ JointSolution solve_joint(JointProblem& prob, const MasterCurveOptions& options,
     h.diagonal().array() += 1e-12 * (1.0 + h.diagonal().maxCoeff());
     theta.tail(nc) += -h.ldlt().solve(jc.transpose() * r);
   }
-  prob.evaluate(theta, r, &jac);
-  double cost = r.squaredNorm();
-  double mu = 1e-4;
-  int it = 0;
-  for (; it < options.max_iterations; ++it) {
-    const Eigen::MatrixXd h = jac.transpose() * jac;
-    const Eigen::VectorXd g = jac.transpose() * r;
-    bool accepted = false;
-    double decrease = 0.0;
-    while (mu < 1e12) {
-      Eigen::MatrixXd aug = h;
-      aug.diagonal() += mu * h.diagonal() +
-                        Eigen::VectorXd::Constant(np, 1e-14 * (1.0 + h.diagonal().maxCoeff()));
-      Eigen::VectorXd step = -aug.ldlt().solve(g);
-      const double max_shift_step =
-          prob.n_shift > 0 ? step.head(prob.n_shift).cwiseAbs().maxCoeff() : 0.0;
-      if (max_shift_step > 0.25) step *= 0.25 / max_shift_step;
-      const Eigen::VectorXd trial = theta + step;
-      Eigen::VectorXd rt;
-      prob.evaluate(trial, rt, nullptr);
-      const double ct = rt.squaredNorm();
-      if (std::isfinite(ct) && ct <= cost) {
-        decrease = cost - ct;
-        theta = trial;
-        cost = ct;
-        prob.evaluate(theta, r, &jac);
-        mu = std::max(1e-12, mu / 3.0);
-        accepted = true;
-        break;
-      }
-      mu *= 4.0;
-    }
-    if (!accepted || decrease <= 1e-12 * (1.0 + cost)) {
-      result.converged = true;
-      break;
-    }
-  }
+  // Shifts move at most 0.25 decade per iteration.
+  const LmOutcome lm = levenberg_marquardt([&](const Eigen::VectorXd& t, Eigen::VectorXd& res,
+                                               Eigen::MatrixXd* j) { prob.evaluate(t, res, j); },
+                                           LmSettings{.initial_damping = 1e-4,
+                                                      .max_iterations = options.max_iterations,
+                                                      .relative_tolerance = 1e-12,
+                                                      .capped_begin = 0,
+                                                      .capped_count = prob.n_shift,
+                                                      .max_step = 0.25},
+                                           theta, r, jac);
+  result.converged = lm.converged;
+  const int it = lm.iterations;
   result.iterations = it;
   if (!result.converged) {
     result.warnings.push_back(
