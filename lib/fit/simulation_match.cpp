@@ -358,13 +358,13 @@ void report_match(const MatchData& d, const SimulationMatchOptions& options, con
     ss += r * r;
   }
   out.rms_ln_residual = std::sqrt(ss / static_cast<double>(fit.used.size()));
-  if (!cov_ok) out.warnings.push_back("covariance not available: no stderr");
+  if (!cov_ok) out.warnings.emplace_back("covariance not available: no stderr");
   if (out.n_points_outside > 0) {
     out.warnings.push_back(fmt::format("{} of {} points lie outside the simulated stress range",
                                        out.n_points_outside, d.lx.size()));
   }
   if (!d.weighted) {
-    out.warnings.push_back("stderr missing (experiment or simulation): equal weights");
+    out.warnings.emplace_back("stderr missing (experiment or simulation): equal weights");
   }
 }
 

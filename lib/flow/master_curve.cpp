@@ -810,6 +810,7 @@ Expected<std::vector<StateData>> log_data(std::span<const ShiftState> states,
   double noise = options.log10_uncertainty;
   for (std::size_t ch = 0; ch < n_ch; ++ch) {
     std::vector<LogCurve> curves;
+    curves.reserve(data.size());
     for (auto& d : data) curves.push_back(d.channels[ch]);
     double est = options.log10_uncertainty;
     if (est == 0.0) {
@@ -1093,7 +1094,7 @@ Expected<MasterCurveResult> build_master_curve(std::span<const ShiftState> state
     }
   };
   if (n == 1) {
-    result.warnings.push_back("a single state: nothing to shift");
+    result.warnings.emplace_back("a single state: nothing to shift");
     result.converged = true;
     fill_shifts();
     result.quality_after = result.quality_before;

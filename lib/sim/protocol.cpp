@@ -351,6 +351,7 @@ SteadyStateResult summarise_steady(const std::vector<RunSample>& samples, int se
   };
   auto block_of = [&](auto field) {
     std::vector<double> v;
+    v.reserve(rows.size());
     for (const RunSample* row : rows) v.push_back(field(row->stress));
     return signal::weighted_fixed_block_average(v, w, static_cast<std::size_t>(blocks));
   };
