@@ -129,8 +129,8 @@ if(OpenMP_CXX_FOUND)
   target_compile_definitions(shearrev_sim PRIVATE SHEARREV_HAVE_OPENMP=1)
 endif()
 # lib/results: the typed home of every result file (writers, readers, schemas, number format).
-shearrev_module(results shearrev::core shearrev::calibration shearrev::reversal shearrev::flow shearrev::fit
-                shearrev::sim nlohmann_json::nlohmann_json fmt::fmt)
+shearrev_module(results shearrev::core shearrev::io shearrev::calibration shearrev::reversal shearrev::flow
+                shearrev::fit shearrev::sim nlohmann_json::nlohmann_json fmt::fmt)
 # lib/report draws and assembles; it computes nothing (PLplot is seen only here).
 shearrev_module(report shearrev::core shearrev::io shearrev::results PkgConfig::PLPLOT nlohmann_json::nlohmann_json fmt::fmt)
 

@@ -1,8 +1,8 @@
 # The Python module `shearrev` (pybind11): a second front end over lib/, like apps/shearrev. It
 # adds no analysis of its own; where the CLI's shared pieces already chain the library (the
-# simulate config schema and run, sim_config.* and sim_run.*; the flow commands' block
-# temperatures, --strict check and non-positive points, flow_inputs.*), the module compiles the
-# same files instead of copying them.
+# simulate config schema and run, sim_config.* and sim_run.*), the module compiles the same files
+# instead of copying them; the flow commands' block temperatures and --strict check are
+# lib/results' (flow_inputs).
 pybind11_add_module(shearrev_python
   module.cpp
   py_common.cpp
@@ -10,7 +10,6 @@ pybind11_add_module(shearrev_python
   py_reversal.cpp
   py_flow.cpp
   py_sim.cpp
-  ${PROJECT_SOURCE_DIR}/apps/shearrev/flow_inputs.cpp
   ${PROJECT_SOURCE_DIR}/apps/shearrev/reversal_pipeline.cpp
   ${PROJECT_SOURCE_DIR}/apps/shearrev/sim_config.cpp
   ${PROJECT_SOURCE_DIR}/apps/shearrev/sim_run.cpp)

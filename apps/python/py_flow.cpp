@@ -14,7 +14,6 @@
 
 #include "apps/python/py_common.hpp"
 #include "apps/python/py_types.hpp"
-#include "apps/shearrev/flow_inputs.hpp"
 #include "fit/eta0_fit.hpp"
 #include "fit/onset_stress.hpp"
 #include "fit/wyart_cates_fit.hpp"
@@ -22,6 +21,7 @@
 #include "flow/flow_table.hpp"
 #include "flow/master_curve.hpp"
 #include "results/eta0_fit.hpp"
+#include "results/flow_inputs.hpp"
 #include "results/format.hpp"
 #include "results/master_curve.hpp"
 #include "results/onset_fit.hpp"
@@ -114,7 +114,7 @@ std::shared_ptr<Eta0Result> run_eta0_fit(
       for (const auto& c : flow::merge_same_temperature(*curves, 0.5)) {
         SHEARREV_ASSIGN_OR_RETURN(const flow::FlaggedCurve flagged,
                                   flow::flag_points(c, flag_options));
-        if (strict) SHEARREV_RETURN_IF_ERROR(app::strict_check(flagged));
+        if (strict) SHEARREV_RETURN_IF_ERROR(results::strict_check(flagged));
         for (const auto& w : flagged.summary.warnings) out->warnings.push_back(w);
         SHEARREV_ASSIGN_OR_RETURN(fit::PlateauViscosity p,
                                   fit::plateau_viscosity(flagged.curve, plateau_options));
@@ -298,7 +298,7 @@ A steady flow curve: per point stress_Pa [Pa], shear_rate_1_per_s [1/s], viscosi
                                            .torque = torque,
                                            .temperature = temperature,
                                            .require_temperature = require_temperature};
-        app::BlockTemperatures given;
+        results::BlockTemperatures given;
         if (temperatures) given.in_block_order = *temperatures;
         if (block_temperatures) {
           for (const auto& [name, t] : *block_temperatures) {
@@ -311,12 +311,12 @@ A steady flow curve: per point stress_Pa [Pa], shear_rate_1_per_s [1/s], viscosi
           // so the caller's Dataset is left as read (a flow-curve file is small).
           Dataset copy = *dataset;
           std::vector<Dataset*> datasets{&copy};
-          SHEARREV_RETURN_IF_ERROR(app::assign_block_temperatures(datasets, given));
+          SHEARREV_RETURN_IF_ERROR(results::assign_block_temperatures(datasets, given));
           return flow::flow_curves_from_dataset(copy, names);
         });
         flow::FlowTable t = unwrap(std::move(table));
         warn_all(t.warnings);
-        // Labels name the file too, as the flow commands' summaries do (flow_inputs.cpp).
+        // Labels name the file too, as the flow commands' summaries do (results/flow_inputs.cpp).
         for (auto& c : t.curves) {
           if (!dataset->path.empty() && c.label != dataset->path) {
             c.label = fmt::format("{}: {}", dataset->path, c.label);

@@ -40,6 +40,7 @@
 #include "fit/eta0_fit.hpp"
 #include "flow/flow_curve.hpp"
 #include "results/eta0_fit.hpp"
+#include "results/flow_options.hpp"
 
 namespace shearrev::app {
 namespace {
@@ -151,21 +152,23 @@ int run_eta0(const Eta0CommandOptions& o) {
       warnings.push_back(fmt::format("parameter {} is not finite; written as null", p.name));
     }
   }
-  const json options = {{"model", std::string(fit::eta0_model_name(fit->model))},
-                        {"tref_C", o.tref_C ? json(*o.tref_C) : json(nullptr)},
-                        {"torque_resolution_N_m", o.torque_resolution_N_m},
-                        {"stress_per_torque_Pa_per_N_m", o.stress_per_torque},
-                        {"T0_fixed_K", o.fixed_T0_K ? json(*o.fixed_T0_K) : json(nullptr)},
-                        {"T0_prior_K", o.T0_prior_K ? json(*o.T0_prior_K) : json(nullptr)},
-                        {"T0_prior_sigma_K", o.T0_prior_sigma_K},
-                        {"merge_tolerance_K", 0.5},
-                        {"plateau", o.plateau},
-                        {"plateau_method", plateau_method(*estimator)},
-                        {"strict", o.strict},
-                        {"temperatures", o.temperatures.in_block_order},
-                        {"block_temperatures", o.temperatures.by_name}};
+  const results::Eta0RunOptions options{
+      .model = std::string(fit::eta0_model_name(fit->model)),
+      .tref_C = o.tref_C,
+      .torque_resolution_N_m = o.torque_resolution_N_m,
+      .stress_per_torque_Pa_per_N_m = o.stress_per_torque,
+      .T0_fixed_K = o.fixed_T0_K,
+      .T0_prior_K = o.T0_prior_K,
+      .T0_prior_sigma_K = o.T0_prior_sigma_K,
+      .merge_tolerance_K = 0.5,
+      .plateau = o.plateau,
+      .plateau_method = plateau_method(*estimator),
+      .strict = o.strict,
+      .temperatures = o.temperatures.in_block_order,
+      .block_temperatures = o.temperatures.by_name};
   summary.fit = std::move(*fit);
-  summary.provenance = results::flow_provenance(inputs->provenance, options);
+  summary.provenance =
+      results::flow_provenance(inputs->provenance, results::options_json(options));
   for (const auto& w : warnings) report_warning(w);
   fmt::print("{}", summary.fit.brief_report());
   if (o.out.empty()) return 0;

@@ -54,6 +54,7 @@
 #include "flow/collapse.hpp"
 #include "flow/flow_table.hpp"
 #include "flow/master_curve.hpp"
+#include "results/flow_options.hpp"
 #include "results/master_curve.hpp"
 
 namespace shearrev::app {
@@ -214,29 +215,29 @@ int run_mastercurve(const MasterCurveCommandOptions& o) {
     if (k < left_out.size()) st.left_out = left_out[k];
     if (k < eta0s.size()) st.eta0 = eta0s[k];
   }
-  const json options_json = {
-      {"mode", o.physics ? "physics" : "free"},
-      {"x", o.x},
-      {"y", o.y},
-      {"y2", o.y2.empty() ? json(nullptr) : json(o.y2)},
-      {"vertical", o.vertical},
-      {"horizontal", !o.no_horizontal},
-      {"drop_nonpositive", o.drop_nonpositive},
-      {"strict", o.strict},
-      {"nonpositive_points", o.strict ? "error" : "left out (listed in states[].left_out)"},
-      {"temperatures", o.temperatures.in_block_order},
-      {"block_temperatures", o.temperatures.by_name},
-      {"tref_C", o.tref_C},
-      {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
-      {"eta0_stderr_Pa_s", o.eta0_stderr_Pa_s ? json(*o.eta0_stderr_Pa_s) : json(nullptr)},
-      {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
-      {"torque_resolution_N_m", o.torque_resolution_N_m},
-      {"max_abs_log10_shift", options.max_abs_log10_shift},
-      {"min_overlap_points", options.min_overlap_points},
-      {"knots_per_decade", options.knots_per_decade},
-      {"smoothing", options.smoothing},
-      {"merge_tolerance_K", 0.5}};
-  summary.provenance = results::flow_provenance(inputs, options_json);
+  const results::MasterCurveRunOptions run_options{
+      .mode = o.physics ? "physics" : "free",
+      .x = o.x,
+      .y = o.y,
+      .y2 = o.y2.empty() ? std::nullopt : std::optional<std::string>(o.y2),
+      .vertical = o.vertical,
+      .horizontal = !o.no_horizontal,
+      .drop_nonpositive = o.drop_nonpositive,
+      .strict = o.strict,
+      .nonpositive_points = o.strict ? "error" : "left out (listed in states[].left_out)",
+      .temperatures = o.temperatures.in_block_order,
+      .block_temperatures = o.temperatures.by_name,
+      .tref_C = o.tref_C,
+      .eta0_Pa_s = o.eta0_Pa_s,
+      .eta0_stderr_Pa_s = o.eta0_stderr_Pa_s,
+      .solvent = o.solvent.empty() ? std::nullopt : std::optional<std::string>(o.solvent),
+      .torque_resolution_N_m = o.torque_resolution_N_m,
+      .max_abs_log10_shift = options.max_abs_log10_shift,
+      .min_overlap_points = options.min_overlap_points,
+      .knots_per_decade = options.knots_per_decade,
+      .smoothing = options.smoothing,
+      .merge_tolerance_K = 0.5};
+  summary.provenance = results::flow_provenance(inputs, results::options_json(run_options));
   for (const auto& w : warnings) report_warning(w);
   if (result) fmt::print("{}", result->brief_report());
   if (const auto& q = summary.physics_quality) {

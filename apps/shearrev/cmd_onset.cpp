@@ -46,6 +46,7 @@
 #include "fit/wyart_cates_fit.hpp"
 #include "flow/rates_source.hpp"
 #include "flow/wyart_cates_model.hpp"
+#include "results/flow_options.hpp"
 #include "results/onset_fit.hpp"
 
 namespace shearrev::app {
@@ -123,7 +124,7 @@ int run_onset(const OnsetCommandOptions& o) {
     sim = std::move(*s);
     auto hash = sha256_file(o.sim);
     if (!hash) return report_error(hash.error());
-    sim_provenance = {{"path", o.sim}, {"sha256", *hash}};
+    sim_provenance = results::file_reference_json(o.sim, *hash);
   }
 
   flow::FlowChannelNames names = o.channels;
@@ -208,31 +209,32 @@ int run_onset(const OnsetCommandOptions& o) {
     return report_error(
         make_error(ErrorCode::kNotFound, "onset: no state to fit in {} inputs", o.inputs.size()));
   }
-  const json options = {
-      {"eta0_Pa_s", o.eta0_Pa_s ? json(*o.eta0_Pa_s) : json(nullptr)},
-      {"eta0_stderr_Pa_s", o.eta0_stderr_Pa_s ? json(*o.eta0_stderr_Pa_s) : json(nullptr)},
-      {"solvent", o.solvent.empty() ? json(nullptr) : json(o.solvent)},
-      {"phi", o.phi ? json(*o.phi) : json(nullptr)},
-      {"model", o.model},
-      {"form", o.form},
-      {"beta", o.beta},
-      {"fit_beta", o.fit_beta},
-      {"fit_amplitude", o.fit_amplitude},
-      {"n_starts", wc_options.n_starts},
-      {"component", std::string(flow::reversal_component_name(*component))},
-      {"sim", sim_provenance},
-      {"radius_m", o.radius_m ? json(*o.radius_m) : json(nullptr)},
-      {"fit_viscosity_factor", o.fit_viscosity_factor},
-      {"torque_resolution_N_m", o.torque_resolution_N_m},
-      {"slope_threshold", o.slope_threshold},
-      {"bootstrap_replicas", onset_options.n_bootstrap},
-      {"seed", o.seed},
-      {"strict", o.strict},
-      {"temperatures", o.temperatures.in_block_order},
-      {"block_temperatures", o.temperatures.by_name},
-      {"merge_tolerance_K", 0.5}};
+  const results::OnsetRunOptions run_options{
+      .eta0_Pa_s = o.eta0_Pa_s,
+      .eta0_stderr_Pa_s = o.eta0_stderr_Pa_s,
+      .solvent = o.solvent.empty() ? std::nullopt : std::optional<std::string>(o.solvent),
+      .phi = o.phi,
+      .model = o.model,
+      .form = o.form,
+      .beta = o.beta,
+      .fit_beta = o.fit_beta,
+      .fit_amplitude = o.fit_amplitude,
+      .n_starts = wc_options.n_starts,
+      .component = std::string(flow::reversal_component_name(*component)),
+      .sim = sim_provenance,
+      .radius_m = o.radius_m,
+      .fit_viscosity_factor = o.fit_viscosity_factor,
+      .torque_resolution_N_m = o.torque_resolution_N_m,
+      .slope_threshold = o.slope_threshold,
+      .bootstrap_replicas = onset_options.n_bootstrap,
+      .seed = o.seed,
+      .strict = o.strict,
+      .temperatures = o.temperatures.in_block_order,
+      .block_temperatures = o.temperatures.by_name,
+      .merge_tolerance_K = 0.5};
   run.summary.warnings = std::move(warnings);
-  run.summary.provenance = results::flow_provenance(inputs->provenance, options);
+  run.summary.provenance =
+      results::flow_provenance(inputs->provenance, results::options_json(run_options));
   for (const auto& w : run.summary.warnings) report_warning(w);
   fmt::print("{}", report);
   if (auto s = results::write_onset(o.out, run); !s) return report_error(s.error());

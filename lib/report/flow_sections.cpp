@@ -1,9 +1,10 @@
 // Report sections of the flow results: `shearrev mastercurve`, `shearrev eta0` and
 // `shearrev onset` directories. Only their files are read, nothing is computed: summary.json
-// through lib/results (eta0_fit, master_curve, onset_fit), and master_curve.csv
-// and shift_law_curve.csv (mastercurve), model_curve.csv (eta0), fit_curve.csv and
-// model_curve.csv (onset) when present; a figure or line whose optional file is absent is
-// left out with a note naming the file.
+// through lib/results (eta0_fit, master_curve, onset_fit) and every CSV as typed rows
+// (results/flow_tables.hpp): shifts.csv, master_curve.csv and shift_law_curve.csv
+// (mastercurve), eta0.csv and model_curve.csv (eta0), onset.csv, fit_curve.csv and
+// model_curve.csv (onset); a figure or line whose optional file is absent is left out with a
+// note naming the file.
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -19,8 +20,9 @@
 #include "report/section_util.hpp"
 #include "results/eta0_fit.hpp"
 #include "results/master_curve.hpp"
+#include "results/flow_tables.hpp"
+#include "results/format.hpp"
 #include "results/onset_fit.hpp"
-#include "results/table.hpp"
 
 namespace shearrev::report::detail {
 namespace fs = std::filesystem;
@@ -33,13 +35,13 @@ bool file_exists(const fs::path& p) {
   return fs::is_regular_file(p, ec);
 }
 
-// Groups the rows of `table` by the text of `group_column` (in order of first appearance).
-std::vector<std::pair<std::string, std::vector<std::size_t>>> group_rows(
-    const Table& table, const std::string& group_column) {
+// Groups row indices by a temperature column as the file writes it (csv_cell), in order of
+// first appearance.
+std::vector<std::pair<std::string, std::vector<std::size_t>>> group_by_temperature(
+    const std::vector<double>& temperature_C) {
   std::vector<std::pair<std::string, std::vector<std::size_t>>> groups;
-  const auto k = table.column_index(group_column);
-  for (std::size_t r = 0; r < table.rows.size(); ++r) {
-    const std::string key = k ? table.rows[r][*k] : std::string();
+  for (std::size_t r = 0; r < temperature_C.size(); ++r) {
+    const std::string key = results::csv_cell(temperature_C[r]);
     auto it =
         std::find_if(groups.begin(), groups.end(), [&](const auto& g) { return g.first == key; });
     if (it == groups.end()) {
@@ -58,11 +60,13 @@ std::vector<double> pick(const std::vector<double>& v, const std::vector<std::si
   return out;
 }
 
-std::string first_present(const Table& t, const std::vector<std::string>& names) {
-  for (const auto& n : names) {
-    if (t.has_column(n)) return n;
-  }
-  return "";
+// One field of every row, as a column.
+template <class Row, class T>
+std::vector<double> column_of(const std::vector<Row>& rows, T Row::*field) {
+  std::vector<double> out;
+  out.reserve(rows.size());
+  for (const Row& r : rows) out.push_back(static_cast<double>(r.*field));
+  return out;
 }
 
 // A parameter's stderr as the file holds it: NaN (shown "–") when unknown.
@@ -100,67 +104,58 @@ void common(Section& sec, const std::vector<std::string>& warnings,
 
 Expected<Section> load_mastercurve(const fs::path& dir,
                                    const results::MasterCurveSummary& summary) {
-  SHEARREV_RETURN_IF_ERROR(require_file(dir, "shifts.csv", "shearrev mastercurve"));
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, results::kShiftsCsvFile, "shearrev mastercurve"));
   Section sec;
   sec.dir = dir;
   sec.kind = "shearrev.mastercurve.v1";
   sec.title = "Master curve: " + dir.filename().string();
-  SHEARREV_ASSIGN_OR_RETURN(Table shifts, read_table(dir / "shifts.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(shifts, {"temperature_C", "log10_aT", "log10_aT_stderr",
-                                                     "log10_bT", "log10_bT_stderr"}));
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::ShiftRow> shifts, results::read_shifts(dir));
+  using results::ShiftRow;
+  const std::vector<std::vector<double>> c = {
+      column_of(shifts, &ShiftRow::temperature_C), column_of(shifts, &ShiftRow::log10_aT),
+      column_of(shifts, &ShiftRow::log10_aT_stderr), column_of(shifts, &ShiftRow::log10_bT),
+      column_of(shifts, &ShiftRow::log10_bT_stderr)};
 
   // d) eta_r(sigma) per temperature, raw and shifted, from master_curve.csv.
-  if (file_exists(dir / "master_curve.csv")) {
-    SHEARREV_ASSIGN_OR_RETURN(Table mc, read_table(dir / "master_curve.csv"));
-    const std::string x = first_present(mc, {"x", "stress_Pa", "shear_rate_1_per_s"});
-    const std::string y = first_present(mc, {"y", "eta_r", "viscosity_Pa_s"});
-    const std::string xr = first_present(mc, {"x_reduced", "stress_reduced_Pa"});
-    const std::string yr = first_present(mc, {"y_reduced", "eta_r_reduced"});
-    if (x.empty() || y.empty() || xr.empty() || yr.empty()) {
-      sec.notes.push_back(fmt::format(
-          "{}: columns not recognised (expected x, y, x_reduced, y_reduced): master-curve figure "
-          "skipped",
-          (dir / "master_curve.csv").string()));
-    } else {
-      SHEARREV_ASSIGN_OR_RETURN(auto m, columns(mc, {x, y, xr, yr}));
-      const std::string group = first_present(mc, {"temperature_C", "state", "label"});
-      FigureEntry raw, shifted;
-      raw.name = "flow_curves";
-      raw.spec.title = "flow curves per temperature";
-      raw.spec.x = {.label = x + " (as measured)", .log = true};
-      shifted.name = "master_curve";
-      shifted.spec.title = "shifted master curve";
-      shifted.spec.x = {.label = xr + " (shifted)", .log = true};
-      Panel rp, sp;
-      rp.y = {.label = y, .log = true};
-      sp.y = {.label = yr, .log = true};
-      rp.legend_position = LegendPosition::kOutside;
-      sp.legend_position = LegendPosition::kOutside;
-      int color = 0;
-      for (const auto& [key, rows] : group_rows(mc, group)) {
-        const std::string name =
-            group.empty() ? std::string("data") : (group == "temperature_C" ? key + " °C" : key);
-        rp.series.push_back(Series{.name = name,
-                                   .x = pick(m[0], rows),
-                                   .y = pick(m[1], rows),
-                                   .style = SeriesStyle::kLinePoints,
-                                   .color = color});
-        sp.series.push_back(Series{.name = name,
-                                   .x = pick(m[2], rows),
-                                   .y = pick(m[3], rows),
-                                   .style = SeriesStyle::kPoints,
-                                   .color = color});
-        ++color;
-      }
-      raw.spec.panels.push_back(std::move(rp));
-      shifted.spec.panels.push_back(std::move(sp));
-      raw.caption = "The flow curves of every temperature state as measured (master_curve.csv).";
-      shifted.caption = fmt::format(
-          "The same points shifted onto the reference temperature {} °C (master_curve.csv).",
-          format_number(summary.tref_C));
-      sec.figures.push_back(std::move(raw));
-      sec.figures.push_back(std::move(shifted));
+  if (file_exists(dir / results::kMasterCurveCsvFile)) {
+    SHEARREV_ASSIGN_OR_RETURN(const results::MasterCurvePoints points,
+                              results::read_master_curve_points(dir));
+    const results::MasterCurveAxes axes = results::master_curve_axes(points);
+    FigureEntry raw, shifted;
+    raw.name = "flow_curves";
+    raw.spec.title = "flow curves per temperature";
+    raw.spec.x = {.label = axes.x.name + " (as measured)", .log = true};
+    shifted.name = "master_curve";
+    shifted.spec.title = "shifted master curve";
+    shifted.spec.x = {.label = axes.x_reduced.name + " (shifted)", .log = true};
+    Panel rp, sp;
+    rp.y = {.label = axes.y.name, .log = true};
+    sp.y = {.label = axes.y_reduced.name, .log = true};
+    rp.legend_position = LegendPosition::kOutside;
+    sp.legend_position = LegendPosition::kOutside;
+    int color = 0;
+    for (const auto& [key, rows] : group_by_temperature(axes.temperature_C)) {
+      const std::string name = key + " °C";
+      rp.series.push_back(Series{.name = name,
+                                 .x = pick(axes.x.values, rows),
+                                 .y = pick(axes.y.values, rows),
+                                 .style = SeriesStyle::kLinePoints,
+                                 .color = color});
+      sp.series.push_back(Series{.name = name,
+                                 .x = pick(axes.x_reduced.values, rows),
+                                 .y = pick(axes.y_reduced.values, rows),
+                                 .style = SeriesStyle::kPoints,
+                                 .color = color});
+      ++color;
     }
+    raw.spec.panels.push_back(std::move(rp));
+    shifted.spec.panels.push_back(std::move(sp));
+    raw.caption = "The flow curves of every temperature state as measured (master_curve.csv).";
+    shifted.caption = fmt::format(
+        "The same points shifted onto the reference temperature {} °C (master_curve.csv).",
+        format_number(summary.tref_C));
+    sec.figures.push_back(std::move(raw));
+    sec.figures.push_back(std::move(shifted));
   } else {
     sec.notes.push_back(
         "no master_curve.csv: the per-temperature and master-curve figures are "
@@ -185,10 +180,14 @@ Expected<Section> load_mastercurve(const fs::path& dir,
   // The fitted laws exactly as `shearrev mastercurve` tabulated them in shift_law_curve.csv
   // (temperature_C,log10_aT_wlf,log10_aT_arrhenius; an empty cell where a law is undefined or
   // not fitted, drawn as a gap). Nothing is evaluated here.
-  if (file_exists(dir / "shift_law_curve.csv")) {
-    SHEARREV_ASSIGN_OR_RETURN(Table laws, read_table(dir / "shift_law_curve.csv"));
-    SHEARREV_ASSIGN_OR_RETURN(
-        auto l, columns(laws, {"temperature_C", "log10_aT_wlf", "log10_aT_arrhenius"}));
+  if (file_exists(dir / results::kShiftLawCsvFile)) {
+    SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::ShiftLawRow> laws,
+                              results::read_shift_laws(dir));
+    using results::ShiftLawRow;
+    const std::vector<std::vector<double>> l = {column_of(laws, &ShiftLawRow::temperature_C),
+                                                column_of(laws, &ShiftLawRow::log10_aT_wlf),
+                                                column_of(laws, &ShiftLawRow::log10_aT_arrhenius)};
+    const std::vector<std::string> law_columns = results::csv_columns<ShiftLawRow>();
     const std::pair<const char*, int> names[] = {{"WLF fit", 2}, {"Arrhenius fit", 3}};
     for (std::size_t k = 0; k < 2; ++k) {
       const bool any =
@@ -197,8 +196,7 @@ Expected<Section> load_mastercurve(const fs::path& dir,
         sec.notes.push_back(fmt::format(
             "{}: the {} column is empty (the law is not valid for these shifts): its line is not "
             "drawn",
-            (dir / "shift_law_curve.csv").string(),
-            k == 0 ? "log10_aT_wlf" : "log10_aT_arrhenius"));
+            (dir / results::kShiftLawCsvFile).string(), law_columns[k + 1]));
         continue;
       }
       p.series.push_back(Series{.name = names[k].first,
@@ -251,13 +249,16 @@ Expected<Section> load_mastercurve(const fs::path& dir,
 
 Expected<Section> load_eta0(const fs::path& dir, const results::Eta0Summary& summary) {
   const std::string model(fit::eta0_model_name(summary.fit.model));
-  SHEARREV_RETURN_IF_ERROR(require_file(dir, "eta0.csv", "shearrev eta0"));
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, results::kEta0CsvFile, "shearrev eta0"));
   Section sec;
   sec.dir = dir;
   sec.kind = "shearrev.eta0.v1";
   sec.title = "Solvent viscosity η_{0}(T): " + dir.filename().string();
-  SHEARREV_ASSIGN_OR_RETURN(Table t, read_table(dir / "eta0.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(auto c, columns(t, {"temperature_C", "eta0_Pa_s", "eta0_Pa_s_stderr"}));
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::Eta0Row> t, results::read_eta0_table(dir));
+  using results::Eta0Row;
+  const std::vector<std::vector<double>> c = {column_of(t, &Eta0Row::temperature_C),
+                                              column_of(t, &Eta0Row::eta0_Pa_s),
+                                              column_of(t, &Eta0Row::eta0_Pa_s_stderr)};
   FigureEntry f;
   f.name = "eta0";
   f.spec.title = "solvent viscosity against temperature, model " + model;
@@ -268,12 +269,12 @@ Expected<Section> load_eta0(const fs::path& dir, const results::Eta0Summary& sum
       series_with_errors("plateaus", c[0], c[1], c[2], SeriesStyle::kPoints, ErrorStyle::kBars, 0));
   // The fitted model exactly as `shearrev eta0` tabulated it (model_curve.csv:
   // temperature_C,eta0_model_Pa_s over the measured range); nothing is evaluated here.
-  if (file_exists(dir / "model_curve.csv")) {
-    SHEARREV_ASSIGN_OR_RETURN(Table mc, read_table(dir / "model_curve.csv"));
-    SHEARREV_ASSIGN_OR_RETURN(auto m, columns(mc, {"temperature_C", "eta0_model_Pa_s"}));
+  if (file_exists(dir / results::kModelCurveCsvFile)) {
+    SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::Eta0ModelRow> mc,
+                              results::read_eta0_model_curve(dir));
     p.series.push_back(Series{.name = model + " fit",
-                              .x = m[0],
-                              .y = m[1],
+                              .x = column_of(mc, &results::Eta0ModelRow::temperature_C),
+                              .y = column_of(mc, &results::Eta0ModelRow::eta0_model_Pa_s),
                               .style = SeriesStyle::kLine,
                               .color = 1,
                               .dashed = true});
@@ -296,7 +297,7 @@ Expected<Section> load_eta0(const fs::path& dir, const results::Eta0Summary& sum
   params.rows.push_back({"rms ln residual", format_number(summary.fit.rms_ln_residual), "", ""});
   sec.tables.push_back(std::move(params));
   TableView rows{.caption = "eta0.csv", .header = {"T (°C)", "η_{0} (Pa s)", "points"}};
-  SHEARREV_ASSIGN_OR_RETURN(std::vector<double> n_points, t.numbers("n_points"));
+  const std::vector<double> n_points = column_of(t, &Eta0Row::n_points);
   for (std::size_t i = 0; i < c[0].size(); ++i) {
     rows.rows.push_back(
         {format_number(c[0][i]), format_uncertain(c[1][i], c[2][i]), format_number(n_points[i])});
@@ -307,103 +308,95 @@ Expected<Section> load_eta0(const fs::path& dir, const results::Eta0Summary& sum
 }
 
 Expected<Section> load_onset(const fs::path& dir, const results::OnsetSummary& summary) {
-  SHEARREV_RETURN_IF_ERROR(require_file(dir, "onset.csv", "shearrev onset"));
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, results::kOnsetCsvFile, "shearrev onset"));
   Section sec;
   sec.dir = dir;
   sec.kind = "shearrev.onset.v1";
   sec.title = "Onset stress and Wyart–Cates fit: " + dir.filename().string();
-  SHEARREV_ASSIGN_OR_RETURN(Table t, read_table(dir / "onset.csv"));
-  SHEARREV_ASSIGN_OR_RETURN(auto c,
-                            columns(t, {"temperature_C", "sigma_star_Pa", "sigma_star_Pa_stderr",
-                                        "onset_stress_Pa", "onset_stress_Pa_stderr"}));
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::OnsetRow> t, results::read_onset_table(dir));
+  using results::OnsetRow;
+  const std::vector<std::vector<double>> c = {
+      column_of(t, &OnsetRow::temperature_C), column_of(t, &OnsetRow::sigma_star_Pa),
+      column_of(t, &OnsetRow::sigma_star_Pa_stderr), column_of(t, &OnsetRow::onset_stress_Pa),
+      column_of(t, &OnsetRow::onset_stress_Pa_stderr)};
   // f) the WC fit over the data with sigma* marked, and the residuals (fit_curve.csv).
-  if (file_exists(dir / "fit_curve.csv")) {
-    SHEARREV_ASSIGN_OR_RETURN(Table fc, read_table(dir / "fit_curve.csv"));
-    const std::string x = first_present(fc, {"stress_Pa", "sigma_Pa"});
-    const std::string y = first_present(fc, {"eta_r", "eta_r_data"});
-    const std::string yfit = first_present(fc, {"eta_r_fit", "eta_r_model"});
-    const std::string res = first_present(fc, {"residual", "ln_residual", "residual_ln"});
-    if (x.empty() || y.empty() || yfit.empty()) {
-      sec.notes.push_back(
-          fmt::format("{}: columns not recognised (expected stress_Pa, eta_r, "
-                      "eta_r_fit): the Wyart–Cates figure is skipped",
-                      (dir / "fit_curve.csv").string()));
-    } else {
-      SHEARREV_ASSIGN_OR_RETURN(auto m, columns(fc, {x, y, yfit}));
-      std::vector<double> r;
-      if (!res.empty()) {
-        SHEARREV_ASSIGN_OR_RETURN(r, fc.numbers(res));
+  if (file_exists(dir / results::kFitCurveCsvFile)) {
+    SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::OnsetFitRow> fc,
+                              results::read_onset_fit_curve(dir));
+    using results::OnsetFitRow;
+    const std::vector<std::vector<double>> m = {column_of(fc, &OnsetFitRow::stress_Pa),
+                                                column_of(fc, &OnsetFitRow::eta_r),
+                                                column_of(fc, &OnsetFitRow::eta_r_model)};
+    const std::vector<double> r = column_of(fc, &OnsetFitRow::residual);
+    const std::vector<double> err = column_of(fc, &OnsetFitRow::eta_r_stderr);
+    // The smooth model line of model_curve.csv (temperature_C,stress_Pa,eta_r_model), per state.
+    std::map<std::string, std::vector<std::size_t>> model_rows;
+    std::vector<double> model_x, model_y;
+    if (file_exists(dir / results::kModelCurveCsvFile)) {
+      SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::OnsetModelRow> mc,
+                                results::read_onset_model_curve(dir));
+      model_x = column_of(mc, &results::OnsetModelRow::stress_Pa);
+      model_y = column_of(mc, &results::OnsetModelRow::eta_r_model);
+      for (auto& [key, rows] :
+           group_by_temperature(column_of(mc, &results::OnsetModelRow::temperature_C))) {
+        model_rows[key] = rows;
       }
-      const std::string group = first_present(fc, {"temperature_C", "state", "label"});
-      std::vector<double> err(m[0].size(), std::numeric_limits<double>::quiet_NaN());
-      if (fc.has_column("eta_r_stderr")) {
-        SHEARREV_ASSIGN_OR_RETURN(err, fc.numbers("eta_r_stderr"));
-      }
-      // The smooth model line of model_curve.csv (temperature_C,stress_Pa,eta_r_model), per state.
-      std::map<std::string, std::vector<std::size_t>> model_rows;
-      std::vector<double> model_x, model_y;
-      if (file_exists(dir / "model_curve.csv")) {
-        SHEARREV_ASSIGN_OR_RETURN(Table mc, read_table(dir / "model_curve.csv"));
-        SHEARREV_ASSIGN_OR_RETURN(auto mcols, columns(mc, {"stress_Pa", "eta_r_model"}));
-        model_x = std::move(mcols[0]);
-        model_y = std::move(mcols[1]);
-        for (auto& [key, rows] : group_rows(mc, group)) model_rows[key] = rows;
-      }
-      FigureEntry f;
-      f.name = "wyart_cates";
-      f.spec.title = "Wyart–Cates fit over the data";
-      f.spec.x = {.label = "stress σ (Pa)", .log = true};
-      f.spec.height_px = 700;
-      Panel p, rp;
-      p.y = {.label = "relative viscosity η_{r} (–)", .log = true};
-      p.legend_position = LegendPosition::kOutside;
-      rp.y = {.label = res.empty() ? std::string("residual") : res};
-      rp.height_weight = 0.4;
-      rp.legend = false;
-      int color = 0;
-      for (const auto& [key, rows] : group_rows(fc, group)) {
-        const std::string name = group.empty() ? std::string("data") : key;
-        const std::string label = group == "temperature_C" ? name + " °C" : name;
-        p.series.push_back(series_with_errors(label + " data", pick(m[0], rows), pick(m[1], rows),
-                                              pick(err, rows), SeriesStyle::kPoints,
-                                              ErrorStyle::kBars, color));
-        auto model = model_rows.find(key);
-        if (model != model_rows.end()) {
-          p.series.push_back(Series{.name = label + " Wyart–Cates fit",
-                                    .x = pick(model_x, model->second),
-                                    .y = pick(model_y, model->second),
-                                    .style = SeriesStyle::kLine,
-                                    .color = color,
-                                    .dashed = true});
-        } else {
-          p.series.push_back(Series{.name = label + " Wyart–Cates fit",
-                                    .x = pick(m[0], rows),
-                                    .y = pick(m[2], rows),
-                                    .style = SeriesStyle::kLine,
-                                    .color = color,
-                                    .dashed = true});
-        }
-        if (!r.empty()) {
-          rp.series.push_back(Series{.name = name,
-                                     .x = pick(m[0], rows),
-                                     .y = pick(r, rows),
-                                     .style = SeriesStyle::kPoints,
-                                     .color = color});
-        }
-        ++color;
-      }
-      for (std::size_t i = 0; i < c[0].size(); ++i) {
-        p.markers.push_back(Marker{.at = c[1][i], .label = "σ* " + format_number(c[0][i]) + " °C"});
-      }
-      rp.markers.push_back(Marker{.at = 0.0, .horizontal = true});
-      f.spec.panels.push_back(std::move(p));
-      if (!rp.series.empty()) f.spec.panels.push_back(std::move(rp));
-      f.caption =
-          "η_{r}(σ) with ± standard errors and the Wyart–Cates fit (fit_curve.csv, "
-          "model_curve.csv), the fitted onset stress σ* marked per state (onset.csv), and "
-          "the residuals ln η_{r} − ln η_{r,model} below.";
-      sec.figures.push_back(std::move(f));
     }
+    FigureEntry f;
+    f.name = "wyart_cates";
+    f.spec.title = "Wyart–Cates fit over the data";
+    f.spec.x = {.label = "stress σ (Pa)", .log = true};
+    f.spec.height_px = 700;
+    Panel p, rp;
+    p.y = {.label = "relative viscosity η_{r} (–)", .log = true};
+    p.legend_position = LegendPosition::kOutside;
+    rp.y = {.label = results::csv_columns<OnsetFitRow>().at(5)};  // the residual column
+    rp.height_weight = 0.4;
+    rp.legend = false;
+    int color = 0;
+    for (const auto& [key, rows] :
+         group_by_temperature(column_of(fc, &OnsetFitRow::temperature_C))) {
+      const std::string& name = key;
+      const std::string label = name + " °C";
+      p.series.push_back(series_with_errors(label + " data", pick(m[0], rows), pick(m[1], rows),
+                                            pick(err, rows), SeriesStyle::kPoints,
+                                            ErrorStyle::kBars, color));
+      auto model = model_rows.find(key);
+      if (model != model_rows.end()) {
+        p.series.push_back(Series{.name = label + " Wyart–Cates fit",
+                                  .x = pick(model_x, model->second),
+                                  .y = pick(model_y, model->second),
+                                  .style = SeriesStyle::kLine,
+                                  .color = color,
+                                  .dashed = true});
+      } else {
+        p.series.push_back(Series{.name = label + " Wyart–Cates fit",
+                                  .x = pick(m[0], rows),
+                                  .y = pick(m[2], rows),
+                                  .style = SeriesStyle::kLine,
+                                  .color = color,
+                                  .dashed = true});
+      }
+      if (!r.empty()) {
+        rp.series.push_back(Series{.name = name,
+                                   .x = pick(m[0], rows),
+                                   .y = pick(r, rows),
+                                   .style = SeriesStyle::kPoints,
+                                   .color = color});
+      }
+      ++color;
+    }
+    for (std::size_t i = 0; i < c[0].size(); ++i) {
+      p.markers.push_back(Marker{.at = c[1][i], .label = "σ* " + format_number(c[0][i]) + " °C"});
+    }
+    rp.markers.push_back(Marker{.at = 0.0, .horizontal = true});
+    f.spec.panels.push_back(std::move(p));
+    if (!rp.series.empty()) f.spec.panels.push_back(std::move(rp));
+    f.caption =
+        "η_{r}(σ) with ± standard errors and the Wyart–Cates fit (fit_curve.csv, "
+        "model_curve.csv), the fitted onset stress σ* marked per state (onset.csv), and "
+        "the residuals ln η_{r} − ln η_{r,model} below.";
+    sec.figures.push_back(std::move(f));
   } else {
     sec.notes.push_back("no fit_curve.csv: the Wyart–Cates figure is skipped");
   }

@@ -1,6 +1,6 @@
 #pragma once
 /// Internals shared by the section loaders of lib/report (sections.cpp, flow_sections.cpp):
-/// JSON and table access that never throws, and the figure building blocks every loader uses.
+/// JSON access that never throws, and the figure building blocks every loader uses.
 /// Not part of the public API.
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -15,14 +15,6 @@
 #include "results/eta_rev_curve.hpp"
 #include "results/master_curve.hpp"
 #include "results/onset_fit.hpp"
-#include "results/table.hpp"
-
-namespace shearrev::report {
-// The result tables are read by lib/results' one CSV reader.
-using results::parse_table;
-using results::read_table;
-using results::Table;
-}  // namespace shearrev::report
 
 namespace shearrev::report::detail {
 
@@ -45,10 +37,6 @@ namespace shearrev::report::detail {
 /// and the missing file.
 [[nodiscard]] Status require_file(const std::filesystem::path& dir, const std::string& file,
                                   const std::string& kind);
-
-/// The columns of `table` as numbers, all at once; the first error.
-[[nodiscard]] Expected<std::vector<std::vector<double>>> columns(
-    const Table& table, const std::vector<std::string>& names);
 
 /// value ± err as y, y - err, y + err vectors (for error bars and bands).
 struct WithErrors {

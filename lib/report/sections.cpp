@@ -23,7 +23,7 @@
 #include "results/reversal_run.hpp"
 #include "results/simulation_run.hpp"
 #include "results/sweep.hpp"
-#include "results/table.hpp"
+#include "results/sweep_flow_curve.hpp"
 
 namespace shearrev::report {
 namespace fs = std::filesystem;
@@ -98,16 +98,6 @@ Status require_file(const fs::path& dir, const std::string& file, const std::str
                       dir.string(), kind, file);
   }
   return Status::ok();
-}
-
-Expected<std::vector<std::vector<double>>> columns(const Table& table,
-                                                   const std::vector<std::string>& names) {
-  std::vector<std::vector<double>> out;
-  for (const auto& name : names) {
-    SHEARREV_ASSIGN_OR_RETURN(std::vector<double> c, table.numbers(name));
-    out.push_back(std::move(c));
-  }
-  return out;
 }
 
 WithErrors with_errors(const std::vector<double>& y, const std::vector<double>& err) {
@@ -847,37 +837,32 @@ std::optional<Section> simulation_group(const SimRuns& sims) {
 // summaries are returned in `runs` for the read-off-vs-direct figure.
 Expected<Section> load_sweep(const fs::path& dir, const results::SweepSummary& sweep,
                              SimRuns& runs) {
-  SHEARREV_RETURN_IF_ERROR(require_file(dir, "flowcurve.csv", "sweep"));
-  SHEARREV_ASSIGN_OR_RETURN(Table table, read_table(dir / "flowcurve.csv"));
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, results::kSweepFlowCurveFile, "sweep"));
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::SweepFlowCurveRow> table,
+                            results::read_sweep_flow_curve(dir));
   Section sec;
   sec.dir = dir;
   sec.kind = "shearrev.sweep.v1";
   sec.title = "Sweep: " + dir.filename().string();
-  SHEARREV_ASSIGN_OR_RETURN(auto cols,
-                            columns(table, {"stress_reduced", "eta_r", "eta_r_stderr", "eta_hydro",
-                                            "eta_contact", "eta_repulsion", "shear_rate_reduced"}));
-  const std::size_t n = cols[0].size();
-  auto optional_column = [&](const char* name) {
-    if (!table.has_column(name)) return std::vector<double>(n, kNaN);
-    auto v = table.numbers(name);
-    return v ? *v : std::vector<double>(n, kNaN);
+  const auto column = [&table](double sim::SteadyStateResult::*field) {
+    std::vector<double> out;
+    for (const auto& r : table) out.push_back(r.steady.*field);
+    return out;
   };
-  const std::vector<double> hydro_err = optional_column("eta_hydro_stderr");
-  const std::vector<double> contact_err = optional_column("eta_contact_stderr");
-  // Curves: the swept keys before shear_rate_reduced, other than the rate keys.
-  std::vector<std::string> group_keys;
-  for (const auto& c : table.columns) {
-    if (c == "shear_rate_reduced") break;
-    if (c != "shear_rate" && c != "shear_rates") group_keys.push_back(c);
-  }
+  using sim::SteadyStateResult;
+  const std::vector<std::vector<double>> cols = {
+      column(&SteadyStateResult::stress_reduced), column(&SteadyStateResult::eta_r),
+      column(&SteadyStateResult::eta_r_stderr),   column(&SteadyStateResult::eta_hydro),
+      column(&SteadyStateResult::eta_contact),    column(&SteadyStateResult::eta_repulsion),
+      column(&SteadyStateResult::shear_rate)};
+  const std::size_t n = table.size();
+  const std::vector<double> hydro_err = column(&SteadyStateResult::eta_hydro_stderr);
+  const std::vector<double> contact_err = column(&SteadyStateResult::eta_contact_stderr);
+  // Curves: the swept keys other than the rate.
   std::vector<std::string> group_of(n);
   std::vector<std::string> groups;
   for (std::size_t r = 0; r < n; ++r) {
-    std::string g;
-    for (const auto& key : group_keys) {
-      const auto idx = table.column_index(key);
-      g += (g.empty() ? "" : ",") + key + "=" + table.rows[r][*idx];
-    }
+    const std::string g = results::sweep_curve_name(table[r]);
     group_of[r] = g;
     if (std::find(groups.begin(), groups.end(), g) == groups.end()) groups.push_back(g);
   }

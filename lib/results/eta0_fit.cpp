@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "results/flow_tables.hpp"
 #include "results/format.hpp"
 #include "results/json_fields.hpp"
 
@@ -144,18 +145,20 @@ json eta0_summary_json(const Eta0Summary& s) {
 }
 
 std::string eta0_csv(const Eta0Summary& s) {
-  std::string csv = "temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points\n";
+  std::vector<Eta0Row> rows;
   for (const auto& st : s.states) {
     const auto& p = st.plateau;
-    csv += fmt::format("{},{},{},{}\n", csv_cell(p.temperature_C), csv_cell(p.eta0_Pa_s),
-                       csv_cell(p.eta0_Pa_s_stderr), p.n_points);
+    rows.push_back({.temperature_C = p.temperature_C,
+                    .eta0_Pa_s = p.eta0_Pa_s,
+                    .eta0_Pa_s_stderr = p.eta0_Pa_s_stderr,
+                    .n_points = p.n_points});
   }
-  return csv;
+  return to_csv(rows);
 }
 
 std::string eta0_model_curve_csv(const Eta0Summary& s) {
-  std::string csv = "temperature_C,eta0_model_Pa_s\n";
-  if (s.states.empty()) return csv;
+  std::vector<Eta0ModelRow> rows;
+  if (s.states.empty()) return to_csv(rows);
   double lo = s.states.front().plateau.temperature_C, hi = lo;
   for (const auto& st : s.states) {
     lo = std::min(lo, st.plateau.temperature_C);
@@ -166,14 +169,14 @@ std::string eta0_model_curve_csv(const Eta0Summary& s) {
     const double t = lo + (hi - lo) * k / (kRows - 1.0);
     const auto eta0 = s.fit.eta0_at(t);
     if (!eta0 || !std::isfinite(*eta0)) continue;
-    csv += fmt::format("{},{}\n", csv_cell(t), csv_cell(*eta0));
+    rows.push_back({.temperature_C = t, .eta0_model_Pa_s = *eta0});
   }
-  return csv;
+  return to_csv(rows);
 }
 
 Status write_eta0(const std::filesystem::path& dir, const Eta0Summary& s) {
-  return detail::write_files(dir, {{"eta0.csv", eta0_csv(s)},
-                                   {"model_curve.csv", eta0_model_curve_csv(s)},
+  return detail::write_files(dir, {{kEta0CsvFile, eta0_csv(s)},
+                                   {kModelCurveCsvFile, eta0_model_curve_csv(s)},
                                    {"summary.json", eta0_summary_json(s).dump(2) + "\n"}});
 }
 

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "results/flow_tables.hpp"
 #include "results/format.hpp"
 #include "results/json_fields.hpp"
 
@@ -186,14 +187,16 @@ json master_curve_summary_json(const MasterCurveSummary& s) {
 }
 
 std::string shifts_csv(const MasterCurveSummary& s) {
-  std::string csv = "temperature_C,log10_aT,log10_aT_stderr,log10_bT,log10_bT_stderr\n";
+  std::vector<ShiftRow> rows;
   for (const auto& st : s.states) {
     const flow::StateShift& x = st.shift;
-    csv +=
-        fmt::format("{},{},{},{},{}\n", csv_cell(x.temperature_C), csv_cell(x.log10_aT),
-                    csv_cell(x.log10_aT_stderr), csv_cell(x.log10_bT), csv_cell(x.log10_bT_stderr));
+    rows.push_back({.temperature_C = x.temperature_C,
+                    .log10_aT = x.log10_aT,
+                    .log10_aT_stderr = x.log10_aT_stderr,
+                    .log10_bT = x.log10_bT,
+                    .log10_bT_stderr = x.log10_bT_stderr});
   }
-  return csv;
+  return to_csv(rows);
 }
 
 std::string master_curve_csv(const MasterCurveRun& run) {
@@ -203,59 +206,66 @@ std::string master_curve_csv(const MasterCurveRun& run) {
     return std::pair{std::pow(10.0, shifts[k].shift.log10_aT),
                      std::pow(10.0, shifts[k].shift.log10_bT)};
   };
-  std::string csv;
+  constexpr double kEmpty = std::numeric_limits<double>::quiet_NaN();
   if (!run.summary.physics) {
-    csv = "temperature_C,x,y,y2,x_reduced,y_reduced,y2_reduced\n";
+    std::vector<FreeMasterCurveRow> rows;
     for (std::size_t k = 0; k < states.size() && k < shifts.size(); ++k) {
       const auto& s = states[k];
       const auto [a, b] = factors(k);
       for (std::size_t i = 0; i < s.x.size(); ++i) {
         const bool has2 = i < s.y2.size();
-        csv += fmt::format("{},{},{},{},{},{},{}\n", csv_cell(s.temperature_C), csv_cell(s.x[i]),
-                           csv_cell(s.y[i]), has2 ? csv_cell(s.y2[i]) : "", csv_cell(a * s.x[i]),
-                           csv_cell(s.y[i] / b), has2 ? csv_cell(s.y2[i] / b) : "");
+        rows.push_back({.temperature_C = s.temperature_C,
+                        .x = s.x[i],
+                        .y = s.y[i],
+                        .y2 = has2 ? s.y2[i] : kEmpty,
+                        .x_reduced = a * s.x[i],
+                        .y_reduced = s.y[i] / b,
+                        .y2_reduced = has2 ? s.y2[i] / b : kEmpty});
       }
     }
-    return csv;
+    return to_csv(rows);
   }
-  csv = "temperature_C,stress_Pa,eta_r,eta_r_stderr,stress_reduced_Pa,eta_r_reduced,flags\n";
+  std::vector<PhysicsMasterCurveRow> rows;
   for (std::size_t k = 0; k < run.relative.size() && k < shifts.size() && k < states.size(); ++k) {
     const auto& r = run.relative[k];
     const auto [a, b] = factors(k);
     for (std::size_t i = 0; i < r.size(); ++i) {
       const bool used = r.usable(i);
-      csv += fmt::format("{},{},{},{},{},{},{}\n", csv_cell(states[k].temperature_C),
-                         csv_cell(r.stress_Pa[i]), csv_cell(r.relative_viscosity[i]),
-                         csv_cell(r.stderr_with_eta0(i)), used ? csv_cell(a * r.stress_Pa[i]) : "",
-                         used ? csv_cell(r.relative_viscosity[i] / b) : "", r.flags[i]);
+      rows.push_back({.temperature_C = states[k].temperature_C,
+                      .stress_Pa = r.stress_Pa[i],
+                      .eta_r = r.relative_viscosity[i],
+                      .eta_r_stderr = r.stderr_with_eta0(i),
+                      .stress_reduced_Pa = used ? a * r.stress_Pa[i] : kEmpty,
+                      .eta_r_reduced = used ? r.relative_viscosity[i] / b : kEmpty,
+                      .flags = r.flags[i]});
     }
   }
-  return csv;
+  return to_csv(rows);
 }
 
 std::string shift_law_csv(const MasterCurveRun& run) {
-  std::string csv = "temperature_C,log10_aT_wlf,log10_aT_arrhenius\n";
+  std::vector<ShiftLawRow> rows;
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
   for (const auto& s : run.states) {
     if (!std::isfinite(s.temperature_C)) continue;
     lo = std::min(lo, s.temperature_C);
     hi = std::max(hi, s.temperature_C);
   }
-  if (!(lo <= hi)) return csv;
   constexpr int kRows = 101;
-  for (int k = 0; k < kRows; ++k) {
+  for (int k = 0; k < kRows && lo <= hi; ++k) {
     const double t = lo + (hi - lo) * k / (kRows - 1.0);
-    csv += fmt::format("{},{},{}\n", csv_cell(t), csv_cell(run.summary.wlf.log10_aT(t)),
-                       csv_cell(run.summary.arrhenius.log10_aT(t)));
+    rows.push_back({.temperature_C = t,
+                    .log10_aT_wlf = run.summary.wlf.log10_aT(t),
+                    .log10_aT_arrhenius = run.summary.arrhenius.log10_aT(t)});
   }
-  return csv;
+  return to_csv(rows);
 }
 
 Status write_master_curve(const std::filesystem::path& dir, const MasterCurveRun& run) {
   return detail::write_files(
-      dir, {{"shifts.csv", shifts_csv(run.summary)},
-            {"master_curve.csv", master_curve_csv(run)},
-            {"shift_law_curve.csv", shift_law_csv(run)},
+      dir, {{kShiftsCsvFile, shifts_csv(run.summary)},
+            {kMasterCurveCsvFile, master_curve_csv(run)},
+            {kShiftLawCsvFile, shift_law_csv(run)},
             {"summary.json", master_curve_summary_json(run.summary).dump(2) + "\n"}});
 }
 

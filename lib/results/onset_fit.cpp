@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 
+#include "results/flow_tables.hpp"
 #include "results/format.hpp"
 #include "results/json_fields.hpp"
 
@@ -168,32 +169,32 @@ json onset_summary_json(const OnsetSummary& s) {
 
 std::string onset_csv(const OnsetSummary& s) {
   const bool sim = !s.states.empty() && s.states.front().simulation.has_value();
-  std::string csv =
-      "temperature_C,sigma_star_Pa,sigma_star_Pa_stderr,onset_stress_Pa,onset_stress_Pa_stderr";
-  if (sim) csv += ",sigma0_Pa,sigma0_Pa_stderr,critical_load_N,critical_load_N_stderr";
-  csv += "\n";
+  constexpr double kEmpty = std::numeric_limits<double>::quiet_NaN();
+  std::vector<OnsetRow> rows;
   for (const auto& st : s.states) {
     const fit::FittedParameter* ss =
         fit::find_parameter(st.wyart_cates.parameters, "sigma_star_Pa");
     const fit::OnsetStress& o = st.onset;
-    csv += fmt::format("{},{},{},{},{}", csv_cell(st.temperature_C), ss ? csv_cell(ss->value) : "",
-                       ss && ss->has_stderr ? csv_cell(ss->stderr_value) : "",
-                       o.found ? csv_cell(o.onset_stress_Pa) : "",
-                       o.found ? csv_cell(o.onset_stress_Pa_stderr) : "");
+    OnsetRow row{.temperature_C = st.temperature_C,
+                 .sigma_star_Pa = ss ? ss->value : kEmpty,
+                 .sigma_star_Pa_stderr = ss && ss->has_stderr ? ss->stderr_value : kEmpty,
+                 .onset_stress_Pa = o.found ? o.onset_stress_Pa : kEmpty,
+                 .onset_stress_Pa_stderr = o.found ? o.onset_stress_Pa_stderr : kEmpty};
     if (sim && st.simulation) {
       const fit::SimulationMatch& m = *st.simulation;
-      csv += fmt::format(
-          ",{},{},{},{}", csv_cell(m.sigma0_Pa), m.has_stderr ? csv_cell(m.sigma0_Pa_stderr) : "",
-          m.has_critical_load ? csv_cell(m.critical_load_N) : "",
-          m.has_critical_load && m.has_stderr ? csv_cell(m.critical_load_N_stderr) : "");
+      row.sigma0_Pa = m.sigma0_Pa;
+      row.sigma0_Pa_stderr = m.has_stderr ? m.sigma0_Pa_stderr : kEmpty;
+      row.critical_load_N = m.has_critical_load ? m.critical_load_N : kEmpty;
+      row.critical_load_N_stderr =
+          m.has_critical_load && m.has_stderr ? m.critical_load_N_stderr : kEmpty;
     }
-    csv += "\n";
+    rows.push_back(row);
   }
-  return csv;
+  return to_csv(rows, sim);
 }
 
 std::string onset_fit_curve_csv(const OnsetRun& run) {
-  std::string csv = "temperature_C,stress_Pa,eta_r,eta_r_stderr,eta_r_model,residual,flags\n";
+  std::vector<OnsetFitRow> rows;
   for (std::size_t k = 0; k < run.curves.size() && k < run.summary.states.size(); ++k) {
     const auto& rel = run.curves[k];
     const OnsetState& st = run.summary.states[k];
@@ -202,16 +203,20 @@ std::string onset_fit_curve_csv(const OnsetRun& run) {
       const double model = st.wyart_cates.relative_viscosity_at(sigma, st.volume_fraction);
       const double residual = rel.usable(i) ? std::log(rel.relative_viscosity[i]) - std::log(model)
                                             : std::numeric_limits<double>::quiet_NaN();
-      csv += fmt::format("{},{},{},{},{},{},{}\n", csv_cell(rel.temperature_C), csv_cell(sigma),
-                         csv_cell(rel.relative_viscosity[i]), csv_cell(rel.stderr_with_eta0(i)),
-                         csv_cell(model), csv_cell(residual), rel.flags[i]);
+      rows.push_back({.temperature_C = rel.temperature_C,
+                      .stress_Pa = sigma,
+                      .eta_r = rel.relative_viscosity[i],
+                      .eta_r_stderr = rel.stderr_with_eta0(i),
+                      .eta_r_model = model,
+                      .residual = residual,
+                      .flags = rel.flags[i]});
     }
   }
-  return csv;
+  return to_csv(rows);
 }
 
 std::string onset_model_curve_csv(const OnsetRun& run) {
-  std::string csv = "temperature_C,stress_Pa,eta_r_model\n";
+  std::vector<OnsetModelRow> rows;
   for (std::size_t k = 0; k < run.curves.size() && k < run.summary.states.size(); ++k) {
     const auto& rel = run.curves[k];
     const OnsetState& st = run.summary.states[k];
@@ -224,18 +229,19 @@ std::string onset_model_curve_csv(const OnsetRun& run) {
     constexpr int kModelPoints = 100;
     for (int m = 0; m < kModelPoints && lo < hi; ++m) {
       const double sigma = lo * std::pow(hi / lo, static_cast<double>(m) / (kModelPoints - 1));
-      csv += fmt::format("{},{},{}\n", csv_cell(rel.temperature_C), csv_cell(sigma),
-                         csv_cell(st.wyart_cates.relative_viscosity_at(sigma, st.volume_fraction)));
+      rows.push_back({.temperature_C = rel.temperature_C,
+                      .stress_Pa = sigma,
+                      .eta_r_model = st.wyart_cates.relative_viscosity_at(sigma, st.volume_fraction)});
     }
   }
-  return csv;
+  return to_csv(rows);
 }
 
 Status write_onset(const std::filesystem::path& dir, const OnsetRun& run) {
   return detail::write_files(dir,
-                             {{"onset.csv", onset_csv(run.summary)},
-                              {"fit_curve.csv", onset_fit_curve_csv(run)},
-                              {"model_curve.csv", onset_model_curve_csv(run)},
+                             {{kOnsetCsvFile, onset_csv(run.summary)},
+                              {kFitCurveCsvFile, onset_fit_curve_csv(run)},
+                              {kModelCurveCsvFile, onset_model_curve_csv(run)},
                               {"summary.json", onset_summary_json(run.summary).dump(2) + "\n"}});
 }
 

@@ -25,7 +25,7 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"fit", {"core", "signal", "flow"}},
     {"sim", {"core"}},
     {"report", {"core", "io", "results"}},
-    {"results", {"core", "calibration", "reversal", "signal", "flow", "fit", "sim"}},
+    {"results", {"core", "io", "calibration", "reversal", "signal", "flow", "fit", "sim"}},
 };
 
 // third-party header prefix -> the only modules that may include it.
