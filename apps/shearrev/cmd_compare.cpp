@@ -53,9 +53,9 @@ int run_compare(const CompareCommandOptions& o) {
   if (Status s = ensure_writable_directory(out); !s) return report_error(s.error());
   if (Status s = results::write_comparison(out, *comparison); !s) return report_error(s.error());
   for (const auto& w : comparison->warnings) report_warning(w);
-  fmt::print("compare: {} rates matched, sigma0 = {:.4g} Pa ({}) -> {}\n",
-             comparison->rates.size(), comparison->stress_scale.sigma0_Pa,
-             comparison->stress_scale.source, (out / "comparison.json").string());
+  fmt::print("compare: {} rates matched, sigma0 = {:.4g} Pa ({}) -> {}\n", comparison->rates.size(),
+             comparison->stress_scale.sigma0_Pa, comparison->stress_scale.source,
+             (out / "comparison.json").string());
   return 0;
 }
 

@@ -152,23 +152,21 @@ int run_eta0(const Eta0CommandOptions& o) {
       warnings.push_back(fmt::format("parameter {} is not finite; written as null", p.name));
     }
   }
-  const results::Eta0RunOptions options{
-      .model = std::string(fit::eta0_model_name(fit->model)),
-      .tref_C = o.tref_C,
-      .torque_resolution_N_m = o.torque_resolution_N_m,
-      .stress_per_torque_Pa_per_N_m = o.stress_per_torque,
-      .T0_fixed_K = o.fixed_T0_K,
-      .T0_prior_K = o.T0_prior_K,
-      .T0_prior_sigma_K = o.T0_prior_sigma_K,
-      .merge_tolerance_K = 0.5,
-      .plateau = o.plateau,
-      .plateau_method = plateau_method(*estimator),
-      .strict = o.strict,
-      .temperatures = o.temperatures.in_block_order,
-      .block_temperatures = o.temperatures.by_name};
+  const results::Eta0RunOptions options{.model = std::string(fit::eta0_model_name(fit->model)),
+                                        .tref_C = o.tref_C,
+                                        .torque_resolution_N_m = o.torque_resolution_N_m,
+                                        .stress_per_torque_Pa_per_N_m = o.stress_per_torque,
+                                        .T0_fixed_K = o.fixed_T0_K,
+                                        .T0_prior_K = o.T0_prior_K,
+                                        .T0_prior_sigma_K = o.T0_prior_sigma_K,
+                                        .merge_tolerance_K = 0.5,
+                                        .plateau = o.plateau,
+                                        .plateau_method = plateau_method(*estimator),
+                                        .strict = o.strict,
+                                        .temperatures = o.temperatures.in_block_order,
+                                        .block_temperatures = o.temperatures.by_name};
   summary.fit = std::move(*fit);
-  summary.provenance =
-      results::flow_provenance(inputs->provenance, results::options_json(options));
+  summary.provenance = results::flow_provenance(inputs->provenance, results::options_json(options));
   for (const auto& w : warnings) report_warning(w);
   fmt::print("{}", summary.fit.brief_report());
   if (o.out.empty()) return 0;

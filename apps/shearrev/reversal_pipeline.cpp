@@ -90,17 +90,18 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
   };
   h5 = io::Hdf5WriteOptions{};
   if (compact_enough(trace.stress_Pa, trace.stress_resolution_Pa)) {
-    h5.float32_channels.push_back("stress_Pa");
+    h5.float32_channels.push_back(results::kCalibratedStressChannel);
   }
   if (compact_enough(trace.strain, trace.strain_resolution))
-    h5.float32_channels.push_back("strain");
-  if (mode == CalibratedOutput::kCompact) h5.uint8_channels.push_back("masked");
+    h5.float32_channels.push_back(results::kCalibratedStrainChannel);
+  if (mode == CalibratedOutput::kCompact)
+    h5.uint8_channels.push_back(results::kCalibratedMaskedChannel);
   auto channel = [&](std::string name, std::string unit, std::vector<double>&& samples) {
     Channel c = make_channel(std::move(name), std::move(samples), std::move(unit));
     if (uniform) {
       c.time_base = *uniform;
     } else {
-      c.time_channel = "time_s";
+      c.time_channel = results::kCalibratedTimeChannel;
     }
     return c;
   };
@@ -113,11 +114,14 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
   if (uniform) masked = std::move(trace.time_s);
   masked.assign(flags.begin(), flags.end());
   if (!uniform) {
-    block.channels.push_back(make_channel("time_s", std::move(trace.time_s), "s"));
+    block.channels.push_back(
+        make_channel(results::kCalibratedTimeChannel, std::move(trace.time_s), "s"));
   }
-  block.channels.push_back(channel("stress_Pa", "Pa", std::move(trace.stress_Pa)));
-  block.channels.push_back(channel("strain", "1", std::move(trace.strain)));
-  block.channels.push_back(channel("masked", "1", std::move(masked)));
+  block.channels.push_back(
+      channel(results::kCalibratedStressChannel, "Pa", std::move(trace.stress_Pa)));
+  block.channels.push_back(
+      channel(results::kCalibratedStrainChannel, "1", std::move(trace.strain)));
+  block.channels.push_back(channel(results::kCalibratedMaskedChannel, "1", std::move(masked)));
   d.blocks.push_back(std::move(block));
   return d;
 }

@@ -19,9 +19,9 @@
 #include "report/report.hpp"
 #include "report/section_util.hpp"
 #include "results/eta0_fit.hpp"
-#include "results/master_curve.hpp"
 #include "results/flow_tables.hpp"
 #include "results/format.hpp"
+#include "results/master_curve.hpp"
 #include "results/onset_fit.hpp"
 
 namespace shearrev::report::detail {

@@ -29,10 +29,6 @@ namespace shearrev::report::detail {
 [[nodiscard]] const nlohmann::json& obj(const nlohmann::json& j, std::string_view key);
 /// j[key] as a list of strings (non-strings dumped as JSON); empty when absent.
 [[nodiscard]] std::vector<std::string> strings(const nlohmann::json& j, std::string_view key);
-/// j[key] = [{"path", "sha256"}, ...] as (path, hash) pairs.
-[[nodiscard]] std::vector<std::pair<std::string, std::string>> input_list(const nlohmann::json& j,
-                                                                          std::string_view key);
-
 /// A required file of a result directory; the error names the directory, the kind of result
 /// and the missing file.
 [[nodiscard]] Status require_file(const std::filesystem::path& dir, const std::string& file,

@@ -21,6 +21,7 @@
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
+#include "results/schema.hpp"
 #include "results/simulation_run.hpp"
 #include "results/sweep.hpp"
 #include "results/sweep_flow_curve.hpp"
@@ -71,21 +72,6 @@ std::vector<std::string> strings(const json& j, std::string_view key) {
   const auto it = j.find(key);
   if (it == j.end() || !it->is_array()) return out;
   for (const auto& v : *it) out.push_back(v.is_string() ? v.get<std::string>() : v.dump());
-  return out;
-}
-
-std::vector<std::pair<std::string, std::string>> input_list(const json& j, std::string_view key) {
-  std::vector<std::pair<std::string, std::string>> out;
-  if (!j.is_object()) return out;
-  const auto it = j.find(key);
-  if (it == j.end() || !it->is_array()) return out;
-  for (const auto& v : *it) {
-    if (v.is_string()) {
-      out.emplace_back(v.get<std::string>(), "");
-    } else if (v.is_object()) {
-      out.emplace_back(str(v, "path"), str(v, "sha256"));
-    }
-  }
   return out;
 }
 
@@ -162,20 +148,15 @@ using namespace detail;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-const std::vector<std::string>& known_schemas() {
-  static const std::vector<std::string> schemas = {
-      "shearrev.reversal.v1",   "shearrev.mastercurve.v1", "shearrev.eta0.v1", "shearrev.onset.v1",
-      "shearrev.simulation.v1", "shearrev.comparison.v1",  "shearrev.sweep.v1"};
-  return schemas;
-}
+using results::known_schemas;
 
 Status check_schema(const fs::path& file, const json& j) {
-  if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string()) {
+  const std::string schema = results::schema_of(j);
+  if (schema.empty()) {
     return make_error(ErrorCode::kUnsupported,
-                      "{}: no \"schema\" key; expected a shearrev result (one of {})",
-                      file.string(), fmt::join(known_schemas(), ", "));
+                      "{}: no \"{}\" key; expected a shearrev result (one of {})", file.string(),
+                      results::kSchemaKey, fmt::join(known_schemas(), ", "));
   }
-  const std::string schema = j["schema"].get<std::string>();
   for (const auto& k : known_schemas()) {
     if (schema == k) return Status::ok();
   }
@@ -272,10 +253,12 @@ Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem,
                       h5.string());
   }
   const Block& b = d.blocks.front();
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* stress, require_channel(b, "stress_Pa", h5.string()));
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* strain, require_channel(b, "strain", h5.string()));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* stress,
+                            require_channel(b, results::kCalibratedStressChannel, h5.string()));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* strain,
+                            require_channel(b, results::kCalibratedStrainChannel, h5.string()));
   SHEARREV_ASSIGN_OR_RETURN(std::vector<double> t, sample_times(b, *stress, h5.string()));
-  const Channel* masked = b.find_channel("masked");
+  const Channel* masked = b.find_channel(results::kCalibratedMaskedChannel);
   if (masked == nullptr) {
     notes.push_back(h5.string() +
                     " has no 'masked' channel (written by an older shearrev): the trace figure "
@@ -977,12 +960,12 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
     }
     SHEARREV_ASSIGN_OR_RETURN(json j, read_json(*json_file));
     SHEARREV_RETURN_IF_ERROR(check_schema(*json_file, j));
-    const std::string schema = str(j, "schema");
+    const std::string schema = results::schema_of(j);
     if (json_file->filename() == "sweep.json" && schema != results::kSweepSchema) {
       return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected {}",
                         json_file->string(), schema, results::kSweepSchema);
     }
-    if (json_file->filename() == "comparison.json" && schema != "shearrev.comparison.v1") {
+    if (json_file->filename() == "comparison.json" && schema != results::kComparisonSchema) {
       return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected shearrev.comparison.v1",
                         json_file->string(), schema);
     }
@@ -991,7 +974,7 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
       SHEARREV_ASSIGN_OR_RETURN(const results::ReversalSummaryFile summary,
                                 results::parse_reversal_summary(j.dump(), json_file->string()));
       sec = load_reversal_input(dir, summary);
-    } else if (schema == "shearrev.comparison.v1") {
+    } else if (schema == results::kComparisonSchema) {
       sec = load_comparison(dir);
     } else if (schema == results::kSimulationSchema) {
       SHEARREV_ASSIGN_OR_RETURN(results::SimulationSummary summary,

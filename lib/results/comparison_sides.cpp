@@ -35,8 +35,8 @@ Expected<std::vector<std::string>> rates_stems(const fs::path& rates) {
 }
 
 // One simulated run read off with the experiment's windows; `radius_m` is its virtual DAQ's.
-Expected<ReadoffPoint> analyse_run(const fs::path& run_dir, const reversal::ReversalOptions& windows,
-                                   double& radius_m) {
+Expected<ReadoffPoint> analyse_run(const fs::path& run_dir,
+                                   const reversal::ReversalOptions& windows, double& radius_m) {
   const fs::path daq = run_dir / "virtual_daq.csv";
   std::error_code ec;
   if (!fs::exists(daq, ec)) {
@@ -108,13 +108,13 @@ Expected<StressScale> fitted_scale(const ExperimentSide& e, const SimulationSide
                       sim_dir.string(), m.error().message);
   }
   for (const auto& w : m->warnings) warnings.push_back("sigma0 fit: " + w);
-  return StressScale{
-      .sigma0_Pa = m->sigma0_Pa,
-      .sigma0_Pa_stderr = m->sigma0_Pa_stderr,
-      .critical_load_N =
-          m->has_critical_load ? m->critical_load_N : std::numeric_limits<double>::quiet_NaN(),
-      .radius_m = radius_m,
-      .source = "fitted"};
+  return StressScale{.sigma0_Pa = m->sigma0_Pa,
+                     .sigma0_Pa_stderr = m->sigma0_Pa_stderr,
+                     .critical_load_N = m->has_critical_load
+                                            ? m->critical_load_N
+                                            : std::numeric_limits<double>::quiet_NaN(),
+                     .radius_m = radius_m,
+                     .source = "fitted"};
 }
 
 }  // namespace
@@ -215,9 +215,8 @@ Expected<SimulationSide> load_simulation(const fs::path& dir,
     sim.runs.push_back(rd.string());
     sim.points.push_back(std::move(p));
   }
-  std::sort(sim.points.begin(), sim.points.end(), [](const auto& a, const auto& b) {
-    return a.stress_reduced < b.stress_reduced;
-  });
+  std::sort(sim.points.begin(), sim.points.end(),
+            [](const auto& a, const auto& b) { return a.stress_reduced < b.stress_reduced; });
   return sim;
 }
 

@@ -40,8 +40,8 @@ struct CompareOptions {
 
 /// The experiment: one point per input and rate of a `shearrev reversal` directory.
 struct ExperimentSide {
-  std::vector<ReadoffPoint> points;  ///< stress_Pa = eta_inf eta0 rate, with the eta_rev curve
-  std::vector<std::string> inputs;   ///< the reversal's input files
+  std::vector<ReadoffPoint> points;   ///< stress_Pa = eta_inf eta0 rate, with the eta_rev curve
+  std::vector<std::string> inputs;    ///< the reversal's input files
   reversal::ReversalOptions options;  ///< the first summary's provenance options
   nlohmann::json options_json;        ///< the same as written (null when the file has none)
   double eta0_Pa_s = 0.0;             ///< the first summary's [Pa s]

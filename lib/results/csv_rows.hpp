@@ -92,9 +92,9 @@ template <class Row, class Columns>
       if (v) {
         for (std::size_t r = 0; r < v->size() && status; ++r) {
           if ((*v)[r] > static_cast<std::size_t>(std::numeric_limits<T>::max())) {
-            status = make_error(ErrorCode::kParse, "{}:{}: column '{}' holds {}; expected at most {}",
-                                table.path, table.row_lines[r], name, (*v)[r],
-                                std::numeric_limits<T>::max());
+            status = make_error(ErrorCode::kParse,
+                                "{}:{}: column '{}' holds {}; expected at most {}", table.path,
+                                table.row_lines[r], name, (*v)[r], std::numeric_limits<T>::max());
           }
         }
       }

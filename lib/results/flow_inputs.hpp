@@ -68,7 +68,7 @@ struct BlockTemperatures {
 struct ChannelStates {
   std::vector<flow::ShiftState> states;
   std::vector<std::vector<LeftOutPoints>> left_out;  ///< per state
-  nlohmann::json inputs = nlohmann::json::array();            ///< [{path, sha256, format}]
+  nlohmann::json inputs = nlohmann::json::array();   ///< [{path, sha256, format}]
   std::vector<std::string> warnings;
 };
 [[nodiscard]] Expected<ChannelStates> read_channel_states(const std::vector<std::string>& paths,

@@ -19,18 +19,18 @@ namespace shearrev::results {
 
 /// `shearrev eta0`.
 struct Eta0RunOptions {
-  std::string model;                           ///< arrhenius | vft | wlf | cheng
-  std::optional<double> tref_C;                ///< reference temperature [degC]; null = mean
-  double torque_resolution_N_m = 1e-7;         ///< [N m], points below are flagged
-  double stress_per_torque_Pa_per_N_m = 0.0;   ///< geometry factor [Pa per N m]; 0 = unknown
-  std::optional<double> T0_fixed_K;            ///< VFT/WLF: T0 fixed [K]
-  std::optional<double> T0_prior_K;            ///< VFT/WLF: Gaussian prior centre on T0 [K]
-  double T0_prior_sigma_K = 10.0;              ///< its standard deviation [K]
-  double merge_tolerance_K = 0.5;              ///< states within this are merged [K]
-  std::string plateau = "auto";                ///< auto | offset | median | mean
-  std::string plateau_method;                  ///< the estimator in words
-  bool strict = false;                         ///< non-positive points are an error
-  std::vector<double> temperatures;            ///< --temperatures, in block order [degC]
+  std::string model;                            ///< arrhenius | vft | wlf | cheng
+  std::optional<double> tref_C;                 ///< reference temperature [degC]; null = mean
+  double torque_resolution_N_m = 1e-7;          ///< [N m], points below are flagged
+  double stress_per_torque_Pa_per_N_m = 0.0;    ///< geometry factor [Pa per N m]; 0 = unknown
+  std::optional<double> T0_fixed_K;             ///< VFT/WLF: T0 fixed [K]
+  std::optional<double> T0_prior_K;             ///< VFT/WLF: Gaussian prior centre on T0 [K]
+  double T0_prior_sigma_K = 10.0;               ///< its standard deviation [K]
+  double merge_tolerance_K = 0.5;               ///< states within this are merged [K]
+  std::string plateau = "auto";                 ///< auto | offset | median | mean
+  std::string plateau_method;                   ///< the estimator in words
+  bool strict = false;                          ///< non-positive points are an error
+  std::vector<double> temperatures;             ///< --temperatures, in block order [degC]
   std::vector<std::string> block_temperatures;  ///< --block-temperature NAME=T
 
   template <class Self, class F>

@@ -194,7 +194,8 @@ Expected<std::vector<OnsetRow>> read_onset_table(const std::filesystem::path& di
   SHEARREV_ASSIGN_OR_RETURN(const Table table, read_table(dir / kOnsetCsvFile));
   std::vector<OnsetRow> rows;
   SHEARREV_RETURN_IF_ERROR(detail::read_csv_rows(table, SHEARREV_COLUMNS(onset_columns), rows));
-  const std::vector<std::string> sim = names_of<OnsetRow>(SHEARREV_COLUMNS(onset_simulation_columns));
+  const std::vector<std::string> sim =
+      names_of<OnsetRow>(SHEARREV_COLUMNS(onset_simulation_columns));
   if (table.has_column(sim.front())) {
     std::vector<OnsetRow> with_sim;
     SHEARREV_RETURN_IF_ERROR(

@@ -73,8 +73,8 @@ struct PhysicsMasterCurveRow {
 
 /// master_curve.csv read back: the rows of its one layout.
 struct MasterCurvePoints {
-  bool physics = false;                        ///< which layout the file has
-  std::vector<FreeMasterCurveRow> free;        ///< the free layout's rows (physics false)
+  bool physics = false;                         ///< which layout the file has
+  std::vector<FreeMasterCurveRow> free;         ///< the free layout's rows (physics false)
   std::vector<PhysicsMasterCurveRow> relative;  ///< the physics layout's rows (physics true)
 };
 

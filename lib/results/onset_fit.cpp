@@ -229,9 +229,10 @@ std::string onset_model_curve_csv(const OnsetRun& run) {
     constexpr int kModelPoints = 100;
     for (int m = 0; m < kModelPoints && lo < hi; ++m) {
       const double sigma = lo * std::pow(hi / lo, static_cast<double>(m) / (kModelPoints - 1));
-      rows.push_back({.temperature_C = rel.temperature_C,
-                      .stress_Pa = sigma,
-                      .eta_r_model = st.wyart_cates.relative_viscosity_at(sigma, st.volume_fraction)});
+      rows.push_back(
+          {.temperature_C = rel.temperature_C,
+           .stress_Pa = sigma,
+           .eta_r_model = st.wyart_cates.relative_viscosity_at(sigma, st.volume_fraction)});
     }
   }
   return to_csv(rows);

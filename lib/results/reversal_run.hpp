@@ -30,6 +30,12 @@ namespace shearrev::results {
 
 inline constexpr const char* kReversalSchema = "shearrev.reversal.v1";
 
+/// The channels of DIR/<stem>/calibrated.h5 (written by the app through io, read by the report).
+inline constexpr const char* kCalibratedTimeChannel = "time_s";       ///< [s]
+inline constexpr const char* kCalibratedStressChannel = "stress_Pa";  ///< [Pa]
+inline constexpr const char* kCalibratedStrainChannel = "strain";     ///< [-]
+inline constexpr const char* kCalibratedMaskedChannel = "masked";     ///< 1 = masked sample
+
 /// What calibration did, as summary.json reports it (the trace's scalars, not its samples).
 struct CalibrationRecord {
   std::string block;  ///< data block analysed

@@ -85,10 +85,10 @@ TEST(FlowOptions, OnsetProvenanceHoldsEveryFieldAndReadsItBack) {
 
 TEST(FlowOptions, KeepsTheKeyNamesOfTheFilesWrittenBeforeTheLists) {
   const json eta0 = options_json(Eta0RunOptions{});
-  for (const char* key : {"model", "tref_C", "torque_resolution_N_m", "stress_per_torque_Pa_per_N_m",
-                          "T0_fixed_K", "T0_prior_K", "T0_prior_sigma_K", "merge_tolerance_K",
-                          "plateau", "plateau_method", "strict", "temperatures",
-                          "block_temperatures"}) {
+  for (const char* key :
+       {"model", "tref_C", "torque_resolution_N_m", "stress_per_torque_Pa_per_N_m", "T0_fixed_K",
+        "T0_prior_K", "T0_prior_sigma_K", "merge_tolerance_K", "plateau", "plateau_method",
+        "strict", "temperatures", "block_temperatures"}) {
     EXPECT_TRUE(eta0.contains(key)) << key;
   }
   const json mc = options_json(MasterCurveRunOptions{});

@@ -121,8 +121,9 @@ TEST_F(FlowTables, WritesANumberThatIsNotFiniteAsAnEmptyCellAndReadsItBackAsNaN)
 }
 
 TEST_F(FlowTables, NamesTheFileTheLineAndTheColumnOfABadCell) {
-  write(kEta0CsvFile, "temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points\n15,0.2,0.01,10\n"
-                      "25,abc,0.01,10\n");
+  write(kEta0CsvFile,
+        "temperature_C,eta0_Pa_s,eta0_Pa_s_stderr,n_points\n15,0.2,0.01,10\n"
+        "25,abc,0.01,10\n");
   auto bad = read_eta0_table(dir_);
   ASSERT_FALSE(bad);
   const std::string& m = bad.error().message;
