@@ -28,7 +28,6 @@
 
 namespace shearrev::python {
 using nlohmann::json;
-using results::json_number;
 
 namespace {
 

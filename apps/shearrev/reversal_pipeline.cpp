@@ -90,12 +90,12 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
   };
   h5 = io::Hdf5WriteOptions{};
   if (compact_enough(trace.stress_Pa, trace.stress_resolution_Pa)) {
-    h5.float32_channels.push_back(results::kCalibratedStressChannel);
+    h5.float32_channels.emplace_back(results::kCalibratedStressChannel);
   }
   if (compact_enough(trace.strain, trace.strain_resolution))
-    h5.float32_channels.push_back(results::kCalibratedStrainChannel);
+    h5.float32_channels.emplace_back(results::kCalibratedStrainChannel);
   if (mode == CalibratedOutput::kCompact)
-    h5.uint8_channels.push_back(results::kCalibratedMaskedChannel);
+    h5.uint8_channels.emplace_back(results::kCalibratedMaskedChannel);
   auto channel = [&](std::string name, std::string unit, std::vector<double>&& samples) {
     Channel c = make_channel(std::move(name), std::move(samples), std::move(unit));
     if (uniform) {

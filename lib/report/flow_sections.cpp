@@ -157,7 +157,7 @@ Expected<Section> load_mastercurve(const fs::path& dir,
     sec.figures.push_back(std::move(raw));
     sec.figures.push_back(std::move(shifted));
   } else {
-    sec.notes.push_back(
+    sec.notes.emplace_back(
         "no master_curve.csv: the per-temperature and master-curve figures are "
         "skipped");
   }
@@ -207,7 +207,7 @@ Expected<Section> load_mastercurve(const fs::path& dir,
                                 .dashed = true});
     }
   } else {
-    sec.notes.push_back(
+    sec.notes.emplace_back(
         "no shift_law_curve.csv (written by `shearrev mastercurve`): the WLF and Arrhenius "
         "lines are not drawn");
   }
@@ -279,7 +279,7 @@ Expected<Section> load_eta0(const fs::path& dir, const results::Eta0Summary& sum
                               .color = 1,
                               .dashed = true});
   } else {
-    sec.notes.push_back(
+    sec.notes.emplace_back(
         "no model_curve.csv (written by `shearrev eta0`): the fitted model line is not drawn");
   }
   f.spec.panels.push_back(std::move(p));
@@ -398,7 +398,7 @@ Expected<Section> load_onset(const fs::path& dir, const results::OnsetSummary& s
         "the residuals ln η_{r} − ln η_{r,model} below.";
     sec.figures.push_back(std::move(f));
   } else {
-    sec.notes.push_back("no fit_curve.csv: the Wyart–Cates figure is skipped");
+    sec.notes.emplace_back("no fit_curve.csv: the Wyart–Cates figure is skipped");
   }
   TableView rows{.caption = "onset.csv (± standard error)",
                  .header = {"T (°C)", "σ* fit (Pa)", "onset stress from data (Pa)"}};

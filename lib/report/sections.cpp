@@ -384,7 +384,7 @@ Expected<Section> load_reversal_input(const fs::path& dir,
                               trace_figure(dir / "calibrated.h5", stem, summary, sec.notes));
     sec.figures.push_back(std::move(trace));
   } else {
-    sec.notes.push_back("no calibrated.h5: the calibrated-trace figure is skipped");
+    sec.notes.emplace_back("no calibrated.h5: the calibrated-trace figure is skipped");
   }
   const reversal::ReversalSummary& s = summary.summary;
   TableView t{.caption = "Result (mean over reversals ± standard error; η relative to η_{0})",
@@ -563,6 +563,7 @@ Expected<Section> load_comparison(const fs::path& dir) {
   SHEARREV_ASSIGN_OR_RETURN(const results::Comparison cmp_typed, results::read_comparison(dir));
   const std::vector<results::MatchedRate>& rates = cmp_typed.rates;
   std::vector<double> rate;
+  rate.reserve(rates.size());
   for (const auto& m : rates) rate.push_back(m.experiment.rate_1_per_s);
   // eta_H, eta_inf, eta_C of a side (or of the difference) and their standard errors.
   auto values = [&](auto side, auto value, auto error) {
@@ -673,7 +674,7 @@ Section load_simulation(const fs::path& dir, const results::SimulationSummary& s
         {"repulsion before / after", "–",
          format_number(d.repulsion_before) + " / " + format_number(d.repulsion_after)}};
     if (!summary.all_lubrication_known) {
-      sec.notes.push_back(
+      sec.notes.emplace_back(
           "this summary predates the all-lubrication grouping: the direct column by force type "
           "is not known (the dashpots-as-contact row is)");
     }
@@ -829,6 +830,7 @@ Expected<Section> load_sweep(const fs::path& dir, const results::SweepSummary& s
   sec.title = "Sweep: " + dir.filename().string();
   const auto column = [&table](double sim::SteadyStateResult::*field) {
     std::vector<double> out;
+    out.reserve(table.size());
     for (const auto& r : table) out.push_back(r.steady.*field);
     return out;
   };

@@ -61,19 +61,44 @@ void append_csv_row(std::string& csv, const Row& row, Columns columns) {
   csv += '\n';
 }
 
+/// One column of a table, parsed for the type of its field (no column: monostate).
+using ParsedColumn = std::variant<std::monostate, std::vector<double>, std::vector<std::size_t>,
+                                  std::vector<std::string>>;
+
+/// The column `name` of `table` parsed as `T`s (numbers: an empty cell is NaN; whole numbers:
+/// counts >= 0 that fit T; text as it is).
+template <class T>
+[[nodiscard]] Expected<ParsedColumn> parse_column(const Table& table, std::string_view name) {
+  if constexpr (std::is_same_v<T, double>) {
+    SHEARREV_ASSIGN_OR_RETURN(std::vector<double> v, table.numbers(name));
+    return ParsedColumn(std::move(v));
+  } else if constexpr (std::is_integral_v<T>) {
+    SHEARREV_ASSIGN_OR_RETURN(std::vector<std::size_t> v, table.counts(name));
+    for (std::size_t r = 0; r < v.size(); ++r) {
+      if (v[r] > static_cast<std::size_t>(std::numeric_limits<T>::max())) {
+        return make_error(ErrorCode::kParse, "{}:{}: column '{}' holds {}; expected at most {}",
+                          table.path, table.row_lines[r], name, v[r],
+                          std::numeric_limits<T>::max());
+      }
+    }
+    return ParsedColumn(std::move(v));
+  } else {
+    SHEARREV_ASSIGN_OR_RETURN(std::vector<std::string> v, table.text(name));
+    return ParsedColumn(std::move(v));
+  }
+}
+
 /// Whether a column the list names must be in the table (kRequired: its absence is the reader's
 /// error, listing the columns there are) or may be absent (kOptional: the fields keep their
 /// defaults; for columns a writer adds only in some runs).
 enum class Presence { kRequired, kOptional };
 
-/// Every row of `table` as `Row`s, the columns `columns` lists read by name (numbers: an empty
-/// cell is NaN; whole numbers: counts >= 0; text as it is). The first bad cell is the Error.
+/// Every row of `table` as `Row`s, the columns `columns` lists read by name (parse_column). The
+/// first bad cell is the Error.
 template <class Row, class Columns>
 [[nodiscard]] Status read_csv_rows(const Table& table, Columns columns, std::vector<Row>& rows,
                                    Presence presence = Presence::kRequired) {
-  using Column = std::variant<std::monostate, std::vector<double>, std::vector<std::size_t>,
-                              std::vector<std::string>>;
-  std::vector<Column> parsed;
+  std::vector<ParsedColumn> parsed;
   Status status = Status::ok();
   Row probe{};
   columns(probe, [&](std::string_view name, const auto& field) {
@@ -82,36 +107,19 @@ template <class Row, class Columns>
       parsed.emplace_back();
       return;
     }
-    using T = std::decay_t<decltype(field)>;
-    if constexpr (std::is_same_v<T, double>) {
-      auto v = table.numbers(name);
-      if (!v) status = v.error();
-      if (v) parsed.emplace_back(std::move(*v));
-    } else if constexpr (std::is_integral_v<T>) {
-      auto v = table.counts(name);
-      if (v) {
-        for (std::size_t r = 0; r < v->size() && status; ++r) {
-          if ((*v)[r] > static_cast<std::size_t>(std::numeric_limits<T>::max())) {
-            status = make_error(ErrorCode::kParse,
-                                "{}:{}: column '{}' holds {}; expected at most {}", table.path,
-                                table.row_lines[r], name, (*v)[r], std::numeric_limits<T>::max());
-          }
-        }
-      }
-      if (!v) status = v.error();
-      if (v) parsed.emplace_back(std::move(*v));
-    } else {
-      auto v = table.text(name);
-      if (!v) status = v.error();
-      if (v) parsed.emplace_back(std::move(*v));
+    auto column = parse_column<std::decay_t<decltype(field)>>(table, name);
+    if (!column) {
+      status = column.error();
+      return;
     }
+    parsed.push_back(std::move(*column));
   });
   SHEARREV_RETURN_IF_ERROR(status);
   rows.assign(table.rows.size(), Row{});
   for (std::size_t r = 0; r < rows.size(); ++r) {
     std::size_t k = 0;
     columns(rows[r], [&](std::string_view, auto& field) {
-      const Column& c = parsed[k++];
+      const ParsedColumn& c = parsed[k++];
       using T = std::decay_t<decltype(field)>;
       if constexpr (std::is_same_v<T, double>) {
         if (const auto* v = std::get_if<std::vector<double>>(&c)) field = (*v)[r];

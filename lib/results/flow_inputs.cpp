@@ -142,6 +142,7 @@ Expected<FlowInputs> read_flow_inputs(const std::vector<std::string>& paths,
     out.provenance.push_back(nullptr);
   }
   std::vector<Dataset*> datasets;
+  datasets.reserve(pending.size());
   for (auto& p : pending) datasets.push_back(&p.data);
   SHEARREV_RETURN_IF_ERROR(assign_block_temperatures(datasets, temperatures));
   for (auto& [path, hash, data, index] : pending) {
@@ -184,6 +185,7 @@ Expected<ChannelStates> read_channel_states(const std::vector<std::string>& path
     datasets.push_back(std::move(data));
   }
   std::vector<Dataset*> pointers;
+  pointers.reserve(datasets.size());
   for (auto& d : datasets) pointers.push_back(&d);
   SHEARREV_RETURN_IF_ERROR(assign_block_temperatures(pointers, temperatures));
   std::vector<flow::ShiftState> blocks;

@@ -33,7 +33,8 @@ std::string sweep_curve_name(const SweepFlowCurveRow& row) {
   std::string name;
   for (const auto& [key, value] : row.keys) {
     if (key == "shear_rate" || key == "shear_rates") continue;  // the rate axis
-    name += (name.empty() ? "" : ",") + key + "=" + value;
+    if (!name.empty()) name += ',';
+    name.append(key).append("=").append(value);
   }
   return name;
 }
