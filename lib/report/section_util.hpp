@@ -1,6 +1,6 @@
 #pragma once
 /// Internals shared by the section loaders of lib/report (sections.cpp, flow_sections.cpp):
-/// JSON and table access that never throws, and the figure building blocks every loader uses.
+/// JSON access that never throws, and the figure building blocks every loader uses.
 /// Not part of the public API.
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -15,14 +15,6 @@
 #include "results/eta_rev_curve.hpp"
 #include "results/master_curve.hpp"
 #include "results/onset_fit.hpp"
-#include "results/table.hpp"
-
-namespace shearrev::report {
-// The result tables are read by lib/results' one CSV reader.
-using results::parse_table;
-using results::read_table;
-using results::Table;
-}  // namespace shearrev::report
 
 namespace shearrev::report::detail {
 
@@ -37,18 +29,10 @@ namespace shearrev::report::detail {
 [[nodiscard]] const nlohmann::json& obj(const nlohmann::json& j, std::string_view key);
 /// j[key] as a list of strings (non-strings dumped as JSON); empty when absent.
 [[nodiscard]] std::vector<std::string> strings(const nlohmann::json& j, std::string_view key);
-/// j[key] = [{"path", "sha256"}, ...] as (path, hash) pairs.
-[[nodiscard]] std::vector<std::pair<std::string, std::string>> input_list(const nlohmann::json& j,
-                                                                          std::string_view key);
-
 /// A required file of a result directory; the error names the directory, the kind of result
 /// and the missing file.
 [[nodiscard]] Status require_file(const std::filesystem::path& dir, const std::string& file,
                                   const std::string& kind);
-
-/// The columns of `table` as numbers, all at once; the first error.
-[[nodiscard]] Expected<std::vector<std::vector<double>>> columns(
-    const Table& table, const std::vector<std::string>& names);
 
 /// value ± err as y, y - err, y + err vectors (for error bars and bands).
 struct WithErrors {

@@ -21,9 +21,10 @@
 #include "results/eta_rev_curve.hpp"
 #include "results/rates_table.hpp"
 #include "results/reversal_run.hpp"
+#include "results/schema.hpp"
 #include "results/simulation_run.hpp"
 #include "results/sweep.hpp"
-#include "results/table.hpp"
+#include "results/sweep_flow_curve.hpp"
 
 namespace shearrev::report {
 namespace fs = std::filesystem;
@@ -74,21 +75,6 @@ std::vector<std::string> strings(const json& j, std::string_view key) {
   return out;
 }
 
-std::vector<std::pair<std::string, std::string>> input_list(const json& j, std::string_view key) {
-  std::vector<std::pair<std::string, std::string>> out;
-  if (!j.is_object()) return out;
-  const auto it = j.find(key);
-  if (it == j.end() || !it->is_array()) return out;
-  for (const auto& v : *it) {
-    if (v.is_string()) {
-      out.emplace_back(v.get<std::string>(), "");
-    } else if (v.is_object()) {
-      out.emplace_back(str(v, "path"), str(v, "sha256"));
-    }
-  }
-  return out;
-}
-
 Status require_file(const fs::path& dir, const std::string& file, const std::string& kind) {
   std::error_code ec;
   if (!fs::is_regular_file(dir / file, ec)) {
@@ -98,16 +84,6 @@ Status require_file(const fs::path& dir, const std::string& file, const std::str
                       dir.string(), kind, file);
   }
   return Status::ok();
-}
-
-Expected<std::vector<std::vector<double>>> columns(const Table& table,
-                                                   const std::vector<std::string>& names) {
-  std::vector<std::vector<double>> out;
-  for (const auto& name : names) {
-    SHEARREV_ASSIGN_OR_RETURN(std::vector<double> c, table.numbers(name));
-    out.push_back(std::move(c));
-  }
-  return out;
 }
 
 WithErrors with_errors(const std::vector<double>& y, const std::vector<double>& err) {
@@ -172,20 +148,15 @@ using namespace detail;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-const std::vector<std::string>& known_schemas() {
-  static const std::vector<std::string> schemas = {
-      "shearrev.reversal.v1",   "shearrev.mastercurve.v1", "shearrev.eta0.v1", "shearrev.onset.v1",
-      "shearrev.simulation.v1", "shearrev.comparison.v1",  "shearrev.sweep.v1"};
-  return schemas;
-}
+using results::known_schemas;
 
 Status check_schema(const fs::path& file, const json& j) {
-  if (!j.is_object() || !j.contains("schema") || !j["schema"].is_string()) {
+  const std::string schema = results::schema_of(j);
+  if (schema.empty()) {
     return make_error(ErrorCode::kUnsupported,
-                      "{}: no \"schema\" key; expected a shearrev result (one of {})",
-                      file.string(), fmt::join(known_schemas(), ", "));
+                      "{}: no \"{}\" key; expected a shearrev result (one of {})", file.string(),
+                      results::kSchemaKey, fmt::join(known_schemas(), ", "));
   }
-  const std::string schema = j["schema"].get<std::string>();
   for (const auto& k : known_schemas()) {
     if (schema == k) return Status::ok();
   }
@@ -282,10 +253,12 @@ Expected<FigureEntry> trace_figure(const fs::path& h5, const std::string& stem,
                       h5.string());
   }
   const Block& b = d.blocks.front();
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* stress, require_channel(b, "stress_Pa", h5.string()));
-  SHEARREV_ASSIGN_OR_RETURN(const Channel* strain, require_channel(b, "strain", h5.string()));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* stress,
+                            require_channel(b, results::kCalibratedStressChannel, h5.string()));
+  SHEARREV_ASSIGN_OR_RETURN(const Channel* strain,
+                            require_channel(b, results::kCalibratedStrainChannel, h5.string()));
   SHEARREV_ASSIGN_OR_RETURN(std::vector<double> t, sample_times(b, *stress, h5.string()));
-  const Channel* masked = b.find_channel("masked");
+  const Channel* masked = b.find_channel(results::kCalibratedMaskedChannel);
   if (masked == nullptr) {
     notes.push_back(h5.string() +
                     " has no 'masked' channel (written by an older shearrev): the trace figure "
@@ -411,7 +384,7 @@ Expected<Section> load_reversal_input(const fs::path& dir,
                               trace_figure(dir / "calibrated.h5", stem, summary, sec.notes));
     sec.figures.push_back(std::move(trace));
   } else {
-    sec.notes.push_back("no calibrated.h5: the calibrated-trace figure is skipped");
+    sec.notes.emplace_back("no calibrated.h5: the calibrated-trace figure is skipped");
   }
   const reversal::ReversalSummary& s = summary.summary;
   TableView t{.caption = "Result (mean over reversals ± standard error; η relative to η_{0})",
@@ -590,6 +563,7 @@ Expected<Section> load_comparison(const fs::path& dir) {
   SHEARREV_ASSIGN_OR_RETURN(const results::Comparison cmp_typed, results::read_comparison(dir));
   const std::vector<results::MatchedRate>& rates = cmp_typed.rates;
   std::vector<double> rate;
+  rate.reserve(rates.size());
   for (const auto& m : rates) rate.push_back(m.experiment.rate_1_per_s);
   // eta_H, eta_inf, eta_C of a side (or of the difference) and their standard errors.
   auto values = [&](auto side, auto value, auto error) {
@@ -700,7 +674,7 @@ Section load_simulation(const fs::path& dir, const results::SimulationSummary& s
         {"repulsion before / after", "–",
          format_number(d.repulsion_before) + " / " + format_number(d.repulsion_after)}};
     if (!summary.all_lubrication_known) {
-      sec.notes.push_back(
+      sec.notes.emplace_back(
           "this summary predates the all-lubrication grouping: the direct column by force type "
           "is not known (the dashpots-as-contact row is)");
     }
@@ -847,37 +821,33 @@ std::optional<Section> simulation_group(const SimRuns& sims) {
 // summaries are returned in `runs` for the read-off-vs-direct figure.
 Expected<Section> load_sweep(const fs::path& dir, const results::SweepSummary& sweep,
                              SimRuns& runs) {
-  SHEARREV_RETURN_IF_ERROR(require_file(dir, "flowcurve.csv", "sweep"));
-  SHEARREV_ASSIGN_OR_RETURN(Table table, read_table(dir / "flowcurve.csv"));
+  SHEARREV_RETURN_IF_ERROR(require_file(dir, results::kSweepFlowCurveFile, "sweep"));
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<results::SweepFlowCurveRow> table,
+                            results::read_sweep_flow_curve(dir));
   Section sec;
   sec.dir = dir;
   sec.kind = "shearrev.sweep.v1";
   sec.title = "Sweep: " + dir.filename().string();
-  SHEARREV_ASSIGN_OR_RETURN(auto cols,
-                            columns(table, {"stress_reduced", "eta_r", "eta_r_stderr", "eta_hydro",
-                                            "eta_contact", "eta_repulsion", "shear_rate_reduced"}));
-  const std::size_t n = cols[0].size();
-  auto optional_column = [&](const char* name) {
-    if (!table.has_column(name)) return std::vector<double>(n, kNaN);
-    auto v = table.numbers(name);
-    return v ? *v : std::vector<double>(n, kNaN);
+  const auto column = [&table](double sim::SteadyStateResult::*field) {
+    std::vector<double> out;
+    out.reserve(table.size());
+    for (const auto& r : table) out.push_back(r.steady.*field);
+    return out;
   };
-  const std::vector<double> hydro_err = optional_column("eta_hydro_stderr");
-  const std::vector<double> contact_err = optional_column("eta_contact_stderr");
-  // Curves: the swept keys before shear_rate_reduced, other than the rate keys.
-  std::vector<std::string> group_keys;
-  for (const auto& c : table.columns) {
-    if (c == "shear_rate_reduced") break;
-    if (c != "shear_rate" && c != "shear_rates") group_keys.push_back(c);
-  }
+  using sim::SteadyStateResult;
+  const std::vector<std::vector<double>> cols = {
+      column(&SteadyStateResult::stress_reduced), column(&SteadyStateResult::eta_r),
+      column(&SteadyStateResult::eta_r_stderr),   column(&SteadyStateResult::eta_hydro),
+      column(&SteadyStateResult::eta_contact),    column(&SteadyStateResult::eta_repulsion),
+      column(&SteadyStateResult::shear_rate)};
+  const std::size_t n = table.size();
+  const std::vector<double> hydro_err = column(&SteadyStateResult::eta_hydro_stderr);
+  const std::vector<double> contact_err = column(&SteadyStateResult::eta_contact_stderr);
+  // Curves: the swept keys other than the rate.
   std::vector<std::string> group_of(n);
   std::vector<std::string> groups;
   for (std::size_t r = 0; r < n; ++r) {
-    std::string g;
-    for (const auto& key : group_keys) {
-      const auto idx = table.column_index(key);
-      g += (g.empty() ? "" : ",") + key + "=" + table.rows[r][*idx];
-    }
+    const std::string g = results::sweep_curve_name(table[r]);
     group_of[r] = g;
     if (std::find(groups.begin(), groups.end(), g) == groups.end()) groups.push_back(g);
   }
@@ -992,12 +962,12 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
     }
     SHEARREV_ASSIGN_OR_RETURN(json j, read_json(*json_file));
     SHEARREV_RETURN_IF_ERROR(check_schema(*json_file, j));
-    const std::string schema = str(j, "schema");
+    const std::string schema = results::schema_of(j);
     if (json_file->filename() == "sweep.json" && schema != results::kSweepSchema) {
       return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected {}",
                         json_file->string(), schema, results::kSweepSchema);
     }
-    if (json_file->filename() == "comparison.json" && schema != "shearrev.comparison.v1") {
+    if (json_file->filename() == "comparison.json" && schema != results::kComparisonSchema) {
       return make_error(ErrorCode::kUnsupported, "{}: schema '{}'; expected shearrev.comparison.v1",
                         json_file->string(), schema);
     }
@@ -1006,7 +976,7 @@ Expected<std::vector<Section>> load_results(const std::vector<fs::path>& dirs) {
       SHEARREV_ASSIGN_OR_RETURN(const results::ReversalSummaryFile summary,
                                 results::parse_reversal_summary(j.dump(), json_file->string()));
       sec = load_reversal_input(dir, summary);
-    } else if (schema == "shearrev.comparison.v1") {
+    } else if (schema == results::kComparisonSchema) {
       sec = load_comparison(dir);
     } else if (schema == results::kSimulationSchema) {
       SHEARREV_ASSIGN_OR_RETURN(results::SimulationSummary summary,
