@@ -131,6 +131,10 @@ endif()
 # lib/results: the typed home of every result file (writers, readers, schemas, number format).
 shearrev_module(results shearrev::core shearrev::calibration shearrev::reversal shearrev::flow shearrev::fit
                 shearrev::sim nlohmann_json::nlohmann_json fmt::fmt)
+# lib/runs: simulation runs and sweeps of them (the simulate TOML schema, one config -> one result
+# directory, the sweep's plan, pool and gather); toml++ is seen here and in lib/calibration.
+shearrev_module(runs shearrev::core shearrev::io shearrev::sim shearrev::reversal shearrev::results
+                tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json fmt::fmt Threads::Threads)
 # lib/report draws and assembles; it computes nothing (PLplot is seen only here).
 shearrev_module(report shearrev::core shearrev::io shearrev::results PkgConfig::PLPLOT nlohmann_json::nlohmann_json fmt::fmt)
 

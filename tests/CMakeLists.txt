@@ -54,6 +54,7 @@ shearrev_test_suite(fit shearrev::fit)
 shearrev_test_suite(sim shearrev::sim)
 shearrev_test_suite(report shearrev::report)
 shearrev_test_suite(results shearrev::results shearrev::flow)
+shearrev_test_suite(runs shearrev::runs)
 shearrev_test_suite(apps shearrev::io nlohmann_json::nlohmann_json)
 
 if(SHEARREV_BUILD_FUZZERS)

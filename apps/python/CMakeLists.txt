@@ -1,8 +1,8 @@
 # The Python module `shearrev` (pybind11): a second front end over lib/, like apps/shearrev. It
-# adds no analysis of its own; where the CLI's shared pieces already chain the library (the
-# simulate config schema and run, sim_config.* and sim_run.*; the flow commands' block
-# temperatures, --strict check and non-positive points, flow_inputs.*), the module compiles the
-# same files instead of copying them.
+# adds no analysis of its own: the simulate config schema and run are lib/runs; where the CLI's
+# shared pieces already chain the library (the flow commands' block temperatures, --strict check
+# and non-positive points, flow_inputs.*), the module compiles the same files instead of copying
+# them.
 pybind11_add_module(shearrev_python
   module.cpp
   py_common.cpp
@@ -11,9 +11,7 @@ pybind11_add_module(shearrev_python
   py_flow.cpp
   py_sim.cpp
   ${PROJECT_SOURCE_DIR}/apps/shearrev/flow_inputs.cpp
-  ${PROJECT_SOURCE_DIR}/apps/shearrev/reversal_pipeline.cpp
-  ${PROJECT_SOURCE_DIR}/apps/shearrev/sim_config.cpp
-  ${PROJECT_SOURCE_DIR}/apps/shearrev/sim_run.cpp)
+  ${PROJECT_SOURCE_DIR}/apps/shearrev/reversal_pipeline.cpp)
 set_target_properties(shearrev_python PROPERTIES
   OUTPUT_NAME shearrev
   # PYTHONPATH=<build>/python imports it from the build tree.
@@ -21,7 +19,7 @@ set_target_properties(shearrev_python PROPERTIES
 target_include_directories(shearrev_python PRIVATE ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(shearrev_python PRIVATE shearrev::core shearrev::io shearrev::calibration
                       shearrev::reversal shearrev::flow shearrev::fit shearrev::sim
-                      shearrev::results pybind11_json nlohmann_json::nlohmann_json CLI11::CLI11
+                      shearrev::results shearrev::runs pybind11_json nlohmann_json::nlohmann_json CLI11::CLI11
                       tomlplusplus::tomlplusplus fmt::fmt shearrev_warnings)
 
 # `cmake --install <build> --prefix P` puts the module into P/lib/pythonX.Y/site-packages (for

@@ -1,5 +1,5 @@
 // shearrev.simulate: the critical-load-model simulator with the `shearrev simulate` config
-// schema (apps/shearrev/sim_config.*) and run (apps/shearrev/sim_run.*), in memory; progress to
+// schema (lib/runs/sim_config.*) and run (lib/runs/sim_run.*), in memory; progress to
 // a Python callable; Ctrl-C stops the run.
 #include <pybind11/stl/filesystem.h>
 #include <toml++/toml.h>
@@ -12,8 +12,8 @@
 
 #include "apps/python/py_common.hpp"
 #include "apps/python/py_types.hpp"
-#include "apps/shearrev/sim_config.hpp"
-#include "apps/shearrev/sim_run.hpp"
+#include "runs/sim_config.hpp"
+#include "runs/sim_run.hpp"
 
 namespace shearrev::python {
 namespace fs = std::filesystem;
@@ -23,7 +23,7 @@ namespace {
 constexpr const char* kConfigName = "simulate(config)";
 
 /// A Python value (bool, int, float, str, list / tuple / NumPy array, dict) as a TOML value;
-/// the config schema itself is checked by app::config_from_table, so this only maps types.
+/// the config schema itself is checked by runs::config_from_table, so this only maps types.
 using TomlValue = std::variant<bool, std::int64_t, double, std::string, toml::array, toml::table>;
 TomlValue toml_value(const py::handle& v, const std::string& key);
 
@@ -83,7 +83,7 @@ toml::table config_table(const py::dict& config) {
 }
 
 struct SimData {
-  app::SimRunOutput output;
+  runs::SimRunOutput output;
   DatasetPtr virtual_daq;
 };
 using SimPtr = std::shared_ptr<SimData>;
@@ -138,8 +138,8 @@ py::dict flow_curve_dict(const sim::RunResult& r) {
 
 SimPtr run(const py::dict& config, const py::object& progress, const std::optional<fs::path>& out) {
   const toml::table root = config_table(config);
-  app::SimulationConfig c = unwrap(app::config_from_table(root, kConfigName));
-  const app::SimRunProvenance provenance{.config_path = kConfigName};
+  runs::SimulationConfig c = unwrap(runs::config_from_table(root, kConfigName));
+  const runs::SimRunProvenance provenance{.config_path = kConfigName};
   // Called at every output sample with the GIL released around it: reacquire it, let Python
   // handle a pending signal (Ctrl-C raises KeyboardInterrupt there), then call the user's
   // function. A Python exception from either unwinds the run (the simulator holds its state in
@@ -157,7 +157,7 @@ SimPtr run(const py::dict& config, const py::object& progress, const std::option
     progress(d);
   };
   auto output = without_gil(
-      [&] { return app::run_simulation(c, provenance, out.value_or(fs::path()), callback); });
+      [&] { return runs::run_simulation(c, provenance, out.value_or(fs::path()), callback); });
   auto data = std::make_shared<SimData>();
   data->output = unwrap(std::move(output));
   data->virtual_daq = std::make_shared<Dataset>(std::move(data->output.virtual_daq));

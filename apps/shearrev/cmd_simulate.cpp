@@ -32,9 +32,9 @@
 
 #include "apps/shearrev/command.hpp"
 #include "apps/shearrev/interrupt.hpp"
-#include "apps/shearrev/sim_config.hpp"
-#include "apps/shearrev/sim_run.hpp"
 #include "core/sha256.hpp"
+#include "runs/sim_config.hpp"
+#include "runs/sim_run.hpp"
 #include "sim/protocol.hpp"
 
 namespace shearrev::app {
@@ -64,21 +64,21 @@ void draw_progress(const sim::Progress& p, std::chrono::steady_clock::time_point
   std::fflush(stderr);
 }
 int run_simulate(const SimulateCommandOptions& opt) {
-  auto config = load_config(opt.config, opt.overrides);
+  auto config = runs::load_config(opt.config, opt.overrides);
   if (!config) return report_error(config.error());
-  SimulationConfig& c = *config;
+  runs::SimulationConfig& c = *config;
   if (!opt.restart.empty()) c.restart = opt.restart;
   auto hash = sha256_file(opt.config);
-  const SimRunProvenance provenance{.config_path = opt.config,
-                                    .config_sha256 = hash ? *hash : std::string(),
-                                    .overrides = opt.overrides};
+  const runs::SimRunProvenance provenance{.config_path = opt.config,
+                                          .config_sha256 = hash ? *hash : std::string(),
+                                          .overrides = opt.overrides};
   const bool tty = !opt.no_progress && ::isatty(2) != 0;
   const auto start = std::chrono::steady_clock::now();
   sim::ProgressCallback progress;
   if (tty) progress = [start](const sim::Progress& p) { draw_progress(p, start); };
   install_interrupt_handlers();
-  const SimRunControl control{.fresh = opt.fresh, .stop_requested = interrupt_requested};
-  auto output = run_simulation(c, provenance, fs::path(opt.out), progress, control);
+  const runs::SimRunControl control{.fresh = opt.fresh, .stop_requested = interrupt_requested};
+  auto output = runs::run_simulation(c, provenance, fs::path(opt.out), progress, control);
   if (tty) std::fprintf(stderr, "\n");
   if (!output && output.error().code == ErrorCode::kCancelled) {
     const std::string line = fmt::format(

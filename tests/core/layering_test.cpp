@@ -26,12 +26,15 @@ const std::map<std::string, std::set<std::string>> kAllowed = {
     {"sim", {"core"}},
     {"report", {"core", "io", "results"}},
     {"results", {"core", "calibration", "reversal", "signal", "flow", "fit", "sim"}},
+    {"runs", {"core", "signal", "calibration", "reversal", "sim", "io", "results"}},
 };
 
 // third-party header prefix -> the only modules that may include it.
 const std::map<std::string, std::set<std::string>> kThirdParty = {
-    {"hdf5.h", {"io"}},   {"H5", {"io"}}, {"ceres/", {"fit"}},    {"toml++/", {"calibration"}},
-    {"cholmod", {"sim"}}, {"CLI/", {}},   {"plplot", {"report"}},
+    {"hdf5.h", {"io"}},     {"H5", {"io"}},
+    {"ceres/", {"fit"}},    {"toml++/", {"calibration", "runs"}},
+    {"cholmod", {"sim"}},   {"CLI/", {}},
+    {"plplot", {"report"}},
 };
 
 TEST(Layering, EveryIncludeInLibFollowsTheArchitectureMap) {
@@ -77,8 +80,8 @@ TEST(Layering, EveryIncludeInLibFollowsTheArchitectureMap) {
 
 // The front ends (ARCHITECTURE.md): they call the library and may use every module, but the
 // heavy third-party libraries stay behind their modules (no HDF5, Ceres, CHOLMOD or PLplot
-// calls in apps/), toml++ only where the simulate configuration is read or written (sim_config,
-// the sweep's grid, the Python simulate's dict -> TOML), MPI only in the sweep, CLI11 only in the
+// calls in apps/), toml++ only where the Python simulate turns its dict into the simulate
+// configuration (lib/runs reads it), MPI only in the sweep, CLI11 only in the
 // command-line program, pybind11 only in the Python module, and the Python module without
 // `report` (it draws nothing).
 TEST(Layering, TheFrontEndsKeepTheThirdPartyLibrariesWhereTheMapSays) {
@@ -92,7 +95,7 @@ TEST(Layering, TheFrontEndsKeepTheThirdPartyLibrariesWhereTheMapSays) {
       {"ceres/", {}},
       {"cholmod", {}},
       {"plplot", {}},
-      {"toml++/", {"shearrev/sim_config", "shearrev/cmd_sweep", "python/py_sim"}},
+      {"toml++/", {"python/py_sim"}},
       {"mpi.h", {"shearrev/cmd_sweep"}},
   };
   int files = 0;

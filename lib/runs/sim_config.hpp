@@ -14,7 +14,7 @@
 #include "sim/simulation.hpp"
 #include "sim/units.hpp"
 
-namespace shearrev::app {
+namespace shearrev::runs {
 
 /// Everything a config file sets.
 struct SimulationConfig {
@@ -56,4 +56,4 @@ struct SimulationConfig {
 /// sha256 (hex) of canonical_config(config).dump().
 [[nodiscard]] std::string options_sha256(const SimulationConfig& config);
 
-}  // namespace shearrev::app
+}  // namespace shearrev::runs

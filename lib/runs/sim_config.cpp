@@ -1,5 +1,5 @@
 // The TOML options file of `shearrev simulate` and `shearrev sweep` (see sim_config.hpp).
-#include "apps/shearrev/sim_config.hpp"
+#include "runs/sim_config.hpp"
 
 #include <fmt/format.h>
 
@@ -12,7 +12,7 @@
 
 #include "core/sha256.hpp"
 
-namespace shearrev::app {
+namespace shearrev::runs {
 namespace {
 using nlohmann::json;
 
@@ -400,4 +400,4 @@ std::string options_sha256(const SimulationConfig& c) {
   return sha256_hex(canonical_config(c).dump());
 }
 
-}  // namespace shearrev::app
+}  // namespace shearrev::runs

@@ -21,12 +21,12 @@
 #include <string>
 #include <vector>
 
-#include "apps/shearrev/sim_config.hpp"
 #include "core/dataset.hpp"
 #include "core/status.hpp"
+#include "runs/sim_config.hpp"
 #include "sim/protocol.hpp"
 
-namespace shearrev::app {
+namespace shearrev::runs {
 
 /// Where a run's configuration came from (summary.json provenance).
 struct SimRunProvenance {
@@ -79,4 +79,4 @@ struct SimRunControl {
                                                     const sim::ProgressCallback& progress = {},
                                                     const SimRunControl& control = {});
 
-}  // namespace shearrev::app
+}  // namespace shearrev::runs

@@ -1,5 +1,5 @@
 // One simulation run into a directory (see sim_run.hpp); shared by `simulate` and `sweep`.
-#include "apps/shearrev/sim_run.hpp"
+#include "runs/sim_run.hpp"
 
 #include <fmt/format.h>
 
@@ -11,7 +11,6 @@
 #include <utility>
 #include <vector>
 
-#include "apps/shearrev/reversal_pipeline.hpp"
 #include "core/atomic_file.hpp"
 #include "core/version.hpp"
 #include "io/readers.hpp"
@@ -21,7 +20,7 @@
 #include "reversal/simulated_trace.hpp"
 #include "sim/units.hpp"
 
-namespace shearrev::app {
+namespace shearrev::runs {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
@@ -425,4 +424,4 @@ Expected<SimRunOutput> run_simulation(const SimulationConfig& c, const SimRunPro
   return output;
 }
 
-}  // namespace shearrev::app
+}  // namespace shearrev::runs
