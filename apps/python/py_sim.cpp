@@ -8,6 +8,7 @@
 #include <memory>
 #include <pybind11_json/pybind11_json.hpp>
 #include <string>
+#include <utility>
 #include <variant>
 
 #include "apps/python/py_common.hpp"
@@ -30,8 +31,9 @@ TomlValue toml_value(const py::handle& v, const std::string& key);
 void fill_table(toml::table& table, const py::dict& d, const std::string& prefix) {
   for (const auto& [k, item] : d) {
     const std::string name = py::str(k).cast<std::string>();
-    std::visit([&](auto&& value) { table.insert_or_assign(name, std::move(value)); },
-               toml_value(item, prefix + name));
+    std::visit(
+        [&](auto&& value) { table.insert_or_assign(name, std::forward<decltype(value)>(value)); },
+        toml_value(item, prefix + name));
   }
 }
 
@@ -50,7 +52,8 @@ TomlValue toml_value(const py::handle& v, const std::string& key) {
         py::hasattr(v, "tolist") ? v.attr("tolist")() : py::reinterpret_borrow<py::object>(v);
     toml::array array;
     for (const auto& item : items) {
-      std::visit([&](auto&& value) { array.push_back(std::move(value)); }, toml_value(item, key));
+      std::visit([&](auto&& value) { array.push_back(std::forward<decltype(value)>(value)); },
+                 toml_value(item, key));
     }
     return array;
   }
@@ -74,8 +77,11 @@ toml::table config_table(const py::dict& config) {
       fill_table(t, v.cast<py::dict>(), name + ".");
       root.insert_or_assign(name, std::move(t));
     } else {
-      std::visit([&](auto&& value) { simulation.insert_or_assign(name, std::move(value)); },
-                 toml_value(v, "simulation." + name));
+      std::visit(
+          [&](auto&& value) {
+            simulation.insert_or_assign(name, std::forward<decltype(value)>(value));
+          },
+          toml_value(v, "simulation." + name));
     }
   }
   root.insert_or_assign("simulation", std::move(simulation));

@@ -23,6 +23,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -52,7 +53,7 @@ struct SimulateCommandOptions {
 
 void draw_progress(const sim::Progress& p, std::chrono::steady_clock::time_point start) {
   const int width = 30;
-  const int filled = static_cast<int>(p.fraction * width + 0.5);
+  const int filled = static_cast<int>(std::lround(p.fraction * width));
   const double elapsed =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const double eta = p.fraction > 1e-6 ? elapsed * (1.0 - p.fraction) / p.fraction : 0.0;

@@ -61,6 +61,101 @@ void mark_rank(const SweepPlan& plan, int r, const std::string& status, const st
   }
 }
 
+/// Reads rank r's report `done` into records (its runs only); false when it is not there yet.
+/// A record that does not parse leaves its run missing (reported by the gather).
+bool read_rank_report(const SweepPlan& plan, int r, const fs::path& done,
+                      std::vector<SweepRunRecord>& records) {
+  auto text = read_file_bytes(done);
+  if (!text) return false;
+  const json j = json::parse(*text, nullptr, false);
+  if (!j.is_array()) return true;
+  for (std::size_t k = 0; k < j.size(); ++k) {
+    auto e = results::parse_sweep_run(j[k], fmt::format("{}[{}]", done.string(), k));
+    if (!e) continue;
+    for (const auto& run : plan.runs) {
+      if (run.name == e->name && run.rank == r) records[run.index] = *e;
+    }
+  }
+  return true;
+}
+
+/// The runs of a dead rank r: "missing", or "ok" when already moved into place before it died.
+void mark_dead_rank(const SweepPlan& plan, int r, const fs::path& out,
+                    std::vector<SweepRunRecord>& records) {
+  mark_rank(plan, r, "missing", fmt::format("rank {} died before reporting this run", r), records);
+  for (const auto& run : plan.runs) {
+    if (run.rank != r || !run.config || !already_done(out / "runs" / run.name, run)) continue;
+    records[run.index].status = "ok";
+    records[run.index].error.clear();
+  }
+}
+
+/// The table's rows from the finished runs' summary.json, grouped (grid order) and sorted by
+/// stress inside a group; `groups` gets every group in grid order.
+Expected<std::vector<TableRow>> table_rows(const SweepPlan& plan,
+                                           const std::vector<SweepRunRecord>& records,
+                                           const fs::path& out, std::vector<std::string>& groups) {
+  std::vector<TableRow> rows;
+  for (const auto& run : plan.runs) {
+    if (std::find(groups.begin(), groups.end(), run.group) == groups.end()) {
+      groups.push_back(run.group);
+    }
+    const auto& rec = records[run.index];
+    if (rec.status != "ok" && rec.status != "skipped") continue;
+    SHEARREV_ASSIGN_OR_RETURN(
+        const results::SimulationSummary summary,
+        results::read_simulation_summary(out / "runs" / run.name / "summary.json"));
+    for (const sim::SteadyStateResult& s : summary.steady) {
+      TableRow row;
+      row.run = run.index;
+      row.group_rank = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), run.group) -
+                                                groups.begin());
+      row.keys.reserve(plan.keys.size());
+      for (std::size_t a = 0; a < plan.keys.size(); ++a) {
+        row.keys.push_back(plan.keys[a].labels[run.choice[a]]);
+      }
+      row.steady = s;
+      row.stress = s.stress_reduced;
+      rows.push_back(std::move(row));
+    }
+  }
+  std::stable_sort(rows.begin(), rows.end(), [](const TableRow& a, const TableRow& b) {
+    if (a.group_rank != b.group_rank) return a.group_rank < b.group_rank;
+    return a.stress < b.stress;
+  });
+  return rows;
+}
+
+/// flowcurve.h5's Dataset: the numeric keys' values, then the table's columns.
+Dataset table_dataset(const SweepPlan& plan, const std::vector<TableRow>& rows) {
+  Dataset d;
+  d.format = "hdf5";
+  d.properties.set("source", "shearrev sweep");
+  d.properties.set("config", plan.path);
+  Block b;
+  b.name = "flowcurve";
+  for (std::size_t a = 0; a < plan.keys.size(); ++a) {
+    bool numeric = true;
+    for (const auto& v : plan.keys[a].values) numeric = numeric && v.is_number();
+    if (!numeric) continue;  // string and array keys: in the CSV only
+    std::vector<double> col;
+    col.reserve(rows.size());
+    for (const auto& r : rows) {
+      const auto& run = plan.runs[r.run];
+      col.push_back(plan.keys[a].values[run.choice[a]].get<double>());
+    }
+    b.channels.push_back(make_channel(plan.keys[a].key, std::move(col)));
+  }
+  for (const auto& [column, field] : kTableColumns) {
+    std::vector<double> col;
+    col.reserve(rows.size());
+    for (const auto& r : rows) col.push_back(r.steady.*field);
+    b.channels.push_back(make_channel(column, std::move(col)));
+  }
+  d.blocks.push_back(std::move(b));
+  return d;
+}
+
 }  // namespace
 
 Heartbeat::Heartbeat(fs::path file, std::chrono::milliseconds interval)
@@ -155,19 +250,7 @@ Expected<RankGatherResult> gather_rank_reports(const SweepPlan& plan,
     bool waiting = false;
     for (int r = 1; r < options.ranks; ++r) {
       if (reported[static_cast<std::size_t>(r)]) continue;
-      const fs::path done = report_dir / fmt::format("rank-{}.done.json", r);
-      if (auto text = read_file_bytes(done)) {
-        const json j = json::parse(*text, nullptr, false);
-        if (j.is_array()) {
-          for (std::size_t k = 0; k < j.size(); ++k) {
-            // A record that does not parse leaves its run missing (reported by the gather).
-            auto e = results::parse_sweep_run(j[k], fmt::format("{}[{}]", done.string(), k));
-            if (!e) continue;
-            for (const auto& run : plan.runs) {
-              if (run.name == e->name && run.rank == r) records[run.index] = *e;
-            }
-          }
-        }
+      if (read_rank_report(plan, r, report_dir / fmt::format("rank-{}.done.json", r), records)) {
         reported[static_cast<std::size_t>(r)] = true;
         continue;
       }
@@ -189,14 +272,7 @@ Expected<RankGatherResult> gather_rank_reports(const SweepPlan& plan,
             "rank {} stopped reporting (no heartbeat for {:.0f} s): its unfinished runs are "
             "listed as missing; rerun the sweep to run them",
             r, silent));
-        mark_rank(plan, r, "missing", fmt::format("rank {} died before reporting this run", r),
-                  records);
-        for (const auto& run : plan.runs) {
-          if (run.rank == r && run.config && already_done(options.out / "runs" / run.name, run)) {
-            records[run.index].status = "ok";  // finished and moved into place before it died
-            records[run.index].error.clear();
-          }
-        }
+        mark_dead_rank(plan, r, options.out, records);
         reported[static_cast<std::size_t>(r)] = true;
         result.rank_died = true;
         continue;
@@ -211,34 +287,9 @@ Expected<RankGatherResult> gather_rank_reports(const SweepPlan& plan,
 
 Status write_tables(const SweepPlan& plan, const std::vector<SweepRunRecord>& records,
                     const fs::path& out, std::vector<std::string>& warnings) {
-  std::vector<TableRow> rows;
   std::vector<std::string> groups;  // in grid order
-  for (const auto& run : plan.runs) {
-    if (std::find(groups.begin(), groups.end(), run.group) == groups.end()) {
-      groups.push_back(run.group);
-    }
-    const auto& rec = records[run.index];
-    if (rec.status != "ok" && rec.status != "skipped") continue;
-    SHEARREV_ASSIGN_OR_RETURN(
-        const results::SimulationSummary summary,
-        results::read_simulation_summary(out / "runs" / run.name / "summary.json"));
-    for (const sim::SteadyStateResult& s : summary.steady) {
-      TableRow row;
-      row.run = run.index;
-      row.group_rank = static_cast<std::size_t>(std::find(groups.begin(), groups.end(), run.group) -
-                                                groups.begin());
-      for (std::size_t a = 0; a < plan.keys.size(); ++a) {
-        row.keys.push_back(plan.keys[a].labels[run.choice[a]]);
-      }
-      row.steady = s;
-      row.stress = s.stress_reduced;
-      rows.push_back(std::move(row));
-    }
-  }
-  std::stable_sort(rows.begin(), rows.end(), [](const TableRow& a, const TableRow& b) {
-    if (a.group_rank != b.group_rank) return a.group_rank < b.group_rank;
-    return a.stress < b.stress;
-  });
+  SHEARREV_ASSIGN_OR_RETURN(const std::vector<TableRow> rows,
+                            table_rows(plan, records, out, groups));
   std::string header;
   for (const auto& a : plan.keys) header += a.key + ",";
   for (const auto& [column, field] : kTableColumns) header += std::string(column) + ",";
@@ -252,7 +303,7 @@ Status write_tables(const SweepPlan& plan, const std::vector<SweepRunRecord>& re
   };
   std::string all = header;
   for (const auto& r : rows) all += line(r);
-  if (rows.empty()) warnings.push_back("no run produced a steady result: the table is empty");
+  if (rows.empty()) warnings.emplace_back("no run produced a steady result: the table is empty");
   // Each curve as its own onset-ready table.
   std::vector<std::pair<fs::path, std::string>> curve_files;
   if (groups.size() > 1) {
@@ -264,29 +315,7 @@ Status write_tables(const SweepPlan& plan, const std::vector<SweepRunRecord>& re
       curve_files.emplace_back(out / "curves" / (groups[g] + ".csv"), std::move(text));
     }
   }
-  Dataset d;
-  d.format = "hdf5";
-  d.properties.set("source", "shearrev sweep");
-  d.properties.set("config", plan.path);
-  Block b;
-  b.name = "flowcurve";
-  for (std::size_t a = 0; a < plan.keys.size(); ++a) {
-    bool numeric = true;
-    for (const auto& v : plan.keys[a].values) numeric = numeric && v.is_number();
-    if (!numeric) continue;  // string and array keys: in the CSV only
-    std::vector<double> col;
-    for (const auto& r : rows) {
-      const auto& run = plan.runs[r.run];
-      col.push_back(plan.keys[a].values[run.choice[a]].get<double>());
-    }
-    b.channels.push_back(make_channel(plan.keys[a].key, std::move(col)));
-  }
-  for (const auto& [column, field] : kTableColumns) {
-    std::vector<double> col;
-    for (const auto& r : rows) col.push_back(r.steady.*field);
-    b.channels.push_back(make_channel(column, std::move(col)));
-  }
-  d.blocks.push_back(std::move(b));
+  const Dataset d = table_dataset(plan, rows);
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "flowcurve.csv", all));
   if (!curve_files.empty()) SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(out / "curves"));
   for (const auto& [p, text] : curve_files) SHEARREV_RETURN_IF_ERROR(write_file_atomic(p, text));
