@@ -1,8 +1,7 @@
 # The Python module `shearrev` (pybind11): a second front end over lib/, like apps/shearrev. It
-# adds no analysis of its own; where the CLI's shared pieces already chain the library (the
-# simulate config schema and run, sim_config.* and sim_run.*), the module compiles the same files
-# instead of copying them; the flow commands' block temperatures and --strict check are
-# lib/results' (flow_inputs).
+# adds no analysis of its own: the simulate config schema and run are lib/runs, the flow
+# commands' block temperatures and --strict check are lib/results' (flow_inputs); the module
+# compiles the CLI's reversal_pipeline.cpp instead of copying it.
 pybind11_add_module(shearrev_python
   module.cpp
   py_common.cpp
@@ -10,9 +9,7 @@ pybind11_add_module(shearrev_python
   py_reversal.cpp
   py_flow.cpp
   py_sim.cpp
-  ${PROJECT_SOURCE_DIR}/apps/shearrev/reversal_pipeline.cpp
-  ${PROJECT_SOURCE_DIR}/apps/shearrev/sim_config.cpp
-  ${PROJECT_SOURCE_DIR}/apps/shearrev/sim_run.cpp)
+  ${PROJECT_SOURCE_DIR}/apps/shearrev/reversal_pipeline.cpp)
 set_target_properties(shearrev_python PROPERTIES
   OUTPUT_NAME shearrev
   # PYTHONPATH=<build>/python imports it from the build tree.
@@ -20,7 +17,7 @@ set_target_properties(shearrev_python PROPERTIES
 target_include_directories(shearrev_python PRIVATE ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(shearrev_python PRIVATE shearrev::core shearrev::io shearrev::calibration
                       shearrev::reversal shearrev::flow shearrev::fit shearrev::sim
-                      shearrev::results pybind11_json nlohmann_json::nlohmann_json CLI11::CLI11
+                      shearrev::results shearrev::runs pybind11_json nlohmann_json::nlohmann_json CLI11::CLI11
                       tomlplusplus::tomlplusplus fmt::fmt shearrev_warnings)
 
 # `cmake --install <build> --prefix P` puts the module into P/lib/pythonX.Y/site-packages (for
