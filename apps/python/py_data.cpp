@@ -139,6 +139,16 @@ py::dict trace_dict(const TraceData& t) {
 
 /// True where a sample lies outside the motion (the rest baselines), which the read-off does
 /// not analyse.
+/// The trace's times as NumPy: a zero-copy view of stored times; a uniform time base (nothing
+/// stored) is computed into a new read-only array.
+py::array trace_times(const TracePtr& t) {
+  const SampleTimes& times = t->trace.time_s;
+  if (!times.is_uniform()) return view(times.stored(), t);
+  py::array a = copy_array(times.to_vector());
+  a.attr("setflags")(py::arg("write") = false);
+  return a;
+}
+
 py::array_t<bool> motion_mask(const calibration::CalibratedTrace& c) {
   py::array_t<bool> a(static_cast<py::ssize_t>(c.time_s.size()));
   bool* out = a.mutable_data();
@@ -383,7 +393,8 @@ A calibrated trace: time_s [s], stress_Pa [Pa] (offset and drift removed) and st
 read-only NumPy views (no copy), the motion window and the baselines, and what calibration did
 (offsets, drift, stress resolution, warnings). Made by shearrev.calibrate().)doc")
       .def_property_readonly(
-          "time_s", [](const TracePtr& t) { return view(t->trace.time_s, t); }, "Sample times [s].")
+          "time_s", [](const TracePtr& t) { return trace_times(t); },
+          "Sample times [s] (a view of the stored times; computed from a uniform time base).")
       .def_property_readonly(
           "stress_Pa", [](const TracePtr& t) { return view(t->trace.stress_Pa, t); },
           "Shear stress [Pa].")
@@ -437,7 +448,7 @@ read-only NumPy views (no copy), the motion window and the baselines, and what c
           "to_pandas",
           [](const TracePtr& t) {
             py::dict columns;
-            columns["time_s"] = view(t->trace.time_s, t);
+            columns["time_s"] = trace_times(t);
             columns["stress_Pa"] = view(t->trace.stress_Pa, t);
             columns["strain"] = view(t->trace.strain, t);
             columns["mask"] = motion_mask(t->trace);

@@ -71,16 +71,20 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
   block.properties.set("source", in.path.string());
   block.properties.set("source_sha256", in.run.input_sha256);
   block.properties.set("eta0_Pa_s", fmt::format("{:.10g}", in.run.eta0.eta0_Pa_s));
-  const std::vector<double>& t = trace.time_s;
+  const SampleTimes& t = trace.time_s;
   const std::size_t n = t.size();
   std::optional<TimeBase> uniform;
   if (mode == CalibratedOutput::kCompact && n > 1) {
-    const double dt = (t.back() - t.front()) / static_cast<double>(n - 1);
-    bool regular = dt > 0.0;
-    for (std::size_t i = 0; regular && i < n; ++i) {
-      regular = std::abs(t[i] - (t.front() + static_cast<double>(i) * dt)) <= 1e-3 * dt;
+    if (t.is_uniform()) {
+      uniform = t.time_base();  // the file's own time base, exactly
+    } else {
+      const double dt = (t.back() - t.front()) / static_cast<double>(n - 1);
+      bool regular = dt > 0.0;
+      for (std::size_t i = 0; regular && i < n; ++i) {
+        regular = std::abs(t[i] - (t.front() + static_cast<double>(i) * dt)) <= 1e-3 * dt;
+      }
+      if (regular) uniform = TimeBase{t.front(), dt};
     }
-    if (regular) uniform = TimeBase{t.front(), dt};
   }
   const auto compact_enough = [&](const std::vector<double>& x, double resolution) {
     if (mode != CalibratedOutput::kCompact || !(resolution > 0.0)) return false;
@@ -94,7 +98,6 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
   }
   if (compact_enough(trace.strain, trace.strain_resolution))
     h5.float32_channels.push_back("strain");
-  if (mode == CalibratedOutput::kCompact) h5.uint8_channels.push_back("masked");
   auto channel = [&](std::string name, std::string unit, std::vector<double>&& samples) {
     Channel c = make_channel(std::move(name), std::move(samples), std::move(unit));
     if (uniform) {
@@ -104,20 +107,25 @@ Dataset calibrated_dataset(calibration::CalibratedTrace&& trace, const InputResu
     }
     return c;
   };
-  // 1 where the read-off masked the sample (ReversalResult::sample_masked), for the report's
-  // calibrated-trace figure. With a uniform time base the time samples are not written, so their
-  // storage holds the mask: a fresh 8 bytes/sample buffer costs more in first-touch page faults
-  // (kernel zeroing; ~0.35-0.6 GB/s on this VM kind) than filling it does.
-  const std::vector<std::uint8_t>& flags = in.run.result.sample_masked;
-  std::vector<double> masked;
-  if (uniform) masked = std::move(trace.time_s);
-  masked.assign(flags.begin(), flags.end());
-  if (!uniform) {
-    block.channels.push_back(make_channel("time_s", std::move(trace.time_s), "s"));
-  }
+  if (!uniform) block.channels.push_back(make_channel("time_s", t.to_vector(), "s"));
   block.channels.push_back(channel("stress_Pa", "Pa", std::move(trace.stress_Pa)));
   block.channels.push_back(channel("strain", "1", std::move(trace.strain)));
-  block.channels.push_back(channel("masked", "1", std::move(masked)));
+  // 1 where the read-off masked the sample (ReversalResult::sample_masked), for the report's
+  // calibrated-trace figure. Compact: written as uint8 straight from the read-off's flags (a
+  // float64 copy would be 8 bytes/sample of fresh memory, whose first-touch page faults cost
+  // more on this VM kind, ~0.35-0.6 GB/s, than the read-off's pass over them): the channel is
+  // declared without samples here and write_input_result hands the writer the flags of
+  // `in.run.result`, which travel with this Dataset in the InputResult.
+  const std::vector<std::uint8_t>& flags = in.run.result.sample_masked;
+  if (mode == CalibratedOutput::kCompact) {
+    Channel masked = channel("masked", "1", {});
+    masked.count = flags.size();
+    h5.uint8_channels.push_back("masked");
+    block.channels.push_back(std::move(masked));
+  } else {
+    block.channels.push_back(
+        channel("masked", "1", std::vector<double>(flags.begin(), flags.end())));
+  }
   d.blocks.push_back(std::move(block));
   return d;
 }
@@ -194,7 +202,13 @@ Status write_input_result(const InputResult& in, const fs::path& dir) {
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / "summary.json", in.summary.dump(2) + "\n"));
   SHEARREV_RETURN_IF_ERROR(write_file_atomic(dir / "eta_rev.csv", in.curve_csv));
   if (in.calibrated.blocks.empty()) return Status::ok();  // CalibratedOutput::kNone
-  return io::write_hdf5(in.calibrated, dir / "calibrated.h5", in.calibrated_h5);
+  io::Hdf5WriteOptions h5 = in.calibrated_h5;
+  for (const Channel& c : in.calibrated.blocks.front().channels) {
+    if (c.name == "masked" && c.samples.empty() && c.count > 0) {  // compact: from the flags
+      h5.uint8_samples.emplace_back(c.name, in.run.result.sample_masked);
+    }
+  }
+  return io::write_hdf5(in.calibrated, dir / "calibrated.h5", h5);
 }
 
 }  // namespace shearrev::app

@@ -2,10 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <thread>
+#include <limits>
 #include <vector>
 
-#include "core/page_advice.hpp"
 #include "signal/statistics.hpp"
 
 namespace shearrev::calibration {
@@ -125,14 +124,14 @@ Status calibrate_impl(const Block& block, Block* owned, const InstrumentProfile&
                       CalibratedTrace& trace) {
   {
     // Start from a clean result but keep the sample vectors' capacity.
-    std::vector<double> time = std::move(trace.time_s);
+    std::vector<double> time = trace.time_s.release_storage();
     std::vector<double> stress = std::move(trace.stress_Pa);
     std::vector<double> strain = std::move(trace.strain);
     trace = CalibratedTrace{};
+    time.clear();
     trace.time_s = std::move(time);
     trace.stress_Pa = std::move(stress);
     trace.strain = std::move(strain);
-    trace.time_s.clear();
     trace.stress_Pa.clear();
     trace.strain.clear();
   }
@@ -178,21 +177,14 @@ Status calibrate_impl(const Block& block, Block* owned, const InstrumentProfile&
                         file, block.name, tc->name, tc->samples.size(), strain_channel->name, n);
     }
     SHEARREV_RETURN_IF_ERROR(check_finite(block, *tc, file));
-    trace.time_s.assign(tc->samples.begin(), tc->samples.end());
+    std::vector<double> stored = trace.time_s.release_storage();
+    stored.assign(tc->samples.begin(), tc->samples.end());
+    trace.time_s = std::move(stored);
   } else if (has_time_base) {
-    // Uniform sampling, as core::sample_times computes it, filled without zero-filling first.
+    // Uniform sampling: the times are computed on access, as core::sample_times computes them
+    // (t0 + k dt), not stored (80 MB of fresh memory for 10^7 samples).
     const TimeBase tb = *strain_channel->time_base;
-    if (trace.time_s.capacity() < n) {
-      trace.time_s = std::vector<double>();
-      trace.time_s.reserve(n);
-      // 8 bytes a sample of fresh memory: its page faults, not the fill, are the cost.
-      advise_huge_pages(trace.time_s.data(), n * sizeof(double));
-      populate_for_writing(
-          trace.time_s.data(), n * sizeof(double),
-          options.threads == 0 ? std::thread::hardware_concurrency() : options.threads);
-    }
-    for (std::size_t k = 0; k < n; ++k)
-      trace.time_s.push_back(tb.t0_s + static_cast<double>(k) * tb.dt_s);
+    trace.time_s = SampleTimes::uniform(tb, n);
     if (!std::isfinite(trace.time_s.back()) || !std::isfinite(tb.t0_s)) {
       return make_error(ErrorCode::kInvalidArgument,
                         "{}: block '{}': channel '{}' has time base t0 = {} s, dt = {} s; expected "
@@ -200,29 +192,32 @@ Status calibrate_impl(const Block& block, Block* owned, const InstrumentProfile&
                         file, block.name, strain_channel->name, tb.t0_s, tb.dt_s);
     }
   } else {
-    SHEARREV_ASSIGN_OR_RETURN(trace.time_s, sample_times(block, *strain_channel, file));
+    SHEARREV_ASSIGN_OR_RETURN(std::vector<double> stored,
+                              sample_times(block, *strain_channel, file));
     for (std::size_t k = 0; k < n; ++k) {
-      if (!std::isfinite(trace.time_s[k])) {
+      if (!std::isfinite(stored[k])) {
         return make_error(ErrorCode::kInvalidArgument,
                           "{}: block '{}': the time of sample {} of channel '{}' is {}; expected "
                           "a finite time",
-                          file, block.name, k, strain_channel->name,
-                          describe_non_finite(trace.time_s[k]));
+                          file, block.name, k, strain_channel->name, describe_non_finite(stored[k]));
       }
     }
+    trace.time_s = std::move(stored);
   }
-  for (std::size_t k = 1; k < n; ++k) {
-    if (!(trace.time_s[k] > trace.time_s[k - 1])) {
-      return make_error(ErrorCode::kInvalidArgument,
-                        "{}: block '{}': sample times do not increase at sample {} ({} s after "
-                        "{} s); expected strictly increasing times",
-                        file, block.name, k, trace.time_s[k], trace.time_s[k - 1]);
+  const TimeAxis t = trace.time_s;
+  if (!t.certainly_increasing()) {
+    for (std::size_t k = 1; k < n; ++k) {
+      if (!(t[k] > t[k - 1])) {
+        return make_error(ErrorCode::kInvalidArgument,
+                          "{}: block '{}': sample times do not increase at sample {} ({} s after "
+                          "{} s); expected strictly increasing times",
+                          file, block.name, k, t[k], t[k - 1]);
+      }
     }
   }
   SHEARREV_RETURN_IF_ERROR(check_finite(block, *stress_channel, file));
   SHEARREV_RETURN_IF_ERROR(check_finite(block, *strain_channel, file));
 
-  const std::span<const double> t = trace.time_s;
   const std::span<const double> raw_stress = stress_channel->samples;
   const std::span<const double> raw_strain = strain_channel->samples;
   auto motion = signal::find_motion(t, raw_strain, options.motion);

@@ -5,10 +5,14 @@
 #include <string>
 #include <vector>
 
+#include "core/time_axis.hpp"
+
 namespace shearrev::calibration {
 
 struct CalibratedTrace {
-  std::vector<double> time_s;     ///< sample times [s], strictly increasing
+  /// Sample times [s], strictly increasing: stored, or the file's uniform time base (a DAQ
+  /// clock) computed on access, so a 10^7-sample trace does not carry 80 MB of times.
+  SampleTimes time_s;
   std::vector<double> stress_Pa;  ///< shear stress [Pa], offset (and drift) removed
   std::vector<double> strain;     ///< strain [-], zero at the quiescent baseline before motion
 

@@ -76,7 +76,7 @@ Expected<NewtonianFit> fit_newtonian_standard(const Block& block, const Instrume
   CalibrationOptions calibration = options.calibration;
   calibration.remove_drift = false;
   SHEARREV_ASSIGN_OR_RETURN(CalibratedTrace trace, calibrate_block(block, work, file, calibration));
-  const std::span<const double> t = trace.time_s;
+  const TimeAxis t = trace.time_s;
   const std::size_t n = t.size();
   // calibrate_block checked the torque channel: present, decoded, finite, same length.
   const Channel* torque_channel = block.find_channel(profile.torque.column);

@@ -760,6 +760,15 @@ Expected<Dataset> Hdf5Reader::read() {
 // --- writing -------------------------------------------------------------------------------
 
 /// Everything write_hdf5 refuses, checked before any file is touched.
+/// The bytes given for a uint8 channel (Hdf5WriteOptions::uint8_samples), or nullptr.
+const std::span<const std::uint8_t>* byte_samples(const Hdf5WriteOptions& options,
+                                                  const std::string& name) {
+  for (const auto& [channel, bytes] : options.uint8_samples) {
+    if (channel == name) return &bytes;
+  }
+  return nullptr;
+}
+
 Status validate_for_writing(const Dataset& dataset, const std::string& file) {
   for (const Block& block : dataset.blocks) {
     for (const Channel& channel : block.channels) {
@@ -871,7 +880,8 @@ Handle Hdf5Writer::object_create_plist(hid_t plist_class) {
 Status Hdf5Writer::write_channel(hid_t block_group, const std::string& block_object,
                                  const Channel& channel, const std::string& link_name) {
   const std::string object = child_path(block_object, link_name);
-  const hsize_t length = channel.samples.size();
+  const std::span<const std::uint8_t>* bytes = byte_samples(options_, channel.name);
+  const hsize_t length = bytes != nullptr ? bytes->size() : channel.samples.size();
   const Handle space(H5Screate_simple(1, &length, nullptr), H5Sclose);
   Handle dcpl = object_create_plist(H5P_DATASET_CREATE);
   const auto listed = [&channel](const std::vector<std::string>& names) {
@@ -897,8 +907,11 @@ Status Hdf5Writer::write_channel(hid_t block_group, const std::string& block_obj
                                   H5P_DEFAULT, dcpl.get(), H5P_DEFAULT),
                        H5Dclose);
   if (!dataset.valid()) return hdf5_failure(file_, object, "creating the dataset", ErrorCode::kIo);
-  if (length > 0 && H5Dwrite(dataset.get(), H5T_NATIVE_DOUBLE, H5S_ALL, H5S_ALL, H5P_DEFAULT,
-                             channel.samples.data()) < 0) {
+  const hid_t memory_type = bytes != nullptr ? H5T_NATIVE_UINT8 : H5T_NATIVE_DOUBLE;
+  const void* data = bytes != nullptr ? static_cast<const void*>(bytes->data())
+                                      : static_cast<const void*>(channel.samples.data());
+  if (length > 0 &&
+      H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
     return hdf5_failure(file_, object, "writing the samples", ErrorCode::kIo);
   }
   SHEARREV_RETURN_IF_ERROR(write_string(dataset.get(), object, "name", channel.name));
@@ -991,11 +1004,29 @@ Status write_hdf5(const Dataset& dataset, const fs::path& path, const Hdf5WriteO
                       "{}: HDF5 deflate level {}; expected 0 (none) to 9", file,
                       options.deflate_level);
   }
+  for (const auto& [name, bytes] : options.uint8_samples) {
+    if (std::find(options.uint8_channels.begin(), options.uint8_channels.end(), name) ==
+        options.uint8_channels.end()) {
+      return make_error(ErrorCode::kInvalidArgument,
+                        "{}: channel '{}' is given as bytes but is not in uint8_channels", file,
+                        name);
+    }
+  }
   for (const Block& block : dataset.blocks) {
     for (const Channel& channel : block.channels) {
       if (std::find(options.uint8_channels.begin(), options.uint8_channels.end(), channel.name) ==
           options.uint8_channels.end()) {
         continue;
+      }
+      if (const auto* bytes = byte_samples(options, channel.name); bytes != nullptr) {
+        if (!channel.samples.empty() || channel.count != bytes->size()) {
+          return make_error(ErrorCode::kInvalidArgument,
+                            "{}: channel '{}' is given as {} bytes but holds {} samples of {}; "
+                            "expected no samples and a count equal to the bytes",
+                            file, channel.name, bytes->size(), channel.samples.size(),
+                            channel.count);
+        }
+        continue;  // bytes are always whole numbers 0..255
       }
       for (std::size_t i = 0; i < channel.samples.size(); ++i) {
         const double v = channel.samples[i];

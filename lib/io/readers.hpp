@@ -6,10 +6,13 @@
 /// allocating, and reports a truncated or corrupt file as an Error naming the file, the byte
 /// offset or line, and what was expected. `parse_*` take the bytes already in memory (for the
 /// fuzzers and for tests); `read_*` take a path.
+#include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "core/dataset.hpp"
 #include "core/status.hpp"
@@ -147,6 +150,12 @@ struct Hdf5WriteOptions {
   /// Channels stored as unsigned 8-bit integers (flags): their samples must be whole numbers in
   /// 0..255, else write_hdf5 refuses.
   std::vector<std::string> uint8_channels;
+  /// Samples of uint8 channels given as bytes, by channel name: such a channel is declared in
+  /// the Dataset with empty `samples`, `decoded` true and `count` equal to the span's size, and
+  /// is written from these bytes (no float64 copy of a 10^7-sample flag channel: 80 MB of fresh
+  /// memory). Each name must also be in `uint8_channels`; the bytes must outlive write_hdf5.
+  /// The file is the same as from the bytes as doubles.
+  std::vector<std::pair<std::string, std::span<const std::uint8_t>>> uint8_samples;
   /// 0: contiguous, no filter. 1..9: chunked (65536 samples) with HDF5's shuffle and deflate at
   /// this level.
   int deflate_level = 0;

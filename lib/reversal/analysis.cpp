@@ -193,7 +193,8 @@ struct LegPass {
 };
 
 struct Context {
-  std::span<const double> t, stress, strain;
+  TimeAxis t;
+  std::span<const double> stress, strain;
   const ReversalOptions& options;
   bool measured = true;
   double dt = 0.0;
@@ -612,18 +613,22 @@ Status check_trace(const calibration::CalibratedTrace& trace) {
     return make_error(ErrorCode::kInvalidArgument,
                       "calibrated trace: {} samples; expected at least 32", n);
   }
+  // A uniform time base that is certainly finite and increasing leaves only the samples to
+  // check (the same first error either way: its times cannot fail).
+  const TimeAxis t = trace.time_s;
+  const bool times_ok = t.certainly_increasing();
   for (std::size_t i = 0; i < n; ++i) {
-    if (!std::isfinite(trace.time_s[i]) || !std::isfinite(trace.stress_Pa[i]) ||
+    if ((!times_ok && !std::isfinite(t[i])) || !std::isfinite(trace.stress_Pa[i]) ||
         !std::isfinite(trace.strain[i])) {
       return make_error(ErrorCode::kInvalidArgument,
                         "calibrated trace: sample {} is not finite (t = {}, stress = {}, strain = "
                         "{}); expected finite numbers",
-                        i, trace.time_s[i], trace.stress_Pa[i], trace.strain[i]);
+                        i, t[i], trace.stress_Pa[i], trace.strain[i]);
     }
-    if (i > 0 && !(trace.time_s[i] > trace.time_s[i - 1])) {
+    if (!times_ok && i > 0 && !(t[i] > t[i - 1])) {
       return make_error(ErrorCode::kInvalidArgument,
                         "calibrated trace: time at sample {} ({} s) does not increase from {} s", i,
-                        trace.time_s[i], trace.time_s[i - 1]);
+                        t[i], t[i - 1]);
     }
   }
   return Status::ok();
@@ -1308,7 +1313,8 @@ class ReadOff {
 
   const calibration::CalibratedTrace& trace_;
   const ReversalOptions& options_;
-  std::span<const double> t_, strain_, stress_;
+  TimeAxis t_;
+  std::span<const double> strain_, stress_;
   bool measured_ = true;
   ReversalResult result_;
   std::optional<LogStrainGrid> grid_;

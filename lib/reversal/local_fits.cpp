@@ -14,7 +14,7 @@ double sum_k2(std::size_t k) {  // sum_{j=-k..k} j^2
   return d * (d + 1.0) * (2.0 * d + 1.0) / 3.0;
 }
 
-double effective_strain_noise(std::span<const double> t, std::span<const double> x,
+double effective_strain_noise(TimeAxis t, std::span<const double> x,
                               const signal::Leg& leg, double dt, std::size_t half_width) {
   const std::size_t len = leg.end_index - leg.begin_index;
   const std::size_t from = leg.begin_index + len / 4;
@@ -72,7 +72,7 @@ std::size_t lag_half_width(double tau, double dt) {
 // enough that a general solver would only add overhead. `valid` is false for fewer than three
 // samples or a singular system.
 
-Quadratic fit_quadratic(std::span<const double> t, std::span<const double> x, std::size_t a,
+Quadratic fit_quadratic(TimeAxis t, std::span<const double> x, std::size_t a,
                         std::size_t b, std::size_t centre) {
   Quadratic q;
   q.t_ref = t[centre];
@@ -107,7 +107,7 @@ Quadratic fit_quadratic(std::span<const double> t, std::span<const double> x, st
   return q;
 }
 
-double smoothed_strain(std::span<const double> t, std::span<const double> x, std::size_t i,
+double smoothed_strain(TimeAxis t, std::span<const double> x, std::size_t i,
                        std::size_t m) {
   if (m == 0) return x[i];
   const std::size_t a = i > m ? i - m : 0;
@@ -130,7 +130,7 @@ double smoothed_strain_noise_factor(std::size_t m) {
 // origin by about the noise. For a noise-free trace (a simulation, whose apex is a sharp corner
 // that a quadratic would round off) the extreme sample itself.
 
-Apex find_apex(std::span<const double> t, std::span<const double> x, const signal::Leg& before,
+Apex find_apex(TimeAxis t, std::span<const double> x, const signal::Leg& before,
                const signal::Leg& leg, double sign_after, std::size_t rate_half,
                std::size_t apex_half, bool noise_free) {
   // Search +-5 % of the shorter leg around the reversal instant (a motor lag is at most a few
@@ -180,7 +180,7 @@ Apex find_apex(std::span<const double> t, std::span<const double> x, const signa
   return apex;
 }
 
-double smoothed_strain_scatter(std::span<const double> t, std::span<const double> x,
+double smoothed_strain_scatter(TimeAxis t, std::span<const double> x,
                                const signal::Leg& leg, std::size_t m) {
   if (m == 0) return 0.0;
   const std::size_t len = leg.end_index - leg.begin_index;

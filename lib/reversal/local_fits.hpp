@@ -36,7 +36,7 @@ struct RateWindow {
 /// to an equivalent white strain noise sigma_x = sd(slope) dt sqrt(sum j^2). Measuring covers
 /// every kind of noise alike (white, correlated, ADC staircases, where a robust
 /// second-difference estimate reads 0). At most 4096 strided samples.
-[[nodiscard]] double effective_strain_noise(std::span<const double> t, std::span<const double> x,
+[[nodiscard]] double effective_strain_noise(TimeAxis t, std::span<const double> x,
                                             const signal::Leg& leg, double dt,
                                             std::size_t half_width);
 
@@ -53,13 +53,13 @@ struct Quadratic {
     return c0 + c1 * u + c2 * u * u;
   }
 };
-[[nodiscard]] Quadratic fit_quadratic(std::span<const double> t, std::span<const double> x,
+[[nodiscard]] Quadratic fit_quadratic(TimeAxis t, std::span<const double> x,
                                       std::size_t a, std::size_t b, std::size_t centre);
 
 /// The value at sample i of a centred quadratic over +-m samples (clipped to the trace): noise
 /// averaged down, and a motor ramp's curvature followed to second order, unlike the centred
 /// line fit whose value is biased by x'' h^2 / 6 there. m = 0: the sample itself.
-[[nodiscard]] double smoothed_strain(std::span<const double> t, std::span<const double> x,
+[[nodiscard]] double smoothed_strain(TimeAxis t, std::span<const double> x,
                                      std::size_t i, std::size_t m);
 /// Noise of that value over the noise of one sample, for 2m+1 equally spaced samples (the
 /// Savitzky-Golay quadratic smoothing coefficient at the centre): sqrt(3 (3m^2 + 3m - 1) /
@@ -68,7 +68,7 @@ struct Quadratic {
 /// Scatter of smoothed_strain(., m) about the straight line of the middle half of `leg`, where
 /// the motion is uniform: the noise of one smoothed value, whatever the noise's correlation.
 /// At most 256 strided points; 0 for m = 0.
-[[nodiscard]] double smoothed_strain_scatter(std::span<const double> t, std::span<const double> x,
+[[nodiscard]] double smoothed_strain_scatter(TimeAxis t, std::span<const double> x,
                                              const signal::Leg& leg, std::size_t m);
 
 /// The apex of the measured strain at the start of `leg` (where the motor velocity is zero and
@@ -82,7 +82,7 @@ struct Apex {
   double time_s = 0.0;
   double strain = 0.0;
 };
-[[nodiscard]] Apex find_apex(std::span<const double> t, std::span<const double> x,
+[[nodiscard]] Apex find_apex(TimeAxis t, std::span<const double> x,
                              const signal::Leg& before, const signal::Leg& leg, double sign_after,
                              std::size_t rate_half, std::size_t apex_half, bool noise_free);
 

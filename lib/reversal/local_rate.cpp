@@ -7,7 +7,7 @@
 
 namespace shearrev::reversal {
 
-LocalRate::LocalRate(std::span<const double> t, std::span<const double> x, std::size_t half_width)
+LocalRate::LocalRate(TimeAxis t, std::span<const double> x, std::size_t half_width)
     : t_(t), x_(x), half_width_(std::max<std::size_t>(1, half_width)) {
   SHEARREV_CHECK(t.size() == x.size(), "LocalRate: t and x must have the same length");
 }

@@ -12,6 +12,7 @@
 #include <span>
 
 #include "core/check.hpp"
+#include "core/time_axis.hpp"
 
 namespace shearrev::reversal {
 
@@ -19,7 +20,7 @@ class LocalRate {
  public:
   /// `t` strictly increasing [s], `x` the signal (same length); `half_width` samples on each side
   /// of the centre (>= 1). Near the ends the window is cut short (never extrapolated).
-  LocalRate(std::span<const double> t, std::span<const double> x, std::size_t half_width);
+  LocalRate(TimeAxis t, std::span<const double> x, std::size_t half_width);
 
   /// Least-squares slope of x against t over samples [i - h, i + h] (clipped to the signal)
   /// [x unit / s]. Amortised O(1) when i does not decrease between calls; any i is allowed.
@@ -60,7 +61,7 @@ class LocalRate {
     stx_ += sign * dt * dx;
   }
 
-  std::span<const double> t_;
+  TimeAxis t_;
   std::span<const double> x_;
   std::size_t half_width_;
   std::size_t centre_ = 0;

@@ -10,7 +10,7 @@
 
 namespace shearrev::reversal::detail {
 
-LagResidual stop_lag_residual(std::span<const double> t, std::span<const double> stress,
+LagResidual stop_lag_residual(TimeAxis t, std::span<const double> stress,
                               std::span<const double> strain, const signal::Leg& last, double tau,
                               std::size_t rate_half, std::size_t smooth_half, double full_rate) {
   LagResidual out;

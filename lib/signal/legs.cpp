@@ -54,7 +54,7 @@ struct Line {
   [[nodiscard]] double at(double time) const { return x_mean + slope * (time - t_mean); }
 };
 
-Line fit_range(std::span<const double> t, std::span<const double> x, std::size_t begin,
+Line fit_range(TimeAxis t, std::span<const double> x, std::size_t begin,
                std::size_t end) {
   const auto ts = t.subspan(begin, end - begin);
   const auto xs = x.subspan(begin, end - begin);
@@ -106,7 +106,7 @@ void for_each_index(std::size_t n, unsigned threads, const Work& work) {
 
 }  // namespace
 
-Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
+Expected<TriangleSegmentation> segment_triangle(TimeAxis t,
                                                 std::span<const double> x,
                                                 const MotionWindow& motion,
                                                 const LegOptions& options, unsigned threads) {

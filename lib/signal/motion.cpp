@@ -46,7 +46,7 @@ double robust_noise(std::span<const double> x) {
 
 // The time at which the resting level `rest` meets the straight line fitted to samples
 // [begin, end) of the adjacent leg. Falls back to `fallback` when the fit is degenerate.
-double intersect_with_rest(std::span<const double> t, std::span<const double> x, std::size_t begin,
+double intersect_with_rest(TimeAxis t, std::span<const double> x, std::size_t begin,
                            std::size_t end, double rest, double fallback) {
   if (end <= begin + 2) return fallback;
   const LinearFit fit = fit_line(t.subspan(begin, end - begin), x.subspan(begin, end - begin));
@@ -55,7 +55,7 @@ double intersect_with_rest(std::span<const double> t, std::span<const double> x,
 }
 }  // namespace
 
-Expected<MotionWindow> find_motion(std::span<const double> t, std::span<const double> x,
+Expected<MotionWindow> find_motion(TimeAxis t, std::span<const double> x,
                                    const MotionOptions& options) {
   SHEARREV_RETURN_IF_ERROR(options.validate());
   const std::size_t n = x.size();

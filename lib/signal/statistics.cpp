@@ -7,16 +7,22 @@
 
 namespace shearrev::signal {
 
-double mean(std::span<const double> x) {
-  if (x.empty()) return std::numeric_limits<double>::quiet_NaN();
+namespace {
+
+// The bodies of mean and fit_line over any indexable x (a span, or a uniform time axis' at(i)
+// wrapped below), so each kind's loop is compiled without a branch and sums in the same order.
+template <class X>
+double mean_impl(const X& x, std::size_t n) {
+  if (n == 0) return std::numeric_limits<double>::quiet_NaN();
   double s = 0.0;
-  for (double v : x) s += v;
-  return s / static_cast<double>(x.size());
+  for (std::size_t i = 0; i < n; ++i) s += x[i];
+  return s / static_cast<double>(n);
 }
 
-LinearFit fit_line(std::span<const double> x, std::span<const double> y) {
+template <class X>
+LinearFit fit_line_impl(const X& x, std::size_t nx, std::span<const double> y) {
   LinearFit fit;
-  const std::size_t n = std::min(x.size(), y.size());
+  const std::size_t n = std::min(nx, y.size());
   fit.n = n;
   if (n < 2) return fit;
   // mean(x) and mean(y) in one loop: two independent sums, each in mean()'s order (the same
@@ -51,6 +57,31 @@ LinearFit fit_line(std::span<const double> x, std::span<const double> y) {
   fit.intercept_stderr = std::sqrt(s2 * (1.0 / static_cast<double>(n) + xm * xm / sxx));
   fit.valid = true;
   return fit;
+}
+
+// at(i) of TimeAxis::visit as something indexable.
+template <class At>
+struct Indexed {
+  At at;
+  double operator[](std::size_t i) const { return at(i); }
+};
+template <class At>
+Indexed(At) -> Indexed<At>;
+
+}  // namespace
+
+double mean(std::span<const double> x) { return mean_impl(x, x.size()); }
+
+LinearFit fit_line(std::span<const double> x, std::span<const double> y) {
+  return fit_line_impl(x, x.size(), y);
+}
+
+double mean_of_times(const TimeAxis& t) {
+  return t.visit([&](auto at) { return mean_impl(Indexed{at}, t.size()); });
+}
+
+LinearFit fit_line_of_times(const TimeAxis& t, std::span<const double> y) {
+  return t.visit([&](auto at) { return fit_line_impl(Indexed{at}, t.size(), y); });
 }
 
 BlockAverage block_average(std::span<const double> x, std::size_t min_blocks) {

@@ -1,8 +1,11 @@
 #pragma once
 /// Small, allocation-free statistics on spans: means, straight-line fits and block-averaged
 /// standard errors for correlated samples.
+#include <concepts>
 #include <cstddef>
 #include <span>
+
+#include "core/time_axis.hpp"
 
 namespace shearrev::signal {
 
@@ -23,6 +26,20 @@ struct LinearFit {
 };
 /// Fits a line to (x, y). Numerically centred on the mean of x, so large time offsets are fine.
 [[nodiscard]] LinearFit fit_line(std::span<const double> x, std::span<const double> y);
+
+/// mean and fit_line with times as x: the same bits as on the times' samples, for a stored or
+/// a uniform (computed) axis. Templates only so that a vector argument, which converts to both
+/// a span and a TimeAxis, still picks the span overloads above.
+[[nodiscard]] double mean_of_times(const TimeAxis& t);
+[[nodiscard]] LinearFit fit_line_of_times(const TimeAxis& t, std::span<const double> y);
+template <std::same_as<TimeAxis> T>
+[[nodiscard]] double mean(const T& t) {
+  return mean_of_times(t);
+}
+template <std::same_as<TimeAxis> T>
+[[nodiscard]] LinearFit fit_line(const T& t, std::span<const double> y) {
+  return fit_line_of_times(t, y);
+}
 
 /// Mean and standard error of a correlated series by block averaging (Flyvbjerg & Petersen,
 /// J. Chem. Phys. 91, 461 (1989)): the series is repeatedly halved into pair averages; the

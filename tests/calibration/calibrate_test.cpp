@@ -369,5 +369,50 @@ TEST(QuantisationStep, IsZeroForAConstantAndSmallForUnquantisedData) {
   EXPECT_NEAR(quantisation_step(lattice), 0.01, 1e-9);
 }
 
+// Issue 16: a file's uniform time base is kept as a base (nothing stored) and its times are
+// computed on access; the calibration must be the one of the same times stored as a channel.
+TEST(CalibrateBlock, KeepsAUniformTimeBaseUnstoredAndCalibratesAsFromTheSameTimesInAColumn) {
+  InstrumentProfile p = cone_profile();
+  Protocol r;
+  r.drift_V_per_s = 2e-4;  // the drift removal reads the times
+  const Block uniform = make_block(r, p);
+  Block column = uniform;
+  auto times = sample_times(column, column.channels.front(), "run.csv");
+  ASSERT_TRUE(times);
+  column.channels.push_back(make_channel("time_s", *times, "s"));
+  for (Channel& c : column.channels) {
+    c.time_base.reset();
+    if (c.name != "time_s") c.time_channel = "time_s";
+  }
+  InstrumentProfile with_column = p;
+  with_column.time_column = "time_s";
+  auto a = calibrate_block(uniform, p, "run.csv");
+  auto b = calibrate_block(column, with_column, "run.csv");
+  ASSERT_TRUE(a) << a.error().message;
+  ASSERT_TRUE(b) << b.error().message;
+  EXPECT_TRUE(a->time_s.is_uniform());
+  EXPECT_TRUE(a->time_s.stored().empty());
+  EXPECT_FALSE(b->time_s.is_uniform());
+  ASSERT_TRUE(a->drift_removed);
+  ASSERT_EQ(a->time_s.size(), b->time_s.size());
+  for (std::size_t k = 0; k < a->time_s.size(); ++k) ASSERT_EQ(a->time_s[k], b->time_s[k]) << k;
+  EXPECT_EQ(a->stress_Pa, b->stress_Pa);
+  EXPECT_EQ(a->strain, b->strain);
+  EXPECT_EQ(a->drift_Pa_per_s, b->drift_Pa_per_s);
+  EXPECT_EQ(a->motion_start_time_s, b->motion_start_time_s);
+  EXPECT_EQ(a->motion_end_index, b->motion_end_index);
+}
+
+// A uniform base too fine for its offset (a Unix-epoch clock at 1 ns) repeats computed times:
+// the per-sample check still runs and names the sample.
+TEST(CalibrateBlock, RejectsAUniformTimeBaseWhoseComputedTimesDoNotIncrease) {
+  const InstrumentProfile p = cone_profile();
+  Block b = make_block(Protocol{}, p);
+  for (Channel& c : b.channels) c.time_base = TimeBase{.t0_s = 1.7e9, .dt_s = 1e-9};
+  auto c = calibrate_block(b, p, "run.csv");
+  ASSERT_FALSE(c);
+  EXPECT_THAT(c.error().message, HasSubstr("sample times do not increase at sample"));
+}
+
 }  // namespace
 }  // namespace shearrev::calibration

@@ -819,3 +819,64 @@ TEST(ReversalOptions, ValidateNamesTheFieldTheValueAndTheRule) {
 
 }  // namespace
 }  // namespace shearrev::reversal
+
+namespace shearrev::reversal {
+namespace {
+
+// Issue 16: a uniform time base is no longer stored but computed (t0 + i dt) on access; the
+// read-off must not see the difference, on one thread or several.
+TEST(AnalyzeReversals, GivesTheSameResultBitForBitFromAUniformTimeBaseAsFromItsStoredTimes) {
+  TraceSpec spec;
+  spec.tau_s = 2e-3;  // the lag correction reads times too
+  spec.noise_correlation = 0.3;
+  const auto built = build_trace(spec);
+  calibration::CalibratedTrace uniform = built.trace;
+  const std::size_t n = built.trace.time_s.size();
+  uniform.time_s = SampleTimes::uniform(TimeBase{.t0_s = 0.0, .dt_s = spec.dt_s}, n);
+  for (std::size_t i = 0; i < n; ++i) ASSERT_EQ(uniform.time_s[i], built.trace.time_s[i]) << i;
+  ASSERT_TRUE(uniform.time_s.is_uniform());
+  ASSERT_FALSE(built.trace.time_s.is_uniform());
+  for (unsigned threads : {1u, 2u}) {
+    ReversalOptions o = options_for(spec);
+    o.threads = threads;
+    auto a = analyze_reversals(built.trace, o);
+    auto b = analyze_reversals(uniform, o);
+    ASSERT_TRUE(a) << a.error().message;
+    ASSERT_TRUE(b) << b.error().message;
+    EXPECT_EQ(a->summary.eta_H, b->summary.eta_H);
+    EXPECT_EQ(a->summary.eta_H_stderr, b->summary.eta_H_stderr);
+    EXPECT_EQ(a->summary.eta_inf, b->summary.eta_inf);
+    EXPECT_EQ(a->summary.eta_C, b->summary.eta_C);
+    EXPECT_EQ(a->summary.eta_C_stderr, b->summary.eta_C_stderr);
+    EXPECT_EQ(a->sample_interval_s, b->sample_interval_s);
+    ASSERT_EQ(a->reversals.size(), b->reversals.size());
+    for (std::size_t k = 0; k < a->reversals.size(); ++k) {
+      const ReversalRecord &x = a->reversals[k], &y = b->reversals[k];
+      EXPECT_EQ(x.time_s, y.time_s) << k;
+      EXPECT_EQ(x.shear_rate_1_per_s, y.shear_rate_1_per_s) << k;
+      EXPECT_EQ(x.eta_H, y.eta_H) << k;
+      EXPECT_EQ(x.eta_inf, y.eta_inf) << k;
+      EXPECT_EQ(x.eta_H_stderr, y.eta_H_stderr) << k;
+      EXPECT_EQ(x.window_start_strain, y.window_start_strain) << k;
+      EXPECT_EQ(x.used, y.used) << k;
+    }
+    ASSERT_EQ(a->legs.size(), b->legs.size());
+    for (std::size_t k = 0; k < a->legs.size(); ++k) {
+      EXPECT_EQ(a->legs[k].start_time_s, b->legs[k].start_time_s) << k;
+      EXPECT_EQ(a->legs[k].end_time_s, b->legs[k].end_time_s) << k;
+      EXPECT_EQ(a->legs[k].begin_index, b->legs[k].begin_index) << k;
+    }
+    ASSERT_EQ(a->curves.size(), b->curves.size());
+    for (std::size_t c = 0; c < a->curves.size(); ++c) {
+      ASSERT_EQ(a->curves[c].bins.size(), b->curves[c].bins.size());
+      for (std::size_t i = 0; i < a->curves[c].bins.size(); ++i) {
+        EXPECT_EQ(a->curves[c].bins[i].mean, b->curves[c].bins[i].mean) << c << " " << i;
+      }
+    }
+    EXPECT_EQ(a->sample_masked, b->sample_masked);
+    EXPECT_EQ(a->warnings, b->warnings);
+  }
+}
+
+}  // namespace
+}  // namespace shearrev::reversal

@@ -164,15 +164,16 @@ struct SimulationLike {
     const auto n_leg = static_cast<std::size_t>(std::llround(t_leg / dt_s));
     const double rho = std::exp(-rate * dt_s / ell);
     calibration::CalibratedTrace tr;
+    std::vector<double> times;
     double x = gauss(rng), corner = 0.0, t = 0.0;
     auto push = [&](double stress, double strain) {
-      tr.time_s.push_back(t);
+      times.push_back(t);
       tr.stress_Pa.push_back(stress);
       tr.strain.push_back(strain);
       t += dt_s;
     };
     for (std::size_t i = 0; i < n_rest; ++i) push(0.0, 0.0);
-    tr.motion_start_index = tr.time_s.size();
+    tr.motion_start_index = times.size();
     for (int k = 0; k < legs; ++k) {
       const double direction = k % 2 == 0 ? 1.0 : -1.0;
       const double h_k = h + h_sd * gauss(rng), c_k = c + c_sd * gauss(rng);
@@ -185,8 +186,9 @@ struct SimulationLike {
       corner += direction * leg_strain;
     }
     push(0.0, corner);  // the apex of the last leg, then rest
-    tr.motion_end_index = tr.time_s.size();
+    tr.motion_end_index = times.size();
     for (std::size_t i = 0; i < n_rest; ++i) push(0.0, corner);
+    tr.time_s = std::move(times);
     tr.has_baseline_before = tr.has_baseline_after = true;
     return tr;
   }

@@ -73,7 +73,7 @@ inline BuiltTrace build_trace(const TraceSpec& s) {
   }
   const std::size_t n = times.size();
   auto& tr = out.trace;
-  tr.time_s.resize(n);
+  tr.time_s = times;
   tr.stress_Pa.resize(n);
   tr.strain.resize(n);
   tr.torque_time_constant_s = s.tau_s;
@@ -124,7 +124,6 @@ inline BuiltTrace build_trace(const TraceSpec& s) {
     const double lag = s.tau_s > 0.0 ? 1.0 - std::exp(-step / s.tau_s) : 1.0;
     filtered += lag * (sigma - filtered);
     noise = rho * noise + std::sqrt(1.0 - rho * rho) * s.stress_noise_Pa * gauss(rng);
-    tr.time_s[i] = t;
     tr.stress_Pa[i] = s.first_sign * filtered + noise + s.stress_offset_Pa;
     tr.strain[i] = s.first_sign * x + s.strain_noise * gauss(rng);
   }
