@@ -165,7 +165,7 @@ Expected<InputResult> analyse_input(const fs::path& path,
   SHEARREV_ASSIGN_OR_RETURN(
       calibration::CalibratedTrace trace,
       calibration::calibrate_block_consuming(*block, profile, file,
-                                             calibration::CalibrationOptions{.threads = threads}));
+                                             calibration::CalibrationOptions{}));
   Properties properties = dataset.properties;
   for (const auto& [key, value] : block->properties.entries()) properties.set(key, value);
   results::ReversalRun& run = in.run;

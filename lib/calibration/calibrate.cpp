@@ -199,7 +199,8 @@ Status calibrate_impl(const Block& block, Block* owned, const InstrumentProfile&
         return make_error(ErrorCode::kInvalidArgument,
                           "{}: block '{}': the time of sample {} of channel '{}' is {}; expected "
                           "a finite time",
-                          file, block.name, k, strain_channel->name, describe_non_finite(stored[k]));
+                          file, block.name, k, strain_channel->name,
+                          describe_non_finite(stored[k]));
       }
     }
     trace.time_s = std::move(stored);

@@ -39,9 +39,6 @@ struct CalibrationOptions {
   double drift_warning_fraction = 0.05;
   /// Warn when the stress quantisation step exceeds this fraction of the median |stress|; > 0.
   double resolution_warning_fraction = 0.05;
-  /// Threads that take the first-touch page faults of a uniform time base's time_s buffer (0:
-  /// every hardware thread); the trace is the same for every value.
-  unsigned threads = 1;
 
   [[nodiscard]] Status validate() const;
 };

@@ -59,12 +59,8 @@ class TimeAxisIterator {
     return a.i_ < b.i_;
   }
   friend bool operator>(const TimeAxisIterator& a, const TimeAxisIterator& b) { return b < a; }
-  friend bool operator<=(const TimeAxisIterator& a, const TimeAxisIterator& b) {
-    return !(b < a);
-  }
-  friend bool operator>=(const TimeAxisIterator& a, const TimeAxisIterator& b) {
-    return !(a < b);
-  }
+  friend bool operator<=(const TimeAxisIterator& a, const TimeAxisIterator& b) { return !(b < a); }
+  friend bool operator>=(const TimeAxisIterator& a, const TimeAxisIterator& b) { return !(a < b); }
 
  private:
   const TimeAxis* axis_ = nullptr;
@@ -151,6 +147,7 @@ class TimeAxis {
   using iterator = TimeAxisIterator;
   [[nodiscard]] iterator begin() const;
   [[nodiscard]] iterator end() const;
+
  private:
   const double* data_ = nullptr;  // stored samples (from the view's first sample)
   bool uniform_ = false;

@@ -910,8 +910,7 @@ Status Hdf5Writer::write_channel(hid_t block_group, const std::string& block_obj
   const hid_t memory_type = bytes != nullptr ? H5T_NATIVE_UINT8 : H5T_NATIVE_DOUBLE;
   const void* data = bytes != nullptr ? static_cast<const void*>(bytes->data())
                                       : static_cast<const void*>(channel.samples.data());
-  if (length > 0 &&
-      H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
+  if (length > 0 && H5Dwrite(dataset.get(), memory_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0) {
     return hdf5_failure(file_, object, "writing the samples", ErrorCode::kIo);
   }
   SHEARREV_RETURN_IF_ERROR(write_string(dataset.get(), object, "name", channel.name));

@@ -14,8 +14,8 @@ double sum_k2(std::size_t k) {  // sum_{j=-k..k} j^2
   return d * (d + 1.0) * (2.0 * d + 1.0) / 3.0;
 }
 
-double effective_strain_noise(TimeAxis t, std::span<const double> x,
-                              const signal::Leg& leg, double dt, std::size_t half_width) {
+double effective_strain_noise(TimeAxis t, std::span<const double> x, const signal::Leg& leg,
+                              double dt, std::size_t half_width) {
   const std::size_t len = leg.end_index - leg.begin_index;
   const std::size_t from = leg.begin_index + len / 4;
   const std::size_t to = leg.begin_index + 3 * len / 4;
@@ -72,8 +72,8 @@ std::size_t lag_half_width(double tau, double dt) {
 // enough that a general solver would only add overhead. `valid` is false for fewer than three
 // samples or a singular system.
 
-Quadratic fit_quadratic(TimeAxis t, std::span<const double> x, std::size_t a,
-                        std::size_t b, std::size_t centre) {
+Quadratic fit_quadratic(TimeAxis t, std::span<const double> x, std::size_t a, std::size_t b,
+                        std::size_t centre) {
   Quadratic q;
   q.t_ref = t[centre];
   q.scale = std::max(t[b - 1] - t[centre], t[centre] - t[a]);
@@ -107,8 +107,7 @@ Quadratic fit_quadratic(TimeAxis t, std::span<const double> x, std::size_t a,
   return q;
 }
 
-double smoothed_strain(TimeAxis t, std::span<const double> x, std::size_t i,
-                       std::size_t m) {
+double smoothed_strain(TimeAxis t, std::span<const double> x, std::size_t i, std::size_t m) {
   if (m == 0) return x[i];
   const std::size_t a = i > m ? i - m : 0;
   const std::size_t b = std::min(t.size(), i + m + 1);
@@ -180,8 +179,8 @@ Apex find_apex(TimeAxis t, std::span<const double> x, const signal::Leg& before,
   return apex;
 }
 
-double smoothed_strain_scatter(TimeAxis t, std::span<const double> x,
-                               const signal::Leg& leg, std::size_t m) {
+double smoothed_strain_scatter(TimeAxis t, std::span<const double> x, const signal::Leg& leg,
+                               std::size_t m) {
   if (m == 0) return 0.0;
   const std::size_t len = leg.end_index - leg.begin_index;
   const std::size_t from = leg.begin_index + len / 4;

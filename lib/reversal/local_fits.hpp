@@ -53,14 +53,14 @@ struct Quadratic {
     return c0 + c1 * u + c2 * u * u;
   }
 };
-[[nodiscard]] Quadratic fit_quadratic(TimeAxis t, std::span<const double> x,
-                                      std::size_t a, std::size_t b, std::size_t centre);
+[[nodiscard]] Quadratic fit_quadratic(TimeAxis t, std::span<const double> x, std::size_t a,
+                                      std::size_t b, std::size_t centre);
 
 /// The value at sample i of a centred quadratic over +-m samples (clipped to the trace): noise
 /// averaged down, and a motor ramp's curvature followed to second order, unlike the centred
 /// line fit whose value is biased by x'' h^2 / 6 there. m = 0: the sample itself.
-[[nodiscard]] double smoothed_strain(TimeAxis t, std::span<const double> x,
-                                     std::size_t i, std::size_t m);
+[[nodiscard]] double smoothed_strain(TimeAxis t, std::span<const double> x, std::size_t i,
+                                     std::size_t m);
 /// Noise of that value over the noise of one sample, for 2m+1 equally spaced samples (the
 /// Savitzky-Golay quadratic smoothing coefficient at the centre): sqrt(3 (3m^2 + 3m - 1) /
 /// ((2m - 1)(2m + 1)(2m + 3))); 1 for m = 0.
@@ -82,8 +82,8 @@ struct Apex {
   double time_s = 0.0;
   double strain = 0.0;
 };
-[[nodiscard]] Apex find_apex(TimeAxis t, std::span<const double> x,
-                             const signal::Leg& before, const signal::Leg& leg, double sign_after,
-                             std::size_t rate_half, std::size_t apex_half, bool noise_free);
+[[nodiscard]] Apex find_apex(TimeAxis t, std::span<const double> x, const signal::Leg& before,
+                             const signal::Leg& leg, double sign_after, std::size_t rate_half,
+                             std::size_t apex_half, bool noise_free);
 
 }  // namespace shearrev::reversal::detail

@@ -26,8 +26,7 @@ struct LagResidual {
 };
 /// `last`: the last leg; `tau` the profile's time constant [s]; `full_rate` the rate below
 /// which the leg counts as decelerating [strain/s]; half-widths of the fits in samples.
-[[nodiscard]] LagResidual stop_lag_residual(TimeAxis t,
-                                            std::span<const double> stress,
+[[nodiscard]] LagResidual stop_lag_residual(TimeAxis t, std::span<const double> stress,
                                             std::span<const double> strain, const signal::Leg& last,
                                             double tau, std::size_t rate_half,
                                             std::size_t smooth_half, double full_rate);

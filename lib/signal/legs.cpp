@@ -54,8 +54,7 @@ struct Line {
   [[nodiscard]] double at(double time) const { return x_mean + slope * (time - t_mean); }
 };
 
-Line fit_range(TimeAxis t, std::span<const double> x, std::size_t begin,
-               std::size_t end) {
+Line fit_range(TimeAxis t, std::span<const double> x, std::size_t begin, std::size_t end) {
   const auto ts = t.subspan(begin, end - begin);
   const auto xs = x.subspan(begin, end - begin);
   const LinearFit fit = fit_line(ts, xs);
@@ -276,10 +275,10 @@ std::vector<SteadyFit> fit_steady_parts(TimeAxis t, std::span<const double> x,
 // Step 5, in leg order (the first error is the serial one): each leg's rate from its straight
 // part's line and its end values (the reversal instants' line values; the first leg's start and
 // the last leg's stop from its own line), checked against min_fit_samples and min_leg_amplitude.
-Status finish_legs(TimeAxis t, std::span<const double> x,
-                   const std::vector<std::size_t>& corners, std::size_t end,
-                   const std::vector<SteadyFit>& steady_fits, const ApexValues& apex_values,
-                   const LegOptions& options, TriangleSegmentation& out) {
+Status finish_legs(TimeAxis t, std::span<const double> x, const std::vector<std::size_t>& corners,
+                   std::size_t end, const std::vector<SteadyFit>& steady_fits,
+                   const ApexValues& apex_values, const LegOptions& options,
+                   TriangleSegmentation& out) {
   const std::size_t n_legs = out.legs.size();
   const std::vector<double>& left_value = apex_values.left;
   const std::vector<double>& right_value = apex_values.right;
@@ -324,8 +323,7 @@ Status finish_legs(TimeAxis t, std::span<const double> x,
 
 }  // namespace
 
-Expected<TriangleSegmentation> segment_triangle(TimeAxis t,
-                                                std::span<const double> x,
+Expected<TriangleSegmentation> segment_triangle(TimeAxis t, std::span<const double> x,
                                                 const MotionWindow& motion,
                                                 const LegOptions& options, unsigned threads) {
   SHEARREV_RETURN_IF_ERROR(options.validate());

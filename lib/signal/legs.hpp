@@ -64,8 +64,7 @@ struct TriangleSegmentation {
 /// Errors (kNotFound / kInvalidArgument, one line): no reversal in the motion window; a leg
 /// spanning less than options.min_leg_amplitude; too few samples to fit a leg. The line fits
 /// run on up to `threads` threads (the result is the same bits for every value).
-[[nodiscard]] Expected<TriangleSegmentation> segment_triangle(TimeAxis t,
-                                                              std::span<const double> x,
+[[nodiscard]] Expected<TriangleSegmentation> segment_triangle(TimeAxis t, std::span<const double> x,
                                                               const MotionWindow& motion,
                                                               const LegOptions& options = {},
                                                               unsigned threads = 1);

@@ -40,8 +40,7 @@ struct MotionWindow {
 /// Finds the motion window of a signal that rests, moves (any piecewise-linear path with total
 /// range R) and possibly rests again. Error (kNotFound) when the signal never moves by more than
 /// the noise. `t` must be increasing and the same length as `x`.
-[[nodiscard]] Expected<MotionWindow> find_motion(TimeAxis t,
-                                                 std::span<const double> x,
+[[nodiscard]] Expected<MotionWindow> find_motion(TimeAxis t, std::span<const double> x,
                                                  const MotionOptions& options = {});
 
 /// Median of a copy of the samples (robust location); NaN when empty.

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -321,6 +322,55 @@ TEST_F(Hdf5Test, StoresChosenChannelsAsFloat32OrUint8WithShuffleAndDeflate) {
   H5Dclose(c1);
   H5Fclose(file);
   EXPECT_LT(fs::file_size(path_), 8u * 2u * stress.size() / 3u);
+}
+
+// Issue 16: a flag channel handed to the writer as bytes (no float64 copy) gives the file its
+// doubles would give, byte for byte apart from HDF5's object times, and reads back the same.
+TEST_F(Hdf5Test, WritesAUint8ChannelGivenAsBytesAsItWouldFromTheSameSamplesAsDoubles) {
+  std::vector<std::uint8_t> bytes(50000);
+  std::vector<double> doubles(bytes.size());
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    bytes[i] = static_cast<std::uint8_t>((i * 37) % 256);
+    doubles[i] = bytes[i];
+  }
+  const auto dataset = [&](bool as_bytes) {
+    Dataset d;
+    d.format = "test";
+    Block b;
+    b.name = "trace";
+    Channel c = shearrev::make_channel("masked", as_bytes ? std::vector<double>{} : doubles, "1");
+    c.count = bytes.size();
+    c.time_base = shearrev::TimeBase{0.5, 1e-4};
+    b.channels.push_back(c);
+    d.blocks.push_back(b);
+    return d;
+  };
+  io::Hdf5WriteOptions from_bytes{.uint8_channels = {"masked"}};
+  from_bytes.uint8_samples.emplace_back("masked", bytes);
+  ASSERT_TRUE(io::write_hdf5(dataset(true), path_, from_bytes));
+  auto a = io::read_hdf5(path_);
+  ASSERT_TRUE(a) << a.error().message;
+  const fs::path other = path_.string() + ".doubles.h5";
+  ASSERT_TRUE(
+      io::write_hdf5(dataset(false), other, io::Hdf5WriteOptions{.uint8_channels = {"masked"}}));
+  auto b = io::read_hdf5(other);
+  ASSERT_TRUE(b) << b.error().message;
+  EXPECT_EQ(a->blocks[0].channels[0].samples, doubles);
+  EXPECT_EQ(b->blocks[0].channels[0].samples, doubles);
+  EXPECT_EQ(a->blocks[0].channels[0].time_base->t0_s, 0.5);
+  EXPECT_EQ(fs::file_size(path_), fs::file_size(other));
+  fs::remove(other);
+  // Bytes for a channel that is not stored as uint8, or a count that does not match: refused.
+  io::Hdf5WriteOptions not_listed;
+  not_listed.uint8_samples.emplace_back("masked", bytes);
+  auto r = io::write_hdf5(dataset(true), path_, not_listed);
+  ASSERT_FALSE(r);
+  EXPECT_THAT(r.error().message, HasSubstr("is given as bytes but is not in uint8_channels"));
+  io::Hdf5WriteOptions short_bytes{.uint8_channels = {"masked"}};
+  short_bytes.uint8_samples.emplace_back("masked", std::span<const std::uint8_t>(bytes).first(10));
+  auto s = io::write_hdf5(dataset(true), path_, short_bytes);
+  ASSERT_FALSE(s);
+  EXPECT_THAT(s.error().message, HasSubstr("expected no samples and a count equal to the bytes"));
 }
 
 TEST_F(Hdf5Test, RefusesUint8ForSamplesThatAreNotWholeBytes) {
