@@ -54,8 +54,7 @@ struct Line {
   [[nodiscard]] double at(double time) const { return x_mean + slope * (time - t_mean); }
 };
 
-Line fit_range(std::span<const double> t, std::span<const double> x, std::size_t begin,
-               std::size_t end) {
+Line fit_range(TimeAxis t, std::span<const double> x, std::size_t begin, std::size_t end) {
   const auto ts = t.subspan(begin, end - begin);
   const auto xs = x.subspan(begin, end - begin);
   const LinearFit fit = fit_line(ts, xs);
@@ -106,7 +105,7 @@ void for_each_index(std::size_t n, unsigned threads, const Work& work) {
 
 // Step 1 of segment_triangle: the apexes, a running extreme that the signal leaves by more than
 // the hysteresis h, in one pass over [begin, end). Error when there is none.
-Expected<std::vector<std::size_t>> find_apexes(std::span<const double> t, std::span<const double> x,
+Expected<std::vector<std::size_t>> find_apexes(TimeAxis t, std::span<const double> x,
                                                std::size_t begin, std::size_t end, double range,
                                                double h) {
   std::vector<std::size_t> apexes;
@@ -175,7 +174,7 @@ struct ApexValues {
 // into out.reversal_times_s. The fits are the bulk of the work (O(leg) each) and pure functions
 // of their samples, so they are computed first, on up to `threads` threads (the same bits on any
 // number); the checks then go in apex order, so the first error is the serial one.
-Expected<ApexValues> reversal_instants(std::span<const double> t, std::span<const double> x,
+Expected<ApexValues> reversal_instants(TimeAxis t, std::span<const double> x,
                                        const std::vector<std::size_t>& apexes,
                                        const std::vector<std::size_t>& corners,
                                        const LegOptions& options, unsigned threads,
@@ -239,7 +238,7 @@ struct SteadyFit {
 // Step 4: each leg's time and index span (between the reversal instants; the motion window at
 // the ends) into out.legs, and the line fitted to its straight part, away from both corners by
 // fit_near_fraction of the raw amplitude; on up to `threads` threads as in step 3.
-std::vector<SteadyFit> fit_steady_parts(std::span<const double> t, std::span<const double> x,
+std::vector<SteadyFit> fit_steady_parts(TimeAxis t, std::span<const double> x,
                                         const MotionWindow& motion,
                                         const std::vector<std::size_t>& corners, std::size_t begin,
                                         std::size_t end, const LegOptions& options,
@@ -276,10 +275,10 @@ std::vector<SteadyFit> fit_steady_parts(std::span<const double> t, std::span<con
 // Step 5, in leg order (the first error is the serial one): each leg's rate from its straight
 // part's line and its end values (the reversal instants' line values; the first leg's start and
 // the last leg's stop from its own line), checked against min_fit_samples and min_leg_amplitude.
-Status finish_legs(std::span<const double> t, std::span<const double> x,
-                   const std::vector<std::size_t>& corners, std::size_t end,
-                   const std::vector<SteadyFit>& steady_fits, const ApexValues& apex_values,
-                   const LegOptions& options, TriangleSegmentation& out) {
+Status finish_legs(TimeAxis t, std::span<const double> x, const std::vector<std::size_t>& corners,
+                   std::size_t end, const std::vector<SteadyFit>& steady_fits,
+                   const ApexValues& apex_values, const LegOptions& options,
+                   TriangleSegmentation& out) {
   const std::size_t n_legs = out.legs.size();
   const std::vector<double>& left_value = apex_values.left;
   const std::vector<double>& right_value = apex_values.right;
@@ -324,8 +323,7 @@ Status finish_legs(std::span<const double> t, std::span<const double> x,
 
 }  // namespace
 
-Expected<TriangleSegmentation> segment_triangle(std::span<const double> t,
-                                                std::span<const double> x,
+Expected<TriangleSegmentation> segment_triangle(TimeAxis t, std::span<const double> x,
                                                 const MotionWindow& motion,
                                                 const LegOptions& options, unsigned threads) {
   SHEARREV_RETURN_IF_ERROR(options.validate());
