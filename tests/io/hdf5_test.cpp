@@ -7,10 +7,10 @@
 
 #include <cmath>
 #include <cstdint>
-#include <span>
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <span>
 #include <string>
 #include <vector>
 
