@@ -2,7 +2,8 @@
 /// flowcurve.csv of `shearrev sweep` (a contract: the report, `onset --sim` and lab scripts read
 /// it): the swept keys, one column each in the sweep's order, then kSweepFlowCurveColumns, one
 /// row per steady result of every successful run (reduced units, lib/sim/units.hpp). The column
-/// list is the one place the names live; `cmd_sweep` writes it, the report reads it here.
+/// list is the one place the names live; lib/runs' sweep gather writes it, the report reads it
+/// here.
 #include <filesystem>
 #include <string>
 #include <utility>

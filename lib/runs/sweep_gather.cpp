@@ -14,6 +14,7 @@
 #include "io/readers.hpp"
 #include "results/format.hpp"
 #include "results/simulation_run.hpp"
+#include "results/sweep_flow_curve.hpp"
 #include "runs/sweep_runner.hpp"
 #include "sim/protocol.hpp"
 
@@ -23,22 +24,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using results::SweepRunRecord;
 
-// The flow-curve table's columns after the sweep's keys, each with the steady field behind it.
-using SteadyField = double sim::SteadyStateResult::*;
-constexpr std::pair<const char*, SteadyField> kTableColumns[] = {
-    {"shear_rate_reduced", &sim::SteadyStateResult::shear_rate},
-    {"stress_reduced", &sim::SteadyStateResult::stress_reduced},
-    {"eta_r", &sim::SteadyStateResult::eta_r},
-    {"eta_r_stderr", &sim::SteadyStateResult::eta_r_stderr},
-    {"eta_hydro", &sim::SteadyStateResult::eta_hydro},
-    {"eta_contact", &sim::SteadyStateResult::eta_contact},
-    {"eta_repulsion", &sim::SteadyStateResult::eta_repulsion},
-    {"contact_number", &sim::SteadyStateResult::contact_number},
-    {"frictional_contact_number", &sim::SteadyStateResult::frictional_contact_number},
-    {"eta_hydro_stderr", &sim::SteadyStateResult::eta_hydro_stderr},
-    {"eta_contact_stderr", &sim::SteadyStateResult::eta_contact_stderr},
-    {"eta_contact_dashpot", &sim::SteadyStateResult::eta_contact_dashpot},
-    {"max_overlap", &sim::SteadyStateResult::max_overlap}};
+// flowcurve.csv's columns after the sweep's keys: the one list in results/sweep_flow_curve.hpp.
+constexpr const auto& kTableColumns = results::kSweepFlowCurveColumns;
 
 struct TableRow {
   std::size_t run = 0;
@@ -316,7 +303,7 @@ Status write_tables(const SweepPlan& plan, const std::vector<SweepRunRecord>& re
     }
   }
   const Dataset d = table_dataset(plan, rows);
-  SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / "flowcurve.csv", all));
+  SHEARREV_RETURN_IF_ERROR(write_file_atomic(out / results::kSweepFlowCurveFile, all));
   if (!curve_files.empty()) SHEARREV_RETURN_IF_ERROR(ensure_writable_directory(out / "curves"));
   for (const auto& [p, text] : curve_files) SHEARREV_RETURN_IF_ERROR(write_file_atomic(p, text));
   return write_via_temporary(out / "flowcurve.h5",
