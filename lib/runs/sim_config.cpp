@@ -136,15 +136,18 @@ Status apply_override(toml::table& root, const std::string& text) {
   return Status::ok();
 }
 
-Expected<SimulationConfig> load_config(const std::string& path,
-                                       const std::vector<std::string>& overrides) {
-  toml::table root;
+Expected<toml::table> parse_toml_file(const std::string& path) {
   try {
-    root = toml::parse_file(path);
+    return toml::parse_file(path);
   } catch (const toml::parse_error& e) {
     return make_error(ErrorCode::kParse, "{}:{}:{}: {}", path, e.source().begin.line,
                       e.source().begin.column, std::string(e.description()));
   }
+}
+
+Expected<SimulationConfig> load_config(const std::string& path,
+                                       const std::vector<std::string>& overrides) {
+  SHEARREV_ASSIGN_OR_RETURN(toml::table root, parse_toml_file(path));
   for (const auto& o : overrides) SHEARREV_RETURN_IF_ERROR(apply_override(root, o));
   return config_from_table(root, path);
 }

@@ -34,6 +34,9 @@ struct SimulationConfig {
 /// TOML syntax, e.g. phi=0.55, friction="none", shear_rates=[0.1,1]).
 [[nodiscard]] Status apply_override(toml::table& root, const std::string& text);
 
+/// Parses the TOML file `path`; a syntax error names file, line and column (`path:L:C: why`).
+[[nodiscard]] Expected<toml::table> parse_toml_file(const std::string& path);
+
 /// Reads and checks `path`, after applying `overrides` (each `key=value`, see apply_override).
 [[nodiscard]] Expected<SimulationConfig> load_config(const std::string& path,
                                                      const std::vector<std::string>& overrides);

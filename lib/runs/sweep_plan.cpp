@@ -68,13 +68,7 @@ bool is_rate_key(const std::string& key) { return key == "shear_rate" || key == 
 Expected<SweepPlan> make_sweep_plan(const std::string& path) {
   SweepPlan plan;
   plan.path = path;
-  toml::table root;
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    return make_error(ErrorCode::kParse, "{}:{}:{}: {}", path, e.source().begin.line,
-                      e.source().begin.column, std::string(e.description()));
-  }
+  SHEARREV_ASSIGN_OR_RETURN(const toml::table root, parse_toml_file(path));
   const toml::table* sweep = root["sweep"].as_table();
   if (sweep == nullptr) {
     return make_error(ErrorCode::kInvalidArgument,
