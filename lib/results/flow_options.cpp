@@ -14,11 +14,6 @@ namespace {
 using nlohmann::json;
 
 template <class T>
-struct IsOptional : std::false_type {};
-template <class T>
-struct IsOptional<std::optional<T>> : std::true_type {};
-
-template <class T>
 json value_json(const T& v) {
   if constexpr (IsOptional<T>::value) {
     return v ? json(*v) : json(nullptr);

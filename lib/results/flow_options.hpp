@@ -11,11 +11,18 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "core/status.hpp"
 
 namespace shearrev::results {
+
+/// True for std::optional<T>: an option whose absence is a value (null in provenance).
+template <class T>
+struct IsOptional : std::false_type {};
+template <class T>
+struct IsOptional<std::optional<T>> : std::true_type {};
 
 /// `shearrev eta0`.
 struct Eta0RunOptions {

@@ -18,11 +18,6 @@ namespace {
 
 using nlohmann::json;
 
-template <class T>
-struct IsOptional : std::false_type {};
-template <class T>
-struct IsOptional<std::optional<T>> : std::true_type {};
-
 // Sets a field to a value that no default has (a different one for each field).
 struct Perturb {
   int n = 0;
